@@ -1,0 +1,152 @@
+"""Shared FMU-slave support: units in the modelDescription and a declarative variable table.
+
+pythonfmu 0.7's ``Real`` takes no unit and writes no ``<UnitDefinitions>``; ``UnitReal`` adds the
+``unit`` attribute and ``DescribedSlave.to_xml`` inserts the unit definitions (with SI base-unit
+exponents) where FMI 2.0 wants them, right after ``<CoSimulation>``. Outputs are declared
+``initial="exact"`` because pythonfmu writes no ``<InitialUnknowns>``.
+
+This file is packed into each FMU's own library package (``build_fmu.py``), so every FMU imports
+its own copy under a distinct module name.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Integer, Real, String
+from pythonfmu.enums import Fmi2Initial, Fmi2Status, Fmi2Variability
+
+__all__ = ["UnitReal", "DescribedSlave", "unit_from_name", "UNITS"]
+
+# unit → SI base-unit exponents (kg, m, s, rad); units with non-integer exponents have none.
+UNITS: dict[str, dict[str, int] | None] = {
+    "1": {},
+    "m": {"m": 1},
+    "s": {"s": 1},
+    "kg": {"kg": 1},
+    "rad": {"rad": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "rad/s": {"rad": 1, "s": -1},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.m": {"kg": 1, "m": 2, "s": -2},
+    "N/m": {"kg": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "kg/m3": {"kg": 1, "m": -3},
+    "m2": {"m": 2},
+    "Hz": {"s": -1},
+    "N.m/(m/s)": {"kg": 1, "m": 1, "s": -1},
+    "N.m/m": {"kg": 1, "m": 1, "s": -2},
+    "m/s2/s0.5": None,
+    "rad/s/s0.5": None,
+}
+
+# Field-name suffix → unit, longest first (the library's names carry their units).
+_SUFFIX_UNITS = (
+    ("_n_m_per_m_s", "N.m/(m/s)"), ("_n_m_per_m", "N.m/m"), ("_m_s2_per_sqrt_s", "m/s2/s0.5"),
+    ("_rad_s_per_sqrt_s", "rad/s/s0.5"), ("_n_s_per_m", "N.s/m"), ("_n_per_m", "N/m"), ("_kg_m2", "kg.m2"),
+    ("_kg_m3", "kg/m3"), ("_rad_per_m", "1/m"), ("_m_s2", "m/s2"), ("_rad_s", "rad/s"), ("_m_s", "m/s"),
+    ("_n_m", "N.m"), ("_kg", "kg"), ("_m2", "m2"), ("_rad", "rad"), ("_hz", "Hz"), ("_s", "s"), ("_m", "m"),
+    ("_n", "N"),
+)
+UNITS["1/m"] = {"m": -1}
+
+
+def unit_from_name(name: str) -> str:
+    """The unit a library field name declares by its suffix (``"1"`` when dimensionless)."""
+    for suffix, unit in _SUFFIX_UNITS:
+        if name.endswith(suffix):
+            return unit
+    return "1"
+
+
+class UnitReal(Real):
+    """A pythonfmu ``Real`` that writes its ``unit`` attribute."""
+
+    def __init__(self, name: str, unit: str, **kwargs: Any) -> None:
+        if unit not in UNITS:
+            raise ValueError(f"unit {unit!r} of {name} has no definition")
+        super().__init__(name, **kwargs)
+        self.unit = unit
+
+    def to_xml(self) -> Element:
+        element = super().to_xml()
+        element.find("Real").set("unit", self.unit)
+        return element
+
+
+class DescribedSlave(Fmi2Slave):
+    """A slave whose variables live in ``self.values`` and are declared with units."""
+
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.values: dict[str, Any] = {}
+
+    # -- declarations -------------------------------------------------------------------------
+    def _accessors(self, name: str, cast: Callable[[Any], Any]):
+        values = self.values
+
+        def getter() -> Any:
+            return values[name]
+
+        def setter(value: Any) -> None:
+            values[name] = cast(value)
+
+        return getter, setter
+
+    def real(self, name: str, start: float, unit: str, description: str, causality: str) -> None:
+        self.values[name] = float(start)
+        getter, setter = self._accessors(name, float)
+        kwargs: dict[str, Any] = dict(getter=getter, description=description)
+        if causality == "input":
+            kwargs.update(causality=Fmi2Causality.input, variability=Fmi2Variability.continuous, setter=setter)
+        elif causality == "output":
+            kwargs.update(causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                          initial=Fmi2Initial.exact)
+        else:
+            kwargs.update(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed, setter=setter)
+        self.register_variable(UnitReal(name, unit, **kwargs))
+
+    def other(self, kind: type, name: str, start: Any, description: str, causality: str) -> None:
+        cast = {Integer: int, Boolean: bool, String: str}[kind]
+        self.values[name] = cast(start)
+        getter, setter = self._accessors(name, cast)
+        kwargs: dict[str, Any] = dict(getter=getter, description=description)
+        if causality == "output":
+            kwargs.update(causality=Fmi2Causality.output, variability=Fmi2Variability.discrete,
+                          initial=Fmi2Initial.exact)
+        elif causality == "input":
+            kwargs.update(causality=Fmi2Causality.input, variability=Fmi2Variability.discrete, setter=setter)
+        else:
+            kwargs.update(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed, setter=setter)
+        self.register_variable(kind(name, **kwargs))
+
+    # -- checks -------------------------------------------------------------------------------
+    def fail(self, message: str) -> None:
+        """Log ``message`` as an FMI error and raise, so the call returns fmi2Error."""
+        self.log(message, Fmi2Status.error)
+        raise RuntimeError(message)
+
+    def check_finite_inputs(self, names: list[str]) -> None:
+        for name in names:
+            value = self.values[name]
+            if not math.isfinite(value):
+                self.fail(f"{self.instance_name}: input {name} is {value!r}; a finite value is required")
+
+    # -- modelDescription ---------------------------------------------------------------------
+    def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)
+        root = super().to_xml(model_options)
+        used = sorted({v.unit for v in self.vars.values() if isinstance(v, UnitReal)})
+        definitions = Element("UnitDefinitions")
+        for unit in used:
+            node = SubElement(definitions, "Unit", attrib={"name": unit})
+            exponents = UNITS[unit]
+            if exponents:
+                SubElement(node, "BaseUnit", attrib={k: str(v) for k, v in exponents.items()})
+        position = list(root).index(root.find("CoSimulation")) + 1
+        root.insert(position, definitions)
+        return root

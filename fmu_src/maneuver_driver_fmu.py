@@ -1,0 +1,88 @@
+"""Maneuver-driver FMU (FMI 2.0 co-simulation): a thin wrapper of ``vehicle_plant.driver``.
+
+It reads the plant's true speed, heading and lateral position and commands the steering-wheel
+angle and per-wheel drive and brake torques. The maneuver is entirely in its parameters (steering
+profile, speed profile, brake events, launch torque), so a rig is data. Its library is packed as
+``maneuver_driver_fmu_lib``, a name no other FMU uses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields
+
+from maneuver_driver_fmu_lib.driver import DriverParameters, ManeuverDriver
+from maneuver_driver_fmu_lib.fmu_support import DescribedSlave, unit_from_name
+from maneuver_driver_fmu_lib.parameters import WHEELS
+from pythonfmu import String
+
+DESCRIPTIONS = {
+    "steering_profile": "steering profile: straight, step, sine or double_lane_change",
+    "steer_amplitude_rad": "steering-wheel angle amplitude",
+    "steer_frequency_hz": "steering frequency (sine, double lane change)",
+    "steer_start_s": "start time of the steering profile",
+    "steer_cycles": "number of sine periods",
+    "steer_ramp_s": "ramp time of the step profile",
+    "steer_dwell_s": "straight dwell between the two lane changes",
+    "steering_ratio": "steering-wheel angle / road-wheel angle (for path keeping)",
+    "path_gain_rad_per_m": "path keeping: road-wheel angle per metre of lateral offset (0 = off)",
+    "heading_gain": "path keeping: road-wheel angle per radian of heading (0 = off)",
+    "speed_profile": "target speed [m/s] over time [s], 't:v, ...'",
+    "kp_n_m_per_m_s": "speed PI proportional gain (total wheel torque per m/s)",
+    "ki_n_m_per_m": "speed PI integral gain (total wheel torque per m)",
+    "vehicle_mass_kg": "mass used for the torque feedforward",
+    "wheel_radius_m": "wheel radius used for the torque feedforward",
+    "drive_front_share": "share of drive torque on the front axle (0 RWD, 1 FWD)",
+    "brake_front_share": "share of brake torque on the front axle",
+    "max_drive_torque_n_m": "largest drive torque per wheel from the speed controller",
+    "max_brake_torque_n_m": "largest brake torque per wheel from the speed controller",
+    "brake_events": "brake events 't0:t1:front:rear, ...' (torque per wheel, N.m)",
+    "launch_profile": "open-loop launch: total drive torque [N.m] over time [s], 't:T, ...'",
+    "hold_torque_n_m": "parking hold brake torque per wheel",
+    "drive_lag_s": "time constant of the drive torque",
+    "brake_lag_s": "time constant of the brake torque",
+}
+
+
+class ManeuverDriverFmu(DescribedSlave):
+    author = "vehicle-estimator project"
+    description = "Robot driver: steering profiles, PI speed tracking, brake events and launch"
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        defaults = DriverParameters()
+        for f in fields(DriverParameters):
+            value = getattr(defaults, f.name)
+            if isinstance(value, str):
+                self.other(String, f.name, value, DESCRIPTIONS[f.name], "parameter")
+            else:
+                self.real(f.name, value, unit_from_name(f.name), DESCRIPTIONS[f.name], "parameter")
+        self.real("vx", 0.0, "m/s", "vehicle longitudinal speed (from the plant's truth)", "input")
+        self.real("yaw_angle", 0.0, "rad", "vehicle heading (for path keeping)", "input")
+        self.real("lateral_position", 0.0, "m", "lateral position (for path keeping)", "input")
+        self.real("steering_wheel_angle", 0.0, "rad", "steering-wheel angle, positive left", "output")
+        for w in WHEELS:
+            self.real(f"drive_torque_{w}", 0.0, "N.m", f"drive torque, {w} wheel", "output")
+        for w in WHEELS:
+            self.real(f"brake_torque_{w}", 0.0, "N.m", f"brake torque capacity, {w} wheel", "output")
+        self.driver: ManeuverDriver | None = None
+
+    def exit_initialization_mode(self) -> None:
+        try:
+            params = DriverParameters(**{f.name: self.values[f.name] for f in fields(DriverParameters)})
+        except (ValueError, TypeError) as error:
+            self.fail(f"{self.instance_name}: invalid parameter: {error}")
+        self.driver = ManeuverDriver(params)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self.driver is None:
+            self.fail(f"{self.instance_name}: doStep before initialisation")
+        self.check_finite_inputs(["vx", "yaw_angle", "lateral_position"])
+        v = self.values
+        # The command is for the step that starts now; it is published at the step's end, where
+        # a Gauss-Seidel master reads it before stepping the plant over the same interval.
+        cmd = self.driver.step(current_time, step_size, v["vx"], v["yaw_angle"], v["lateral_position"])
+        v["steering_wheel_angle"] = cmd.steering_wheel_angle
+        for i, w in enumerate(WHEELS):
+            v[f"drive_torque_{w}"] = cmd.drive_torque[i]
+            v[f"brake_torque_{w}"] = cmd.brake_torque[i]
+        return True

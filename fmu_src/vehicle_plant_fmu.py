@@ -1,0 +1,199 @@
+"""Vehicle-plant FMU (FMI 2.0 co-simulation): a thin wrapper of the ``vehicle_plant`` library.
+
+Inputs are the driver's commands; outputs are the sensor measurements (``meas_*``, what the
+estimator sees) and the ground truth (``true_*``, what it is scored against). Parameters are the
+vehicle, tire, payload, road and sensor settings; all are checked when initialisation ends, and
+an invalid one fails ``fmi2ExitInitializationMode`` with a message naming it.
+
+The library is packed into this FMU's resources as ``vehicle_plant_fmu_lib`` (see build_fmu.py),
+a name no other FMU uses.
+"""
+
+from __future__ import annotations
+
+from dataclasses import fields, replace
+
+from pythonfmu import Boolean, Integer, String
+from vehicle_plant_fmu_lib.fmu_support import DescribedSlave, unit_from_name
+from vehicle_plant_fmu_lib.parameters import SUV_EQUINOX, WHEELS, Payload
+from vehicle_plant_fmu_lib.road import Road
+from vehicle_plant_fmu_lib.sensors import MEASUREMENT_NAMES, SensorModel, SensorParameters
+from vehicle_plant_fmu_lib.tire import MagicFormulaCoefficients, TireTransientParameters
+from vehicle_plant_fmu_lib.vehicle import VehicleInputs, VehicleModel
+
+VEHICLE_DESCRIPTIONS = {
+    "mass_kg": "empty vehicle mass including unsprung masses",
+    "cog_to_front_axle_m": "longitudinal distance COG to front axle (l_f), empty",
+    "cog_to_rear_axle_m": "longitudinal distance COG to rear axle (l_r), empty",
+    "cog_lateral_offset_m": "lateral COG position, left positive, empty",
+    "track_front_m": "front track width",
+    "track_rear_m": "rear track width",
+    "cog_height_m": "COG height above ground, empty",
+    "roll_centre_height_front_m": "front roll centre height",
+    "roll_centre_height_rear_m": "rear roll centre height",
+    "pitch_centre_height_m": "pitch centre height (anti-dive/anti-squat geometry)",
+    "sprung_roll_inertia_kg_m2": "sprung-mass roll inertia about its COG",
+    "sprung_pitch_inertia_kg_m2": "sprung-mass pitch inertia about its COG",
+    "yaw_inertia_kg_m2": "whole-vehicle yaw inertia",
+    "unsprung_mass_front_kg": "unsprung mass per front corner",
+    "unsprung_mass_rear_kg": "unsprung mass per rear corner",
+    "spring_rate_front_n_per_m": "front spring rate at the wheel",
+    "spring_rate_rear_n_per_m": "rear spring rate at the wheel",
+    "damper_rate_front_n_s_per_m": "front damper rate at the wheel",
+    "damper_rate_rear_n_s_per_m": "rear damper rate at the wheel",
+    "anti_roll_bar_front_n_per_m": "front anti-roll bar rate at the wheel",
+    "anti_roll_bar_rear_n_per_m": "rear anti-roll bar rate at the wheel",
+    "tire_vertical_stiffness_n_per_m": "tire vertical stiffness",
+    "tire_vertical_damping_n_s_per_m": "tire vertical damping",
+    "effective_radius_m": "tire effective rolling radius",
+    "wheel_inertia_kg_m2": "wheel spin inertia per wheel",
+    "drag_area_m2": "aerodynamic drag area Cd*A",
+    "air_density_kg_m3": "air density",
+    "rolling_resistance": "rolling resistance coefficient",
+    "steering_ratio": "steering-wheel angle / road-wheel angle",
+}
+
+TRUTH_OUTPUTS = (
+    [("true_vx", "m/s", "longitudinal velocity of the COG, vehicle frame"),
+     ("true_vy", "m/s", "lateral velocity of the COG, vehicle frame"),
+     ("true_yaw_rate", "rad/s", "yaw rate about the road normal"),
+     ("true_roll", "rad", "body roll relative to the road plane, positive right side down"),
+     ("true_pitch", "rad", "body pitch relative to the road plane, positive nose down"),
+     ("true_ax", "m/s2", "kinematic longitudinal acceleration of the COG, vehicle frame"),
+     ("true_ay", "m/s2", "kinematic lateral acceleration of the COG, vehicle frame"),
+     ("true_mass", "kg", "actual vehicle mass including payload"),
+     ("true_road_bank", "rad", "road bank under the car, positive left edge higher"),
+     ("true_road_grade", "rad", "road grade under the car, positive uphill"),
+     ("true_distance", "m", "travelled distance"),
+     ("true_heading", "rad", "heading angle"),
+     ("true_position_x", "m", "position along the initial heading"),
+     ("true_position_y", "m", "position to the left of the initial heading")]
+    + [(f"true_specific_force_{a}", "m/s2", f"noise-free specific force at the IMU, body {a} axis") for a in "xyz"]
+    + [(f"true_{q}_{w}", unit, f"{text}, {w} wheel")
+       for q, unit, text in (
+           ("fx", "N", "longitudinal tire force, road plane, wheel frame"),
+           ("fy", "N", "lateral tire force, road plane, wheel frame"),
+           ("fz", "N", "vertical tire force"),
+           ("mu", "1", "road friction coefficient under the wheel"),
+           ("omega", "rad/s", "wheel speed"),
+           ("long_slip", "1", "longitudinal slip used by the tire force"),
+           ("slip_angle", "rad", "slip angle used by the tire force"),
+           ("wheel_torque", "N.m", "net drive and brake torque applied to the wheel"))
+       for w in WHEELS]
+)
+
+MEASUREMENT_UNITS = {"ax": "m/s2", "ay": "m/s2", "az": "m/s2", "roll_rate": "rad/s", "pitch_rate": "rad/s",
+                     "yaw_rate": "rad/s", "steering_wheel_angle": "rad"}
+
+
+def _measurement_unit(name: str) -> str:
+    if name.startswith("omega_"):
+        return "rad/s"
+    if name.startswith("torque_"):
+        return "N.m"
+    return MEASUREMENT_UNITS[name]
+
+
+class VehiclePlant(DescribedSlave):
+    author = "vehicle-estimator project"
+    description = "14-DOF vehicle plant with Magic Formula tires, road profiles and 200 Hz sensors"
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        for name, value in SUV_EQUINOX.scalar_parameters().items():
+            self.real(name, value, unit_from_name(name), VEHICLE_DESCRIPTIONS[name], "parameter")
+        for f in fields(MagicFormulaCoefficients):
+            self.real(f"tire_{f.name}", f.default, unit_from_name(f.name),
+                      f"Magic Formula 5.2 coefficient {f.name} (Pacejka 2006, section 4.3.2)", "parameter")
+        for f in fields(TireTransientParameters):
+            self.real(f"tire_{f.name}", f.default, unit_from_name(f.name),
+                      f"tire transient: {f.name.replace('_', ' ')}", "parameter")
+        payload = Payload()
+        for f in fields(Payload):
+            self.real(f"payload_{f.name}", getattr(payload, f.name), unit_from_name(f.name),
+                      f"lumped payload: {f.name.replace('_', ' ')} (position relative to the empty COG)", "parameter")
+        self.other(String, "road_bank_profile", "0", "bank [rad] along distance [m], 's:v, ...'", "parameter")
+        self.other(String, "road_grade_profile", "0", "grade [rad] along distance [m], 's:v, ...'", "parameter")
+        self.other(String, "road_mu_profile", "1.0", "friction coefficient along distance [m], 's:v, ...'",
+                   "parameter")
+        self.real("initial_speed_m_s", 0.0, "m/s", "initial forward speed", "parameter")
+        self.real("max_substep_s", 2.5e-3, "s", "largest RK4 sub-step inside a communication step", "parameter")
+        for f in fields(SensorParameters):
+            name = f"sensor_{f.name}"
+            text = f"sensor model: {f.name.replace('_', ' ')}"
+            if f.type in ("bool", bool):
+                self.other(Boolean, name, f.default, text, "parameter")
+            elif f.type in ("int", int):
+                self.other(Integer, name, f.default, text, "parameter")
+            else:
+                self.real(name, f.default, unit_from_name(f.name), text, "parameter")
+        self.real("steering_wheel_angle", 0.0, "rad", "steering-wheel angle command, positive left", "input")
+        for w in WHEELS:
+            self.real(f"drive_torque_{w}", 0.0, "N.m", f"drive torque command, {w} wheel", "input")
+        for w in WHEELS:
+            self.real(f"brake_torque_{w}", 0.0, "N.m", f"brake torque capacity command (>= 0), {w} wheel", "input")
+        for name in MEASUREMENT_NAMES:
+            self.real(f"meas_{name}", 0.0, _measurement_unit(name), f"measured {name.replace('_', ' ')}", "output")
+        for name, unit, text in TRUTH_OUTPUTS:
+            self.real(name, 0.0, unit, text, "output")
+        for w in WHEELS:
+            self.other(Boolean, f"true_wheel_locked_{w}", False, f"{w} wheel held by its brake", "output")
+        self._inputs = ["steering_wheel_angle"] + [f"{k}_torque_{w}" for k in ("drive", "brake") for w in WHEELS]
+        self.model: VehicleModel | None = None
+        self.sensors: SensorModel | None = None
+
+    def exit_initialization_mode(self) -> None:
+        v = self.values
+        try:
+            tire = MagicFormulaCoefficients(**{f.name: v[f"tire_{f.name}"] for f in fields(MagicFormulaCoefficients)})
+            transient = TireTransientParameters(
+                **{f.name: v[f"tire_{f.name}"] for f in fields(TireTransientParameters)})
+            vehicle = replace(SUV_EQUINOX, name="fmu", tire=tire, tire_transient=transient,
+                              **{k: v[k] for k in SUV_EQUINOX.scalar_parameters()})
+            payload = Payload(**{f.name: v[f"payload_{f.name}"] for f in fields(Payload)})
+            road = Road.from_text(v["road_bank_profile"], v["road_grade_profile"], v["road_mu_profile"])
+            sensor_params = SensorParameters(**{f.name: v[f"sensor_{f.name}"] for f in fields(SensorParameters)})
+            self.model = VehicleModel(vehicle, road, payload, max_substep_s=v["max_substep_s"],
+                                      initial_speed_m_s=v["initial_speed_m_s"])
+        except (ValueError, TypeError, ArithmeticError) as error:
+            self.fail(f"{self.instance_name}: invalid parameter: {error}")
+        self.sensors = SensorModel(sensor_params)
+        self.sensors.reset(self.model.truth)
+        self._publish(self.model.truth, self.sensors.measurement)
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        if self.model is None:
+            self.fail(f"{self.instance_name}: doStep before initialisation")
+        self.check_finite_inputs(self._inputs)
+        v = self.values
+        inputs = VehicleInputs(
+            v["steering_wheel_angle"],
+            tuple(v[f"drive_torque_{w}"] for w in WHEELS),
+            tuple(v[f"brake_torque_{w}"] for w in WHEELS),
+        )
+        try:
+            truth = self.model.step(inputs, step_size)
+        except (ValueError, FloatingPointError) as error:
+            self.fail(f"{self.instance_name}: t={current_time:.4f} s: {error}")
+        self._publish(truth, self.sensors.sample(truth, step_size, inputs.steering_wheel_angle))
+        return True
+
+    def _publish(self, truth, measurement) -> None:
+        v = self.values
+        for name, value in measurement.items():
+            v[f"meas_{name}"] = value
+        for name in ("vx", "vy", "yaw_rate", "roll", "pitch", "ax", "ay", "mass", "road_bank", "road_grade",
+                     "distance", "heading", "position_x", "position_y"):
+            v[f"true_{name}"] = getattr(truth, name)
+        for k, axis in enumerate("xyz"):
+            v[f"true_specific_force_{axis}"] = truth.specific_force[k]
+        for i, w in enumerate(WHEELS):
+            v[f"true_fx_{w}"] = truth.fx[i]
+            v[f"true_fy_{w}"] = truth.fy[i]
+            v[f"true_fz_{w}"] = truth.fz[i]
+            v[f"true_mu_{w}"] = truth.mu[i]
+            v[f"true_omega_{w}"] = truth.omega[i]
+            v[f"true_long_slip_{w}"] = truth.long_slip[i]
+            v[f"true_slip_angle_{w}"] = truth.slip_angle[i]
+            v[f"true_wheel_torque_{w}"] = truth.wheel_torque[i]
+            v[f"true_wheel_locked_{w}"] = bool(truth.wheel_locked[i])

@@ -1,0 +1,152 @@
+"""The maneuver catalogue M1–M9 (thesis chapter 5, SPEC section 7) as data.
+
+A ``Maneuver`` names the vehicle set, payload case, road, initial speed, driver parameters and
+sensor settings; ``plant_parameters()`` and ``driver_parameters()`` give the flat FMU parameter
+dictionaries a rig applies, so the same data drives the library simulation and the FMU rigs.
+Amplitudes and timings were set by running each maneuver on the plant until its envelope matched
+the thesis's description (``python -m vehicle_rigs envelope`` prints the comparison).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+
+from .driver import DriverParameters
+from .parameters import VEHICLES, payload_case
+from .road import Road
+from .sensors import SensorParameters
+
+__all__ = ["Maneuver", "MANEUVERS", "maneuver", "variant"]
+
+
+@dataclass(frozen=True)
+class Maneuver:
+    id: str
+    title: str
+    duration_s: float
+    driver: DriverParameters
+    vehicle: str = "suv_equinox"
+    payload: str = "case1_driver"
+    road_bank: str = "0"
+    road_grade: str = "0"
+    road_mu: str = "1.0"
+    initial_speed_m_s: float = 0.0
+    sensors: SensorParameters = field(default_factory=SensorParameters)
+    thesis: str = ""  # the thesis's description of the envelope and results (SPEC section 7)
+
+    def road(self) -> Road:
+        return Road.from_text(self.road_bank, self.road_grade, self.road_mu)
+
+    def vehicle_parameters(self):
+        return VEHICLES[self.vehicle]
+
+    def plant_parameters(self) -> dict[str, float | int | bool | str]:
+        """Flat parameter set of the plant FMU for this maneuver."""
+        out: dict[str, float | int | bool | str] = dict(self.vehicle_parameters().scalar_parameters())
+        load = payload_case(self.payload)
+        out.update(
+            payload_mass_kg=load.mass_kg, payload_x_m=load.x_m, payload_y_m=load.y_m, payload_z_m=load.z_m,
+            payload_spread_yaw_inertia_kg_m2=load.spread_yaw_inertia_kg_m2,
+            road_bank_profile=self.road_bank, road_grade_profile=self.road_grade, road_mu_profile=self.road_mu,
+            initial_speed_m_s=self.initial_speed_m_s,
+        )
+        for f in fields(self.sensors):
+            out[f"sensor_{f.name}"] = getattr(self.sensors, f.name)
+        return out
+
+    def driver_parameters(self) -> dict[str, float | str]:
+        """Flat parameter set of the driver FMU for this maneuver."""
+        return {f.name: getattr(self.driver, f.name) for f in fields(self.driver)}
+
+
+def _driver(**kwargs) -> DriverParameters:
+    base = dict(path_gain_rad_per_m=0.02, heading_gain=0.5, vehicle_mass_kg=1900.0, wheel_radius_m=0.351)
+    base.update(kwargs)
+    return DriverParameters(**base)
+
+
+MANEUVERS: dict[str, Maneuver] = {
+    m.id: m
+    for m in (
+        Maneuver(
+            "M1", "accelerate/brake x3, straight, dry", 28.0,
+            _driver(speed_profile="0:0, 1:0, 4:15, 5:15, 7.7:0, 10:0, 13:15, 14:15, 16.7:0, "
+                                  "19:0, 22:15, 23:15, 25.7:0"),
+            thesis="ax -5.5...+5 m/s2; pitch NRMS 6.28 %",
+        ),
+        Maneuver(
+            "M2", "double lane change ~50 km/h, accelerate before, brake after, dry", 18.0,
+            _driver(steering_profile="double_lane_change", steer_amplitude_rad=1.65, steer_frequency_hz=0.45,
+                    steer_start_s=6.0, steer_dwell_s=0.6, path_gain_rad_per_m=0.0, heading_gain=0.0,
+                    speed_profile="0:0, 1:0, 4.2:13.9, 13.5:13.9, 16.5:0"),
+            payload="case3_driver_2",
+            thesis="ax -3.91...4.60, ay -5.92...6.64 m/s2; roll 7.88 %, pitch 9.63 %, mass 0.68 %, "
+                   "Fx <= 6.22 %, Fz <= 6.68 %, Fy <= 18.29 %",
+        ),
+        Maneuver(
+            "M3", "slalom 55 km/h, accelerate first, brake 12-16 s, dry", 17.0,
+            _driver(steering_profile="sine", steer_amplitude_rad=2.3, steer_frequency_hz=0.55,
+                    steer_start_s=5.0, steer_cycles=3.75, path_gain_rad_per_m=0.0, heading_gain=0.0,
+                    speed_profile="0:0, 1:0, 4.2:15.3, 12:15.3, 14.6:0"),
+            payload="case2_driver_1",
+            thesis="ax -6.05...4.75, ay -7.83...8.94 m/s2; mass 2.91 % in < 5 s, Fx <= 7.07 %, Fz <= 7.00 %, "
+                   "Fy <= 13.54 %",
+        ),
+        Maneuver(
+            "M4", "slalom 25 km/h, +200 kg, slippery (mu 0.4)", 16.0,
+            _driver(steering_profile="sine", steer_amplitude_rad=2.2, steer_frequency_hz=0.5,
+                    steer_start_s=6.0, steer_cycles=4.0, path_gain_rad_per_m=0.0, heading_gain=0.0,
+                    speed_profile="0:0, 1.2:0, 4.5:6.94"),
+            payload="plus_200kg", road_mu="0.4",
+            thesis="mass 2.54 %, Fx <= 7.04 %, Fz <= 4.28 %, Fy <= 13.46 %",
+        ),
+        Maneuver(
+            "M5", "slalom 32 km/h, front braking to stop, dry", 15.0,
+            _driver(steering_profile="sine", steer_amplitude_rad=6.0, steer_frequency_hz=0.5,
+                    steer_start_s=4.0, steer_cycles=3.0, path_gain_rad_per_m=0.0, heading_gain=0.0,
+                    speed_profile="0:0, 1:0, 3.5:8.9, 11:8.9, 11.01:0", brake_events="11:15:1500:0"),
+            road_mu="1.1",
+            thesis="ay +-9.8 m/s2; vx 0.74 %, vy 6.29 %",
+        ),
+        Maneuver(
+            "M6", "slalom 43 km/h, brake at 10 s, front wheels lock, mu 0.4", 16.0,
+            _driver(steering_profile="sine", steer_amplitude_rad=1.6, steer_frequency_hz=0.5,
+                    steer_start_s=4.0, steer_cycles=3.0, path_gain_rad_per_m=0.0, heading_gain=0.0,
+                    speed_profile="0:0, 0.5:0, 3.5:11.9, 10:11.9, 10.01:0", brake_events="10:15:2500:250"),
+            road_mu="0.4", initial_speed_m_s=0.0,
+            thesis="vx 7.43 %, vy 8.34 %",
+        ),
+        Maneuver(
+            "M7", "launch 0-25 km/h, all four wheels spin, icy (mu 0.1)", 14.0,
+            _driver(speed_profile="0:6.94", launch_profile="0:0, 1.0:0, 1.5:780, 4.5:780, 6:600, 8:450",
+                    max_drive_torque_n_m=140.0, kp_n_m_per_m_s=600.0, ki_n_m_per_m=100.0, drive_front_share=0.5,
+                    path_gain_rad_per_m=0.0, heading_gain=0.0),
+            road_mu="0.1", sensors=SensorParameters(accel_bias_y_m_s2=-0.18),
+            thesis="all wheels spin 1.55-8.38 s; vx 1.95 % (abs err < 0.2 m/s), vy abs err < 0.05 m/s; ay bias -0.18",
+        ),
+        Maneuver(
+            "M8", "flat (1.5 deg bank) -> transition -> 15 deg bank, dry", 20.0,
+            _driver(speed_profile="0:0, 1:0, 5:10.5"),
+            road_bank="0:0.0262, 40:0.0262, 80:0.2618", road_grade="0:0, 40:0, 60:0.05, 80:0",
+            thesis="0-10.5 m/s, ax 0...3, ay -1.5...2.5 m/s2; bank and grade tracked",
+        ),
+        Maneuver(
+            "M9", "uphill 9.09 deg (16 %), 4.4 -> 5.5 m/s, dry", 15.0,
+            _driver(speed_profile="0:4.4, 4:4.4, 6:5.5"),
+            road_grade="0:0, 8:0, 18:0.1587", initial_speed_m_s=4.4,
+            thesis="grade 9.09 deg identified in 1.2 s",
+        ),
+    )
+}
+
+
+def maneuver(name: str) -> Maneuver:
+    try:
+        return MANEUVERS[name.upper()]
+    except KeyError:
+        raise ValueError(f"unknown maneuver {name!r}; known: {', '.join(MANEUVERS)}") from None
+
+
+def variant(base: Maneuver, suffix: str, **changes) -> Maneuver:
+    """A variant of a maneuver (another payload, vehicle or seed), named ``<id>_<suffix>``."""
+    return replace(base, id=f"{base.id}_{suffix}", **changes)

@@ -1,0 +1,176 @@
+"""Sensor models sampled once per communication step (200 Hz by default), seeded and reproducible.
+
+- IMU at the sprung-mass COG, body axes (SPEC section 3): specific force including gravity (a car
+  parked on level ground reads az = +g) and body rates p, q, r. Each axis has white noise, a
+  constant bias and a bias random walk: ``b[k+1] = b[k] + σ_rw √Δt n[k]``.
+- Wheel speeds from a toothed wheel: the sensor reports the angle of the teeth that passed since the
+  previous report divided by the time between their edges (the usual ABS period measurement), with
+  Gaussian jitter on each edge time; with no edge it reports at most one tooth per elapsed time, so
+  a stopping wheel decays to zero. This gives quantisation at low speed and noise at high speed.
+- Steering-wheel angle: encoder resolution plus white noise.
+- Wheel torque: the net torque at the wheel with a per-wheel gain error (drawn once from the seed
+  within ± ``torque_gain_error_max``) and white noise.
+
+All random numbers come from one ``numpy.random.Generator(PCG64(seed))`` drawn in a fixed order, so
+the same seed gives bit-identical measurements.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .parameters import WHEELS
+from .vehicle import VehicleTruth
+
+__all__ = ["SensorParameters", "SensorModel", "MEASUREMENT_NAMES"]
+
+MEASUREMENT_NAMES = (
+    ["ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"]
+    + [f"omega_{w}" for w in WHEELS] + [f"torque_{w}" for w in WHEELS] + ["steering_wheel_angle"]
+)
+
+
+@dataclass(frozen=True)
+class SensorParameters:
+    """Noise, bias and resolution of the sensor set (typical automotive grade by default)."""
+
+    enabled: bool = True  # False: ideal sensors (measurements equal the truth)
+    seed: int = 1
+    accel_noise_std_m_s2: float = 0.05
+    gyro_noise_std_rad_s: float = 0.002
+    accel_bias_x_m_s2: float = 0.10
+    accel_bias_y_m_s2: float = -0.08
+    accel_bias_z_m_s2: float = 0.05
+    gyro_bias_x_rad_s: float = 0.003
+    gyro_bias_y_rad_s: float = -0.002
+    gyro_bias_z_rad_s: float = 0.004
+    accel_bias_walk_m_s2_per_sqrt_s: float = 0.002
+    gyro_bias_walk_rad_s_per_sqrt_s: float = 5e-5
+    wheel_teeth: int = 48
+    wheel_edge_jitter_s: float = 20e-6
+    steering_resolution_rad: float = math.radians(0.1)
+    steering_noise_std_rad: float = 0.0005
+    torque_gain_error_max: float = 0.03
+    torque_noise_std_n_m: float = 5.0
+
+    def __post_init__(self) -> None:
+        ranges = (
+            ("seed", 0, 2**31 - 1),
+            ("accel_noise_std_m_s2", 0.0, 5.0), ("gyro_noise_std_rad_s", 0.0, 0.5),
+            ("accel_bias_x_m_s2", -2.0, 2.0), ("accel_bias_y_m_s2", -2.0, 2.0), ("accel_bias_z_m_s2", -2.0, 2.0),
+            ("gyro_bias_x_rad_s", -0.2, 0.2), ("gyro_bias_y_rad_s", -0.2, 0.2), ("gyro_bias_z_rad_s", -0.2, 0.2),
+            ("accel_bias_walk_m_s2_per_sqrt_s", 0.0, 1.0), ("gyro_bias_walk_rad_s_per_sqrt_s", 0.0, 0.1),
+            ("wheel_teeth", 4, 1000), ("wheel_edge_jitter_s", 0.0, 1e-3),
+            ("steering_resolution_rad", 0.0, 0.1), ("steering_noise_std_rad", 0.0, 0.1),
+            ("torque_gain_error_max", 0.0, 0.5), ("torque_noise_std_n_m", 0.0, 500.0),
+        )
+        for name, low, high in ranges:
+            value = getattr(self, name)
+            if not math.isfinite(value) or not (low <= value <= high):
+                raise ValueError(f"sensor parameter {name}={value!r} outside allowed range [{low}, {high}]")
+
+
+_N_DRAWS = 6 + 6 + 4 + 1 + 4  # white noise, bias walk, wheel jitter, steering, torque
+
+
+class SensorModel:
+    """Turns the plant's truth into measurements: ``reset(truth)``, then ``sample(truth, dt)``."""
+
+    def __init__(self, params: SensorParameters) -> None:
+        self.params = params
+        self.rng = np.random.Generator(np.random.PCG64(params.seed))
+        self.tooth_angle = 2.0 * math.pi / params.wheel_teeth
+
+    def reset(self, truth: VehicleTruth) -> None:
+        p = self.params
+        self.rng = np.random.Generator(np.random.PCG64(p.seed))
+        self.time = 0.0
+        self.accel_bias = [p.accel_bias_x_m_s2, p.accel_bias_y_m_s2, p.accel_bias_z_m_s2]
+        self.gyro_bias = [p.gyro_bias_x_rad_s, p.gyro_bias_y_rad_s, p.gyro_bias_z_rad_s]
+        gains = self.rng.uniform(-p.torque_gain_error_max, p.torque_gain_error_max, 4)
+        self.torque_gain = [1.0 + float(g) for g in gains] if p.enabled else [1.0] * 4
+        self._angle = list(truth.wheel_angle)
+        # Reference edge per wheel: its index and time (−inf: no edge seen yet).
+        self._edge_index = [math.floor(a / self.tooth_angle) for a in truth.wheel_angle]
+        self._edge_time = [-math.inf] * 4
+        self._speed = list(truth.omega)
+        for i, w in enumerate(truth.omega):
+            if abs(w) > 1e-3:  # rolling at start: back-extrapolate the last edge
+                frac = truth.wheel_angle[i] - self._edge_index[i] * self.tooth_angle
+                self._edge_time[i] = -frac / w if w > 0 else -(frac - self.tooth_angle) / w
+        self.measurement = self._ideal(truth)
+
+    def _ideal(self, truth: VehicleTruth) -> dict[str, float]:
+        f, w = truth.specific_force, truth.angular_rate
+        m = {"ax": f[0], "ay": f[1], "az": f[2], "roll_rate": w[0], "pitch_rate": w[1], "yaw_rate": w[2]}
+        for i, name in enumerate(WHEELS):
+            m[f"omega_{name}"] = truth.omega[i]
+            m[f"torque_{name}"] = truth.wheel_torque[i]
+        m["steering_wheel_angle"] = self._steering
+        return m
+
+    _steering = 0.0
+
+    def sample(self, truth: VehicleTruth, dt: float, steering_wheel_angle: float) -> dict[str, float]:
+        """Measurements at the end of a step of ``dt`` [s]; ``steering_wheel_angle`` is the true one."""
+        p = self.params
+        self._steering = steering_wheel_angle
+        t_prev = self.time
+        self.time += dt
+        if not p.enabled:
+            self._angle = list(truth.wheel_angle)
+            self.measurement = self._ideal(truth)
+            return self.measurement
+        n = self.rng.standard_normal(_N_DRAWS).tolist()
+        sqrt_dt = math.sqrt(dt)
+        for k in range(3):
+            self.accel_bias[k] += p.accel_bias_walk_m_s2_per_sqrt_s * sqrt_dt * n[6 + k]
+            self.gyro_bias[k] += p.gyro_bias_walk_rad_s_per_sqrt_s * sqrt_dt * n[9 + k]
+        f, w = truth.specific_force, truth.angular_rate
+        sa, sg = p.accel_noise_std_m_s2, p.gyro_noise_std_rad_s
+        m = {
+            "ax": f[0] + self.accel_bias[0] + sa * n[0],
+            "ay": f[1] + self.accel_bias[1] + sa * n[1],
+            "az": f[2] + self.accel_bias[2] + sa * n[2],
+            "roll_rate": w[0] + self.gyro_bias[0] + sg * n[3],
+            "pitch_rate": w[1] + self.gyro_bias[1] + sg * n[4],
+            "yaw_rate": w[2] + self.gyro_bias[2] + sg * n[5],
+        }
+        for i, name in enumerate(WHEELS):
+            m[f"omega_{name}"] = self._wheel_speed(i, truth.wheel_angle[i], t_prev, dt, n[12 + i])
+        steer = steering_wheel_angle + p.steering_noise_std_rad * n[16]
+        if p.steering_resolution_rad > 0.0:
+            steer = p.steering_resolution_rad * round(steer / p.steering_resolution_rad)
+        for i, name in enumerate(WHEELS):
+            m[f"torque_{name}"] = truth.wheel_torque[i] * self.torque_gain[i] + p.torque_noise_std_n_m * n[17 + i]
+        m["steering_wheel_angle"] = steer
+        self.measurement = m
+        return m
+
+    def _wheel_speed(self, i: int, angle: float, t_prev: float, dt: float, jitter: float) -> float:
+        tooth = self.tooth_angle
+        a_prev = self._angle[i]
+        self._angle[i] = angle
+        index = math.floor(angle / tooth)
+        ref_index = self._edge_index[i]
+        if index != ref_index and angle != a_prev:
+            # Latest edge passed: moving forward it is the edge at `index`, backward at `index + 1`.
+            edge_index = index if index > ref_index else index + 1
+            edge_angle = edge_index * tooth
+            frac = min(1.0, max(0.0, (edge_angle - a_prev) / (angle - a_prev)))
+            edge_time = t_prev + frac * dt + self.params.wheel_edge_jitter_s * jitter
+            ref_edge_angle = (ref_index if index > ref_index else ref_index + 1) * tooth
+            if math.isfinite(self._edge_time[i]) and edge_time > self._edge_time[i]:
+                self._speed[i] = (edge_angle - ref_edge_angle) / (edge_time - self._edge_time[i])
+            self._edge_index[i] = index
+            self._edge_time[i] = edge_time
+            return self._speed[i]
+        # No new edge: the wheel turned less than a tooth since the last edge.
+        elapsed = self.time - self._edge_time[i]
+        bound = tooth / elapsed if elapsed > 0.0 else math.inf
+        if abs(self._speed[i]) > bound:
+            self._speed[i] = math.copysign(bound, self._speed[i])
+        return self._speed[i]

@@ -1,0 +1,58 @@
+"""Run a maneuver on the plant library directly (no FMI): driver → vehicle → sensors.
+
+The stepping order is the one the FMU rigs use: in each communication step the driver acts on the
+truth of the previous step, the plant integrates with the driver's command held, and the sensors
+sample the new state. Used by tests and for tuning the catalogue; the FMU rigs must reproduce it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .driver import ManeuverDriver
+from .maneuvers import Maneuver
+from .parameters import WHEELS, payload_case
+from .sensors import SensorModel
+from .vehicle import VehicleInputs, VehicleModel
+
+__all__ = ["build_plant", "run_maneuver"]
+
+
+def build_plant(m: Maneuver, max_substep_s: float = 2.5e-3) -> VehicleModel:
+    return VehicleModel(
+        m.vehicle_parameters(), m.road(), payload_case(m.payload),
+        max_substep_s=max_substep_s, initial_speed_m_s=m.initial_speed_m_s,
+    )
+
+
+def run_maneuver(m: Maneuver, dt: float = 0.005, max_substep_s: float = 2.5e-3) -> dict[str, np.ndarray]:
+    """Simulate ``m`` and return time series of truth and measurements (name → array)."""
+    plant = build_plant(m, max_substep_s)
+    driver = ManeuverDriver(m.driver)
+    sensors = SensorModel(m.sensors)
+    sensors.reset(plant.truth)
+    n = int(round(m.duration_s / dt))
+    rows: dict[str, list[float]] = {}
+
+    def record(t: float, truth, meas) -> None:
+        rows.setdefault("time", []).append(t)
+        for key in ("vx", "vy", "yaw_rate", "roll", "pitch", "ax", "ay", "road_bank", "road_grade", "distance",
+                    "heading", "position_y"):
+            rows.setdefault(key, []).append(getattr(truth, key))
+        for i, w in enumerate(WHEELS):
+            for key in ("fx", "fy", "fz", "omega", "long_slip", "slip_angle", "mu", "wheel_torque", "wheel_locked"):
+                rows.setdefault(f"{key}_{w}", []).append(float(getattr(truth, key)[i]))
+        for k, axis in enumerate("xyz"):
+            rows.setdefault(f"specific_force_{axis}", []).append(truth.specific_force[k])
+        for key, value in meas.items():
+            rows.setdefault(f"meas_{key}", []).append(value)
+
+    truth = plant.truth
+    record(0.0, truth, sensors.measurement)
+    for k in range(n):
+        t = k * dt
+        cmd = driver.step(t, dt, truth.vx, truth.heading, truth.position_y)
+        truth = plant.step(VehicleInputs(cmd.steering_wheel_angle, cmd.drive_torque, cmd.brake_torque), dt)
+        meas = sensors.sample(truth, dt, cmd.steering_wheel_angle)
+        record(t + dt, truth, meas)
+    return {key: np.asarray(values, dtype=float) for key, values in rows.items()}

@@ -1,0 +1,268 @@
+"""Pacejka Magic Formula 5.2 tire forces with combined slip and load dependence.
+
+The steady-state force model is the Magic Formula of Pacejka (Tire and Vehicle Dynamics, 2nd ed.,
+section 4.3.2, "MF-Tyre 5.2"), without camber, turn slip and the user scaling factors except the
+friction scaling ``lambda_mu``. Core curve (4.E1 style):
+
+    y(x) = D sin(C atan(B x - E (B x - atan(B x))))
+
+Pure longitudinal slip (κ, positive = driving):
+
+    dfz = (Fz - Fz0) / Fz0
+    Cx = pcx1,  Dx = (pdx1 + pdx2 dfz) λμ Fz,  Ex = (pex1 + pex2 dfz + pex3 dfz²)(1 - pex4 sgn κx)
+    Kx = Fz (pkx1 + pkx2 dfz) exp(pkx3 dfz),  Bx = Kx / (Cx Dx)
+    κx = κ + (phx1 + phx2 dfz),  Fx0 = y(κx) + Fz (pvx1 + pvx2 dfz)
+
+Pure lateral slip (α, positive = positive lateral force):
+
+    Cy = pcy1,  μy = (pdy1 + pdy2 dfz) λμ,  Dy = μy Fz,  Ey = (pey1 + pey2 dfz)(1 - pey3 sgn αy)
+    Ky = pky1 Fz0 sin(2 atan(Fz / (pky2 Fz0))),  By = Ky / (Cy Dy)
+    αy = α + (phy1 + phy2 dfz),  Fy0 = y(αy) + Fz (pvy1 + pvy2 dfz)
+
+Combined slip (cosine weighting functions):
+
+    Gxα = cos(Cxα atan(Bxα αS - Exα(Bxα αS - atan(Bxα αS)))) / (same at αS = SHxα)
+    Bxα = rbx1 cos(atan(rbx2 κ)),  Cxα = rcx1,  Exα = rex1 + rex2 dfz,  αS = α + rhx1
+    Gyκ analogous with Byκ = rby1 cos(atan(rby2 (α - rby3))), Cyκ = rcy1, Eyκ = rey1 + rey2 dfz,
+        κS = κ + rhy1 + rhy2 dfz
+    SVyκ = μy Fz (rvy1 + rvy2 dfz) cos(atan(rvy4 α)) sin(rvy5 atan(rvy6 κ))
+    Fx = Gxα Fx0,   Fy = Gyκ Fy0 + SVyκ
+
+Sign convention (ISO 8855 wheel axes): κ = (R ω - Vx) / |Vx| and α = atan(-Vy / |Vx|) for the
+contact-point velocity (Vx, Vy) in the wheel frame, so a positive κ drives the car forward and a
+positive α pushes it to the left. The lateral coefficients are therefore those of a tire with a
+*positive* cornering stiffness ``pky1``.
+
+Every function here is pure, scalar (``math`` only: faster than numpy for four wheels) and safe at
+Fz ≤ 0 (no force) and at any finite slip.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+__all__ = [
+    "MagicFormulaCoefficients",
+    "magic_formula",
+    "pure_longitudinal_force",
+    "pure_lateral_force",
+    "combined_slip_forces",
+    "TireTransientParameters",
+]
+
+_MIN_LOAD_N = 1.0  # below this the tire is considered lifted: no force
+
+
+@dataclass(frozen=True)
+class MagicFormulaCoefficients:
+    """MF 5.2 coefficients (dimensionless unless stated).
+
+    Defaults: a passenger-car/SUV tire derived from the 205/60R15 example set of Pacejka's book
+    (the set commonroad-vehicle-models also ships), with the asymmetric shift terms (ply-steer,
+    conicity) set to zero so that a symmetric car drives straight, the peak friction normalised to
+    1.0 at nominal load (so the road's ``mu`` is the peak friction coefficient), and the shape
+    and stiffness factors set so that the longitudinal force peaks at κ ≈ 0.15 and a locked wheel
+    keeps 92 % of the peak, the lateral force peaks near 8° and keeps 95 % at 30°, with a cornering
+    stiffness of about 19 Fz per rad at nominal load: figures typical of dry asphalt.
+    """
+
+    fz_nominal_n: float = 4600.0  # Fz0 [N]
+    pcx1: float = 1.30
+    pdx1: float = 1.0
+    pdx2: float = -0.08
+    pex1: float = 0.0
+    pex2: float = 0.0
+    pex3: float = 0.0
+    pex4: float = 0.0
+    pkx1: float = 22.303
+    pkx2: float = 0.48896
+    pkx3: float = 0.21253
+    phx1: float = 0.0
+    phx2: float = 0.0
+    pvx1: float = 0.0
+    pvx2: float = 0.0
+    rbx1: float = 13.276
+    rbx2: float = -13.778
+    rcx1: float = 1.2568
+    rex1: float = 0.65225
+    rex2: float = -0.24948
+    rhx1: float = 0.0
+    pcy1: float = 1.30
+    pdy1: float = 0.95
+    pdy2: float = -0.10
+    pey1: float = -0.50
+    pey2: float = 0.0
+    pey3: float = 0.0
+    pky1: float = 24.0
+    pky2: float = 2.0012
+    phy1: float = 0.0
+    phy2: float = 0.0
+    pvy1: float = 0.0
+    pvy2: float = 0.0
+    rby1: float = 7.1433
+    rby2: float = 9.1916
+    rby3: float = 0.0
+    rcy1: float = 1.0719
+    rey1: float = -0.27572
+    rey2: float = 0.32802
+    rhy1: float = 0.0
+    rhy2: float = 0.0
+    rvy1: float = 0.0
+    rvy2: float = 0.0
+    rvy4: float = 12.12
+    rvy5: float = 1.9
+    rvy6: float = -10.704
+
+    def __post_init__(self) -> None:
+        for name, low, high in (
+            ("fz_nominal_n", 100.0, 50000.0),
+            ("pcx1", 0.5, 2.0),
+            ("pdx1", 0.1, 3.0),
+            ("pkx1", 1.0, 100.0),
+            ("pcy1", 0.5, 2.0),
+            ("pdy1", 0.1, 3.0),
+            ("pky1", 1.0, 100.0),
+            ("pky2", 0.1, 1e9),
+        ):
+            value = getattr(self, name)
+            if not (low <= value <= high):
+                raise ValueError(f"tire coefficient {name}={value!r} outside allowed range [{low}, {high}]")
+
+    def scaled_for_load(self, fz_nominal_n: float) -> MagicFormulaCoefficients:
+        """The same dimensionless tire for another nominal load (a smaller or larger size)."""
+        return replace(self, fz_nominal_n=fz_nominal_n)
+
+    def as_dict(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def magic_formula(x: float, b: float, c: float, d: float, e: float) -> float:
+    """The Magic Formula curve ``D sin(C atan(B x - E (B x - atan(B x))))``."""
+    bx = b * x
+    return d * math.sin(c * math.atan(bx - e * (bx - math.atan(bx))))
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+def pure_longitudinal_force(
+    kappa: float, fz: float, c: MagicFormulaCoefficients, lambda_mu: float = 1.0
+) -> float:
+    """Fx0 [N] for longitudinal slip ``kappa`` [-] and vertical load ``fz`` [N] (MF 5.2, pure slip)."""
+    if fz < _MIN_LOAD_N:
+        return 0.0
+    dfz = (fz - c.fz_nominal_n) / c.fz_nominal_n
+    kappa_x = kappa + c.phx1 + c.phx2 * dfz
+    mu_x = (c.pdx1 + c.pdx2 * dfz) * lambda_mu
+    d_x = mu_x * fz
+    e_x = min(1.0, (c.pex1 + c.pex2 * dfz + c.pex3 * dfz * dfz) * (1.0 - c.pex4 * _sign(kappa_x)))
+    # Kx / (Cx Dx): Fz cancels, which keeps B finite as the load goes to zero.
+    b_x = (c.pkx1 + c.pkx2 * dfz) * math.exp(c.pkx3 * dfz) / (c.pcx1 * mu_x)
+    return magic_formula(kappa_x, b_x, c.pcx1, d_x, e_x) + fz * (c.pvx1 + c.pvx2 * dfz)
+
+
+def _lateral_terms(alpha: float, fz: float, c: MagicFormulaCoefficients, lambda_mu: float):
+    dfz = (fz - c.fz_nominal_n) / c.fz_nominal_n
+    alpha_y = alpha + c.phy1 + c.phy2 * dfz
+    mu_y = (c.pdy1 + c.pdy2 * dfz) * lambda_mu
+    d_y = mu_y * fz
+    e_y = min(1.0, (c.pey1 + c.pey2 * dfz) * (1.0 - c.pey3 * _sign(alpha_y)))
+    # Ky / Fz = pky1 Fz0 sin(2 atan(Fz/(pky2 Fz0))) / Fz, evaluated without dividing by a small Fz.
+    ratio = fz / (c.pky2 * c.fz_nominal_n)
+    ky_per_fz = c.pky1 * 2.0 / (c.pky2 * (1.0 + ratio * ratio))  # sin(2 atan r) = 2r / (1 + r²)
+    b_y = ky_per_fz / (c.pcy1 * mu_y)
+    fy0 = magic_formula(alpha_y, b_y, c.pcy1, d_y, e_y) + fz * (c.pvy1 + c.pvy2 * dfz)
+    return fy0, mu_y, dfz
+
+
+def pure_lateral_force(
+    alpha: float, fz: float, c: MagicFormulaCoefficients, lambda_mu: float = 1.0
+) -> tuple[float, float]:
+    """(Fy0 [N], μy [-]) for slip angle ``alpha`` [rad] and load ``fz`` [N] (MF 5.2, pure slip)."""
+    if fz < _MIN_LOAD_N:
+        return 0.0, (c.pdy1 * lambda_mu)
+    fy0, mu_y, _ = _lateral_terms(alpha, fz, c, lambda_mu)
+    return fy0, mu_y
+
+
+def _weight(x: float, shift: float, b: float, c: float, e: float) -> float:
+    """cos-type combined-slip weighting function G, normalised to 1 at x = 0."""
+    xs = x + shift
+    bxs = b * xs
+    bsh = b * shift
+    num = math.cos(c * math.atan(bxs - e * (bxs - math.atan(bxs))))
+    den = math.cos(c * math.atan(bsh - e * (bsh - math.atan(bsh))))
+    return num / den
+
+
+def combined_slip_forces(
+    kappa: float, alpha: float, fz: float, c: MagicFormulaCoefficients, lambda_mu: float = 1.0
+) -> tuple[float, float]:
+    """(Fx, Fy) [N] under combined slip ``kappa`` [-], ``alpha`` [rad] at load ``fz`` [N] (MF 5.2)."""
+    if fz < _MIN_LOAD_N:
+        return 0.0, 0.0
+    fx0 = pure_longitudinal_force(kappa, fz, c, lambda_mu)
+    fy0, mu_y, dfz = _lateral_terms(alpha, fz, c, lambda_mu)
+    g_x = _weight(
+        alpha, c.rhx1, c.rbx1 * math.cos(math.atan(c.rbx2 * kappa)), c.rcx1, min(1.0, c.rex1 + c.rex2 * dfz)
+    )
+    g_y = _weight(
+        kappa,
+        c.rhy1 + c.rhy2 * dfz,
+        c.rby1 * math.cos(math.atan(c.rby2 * (alpha - c.rby3))),
+        c.rcy1,
+        min(1.0, c.rey1 + c.rey2 * dfz),
+    )
+    sv_y = (
+        mu_y * fz * (c.rvy1 + c.rvy2 * dfz) * math.cos(math.atan(c.rvy4 * alpha))
+        * math.sin(c.rvy5 * math.atan(c.rvy6 * kappa))
+    )
+    return g_x * fx0, g_y * fy0 + sv_y
+
+
+@dataclass(frozen=True)
+class TireTransientParameters:
+    """Transient (relaxation-length) behaviour of the contact patch.
+
+    The tread deflections u (longitudinal) and w (lateral) [m] obey (Pacejka ch. 7, "stretched
+    string" first-order model, written in deflection form so it stays regular at standstill):
+
+        du/dt = (R ω - Vx) - |Vx| u / σx,     κ' = u / σx
+        dw/dt = -Vy - |Vx| w / σy,            α' = atan(w / σy)
+
+    In steady rolling κ' and α' equal the usual slips; at standstill the deflections are springs
+    that hold the car on a grade or a bank. Below ``low_speed_m_s`` a saturating damping force
+    (Pacejka section 8.6, low-speed damping) is added so that the parked tire-spring oscillation
+    decays; it fades out linearly with speed and is bounded by ``damping_saturation_m_s``.
+
+    The deflections are bounded where the tread slides (``sliding_slip``, ``sliding_tan_slip_angle``,
+    just past the force peak): beyond it the force follows the kinematic slip referred to
+    max(|Vx|, 0.5 m/s), so a locked or spinning wheel gets its full-slip force without the
+    contact patch storing a metre of deflection that would spring back when the car stops.
+    """
+
+    relaxation_length_x_m: float = 0.25
+    relaxation_length_y_m: float = 0.50
+    low_speed_m_s: float = 3.0
+    damping_x_n_s_per_m: float = 3000.0
+    damping_y_n_s_per_m: float = 3000.0
+    damping_saturation_m_s: float = 0.05
+    sliding_slip: float = 0.25  # |κ'| at which the tread slides (just past the force peak)
+    sliding_tan_slip_angle: float = 0.30  # |tan α'| at which the tread slides
+
+    def __post_init__(self) -> None:
+        for name, low, high in (
+            ("relaxation_length_x_m", 0.01, 3.0),
+            ("relaxation_length_y_m", 0.01, 3.0),
+            ("low_speed_m_s", 0.0, 20.0),
+            ("damping_x_n_s_per_m", 0.0, 1e5),
+            ("damping_y_n_s_per_m", 0.0, 1e5),
+            ("damping_saturation_m_s", 1e-4, 10.0),
+            ("sliding_slip", 0.05, 2.0),
+            ("sliding_tan_slip_angle", 0.05, 2.0),
+        ):
+            value = getattr(self, name)
+            if not (low <= value <= high):
+                raise ValueError(f"tire transient parameter {name}={value!r} outside allowed range [{low}, {high}]")

@@ -1,0 +1,506 @@
+"""14-DOF vehicle model: the ground truth the estimator is scored against.
+
+Degrees of freedom: the sprung mass in 6 DOF (longitudinal u, lateral v and yaw r of the whole car
+in the road plane; heave z, roll φ and pitch θ of the body relative to the road plane), the
+vertical motion of the four unsprung masses, and the spin of the four wheels. Added states: the
+longitudinal and lateral tread deflections of each tire (relaxation length), travelled distance,
+heading, position and wheel rotation angles (for the wheel-speed sensors).
+
+Frames (ISO 8855, SPEC section 3): the *vehicle frame* has x along the heading in the road plane,
+y to the left in the road plane, z along the road normal. Roll is right-handed about x (positive =
+right side down), pitch right-handed about y (positive = nose down), both relative to the road.
+
+Equations (classic 14-DOF form, e.g. Shim & Ghike 2007, with roll and pitch about their centres):
+
+    m (u̇ - v r)  = Σ Fx_i^V - F_drag + m gx
+    m (v̇ + u r)  = Σ Fy_i^V + m gy
+    Izz ṙ        = Σ (x_i Fy_i^V - y_i Fx_i^V)
+    m_s z̈        = Σ Fs_i - m_s gn
+    Ixx φ̈        = Σ y_i Fs_i + m_s h_roll (f_y cos φ + gn sin φ)
+    Iyy θ̈        = -Σ x_i Fs_i + m_s h_pitch (-f_x cos θ + gn sin θ)
+    m_u,i z̈_u,i  = Fz_i - Fs_i - Fgeo_i - m_u,i gn
+    Iw ω̇_i       = T_drive,i + T_brake,i - R Fx_i - M_rr,i
+
+with (gx, gy, -gn) gravity in the vehicle frame (road bank and grade), f = a - g the specific
+force, Fs_i the suspension (spring, damper, anti-roll bar) force on the body at corner i, and
+Fgeo_i the vertical link force of the roll-/pitch-centre geometry: the lateral force of an axle
+acting at its roll centre transfers Fy_axle h_rc / track between its wheels without passing
+through the springs, and the total longitudinal force transfers X h_pc / L between the axles.
+
+Deliberate simplifications (each is an error source the estimator must live with, as on a real
+car): no camber or steering compliance; the inertial coupling of body roll/pitch accelerations
+into the in-plane equations is dropped; the inertial (centripetal) terms of the road frame's own
+rotation over a changing bank or grade are dropped (the gyro still sees that rotation); the
+effective rolling radius is constant.
+
+Integration: classic RK4 with fixed sub-steps inside each communication step. Brakes are Coulomb
+friction with stiction: a wheel whose speed would cross zero under braking is locked (ω = 0
+exactly) and stays locked while the brake can hold the other torques on it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .parameters import WHEELS, Payload, VehicleParameters
+from .road import GRAVITY_M_S2, Road, gravity_in_road_frame
+from .tire import combined_slip_forces
+
+__all__ = ["VehicleModel", "VehicleInputs", "VehicleTruth", "STATE_NAMES"]
+
+# State layout.
+U, V, R_YAW, Z, ZD, PHI, PHID, THETA, THETAD = range(9)
+ZU = 9  # 4 unsprung vertical positions (relative to design position)
+ZUD = 13  # 4 unsprung vertical velocities
+OMEGA = 17  # 4 wheel speeds
+DEFL_X = 21  # 4 longitudinal tread deflections
+DEFL_Y = 25  # 4 lateral tread deflections
+DIST, PSI, POS_X, POS_Y = 29, 30, 31, 32
+WHEEL_ANGLE = 33  # 4 wheel rotation angles
+N_STATES = 37
+
+_SLIP_SPEED_FLOOR = 0.5  # [m/s] speed below which kinematic slip is referred to this speed
+
+STATE_NAMES = (
+    ["vx", "vy", "yaw_rate", "heave", "heave_rate", "roll", "roll_rate", "pitch", "pitch_rate"]
+    + [f"z_unsprung_{w}" for w in WHEELS] + [f"z_unsprung_rate_{w}" for w in WHEELS]
+    + [f"omega_{w}" for w in WHEELS] + [f"tread_deflection_x_{w}" for w in WHEELS]
+    + [f"tread_deflection_y_{w}" for w in WHEELS]
+    + ["distance", "heading", "position_x", "position_y"] + [f"wheel_angle_{w}" for w in WHEELS]
+)
+
+
+@dataclass
+class VehicleInputs:
+    """Actuator inputs held over one communication step."""
+
+    steering_wheel_angle: float = 0.0  # [rad], positive left
+    drive_torque: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # [N m] per wheel
+    brake_torque: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)  # [N m] capacity, ≥ 0
+
+    def check(self) -> None:
+        """Raise ``ValueError`` naming a non-finite or negative input."""
+        if not math.isfinite(self.steering_wheel_angle):
+            raise ValueError(f"non-finite input steering_wheel_angle={self.steering_wheel_angle!r}")
+        for w, t in zip(WHEELS, self.drive_torque):
+            if not math.isfinite(t):
+                raise ValueError(f"non-finite input drive_torque_{w}={t!r}")
+        for w, t in zip(WHEELS, self.brake_torque):
+            if not math.isfinite(t) or t < 0.0:
+                raise ValueError(f"brake_torque_{w}={t!r} must be finite and ≥ 0")
+
+
+@dataclass
+class VehicleTruth:
+    """Ground truth after a step (SPEC section 6), plus what the sensors need."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    yaw_rate: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+    fx: tuple = (0.0,) * 4  # road plane, wheel frame [N]
+    fy: tuple = (0.0,) * 4
+    fz: tuple = (0.0,) * 4
+    mass: float = 0.0
+    road_bank: float = 0.0
+    road_grade: float = 0.0
+    mu: tuple = (1.0,) * 4
+    omega: tuple = (0.0,) * 4
+    wheel_angle: tuple = (0.0,) * 4
+    wheel_torque: tuple = (0.0,) * 4  # net torque applied by drive and brake [N m]
+    wheel_locked: tuple = (False,) * 4
+    long_slip: tuple = (0.0,) * 4  # transient κ'
+    slip_angle: tuple = (0.0,) * 4  # transient α' [rad]
+    specific_force: tuple = (0.0, 0.0, 0.0)  # at the IMU, body axes [m/s²]
+    angular_rate: tuple = (0.0, 0.0, 0.0)  # body axes p, q, r [rad/s]
+    ax: float = 0.0  # kinematic acceleration in the vehicle frame [m/s²]
+    ay: float = 0.0
+    distance: float = 0.0
+    heading: float = 0.0
+    position_x: float = 0.0
+    position_y: float = 0.0
+
+
+class VehicleModel:
+    """The 14-DOF plant: ``reset()``, then ``step(inputs, dt)`` once per communication step."""
+
+    def __init__(
+        self,
+        params: VehicleParameters,
+        road: Road | None = None,
+        payload: Payload | None = None,
+        max_substep_s: float = 2.5e-3,
+        initial_speed_m_s: float = 0.0,
+    ) -> None:
+        if not (1e-4 <= max_substep_s <= 0.01):
+            raise ValueError(f"max_substep_s={max_substep_s!r} outside allowed range [0.0001, 0.01]")
+        if not (math.isfinite(initial_speed_m_s) and 0.0 <= initial_speed_m_s <= 70.0):
+            raise ValueError(f"initial_speed_m_s={initial_speed_m_s!r} outside allowed range [0, 70]")
+        self.empty = params
+        self.payload = payload or Payload()
+        self.params = params.with_payload(self.payload)
+        self.road = road or Road()
+        self.max_substep_s = max_substep_s
+        self.initial_speed_m_s = initial_speed_m_s
+        self._derive_constants()
+        # Side outputs of the latest derivative evaluation (read by _make_truth).
+        self._tire_force = [(0.0, 0.0)] * 4
+        self._fz = [0.0] * 4
+        self._brake_actual = [0.0] * 4
+        self._force_slip = [(0.0, 0.0)] * 4
+        self.reset()
+
+    # ------------------------------------------------------------------ set-up
+    def _derive_constants(self) -> None:
+        p, e = self.params, self.empty
+        g = GRAVITY_M_S2
+        self.g = g
+        lf, lr = p.cog_to_front_axle_m, p.cog_to_rear_axle_m
+        wheelbase = lf + lr
+        yc = p.cog_lateral_offset_m
+        # Corner positions relative to the (loaded) COG.
+        self.corner_x = (lf, lf, -lr, -lr)
+        self.corner_y = (p.track_front_m / 2 - yc, -p.track_front_m / 2 - yc,
+                         p.track_rear_m / 2 - yc, -p.track_rear_m / 2 - yc)
+        self.m_unsprung = (p.unsprung_mass_front_kg,) * 2 + (p.unsprung_mass_rear_kg,) * 2
+        self.m_total = p.mass_kg
+        self.m_sprung = p.mass_kg - sum(self.m_unsprung)
+        r0 = p.effective_radius_m
+        h_sprung = (p.mass_kg * p.cog_height_m - sum(self.m_unsprung) * r0) / self.m_sprung
+        h_rc = (p.roll_centre_height_front_m * lr + p.roll_centre_height_rear_m * lf) / wheelbase
+        self.h_roll = h_sprung - h_rc  # sprung COG above the roll axis
+        self.h_pitch = h_sprung - p.pitch_centre_height_m  # sprung COG above the pitch centre
+        self.k_spring = (p.spring_rate_front_n_per_m,) * 2 + (p.spring_rate_rear_n_per_m,) * 2
+        self.c_damper = (p.damper_rate_front_n_s_per_m,) * 2 + (p.damper_rate_rear_n_s_per_m,) * 2
+        # Spring preloads: the design (zero-deflection) position is the *empty* car at rest on a
+        # level road, so a payload makes the body sink and tilt as on a real car.
+        e_lf, e_lr = e.cog_to_front_axle_m, e.cog_to_rear_axle_m
+        e_sprung = e.mass_kg - sum(self.m_unsprung)
+        front_share = e_lr / (e_lf + e_lr)
+        self.preload = (
+            e_sprung * g * front_share / 2, e_sprung * g * front_share / 2,
+            e_sprung * g * (1 - front_share) / 2, e_sprung * g * (1 - front_share) / 2,
+        )
+        self.tire_static = tuple(pl + mu * g for pl, mu in zip(self.preload, self.m_unsprung))
+        self.wheelbase = wheelbase
+
+    def reset(self) -> None:
+        """Put the car at rest (or rolling at ``initial_speed_m_s``) in static equilibrium."""
+        x = [0.0] * N_STATES
+        x[U] = self.initial_speed_m_s
+        r = self.params.effective_radius_m
+        for i in range(4):
+            x[OMEGA + i] = self.initial_speed_m_s / r
+        self.time = 0.0
+        self.locked = [False] * 4
+        # Solve the rest position with the wheels held; the first step's inputs decide whether
+        # the car then stays (brakes on) or starts to roll.
+        self.inputs = VehicleInputs(brake_torque=(1e6,) * 4)
+        self.state = self._static_equilibrium(x)
+        self.inputs = VehicleInputs()
+        self.truth = self._make_truth(self.state, self._derivative(self.state))
+
+    def _static_equilibrium(self, x: list[float]) -> list[float]:
+        """Solve for heave, roll, pitch, unsprung positions and tread deflections at rest.
+
+        Newton iteration on the accelerations with a finite-difference Jacobian; the tread
+        deflections are common to the four tires (a parked car's tires share the load in
+        proportion to their stiffness, which is nearly equal).
+        """
+        moving = x[U] != 0.0
+        vertical = [Z, PHI, THETA, ZU, ZU + 1, ZU + 2, ZU + 3]
+        residual_index = [ZD, PHID, THETAD, ZUD, ZUD + 1, ZUD + 2, ZUD + 3]
+        unknowns = 7 if moving else 9
+        self.locked = [not moving] * 4
+
+        def apply(xs: list[float], q: list[float]) -> list[float]:
+            y = list(xs)
+            for k, idx in enumerate(vertical):
+                y[idx] = q[k]
+            if not moving:
+                for i in range(4):
+                    y[DEFL_X + i] = q[7]
+                    y[DEFL_Y + i] = q[8]
+            return y
+
+        def residual(q: list[float]) -> list[float]:
+            d = self._derivative(apply(x, q))
+            res = [d[k] for k in residual_index]
+            if not moving:
+                res += [d[U], d[V]]
+            return res
+
+        q = [0.0] * unknowns
+        for _ in range(20):
+            f0 = residual(q)
+            if max(abs(v) for v in f0) < 1e-9:
+                break
+            jac = []
+            for j in range(unknowns):
+                step = 1e-6
+                qj = list(q)
+                qj[j] += step
+                fj = residual(qj)
+                jac.append([(a - b) / step for a, b in zip(fj, f0)])
+            dq = np.linalg.solve(np.array(jac).T, -np.array(f0))
+            q = [qi + float(dqi) for qi, dqi in zip(q, dq)]
+        return apply(x, q)
+
+    # ------------------------------------------------------------------ dynamics
+    def _derivative(self, x: list[float]) -> list[float]:
+        """State derivative for the inputs held in ``self.inputs`` (pure in x)."""
+        p = self.params
+        g = self.g
+        tt = p.tire_transient
+        tire = p.tire
+        inp = self.inputs
+        u, v, r = x[U], x[V], x[R_YAW]
+        phi, theta = x[PHI], x[THETA]
+        sphi, cphi, sth, cth = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
+        s = x[DIST]
+        bank, _ = self.road.bank.value_and_slope(s)
+        grade, _ = self.road.grade.value_and_slope(s)
+        gx, gy, gz = gravity_in_road_frame(bank, grade, g)
+        gn = -gz
+        delta = inp.steering_wheel_angle / p.steering_ratio
+        cd, sd = math.cos(delta), math.sin(delta)
+        radius = p.effective_radius_m
+        sigma_x, sigma_y = tt.relaxation_length_x_m, tt.relaxation_length_y_m
+        v_low = tt.low_speed_m_s
+        v_sat = tt.damping_saturation_m_s
+        slip_max_x = tt.sliding_slip
+        slip_max_y = tt.sliding_tan_slip_angle
+        mu_ref_profile = self.road.mu
+
+        dx = [0.0] * N_STATES
+        fx_v = [0.0] * 4
+        fy_v = [0.0] * 4
+        fz = [0.0] * 4
+        fs = [0.0] * 4
+        ext = [0.0] * 4
+        ext_rate = [0.0] * 4
+        for i in range(4):
+            xi, yi = self.corner_x[i], self.corner_y[i]
+            # Suspension extension (body corner above its design position relative to the wheel).
+            ext[i] = x[Z] + yi * sphi - xi * sth - x[ZU + i]
+            ext_rate[i] = x[ZD] + yi * cphi * x[PHID] - xi * cth * x[THETAD] - x[ZUD + i]
+        arb_f = p.anti_roll_bar_front_n_per_m * (ext[0] - ext[1])
+        arb_r = p.anti_roll_bar_rear_n_per_m * (ext[2] - ext[3])
+        arb = (-arb_f, arb_f, -arb_r, arb_r)
+
+        total_fx = 0.0
+        for i in range(4):
+            xi, yi = self.corner_x[i], self.corner_y[i]
+            fs[i] = self.preload[i] - self.k_spring[i] * ext[i] - self.c_damper[i] * ext_rate[i] + arb[i]
+            fzi = (self.tire_static[i] - p.tire_vertical_stiffness_n_per_m * x[ZU + i]
+                   - p.tire_vertical_damping_n_s_per_m * x[ZUD + i])
+            if fzi < 0.0:
+                fzi = 0.0  # wheel lift-off: the tire cannot pull
+            fz[i] = fzi
+            # Contact-point velocity in the vehicle frame, then in the wheel frame.
+            vcx_v = u - r * yi
+            vcy_v = v + r * xi
+            if i < 2:
+                vcx = vcx_v * cd + vcy_v * sd
+                vcy = -vcx_v * sd + vcy_v * cd
+            else:
+                vcx, vcy = vcx_v, vcy_v
+            abs_vcx = abs(vcx)
+            omega = x[OMEGA + i]
+            ux, uy = x[DEFL_X + i], x[DEFL_Y + i]
+            kappa = ux / sigma_x
+            tan_alpha = uy / sigma_y
+            slip_vx = radius * omega - vcx
+            # While the tread slides (deflection at its bound) the force follows the kinematic
+            # slip, so a locked wheel brakes with F(κ = -1) without storing a deflection of σ.
+            kappa_force, tan_alpha_force = kappa, tan_alpha
+            v_ref = abs_vcx if abs_vcx > _SLIP_SPEED_FLOOR else _SLIP_SPEED_FLOOR
+            if abs(kappa) >= slip_max_x:
+                kinematic = slip_vx / v_ref
+                if kinematic * kappa > 0.0 and abs(kinematic) > abs(kappa):
+                    kappa_force = kinematic
+            if abs(tan_alpha) >= slip_max_y:
+                kinematic = -vcy / v_ref
+                if kinematic * tan_alpha > 0.0 and abs(kinematic) > abs(tan_alpha):
+                    tan_alpha_force = kinematic
+            mu_road, _ = mu_ref_profile.value_and_slope(s + xi)
+            fxw, fyw = combined_slip_forces(kappa_force, math.atan(tan_alpha_force), fzi, tire, mu_road)
+            if abs_vcx < v_low and fzi > 0.0:
+                # Friction-scaled so that the damping never exceeds a small share of μ Fz.
+                fade = (1.0 - abs_vcx / v_low) * fzi / tire.fz_nominal_n * mu_road
+                fxw += tt.damping_x_n_s_per_m * fade * slip_vx / (1.0 + abs(slip_vx) / v_sat)
+                fyw -= tt.damping_y_n_s_per_m * fade * vcy / (1.0 + abs(vcy) / v_sat)
+            # Tread deflection dynamics; the tread slides (stops deflecting) beyond slip_max.
+            dux = slip_vx - abs_vcx * kappa
+            if (kappa >= slip_max_x and dux > 0.0) or (kappa <= -slip_max_x and dux < 0.0):
+                dux = 0.0
+            duy = -vcy - abs_vcx * tan_alpha
+            if (tan_alpha >= slip_max_y and duy > 0.0) or (tan_alpha <= -slip_max_y and duy < 0.0):
+                duy = 0.0
+            dx[DEFL_X + i] = dux
+            dx[DEFL_Y + i] = duy
+            if i < 2:
+                fx_v[i] = fxw * cd - fyw * sd
+                fy_v[i] = fxw * sd + fyw * cd
+            else:
+                fx_v[i] = fxw
+                fy_v[i] = fyw
+            total_fx += fx_v[i]
+            # Wheel spin with rolling resistance and Coulomb brake with stiction.
+            m_rr = -p.rolling_resistance * fzi * radius * math.tanh(omega * radius / 0.1)
+            t_other = inp.drive_torque[i] - radius * fxw + m_rr
+            t_cap = inp.brake_torque[i]
+            if self.locked[i]:
+                t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
+            elif omega != 0.0:
+                t_brake = -math.copysign(t_cap, omega)
+            else:
+                t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
+            self._brake_actual[i] = t_brake
+            dx[OMEGA + i] = (t_other + t_brake) / p.wheel_inertia_kg_m2
+            if self.locked[i] and abs(t_other) <= t_cap:
+                dx[OMEGA + i] = 0.0
+            self._tire_force[i] = (fxw, fyw)
+            self._force_slip[i] = (kappa_force, tan_alpha_force)
+
+        # Roll- and pitch-centre geometry: link forces pressing the wheels down (Fgeo).
+        fy_front = fy_v[0] + fy_v[1]
+        fy_rear = fy_v[2] + fy_v[3]
+        geo_f = fy_front * p.roll_centre_height_front_m / p.track_front_m
+        geo_r = fy_rear * p.roll_centre_height_rear_m / p.track_rear_m
+        geo_pitch = total_fx * p.pitch_centre_height_m / self.wheelbase / 2.0
+        geo = (-geo_f - geo_pitch, geo_f - geo_pitch, -geo_r + geo_pitch, geo_r + geo_pitch)
+
+        m = self.m_total
+        drag = 0.5 * p.air_density_kg_m3 * p.drag_area_m2 * u * abs(u)
+        sum_fy = fy_v[0] + fy_v[1] + fy_v[2] + fy_v[3]
+        yaw_moment = 0.0
+        for i in range(4):
+            yaw_moment += self.corner_x[i] * fy_v[i] - self.corner_y[i] * fx_v[i]
+        du = (total_fx - drag) / m + gx + v * r
+        dv = sum_fy / m + gy - u * r
+        dx[U] = du
+        dx[V] = dv
+        dx[R_YAW] = yaw_moment / p.yaw_inertia_kg_m2
+        f_x = du - v * r - gx  # specific force in the vehicle frame
+        f_y = dv + u * r - gy
+        ms = self.m_sprung
+        sum_fs = fs[0] + fs[1] + fs[2] + fs[3]
+        roll_moment = 0.0
+        pitch_moment = 0.0
+        for i in range(4):
+            roll_moment += self.corner_y[i] * fs[i]
+            pitch_moment -= self.corner_x[i] * fs[i]
+        dx[Z] = x[ZD]
+        dx[ZD] = sum_fs / ms - gn
+        dx[PHI] = x[PHID]
+        dx[PHID] = (roll_moment + ms * self.h_roll * (f_y * cphi + gn * sphi)) / p.sprung_roll_inertia_kg_m2
+        dx[THETA] = x[THETAD]
+        dx[THETAD] = (pitch_moment + ms * self.h_pitch * (-f_x * cth + gn * sth)) / p.sprung_pitch_inertia_kg_m2
+        for i in range(4):
+            dx[ZU + i] = x[ZUD + i]
+            dx[ZUD + i] = (fz[i] - fs[i] - geo[i]) / self.m_unsprung[i] - gn
+            dx[WHEEL_ANGLE + i] = x[OMEGA + i]
+        psi = x[PSI]
+        cpsi, spsi = math.cos(psi), math.sin(psi)
+        dx[DIST] = u
+        dx[PSI] = r
+        dx[POS_X] = u * cpsi - v * spsi
+        dx[POS_Y] = u * spsi + v * cpsi
+        self._fz = fz
+        return dx
+
+    # ------------------------------------------------------------------ stepping
+    def step(self, inputs: VehicleInputs, dt: float) -> VehicleTruth:
+        """Advance by one communication step ``dt`` [s] with ``inputs`` held; return the truth."""
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"step size dt={dt!r} must be finite and positive")
+        inputs.check()
+        self.inputs = inputs
+        n_sub = max(1, math.ceil(dt / self.max_substep_s - 1e-9))
+        h = dt / n_sub
+        x = self.state
+        for _ in range(n_sub):
+            x = self._rk4(x, h)
+        if not all(math.isfinite(value) for value in x):
+            raise FloatingPointError(f"plant state became non-finite at t={self.time + dt:.4f} s")
+        self.state = x
+        self.time += dt
+        self.truth = self._make_truth(x, self._derivative(x))
+        return self.truth
+
+    def _rk4(self, x: list[float], h: float) -> list[float]:
+        f = self._derivative
+        k1 = f(x)
+        k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)])
+        k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)])
+        k4 = f([a + h * b for a, b in zip(x, k3)])
+        h6 = h / 6.0
+        y = [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
+        self._update_locks(x, y)
+        return y
+
+    def _update_locks(self, before: list[float], after: list[float]) -> None:
+        """Lock a braked wheel whose speed crossed zero; release one the brake cannot hold."""
+        inp = self.inputs
+        for i in range(4):
+            w0, w1 = before[OMEGA + i], after[OMEGA + i]
+            cap = inp.brake_torque[i]
+            if self.locked[i]:
+                if cap <= 0.0 or abs(self._brake_actual[i]) >= cap and w1 != 0.0:
+                    self.locked[i] = False
+                else:
+                    after[OMEGA + i] = 0.0
+            elif cap > 0.0 and (w0 == 0.0 or w0 * w1 < 0.0 or w1 == 0.0):
+                # The friction torque would reverse the wheel: it sticks instead.
+                if w0 * w1 <= 0.0:
+                    after[OMEGA + i] = 0.0
+                    self.locked[i] = True
+
+    # ------------------------------------------------------------------ outputs
+    def _make_truth(self, x: list[float], dx: list[float]) -> VehicleTruth:
+        u, v, r = x[U], x[V], x[R_YAW]
+        phi, theta = x[PHI], x[THETA]
+        s = x[DIST]
+        bank, bank_slope = self.road.bank.value_and_slope(s)
+        grade, grade_slope = self.road.grade.value_and_slope(s)
+        gx, gy, gz = gravity_in_road_frame(bank, grade, self.g)
+        ax = dx[U] - v * r
+        ay = dx[V] + u * r
+        # Specific force at the IMU (sprung COG) in the vehicle frame, then rotated into the
+        # body frame: f_body = Rx(φ)ᵀ Ry(θ)ᵀ f_vehicle.
+        fxv, fyv, fzv = ax - gx, ay - gy, dx[ZD] - gz
+        cphi, sphi, cth, sth = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+        f1x = cth * fxv - sth * fzv
+        f1z = sth * fxv + cth * fzv
+        specific = (f1x, cphi * fyv + sphi * f1z, -sphi * fyv + cphi * f1z)
+        # Body angular rate: vehicle-frame rate (road roll/pitch over distance, yaw) plus the
+        # body's own roll and pitch rates, in body axes.
+        wvx = bank_slope * u
+        wvy = -grade_slope * u + x[THETAD]
+        wvz = r
+        w1x = cth * wvx - sth * wvz
+        w1z = sth * wvx + cth * wvz
+        rates = (w1x + x[PHID], cphi * wvy + sphi * w1z, -sphi * wvy + cphi * w1z)
+        forces = self._tire_force
+        fz = self._fz
+        mu = tuple(self.road.mu(s + self.corner_x[i]) for i in range(4))
+        torque = tuple(self.inputs.drive_torque[i] + self._brake_actual[i] for i in range(4))
+        return VehicleTruth(
+            vx=u, vy=v, yaw_rate=r, roll=phi, pitch=theta,
+            fx=tuple(f[0] for f in forces), fy=tuple(f[1] for f in forces), fz=tuple(fz),
+            mass=self.m_total, road_bank=bank, road_grade=grade, mu=mu,
+            omega=tuple(x[OMEGA + i] for i in range(4)),
+            wheel_angle=tuple(x[WHEEL_ANGLE + i] for i in range(4)),
+            wheel_torque=torque, wheel_locked=tuple(self.locked),
+            long_slip=tuple(self._force_slip[i][0] for i in range(4)),
+            slip_angle=tuple(math.atan(self._force_slip[i][1]) for i in range(4)),
+            specific_force=specific, angular_rate=rates, ax=ax, ay=ay,
+            distance=s, heading=x[PSI], position_x=x[POS_X], position_y=x[POS_Y],
+        )
+
+
