@@ -126,16 +126,25 @@ class DescribedSlave(Fmi2Slave):
         self.register_variable(kind(name, **kwargs))
 
     # -- checks -------------------------------------------------------------------------------
-    def fail(self, message: str) -> None:
-        """Log ``message`` as an FMI error and raise, so the call returns fmi2Error."""
-        self.log(message, Fmi2Status.error)
-        raise RuntimeError(message)
+    # pythonfmu 0.7 turns any Python exception into fmi2Fatal, after which fmi2FreeInstance
+    # crashes the host process (segmentation fault). So a slave never raises: it logs the error
+    # with status fmi2Error, remembers it, and fails every later doStep by returning False
+    # (fmi2DoStep then returns fmi2Discard); the master sees the message and the failed step.
+    error: str | None = None
 
-    def check_finite_inputs(self, names: list[str]) -> None:
+    def fail(self, message: str) -> bool:
+        """Log ``message`` as an FMI error, latch it, and return False (for ``do_step``)."""
+        if self.error is None:
+            self.error = message
+        self.log(message, Fmi2Status.error)
+        return False
+
+    def nonfinite_input(self, names: list[str]) -> str | None:
+        """The first input in ``names`` whose value is NaN or infinite, if any."""
         for name in names:
-            value = self.values[name]
-            if not math.isfinite(value):
-                self.fail(f"{self.instance_name}: input {name} is {value!r}; a finite value is required")
+            if not math.isfinite(self.values[name]):
+                return name
+        return None
 
     # -- modelDescription ---------------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 (pythonfmu's signature)

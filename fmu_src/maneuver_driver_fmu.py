@@ -14,6 +14,7 @@ from maneuver_driver_fmu_lib.driver import DriverParameters, ManeuverDriver
 from maneuver_driver_fmu_lib.fmu_support import DescribedSlave, unit_from_name
 from maneuver_driver_fmu_lib.parameters import WHEELS
 from pythonfmu import String
+from pythonfmu.enums import Fmi2Status
 
 DESCRIPTIONS = {
     "steering_profile": "steering profile: straight, step, sine or double_lane_change",
@@ -71,12 +72,17 @@ class ManeuverDriverFmu(DescribedSlave):
             params = DriverParameters(**{f.name: self.values[f.name] for f in fields(DriverParameters)})
         except (ValueError, TypeError) as error:
             self.fail(f"{self.instance_name}: invalid parameter: {error}")
+            return
         self.driver = ManeuverDriver(params)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.driver is None:
-            self.fail(f"{self.instance_name}: doStep before initialisation")
-        self.check_finite_inputs(["vx", "yaw_angle", "lateral_position"])
+        if self.error is not None or self.driver is None:
+            return self.fail(self.error or f"{self.instance_name}: doStep before initialisation")
+        bad = self.nonfinite_input(["vx", "yaw_angle", "lateral_position"])
+        if bad is not None:
+            self.log(f"{self.instance_name}: t={current_time:.4f} s: input {bad} is {self.values[bad]!r}; "
+                     "a finite value is required (step refused)", Fmi2Status.error)
+            return False
         v = self.values
         # The command is for the step that starts now; it is published at the step's end, where
         # a Gauss-Seidel master reads it before stepping the plant over the same interval.

@@ -2,8 +2,10 @@
 
 Inputs are the driver's commands; outputs are the sensor measurements (``meas_*``, what the
 estimator sees) and the ground truth (``true_*``, what it is scored against). Parameters are the
-vehicle, tire, payload, road and sensor settings; all are checked when initialisation ends, and
-an invalid one fails ``fmi2ExitInitializationMode`` with a message naming it.
+vehicle, tire, payload, road and sensor settings; all are checked when initialisation ends. An
+invalid one is logged as an fmi2Error naming it and its range, and every doStep then fails
+(pythonfmu cannot fail fmi2ExitInitializationMode without crashing the host, see fmu_support).
+A NaN or infinite input is refused with an error message; the state is kept, never NaN.
 
 The library is packed into this FMU's resources as ``vehicle_plant_fmu_lib`` (see build_fmu.py),
 a name no other FMU uses.
@@ -14,6 +16,7 @@ from __future__ import annotations
 from dataclasses import fields, replace
 
 from pythonfmu import Boolean, Integer, String
+from pythonfmu.enums import Fmi2Status
 from vehicle_plant_fmu_lib.fmu_support import DescribedSlave, unit_from_name
 from vehicle_plant_fmu_lib.parameters import SUV_EQUINOX, WHEELS, Payload
 from vehicle_plant_fmu_lib.road import Road
@@ -157,14 +160,20 @@ class VehiclePlant(DescribedSlave):
                                       initial_speed_m_s=v["initial_speed_m_s"])
         except (ValueError, TypeError, ArithmeticError) as error:
             self.fail(f"{self.instance_name}: invalid parameter: {error}")
+            return
         self.sensors = SensorModel(sensor_params)
         self.sensors.reset(self.model.truth)
         self._publish(self.model.truth, self.sensors.measurement)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.model is None:
-            self.fail(f"{self.instance_name}: doStep before initialisation")
-        self.check_finite_inputs(self._inputs)
+        if self.error is not None or self.model is None:
+            return self.fail(self.error or f"{self.instance_name}: doStep before initialisation")
+        bad = self.nonfinite_input(self._inputs)
+        if bad is not None:
+            # A non-finite command is the master's error: refuse the step, keep the state.
+            self.log(f"{self.instance_name}: t={current_time:.4f} s: input {bad} is {self.values[bad]!r}; "
+                     "a finite value is required (step refused, state kept)", Fmi2Status.error)
+            return False
         v = self.values
         inputs = VehicleInputs(
             v["steering_wheel_angle"],
@@ -174,7 +183,7 @@ class VehiclePlant(DescribedSlave):
         try:
             truth = self.model.step(inputs, step_size)
         except (ValueError, FloatingPointError) as error:
-            self.fail(f"{self.instance_name}: t={current_time:.4f} s: {error}")
+            return self.fail(f"{self.instance_name}: t={current_time:.4f} s: {error}")
         self._publish(truth, self.sensors.sample(truth, step_size, inputs.steering_wheel_angle))
         return True
 

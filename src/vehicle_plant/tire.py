@@ -122,12 +122,15 @@ class MagicFormulaCoefficients:
             ("pkx1", 1.0, 100.0),
             ("pcy1", 0.5, 2.0),
             ("pdy1", 0.1, 3.0),
-            ("pky1", 1.0, 100.0),
+            ("pky1", 0.1, 1e9),
             ("pky2", 0.1, 1e9),
         ):
             value = getattr(self, name)
             if not (low <= value <= high):
                 raise ValueError(f"tire coefficient {name}={value!r} outside allowed range [{low}, {high}]")
+        ky_per_fz = self.pky1 * math.sin(2.0 * math.atan(1.0 / self.pky2))  # at Fz = Fz0
+        if not (1.0 <= ky_per_fz <= 100.0):
+            raise ValueError(f"tire coefficients pky1, pky2 give Ky/Fz0={ky_per_fz:.3g} 1/rad outside [1, 100]")
 
     def scaled_for_load(self, fz_nominal_n: float) -> MagicFormulaCoefficients:
         """The same dimensionless tire for another nominal load (a smaller or larger size)."""
@@ -233,9 +236,11 @@ class TireTransientParameters:
         dw/dt = -Vy - |Vx| w / σy,            α' = atan(w / σy)
 
     In steady rolling κ' and α' equal the usual slips; at standstill the deflections are springs
-    that hold the car on a grade or a bank. Below ``low_speed_m_s`` a saturating damping force
-    (Pacejka section 8.6, low-speed damping) is added so that the parked tire-spring oscillation
-    decays; it fades out linearly with speed and is bounded by ``damping_saturation_m_s``.
+    that hold the car on a grade or a bank. Below ``low_speed_m_s`` a tread damping force
+    c·du/dt (Pacejka's low-speed damping) is added so that the parked tire-spring oscillation
+    decays; it fades out linearly with speed, scales with Fz/Fz0, is zero while the tread slides
+    and never takes the force beyond μ Fz. Its default keeps the stiffest wheel-tread mode well
+    inside the RK4 stability limit at the default 2.5 ms sub-step.
 
     The deflections are bounded where the tread slides (``sliding_slip``, ``sliding_tan_slip_angle``,
     just past the force peak): beyond it the force follows the kinematic slip referred to
@@ -246,9 +251,8 @@ class TireTransientParameters:
     relaxation_length_x_m: float = 0.25
     relaxation_length_y_m: float = 0.50
     low_speed_m_s: float = 3.0
-    damping_x_n_s_per_m: float = 3000.0
-    damping_y_n_s_per_m: float = 3000.0
-    damping_saturation_m_s: float = 0.05
+    damping_x_n_s_per_m: float = 6000.0
+    damping_y_n_s_per_m: float = 6000.0
     sliding_slip: float = 0.25  # |κ'| at which the tread slides (just past the force peak)
     sliding_tan_slip_angle: float = 0.30  # |tan α'| at which the tread slides
 
@@ -259,7 +263,6 @@ class TireTransientParameters:
             ("low_speed_m_s", 0.0, 20.0),
             ("damping_x_n_s_per_m", 0.0, 1e5),
             ("damping_y_n_s_per_m", 0.0, 1e5),
-            ("damping_saturation_m_s", 1e-4, 10.0),
             ("sliding_slip", 0.05, 2.0),
             ("sliding_tan_slip_angle", 0.05, 2.0),
         ):

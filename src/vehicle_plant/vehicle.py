@@ -64,6 +64,10 @@ N_STATES = 37
 
 _SLIP_SPEED_FLOOR = 0.5  # [m/s] speed below which kinematic slip is referred to this speed
 
+
+def _clip(value: float, limit: float) -> float:
+    return limit if value > limit else (-limit if value < -limit else value)
+
 STATE_NAMES = (
     ["vx", "vy", "yaw_rate", "heave", "heave_rate", "roll", "roll_rate", "pitch", "pitch_rate"]
     + [f"z_unsprung_{w}" for w in WHEELS] + [f"z_unsprung_rate_{w}" for w in WHEELS]
@@ -271,7 +275,6 @@ class VehicleModel:
         radius = p.effective_radius_m
         sigma_x, sigma_y = tt.relaxation_length_x_m, tt.relaxation_length_y_m
         v_low = tt.low_speed_m_s
-        v_sat = tt.damping_saturation_m_s
         slip_max_x = tt.sliding_slip
         slip_max_y = tt.sliding_tan_slip_angle
         mu_ref_profile = self.road.mu
@@ -329,18 +332,20 @@ class VehicleModel:
                     tan_alpha_force = kinematic
             mu_road, _ = mu_ref_profile.value_and_slope(s + xi)
             fxw, fyw = combined_slip_forces(kappa_force, math.atan(tan_alpha_force), fzi, tire, mu_road)
-            if abs_vcx < v_low and fzi > 0.0:
-                # Friction-scaled so that the damping never exceeds a small share of μ Fz.
-                fade = (1.0 - abs_vcx / v_low) * fzi / tire.fz_nominal_n * mu_road
-                fxw += tt.damping_x_n_s_per_m * fade * slip_vx / (1.0 + abs(slip_vx) / v_sat)
-                fyw -= tt.damping_y_n_s_per_m * fade * vcy / (1.0 + abs(vcy) / v_sat)
-            # Tread deflection dynamics; the tread slides (stops deflecting) beyond slip_max.
+            # Tread deflection dynamics; the tread slides (stops deflecting) beyond its bound.
             dux = slip_vx - abs_vcx * kappa
             if (kappa >= slip_max_x and dux > 0.0) or (kappa <= -slip_max_x and dux < 0.0):
                 dux = 0.0
             duy = -vcy - abs_vcx * tan_alpha
             if (tan_alpha >= slip_max_y and duy > 0.0) or (tan_alpha <= -slip_max_y and duy < 0.0):
                 duy = 0.0
+            if abs_vcx < v_low and fzi > 0.0:
+                # Low-speed tread damping c·(du/dt) (Kelvin-Voigt contact patch): it vanishes
+                # while the tread slides and is clipped so the force never exceeds friction.
+                fade = (1.0 - abs_vcx / v_low) * fzi / tire.fz_nominal_n
+                limit = mu_road * fzi * tire.pdx1
+                fxw = _clip(fxw + tt.damping_x_n_s_per_m * fade * dux, limit)
+                fyw = _clip(fyw + tt.damping_y_n_s_per_m * fade * duy, limit)
             dx[DEFL_X + i] = dux
             dx[DEFL_Y + i] = duy
             if i < 2:

@@ -7,13 +7,23 @@ This is the order ``vehicle_plant.simulation.run_maneuver`` uses, so both give i
 
 from __future__ import annotations
 
+import ctypes
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
+from fmpy.logging import addLoggerProxy
 
 from vehicle_plant.maneuvers import Maneuver
 from vehicle_plant.parameters import WHEELS
@@ -32,6 +42,7 @@ class FmuInstance:
 
     path: Path
     name: str
+    echo_log: bool = False  # also print the FMU's log messages
 
     def __post_init__(self) -> None:
         if not Path(self.path).is_file():
@@ -43,7 +54,23 @@ class FmuInstance:
             guid=self.description.guid, unzipDirectory=self.unzipdir,
             modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=self.name,
         )
-        self.slave.instantiate()
+        self.messages: list[tuple[int, str]] = []  # (FMI status, message) from the FMU's logger
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(ctypes.byref(self._callbacks))
+        self.slave.instantiate(callbacks=self._callbacks, loggingOn=True)
+
+    def _log(self, component, instance_name, status, category, message) -> None:
+        text = message.decode("utf-8", "replace")
+        self.messages.append((int(status), text))
+        if self.echo_log:
+            print(f"[{self.name}] {text}")
+
+    def errors(self) -> str:
+        """Every error message the FMU logged, one per line."""
+        return "\n".join(text for status, text in self.messages if status >= 3)
 
     def vr(self, names: list[str]) -> list[int]:
         try:
@@ -71,6 +98,8 @@ class FmuInstance:
         self.slave.enterInitializationMode()
         self.set(parameters)
         self.slave.exitInitializationMode()
+        if self.errors():  # our slaves report invalid parameters by logging (see fmu_support)
+            raise ValueError(f"{self.path.name} ({self.name}) failed to initialise: {self.errors()}")
 
     def close(self) -> None:
         try:
