@@ -65,6 +65,9 @@ N_STATES = 37
 _SLIP_SPEED_FLOOR = 0.5  # [m/s] speed below which kinematic slip is referred to this speed
 
 
+_SLIDING_FRICTION_RATIO = 0.9  # full-slide friction / peak friction (the MF gives 0.92 at κ = -1)
+
+
 def _clip(value: float, limit: float) -> float:
     return limit if value > limit else (-limit if value < -limit else value)
 
@@ -332,6 +335,17 @@ class VehicleModel:
                     tan_alpha_force = kinematic
             mu_road, _ = mu_ref_profile.value_and_slope(s + xi)
             fxw, fyw = combined_slip_forces(kappa_force, math.atan(tan_alpha_force), fzi, tire, mu_road)
+            spin = abs(kappa_force) - 1.0
+            if spin > 0.0:
+                # Beyond κ = ±1 (the Magic Formula's fitted range) the cosine weighting turns the
+                # side force negative; a fully sliding patch instead pushes against its slip
+                # velocity (brush-model limit), so blend to that over 1 < |κ| < 2.
+                slip_speed = math.hypot(slip_vx, vcy)
+                if slip_speed > 1e-9:
+                    weight = spin if spin < 1.0 else 1.0
+                    sliding = _SLIDING_FRICTION_RATIO * mu_road * tire.pdx1 * fzi / slip_speed
+                    fxw += weight * (sliding * slip_vx - fxw)
+                    fyw += weight * (-sliding * vcy - fyw)
             # Tread deflection dynamics; the tread slides (stops deflecting) beyond its bound.
             dux = slip_vx - abs_vcx * kappa
             if (kappa >= slip_max_x and dux > 0.0) or (kappa <= -slip_max_x and dux < 0.0):

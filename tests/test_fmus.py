@@ -1,0 +1,137 @@
+"""The plant and driver FMUs as a user loads them: fmpy, validation, units, errors, all maneuvers."""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import pytest
+from fmpy import read_model_description, simulate_fmu
+from fmpy.validation import validate_fmu
+
+from vehicle_plant.maneuvers import MANEUVERS
+from vehicle_plant.simulation import run_maneuver
+from vehicle_rigs.envelope import envelope, format_table
+from vehicle_rigs.fmu_runner import FmuInstance, run_plant_rig
+
+FMUS = ("VehiclePlant.fmu", "ManeuverDriverFmu.fmu")
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_fmu_validates_and_declares_units(fmu_dir, name):
+    path = fmu_dir / name
+    assert validate_fmu(str(path)) == []
+    md = read_model_description(str(path))
+    units = {u.name for u in md.unitDefinitions}
+    for v in md.modelVariables:
+        if v.type == "Real":
+            assert v.unit in units, v.name
+            assert v.description, v.name
+    assert md.coSimulation.modelIdentifier in ("VehiclePlant", "ManeuverDriverFmu")
+
+
+def test_fmus_pack_their_library_under_distinct_names(fmu_dir):
+    import zipfile
+
+    packages = []
+    for name in FMUS:
+        names = zipfile.ZipFile(fmu_dir / name).namelist()
+        libs = {n.split("/")[1] for n in names if n.startswith("resources/") and n.count("/") >= 2}
+        libs.discard("pythonfmu")
+        packages.append(libs)
+    assert packages[0].isdisjoint(packages[1])
+
+
+def test_plant_fmu_standalone_with_simulate_fmu_from_another_directory(fmu_dir, tmp_path):
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        result = simulate_fmu(
+            str(fmu_dir / "VehiclePlant.fmu"), stop_time=2.0, output_interval=0.005,
+            start_values={"sensor_enabled": False, "brake_torque_fl": 2000.0, "brake_torque_fr": 2000.0,
+                          "brake_torque_rl": 2000.0, "brake_torque_rr": 2000.0},
+            output=["meas_az", "true_fz_fl", "true_fz_fr", "true_fz_rl", "true_fz_rr", "true_mass"],
+        )
+    finally:
+        os.chdir(cwd)
+    total = sum(result[f"true_fz_{w}"][-1] for w in ("fl", "fr", "rl", "rr"))
+    assert total == pytest.approx(result["true_mass"][-1] * 9.80665, rel=1e-3)
+    assert result["meas_az"][-1] == pytest.approx(9.81, abs=0.01)
+
+
+def test_fmu_rig_reproduces_library_simulation_exactly(fmu_dir):
+    m = MANEUVERS["M3"]
+    fmu = run_plant_rig(m, fmu_dir)
+    lib = run_maneuver(m)
+    for key in ("vx", "vy", "roll", "pitch", "fz_fl", "fy_rr", "meas_ay", "meas_omega_rl"):
+        fmu_key = key.replace("meas_", "meas_") if key.startswith("meas_") else f"true_{key}"
+        assert np.array_equal(fmu[fmu_key], lib[key]), key
+
+
+def test_invalid_parameter_gives_fmi_error_naming_it(fmu_dir):
+    plant = FmuInstance(fmu_dir / "VehiclePlant.fmu", "bad_plant")
+    try:
+        params = MANEUVERS["M1"].plant_parameters()
+        params["mass_kg"] = -5.0
+        with pytest.raises(ValueError, match=r"mass_kg=-5.0 outside allowed range \[100.0, 20000.0\]"):
+            plant.initialize(params)
+        with pytest.raises(Exception, match="fmi2DoStep"):
+            plant.slave.doStep(0.0, 0.005)  # the instance stays failed, and says why
+        assert "mass_kg" in plant.errors()
+    finally:
+        plant.close()  # no crash on cleanup
+
+
+def test_malformed_profile_is_named(fmu_dir):
+    driver = FmuInstance(fmu_dir / "ManeuverDriverFmu.fmu", "bad_driver")
+    try:
+        params = MANEUVERS["M1"].driver_parameters()
+        params["speed_profile"] = "0:0, 3:x"
+        with pytest.raises(ValueError, match="speed_profile"):
+            driver.initialize(params)
+    finally:
+        driver.close()
+
+
+def test_nan_input_gives_fmi_error_and_never_nan_states(fmu_dir):
+    plant = FmuInstance(fmu_dir / "VehiclePlant.fmu", "nan_plant")
+    try:
+        plant.initialize(MANEUVERS["M1"].plant_parameters())
+        outputs = [v.name for v in plant.description.modelVariables if v.causality == "output" and v.type == "Real"]
+        vr = plant.vr(outputs)
+        plant.set({"drive_torque_fl": math.nan})
+        with pytest.raises(Exception, match="fmi2DoStep"):
+            plant.slave.doStep(0.0, 0.005)
+        assert "drive_torque_fl is nan" in plant.errors()
+        assert all(math.isfinite(x) for x in plant.slave.getReal(vr))
+        plant.set({"drive_torque_fl": 100.0})  # the master recovers by giving a finite input
+        plant.slave.doStep(0.0, 0.005)
+        assert all(math.isfinite(x) for x in plant.slave.getReal(vr))
+    finally:
+        plant.close()
+
+
+def test_missing_fmu_is_named(tmp_path):
+    with pytest.raises(FileNotFoundError, match="ManeuverDriverFmu.fmu"):
+        run_plant_rig(MANEUVERS["M1"], tmp_path)
+
+
+def test_every_maneuver_runs_through_fmpy_and_reaches_its_envelope(fmu_dir, capsys):
+    rows = {}
+    for mid, m in MANEUVERS.items():
+        result = run_plant_rig(m, fmu_dir)
+        assert all(np.all(np.isfinite(v)) for v in result.values()), mid
+        rows[mid] = envelope(m, result)
+    table = format_table(list(rows.values()))
+    with capsys.disabled():
+        print("\n" + table)
+    m3 = rows["M3"]
+    assert -7.83 * 1.15 <= m3.ay[0] <= -7.83 * 0.85 and 8.94 * 0.85 <= m3.ay[1] <= 8.94 * 1.15
+    assert rows["M7"].spin_window is not None and rows["M7"].spin_window[1] - rows["M7"].spin_window[0] > 3.0
+    assert rows["M6"].locked_s[0] > 2.0 and rows["M6"].locked_s[1] > 2.0  # front wheels lock
+    assert rows["M1"].ax[0] < -5.0 and rows["M1"].ax[1] > 4.5
+    assert rows["M2"].ay[0] < -5.0 and rows["M2"].ay[1] > 5.6
+    assert rows["M5"].ay[0] < -8.3 and rows["M5"].ay[1] > 8.3  # within 15 % of ±9.8
+    assert rows["M8"].ay[1] > 2.4  # the 15° bank shows in the accelerometer (g sin 15° = 2.54)
+    assert rows["M9"].vx[0] > 4.0 and rows["M9"].vx[1] == pytest.approx(5.5, abs=0.1)
