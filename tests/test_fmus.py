@@ -135,3 +135,19 @@ def test_every_maneuver_runs_through_fmpy_and_reaches_its_envelope(fmu_dir, caps
     assert rows["M5"].ay[0] < -8.3 and rows["M5"].ay[1] > 8.3  # within 15 % of ±9.8
     assert rows["M8"].ay[1] > 2.4  # the 15° bank shows in the accelerometer (g sin 15° = 2.54)
     assert rows["M9"].vx[0] > 4.0 and rows["M9"].vx[1] == pytest.approx(5.5, abs=0.1)
+
+
+def test_cli_envelope_exits_cleanly(fmu_dir):
+    """Driver and plant FMUs side by side in one process, then interpreter exit: no heap abort.
+
+    Unloading two pythonfmu binaries that were loaded together aborted the host at exit in 3 of
+    4 runs before the runner stopped unloading them; run the CLI as a user does, three times.
+    """
+    import subprocess
+    import sys
+
+    for _ in range(3):
+        done = subprocess.run([sys.executable, "-m", "vehicle_rigs", "envelope", "M9", "--fmu-dir", str(fmu_dir)],
+                              capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stderr[-2000:]
+        assert "M9" in done.stdout

@@ -105,7 +105,10 @@ class FmuInstance:
         try:
             self.slave.terminate()
         finally:
-            self.slave.freeInstance()
+            # Free the instance but keep the shared library loaded: unloading a pythonfmu binary
+            # (fmpy's freeInstance does dlclose) corrupts the heap of the hosting interpreter and
+            # aborts it at exit ("corrupted double-linked list", measured with pythonfmu 0.7.0).
+            self.slave.fmi2FreeInstance(self.slave.component)
             shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
