@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .checks import check_ranges
 from .road import Profile
 
 __all__ = ["DriverParameters", "ManeuverDriver", "DriverCommand", "STEERING_PROFILES"]
@@ -72,7 +73,7 @@ class DriverParameters:
     def __post_init__(self) -> None:
         if self.steering_profile not in STEERING_PROFILES:
             raise ValueError(f"steering_profile={self.steering_profile!r} must be one of {STEERING_PROFILES}")
-        for name, low, high in (
+        ranges = (
             ("steer_amplitude_rad", -12.0, 12.0), ("steer_frequency_hz", 0.01, 5.0),
             ("steer_start_s", 0.0, 1e5), ("steer_cycles", 0.0, 1000.0), ("steer_ramp_s", 0.0, 10.0),
             ("steer_dwell_s", 0.0, 100.0), ("steering_ratio", 1.0, 50.0),
@@ -81,10 +82,8 @@ class DriverParameters:
             ("wheel_radius_m", 0.15, 1.0), ("drive_front_share", 0.0, 1.0), ("brake_front_share", 0.0, 1.0),
             ("max_drive_torque_n_m", 0.0, 2e4), ("max_brake_torque_n_m", 0.0, 2e4), ("hold_torque_n_m", 0.0, 2e4),
             ("drive_lag_s", 0.0, 2.0), ("brake_lag_s", 0.0, 2.0),
-        ):
-            value = getattr(self, name)
-            if not math.isfinite(value) or not (low <= value <= high):
-                raise ValueError(f"driver parameter {name}={value!r} outside allowed range [{low}, {high}]")
+        )
+        check_ranges(self, ranges, "driver parameter")
         self.speed()  # parse now: a malformed profile fails at initialisation
         self.events()
         self.launch()

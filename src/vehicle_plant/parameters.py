@@ -17,9 +17,9 @@ as the table reports for the Equinox.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field, fields, replace
 
+from .checks import check_ranges
 from .tire import MagicFormulaCoefficients, TireTransientParameters
 
 __all__ = [
@@ -111,10 +111,7 @@ class VehicleParameters:
 
     def validate(self) -> None:
         """Raise ``ValueError`` naming the first parameter outside its allowed range."""
-        for name, low, high in self.RANGES:
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or not (low <= value <= high):
-                raise ValueError(f"vehicle parameter {name}={value!r} outside allowed range [{low}, {high}]")
+        check_ranges(self, self.RANGES, "vehicle parameter")
         if self.cog_height_m <= max(self.roll_centre_height_front_m, self.roll_centre_height_rear_m):
             raise ValueError("vehicle parameter cog_height_m must be above both roll centre heights")
         if self.mass_kg <= 2.0 * (self.unsprung_mass_front_kg + self.unsprung_mass_rear_kg):
@@ -186,13 +183,11 @@ class Payload:
     spread_yaw_inertia_kg_m2: float = 0.0  # yaw inertia of the items about their common centre
 
     def __post_init__(self) -> None:
-        for name, low, high in (
+        ranges = (
             ("mass_kg", 0.0, 5000.0), ("x_m", -4.0, 4.0), ("y_m", -1.5, 1.5),
             ("z_m", 0.0, 3.0), ("spread_yaw_inertia_kg_m2", 0.0, 1e5),
-        ):
-            value = getattr(self, name)
-            if not math.isfinite(value) or not (low <= value <= high):
-                raise ValueError(f"payload parameter payload_{name}={value!r} outside allowed range [{low}, {high}]")
+        )
+        check_ranges(self, ranges, "payload parameter", prefix="payload_")
 
     @classmethod
     def from_items(cls, items: tuple[PayloadItem, ...]) -> Payload:

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import check_ranges
 from .parameters import WHEELS
 from .vehicle import VehicleTruth
 
@@ -67,10 +68,7 @@ class SensorParameters:
             ("steering_resolution_rad", 0.0, 0.1), ("steering_noise_std_rad", 0.0, 0.1),
             ("torque_gain_error_max", 0.0, 0.5), ("torque_noise_std_n_m", 0.0, 500.0),
         )
-        for name, low, high in ranges:
-            value = getattr(self, name)
-            if not math.isfinite(value) or not (low <= value <= high):
-                raise ValueError(f"sensor parameter {name}={value!r} outside allowed range [{low}, {high}]")
+        check_ranges(self, ranges, "sensor parameter")
 
 
 _N_DRAWS = 6 + 6 + 4 + 1 + 4  # white noise, bias walk, wheel jitter, steering, torque

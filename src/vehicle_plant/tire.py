@@ -42,6 +42,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
+from .checks import check_ranges
+
 __all__ = [
     "MagicFormulaCoefficients",
     "magic_formula",
@@ -115,7 +117,7 @@ class MagicFormulaCoefficients:
     rvy6: float = -10.704
 
     def __post_init__(self) -> None:
-        for name, low, high in (
+        ranges = (
             ("fz_nominal_n", 100.0, 50000.0),
             ("pcx1", 0.5, 2.0),
             ("pdx1", 0.1, 3.0),
@@ -124,10 +126,8 @@ class MagicFormulaCoefficients:
             ("pdy1", 0.1, 3.0),
             ("pky1", 0.1, 1e9),
             ("pky2", 0.1, 1e9),
-        ):
-            value = getattr(self, name)
-            if not (low <= value <= high):
-                raise ValueError(f"tire coefficient {name}={value!r} outside allowed range [{low}, {high}]")
+        )
+        check_ranges(self, ranges, "tire coefficient")
         ky_per_fz = self.pky1 * math.sin(2.0 * math.atan(1.0 / self.pky2))  # at Fz = Fz0
         if not (1.0 <= ky_per_fz <= 100.0):
             raise ValueError(f"tire coefficients pky1, pky2 give Ky/Fz0={ky_per_fz:.3g} 1/rad outside [1, 100]")
@@ -257,7 +257,7 @@ class TireTransientParameters:
     sliding_tan_slip_angle: float = 0.30  # |tan α'| at which the tread slides
 
     def __post_init__(self) -> None:
-        for name, low, high in (
+        ranges = (
             ("relaxation_length_x_m", 0.01, 3.0),
             ("relaxation_length_y_m", 0.01, 3.0),
             ("low_speed_m_s", 0.0, 20.0),
@@ -265,7 +265,5 @@ class TireTransientParameters:
             ("damping_y_n_s_per_m", 0.0, 1e5),
             ("sliding_slip", 0.05, 2.0),
             ("sliding_tan_slip_angle", 0.05, 2.0),
-        ):
-            value = getattr(self, name)
-            if not (low <= value <= high):
-                raise ValueError(f"tire transient parameter {name}={value!r} outside allowed range [{low}, {high}]")
+        )
+        check_ranges(self, ranges, "tire transient parameter")
