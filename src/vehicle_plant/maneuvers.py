@@ -70,8 +70,8 @@ MANEUVERS: dict[str, Maneuver] = {
     for m in (
         Maneuver(
             "M1", "accelerate/brake x3, straight, dry", 28.0,
-            _driver(speed_profile="0:0, 1:0, 4:15, 5:15, 7.7:0, 10:0, 13:15, 14:15, 16.7:0, "
-                                  "19:0, 22:15, 23:15, 25.7:0"),
+            _driver(speed_profile="0:0, 1:0, 4.6:15, 5.6:15, 8.6:0, 10:0, 13.6:15, 14.6:15, 17.6:0, "
+                                  "19:0, 22.6:15, 23.6:15, 26.6:0"),
             thesis="ax -5.5...+5 m/s2; pitch NRMS 6.28 %",
         ),
         Maneuver(
@@ -119,8 +119,7 @@ MANEUVERS: dict[str, Maneuver] = {
         Maneuver(
             "M7", "launch 0-25 km/h, all four wheels spin, icy (mu 0.1)", 14.0,
             _driver(speed_profile="0:6.94", launch_profile="0:0, 1.0:0, 1.5:860, 4.5:860, 6.5:640, 8.4:300",
-                    max_drive_torque_n_m=100.0, kp_n_m_per_m_s=600.0, ki_n_m_per_m=100.0, drive_front_share=0.45,
-                    path_gain_rad_per_m=0.0, heading_gain=0.0),
+                    max_drive_torque_n_m=100.0, kp_n_m_per_m_s=600.0, ki_n_m_per_m=100.0, drive_front_share=0.45),
             road_mu="0.1", sensors=SensorParameters(accel_bias_y_m_s2=-0.18),
             thesis="all wheels spin 1.55-8.38 s; vx 1.95 % (abs err < 0.2 m/s), vy abs err < 0.05 m/s; ay bias -0.18",
         ),
