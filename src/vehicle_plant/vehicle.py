@@ -497,11 +497,20 @@ class VehicleModel:
         f1x = cth * fxv - sth * fzv
         f1z = sth * fxv + cth * fzv
         specific = (f1x, cphi * fyv + sphi * f1z, -sphi * fyv + cphi * f1z)
-        # Body angular rate: vehicle-frame rate (road roll/pitch over distance, yaw) plus the
-        # body's own roll and pitch rates, in body axes.
-        wvx = bank_slope * u
-        wvy = -grade_slope * u + x[THETAD]
-        wvz = r
+        # Body angular rate: the vehicle frame's rate plus the body's own roll and pitch rates, in
+        # body axes. The frame is the road frame Rz(ψ) Ry(-grade) Rx(bank); its heading turns
+        # about the world vertical (a real road's curve), so with the yaw rate r about the road
+        # normal, ψ̇ = r / (cos bank cos grade), and the ZYX Euler-rate relation gives
+        #   ωx = bank' + ψ̇ sin grade,  ωy = -grade' cos bank + ψ̇ sin bank cos grade,
+        #   ωz = grade' sin bank + r.
+        bank_rate = bank_slope * u
+        grade_rate = grade_slope * u
+        cb, sb = math.cos(bank), math.sin(bank)
+        cg, sg = math.cos(grade), math.sin(grade)
+        psi_rate = r / (cb * cg)
+        wvx = bank_rate + psi_rate * sg
+        wvy = -grade_rate * cb + psi_rate * sb * cg + x[THETAD]
+        wvz = grade_rate * sb + r
         w1x = cth * wvx - sth * wvz
         w1z = sth * wvx + cth * wvz
         rates = (w1x + x[PHID], cphi * wvy + sphi * w1z, -sphi * wvy + cphi * w1z)
