@@ -159,6 +159,7 @@ class VehicleModel:
         self._fz = [0.0] * 4
         self._brake_actual = [0.0] * 4
         self._force_slip = [(0.0, 0.0)] * 4
+        self._brake_sign = [0.0] * 4  # direction of the brake torque, frozen per sub-step
         self.reset()
 
     # ------------------------------------------------------------------ set-up
@@ -373,10 +374,11 @@ class VehicleModel:
             m_rr = -p.rolling_resistance * fzi * radius * math.tanh(omega * radius / 0.1)
             t_other = inp.drive_torque[i] - radius * fxw + m_rr
             t_cap = inp.brake_torque[i]
+            brake_sign = self._brake_sign[i]
             if self.locked[i]:
                 t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
-            elif omega != 0.0:
-                t_brake = -math.copysign(t_cap, omega)
+            elif brake_sign != 0.0:
+                t_brake = -brake_sign * t_cap
             else:
                 t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
             self._brake_actual[i] = t_brake
@@ -454,7 +456,26 @@ class VehicleModel:
 
     def _rk4(self, x: list[float], h: float) -> list[float]:
         f = self._derivative
+        # Coulomb friction is discontinuous at ω = 0: the brake's direction is frozen at the
+        # sub-step's start, and a braked wheel that the first-stage slope would stop within the
+        # sub-step is locked now (otherwise RK4's stages straddle zero and can hold ω on a spurious
+        # "chattering" value).
+        for i in range(4):
+            w = x[OMEGA + i]
+            self._brake_sign[i] = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
         k1 = f(x)
+        relock = False
+        for i in range(4):
+            w = x[OMEGA + i]
+            stops = w * (w + h * k1[OMEGA + i]) <= 0.0
+            if not self.locked[i] and self.inputs.brake_torque[i] > 0.0 and w != 0.0 and stops:
+                x = list(x) if not relock else x
+                x[OMEGA + i] = 0.0
+                self.locked[i] = True
+                self._brake_sign[i] = 0.0
+                relock = True
+        if relock:
+            k1 = f(x)
         k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)])
         k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)])
         k4 = f([a + h * b for a, b in zip(x, k3)])

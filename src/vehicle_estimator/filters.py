@@ -1,0 +1,146 @@
+"""Small discrete-time building blocks shared by the estimator blocks.
+
+All are scalar, pure Python (a 5 ms real-time loop cannot afford numpy's per-call overhead on
+2×2 problems), with explicit state, ``reset()`` and ``step()``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+__all__ = ["LowPass", "FilteredDerivative", "MovingAverage", "RecursiveLeastSquares2"]
+
+
+class LowPass:
+    """First-order low-pass ``ẏ = ω_c (u - y)``, discretised exactly for a held input:
+
+        y[k] = y[k-1] + (1 - exp(-ω_c Δt)) (u[k] - y[k-1])
+
+    This is the thesis's ``ż = a z + b u`` with a = -ω_c, b = ω_c (Eqs. 3-7, 3-11, 4-15, 4-20).
+    """
+
+    def __init__(self, cutoff_hz: float, initial: float = 0.0) -> None:
+        if not cutoff_hz > 0.0:
+            raise ValueError(f"cutoff_hz={cutoff_hz!r} must be positive")
+        self.omega = 2.0 * math.pi * cutoff_hz
+        self.initial = initial
+        self._dt = -1.0
+        self._alpha = 0.0
+        self.reset()
+
+    def reset(self, value: float | None = None) -> None:
+        self.y = self.initial if value is None else value
+
+    def coefficient(self, dt: float) -> float:
+        if dt != self._dt:
+            self._dt = dt
+            self._alpha = 1.0 - math.exp(-self.omega * dt)
+        return self._alpha
+
+    def step(self, u: float, dt: float) -> float:
+        self.y += self.coefficient(dt) * (u - self.y)
+        return self.y
+
+
+class FilteredDerivative:
+    """Derivative through a first-order low-pass: ``s / (τ s + 1)`` (a "dirty derivative").
+
+    The signal is low-passed with time constant τ and differenced; the first call after a reset
+    returns 0 (no history).
+    """
+
+    def __init__(self, time_constant_s: float) -> None:
+        if not time_constant_s > 0.0:
+            raise ValueError(f"time_constant_s={time_constant_s!r} must be positive")
+        self.filter = LowPass(1.0 / (2.0 * math.pi * time_constant_s))
+        self.reset()
+
+    def reset(self) -> None:
+        self.started = False
+        self.value = 0.0
+
+    def step(self, u: float, dt: float) -> float:
+        if not self.started:
+            self.filter.reset(u)
+            self.started = True
+            self.value = 0.0
+            return 0.0
+        previous = self.filter.y
+        self.value = (self.filter.step(u, dt) - previous) / dt
+        return self.value
+
+
+class MovingAverage:
+    """Mean of the last ``length`` samples (the window M of the slip-detection rules)."""
+
+    def __init__(self, length: int) -> None:
+        if length < 1:
+            raise ValueError(f"moving-average length={length!r} must be ≥ 1")
+        self.length = length
+        self.reset()
+
+    def reset(self) -> None:
+        self.window: deque[float] = deque(maxlen=self.length)
+        self.total = 0.0
+
+    def step(self, u: float) -> float:
+        if len(self.window) == self.length:
+            self.total -= self.window[0]
+        self.window.append(u)
+        self.total += u
+        return self.total / len(self.window)
+
+
+class RecursiveLeastSquares2:
+    """Two-parameter recursive least squares with exponential forgetting (Eqs. 3-73, 3-74).
+
+        e      = y - φᵀ θ
+        θ     += P φ e / (λ + φᵀ P φ)
+        P      = (P - P φ φᵀ P / (λ + φᵀ P φ)) / λ
+
+    ``p_max`` bounds the covariance trace (no wind-up without excitation; thesis section 6.2's
+    "bounds on states and parameters"), ``theta_min``/``theta_max`` bound the parameters.
+    """
+
+    def __init__(
+        self,
+        theta0: tuple[float, float],
+        p0: float,
+        forgetting: float,
+        p_max: float = 1e12,
+        theta_min: tuple[float, float] = (-math.inf, -math.inf),
+        theta_max: tuple[float, float] = (math.inf, math.inf),
+    ) -> None:
+        if not (0.0 < forgetting <= 1.0):
+            raise ValueError(f"forgetting factor {forgetting!r} must be in (0, 1]")
+        if not p0 > 0.0:
+            raise ValueError(f"initial covariance {p0!r} must be positive")
+        self.theta0, self.p0, self.forgetting = theta0, p0, forgetting
+        self.p_max, self.theta_min, self.theta_max = p_max, theta_min, theta_max
+        self.reset()
+
+    def reset(self) -> None:
+        self.theta = list(self.theta0)
+        self.p11, self.p12, self.p22 = self.p0, 0.0, self.p0
+
+    def step(self, y: float, phi1: float, phi2: float) -> tuple[float, float]:
+        lam = self.forgetting
+        p11, p12, p22 = self.p11, self.p12, self.p22
+        pphi1 = p11 * phi1 + p12 * phi2
+        pphi2 = p12 * phi1 + p22 * phi2
+        denom = lam + phi1 * pphi1 + phi2 * pphi2
+        error = y - (phi1 * self.theta[0] + phi2 * self.theta[1])
+        t0 = self.theta[0] + pphi1 * error / denom
+        t1 = self.theta[1] + pphi2 * error / denom
+        self.theta[0] = min(self.theta_max[0], max(self.theta_min[0], t0))
+        self.theta[1] = min(self.theta_max[1], max(self.theta_min[1], t1))
+        p11 = (p11 - pphi1 * pphi1 / denom) / lam
+        p12 = (p12 - pphi1 * pphi2 / denom) / lam
+        p22 = (p22 - pphi2 * pphi2 / denom) / lam
+        trace = p11 + p22
+        if trace > self.p_max:
+            scale = self.p_max / trace
+            p11, p12, p22 = p11 * scale, p12 * scale, p22 * scale
+        self.p11, self.p12, self.p22 = p11, p12, p22
+        return self.theta[0], self.theta[1]

@@ -1,0 +1,197 @@
+"""The integrated estimator: every block of thesis Figure 1.2 in its parallel scheme.
+
+In step k each block uses the other blocks' outputs of step k−1 (thesis section 1.3): the roll
+and pitch observer the mass; the force blocks the body angles, mass and each other's forces; the
+velocity blocks each other's velocities, the forces and the road angles; the road observer the
+body angles and velocities; the mass identification the forces and velocity. One ``step`` per
+sample; ``reset`` returns to the initial state. Inputs and outputs follow SPEC 3 and 5.
+
+Before the blocks, the input guard (SPEC 9) replaces invalid inputs by their last valid values
+and flags them; every output is checked to be finite, and a block that produced a non-finite
+value is reset (it has then lost its history, never the estimator its outputs).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from .input_guard import InputGuard, InputGuardParameters
+from .lateral_force_ukf import LateralForceEstimator, LateralForceGains
+from .lateral_velocity import LateralVelocityEstimator, LateralVelocityGains, LuGreParameters
+from .longitudinal_force_observer import LongitudinalForceGains, LongitudinalForceObserver
+from .longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF
+from .mass_identification import MassIdentification, MassIdentificationGains
+from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .road_angle_observer import RoadAngleGains, RoadAngleObserver
+from .roll_pitch_observer import BodyAngleGains, RollPitchObserver
+from .vertical_force import VerticalForceEstimator, road_plane_specific_force
+
+__all__ = ["EstimatorParameters", "SensorSample", "EstimatorOutput", "IntegratedEstimator"]
+
+
+@dataclass(frozen=True)
+class EstimatorParameters:
+    """The vehicle and the gains of every block (defaults: thesis Tables 5.1–5.4 where it gives
+    numbers, values chosen from plant runs where it does not)."""
+
+    vehicle: VehicleModelParameters = field(default_factory=VehicleModelParameters)
+    roll: BodyAngleGains = field(default_factory=BodyAngleGains)
+    pitch: BodyAngleGains = field(default_factory=BodyAngleGains)
+    longitudinal_force: LongitudinalForceGains = field(default_factory=LongitudinalForceGains)
+    lateral_force: LateralForceGains = field(default_factory=LateralForceGains)
+    longitudinal_velocity: LongitudinalVelocityGains = field(default_factory=LongitudinalVelocityGains)
+    lugre: LuGreParameters = field(default_factory=LuGreParameters)
+    lateral_velocity: LateralVelocityGains = field(default_factory=LateralVelocityGains)
+    bank: RoadAngleGains = field(default_factory=RoadAngleGains)
+    grade: RoadAngleGains = field(default_factory=RoadAngleGains)
+    mass: MassIdentificationGains = field(default_factory=MassIdentificationGains)
+    guard: InputGuardParameters = field(default_factory=InputGuardParameters)
+
+
+@dataclass
+class SensorSample:
+    """One sample of the sensor set (SPEC 5 inputs), SI units, ISO 8855 axes."""
+
+    ax: float = 0.0
+    ay: float = 0.0
+    az: float = GRAVITY_M_S2
+    roll_rate: float = 0.0
+    pitch_rate: float = 0.0
+    yaw_rate: float = 0.0
+    omega: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    torque: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    steering_wheel_angle: float = 0.0
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, float]) -> SensorSample:
+        """From SPEC 5 names: ``ax`` … ``omega_fl`` … ``torque_rr``, ``steering_wheel_angle``."""
+        return cls(values["ax"], values["ay"], values["az"], values["roll_rate"], values["pitch_rate"],
+                   values["yaw_rate"], tuple(values[f"omega_{w}"] for w in ("fl", "fr", "rl", "rr")),
+                   tuple(values[f"torque_{w}"] for w in ("fl", "fr", "rl", "rr")), values["steering_wheel_angle"])
+
+    def as_list(self) -> list[float]:
+        return [self.ax, self.ay, self.az, self.roll_rate, self.pitch_rate, self.yaw_rate, *self.omega,
+                *self.torque, self.steering_wheel_angle]
+
+
+@dataclass
+class EstimatorOutput:
+    """SPEC 5 outputs (wheel tuples in fl, fr, rl, rr order)."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+    fx: tuple[float, ...] = (0.0,) * 4
+    fy: tuple[float, ...] = (0.0,) * 4
+    fz: tuple[float, ...] = (0.0,) * 4
+    mass: float = 0.0
+    mass_converged: bool = False
+    road_bank: float = 0.0
+    road_grade: float = 0.0
+    wheel_valid: tuple[bool, ...] = (True,) * 4
+    input_fault: int = 0
+
+    def values(self) -> dict[str, float | int | bool]:
+        """Flat SPEC 5 names → values."""
+        out: dict[str, float | int | bool] = {
+            "vx": self.vx, "vy": self.vy, "roll": self.roll, "pitch": self.pitch, "mass": self.mass,
+            "mass_converged": self.mass_converged, "road_bank": self.road_bank, "road_grade": self.road_grade,
+            "input_fault": self.input_fault,
+        }
+        for i, w in enumerate(("fl", "fr", "rl", "rr")):
+            out[f"fx_{w}"], out[f"fy_{w}"], out[f"fz_{w}"] = self.fx[i], self.fy[i], self.fz[i]
+            out[f"wheel_valid_{w}"] = self.wheel_valid[i]
+        return out
+
+
+class IntegratedEstimator:
+    """``reset()``, then ``step(sample, dt)`` once per sample (1–10 ms)."""
+
+    def __init__(self, params: EstimatorParameters | None = None) -> None:
+        self.params = p = params or EstimatorParameters()
+        v = p.vehicle
+        self.guard = InputGuard(p.guard)
+        self.roll_pitch = RollPitchObserver(v, p.roll, p.pitch)
+        self.longitudinal_force = LongitudinalForceObserver(v, p.longitudinal_force)
+        self.vertical_force = VerticalForceEstimator(v)
+        self.lateral_force = LateralForceEstimator(v, p.lateral_force)
+        self.longitudinal_velocity = LongitudinalVelocityKF(v, p.longitudinal_velocity)
+        self.lateral_velocity = LateralVelocityEstimator(v, p.lugre, p.lateral_velocity)
+        self.road = RoadAngleObserver(p.bank, p.grade)
+        self.mass_identification = MassIdentification(v, p.mass)
+        self._blocks = (self.roll_pitch, self.longitudinal_force, self.vertical_force, self.lateral_force,
+                        self.longitudinal_velocity, self.lateral_velocity, self.road, self.mass_identification)
+        self.reset()
+
+    def reset(self) -> None:
+        for block in self._blocks:
+            block.reset()
+        self.guard.reset()
+        v = self.params.vehicle
+        m, g, wheelbase = v.mass_kg, GRAVITY_M_S2, v.wheelbase_m
+        front = m * g * v.cog_to_rear_axle_m / wheelbase / 2.0
+        rear = m * g * v.cog_to_front_axle_m / wheelbase / 2.0
+        self.output = EstimatorOutput(mass=m, fz=(front, front, rear, rear))
+        self.time = 0.0
+
+    def step(self, sample: SensorSample, dt: float) -> EstimatorOutput:
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ValueError(f"step size dt={dt!r} must be finite and positive")
+        prev = self.output
+        x = self.guard.step(sample.as_list(), dt)
+        ax, ay, az, p_rate, q_rate, r_rate = x[0], x[1], x[2], x[3], x[4], x[5]
+        omega, torque = x[6:10], x[10:14]
+        delta = x[14] / self.params.vehicle.steering_ratio
+        usable = list(self.guard.wheel_usable)
+        mass = prev.mass
+        fx_road, fy_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
+
+        # Eq. 3-6 integrates the measured rate: the road's own roll/pitch rate (Eq. 3-1's φ̇_f)
+        # is left to the model correction. Feeding the road observer's rate back would close a
+        # loop (that rate is itself gyro minus body rate) with no anchor on the split; only the
+        # yaw rate's leak into the rolled body's pitch gyro is removed.
+        roll, pitch = self.roll_pitch.step(p_rate, q_rate, r_rate, fx_road, fy_road, mass, dt)
+        fx = self.longitudinal_force.step(omega, torque, list(prev.fz), dt, usable)
+        fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, mass)
+        fy = self.lateral_force.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), list(prev.fz),
+                                     mass, dt)
+        vx = self.longitudinal_velocity.step(fx_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable)
+        vy = self.lateral_velocity.step(fy_road, r_rate, prev.vx, list(prev.fy), list(prev.fz), omega, delta,
+                                        prev.road_bank, prev.road_grade, dt)
+        body_roll_rate, body_pitch_rate = self.roll_pitch.roll.last_rate, self.roll_pitch.pitch.last_rate
+        kf = self.longitudinal_velocity
+        trusted = [kf.wheel_cog[i] for i in range(4) if prev.wheel_valid[i]]
+        wheel_speed = sum(trusted) / len(trusted) if trusted else None
+        bank, grade = self.road.step((p_rate, q_rate, r_rate), ax, ay, prev.roll, prev.pitch, body_roll_rate,
+                                     body_pitch_rate, prev.vx, prev.vy, wheel_speed, dt)
+        mass = self.mass_identification.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), dt)
+
+        out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,
+                              self.mass_identification.converged, bank, grade,
+                              tuple(self.longitudinal_velocity.slip.valid), self.guard.fault)
+        self.output = self._finite_or_recover(out, prev)
+        self.time += dt
+        return self.output
+
+    def _finite_or_recover(self, out: EstimatorOutput, prev: EstimatorOutput) -> EstimatorOutput:
+        """Thesis 6.2 / SPEC 9: never a non-finite output. A block that produced one is reset."""
+        checks = (
+            (self.roll_pitch, ("roll", "pitch")), (self.longitudinal_force, ("fx",)),
+            (self.vertical_force, ("fz",)), (self.lateral_force, ("fy",)),
+            (self.longitudinal_velocity, ("vx",)), (self.lateral_velocity, ("vy",)),
+            (self.road, ("road_bank", "road_grade")), (self.mass_identification, ("mass",)),
+        )
+        for block, names in checks:
+            bad = False
+            for name in names:
+                value = getattr(out, name)
+                values = value if isinstance(value, tuple) else (value,)
+                if not all(math.isfinite(v) for v in values):
+                    bad = True
+                    setattr(out, name, getattr(prev, name))
+            if bad:
+                block.reset()
+        return out

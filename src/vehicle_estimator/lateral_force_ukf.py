@@ -1,0 +1,281 @@
+"""Lateral tire forces: random-walk UKF on the axle forces (thesis section 3.2.3, Eqs. 3-30…3-50,
+Appendix I, Table 5.2), EKF alternative, distribution to the wheels by vertical load.
+
+States (Eqs. 3-30…3-32): the corrections to a load-proportional first guess,
+
+    x1 = F_yf − F̂_yf,temp,   x2 = F_yr − F̂_yr,temp,
+    F̂_yf,temp = m f_y (F̂_zfl + F̂_zfr) / ΣF̂_z,   F̂_yr,temp = m f_y (F̂_zrl + F̂_zrr) / ΣF̂_z   (3-33, 3-34)
+
+with random-walk dynamics X(k+1) = X(k) + w(k) (Eqs. 3-35, 3-43). Measurements, from the bicycle
+model (Eqs. 3-36…3-38) and Eq. 3-41 with its erratum fixed (row 2 uses F̂_yf,temp, so that row 2
+of Eq. 3-42 follows):
+
+    y1 = m f_x + F_drag − (F_xf cos δ + F_xr − F̂_yf,temp sin δ)          = −x1 sin δ
+    y2 = m f_y − (F̂_yf,temp cos δ + F̂_yr,temp + F_xf sin δ)              =  x1 cos δ + x2
+    y3 = I_zz ψ̈ − M_x − ((F̂_yf,temp cos δ + F_xf sin δ) L_f − F̂_yr,temp L_r) = x1 L_f cos δ − x2 L_r
+
+(Eq. 3-42 / 3-45: y = C(δ) X). f_x, f_y are the road-plane specific forces (the accelerometer
+turned by the estimated roll and pitch; it measures the non-gravitational force per mass, so no
+gravity term appears). Two known terms the thesis's bicycle model leaves out are added: the drag
+F_drag = ½ ρ C_d A v_x² in row 1 and the yaw moment of the left-right longitudinal force
+difference M_x = (e_f/2)(F_xfr − F_xfl) cos δ + (e_r/2)(F_xrr − F_xrl) in row 3.
+
+Yaw acceleration ψ̈: the filtered derivative s/(τ s + 1) of the measured yaw rate (τ =
+``yaw_accel_filter_s``), the only source a stock sensor set offers (SPEC 4 erratum).
+
+Observability (Eq. 3-46): O = [C; C A] with A = I has rank 2 for every δ (rows 2 and 3 of C are
+independent whenever L_f cos δ + L_r ≠ 0); ``observability_rank`` checks it.
+
+UKF (Appendix I): 2n + 1 scaled sigma points with λ = n(α² − 1) + α² ε (AI-7), i.e. Merwe's
+points with κ = ε; weights W0m = λ/(n+λ), W0c = λ/(n+λ) + (1 − α² + β) (AI-12, erratum fixed),
+Wi = 1/(2(n+λ)); the sigma points are redrawn from the predicted covariance before the update
+(AI-14). The square root is the upper Cholesky factor, rows taken as the spread directions.
+
+Per wheel (Eqs. 3-47…3-50): each axle force is split between left and right in proportion to the
+wheels' vertical loads.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from .checks import check_ranges
+from .parameters import VehicleModelParameters
+
+__all__ = ["LateralForceGains", "UnscentedKalmanFilter2", "ExtendedKalmanFilter2", "LateralForceEstimator",
+           "measurement_matrix", "observability_rank"]
+
+Vector = list[float]
+
+
+@dataclass(frozen=True)
+class LateralForceGains:
+    """Table 5.2 parameters, plus the initial covariance and bounds it leaves open."""
+
+    method: str = "ukf"  # "ukf" or "ekf"
+    alpha: float = 0.5  # α_Fy
+    epsilon: float = 0.1  # ε_Fy (κ of Merwe's points)
+    beta: float = 2.0  # β_Fy
+    process_noise_n2: float = 0.1**2  # Q_Fy = q I (per step)
+    measurement_noise_n2: float = 0.01**2  # R_Fy = r I (rows in N, N, N m)
+    initial_covariance_n2: float = 1e6  # P_0 = p0 I
+    yaw_accel_filter_s: float = 0.02  # τ of the yaw-acceleration derivative
+    state_limit_n: float = 30000.0  # |x| bound
+
+    def __post_init__(self) -> None:
+        if self.method not in ("ukf", "ekf"):
+            raise ValueError(f"lateral-force gain method={self.method!r} must be 'ukf' or 'ekf'")
+        check_ranges(self, (("alpha", 1e-4, 1.0), ("epsilon", 0.0, 10.0), ("beta", 0.0, 10.0),
+                            ("process_noise_n2", 1e-12, 1e12), ("measurement_noise_n2", 1e-12, 1e12),
+                            ("initial_covariance_n2", 1e-6, 1e14), ("yaw_accel_filter_s", 1e-3, 1.0),
+                            ("state_limit_n", 1.0, 1e6)), "lateral-force gain")
+
+
+def measurement_matrix(delta: float, lf: float, lr: float) -> list[Vector]:
+    """C(δ) of Eq. 3-45."""
+    c, s = math.cos(delta), math.sin(delta)
+    return [[-s, 0.0], [c, 1.0], [lf * c, -lr]]
+
+
+def observability_rank(delta: float, lf: float, lr: float, tol: float = 1e-9) -> int:
+    """Rank of O = [C; C A], A = I (Eq. 3-46), by its 2×2 minors."""
+    rows = measurement_matrix(delta, lf, lr) * 2
+    best = 0.0
+    for i in range(len(rows)):
+        for j in range(i + 1, len(rows)):
+            best = max(best, abs(rows[i][0] * rows[j][1] - rows[i][1] * rows[j][0]))
+    if best > tol:
+        return 2
+    return 1 if any(abs(v) > tol for row in rows for v in row) else 0
+
+
+def _inverse3(a: list[Vector]) -> list[Vector]:
+    """Inverse of a symmetric positive-definite 3×3 matrix by its adjugate."""
+    (a11, a12, a13), (_, a22, a23), (_, _, a33) = a
+    c11 = a22 * a33 - a23 * a23
+    c12 = a13 * a23 - a12 * a33
+    c13 = a12 * a23 - a13 * a22
+    c22 = a11 * a33 - a13 * a13
+    c23 = a12 * a13 - a11 * a23
+    c33 = a11 * a22 - a12 * a12
+    det = a11 * c11 + a12 * c12 + a13 * c13
+    inv = 1.0 / det
+    return [[c11 * inv, c12 * inv, c13 * inv], [c12 * inv, c22 * inv, c23 * inv], [c13 * inv, c23 * inv, c33 * inv]]
+
+
+class UnscentedKalmanFilter2:
+    """UKF for a 2-state random walk X(k+1) = X(k) + w with a measurement y = h(X) (Appendix I)."""
+
+    def __init__(self, alpha: float, beta: float, kappa: float, q: float, r: Vector, x0: Vector, p0: float
+                 ) -> None:
+        n = 2
+        self.lam = alpha * alpha * (n + kappa) - n  # AI-7 with κ = ε
+        self.wm0 = self.lam / (n + self.lam)  # AI-11
+        self.wc0 = self.wm0 + (1.0 - alpha * alpha + beta)  # AI-12 (erratum fixed)
+        self.wi = 0.5 / (n + self.lam)  # AI-13
+        self.q, self.r, self.x0, self.p0 = q, list(r), list(x0), p0
+        self.reset()
+
+    def reset(self) -> None:
+        self.x = list(self.x0)
+        self.p = [[self.p0, 0.0], [0.0, self.p0]]
+
+    def sigma_points(self, x: Vector, p: list[Vector]) -> list[Vector]:
+        """x, x ± rows of the upper Cholesky factor of (n + λ) P (AI-5, AI-6, AI-14)."""
+        scale = 2.0 + self.lam
+        a, b, c = scale * p[0][0], scale * p[0][1], scale * p[1][1]
+        u11 = math.sqrt(a)
+        u12 = b / u11
+        u22 = math.sqrt(max(c - u12 * u12, 0.0))
+        x1, x2 = x
+        return [[x1, x2], [x1 + u11, x2 + u12], [x1, x2 + u22], [x1 - u11, x2 - u12], [x1, x2 - u22]]
+
+    def predict(self) -> None:
+        """AI-8…AI-10 with f = identity; then the sigma points are redrawn (AI-14)."""
+        chi = self.sigma_points(self.x, self.p)
+        w = [self.wm0] + [self.wi] * 4
+        wc = [self.wc0] + [self.wi] * 4
+        m1 = sum(wk * s[0] for wk, s in zip(w, chi))
+        m2 = sum(wk * s[1] for wk, s in zip(w, chi))
+        p11 = p12 = p22 = 0.0
+        for wk, s in zip(wc, chi):
+            d1, d2 = s[0] - m1, s[1] - m2
+            p11 += wk * d1 * d1
+            p12 += wk * d1 * d2
+            p22 += wk * d2 * d2
+        self.x = [m1, m2]
+        self.p = [[p11 + self.q, p12], [p12, p22 + self.q]]
+
+    def update(self, y: Vector, h: Callable[[Vector], Vector]) -> None:
+        """AI-14…AI-21."""
+        chi = self.sigma_points(self.x, self.p)
+        gam = [h(s) for s in chi]
+        w = [self.wm0] + [self.wi] * 4
+        wc = [self.wc0] + [self.wi] * 4
+        ym = [sum(w[k] * gam[k][j] for k in range(5)) for j in range(3)]  # AI-16
+        s = [[0.0] * 3 for _ in range(3)]
+        pxy = [[0.0] * 3 for _ in range(2)]
+        x1, x2 = self.x
+        for k in range(5):
+            dy = [gam[k][j] - ym[j] for j in range(3)]
+            dx = (chi[k][0] - x1, chi[k][1] - x2)
+            wk = wc[k]
+            for i in range(3):
+                for j in range(i, 3):
+                    s[i][j] += wk * dy[i] * dy[j]
+                pxy[0][i] += wk * dx[0] * dy[i]
+                pxy[1][i] += wk * dx[1] * dy[i]
+        for i in range(3):
+            s[i][i] += self.r[i]  # AI-17
+            for j in range(i):
+                s[i][j] = s[j][i]
+        _gain_update(self, s, pxy, [y[j] - ym[j] for j in range(3)])
+
+
+class ExtendedKalmanFilter2:
+    """EKF for the same model: h linearised as H = ∂h/∂X (here exactly C(δ) of Eq. 3-45)."""
+
+    def __init__(self, q: float, r: Vector, x0: Vector, p0: float) -> None:
+        self.q, self.r, self.x0, self.p0 = q, list(r), list(x0), p0
+        self.reset()
+
+    def reset(self) -> None:
+        self.x = list(self.x0)
+        self.p = [[self.p0, 0.0], [0.0, self.p0]]
+
+    def predict(self) -> None:
+        self.p = [[self.p[0][0] + self.q, self.p[0][1]], [self.p[1][0], self.p[1][1] + self.q]]
+
+    def update(self, y: Vector, h: Callable[[Vector], Vector], jacobian: list[Vector]) -> None:
+        p = self.p
+        hp = [[row[0] * p[0][0] + row[1] * p[1][0], row[0] * p[0][1] + row[1] * p[1][1]] for row in jacobian]
+        s = [[hp[i][0] * jacobian[j][0] + hp[i][1] * jacobian[j][1] + (self.r[i] if i == j else 0.0)
+              for j in range(3)] for i in range(3)]
+        pxy = [[hp[j][i] for j in range(3)] for i in range(2)]  # P Hᵀ
+        hx = h(self.x)
+        _gain_update(self, s, pxy, [y[j] - hx[j] for j in range(3)])
+
+
+def _gain_update(f, s: list[Vector], pxy: list[Vector], innovation: Vector) -> None:
+    """K = Pxy S⁻¹ (AI-19); X += K ν (AI-21); P −= K S Kᵀ (AI-20)."""
+    si = _inverse3(s)
+    k = [[sum(pxy[i][m] * si[m][j] for m in range(3)) for j in range(3)] for i in range(2)]
+    f.x = [f.x[i] + sum(k[i][j] * innovation[j] for j in range(3)) for i in range(2)]
+    ks = [[sum(k[i][m] * s[m][j] for m in range(3)) for j in range(3)] for i in range(2)]
+    kskt = [[sum(ks[i][m] * k[j][m] for m in range(3)) for j in range(2)] for i in range(2)]
+    p = f.p
+    f.p = [[p[0][0] - kskt[0][0], p[0][1] - kskt[0][1]], [p[1][0] - kskt[1][0], p[1][1] - kskt[1][1]]]
+
+
+class LateralForceEstimator:
+    """F̂_y per wheel [N] from the measured accelerations and the estimated F_x, F_z and mass."""
+
+    def __init__(self, vehicle: VehicleModelParameters, gains: LateralForceGains | None = None) -> None:
+        from .filters import FilteredDerivative
+
+        self.vehicle = vehicle
+        self.gains = g = gains or LateralForceGains()
+        r = [g.measurement_noise_n2] * 3
+        if g.method == "ukf":
+            self.filter = UnscentedKalmanFilter2(g.alpha, g.beta, g.epsilon, g.process_noise_n2, r, [0.0, 0.0],
+                                                 g.initial_covariance_n2)
+        else:
+            self.filter = ExtendedKalmanFilter2(g.process_noise_n2, r, [0.0, 0.0], g.initial_covariance_n2)
+        self.yaw_accel = FilteredDerivative(g.yaw_accel_filter_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self.filter.reset()
+        self.yaw_accel.reset()
+        self.force = [0.0] * 4
+        self.axle = (0.0, 0.0)
+
+    def step(self, fx_road: float, fy_road: float, yaw_rate: float, delta: float, vx: float,
+             fx: list[float], fz: list[float], mass: float, dt: float) -> list[float]:
+        v, g = self.vehicle, self.gains
+        lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
+        psi_dd = self.yaw_accel.step(yaw_rate, dt)
+        fz_front = fz[0] + fz[1]
+        fz_rear = fz[2] + fz[3]
+        fz_total = fz_front + fz_rear
+        may = mass * fy_road
+        if fz_total > 1.0:
+            fyf_temp = fz_front / fz_total * may  # Eq. 3-33
+            fyr_temp = fz_rear / fz_total * may  # Eq. 3-34
+        else:
+            fyf_temp = may * lr / (lf + lr)
+            fyr_temp = may * lf / (lf + lr)
+        c, s = math.cos(delta), math.sin(delta)
+        fxf = fx[0] + fx[1]
+        fxr = fx[2] + fx[3]
+        drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * abs(vx)
+        moment_x = 0.5 * v.track_front_m * (fx[1] - fx[0]) * c + 0.5 * v.track_rear_m * (fx[3] - fx[2])
+        y = [
+            mass * fx_road + drag - (fxf * c + fxr - fyf_temp * s),  # Eq. 3-41, row 1
+            may - (fyf_temp * c + fyr_temp + fxf * s),  # row 2 (erratum: F̂_yf,temp)
+            v.yaw_inertia_kg_m2 * psi_dd - moment_x - ((fyf_temp * c + fxf * s) * lf - fyr_temp * lr),  # row 3
+        ]
+
+        def h(x: Vector) -> Vector:  # Eq. 3-42
+            return [-x[0] * s, x[0] * c + x[1], x[0] * c * lf - x[1] * lr]
+
+        f = self.filter
+        f.predict()  # Eq. 3-43
+        if isinstance(f, UnscentedKalmanFilter2):
+            f.update(y, h)  # Eq. 3-44
+        else:
+            f.update(y, h, measurement_matrix(delta, lf, lr))
+        limit = g.state_limit_n
+        f.x = [min(max(f.x[0], -limit), limit), min(max(f.x[1], -limit), limit)]
+        fyf = fyf_temp + f.x[0]
+        fyr = fyr_temp + f.x[1]
+        self.axle = (fyf, fyr)
+        out = self.force
+        for k, (axle_force, left, right) in enumerate(((fyf, fz[0], fz[1]), (fyr, fz[2], fz[3]))):
+            total = left + right
+            share = left / total if total > 1.0 else 0.5
+            out[2 * k] = share * axle_force  # Eqs. 3-47, 3-49
+            out[2 * k + 1] = (1.0 - share) * axle_force  # Eqs. 3-48, 3-50
+        return out

@@ -1,0 +1,153 @@
+"""Lateral velocity: kinematics blended with an inverse LuGre tire model whose slip velocity is
+identified by recursive least squares (thesis section 3.3.2, Eqs. 3-61…3-76, Table 5.4).
+
+Kinematic path (Eq. 3-61, SPEC 3 conventions, road-plane specific force f_y):
+
+    v̇_y,kin = f_y − ψ̇ v_x − g cos θ_r sin φ_r
+
+Tire path, per wheel (Eqs. 3-63…3-71). The LuGre friction force opposes the contact patch's
+lateral velocity v_r, so in ISO axes (force positive to the left) the model is written for the
+state z' = −z:
+
+    μ = F_y / F_z = σ0 z' + σ1 ż'                                         (Eq. 3-64, σ2 = 0)
+    ż' = −v_r − σ0 |v_r| z' / (ϑ g(v_r)) − K |R_e ω| z'                   (Eq. 3-63)
+
+z' and ż' follow from the estimated forces by integrating σ1 ż' + σ0 z' = μ (SPEC 4 erratum),
+exactly for a held μ: z'(k) = μ/σ0 + (z'(k−1) − μ/σ0) exp(−σ0 ΔT/σ1). Then
+
+    y = ż' + K |R_e ω| z' = φᵀ Ψ,   φ = [1, z'],   Ψ = [−v_r, −σ0 |v_r| / (ϑ g(v_r))]   (3-68…3-71)
+
+and RLS with forgetting (Eqs. 3-72…3-74) identifies Ψ, hence v_r = −Ψ1. The wheel's lateral
+velocity follows from Eq. 3-66, v_r = −v_x,i sin δ + v_y,i cos δ, and is moved to the COG by
+Eqs. 3-75, 3-76 (front: v_y = v_y,i − ψ̇ L_f; rear: v_y = v_y,i + ψ̇ L_r); their mean is v_y,tire.
+
+Blend (Eq. 3-62) — deviation: integrating α v̇_y,tire + (1 − α) v̇_y,kin keeps any offset the
+integral has picked up (the derivative of v_y,tire carries no absolute information), so the blend
+is implemented in its complementary-filter form
+
+    v̇_y = v̇_y,kin + α k_c (v_y,tire − v_y)
+
+where α ∈ [0, 1] is large when the yaw rate and its derivative are small (straight driving: trust
+the tire path) and small in a maneuver (trust kinematics), as section 3.3.2 prescribes, and k_c
+[1/s] sets how fast the tire path pulls the estimate. Below ``min_speed_m_s`` the lateral velocity
+decays to zero (a car that barely moves has no side slip to speak of and kinematics divide by v_x).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .checks import check_ranges
+from .filters import FilteredDerivative, RecursiveLeastSquares2
+from .parameters import GRAVITY_M_S2, VehicleModelParameters
+
+__all__ = ["LuGreParameters", "LateralVelocityGains", "LateralVelocityEstimator"]
+
+
+@dataclass(frozen=True)
+class LuGreParameters:
+    """1-D LuGre tire (Table 5.4), the same for the four tires."""
+
+    sigma0_per_m: float = 100.0
+    sigma1_s_per_m: float = 0.8
+    sigma2_s_per_m: float = 0.0  # neglected (thesis: its contribution is small)
+    k_per_m: float = 18.0
+    mu_coulomb: float = 1.1
+    mu_static: float = 1.4
+
+    def __post_init__(self) -> None:
+        check_ranges(self, (("sigma0_per_m", 1.0, 1e5), ("sigma1_s_per_m", 1e-3, 100.0),
+                            ("sigma2_s_per_m", 0.0, 0.0), ("k_per_m", 0.0, 1e3), ("mu_coulomb", 0.01, 3.0),
+                            ("mu_static", 0.01, 3.0)), "LuGre parameter")
+
+
+@dataclass(frozen=True)
+class LateralVelocityGains:
+    forgetting: float = 0.98  # λ of Eqs. 3-73, 3-74
+    rls_initial_covariance: float = 0.001  # ρ, P(0) = ρ I (thesis value)
+    rls_covariance_limit: float = 10.0
+    slip_velocity_limit_m_s: float = 5.0  # |v_r| bound
+    blend_straight: float = 1.0  # α when driving straight
+    blend_maneuver: float = 0.05  # α in a maneuver
+    yaw_rate_threshold_rad_s: float = 0.05
+    yaw_accel_threshold_rad_s2: float = 0.2
+    yaw_accel_filter_s: float = 0.05
+    correction_per_s: float = 2.0  # k_c
+    min_speed_m_s: float = 1.0
+    min_load_n: float = 300.0  # wheels below it are not used by the tire path
+
+    def __post_init__(self) -> None:
+        check_ranges(self, (
+            ("forgetting", 0.5, 1.0), ("rls_initial_covariance", 1e-9, 1e6), ("rls_covariance_limit", 1e-6, 1e9),
+            ("slip_velocity_limit_m_s", 0.01, 100.0), ("blend_straight", 0.0, 1.0), ("blend_maneuver", 0.0, 1.0),
+            ("yaw_rate_threshold_rad_s", 0.0, 10.0), ("yaw_accel_threshold_rad_s2", 0.0, 100.0),
+            ("yaw_accel_filter_s", 1e-3, 1.0), ("correction_per_s", 0.0, 100.0), ("min_speed_m_s", 0.0, 20.0),
+            ("min_load_n", 0.0, 1e5),
+        ), "lateral-velocity gain")
+
+
+class LateralVelocityEstimator:
+    def __init__(self, vehicle: VehicleModelParameters, tire: LuGreParameters | None = None,
+                 gains: LateralVelocityGains | None = None) -> None:
+        self.vehicle = vehicle
+        self.tire = tire or LuGreParameters()
+        self.gains = g = gains or LateralVelocityGains()
+        self.rls = [RecursiveLeastSquares2((0.0, 0.0), g.rls_initial_covariance, g.forgetting,
+                                           p_max=g.rls_covariance_limit) for _ in range(4)]
+        self.yaw_accel = FilteredDerivative(g.yaw_accel_filter_s)
+        self.reset()
+
+    def reset(self) -> None:
+        for r in self.rls:
+            r.reset()
+        self.yaw_accel.reset()
+        self.z = [0.0] * 4
+        self.vy = 0.0
+        self.vy_tire = 0.0
+        self.slip_velocity = [0.0] * 4
+        self.blend = 0.0
+
+    def step(self, fy_road: float, yaw_rate: float, vx: float, fy: list[float], fz: list[float],
+             omega: list[float], delta: float, bank: float, grade: float, dt: float) -> float:
+        v, t, g = self.vehicle, self.tire, self.gains
+        psi_dd = self.yaw_accel.step(yaw_rate, dt)
+        decay = math.exp(-t.sigma0_per_m * dt / t.sigma1_s_per_m)
+        radius = v.effective_radius_m
+        lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
+        half = (0.5 * v.track_front_m, -0.5 * v.track_front_m, 0.5 * v.track_rear_m, -0.5 * v.track_rear_m)
+        c, s = math.cos(delta), math.sin(delta)
+        vy_sum, used = 0.0, 0
+        limit = g.slip_velocity_limit_m_s
+        for i in range(4):
+            if fz[i] < g.min_load_n:
+                continue
+            mu = max(-2.0, min(2.0, fy[i] / fz[i]))
+            target = mu / t.sigma0_per_m
+            z_new = target + (self.z[i] - target) * decay  # σ1 ż' + σ0 z' = μ, exact for held μ
+            z_dot = (mu - t.sigma0_per_m * z_new) / t.sigma1_s_per_m
+            self.z[i] = z_new
+            y = z_dot + t.k_per_m * abs(radius * omega[i]) * z_new  # Eq. 3-69
+            psi1, _ = self.rls[i].step(y, 1.0, z_new)  # Eqs. 3-73, 3-74
+            v_r = max(-limit, min(limit, -psi1))
+            self.slip_velocity[i] = v_r
+            vx_i = vx - yaw_rate * half[i]  # the corner's longitudinal velocity
+            if i < 2:
+                vy_wheel = (v_r + vx_i * s) / c  # Eq. 3-66
+                vy_sum += vy_wheel - yaw_rate * lf  # Eq. 3-75
+            else:
+                vy_sum += v_r + yaw_rate * lr  # Eq. 3-76 (δ = 0 at the rear)
+            used += 1
+        if used:
+            self.vy_tire = vy_sum / used
+        if abs(vx) < g.min_speed_m_s:
+            self.vy *= math.exp(-dt / 0.2)
+            return self.vy
+        straight = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
+        self.blend = g.blend_straight if straight else g.blend_maneuver
+        vy_dot_kin = fy_road - yaw_rate * vx - GRAVITY_M_S2 * math.cos(grade) * math.sin(bank)  # Eq. 3-61
+        correction = self.blend * g.correction_per_s * (self.vy_tire - self.vy) if used else 0.0
+        vy = self.vy + dt * (vy_dot_kin + correction)  # Eq. 3-62, complementary form
+        bound = 0.5 * abs(vx) + 1.0
+        self.vy = max(-bound, min(bound, vy))
+        return self.vy

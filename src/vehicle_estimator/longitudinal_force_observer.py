@@ -1,0 +1,115 @@
+"""Longitudinal tire force observer per wheel (thesis section 3.2.1, Eqs. 3-13…3-20, Table 5.1).
+
+Wheel dynamics (Eq. 3-13, with net torque T = T_d − T_b, SPEC 3):
+
+    I_ω ω̇ = T − R_e F_x − M_rr,     M_rr = γ R_e F_z sgn(ω)  (rolling resistance, see below)
+
+The observer (Eq. 3-15) copies the wheel with a PID correction on ω̃ = ω_m − ω̂ (Eq. 3-16), and
+the force estimate is (Eq. 3-20)
+
+    F̂_x = F_x0 − (1/R_e) (K_p' ω̃ + K_i' ∫ω̃ + K_d' dω̃/dt)
+
+with the Lyapunov conditions of Eq. 3-19: 0 < K_p' < K_p, K_i' = K_i, K_d' = K_d + I_ω, checked
+when the gains are built. dω̃/dt passes through the low-pass 1/(Ts + 1) of Eq. 3-14.
+
+Implementation choice (documented deviation): the observer's wheel model is driven by its own
+force estimate, I_ω ω̂̇ = T − R_e F̂_x − M_rr, which is Eq. 3-15 with the correction written
+through Eq. 3-20. The error then obeys (I_ω + K_d') ω̃̈ + K_p' ω̃̇ + K_i' ω̃ = −R_e Ḟ_x and
+F̂_x − F_x = (I_ω + K_d') ω̃̇ / R_e, so the force converges at the fast pole K_p'/(I_ω + K_d')
+(≈ 28 1/s with Table 5.1) whatever the slow pole K_i'/K_p' is; the literal Eq. 3-15 with K ≠ K'
+leaves a bias (1 − K_p'/K_p) ΔF that decays only at K_i/K_p = 0.01 1/s.
+
+Rolling resistance: the thesis neglects it (section 3.2.1); it is 1 % of F_z and the thesis names
+it as an error source (section 5.4.2.1), so the known coefficient γ is used with the vertical
+force estimate of the previous step.
+
+F_x0 (the thesis's initial value) is the first net torque divided by R_e.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .checks import check_ranges
+from .parameters import VehicleModelParameters
+
+__all__ = ["LongitudinalForceGains", "LongitudinalForceObserver"]
+
+
+@dataclass(frozen=True)
+class LongitudinalForceGains:
+    """Table 5.1 PID gains (K_p, K_i, K_d) and the choices Eq. 3-19 leaves open."""
+
+    kp: float = 100.0  # K_p [N m s/rad]
+    ki: float = 1.0  # K_i [N m/rad]
+    kd: float = 0.001  # K_d [N m s²/rad]
+    kp_ratio: float = 0.9  # K_p' / K_p, in (0, 1) by Eq. 3-19
+    derivative_filter_s: float = 0.02  # T of Eq. 3-14
+    force_limit_n: float = 30000.0  # |F̂_x| bound
+    rolling_resistance: bool = True  # include γ R_e F_z in the wheel model (deviation, see module doc)
+
+    def __post_init__(self) -> None:
+        check_ranges(self, (("kp", 1e-6, 1e6), ("ki", 0.0, 1e6), ("kd", 0.0, 1e3), ("kp_ratio", 1e-6, 1.0),
+                            ("derivative_filter_s", 1e-4, 1.0), ("force_limit_n", 1.0, 1e6)),
+                     "longitudinal-force gain")
+        if not (0.0 < self.kp_ratio < 1.0):
+            raise ValueError(f"longitudinal-force gain kp_ratio={self.kp_ratio!r}: Eq. 3-19 needs 0 < K_p' < K_p, "
+                             "i.e. kp_ratio in (0, 1)")
+
+    def primed(self, wheel_inertia: float) -> tuple[float, float, float]:
+        """(K_p', K_i', K_d') of Eq. 3-19."""
+        return self.kp * self.kp_ratio, self.ki, self.kd + wheel_inertia
+
+
+class LongitudinalForceObserver:
+    """Four wheel observers; ``step`` takes the measured speeds and net torques of fl, fr, rl, rr."""
+
+    def __init__(self, vehicle: VehicleModelParameters, gains: LongitudinalForceGains | None = None) -> None:
+        self.vehicle = vehicle
+        self.gains = gains or LongitudinalForceGains()
+        self.kp1, self.ki1, self.kd1 = self.gains.primed(vehicle.wheel_inertia_kg_m2)
+        self.reset()
+
+    def reset(self) -> None:
+        self.started = False
+        self.omega_hat = [0.0] * 4
+        self.integral = [0.0] * 4
+        self.error_filtered = [0.0] * 4
+        self.fx0 = [0.0] * 4
+        self.force = [0.0] * 4
+
+    def step(self, omega: list[float], torque: list[float], fz: list[float], dt: float,
+             valid: list[bool] | None = None) -> list[float]:
+        """F̂_x per wheel [N]; a wheel whose inputs are not ``valid`` holds its estimate."""
+        v, g = self.vehicle, self.gains
+        radius, inertia = v.effective_radius_m, v.wheel_inertia_kg_m2
+        if not self.started:
+            self.started = True
+            for i in range(4):
+                self.omega_hat[i] = omega[i]
+                self.fx0[i] = torque[i] / radius  # the thesis's initial value
+                self.force[i] = self.fx0[i]
+        alpha = dt / (g.derivative_filter_s + dt)
+        limit = g.force_limit_n
+        gamma = v.rolling_resistance if g.rolling_resistance else 0.0
+        for i in range(4):
+            if valid is not None and not valid[i]:
+                self.omega_hat[i] = omega[i] if math.isfinite(omega[i]) else self.omega_hat[i]
+                continue
+            error = omega[i] - self.omega_hat[i]  # Eq. 3-16
+            self.integral[i] += error * dt
+            previous = self.error_filtered[i]
+            self.error_filtered[i] = previous + alpha * (error - previous)  # 1/(Ts+1), Eq. 3-14
+            d_error = (self.error_filtered[i] - previous) / dt
+            force = self.fx0[i] - (self.kp1 * error + self.ki1 * self.integral[i] + self.kd1 * d_error) / radius
+            if force > limit:  # bound the estimate and stop the integral winding up beyond it
+                force = limit
+                self.integral[i] -= error * dt
+            elif force < -limit:
+                force = -limit
+                self.integral[i] -= error * dt
+            self.force[i] = force  # Eq. 3-20
+            m_rr = gamma * radius * max(fz[i], 0.0) * math.tanh(self.omega_hat[i] * radius / 0.1)
+            self.omega_hat[i] += dt * (torque[i] - radius * force - m_rr) / inertia  # Eq. 3-15
+        return self.force

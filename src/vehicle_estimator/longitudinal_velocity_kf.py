@@ -1,0 +1,238 @@
+"""Longitudinal velocity: Kalman filter with a bias state, wheel speeds transferred to the COG,
+and rule-based slip detection (thesis section 3.3.1, Eqs. 3-51…3-60, rules 1–4, Table 5.3,
+Appendix II).
+
+Model (Eqs. 3-51, 3-52, in SPEC 3's conventions, with the road-plane specific force f_x that the
+accelerometer gives once turned by the estimated pitch):
+
+    v̇_x = f_x + ψ̇ v_y − g sin θ_r + b,      ḃ = 0
+
+Prediction (Eq. 3-53 with its erratum fixed: the bias enters through the sample time):
+
+    [v̂_x; b̂](k|k−1) = [[1, ΔT], [0, 1]] [v̂_x; b̂](k−1) + [(f_x + ψ̇ v̂_y − g sin θ̂_r) ΔT; 0]
+
+Measurements (Eqs. 3-54…3-58): each wheel's speed turned into a COG speed. With ISO axes (y to
+the left) a left wheel moves at v_x − ψ̇ e/2, so the transfer adds ψ̇ e/2 on the left and
+subtracts it on the right (the thesis's signs assume y to the right); the front wheels also
+carry the lateral velocity through the steering: R_e ω = v_cx cos δ + (v_y + ψ̇ L_f) sin δ.
+
+Update (Eq. 3-60): only the wheels the slip detector trusts (diagonal N, Eq. 3-59) are used; with
+R diagonal this is done as one scalar update per trusted wheel, which equals the batch update
+with the trusted rows of H = [1 0]. No wheel trusted: pure integration of Eq. 3-51.
+
+Slip rules (the thresholds are the thesis's α1, α1', α2, α2' and window M, chosen from plant runs):
+ 1. accelerating: the faster axle is not used; braking: the slower axle is not used.
+ 2. |ω − ω̄_M| > α1 (α1' braking): a fast change of the wheel speed. Added relative form: the
+    wheel's acceleration, R_e (ω − ω̄_M) / ((M − 1) ΔT / 2), differs from the vehicle's (the
+    accelerometer's) by more than α3 — a wheel spinning up slowly on ice never jumps by α1, but it
+    accelerates faster than the car can.
+ 3. |V_x,COG,i − v̂_x(k−1)| > α2 (α2' braking): a wheel far from the vehicle speed.
+ 4. accelerating and ω below its average, or braking and ω above it: a slipping wheel returning.
+"Accelerating" and "braking" mean |v̇_x| above ``accel_threshold``. Additions for robustness
+(thesis section 6.2: estimators must survive wrong inputs): a flagged wheel stays out for
+``release_delay_s``; if every wheel is out only by rule 3 for ``recovery_s`` while the wheels
+agree among themselves within α2, they are taken back (the estimate, not the wheels, has drifted);
+wheels with invalid inputs are never used.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .checks import check_ranges
+from .filters import MovingAverage
+from .parameters import GRAVITY_M_S2, VehicleModelParameters
+
+__all__ = ["LongitudinalVelocityGains", "SlipDetector", "LongitudinalVelocityKF", "wheel_speeds_at_cog"]
+
+
+@dataclass(frozen=True)
+class LongitudinalVelocityGains:
+    process_noise_velocity: float = 0.01**2  # Q_vx (Table 5.3), (m/s)² per step
+    process_noise_bias: float = 1e-4**2  # (m/s²)² per step: the accelerometer bias wanders slowly
+    measurement_noise: float = 0.001**2  # R_vx (Table 5.3), (m/s)²
+    initial_covariance: float = 1.0  # P_0 = p0 I
+    accel_threshold_m_s2: float = 0.3  # |v̇_x| above which the car accelerates or brakes
+    rule1_deadband_rad_s: float = 0.3  # axle-speed sum difference below which rule 1 does not fire
+    alpha1_rad_s: float = 1.5  # rule 2, accelerating
+    alpha1_brake_rad_s: float = 1.5  # rule 2, braking (α1')
+    alpha2_m_s: float = 0.6  # rule 3, accelerating
+    alpha2_brake_m_s: float = 0.6  # rule 3, braking (α2')
+    window_samples: int = 10  # M of rule 2's moving average
+    alpha3_m_s2: float = 1.5  # rule 2, relative form: wheel acceleration minus vehicle acceleration
+    rule4_deadband_rad_s: float = 0.05  # ω must be this far on the wrong side of its average
+    release_delay_s: float = 0.05
+    recovery_s: float = 0.5
+    bias_limit_m_s2: float = 1.0
+    speed_limit_m_s: float = 90.0
+
+    def __post_init__(self) -> None:
+        check_ranges(self, (
+            ("process_noise_velocity", 1e-12, 1e3), ("process_noise_bias", 0.0, 1e3),
+            ("measurement_noise", 1e-12, 1e3), ("initial_covariance", 1e-9, 1e6),
+            ("accel_threshold_m_s2", 0.0, 20.0), ("rule1_deadband_rad_s", 0.0, 100.0),
+            ("alpha1_rad_s", 0.0, 1e3), ("alpha1_brake_rad_s", 0.0, 1e3), ("alpha2_m_s", 0.0, 100.0),
+            ("alpha2_brake_m_s", 0.0, 100.0), ("window_samples", 2, 1000), ("alpha3_m_s2", 0.0, 100.0),
+            ("rule4_deadband_rad_s", 0.0, 100.0),
+            ("release_delay_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0), ("bias_limit_m_s2", 0.0, 20.0),
+            ("speed_limit_m_s", 1.0, 200.0),
+        ), "longitudinal-velocity gain")
+
+
+def wheel_speeds_at_cog(vehicle: VehicleModelParameters, omega: list[float], yaw_rate: float, delta: float,
+                        vy: float) -> list[float]:
+    """V_x,COG of each wheel [m/s] (Eqs. 3-54…3-57 in ISO axes, see the module docstring)."""
+    v = vehicle
+    radius = v.effective_radius_m
+    c, s = math.cos(delta), math.sin(delta)
+    front_lateral = vy + yaw_rate * v.cog_to_front_axle_m
+    half_f, half_r = 0.5 * v.track_front_m, 0.5 * v.track_rear_m
+    fl = (radius * omega[0] - front_lateral * s) / c + yaw_rate * half_f
+    fr = (radius * omega[1] - front_lateral * s) / c - yaw_rate * half_f
+    rl = radius * omega[2] + yaw_rate * half_r
+    rr = radius * omega[3] - yaw_rate * half_r
+    return [fl, fr, rl, rr]
+
+
+class SlipDetector:
+    """Rules 1–4 of section 3.3.1: which wheels the Kalman filter may use (matrix N, Eq. 3-59)."""
+
+    def __init__(self, gains: LongitudinalVelocityGains, radius: float) -> None:
+        self.gains = gains
+        self.radius = radius
+        self.averages = [MovingAverage(gains.window_samples) for _ in range(4)]
+        self.reset()
+
+    def reset(self) -> None:
+        for a in self.averages:
+            a.reset()
+        self.out_timer = [0.0] * 4  # time left out
+        self.rule3_only_time = 0.0
+        self.valid = [True] * 4
+        self.reasons = [0] * 4
+
+    def step(self, omega: list[float], v_cog: list[float], vx_previous: float, accel: float, dt: float,
+             usable: list[bool]) -> list[bool]:
+        g = self.gains
+        accelerating = accel > g.accel_threshold_m_s2
+        braking = accel < -g.accel_threshold_m_s2
+        averages = [self.averages[i].step(omega[i]) if usable[i] else omega[i] for i in range(4)]
+        flag = [not u for u in usable]
+        rule3 = [False] * 4
+        reasons = [0 if u else 16 for u in usable]  # bit r-1: rule r fired; bit 4: invalid input
+        front, rear = omega[0] + omega[1], omega[2] + omega[3]
+        db = g.rule1_deadband_rad_s
+        if accelerating:  # rule 1
+            if front >= rear + db:
+                flag[0] = flag[1] = True
+                reasons[0] |= 1
+                reasons[1] |= 1
+            if rear >= front + db:
+                flag[2] = flag[3] = True
+                reasons[2] |= 1
+                reasons[3] |= 1
+        elif braking:
+            if front <= rear - db:
+                flag[0] = flag[1] = True
+                reasons[0] |= 1
+                reasons[1] |= 1
+            if rear <= front - db:
+                flag[2] = flag[3] = True
+                reasons[2] |= 1
+                reasons[3] |= 1
+        alpha1 = g.alpha1_brake_rad_s if braking else g.alpha1_rad_s
+        alpha2 = g.alpha2_brake_m_s if braking else g.alpha2_m_s
+        lag = 0.5 * (g.window_samples - 1) * dt  # the average's delay behind the current sample
+        for i in range(4):
+            change = omega[i] - averages[i]
+            wheel_accel = self.radius * change / lag
+            if abs(change) > alpha1 or abs(wheel_accel - accel) > g.alpha3_m_s2:  # rule 2
+                flag[i] = True
+                reasons[i] |= 2
+            if abs(v_cog[i] - vx_previous) > alpha2:  # rule 3
+                rule3[i] = True
+                reasons[i] |= 4
+            if (accelerating and change < -g.rule4_deadband_rad_s) or (braking and change > g.rule4_deadband_rad_s):
+                flag[i] = True  # rule 4
+                reasons[i] |= 8
+        self.reasons = reasons
+        # Recovery: every usable wheel out by rule 3 alone while they agree → the estimate drifted.
+        consistent = [v_cog[i] for i in range(4) if usable[i] and not flag[i]]
+        only_rule3 = bool(consistent) and all(rule3[i] for i in range(4) if usable[i] and not flag[i])
+        if only_rule3 and max(consistent) - min(consistent) < alpha2:
+            self.rule3_only_time += dt
+        else:
+            self.rule3_only_time = 0.0
+        recovering = self.rule3_only_time >= g.recovery_s
+        for i in range(4):
+            out = flag[i] or (rule3[i] and not recovering)
+            if out:
+                self.out_timer[i] = g.release_delay_s
+            elif self.out_timer[i] > 0.0:
+                self.out_timer[i] -= dt
+            self.valid[i] = usable[i] and not out and self.out_timer[i] <= 0.0
+        return self.valid
+
+
+class LongitudinalVelocityKF:
+    """Kalman filter of Eqs. 3-53, 3-60 (Appendix II) with the slip detector."""
+
+    def __init__(self, vehicle: VehicleModelParameters, gains: LongitudinalVelocityGains | None = None) -> None:
+        self.vehicle = vehicle
+        self.gains = gains or LongitudinalVelocityGains()
+        self.slip = SlipDetector(self.gains, vehicle.effective_radius_m)
+        self.reset()
+
+    def reset(self, vx: float = 0.0) -> None:
+        p0 = self.gains.initial_covariance
+        self.vx, self.bias = vx, 0.0
+        self.p11, self.p12, self.p22 = p0, 0.0, p0
+        self.slip.reset()
+        self.started = False
+        self.wheel_cog = [0.0] * 4
+        self.accel = 0.0
+
+    def predict(self, accel: float, dt: float) -> None:
+        """Eq. 3-53 (with ΔT in the transition) and Eq. AII-5."""
+        g = self.gains
+        self.vx = self.vx + dt * (accel + self.bias)
+        p11, p12, p22 = self.p11, self.p12, self.p22
+        self.p11 = p11 + 2.0 * dt * p12 + dt * dt * p22 + g.process_noise_velocity
+        self.p12 = p12 + dt * p22
+        self.p22 = p22 + g.process_noise_bias
+
+    def update(self, measurement: float) -> None:
+        """One scalar update with H = [1 0] (Eqs. AII-7…AII-9)."""
+        s = self.p11 + self.gains.measurement_noise
+        k1, k2 = self.p11 / s, self.p12 / s
+        innovation = measurement - self.vx
+        self.vx += k1 * innovation
+        self.bias += k2 * innovation
+        p11, p12, p22 = self.p11, self.p12, self.p22
+        self.p11 = (1.0 - k1) * p11
+        self.p12 = (1.0 - k1) * p12
+        self.p22 = p22 - k2 * p12
+
+    def step(self, fx_road: float, yaw_rate: float, vy: float, grade: float, omega: list[float], delta: float,
+             dt: float, usable: list[bool] | None = None) -> float:
+        """v̂_x [m/s]; ``usable`` marks wheels with valid inputs."""
+        g = self.gains
+        usable = usable or [True] * 4
+        v_cog = wheel_speeds_at_cog(self.vehicle, omega, yaw_rate, delta, vy)
+        self.wheel_cog = v_cog
+        if not self.started:
+            self.started = True
+            trusted = [v_cog[i] for i in range(4) if usable[i]]
+            self.vx = min(trusted) if trusted else 0.0
+        accel = fx_road + yaw_rate * vy - GRAVITY_M_S2 * math.sin(grade)  # Eq. 3-51 without b
+        self.accel = accel
+        valid = self.slip.step(omega, v_cog, self.vx, accel, dt, usable)
+        self.predict(accel, dt)
+        for i in range(4):
+            if valid[i]:
+                self.update(v_cog[i])
+        bl = g.bias_limit_m_s2
+        self.bias = min(max(self.bias, -bl), bl)
+        self.vx = min(max(self.vx, -g.speed_limit_m_s), g.speed_limit_m_s)
+        return self.vx

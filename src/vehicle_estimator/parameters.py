@@ -1,0 +1,97 @@
+"""The estimator's vehicle model: nominal (empty-vehicle) parameters, SI units.
+
+These are what a user knows of their car: masses, geometry, suspension rates, tire radius. The
+payload is not known (the mass is identified, thesis section 4.2.2). Defaults describe a mid-size
+SUV like the thesis's 2011 Equinox (Table 4.1: l_f 1.421 m, h_cog 0.647 m, Izz 4600 kg m²;
+Table 5.4: R_e 0.351 m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+from .checks import check_ranges
+
+__all__ = ["VehicleModelParameters", "GRAVITY_M_S2", "WHEELS"]
+
+GRAVITY_M_S2 = 9.80665
+WHEELS = ("fl", "fr", "rl", "rr")
+
+
+@dataclass(frozen=True)
+class VehicleModelParameters:
+    """Nominal vehicle parameters used by every estimator block."""
+
+    mass_kg: float = 1900.0  # nominal (empty) mass, the mass identification's start value
+    cog_to_front_axle_m: float = 1.421  # L_f
+    cog_to_rear_axle_m: float = 1.436  # L_r
+    track_front_m: float = 1.570  # e_f
+    track_rear_m: float = 1.570  # e_r
+    cog_height_m: float = 0.647  # H_COG
+    roll_centre_height_m: float = 0.10  # above ground; H_RC = H_COG - this (Eq. 3-5)
+    pitch_centre_height_m: float = 0.15  # above ground; H_PC = H_COG - this (Eq. 3-9)
+    roll_inertia_kg_m2: float = 750.0  # Ixx
+    pitch_inertia_kg_m2: float = 3300.0  # Iyy
+    yaw_inertia_kg_m2: float = 4600.0  # Izz
+    roll_stiffness_n_m_per_rad: float = 175000.0  # K_φ, springs and anti-roll bars
+    roll_damping_n_m_s_per_rad: float = 12000.0  # C_φ
+    pitch_stiffness_n_m_per_rad: float = 325000.0  # K_θ
+    pitch_damping_n_m_s_per_rad: float = 28000.0  # C_θ
+    effective_radius_m: float = 0.351  # R_e (Table 5.4)
+    wheel_inertia_kg_m2: float = 1.6  # I_ω
+    drag_area_m2: float = 1.05  # Cd A (Q_a A_v of Eq. 4-23 with the air density below)
+    air_density_kg_m3: float = 1.205
+    rolling_resistance: float = 0.012  # γ of Eq. 4-23
+    steering_ratio: float = 16.0  # steering-wheel angle / road-wheel angle (parallel steering)
+
+    RANGES = (
+        ("mass_kg", 100.0, 20000.0),
+        ("cog_to_front_axle_m", 0.2, 5.0),
+        ("cog_to_rear_axle_m", 0.2, 5.0),
+        ("track_front_m", 0.5, 3.0),
+        ("track_rear_m", 0.5, 3.0),
+        ("cog_height_m", 0.1, 2.5),
+        ("roll_centre_height_m", -0.3, 1.5),
+        ("pitch_centre_height_m", -0.5, 1.5),
+        ("roll_inertia_kg_m2", 10.0, 1e5),
+        ("pitch_inertia_kg_m2", 10.0, 1e5),
+        ("yaw_inertia_kg_m2", 10.0, 1e5),
+        ("roll_stiffness_n_m_per_rad", 1e3, 1e7),
+        ("roll_damping_n_m_s_per_rad", 0.0, 1e6),
+        ("pitch_stiffness_n_m_per_rad", 1e3, 1e7),
+        ("pitch_damping_n_m_s_per_rad", 0.0, 1e6),
+        ("effective_radius_m", 0.15, 1.0),
+        ("wheel_inertia_kg_m2", 0.1, 50.0),
+        ("drag_area_m2", 0.0, 20.0),
+        ("air_density_kg_m3", 0.5, 2.0),
+        ("rolling_resistance", 0.0, 0.1),
+        ("steering_ratio", 1.0, 50.0),
+    )
+
+    def __post_init__(self) -> None:
+        check_ranges(self, self.RANGES, "vehicle parameter")
+        g = GRAVITY_M_S2
+        if self.cog_height_m <= self.roll_centre_height_m:
+            raise ValueError("vehicle parameter cog_height_m must be above roll_centre_height_m")
+        if self.roll_stiffness_n_m_per_rad <= 1.5 * self.mass_kg * g * self.roll_arm_m:
+            raise ValueError("vehicle parameter roll_stiffness_n_m_per_rad too low: the body would tip over "
+                             f"(needs > {1.5 * self.mass_kg * g * self.roll_arm_m:.0f} N m/rad)")
+        if self.pitch_stiffness_n_m_per_rad <= 1.5 * self.mass_kg * g * abs(self.pitch_arm_m):
+            raise ValueError("vehicle parameter pitch_stiffness_n_m_per_rad too low for the pitch arm")
+
+    @property
+    def wheelbase_m(self) -> float:
+        return self.cog_to_front_axle_m + self.cog_to_rear_axle_m
+
+    @property
+    def roll_arm_m(self) -> float:
+        """H_RC: COG height above the roll centre."""
+        return self.cog_height_m - self.roll_centre_height_m
+
+    @property
+    def pitch_arm_m(self) -> float:
+        """H_PC: COG height above the pitch centre."""
+        return self.cog_height_m - self.pitch_centre_height_m
+
+    def scalar_parameters(self) -> dict[str, float]:
+        return {f.name: getattr(self, f.name) for f in fields(self)}

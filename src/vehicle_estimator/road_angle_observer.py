@@ -1,0 +1,182 @@
+"""Road bank and grade observers (thesis section 4.1, Eqs. 4-1…4-21).
+
+Angles (SPEC 3): bank φ_r positive when the road's left edge is higher (roll sense), grade θ_r
+positive uphill. The road (frame) orientation is Rz(ψ) Ry(−θ_r) Rx(φ_r); the body sits on it
+rotated by pitch θ_v (nose down positive) and roll φ_v.
+
+Frame rates (Eq. 4-5, re-derived): the gyro measures the body's rate in body axes; removing the
+body's own roll and pitch rates (from the roll/pitch observer) and turning back to the frame:
+
+    ω_f = Ry(θ_v) Rx(φ_v) (ω_m − [φ̇_v, 0, 0]) − [0, θ̇_v, 0]
+
+Road-angle rates (Eqs. 4-8…4-11, re-derived for this frame with ZYX Euler angles ψ, −θ_r, φ_r):
+
+    φ̇_r = ω_fx − (ω_fy sin φ_r + ω_fz cos φ_r) tan θ_r
+    θ̇_r = −(ω_fy cos φ_r − ω_fz sin φ_r)
+
+Quasi-static angles (Eqs. 4-13, 4-18 in these conventions: a_y,m = v̇_y + ψ̇ v_x + g sin(φ_v + φ_r),
+a_x,m = v̇_x − ψ̇ v_y + g sin(θ_r − θ_v)):
+
+    φ_r,s = asin((a_y,m − ψ̇ v_x) / g) − φ̂_v              (v̇_y ≈ 0)
+    θ_r,s = asin((a_x,m − v̇_x + ψ̇ v_y) / g) + θ̂_v        (v̇_x from the velocity estimate)
+
+Observer (Eqs. 4-14…4-16, the same for grade with Eqs. 4-19…4-21):
+
+    φ̂̇_r = φ̇_r + K_p e + K_i ∫e + K_D ė,      φ̂̇_r,f = a φ̂_r,f + b φ̂_r + K_1 e,    e = φ_r,s,f − φ̂_r,f
+
+The excitation switch (Figure 4.3) turns every correction off (and freezes the integral) while
+the yaw rate or its derivative is large: then φ_r,s is wrong and the kinematic rate alone carries
+the estimate.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .checks import check_ranges
+from .filters import FilteredDerivative, LowPass
+from .parameters import GRAVITY_M_S2
+
+__all__ = ["RoadAngleGains", "RoadAngleObserver", "frame_rates", "road_angle_rates"]
+
+
+@dataclass(frozen=True)
+class RoadAngleGains:
+    kp_per_s: float = 1.5  # K_p (K_p' for grade)
+    ki_per_s2: float = 0.3  # K_i
+    kd: float = 0.0  # K_D
+    k1_per_s: float = 0.05  # K_1 (small)
+    filter_cutoff_hz: float = 2.0  # a, b of the low-pass filters
+    yaw_rate_threshold_rad_s: float = 0.08  # lateral excitation switch
+    yaw_accel_threshold_rad_s2: float = 0.3
+    yaw_accel_filter_s: float = 0.05
+    accel_derivative_filter_s: float = 0.1  # v̇_x from the velocity estimate
+    angle_limit_rad: float = 0.6  # |bank|, |grade| bound (34°)
+    integral_limit_rad_s: float = 0.2
+
+    def __post_init__(self) -> None:
+        check_ranges(self, (
+            ("kp_per_s", 0.0, 100.0), ("ki_per_s2", 0.0, 100.0), ("kd", 0.0, 10.0), ("k1_per_s", 0.0, 100.0),
+            ("filter_cutoff_hz", 0.01, 50.0), ("yaw_rate_threshold_rad_s", 0.0, 10.0),
+            ("yaw_accel_threshold_rad_s2", 0.0, 100.0), ("yaw_accel_filter_s", 1e-3, 1.0),
+            ("accel_derivative_filter_s", 1e-3, 2.0), ("angle_limit_rad", 0.01, 1.5),
+            ("integral_limit_rad_s", 0.0, 10.0),
+        ), "road-angle gain")
+
+
+def frame_rates(rates: tuple[float, float, float], roll: float, pitch: float, roll_rate_body: float,
+                pitch_rate_body: float) -> tuple[float, float, float]:
+    """ω_f of Eq. 4-5 (re-derived, see the module docstring)."""
+    p, q, r = rates
+    p -= roll_rate_body
+    cph, sph = math.cos(roll), math.sin(roll)
+    cth, sth = math.cos(pitch), math.sin(pitch)
+    y1 = cph * q - sph * r  # Rx(φ) ω
+    z1 = sph * q + cph * r
+    wx = cth * p + sth * z1  # Ry(θ) (...)
+    wz = -sth * p + cth * z1
+    return wx, y1 - pitch_rate_body, wz
+
+
+def road_angle_rates(frame: tuple[float, float, float], bank: float, grade: float) -> tuple[float, float]:
+    """(φ̇_r, θ̇_r) of Eqs. 4-8…4-11 (re-derived)."""
+    wx, wy, wz = frame
+    cb, sb = math.cos(bank), math.sin(bank)
+    bank_rate = wx - (wy * sb + wz * cb) * math.tan(grade)
+    grade_rate = -(wy * cb - wz * sb)
+    return bank_rate, grade_rate
+
+
+class _Channel:
+    """One PID observer with its filters and excitation switch (Eqs. 4-14…4-16)."""
+
+    def __init__(self, gains: RoadAngleGains) -> None:
+        self.gains = gains
+        self.reference = LowPass(gains.filter_cutoff_hz)
+        self.error_rate = FilteredDerivative(0.05)
+        self.reset()
+
+    def reset(self) -> None:
+        self.angle = 0.0
+        self.filtered = 0.0
+        self.integral = 0.0
+        self.reference.reset()
+        self.error_rate.reset()
+        self.started = False
+
+    def step(self, kinematic_rate: float, static_angle: float, quiet: bool, dt: float) -> float:
+        g = self.gains
+        if not self.started:  # start from the quasi-static angle (a parked car knows its road)
+            self.started = True
+            self.angle = self.filtered = static_angle
+            self.reference.reset(static_angle)
+        reference = self.reference.step(static_angle, dt)
+        error = reference - self.filtered  # Eq. 4-16
+        d_error = self.error_rate.step(error, dt)
+        correction = 0.0
+        if quiet:
+            il = g.integral_limit_rad_s
+            self.integral = max(-il, min(il, self.integral + g.ki_per_s2 * error * dt))
+            correction = g.kp_per_s * error + self.integral + g.kd * d_error
+        limit = g.angle_limit_rad
+        self.angle = max(-limit, min(limit, self.angle + dt * (kinematic_rate + correction)))  # Eq. 4-14
+        alpha = self.reference.coefficient(dt)
+        self.filtered += alpha * (self.angle - self.filtered) + (dt * g.k1_per_s * error if quiet else 0.0)  # 4-15
+        return self.angle
+
+
+class RoadAngleObserver:
+    """Bank (Eqs. 4-12…4-16) and grade (Eqs. 4-17…4-21) with the excitation switch."""
+
+    def __init__(self, bank_gains: RoadAngleGains | None = None, grade_gains: RoadAngleGains | None = None) -> None:
+        self.bank_gains = bank_gains or RoadAngleGains()
+        self.bank = _Channel(self.bank_gains)
+        self.grade = _Channel(grade_gains or RoadAngleGains())
+        self.yaw_accel = FilteredDerivative(self.bank_gains.yaw_accel_filter_s)
+        self.vx_rate = FilteredDerivative(self.bank_gains.accel_derivative_filter_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self.bank.reset()
+        self.grade.reset()
+        self.yaw_accel.reset()
+        self.vx_rate.reset()
+        self.rates = (0.0, 0.0)
+        self.frame = (0.0, 0.0, 0.0)
+        self.quiet = True
+
+    def step(self, rates: tuple[float, float, float], ax: float, ay: float, roll: float, pitch: float,
+             roll_rate_body: float, pitch_rate_body: float, vx: float, vy: float, wheel_speed: float | None,
+             dt: float) -> tuple[float, float]:
+        """(bank, grade) [rad] from the gyro rates [rad/s], the measured a_x, a_y [m/s²], the body
+        angles and rates, the velocity estimates of the previous step, and the speed the trusted
+        wheels show (None when the slip detector trusts none).
+
+        v̇_x of Eq. 4-18 is the filtered derivative of the trusted wheels' speed, not of v̂_x: the
+        velocity filter integrates the grade when it trusts no wheel, and differentiating its
+        output would feed the grade back into itself. Without a trusted wheel the grade is not
+        corrected."""
+        g = self.bank_gains
+        yaw_rate = rates[2]
+        psi_dd = self.yaw_accel.step(yaw_rate, dt)
+        if wheel_speed is None:
+            self.vx_rate.reset()
+            vx_dot = None
+        else:
+            vx_dot = self.vx_rate.step(wheel_speed, dt)
+            if not self.vx_rate.started or self.vx_rate.value == 0.0 and wheel_speed != 0.0:
+                vx_dot = None
+        self.quiet = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
+        self.frame = frame_rates(rates, roll, pitch, roll_rate_body, pitch_rate_body)
+        bank_rate, grade_rate = road_angle_rates(self.frame, self.bank.angle, self.grade.angle)
+        self.rates = (bank_rate, grade_rate)
+        gravity = GRAVITY_M_S2
+        bank_static = math.asin(max(-1.0, min(1.0, (ay - yaw_rate * vx) / gravity))) - roll  # Eq. 4-13
+        bank = self.bank.step(bank_rate, bank_static, self.quiet, dt)
+        if vx_dot is None:
+            grade = self.grade.step(grade_rate, self.grade.angle, False, dt)
+        else:
+            grade_static = math.asin(max(-1.0, min(1.0, (ax - vx_dot + yaw_rate * vy) / gravity))) + pitch  # 4-18
+            grade = self.grade.step(grade_rate, grade_static, self.quiet, dt)
+        return bank, grade

@@ -1,0 +1,172 @@
+"""Body roll and pitch observers (thesis section 3.1, Eqs. 3-1…3-12).
+
+Each angle has two paths (thesis Figure 3.1): the integral of the measured body rate, exact in
+transients but drifting with gyro bias, and a model-based angle from the measured specific force,
+right on average but wrong in fast transients. The observer blends them:
+
+    φ̂̇   = (φ̇_m − φ̇_frame − b̂) + K1 (φ_s,f − φ̂_f)                       (Eq. 3-6)
+    ż1  = a z1 + b φ̂ + K2 (φ_s,f − φ̂_f),   φ̂_f = z1                      (Eqs. 3-7, 3-8)
+
+with φ_s,f the low-passed model angle (a = −ω_c, b = ω_c) and K1 scheduled on the excitation:
+large when |d a_y/dt| is below ``jerk_threshold`` (slow excitation: trust the model), small above
+it (Section 3.1.2's rules). The pitch channel is the same with a_x (Eqs. 3-9…3-12).
+
+Deviations from the thesis, each to reduce error (documented here and tested):
+
+1. Sign conventions (SPEC 3): roll positive right side down, pitch positive nose down. A positive
+   a_y (left turn) rolls the body right side down, so φ_s has the sign of a_y; a positive a_x
+   (acceleration) pitches the nose up, so θ_s has the sign of −a_x.
+2. Model angle: instead of the static relation φ_s = m H_RC a_y / K_φ (Eq. 3-5), the 1-DOF roll
+   model of Eq. 3-3 itself is integrated, with the gravity term m g H_RC φ that Eq. 3-3 omits:
+       (Ixx + m H²) φ̈ = −C_φ φ̇ − (K_φ − m g H) φ + m H a_y
+   In steady state it equals Eq. 3-5 (with K_φ − m g H); in transients it has the body's lag, so
+   the correction term is right more often. ``reference="static"`` selects Eq. 3-5.
+3. Gyro bias: the thesis's observer leaves a steady error b / K1 for a gyro bias b. A bias state
+   b̂̇ = −k_b (φ_s,f − φ̂_f), adapted only in slow excitation and bounded, removes it.
+4. Frame rate: Eq. 3-1 says the gyro measures frame rate plus body rate; the road observer's
+   estimate of the frame (road) rate and the yaw rate are turned into body axes and subtracted,
+   and the remainder converted into Euler-angle rates (``RollPitchObserver.step``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .checks import check_ranges
+from .filters import FilteredDerivative, LowPass
+from .parameters import GRAVITY_M_S2, VehicleModelParameters
+
+__all__ = ["BodyAngleGains", "BodyAngleObserver", "RollPitchObserver"]
+
+
+@dataclass(frozen=True)
+class BodyAngleGains:
+    """Gains of one body-angle channel (thesis leaves the numbers open; defaults from plant runs)."""
+
+    gain_slow_per_s: float = 1.0  # K1 when the excitation is slow
+    gain_fast_per_s: float = 0.05  # K1 when the excitation is fast
+    gain_filter_per_s: float = 0.05  # K2 (small, fixed)
+    jerk_threshold_m_s3: float = 4.0  # |d a/dt| above which the excitation is "fast"
+    jerk_filter_s: float = 0.05  # time constant of the filtered derivative of the acceleration
+    filter_cutoff_hz: float = 1.0  # ω_c / 2π of the low-pass filters (a, b)
+    bias_gain_per_s2: float = 0.05  # k_b of the gyro-bias state (0 = thesis observer)
+    bias_limit_rad_s: float = 0.03  # |b̂| bound
+    angle_limit_rad: float = 0.35  # |φ̂| bound (20°: beyond any body roll of a road car)
+    reference: str = "dynamic"  # "dynamic" (Eq. 3-3) or "static" (Eq. 3-5) model angle
+
+    def __post_init__(self) -> None:
+        check_ranges(self, (
+            ("gain_slow_per_s", 0.0, 50.0), ("gain_fast_per_s", 0.0, 50.0), ("gain_filter_per_s", 0.0, 50.0),
+            ("jerk_threshold_m_s3", 0.0, 1e3), ("jerk_filter_s", 1e-3, 1.0), ("filter_cutoff_hz", 0.01, 50.0),
+            ("bias_gain_per_s2", 0.0, 10.0), ("bias_limit_rad_s", 0.0, 1.0), ("angle_limit_rad", 0.01, 1.5),
+        ), "body-angle gain")
+        if self.gain_fast_per_s > self.gain_slow_per_s:
+            raise ValueError("body-angle gain gain_fast_per_s must not exceed gain_slow_per_s (thesis 3.1.2 rules)")
+        if self.reference not in ("dynamic", "static"):
+            raise ValueError(f"body-angle gain reference={self.reference!r} must be 'dynamic' or 'static'")
+
+
+class BodyAngleObserver:
+    """One channel (roll or pitch) of the observer of Eqs. 3-6…3-8 / 3-10…3-12.
+
+    ``stiffness`` [N m/rad], ``damping`` [N m s/rad], ``inertia`` [kg m²] and ``arm`` [m] describe
+    the 1-DOF model; ``sign`` is +1 for roll (φ follows a_y) and −1 for pitch (θ follows −a_x).
+    """
+
+    def __init__(self, gains: BodyAngleGains, stiffness: float, damping: float, inertia: float, arm: float,
+                 sign: float) -> None:
+        self.gains = gains
+        self.stiffness, self.damping, self.inertia, self.arm, self.sign = stiffness, damping, inertia, arm, sign
+        self.model_filter = LowPass(gains.filter_cutoff_hz)
+        self.jerk = FilteredDerivative(gains.jerk_filter_s)
+        self.reset()
+
+    def reset(self) -> None:
+        self.angle = 0.0  # φ̂
+        self.filtered = 0.0  # z1 = φ̂_f
+        self.bias = 0.0  # b̂
+        self.model_angle = 0.0
+        self.model_rate = 0.0
+        self.model_filter.reset()
+        self.jerk.reset()
+        self.slow = True
+        self.last_rate = 0.0
+
+    def reference_angle(self, accel: float, mass: float, dt: float) -> float:
+        """Model angle from the specific force: Eq. 3-5, or Eq. 3-3 integrated (semi-implicit)."""
+        g = GRAVITY_M_S2
+        k_eff = self.stiffness - mass * g * self.arm
+        moment = self.sign * mass * self.arm * accel
+        if self.gains.reference == "static":
+            self.model_angle = moment / k_eff  # Eq. 3-5 / 3-9
+            return self.model_angle
+        inertia = self.inertia + mass * self.arm * self.arm
+        accel_angle = (moment - self.damping * self.model_rate - k_eff * self.model_angle) / inertia  # Eq. 3-3
+        self.model_rate += dt * accel_angle
+        self.model_angle += dt * self.model_rate
+        return self.model_angle
+
+    def step(self, rate: float, accel: float, mass: float, dt: float, frame_rate: float = 0.0) -> float:
+        """Advance with the measured body-axis rate [rad/s], the specific force [m/s²] driving the
+        angle, the identified mass [kg]; return the angle estimate [rad]."""
+        gns = self.gains
+        reference = self.model_filter.step(self.reference_angle(accel, mass, dt), dt)  # φ_s,f
+        self.slow = abs(self.jerk.step(accel, dt)) < gns.jerk_threshold_m_s3
+        error = reference - self.filtered
+        k1 = gns.gain_slow_per_s if self.slow else gns.gain_fast_per_s
+        self.last_rate = rate - frame_rate - self.bias + k1 * error  # φ̂̇
+        angle = self.angle + dt * self.last_rate  # Eq. 3-6
+        limit = gns.angle_limit_rad
+        self.angle = limit if angle > limit else (-limit if angle < -limit else angle)
+        alpha = self.model_filter.coefficient(dt)
+        self.filtered += alpha * (self.angle - self.filtered) + dt * gns.gain_filter_per_s * error  # Eq. 3-7
+        if self.slow and gns.bias_gain_per_s2 > 0.0:
+            bias = self.bias - dt * gns.bias_gain_per_s2 * error
+            bl = gns.bias_limit_rad_s
+            self.bias = bl if bias > bl else (-bl if bias < -bl else bias)
+        return self.angle
+
+
+class RollPitchObserver:
+    """Roll (Eqs. 3-5…3-8) and pitch (Eqs. 3-9…3-12) of the body relative to the road."""
+
+    def __init__(self, vehicle: VehicleModelParameters, roll_gains: BodyAngleGains | None = None,
+                 pitch_gains: BodyAngleGains | None = None) -> None:
+        v = vehicle
+        self.roll = BodyAngleObserver(roll_gains or BodyAngleGains(), v.roll_stiffness_n_m_per_rad,
+                                      v.roll_damping_n_m_s_per_rad, v.roll_inertia_kg_m2, v.roll_arm_m, +1.0)
+        self.pitch = BodyAngleObserver(pitch_gains or BodyAngleGains(), v.pitch_stiffness_n_m_per_rad,
+                                       v.pitch_damping_n_m_s_per_rad, v.pitch_inertia_kg_m2, v.pitch_arm_m, -1.0)
+
+    def reset(self) -> None:
+        self.roll.reset()
+        self.pitch.reset()
+
+    def step(self, roll_rate: float, pitch_rate: float, yaw_rate: float, ax: float, ay: float, mass: float,
+             dt: float, frame_roll_rate: float = 0.0, frame_pitch_rate: float = 0.0) -> tuple[float, float]:
+        """(roll, pitch) [rad] from the gyro rates [rad/s], the road-plane specific forces [m/s²]
+        and the mass [kg]; the frame rates are the road's own roll and pitch rates (Eq. 3-1).
+
+        Eqs. 3-1 and 3-2 treat the gyro's x and y rates as the body's roll and pitch rates. With
+        the body rolled, the yaw rate leaks into the pitch gyro (q = θ̇ cos φ + ψ̇ sin φ ...), which
+        in a slalom is several degrees per second; so the frame's rate (ω_fx, ω_fy, ψ̇) is turned
+        into body axes and removed, and the rest converted exactly into Euler-angle rates:
+            φ̇ = p',   θ̇ = q' cos φ − r' sin φ.
+        """
+        phi, theta = self.roll.angle, self.pitch.angle
+        cph, sph, cth, sth = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+        wx, wy, wz = frame_roll_rate, frame_pitch_rate, yaw_rate
+        z1 = sth * wx + cth * wz
+        p_frame = cth * wx - sth * wz
+        q_frame = cph * wy + sph * z1
+        r_frame = -sph * wy + cph * z1
+        q_rel, r_rel = pitch_rate - q_frame, yaw_rate - r_frame
+        phi = self.roll.step(roll_rate - p_frame, ay, mass, dt)
+        theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt)
+        return phi, theta
+
+    @property
+    def rates(self) -> tuple[float, float]:
+        """Body roll and pitch rates implied by the last step (gyro minus frame rate and bias)."""
+        return self.roll.last_rate, self.pitch.last_rate
