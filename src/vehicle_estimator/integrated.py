@@ -17,6 +17,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+from .filters import FilteredDerivative
 from .input_guard import InputGuard, InputGuardParameters
 from .lateral_force_ukf import LateralForceEstimator, LateralForceGains
 from .lateral_velocity import LateralVelocityEstimator, LateralVelocityGains, LuGreParameters
@@ -110,10 +111,13 @@ class EstimatorOutput:
 class IntegratedEstimator:
     """``reset()``, then ``step(sample, dt)`` once per sample (1–10 ms)."""
 
+    ANCHOR_S = 0.3  # the velocity filter must have trusted a wheel this long for v̇_x to be used
+
     def __init__(self, params: EstimatorParameters | None = None) -> None:
         self.params = p = params or EstimatorParameters()
         v = p.vehicle
         self.guard = InputGuard(p.guard)
+        self.vx_trend = FilteredDerivative(0.05)  # v̇_x, to stand in for a faulty accelerometer
         self.roll_pitch = RollPitchObserver(v, p.roll, p.pitch)
         self.longitudinal_force = LongitudinalForceObserver(v, p.longitudinal_force)
         self.vertical_force = VerticalForceEstimator(v)
@@ -130,12 +134,14 @@ class IntegratedEstimator:
         for block in self._blocks:
             block.reset()
         self.guard.reset()
+        self.vx_trend.reset()
         v = self.params.vehicle
         m, g, wheelbase = v.mass_kg, GRAVITY_M_S2, v.wheelbase_m
         front = m * g * v.cog_to_rear_axle_m / wheelbase / 2.0
         rear = m * g * v.cog_to_front_axle_m / wheelbase / 2.0
         self.output = EstimatorOutput(mass=m, fz=(front, front, rear, rear))
         self.time = 0.0
+        self.anchored_time = 0.0
 
     def step(self, sample: SensorSample, dt: float) -> EstimatorOutput:
         if not (dt > 0.0 and math.isfinite(dt)):
@@ -153,6 +159,24 @@ class IntegratedEstimator:
         # is left to the model correction. Feeding the road observer's rate back would close a
         # loop (that rate is itself gyro minus body rate) with no anchor on the split; only the
         # yaw rate's leak into the rolled body's pitch gyro is removed.
+        # Graceful degradation (SPEC 9): a faulty IMU channel is replaced by what the other
+        # sensors and the previous estimates say, rather than by its last value.
+        fault = self.guard.fault
+        g = GRAVITY_M_S2
+        v = self.params.vehicle
+        if fault & (1 << 5) and usable[2] and usable[3]:  # yaw rate from the rear (unsteered) wheels
+            r_rate = v.effective_radius_m * (omega[3] - omega[2]) / v.track_rear_m
+        if fault & (1 << 1):  # a_y of a quasi-steady turn: ψ̇ v_x plus gravity of the tilt
+            ay = r_rate * prev.vx + g * math.sin(prev.roll + prev.road_bank)
+            az = x[2]
+        if fault & (1 << 0):  # a_x from the velocity estimate's trend plus gravity of the grade
+            ax = self.vx_trend.value + g * math.sin(prev.road_grade - prev.pitch) - r_rate * prev.vy
+        if fault & (1 << 3):  # roll gyro: the rate of the 1-DOF roll model (Eq. 3-3) stands in
+            p_rate = self.roll_pitch.roll.model_rate
+        if fault & (1 << 4):  # pitch gyro: the 1-DOF pitch model's rate (Eq. 3-4)
+            q_rate = self.roll_pitch.pitch.model_rate
+        if fault & 0b111:
+            fx_road, fy_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
         roll, pitch = self.roll_pitch.step(p_rate, q_rate, r_rate, fx_road, fy_road, mass, dt)
         fx = self.longitudinal_force.step(omega, torque, list(prev.fz), dt, usable)
         fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, mass)
@@ -162,12 +186,12 @@ class IntegratedEstimator:
         vy = self.lateral_velocity.step(fy_road, r_rate, prev.vx, list(prev.fy), list(prev.fz), omega, delta,
                                         prev.road_bank, prev.road_grade, dt)
         body_roll_rate, body_pitch_rate = self.roll_pitch.roll.last_rate, self.roll_pitch.pitch.last_rate
-        kf = self.longitudinal_velocity
-        trusted = [kf.wheel_cog[i] for i in range(4) if prev.wheel_valid[i]]
-        wheel_speed = sum(trusted) / len(trusted) if trusted else None
+        self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) else 0.0
+        anchored = self.anchored_time > self.ANCHOR_S
         bank, grade = self.road.step((p_rate, q_rate, r_rate), ax, ay, prev.roll, prev.pitch, body_roll_rate,
-                                     body_pitch_rate, prev.vx, prev.vy, wheel_speed, dt)
+                                     body_pitch_rate, prev.vx, prev.vy, anchored, dt)
         mass = self.mass_identification.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), dt)
+        self.vx_trend.step(vx, dt)
 
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,
                               self.mass_identification.converged, bank, grade,

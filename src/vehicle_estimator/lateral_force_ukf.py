@@ -199,14 +199,21 @@ class ExtendedKalmanFilter2:
 
 
 def _gain_update(f, s: list[Vector], pxy: list[Vector], innovation: Vector) -> None:
-    """K = Pxy S⁻¹ (AI-19); X += K ν (AI-21); P −= K S Kᵀ (AI-20)."""
+    """K = Pxy S⁻¹ (AI-19); X += K ν (AI-21); P −= K S Kᵀ (AI-20).
+
+    K S Kᵀ is computed as K Pxyᵀ (the same matrix, since K S = Pxy): with Table 5.2's R ≪ H P Hᵀ,
+    S is ill-conditioned and multiplying by it again loses the small covariance entirely. The
+    result is symmetrised and its diagonal kept positive (thesis 6.2: bounded states)."""
     si = _inverse3(s)
     k = [[sum(pxy[i][m] * si[m][j] for m in range(3)) for j in range(3)] for i in range(2)]
     f.x = [f.x[i] + sum(k[i][j] * innovation[j] for j in range(3)) for i in range(2)]
-    ks = [[sum(k[i][m] * s[m][j] for m in range(3)) for j in range(3)] for i in range(2)]
-    kskt = [[sum(ks[i][m] * k[j][m] for m in range(3)) for j in range(2)] for i in range(2)]
     p = f.p
-    f.p = [[p[0][0] - kskt[0][0], p[0][1] - kskt[0][1]], [p[1][0] - kskt[1][0], p[1][1] - kskt[1][1]]]
+    p11 = p[0][0] - sum(k[0][m] * pxy[0][m] for m in range(3))
+    p22 = p[1][1] - sum(k[1][m] * pxy[1][m] for m in range(3))
+    p12 = p[0][1] - 0.5 * sum(k[0][m] * pxy[1][m] + k[1][m] * pxy[0][m] for m in range(3))
+    floor = 1e-12
+    p11, p22 = max(p11, floor), max(p22, floor)
+    f.p = [[p11, p12], [p12, p22]]
 
 
 class LateralForceEstimator:

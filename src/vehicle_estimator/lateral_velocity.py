@@ -17,7 +17,8 @@ exactly for a held μ: z'(k) = μ/σ0 + (z'(k−1) − μ/σ0) exp(−σ0 ΔT/σ
 
     y = ż' + K |R_e ω| z' = φᵀ Ψ,   φ = [1, z'],   Ψ = [−v_r, −σ0 |v_r| / (ϑ g(v_r))]   (3-68…3-71)
 
-and RLS with forgetting (Eqs. 3-72…3-74) identifies Ψ, hence v_r = −Ψ1. The wheel's lateral
+and least squares with forgetting (Eqs. 3-72…3-74) identifies Ψ1 = −v_r, with Ψ2 from the model
+(see ``InverseLuGreWheel`` for why). The wheel's lateral
 velocity follows from Eq. 3-66, v_r = −v_x,i sin δ + v_y,i cos δ, and is moved to the COG by
 Eqs. 3-75, 3-76 (front: v_y = v_y,i − ψ̇ L_f; rear: v_y = v_y,i + ψ̇ L_r); their mean is v_y,tire.
 
@@ -39,10 +40,10 @@ import math
 from dataclasses import dataclass
 
 from .checks import check_ranges
-from .filters import FilteredDerivative, RecursiveLeastSquares2
+from .filters import FilteredDerivative
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["LuGreParameters", "LateralVelocityGains", "LateralVelocityEstimator"]
+__all__ = ["LuGreParameters", "LateralVelocityGains", "InverseLuGreWheel", "LateralVelocityEstimator"]
 
 
 @dataclass(frozen=True)
@@ -55,18 +56,18 @@ class LuGreParameters:
     k_per_m: float = 18.0
     mu_coulomb: float = 1.1
     mu_static: float = 1.4
+    stribeck_velocity_m_s: float = 3.0  # v_s of Eq. 3-65 (not in Table 5.4: chosen)
 
     def __post_init__(self) -> None:
         check_ranges(self, (("sigma0_per_m", 1.0, 1e5), ("sigma1_s_per_m", 1e-3, 100.0),
                             ("sigma2_s_per_m", 0.0, 0.0), ("k_per_m", 0.0, 1e3), ("mu_coulomb", 0.01, 3.0),
-                            ("mu_static", 0.01, 3.0)), "LuGre parameter")
+                            ("mu_static", 0.01, 3.0), ("stribeck_velocity_m_s", 0.01, 100.0)), "LuGre parameter")
 
 
 @dataclass(frozen=True)
 class LateralVelocityGains:
     forgetting: float = 0.98  # λ of Eqs. 3-73, 3-74
-    rls_initial_covariance: float = 0.001  # ρ, P(0) = ρ I (thesis value)
-    rls_covariance_limit: float = 10.0
+    adhesion: float = 1.0  # ϑ of Eq. 3-63 (road adhesion level)
     slip_velocity_limit_m_s: float = 5.0  # |v_r| bound
     blend_straight: float = 1.0  # α when driving straight
     blend_maneuver: float = 0.05  # α in a maneuver
@@ -79,12 +80,56 @@ class LateralVelocityGains:
 
     def __post_init__(self) -> None:
         check_ranges(self, (
-            ("forgetting", 0.5, 1.0), ("rls_initial_covariance", 1e-9, 1e6), ("rls_covariance_limit", 1e-6, 1e9),
+            ("forgetting", 0.5, 1.0), ("adhesion", 0.01, 2.0),
             ("slip_velocity_limit_m_s", 0.01, 100.0), ("blend_straight", 0.0, 1.0), ("blend_maneuver", 0.0, 1.0),
             ("yaw_rate_threshold_rad_s", 0.0, 10.0), ("yaw_accel_threshold_rad_s2", 0.0, 100.0),
-            ("yaw_accel_filter_s", 1e-3, 1.0), ("correction_per_s", 0.0, 100.0), ("min_speed_m_s", 0.0, 20.0),
+            ("yaw_accel_filter_s", 1e-3, 1.0), ("correction_per_s", 0.0, 100.0),
+            ("min_speed_m_s", 0.0, 20.0),
             ("min_load_n", 0.0, 1e5),
         ), "lateral-velocity gain")
+
+
+class InverseLuGreWheel:
+    """One wheel's inverse LuGre model: v_r [m/s] from F_y, F_z and the rolling speed.
+
+    Deviation from Eqs. 3-68…3-74 (identifying both Ψ1 and Ψ2 by RLS): the LuGre state settles
+    in 1/(K |R ω| + σ0 |v_r| / g) ≈ 4 ms, so z' hardly varies while Ψ is constant, and the two
+    regressors [1, z'] are collinear: the RLS trades Ψ2 against Ψ1 and v_r is biased (measured
+    in ``test_inverse_lugre_recovers_slip_velocity``). Ψ2 is known from the model up to the
+    adhesion ϑ, Ψ2 = −σ0 |v_r| / (ϑ g(v_r)) with g of Eq. 3-65, so it is evaluated at the previous
+    estimate and the one remaining parameter Ψ1 = −v_r = y − Ψ2 z' is estimated by least squares
+    with the same forgetting factor λ (for one constant parameter that is the exponentially
+    weighted mean).
+    """
+
+    def __init__(self, tire: LuGreParameters, gains: LateralVelocityGains) -> None:
+        self.tire, self.gains = tire, gains
+        self.reset()
+
+    def reset(self) -> None:
+        self.z = 0.0
+        self.slip_velocity = 0.0
+        self.weight = 0.0  # Σ λ^k, the least-squares normaliser
+
+    def step(self, fy: float, fz: float, rolling_speed: float, dt: float) -> float:
+        t, g = self.tire, self.gains
+        mu = max(-2.0, min(2.0, fy / fz))
+        target = mu / t.sigma0_per_m
+        z_new = target + (self.z - target) * math.exp(-t.sigma0_per_m * dt / t.sigma1_s_per_m)  # σ1 ż' + σ0 z' = μ
+        z_dot = (mu - t.sigma0_per_m * z_new) / t.sigma1_s_per_m
+        self.z = z_new
+        y = z_dot + t.k_per_m * abs(rolling_speed) * z_new  # Eq. 3-69
+        v_prev = self.slip_velocity
+        decay = math.exp(-math.sqrt(abs(v_prev) / t.stribeck_velocity_m_s))
+        stribeck = t.mu_coulomb + (t.mu_static - t.mu_coulomb) * decay  # g(v_r), Eq. 3-65
+        psi2 = -t.sigma0_per_m * abs(v_prev) / (g.adhesion * stribeck)  # Eq. 3-70, second entry
+        raw = psi2 * z_new - y  # v_r = −Ψ1 = Ψ2 z' − y
+        lam = g.forgetting
+        self.weight = lam * self.weight + 1.0
+        v_r = v_prev + (raw - v_prev) / self.weight  # recursive weighted least squares of a constant
+        limit = g.slip_velocity_limit_m_s
+        self.slip_velocity = max(-limit, min(limit, v_r))
+        return self.slip_velocity
 
 
 class LateralVelocityEstimator:
@@ -93,44 +138,35 @@ class LateralVelocityEstimator:
         self.vehicle = vehicle
         self.tire = tire or LuGreParameters()
         self.gains = g = gains or LateralVelocityGains()
-        self.rls = [RecursiveLeastSquares2((0.0, 0.0), g.rls_initial_covariance, g.forgetting,
-                                           p_max=g.rls_covariance_limit) for _ in range(4)]
+        self.wheels = [InverseLuGreWheel(self.tire, g) for _ in range(4)]
         self.yaw_accel = FilteredDerivative(g.yaw_accel_filter_s)
         self.reset()
 
     def reset(self) -> None:
-        for r in self.rls:
-            r.reset()
+        for w in self.wheels:
+            w.reset()
         self.yaw_accel.reset()
-        self.z = [0.0] * 4
         self.vy = 0.0
         self.vy_tire = 0.0
-        self.slip_velocity = [0.0] * 4
         self.blend = 0.0
+
+    @property
+    def slip_velocity(self) -> list[float]:
+        return [w.slip_velocity for w in self.wheels]
 
     def step(self, fy_road: float, yaw_rate: float, vx: float, fy: list[float], fz: list[float],
              omega: list[float], delta: float, bank: float, grade: float, dt: float) -> float:
-        v, t, g = self.vehicle, self.tire, self.gains
+        v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
-        decay = math.exp(-t.sigma0_per_m * dt / t.sigma1_s_per_m)
         radius = v.effective_radius_m
         lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
         half = (0.5 * v.track_front_m, -0.5 * v.track_front_m, 0.5 * v.track_rear_m, -0.5 * v.track_rear_m)
         c, s = math.cos(delta), math.sin(delta)
         vy_sum, used = 0.0, 0
-        limit = g.slip_velocity_limit_m_s
         for i in range(4):
             if fz[i] < g.min_load_n:
                 continue
-            mu = max(-2.0, min(2.0, fy[i] / fz[i]))
-            target = mu / t.sigma0_per_m
-            z_new = target + (self.z[i] - target) * decay  # σ1 ż' + σ0 z' = μ, exact for held μ
-            z_dot = (mu - t.sigma0_per_m * z_new) / t.sigma1_s_per_m
-            self.z[i] = z_new
-            y = z_dot + t.k_per_m * abs(radius * omega[i]) * z_new  # Eq. 3-69
-            psi1, _ = self.rls[i].step(y, 1.0, z_new)  # Eqs. 3-73, 3-74
-            v_r = max(-limit, min(limit, -psi1))
-            self.slip_velocity[i] = v_r
+            v_r = self.wheels[i].step(fy[i], fz[i], radius * omega[i], dt)
             vx_i = vx - yaw_rate * half[i]  # the corner's longitudinal velocity
             if i < 2:
                 vy_wheel = (v_r + vx_i * s) / c  # Eq. 3-66

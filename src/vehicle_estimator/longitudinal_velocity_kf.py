@@ -59,7 +59,7 @@ class LongitudinalVelocityGains:
     alpha1_brake_rad_s: float = 1.5  # rule 2, braking (α1')
     alpha2_m_s: float = 0.6  # rule 3, accelerating
     alpha2_brake_m_s: float = 0.6  # rule 3, braking (α2')
-    window_samples: int = 10  # M of rule 2's moving average
+    window_s: float = 0.05  # rule 2's moving-average window (M = window / ΔT samples)
     alpha3_m_s2: float = 1.5  # rule 2, relative form: wheel acceleration minus vehicle acceleration
     rule4_deadband_rad_s: float = 0.05  # ω must be this far on the wrong side of its average
     release_delay_s: float = 0.05
@@ -73,7 +73,7 @@ class LongitudinalVelocityGains:
             ("measurement_noise", 1e-12, 1e3), ("initial_covariance", 1e-9, 1e6),
             ("accel_threshold_m_s2", 0.0, 20.0), ("rule1_deadband_rad_s", 0.0, 100.0),
             ("alpha1_rad_s", 0.0, 1e3), ("alpha1_brake_rad_s", 0.0, 1e3), ("alpha2_m_s", 0.0, 100.0),
-            ("alpha2_brake_m_s", 0.0, 100.0), ("window_samples", 2, 1000), ("alpha3_m_s2", 0.0, 100.0),
+            ("alpha2_brake_m_s", 0.0, 100.0), ("window_s", 0.002, 5.0), ("alpha3_m_s2", 0.0, 100.0),
             ("rule4_deadband_rad_s", 0.0, 100.0),
             ("release_delay_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0), ("bias_limit_m_s2", 0.0, 20.0),
             ("speed_limit_m_s", 1.0, 200.0),
@@ -101,7 +101,8 @@ class SlipDetector:
     def __init__(self, gains: LongitudinalVelocityGains, radius: float) -> None:
         self.gains = gains
         self.radius = radius
-        self.averages = [MovingAverage(gains.window_samples) for _ in range(4)]
+        self.window_samples = 0
+        self.averages: list[MovingAverage] = []
         self.reset()
 
     def reset(self) -> None:
@@ -115,6 +116,10 @@ class SlipDetector:
     def step(self, omega: list[float], v_cog: list[float], vx_previous: float, accel: float, dt: float,
              usable: list[bool]) -> list[bool]:
         g = self.gains
+        samples = max(2, round(g.window_s / dt))
+        if samples != self.window_samples:  # the window M follows the step size
+            self.window_samples = samples
+            self.averages = [MovingAverage(samples) for _ in range(4)]
         accelerating = accel > g.accel_threshold_m_s2
         braking = accel < -g.accel_threshold_m_s2
         averages = [self.averages[i].step(omega[i]) if usable[i] else omega[i] for i in range(4)]
@@ -143,7 +148,7 @@ class SlipDetector:
                 reasons[3] |= 1
         alpha1 = g.alpha1_brake_rad_s if braking else g.alpha1_rad_s
         alpha2 = g.alpha2_brake_m_s if braking else g.alpha2_m_s
-        lag = 0.5 * (g.window_samples - 1) * dt  # the average's delay behind the current sample
+        lag = 0.5 * (samples - 1) * dt  # the average's delay behind the current sample
         for i in range(4):
             change = omega[i] - averages[i]
             wheel_accel = self.radius * change / lag

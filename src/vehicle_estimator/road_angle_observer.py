@@ -44,7 +44,7 @@ __all__ = ["RoadAngleGains", "RoadAngleObserver", "frame_rates", "road_angle_rat
 @dataclass(frozen=True)
 class RoadAngleGains:
     kp_per_s: float = 1.5  # K_p (K_p' for grade)
-    ki_per_s2: float = 0.3  # K_i
+    ki_per_s2: float = 0.05  # K_i (small: the integral only removes a slow kinematic-rate bias)
     kd: float = 0.0  # K_D
     k1_per_s: float = 0.05  # K_1 (small)
     filter_cutoff_hz: float = 2.0  # a, b of the low-pass filters
@@ -147,26 +147,21 @@ class RoadAngleObserver:
         self.quiet = True
 
     def step(self, rates: tuple[float, float, float], ax: float, ay: float, roll: float, pitch: float,
-             roll_rate_body: float, pitch_rate_body: float, vx: float, vy: float, wheel_speed: float | None,
+             roll_rate_body: float, pitch_rate_body: float, vx: float, vy: float, wheel_anchored: bool,
              dt: float) -> tuple[float, float]:
         """(bank, grade) [rad] from the gyro rates [rad/s], the measured a_x, a_y [m/s²], the body
-        angles and rates, the velocity estimates of the previous step, and the speed the trusted
-        wheels show (None when the slip detector trusts none).
+        angles and rates, and the velocity estimates of the previous step.
 
-        v̇_x of Eq. 4-18 is the filtered derivative of the trusted wheels' speed, not of v̂_x: the
-        velocity filter integrates the grade when it trusts no wheel, and differentiating its
-        output would feed the grade back into itself. Without a trusted wheel the grade is not
-        corrected."""
+        v̇_x of Eq. 4-18 is the filtered derivative of v̂_x, used only while ``wheel_anchored`` (the
+        velocity filter has trusted a wheel throughout the derivative's window): when it trusts no
+        wheel it integrates the grade, and differentiating it would feed the grade back into
+        itself. Otherwise the grade is carried by its kinematic rate alone."""
         g = self.bank_gains
         yaw_rate = rates[2]
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
-        if wheel_speed is None:
-            self.vx_rate.reset()
+        vx_dot = self.vx_rate.step(vx, dt)
+        if not wheel_anchored:
             vx_dot = None
-        else:
-            vx_dot = self.vx_rate.step(wheel_speed, dt)
-            if not self.vx_rate.started or self.vx_rate.value == 0.0 and wheel_speed != 0.0:
-                vx_dot = None
         self.quiet = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
         self.frame = frame_rates(rates, roll, pitch, roll_rate_body, pitch_rate_body)
         bank_rate, grade_rate = road_angle_rates(self.frame, self.bank.angle, self.grade.angle)
@@ -175,7 +170,9 @@ class RoadAngleObserver:
         bank_static = math.asin(max(-1.0, min(1.0, (ay - yaw_rate * vx) / gravity))) - roll  # Eq. 4-13
         bank = self.bank.step(bank_rate, bank_static, self.quiet, dt)
         if vx_dot is None:
-            grade = self.grade.step(grade_rate, self.grade.angle, False, dt)
+            # No trusted v̇_x: carry the grade on its kinematic rate (nothing to carry before the
+            # first quasi-static angle).
+            grade = self.grade.step(grade_rate, self.grade.angle, False, dt) if self.grade.started else 0.0
         else:
             grade_static = math.asin(max(-1.0, min(1.0, (ax - vx_dot + yaw_rate * vy) / gravity))) + pitch  # 4-18
             grade = self.grade.step(grade_rate, grade_static, self.quiet, dt)

@@ -74,4 +74,4 @@ class VerticalForceEstimator:
             upper = max(total, 0.0)
             out[2 * k] = min(max(left, 0.0), upper)
             out[2 * k + 1] = min(max(right, 0.0), upper)
-        return out
+        return list(out)

@@ -1,0 +1,205 @@
+"""Unit tests per estimator block, on analytic or synthetic cases whose answer is known."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from vehicle_estimator.filters import RecursiveLeastSquares2
+from vehicle_estimator.lateral_velocity import InverseLuGreWheel, LateralVelocityGains, LuGreParameters
+from vehicle_estimator.longitudinal_force_observer import LongitudinalForceGains, LongitudinalForceObserver
+from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, SlipDetector
+from vehicle_estimator.mass_identification import MassIdentification
+from vehicle_estimator.parameters import GRAVITY_M_S2 as G
+from vehicle_estimator.parameters import VehicleModelParameters
+from vehicle_estimator.roll_pitch_observer import RollPitchObserver
+from vehicle_estimator.vertical_force import VerticalForceEstimator
+
+VEHICLE = VehicleModelParameters()
+DT = 0.005
+
+
+def test_roll_observer_rejects_gyro_bias_for_120_s():
+    """Constant a_y, a 0.005 rad/s roll-rate bias: the error stays below 0.5° for 120 s."""
+    obs = RollPitchObserver(VEHICLE)
+    m, ay = VEHICLE.mass_kg, 3.0
+    v = VEHICLE
+    k_eff = v.roll_stiffness_n_m_per_rad - m * G * v.roll_arm_m
+    true_roll = m * v.roll_arm_m * ay / k_eff  # the body's steady roll under this a_y
+    rng = np.random.default_rng(1)
+    worst = 0.0
+    for k in range(int(120.0 / DT)):
+        roll, _ = obs.step(0.005 + rng.normal(0, 0.002), rng.normal(0, 0.002), 0.0, 0.0,
+                           ay + rng.normal(0, 0.05), m, DT)
+        if k * DT > 2.0:  # after the start-up transient of the filters
+            worst = max(worst, abs(roll - true_roll))
+    assert worst < math.radians(0.5)
+    assert obs.roll.bias == pytest.approx(0.005, abs=0.001)  # the bias state found the gyro bias
+
+
+def test_pitch_follows_acceleration_with_spec_sign():
+    obs = RollPitchObserver(VEHICLE)
+    for _ in range(int(5.0 / DT)):
+        _, pitch = obs.step(0.0, 0.0, 0.0, 3.0, 0.0, VEHICLE.mass_kg, DT)
+    assert pitch < 0.0  # accelerating pitches the nose up: negative (SPEC 3)
+
+
+def wheel_plant(force: float, torque: float, omega0: float, seconds: float, gains=None):
+    """A wheel with a constant tire force; the observer sees its exact speed."""
+    v = VEHICLE
+    obs = LongitudinalForceObserver(v, gains)
+    omega = omega0
+    fz = [4600.0] * 4
+    estimates = []
+    for _ in range(int(seconds / DT)):
+        m_rr = v.rolling_resistance * v.effective_radius_m * fz[0] * math.tanh(omega * v.effective_radius_m / 0.1)
+        omega += DT * (torque - v.effective_radius_m * force - m_rr) / v.wheel_inertia_kg_m2
+        estimates.append(obs.step([omega] * 4, [torque] * 4, fz, DT)[0])
+    return np.array(estimates)
+
+
+def test_longitudinal_force_converges_within_0_2_s():
+    force = 3000.0
+    est = wheel_plant(force, torque=500.0, omega0=30.0, seconds=1.0)  # F_x0 = 500 / R is far off
+    t = np.arange(1, len(est) + 1) * DT
+    assert np.all(np.abs(est[t >= 0.2] - force) < 0.02 * force)
+    assert abs(est[-1] - force) < 1.0
+
+
+def test_longitudinal_force_gains_check_lyapunov_conditions():
+    with pytest.raises(ValueError, match="3-19"):
+        LongitudinalForceGains(kp_ratio=1.0)
+    kp1, ki1, kd1 = LongitudinalForceGains().primed(1.6)
+    assert 0.0 < kp1 < 100.0 and ki1 == 1.0 and kd1 == pytest.approx(0.001 + 1.6)  # Table 5.1, Eq. 3-19
+
+
+def test_vertical_forces_sum_and_transfer():
+    est = VerticalForceEstimator(VEHICLE)
+    m = 2000.0
+    level = est.step(0.0, 0.0, G, 0.0, 0.0, m)
+    assert sum(level) == pytest.approx(m * G)
+    lf, lr = VEHICLE.cog_to_front_axle_m, VEHICLE.cog_to_rear_axle_m
+    assert level[0] + level[1] == pytest.approx(m * G * lr / (lf + lr))
+    accel = list(est.step(3.0, 0.0, G, 0.0, 0.0, m))
+    assert sum(accel) == pytest.approx(m * G)
+    assert accel[2] + accel[3] > level[2] + level[3]  # accelerating loads the rear axle
+    left_turn = list(est.step(0.0, 5.0, G, 0.0, 0.0, m))
+    assert left_turn[1] > left_turn[0] and left_turn[3] > left_turn[2]  # a_y > 0 loads the right wheels
+    # The body rolled 0.03 rad right side down on a level road: the IMU reads gravity tilted.
+    phi = 0.03
+    rolled = list(est.step(0.0, G * math.sin(phi), G * math.cos(phi), phi, 0.0, m))
+    assert sum(rolled) == pytest.approx(m * G)
+    assert rolled[1] > rolled[0] and rolled[3] > rolled[2]  # the COG moved right: right wheels carry more
+
+
+def lugre_forces(v_r: np.ndarray, rolling_speed: float, tire: LuGreParameters, v_s: float = 3.0):
+    """Simulate the LuGre tire of Eqs. 3-63…3-65 (ISO sign: the force opposes v_r)."""
+    z, out = 0.0, []
+    for vr in v_r:
+        g = tire.mu_coulomb + (tire.mu_static - tire.mu_coulomb) * math.exp(-math.sqrt(abs(vr / v_s)))
+        z_dot = -vr - tire.sigma0_per_m * abs(vr) * z / g - tire.k_per_m * abs(rolling_speed) * z
+        z += DT * z_dot
+        out.append(tire.sigma0_per_m * z + tire.sigma1_s_per_m * z_dot)
+    return np.array(out)
+
+
+def test_inverse_lugre_recovers_slip_velocity():
+    tire = LuGreParameters()
+    gains = LateralVelocityGains(forgetting=0.95)
+    wheel = InverseLuGreWheel(tire, gains)
+    t = np.arange(0.0, 12.0, DT)
+    v_r = np.where((t // 2) % 2 == 0, -0.3, 0.2)  # steps every 2 s: each excites the regression
+    mu = lugre_forces(v_r, 12.0, tire)
+    fz = 4000.0
+    estimate = np.array([wheel.step(m * fz, fz, 12.0, DT) for m in mu])
+    settled = (t % 2.0) > 1.0
+    assert np.all(np.abs(estimate[settled & (t > 4)] - v_r[settled & (t > 4)]) < 0.05 * 0.3)
+
+
+def test_mass_rls_recovers_known_mass_and_converges():
+    true_mass = 2260.0
+    mass_id = MassIdentification(VEHICLE)
+    rng = np.random.default_rng(2)
+    v = VEHICLE
+    vx = 5.0
+    for k in range(int(10.0 / DT)):
+        t = k * DT
+        total = 4000.0 + 2500.0 * math.sin(2 * math.pi * 0.4 * t)
+        fx = [0.3 * total, 0.3 * total, 0.2 * total, 0.2 * total]
+        drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * vx
+        f_x = (total - drag) / true_mass + rng.normal(0, 0.05)
+        mass_id.step(f_x, 0.0, 0.0, 0.0, vx, fx, DT)
+        vx += DT * (total - drag) / true_mass
+    assert mass_id.mass == pytest.approx(true_mass, rel=0.01)
+    assert mass_id.converged
+
+
+def test_recursive_least_squares_two_parameters():
+    rls = RecursiveLeastSquares2((0.0, 0.0), 1e6, 1.0)
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        phi = rng.normal(size=2)
+        rls.step(2.0 * phi[0] - 0.5 * phi[1], phi[0], phi[1])
+    assert rls.theta == pytest.approx([2.0, -0.5], abs=1e-6)
+
+
+class TestSlipRules:
+    gains = LongitudinalVelocityGains()
+
+    def run(self, omegas, accel, vx):
+        det = SlipDetector(self.gains, VEHICLE.effective_radius_m)
+        out = []
+        for k, omega in enumerate(omegas):
+            v_cog = [w * VEHICLE.effective_radius_m for w in omega]
+            out.append((list(det.step(list(omega), v_cog, vx[k], accel[k], DT, [True] * 4)), list(det.reasons)))
+        return out
+
+    def test_rule1_fast_axle_out_when_accelerating(self):
+        n = 100
+        base = np.linspace(20.0, 21.0, n)
+        omegas = [(b + 0.5, b + 0.5, b, b) for b in base]
+        vx = base * VEHICLE.effective_radius_m
+        out = self.run(omegas, [1.0] * n, vx)
+        valid, reasons = out[-1]
+        assert valid == [False, False, True, True] and reasons[0] & 1
+
+    def test_rule2_jump_fires_and_releases(self):
+        n = 200
+        omegas = [(20.0 + (3.0 if 50 <= k < 52 else 0.0), 20.0, 20.0, 20.0) for k in range(n)]
+        out = self.run(omegas, [0.0] * n, [20.0 * VEHICLE.effective_radius_m] * n)
+        assert out[50][1][0] & 2 and not out[50][0][0]
+        assert out[-1][0] == [True] * 4  # released once the jump has left the window
+
+    def test_rule3_far_from_vehicle_speed(self):
+        n = 50
+        omegas = [(20.0, 20.0, 20.0, 25.0)] * n
+        out = self.run(omegas, [0.0] * n, [20.0 * VEHICLE.effective_radius_m] * n)
+        valid, reasons = out[-1]
+        assert valid == [True, True, True, False] and reasons[3] & 4
+
+    def test_rule4_wheel_slowing_while_accelerating(self):
+        n = 60
+        omegas = [(20.0, 20.0, 20.0, 20.0 - 0.02 * k) for k in range(n)]
+        out = self.run(omegas, [0.5] * n, [20.0 * VEHICLE.effective_radius_m] * n)
+        valid, reasons = out[-1]
+        assert not valid[3] and reasons[3] & 8
+
+    def test_relative_rule2_catches_slow_spin_up(self):
+        n = 80
+        omegas = [(5.0 + 0.1 * k, 5.0, 5.0, 5.0) for k in range(n)]  # 20 rad/s²: 7 m/s² at the tire
+        vx = [5.0 * VEHICLE.effective_radius_m] * n
+        out = self.run(omegas, [0.2] * n, vx)  # the car itself barely accelerates
+        assert not out[-1][0][0] and out[-1][0][1:] == [True, True, True]
+
+
+@pytest.mark.parametrize("name, kwargs, pattern", [
+    ("vehicle", {"mass_kg": -5.0}, r"mass_kg=-5.0 outside allowed range \[100.0, 20000.0\]"),
+    ("vehicle", {"cog_to_front_axle_m": 0.0}, "cog_to_front_axle_m"),
+    ("vehicle", {"roll_stiffness_n_m_per_rad": 2000.0}, "roll_stiffness"),
+])
+def test_invalid_parameters_are_named(name, kwargs, pattern):
+    with pytest.raises(ValueError, match=pattern):
+        replace(VEHICLE, **kwargs)

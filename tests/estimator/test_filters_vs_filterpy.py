@@ -1,0 +1,109 @@
+"""The estimator's Kalman filters against filterpy on the same random sequences (identical to 1e-9)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vehicle_estimator.lateral_force_ukf import (
+    ExtendedKalmanFilter2,
+    UnscentedKalmanFilter2,
+    measurement_matrix,
+    observability_rank,
+)
+from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF
+from vehicle_estimator.parameters import VehicleModelParameters
+
+kalman = pytest.importorskip("filterpy.kalman")
+
+LF, LR = 1.421, 1.436
+
+
+@pytest.mark.parametrize("q, r, p0, rtol", [
+    (4.0, 25.0, 1e3, 1e-9),  # well-conditioned innovation covariance: identical to 1e-9
+    # Table 5.2's Q = 0.1² I, R = 0.01² I: S = H P Hᵀ + R has a condition number near 1e8 (H has
+    # rank 2 in 3 rows), so two correct inverses (our adjugate, filterpy's LU) agree to ~1e-8; a large
+    # P0 would also cancel P − K S Kᵀ down by nine orders, leaving neither P meaningful.
+    (0.1**2, 0.01**2, 1.0, 1e-7),
+])
+def test_ukf_matches_filterpy_merwe_points(q, r, p0, rtol):
+    alpha, beta, eps = 0.5, 2.0, 0.1  # Table 5.2
+    rng = np.random.default_rng(4)
+    ours = UnscentedKalmanFilter2(alpha, beta, eps, q, [r] * 3, [0.0, 0.0], p0)
+    points = kalman.MerweScaledSigmaPoints(2, alpha=alpha, beta=beta, kappa=eps)
+    delta = {"value": 0.0}
+
+    def hx(x):
+        c, s = math.cos(delta["value"]), math.sin(delta["value"])
+        return np.array([-x[0] * s, x[0] * c + x[1], x[0] * c * LF - x[1] * LR])
+
+    theirs = kalman.UnscentedKalmanFilter(dim_x=2, dim_z=3, dt=0.005, hx=hx, fx=lambda x, dt: x, points=points)
+    theirs.x = np.zeros(2)
+    theirs.P = np.eye(2) * p0
+    theirs.Q = np.eye(2) * q
+    theirs.R = np.eye(3) * r
+    for _ in range(300):
+        delta["value"] = rng.uniform(-0.6, 0.6)
+        y = rng.normal(0.0, 500.0, 3)
+        ours.predict()
+        ours.update(list(y), lambda x: list(hx(x)))
+        theirs.predict()
+        theirs.update(y)
+        assert np.allclose(ours.x, theirs.x, rtol=rtol, atol=1e-9)
+        assert np.allclose(ours.p, theirs.P, rtol=rtol * 100, atol=1e-9 * p0)
+
+
+def test_ekf_equals_ukf_for_the_linear_measurement():
+    rng = np.random.default_rng(5)
+    ukf = UnscentedKalmanFilter2(0.5, 2.0, 0.1, 1.0, [4.0] * 3, [0.0, 0.0], 100.0)
+    ekf = ExtendedKalmanFilter2(1.0, [4.0] * 3, [0.0, 0.0], 100.0)
+    for _ in range(100):
+        d = rng.uniform(-0.6, 0.6)
+        c = measurement_matrix(d, LF, LR)
+
+        def h(x, c=c):
+            return [row[0] * x[0] + row[1] * x[1] for row in c]
+
+        y = list(rng.normal(0, 100, 3))
+        ukf.predict()
+        ukf.update(y, h)
+        ekf.predict()
+        ekf.update(y, h, c)
+        assert np.allclose(ukf.x, ekf.x, rtol=1e-9, atol=1e-9)
+
+
+def test_observability_for_steering_across_plus_minus_0_6_rad():
+    for delta in np.linspace(-0.6, 0.6, 121):
+        assert observability_rank(float(delta), LF, LR) == 2
+        c = np.array(measurement_matrix(float(delta), LF, LR))
+        assert np.linalg.matrix_rank(np.vstack([c, c @ np.eye(2)])) == 2  # Eq. 3-46 with A = I
+
+
+def test_longitudinal_kf_matches_filterpy_with_the_trusted_rows():
+    gains = LongitudinalVelocityGains()
+    ours = LongitudinalVelocityKF(VehicleModelParameters(), gains)
+    ours.reset(vx=3.0)
+    theirs = kalman.KalmanFilter(dim_x=2, dim_z=4)
+    theirs.x = np.array([3.0, 0.0])
+    theirs.P = np.eye(2) * gains.initial_covariance
+    theirs.Q = np.diag([gains.process_noise_velocity, gains.process_noise_bias])
+    rng = np.random.default_rng(6)
+    dt = 0.005
+    for _ in range(500):
+        accel = rng.normal(0.0, 2.0)
+        trusted = rng.random(4) < 0.6
+        z = 3.0 + rng.normal(0.0, 0.05, 4)
+        ours.predict(accel, dt)
+        for i in range(4):
+            if trusted[i]:
+                ours.update(float(z[i]))
+        theirs.F = np.array([[1.0, dt], [0.0, 1.0]])  # Eq. 3-53 with the sample time (erratum)
+        theirs.predict(u=np.array([accel * dt]), B=np.array([[1.0], [0.0]]))
+        k = int(trusted.sum())
+        if k:
+            theirs.update(z[trusted], R=np.eye(k) * gains.measurement_noise, H=np.tile([1.0, 0.0], (k, 1)))
+        assert ours.vx == pytest.approx(theirs.x[0], abs=1e-9)
+        assert ours.bias == pytest.approx(theirs.x[1], abs=1e-9)
+        assert np.allclose([[ours.p11, ours.p12], [ours.p12, ours.p22]], theirs.P, rtol=1e-7, atol=1e-12)

@@ -1,0 +1,142 @@
+"""The integrated estimator end to end: parked facts, bad input, reset, step sizes."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from vehicle_estimator import EstimatorParameters, IntegratedEstimator, SensorSample
+from vehicle_estimator.input_guard import FROZEN_SHIFT, INPUT_NAMES
+from vehicle_plant import SUV_EQUINOX, Road, VehicleInputs, VehicleModel
+from vehicle_plant.maneuvers import MANEUVERS
+from vehicle_plant.road import Profile
+from vehicle_plant.sensors import SensorModel, SensorParameters
+from vehicle_plant.simulation import run_maneuver
+
+DT = 0.005
+WHEELS = ("fl", "fr", "rl", "rr")
+
+
+def parked_samples(road: Road, seconds: float, enabled: bool = False):
+    plant = VehicleModel(SUV_EQUINOX, road)
+    sensors = SensorModel(SensorParameters(enabled=enabled))
+    sensors.reset(plant.truth)
+    held = VehicleInputs(0.0, (0.0,) * 4, (2000.0,) * 4)
+    for _ in range(int(seconds / DT)):
+        truth = plant.step(held, DT)
+        yield SensorSample.from_mapping(sensors.sample(truth, DT, 0.0)), truth
+
+
+@pytest.mark.parametrize("road, grade, bank", [
+    (Road(), 0.0, 0.0),
+    (Road(grade=Profile.constant(math.atan(0.10))), 0.0997, 0.0),
+    (Road(bank=Profile.constant(math.radians(5.0))), 0.0, 0.0873),
+])
+def test_parked_facts(road, grade, bank):
+    est = IntegratedEstimator()
+    for sample, truth in parked_samples(road, 4.0):  # noqa: B007 (the last truth is checked below)
+        out = est.step(sample, DT)
+    assert out.road_grade == pytest.approx(grade, abs=0.004)
+    assert out.road_bank == pytest.approx(bank, abs=0.004)
+    assert out.roll == pytest.approx(truth.roll, abs=0.003)
+    assert out.pitch == pytest.approx(truth.pitch, abs=0.003)
+    assert abs(out.vx) < 0.01 and abs(out.vy) < 0.01
+    assert sum(out.fz) == pytest.approx(SUV_EQUINOX.mass_kg * 9.80665, rel=0.01)
+    assert out.input_fault == 0
+
+
+def maneuver_samples(name: str, seconds: float):
+    r = run_maneuver(replace(MANEUVERS[name], duration_s=seconds))
+    samples = []
+    for k in range(len(r["time"])):
+        values = {n: r[f"meas_{n}"][k] for n in INPUT_NAMES}
+        samples.append(SensorSample.from_mapping(values))
+    return samples, r
+
+
+def run(samples, dt=DT, params=None):
+    est = IntegratedEstimator(params)
+    return [est.step(s, dt).values() for s in samples]
+
+
+@pytest.fixture(scope="module")
+def slalom():
+    samples, _ = maneuver_samples("M3", 8.0)
+    return samples, run(samples)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+@pytest.mark.parametrize("index", range(len(INPUT_NAMES)))
+@pytest.mark.parametrize("phase, start_s", [("straight", 3.0), ("slalom", 6.0)])
+def test_bad_input_is_flagged_held_and_recovered(slalom, index, bad, phase, start_s):
+    """Each input NaN/±Inf for 0.5 s: outputs stay finite, the input's bit is set exactly while
+    it is bad, and 1 s after it returns the estimates are back with the fault-free run.
+
+    In the slalom the lateral velocity is not compared: a 0.5 s dropout of a_y, p or r there
+    leaves an offset in the kinematic integral that only the (weak) tire path removes — the
+    estimate degrades gracefully instead (it holds, from substitutes, while the input is bad)."""
+    samples, reference = slalom
+    start, stop = int(start_s / DT), int((start_s + 0.5) / DT)
+    faulty = []
+    for k, s in enumerate(samples):
+        values = s.as_list()
+        if start <= k < stop:
+            values[index] = bad
+        faulty.append(SensorSample(*values[:6], tuple(values[6:10]), tuple(values[10:14]), values[14]))
+    outputs = run(faulty)
+    for k, out in enumerate(outputs):
+        assert all(math.isfinite(float(v)) for v in out.values()), (k, INPUT_NAMES[index])
+        assert bool(out["input_fault"] & (1 << index)) == (start <= k < stop)
+    k = stop + int(1.0 / DT)
+    ref, got = reference[k], outputs[k]
+    assert got["vx"] == pytest.approx(ref["vx"], abs=0.3)
+    if phase == "straight":
+        assert got["vy"] == pytest.approx(ref["vy"], abs=0.1)
+    assert got["roll"] == pytest.approx(ref["roll"], abs=math.radians(1.0))
+    assert got["pitch"] == pytest.approx(ref["pitch"], abs=math.radians(1.0))
+    for w in WHEELS:
+        assert got[f"fz_{w}"] == pytest.approx(ref[f"fz_{w}"], rel=0.05)
+        assert got[f"fx_{w}"] == pytest.approx(ref[f"fx_{w}"], abs=300.0)
+        assert got[f"fy_{w}"] == pytest.approx(ref[f"fy_{w}"], abs=500.0)
+
+
+def test_frozen_sensor_is_flagged(slalom):
+    samples, _ = slalom
+    frozen = [replace(s, yaw_rate=samples[100].yaw_rate) if k >= 100 else s for k, s in enumerate(samples)]
+    outputs = run(frozen)
+    assert outputs[-1]["input_fault"] & (1 << (FROZEN_SHIFT + INPUT_NAMES.index("yaw_rate")))
+    assert not outputs[150]["input_fault"]  # not before frozen_s has passed
+
+
+def test_reset_reproduces_identical_results(slalom):
+    samples, reference = slalom
+    est = IntegratedEstimator()
+    for s in samples[:500]:
+        est.step(s, DT)
+    est.reset()
+    again = [est.step(s, DT).values() for s in samples]
+    assert again == reference
+
+
+@pytest.mark.parametrize("dt", [0.001, 0.005, 0.01])
+def test_step_sizes_1_to_10_ms(dt):
+    m = replace(MANEUVERS["M3"], duration_s=8.0)
+    r = run_maneuver(m, dt=dt)
+    samples = [SensorSample.from_mapping({n: r[f"meas_{n}"][k] for n in INPUT_NAMES}) for k in range(len(r["time"]))]
+    outputs = run(samples, dt)
+    late = r["time"] > 3.0
+    vx = np.array([o["vx"] for o in outputs])
+    fz = np.array([o["fz_fl"] for o in outputs])
+    assert np.all(np.isfinite(vx))
+    assert np.sqrt(np.mean((vx - r["vx"])[late] ** 2)) < 0.3
+    assert np.sqrt(np.mean((fz - r["fz_fl"])[late] ** 2)) < 0.06 * np.abs(r["fz_fl"]).max()
+
+
+def test_invalid_gain_is_named():
+    from vehicle_estimator.longitudinal_force_observer import LongitudinalForceGains
+
+    with pytest.raises(ValueError, match="kp_ratio"):
+        EstimatorParameters(longitudinal_force=LongitudinalForceGains(kp_ratio=1.5))
