@@ -111,7 +111,6 @@ class EstimatorOutput:
 class IntegratedEstimator:
     """``reset()``, then ``step(sample, dt)`` once per sample (1–10 ms)."""
 
-    ANCHOR_S = 0.3  # the velocity filter must have trusted a wheel this long for v̇_x to be used
 
     def __init__(self, params: EstimatorParameters | None = None) -> None:
         self.params = p = params or EstimatorParameters()
@@ -186,11 +185,12 @@ class IntegratedEstimator:
         vy = self.lateral_velocity.step(fy_road, r_rate, prev.vx, list(prev.fy), list(prev.fz), omega, delta,
                                         prev.road_bank, prev.road_grade, dt)
         body_roll_rate, body_pitch_rate = self.roll_pitch.roll.last_rate, self.roll_pitch.pitch.last_rate
-        self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) else 0.0
-        anchored = self.anchored_time > self.ANCHOR_S
+        # The first step starts from the estimator's initial output: no trend across it.
+        self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0
         bank, grade = self.road.step((p_rate, q_rate, r_rate), ax, ay, prev.roll, prev.pitch, body_roll_rate,
-                                     body_pitch_rate, prev.vx, prev.vy, anchored, dt)
-        mass = self.mass_identification.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), dt)
+                                     body_pitch_rate, prev.vx, prev.vy, self.anchored_time, dt)
+        mass = self.mass_identification.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), dt,
+                                             sum(prev.wheel_valid))
         self.vx_trend.step(vx, dt)
 
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,

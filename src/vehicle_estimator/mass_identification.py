@@ -14,7 +14,8 @@ identification is independent of the grade estimate.
 
 Excitation and stop rule (the thesis: "a switch ... until the changes in the identified vehicle
 mass are small ... over a period of time"): the RLS runs only while |F_xf + F_xr| exceeds
-``min_force_n``, |δ| is below ``max_steer_rad`` and v_x above ``min_speed_m_s``; it stops, and
+``min_force_n``, |δ| is below ``max_steer_rad``, v_x is above ``min_speed_m_s`` and the slip
+detector trusts at least ``min_gripping_wheels`` wheels; it stops, and
 ``converged`` becomes true, once it has run ``min_excited_s`` and the estimate has moved less than
 ``tolerance`` (relative) over the last ``window_s`` of excited time. The mass is bounded to
 [``min_ratio``, ``max_ratio``] × nominal.
@@ -41,6 +42,7 @@ class MassIdentificationGains:
     min_force_n: float = 1500.0
     max_steer_rad: float = 0.05
     min_speed_m_s: float = 1.0
+    min_gripping_wheels: int = 2
     min_excited_s: float = 1.0
     window_s: float = 1.0
     tolerance: float = 0.005
@@ -52,7 +54,8 @@ class MassIdentificationGains:
         check_ranges(self, (
             ("forgetting", 0.9, 1.0), ("initial_covariance_inverse_mass", 1e-14, 1.0),
             ("initial_covariance_grade", 1e-12, 1.0), ("min_force_n", 0.0, 1e5), ("max_steer_rad", 0.0, 1.0),
-            ("min_speed_m_s", 0.0, 50.0), ("min_excited_s", 0.0, 100.0), ("window_s", 0.01, 100.0),
+            ("min_speed_m_s", 0.0, 50.0), ("min_gripping_wheels", 0, 4), ("min_excited_s", 0.0, 100.0),
+            ("window_s", 0.01, 100.0),
             ("tolerance", 1e-5, 1.0), ("min_ratio", 0.1, 1.0), ("max_ratio", 1.0, 10.0),
             ("yaw_accel_filter_s", 1e-3, 1.0),
         ), "mass-identification gain")
@@ -82,13 +85,18 @@ class MassIdentification:
         self.history: deque[tuple[float, float]] = deque()
 
     def step(self, fx_road: float, fy_road: float, yaw_rate: float, delta: float, vx: float, fx: list[float],
-             dt: float) -> float:
+             dt: float, wheels_gripping: int = 4) -> float:
+        """Mass [kg]. ``wheels_gripping`` is how many wheels the slip detector trusts: with fewer
+        than ``min_gripping_wheels`` the wheels are spinning or locked, their speeds (and hence the
+        force estimates, which differentiate them) are noisy, and the RLS would be biased (errors in
+        the regressor), so it does not run."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if self.converged:
             return self.mass
         fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
-        if not (abs(fxf + fxr) > g.min_force_n and abs(delta) < g.max_steer_rad and vx > g.min_speed_m_s):
+        if not (abs(fxf + fxr) > g.min_force_n and abs(delta) < g.max_steer_rad and vx > g.min_speed_m_s
+                and wheels_gripping >= g.min_gripping_wheels):
             return self.mass
         wheelbase = v.wheelbase_m
         tan_d = math.tan(delta)
