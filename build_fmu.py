@@ -25,6 +25,7 @@ FMU_SRC = ROOT / "fmu_src"
 FMUS = {
     "VehiclePlant": ("vehicle_plant_fmu.py", "vehicle_plant", "vehicle_plant_fmu_lib"),
     "ManeuverDriverFmu": ("maneuver_driver_fmu.py", "vehicle_plant", "maneuver_driver_fmu_lib"),
+    "IntegratedEstimatorFmu": ("integrated_estimator_fmu.py", "vehicle_estimator", "vehicle_estimator_fmu_lib"),
 }
 
 

@@ -43,10 +43,26 @@ UNITS: dict[str, dict[str, int] | None] = {
     "N.m/m": {"kg": 1, "m": 1, "s": -2},
     "m/s2/s0.5": None,
     "rad/s/s0.5": None,
+    "1/s": {"s": -1},
+    "1/s2": {"s": -2},
+    "m/s3": {"m": 1, "s": -3},
+    "rad/s2": {"rad": 1, "s": -2},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "N.m.s/rad2": {"kg": 1, "m": 2, "s": -1, "rad": -2},
+    "N.m.s2/rad": {"kg": 1, "m": 2, "rad": -1},
+    "N.m/rad.s": {"kg": 1, "m": 2, "s": -3, "rad": -1},
+    "N2": {"kg": 2, "m": 2, "s": -4},
+    "m2/s2": {"m": 2, "s": -2},
+    "m2/s4": {"m": 2, "s": -4},
+    "s/m": {"s": 1, "m": -1},
+    "1/kg2": {"kg": -2},
 }
 
 # Field-name suffix → unit, longest first (the library's names carry their units).
 _SUFFIX_UNITS = (
+    ("_n_m_s_per_rad", "N.m.s/rad"), ("_n_m_per_rad", "N.m/rad"), ("_rad_s2", "rad/s2"), ("_m_s3", "m/s3"),
+    ("_per_s2", "1/s2"), ("_per_s", "1/s"), ("_s_per_m", "s/m"), ("_per_m", "1/m"), ("_n2", "N2"),
     ("_n_m_per_m_s", "N.m/(m/s)"), ("_n_m_per_m", "N.m/m"), ("_m_s2_per_sqrt_s", "m/s2/s0.5"),
     ("_rad_s_per_sqrt_s", "rad/s/s0.5"), ("_n_s_per_m", "N.s/m"), ("_n_per_m", "N/m"), ("_kg_m2", "kg.m2"),
     ("_kg_m3", "kg/m3"), ("_rad_per_m", "1/m"), ("_m_s2", "m/s2"), ("_rad_s", "rad/s"), ("_m_s", "m/s"),

@@ -28,12 +28,17 @@ from fmpy.logging import addLoggerProxy
 from vehicle_plant.maneuvers import Maneuver
 from vehicle_plant.parameters import WHEELS
 
-__all__ = ["FmuInstance", "run_plant_rig", "DEFAULT_FMU_DIR"]
+__all__ = ["FmuInstance", "run_plant_rig", "run_estimator_rig", "DEFAULT_FMU_DIR", "ESTIMATOR_INPUTS",
+           "ESTIMATOR_OUTPUTS"]
 
 DEFAULT_FMU_DIR = Path(__file__).resolve().parents[2] / "plant_fmus"
 
 DRIVER_TO_PLANT = ["steering_wheel_angle"] + [f"{k}_torque_{w}" for k in ("drive", "brake") for w in WHEELS]
 PLANT_TO_DRIVER = {"vx": "true_vx", "yaw_angle": "true_heading", "lateral_position": "true_position_y"}
+ESTIMATOR_INPUTS = (["ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"] + [f"omega_{w}" for w in WHEELS]
+                    + [f"torque_{w}" for w in WHEELS] + ["steering_wheel_angle"])
+ESTIMATOR_OUTPUTS = (["vx", "vy", "roll", "pitch"] + [f"{q}_{w}" for q in ("fx", "fy", "fz") for w in WHEELS]
+                     + ["mass", "road_bank", "road_grade"])
 
 
 @dataclass
@@ -146,3 +151,66 @@ def run_plant_rig(
     finally:
         driver.close()
         plant.close()
+
+
+def run_estimator_rig(
+    m: Maneuver, fmu_dir: Path = DEFAULT_FMU_DIR, dt: float = 0.005, estimator_parameters: dict | None = None,
+    timing: list[float] | None = None,
+) -> dict[str, np.ndarray]:
+    """Driver → plant → estimator FMUs for maneuver ``m`` (Gauss-Seidel, in that order).
+
+    Returns the plant's outputs and the estimator's as ``est_<name>`` (Reals, plus
+    ``est_input_fault``, ``est_mass_converged``). ``timing``, if given, receives the wall time of
+    each estimator doStep [s]."""
+    import time as _time
+
+    fmu_dir = Path(fmu_dir)
+    driver = FmuInstance(fmu_dir / "ManeuverDriverFmu.fmu", f"driver_{m.id}")
+    plant = FmuInstance(fmu_dir / "VehiclePlant.fmu", f"plant_{m.id}")
+    estimator = FmuInstance(fmu_dir / "IntegratedEstimatorFmu.fmu", f"estimator_{m.id}")
+    try:
+        driver.initialize(m.driver_parameters())
+        plant.initialize(m.plant_parameters())
+        estimator.initialize(estimator_parameters or {})
+        plant_out = [v.name for v in plant.description.modelVariables if v.causality == "output" and v.type == "Real"]
+        plant_vr = plant.vr(plant_out)
+        meas_vr = plant.vr([f"meas_{n}" for n in ESTIMATOR_INPUTS])
+        est_in_vr = estimator.vr(ESTIMATOR_INPUTS)
+        est_out_vr = estimator.vr(ESTIMATOR_OUTPUTS)
+        fault_vr = estimator.vr(["input_fault"])
+        converged_vr = estimator.vr(["mass_converged"])
+        cmd_vr_driver, cmd_vr_plant = driver.vr(DRIVER_TO_PLANT), plant.vr(DRIVER_TO_PLANT)
+        fb_vr_plant, fb_vr_driver = plant.vr(list(PLANT_TO_DRIVER.values())), driver.vr(list(PLANT_TO_DRIVER))
+        n = int(round(m.duration_s / dt))
+        plant_data = np.empty((n + 1, len(plant_out)))
+        est_data = np.empty((n + 1, len(ESTIMATOR_OUTPUTS)))
+        faults = np.zeros(n + 1, dtype=np.int64)
+        converged = np.zeros(n + 1, dtype=bool)
+        plant_data[0] = plant.slave.getReal(plant_vr)
+        est_data[0] = estimator.slave.getReal(est_out_vr)
+        t = 0.0
+        clock = _time.perf_counter
+        for k in range(n):
+            driver.slave.setReal(fb_vr_driver, plant.slave.getReal(fb_vr_plant))
+            driver.slave.doStep(t, dt)
+            plant.slave.setReal(cmd_vr_plant, driver.slave.getReal(cmd_vr_driver))
+            plant.slave.doStep(t, dt)
+            estimator.slave.setReal(est_in_vr, plant.slave.getReal(meas_vr))
+            start = clock()
+            estimator.slave.doStep(t, dt)
+            if timing is not None:
+                timing.append(clock() - start)
+            plant_data[k + 1] = plant.slave.getReal(plant_vr)
+            est_data[k + 1] = estimator.slave.getReal(est_out_vr)
+            faults[k + 1] = estimator.slave.getInteger(fault_vr)[0]
+            converged[k + 1] = estimator.slave.getBoolean(converged_vr)[0]
+            t = (k + 1) * dt
+        result = {name: plant_data[:, j] for j, name in enumerate(plant_out)}
+        result.update({f"est_{name}": est_data[:, j] for j, name in enumerate(ESTIMATOR_OUTPUTS)})
+        result["est_input_fault"] = faults
+        result["est_mass_converged"] = converged
+        result["time"] = np.arange(n + 1) * dt
+        return result
+    finally:
+        for fmu in (driver, plant, estimator):
+            fmu.close()
