@@ -110,8 +110,16 @@ class IntegratedEstimatorFmu(DescribedSlave):
         """The EstimatorParameters the current parameter values describe (raises ValueError)."""
         v = self.values
         vehicle = VehicleModelParameters(**{f.name: v[f.name] for f in fields(VehicleModelParameters)})
-        groups = {group: cls(**{f.name: v[f"{prefix}_{f.name}"] for f in fields(cls)})
-                  for group, prefix, cls in self._groups}
+        groups = {}
+        for group, prefix, cls in self._groups:
+            try:
+                groups[group] = cls(**{f.name: v[f"{prefix}_{f.name}"] for f in fields(cls)})
+            except ValueError as error:  # name the FMU parameter, not the library field
+                message = str(error)
+                for f in fields(cls):
+                    message = message.replace(f" {f.name}=", f" {prefix}_{f.name}=").replace(
+                        f" {f.name} ", f" {prefix}_{f.name} ")
+                raise ValueError(message) from None
         return EstimatorParameters(vehicle=vehicle, **groups)
 
     def exit_initialization_mode(self) -> None:

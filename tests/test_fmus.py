@@ -15,7 +15,7 @@ from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.envelope import envelope, format_table
 from vehicle_rigs.fmu_runner import FmuInstance, run_plant_rig
 
-FMUS = ("VehiclePlant.fmu", "ManeuverDriverFmu.fmu")
+FMUS = ("VehiclePlant.fmu", "ManeuverDriverFmu.fmu", "IntegratedEstimatorFmu.fmu")
 
 
 @pytest.mark.parametrize("name", FMUS)
@@ -28,7 +28,7 @@ def test_fmu_validates_and_declares_units(fmu_dir, name):
         if v.type == "Real":
             assert v.unit in units, v.name
             assert v.description, v.name
-    assert md.coSimulation.modelIdentifier in ("VehiclePlant", "ManeuverDriverFmu")
+    assert md.coSimulation.modelIdentifier == name.removesuffix(".fmu")
 
 
 def test_fmus_pack_their_library_under_distinct_names(fmu_dir):
