@@ -12,6 +12,7 @@ with numpy.
 from __future__ import annotations
 
 import argparse
+import hashlib
 import shutil
 import sys
 import tempfile
@@ -39,19 +40,27 @@ def build(out_dir: Path, names: list[str] | None = None) -> list[Path]:
         if names and model not in names:
             continue
         with tempfile.TemporaryDirectory(prefix=f"build_{model}_") as tmp:
-            package = Path(tmp) / packed
+            # The packed package is named after the FMU *and* a digest of its sources: two builds
+            # of the same FMU loaded in one process (an old .ssp beside a fresh one) must not share
+            # a module either.
+            sources = sorted((SRC / library).rglob("*.py")) + [FMU_SRC / "fmu_support.py", FMU_SRC / script]
+            digest = hashlib.sha1(b"".join(f.read_bytes() for f in sources)).hexdigest()[:10]
+            unique = f"{packed}_{digest}"
+            package = Path(tmp) / unique
             shutil.copytree(SRC / library, package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
             shutil.copy2(FMU_SRC / "fmu_support.py", package / "fmu_support.py")
             # pythonfmu imports the script from its own folder, so build from a copy next to the
-            # packed library; the folder is removed from sys.path again afterwards.
-            staged = shutil.copy2(FMU_SRC / script, Path(tmp) / script)
+            # packed library (its imports renamed to the unique package); the folder is removed
+            # from sys.path again afterwards.
+            staged = Path(tmp) / script
+            staged.write_text((FMU_SRC / script).read_text().replace(f"{packed}.", f"{unique}."))
             try:
                 path = FmuBuilder.build_FMU(staged, dest=out_dir / f"{model}.fmu", project_files=[package])
             finally:
                 while tmp in sys.path:
                     sys.path.remove(tmp)
             sys.modules.pop(Path(script).stem, None)  # a rebuild in this process must re-import
-            for key in [k for k in sys.modules if k == packed or k.startswith(packed + ".")]:
+            for key in [k for k in sys.modules if k == unique or k.startswith(unique + ".")]:
                 del sys.modules[key]
         built.append(Path(path))
     return built

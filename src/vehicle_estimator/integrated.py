@@ -17,7 +17,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from .filters import FilteredDerivative
+from .filters import FilteredDerivative, LowPass
 from .input_guard import InputGuard, InputGuardParameters
 from .lateral_force_ukf import LateralForceEstimator, LateralForceGains
 from .lateral_velocity import LateralVelocityEstimator, LateralVelocityGains, LuGreParameters
@@ -112,11 +112,15 @@ class IntegratedEstimator:
     """``reset()``, then ``step(sample, dt)`` once per sample (1–10 ms)."""
 
 
+    STANDING_S = 0.5
+    STANDING_AX_BAND = 0.2  # m/s², a few accelerometer noise σ
+
     def __init__(self, params: EstimatorParameters | None = None) -> None:
         self.params = p = params or EstimatorParameters()
         v = p.vehicle
         self.guard = InputGuard(p.guard)
         self.vx_trend = FilteredDerivative(0.05)  # v̇_x, to stand in for a faulty accelerometer
+        self.ax_lowpass = LowPass(0.5)
         self.roll_pitch = RollPitchObserver(v, p.roll, p.pitch)
         self.longitudinal_force = LongitudinalForceObserver(v, p.longitudinal_force)
         self.vertical_force = VerticalForceEstimator(v)
@@ -134,6 +138,8 @@ class IntegratedEstimator:
             block.reset()
         self.guard.reset()
         self.vx_trend.reset()
+        self.ax_lowpass.reset(0.0)
+        self.standing_time = 0.0
         v = self.params.vehicle
         m, g, wheelbase = v.mass_kg, GRAVITY_M_S2, v.wheelbase_m
         front = m * g * v.cog_to_rear_axle_m / wheelbase / 2.0
@@ -187,10 +193,15 @@ class IntegratedEstimator:
         body_roll_rate, body_pitch_rate = self.roll_pitch.roll.last_rate, self.roll_pitch.pitch.last_rate
         # The first step starts from the estimator's initial output: no trend across it.
         self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0
-        bank, grade = self.road.step((p_rate, q_rate, r_rate), ax, ay, prev.roll, prev.pitch, body_roll_rate,
-                                     body_pitch_rate, prev.vx, prev.vy, self.anchored_time, dt)
+        # The gyro biases the body-angle observer has found are sensor properties: removed here too,
+        # or the road angles would integrate them whenever their correction is switched off.
+        p_debiased = p_rate - self.roll_pitch.roll.bias
+        q_debiased = q_rate - self.roll_pitch.pitch.bias
+        bank, grade = self.road.step((p_debiased, q_debiased, r_rate), ax, ay, prev.roll, prev.pitch, body_roll_rate,
+                                     body_pitch_rate, prev.vx, prev.vy, self.anchored_time, dt,
+                                     self._standing(ax, omega, dt))
         mass = self.mass_identification.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), dt,
-                                             sum(prev.wheel_valid))
+                                             sum(prev.wheel_valid), q_rate)
         self.vx_trend.step(vx, dt)
 
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,
@@ -199,6 +210,16 @@ class IntegratedEstimator:
         self.output = self._finite_or_recover(out, prev)
         self.time += dt
         return self.output
+
+    def _standing(self, ax: float, omega: list[float], dt: float) -> bool:
+        """The car stands still: every wheel reads 0 and the accelerometer has been steady for
+        STANDING_S. (A car creeping away reads 0 on its toothed wheels too, but its a_x moves.)"""
+        settled = self.ax_lowpass.step(ax, dt)
+        if all(abs(w) < 1e-3 for w in omega) and abs(ax - settled) < self.STANDING_AX_BAND:
+            self.standing_time += dt
+        else:
+            self.standing_time = 0.0
+        return self.standing_time >= self.STANDING_S
 
     def _finite_or_recover(self, out: EstimatorOutput, prev: EstimatorOutput) -> EstimatorOutput:
         """Thesis 6.2 / SPEC 9: never a non-finite output. A block that produced one is reset."""

@@ -30,8 +30,9 @@ Slip rules (the thresholds are the thesis's α1, α1', α2, α2' and window M, c
  4. accelerating and ω below its average, or braking and ω above it: a slipping wheel returning.
 "Accelerating" and "braking" mean |v̇_x| above ``accel_threshold``. Additions for robustness
 (thesis section 6.2: estimators must survive wrong inputs): a flagged wheel stays out for
-``release_delay_s``; if every wheel is out only by rule 3 for ``recovery_s`` while the wheels
-agree among themselves within α2, they are taken back (the estimate, not the wheels, has drifted);
+``release_delay_s``; if no wheel has been trusted for ``recovery_s`` while the usable wheels agree
+among themselves within α2 and accelerate as the accelerometer does, they are taken back (the
+estimate, not the wheels, has drifted);
 wheels with invalid inputs are never used.
 """
 
@@ -162,16 +163,21 @@ class SlipDetector:
                 flag[i] = True  # rule 4
                 reasons[i] |= 8
         self.reasons = reasons
-        # Recovery: every usable wheel out by rule 3 alone while they agree → the estimate drifted.
-        consistent = [v_cog[i] for i in range(4) if usable[i] and not flag[i]]
-        only_rule3 = bool(consistent) and all(rule3[i] for i in range(4) if usable[i] and not flag[i])
-        if only_rule3 and max(consistent) - min(consistent) < alpha2:
-            self.rule3_only_time += dt
-        else:
-            self.rule3_only_time = 0.0
+        # Recovery: no wheel trusted, but the usable wheels agree with each other within α2 and
+        # accelerate as the accelerometer says (rule 2 quiet) for ``recovery_s``: the estimate has
+        # drifted, not the wheels. They are taken back whatever rules 1, 3 and 4 say.
+        steady = [i for i in range(4) if usable[i] and not reasons[i] & 2]
+        speeds = [v_cog[i] for i in steady]
+        agree = len(steady) >= 2 and max(speeds) - min(speeds) < alpha2
+        nobody = not any(self.valid)
+        self.rule3_only_time = self.rule3_only_time + dt if (agree and nobody) else 0.0
         recovering = self.rule3_only_time >= g.recovery_s
         for i in range(4):
-            out = flag[i] or (rule3[i] and not recovering)
+            if recovering and i in steady:
+                self.out_timer[i] = 0.0
+                self.valid[i] = True
+                continue
+            out = flag[i] or rule3[i]
             if out:
                 self.out_timer[i] = g.release_delay_s
             elif self.out_timer[i] > 0.0:

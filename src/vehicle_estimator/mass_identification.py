@@ -43,6 +43,7 @@ class MassIdentificationGains:
     max_steer_rad: float = 0.05
     min_speed_m_s: float = 1.0
     min_gripping_wheels: int = 2
+    max_pitch_rate_rad_s: float = 0.03
     min_excited_s: float = 1.0
     window_s: float = 1.0
     tolerance: float = 0.005
@@ -54,7 +55,8 @@ class MassIdentificationGains:
         check_ranges(self, (
             ("forgetting", 0.9, 1.0), ("initial_covariance_inverse_mass", 1e-14, 1.0),
             ("initial_covariance_grade", 1e-12, 1.0), ("min_force_n", 0.0, 1e5), ("max_steer_rad", 0.0, 1.0),
-            ("min_speed_m_s", 0.0, 50.0), ("min_gripping_wheels", 0, 4), ("min_excited_s", 0.0, 100.0),
+            ("min_speed_m_s", 0.0, 50.0), ("min_gripping_wheels", 0, 4),
+            ("max_pitch_rate_rad_s", 0.0, 10.0), ("min_excited_s", 0.0, 100.0),
             ("window_s", 0.01, 100.0),
             ("tolerance", 1e-5, 1.0), ("min_ratio", 0.1, 1.0), ("max_ratio", 1.0, 10.0),
             ("yaw_accel_filter_s", 1e-3, 1.0),
@@ -85,18 +87,20 @@ class MassIdentification:
         self.history: deque[tuple[float, float]] = deque()
 
     def step(self, fx_road: float, fy_road: float, yaw_rate: float, delta: float, vx: float, fx: list[float],
-             dt: float, wheels_gripping: int = 4) -> float:
+             dt: float, wheels_gripping: int = 4, pitch_rate: float = 0.0) -> float:
         """Mass [kg]. ``wheels_gripping`` is how many wheels the slip detector trusts: with fewer
         than ``min_gripping_wheels`` the wheels are spinning or locked, their speeds (and hence the
         force estimates, which differentiate them) are noisy, and the RLS would be biased (errors in
-        the regressor), so it does not run."""
+        the regressor), so it does not run. Nor while the pitch gyro reads more than
+        ``max_pitch_rate_rad_s``: the body or the road is pitching, and the road-plane specific force
+        f_x (the accelerometer turned by the estimated pitch) is off by g times the pitch error."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if self.converged:
             return self.mass
         fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
         if not (abs(fxf + fxr) > g.min_force_n and abs(delta) < g.max_steer_rad and vx > g.min_speed_m_s
-                and wheels_gripping >= g.min_gripping_wheels):
+                and wheels_gripping >= g.min_gripping_wheels and abs(pitch_rate) < g.max_pitch_rate_rad_s):
             return self.mass
         wheelbase = v.wheelbase_m
         tan_d = math.tan(delta)

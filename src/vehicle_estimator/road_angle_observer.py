@@ -53,6 +53,7 @@ class RoadAngleGains:
     yaw_accel_filter_s: float = 0.05
     accel_derivative_filter_s: float = 0.1  # v̇_x from the velocity estimate
     anchor_s: float = 0.3  # wheels trusted this long before v̇_x is used (3 filter time constants)
+    min_grade_speed_m_s: float = 2.0  # below it, unless every wheel stands still, no grade correction
     angle_limit_rad: float = 0.6  # |bank|, |grade| bound (34°)
     integral_limit_rad_s: float = 0.2
 
@@ -61,7 +62,8 @@ class RoadAngleGains:
             ("kp_per_s", 0.0, 100.0), ("ki_per_s2", 0.0, 100.0), ("kd", 0.0, 10.0), ("k1_per_s", 0.0, 100.0),
             ("filter_cutoff_hz", 0.01, 50.0), ("yaw_rate_threshold_rad_s", 0.0, 10.0),
             ("yaw_accel_threshold_rad_s2", 0.0, 100.0), ("yaw_accel_filter_s", 1e-3, 1.0),
-            ("accel_derivative_filter_s", 1e-3, 2.0), ("anchor_s", 0.0, 10.0), ("angle_limit_rad", 0.01, 1.5),
+            ("accel_derivative_filter_s", 1e-3, 2.0), ("anchor_s", 0.0, 10.0),
+            ("min_grade_speed_m_s", 0.0, 20.0), ("angle_limit_rad", 0.01, 1.5),
             ("integral_limit_rad_s", 0.0, 10.0),
         ), "road-angle gain")
 
@@ -149,14 +151,16 @@ class RoadAngleObserver:
 
     def step(self, rates: tuple[float, float, float], ax: float, ay: float, roll: float, pitch: float,
              roll_rate_body: float, pitch_rate_body: float, vx: float, vy: float, anchored_s: float,
-             dt: float) -> tuple[float, float]:
+             dt: float, wheels_stopped: bool = False) -> tuple[float, float]:
         """(bank, grade) [rad] from the gyro rates [rad/s], the measured a_x, a_y [m/s²], the body
         angles and rates, and the velocity estimates of the previous step.
 
         v̇_x of Eq. 4-18 is the filtered derivative of v̂_x, used only once the velocity filter has
         trusted a wheel for ``anchor_s`` (``anchored_s``: for how long it has): when it trusts no
         wheel it integrates the grade, and differentiating it would feed the grade back into
-        itself. Otherwise the grade is carried by its kinematic rate alone."""
+        itself. Otherwise the grade is carried by its kinematic rate alone. Below
+        ``min_grade_speed_m_s`` v̇_x is used only with every wheel standing still (``wheels_stopped``,
+        v̇_x = 0 known exactly): a car pulling away has quantised, slipping wheel speeds."""
         g = self.bank_gains
         yaw_rate = rates[2]
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
@@ -164,6 +168,8 @@ class RoadAngleObserver:
             vx_dot = self.vx_rate.step(vx, dt)
             if anchored_s < g.anchor_s:
                 vx_dot = None  # the derivative's filter is still settling
+            elif not wheels_stopped and abs(vx) < g.min_grade_speed_m_s:
+                vx_dot = None  # pulling away: quantised, slipping wheels make v̇_x unreliable
         else:
             self.vx_rate.reset()  # restarts with the next trusted sample: no derivative across a gap
             vx_dot = None

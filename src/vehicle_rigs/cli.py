@@ -1,14 +1,22 @@
 """Command line: ``python -m vehicle_rigs <command>`` (or the ``vehicle-rigs`` console script).
 
 Commands:
-    build [--out DIR]                 build the plant and driver FMUs
-    list                              list the maneuver catalogue
-    envelope [IDS...] [--fmu-dir D]   run maneuvers through fmpy and print their envelopes
+    build [--fmu-dir D]                  build the FMUs and pack every rig in ssp/ into ssp/<ID>.ssp
+    list                                 list the rigs
+    ssp-sources                          rewrite the rig sources in ssp/ from the maneuver catalogue
+    run RIG [--out DIR] [--plots]        run one rig (ID, folder or .ssp), print and save its scores
+    run-all [--out DIR] [--plots]        run every rig
+    regress THRESHOLDS [RIGS...]         run rigs, compare with a thresholds JSON; exit 1 on a miss
+    envelope [IDS...]                    plant-only runs: the maneuvers' achieved envelopes
+
+Results go to ``results/<rig>/``: ``<rig>.csv``, ``<rig>.mat``, ``<rig>_score.json`` and, with
+``--plots``, PNG figures of every estimate against the truth.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -17,49 +25,122 @@ from vehicle_plant.maneuvers import MANEUVERS, maneuver
 
 from .envelope import envelope, format_table
 from .fmu_runner import DEFAULT_FMU_DIR, run_plant_rig
+from .scoring import check_thresholds, format_scores, score, write_json
+from .ssp_master import RigError, load_rig, pack_rig, run_rig, write_csv, write_mat
+from .ssp_sources import SSP_DIR, write_all
 
 ROOT = Path(__file__).resolve().parents[2]
+RESULTS = ROOT / "results"
 
 
-def _build(out: Path) -> None:
+def build(fmu_dir: Path = DEFAULT_FMU_DIR, ssp_dir: Path = SSP_DIR) -> list[Path]:
+    """Build the FMUs, then pack every rig folder of ``ssp_dir`` into ``<ID>.ssp`` beside it."""
     sys.path.insert(0, str(ROOT))
     import build_fmu
 
-    for path in build_fmu.build(out):
-        print(f"built {path}")
+    built = build_fmu.build(fmu_dir)
+    for folder in sorted(p for p in ssp_dir.iterdir() if (p / "SystemStructure.ssd").is_file()):
+        built.append(pack_rig(folder, fmu_dir, ssp_dir / f"{folder.name}.ssp"))
+    return built
+
+
+def resolve_rig(name: str, ssp_dir: Path | None = None) -> Path:
+    path = Path(name)
+    if path.exists():
+        return path
+    archive = (ssp_dir or SSP_DIR) / f"{name.upper()}.ssp"
+    if archive.is_file():
+        return archive
+    raise RigError(f"rig {name!r}: neither a path nor {archive} (run `python -m vehicle_rigs build`)")
+
+
+def _progress(label: str):
+    def report(fraction: float) -> None:
+        filled = int(fraction * 30)
+        sys.stderr.write(f"\r{label} [{'#' * filled}{'.' * (30 - filled)}] {fraction * 100:5.1f} %")
+        if fraction >= 1.0:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return report
+
+
+def run_one(name: str, out: Path, plots: bool = False):
+    rig = load_rig(resolve_rig(name))
+    start = time.perf_counter()
+    result = run_rig(rig, progress=_progress(f"{rig.name:<4}"))
+    elapsed = time.perf_counter() - start
+    sys.stderr.write(f"{rig.name}: {rig.stop_time:.0f} s simulated in {elapsed:.1f} s "
+                     f"({rig.stop_time / elapsed:.1f}x real time)\n")
+    folder = out / rig.name
+    write_csv(result, folder / f"{rig.name}.csv")
+    write_mat(result, folder / f"{rig.name}.mat")
+    s = score(rig.name, result)
+    write_json([s], folder / f"{rig.name}_score.json")
+    if plots:
+        from .plots import plot_rig
+
+        plot_rig(rig.name, result, folder)
+    return s
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="vehicle_rigs", description="Vehicle plant rigs and tooling")
+    parser = argparse.ArgumentParser(prog="vehicle_rigs", description="Rigs, scoring and tooling")
     sub = parser.add_subparsers(dest="command", required=True)
-    p_build = sub.add_parser("build", help="build the FMUs")
-    p_build.add_argument("--out", type=Path, default=DEFAULT_FMU_DIR)
-    sub.add_parser("list", help="list the maneuvers")
-    p_env = sub.add_parser("envelope", help="run maneuvers through fmpy and print their envelopes")
-    p_env.add_argument("ids", nargs="*", help="maneuver ids (default: all)")
+    p_build = sub.add_parser("build", help="build the FMUs and pack the rigs")
+    p_build.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    sub.add_parser("list", help="list the rigs")
+    sub.add_parser("ssp-sources", help="rewrite ssp/ from the maneuver catalogue")
+    p_run = sub.add_parser("run", help="run one rig and score it")
+    p_run.add_argument("rig")
+    p_all = sub.add_parser("run-all", help="run every rig")
+    p_reg = sub.add_parser("regress", help="run rigs and compare with thresholds")
+    p_reg.add_argument("thresholds", type=Path)
+    p_reg.add_argument("rigs", nargs="*")
+    for p in (p_run, p_all, p_reg):
+        p.add_argument("--out", type=Path, default=RESULTS)
+        p.add_argument("--plots", action="store_true", help="also write PNG plots")
+    p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
+    p_env.add_argument("ids", nargs="*")
     p_env.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
-    p_env.add_argument("--build", action="store_true", help="build the FMUs first")
     args = parser.parse_args(argv)
 
-    if args.command == "build":
-        _build(args.out)
-    elif args.command == "list":
-        for m in MANEUVERS.values():
-            print(f"{m.id:<4} {m.duration_s:5.1f} s  {m.title}  [{m.vehicle}, {m.payload}, mu {m.road_mu}]")
-    elif args.command == "envelope":
-        if args.build:
-            _build(args.fmu_dir)
-        ids = args.ids or list(MANEUVERS)
-        rows = []
-        for k, mid in enumerate(ids, 1):
-            m = maneuver(mid)
-            start = time.perf_counter()
-            result = run_plant_rig(m, args.fmu_dir)
-            elapsed = time.perf_counter() - start
-            print(f"[{k}/{len(ids)}] {m.id}: {m.duration_s:.0f} s simulated in {elapsed:.1f} s "
-                  f"({m.duration_s / elapsed:.1f}x real time)", file=sys.stderr)
-            rows.append(envelope(m, result))
-        print(format_table(rows))
+    try:
+        if args.command == "build":
+            for path in build(args.fmu_dir):
+                print(f"built {path}")
+        elif args.command == "list":
+            for m in MANEUVERS.values():
+                print(f"{m.id:<4} {m.duration_s:5.1f} s  {m.title}  [{m.vehicle}, {m.payload}, mu {m.road_mu}]")
+        elif args.command == "ssp-sources":
+            for path in write_all():
+                print(f"wrote {path}")
+        elif args.command in ("run", "run-all", "regress"):
+            if args.command == "run":
+                names = [args.rig]
+            elif args.command == "run-all":
+                names = list(MANEUVERS)
+            else:
+                thresholds = json.loads(args.thresholds.read_text())
+                names = args.rigs or list(thresholds)
+            scores = [run_one(n, args.out, args.plots) for n in names]
+            print(format_scores(scores))
+            write_json(scores, args.out / "scores.json")
+            if args.command == "regress":
+                misses = check_thresholds(scores, thresholds)
+                for miss in misses:
+                    print(f"REGRESSION: {miss}")
+                checked = sum(len(v) for k, v in thresholds.items() if k in {s.rig for s in scores})
+                print(f"{checked - len(misses)} passed, {len(misses)} failed")
+                return 1 if misses else 0
+        elif args.command == "envelope":
+            rows = []
+            for mid in args.ids or list(MANEUVERS):
+                m = maneuver(mid)
+                rows.append(envelope(m, run_plant_rig(m, args.fmu_dir)))
+            print(format_table(rows))
+    except RigError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     return 0
 
 

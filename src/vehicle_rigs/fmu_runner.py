@@ -8,7 +8,8 @@ This is the order ``vehicle_plant.simulation.run_maneuver`` uses, so both give i
 from __future__ import annotations
 
 import ctypes
-import shutil
+import hashlib
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +42,25 @@ ESTIMATOR_OUTPUTS = (["vx", "vy", "roll", "pitch"] + [f"{q}_{w}" for q in ("fx",
                      + ["mass", "road_bank", "road_grade"])
 
 
+_EXTRACTED: dict[str, tempfile.TemporaryDirectory] = {}
+
+
+def _extracted(path: Path) -> str:
+    """One extraction per distinct FMU (by content) for the whole process.
+
+    The binaries stay loaded after their instances are freed (see ``close``), so every extraction
+    of the same FMU to a new folder would load another copy of its shared library; after a few
+    dozen copies pythonfmu's binaries crash the process (measured: a segfault in fmi2Terminate).
+    Reusing one folder per FMU content makes every later load the same, already loaded library.
+    """
+    digest = hashlib.sha1(path.read_bytes()).hexdigest()
+    if digest not in _EXTRACTED:
+        folder = tempfile.TemporaryDirectory(prefix=f"fmu_{path.stem}_")
+        extract(str(path), folder.name)
+        _EXTRACTED[digest] = folder
+    return _EXTRACTED[digest].name
+
+
 @dataclass
 class FmuInstance:
     """An extracted, instantiated FMU with name-based access to its variables."""
@@ -54,11 +74,12 @@ class FmuInstance:
             raise FileNotFoundError(f"FMU not found: {self.path} (run `python build_fmu.py`)")
         self.description = read_model_description(str(self.path))
         self.variables = {v.name: v for v in self.description.modelVariables}
-        self.unzipdir = extract(str(self.path))
+        self.unzipdir = _extracted(Path(self.path))
         self.slave = FMU2Slave(
             guid=self.description.guid, unzipDirectory=self.unzipdir,
             modelIdentifier=self.description.coSimulation.modelIdentifier, instanceName=self.name,
         )
+        self.initialized = False
         self.messages: list[tuple[int, str]] = []  # (FMI status, message) from the FMU's logger
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = fmi2CallbackLoggerTYPE(self._log)
@@ -103,18 +124,19 @@ class FmuInstance:
         self.slave.enterInitializationMode()
         self.set(parameters)
         self.slave.exitInitializationMode()
+        self.initialized = True
         if self.errors():  # our slaves report invalid parameters by logging (see fmu_support)
             raise ValueError(f"{self.path.name} ({self.name}) failed to initialise: {self.errors()}")
 
     def close(self) -> None:
         try:
-            self.slave.terminate()
+            if self.initialized:  # fmi2Terminate is only allowed once initialisation has ended
+                self.slave.terminate()
         finally:
             # Free the instance but keep the shared library loaded: unloading a pythonfmu binary
             # (fmpy's freeInstance does dlclose) corrupts the heap of the hosting interpreter and
             # aborts it at exit ("corrupted double-linked list", measured with pythonfmu 0.7.0).
             self.slave.fmi2FreeInstance(self.slave.component)
-            shutil.rmtree(self.unzipdir, ignore_errors=True)
 
 
 def run_plant_rig(

@@ -1,0 +1,280 @@
+"""A fixed-step co-simulation master on fmpy for the SSP rigs (SSP 1.0 SSD + SSV).
+
+``load_rig`` reads a rig folder or ``.ssp`` archive: it validates ``SystemStructure.ssd`` and
+every bound ``.ssv`` against the SSP 1.0 schemas (the ones fmpy ships), checks that every
+component's FMU exists and every connection joins declared connectors, and raises ``RigError``
+naming the file and the element at fault. ``run_rig`` instantiates the FMUs, applies each
+component's ParameterBindings (fmpy's own ``simulate_ssp`` ignores them), and steps the components
+at the rig's step size in the order the rig declares (Gauss-Seidel: each component reads its
+inputs from the outputs its sources have at that moment). Every output connector is recorded;
+``write_csv`` and ``write_mat`` store the result.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import shutil
+import tempfile
+import zipfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from lxml import etree
+
+from .fmu_runner import FmuInstance
+
+__all__ = ["RigError", "Rig", "ComponentSpec", "load_rig", "pack_rig", "run_rig", "write_csv", "write_mat"]
+
+NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+      "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+      "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
+STEP_ANNOTATION = "org.vehicle-estimator.fixed-step"
+
+
+class RigError(ValueError):
+    """A rig that cannot be run; the message names the file and the element."""
+
+
+@dataclass
+class ComponentSpec:
+    name: str
+    fmu: Path
+    parameters: dict = field(default_factory=dict)
+    inputs: dict[str, str] = field(default_factory=dict)  # connector → type
+    outputs: dict[str, str] = field(default_factory=dict)
+
+
+@dataclass
+class Rig:
+    name: str
+    root: Path
+    components: list[ComponentSpec]
+    connections: list[tuple[str, str, str, str]]  # (start element, connector, end element, connector)
+    start_time: float
+    stop_time: float
+    step_size: float
+    description: str = ""
+    _tempdir: tempfile.TemporaryDirectory | None = None
+
+    def component(self, name: str) -> ComponentSpec:
+        return next(c for c in self.components if c.name == name)
+
+
+def _validate(root, schema: str, path: Path) -> None:
+    import fmpy.ssp.ssd as fmpy_ssd
+
+    xsd = etree.XMLSchema(file=os.path.join(os.path.dirname(fmpy_ssd.__file__), "schema", schema))
+    if not xsd.validate(root):
+        errors = "; ".join(f"line {e.line}: {e.message}" for e in list(xsd.error_log)[:3])
+        raise RigError(f"{path}: not a valid SSP 1.0 document ({schema}): {errors}")
+
+
+def _parse(path: Path):
+    try:
+        return etree.parse(str(path)).getroot()
+    except (OSError, etree.XMLSyntaxError) as error:
+        raise RigError(f"{path}: cannot read XML: {error}") from None
+
+
+def read_ssv(path: Path) -> dict:
+    """Parameter name → value (float, int, bool or str) of an SSV file."""
+    if not path.is_file():
+        raise RigError(f"{path}: parameter set not found")
+    root = _parse(path)
+    _validate(root, "SystemStructureParameterValues.xsd", path)
+    values = {}
+    for p in root.findall("ssv:Parameters/ssv:Parameter", NS):
+        typed = p[0]
+        kind = etree.QName(typed).localname
+        raw = typed.get("value")
+        if kind == "Real":
+            values[p.get("name")] = float(raw)
+        elif kind == "Integer":
+            values[p.get("name")] = int(raw)
+        elif kind == "Boolean":
+            values[p.get("name")] = raw == "true"
+        else:
+            values[p.get("name")] = raw
+    return values
+
+
+def load_rig(path: str | Path) -> Rig:
+    """Read and check a rig folder (with ``SystemStructure.ssd``) or ``.ssp`` archive."""
+    path = Path(path)
+    tempdir = None
+    if path.suffix == ".ssp":
+        if not path.is_file():
+            raise RigError(f"{path}: rig archive not found")
+        tempdir = tempfile.TemporaryDirectory(prefix=f"rig_{path.stem}_")
+        try:
+            with zipfile.ZipFile(path) as zf:
+                zf.extractall(tempdir.name)
+        except zipfile.BadZipFile as error:
+            raise RigError(f"{path}: not a zip archive: {error}") from None
+        root_dir = Path(tempdir.name)
+    else:
+        root_dir = path
+    ssd_path = root_dir / "SystemStructure.ssd"
+    if not ssd_path.is_file():
+        raise RigError(f"{ssd_path}: SystemStructure.ssd not found")
+    root = _parse(ssd_path)
+    _validate(root, "SystemStructureDescription.xsd", ssd_path)
+    system = root.find("ssd:System", NS)
+    components = []
+    for c in system.findall("ssd:Elements/ssd:Component", NS):
+        name, source = c.get("name"), c.get("source")
+        fmu = root_dir / source
+        if not fmu.is_file():
+            raise RigError(f"{ssd_path}: Component '{name}': source '{source}' not found "
+                           f"(run `python -m vehicle_rigs build`)")
+        spec = ComponentSpec(name, fmu)
+        for conn in c.findall("ssd:Connectors/ssd:Connector", NS):
+            kind = etree.QName(conn[0]).localname if len(conn) else "Real"
+            (spec.inputs if conn.get("kind") == "input" else spec.outputs)[conn.get("name")] = kind
+        for binding in c.findall("ssd:ParameterBindings/ssd:ParameterBinding", NS):
+            ssv = binding.get("source")
+            if ssv is None:
+                raise RigError(f"{ssd_path}: Component '{name}': ParameterBinding without a source")
+            prefix = binding.get("prefix") or ""
+            spec.parameters.update({prefix + k: v for k, v in read_ssv(root_dir / ssv).items()})
+        components.append(spec)
+    by_name = {c.name: c for c in components}
+    connections = []
+    for conn in system.findall("ssd:Connections/ssd:Connection", NS):
+        a, b, c, d = (conn.get(k) for k in ("startElement", "startConnector", "endElement", "endConnector"))
+        where = f"{ssd_path}: Connection {a}.{b} -> {c}.{d}"
+        if a not in by_name or c not in by_name:
+            raise RigError(f"{where}: unknown element '{a if a not in by_name else c}'")
+        if b not in by_name[a].outputs:
+            raise RigError(f"{where}: '{b}' is not an output connector of '{a}'")
+        if d not in by_name[c].inputs:
+            raise RigError(f"{where}: '{d}' is not an input connector of '{c}'")
+        connections.append((a, b, c, d))
+    experiment = root.find("ssd:DefaultExperiment", NS)
+    start = float(experiment.get("startTime", 0.0)) if experiment is not None else 0.0
+    stop = float(experiment.get("stopTime", 10.0)) if experiment is not None else 10.0
+    step, order = 0.005, None
+    if experiment is not None:
+        for a in experiment.findall("ssd:Annotations/ssc:Annotation", NS):
+            if a.get("type") == STEP_ANNOTATION and len(a):
+                step = float(a[0].get("stepSize", step))
+                order = (a[0].get("order") or "").split() or None
+    if order:
+        unknown = [n for n in order if n not in by_name]
+        if unknown:
+            raise RigError(f"{ssd_path}: Annotation {STEP_ANNOTATION}: unknown component '{unknown[0]}' in order")
+        components = [by_name[n] for n in order] + [c for c in components if c.name not in order]
+    return Rig(root.get("name"), root_dir, components, connections, start, stop, step,
+               root.get("description", ""), tempdir)
+
+
+def pack_rig(folder: Path, fmu_dir: Path, out: Path) -> Path:
+    """Zip a rig folder and the FMUs its components name into ``out`` (a ``.ssp``)."""
+    folder, fmu_dir, out = Path(folder), Path(fmu_dir), Path(out)
+    root = _parse(folder / "SystemStructure.ssd")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as zf:
+        for file in sorted(folder.rglob("*")):
+            if file.is_file():
+                zf.write(file, file.relative_to(folder).as_posix())
+        for c in root.findall("ssd:System/ssd:Elements/ssd:Component", NS):
+            source = c.get("source")
+            fmu = fmu_dir / Path(source).name
+            if not fmu.is_file():
+                raise RigError(f"{folder / 'SystemStructure.ssd'}: Component '{c.get('name')}': FMU {fmu} not built")
+            zf.write(fmu, source)
+    return out
+
+
+def run_rig(rig: Rig, progress=None) -> dict[str, np.ndarray]:
+    """Simulate ``rig``; return ``time`` and every output connector as ``component.connector``.
+
+    ``progress``, if given, is called with the fraction done (0…1) about every 2 % of the run."""
+    instances: dict[str, FmuInstance] = {}
+    try:
+        for spec in rig.components:
+            fmu = FmuInstance(spec.fmu, f"{rig.name}.{spec.name}")
+            instances[spec.name] = fmu
+            unknown = [k for k in spec.parameters if k not in fmu.variables]
+            if unknown:
+                raise RigError(f"{rig.root}: parameter set of '{spec.name}': '{unknown[0]}' is not a variable of "
+                               f"{spec.fmu.name}")
+            fmu.initialize(spec.parameters, rig.start_time)
+        # Per component: its input value references and the (source FMU, value references) feeding them.
+        plans = []
+        for spec in rig.components:
+            fmu = instances[spec.name]
+            feeds = [(a, b, d) for a, b, c, d in rig.connections if c == spec.name]
+            by_source: dict[str, tuple[list[int], list[int]]] = {}
+            for a, b, d in feeds:
+                src, dst = by_source.setdefault(a, ([], []))
+                src.append(instances[a].variables[b].valueReference)
+                dst.append(fmu.variables[d].valueReference)
+            plans.append((fmu, [(instances[a], src, dst) for a, (src, dst) in by_source.items()]))
+        recorded = []
+        for spec in rig.components:
+            fmu = instances[spec.name]
+            for kind in ("Real", "Integer", "Boolean"):
+                names = [n for n, t in spec.outputs.items() if t == kind]
+                if names:
+                    recorded.append((spec.name, kind, names, fmu.vr(names), fmu))
+        n = int(round((rig.stop_time - rig.start_time) / rig.step_size))
+        columns: dict[str, np.ndarray] = {}
+        buffers = [np.empty((n + 1, len(names))) for _, _, names, _, _ in recorded]
+
+        def sample(row: int) -> None:
+            for buf, (_, kind, _, vr, fmu) in zip(buffers, recorded):
+                get = {"Real": fmu.slave.getReal, "Integer": fmu.slave.getInteger, "Boolean": fmu.slave.getBoolean}
+                buf[row] = get[kind](vr)
+
+        sample(0)
+        dt = rig.step_size
+        every = max(1, n // 50)
+        for k in range(n):
+            t = rig.start_time + k * dt
+            for fmu, feeds in plans:
+                for source, src_vr, dst_vr in feeds:
+                    fmu.slave.setReal(dst_vr, source.slave.getReal(src_vr))
+                fmu.slave.doStep(t, dt)
+            sample(k + 1)
+            if progress is not None and (k + 1) % every == 0:
+                progress((k + 1) / n)
+        for buf, (component, _, names, _, _) in zip(buffers, recorded):
+            for j, name in enumerate(names):
+                columns[f"{component}.{name}"] = buf[:, j]
+        columns["time"] = rig.start_time + np.arange(n + 1) * dt
+        return columns
+    finally:
+        for fmu in instances.values():
+            fmu.close()
+        if rig._tempdir is not None:
+            rig._tempdir.cleanup()
+            rig._tempdir = None
+
+
+def write_csv(result: dict[str, np.ndarray], path: Path) -> Path:
+    names = ["time"] + sorted(k for k in result if k != "time")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(names)
+        for row in zip(*(result[n] for n in names)):
+            writer.writerow(f"{v:.10g}" for v in row)
+    return path
+
+
+def write_mat(result: dict[str, np.ndarray], path: Path) -> Path:
+    """MATLAB-readable: one variable per signal, ``component.connector`` → ``component__connector``."""
+    from scipy.io import savemat
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    savemat(str(path), {k.replace(".", "__"): np.asarray(v, dtype=float) for k, v in result.items()},
+            do_compression=True)
+    return path
+
+
+def copy_rig_folder(src: Path, dst: Path) -> Path:
+    shutil.copytree(src, dst)
+    return dst

@@ -1,0 +1,135 @@
+"""Write the SSP 1.0 sources of the rigs (``ssp/<ID>/``) from the maneuver catalogue.
+
+Each rig is a folder with ``SystemStructure.ssd`` (the driver, plant and estimator components,
+their connectors and connections) and one ``.ssv`` parameter set per component in ``resources/``
+(bound by ``ParameterBinding``). The plant's ground-truth outputs are connectors of the plant, so a
+master records them next to the estimates. The FMUs themselves are not sources: ``pack`` copies
+them into the ``.ssp`` archive next to the parameter sets.
+
+    python -m vehicle_rigs ssp-sources      # rewrites ssp/ from vehicle_plant.maneuvers
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from vehicle_plant.maneuvers import MANEUVERS, Maneuver
+from vehicle_plant.parameters import WHEELS
+
+__all__ = ["COMPONENTS", "write_rig_sources", "write_all", "rig_files", "SSP_DIR"]
+
+SSP_DIR = Path(__file__).resolve().parents[2] / "ssp"
+NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+      'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+      'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"')
+STEP_SIZE_S = 0.005
+
+# Component name → FMU file. The order is the stepping order of the master (Gauss-Seidel).
+COMPONENTS = {"driver": "ManeuverDriverFmu.fmu", "plant": "VehiclePlant.fmu", "estimator": "IntegratedEstimatorFmu.fmu"}
+
+ESTIMATOR_INPUTS = (["ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"] + [f"omega_{w}" for w in WHEELS]
+                    + [f"torque_{w}" for w in WHEELS] + ["steering_wheel_angle"])
+DRIVER_OUTPUTS = ["steering_wheel_angle"] + [f"{k}_torque_{w}" for k in ("drive", "brake") for w in WHEELS]
+TRUTH = (["true_vx", "true_vy", "true_yaw_rate", "true_roll", "true_pitch", "true_mass", "true_road_bank",
+          "true_road_grade", "true_heading", "true_position_y"]
+         + [f"true_{q}_{w}" for q in ("fx", "fy", "fz", "mu", "omega", "long_slip") for w in WHEELS])
+ESTIMATES = (["vx", "vy", "roll", "pitch"] + [f"{q}_{w}" for q in ("fx", "fy", "fz") for w in WHEELS]
+             + ["mass", "road_bank", "road_grade"])
+
+
+def _connector(name: str, kind: str, type_: str = "Real") -> str:
+    return f'        <ssd:Connector name="{name}" kind="{kind}"><ssc:{type_}/></ssd:Connector>'
+
+
+def _component(name: str, connectors: list[str]) -> str:
+    return "\n".join([
+        f'    <ssd:Component name="{name}" type="application/x-fmu-sharedlibrary"'
+        f' source="resources/{COMPONENTS[name]}">',
+        "      <ssd:Connectors>", *connectors, "      </ssd:Connectors>",
+        "      <ssd:ParameterBindings>",
+        f'        <ssd:ParameterBinding type="application/x-ssp-parameter-set" source="resources/{name}.ssv"/>',
+        "      </ssd:ParameterBindings>",
+        "    </ssd:Component>",
+    ])
+
+
+def ssd_text(m: Maneuver) -> str:
+    driver = ([_connector(n, "input") for n in ("vx", "yaw_angle", "lateral_position")]
+              + [_connector(n, "output") for n in DRIVER_OUTPUTS])
+    plant = ([_connector(n, "input") for n in DRIVER_OUTPUTS]
+             + [_connector(f"meas_{n}", "output") for n in ESTIMATOR_INPUTS]
+             + [_connector(n, "output") for n in TRUTH])
+    estimator = ([_connector(n, "input") for n in ESTIMATOR_INPUTS] + [_connector(n, "output") for n in ESTIMATES]
+                 + [_connector("mass_converged", "output", "Boolean"), _connector("input_fault", "output", "Integer")]
+                 + [_connector(f"wheel_valid_{w}", "output", "Boolean") for w in WHEELS])
+    connections = [("plant", "true_vx", "driver", "vx"), ("plant", "true_heading", "driver", "yaw_angle"),
+                   ("plant", "true_position_y", "driver", "lateral_position")]
+    connections += [("driver", n, "plant", n) for n in DRIVER_OUTPUTS]
+    connections += [("plant", f"meas_{n}", "estimator", n) for n in ESTIMATOR_INPUTS]
+    lines = [
+        '<?xml version="1.0" encoding="UTF-8"?>',
+        f'<ssd:SystemStructureDescription {NS} version="1.0" name="{m.id}"'
+        f' description={quoteattr(m.title)} generationTool="vehicle_rigs.ssp_sources">',
+        f'  <ssd:System name="rig" description={quoteattr(m.thesis)}>',
+        "    <ssd:Elements>",
+        _component("driver", driver), _component("plant", plant), _component("estimator", estimator),
+        "    </ssd:Elements>",
+        "    <ssd:Connections>",
+        *[f'      <ssd:Connection startElement="{a}" startConnector="{b}" endElement="{c}" endConnector="{d}"/>'
+          for a, b, c, d in connections],
+        "    </ssd:Connections>",
+        "  </ssd:System>",
+        f'  <ssd:DefaultExperiment startTime="0" stopTime="{m.duration_s:g}">',
+        "    <ssd:Annotations>",
+        '      <ssc:Annotation type="org.vehicle-estimator.fixed-step">',
+        f'        <FixedStep xmlns="" stepSize="{STEP_SIZE_S:g}" order="{" ".join(COMPONENTS)}"/>',
+        "      </ssc:Annotation>",
+        "    </ssd:Annotations>",
+        "  </ssd:DefaultExperiment>",
+        "</ssd:SystemStructureDescription>",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def _value(value) -> tuple[str, str]:
+    if isinstance(value, bool):
+        return "Boolean", "true" if value else "false"
+    if isinstance(value, int):
+        return "Integer", str(value)
+    if isinstance(value, float):
+        return "Real", repr(value)
+    return "String", str(value)
+
+
+def ssv_text(name: str, parameters: dict) -> str:
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>',
+             f'<ssv:ParameterSet {NS} version="1.0" name="{name}">', "  <ssv:Parameters>"]
+    for key in sorted(parameters):
+        kind, text = _value(parameters[key])
+        lines.append(f'    <ssv:Parameter name="{key}"><ssv:{kind} value={quoteattr(text)}/></ssv:Parameter>')
+    lines += ["  </ssv:Parameters>", "</ssv:ParameterSet>"]
+    return "\n".join(lines) + "\n"
+
+
+def rig_files(m: Maneuver, estimator_parameters: dict | None = None) -> dict[str, str]:
+    """Relative path → text of every source file of the rig for ``m``."""
+    return {
+        "SystemStructure.ssd": ssd_text(m),
+        "resources/driver.ssv": ssv_text("driver", m.driver_parameters()),
+        "resources/plant.ssv": ssv_text("plant", m.plant_parameters()),
+        "resources/estimator.ssv": ssv_text("estimator", estimator_parameters or {"mass_kg": 1900.0}),
+    }
+
+
+def write_rig_sources(m: Maneuver, root: Path = SSP_DIR) -> Path:
+    folder = root / m.id
+    for rel, text in rig_files(m).items():
+        path = folder / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding="utf-8")
+    return folder
+
+
+def write_all(root: Path = SSP_DIR) -> list[Path]:
+    return [write_rig_sources(m, root) for m in MANEUVERS.values()]

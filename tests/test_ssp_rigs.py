@@ -1,0 +1,156 @@
+"""SSP rigs: sources match the catalogue and validate, the master runs every rig, errors name
+the file and element, scoring and regression behave."""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from lxml import etree
+
+from vehicle_plant.maneuvers import MANEUVERS
+from vehicle_rigs.cli import main as cli_main
+from vehicle_rigs.scoring import check_thresholds, score
+from vehicle_rigs.ssp_master import RigError, _validate, load_rig, pack_rig, read_ssv, run_rig, write_csv, write_mat
+from vehicle_rigs.ssp_sources import SSP_DIR, rig_files
+
+RIGS = list(MANEUVERS)
+
+
+@pytest.mark.parametrize("rig", RIGS)
+def test_committed_sources_match_the_catalogue_and_validate(rig):
+    folder = SSP_DIR / rig
+    for rel, text in rig_files(MANEUVERS[rig]).items():
+        path = folder / rel
+        assert path.read_text(encoding="utf-8") == text, f"{path} is stale: run `python -m vehicle_rigs ssp-sources`"
+        schema = "SystemStructureDescription.xsd" if rel.endswith(".ssd") else "SystemStructureParameterValues.xsd"
+        _validate(etree.parse(str(path)).getroot(), schema, path)
+
+
+@pytest.fixture(scope="module")
+def packed(fmu_dir, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ssp")
+    return {rig: pack_rig(SSP_DIR / rig, fmu_dir, out / f"{rig}.ssp") for rig in RIGS}
+
+
+@pytest.fixture(scope="module")
+def results(packed):
+    return {rig: run_rig(load_rig(packed[rig])) for rig in RIGS}
+
+
+def test_archive_holds_sources_and_fmus(packed):
+    names = set(zipfile.ZipFile(packed["M3"]).namelist())
+    assert {"SystemStructure.ssd", "resources/driver.ssv", "resources/plant.ssv", "resources/estimator.ssv",
+            "resources/ManeuverDriverFmu.fmu", "resources/VehiclePlant.fmu",
+            "resources/IntegratedEstimatorFmu.fmu"} <= names
+
+
+def test_parameter_bindings_are_applied(packed):
+    rig = load_rig(packed["M4"])
+    assert rig.component("plant").parameters["road_mu_profile"] == "0.4"
+    assert rig.component("plant").parameters["payload_mass_kg"] == pytest.approx(280.0)
+    assert [c.name for c in rig.components] == ["driver", "plant", "estimator"]
+    result = run_rig(rig)
+    assert result["plant.true_mu_fl"][-1] == pytest.approx(0.4)  # the SSV reached the FMU
+    assert result["plant.true_mass"][-1] == pytest.approx(1900.0 + 280.0)
+
+
+@pytest.mark.parametrize("rig", RIGS)
+def test_every_rig_runs_and_estimates_are_sane(results, rig):
+    r = results[rig]
+    assert all(np.all(np.isfinite(v)) for v in r.values())
+    moving = np.abs(r["plant.true_vx"]) > 1.0
+    # Loose sanity bounds (the accuracy targets are issue 5's): right order of magnitude everywhere.
+    assert np.max(np.abs(r["estimator.vx"] - r["plant.true_vx"])[1:]) < 3.0  # t = 0: nothing estimated yet
+    assert np.max(np.abs(r["estimator.roll"] - r["plant.true_roll"])) < math.radians(5.0)
+    assert np.max(np.abs(r["estimator.pitch"] - r["plant.true_pitch"])) < math.radians(5.0)
+    total_true = sum(r[f"plant.true_fz_{w}"] for w in ("fl", "fr", "rl", "rr"))
+    total_est = sum(r[f"estimator.fz_{w}"] for w in ("fl", "fr", "rl", "rr"))
+    assert np.max(np.abs(total_est - total_true) / total_true) < 0.35
+    assert abs(r["estimator.mass"][-1] - r["plant.true_mass"][-1]) / r["plant.true_mass"][-1] < 0.2
+    if moving.any():
+        assert np.max(np.abs(r["estimator.vy"] - r["plant.true_vy"])[moving]) < 3.0
+    s = score(rig, r)
+    assert all(math.isfinite(sig.rms) for sig in s.signals)
+
+
+def test_results_are_written_as_csv_and_mat(results, tmp_path):
+    from scipy.io import loadmat
+
+    r = results["M9"]
+    csv_path = write_csv(r, tmp_path / "M9.csv")
+    header = csv_path.read_text().splitlines()[0].split(",")
+    assert header[0] == "time" and "estimator.road_grade" in header and "plant.true_road_grade" in header
+    mat = loadmat(write_mat(r, tmp_path / "M9.mat"))
+    assert np.allclose(mat["estimator__road_grade"].ravel(), r["estimator.road_grade"])
+
+
+def test_missing_fmu_is_named(tmp_path):
+    folder = shutil.copytree(SSP_DIR / "M1", tmp_path / "M1")
+    message = r"SystemStructure.ssd: Component 'driver': source 'resources/ManeuverDriverFmu.fmu' not found"
+    with pytest.raises(RigError, match=message):
+        load_rig(folder)
+
+
+def test_malformed_ssd_is_named(tmp_path, fmu_dir):
+    folder = shutil.copytree(SSP_DIR / "M1", tmp_path / "M1")
+    ssd = folder / "SystemStructure.ssd"
+    text = ssd.read_text()
+    ssd.write_text(text.replace("<ssd:Elements>", "<ssd:Elementz>", 1).replace("</ssd:Elements>", "</ssd:Elementz>", 1))
+    with pytest.raises(RigError, match=r"SystemStructure.ssd: not a valid SSP 1.0 document"):
+        load_rig(folder)
+    ssd.write_text("<ssd:SystemStructureDescription")
+    with pytest.raises(RigError, match="SystemStructure.ssd: cannot read XML"):
+        load_rig(folder)
+
+
+def test_bad_connection_and_bad_ssv_are_named(tmp_path, fmu_dir):
+    folder = shutil.copytree(SSP_DIR / "M1", tmp_path / "M1")
+    for name in ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu"):
+        shutil.copy(fmu_dir / name, folder / "resources" / name)
+    ssd = folder / "SystemStructure.ssd"
+    original = ssd.read_text()
+    ssd.write_text(original.replace('endElement="driver" endConnector="vx"', 'endElement="driver" endConnector="vz"'))
+    with pytest.raises(RigError, match=r"Connection plant.true_vx -> driver.vz: 'vz' is not an input connector"):
+        load_rig(folder)
+    ssd.write_text(original)
+    ssv = folder / "resources" / "plant.ssv"
+    ssv.write_text(ssv.read_text().replace("<ssv:Real", "<ssv:Reel", 1))
+    with pytest.raises(RigError, match=r"plant.ssv: not a valid SSP 1.0 document"):
+        load_rig(folder)
+    with pytest.raises(RigError, match="plant.ssv"):
+        read_ssv(ssv)
+
+
+def test_unknown_parameter_in_a_set_is_named(tmp_path, fmu_dir):
+    folder = shutil.copytree(SSP_DIR / "M1", tmp_path / "M1")
+    for name in ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu"):
+        shutil.copy(fmu_dir / name, folder / "resources" / name)
+    ssv = folder / "resources" / "estimator.ssv"
+    ssv.write_text(ssv.read_text().replace('name="mass_kg"', 'name="mass_kilograms"'))
+    with pytest.raises(RigError, match="estimator.*'mass_kilograms' is not a variable of IntegratedEstimatorFmu.fmu"):
+        run_rig(load_rig(folder))
+
+
+def test_thresholds_catch_a_regression(results):
+    s = score("M3", results["M3"])
+    assert check_thresholds([s], {"M3": {"vx.nrms_percent": 100.0, "mass_error_percent": 50.0}}) == []
+    misses = check_thresholds([s], {"M3": {"vx.nrms_percent": 1e-6}})
+    assert len(misses) == 1 and "vx.nrms_percent" in misses[0]
+
+
+def test_cli_regress_exits_non_zero_on_a_miss(packed, tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr("vehicle_rigs.cli.SSP_DIR", Path(packed["M9"]).parent)
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps({"M9": {"vx.nrms_percent": 50.0}}))
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"M9": {"vx.nrms_percent": 1e-6}}))
+    assert cli_main(["regress", str(good), "--out", str(tmp_path / "out")]) == 0
+    assert cli_main(["regress", str(bad), "--out", str(tmp_path / "out")]) == 1
+    out = capsys.readouterr().out
+    assert "0 passed, 1 failed" in out and (tmp_path / "out" / "M9" / "M9_score.json").is_file()
