@@ -141,6 +141,33 @@ class DescribedSlave(Fmi2Slave):
             kwargs.update(causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed, setter=setter)
         self.register_variable(kind(name, **kwargs))
 
+    # -- fast value access ----------------------------------------------------------------------
+    # pythonfmu's get_real/set_real check each variable's class with isinstance on every call;
+    # at 200 Hz with ~100 signals that is a sizeable share of a rig's time. Real variables here
+    # all live in ``self.values``, so their names are looked up by value reference directly.
+    def _real_names(self) -> dict[int, str]:
+        names = self.__dict__.get("_real_by_vr")
+        if names is None:
+            names = {vr: v.name for vr, v in self.vars.items() if isinstance(v, UnitReal)}
+            self._real_by_vr = names
+        return names
+
+    def get_real(self, vrs):
+        names, values = self._real_names(), self.values
+        try:
+            return [values[names[vr]] for vr in vrs]
+        except KeyError:
+            return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        names = self._real_names()
+        if all(vr in names for vr in vrs):
+            store = self.values
+            for vr, value in zip(vrs, values):
+                store[names[vr]] = float(value)
+        else:
+            super().set_real(vrs, values)
+
     # -- checks -------------------------------------------------------------------------------
     # pythonfmu 0.7 turns any Python exception into fmi2Fatal, after which fmi2FreeInstance
     # crashes the host process (segmentation fault). So a slave never raises: it logs the error

@@ -47,6 +47,7 @@ from .checks import check_ranges
 __all__ = [
     "MagicFormulaCoefficients",
     "magic_formula",
+    "mf52",
     "pure_longitudinal_force",
     "pure_lateral_force",
     "combined_slip_forces",
@@ -132,6 +133,15 @@ class MagicFormulaCoefficients:
         if not (1.0 <= ky_per_fz <= 100.0):
             raise ValueError(f"tire coefficients pky1, pky2 give Ky/Fz0={ky_per_fz:.3g} 1/rad outside [1, 100]")
 
+    @property
+    def packed(self) -> tuple[float, ...]:
+        """The coefficients as a tuple in declaration order (what the MF evaluation unpacks)."""
+        cached = self.__dict__.get("_packed")
+        if cached is None:
+            cached = tuple(getattr(self, f.name) for f in fields(self))
+            object.__setattr__(self, "_packed", cached)
+        return cached
+
     def scaled_for_load(self, fz_nominal_n: float) -> MagicFormulaCoefficients:
         """The same dimensionless tire for another nominal load (a smaller or larger size)."""
         return replace(self, fz_nominal_n=fz_nominal_n)
@@ -150,34 +160,60 @@ def _sign(x: float) -> float:
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
+def mf52(kappa: float, alpha: float, fz: float, k: tuple, lambda_mu: float, combined: bool
+           ) -> tuple[float, float, float]:
+    """The one implementation of MF 5.2 (module docstring): (Fx, Fy, μy).
+
+    ``k`` is ``MagicFormulaCoefficients.packed`` (the fields in declaration order, unpacked into
+    locals once: this runs 4 wheels × 9 times per plant step). With ``combined`` false the pure-slip
+    forces Fx0, Fy0 are returned."""
+    (fz0, pcx1, pdx1, pdx2, pex1, pex2, pex3, pex4, pkx1, pkx2, pkx3, phx1, phx2, pvx1, pvx2,
+     rbx1, rbx2, rcx1, rex1, rex2, rhx1, pcy1, pdy1, pdy2, pey1, pey2, pey3, pky1, pky2, phy1, phy2,
+     pvy1, pvy2, rby1, rby2, rby3, rcy1, rey1, rey2, rhy1, rhy2, rvy1, rvy2, rvy4, rvy5, rvy6) = k
+    atan = math.atan
+    dfz = (fz - fz0) / fz0
+    # Pure longitudinal slip.
+    kappa_x = kappa + phx1 + phx2 * dfz
+    mu_x = (pdx1 + pdx2 * dfz) * lambda_mu
+    e_x = (pex1 + pex2 * dfz + pex3 * dfz * dfz) * (1.0 - pex4 * _sign(kappa_x))
+    e_x = 1.0 if e_x > 1.0 else e_x
+    b_x = (pkx1 + pkx2 * dfz) * math.exp(pkx3 * dfz) / (pcx1 * mu_x)  # Kx/(Cx Dx): Fz cancels
+    bx = b_x * kappa_x
+    fx0 = mu_x * fz * math.sin(pcx1 * atan(bx - e_x * (bx - atan(bx)))) + fz * (pvx1 + pvx2 * dfz)
+    # Pure lateral slip.
+    alpha_y = alpha + phy1 + phy2 * dfz
+    mu_y = (pdy1 + pdy2 * dfz) * lambda_mu
+    e_y = (pey1 + pey2 * dfz) * (1.0 - pey3 * _sign(alpha_y))
+    e_y = 1.0 if e_y > 1.0 else e_y
+    ratio = fz / (pky2 * fz0)
+    ky_per_fz = pky1 * 2.0 / (pky2 * (1.0 + ratio * ratio))  # sin(2 atan r) = 2r/(1 + r²): no 1/Fz
+    by = ky_per_fz / (pcy1 * mu_y) * alpha_y
+    fy0 = mu_y * fz * math.sin(pcy1 * atan(by - e_y * (by - atan(by)))) + fz * (pvy1 + pvy2 * dfz)
+    if not combined:
+        return fx0, fy0, mu_y
+    # Combined-slip weighting functions G (cosine form, normalised to 1 at zero slip).
+    b = rbx1 * math.cos(atan(rbx2 * kappa))
+    e = rex1 + rex2 * dfz
+    e = 1.0 if e > 1.0 else e
+    xs, sh = b * (alpha + rhx1), b * rhx1
+    g_x = (math.cos(rcx1 * atan(xs - e * (xs - atan(xs)))) / math.cos(rcx1 * atan(sh - e * (sh - atan(sh)))))
+    b = rby1 * math.cos(atan(rby2 * (alpha - rby3)))
+    e = rey1 + rey2 * dfz
+    e = 1.0 if e > 1.0 else e
+    shift = rhy1 + rhy2 * dfz
+    xs, sh = b * (kappa + shift), b * shift
+    g_y = (math.cos(rcy1 * atan(xs - e * (xs - atan(xs)))) / math.cos(rcy1 * atan(sh - e * (sh - atan(sh)))))
+    sv_y = mu_y * fz * (rvy1 + rvy2 * dfz) * math.cos(atan(rvy4 * alpha)) * math.sin(rvy5 * atan(rvy6 * kappa))
+    return g_x * fx0, g_y * fy0 + sv_y, mu_y
+
+
 def pure_longitudinal_force(
     kappa: float, fz: float, c: MagicFormulaCoefficients, lambda_mu: float = 1.0
 ) -> float:
     """Fx0 [N] for longitudinal slip ``kappa`` [-] and vertical load ``fz`` [N] (MF 5.2, pure slip)."""
     if fz < _MIN_LOAD_N:
         return 0.0
-    dfz = (fz - c.fz_nominal_n) / c.fz_nominal_n
-    kappa_x = kappa + c.phx1 + c.phx2 * dfz
-    mu_x = (c.pdx1 + c.pdx2 * dfz) * lambda_mu
-    d_x = mu_x * fz
-    e_x = min(1.0, (c.pex1 + c.pex2 * dfz + c.pex3 * dfz * dfz) * (1.0 - c.pex4 * _sign(kappa_x)))
-    # Kx / (Cx Dx): Fz cancels, which keeps B finite as the load goes to zero.
-    b_x = (c.pkx1 + c.pkx2 * dfz) * math.exp(c.pkx3 * dfz) / (c.pcx1 * mu_x)
-    return magic_formula(kappa_x, b_x, c.pcx1, d_x, e_x) + fz * (c.pvx1 + c.pvx2 * dfz)
-
-
-def _lateral_terms(alpha: float, fz: float, c: MagicFormulaCoefficients, lambda_mu: float):
-    dfz = (fz - c.fz_nominal_n) / c.fz_nominal_n
-    alpha_y = alpha + c.phy1 + c.phy2 * dfz
-    mu_y = (c.pdy1 + c.pdy2 * dfz) * lambda_mu
-    d_y = mu_y * fz
-    e_y = min(1.0, (c.pey1 + c.pey2 * dfz) * (1.0 - c.pey3 * _sign(alpha_y)))
-    # Ky / Fz = pky1 Fz0 sin(2 atan(Fz/(pky2 Fz0))) / Fz, evaluated without dividing by a small Fz.
-    ratio = fz / (c.pky2 * c.fz_nominal_n)
-    ky_per_fz = c.pky1 * 2.0 / (c.pky2 * (1.0 + ratio * ratio))  # sin(2 atan r) = 2r / (1 + r²)
-    b_y = ky_per_fz / (c.pcy1 * mu_y)
-    fy0 = magic_formula(alpha_y, b_y, c.pcy1, d_y, e_y) + fz * (c.pvy1 + c.pvy2 * dfz)
-    return fy0, mu_y, dfz
+    return mf52(kappa, 0.0, fz, c.packed, lambda_mu, False)[0]
 
 
 def pure_lateral_force(
@@ -186,18 +222,8 @@ def pure_lateral_force(
     """(Fy0 [N], μy [-]) for slip angle ``alpha`` [rad] and load ``fz`` [N] (MF 5.2, pure slip)."""
     if fz < _MIN_LOAD_N:
         return 0.0, (c.pdy1 * lambda_mu)
-    fy0, mu_y, _ = _lateral_terms(alpha, fz, c, lambda_mu)
+    _, fy0, mu_y = mf52(0.0, alpha, fz, c.packed, lambda_mu, False)
     return fy0, mu_y
-
-
-def _weight(x: float, shift: float, b: float, c: float, e: float) -> float:
-    """cos-type combined-slip weighting function G, normalised to 1 at x = 0."""
-    xs = x + shift
-    bxs = b * xs
-    bsh = b * shift
-    num = math.cos(c * math.atan(bxs - e * (bxs - math.atan(bxs))))
-    den = math.cos(c * math.atan(bsh - e * (bsh - math.atan(bsh))))
-    return num / den
 
 
 def combined_slip_forces(
@@ -206,23 +232,8 @@ def combined_slip_forces(
     """(Fx, Fy) [N] under combined slip ``kappa`` [-], ``alpha`` [rad] at load ``fz`` [N] (MF 5.2)."""
     if fz < _MIN_LOAD_N:
         return 0.0, 0.0
-    fx0 = pure_longitudinal_force(kappa, fz, c, lambda_mu)
-    fy0, mu_y, dfz = _lateral_terms(alpha, fz, c, lambda_mu)
-    g_x = _weight(
-        alpha, c.rhx1, c.rbx1 * math.cos(math.atan(c.rbx2 * kappa)), c.rcx1, min(1.0, c.rex1 + c.rex2 * dfz)
-    )
-    g_y = _weight(
-        kappa,
-        c.rhy1 + c.rhy2 * dfz,
-        c.rby1 * math.cos(math.atan(c.rby2 * (alpha - c.rby3))),
-        c.rcy1,
-        min(1.0, c.rey1 + c.rey2 * dfz),
-    )
-    sv_y = (
-        mu_y * fz * (c.rvy1 + c.rvy2 * dfz) * math.cos(math.atan(c.rvy4 * alpha))
-        * math.sin(c.rvy5 * math.atan(c.rvy6 * kappa))
-    )
-    return g_x * fx0, g_y * fy0 + sv_y
+    fx, fy, _ = mf52(kappa, alpha, fz, c.packed, lambda_mu, True)
+    return fx, fy
 
 
 @dataclass(frozen=True)

@@ -47,7 +47,7 @@ import numpy as np
 
 from .parameters import WHEELS, Payload, VehicleParameters
 from .road import GRAVITY_M_S2, Road, gravity_in_road_frame
-from .tire import combined_slip_forces
+from .tire import mf52
 
 __all__ = ["VehicleModel", "VehicleInputs", "VehicleTruth", "STATE_NAMES"]
 
@@ -281,7 +281,18 @@ class VehicleModel:
         v_low = tt.low_speed_m_s
         slip_max_x = tt.sliding_slip
         slip_max_y = tt.sliding_tan_slip_angle
-        mu_ref_profile = self.road.mu
+        mu_profile = self.road.mu
+        mu_constant = mu_profile.values[0] if len(mu_profile.values) == 1 else None
+        tire_k = tire.packed
+        corner_x, corner_y = self.corner_x, self.corner_y
+        k_spring, c_damper, preload, tire_static = self.k_spring, self.c_damper, self.preload, self.tire_static
+        k_tire, c_tire = p.tire_vertical_stiffness_n_per_m, p.tire_vertical_damping_n_s_per_m
+        locked, brake_sign, tire_force, force_slip = self.locked, self._brake_sign, self._tire_force, self._force_slip
+        drive_torque, brake_torque = inp.drive_torque, inp.brake_torque
+        wheel_inertia = p.wheel_inertia_kg_m2
+        rolling = p.rolling_resistance
+        fz_nominal = tire.fz_nominal_n
+        damping_x, damping_y, pdx1 = tt.damping_x_n_s_per_m, tt.damping_y_n_s_per_m, tire.pdx1
 
         dx = [0.0] * N_STATES
         fx_v = [0.0] * 4
@@ -291,7 +302,7 @@ class VehicleModel:
         ext = [0.0] * 4
         ext_rate = [0.0] * 4
         for i in range(4):
-            xi, yi = self.corner_x[i], self.corner_y[i]
+            xi, yi = corner_x[i], corner_y[i]
             # Suspension extension (body corner above its design position relative to the wheel).
             ext[i] = x[Z] + yi * sphi - xi * sth - x[ZU + i]
             ext_rate[i] = x[ZD] + yi * cphi * x[PHID] - xi * cth * x[THETAD] - x[ZUD + i]
@@ -301,10 +312,9 @@ class VehicleModel:
 
         total_fx = 0.0
         for i in range(4):
-            xi, yi = self.corner_x[i], self.corner_y[i]
-            fs[i] = self.preload[i] - self.k_spring[i] * ext[i] - self.c_damper[i] * ext_rate[i] + arb[i]
-            fzi = (self.tire_static[i] - p.tire_vertical_stiffness_n_per_m * x[ZU + i]
-                   - p.tire_vertical_damping_n_s_per_m * x[ZUD + i])
+            xi, yi = corner_x[i], corner_y[i]
+            fs[i] = preload[i] - k_spring[i] * ext[i] - c_damper[i] * ext_rate[i] + arb[i]
+            fzi = tire_static[i] - k_tire * x[ZU + i] - c_tire * x[ZUD + i]
             if fzi < 0.0:
                 fzi = 0.0  # wheel lift-off: the tire cannot pull
             fz[i] = fzi
@@ -334,8 +344,11 @@ class VehicleModel:
                 kinematic = -vcy / v_ref
                 if kinematic * tan_alpha > 0.0 and abs(kinematic) > abs(tan_alpha):
                     tan_alpha_force = kinematic
-            mu_road, _ = mu_ref_profile.value_and_slope(s + xi)
-            fxw, fyw = combined_slip_forces(kappa_force, math.atan(tan_alpha_force), fzi, tire, mu_road)
+            mu_road = mu_constant if mu_constant is not None else mu_profile.value_and_slope(s + xi)[0]
+            if fzi >= 1.0:
+                fxw, fyw, _ = mf52(kappa_force, math.atan(tan_alpha_force), fzi, tire_k, mu_road, True)
+            else:
+                fxw = fyw = 0.0  # lifted wheel
             spin = abs(kappa_force) - 1.0
             if spin > 0.0:
                 # Beyond κ = ±1 (the Magic Formula's fitted range) the cosine weighting turns the
@@ -357,10 +370,10 @@ class VehicleModel:
             if abs_vcx < v_low and fzi > 0.0:
                 # Low-speed tread damping c·(du/dt) (Kelvin-Voigt contact patch): it vanishes
                 # while the tread slides and is clipped so the force never exceeds friction.
-                fade = (1.0 - abs_vcx / v_low) * fzi / tire.fz_nominal_n
-                limit = mu_road * fzi * tire.pdx1
-                fxw = _clip(fxw + tt.damping_x_n_s_per_m * fade * dux, limit)
-                fyw = _clip(fyw + tt.damping_y_n_s_per_m * fade * duy, limit)
+                fade = (1.0 - abs_vcx / v_low) * fzi / fz_nominal
+                limit = mu_road * fzi * pdx1
+                fxw = _clip(fxw + damping_x * fade * dux, limit)
+                fyw = _clip(fyw + damping_y * fade * duy, limit)
             dx[DEFL_X + i] = dux
             dx[DEFL_Y + i] = duy
             if i < 2:
@@ -371,22 +384,22 @@ class VehicleModel:
                 fy_v[i] = fyw
             total_fx += fx_v[i]
             # Wheel spin with rolling resistance and Coulomb brake with stiction.
-            m_rr = -p.rolling_resistance * fzi * radius * math.tanh(omega * radius / 0.1)
-            t_other = inp.drive_torque[i] - radius * fxw + m_rr
-            t_cap = inp.brake_torque[i]
-            brake_sign = self._brake_sign[i]
-            if self.locked[i]:
+            m_rr = -rolling * fzi * radius * math.tanh(omega * radius / 0.1)
+            t_other = drive_torque[i] - radius * fxw + m_rr
+            t_cap = brake_torque[i]
+            sign_i = brake_sign[i]
+            if locked[i]:
                 t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
-            elif brake_sign != 0.0:
-                t_brake = -brake_sign * t_cap
+            elif sign_i != 0.0:
+                t_brake = -sign_i * t_cap
             else:
                 t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
             self._brake_actual[i] = t_brake
-            dx[OMEGA + i] = (t_other + t_brake) / p.wheel_inertia_kg_m2
-            if self.locked[i] and abs(t_other) <= t_cap:
+            dx[OMEGA + i] = (t_other + t_brake) / wheel_inertia
+            if locked[i] and abs(t_other) <= t_cap:
                 dx[OMEGA + i] = 0.0
-            self._tire_force[i] = (fxw, fyw)
-            self._force_slip[i] = (kappa_force, tan_alpha_force)
+            tire_force[i] = (fxw, fyw)
+            force_slip[i] = (kappa_force, tan_alpha_force)
 
         # Roll- and pitch-centre geometry: link forces pressing the wheels down (Fgeo).
         fy_front = fy_v[0] + fy_v[1]
