@@ -21,15 +21,15 @@ from pythonfmu import Boolean, Integer, String
 from pythonfmu.enums import Fmi2Status
 from vehicle_estimator_fmu_lib.fmu_support import DescribedSlave, unit_from_name
 from vehicle_estimator_fmu_lib.input_guard import INPUT_NAMES
-from vehicle_estimator_fmu_lib.integrated import EstimatorParameters, IntegratedEstimator, SensorSample
+from vehicle_estimator_fmu_lib.integrated import (
+    GROUP_PREFIXES,
+    EstimatorParameters,
+    IntegratedEstimator,
+    SensorSample,
+    parameters_from_flat,
+)
 from vehicle_estimator_fmu_lib.parameters import WHEELS, VehicleModelParameters
 
-# Parameter-group prefix of each block's gains (EstimatorParameters field → FMU name prefix).
-GROUPS = {
-    "roll": "roll", "pitch": "pitch", "longitudinal_force": "fx", "lateral_force": "fy",
-    "longitudinal_velocity": "vx", "lugre": "lugre", "lateral_velocity": "vy", "bank": "bank", "grade": "grade",
-    "mass": "mass_id", "guard": "guard",
-}
 UNIT_OVERRIDES = {
     "vx_process_noise_velocity": "m2/s2", "vx_process_noise_bias": "m2/s4", "vx_measurement_noise": "m2/s2",
     "vx_initial_covariance": "m2/s2", "mass_id_initial_covariance_inverse_mass": "1/kg2",
@@ -68,10 +68,8 @@ class IntegratedEstimatorFmu(DescribedSlave):
         for f in fields(VehicleModelParameters):
             self.real(f.name, getattr(defaults.vehicle, f.name), unit_from_name(f.name),
                       VEHICLE_DESCRIPTIONS[f.name], "parameter")
-        self._groups: list[tuple[str, str, type]] = []
-        for group, prefix in GROUPS.items():
+        for group, prefix in GROUP_PREFIXES.items():
             gains = getattr(defaults, group)
-            self._groups.append((group, prefix, type(gains)))
             for f in fields(gains):
                 name = f"{prefix}_{f.name}"
                 value = getattr(gains, f.name)
@@ -108,19 +106,7 @@ class IntegratedEstimatorFmu(DescribedSlave):
 
     def parameters(self) -> EstimatorParameters:
         """The EstimatorParameters the current parameter values describe (raises ValueError)."""
-        v = self.values
-        vehicle = VehicleModelParameters(**{f.name: v[f.name] for f in fields(VehicleModelParameters)})
-        groups = {}
-        for group, prefix, cls in self._groups:
-            try:
-                groups[group] = cls(**{f.name: v[f"{prefix}_{f.name}"] for f in fields(cls)})
-            except ValueError as error:  # name the FMU parameter, not the library field
-                message = str(error)
-                for f in fields(cls):
-                    message = message.replace(f" {f.name}=", f" {prefix}_{f.name}=").replace(
-                        f" {f.name} ", f" {prefix}_{f.name} ")
-                raise ValueError(message) from None
-        return EstimatorParameters(vehicle=vehicle, **groups)
+        return parameters_from_flat(self.values)
 
     def exit_initialization_mode(self) -> None:
         try:

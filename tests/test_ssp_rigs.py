@@ -16,7 +16,17 @@ from lxml import etree
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_rigs.cli import main as cli_main
 from vehicle_rigs.scoring import check_thresholds, score
-from vehicle_rigs.ssp_master import RigError, _validate, load_rig, pack_rig, read_ssv, run_rig, write_csv, write_mat
+from vehicle_rigs.ssp_master import (
+    RigError,
+    _validate,
+    load_rig,
+    pack_rig,
+    read_csv,
+    read_ssv,
+    run_rig,
+    write_csv,
+    write_mat,
+)
 from vehicle_rigs.ssp_sources import SSP_DIR, rig_files
 
 RIGS = list(MANEUVERS)
@@ -88,6 +98,8 @@ def test_results_are_written_as_csv_and_mat(results, tmp_path):
     assert header[0] == "time" and "estimator.road_grade" in header and "plant.true_road_grade" in header
     mat = loadmat(write_mat(r, tmp_path / "M9.mat"))
     assert np.allclose(mat["estimator__road_grade"].ravel(), r["estimator.road_grade"])
+    again = read_csv(csv_path)  # `python -m vehicle_rigs score` re-scores a saved result
+    assert score("M9", again).mass_final_kg == pytest.approx(score("M9", r).mass_final_kg, rel=1e-8)
 
 
 def test_missing_fmu_is_named(tmp_path):
@@ -132,7 +144,7 @@ def test_unknown_parameter_in_a_set_is_named(tmp_path, fmu_dir):
     for name in ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu"):
         shutil.copy(fmu_dir / name, folder / "resources" / name)
     ssv = folder / "resources" / "estimator.ssv"
-    ssv.write_text(ssv.read_text().replace('name="mass_kg"', 'name="mass_kilograms"'))
+    ssv.write_text(ssv.read_text().replace('name="mass_kg"', 'name="mass_kilograms"'))  # a typo in a set
     with pytest.raises(RigError, match="estimator.*'mass_kilograms' is not a variable of IntegratedEstimatorFmu.fmu"):
         run_rig(load_rig(folder))
 

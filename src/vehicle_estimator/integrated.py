@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 from .filters import FilteredDerivative, LowPass
 from .input_guard import InputGuard, InputGuardParameters
@@ -29,7 +29,8 @@ from .road_angle_observer import RoadAngleGains, RoadAngleObserver
 from .roll_pitch_observer import BodyAngleGains, RollPitchObserver
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
-__all__ = ["EstimatorParameters", "SensorSample", "EstimatorOutput", "IntegratedEstimator"]
+__all__ = ["EstimatorParameters", "SensorSample", "EstimatorOutput", "IntegratedEstimator", "GROUP_PREFIXES",
+           "flat_parameters", "parameters_from_flat"]
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,43 @@ class EstimatorParameters:
     grade: RoadAngleGains = field(default_factory=RoadAngleGains)
     mass: MassIdentificationGains = field(default_factory=MassIdentificationGains)
     guard: InputGuardParameters = field(default_factory=InputGuardParameters)
+
+
+# Flat parameter names (the FMU's and the rigs' .ssv): vehicle fields as they are, each block's
+# gains as "<prefix>_<field>".
+GROUP_PREFIXES = {
+    "roll": "roll", "pitch": "pitch", "longitudinal_force": "fx", "lateral_force": "fy",
+    "longitudinal_velocity": "vx", "lugre": "lugre", "lateral_velocity": "vy", "bank": "bank", "grade": "grade",
+    "mass": "mass_id", "guard": "guard",
+}
+
+
+def flat_parameters(params: EstimatorParameters) -> dict[str, float | int | bool | str]:
+    """``params`` as flat name → value (the estimator FMU's parameter names)."""
+    out: dict[str, float | int | bool | str] = {f.name: getattr(params.vehicle, f.name)
+                                                for f in fields(params.vehicle)}
+    for group, prefix in GROUP_PREFIXES.items():
+        gains = getattr(params, group)
+        out.update({f"{prefix}_{f.name}": getattr(gains, f.name) for f in fields(gains)})
+    return out
+
+
+def parameters_from_flat(values: Mapping[str, float | int | bool | str]) -> EstimatorParameters:
+    """The inverse of ``flat_parameters``; a ValueError names the flat parameter at fault."""
+    defaults = EstimatorParameters()
+    vehicle = type(defaults.vehicle)(**{f.name: values[f.name] for f in fields(defaults.vehicle)})
+    groups = {}
+    for group, prefix in GROUP_PREFIXES.items():
+        cls = type(getattr(defaults, group))
+        try:
+            groups[group] = cls(**{f.name: values[f"{prefix}_{f.name}"] for f in fields(cls)})
+        except ValueError as error:  # name the flat parameter, not the library field
+            message = str(error)
+            for f in fields(cls):
+                message = message.replace(f" {f.name}=", f" {prefix}_{f.name}=").replace(
+                    f" {f.name} ", f" {prefix}_{f.name} ")
+            raise ValueError(message) from None
+    return EstimatorParameters(vehicle=vehicle, **groups)
 
 
 @dataclass

@@ -6,6 +6,7 @@ Commands:
     ssp-sources                          rewrite the rig sources in ssp/ from the maneuver catalogue
     run RIG [--out DIR] [--plots]        run one rig (ID, folder or .ssp), print and save its scores
     run-all [--out DIR] [--plots]        run every rig
+    score RESULT.csv [--rig NAME]        score a result written by run (CSV) again
     regress THRESHOLDS [RIGS...]         run rigs, compare with a thresholds JSON; exit 1 on a miss
     envelope [IDS...]                    plant-only runs: the maneuvers' achieved envelopes
 
@@ -26,7 +27,7 @@ from vehicle_plant.maneuvers import MANEUVERS, maneuver
 from .envelope import envelope, format_table
 from .fmu_runner import DEFAULT_FMU_DIR, run_plant_rig
 from .scoring import check_thresholds, format_scores, score, write_json
-from .ssp_master import RigError, load_rig, pack_rig, run_rig, write_csv, write_mat
+from .ssp_master import RigError, load_rig, pack_rig, read_csv, run_rig, write_csv, write_mat
 from .ssp_sources import SSP_DIR, write_all
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -99,6 +100,9 @@ def main(argv: list[str] | None = None) -> int:
     for p in (p_run, p_all, p_reg):
         p.add_argument("--out", type=Path, default=RESULTS)
         p.add_argument("--plots", action="store_true", help="also write PNG plots")
+    p_score = sub.add_parser("score", help="score a result CSV")
+    p_score.add_argument("csv", type=Path)
+    p_score.add_argument("--rig", default=None, help="rig name (default: the file name)")
     p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
     p_env.add_argument("ids", nargs="*")
     p_env.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
@@ -132,6 +136,8 @@ def main(argv: list[str] | None = None) -> int:
                 checked = sum(len(v) for k, v in thresholds.items() if k in {s.rig for s in scores})
                 print(f"{checked - len(misses)} passed, {len(misses)} failed")
                 return 1 if misses else 0
+        elif args.command == "score":
+            print(format_scores([score(args.rig or args.csv.stem, read_csv(args.csv))]))
         elif args.command == "envelope":
             rows = []
             for mid in args.ids or list(MANEUVERS):

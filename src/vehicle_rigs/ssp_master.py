@@ -25,7 +25,8 @@ from lxml import etree
 
 from .fmu_runner import FmuInstance
 
-__all__ = ["RigError", "Rig", "ComponentSpec", "load_rig", "pack_rig", "run_rig", "write_csv", "write_mat"]
+__all__ = ["RigError", "Rig", "ComponentSpec", "load_rig", "pack_rig", "run_rig", "write_csv", "read_csv",
+           "write_mat"]
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -263,6 +264,14 @@ def write_csv(result: dict[str, np.ndarray], path: Path) -> Path:
         for row in zip(*(result[n] for n in names)):
             writer.writerow(f"{v:.10g}" for v in row)
     return path
+
+
+def read_csv(path: Path) -> dict[str, np.ndarray]:
+    """A result written by ``write_csv``, column name → array."""
+    if not Path(path).is_file():
+        raise RigError(f"{path}: result file not found")
+    data = np.genfromtxt(path, delimiter=",", names=True, deletechars="", dtype=float)
+    return {name: np.asarray(data[name]) for name in data.dtype.names}
 
 
 def write_mat(result: dict[str, np.ndarray], path: Path) -> Path:

@@ -14,6 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
 from vehicle_plant.maneuvers import MANEUVERS, Maneuver
 from vehicle_plant.parameters import WHEELS
 
@@ -113,12 +114,14 @@ def ssv_text(name: str, parameters: dict) -> str:
 
 
 def rig_files(m: Maneuver, estimator_parameters: dict | None = None) -> dict[str, str]:
-    """Relative path → text of every source file of the rig for ``m``."""
+    """Relative path → text of every source file of the rig for ``m``; the estimator's set holds
+    every vehicle parameter and gain (defaults unless ``estimator_parameters`` is given)."""
     return {
         "SystemStructure.ssd": ssd_text(m),
         "resources/driver.ssv": ssv_text("driver", m.driver_parameters()),
         "resources/plant.ssv": ssv_text("plant", m.plant_parameters()),
-        "resources/estimator.ssv": ssv_text("estimator", estimator_parameters or {"mass_kg": 1900.0}),
+        "resources/estimator.ssv": ssv_text("estimator",
+                                            estimator_parameters or flat_parameters(EstimatorParameters())),
     }
 
 
