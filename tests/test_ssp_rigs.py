@@ -121,10 +121,16 @@ def test_malformed_ssd_is_named(tmp_path, fmu_dir):
         load_rig(folder)
 
 
-def test_bad_connection_and_bad_ssv_are_named(tmp_path, fmu_dir):
+def runnable_copy(tmp_path: Path, fmu_dir: Path) -> Path:
+    """A copy of rig M1's sources with the FMUs beside them, to break on purpose."""
     folder = shutil.copytree(SSP_DIR / "M1", tmp_path / "M1")
     for name in ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu"):
         shutil.copy(fmu_dir / name, folder / "resources" / name)
+    return folder
+
+
+def test_bad_connection_and_bad_ssv_are_named(tmp_path, fmu_dir):
+    folder = runnable_copy(tmp_path, fmu_dir)
     ssd = folder / "SystemStructure.ssd"
     original = ssd.read_text()
     ssd.write_text(original.replace('endElement="driver" endConnector="vx"', 'endElement="driver" endConnector="vz"'))
@@ -140,9 +146,7 @@ def test_bad_connection_and_bad_ssv_are_named(tmp_path, fmu_dir):
 
 
 def test_unknown_parameter_in_a_set_is_named(tmp_path, fmu_dir):
-    folder = shutil.copytree(SSP_DIR / "M1", tmp_path / "M1")
-    for name in ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu"):
-        shutil.copy(fmu_dir / name, folder / "resources" / name)
+    folder = runnable_copy(tmp_path, fmu_dir)
     ssv = folder / "resources" / "estimator.ssv"
     ssv.write_text(ssv.read_text().replace('name="mass_kg"', 'name="mass_kilograms"'))  # a typo in a set
     with pytest.raises(RigError, match="estimator.*'mass_kilograms' is not a variable of IntegratedEstimatorFmu.fmu"):
