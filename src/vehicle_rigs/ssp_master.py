@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import os
-import shutil
 import tempfile
 import zipfile
 from dataclasses import dataclass, field
@@ -283,7 +282,3 @@ def write_mat(result: dict[str, np.ndarray], path: Path) -> Path:
             do_compression=True)
     return path
 
-
-def copy_rig_folder(src: Path, dst: Path) -> Path:
-    shutil.copytree(src, dst)
-    return dst
