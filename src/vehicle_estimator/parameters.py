@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 
 from .checks import check_ranges
 
-__all__ = ["VehicleModelParameters", "GRAVITY_M_S2", "WHEELS"]
+__all__ = ["VehicleModelParameters", "GRAVITY_M_S2", "WHEELS", "SUV_NOMINAL", "COMPACT_NOMINAL"]
 
 GRAVITY_M_S2 = 9.80665
 WHEELS = ("fl", "fr", "rl", "rr")
@@ -95,3 +95,18 @@ class VehicleModelParameters:
 
     def scalar_parameters(self) -> dict[str, float]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+SUV_NOMINAL = VehicleModelParameters()
+
+# A compact car like the thesis's 2008 Opel Corsa: spec-sheet masses and geometry, suspension rates
+# summed into roll and pitch stiffness (springs k t²/2 per axle plus anti-roll bars k t²; springs
+# 2 k l² per axle in pitch).
+COMPACT_NOMINAL = VehicleModelParameters(
+    mass_kg=1250.0, cog_to_front_axle_m=1.00, cog_to_rear_axle_m=1.51, track_front_m=1.47, track_rear_m=1.44,
+    cog_height_m=0.54, roll_centre_height_m=0.08, pitch_centre_height_m=0.12, roll_inertia_kg_m2=380.0,
+    pitch_inertia_kg_m2=1500.0, yaw_inertia_kg_m2=1850.0, roll_stiffness_n_m_per_rad=98000.0,
+    roll_damping_n_m_s_per_rad=7000.0, pitch_stiffness_n_m_per_rad=165000.0, pitch_damping_n_m_s_per_rad=15000.0,
+    effective_radius_m=0.300, wheel_inertia_kg_m2=1.1, drag_area_m2=0.68, rolling_resistance=0.011,
+    steering_ratio=15.0,
+)

@@ -1,0 +1,131 @@
+"""Accuracy benchmark (issue 5): every rig, M3 with each payload case and with the compact car,
+on three noise seeds, against the targets (half the thesis's errors) and the thesis's figures.
+
+Runs the product path: for each variant and seed the rig sources are written to a temporary folder,
+packed with the built FMUs into an .ssp, run by the SSP master and scored (SPEC 8). Prints one
+table — rig, metric, mean and worst over the seeds, thesis figure, target, pass/fail (the worst
+seed must meet the target) — writes it as JSON, and ends with ``N passed, M failed``; exits 1 if
+anything failed. The defaults were tuned on seed 1; this reports seeds 2, 3 and 4.
+
+    python -m vehicle_rigs build && python benchmarks/bench_accuracy.py [--seeds 2 3 4] [--json FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from dataclasses import dataclass, replace
+from pathlib import Path
+from statistics import fmean
+
+from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
+from vehicle_estimator.parameters import COMPACT_NOMINAL
+from vehicle_plant.maneuvers import MANEUVERS, variant
+from vehicle_rigs.fmu_runner import DEFAULT_FMU_DIR
+from vehicle_rigs.scoring import RigScore, score
+from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
+from vehicle_rigs.ssp_sources import rig_files
+
+WHEELS = ("fl", "fr", "rl", "rr")
+PAYLOADS = ("empty", "case1_driver", "case2_driver_1", "case3_driver_2", "case4_driver_3", "case5_driver_3_bags")
+
+
+@dataclass(frozen=True)
+class Target:
+    rigs: tuple[str, ...]
+    metric: str  # RigScore.metric name
+    limit: float
+    thesis: str
+
+
+def targets() -> list[Target]:
+    out = []
+    force = {"fx": ("4.4-7.1 %", 3.5), "fz": ("1.8-7.0 %", 3.5), "fy": ("5.5-18.3 %", 9.0)}
+    for q, (thesis, limit) in force.items():
+        for w in WHEELS:
+            out.append(Target(("M2", "M3", "M4"), f"{q}_{w}.nrms_percent", limit, thesis))
+    out += [
+        Target(("M5",), "vx.nrms_percent", 0.5, "0.74 %"),
+        Target(("M6",), "vx.nrms_percent", 3.5, "7.43 %"),
+        Target(("M7",), "vx.nrms_percent", 1.0, "1.95 %"),
+        Target(("M5",), "vy.nrms_percent", 4.0, "6.29 %"),
+        Target(("M6",), "vy.nrms_percent", 4.0, "8.34 %"),
+        Target(("M7",), "vy.max_abs", 0.05, "< 0.05 m/s"),
+        Target(("M2",), "roll.nrms_percent", 4.0, "7.88 %"),
+        Target(("M1", "M2"), "pitch.nrms_percent", 4.5, "6.28 / 9.63 %"),
+        Target(("M9",), "grade_steady_error_deg", 0.3, "identified"),
+        Target(("M9",), "grade_settle_s", 1.2 + 4.3, "1.2 s after the ramp (ends at 4.3 s)"),
+        Target(("M8",), "bank_steady_error_deg", 0.5, "tracked"),
+    ]
+    mass_rigs = ("M2", "M3", "M4") + tuple(f"M3_{p}" for p in PAYLOADS) + ("M3_compact",)
+    out += [Target(mass_rigs, "mass_error_percent", 1.5, "0.68-2.91 %"),
+            Target(mass_rigs, "mass_convergence_s", 5.0, "< 5 s")]
+    return out
+
+
+def variants() -> list[tuple[str, object, EstimatorParameters]]:
+    base = EstimatorParameters()
+    out = [(m.id, m, base) for m in MANEUVERS.values()]
+    m3 = MANEUVERS["M3"]
+    out += [(f"M3_{p}", variant(m3, p, payload=p), base) for p in PAYLOADS]
+    compact = replace(variant(m3, "compact", vehicle="compact_corsa"),
+                      driver=replace(m3.driver, vehicle_mass_kg=1250.0, wheel_radius_m=0.300, steering_ratio=15.0))
+    out.append(("M3_compact", compact, replace(base, vehicle=COMPACT_NOMINAL)))
+    return out
+
+
+def run_variant(m, params: EstimatorParameters, seed: int, fmu_dir: Path, work: Path) -> RigScore:
+    seeded = replace(m, sensors=replace(m.sensors, seed=seed))
+    folder = work / f"{m.id}_seed{seed}"
+    for rel, text in rig_files(seeded, flat_parameters(params)).items():
+        path = folder / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding="utf-8")
+    archive = pack_rig(folder, fmu_dir, work / f"{folder.name}.ssp")
+    return score(m.id, run_rig(load_rig(archive)))
+
+
+def _fmt(value: float | None) -> str:
+    return "never" if value is None else f"{value:9.3f}"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[2, 3, 4])
+    parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    parser.add_argument("--json", type=Path, default=Path("results/accuracy.json"))
+    args = parser.parse_args()
+    scores: dict[str, list[RigScore]] = {}
+    with tempfile.TemporaryDirectory(prefix="accuracy_") as tmp:
+        for name, m, params in variants():
+            for seed in args.seeds:
+                sys.stderr.write(f"\r{name:<24} seed {seed}   ")
+                sys.stderr.flush()
+                scores.setdefault(name, []).append(run_variant(m, params, seed, args.fmu_dir, Path(tmp)))
+    sys.stderr.write("\n")
+    rows, passed, failed = [], 0, 0
+    header = f"{'rig':<24} {'metric':<28} {'mean':>9} {'worst':>9} {'thesis':>18} {'target':>8}  result"
+    print(header)
+    print("-" * len(header))
+    for t in targets():
+        for rig in t.rigs:
+            values = [s.metric(t.metric) for s in scores[rig]]
+            missing = any(v is None for v in values)
+            worst = None if missing else max(values)
+            mean = None if missing else fmean(values)
+            ok = worst is not None and worst <= t.limit
+            passed, failed = passed + ok, failed + (not ok)
+            rows.append({"rig": rig, "metric": t.metric, "mean": mean, "worst": worst, "values": values,
+                         "thesis": t.thesis, "target": t.limit, "pass": ok})
+            print(f"{rig:<24} {t.metric:<28} {_fmt(mean):>9} {_fmt(worst):>9} {t.thesis:>18} {t.limit:>8.2f}  "
+                  f"{'pass' if ok else 'FAIL'}")
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps({"seeds": args.seeds, "rows": rows}, indent=2))
+    print(f"{passed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
