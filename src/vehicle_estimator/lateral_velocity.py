@@ -70,7 +70,7 @@ class LateralVelocityGains:
     adhesion: float = 1.0  # ϑ of Eq. 3-63 (road adhesion level)
     slip_velocity_limit_m_s: float = 5.0  # |v_r| bound
     blend_straight: float = 1.0  # α when driving straight
-    blend_maneuver: float = 0.05  # α in a maneuver
+    blend_maneuver: float = 0.0  # α in a maneuver (tuned on seed 1: the tire path is too soft in maneuvers)
     yaw_rate_threshold_rad_s: float = 0.05
     yaw_accel_threshold_rad_s2: float = 0.2
     yaw_accel_filter_s: float = 0.05
