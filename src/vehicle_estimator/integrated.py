@@ -238,8 +238,11 @@ class IntegratedEstimator:
         bank, grade = self.road.step((p_debiased, q_debiased, r_rate), ax, ay, prev.roll, prev.pitch, body_roll_rate,
                                      body_pitch_rate, prev.vx, prev.vy, self.anchored_time, dt,
                                      self._standing(ax, omega, dt))
-        mass = self.mass_identification.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), dt,
-                                             sum(prev.wheel_valid), q_rate)
+        if fault & 0b111:  # an accelerometer channel is substituted: no mass information in it
+            mass = self.mass_identification.mass
+        else:
+            mass = self.mass_identification.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), dt,
+                                                 sum(prev.wheel_valid), q_rate)
         self.vx_trend.step(vx, dt)
 
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,

@@ -31,8 +31,7 @@ Slip rules (the thresholds are the thesis's α1, α1', α2, α2' and window M, c
 "Accelerating" and "braking" mean |v̇_x| above ``accel_threshold``. Additions for robustness
 (thesis section 6.2: estimators must survive wrong inputs): a flagged wheel stays out for
 ``release_delay_s``; if no wheel has been trusted for ``recovery_s`` while the usable wheels agree
-among themselves within α2 and accelerate as the accelerometer does, they are taken back (the
-estimate, not the wheels, has drifted);
+among themselves within α2, they are taken back (the estimate, not the wheels, has drifted);
 wheels with invalid inputs are never used.
 """
 
@@ -64,7 +63,7 @@ class LongitudinalVelocityGains:
     alpha3_m_s2: float = 1.5  # rule 2, relative form: wheel acceleration minus vehicle acceleration
     rule4_deadband_rad_s: float = 0.05  # ω must be this far on the wrong side of its average
     release_delay_s: float = 0.05
-    recovery_s: float = 0.5
+    recovery_s: float = 0.3
     bias_limit_m_s2: float = 1.0
     speed_limit_m_s: float = 90.0
 
@@ -163,10 +162,10 @@ class SlipDetector:
                 flag[i] = True  # rule 4
                 reasons[i] |= 8
         self.reasons = reasons
-        # Recovery: no wheel trusted, but the usable wheels agree with each other within α2 and
-        # accelerate as the accelerometer says (rule 2 quiet) for ``recovery_s``: the estimate has
-        # drifted, not the wheels. They are taken back whatever rules 1, 3 and 4 say.
-        steady = [i for i in range(4) if usable[i] and not reasons[i] & 2]
+        # Recovery: no wheel trusted, but the usable wheels outside rule 1's suspect axle agree with
+        # each other within α2 for ``recovery_s``: the estimate has drifted, not the wheels
+        # (spinning or locked wheels disagree). They are taken back whatever rules 2–4 say.
+        steady = [i for i in range(4) if usable[i] and not reasons[i] & 1]
         speeds = [v_cog[i] for i in steady]
         agree = len(steady) >= 2 and max(speeds) - min(speeds) < alpha2
         nobody = not any(self.valid)
