@@ -220,7 +220,13 @@ class IntegratedEstimator:
             q_rate = self.roll_pitch.pitch.model_rate
         if fault & 0b111:
             fx_road, fy_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
-        roll, pitch = self.roll_pitch.step(p_rate, q_rate, r_rate, fx_road, fy_road, mass, dt)
+        # Gyro biases are learnt only while the road observer sees no bank or grade change: a road
+        # turning the frame would otherwise be learnt as a bias (and then integrated into the road).
+        bank_rate, grade_rate = self.road.rates
+        quiet_road = self.params.bank.road_rate_quiet_rad_s
+        roll, pitch = self.roll_pitch.step(p_rate, q_rate, r_rate, fx_road, fy_road, mass, dt,
+                                           adapt_roll_bias=abs(bank_rate) < quiet_road,
+                                           adapt_pitch_bias=abs(grade_rate) < quiet_road)
         fx = self.longitudinal_force.step(omega, torque, list(prev.fz), dt, usable)
         fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, mass)
         fy = self.lateral_force.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), list(prev.fz),

@@ -56,6 +56,7 @@ class RoadAngleGains:
     min_grade_speed_m_s: float = 2.0  # below it, unless every wheel stands still, no grade correction
     angle_limit_rad: float = 0.6  # |bank|, |grade| bound (34°)
     integral_limit_rad_s: float = 0.2
+    road_rate_quiet_rad_s: float = 0.01  # below it the road is not turning: gyro biases may be learnt
 
     def __post_init__(self) -> None:
         check_ranges(self, (
@@ -64,7 +65,7 @@ class RoadAngleGains:
             ("yaw_accel_threshold_rad_s2", 0.0, 100.0), ("yaw_accel_filter_s", 1e-3, 1.0),
             ("accel_derivative_filter_s", 1e-3, 2.0), ("anchor_s", 0.0, 10.0),
             ("min_grade_speed_m_s", 0.0, 20.0), ("angle_limit_rad", 0.01, 1.5),
-            ("integral_limit_rad_s", 0.0, 10.0),
+            ("integral_limit_rad_s", 0.0, 10.0), ("road_rate_quiet_rad_s", 0.0, 1.0),
         ), "road-angle gain")
 
 

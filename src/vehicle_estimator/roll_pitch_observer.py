@@ -50,7 +50,7 @@ class BodyAngleGains:
     jerk_threshold_m_s3: float = 4.0  # |d a/dt| above which the excitation is "fast"
     jerk_filter_s: float = 0.05  # time constant of the filtered derivative of the acceleration
     filter_cutoff_hz: float = 1.0  # ω_c / 2π of the low-pass filters (a, b)
-    bias_gain_per_s2: float = 0.05  # k_b of the gyro-bias state (0 = thesis observer)
+    bias_gain_per_s2: float = 0.25  # k_b of the gyro-bias state (0 = thesis observer); K1² / 4: critically damped
     bias_limit_rad_s: float = 0.03  # |b̂| bound
     angle_limit_rad: float = 0.35  # |φ̂| bound (20°: beyond any body roll of a road car)
     reference: str = "dynamic"  # "dynamic" (Eq. 3-3) or "static" (Eq. 3-5) model angle
@@ -107,9 +107,11 @@ class BodyAngleObserver:
         self.model_angle += dt * self.model_rate
         return self.model_angle
 
-    def step(self, rate: float, accel: float, mass: float, dt: float, frame_rate: float = 0.0) -> float:
+    def step(self, rate: float, accel: float, mass: float, dt: float, frame_rate: float = 0.0,
+             adapt_bias: bool = True) -> float:
         """Advance with the measured body-axis rate [rad/s], the specific force [m/s²] driving the
-        angle, the identified mass [kg]; return the angle estimate [rad]."""
+        angle, the identified mass [kg]; return the angle estimate [rad]. ``adapt_bias`` false
+        freezes the gyro-bias state (the road is turning the frame: its rate is not a bias)."""
         gns = self.gains
         reference = self.model_filter.step(self.reference_angle(accel, mass, dt), dt)  # φ_s,f
         self.slow = abs(self.jerk.step(accel, dt)) < gns.jerk_threshold_m_s3
@@ -121,7 +123,7 @@ class BodyAngleObserver:
         self.angle = limit if angle > limit else (-limit if angle < -limit else angle)
         alpha = self.model_filter.coefficient(dt)
         self.filtered += alpha * (self.angle - self.filtered) + dt * gns.gain_filter_per_s * error  # Eq. 3-7
-        if self.slow and gns.bias_gain_per_s2 > 0.0:
+        if self.slow and adapt_bias and gns.bias_gain_per_s2 > 0.0:
             bias = self.bias - dt * gns.bias_gain_per_s2 * error
             bl = gns.bias_limit_rad_s
             self.bias = bl if bias > bl else (-bl if bias < -bl else bias)
@@ -144,7 +146,8 @@ class RollPitchObserver:
         self.pitch.reset()
 
     def step(self, roll_rate: float, pitch_rate: float, yaw_rate: float, ax: float, ay: float, mass: float,
-             dt: float, frame_roll_rate: float = 0.0, frame_pitch_rate: float = 0.0) -> tuple[float, float]:
+             dt: float, frame_roll_rate: float = 0.0, frame_pitch_rate: float = 0.0,
+             adapt_roll_bias: bool = True, adapt_pitch_bias: bool = True) -> tuple[float, float]:
         """(roll, pitch) [rad] from the gyro rates [rad/s], the road-plane specific forces [m/s²]
         and the mass [kg]; the frame rates are the road's own roll and pitch rates (Eq. 3-1).
 
@@ -162,8 +165,8 @@ class RollPitchObserver:
         q_frame = cph * wy + sph * z1
         r_frame = -sph * wy + cph * z1
         q_rel, r_rel = pitch_rate - q_frame, yaw_rate - r_frame
-        phi = self.roll.step(roll_rate - p_frame, ay, mass, dt)
-        theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt)
+        phi = self.roll.step(roll_rate - p_frame, ay, mass, dt, adapt_bias=adapt_roll_bias)
+        theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt, adapt_bias=adapt_pitch_bias)
         return phi, theta
 
     @property
