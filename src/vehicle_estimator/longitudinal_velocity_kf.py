@@ -23,9 +23,9 @@ with the trusted rows of H = [1 0]. No wheel trusted: pure integration of Eq. 3-
 Slip rules (the thresholds are the thesis's α1, α1', α2, α2' and window M, chosen from plant runs):
  1. accelerating: the faster axle is not used; braking: the slower axle is not used.
  2. |ω − ω̄_M| > α1 (α1' braking): a fast change of the wheel speed. Added relative form: the
-    wheel's acceleration, (V_x,COG,i − V̄_x,COG,i) / ((M − 1) ΔT / 2) (its COG speed, so that yaw
-    and steering do not count), differs from the vehicle's (the accelerometer's) by more than α3.
-    A wheel spinning up slowly on ice never jumps by α1, but it accelerates faster than the car can.
+    wheel's acceleration, R_e (ω − ω̄_M) / ((M − 1) ΔT / 2), differs from the vehicle's (the
+    accelerometer's) by more than α3 — a wheel spinning up slowly on ice never jumps by α1, but it
+    accelerates faster than the car can.
  3. |V_x,COG,i − v̂_x(k−1)| > α2 (α2' braking): a wheel far from the vehicle speed.
  4. accelerating and ω below its average, or braking and ω above it: a slipping wheel returning.
 "Accelerating" and "braking" mean |v̇_x| above ``accel_threshold``. Additions for robustness
@@ -103,11 +103,10 @@ class SlipDetector:
         self.radius = radius
         self.window_samples = 0
         self.averages: list[MovingAverage] = []
-        self.cog_averages: list[MovingAverage] = []
         self.reset()
 
     def reset(self) -> None:
-        for a in self.averages + self.cog_averages:
+        for a in self.averages:
             a.reset()
         self.out_timer = [0.0] * 4  # time left out
         self.rule3_only_time = 0.0
@@ -121,11 +120,9 @@ class SlipDetector:
         if samples != self.window_samples:  # the window M follows the step size
             self.window_samples = samples
             self.averages = [MovingAverage(samples) for _ in range(4)]
-            self.cog_averages = [MovingAverage(samples) for _ in range(4)]
         accelerating = accel > g.accel_threshold_m_s2
         braking = accel < -g.accel_threshold_m_s2
         averages = [self.averages[i].step(omega[i]) if usable[i] else omega[i] for i in range(4)]
-        cog_averages = [self.cog_averages[i].step(v_cog[i]) if usable[i] else v_cog[i] for i in range(4)]
         flag = [not u for u in usable]
         rule3 = [False] * 4
         reasons = [0 if u else 16 for u in usable]  # bit r-1: rule r fired; bit 4: invalid input
@@ -154,8 +151,7 @@ class SlipDetector:
         lag = 0.5 * (samples - 1) * dt  # the average's delay behind the current sample
         for i in range(4):
             change = omega[i] - averages[i]
-            # The COG-transferred speed's acceleration: yaw and steering no longer in it.
-            wheel_accel = (v_cog[i] - cog_averages[i]) / lag
+            wheel_accel = self.radius * change / lag
             if abs(change) > alpha1 or abs(wheel_accel - accel) > g.alpha3_m_s2:  # rule 2
                 flag[i] = True
                 reasons[i] |= 2
