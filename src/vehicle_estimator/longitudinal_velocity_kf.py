@@ -109,7 +109,7 @@ class SlipDetector:
         for a in self.averages:
             a.reset()
         self.out_timer = [0.0] * 4  # time left out
-        self.rule3_only_time = 0.0
+        self.recovery_time = 0.0
         self.valid = [True] * 4
         self.reasons = [0] * 4
 
@@ -169,8 +169,8 @@ class SlipDetector:
         speeds = [v_cog[i] for i in steady]
         agree = len(steady) >= 2 and max(speeds) - min(speeds) < alpha2
         nobody = not any(self.valid)
-        self.rule3_only_time = self.rule3_only_time + dt if (agree and nobody) else 0.0
-        recovering = self.rule3_only_time >= g.recovery_s
+        self.recovery_time = self.recovery_time + dt if (agree and nobody) else 0.0
+        recovering = self.recovery_time >= g.recovery_s
         for i in range(4):
             if recovering and i in steady:
                 self.out_timer[i] = 0.0

@@ -90,6 +90,7 @@ class SensorModel:
         self.gyro_bias = [p.gyro_bias_x_rad_s, p.gyro_bias_y_rad_s, p.gyro_bias_z_rad_s]
         gains = self.rng.uniform(-p.torque_gain_error_max, p.torque_gain_error_max, 4)
         self.torque_gain = [1.0 + float(g) for g in gains] if p.enabled else [1.0] * 4
+        self._steering = 0.0  # the true steering-wheel angle of the latest sample
         self._angle = list(truth.wheel_angle)
         # Reference edge per wheel: its index and time (−inf: no edge seen yet).
         self._edge_index = [math.floor(a / self.tooth_angle) for a in truth.wheel_angle]
@@ -110,7 +111,6 @@ class SensorModel:
         m["steering_wheel_angle"] = self._steering
         return m
 
-    _steering = 0.0
 
     def sample(self, truth: VehicleTruth, dt: float, steering_wheel_angle: float) -> dict[str, float]:
         """Measurements at the end of a step of ``dt`` [s]; ``steering_wheel_angle`` is the true one."""

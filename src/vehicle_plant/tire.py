@@ -46,7 +46,6 @@ from .checks import check_ranges
 
 __all__ = [
     "MagicFormulaCoefficients",
-    "magic_formula",
     "mf52",
     "pure_longitudinal_force",
     "pure_lateral_force",
@@ -148,12 +147,6 @@ class MagicFormulaCoefficients:
 
     def as_dict(self) -> dict[str, float]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
-
-
-def magic_formula(x: float, b: float, c: float, d: float, e: float) -> float:
-    """The Magic Formula curve ``D sin(C atan(B x - E (B x - atan(B x))))``."""
-    bx = b * x
-    return d * math.sin(c * math.atan(bx - e * (bx - math.atan(bx))))
 
 
 def _sign(x: float) -> float:
