@@ -248,7 +248,7 @@ class IntegratedEstimator:
             mass = self.mass_identification.mass
         else:
             mass = self.mass_identification.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), dt,
-                                                 sum(prev.wheel_valid), q_rate)
+                                                 sum(self.longitudinal_velocity.slip.gripping), q_rate)
         self.vx_trend.step(vx, dt)
 
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,

@@ -33,11 +33,21 @@ Slip rules (the thresholds are the thesis's α1, α1', α2, α2' and window M, c
 ``release_delay_s``; if no wheel has been trusted for ``recovery_s`` while the usable wheels agree
 among themselves within α2, they are taken back (the estimate, not the wheels, has drifted);
 wheels with invalid inputs are never used.
+
+Gripping wheels (for the mass identification): the relative form of rule 2 differentiates one
+M-window, which turns the wheel-speed sensor's tooth-timing noise (σ ≈ 0.1 m/s at 50 km/h) into
+σ ≈ 5 m/s² of apparent acceleration: it rejects a sound wheel about half of the time. For the
+filter that is cheap (it integrates a little longer, and a missed spin-up would cost far more),
+but the mass RLS would get almost no samples. ``gripping`` is therefore a slower, noise-robust
+test: rules 1, 2 (absolute form) and 3, and over the last T = ``slow_window_s`` the wheel's COG
+speed has not changed by more than ``alpha3_slow_m_s2`` T more (or less) than the vehicle's
+integrated acceleration — both ends M-sample means of d = V_x,COG,i − ∫ v̇_x dt.
 """
 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from .checks import check_ranges
@@ -61,6 +71,8 @@ class LongitudinalVelocityGains:
     alpha2_brake_m_s: float = 0.6  # rule 3, braking (α2')
     window_s: float = 0.05  # rule 2's moving-average window (M = window / ΔT samples)
     alpha3_m_s2: float = 1.5  # rule 2, relative form: wheel acceleration minus vehicle acceleration
+    alpha3_slow_m_s2: float = 0.6  # gripping test: the same over ``slow_window_s``
+    slow_window_s: float = 0.25
     rule4_deadband_rad_s: float = 0.05  # ω must be this far on the wrong side of its average
     release_delay_s: float = 0.05
     recovery_s: float = 0.3
@@ -74,6 +86,7 @@ class LongitudinalVelocityGains:
             ("accel_threshold_m_s2", 0.0, 20.0), ("rule1_deadband_rad_s", 0.0, 100.0),
             ("alpha1_rad_s", 0.0, 1e3), ("alpha1_brake_rad_s", 0.0, 1e3), ("alpha2_m_s", 0.0, 100.0),
             ("alpha2_brake_m_s", 0.0, 100.0), ("window_s", 0.002, 5.0), ("alpha3_m_s2", 0.0, 100.0),
+            ("alpha3_slow_m_s2", 0.0, 100.0), ("slow_window_s", 0.01, 10.0),
             ("rule4_deadband_rad_s", 0.0, 100.0),
             ("release_delay_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0), ("bias_limit_m_s2", 0.0, 20.0),
             ("speed_limit_m_s", 1.0, 200.0),
@@ -102,15 +115,20 @@ class SlipDetector:
         self.gains = gains
         self.radius = radius
         self.window_samples = 0
+        self.relative_samples = 1
         self.averages: list[MovingAverage] = []
+        self.relative_averages: list[MovingAverage] = []
         self.reset()
 
     def reset(self) -> None:
-        for a in self.averages:
+        for a in self.averages + self.relative_averages:
             a.reset()
+        self.integrated_accel = 0.0  # ∫ v̇_x dt [m/s]: the vehicle's own speed change
+        self.relative_history: list[deque[float]] = [deque(maxlen=self.relative_samples + 1) for _ in range(4)]
         self.out_timer = [0.0] * 4  # time left out
         self.recovery_time = 0.0
         self.valid = [True] * 4
+        self.gripping = [True] * 4
         self.reasons = [0] * 4
 
     def step(self, omega: list[float], v_cog: list[float], vx_previous: float, accel: float, dt: float,
@@ -120,6 +138,9 @@ class SlipDetector:
         if samples != self.window_samples:  # the window M follows the step size
             self.window_samples = samples
             self.averages = [MovingAverage(samples) for _ in range(4)]
+            self.relative_averages = [MovingAverage(samples) for _ in range(4)]
+            self.relative_samples = max(1, round(g.slow_window_s / dt))
+            self.relative_history = [deque(maxlen=self.relative_samples + 1) for _ in range(4)]
         accelerating = accel > g.accel_threshold_m_s2
         braking = accel < -g.accel_threshold_m_s2
         averages = [self.averages[i].step(omega[i]) if usable[i] else omega[i] for i in range(4)]
@@ -149,18 +170,28 @@ class SlipDetector:
         alpha1 = g.alpha1_brake_rad_s if braking else g.alpha1_rad_s
         alpha2 = g.alpha2_brake_m_s if braking else g.alpha2_m_s
         lag = 0.5 * (samples - 1) * dt  # the average's delay behind the current sample
+        self.integrated_accel += accel * dt
+        slow_limit = g.alpha3_slow_m_s2 * self.relative_samples * dt
+        gripping = [u and not r & 1 for u, r in zip(usable, reasons)]
         for i in range(4):
             change = omega[i] - averages[i]
             wheel_accel = self.radius * change / lag
+            history = self.relative_history[i]
+            if usable[i]:
+                history.append(self.relative_averages[i].step(v_cog[i] - self.integrated_accel))
+            excess = history[-1] - history[0] if len(history) == history.maxlen else 0.0
             if abs(change) > alpha1 or abs(wheel_accel - accel) > g.alpha3_m_s2:  # rule 2
                 flag[i] = True
                 reasons[i] |= 2
+            if abs(change) > alpha1 or abs(excess) > slow_limit or abs(v_cog[i] - vx_previous) > alpha2:
+                gripping[i] = False
             if abs(v_cog[i] - vx_previous) > alpha2:  # rule 3
                 rule3[i] = True
                 reasons[i] |= 4
             if (accelerating and change < -g.rule4_deadband_rad_s) or (braking and change > g.rule4_deadband_rad_s):
                 flag[i] = True  # rule 4
                 reasons[i] |= 8
+        self.gripping = gripping
         self.reasons = reasons
         # Recovery: no wheel trusted, but the usable wheels outside rule 1's suspect axle agree with
         # each other within α2 for ``recovery_s``: the estimate has drifted, not the wheels

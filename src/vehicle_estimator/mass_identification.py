@@ -8,17 +8,36 @@ the rear axle (Eqs. 4-27, 4-28) give the regression (Eqs. 4-29…4-32):
     Ψ = [1/m,  γ cos α + sin α]
 
 f_x, f_y are the accelerometer's road-plane specific forces. An accelerometer measures the
-non-gravitational force per unit mass, so with tire forces at the contact patch Ψ2 (grade and
-rolling resistance) is close to zero; it stays in the regression as the thesis has it, so the
-identification is independent of the grade estimate.
+non-gravitational force per unit mass, so with tire forces at the contact patch and the rolling
+resistance already in the force observer's wheel model, the grade does not enter: what Ψ2 takes up
+is the accelerometer's own x bias, −g Ψ2 = b_x (deviation from the thesis, where Ψ2 holds grade and
+rolling resistance). Unidentified, that bias is the largest error of the mass: 0.1 m/s² on a
+5 m/s² launch is 2 %.
 
-Excitation and stop rule (the thesis: "a switch ... until the changes in the identified vehicle
-mass are small ... over a period of time"): the RLS runs only while |F_xf + F_xr| exceeds
-``min_force_n``, |δ| is below ``max_steer_rad``, v_x is above ``min_speed_m_s`` and the slip
-detector trusts at least ``min_gripping_wheels`` wheels; it stops, and
-``converged`` becomes true, once it has run ``min_excited_s`` and the estimate has moved less than
-``tolerance`` (relative) over the last ``window_s`` of excited time. The mass is bounded to
-[``min_ratio``, ``max_ratio``] × nominal.
+Samples. The intercept is identifiable only if the regression also sees samples with little force
+(φ1 ≈ 0 pins it), so the RLS runs on every clean sample: steering below ``max_steer_rad``, v_x
+above ``min_speed_m_s``, at least ``min_gripping_wheels`` wheels gripping (the slip detector's
+noise-robust test), pitch gyro below ``max_pitch_rate_rad_s``. Only samples with |F_xf + F_xr|
+above ``min_force_n`` count as mass excitation (``braking_excitation``: braking ones too); the
+low-force ones are taken only while the yaw rate is below ``max_unexcited_yaw_rate_rad_s`` (in a
+turn the cornering drag and the yaw-balance terms of Eq. 4-31 carry model errors of 0.1 m/s² that
+would be learnt as bias). Transients are skipped: when the force estimate or the accelerometer
+departs from its own low-pass (``transient_time_constant_s``) by more than ``max_transient_n``
+(the accelerometer scaled by the nominal mass). At a throttle release the accelerometer drops at
+once while F̂_x, which differentiates the wheel speed through a filter, follows 50 ms later; two
+such samples moved the mass by 5 %.
+
+Outputs. ``accel_bias`` is the identified b_x, zero until g √P22 (the RLS covariance for unit
+measurement noise) is below ``bias_tolerance_m_s2``. The identified mass is reported once
+``min_excited_s`` of excitation has been seen; the nominal mass stands until then (on ice a
+fraction of a second of force leaves 1/m so loosely pinned that the low-force samples would move
+it by 30 %).
+
+Stop rule (the thesis: "a switch ... until the changes in the identified vehicle mass are small
+... over a period of time"): the RLS stops, and ``converged`` becomes true, once it has seen
+``min_excited_s`` + ``window_s`` of excitation, the mass has moved less than ``tolerance``
+(relative) over the last ``window_s`` of excited time, and the bias is identified. The mass is
+bounded to [``min_ratio``, ``max_ratio``] × nominal, the bias to ±``max_bias_m_s2``.
 """
 
 from __future__ import annotations
@@ -38,7 +57,13 @@ __all__ = ["MassIdentificationGains", "MassIdentification"]
 class MassIdentificationGains:
     forgetting: float = 0.9995
     initial_covariance_inverse_mass: float = 1e-7  # P0 of Ψ1 [1/kg²]
-    initial_covariance_grade: float = 1e-4  # P0 of Ψ2
+    initial_covariance_grade: float = 1e-3  # P0 of Ψ2 (σ 0.03: a bias of ±0.3 m/s²)
+    bias_tolerance_m_s2: float = 0.05  # g √P22 (RLS covariance, unit noise) below which the bias is used
+    max_bias_m_s2: float = 0.5
+    max_unexcited_yaw_rate_rad_s: float = 0.03  # low-force samples only when driving straight
+    braking_excitation: bool = True  # whether braking (F_xf + F_xr < −min_force_n) is used
+    transient_time_constant_s: float = 0.1  # low-pass of F_xf + F_xr and of f_x for the transient gate
+    max_transient_n: float = 1200.0  # |F − its low-pass| (or m0 |f_x − its low-pass|) that skips a sample
     min_force_n: float = 1500.0
     max_steer_rad: float = 0.05
     min_speed_m_s: float = 1.0
@@ -54,7 +79,10 @@ class MassIdentificationGains:
     def __post_init__(self) -> None:
         check_ranges(self, (
             ("forgetting", 0.9, 1.0), ("initial_covariance_inverse_mass", 1e-14, 1.0),
-            ("initial_covariance_grade", 1e-12, 1.0), ("min_force_n", 0.0, 1e5), ("max_steer_rad", 0.0, 1.0),
+            ("initial_covariance_grade", 1e-12, 1.0),
+            ("bias_tolerance_m_s2", 1e-5, 10.0), ("max_bias_m_s2", 0.0, 5.0),
+            ("max_unexcited_yaw_rate_rad_s", 0.0, 10.0), ("transient_time_constant_s", 1e-3, 10.0),
+            ("max_transient_n", 0.0, 1e6), ("min_force_n", 0.0, 1e5), ("max_steer_rad", 0.0, 1.0),
             ("min_speed_m_s", 0.0, 50.0), ("min_gripping_wheels", 0, 4),
             ("max_pitch_rate_rad_s", 0.0, 10.0), ("min_excited_s", 0.0, 100.0),
             ("window_s", 0.01, 100.0),
@@ -65,15 +93,18 @@ class MassIdentificationGains:
 
 class MassIdentification:
     def __init__(self, vehicle: VehicleModelParameters, gains: MassIdentificationGains | None = None) -> None:
-        from .filters import FilteredDerivative
+        from .filters import FilteredDerivative, LowPass
 
         self.vehicle = vehicle
         self.gains = g = gains or MassIdentificationGains()
         m0 = vehicle.mass_kg
         self.rls = RecursiveLeastSquares2(
             (1.0 / m0, 0.0), 1.0, g.forgetting,
-            theta_min=(1.0 / (g.max_ratio * m0), -0.5), theta_max=(1.0 / (g.min_ratio * m0), 0.5))
+            theta_min=(1.0 / (g.max_ratio * m0), -g.max_bias_m_s2 / GRAVITY_M_S2),
+            theta_max=(1.0 / (g.min_ratio * m0), g.max_bias_m_s2 / GRAVITY_M_S2))
         self.yaw_accel = FilteredDerivative(g.yaw_accel_filter_s)
+        self.force_trend = LowPass(1.0 / (2.0 * math.pi * g.transient_time_constant_s))
+        self.accel_trend = LowPass(1.0 / (2.0 * math.pi * g.transient_time_constant_s))
         self.reset()
 
     def reset(self) -> None:
@@ -81,14 +112,17 @@ class MassIdentification:
         self.rls.reset()
         self.rls.p11, self.rls.p22 = g.initial_covariance_inverse_mass, g.initial_covariance_grade
         self.yaw_accel.reset()
+        self.force_trend.reset()
+        self.accel_trend.reset()
         self.mass = self.vehicle.mass_kg
+        self.accel_bias = 0.0
         self.converged = False
         self.excited_time = 0.0
         self.history: deque[tuple[float, float]] = deque()
 
     def step(self, fx_road: float, fy_road: float, yaw_rate: float, delta: float, vx: float, fx: list[float],
              dt: float, wheels_gripping: int = 4, pitch_rate: float = 0.0) -> float:
-        """Mass [kg]. ``wheels_gripping`` is how many wheels the slip detector trusts: with fewer
+        """Mass [kg]. ``wheels_gripping`` is how many wheels the slip detector finds gripping: with fewer
         than ``min_gripping_wheels`` the wheels are spinning or locked, their speeds (and hence the
         force estimates, which differentiate them) are noisy, and the RLS would be biased (errors in
         the regressor), so it does not run. Nor while the pitch gyro reads more than
@@ -99,22 +133,38 @@ class MassIdentification:
         if self.converged:
             return self.mass
         fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
-        if not (abs(fxf + fxr) > g.min_force_n and abs(delta) < g.max_steer_rad and vx > g.min_speed_m_s
+        force_step = abs(fxf + fxr - self.force_trend.step(fxf + fxr, dt))
+        accel_step = v.mass_kg * abs(fx_road - self.accel_trend.step(fx_road, dt))
+        if max(force_step, accel_step) > g.max_transient_n:
+            return self.mass  # a transient: the force observer's ω̇ filter lags the accelerometer
+        if not (abs(delta) < g.max_steer_rad and vx > g.min_speed_m_s
                 and wheels_gripping >= g.min_gripping_wheels and abs(pitch_rate) < g.max_pitch_rate_rad_s):
             return self.mass
+        excited = fxf + fxr > g.min_force_n or (g.braking_excitation and fxf + fxr < -g.min_force_n)
+        if not excited and abs(fxf + fxr) > g.min_force_n:
+            return self.mass
+        if not excited and abs(yaw_rate) > g.max_unexcited_yaw_rate_rad_s:
+            return self.mass  # cornering: the model errors of Eq. 4-31 would land in the intercept
         wheelbase = v.wheelbase_m
         tan_d = math.tan(delta)
         y = fx_road - fy_road * v.cog_to_rear_axle_m / wheelbase * tan_d  # Eq. 4-30
         drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * vx
         phi1 = (fxf * math.cos(delta) - (v.yaw_inertia_kg_m2 * psi_dd - fxf * math.sin(delta) * wheelbase)
                 / wheelbase * tan_d + fxr - drag)  # Eq. 4-31
-        inverse_mass, _ = self.rls.step(y, phi1, -GRAVITY_M_S2)
+        inverse_mass, intercept = self.rls.step(y, phi1, -GRAVITY_M_S2)
+        bias_identified = GRAVITY_M_S2 * math.sqrt(max(self.rls.p22, 0.0)) < g.bias_tolerance_m_s2
+        self.accel_bias = -GRAVITY_M_S2 * intercept if bias_identified else 0.0
+        if excited:
+            self.excited_time += dt
+        if self.excited_time < g.min_excited_s:
+            return self.mass  # too little excitation yet: the nominal mass stands
         self.mass = 1.0 / inverse_mass
-        self.excited_time += dt
+        if not excited:
+            return self.mass
         self.history.append((self.excited_time, self.mass))
         while self.history and self.history[0][0] < self.excited_time - g.window_s:
             self.history.popleft()
-        if self.excited_time >= g.min_excited_s + g.window_s:
+        if self.excited_time >= g.min_excited_s + g.window_s and bias_identified:
             masses = [m for _, m in self.history]
             if (max(masses) - min(masses)) / self.mass < g.tolerance:
                 self.converged = True  # the stop rule: the RLS is switched off for the journey

@@ -33,9 +33,12 @@ class VehicleModelParameters:
     roll_inertia_kg_m2: float = 750.0  # Ixx
     pitch_inertia_kg_m2: float = 3300.0  # Iyy
     yaw_inertia_kg_m2: float = 4600.0  # Izz
-    roll_stiffness_n_m_per_rad: float = 175000.0  # K_φ, springs and anti-roll bars
+    # K_φ, K_θ: the body's angle relative to the road, so the suspension (springs and anti-roll bars
+    # at the wheel) in series with the tires' vertical stiffness — springs alone (177 and 327 kN m/rad
+    # here) make the body 20 % (roll) and 15 % (pitch) stiffer than the car is.
+    roll_stiffness_n_m_per_rad: float = 138500.0  # K_φ
     roll_damping_n_m_s_per_rad: float = 12000.0  # C_φ
-    pitch_stiffness_n_m_per_rad: float = 325000.0  # K_θ
+    pitch_stiffness_n_m_per_rad: float = 283000.0  # K_θ
     pitch_damping_n_m_s_per_rad: float = 28000.0  # C_θ
     effective_radius_m: float = 0.351  # R_e (Table 5.4)
     wheel_inertia_kg_m2: float = 1.6  # I_ω
@@ -101,12 +104,12 @@ SUV_NOMINAL = VehicleModelParameters()
 
 # A compact car like the thesis's 2008 Opel Corsa: spec-sheet masses and geometry, suspension rates
 # summed into roll and pitch stiffness (springs k t²/2 per axle plus anti-roll bars k t²; springs
-# 2 k l² per axle in pitch).
+# 2 k l² per axle in pitch), each axle in series with its tires (k_t t²/2 in roll, 2 k_t l² in pitch).
 COMPACT_NOMINAL = VehicleModelParameters(
     mass_kg=1250.0, cog_to_front_axle_m=1.00, cog_to_rear_axle_m=1.51, track_front_m=1.47, track_rear_m=1.44,
     cog_height_m=0.54, roll_centre_height_m=0.08, pitch_centre_height_m=0.12, roll_inertia_kg_m2=380.0,
-    pitch_inertia_kg_m2=1500.0, yaw_inertia_kg_m2=1850.0, roll_stiffness_n_m_per_rad=98000.0,
-    roll_damping_n_m_s_per_rad=7000.0, pitch_stiffness_n_m_per_rad=165000.0, pitch_damping_n_m_s_per_rad=15000.0,
+    pitch_inertia_kg_m2=1500.0, yaw_inertia_kg_m2=1850.0, roll_stiffness_n_m_per_rad=80100.0,
+    roll_damping_n_m_s_per_rad=7000.0, pitch_stiffness_n_m_per_rad=148400.0, pitch_damping_n_m_s_per_rad=15000.0,
     effective_radius_m=0.300, wheel_inertia_kg_m2=1.1, drag_area_m2=0.68, rolling_resistance=0.011,
     steering_ratio=15.0,
 )
