@@ -44,5 +44,9 @@ def test_libcosim_runs_the_same_rig_and_agrees(rig, fmu_dir, tmp_path):
         other = rms(theirs[f"plant.{truth}"], theirs[f"estimator.{est}"])
         scale = float(np.abs(ours[f"plant.{truth}"]).max())
         assert np.all(np.isfinite(theirs[f"estimator.{est}"])), est
-        assert other < 1.25 * mine + 0.01 * scale + 1e-3, (est, mine, other)  # RMS error, signal units
+        # Road angles on a level road (scale 0): their error is mostly the accelerometer bias
+        # (0.1 m/s² = 0.6°), removed once the mass RLS has identified it — and when that happens
+        # depends on which samples pass its gates, which a 5 ms delay per connection shifts.
+        floor = 0.005 if est.startswith("road_") else 0.0  # rad
+        assert other < 1.25 * mine + 0.01 * scale + floor + 1e-3, (est, mine, other)  # RMS error, signal units
     assert abs(theirs["estimator.mass"][-1] - ours["estimator.mass"][-1]) < 0.02 * ours["plant.true_mass"][-1]

@@ -18,6 +18,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 
 from .filters import FilteredDerivative, LowPass
+from .gyro_calibration import GyroCalibrationGains, StandstillGyroCalibration
 from .input_guard import InputGuard, InputGuardParameters
 from .lateral_force_ukf import LateralForceEstimator, LateralForceGains
 from .lateral_velocity import LateralVelocityEstimator, LateralVelocityGains, LuGreParameters
@@ -39,7 +40,7 @@ class EstimatorParameters:
     numbers, values chosen from plant runs where it does not)."""
 
     vehicle: VehicleModelParameters = field(default_factory=VehicleModelParameters)
-    roll: BodyAngleGains = field(default_factory=BodyAngleGains)
+    roll: BodyAngleGains = field(default_factory=lambda: BodyAngleGains(separate_road_rate=False))
     pitch: BodyAngleGains = field(default_factory=BodyAngleGains)
     longitudinal_force: LongitudinalForceGains = field(default_factory=LongitudinalForceGains)
     lateral_force: LateralForceGains = field(default_factory=LateralForceGains)
@@ -50,6 +51,7 @@ class EstimatorParameters:
     grade: RoadAngleGains = field(default_factory=RoadAngleGains)
     mass: MassIdentificationGains = field(default_factory=MassIdentificationGains)
     guard: InputGuardParameters = field(default_factory=InputGuardParameters)
+    gyro_calibration: GyroCalibrationGains = field(default_factory=GyroCalibrationGains)
 
 
 # Flat parameter names (the FMU's and the rigs' .ssv): vehicle fields as they are, each block's
@@ -58,6 +60,7 @@ GROUP_PREFIXES = {
     "roll": "roll", "pitch": "pitch", "longitudinal_force": "fx", "lateral_force": "fy",
     "longitudinal_velocity": "vx", "lugre": "lugre", "lateral_velocity": "vy", "bank": "bank", "grade": "grade",
     "mass": "mass_id", "guard": "guard",
+    "gyro_calibration": "gyro_cal",
 }
 
 
@@ -167,8 +170,10 @@ class IntegratedEstimator:
         self.lateral_velocity = LateralVelocityEstimator(v, p.lugre, p.lateral_velocity)
         self.road = RoadAngleObserver(p.bank, p.grade)
         self.mass_identification = MassIdentification(v, p.mass)
+        self.gyro_calibration = StandstillGyroCalibration(p.gyro_calibration)
         self._blocks = (self.roll_pitch, self.longitudinal_force, self.vertical_force, self.lateral_force,
-                        self.longitudinal_velocity, self.lateral_velocity, self.road, self.mass_identification)
+                        self.longitudinal_velocity, self.lateral_velocity, self.road, self.mass_identification,
+                        self.gyro_calibration)
         self.reset()
 
     def reset(self) -> None:
@@ -192,7 +197,17 @@ class IntegratedEstimator:
         prev = self.output
         x = self.guard.step(sample.as_list(), dt)
         ax, ay, az, p_rate, q_rate, r_rate = x[0], x[1], x[2], x[3], x[4], x[5]
+        # The accelerometer's x bias, once the mass RLS has identified it (its intercept), is taken
+        # out for every block but that RLS itself (which must keep seeing the raw signal). Without
+        # it the grade is off by b_x / g (0.1 m/s² = 0.6°): grade and bias look alike to a_x − v̇_x.
+        accel_bias = self.mass_identification.accel_bias
+        ax -= accel_bias
         omega, torque = x[6:10], x[10:14]
+        # Standstill: the gyros read their biases (gyro_calibration), removed for every block.
+        standing = self._standing(ax, omega, dt)
+        gyro_ok = not self.guard.fault & 0b111000
+        p_bias, q_bias, r_bias = self.gyro_calibration.step((p_rate, q_rate, r_rate), standing and gyro_ok, dt)
+        p_rate, q_rate, r_rate = p_rate - p_bias, q_rate - q_bias, r_rate - r_bias
         delta = x[14] / self.params.vehicle.steering_ratio
         usable = list(self.guard.wheel_usable)
         mass = prev.mass
@@ -243,11 +258,12 @@ class IntegratedEstimator:
         q_debiased = q_rate - self.roll_pitch.pitch.bias
         bank, grade = self.road.step((p_debiased, q_debiased, r_rate), ax, ay, prev.roll, prev.pitch, body_roll_rate,
                                      body_pitch_rate, prev.vx, prev.vy, self.anchored_time, dt,
-                                     self._standing(ax, omega, dt))
+                                     standing)
         if fault & 0b111:  # an accelerometer channel is substituted: no mass information in it
             mass = self.mass_identification.mass
         else:
-            mass = self.mass_identification.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), dt,
+            mass = self.mass_identification.step(fx_road + accel_bias * math.cos(prev.pitch), fy_road, r_rate,
+                                                 delta, prev.vx, list(prev.fx), dt,
                                                  sum(self.longitudinal_velocity.slip.gripping), q_rate)
         self.vx_trend.step(vx, dt)
 

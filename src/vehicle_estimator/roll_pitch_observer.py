@@ -23,9 +23,18 @@ Deviations from the thesis, each to reduce error (documented here and tested):
    the correction term is right more often. ``reference="static"`` selects Eq. 3-5.
 3. Gyro bias: the thesis's observer leaves a steady error b / K1 for a gyro bias b. A bias state
    b̂̇ = −k_b (φ_s,f − φ̂_f), adapted only in slow excitation and bounded, removes it.
-4. Frame rate: Eq. 3-1 says the gyro measures frame rate plus body rate; the road observer's
-   estimate of the frame (road) rate and the yaw rate are turned into body axes and subtracted,
-   and the remainder converted into Euler-angle rates (``RollPitchObserver.step``).
+4. Frame rate: Eq. 3-1 says the gyro measures frame rate plus body rate; the yaw rate is turned
+   into body axes and subtracted, and the remainder converted into Euler-angle rates
+   (``RollPitchObserver.step``).
+5. Road rate: what of the (debiased) gyro rate the body model cannot explain, low-passed
+   (``road_rate_filter_s``) and beyond a dead band (``road_rate_deadband_rad_s``), is the road
+   turning the car (a ramp, a bank transition) and is not integrated into the body angle. The
+   thesis's observer integrates it and lets the model correction pull it out: on a 9° ramp taken
+   in 2 s that is a 4° body-pitch error (rate / K1) and a grade estimate lagging by as much. The
+   model rate is driven by the accelerometer only, so this closes no loop through the road
+   observer; the dead band keeps the body model's own transient errors out of it. Used for pitch
+   only: in a slalom the roll model's transient errors exceed any useful dead band (M5 roll NRMS
+   1.3 % → 5.6 % with it), while bank transitions are slow enough for the model correction.
 """
 
 from __future__ import annotations
@@ -54,12 +63,16 @@ class BodyAngleGains:
     bias_limit_rad_s: float = 0.03  # |b̂| bound
     angle_limit_rad: float = 0.35  # |φ̂| bound (20°: beyond any body roll of a road car)
     reference: str = "dynamic"  # "dynamic" (Eq. 3-3) or "static" (Eq. 3-5) model angle
+    separate_road_rate: bool = True  # deviation 5 (the integrated estimator turns it off for roll)
+    road_rate_filter_s: float = 0.2  # low-pass of the rate the body model cannot explain
+    road_rate_deadband_rad_s: float = 0.02  # below it that rate is the body model's error, not the road
 
     def __post_init__(self) -> None:
         check_ranges(self, (
             ("gain_slow_per_s", 0.0, 50.0), ("gain_fast_per_s", 0.0, 50.0), ("gain_filter_per_s", 0.0, 50.0),
             ("jerk_threshold_m_s3", 0.0, 1e3), ("jerk_filter_s", 1e-3, 1.0), ("filter_cutoff_hz", 0.01, 50.0),
             ("bias_gain_per_s2", 0.0, 10.0), ("bias_limit_rad_s", 0.0, 1.0), ("angle_limit_rad", 0.01, 1.5),
+            ("road_rate_filter_s", 1e-3, 10.0), ("road_rate_deadband_rad_s", 0.0, 10.0),
         ), "body-angle gain")
         if self.gain_fast_per_s > self.gain_slow_per_s:
             raise ValueError("body-angle gain gain_fast_per_s must not exceed gain_slow_per_s (thesis 3.1.2 rules)")
@@ -80,6 +93,7 @@ class BodyAngleObserver:
         self.stiffness, self.damping, self.inertia, self.arm, self.sign = stiffness, damping, inertia, arm, sign
         self.model_filter = LowPass(gains.filter_cutoff_hz)
         self.jerk = FilteredDerivative(gains.jerk_filter_s)
+        self.unexplained_rate = LowPass(1.0 / (2.0 * math.pi * gains.road_rate_filter_s))
         self.reset()
 
     def reset(self) -> None:
@@ -92,6 +106,8 @@ class BodyAngleObserver:
         self.jerk.reset()
         self.slow = True
         self.last_rate = 0.0
+        self.road_rate = 0.0
+        self.unexplained_rate.reset()
 
     def reference_angle(self, accel: float, mass: float, dt: float) -> float:
         """Model angle from the specific force: Eq. 3-5, or Eq. 3-3 integrated (semi-implicit)."""
@@ -117,7 +133,13 @@ class BodyAngleObserver:
         self.slow = abs(self.jerk.step(accel, dt)) < gns.jerk_threshold_m_s3
         error = reference - self.filtered
         k1 = gns.gain_slow_per_s if self.slow else gns.gain_fast_per_s
-        self.last_rate = rate - frame_rate - self.bias + k1 * error  # φ̂̇
+        unexplained = self.unexplained_rate.step(rate - frame_rate - self.bias - self.model_rate, dt)
+        band = gns.road_rate_deadband_rad_s
+        if gns.separate_road_rate and abs(unexplained) > band:
+            self.road_rate = unexplained - math.copysign(band, unexplained)
+        else:
+            self.road_rate = 0.0
+        self.last_rate = rate - frame_rate - self.road_rate - self.bias + k1 * error  # φ̂̇ (deviation 5)
         angle = self.angle + dt * self.last_rate  # Eq. 3-6
         limit = gns.angle_limit_rad
         self.angle = limit if angle > limit else (-limit if angle < -limit else angle)
@@ -136,8 +158,9 @@ class RollPitchObserver:
     def __init__(self, vehicle: VehicleModelParameters, roll_gains: BodyAngleGains | None = None,
                  pitch_gains: BodyAngleGains | None = None) -> None:
         v = vehicle
-        self.roll = BodyAngleObserver(roll_gains or BodyAngleGains(), v.roll_stiffness_n_m_per_rad,
-                                      v.roll_damping_n_m_s_per_rad, v.roll_inertia_kg_m2, v.roll_arm_m, +1.0)
+        self.roll = BodyAngleObserver(roll_gains or BodyAngleGains(separate_road_rate=False),
+                                      v.roll_stiffness_n_m_per_rad, v.roll_damping_n_m_s_per_rad,
+                                      v.roll_inertia_kg_m2, v.roll_arm_m, +1.0)
         self.pitch = BodyAngleObserver(pitch_gains or BodyAngleGains(), v.pitch_stiffness_n_m_per_rad,
                                        v.pitch_damping_n_m_s_per_rad, v.pitch_inertia_kg_m2, v.pitch_arm_m, -1.0)
 
