@@ -241,7 +241,9 @@ class IntegratedEstimator:
         quiet_road = self.params.bank.road_rate_quiet_rad_s
         roll, pitch = self.roll_pitch.step(p_rate, q_rate, r_rate, fx_road, fy_road, mass, dt,
                                            adapt_roll_bias=abs(bank_rate) < quiet_road,
-                                           adapt_pitch_bias=abs(grade_rate) < quiet_road)
+                                           adapt_pitch_bias=abs(grade_rate) < quiet_road,
+                                           roll_rate_substituted=bool(fault & (1 << 3)),
+                                           pitch_rate_substituted=bool(fault & (1 << 4)))
         fx = self.longitudinal_force.step(omega, torque, list(prev.fz), dt, usable)
         fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, mass)
         fy = self.lateral_force.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), list(prev.fz),

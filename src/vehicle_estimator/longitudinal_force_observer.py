@@ -45,7 +45,7 @@ class LongitudinalForceGains:
     ki: float = 1.0  # K_i [N m/rad]
     kd: float = 0.001  # K_d [N m s²/rad]
     kp_ratio: float = 0.9  # K_p' / K_p, in (0, 1) by Eq. 3-19
-    derivative_filter_s: float = 0.05  # T of Eq. 3-14 (filters the wheel-speed sensor jitter)
+    derivative_filter_s: float = 0.1  # T of Eq. 3-14 (filters the wheel-speed sensor jitter; tuned on seed 1)
     force_limit_n: float = 30000.0  # |F̂_x| bound
     rolling_resistance: bool = True  # include γ R_e F_z in the wheel model (deviation, see module doc)
 

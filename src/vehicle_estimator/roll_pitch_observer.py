@@ -66,6 +66,7 @@ class BodyAngleGains:
     separate_road_rate: bool = True  # deviation 5 (the integrated estimator turns it off for roll)
     road_rate_filter_s: float = 0.2  # low-pass of the rate the body model cannot explain
     road_rate_deadband_rad_s: float = 0.02  # below it that rate is the body model's error, not the road
+    recovery_s: float = 1.0  # after a substituted gyro rate: K1 stays at its slow-excitation value this long
 
     def __post_init__(self) -> None:
         check_ranges(self, (
@@ -73,6 +74,7 @@ class BodyAngleGains:
             ("jerk_threshold_m_s3", 0.0, 1e3), ("jerk_filter_s", 1e-3, 1.0), ("filter_cutoff_hz", 0.01, 50.0),
             ("bias_gain_per_s2", 0.0, 10.0), ("bias_limit_rad_s", 0.0, 1.0), ("angle_limit_rad", 0.01, 1.5),
             ("road_rate_filter_s", 1e-3, 10.0), ("road_rate_deadband_rad_s", 0.0, 10.0),
+            ("recovery_s", 0.0, 100.0),
         ), "body-angle gain")
         if self.gain_fast_per_s > self.gain_slow_per_s:
             raise ValueError("body-angle gain gain_fast_per_s must not exceed gain_slow_per_s (thesis 3.1.2 rules)")
@@ -108,6 +110,7 @@ class BodyAngleObserver:
         self.last_rate = 0.0
         self.road_rate = 0.0
         self.unexplained_rate.reset()
+        self.recovery_time = 0.0
 
     def reference_angle(self, accel: float, mass: float, dt: float) -> float:
         """Model angle from the specific force: Eq. 3-5, or Eq. 3-3 integrated (semi-implicit)."""
@@ -124,15 +127,23 @@ class BodyAngleObserver:
         return self.model_angle
 
     def step(self, rate: float, accel: float, mass: float, dt: float, frame_rate: float = 0.0,
-             adapt_bias: bool = True) -> float:
+             adapt_bias: bool = True, rate_substituted: bool = False) -> float:
         """Advance with the measured body-axis rate [rad/s], the specific force [m/s²] driving the
         angle, the identified mass [kg]; return the angle estimate [rad]. ``adapt_bias`` false
-        freezes the gyro-bias state (the road is turning the frame: its rate is not a bias)."""
+        freezes the gyro-bias state (the road is turning the frame: its rate is not a bias).
+        ``rate_substituted``: the gyro is faulty and ``rate`` stands in for it; the integral has
+        then drifted from the body, so for ``recovery_s`` afterwards K1 keeps its slow-excitation
+        value and the model pulls the estimate back within a second or so (with the fast-excitation
+        K1 a 0.5 s roll-gyro dropout in a slalom left 0.8° one second later)."""
         gns = self.gains
         reference = self.model_filter.step(self.reference_angle(accel, mass, dt), dt)  # φ_s,f
         self.slow = abs(self.jerk.step(accel, dt)) < gns.jerk_threshold_m_s3
         error = reference - self.filtered
-        k1 = gns.gain_slow_per_s if self.slow else gns.gain_fast_per_s
+        if rate_substituted:
+            self.recovery_time = gns.recovery_s
+        elif self.recovery_time > 0.0:
+            self.recovery_time -= dt
+        k1 = gns.gain_slow_per_s if (self.slow or self.recovery_time > 0.0) else gns.gain_fast_per_s
         unexplained = self.unexplained_rate.step(rate - frame_rate - self.bias - self.model_rate, dt)
         band = gns.road_rate_deadband_rad_s
         if gns.separate_road_rate and abs(unexplained) > band:
@@ -170,7 +181,8 @@ class RollPitchObserver:
 
     def step(self, roll_rate: float, pitch_rate: float, yaw_rate: float, ax: float, ay: float, mass: float,
              dt: float, frame_roll_rate: float = 0.0, frame_pitch_rate: float = 0.0,
-             adapt_roll_bias: bool = True, adapt_pitch_bias: bool = True) -> tuple[float, float]:
+             adapt_roll_bias: bool = True, adapt_pitch_bias: bool = True, roll_rate_substituted: bool = False,
+             pitch_rate_substituted: bool = False) -> tuple[float, float]:
         """(roll, pitch) [rad] from the gyro rates [rad/s], the road-plane specific forces [m/s²]
         and the mass [kg]; the frame rates are the road's own roll and pitch rates (Eq. 3-1).
 
@@ -188,8 +200,10 @@ class RollPitchObserver:
         q_frame = cph * wy + sph * z1
         r_frame = -sph * wy + cph * z1
         q_rel, r_rel = pitch_rate - q_frame, yaw_rate - r_frame
-        phi = self.roll.step(roll_rate - p_frame, ay, mass, dt, adapt_bias=adapt_roll_bias)
-        theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt, adapt_bias=adapt_pitch_bias)
+        phi = self.roll.step(roll_rate - p_frame, ay, mass, dt, adapt_bias=adapt_roll_bias,
+                             rate_substituted=roll_rate_substituted)
+        theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt, adapt_bias=adapt_pitch_bias,
+                                rate_substituted=pitch_rate_substituted)
         return phi, theta
 
     @property
