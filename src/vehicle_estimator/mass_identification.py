@@ -36,8 +36,9 @@ it by 30 %).
 Stop rule (the thesis: "a switch ... until the changes in the identified vehicle mass are small
 ... over a period of time"): the RLS stops, and ``converged`` becomes true, once it has seen
 ``min_excited_s`` + ``window_s`` of excitation, the mass has moved less than ``tolerance``
-(relative) over the last ``window_s`` of excited time, and the bias is identified. The mass is
-bounded to [``min_ratio``, ``max_ratio``] × nominal, the bias to ±``max_bias_m_s2``.
+(relative) over the last ``window_s`` of excited time, and g √P22 is below
+``stop_bias_tolerance_m_s2`` (stricter than the bias's own use: once stopped, nothing improves).
+The mass is bounded to [``min_ratio``, ``max_ratio``] × nominal, the bias to ±``max_bias_m_s2``.
 """
 
 from __future__ import annotations
@@ -58,7 +59,8 @@ class MassIdentificationGains:
     forgetting: float = 0.9995
     initial_covariance_inverse_mass: float = 1e-7  # P0 of Ψ1 [1/kg²]
     initial_covariance_grade: float = 1e-3  # P0 of Ψ2 (σ 0.03: a bias of ±0.3 m/s²)
-    bias_tolerance_m_s2: float = 0.05  # g √P22 (RLS covariance, unit noise) below which the bias is used
+    bias_tolerance_m_s2: float = 0.08  # g √P22 (RLS covariance, unit noise) below which the bias is used
+    stop_bias_tolerance_m_s2: float = 0.05  # g √P22 below which the stop rule may switch the RLS off
     max_bias_m_s2: float = 0.5
     max_unexcited_yaw_rate_rad_s: float = 0.03  # low-force samples only when driving straight
     braking_excitation: bool = True  # whether braking (F_xf + F_xr < −min_force_n) is used
@@ -80,7 +82,7 @@ class MassIdentificationGains:
         check_ranges(self, (
             ("forgetting", 0.9, 1.0), ("initial_covariance_inverse_mass", 1e-14, 1.0),
             ("initial_covariance_grade", 1e-12, 1.0),
-            ("bias_tolerance_m_s2", 1e-5, 10.0), ("max_bias_m_s2", 0.0, 5.0),
+            ("bias_tolerance_m_s2", 1e-5, 10.0), ("stop_bias_tolerance_m_s2", 1e-5, 10.0), ("max_bias_m_s2", 0.0, 5.0),
             ("max_unexcited_yaw_rate_rad_s", 0.0, 10.0), ("transient_time_constant_s", 1e-3, 10.0),
             ("max_transient_n", 0.0, 1e6), ("min_force_n", 0.0, 1e5), ("max_steer_rad", 0.0, 1.0),
             ("min_speed_m_s", 0.0, 50.0), ("min_gripping_wheels", 0, 4),
@@ -164,7 +166,8 @@ class MassIdentification:
         self.history.append((self.excited_time, self.mass))
         while self.history and self.history[0][0] < self.excited_time - g.window_s:
             self.history.popleft()
-        if self.excited_time >= g.min_excited_s + g.window_s and bias_identified:
+        bias_settled = GRAVITY_M_S2 * math.sqrt(max(self.rls.p22, 0.0)) < g.stop_bias_tolerance_m_s2
+        if self.excited_time >= g.min_excited_s + g.window_s and bias_settled:
             masses = [m for _, m in self.history]
             if (max(masses) - min(masses)) / self.mass < g.tolerance:
                 self.converged = True  # the stop rule: the RLS is switched off for the journey
