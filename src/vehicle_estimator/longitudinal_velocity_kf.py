@@ -39,9 +39,13 @@ M-window, which turns the wheel-speed sensor's tooth-timing noise (σ ≈ 0.1 m/
 σ ≈ 5 m/s² of apparent acceleration: it rejects a sound wheel about half of the time. For the
 filter that is cheap (it integrates a little longer, and a missed spin-up would cost far more),
 but the mass RLS would get almost no samples. ``gripping`` is therefore a slower, noise-robust
-test: rules 1, 2 (absolute form) and 3, and over the last T = ``slow_window_s`` the wheel's COG
-speed has not changed by more than ``alpha3_slow_m_s2`` T more (or less) than the vehicle's
-integrated acceleration — both ends M-sample means of d = V_x,COG,i − ∫ v̇_x dt.
+test: rules 1, 2 (absolute form) and 3, and the windowed relative form — the wheel's COG speed
+has not gained (or lost) on the vehicle's integrated acceleration more than ``alpha3_slow_m_s2`` T
+over the last T = ``slow_window_s``, nor more than ``long_excess_m_s`` over ``long_window_s`` (a
+slow creep on ice); both ends are M-sample means of d = V_x,COG,i − ∫ v̇_x dt.
+``windowed_rule2`` makes the filter use the windowed form as well; it is off because, tuned on
+seed 1, it cost more than it gained (M5 v_x NRMS 1.4 → 1.8 %, M7 5.5 → 4.7 %): slower to reject a
+slipping wheel, and it still rejects standing wheels that the drifting integral disagrees with.
 """
 
 from __future__ import annotations
@@ -73,6 +77,9 @@ class LongitudinalVelocityGains:
     alpha3_m_s2: float = 1.5  # rule 2, relative form: wheel acceleration minus vehicle acceleration
     alpha3_slow_m_s2: float = 0.6  # gripping test: the same over ``slow_window_s``
     slow_window_s: float = 0.25
+    long_window_s: float = 1.0  # windowed form, long window: a slow creep on ice
+    long_excess_m_s: float = 0.3  # its limit on the speed gained beyond the vehicle's
+    windowed_rule2: bool = False  # the filter uses the windowed (noise-robust) relative form too
     rule4_deadband_rad_s: float = 0.05  # ω must be this far on the wrong side of its average
     release_delay_s: float = 0.05
     recovery_s: float = 0.3
@@ -87,6 +94,7 @@ class LongitudinalVelocityGains:
             ("alpha1_rad_s", 0.0, 1e3), ("alpha1_brake_rad_s", 0.0, 1e3), ("alpha2_m_s", 0.0, 100.0),
             ("alpha2_brake_m_s", 0.0, 100.0), ("window_s", 0.002, 5.0), ("alpha3_m_s2", 0.0, 100.0),
             ("alpha3_slow_m_s2", 0.0, 100.0), ("slow_window_s", 0.01, 10.0),
+            ("long_window_s", 0.01, 10.0), ("long_excess_m_s", 0.0, 100.0),
             ("rule4_deadband_rad_s", 0.0, 100.0),
             ("release_delay_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0), ("bias_limit_m_s2", 0.0, 20.0),
             ("speed_limit_m_s", 1.0, 200.0),
@@ -116,6 +124,7 @@ class SlipDetector:
         self.radius = radius
         self.window_samples = 0
         self.relative_samples = 1
+        self.long_samples = 1
         self.averages: list[MovingAverage] = []
         self.relative_averages: list[MovingAverage] = []
         self.reset()
@@ -124,7 +133,7 @@ class SlipDetector:
         for a in self.averages + self.relative_averages:
             a.reset()
         self.integrated_accel = 0.0  # ∫ v̇_x dt [m/s]: the vehicle's own speed change
-        self.relative_history: list[deque[float]] = [deque(maxlen=self.relative_samples + 1) for _ in range(4)]
+        self.relative_history: list[deque[float]] = [deque(maxlen=self.long_samples + 1) for _ in range(4)]
         self.out_timer = [0.0] * 4  # time left out
         self.recovery_time = 0.0
         self.valid = [True] * 4
@@ -140,7 +149,8 @@ class SlipDetector:
             self.averages = [MovingAverage(samples) for _ in range(4)]
             self.relative_averages = [MovingAverage(samples) for _ in range(4)]
             self.relative_samples = max(1, round(g.slow_window_s / dt))
-            self.relative_history = [deque(maxlen=self.relative_samples + 1) for _ in range(4)]
+            self.long_samples = max(self.relative_samples, round(g.long_window_s / dt))
+            self.relative_history = [deque(maxlen=self.long_samples + 1) for _ in range(4)]
         accelerating = accel > g.accel_threshold_m_s2
         braking = accel < -g.accel_threshold_m_s2
         averages = [self.averages[i].step(omega[i]) if usable[i] else omega[i] for i in range(4)]
@@ -179,11 +189,15 @@ class SlipDetector:
             history = self.relative_history[i]
             if usable[i]:
                 history.append(self.relative_averages[i].step(v_cog[i] - self.integrated_accel))
-            excess = history[-1] - history[0] if len(history) == history.maxlen else 0.0
-            if abs(change) > alpha1 or abs(wheel_accel - accel) > g.alpha3_m_s2:  # rule 2
+            n = len(history)
+            excess = history[-1] - history[-1 - self.relative_samples] if n > self.relative_samples else 0.0
+            long_excess = history[-1] - history[0] if n == history.maxlen else 0.0
+            windowed = abs(excess) > slow_limit or abs(long_excess) > g.long_excess_m_s
+            relative = windowed if g.windowed_rule2 else abs(wheel_accel - accel) > g.alpha3_m_s2
+            if abs(change) > alpha1 or relative:  # rule 2
                 flag[i] = True
                 reasons[i] |= 2
-            if abs(change) > alpha1 or abs(excess) > slow_limit or abs(v_cog[i] - vx_previous) > alpha2:
+            if abs(change) > alpha1 or windowed or abs(v_cog[i] - vx_previous) > alpha2:
                 gripping[i] = False
             if abs(v_cog[i] - vx_previous) > alpha2:  # rule 3
                 rule3[i] = True

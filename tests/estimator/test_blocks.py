@@ -214,6 +214,28 @@ class TestSlipRules:
         out = self.run(omegas, [0.2] * n, vx)  # the car itself barely accelerates
         assert not out[-1][0][0] and out[-1][0][1:] == [True, True, True]
 
+    def test_gripping_test_ignores_sensor_noise_and_catches_a_creep(self):
+        """Tooth-timing noise of σ 0.1 m/s on every wheel at a steady 15 m/s: the filter's fast
+        relative rule rejects the wheels much of the time, the gripping test almost never. A wheel
+        creeping away at 0.7 m/s² beyond the car (ice) is no longer gripping within 0.6 s."""
+        rng = np.random.default_rng(4)
+        radius = VEHICLE.effective_radius_m
+        n = 600
+        det = SlipDetector(self.gains, radius)
+        gripping, valid = [], []
+        for k in range(n):
+            creep = 0.7 * max(0.0, k * DT - 1.5)  # m/s gained by wheel 0 after 1.5 s
+            speeds = 15.0 + 0.1 * rng.standard_normal(4)
+            speeds[0] += creep
+            det.step(list(speeds / radius), list(speeds), 15.0, 0.0, DT, [True] * 4)
+            gripping.append(list(det.gripping))
+            valid.append(list(det.valid))
+        steady = np.array(gripping[:300])
+        assert steady.mean() > 0.98
+        assert np.array(valid[:300]).mean() < 0.9  # the fast rule: the noise costs it samples
+        assert not any(g[0] for g in gripping[int(2.1 / DT):])
+        assert np.array(gripping)[int(2.1 / DT):, 1:].mean() > 0.98  # the others stay in
+
 
 @pytest.mark.parametrize("name, kwargs, pattern", [
     ("vehicle", {"mass_kg": -5.0}, r"mass_kg=-5.0 outside allowed range \[100.0, 20000.0\]"),
