@@ -2,9 +2,10 @@
 
 Runs the guarded rigs (M5, M9 — short, and between them braking, slalom and a grade) through the
 SSP master on their own seed, and writes each achieved figure times ``FACTOR`` plus a small
-absolute margin (so that a figure near zero is not guarded at noise level). Signals whose truth is
-about zero on a rig (M9's lateral velocity and lateral forces) are left out: their NRMS divides by
-almost nothing. Run it, with a reason in the commit, when an accuracy improvement lands:
+absolute margin, so that a figure near zero is not guarded at noise level (the mass error, for
+one, is mostly a torque-sensor gain error of ±3 % averaged over four wheels: 0.1 % on one seed is
+luck). Signals whose truth is about zero on a rig (M9's lateral velocity and lateral forces) are
+left out: their NRMS divides by almost nothing. Run it, with a reason in the commit, when an accuracy improvement lands:
 
     python -m vehicle_rigs build && python benchmarks/write_ci_thresholds.py
 """
@@ -20,7 +21,7 @@ from pathlib import Path
 from vehicle_rigs.cli import run_one
 
 FACTOR = 1.25
-MARGIN = {"nrms_percent": 0.1, "mass_error_percent": 0.1, "grade_steady_error_deg": 0.05}
+MARGIN = {"nrms_percent": 0.1, "mass_error_percent": 0.5, "grade_steady_error_deg": 0.05}
 RIGS = {"M5": (), "M9": ("vy", "fy_")}  # rig → signal prefixes not guarded there
 OUT = Path(__file__).resolve().parent / "ci_thresholds.json"
 

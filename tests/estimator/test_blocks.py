@@ -61,12 +61,36 @@ def wheel_plant(force: float, torque: float, omega0: float, seconds: float, gain
     return np.array(estimates)
 
 
-def test_longitudinal_force_converges_within_0_2_s():
+@pytest.mark.parametrize("method, settle_s", [("observer", 0.2), ("inverse", 0.6)])
+def test_longitudinal_force_converges(method, settle_s):
+    """A wheel decelerating at 357 rad/s² under a constant 3 kN: the thesis's observer from a far
+    initial value F_x0 within 0.2 s; the inverse model within five time constants of its ω̇ filter."""
     force = 3000.0
-    est = wheel_plant(force, torque=500.0, omega0=30.0, seconds=1.0)  # F_x0 = 500 / R is far off
+    est = wheel_plant(force, torque=500.0, omega0=30.0, seconds=1.0,
+                      gains=LongitudinalForceGains(method=method))
     t = np.arange(1, len(est) + 1) * DT
-    assert np.all(np.abs(est[t >= 0.2] - force) < 0.02 * force)
+    assert np.all(np.abs(est[t >= settle_s] - force) < 0.02 * force)
     assert abs(est[-1] - force) < 1.0
+
+
+def test_inverse_wheel_model_follows_a_torque_ramp_without_the_observers_lag():
+    """Why the inverse model is the default: a wheel held at constant speed while the tire force
+    ramps 0 → 3 kN in 0.3 s (the torque ramps with it). The inverse model is exact at once; the
+    observer trails by its pole (tens of newtons per kN/s)."""
+    v = VEHICLE
+    radius, fz, omega = v.effective_radius_m, [4600.0] * 4, 30.0
+    m_rr = v.rolling_resistance * radius * fz[0] * math.tanh(omega * radius / 0.1)
+    errors = {}
+    for method in ("inverse", "observer"):
+        obs = LongitudinalForceObserver(v, LongitudinalForceGains(method=method))
+        worst = 0.0
+        for k in range(int(0.6 / DT)):
+            force = min(k * DT / 0.3, 1.0) * 3000.0
+            est = obs.step([omega] * 4, [radius * force + m_rr] * 4, fz, DT)[0]
+            worst = max(worst, abs(est - force)) if k > 0 else worst
+        errors[method] = worst
+    assert errors["inverse"] < 1.0
+    assert errors["observer"] > 100.0
 
 
 def test_longitudinal_force_gains_check_lyapunov_conditions():
