@@ -71,7 +71,7 @@ class MassIdentificationGains:
     min_speed_m_s: float = 1.0
     min_gripping_wheels: int = 2
     max_pitch_rate_rad_s: float = 0.03
-    min_excited_s: float = 1.0
+    min_excited_s: float = 0.3  # tuned on seed 1 (1.0 s: the loads carry the nominal mass 0.7 s longer)
     window_s: float = 1.0
     tolerance: float = 0.005
     min_ratio: float = 0.7
