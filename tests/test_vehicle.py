@@ -159,6 +159,31 @@ def test_launch_on_ice_spins_driven_wheels_and_respects_friction():
     assert model.truth.vx > 0.5
 
 
+def test_held_wheels_break_free_once_the_drive_exceeds_the_brake():
+    """M4's pull-away from the parking hold (μ 0.4, +200 kg): the brake pressure fades while the
+    drive torque builds. No wheel may stay locked once its drive beats its brake, nor push
+    backwards while driven forwards. (The lock used to be judged on the last RK4 stage, where the
+    wheel already turns and its stiff low-speed tire force masks the drive: the wheels stayed
+    locked 0.13 s too long and were dragged along with F_x down to −660 N under +500 N m.)"""
+    from vehicle_plant.driver import ManeuverDriver
+    from vehicle_plant.maneuvers import maneuver
+    from vehicle_plant.simulation import build_plant
+
+    m = maneuver("M4")
+    plant, driver = build_plant(m, 2.5e-3), ManeuverDriver(m.driver)
+    truth, pulled_away = plant.truth, False
+    for k in range(int(2.0 / DT)):
+        cmd = driver.step(k * DT, DT, truth.vx, truth.heading, truth.position_y)
+        truth = plant.step(VehicleInputs(cmd.steering_wheel_angle, cmd.drive_torque, cmd.brake_torque), DT)
+        for i in range(4):
+            if cmd.drive_torque[i] > cmd.brake_torque[i] + 50.0:
+                assert truth.omega[i] > 0.0, (k * DT, i, truth.omega)
+                pulled_away = True
+            if cmd.drive_torque[i] > cmd.brake_torque[i]:
+                assert truth.fx[i] > -50.0, (k * DT, i, truth.fx)
+    assert pulled_away
+
+
 def test_standstill_and_free_wheels_stay_finite():
     model = VehicleModel(SUV_EQUINOX)
     truths = run(model, FREE, 3.0)

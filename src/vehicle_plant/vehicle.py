@@ -489,22 +489,28 @@ class VehicleModel:
                 relock = True
         if relock:
             k1 = f(x)
+        # The brake torque at the sub-step's start decides whether a locked wheel breaks free: the
+        # later stages see a wheel already turning, whose tire force (stiff in slip near standstill)
+        # can mask a drive torque far above what the brake holds (it kept driven wheels locked
+        # while the car pulled away on them).
+        start_brake = list(self._brake_actual)
         k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)])
         k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)])
         k4 = f([a + h * b for a, b in zip(x, k3)])
         h6 = h / 6.0
         y = [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
-        self._update_locks(x, y)
+        self._update_locks(x, y, start_brake)
         return y
 
-    def _update_locks(self, before: list[float], after: list[float]) -> None:
-        """Lock a braked wheel whose speed crossed zero; release one the brake cannot hold."""
+    def _update_locks(self, before: list[float], after: list[float], start_brake: list[float]) -> None:
+        """Lock a braked wheel whose speed crossed zero; release one the brake cannot hold (its
+        friction torque at the sub-step's start, ``start_brake``, at the capacity)."""
         inp = self.inputs
         for i in range(4):
             w0, w1 = before[OMEGA + i], after[OMEGA + i]
             cap = inp.brake_torque[i]
             if self.locked[i]:
-                if cap <= 0.0 or abs(self._brake_actual[i]) >= cap and w1 != 0.0:
+                if cap <= 0.0 or abs(start_brake[i]) >= cap and w1 != 0.0:
                     self.locked[i] = False
                 else:
                     after[OMEGA + i] = 0.0
