@@ -32,7 +32,10 @@ Slip rules (the thresholds are the thesis's α1, α1', α2, α2' and window M, c
 (thesis section 6.2: estimators must survive wrong inputs): a flagged wheel stays out for
 ``release_delay_s``; if no wheel has been trusted for ``recovery_s`` while the usable wheels agree
 among themselves within α2, they are taken back (the estimate, not the wheels, has drifted);
-wheels with invalid inputs are never used.
+wheels with invalid inputs are never used. The bias state starts with σ 0.1 m/s²
+(``initial_covariance_bias``) rather than the thesis's P_0 = p0 I: with σ 1 m/s² the first
+slipping wheel that slips through the rules at a launch sets it to 0.1 m/s², which the filter then
+integrates for as long as every wheel spins (M7: 0.6 m/s after 5 s; v_x NRMS 5.7 → 3.8 %).
 
 Gripping wheels (for the mass identification): the relative form of rule 2 differentiates one
 M-window, which turns the wheel-speed sensor's tooth-timing noise (σ ≈ 0.1 m/s at 50 km/h) into
@@ -66,7 +69,8 @@ class LongitudinalVelocityGains:
     process_noise_velocity: float = 0.01**2  # Q_vx (Table 5.3), (m/s)² per step
     process_noise_bias: float = 1e-4**2  # (m/s²)² per step: the accelerometer bias wanders slowly
     measurement_noise: float = 0.001**2  # R_vx (Table 5.3), (m/s)²
-    initial_covariance: float = 1.0  # P_0 = p0 I
+    initial_covariance: float = 1.0  # P_0 of v_x, (m/s)²
+    initial_covariance_bias: float = 0.01  # P_0 of the bias, (m/s²)²: σ 0.1 (the thesis: P_0 = p0 I, see docstring)
     accel_threshold_m_s2: float = 0.3  # |v̇_x| above which the car accelerates or brakes
     rule1_deadband_rad_s: float = 0.3  # axle-speed sum difference below which rule 1 does not fire
     alpha1_rad_s: float = 1.5  # rule 2, accelerating
@@ -90,6 +94,7 @@ class LongitudinalVelocityGains:
         check_ranges(self, (
             ("process_noise_velocity", 1e-12, 1e3), ("process_noise_bias", 0.0, 1e3),
             ("measurement_noise", 1e-12, 1e3), ("initial_covariance", 1e-9, 1e6),
+            ("initial_covariance_bias", 0.0, 1e6),
             ("accel_threshold_m_s2", 0.0, 20.0), ("rule1_deadband_rad_s", 0.0, 100.0),
             ("alpha1_rad_s", 0.0, 1e3), ("alpha1_brake_rad_s", 0.0, 1e3), ("alpha2_m_s", 0.0, 100.0),
             ("alpha2_brake_m_s", 0.0, 100.0), ("window_s", 0.002, 5.0), ("alpha3_m_s2", 0.0, 100.0),
@@ -242,7 +247,7 @@ class LongitudinalVelocityKF:
     def reset(self, vx: float = 0.0) -> None:
         p0 = self.gains.initial_covariance
         self.vx, self.bias = vx, 0.0
-        self.p11, self.p12, self.p22 = p0, 0.0, p0
+        self.p11, self.p12, self.p22 = p0, 0.0, self.gains.initial_covariance_bias
         self.slip.reset()
         self.started = False
         self.wheel_cog = [0.0] * 4

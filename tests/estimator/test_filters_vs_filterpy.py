@@ -87,7 +87,7 @@ def test_longitudinal_kf_matches_filterpy_with_the_trusted_rows():
     ours.reset(vx=3.0)
     theirs = kalman.KalmanFilter(dim_x=2, dim_z=4)
     theirs.x = np.array([3.0, 0.0])
-    theirs.P = np.eye(2) * gains.initial_covariance
+    theirs.P = np.diag([gains.initial_covariance, gains.initial_covariance_bias])
     theirs.Q = np.diag([gains.process_noise_velocity, gains.process_noise_bias])
     rng = np.random.default_rng(6)
     dt = 0.005
