@@ -288,6 +288,11 @@ class IntegratedEstimator:
 
     def _finite_or_recover(self, out: EstimatorOutput, prev: EstimatorOutput) -> EstimatorOutput:
         """Thesis 6.2 / SPEC 9: never a non-finite output. A block that produced one is reset."""
+        # Fast path (every step): one sum is finite exactly when all its terms are (an overflow to
+        # ±Inf is caught too); the block-by-block search runs only when something is not.
+        total = out.vx + out.vy + out.roll + out.pitch + out.mass + out.road_bank + out.road_grade
+        if math.isfinite(total + sum(out.fx) + sum(out.fy) + sum(out.fz)):
+            return out
         checks = (
             (self.roll_pitch, ("roll", "pitch")), (self.longitudinal_force, ("fx",)),
             (self.vertical_force, ("fz",)), (self.lateral_force, ("fy",)),
