@@ -32,6 +32,13 @@ where α ∈ [0, 1] is large when the yaw rate and its derivative are small (str
 the tire path) and small in a maneuver (trust kinematics), as section 3.3.2 prescribes, and k_c
 [1/s] sets how fast the tire path pulls the estimate. Below ``min_speed_m_s`` the lateral velocity
 decays to zero (a car that barely moves has no side slip to speak of and kinematics divide by v_x).
+
+Bank in the kinematic path (deviation, ``hold_bank_in_maneuvers``): the integrated estimator passes
+the bank the road observer had when it last saw a quiet road, not its current estimate. In a
+maneuver that observer can only integrate the frame's roll rate, i.e. the body-roll-rate errors,
+and g sin(φ_r) is the kinematic path's largest error term (1° of bank is 0.17 m/s² of v̇_y). Tuned
+on seed 1: M5 v_y NRMS 7.9 → 5.6 %, M6 19.5 → 17.5 %; seeds 2–4: M6 worst 20.7 → 17.8 %, M5 worst
+8.0 → 8.0 % (mean 6.5 → 6.7 %).
 """
 
 from __future__ import annotations
@@ -77,6 +84,7 @@ class LateralVelocityGains:
     correction_per_s: float = 2.0  # k_c
     min_speed_m_s: float = 1.0
     min_load_n: float = 300.0  # wheels below it are not used by the tire path
+    hold_bank_in_maneuvers: bool = True  # the kinematic path keeps the last quiet bank (integrated estimator)
 
     def __post_init__(self) -> None:
         check_ranges(self, (
