@@ -29,7 +29,10 @@ is implemented in its complementary-filter form
     v̇_y = v̇_y,kin + α k_c (v_y,tire − v_y)
 
 where α ∈ [0, 1] is large when the yaw rate and its derivative are small (straight driving: trust
-the tire path) and small in a maneuver (trust kinematics), as section 3.3.2 prescribes, and k_c
+the tire path) and small in a maneuver (trust kinematics), as section 3.3.2 prescribes — straight
+only once it has lasted ``straight_hold_s`` (deviation: at the end of a slalom the tire forces are
+still settling and the inverse model's slip velocity is off by several tenths of a m/s; pulling
+toward it then left M6 with 0.15 m/s; seed 1: M6 v_y NRMS 17.5 → 8.6 %, M5 5.6 → 4.8 %) — and k_c
 [1/s] sets how fast the tire path pulls the estimate. Below ``min_speed_m_s`` the lateral velocity
 decays to zero (a car that barely moves has no side slip to speak of and kinematics divide by v_x).
 
@@ -84,6 +87,7 @@ class LateralVelocityGains:
     correction_per_s: float = 2.0  # k_c
     min_speed_m_s: float = 1.0
     min_load_n: float = 300.0  # wheels below it are not used by the tire path
+    straight_hold_s: float = 0.6  # straight driving must last this long before the tire path is trusted
     hold_bank_in_maneuvers: bool = True  # the kinematic path keeps the last quiet bank (integrated estimator)
 
     def __post_init__(self) -> None:
@@ -93,7 +97,7 @@ class LateralVelocityGains:
             ("yaw_rate_threshold_rad_s", 0.0, 10.0), ("yaw_accel_threshold_rad_s2", 0.0, 100.0),
             ("yaw_accel_filter_s", 1e-3, 1.0), ("correction_per_s", 0.0, 100.0),
             ("min_speed_m_s", 0.0, 20.0),
-            ("min_load_n", 0.0, 1e5),
+            ("min_load_n", 0.0, 1e5), ("straight_hold_s", 0.0, 10.0),
         ), "lateral-velocity gain")
 
 
@@ -157,6 +161,7 @@ class LateralVelocityEstimator:
         self.vy = 0.0
         self.vy_tire = 0.0
         self.blend = 0.0
+        self.straight_time = 0.0
 
     @property
     def slip_velocity(self) -> list[float]:
@@ -188,7 +193,8 @@ class LateralVelocityEstimator:
             self.vy *= math.exp(-dt / 0.2)
             return self.vy
         straight = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
-        self.blend = g.blend_straight if straight else g.blend_maneuver
+        self.straight_time = self.straight_time + dt if straight else 0.0
+        self.blend = g.blend_straight if straight and self.straight_time >= g.straight_hold_s else g.blend_maneuver
         vy_dot_kin = fy_road - yaw_rate * vx - GRAVITY_M_S2 * math.cos(grade) * math.sin(bank)  # Eq. 3-61
         correction = self.blend * g.correction_per_s * (self.vy_tire - self.vy) if used else 0.0
         vy = self.vy + dt * (vy_dot_kin + correction)  # Eq. 3-62, complementary form
