@@ -26,7 +26,10 @@ Observer (Eqs. 4-14…4-16, the same for grade with Eqs. 4-19…4-21):
 
 The excitation switch (Figure 4.3) turns every correction off (and freezes the integral) while
 the yaw rate or its derivative is large: then φ_r,s is wrong and the kinematic rate alone carries
-the estimate.
+the estimate. Deviation: it turns them back on only after ``quiet_hold_s`` below both thresholds —
+a slalom passes through zero yaw rate twice a period, and each pass fed the bank a quasi-static
+angle that still carries v̇_y (seed 1: M6 v_y NRMS 8.6 → 7.3 %, M8 bank 0.54 → 0.52°; M7's
+maximum v_y error grows 0.40 → 0.53 m/s, its slow slide is then held in the bank longer).
 """
 
 from __future__ import annotations
@@ -57,6 +60,7 @@ class RoadAngleGains:
     angle_limit_rad: float = 0.6  # |bank|, |grade| bound (34°)
     integral_limit_rad_s: float = 0.2
     road_rate_quiet_rad_s: float = 0.01  # below it the road is not turning: gyro biases may be learnt
+    quiet_hold_s: float = 0.6  # the excitation switch closes only after this long below its thresholds
 
     def __post_init__(self) -> None:
         check_ranges(self, (
@@ -66,6 +70,7 @@ class RoadAngleGains:
             ("accel_derivative_filter_s", 1e-3, 2.0), ("anchor_s", 0.0, 10.0),
             ("min_grade_speed_m_s", 0.0, 20.0), ("angle_limit_rad", 0.01, 1.5),
             ("integral_limit_rad_s", 0.0, 10.0), ("road_rate_quiet_rad_s", 0.0, 1.0),
+            ("quiet_hold_s", 0.0, 10.0),
         ), "road-angle gain")
 
 
@@ -149,6 +154,7 @@ class RoadAngleObserver:
         self.rates = (0.0, 0.0)
         self.frame = (0.0, 0.0, 0.0)
         self.quiet = True
+        self.quiet_time = 0.0
 
     def step(self, rates: tuple[float, float, float], ax: float, ay: float, roll: float, pitch: float,
              roll_rate_body: float, pitch_rate_body: float, vx: float, vy: float, anchored_s: float,
@@ -174,7 +180,9 @@ class RoadAngleObserver:
         else:
             self.vx_rate.reset()  # restarts with the next trusted sample: no derivative across a gap
             vx_dot = None
-        self.quiet = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
+        calm = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
+        self.quiet_time = self.quiet_time + dt if calm else 0.0
+        self.quiet = calm and self.quiet_time >= g.quiet_hold_s
         self.frame = frame_rates(rates, roll, pitch, roll_rate_body, pitch_rate_body)
         bank_rate, grade_rate = road_angle_rates(self.frame, self.bank.angle, self.grade.angle)
         self.rates = (bank_rate, grade_rate)
