@@ -28,7 +28,8 @@ once while F̂_x, which differentiates the wheel speed through a filter, follows
 such samples moved the mass by 5 %.
 
 Outputs. ``accel_bias`` is the identified b_x, zero until g √P22 (the RLS covariance for unit
-measurement noise) is below ``bias_tolerance_m_s2``. The identified mass is reported once
+measurement noise) is below ``bias_tolerance_m_s2``; it keeps its last identified value while
+the covariance is above it again. The identified mass is reported once
 ``min_excited_s`` of excitation has been seen; the nominal mass stands until then (on ice a
 fraction of a second of force leaves 1/m so loosely pinned that the low-force samples would move
 it by 30 %).
@@ -154,8 +155,9 @@ class MassIdentification:
         phi1 = (fxf * math.cos(delta) - (v.yaw_inertia_kg_m2 * psi_dd - fxf * math.sin(delta) * wheelbase)
                 / wheelbase * tan_d + fxr - drag)  # Eq. 4-31
         inverse_mass, intercept = self.rls.step(y, phi1, -GRAVITY_M_S2)
-        bias_identified = GRAVITY_M_S2 * math.sqrt(max(self.rls.p22, 0.0)) < g.bias_tolerance_m_s2
-        self.accel_bias = -GRAVITY_M_S2 * intercept if bias_identified else 0.0
+        bias_sigma = GRAVITY_M_S2 * math.sqrt(max(self.rls.p22, 0.0))  # for unit measurement noise
+        if bias_sigma < g.bias_tolerance_m_s2:  # else the last identified value stands (0 at first)
+            self.accel_bias = -GRAVITY_M_S2 * intercept
         if excited:
             self.excited_time += dt
         if self.excited_time < g.min_excited_s:
@@ -166,8 +168,7 @@ class MassIdentification:
         self.history.append((self.excited_time, self.mass))
         while self.history and self.history[0][0] < self.excited_time - g.window_s:
             self.history.popleft()
-        bias_settled = GRAVITY_M_S2 * math.sqrt(max(self.rls.p22, 0.0)) < g.stop_bias_tolerance_m_s2
-        if self.excited_time >= g.min_excited_s + g.window_s and bias_settled:
+        if self.excited_time >= g.min_excited_s + g.window_s and bias_sigma < g.stop_bias_tolerance_m_s2:
             masses = [m for _, m in self.history]
             if (max(masses) - min(masses)) / self.mass < g.tolerance:
                 self.converged = True  # the stop rule: the RLS is switched off for the journey
