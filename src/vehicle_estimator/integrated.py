@@ -183,7 +183,6 @@ class IntegratedEstimator:
         self.vx_trend.reset()
         self.ax_lowpass.reset(0.0)
         self.standing_time = 0.0
-        self.vy_bank = 0.0
         v = self.params.vehicle
         m, g, wheelbase = v.mass_kg, GRAVITY_M_S2, v.wheelbase_m
         front = m * g * v.cog_to_rear_axle_m / wheelbase / 2.0
@@ -250,13 +249,8 @@ class IntegratedEstimator:
         fy = self.lateral_force.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), list(prev.fz),
                                      mass, dt)
         vx = self.longitudinal_velocity.step(fx_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable)
-        # The kinematic v_y takes the bank the road observer had while its quasi-static angle was
-        # valid (road quiet): in a maneuver the observer integrates body-roll-rate errors into the
-        # bank, and g sin(bank) is the kinematic path's largest error term.
-        if self.road.quiet or not self.params.lateral_velocity.hold_bank_in_maneuvers:
-            self.vy_bank = prev.road_bank
         vy = self.lateral_velocity.step(fy_road, r_rate, prev.vx, list(prev.fy), list(prev.fz), omega, delta,
-                                        self.vy_bank, prev.road_grade, dt)
+                                        prev.road_bank, prev.road_grade, dt, bank_observed=self.road.quiet)
         body_roll_rate, body_pitch_rate = self.roll_pitch.roll.last_rate, self.roll_pitch.pitch.last_rate
         # The first step starts from the estimator's initial output: no trend across it.
         self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0

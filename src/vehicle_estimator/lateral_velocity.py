@@ -36,8 +36,8 @@ toward it then left M6 with 0.15 m/s; seed 1: M6 v_y NRMS 17.5 → 8.6 %, M5 5.6
 [1/s] sets how fast the tire path pulls the estimate. Below ``min_speed_m_s`` the lateral velocity
 decays to zero (a car that barely moves has no side slip to speak of and kinematics divide by v_x).
 
-Bank in the kinematic path (deviation, ``hold_bank_in_maneuvers``): the integrated estimator passes
-the bank the road observer had when it last saw a quiet road, not its current estimate. In a
+Bank in the kinematic path (deviation, ``hold_bank_in_maneuvers``): the bank the road observer had
+when it last saw a quiet road (``bank_observed`` in ``step``), not its current estimate. In a
 maneuver that observer can only integrate the frame's roll rate, i.e. the body-roll-rate errors,
 and g sin(φ_r) is the kinematic path's largest error term (1° of bank is 0.17 m/s² of v̇_y). Tuned
 on seed 1: M5 v_y NRMS 7.9 → 5.6 %, M6 19.5 → 17.5 %; seeds 2–4: M6 worst 20.7 → 17.8 %, M5 worst
@@ -88,7 +88,7 @@ class LateralVelocityGains:
     min_speed_m_s: float = 1.0
     min_load_n: float = 300.0  # wheels below it are not used by the tire path
     straight_hold_s: float = 0.6  # straight driving must last this long before the tire path is trusted
-    hold_bank_in_maneuvers: bool = True  # the kinematic path keeps the last quiet bank (integrated estimator)
+    hold_bank_in_maneuvers: bool = True  # the kinematic path keeps the last bank observed on a quiet road
 
     def __post_init__(self) -> None:
         check_ranges(self, (
@@ -162,15 +162,21 @@ class LateralVelocityEstimator:
         self.vy_tire = 0.0
         self.blend = 0.0
         self.straight_time = 0.0
+        self.bank = 0.0
 
     @property
     def slip_velocity(self) -> list[float]:
         return [w.slip_velocity for w in self.wheels]
 
     def step(self, fy_road: float, yaw_rate: float, vx: float, fy: list[float], fz: list[float],
-             omega: list[float], delta: float, bank: float, grade: float, dt: float) -> float:
+             omega: list[float], delta: float, bank: float, grade: float, dt: float,
+             bank_observed: bool = True) -> float:
+        """v̂_y [m/s]. ``bank_observed``: the road observer's bank comes from its quasi-static angle
+        now (the road is quiet); otherwise, with ``hold_bank_in_maneuvers``, the last such bank is used."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
+        if bank_observed or not g.hold_bank_in_maneuvers:
+            self.bank = bank
         radius = v.effective_radius_m
         lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
         half = (0.5 * v.track_front_m, -0.5 * v.track_front_m, 0.5 * v.track_rear_m, -0.5 * v.track_rear_m)
@@ -195,7 +201,7 @@ class LateralVelocityEstimator:
         straight = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
         self.straight_time = self.straight_time + dt if straight else 0.0
         self.blend = g.blend_straight if straight and self.straight_time >= g.straight_hold_s else g.blend_maneuver
-        vy_dot_kin = fy_road - yaw_rate * vx - GRAVITY_M_S2 * math.cos(grade) * math.sin(bank)  # Eq. 3-61
+        vy_dot_kin = fy_road - yaw_rate * vx - GRAVITY_M_S2 * math.cos(grade) * math.sin(self.bank)  # Eq. 3-61
         correction = self.blend * g.correction_per_s * (self.vy_tire - self.vy) if used else 0.0
         vy = self.vy + dt * (vy_dot_kin + correction)  # Eq. 3-62, complementary form
         bound = 0.5 * abs(vx) + 1.0
