@@ -133,8 +133,8 @@ class BodyAngleObserver:
         freezes the gyro-bias state (the road is turning the frame: its rate is not a bias).
         ``rate_substituted``: the gyro is faulty and ``rate`` stands in for it; the integral has
         then drifted from the body, so for ``recovery_s`` afterwards K1 keeps its slow-excitation
-        value and the model pulls the estimate back within a second or so (with the fast-excitation
-        K1 a 0.5 s roll-gyro dropout in a slalom left 0.8° one second later)."""
+        value and the model pulls the estimate back faster (a 0.5 s roll-gyro dropout in a slalom
+        left 0.83° one second later with the fast-excitation K1, 0.58° with this)."""
         gns = self.gains
         reference = self.model_filter.step(self.reference_angle(accel, mass, dt), dt)  # φ_s,f
         self.slow = abs(self.jerk.step(accel, dt)) < gns.jerk_threshold_m_s3

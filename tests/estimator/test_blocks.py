@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 
 from vehicle_estimator.filters import RecursiveLeastSquares2
+from vehicle_estimator.gyro_calibration import GyroCalibrationGains, StandstillGyroCalibration
 from vehicle_estimator.lateral_velocity import InverseLuGreWheel, LateralVelocityGains, LuGreParameters
 from vehicle_estimator.longitudinal_force_observer import LongitudinalForceGains, LongitudinalForceObserver
 from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, SlipDetector
 from vehicle_estimator.mass_identification import MassIdentification
 from vehicle_estimator.parameters import GRAVITY_M_S2 as G
 from vehicle_estimator.parameters import VehicleModelParameters
-from vehicle_estimator.roll_pitch_observer import RollPitchObserver
+from vehicle_estimator.roll_pitch_observer import BodyAngleGains, RollPitchObserver
 from vehicle_estimator.vertical_force import VerticalForceEstimator
 
 VEHICLE = VehicleModelParameters()
@@ -38,6 +39,48 @@ def test_roll_observer_rejects_gyro_bias_for_120_s():
             worst = max(worst, abs(roll - true_roll))
     assert worst < math.radians(0.5)
     assert obs.roll.bias == pytest.approx(0.005, abs=0.001)  # the bias state found the gyro bias
+
+
+def test_gyro_calibration_at_standstill():
+    """Standing: the three gyros' biases are found (σ 0.002 rad/s noise, 1 s: σ of the mean 1.4e-4);
+    moving: nothing is learnt; the bound holds."""
+    rng = np.random.default_rng(7)
+    bias = (0.003, -0.002, 0.004)
+    cal = StandstillGyroCalibration()
+    for _ in range(int(1.0 / DT)):
+        cal.step(tuple(b + 0.002 * rng.standard_normal() for b in bias), True, DT)
+    assert cal.bias == pytest.approx(bias, abs=6e-4)
+    found = list(cal.bias)
+    for _ in range(200):  # driving: a yaw rate of 0.3 rad/s is not a bias
+        cal.step((0.0, 0.0, 0.3), False, DT)
+    assert cal.bias == found
+    bounded = StandstillGyroCalibration(GyroCalibrationGains(limit_rad_s=0.001))
+    for _ in range(50):
+        bounded.step((0.01, -0.01, 0.0), True, DT)
+    assert bounded.bias[:2] == [0.001, -0.001]
+
+
+@pytest.mark.parametrize("separate, worst_deg", [(True, 1.6), (False, None)])
+def test_pitch_observer_leaves_a_road_ramp_to_the_road(separate, worst_deg):
+    """Driving onto a 9° ramp in 2 s at constant speed: the pitch gyro sees the road's 0.079 rad/s,
+    the specific force along the road grows by g sin(grade) (the body squats a little: the model
+    rate, about 0.3°). With the road-rate separation (deviation 5) the estimate stays within that
+    plus its dead band's error (0.02 rad/s / K1 ≈ 1.1°); the thesis's observer integrates the ramp
+    into 3.7° of body pitch."""
+    gains = BodyAngleGains(separate_road_rate=separate)
+    obs = RollPitchObserver(VEHICLE, pitch_gains=gains)
+    ramp_rate = math.radians(9.0) / 2.0
+    worst = 0.0
+    for k in range(int(4.0 / DT)):
+        t = k * DT
+        grade = ramp_rate * min(t, 2.0)
+        q = -ramp_rate if t < 2.0 else 0.0  # nose up: negative pitch rate (SPEC 3)
+        _, pitch = obs.step(0.0, q, 0.0, G * math.sin(grade), 0.0, VEHICLE.mass_kg, DT)
+        worst = max(worst, abs(math.degrees(pitch)))
+    if worst_deg is not None:
+        assert worst < worst_deg
+    else:
+        assert worst > 3.0
 
 
 def test_pitch_follows_acceleration_with_spec_sign():
