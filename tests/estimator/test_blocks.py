@@ -312,3 +312,27 @@ class TestSlipRules:
 def test_invalid_parameters_are_named(name, kwargs, pattern):
     with pytest.raises(ValueError, match=pattern):
         replace(VEHICLE, **kwargs)
+
+
+def test_excitation_switches_wait_for_a_settled_straight():
+    """After a turn ends, the road observer's corrections and the lateral velocity's tire path come
+    back only once the yaw rate has stayed low for their hold times (0.6 s each): a slalom's zero
+    crossings are not straight driving."""
+    from vehicle_estimator.lateral_velocity import LateralVelocityEstimator
+    from vehicle_estimator.road_angle_observer import RoadAngleObserver
+
+    road = RoadAngleObserver()
+    lateral = LateralVelocityEstimator(VEHICLE)
+    fz = [4500.0] * 4
+    quiet, blend = [], []
+    for k in range(int(2.0 / DT)):
+        yaw_rate = 0.3 if k * DT < 0.5 else 0.0  # a turn, then straight from 0.5 s
+        road.step((0.0, 0.0, yaw_rate), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 15.0, 0.0, 1.0, DT)
+        lateral.step(0.0, yaw_rate, 15.0, [0.0] * 4, fz, [15.0 / VEHICLE.effective_radius_m] * 4, 0.0,
+                     0.0, 0.0, DT, bank_observed=road.quiet)
+        quiet.append(road.quiet)
+        blend.append(lateral.blend)
+    t = np.arange(1, len(quiet) + 1) * DT
+    settled = t > 0.5 + 0.6 + 0.25  # the hold plus the yaw-acceleration filters' tails
+    assert not any(np.array(quiet)[(t > 0.5) & (t < 1.05)]) and all(np.array(quiet)[settled])
+    assert all(np.array(blend)[(t > 0.5) & (t < 1.05)] == 0.0) and all(np.array(blend)[settled] == 1.0)
