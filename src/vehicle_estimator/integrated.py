@@ -27,7 +27,7 @@ from .longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVel
 from .mass_identification import MassIdentification, MassIdentificationGains
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 from .road_angle_observer import RoadAngleGains, RoadAngleObserver
-from .roll_pitch_observer import BodyAngleGains, RollPitchObserver
+from .roll_pitch_observer import ROLL_GAINS, BodyAngleGains, RollPitchObserver
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
 __all__ = ["EstimatorParameters", "SensorSample", "EstimatorOutput", "IntegratedEstimator", "GROUP_PREFIXES",
@@ -40,7 +40,7 @@ class EstimatorParameters:
     numbers, values chosen from plant runs where it does not)."""
 
     vehicle: VehicleModelParameters = field(default_factory=VehicleModelParameters)
-    roll: BodyAngleGains = field(default_factory=lambda: BodyAngleGains(separate_road_rate=False))
+    roll: BodyAngleGains = ROLL_GAINS
     pitch: BodyAngleGains = field(default_factory=BodyAngleGains)
     longitudinal_force: LongitudinalForceGains = field(default_factory=LongitudinalForceGains)
     lateral_force: LateralForceGains = field(default_factory=LateralForceGains)

@@ -46,7 +46,7 @@ from .checks import check_ranges
 from .filters import FilteredDerivative
 from .parameters import VehicleModelParameters
 
-__all__ = ["LongitudinalForceGains", "LongitudinalForceObserver"]
+__all__ = ["LongitudinalForceGains", "LongitudinalForceObserver", "rolling_resistance_moment"]
 
 
 @dataclass(frozen=True)
@@ -75,6 +75,11 @@ class LongitudinalForceGains:
     def primed(self, wheel_inertia: float) -> tuple[float, float, float]:
         """(K_p', K_i', K_d') of Eq. 3-19."""
         return self.kp * self.kp_ratio, self.ki, self.kd + wheel_inertia
+
+
+def rolling_resistance_moment(gamma: float, radius: float, fz: float, omega: float) -> float:
+    """M_rr = γ R_e F_z sgn(ω) [N m] (module doc), the sign smoothed over ±0.1 m/s of rolling speed."""
+    return gamma * radius * max(fz, 0.0) * math.tanh(omega * radius / 0.1)
 
 
 class LongitudinalForceObserver:
@@ -117,7 +122,7 @@ class LongitudinalForceObserver:
                 self.omega_hat[i] = omega[i] if math.isfinite(omega[i]) else self.omega_hat[i]
                 continue
             if inverse:  # Eq. 3-13 solved for F_x with a filtered ω̇ (deviation, see module doc)
-                m_rr = gamma * radius * max(fz[i], 0.0) * math.tanh(omega[i] * radius / 0.1)
+                m_rr = rolling_resistance_moment(gamma, radius, fz[i], omega[i])
                 force = (torque[i] - inertia * self.wheel_accel[i].step(omega[i], dt) - m_rr) / radius
                 self.force[i] = min(max(force, -limit), limit)
                 self.omega_hat[i] = omega[i]
@@ -135,6 +140,6 @@ class LongitudinalForceObserver:
                 force = -limit
                 self.integral[i] -= error * dt
             self.force[i] = force  # Eq. 3-20
-            m_rr = gamma * radius * max(fz[i], 0.0) * math.tanh(self.omega_hat[i] * radius / 0.1)
+            m_rr = rolling_resistance_moment(gamma, radius, fz[i], self.omega_hat[i])
             self.omega_hat[i] += dt * (torque[i] - radius * force - m_rr) / inertia  # Eq. 3-15
         return self.force

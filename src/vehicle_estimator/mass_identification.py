@@ -49,7 +49,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from .checks import check_ranges
-from .filters import RecursiveLeastSquares2
+from .filters import FilteredDerivative, LowPass, RecursiveLeastSquares2
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["MassIdentificationGains", "MassIdentification"]
@@ -96,8 +96,6 @@ class MassIdentificationGains:
 
 class MassIdentification:
     def __init__(self, vehicle: VehicleModelParameters, gains: MassIdentificationGains | None = None) -> None:
-        from .filters import FilteredDerivative, LowPass
-
         self.vehicle = vehicle
         self.gains = g = gains or MassIdentificationGains()
         m0 = vehicle.mass_kg
@@ -136,15 +134,16 @@ class MassIdentification:
         if self.converged:
             return self.mass
         fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
-        force_step = abs(fxf + fxr - self.force_trend.step(fxf + fxr, dt))
+        total = fxf + fxr
+        force_step = abs(total - self.force_trend.step(total, dt))
         accel_step = v.mass_kg * abs(fx_road - self.accel_trend.step(fx_road, dt))
         if max(force_step, accel_step) > g.max_transient_n:
             return self.mass  # a transient: the force observer's ω̇ filter lags the accelerometer
         if not (abs(delta) < g.max_steer_rad and vx > g.min_speed_m_s
                 and wheels_gripping >= g.min_gripping_wheels and abs(pitch_rate) < g.max_pitch_rate_rad_s):
             return self.mass
-        excited = fxf + fxr > g.min_force_n or (g.braking_excitation and fxf + fxr < -g.min_force_n)
-        if not excited and abs(fxf + fxr) > g.min_force_n:
+        excited = total > g.min_force_n or (g.braking_excitation and total < -g.min_force_n)
+        if not excited and abs(total) > g.min_force_n:
             return self.mass
         if not excited and abs(yaw_rate) > g.max_unexcited_yaw_rate_rad_s:
             return self.mass  # cornering: the model errors of Eq. 4-31 would land in the intercept

@@ -46,7 +46,7 @@ from .checks import check_ranges
 from .filters import FilteredDerivative, LowPass
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["BodyAngleGains", "BodyAngleObserver", "RollPitchObserver"]
+__all__ = ["BodyAngleGains", "BodyAngleObserver", "RollPitchObserver", "ROLL_GAINS"]
 
 
 @dataclass(frozen=True)
@@ -80,6 +80,10 @@ class BodyAngleGains:
             raise ValueError("body-angle gain gain_fast_per_s must not exceed gain_slow_per_s (thesis 3.1.2 rules)")
         if self.reference not in ("dynamic", "static"):
             raise ValueError(f"body-angle gain reference={self.reference!r} must be 'dynamic' or 'static'")
+
+
+# The roll channel's defaults: deviation 5 off (see the module docstring).
+ROLL_GAINS = BodyAngleGains(separate_road_rate=False)
 
 
 class BodyAngleObserver:
@@ -169,7 +173,7 @@ class RollPitchObserver:
     def __init__(self, vehicle: VehicleModelParameters, roll_gains: BodyAngleGains | None = None,
                  pitch_gains: BodyAngleGains | None = None) -> None:
         v = vehicle
-        self.roll = BodyAngleObserver(roll_gains or BodyAngleGains(separate_road_rate=False),
+        self.roll = BodyAngleObserver(roll_gains or ROLL_GAINS,
                                       v.roll_stiffness_n_m_per_rad, v.roll_damping_n_m_s_per_rad,
                                       v.roll_inertia_kg_m2, v.roll_arm_m, +1.0)
         self.pitch = BodyAngleObserver(pitch_gains or BodyAngleGains(), v.pitch_stiffness_n_m_per_rad,
