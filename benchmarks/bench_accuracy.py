@@ -21,14 +21,16 @@ from pathlib import Path
 from statistics import fmean
 
 from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
-from vehicle_estimator.parameters import COMPACT_NOMINAL
+from vehicle_estimator.parameters import (
+    COMPACT_NOMINAL,
+    WHEELS,  # noqa: E402
+)
 from vehicle_plant.maneuvers import MANEUVERS, variant
 from vehicle_rigs.fmu_runner import DEFAULT_FMU_DIR
 from vehicle_rigs.scoring import RigScore, score
 from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
 from vehicle_rigs.ssp_sources import rig_files
 
-WHEELS = ("fl", "fr", "rl", "rr")
 PAYLOADS = ("empty", "case1_driver", "case2_driver_1", "case3_driver_2", "case4_driver_3", "case5_driver_3_bags")
 
 

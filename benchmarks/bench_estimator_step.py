@@ -15,7 +15,7 @@ import time
 from dataclasses import replace
 
 from vehicle_estimator import EstimatorParameters, IntegratedEstimator, SensorSample
-from vehicle_estimator.input_guard import INPUT_NAMES
+from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_estimator.lateral_force_ukf import LateralForceGains
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.simulation import run_maneuver

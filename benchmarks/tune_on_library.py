@@ -8,7 +8,7 @@ and the rigs' ``estimator.ssv`` (``vehicle_rigs``' ``flat_parameters``). Tune on
 2–4 (what `bench_accuracy.py` reports, through the FMUs).
 
     python benchmarks/tune_on_library.py --seeds 1 --set vy_straight_hold_s=0.3 --set vy_straight_hold_s=0.6
-    python benchmarks/tune_on_library.py --seeds 2 3 4 --rigs M5 M6 M7 --set bank_quiet_hold_s=1.0
+    python benchmarks/tune_on_library.py --seeds 2 3 4 --rigs M5 M6 M7 --set road_quiet_hold_s=1.0
 
 Prints, per candidate, every target whose figures differ from the defaults', and the pass counts.
 The libraries are not bit-identical to the FMU rigs (the master's step order and the FMUs' input
@@ -30,8 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_accuracy  # noqa: E402  (the variants and targets of the benchmark itself)
 
 from vehicle_estimator import IntegratedEstimator, SensorSample  # noqa: E402
-from vehicle_estimator.input_guard import INPUT_NAMES  # noqa: E402
 from vehicle_estimator.integrated import EstimatorParameters, flat_parameters, parameters_from_flat  # noqa: E402
+from vehicle_estimator.interface import INPUT_NAMES  # noqa: E402
 from vehicle_plant import payload_case  # noqa: E402
 from vehicle_plant.simulation import run_maneuver  # noqa: E402
 from vehicle_rigs.scoring import PAIRS, score  # noqa: E402

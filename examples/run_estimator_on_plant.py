@@ -14,11 +14,10 @@ import time
 import numpy as np
 
 from vehicle_estimator import IntegratedEstimator, SensorSample
-from vehicle_estimator.input_guard import INPUT_NAMES
+from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_estimator.parameters import WHEELS  # noqa: E402
 from vehicle_plant.maneuvers import MANEUVERS, maneuver
 from vehicle_plant.simulation import run_maneuver
-
-WHEELS = ("fl", "fr", "rl", "rr")
 
 
 def nrms(truth: np.ndarray, estimate: np.ndarray) -> float:

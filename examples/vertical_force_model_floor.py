@@ -16,13 +16,14 @@ from dataclasses import replace
 
 import numpy as np
 
-from vehicle_estimator.parameters import SUV_NOMINAL
+from vehicle_estimator.parameters import (
+    SUV_NOMINAL,
+    WHEELS,  # noqa: E402
+)
 from vehicle_estimator.vertical_force import VerticalForceEstimator
 from vehicle_plant import payload_case
 from vehicle_plant.maneuvers import MANEUVERS, maneuver
 from vehicle_plant.simulation import run_maneuver
-
-WHEELS = ("fl", "fr", "rl", "rr")
 
 
 def nrms(truth: np.ndarray, estimate: np.ndarray) -> float:

@@ -12,7 +12,7 @@ from dataclasses import fields
 
 from maneuver_driver_fmu_lib.driver import DriverParameters, ManeuverDriver
 from maneuver_driver_fmu_lib.fmu_support import DescribedSlave, unit_from_name
-from maneuver_driver_fmu_lib.parameters import WHEELS
+from maneuver_driver_fmu_lib.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK
 from pythonfmu import String
 from pythonfmu.enums import Fmi2Status
 
@@ -57,14 +57,12 @@ class ManeuverDriverFmu(DescribedSlave):
                 self.other(String, f.name, value, DESCRIPTIONS[f.name], "parameter")
             else:
                 self.real(f.name, value, unit_from_name(f.name), DESCRIPTIONS[f.name], "parameter")
-        self.real("vx", 0.0, "m/s", "vehicle longitudinal speed (from the plant's truth)", "input")
-        self.real("yaw_angle", 0.0, "rad", "vehicle heading (for path keeping)", "input")
-        self.real("lateral_position", 0.0, "m", "lateral position (for path keeping)", "input")
-        self.real("steering_wheel_angle", 0.0, "rad", "steering-wheel angle, positive left", "output")
-        for w in WHEELS:
-            self.real(f"drive_torque_{w}", 0.0, "N.m", f"drive torque, {w} wheel", "output")
-        for w in WHEELS:
-            self.real(f"brake_torque_{w}", 0.0, "N.m", f"brake torque capacity, {w} wheel", "output")
+        # Inputs and outputs: the interface tables (vehicle_plant.interface).
+        self._inputs = [c.name for c, _ in DRIVER_FEEDBACK]
+        for c, _ in DRIVER_FEEDBACK:
+            self.real(c.name, 0.0, c.unit, c.description, "input")
+        for c in DRIVER_COMMANDS:
+            self.real(c.name, 0.0, c.unit, c.description, "output")
         self.driver: ManeuverDriver | None = None
 
     def exit_initialization_mode(self) -> None:
@@ -78,7 +76,7 @@ class ManeuverDriverFmu(DescribedSlave):
     def do_step(self, current_time: float, step_size: float) -> bool:
         if self.error is not None or self.driver is None:
             return self.fail(self.error or f"{self.instance_name}: doStep before initialisation")
-        bad = self.nonfinite_input(["vx", "yaw_angle", "lateral_position"])
+        bad = self.nonfinite_input(self._inputs)
         if bad is not None:
             self.log(f"{self.instance_name}: t={current_time:.4f} s: input {bad} is {self.values[bad]!r}; "
                      "a finite value is required (step refused)", Fmi2Status.error)
@@ -86,9 +84,8 @@ class ManeuverDriverFmu(DescribedSlave):
         v = self.values
         # The command is for the step that starts now; it is published at the step's end, where
         # a Gauss-Seidel master reads it before stepping the plant over the same interval.
-        cmd = self.driver.step(current_time, step_size, v["vx"], v["yaw_angle"], v["lateral_position"])
-        v["steering_wheel_angle"] = cmd.steering_wheel_angle
-        for i, w in enumerate(WHEELS):
-            v[f"drive_torque_{w}"] = cmd.drive_torque[i]
-            v[f"brake_torque_{w}"] = cmd.brake_torque[i]
+        cmd = self.driver.step(current_time, step_size, *(v[name] for name in self._inputs))
+        for c in DRIVER_COMMANDS:
+            value = getattr(cmd, c.source)
+            v[c.name] = value if c.index is None else value[c.index]
         return True

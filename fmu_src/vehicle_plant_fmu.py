@@ -18,9 +18,10 @@ from dataclasses import fields, replace
 from pythonfmu import Boolean, Integer, String
 from pythonfmu.enums import Fmi2Status
 from vehicle_plant_fmu_lib.fmu_support import DescribedSlave, unit_from_name
-from vehicle_plant_fmu_lib.parameters import SUV_EQUINOX, WHEELS, Payload
+from vehicle_plant_fmu_lib.interface import DRIVER_COMMANDS, MEASUREMENTS, TRUTH
+from vehicle_plant_fmu_lib.parameters import SUV_EQUINOX, Payload
 from vehicle_plant_fmu_lib.road import Road
-from vehicle_plant_fmu_lib.sensors import MEASUREMENT_NAMES, SensorModel, SensorParameters
+from vehicle_plant_fmu_lib.sensors import SensorModel, SensorParameters
 from vehicle_plant_fmu_lib.tire import MagicFormulaCoefficients, TireTransientParameters
 from vehicle_plant_fmu_lib.vehicle import VehicleInputs, VehicleModel
 
@@ -56,47 +57,6 @@ VEHICLE_DESCRIPTIONS = {
     "steering_ratio": "steering-wheel angle / road-wheel angle",
 }
 
-TRUTH_OUTPUTS = (
-    [("true_vx", "m/s", "longitudinal velocity of the COG, vehicle frame"),
-     ("true_vy", "m/s", "lateral velocity of the COG, vehicle frame"),
-     ("true_yaw_rate", "rad/s", "yaw rate about the road normal"),
-     ("true_roll", "rad", "body roll relative to the road plane, positive right side down"),
-     ("true_pitch", "rad", "body pitch relative to the road plane, positive nose down"),
-     ("true_ax", "m/s2", "kinematic longitudinal acceleration of the COG, vehicle frame"),
-     ("true_ay", "m/s2", "kinematic lateral acceleration of the COG, vehicle frame"),
-     ("true_mass", "kg", "actual vehicle mass including payload"),
-     ("true_road_bank", "rad", "road bank under the car, positive left edge higher"),
-     ("true_road_grade", "rad", "road grade under the car, positive uphill"),
-     ("true_distance", "m", "travelled distance"),
-     ("true_heading", "rad", "heading angle"),
-     ("true_position_x", "m", "position along the initial heading"),
-     ("true_position_y", "m", "position to the left of the initial heading")]
-    + [(f"true_specific_force_{a}", "m/s2", f"noise-free specific force at the IMU, body {a} axis") for a in "xyz"]
-    + [(f"true_{q}_{w}", unit, f"{text}, {w} wheel")
-       for q, unit, text in (
-           ("fx", "N", "longitudinal tire force, road plane, wheel frame"),
-           ("fy", "N", "lateral tire force, road plane, wheel frame"),
-           ("fz", "N", "vertical tire force"),
-           ("mu", "1", "road friction coefficient under the wheel"),
-           ("omega", "rad/s", "wheel speed"),
-           ("long_slip", "1", "longitudinal slip used by the tire force"),
-           ("slip_angle", "rad", "slip angle used by the tire force"),
-           ("wheel_torque", "N.m", "net drive and brake torque applied to the wheel"))
-       for w in WHEELS]
-)
-
-MEASUREMENT_UNITS = {"ax": "m/s2", "ay": "m/s2", "az": "m/s2", "roll_rate": "rad/s", "pitch_rate": "rad/s",
-                     "yaw_rate": "rad/s", "steering_wheel_angle": "rad"}
-
-
-def _measurement_unit(name: str) -> str:
-    if name.startswith("omega_"):
-        return "rad/s"
-    if name.startswith("torque_"):
-        return "N.m"
-    return MEASUREMENT_UNITS[name]
-
-
 class VehiclePlant(DescribedSlave):
     author = "vehicle-estimator project"
     description = "14-DOF vehicle plant with Magic Formula tires, road profiles and 200 Hz sensors"
@@ -130,18 +90,18 @@ class VehiclePlant(DescribedSlave):
                 self.other(Integer, name, f.default, text, "parameter")
             else:
                 self.real(name, f.default, unit_from_name(f.name), text, "parameter")
-        self.real("steering_wheel_angle", 0.0, "rad", "steering-wheel angle command, positive left", "input")
-        for w in WHEELS:
-            self.real(f"drive_torque_{w}", 0.0, "N.m", f"drive torque command, {w} wheel", "input")
-        for w in WHEELS:
-            self.real(f"brake_torque_{w}", 0.0, "N.m", f"brake torque capacity command (>= 0), {w} wheel", "input")
-        for name in MEASUREMENT_NAMES:
-            self.real(f"meas_{name}", 0.0, _measurement_unit(name), f"measured {name.replace('_', ' ')}", "output")
-        for name, unit, text in TRUTH_OUTPUTS:
-            self.real(name, 0.0, unit, text, "output")
-        for w in WHEELS:
-            self.other(Boolean, f"true_wheel_locked_{w}", False, f"{w} wheel held by its brake", "output")
-        self._inputs = ["steering_wheel_angle"] + [f"{k}_torque_{w}" for k in ("drive", "brake") for w in WHEELS]
+        # Inputs, measurements and truth: the interface tables (vehicle_plant.interface).
+        for c in DRIVER_COMMANDS:
+            self.real(c.name, 0.0, c.unit, c.description, "input")
+        for c in MEASUREMENTS:
+            self.real(f"meas_{c.name}", 0.0, c.unit, c.description, "output")
+        for c in TRUTH:
+            if c.type == "Real":
+                self.real(c.name, 0.0, c.unit, c.description, "output")
+            else:
+                self.other(Boolean, c.name, False, c.description, "output")
+        self._inputs = [c.name for c in DRIVER_COMMANDS]
+        self._truth = [(c.name, c.source, c.index, bool if c.type == "Boolean" else float) for c in TRUTH]
         self.model: VehicleModel | None = None
         self.sensors: SensorModel | None = None
 
@@ -175,11 +135,8 @@ class VehiclePlant(DescribedSlave):
                      "a finite value is required (step refused, state kept)", Fmi2Status.error)
             return False
         v = self.values
-        inputs = VehicleInputs(
-            v["steering_wheel_angle"],
-            tuple(v[f"drive_torque_{w}"] for w in WHEELS),
-            tuple(v[f"brake_torque_{w}"] for w in WHEELS),
-        )
+        x = [v[name] for name in self._inputs]  # DRIVER_COMMANDS' order
+        inputs = VehicleInputs(x[0], tuple(x[1:5]), tuple(x[5:9]))
         try:
             truth = self.model.step(inputs, step_size)
         except (ValueError, FloatingPointError) as error:
@@ -191,18 +148,6 @@ class VehiclePlant(DescribedSlave):
         v = self.values
         for name, value in measurement.items():
             v[f"meas_{name}"] = value
-        for name in ("vx", "vy", "yaw_rate", "roll", "pitch", "ax", "ay", "mass", "road_bank", "road_grade",
-                     "distance", "heading", "position_x", "position_y"):
-            v[f"true_{name}"] = getattr(truth, name)
-        for k, axis in enumerate("xyz"):
-            v[f"true_specific_force_{axis}"] = truth.specific_force[k]
-        for i, w in enumerate(WHEELS):
-            v[f"true_fx_{w}"] = truth.fx[i]
-            v[f"true_fy_{w}"] = truth.fy[i]
-            v[f"true_fz_{w}"] = truth.fz[i]
-            v[f"true_mu_{w}"] = truth.mu[i]
-            v[f"true_omega_{w}"] = truth.omega[i]
-            v[f"true_long_slip_{w}"] = truth.long_slip[i]
-            v[f"true_slip_angle_{w}"] = truth.slip_angle[i]
-            v[f"true_wheel_torque_{w}"] = truth.wheel_torque[i]
-            v[f"true_wheel_locked_{w}"] = bool(truth.wheel_locked[i])
+        for name, attribute, index, cast in self._truth:
+            value = getattr(truth, attribute)
+            v[name] = cast(value if index is None else value[index])

@@ -12,7 +12,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from vehicle_estimator import IntegratedEstimator, SensorSample
-from vehicle_estimator.input_guard import INPUT_NAMES
+from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.fmu_runner import ESTIMATOR_OUTPUTS, FmuInstance, run_estimator_rig
@@ -47,7 +47,7 @@ def test_estimator_fmu_validates_with_the_spec_interface(fmu_dir):
     for v in md.modelVariables:
         if v.type == "Real":
             assert v.unit in units and v.description, v.name
-    for name in ("mass_kg", "cog_to_front_axle_m", "roll_stiffness_n_m_per_rad", "fx_kp", "fy_alpha",
+    for name in ("mass_kg", "cog_to_front_axle_m", "roll_stiffness_n_m_per_rad", "fx_kp_n_m_s_per_rad", "fy_alpha",
                  "vx_alpha1_rad_s", "lugre_sigma0_per_m", "bank_kp_per_s", "mass_id_tolerance"):
         assert variables[name].causality == "parameter", name
 

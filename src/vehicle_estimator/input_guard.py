@@ -1,6 +1,7 @@
 """Input checks and fault flags (SPEC section 9): NaN/Inf or out-of-range inputs, frozen sensors.
 
-Every input has a bit in ``input_fault`` (the FMU's Integer output), in SPEC 5's order:
+Every input has a bit in ``input_fault`` (the FMU's Integer output), in SPEC 5's order (the
+``fault_bit`` of its row in ``interface.INPUTS``); ``InputFault`` names them:
 
     bit  0..5   ax, ay, az, roll_rate, pitch_rate, yaw_rate   not finite or outside their range
     bit  6..9   omega_fl … omega_rr
@@ -16,20 +17,27 @@ clears on the first valid sample (recovery is immediate; the blocks then re-conv
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass
 
 from .checks import check_ranges
+from .interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS
+from .parameters import GRAVITY_M_S2
 
-__all__ = ["INPUT_NAMES", "InputGuardParameters", "InputGuard", "FROZEN_SHIFT"]
+__all__ = ["INPUT_NAMES", "InputGuardParameters", "InputGuard", "FROZEN_SHIFT", "InputFault", "ACCELEROMETER",
+           "GYROSCOPE"]
 
-INPUT_NAMES = (
-    "ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate",
-    "omega_fl", "omega_fr", "omega_rl", "omega_rr",
-    "torque_fl", "torque_fr", "torque_rl", "torque_rr",
-    "steering_wheel_angle",
-)
-FROZEN_SHIFT = 16
+# InputFault.AX … InputFault.STEERING_WHEEL_ANGLE (invalid) and InputFault.AX_FROZEN … (frozen).
+InputFault = enum.IntFlag("InputFault", {
+    **{s.name.upper(): 1 << s.fault_bit for s in INPUTS},
+    **{f"{s.name.upper()}_FROZEN": 1 << (s.fault_bit + FROZEN_SHIFT) for s in INPUTS},
+}, module=__name__)
+InputFault.__doc__ = "The bits of ``input_fault``: an input invalid (NaN/Inf/out of range) or frozen."
+# Channel groups (invalid bits) the composition substitutes as a whole.
+ACCELEROMETER = InputFault.AX | InputFault.AY | InputFault.AZ
+GYROSCOPE = InputFault.ROLL_RATE | InputFault.PITCH_RATE | InputFault.YAW_RATE
+_IMU_CHANNELS = 6  # inputs 0–5: the IMU, whose noise proves it is alive
 
 
 @dataclass(frozen=True)
@@ -41,14 +49,15 @@ class InputGuardParameters:
     steering_limit_rad: float = 20.0
     frozen_s: float = 0.5
 
+    RANGES = (("accel_limit_m_s2", 1.0, 1e4), ("rate_limit_rad_s", 0.1, 1e3), ("wheel_speed_limit_rad_s", 1.0, 1e5),
+              ("torque_limit_n_m", 1.0, 1e6), ("steering_limit_rad", 0.1, 100.0), ("frozen_s", 0.01, 1e3))
+
     def __post_init__(self) -> None:
-        check_ranges(self, (("accel_limit_m_s2", 1.0, 1e4), ("rate_limit_rad_s", 0.1, 1e3),
-                            ("wheel_speed_limit_rad_s", 1.0, 1e5), ("torque_limit_n_m", 1.0, 1e6),
-                            ("steering_limit_rad", 0.1, 100.0), ("frozen_s", 0.01, 1e3)), "input-guard parameter")
+        check_ranges(self, self.RANGES, "input-guard parameter")
 
     def limits(self) -> tuple[float, ...]:
-        return ((self.accel_limit_m_s2,) * 3 + (self.rate_limit_rad_s,) * 3 + (self.wheel_speed_limit_rad_s,) * 4
-                + (self.torque_limit_n_m,) * 4 + (self.steering_limit_rad,))
+        """|value| bound of each input, in SPEC 5 order (the ``limit`` field of its interface row)."""
+        return tuple(getattr(self, s.limit) for s in INPUTS)
 
 
 class InputGuard:
@@ -60,7 +69,7 @@ class InputGuard:
     def reset(self) -> None:
         n = len(INPUT_NAMES)
         self.held = [0.0] * n
-        self.held[2] = 9.80665  # a parked car's az until the first valid sample
+        self.held[INPUT_NAMES.index("az")] = GRAVITY_M_S2  # a parked car's az until the first valid sample
         self.previous = [math.nan] * n
         self.unchanged_s = [0.0] * n
         self.fault = 0
@@ -80,18 +89,28 @@ class InputGuard:
                 unchanged[i] += dt
             else:
                 unchanged[i] = 0.0
-                if i < 6:
+                if i < _IMU_CHANNELS:
                     imu_alive = True
             previous[i] = value
             held[i] = value
-        if imu_alive or self.fault & 0x3F:
+        if imu_alive or self.fault & _IMU_BITS:
             frozen_s = self.params.frozen_s
             for i in range(len(values)):
                 # A wheel at rest, no torque or a centred wheel legitimately read a constant 0.
-                if unchanged[i] >= frozen_s and (i < 6 or previous[i] != 0.0):
+                if unchanged[i] >= frozen_s and (i < _IMU_CHANNELS or previous[i] != 0.0):
                     fault |= 1 << (FROZEN_SHIFT + i)
         self.fault = fault
         for w in range(4):
-            bad = (1 << (6 + w)) | (1 << (10 + w))
-            self.wheel_usable[w] = not (fault & (bad | (bad << FROZEN_SHIFT)))
+            self.wheel_usable[w] = not fault & _WHEEL_BITS[w]
         return held
+
+    def invalid(self, channels: int) -> bool:
+        """Any of ``channels`` (InputFault bits) invalid in the last step."""
+        return bool(self.fault & channels)
+
+
+_IMU_BITS = int(ACCELEROMETER | GYROSCOPE)
+# A wheel is unusable when its speed or its torque is invalid or frozen.
+_WHEEL_BITS = tuple(
+    int(InputFault[f"OMEGA_{w}"] | InputFault[f"TORQUE_{w}"] | InputFault[f"OMEGA_{w}_FROZEN"]
+        | InputFault[f"TORQUE_{w}_FROZEN"]) for w in ("FL", "FR", "RL", "RR"))

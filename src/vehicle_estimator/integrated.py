@@ -19,19 +19,24 @@ from dataclasses import dataclass, field, fields
 
 from .filters import FilteredDerivative, LowPass
 from .gyro_calibration import GyroCalibrationGains, StandstillGyroCalibration
-from .input_guard import InputGuard, InputGuardParameters
+from .input_guard import ACCELEROMETER, GYROSCOPE, InputFault, InputGuard, InputGuardParameters
+from .interface import INPUT_NAMES, OUTPUTS
 from .lateral_force_ukf import LateralForceEstimator, LateralForceGains
 from .lateral_velocity import LateralVelocityEstimator, LateralVelocityGains, LuGreParameters
 from .longitudinal_force_observer import LongitudinalForceGains, LongitudinalForceObserver
 from .longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF
 from .mass_identification import MassIdentification, MassIdentificationGains
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
-from .road_angle_observer import RoadAngleGains, RoadAngleObserver
+from .road_angle_observer import RoadAngleGains, RoadAngleObserver, RoadExcitationGains
 from .roll_pitch_observer import ROLL_GAINS, BodyAngleGains, RollPitchObserver
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
 __all__ = ["EstimatorParameters", "SensorSample", "EstimatorOutput", "IntegratedEstimator", "GROUP_PREFIXES",
-           "flat_parameters", "parameters_from_flat"]
+           "flat_parameters", "parameters_from_flat", "flat_parameter_groups"]
+
+# Filter constants of the composition (not block gains: they only condition substitute signals).
+VX_TREND_FILTER_S = 0.05  # v̇_x from the velocity estimate, to stand in for a faulty a_x
+STANDSTILL_AX_CUTOFF_HZ = 0.5  # the a_x level a standing car's reading is compared with
 
 
 @dataclass(frozen=True)
@@ -49,6 +54,7 @@ class EstimatorParameters:
     lateral_velocity: LateralVelocityGains = field(default_factory=LateralVelocityGains)
     bank: RoadAngleGains = field(default_factory=RoadAngleGains)
     grade: RoadAngleGains = field(default_factory=RoadAngleGains)
+    road: RoadExcitationGains = field(default_factory=RoadExcitationGains)
     mass: MassIdentificationGains = field(default_factory=MassIdentificationGains)
     guard: InputGuardParameters = field(default_factory=InputGuardParameters)
     gyro_calibration: GyroCalibrationGains = field(default_factory=GyroCalibrationGains)
@@ -59,19 +65,33 @@ class EstimatorParameters:
 GROUP_PREFIXES = {
     "roll": "roll", "pitch": "pitch", "longitudinal_force": "fx", "lateral_force": "fy",
     "longitudinal_velocity": "vx", "lugre": "lugre", "lateral_velocity": "vy", "bank": "bank", "grade": "grade",
-    "mass": "mass_id", "guard": "guard",
+    "road": "road", "mass": "mass_id", "guard": "guard",
     "gyro_calibration": "gyro_cal",
 }
 
 
+def flat_parameter_groups() -> dict[str, tuple[str, str]]:
+    """Flat parameter name → (EstimatorParameters group, field); ``"vehicle"`` for the vehicle's
+    fields. Raises if two fields flatten to one name (a vehicle field ``fx_...`` beside the force
+    block's prefix, say), which would make one of them unreachable from the FMU."""
+    defaults = EstimatorParameters()
+    names: dict[str, tuple[str, str]] = {f.name: ("vehicle", f.name) for f in fields(defaults.vehicle)}
+    for group, prefix in GROUP_PREFIXES.items():
+        for f in fields(getattr(defaults, group)):
+            flat = f"{prefix}_{f.name}"
+            if flat in names:
+                raise ValueError(f"flat parameter name {flat!r} of {group}.{f.name} collides with "
+                                 f"{'.'.join(names[flat])}")
+            names[flat] = (group, f.name)
+    return names
+
+
+_FLAT_NAMES = flat_parameter_groups()  # checked once, at import
+
+
 def flat_parameters(params: EstimatorParameters) -> dict[str, float | int | bool | str]:
     """``params`` as flat name → value (the estimator FMU's parameter names)."""
-    out: dict[str, float | int | bool | str] = {f.name: getattr(params.vehicle, f.name)
-                                                for f in fields(params.vehicle)}
-    for group, prefix in GROUP_PREFIXES.items():
-        gains = getattr(params, group)
-        out.update({f"{prefix}_{f.name}": getattr(gains, f.name) for f in fields(gains)})
-    return out
+    return {flat: getattr(getattr(params, group), name) for flat, (group, name) in _FLAT_NAMES.items()}
 
 
 def parameters_from_flat(values: Mapping[str, float | int | bool | str]) -> EstimatorParameters:
@@ -108,12 +128,16 @@ class SensorSample:
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, float]) -> SensorSample:
-        """From SPEC 5 names: ``ax`` … ``omega_fl`` … ``torque_rr``, ``steering_wheel_angle``."""
-        return cls(values["ax"], values["ay"], values["az"], values["roll_rate"], values["pitch_rate"],
-                   values["yaw_rate"], tuple(values[f"omega_{w}"] for w in ("fl", "fr", "rl", "rr")),
-                   tuple(values[f"torque_{w}"] for w in ("fl", "fr", "rl", "rr")), values["steering_wheel_angle"])
+        """From the interface's input names (``ax`` … ``omega_fl`` … ``steering_wheel_angle``)."""
+        return cls.from_list([values[name] for name in INPUT_NAMES])
+
+    @classmethod
+    def from_list(cls, x: list[float]) -> SensorSample:
+        """From the inputs in the interface's order (``as_list``'s inverse)."""
+        return cls(x[0], x[1], x[2], x[3], x[4], x[5], (x[6], x[7], x[8], x[9]), (x[10], x[11], x[12], x[13]), x[14])
 
     def as_list(self) -> list[float]:
+        """The inputs in the interface's order (``interface.INPUT_NAMES``)."""
         return [self.ax, self.ay, self.az, self.roll_rate, self.pitch_rate, self.yaw_rate, *self.omega,
                 *self.torque, self.steering_wheel_angle]
 
@@ -137,16 +161,15 @@ class EstimatorOutput:
     input_fault: int = 0
 
     def values(self) -> dict[str, float | int | bool]:
-        """Flat SPEC 5 names → values."""
-        out: dict[str, float | int | bool] = {
-            "vx": self.vx, "vy": self.vy, "roll": self.roll, "pitch": self.pitch, "mass": self.mass,
-            "mass_converged": self.mass_converged, "road_bank": self.road_bank, "road_grade": self.road_grade,
-            "input_fault": self.input_fault,
-        }
-        for i, w in enumerate(("fl", "fr", "rl", "rr")):
-            out[f"fx_{w}"], out[f"fy_{w}"], out[f"fz_{w}"] = self.fx[i], self.fy[i], self.fz[i]
-            out[f"wheel_valid_{w}"] = self.wheel_valid[i]
-        return out
+        """The interface's output names (``interface.OUTPUTS``) → values."""
+        return {name: getattr(self, f) if w is None else getattr(self, f)[w] for name, f, w in _OUTPUT_FIELDS}
+
+
+_OUTPUT_FIELDS = tuple((s.name, s.field, s.wheel) for s in OUTPUTS)
+# Input-guard bits the composition substitutes (plain ints: checked every step).
+_AX, _AY, _ROLL_RATE, _PITCH_RATE, _YAW_RATE = (int(b) for b in (
+    InputFault.AX, InputFault.AY, InputFault.ROLL_RATE, InputFault.PITCH_RATE, InputFault.YAW_RATE))
+_ACCELEROMETER, _GYROSCOPE = int(ACCELEROMETER), int(GYROSCOPE)
 
 
 class IntegratedEstimator:
@@ -160,15 +183,15 @@ class IntegratedEstimator:
         self.params = p = params or EstimatorParameters()
         v = p.vehicle
         self.guard = InputGuard(p.guard)
-        self.vx_trend = FilteredDerivative(0.05)  # v̇_x, to stand in for a faulty accelerometer
-        self.ax_lowpass = LowPass(0.5)
+        self.vx_trend = FilteredDerivative(VX_TREND_FILTER_S)
+        self.ax_lowpass = LowPass(STANDSTILL_AX_CUTOFF_HZ)
         self.roll_pitch = RollPitchObserver(v, p.roll, p.pitch)
         self.longitudinal_force = LongitudinalForceObserver(v, p.longitudinal_force)
         self.vertical_force = VerticalForceEstimator(v)
         self.lateral_force = LateralForceEstimator(v, p.lateral_force)
         self.longitudinal_velocity = LongitudinalVelocityKF(v, p.longitudinal_velocity)
         self.lateral_velocity = LateralVelocityEstimator(v, p.lugre, p.lateral_velocity)
-        self.road = RoadAngleObserver(p.bank, p.grade)
+        self.road = RoadAngleObserver(p.bank, p.grade, p.road)
         self.mass_identification = MassIdentification(v, p.mass)
         self.gyro_calibration = StandstillGyroCalibration(p.gyro_calibration)
         self._blocks = (self.roll_pitch, self.longitudinal_force, self.vertical_force, self.lateral_force,
@@ -192,10 +215,12 @@ class IntegratedEstimator:
         self.anchored_time = 0.0
 
     def step(self, sample: SensorSample, dt: float) -> EstimatorOutput:
+        """Advance every block by one sample of ``dt`` seconds; return (and keep) the outputs."""
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"step size dt={dt!r} must be finite and positive")
         prev = self.output
-        x = self.guard.step(sample.as_list(), dt)
+        guard = self.guard
+        x = guard.step(sample.as_list(), dt)
         ax, ay, az, p_rate, q_rate, r_rate = x[0], x[1], x[2], x[3], x[4], x[5]
         # The accelerometer's x bias, once the mass RLS has identified it (its intercept), is taken
         # out for every block but that RLS itself (which must keep seeing the raw signal). Without
@@ -205,73 +230,71 @@ class IntegratedEstimator:
         omega, torque = x[6:10], x[10:14]
         # Standstill: the gyros read their biases (gyro_calibration), removed for every block.
         standing = self._standing(ax, omega, dt)
-        gyro_ok = not self.guard.fault & 0b111000
+        gyro_ok = not guard.invalid(_GYROSCOPE)
         p_bias, q_bias, r_bias = self.gyro_calibration.step((p_rate, q_rate, r_rate), standing and gyro_ok, dt)
         p_rate, q_rate, r_rate = p_rate - p_bias, q_rate - q_bias, r_rate - r_bias
-        delta = x[14] / self.params.vehicle.steering_ratio
-        usable = list(self.guard.wheel_usable)
+        v = self.params.vehicle
+        delta = x[14] / v.steering_ratio
+        usable = list(guard.wheel_usable)
         mass = prev.mass
-        fx_road, fy_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
+        ax_road, ay_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
 
-        # Eq. 3-6 integrates the measured rate: the road's own roll/pitch rate (Eq. 3-1's φ̇_f)
-        # is left to the model correction. Feeding the road observer's rate back would close a
-        # loop (that rate is itself gyro minus body rate) with no anchor on the split; only the
-        # yaw rate's leak into the rolled body's pitch gyro is removed.
         # Graceful degradation (SPEC 9): a faulty IMU channel is replaced by what the other
         # sensors and the previous estimates say, rather than by its last value.
-        fault = self.guard.fault
         g = GRAVITY_M_S2
-        v = self.params.vehicle
-        if fault & (1 << 5) and usable[2] and usable[3]:  # yaw rate from the rear (unsteered) wheels
+        if guard.invalid(_YAW_RATE) and usable[2] and usable[3]:  # yaw rate from the rear (unsteered) wheels
             r_rate = v.effective_radius_m * (omega[3] - omega[2]) / v.track_rear_m
-        if fault & (1 << 1):  # a_y of a quasi-steady turn: ψ̇ v_x plus gravity of the tilt
+        if guard.invalid(_AY):  # a_y of a quasi-steady turn: ψ̇ v_x plus gravity of the tilt
             ay = r_rate * prev.vx + g * math.sin(prev.roll + prev.road_bank)
             az = x[2]
-        if fault & (1 << 0):  # a_x from the velocity estimate's trend plus gravity of the grade
+        if guard.invalid(_AX):  # a_x from the velocity estimate's trend plus gravity of the grade
             ax = self.vx_trend.value + g * math.sin(prev.road_grade - prev.pitch) - r_rate * prev.vy
-        if fault & (1 << 3):  # roll gyro: the rate of the 1-DOF roll model (Eq. 3-3) stands in
-            p_rate = self.roll_pitch.roll.model_rate
-        if fault & (1 << 4):  # pitch gyro: the 1-DOF pitch model's rate (Eq. 3-4)
-            q_rate = self.roll_pitch.pitch.model_rate
-        if fault & 0b111:
-            fx_road, fy_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
-        # Gyro biases are learnt only while the road observer sees no bank or grade change: a road
-        # turning the frame would otherwise be learnt as a bias (and then integrated into the road).
-        bank_rate, grade_rate = self.road.rates
-        quiet_road = self.params.bank.road_rate_quiet_rad_s
-        roll, pitch = self.roll_pitch.step(p_rate, q_rate, r_rate, fx_road, fy_road, mass, dt,
-                                           adapt_roll_bias=abs(bank_rate) < quiet_road,
-                                           adapt_pitch_bias=abs(grade_rate) < quiet_road,
-                                           roll_rate_substituted=bool(fault & (1 << 3)),
-                                           pitch_rate_substituted=bool(fault & (1 << 4)))
+        roll_model_rate, pitch_model_rate = self.roll_pitch.model_rates
+        roll_rate_substituted = guard.invalid(_ROLL_RATE)
+        pitch_rate_substituted = guard.invalid(_PITCH_RATE)
+        if roll_rate_substituted:  # roll gyro: the rate of the 1-DOF roll model (Eq. 3-3) stands in
+            p_rate = roll_model_rate
+        if pitch_rate_substituted:  # pitch gyro: the 1-DOF pitch model's rate (Eq. 3-4)
+            q_rate = pitch_model_rate
+        accelerometer_substituted = guard.invalid(_ACCELEROMETER)
+        if accelerometer_substituted:
+            ax_road, ay_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
+        # Gyro biases are learnt only while the road observer sees the bank (roll) or grade (pitch)
+        # steady: a road turning the frame would otherwise be learnt as a bias (and then
+        # integrated into the road).
+        roll, pitch = self.roll_pitch.step(p_rate, q_rate, r_rate, ax_road, ay_road, mass, dt,
+                                           adapt_roll_bias=self.road.bank_steady,
+                                           adapt_pitch_bias=self.road.grade_steady,
+                                           roll_rate_substituted=roll_rate_substituted,
+                                           pitch_rate_substituted=pitch_rate_substituted)
         fx = self.longitudinal_force.step(omega, torque, list(prev.fz), dt, usable)
         fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, mass)
-        fy = self.lateral_force.step(fx_road, fy_road, r_rate, delta, prev.vx, list(prev.fx), list(prev.fz),
+        fy = self.lateral_force.step(ax_road, ay_road, r_rate, delta, prev.vx, list(prev.fx), list(prev.fz),
                                      mass, dt)
-        vx = self.longitudinal_velocity.step(fx_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable)
-        vy = self.lateral_velocity.step(fy_road, r_rate, prev.vx, list(prev.fy), list(prev.fz), omega, delta,
+        vx = self.longitudinal_velocity.step(ax_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable)
+        vy = self.lateral_velocity.step(ay_road, r_rate, prev.vx, list(prev.fy), list(prev.fz), omega, delta,
                                         prev.road_bank, prev.road_grade, dt, bank_observed=self.road.quiet)
-        body_roll_rate, body_pitch_rate = self.roll_pitch.roll.last_rate, self.roll_pitch.pitch.last_rate
+        body_roll_rate, body_pitch_rate = self.roll_pitch.body_rates
         # The first step starts from the estimator's initial output: no trend across it.
         self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0
         # The gyro biases the body-angle observer has found are sensor properties: removed here too,
         # or the road angles would integrate them whenever their correction is switched off.
-        p_debiased = p_rate - self.roll_pitch.roll.bias
-        q_debiased = q_rate - self.roll_pitch.pitch.bias
-        bank, grade = self.road.step((p_debiased, q_debiased, r_rate), ax, ay, prev.roll, prev.pitch, body_roll_rate,
-                                     body_pitch_rate, prev.vx, prev.vy, self.anchored_time, dt,
-                                     standing)
-        if fault & 0b111:  # an accelerometer channel is substituted: no mass information in it
+        roll_gyro_bias, pitch_gyro_bias = self.roll_pitch.gyro_biases
+        bank, grade = self.road.step((p_rate - roll_gyro_bias, q_rate - pitch_gyro_bias, r_rate), ax, ay,
+                                     prev.roll, prev.pitch, body_roll_rate, body_pitch_rate, prev.vx, prev.vy,
+                                     self.anchored_time, dt, wheels_stopped=standing)
+        if accelerometer_substituted:  # no mass information in a substituted accelerometer
             mass = self.mass_identification.mass
         else:
-            mass = self.mass_identification.step(fx_road + accel_bias * math.cos(prev.pitch), fy_road, r_rate,
+            mass = self.mass_identification.step(ax_road + accel_bias * math.cos(prev.pitch), ay_road, r_rate,
                                                  delta, prev.vx, list(prev.fx), dt,
-                                                 sum(self.longitudinal_velocity.slip.gripping), q_rate)
+                                                 gripping_wheels=self.longitudinal_velocity.gripping_count,
+                                                 pitch_rate=q_rate)
         self.vx_trend.step(vx, dt)
 
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,
                               self.mass_identification.converged, bank, grade,
-                              tuple(self.longitudinal_velocity.slip.valid), self.guard.fault)
+                              self.longitudinal_velocity.wheel_valid, guard.fault)
         self.output = self._finite_or_recover(out, prev)
         self.time += dt
         return self.output

@@ -239,7 +239,7 @@ class LateralForceEstimator:
         self.force = [0.0] * 4
         self.axle = (0.0, 0.0)
 
-    def step(self, fx_road: float, fy_road: float, yaw_rate: float, delta: float, vx: float,
+    def step(self, ax_road: float, ay_road: float, yaw_rate: float, delta: float, vx: float,
              fx: list[float], fz: list[float], mass: float, dt: float) -> list[float]:
         v, g = self.vehicle, self.gains
         lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
@@ -247,7 +247,7 @@ class LateralForceEstimator:
         fz_front = fz[0] + fz[1]
         fz_rear = fz[2] + fz[3]
         fz_total = fz_front + fz_rear
-        may = mass * fy_road
+        may = mass * ay_road
         if fz_total > 1.0:
             fyf_temp = fz_front / fz_total * may  # Eq. 3-33
             fyr_temp = fz_rear / fz_total * may  # Eq. 3-34
@@ -260,7 +260,7 @@ class LateralForceEstimator:
         drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * abs(vx)
         moment_x = 0.5 * v.track_front_m * (fx[1] - fx[0]) * c + 0.5 * v.track_rear_m * (fx[3] - fx[2])
         y = [
-            mass * fx_road + drag - (fxf * c + fxr - fyf_temp * s),  # Eq. 3-41, row 1
+            mass * ax_road + drag - (fxf * c + fxr - fyf_temp * s),  # Eq. 3-41, row 1
             may - (fyf_temp * c + fyr_temp + fxf * s),  # row 2 (erratum: F̂_yf,temp)
             v.yaw_inertia_kg_m2 * psi_dd - moment_x - ((fyf_temp * c + fxf * s) * lf - fyr_temp * lr),  # row 3
         ]

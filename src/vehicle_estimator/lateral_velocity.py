@@ -168,7 +168,7 @@ class LateralVelocityEstimator:
     def slip_velocity(self) -> list[float]:
         return [w.slip_velocity for w in self.wheels]
 
-    def step(self, fy_road: float, yaw_rate: float, vx: float, fy: list[float], fz: list[float],
+    def step(self, ay_road: float, yaw_rate: float, vx: float, fy: list[float], fz: list[float],
              omega: list[float], delta: float, bank: float, grade: float, dt: float,
              bank_observed: bool = True) -> float:
         """v̂_y [m/s]. ``bank_observed``: the road observer's bank comes from its quasi-static angle
@@ -201,7 +201,7 @@ class LateralVelocityEstimator:
         straight = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
         self.straight_time = self.straight_time + dt if straight else 0.0
         self.blend = g.blend_straight if straight and self.straight_time >= g.straight_hold_s else g.blend_maneuver
-        vy_dot_kin = fy_road - yaw_rate * vx - GRAVITY_M_S2 * math.cos(grade) * math.sin(self.bank)  # Eq. 3-61
+        vy_dot_kin = ay_road - yaw_rate * vx - GRAVITY_M_S2 * math.cos(grade) * math.sin(self.bank)  # Eq. 3-61
         correction = self.blend * g.correction_per_s * (self.vy_tire - self.vy) if used else 0.0
         vy = self.vy + dt * (vy_dot_kin + correction)  # Eq. 3-62, complementary form
         bound = 0.5 * abs(vx) + 1.0

@@ -53,19 +53,20 @@ __all__ = ["LongitudinalForceGains", "LongitudinalForceObserver", "rolling_resis
 class LongitudinalForceGains:
     """Table 5.1 PID gains (K_p, K_i, K_d) and the choices Eq. 3-19 leaves open."""
 
-    kp: float = 100.0  # K_p [N m s/rad]
-    ki: float = 1.0  # K_i [N m/rad]
-    kd: float = 0.001  # K_d [N m s²/rad]
+    kp_n_m_s_per_rad: float = 100.0  # K_p
+    ki_n_m_per_rad: float = 1.0  # K_i
+    kd_n_m_s2_per_rad: float = 0.001  # K_d
     kp_ratio: float = 0.9  # K_p' / K_p, in (0, 1) by Eq. 3-19
     derivative_filter_s: float = 0.1  # T of Eq. 3-14 (filters the wheel-speed sensor jitter; tuned on seed 1)
     force_limit_n: float = 30000.0  # |F̂_x| bound
-    rolling_resistance: bool = True  # include γ R_e F_z in the wheel model (deviation, see module doc)
+    include_rolling_resistance: bool = True  # include γ R_e F_z in the wheel model (deviation, see module doc)
     method: str = "inverse"  # "inverse" (the wheel model solved for F_x, deviation) or "observer" (Eqs. 3-15…3-20)
 
+    RANGES = (("kp_n_m_s_per_rad", 1e-6, 1e6), ("ki_n_m_per_rad", 0.0, 1e6), ("kd_n_m_s2_per_rad", 0.0, 1e3),
+              ("kp_ratio", 1e-6, 1.0), ("derivative_filter_s", 1e-4, 1.0), ("force_limit_n", 1.0, 1e6))
+
     def __post_init__(self) -> None:
-        check_ranges(self, (("kp", 1e-6, 1e6), ("ki", 0.0, 1e6), ("kd", 0.0, 1e3), ("kp_ratio", 1e-6, 1.0),
-                            ("derivative_filter_s", 1e-4, 1.0), ("force_limit_n", 1.0, 1e6)),
-                     "longitudinal-force gain")
+        check_ranges(self, self.RANGES, "longitudinal-force gain")
         if not (0.0 < self.kp_ratio < 1.0):
             raise ValueError(f"longitudinal-force gain kp_ratio={self.kp_ratio!r}: Eq. 3-19 needs 0 < K_p' < K_p, "
                              "i.e. kp_ratio in (0, 1)")
@@ -74,7 +75,7 @@ class LongitudinalForceGains:
 
     def primed(self, wheel_inertia: float) -> tuple[float, float, float]:
         """(K_p', K_i', K_d') of Eq. 3-19."""
-        return self.kp * self.kp_ratio, self.ki, self.kd + wheel_inertia
+        return self.kp_n_m_s_per_rad * self.kp_ratio, self.ki_n_m_per_rad, self.kd_n_m_s2_per_rad + wheel_inertia
 
 
 def rolling_resistance_moment(gamma: float, radius: float, fz: float, omega: float) -> float:
@@ -115,7 +116,7 @@ class LongitudinalForceObserver:
                 self.force[i] = self.fx0[i]
         alpha = dt / (g.derivative_filter_s + dt)
         limit = g.force_limit_n
-        gamma = v.rolling_resistance if g.rolling_resistance else 0.0
+        gamma = v.rolling_resistance_coefficient if g.include_rolling_resistance else 0.0
         inverse = g.method == "inverse"
         for i in range(4):
             if valid is not None and not valid[i]:

@@ -33,7 +33,7 @@ Slip rules (the thresholds are the thesis's α1, α1', α2, α2' and window M, c
 ``release_delay_s``; if no wheel has been trusted for ``recovery_s`` while the usable wheels agree
 among themselves within α2, they are taken back (the estimate, not the wheels, has drifted);
 wheels with invalid inputs are never used. The bias state starts with σ 0.1 m/s²
-(``initial_covariance_bias``) rather than the thesis's P_0 = p0 I: with σ 1 m/s² the first
+(``initial_covariance_bias_m2_s4``) rather than the thesis's P_0 = p0 I: with σ 1 m/s² the first
 slipping wheel that slips through the rules at a launch sets it to 0.1 m/s², which the filter then
 integrates for as long as every wheel spins (M7: 0.6 m/s after 5 s; v_x NRMS 5.7 → 3.8 %).
 
@@ -53,6 +53,7 @@ slipping wheel, and it still rejects standing wheels that the drifting integral 
 
 from __future__ import annotations
 
+import enum
 import math
 from collections import deque
 from dataclasses import dataclass
@@ -61,16 +62,17 @@ from .checks import check_ranges
 from .filters import MovingAverage
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["LongitudinalVelocityGains", "SlipDetector", "LongitudinalVelocityKF", "wheel_speeds_at_cog"]
+__all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "LongitudinalVelocityKF", "wheel_speeds_at_cog",
+           "rule1_suspect_axles", "rule2_relative", "rule3_far_from_estimate", "rule4_returning"]
 
 
 @dataclass(frozen=True)
 class LongitudinalVelocityGains:
-    process_noise_velocity: float = 0.01**2  # Q_vx (Table 5.3), (m/s)² per step
-    process_noise_bias: float = 1e-4**2  # (m/s²)² per step: the accelerometer bias wanders slowly
-    measurement_noise: float = 0.001**2  # R_vx (Table 5.3), (m/s)²
-    initial_covariance: float = 1.0  # P_0 of v_x, (m/s)²
-    initial_covariance_bias: float = 0.01  # P_0 of the bias, (m/s²)²: σ 0.1 (the thesis: P_0 = p0 I, see docstring)
+    process_noise_velocity_m2_s2: float = 0.01**2  # Q_vx (Table 5.3), (m/s)² per step
+    process_noise_bias_m2_s4: float = 1e-4**2  # (m/s²)² per step: the accelerometer bias wanders slowly
+    measurement_noise_m2_s2: float = 0.001**2  # R_vx (Table 5.3), (m/s)²
+    initial_covariance_m2_s2: float = 1.0  # P_0 of v_x, (m/s)²
+    initial_covariance_bias_m2_s4: float = 0.01  # P_0 of the bias: σ 0.1 m/s² (thesis: P_0 = p0 I; docstring)
     accel_threshold_m_s2: float = 0.3  # |v̇_x| above which the car accelerates or brakes
     rule1_deadband_rad_s: float = 0.3  # axle-speed sum difference below which rule 1 does not fire
     alpha1_rad_s: float = 1.5  # rule 2, accelerating
@@ -90,20 +92,22 @@ class LongitudinalVelocityGains:
     bias_limit_m_s2: float = 1.0
     speed_limit_m_s: float = 90.0
 
+    RANGES = (
+        ("process_noise_velocity_m2_s2", 1e-12, 1e3), ("process_noise_bias_m2_s4", 0.0, 1e3),
+        ("measurement_noise_m2_s2", 1e-12, 1e3), ("initial_covariance_m2_s2", 1e-9, 1e6),
+        ("initial_covariance_bias_m2_s4", 0.0, 1e6),
+        ("accel_threshold_m_s2", 0.0, 20.0), ("rule1_deadband_rad_s", 0.0, 100.0),
+        ("alpha1_rad_s", 0.0, 1e3), ("alpha1_brake_rad_s", 0.0, 1e3), ("alpha2_m_s", 0.0, 100.0),
+        ("alpha2_brake_m_s", 0.0, 100.0), ("window_s", 0.002, 5.0), ("alpha3_m_s2", 0.0, 100.0),
+        ("alpha3_slow_m_s2", 0.0, 100.0), ("slow_window_s", 0.01, 10.0),
+        ("long_window_s", 0.01, 10.0), ("long_excess_m_s", 0.0, 100.0),
+        ("rule4_deadband_rad_s", 0.0, 100.0),
+        ("release_delay_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0), ("bias_limit_m_s2", 0.0, 20.0),
+        ("speed_limit_m_s", 1.0, 200.0),
+    )
+
     def __post_init__(self) -> None:
-        check_ranges(self, (
-            ("process_noise_velocity", 1e-12, 1e3), ("process_noise_bias", 0.0, 1e3),
-            ("measurement_noise", 1e-12, 1e3), ("initial_covariance", 1e-9, 1e6),
-            ("initial_covariance_bias", 0.0, 1e6),
-            ("accel_threshold_m_s2", 0.0, 20.0), ("rule1_deadband_rad_s", 0.0, 100.0),
-            ("alpha1_rad_s", 0.0, 1e3), ("alpha1_brake_rad_s", 0.0, 1e3), ("alpha2_m_s", 0.0, 100.0),
-            ("alpha2_brake_m_s", 0.0, 100.0), ("window_s", 0.002, 5.0), ("alpha3_m_s2", 0.0, 100.0),
-            ("alpha3_slow_m_s2", 0.0, 100.0), ("slow_window_s", 0.01, 10.0),
-            ("long_window_s", 0.01, 10.0), ("long_excess_m_s", 0.0, 100.0),
-            ("rule4_deadband_rad_s", 0.0, 100.0),
-            ("release_delay_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0), ("bias_limit_m_s2", 0.0, 20.0),
-            ("speed_limit_m_s", 1.0, 200.0),
-        ), "longitudinal-velocity gain")
+        check_ranges(self, self.RANGES, "longitudinal-velocity gain")
 
 
 def wheel_speeds_at_cog(vehicle: VehicleModelParameters, omega: list[float], yaw_rate: float, delta: float,
@@ -119,6 +123,47 @@ def wheel_speeds_at_cog(vehicle: VehicleModelParameters, omega: list[float], yaw
     rl = radius * omega[2] + yaw_rate * half_r
     rr = radius * omega[3] - yaw_rate * half_r
     return [fl, fr, rl, rr]
+
+
+class SlipReason(enum.IntFlag):
+    """Why the slip detector left a wheel out (``SlipDetector.reasons``, one mask per wheel)."""
+
+    RULE1_AXLE = 1  # rule 1: the faster (accelerating) or slower (braking) axle
+    RULE2_SPEED_CHANGE = 2  # rule 2: a fast change of the wheel speed, absolute or relative form
+    RULE3_FAR_FROM_ESTIMATE = 4  # rule 3: the wheel's COG speed far from v̂_x(k−1)
+    RULE4_RETURNING = 8  # rule 4: a slipping wheel on its way back
+    INVALID_INPUT = 16  # the wheel's speed or torque input is invalid or frozen
+
+
+_RULE1, _RULE2, _RULE3, _RULE4, _INVALID = (int(r) for r in SlipReason)  # plain ints for the per-step path
+
+
+def rule1_suspect_axles(omega: list[float], accelerating: bool, braking: bool,
+                        deadband: float) -> tuple[bool, bool]:
+    """Rule 1: (front, rear) axle suspect. Accelerating, the axle whose speed sum exceeds the
+    other's by ``deadband`` [rad/s] spins; braking, the one below the other's by it locks."""
+    front, rear = omega[0] + omega[1], omega[2] + omega[3]
+    if accelerating:
+        return front >= rear + deadband, rear >= front + deadband
+    if braking:
+        return front <= rear - deadband, rear <= front - deadband
+    return False, False
+
+
+def rule2_relative(wheel_accel: float, accel: float, alpha3: float) -> bool:
+    """Rule 2, relative form: the wheel accelerates [m/s²] differently from the car by more than α3."""
+    return abs(wheel_accel - accel) > alpha3
+
+
+def rule3_far_from_estimate(v_cog: float, vx_previous: float, alpha2: float) -> bool:
+    """Rule 3: the wheel's COG speed [m/s] is farther than α2 from the previous v̂_x."""
+    return abs(v_cog - vx_previous) > alpha2
+
+
+def rule4_returning(change: float, accelerating: bool, braking: bool, deadband: float) -> bool:
+    """Rule 4: accelerating with ω below its M-average (or braking with ω above it) by more than
+    ``deadband`` [rad/s]: a slipping wheel returning, not yet a sound one."""
+    return (accelerating and change < -deadband) or (braking and change > deadband)
 
 
 class SlipDetector:
@@ -147,75 +192,78 @@ class SlipDetector:
 
     def step(self, omega: list[float], v_cog: list[float], vx_previous: float, accel: float, dt: float,
              usable: list[bool]) -> list[bool]:
+        """The wheels the filter may use (``valid``), from the wheel speeds [rad/s], their COG speeds
+        [m/s], the previous v̂_x, the vehicle's acceleration [m/s²] and which wheels have valid inputs.
+        Also updates ``gripping`` and ``reasons`` (``SlipReason`` bits per wheel)."""
         g = self.gains
         samples = max(2, round(g.window_s / dt))
         if samples != self.window_samples:  # the window M follows the step size
-            self.window_samples = samples
-            self.averages = [MovingAverage(samples) for _ in range(4)]
-            self.relative_averages = [MovingAverage(samples) for _ in range(4)]
-            self.relative_samples = max(1, round(g.slow_window_s / dt))
-            self.long_samples = max(self.relative_samples, round(g.long_window_s / dt))
-            self.relative_history = [deque(maxlen=self.long_samples + 1) for _ in range(4)]
+            self._resize_windows(samples, dt)
         accelerating = accel > g.accel_threshold_m_s2
         braking = accel < -g.accel_threshold_m_s2
         averages = [self.averages[i].step(omega[i]) if usable[i] else omega[i] for i in range(4)]
-        flag = [not u for u in usable]
-        rule3 = [False] * 4
-        reasons = [0 if u else 16 for u in usable]  # bit r-1: rule r fired; bit 4: invalid input
-        front, rear = omega[0] + omega[1], omega[2] + omega[3]
-        db = g.rule1_deadband_rad_s
-        if accelerating:  # rule 1
-            if front >= rear + db:
-                flag[0] = flag[1] = True
-                reasons[0] |= 1
-                reasons[1] |= 1
-            if rear >= front + db:
-                flag[2] = flag[3] = True
-                reasons[2] |= 1
-                reasons[3] |= 1
-        elif braking:
-            if front <= rear - db:
-                flag[0] = flag[1] = True
-                reasons[0] |= 1
-                reasons[1] |= 1
-            if rear <= front - db:
-                flag[2] = flag[3] = True
-                reasons[2] |= 1
-                reasons[3] |= 1
+        reasons = [0 if u else _INVALID for u in usable]
+        front_suspect, rear_suspect = rule1_suspect_axles(omega, accelerating, braking, g.rule1_deadband_rad_s)
+        for i, suspect in ((0, front_suspect), (1, front_suspect), (2, rear_suspect), (3, rear_suspect)):
+            if suspect:
+                reasons[i] |= _RULE1
         alpha1 = g.alpha1_brake_rad_s if braking else g.alpha1_rad_s
         alpha2 = g.alpha2_brake_m_s if braking else g.alpha2_m_s
         lag = 0.5 * (samples - 1) * dt  # the average's delay behind the current sample
         self.integrated_accel += accel * dt
-        slow_limit = g.alpha3_slow_m_s2 * self.relative_samples * dt
-        gripping = [u and not r & 1 for u, r in zip(usable, reasons)]
+        gripping = [u and not r & _RULE1 for u, r in zip(usable, reasons)]
         for i in range(4):
             change = omega[i] - averages[i]
-            wheel_accel = self.radius * change / lag
-            history = self.relative_history[i]
-            if usable[i]:
-                history.append(self.relative_averages[i].step(v_cog[i] - self.integrated_accel))
-            n = len(history)
-            excess = history[-1] - history[-1 - self.relative_samples] if n > self.relative_samples else 0.0
-            long_excess = history[-1] - history[0] if n == history.maxlen else 0.0
-            windowed = abs(excess) > slow_limit or abs(long_excess) > g.long_excess_m_s
-            relative = windowed if g.windowed_rule2 else abs(wheel_accel - accel) > g.alpha3_m_s2
-            if abs(change) > alpha1 or relative:  # rule 2
-                flag[i] = True
-                reasons[i] |= 2
-            if abs(change) > alpha1 or windowed or abs(v_cog[i] - vx_previous) > alpha2:
+            windowed = self._windowed_excess(i, v_cog[i], usable[i], dt)
+            if g.windowed_rule2:
+                relative = windowed
+            else:
+                relative = rule2_relative(self.radius * change / lag, accel, g.alpha3_m_s2)
+            fast_change = abs(change) > alpha1
+            far = rule3_far_from_estimate(v_cog[i], vx_previous, alpha2)
+            if fast_change or relative:
+                reasons[i] |= _RULE2
+            if fast_change or windowed or far:
                 gripping[i] = False
-            if abs(v_cog[i] - vx_previous) > alpha2:  # rule 3
-                rule3[i] = True
-                reasons[i] |= 4
-            if (accelerating and change < -g.rule4_deadband_rad_s) or (braking and change > g.rule4_deadband_rad_s):
-                flag[i] = True  # rule 4
-                reasons[i] |= 8
+            if far:
+                reasons[i] |= _RULE3
+            if rule4_returning(change, accelerating, braking, g.rule4_deadband_rad_s):
+                reasons[i] |= _RULE4
         self.gripping = gripping
         self.reasons = reasons
+        self._release(reasons, v_cog, usable, alpha2, dt)
+        return self.valid
+
+    def _resize_windows(self, samples: int, dt: float) -> None:
+        g = self.gains
+        self.window_samples = samples
+        self.averages = [MovingAverage(samples) for _ in range(4)]
+        self.relative_averages = [MovingAverage(samples) for _ in range(4)]
+        self.relative_samples = max(1, round(g.slow_window_s / dt))
+        self.long_samples = max(self.relative_samples, round(g.long_window_s / dt))
+        self.relative_history = [deque(maxlen=self.long_samples + 1) for _ in range(4)]
+
+    def _windowed_excess(self, i: int, v_cog: float, usable: bool, dt: float) -> bool:
+        """The windowed relative test (module docstring, "Gripping wheels"): wheel ``i``'s COG speed
+        has gained on (or lost to) the vehicle's integrated acceleration more than
+        ``alpha3_slow_m_s2`` T over T = ``slow_window_s``, or ``long_excess_m_s`` over ``long_window_s``."""
+        g = self.gains
+        history = self.relative_history[i]
+        if usable:
+            history.append(self.relative_averages[i].step(v_cog - self.integrated_accel))
+        n = len(history)
+        excess = history[-1] - history[-1 - self.relative_samples] if n > self.relative_samples else 0.0
+        long_excess = history[-1] - history[0] if n == history.maxlen else 0.0
+        slow_limit = g.alpha3_slow_m_s2 * self.relative_samples * dt
+        return abs(excess) > slow_limit or abs(long_excess) > g.long_excess_m_s
+
+    def _release(self, reasons: list[int], v_cog: list[float], usable: list[bool], alpha2: float, dt: float) -> None:
+        """``valid`` from this step's reasons, the release delay and the recovery rule."""
+        g = self.gains
         # Recovery: no wheel trusted, but the usable wheels outside rule 1's suspect axle agree with
         # each other within α2 for ``recovery_s``: the estimate has drifted, not the wheels
         # (spinning or locked wheels disagree). They are taken back whatever rules 2–4 say.
-        steady = [i for i in range(4) if usable[i] and not reasons[i] & 1]
+        steady = [i for i in range(4) if usable[i] and not reasons[i] & _RULE1]
         speeds = [v_cog[i] for i in steady]
         agree = len(steady) >= 2 and max(speeds) - min(speeds) < alpha2
         nobody = not any(self.valid)
@@ -226,13 +274,17 @@ class SlipDetector:
                 self.out_timer[i] = 0.0
                 self.valid[i] = True
                 continue
-            out = flag[i] or rule3[i]
+            out = reasons[i] != 0
             if out:
                 self.out_timer[i] = g.release_delay_s
             elif self.out_timer[i] > 0.0:
                 self.out_timer[i] -= dt
             self.valid[i] = usable[i] and not out and self.out_timer[i] <= 0.0
-        return self.valid
+
+    @property
+    def gripping_count(self) -> int:
+        """How many wheels pass the noise-robust gripping test (the mass identification's input)."""
+        return sum(self.gripping)
 
 
 class LongitudinalVelocityKF:
@@ -245,9 +297,9 @@ class LongitudinalVelocityKF:
         self.reset()
 
     def reset(self, vx: float = 0.0) -> None:
-        p0 = self.gains.initial_covariance
+        p0 = self.gains.initial_covariance_m2_s2
         self.vx, self.bias = vx, 0.0
-        self.p11, self.p12, self.p22 = p0, 0.0, self.gains.initial_covariance_bias
+        self.p11, self.p12, self.p22 = p0, 0.0, self.gains.initial_covariance_bias_m2_s4
         self.slip.reset()
         self.started = False
         self.wheel_cog = [0.0] * 4
@@ -258,13 +310,13 @@ class LongitudinalVelocityKF:
         g = self.gains
         self.vx = self.vx + dt * (accel + self.bias)
         p11, p12, p22 = self.p11, self.p12, self.p22
-        self.p11 = p11 + 2.0 * dt * p12 + dt * dt * p22 + g.process_noise_velocity
+        self.p11 = p11 + 2.0 * dt * p12 + dt * dt * p22 + g.process_noise_velocity_m2_s2
         self.p12 = p12 + dt * p22
-        self.p22 = p22 + g.process_noise_bias
+        self.p22 = p22 + g.process_noise_bias_m2_s4
 
     def update(self, measurement: float) -> None:
         """One scalar update with H = [1 0] (Eqs. AII-7…AII-9)."""
-        s = self.p11 + self.gains.measurement_noise
+        s = self.p11 + self.gains.measurement_noise_m2_s2
         k1, k2 = self.p11 / s, self.p12 / s
         innovation = measurement - self.vx
         self.vx += k1 * innovation
@@ -274,9 +326,11 @@ class LongitudinalVelocityKF:
         self.p12 = (1.0 - k1) * p12
         self.p22 = p22 - k2 * p12
 
-    def step(self, fx_road: float, yaw_rate: float, vy: float, grade: float, omega: list[float], delta: float,
+    def step(self, ax_road: float, yaw_rate: float, vy: float, grade: float, omega: list[float], delta: float,
              dt: float, usable: list[bool] | None = None) -> float:
-        """v̂_x [m/s]; ``usable`` marks wheels with valid inputs."""
+        """v̂_x [m/s] from the road-plane specific force ``ax_road`` [m/s²], the yaw rate, the
+        previous v̂_y and grade, the wheel speeds and road-wheel angle; ``usable`` marks wheels
+        with valid inputs."""
         g = self.gains
         usable = usable or [True] * 4
         v_cog = wheel_speeds_at_cog(self.vehicle, omega, yaw_rate, delta, vy)
@@ -285,7 +339,7 @@ class LongitudinalVelocityKF:
             self.started = True
             trusted = [v_cog[i] for i in range(4) if usable[i]]
             self.vx = min(trusted) if trusted else 0.0
-        accel = fx_road + yaw_rate * vy - GRAVITY_M_S2 * math.sin(grade)  # Eq. 3-51 without b
+        accel = ax_road + yaw_rate * vy - GRAVITY_M_S2 * math.sin(grade)  # Eq. 3-51 without b
         self.accel = accel
         valid = self.slip.step(omega, v_cog, self.vx, accel, dt, usable)
         self.predict(accel, dt)
@@ -296,3 +350,13 @@ class LongitudinalVelocityKF:
         self.bias = min(max(self.bias, -bl), bl)
         self.vx = min(max(self.vx, -g.speed_limit_m_s), g.speed_limit_m_s)
         return self.vx
+
+    @property
+    def wheel_valid(self) -> tuple[bool, ...]:
+        """The wheels the last update used (the slip-detection matrix N, Eq. 3-59)."""
+        return tuple(self.slip.valid)
+
+    @property
+    def gripping_count(self) -> int:
+        """Wheels passing the slip detector's noise-robust gripping test."""
+        return self.slip.gripping_count

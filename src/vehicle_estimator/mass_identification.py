@@ -58,7 +58,7 @@ __all__ = ["MassIdentificationGains", "MassIdentification"]
 @dataclass(frozen=True)
 class MassIdentificationGains:
     forgetting: float = 0.9995
-    initial_covariance_inverse_mass: float = 1e-7  # P0 of Ψ1 [1/kg²]
+    initial_covariance_inverse_mass_per_kg2: float = 1e-7  # P0 of Ψ1 [1/kg²]
     initial_covariance_grade: float = 1e-3  # P0 of Ψ2 (σ 0.03: a bias of ±0.3 m/s²)
     bias_tolerance_m_s2: float = 0.08  # g √P22 (RLS covariance, unit noise) below which the bias is used
     stop_bias_tolerance_m_s2: float = 0.05  # g √P22 below which the stop rule may switch the RLS off
@@ -81,7 +81,7 @@ class MassIdentificationGains:
 
     def __post_init__(self) -> None:
         check_ranges(self, (
-            ("forgetting", 0.9, 1.0), ("initial_covariance_inverse_mass", 1e-14, 1.0),
+            ("forgetting", 0.9, 1.0), ("initial_covariance_inverse_mass_per_kg2", 1e-14, 1.0),
             ("initial_covariance_grade", 1e-12, 1.0),
             ("bias_tolerance_m_s2", 1e-5, 10.0), ("stop_bias_tolerance_m_s2", 1e-5, 10.0), ("max_bias_m_s2", 0.0, 5.0),
             ("max_unexcited_yaw_rate_rad_s", 0.0, 10.0), ("transient_time_constant_s", 1e-3, 10.0),
@@ -111,7 +111,7 @@ class MassIdentification:
     def reset(self) -> None:
         g = self.gains
         self.rls.reset()
-        self.rls.p11, self.rls.p22 = g.initial_covariance_inverse_mass, g.initial_covariance_grade
+        self.rls.p11, self.rls.p22 = g.initial_covariance_inverse_mass_per_kg2, g.initial_covariance_grade
         self.yaw_accel.reset()
         self.force_trend.reset()
         self.accel_trend.reset()
@@ -121,9 +121,11 @@ class MassIdentification:
         self.excited_time = 0.0
         self.history: deque[tuple[float, float]] = deque()
 
-    def step(self, fx_road: float, fy_road: float, yaw_rate: float, delta: float, vx: float, fx: list[float],
-             dt: float, wheels_gripping: int = 4, pitch_rate: float = 0.0) -> float:
-        """Mass [kg]. ``wheels_gripping`` is how many wheels the slip detector finds gripping: with fewer
+    def step(self, ax_road: float, ay_road: float, yaw_rate: float, delta: float, vx: float, fx: list[float],
+             dt: float, *, gripping_wheels: int = 4, pitch_rate: float = 0.0) -> float:
+        """Mass [kg] from the road-plane specific forces ``ax_road``, ``ay_road`` [m/s²], the yaw
+        rate, road-wheel angle, previous v̂_x and F̂_x per wheel. ``gripping_wheels`` is how many
+        wheels the slip detector finds gripping: with fewer
         than ``min_gripping_wheels`` the wheels are spinning or locked, their speeds (and hence the
         force estimates, which differentiate them) are noisy, and the RLS would be biased (errors in
         the regressor), so it does not run. Nor while the pitch gyro reads more than
@@ -136,11 +138,11 @@ class MassIdentification:
         fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
         total = fxf + fxr
         force_step = abs(total - self.force_trend.step(total, dt))
-        accel_step = v.mass_kg * abs(fx_road - self.accel_trend.step(fx_road, dt))
+        accel_step = v.mass_kg * abs(ax_road - self.accel_trend.step(ax_road, dt))
         if max(force_step, accel_step) > g.max_transient_n:
             return self.mass  # a transient: the force observer's ω̇ filter lags the accelerometer
         if not (abs(delta) < g.max_steer_rad and vx > g.min_speed_m_s
-                and wheels_gripping >= g.min_gripping_wheels and abs(pitch_rate) < g.max_pitch_rate_rad_s):
+                and gripping_wheels >= g.min_gripping_wheels and abs(pitch_rate) < g.max_pitch_rate_rad_s):
             return self.mass
         excited = total > g.min_force_n or (g.braking_excitation and total < -g.min_force_n)
         if not excited and abs(total) > g.min_force_n:
@@ -149,7 +151,7 @@ class MassIdentification:
             return self.mass  # cornering: the model errors of Eq. 4-31 would land in the intercept
         wheelbase = v.wheelbase_m
         tan_d = math.tan(delta)
-        y = fx_road - fy_road * v.cog_to_rear_axle_m / wheelbase * tan_d  # Eq. 4-30
+        y = ax_road - ay_road * v.cog_to_rear_axle_m / wheelbase * tan_d  # Eq. 4-30
         drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * vx
         phi1 = (fxf * math.cos(delta) - (v.yaw_inertia_kg_m2 * psi_dd - fxf * math.sin(delta) * wheelbase)
                 / wheelbase * tan_d + fxr - drag)  # Eq. 4-31

@@ -44,7 +44,7 @@ class VehicleModelParameters:
     wheel_inertia_kg_m2: float = 1.6  # I_ω
     drag_area_m2: float = 1.05  # Cd A (Q_a A_v of Eq. 4-23 with the air density below)
     air_density_kg_m3: float = 1.205
-    rolling_resistance: float = 0.012  # γ of Eq. 4-23
+    rolling_resistance_coefficient: float = 0.012  # γ of Eq. 4-23
     steering_ratio: float = 16.0  # steering-wheel angle / road-wheel angle (parallel steering)
 
     RANGES = (
@@ -67,7 +67,7 @@ class VehicleModelParameters:
         ("wheel_inertia_kg_m2", 0.1, 50.0),
         ("drag_area_m2", 0.0, 20.0),
         ("air_density_kg_m3", 0.5, 2.0),
-        ("rolling_resistance", 0.0, 0.1),
+        ("rolling_resistance_coefficient", 0.0, 0.1),
         ("steering_ratio", 1.0, 50.0),
     )
 
@@ -110,6 +110,6 @@ COMPACT_NOMINAL = VehicleModelParameters(
     cog_height_m=0.54, roll_centre_height_m=0.08, pitch_centre_height_m=0.12, roll_inertia_kg_m2=380.0,
     pitch_inertia_kg_m2=1500.0, yaw_inertia_kg_m2=1850.0, roll_stiffness_n_m_per_rad=80100.0,
     roll_damping_n_m_s_per_rad=7000.0, pitch_stiffness_n_m_per_rad=148400.0, pitch_damping_n_m_s_per_rad=15000.0,
-    effective_radius_m=0.300, wheel_inertia_kg_m2=1.1, drag_area_m2=0.68, rolling_resistance=0.011,
+    effective_radius_m=0.300, wheel_inertia_kg_m2=1.1, drag_area_m2=0.68, rolling_resistance_coefficient=0.011,
     steering_ratio=15.0,
 )

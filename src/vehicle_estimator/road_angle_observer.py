@@ -41,37 +41,56 @@ from .checks import check_ranges
 from .filters import FilteredDerivative, LowPass
 from .parameters import GRAVITY_M_S2
 
-__all__ = ["RoadAngleGains", "RoadAngleObserver", "frame_rates", "road_angle_rates"]
+__all__ = ["RoadAngleGains", "RoadExcitationGains", "RoadAngleObserver", "frame_rates", "road_angle_rates"]
 
 
 @dataclass(frozen=True)
 class RoadAngleGains:
+    """One channel's observer (bank: ``bank_*``, grade: ``grade_*``; Eqs. 4-14…4-16, 4-19…4-21)."""
+
     kp_per_s: float = 1.5  # K_p (K_p' for grade)
     ki_per_s2: float = 0.05  # K_i (small: the integral only removes a slow kinematic-rate bias)
     kd: float = 0.0  # K_D
     k1_per_s: float = 0.05  # K_1 (small)
     filter_cutoff_hz: float = 2.0  # a, b of the low-pass filters
+    error_rate_filter_s: float = 0.05  # time constant of ė's filtered derivative (K_D's input)
+    angle_limit_rad: float = 0.6  # |angle| bound (34°)
+    integral_limit_rad_s: float = 0.2
+    # Below it this angle is not changing: the body-angle observer may learn the gyro bias of the
+    # same axis (bank: roll gyro, grade: pitch gyro).
+    road_rate_quiet_rad_s: float = 0.01
+
+    RANGES = (
+        ("kp_per_s", 0.0, 100.0), ("ki_per_s2", 0.0, 100.0), ("kd", 0.0, 10.0), ("k1_per_s", 0.0, 100.0),
+        ("filter_cutoff_hz", 0.01, 50.0), ("error_rate_filter_s", 1e-3, 1.0), ("angle_limit_rad", 0.01, 1.5),
+        ("integral_limit_rad_s", 0.0, 10.0), ("road_rate_quiet_rad_s", 0.0, 1.0),
+    )
+
+    def __post_init__(self) -> None:
+        check_ranges(self, self.RANGES, "road-angle gain")
+
+
+@dataclass(frozen=True)
+class RoadExcitationGains:
+    """What both channels share (``road_*``): the excitation switch of Figure 4.3 and the v̇_x of
+    the grade's quasi-static angle (Eq. 4-18)."""
+
     yaw_rate_threshold_rad_s: float = 0.08  # lateral excitation switch
     yaw_accel_threshold_rad_s2: float = 0.3
     yaw_accel_filter_s: float = 0.05
+    quiet_hold_s: float = 0.6  # the excitation switch closes only after this long below its thresholds
     accel_derivative_filter_s: float = 0.1  # v̇_x from the velocity estimate
     anchor_s: float = 0.3  # wheels trusted this long before v̇_x is used (3 filter time constants)
     min_grade_speed_m_s: float = 2.0  # below it, unless every wheel stands still, no grade correction
-    angle_limit_rad: float = 0.6  # |bank|, |grade| bound (34°)
-    integral_limit_rad_s: float = 0.2
-    road_rate_quiet_rad_s: float = 0.01  # below it the road is not turning: gyro biases may be learnt
-    quiet_hold_s: float = 0.6  # the excitation switch closes only after this long below its thresholds
+
+    RANGES = (
+        ("yaw_rate_threshold_rad_s", 0.0, 10.0), ("yaw_accel_threshold_rad_s2", 0.0, 100.0),
+        ("yaw_accel_filter_s", 1e-3, 1.0), ("quiet_hold_s", 0.0, 10.0), ("accel_derivative_filter_s", 1e-3, 2.0),
+        ("anchor_s", 0.0, 10.0), ("min_grade_speed_m_s", 0.0, 20.0),
+    )
 
     def __post_init__(self) -> None:
-        check_ranges(self, (
-            ("kp_per_s", 0.0, 100.0), ("ki_per_s2", 0.0, 100.0), ("kd", 0.0, 10.0), ("k1_per_s", 0.0, 100.0),
-            ("filter_cutoff_hz", 0.01, 50.0), ("yaw_rate_threshold_rad_s", 0.0, 10.0),
-            ("yaw_accel_threshold_rad_s2", 0.0, 100.0), ("yaw_accel_filter_s", 1e-3, 1.0),
-            ("accel_derivative_filter_s", 1e-3, 2.0), ("anchor_s", 0.0, 10.0),
-            ("min_grade_speed_m_s", 0.0, 20.0), ("angle_limit_rad", 0.01, 1.5),
-            ("integral_limit_rad_s", 0.0, 10.0), ("road_rate_quiet_rad_s", 0.0, 1.0),
-            ("quiet_hold_s", 0.0, 10.0),
-        ), "road-angle gain")
+        check_ranges(self, self.RANGES, "road excitation gain")
 
 
 def frame_rates(rates: tuple[float, float, float], roll: float, pitch: float, roll_rate_body: float,
@@ -103,7 +122,7 @@ class _Channel:
     def __init__(self, gains: RoadAngleGains) -> None:
         self.gains = gains
         self.reference = LowPass(gains.filter_cutoff_hz)
-        self.error_rate = FilteredDerivative(0.05)
+        self.error_rate = FilteredDerivative(gains.error_rate_filter_s)
         self.reset()
 
     def reset(self) -> None:
@@ -138,12 +157,13 @@ class _Channel:
 class RoadAngleObserver:
     """Bank (Eqs. 4-12…4-16) and grade (Eqs. 4-17…4-21) with the excitation switch."""
 
-    def __init__(self, bank_gains: RoadAngleGains | None = None, grade_gains: RoadAngleGains | None = None) -> None:
-        self.bank_gains = bank_gains or RoadAngleGains()
-        self.bank = _Channel(self.bank_gains)
+    def __init__(self, bank_gains: RoadAngleGains | None = None, grade_gains: RoadAngleGains | None = None,
+                 excitation: RoadExcitationGains | None = None) -> None:
+        self.bank = _Channel(bank_gains or RoadAngleGains())
         self.grade = _Channel(grade_gains or RoadAngleGains())
-        self.yaw_accel = FilteredDerivative(self.bank_gains.yaw_accel_filter_s)
-        self.vx_rate = FilteredDerivative(self.bank_gains.accel_derivative_filter_s)
+        self.excitation = excitation or RoadExcitationGains()
+        self.yaw_accel = FilteredDerivative(self.excitation.yaw_accel_filter_s)
+        self.vx_rate = FilteredDerivative(self.excitation.accel_derivative_filter_s)
         self.reset()
 
     def reset(self) -> None:
@@ -155,6 +175,16 @@ class RoadAngleObserver:
         self.frame = (0.0, 0.0, 0.0)
         self.quiet = True
         self.quiet_time = 0.0
+
+    @property
+    def bank_steady(self) -> bool:
+        """The bank is not changing (|φ̇_r| below ``bank_road_rate_quiet_rad_s``): a roll-gyro bias may be learnt."""
+        return abs(self.rates[0]) < self.bank.gains.road_rate_quiet_rad_s
+
+    @property
+    def grade_steady(self) -> bool:
+        """The grade is not changing (|θ̇_r| below ``grade_road_rate_quiet_rad_s``): a pitch-gyro bias may be learnt."""
+        return abs(self.rates[1]) < self.grade.gains.road_rate_quiet_rad_s
 
     def step(self, rates: tuple[float, float, float], ax: float, ay: float, roll: float, pitch: float,
              roll_rate_body: float, pitch_rate_body: float, vx: float, vy: float, anchored_s: float,
@@ -168,7 +198,7 @@ class RoadAngleObserver:
         itself. Otherwise the grade is carried by its kinematic rate alone. Below
         ``min_grade_speed_m_s`` v̇_x is used only with every wheel standing still (``wheels_stopped``,
         v̇_x = 0 known exactly): a car pulling away has quantised, slipping wheel speeds."""
-        g = self.bank_gains
+        g = self.excitation
         yaw_rate = rates[2]
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if anchored_s > 0.0:

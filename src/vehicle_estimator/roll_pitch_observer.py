@@ -68,14 +68,15 @@ class BodyAngleGains:
     road_rate_deadband_rad_s: float = 0.02  # below it that rate is the body model's error, not the road
     recovery_s: float = 1.0  # after a substituted gyro rate: K1 stays at its slow-excitation value this long
 
+    RANGES = (
+        ("gain_slow_per_s", 0.0, 50.0), ("gain_fast_per_s", 0.0, 50.0), ("gain_filter_per_s", 0.0, 50.0),
+        ("jerk_threshold_m_s3", 0.0, 1e3), ("jerk_filter_s", 1e-3, 1.0), ("filter_cutoff_hz", 0.01, 50.0),
+        ("bias_gain_per_s2", 0.0, 10.0), ("bias_limit_rad_s", 0.0, 1.0), ("angle_limit_rad", 0.01, 1.5),
+        ("road_rate_filter_s", 1e-3, 10.0), ("road_rate_deadband_rad_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0),
+    )
+
     def __post_init__(self) -> None:
-        check_ranges(self, (
-            ("gain_slow_per_s", 0.0, 50.0), ("gain_fast_per_s", 0.0, 50.0), ("gain_filter_per_s", 0.0, 50.0),
-            ("jerk_threshold_m_s3", 0.0, 1e3), ("jerk_filter_s", 1e-3, 1.0), ("filter_cutoff_hz", 0.01, 50.0),
-            ("bias_gain_per_s2", 0.0, 10.0), ("bias_limit_rad_s", 0.0, 1.0), ("angle_limit_rad", 0.01, 1.5),
-            ("road_rate_filter_s", 1e-3, 10.0), ("road_rate_deadband_rad_s", 0.0, 10.0),
-            ("recovery_s", 0.0, 100.0),
-        ), "body-angle gain")
+        check_ranges(self, self.RANGES, "body-angle gain")
         if self.gain_fast_per_s > self.gain_slow_per_s:
             raise ValueError("body-angle gain gain_fast_per_s must not exceed gain_slow_per_s (thesis 3.1.2 rules)")
         if self.reference not in ("dynamic", "static"):
@@ -130,8 +131,8 @@ class BodyAngleObserver:
         self.model_angle += dt * self.model_rate
         return self.model_angle
 
-    def step(self, rate: float, accel: float, mass: float, dt: float, frame_rate: float = 0.0,
-             adapt_bias: bool = True, rate_substituted: bool = False) -> float:
+    def step(self, rate: float, accel: float, mass: float, dt: float, *, adapt_bias: bool = True,
+             rate_substituted: bool = False) -> float:
         """Advance with the measured body-axis rate [rad/s], the specific force [m/s²] driving the
         angle, the identified mass [kg]; return the angle estimate [rad]. ``adapt_bias`` false
         freezes the gyro-bias state (the road is turning the frame: its rate is not a bias).
@@ -148,13 +149,13 @@ class BodyAngleObserver:
         elif self.recovery_time > 0.0:
             self.recovery_time -= dt
         k1 = gns.gain_slow_per_s if (self.slow or self.recovery_time > 0.0) else gns.gain_fast_per_s
-        unexplained = self.unexplained_rate.step(rate - frame_rate - self.bias - self.model_rate, dt)
+        unexplained = self.unexplained_rate.step(rate - self.bias - self.model_rate, dt)
         band = gns.road_rate_deadband_rad_s
         if gns.separate_road_rate and abs(unexplained) > band:
             self.road_rate = unexplained - math.copysign(band, unexplained)
         else:
             self.road_rate = 0.0
-        self.last_rate = rate - frame_rate - self.road_rate - self.bias + k1 * error  # φ̂̇ (deviation 5)
+        self.last_rate = rate - self.road_rate - self.bias + k1 * error  # φ̂̇ (deviation 5)
         angle = self.angle + dt * self.last_rate  # Eq. 3-6
         limit = gns.angle_limit_rad
         self.angle = limit if angle > limit else (-limit if angle < -limit else angle)
@@ -184,25 +185,26 @@ class RollPitchObserver:
         self.pitch.reset()
 
     def step(self, roll_rate: float, pitch_rate: float, yaw_rate: float, ax: float, ay: float, mass: float,
-             dt: float, frame_roll_rate: float = 0.0, frame_pitch_rate: float = 0.0,
-             adapt_roll_bias: bool = True, adapt_pitch_bias: bool = True, roll_rate_substituted: bool = False,
-             pitch_rate_substituted: bool = False) -> tuple[float, float]:
+             dt: float, *, adapt_roll_bias: bool = True, adapt_pitch_bias: bool = True,
+             roll_rate_substituted: bool = False, pitch_rate_substituted: bool = False) -> tuple[float, float]:
         """(roll, pitch) [rad] from the gyro rates [rad/s], the road-plane specific forces [m/s²]
-        and the mass [kg]; the frame rates are the road's own roll and pitch rates (Eq. 3-1).
+        and the mass [kg].
 
         Eqs. 3-1 and 3-2 treat the gyro's x and y rates as the body's roll and pitch rates. With
         the body rolled, the yaw rate leaks into the pitch gyro (q = θ̇ cos φ + ψ̇ sin φ ...), which
-        in a slalom is several degrees per second; so the frame's rate (ω_fx, ω_fy, ψ̇) is turned
-        into body axes and removed, and the rest converted exactly into Euler-angle rates:
+        in a slalom is several degrees per second; so the frame's yaw rate ψ̇ is turned into body
+        axes and removed, and the rest converted exactly into Euler-angle rates:
             φ̇ = p',   θ̇ = q' cos φ − r' sin φ.
+        The road's own roll and pitch rates (Eq. 3-1's φ̇_f) are not removed here: feeding the road
+        observer's rate back would close a loop (that rate is itself gyro minus body rate) with no
+        anchor on the split; the model correction and deviation 5 take them out.
         """
         phi, theta = self.roll.angle, self.pitch.angle
         cph, sph, cth, sth = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
-        wx, wy, wz = frame_roll_rate, frame_pitch_rate, yaw_rate
-        z1 = sth * wx + cth * wz
-        p_frame = cth * wx - sth * wz
-        q_frame = cph * wy + sph * z1
-        r_frame = -sph * wy + cph * z1
+        z1 = cth * yaw_rate  # the frame's rate (0, 0, ψ̇) turned into body axes
+        p_frame = -sth * yaw_rate
+        q_frame = sph * z1
+        r_frame = cph * z1
         q_rel, r_rel = pitch_rate - q_frame, yaw_rate - r_frame
         phi = self.roll.step(roll_rate - p_frame, ay, mass, dt, adapt_bias=adapt_roll_bias,
                              rate_substituted=roll_rate_substituted)
@@ -211,6 +213,16 @@ class RollPitchObserver:
         return phi, theta
 
     @property
-    def rates(self) -> tuple[float, float]:
-        """Body roll and pitch rates implied by the last step (gyro minus frame rate and bias)."""
+    def body_rates(self) -> tuple[float, float]:
+        """Body roll and pitch rates implied by the last step (gyro minus frame rate and bias) [rad/s]."""
         return self.roll.last_rate, self.pitch.last_rate
+
+    @property
+    def model_rates(self) -> tuple[float, float]:
+        """Roll and pitch rates of the 1-DOF models (Eqs. 3-3, 3-4) [rad/s]: a faulty gyro's stand-in."""
+        return self.roll.model_rate, self.pitch.model_rate
+
+    @property
+    def gyro_biases(self) -> tuple[float, float]:
+        """The roll and pitch gyro biases the observer has found [rad/s]."""
+        return self.roll.bias, self.pitch.bias

@@ -23,15 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from .checks import check_ranges
+from .interface import MEASUREMENT_NAMES
 from .parameters import WHEELS
 from .vehicle import VehicleTruth
 
 __all__ = ["SensorParameters", "SensorModel", "MEASUREMENT_NAMES"]
-
-MEASUREMENT_NAMES = (
-    ["ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"]
-    + [f"omega_{w}" for w in WHEELS] + [f"torque_{w}" for w in WHEELS] + ["steering_wheel_angle"]
-)
 
 
 @dataclass(frozen=True)

@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 from .driver import ManeuverDriver
+from .interface import TRUTH
 from .maneuvers import Maneuver
-from .parameters import WHEELS, payload_case
+from .parameters import payload_case
 from .sensors import SensorModel
 from .vehicle import VehicleInputs, VehicleModel
 
@@ -26,7 +27,9 @@ def build_plant(m: Maneuver, max_substep_s: float = 2.5e-3) -> VehicleModel:
 
 
 def run_maneuver(m: Maneuver, dt: float = 0.005, max_substep_s: float = 2.5e-3) -> dict[str, np.ndarray]:
-    """Simulate ``m`` and return time series of truth and measurements (name → array)."""
+    """Simulate ``m`` and return time series of truth and measurements (name → array): the
+    interface's truth outputs without their ``true_`` prefix, ``meas_<name>`` and ``time``."""
+    truth_fields = [(c.name.removeprefix("true_"), c.source, c.index) for c in TRUTH]
     plant = build_plant(m, max_substep_s)
     driver = ManeuverDriver(m.driver)
     sensors = SensorModel(m.sensors)
@@ -36,14 +39,9 @@ def run_maneuver(m: Maneuver, dt: float = 0.005, max_substep_s: float = 2.5e-3) 
 
     def record(t: float, truth, meas) -> None:
         rows.setdefault("time", []).append(t)
-        for key in ("vx", "vy", "yaw_rate", "roll", "pitch", "ax", "ay", "road_bank", "road_grade", "distance",
-                    "heading", "position_y"):
-            rows.setdefault(key, []).append(getattr(truth, key))
-        for i, w in enumerate(WHEELS):
-            for key in ("fx", "fy", "fz", "omega", "long_slip", "slip_angle", "mu", "wheel_torque", "wheel_locked"):
-                rows.setdefault(f"{key}_{w}", []).append(float(getattr(truth, key)[i]))
-        for k, axis in enumerate("xyz"):
-            rows.setdefault(f"specific_force_{axis}", []).append(truth.specific_force[k])
+        for key, attribute, index in truth_fields:
+            value = getattr(truth, attribute)
+            rows.setdefault(key, []).append(float(value if index is None else value[index]))
         for key, value in meas.items():
             rows.setdefault(f"meas_{key}", []).append(value)
 

@@ -26,20 +26,20 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
+from vehicle_estimator.interface import INPUT_NAMES, REAL_OUTPUT_NAMES
+from vehicle_plant.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK
 from vehicle_plant.maneuvers import Maneuver
-from vehicle_plant.parameters import WHEELS
 
 __all__ = ["FmuInstance", "run_plant_rig", "run_estimator_rig", "DEFAULT_FMU_DIR", "ESTIMATOR_INPUTS",
            "ESTIMATOR_OUTPUTS"]
 
 DEFAULT_FMU_DIR = Path(__file__).resolve().parents[2] / "plant_fmus"
 
-DRIVER_TO_PLANT = ["steering_wheel_angle"] + [f"{k}_torque_{w}" for k in ("drive", "brake") for w in WHEELS]
-PLANT_TO_DRIVER = {"vx": "true_vx", "yaw_angle": "true_heading", "lateral_position": "true_position_y"}
-ESTIMATOR_INPUTS = (["ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"] + [f"omega_{w}" for w in WHEELS]
-                    + [f"torque_{w}" for w in WHEELS] + ["steering_wheel_angle"])
-ESTIMATOR_OUTPUTS = (["vx", "vy", "roll", "pitch"] + [f"{q}_{w}" for q in ("fx", "fy", "fz") for w in WHEELS]
-                     + ["mass", "road_bank", "road_grade"])
+# Connections, from the interface tables of vehicle_plant.interface and vehicle_estimator.interface.
+DRIVER_TO_PLANT = [c.name for c in DRIVER_COMMANDS]
+PLANT_TO_DRIVER = {c.name: truth for c, truth in DRIVER_FEEDBACK}
+ESTIMATOR_INPUTS = list(INPUT_NAMES)  # fed from the plant's meas_<name>
+ESTIMATOR_OUTPUTS = list(REAL_OUTPUT_NAMES)
 
 
 _EXTRACTED: dict[str, tempfile.TemporaryDirectory] = {}

@@ -7,9 +7,23 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["plot_rig"]
+from vehicle_estimator.interface import OUTPUTS
 
-WHEELS = ("fl", "fr", "rl", "rr")
+__all__ = ["plot_rig", "PANELS"]
+
+
+def _panels() -> dict[str, list[tuple[str, str, float, str]]]:
+    """Figure → rows (estimate, truth, scale to the plotted unit, unit): the interface's ``plot``."""
+    panels: dict[str, list[tuple[str, str, float, str]]] = {}
+    for s in OUTPUTS:
+        if s.plot is not None:
+            angle = s.unit == "rad"
+            panels.setdefault(s.plot, []).append(
+                (s.name, s.truth, math.degrees(1.0) if angle else 1.0, "deg" if angle else s.unit))
+    return panels
+
+
+PANELS = _panels()
 
 
 def plot_rig(rig: str, result: dict[str, np.ndarray], out_dir: Path) -> list[Path]:
@@ -20,14 +34,8 @@ def plot_rig(rig: str, result: dict[str, np.ndarray], out_dir: Path) -> list[Pat
 
     out_dir.mkdir(parents=True, exist_ok=True)
     t = result["time"]
-    deg = math.degrees(1.0)
     paths = []
-    panels = [
-        ("states", [("vx", "true_vx", 1.0, "m/s"), ("vy", "true_vy", 1.0, "m/s"), ("roll", "true_roll", deg, "deg"),
-                    ("pitch", "true_pitch", deg, "deg"), ("mass", "true_mass", 1.0, "kg"),
-                    ("road_bank", "true_road_bank", deg, "deg"), ("road_grade", "true_road_grade", deg, "deg")]),
-    ] + [(f"{q}_forces", [(f"{q}_{w}", f"true_{q}_{w}", 1.0, "N") for w in WHEELS]) for q in ("fx", "fy", "fz")]
-    for name, rows in panels:
+    for name, rows in PANELS.items():
         fig, axes = plt.subplots(len(rows), 1, figsize=(9, 1.9 * len(rows)), sharex=True)
         for ax, (est, truth, scale, unit) in zip(np.atleast_1d(axes), rows):
             ax.plot(t, result[f"plant.{truth}"] * scale, "k-", lw=1.2, label="truth (plant)")

@@ -1,11 +1,14 @@
 """Scoring of a rig run (SPEC section 8) and regression checks against thresholds.
 
-Per estimated signal: NRMS (thesis Eq. 4-22: RMS of truth − estimate over max |truth|, in %), RMS
-and maximum absolute error in the signal's unit (angles reported in degrees). Mass: final error in
-% and the convergence time, the first instant after which |m̂ − m|/m stays below 3 %. Bank and grade:
+Per estimated signal (the outputs ``vehicle_estimator.interface`` marks ``scored_as="signal"``, each
+against its truth connector): NRMS (thesis Eq. 4-22: RMS of truth − estimate over max |truth|, in
+%), RMS and maximum absolute error in the signal's unit (angles reported in degrees). Mass: final
+error in % and the convergence time, the first instant after which |m̂ − m|/m stays within a band
+(SPEC 8's 3 % by default; a benchmark whose target is tighter passes its own band). Bank and grade:
 the mean absolute error in degrees over the steady sections (the truth constant for ≥ 1 s, the
-first second of each excluded) and the time after each change of the truth until the estimate
-stays within 0.5°.
+first second of each excluded) and the settle time: how long after the truth last changed (for
+M9, when the ramp ends and the grade becomes constant — the thesis's "the constant road grade is
+identified in 1.2 s") until the estimate stays within 0.5°.
 """
 
 from __future__ import annotations
@@ -17,16 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SignalScore", "RigScore", "score", "format_scores", "check_thresholds", "PAIRS"]
+from vehicle_estimator.interface import OUTPUTS
 
-WHEELS = ("fl", "fr", "rl", "rr")
-# estimate connector → (truth connector, unit, scale to the reported unit)
-PAIRS = {"vx": ("true_vx", "m/s", 1.0), "vy": ("true_vy", "m/s", 1.0),
-         "roll": ("true_roll", "deg", math.degrees(1.0)), "pitch": ("true_pitch", "deg", math.degrees(1.0))}
-for _q in ("fx", "fy", "fz"):
-    for _w in WHEELS:
-        PAIRS[f"{_q}_{_w}"] = (f"true_{_q}_{_w}", "N", 1.0)
-CONVERGENCE_BAND = 0.03
+__all__ = ["SignalScore", "RigScore", "score", "format_scores", "check_thresholds", "PAIRS",
+           "mass_convergence_time"]
+
+# estimate connector → (truth connector, reported unit, scale to the reported unit): angles in degrees.
+PAIRS = {s.name: (s.truth, "deg", math.degrees(1.0)) if s.unit == "rad" else (s.truth, s.unit, 1.0)
+         for s in OUTPUTS if s.scored_as == "signal"}
+CONVERGENCE_BAND = 0.03  # SPEC 8
 ANGLE_BAND_DEG = 0.5
 
 
@@ -46,11 +48,12 @@ class RigScore:
     mass_true_kg: float
     mass_final_kg: float
     mass_error_percent: float
-    mass_convergence_s: float | None
+    mass_convergence_s: float | None  # within mass_convergence_band_percent from then on
     bank_steady_error_deg: float | None
     bank_settle_s: float | None
     grade_steady_error_deg: float | None
     grade_settle_s: float | None
+    mass_convergence_band_percent: float = 100.0 * CONVERGENCE_BAND
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -90,7 +93,18 @@ def _steady_and_settle(t: np.ndarray, truth: np.ndarray, estimate: np.ndarray) -
     return steady_error, float((outside[-1] + 1) * dt)
 
 
-def score(rig: str, result: dict[str, np.ndarray]) -> RigScore:
+def mass_convergence_time(t: np.ndarray, mass_estimate: np.ndarray, mass_true: float,
+                          band: float = CONVERGENCE_BAND) -> float | None:
+    """The first time [s] after which |m̂ − m| / m stays within ``band`` (None: not by the end)."""
+    outside = np.nonzero(np.abs(mass_estimate - mass_true) / mass_true > band)[0]
+    if len(outside) == 0:
+        return 0.0
+    return None if outside[-1] == len(t) - 1 else float(t[outside[-1] + 1])
+
+
+def score(rig: str, result: dict[str, np.ndarray], mass_band: float = CONVERGENCE_BAND) -> RigScore:
+    """Score one rig run (``result``: ``plant.<truth>``, ``estimator.<output>`` and ``time``);
+    ``mass_band`` is the relative band of the mass convergence time."""
     t = result["time"]
     signals = []
     for est, (truth, unit, scale) in PAIRS.items():
@@ -102,12 +116,11 @@ def score(rig: str, result: dict[str, np.ndarray]) -> RigScore:
     m_true = float(result["plant.true_mass"][-1])
     m_est = result["estimator.mass"]
     rel = np.abs(m_est - m_true) / m_true
-    outside = np.nonzero(rel > CONVERGENCE_BAND)[0]
-    convergence = 0.0 if len(outside) == 0 else (None if outside[-1] == len(t) - 1 else float(t[outside[-1] + 1]))
+    convergence = mass_convergence_time(t, m_est, m_true, mass_band)
     bank_err, bank_settle = _steady_and_settle(t, result["plant.true_road_bank"], result["estimator.road_bank"])
     grade_err, grade_settle = _steady_and_settle(t, result["plant.true_road_grade"], result["estimator.road_grade"])
     return RigScore(rig, signals, m_true, float(m_est[-1]), 100.0 * float(rel[-1]), convergence,
-                    bank_err, bank_settle, grade_err, grade_settle)
+                    bank_err, bank_settle, grade_err, grade_settle, 100.0 * mass_band)
 
 
 def _fmt(value: float | None, digits: int = 2) -> str:
@@ -123,7 +136,8 @@ def format_scores(scores: list[RigScore]) -> str:
             lines.append(f"  {sig.signal:<8} {_fmt(sig.nrms_percent):>8} {_fmt(sig.rms, 3):>10} "
                          f"{_fmt(sig.max_abs, 3):>10}  {sig.unit}")
         lines.append(f"  mass: {s.mass_final_kg:.0f} kg (true {s.mass_true_kg:.0f}), error "
-                     f"{s.mass_error_percent:.2f} %, within 3 % from {_fmt(s.mass_convergence_s)} s")
+                     f"{s.mass_error_percent:.2f} %, within {s.mass_convergence_band_percent:g} % from "
+                     f"{_fmt(s.mass_convergence_s)} s")
         lines.append(f"  bank: steady error {_fmt(s.bank_steady_error_deg)} deg, within 0.5 deg after "
                      f"{_fmt(s.bank_settle_s)} s;  grade: steady error {_fmt(s.grade_steady_error_deg)} deg, "
                      f"within 0.5 deg after {_fmt(s.grade_settle_s)} s")

@@ -15,8 +15,9 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
+from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
+from vehicle_plant.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK, TRUTH
 from vehicle_plant.maneuvers import MANEUVERS, Maneuver
-from vehicle_plant.parameters import WHEELS
 
 __all__ = ["COMPONENTS", "write_rig_sources", "write_all", "rig_files", "SSP_DIR"]
 
@@ -29,14 +30,13 @@ STEP_SIZE_S = 0.005
 # Component name → FMU file. The order is the stepping order of the master (Gauss-Seidel).
 COMPONENTS = {"driver": "ManeuverDriverFmu.fmu", "plant": "VehiclePlant.fmu", "estimator": "IntegratedEstimatorFmu.fmu"}
 
-ESTIMATOR_INPUTS = (["ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"] + [f"omega_{w}" for w in WHEELS]
-                    + [f"torque_{w}" for w in WHEELS] + ["steering_wheel_angle"])
-DRIVER_OUTPUTS = ["steering_wheel_angle"] + [f"{k}_torque_{w}" for k in ("drive", "brake") for w in WHEELS]
-TRUTH = (["true_vx", "true_vy", "true_yaw_rate", "true_roll", "true_pitch", "true_mass", "true_road_bank",
-          "true_road_grade", "true_heading", "true_position_y"]
-         + [f"true_{q}_{w}" for q in ("fx", "fy", "fz", "mu", "omega", "long_slip") for w in WHEELS])
-ESTIMATES = (["vx", "vy", "roll", "pitch"] + [f"{q}_{w}" for q in ("fx", "fy", "fz") for w in WHEELS]
-             + ["mass", "road_bank", "road_grade"])
+# Connectors, from the interface tables (vehicle_plant.interface, vehicle_estimator.interface).
+ESTIMATOR_INPUTS = list(INPUT_NAMES)
+DRIVER_OUTPUTS = [c.name for c in DRIVER_COMMANDS]
+# The plant's truth a rig exposes: what the driver needs and what scoring and the reports compare.
+TRUTH_CONNECTORS = (["true_vx", "true_vy", "true_yaw_rate", "true_roll", "true_pitch", "true_mass", "true_road_bank",
+                     "true_road_grade", "true_heading", "true_position_y"]
+                    + [c.name for c in TRUTH if c.source in ("fx", "fy", "fz", "mu", "omega", "long_slip")])
 
 
 def _connector(name: str, kind: str, type_: str = "Real") -> str:
@@ -56,16 +56,14 @@ def _component(name: str, connectors: list[str]) -> str:
 
 
 def ssd_text(m: Maneuver) -> str:
-    driver = ([_connector(n, "input") for n in ("vx", "yaw_angle", "lateral_position")]
+    driver = ([_connector(c.name, "input") for c, _ in DRIVER_FEEDBACK]
               + [_connector(n, "output") for n in DRIVER_OUTPUTS])
     plant = ([_connector(n, "input") for n in DRIVER_OUTPUTS]
              + [_connector(f"meas_{n}", "output") for n in ESTIMATOR_INPUTS]
-             + [_connector(n, "output") for n in TRUTH])
-    estimator = ([_connector(n, "input") for n in ESTIMATOR_INPUTS] + [_connector(n, "output") for n in ESTIMATES]
-                 + [_connector("mass_converged", "output", "Boolean"), _connector("input_fault", "output", "Integer")]
-                 + [_connector(f"wheel_valid_{w}", "output", "Boolean") for w in WHEELS])
-    connections = [("plant", "true_vx", "driver", "vx"), ("plant", "true_heading", "driver", "yaw_angle"),
-                   ("plant", "true_position_y", "driver", "lateral_position")]
+             + [_connector(n, "output") for n in TRUTH_CONNECTORS])
+    estimator = ([_connector(n, "input") for n in ESTIMATOR_INPUTS]
+                 + [_connector(s.name, "output", s.type) for s in OUTPUTS])
+    connections = [("plant", truth, "driver", c.name) for c, truth in DRIVER_FEEDBACK]
     connections += [("driver", n, "plant", n) for n in DRIVER_OUTPUTS]
     connections += [("plant", f"meas_{n}", "estimator", n) for n in ESTIMATOR_INPUTS]
     lines = [

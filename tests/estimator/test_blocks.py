@@ -98,7 +98,8 @@ def wheel_plant(force: float, torque: float, omega0: float, seconds: float, gain
     fz = [4600.0] * 4
     estimates = []
     for _ in range(int(seconds / DT)):
-        m_rr = v.rolling_resistance * v.effective_radius_m * fz[0] * math.tanh(omega * v.effective_radius_m / 0.1)
+        radius = v.effective_radius_m
+        m_rr = v.rolling_resistance_coefficient * radius * fz[0] * math.tanh(omega * radius / 0.1)
         omega += DT * (torque - v.effective_radius_m * force - m_rr) / v.wheel_inertia_kg_m2
         estimates.append(obs.step([omega] * 4, [torque] * 4, fz, DT)[0])
     return np.array(estimates)
@@ -122,7 +123,7 @@ def test_inverse_wheel_model_follows_a_torque_ramp_without_the_observers_lag():
     observer trails by its pole (tens of newtons per kN/s)."""
     v = VEHICLE
     radius, fz, omega = v.effective_radius_m, [4600.0] * 4, 30.0
-    m_rr = v.rolling_resistance * radius * fz[0] * math.tanh(omega * radius / 0.1)
+    m_rr = v.rolling_resistance_coefficient * radius * fz[0] * math.tanh(omega * radius / 0.1)
     errors = {}
     for method in ("inverse", "observer"):
         obs = LongitudinalForceObserver(v, LongitudinalForceGains(method=method))

@@ -87,8 +87,8 @@ def test_longitudinal_kf_matches_filterpy_with_the_trusted_rows():
     ours.reset(vx=3.0)
     theirs = kalman.KalmanFilter(dim_x=2, dim_z=4)
     theirs.x = np.array([3.0, 0.0])
-    theirs.P = np.diag([gains.initial_covariance, gains.initial_covariance_bias])
-    theirs.Q = np.diag([gains.process_noise_velocity, gains.process_noise_bias])
+    theirs.P = np.diag([gains.initial_covariance_m2_s2, gains.initial_covariance_bias_m2_s4])
+    theirs.Q = np.diag([gains.process_noise_velocity_m2_s2, gains.process_noise_bias_m2_s4])
     rng = np.random.default_rng(6)
     dt = 0.005
     for _ in range(500):
@@ -103,7 +103,7 @@ def test_longitudinal_kf_matches_filterpy_with_the_trusted_rows():
         theirs.predict(u=np.array([accel * dt]), B=np.array([[1.0], [0.0]]))
         k = int(trusted.sum())
         if k:
-            theirs.update(z[trusted], R=np.eye(k) * gains.measurement_noise, H=np.tile([1.0, 0.0], (k, 1)))
+            theirs.update(z[trusted], R=np.eye(k) * gains.measurement_noise_m2_s2, H=np.tile([1.0, 0.0], (k, 1)))
         assert ours.vx == pytest.approx(theirs.x[0], abs=1e-9)
         assert ours.bias == pytest.approx(theirs.x[1], abs=1e-9)
         assert np.allclose([[ours.p11, ours.p12], [ours.p12, ours.p22]], theirs.P, rtol=1e-7, atol=1e-12)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from vehicle_estimator import EstimatorParameters, IntegratedEstimator, SensorSample
-from vehicle_estimator.input_guard import FROZEN_SHIFT, INPUT_NAMES
+from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_NAMES
 from vehicle_plant import SUV_EQUINOX, Road, VehicleInputs, VehicleModel
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.road import Profile
@@ -17,7 +17,7 @@ from vehicle_plant.sensors import SensorModel, SensorParameters
 from vehicle_plant.simulation import run_maneuver
 
 DT = 0.005
-WHEELS = ("fl", "fr", "rl", "rr")
+from vehicle_estimator.parameters import WHEELS  # noqa: E402
 
 
 def parked_samples(road: Road, seconds: float, enabled: bool = False):

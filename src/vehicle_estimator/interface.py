@@ -1,0 +1,133 @@
+"""The estimator's interface as one table: every input and output of SPEC 5, declared once.
+
+Each row is a ``Signal``: name, causality, FMI type, SI unit, display unit, description, and for
+inputs the ``input_fault`` bit and the input-guard parameter that bounds it, for outputs the
+plant's truth connector it is scored against and how. Everything that lists signals reads this
+table: ``SensorSample`` and ``EstimatorOutput`` (the library), the input guard's fault flags, the
+FMU wrapper (variables, units, descriptions), the rig runner and the SSP generator (connectors),
+scoring and plots (truth pairs, display units) and the FMU's documentation.
+
+Adding an output is one row here plus the block that computes it and the ``EstimatorOutput`` field
+it is stored in; a test checks that every row has its field.
+
+Parameters are the fields of ``EstimatorParameters``' dataclasses (name, type, default; the unit
+is the name's suffix, the range the dataclass's ``RANGES``), flattened by
+``integrated.flat_parameters``; they are not repeated here.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .parameters import WHEELS
+
+__all__ = ["Signal", "INPUTS", "OUTPUTS", "INPUT_NAMES", "OUTPUT_NAMES", "REAL_OUTPUT_NAMES", "DISPLAY_UNITS",
+           "FROZEN_SHIFT", "signal", "to_display"]
+
+# A frozen input sets its bit shifted by this (bits 16–30; bits 0–14 mean invalid).
+FROZEN_SHIFT = 16
+
+# display unit → (SI unit, factor): display value = factor × SI value (FMI 2.0 DisplayUnit).
+DISPLAY_UNITS: dict[str, tuple[str, float]] = {
+    "deg": ("rad", math.degrees(1.0)),
+    "deg/s": ("rad/s", math.degrees(1.0)),
+    "km/h": ("m/s", 3.6),
+}
+
+
+@dataclass(frozen=True)
+class Signal:
+    """One FMU input or output (SPEC 5)."""
+
+    name: str
+    causality: str  # "input" | "output"
+    type: str  # FMI type: "Real" | "Integer" | "Boolean"
+    unit: str  # SI unit as FMI writes it ("1" dimensionless)
+    description: str
+    display_unit: str | None = None  # a key of DISPLAY_UNITS
+    start: float | int | bool = 0.0
+    # Inputs: bit of ``input_fault`` (frozen: bit + FROZEN_SHIFT) and the InputGuardParameters field
+    # bounding |value|.
+    fault_bit: int | None = None
+    limit: str | None = None
+    # Outputs: the EstimatorOutput field (and the wheel index into it), the plant's truth connector
+    # and how scoring treats it ("signal": NRMS/RMS/max; "mass"; "road_angle"; None: not scored).
+    field: str | None = None
+    wheel: int | None = None
+    truth: str | None = None
+    scored_as: str | None = None
+    plot: str | None = None  # the figure of vehicle_rigs.plots it is drawn in
+
+
+def _inputs() -> tuple[Signal, ...]:
+    rows = [
+        ("ax", "m/s2", None, "longitudinal specific force at the IMU, body x (including gravity)", "accel_limit_m_s2"),
+        ("ay", "m/s2", None, "lateral specific force at the IMU, body y, positive left", "accel_limit_m_s2"),
+        ("az", "m/s2", None, "vertical specific force at the IMU, body z (+9.81 parked level)", "accel_limit_m_s2"),
+        ("roll_rate", "rad/s", "deg/s", "body roll rate p about x", "rate_limit_rad_s"),
+        ("pitch_rate", "rad/s", "deg/s", "body pitch rate q about y", "rate_limit_rad_s"),
+        ("yaw_rate", "rad/s", "deg/s", "body yaw rate r about z, positive turning left", "rate_limit_rad_s"),
+    ]
+    rows += [(f"omega_{w}", "rad/s", None, f"wheel speed, {w} wheel", "wheel_speed_limit_rad_s") for w in WHEELS]
+    rows += [(f"torque_{w}", "N.m", None, f"net wheel torque (drive minus brake, positive drives forward), {w} wheel",
+              "torque_limit_n_m") for w in WHEELS]
+    rows += [("steering_wheel_angle", "rad", "deg", "steering-wheel angle, positive left", "steering_limit_rad")]
+    return tuple(Signal(name, "input", "Real", unit, text, display, 9.80665 if name == "az" else 0.0,
+                        fault_bit=bit, limit=limit)
+                 for bit, (name, unit, display, text, limit) in enumerate(rows))
+
+
+def _outputs() -> tuple[Signal, ...]:
+    def real(name, unit, text, display=None, truth=None, scored_as="signal", plot="states", field=None, wheel=None):
+        return Signal(name, "output", "Real", unit, text, display, field=field or name, wheel=wheel,
+                      truth=truth if truth is not None else f"true_{name}", scored_as=scored_as, plot=plot)
+
+    rows = [
+        real("vx", "m/s", "longitudinal velocity at the COG, body frame", "km/h"),
+        real("vy", "m/s", "lateral velocity at the COG, body frame, positive left"),
+        real("roll", "rad", "body roll relative to the road, positive right side down", "deg"),
+        real("pitch", "rad", "body pitch relative to the road, positive nose down", "deg"),
+    ]
+    for q, text in (("fx", "longitudinal tire force, wheel frame"), ("fy", "lateral tire force, wheel frame"),
+                    ("fz", "vertical tire force")):
+        rows += [real(f"{q}_{w}", "N", f"{text}, {w} wheel", plot=f"{q}_forces", field=q, wheel=i)
+                 for i, w in enumerate(WHEELS)]
+    rows += [
+        real("mass", "kg", "identified vehicle mass", scored_as="mass"),
+        real("road_bank", "rad", "road bank, positive left edge higher", "deg", scored_as="road_angle"),
+        real("road_grade", "rad", "road grade, positive uphill", "deg", scored_as="road_angle"),
+        Signal("mass_converged", "output", "Boolean", "1", "the mass identification has converged and stopped",
+               start=False, field="mass_converged"),
+    ]
+    rows += [Signal(f"wheel_valid_{w}", "output", "Boolean", "1",
+                    f"{w} wheel speed used by the velocity filter (slip-detection matrix N)", start=True,
+                    field="wheel_valid", wheel=i) for i, w in enumerate(WHEELS)]
+    rows += [Signal("input_fault", "output", "Integer", "1",
+                    f"bit mask of faulty inputs: bit i (0-14) input i not finite or out of range, bit i+{FROZEN_SHIFT} "
+                    "input i frozen; inputs in SPEC 5 order", start=0, field="input_fault")]
+    return tuple(rows)
+
+
+INPUTS: tuple[Signal, ...] = _inputs()
+OUTPUTS: tuple[Signal, ...] = _outputs()
+INPUT_NAMES: tuple[str, ...] = tuple(s.name for s in INPUTS)
+OUTPUT_NAMES: tuple[str, ...] = tuple(s.name for s in OUTPUTS)
+REAL_OUTPUT_NAMES: tuple[str, ...] = tuple(s.name for s in OUTPUTS if s.type == "Real")
+_BY_NAME = {s.name: s for s in INPUTS + OUTPUTS}
+
+
+def signal(name: str) -> Signal:
+    """The row of ``name`` (KeyError naming it if there is none)."""
+    try:
+        return _BY_NAME[name]
+    except KeyError:
+        raise KeyError(f"the estimator has no input or output {name!r}") from None
+
+
+def to_display(name: str, value: float) -> tuple[float, str]:
+    """``value`` of signal ``name`` in its display unit (or its SI unit when it has none)."""
+    s = signal(name)
+    if s.display_unit is None:
+        return value, s.unit
+    return value * DISPLAY_UNITS[s.display_unit][1], s.display_unit

@@ -1,0 +1,123 @@
+"""The interface tables (vehicle_estimator.interface, vehicle_plant.interface) and what reads them."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import pytest
+from fmpy import read_model_description
+
+from vehicle_estimator import integrated
+from vehicle_estimator.input_guard import ACCELEROMETER, GYROSCOPE, InputFault, InputGuard, InputGuardParameters
+from vehicle_estimator.integrated import EstimatorOutput, EstimatorParameters, SensorSample, flat_parameters
+from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS, OUTPUTS, signal, to_display
+from vehicle_plant.interface import DRIVER_COMMANDS, MEASUREMENTS, TRUTH, TRUTH_NAMES
+from vehicle_plant.maneuvers import MANEUVERS
+from vehicle_plant.vehicle import VehicleTruth
+from vehicle_rigs.scoring import PAIRS
+from vehicle_rigs.ssp_sources import ssd_text
+
+
+def test_the_plant_measures_what_the_estimator_reads():
+    # The two libraries may not import each other (each FMU packs only its own): the tables must agree.
+    assert [c.name for c in MEASUREMENTS] == list(INPUT_NAMES)
+    assert [c.unit for c in MEASUREMENTS] == [s.unit for s in INPUTS]
+
+
+def test_every_output_row_has_its_field_and_every_field_a_row():
+    out = EstimatorOutput()
+    for s in OUTPUTS:
+        value = getattr(out, s.field)
+        if s.wheel is not None:
+            value = value[s.wheel]
+        assert isinstance(value, {"Real": float, "Boolean": bool, "Integer": int}[s.type]), s.name
+    covered = {s.field for s in OUTPUTS}
+    assert covered == {f.name for f in dataclasses.fields(EstimatorOutput)}
+    assert list(out.values()) == [s.name for s in OUTPUTS]
+
+
+def test_every_scored_output_has_a_plant_truth():
+    for s in OUTPUTS:
+        if s.scored_as is not None:
+            assert s.truth in TRUTH_NAMES, s.name
+    assert set(PAIRS) == {s.name for s in OUTPUTS if s.scored_as == "signal"}
+    assert PAIRS["roll"][1] == "deg" and PAIRS["vx"][1] == "m/s" and PAIRS["fz_rr"] == ("true_fz_rr", "N", 1.0)
+
+
+def test_truth_rows_name_real_attributes():
+    truth = VehicleTruth()
+    for c in TRUTH:
+        value = getattr(truth, c.source)
+        if c.index is not None:
+            value[c.index]  # noqa: B018 - raises IndexError on a wrong index
+
+
+def test_sensor_sample_round_trip_in_interface_order():
+    values = {name: float(i) + 0.5 for i, name in enumerate(INPUT_NAMES)}
+    sample = SensorSample.from_mapping(values)
+    assert sample.as_list() == [values[n] for n in INPUT_NAMES]
+    assert SensorSample.from_list(sample.as_list()) == sample
+    assert sample.omega[2] == values["omega_rl"] and sample.torque[3] == values["torque_rr"]
+
+
+def test_input_fault_bits_follow_the_table():
+    for s in INPUTS:
+        assert InputFault[s.name.upper()] == 1 << s.fault_bit
+        assert InputFault[f"{s.name.upper()}_FROZEN"] == 1 << (s.fault_bit + FROZEN_SHIFT)
+    assert ACCELEROMETER == 0b111 and GYROSCOPE == 0b111000
+    guard = InputGuard()
+    x = [0.0, 0.0, 9.81, 0.0, 0.0, 0.0, 10.0, 10.0, 10.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    x[INPUT_NAMES.index("yaw_rate")] = math.nan
+    x[INPUT_NAMES.index("torque_rl")] = 1e9
+    guard.step(x, 0.005)
+    assert InputFault(guard.fault) == InputFault.YAW_RATE | InputFault.TORQUE_RL
+    assert guard.invalid(GYROSCOPE) and not guard.invalid(ACCELEROMETER)
+    assert guard.wheel_usable == [True, True, False, True]
+
+
+def test_input_limits_come_from_the_guard_parameters():
+    params = InputGuardParameters(accel_limit_m_s2=50.0, steering_limit_rad=3.0)
+    limits = params.limits()
+    assert limits[INPUT_NAMES.index("ay")] == 50.0 and limits[-1] == 3.0
+    assert all(hasattr(params, s.limit) for s in INPUTS)
+
+
+def test_display_units():
+    assert to_display("roll", math.radians(2.0)) == pytest.approx((2.0, "deg"))
+    assert to_display("vx", 10.0) == pytest.approx((36.0, "km/h"))
+    assert to_display("fx_fl", 5.0) == (5.0, "N")
+    with pytest.raises(KeyError, match="no input or output 'speed'"):
+        signal("speed")
+
+
+def test_flat_parameter_names_are_checked_for_collisions(monkeypatch):
+    names = integrated.flat_parameter_groups()
+    assert len(names) == len(flat_parameters(EstimatorParameters()))
+    # A block prefix that would flatten its fields onto another block's is refused.
+    monkeypatch.setitem(integrated.GROUP_PREFIXES, "roll", "pitch")
+    with pytest.raises(ValueError, match="'pitch_gain_slow_per_s' of pitch.gain_slow_per_s collides with roll"):
+        integrated.flat_parameter_groups()
+
+
+def test_no_unit_override_is_needed(fmu_dir):
+    # Every Real parameter's unit comes from its name's suffix; a name without one is dimensionless.
+    md = read_model_description(str(fmu_dir / "IntegratedEstimatorFmu.fmu"))
+    units = {v.name: v.unit for v in md.modelVariables if v.type == "Real"}
+    assert units["vx_process_noise_velocity_m2_s2"] == "m2/s2"
+    assert units["fx_kp_n_m_s_per_rad"] == "N.m.s/rad"
+    assert units["mass_id_initial_covariance_inverse_mass_per_kg2"] == "1/kg2"
+    assert units["rolling_resistance_coefficient"] == "1"
+    for s in INPUTS + OUTPUTS:
+        if s.type == "Real":
+            assert units[s.name] == s.unit
+
+
+def test_rig_connectors_come_from_the_tables():
+    text = ssd_text(MANEUVERS["M3"])
+    for c in DRIVER_COMMANDS:
+        assert f'startElement="driver" startConnector="{c.name}" endElement="plant"' in text
+    for name in INPUT_NAMES:
+        assert f'startConnector="meas_{name}" endElement="estimator" endConnector="{name}"' in text
+    for s in OUTPUTS:
+        assert f'<ssd:Connector name="{s.name}" kind="output"><ssc:{s.type}/>' in text
