@@ -4,8 +4,9 @@ on three noise seeds, against the targets (half the thesis's errors) and the the
 Runs the product path: for each variant and seed the rig sources are written to a temporary folder,
 packed with the built FMUs into an .ssp, run by the SSP master and scored (SPEC 8). Prints one
 table — rig, metric, mean and worst over the seeds, thesis figure, target, pass/fail (the worst
-seed must meet the target) — writes it as JSON, and ends with ``N passed, M failed``; exits 1 if
-anything failed. The defaults were tuned on seed 1; this reports seeds 2, 3 and 4.
+seed must meet the target; a control case, whose truth is the estimator's nominal value, is shown
+but not counted) — writes it as JSON, and ends with ``N passed, M failed``; exits 1 if anything
+failed. The defaults were tuned on seed 1; this reports seeds 2, 3 and 4.
 
     python -m vehicle_rigs build && python benchmarks/bench_accuracy.py [--seeds 2 3 4] [--json FILE]
 """
@@ -58,13 +59,22 @@ def targets() -> list[Target]:
         Target(("M2",), "roll.nrms_percent", 4.0, "7.88 %"),
         Target(("M1", "M2"), "pitch.nrms_percent", 4.5, "6.28 / 9.63 %"),
         Target(("M9",), "grade_steady_error_deg", 0.3, "identified"),
-        Target(("M9",), "grade_settle_s", 1.2 + 4.3, "1.2 s after the ramp (ends at 4.3 s)"),
+        # Thesis 5.4.4.2: "the constant road grade is identified in 1.2 s" - from the moment the
+        # grade is constant (the ramp's end), which is where scoring measures the settle time from.
+        Target(("M9",), "grade_settle_s", 1.2, "1.2 s once constant"),
         Target(("M8",), "bank_steady_error_deg", 0.5, "tracked"),
     ]
     mass_rigs = ("M2", "M3", "M4") + tuple(f"M3_{p}" for p in PAYLOADS) + ("M3_compact",)
+    # mass_convergence_s is scored on the error target's band (MASS_BAND), not SPEC 8's 3 %.
     out += [Target(mass_rigs, "mass_error_percent", 1.5, "0.68-2.91 %"),
-            Target(mass_rigs, "mass_convergence_s", 5.0, "< 5 s")]
+            Target(mass_rigs, "mass_convergence_s", 5.0, "< 5 s (1.5 % band)")]
     return out
+
+
+MASS_BAND = 0.015  # the mass error target: convergence is timed into this band
+# Variants whose truth equals the estimator's nominal data for a metric: reported as controls, not
+# counted (M3_empty carries exactly the nominal mass, so its mass targets are met at t = 0).
+CONTROLS = {("M3_empty", "mass_error_percent"), ("M3_empty", "mass_convergence_s")}
 
 
 def variants() -> list[tuple[str, object, EstimatorParameters]]:
@@ -86,7 +96,7 @@ def run_variant(m, params: EstimatorParameters, seed: int, fmu_dir: Path, work: 
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text, encoding="utf-8")
     archive = pack_rig(folder, fmu_dir, work / f"{folder.name}.ssp")
-    return score(m.id, run_rig(load_rig(archive)))
+    return score(m.id, run_rig(load_rig(archive)), mass_band=MASS_BAND)
 
 
 def _fmt(value: float | None) -> str:
@@ -118,11 +128,14 @@ def main() -> int:
             worst = None if missing else max(values)
             mean = None if missing else fmean(values)
             ok = worst is not None and worst <= t.limit
-            passed, failed = passed + ok, failed + (not ok)
+            control = (rig, t.metric) in CONTROLS
+            if not control:
+                passed, failed = passed + ok, failed + (not ok)
+            verdict = "control" if control else ("pass" if ok else "FAIL")
             rows.append({"rig": rig, "metric": t.metric, "mean": mean, "worst": worst, "values": values,
-                         "thesis": t.thesis, "target": t.limit, "pass": ok})
+                         "thesis": t.thesis, "target": t.limit, "pass": ok, "control": control})
             print(f"{rig:<24} {t.metric:<28} {_fmt(mean):>9} {_fmt(worst):>9} {t.thesis:>18} {t.limit:>8.2f}  "
-                  f"{'pass' if ok else 'FAIL'}")
+                  f"{verdict}")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"seeds": args.seeds, "rows": rows}, indent=2))
     print(f"{passed} passed, {failed} failed")

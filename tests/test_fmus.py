@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from vehicle_plant.maneuvers import MANEUVERS
+from vehicle_plant.parameters import VEHICLES
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.envelope import envelope, format_table
 from vehicle_rigs.fmu_runner import FmuInstance, run_plant_rig
@@ -60,12 +62,16 @@ def test_plant_fmu_standalone_with_simulate_fmu_from_another_directory(fmu_dir, 
     assert result["meas_az"][-1] == pytest.approx(9.81, abs=0.01)
 
 
-def test_fmu_rig_reproduces_library_simulation_exactly(fmu_dir):
-    m = MANEUVERS["M3"]
+@pytest.mark.parametrize("vehicle", ["suv_equinox", "compact_corsa"])
+def test_fmu_rig_reproduces_library_simulation_exactly(fmu_dir, vehicle):
+    # The compact car's plant carries its own tire (fz_nominal 3200 N): only scalar fields reached
+    # the FMU before, which then built the SUV's tire for every vehicle.
+    m = replace(MANEUVERS["M3"], vehicle=vehicle, duration_s=6.0 if vehicle != "suv_equinox" else 20.0)
+    assert m.plant_parameters()["tire_fz_nominal_n"] == VEHICLES[vehicle].tire.fz_nominal_n
     fmu = run_plant_rig(m, fmu_dir)
     lib = run_maneuver(m)
     for key in ("vx", "vy", "roll", "pitch", "fz_fl", "fy_rr", "meas_ay", "meas_omega_rl"):
-        fmu_key = key.replace("meas_", "meas_") if key.startswith("meas_") else f"true_{key}"
+        fmu_key = key if key.startswith("meas_") else f"true_{key}"
         assert np.array_equal(fmu[fmu_key], lib[key]), key
 
 

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from lxml import etree
 
+from vehicle_estimator.parameters import WHEELS
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_rigs.cli import main as cli_main
 from vehicle_rigs.scoring import check_thresholds, score
@@ -70,21 +71,32 @@ def test_parameter_bindings_are_applied(packed):
     assert result["plant.true_mass"][-1] == pytest.approx(1900.0 + 280.0)
 
 
+# Regression bounds of the end-to-end rig run (rig seed 1, the tuning seed): about twice the worst
+# error measured on the library at the commit that set them, so a defect anywhere in the chain
+# (interface order, bindings, units, a block) fails here; the accuracy targets are bench_accuracy's.
+# Body angles are looser where the road turns the car (M8's bank transition, M8/M9's ramps), the
+# loads where the payload's position is unknown (M2, M4), the mass on ice (M7: every wheel spins).
+ROLL_BOUND_DEG = {"M8": 6.0}
+PITCH_BOUND_DEG = {"M8": 2.0, "M9": 2.0}
+LOAD_BOUND = {"M2": 0.25, "M4": 0.25}
+MASS_BOUND = {"M7": 0.08}
+
+
 @pytest.mark.parametrize("rig", RIGS)
-def test_every_rig_runs_and_estimates_are_sane(results, rig):
+def test_every_rig_runs_and_estimates_are_bounded(results, rig):
     r = results[rig]
     assert all(np.all(np.isfinite(v)) for v in r.values())
     moving = np.abs(r["plant.true_vx"]) > 1.0
-    # Loose sanity bounds (the accuracy targets are issue 5's): right order of magnitude everywhere.
-    assert np.max(np.abs(r["estimator.vx"] - r["plant.true_vx"])[1:]) < 3.0  # t = 0: nothing estimated yet
-    assert np.max(np.abs(r["estimator.roll"] - r["plant.true_roll"])) < math.radians(5.0)
-    assert np.max(np.abs(r["estimator.pitch"] - r["plant.true_pitch"])) < math.radians(5.0)
-    total_true = sum(r[f"plant.true_fz_{w}"] for w in ("fl", "fr", "rl", "rr"))
-    total_est = sum(r[f"estimator.fz_{w}"] for w in ("fl", "fr", "rl", "rr"))
-    assert np.max(np.abs(total_est - total_true) / total_true) < 0.35
-    assert abs(r["estimator.mass"][-1] - r["plant.true_mass"][-1]) / r["plant.true_mass"][-1] < 0.2
+    assert np.max(np.abs(r["estimator.vx"] - r["plant.true_vx"])[1:]) < 1.0  # t = 0: nothing estimated yet
+    assert np.max(np.abs(r["estimator.roll"] - r["plant.true_roll"])) < math.radians(ROLL_BOUND_DEG.get(rig, 0.5))
+    assert np.max(np.abs(r["estimator.pitch"] - r["plant.true_pitch"])) < math.radians(PITCH_BOUND_DEG.get(rig, 0.5))
+    total_true = sum(r[f"plant.true_fz_{w}"] for w in WHEELS)
+    total_est = sum(r[f"estimator.fz_{w}"] for w in WHEELS)
+    assert np.max(np.abs(total_est - total_true) / total_true) < LOAD_BOUND.get(rig, 0.18)
+    mass_true = r["plant.true_mass"][-1]
+    assert abs(r["estimator.mass"][-1] - mass_true) / mass_true < MASS_BOUND.get(rig, 0.03)
     if moving.any():
-        assert np.max(np.abs(r["estimator.vy"] - r["plant.true_vy"])[moving]) < 3.0
+        assert np.max(np.abs(r["estimator.vy"] - r["plant.true_vy"])[moving]) < 1.0
     s = score(rig, r)
     assert all(math.isfinite(sig.rms) for sig in s.signals)
 

@@ -45,7 +45,7 @@ from .checks import check_ranges
 from .parameters import VehicleModelParameters
 
 __all__ = ["LateralForceGains", "UnscentedKalmanFilter2", "ExtendedKalmanFilter2", "LateralForceEstimator",
-           "measurement_matrix", "observability_rank"]
+           "measurement_matrix", "measurement_residual", "observability_rank"]
 
 Vector = list[float]
 
@@ -77,6 +77,28 @@ def measurement_matrix(delta: float, lf: float, lr: float) -> list[Vector]:
     """C(δ) of Eq. 3-45."""
     c, s = math.cos(delta), math.sin(delta)
     return [[-s, 0.0], [c, 1.0], [lf * c, -lr]]
+
+
+def measurement_residual(vehicle: VehicleModelParameters, ax_road: float, ay_road: float, yaw_accel: float,
+                         delta: float, vx: float, fx: list[float], mass: float, fyf_temp: float,
+                         fyr_temp: float) -> Vector:
+    """y of Eq. 3-41: what the body equations 3-36…3-38 leave of the specific forces and the yaw
+    acceleration once the F_x estimates and the temporary F_y split (Eqs. 3-33, 3-34) are taken
+    out. With the true axle forces F_y, y = C(δ) (F_y − F_y,temp) exactly (Eq. 3-42); row 2 uses
+    F̂_yf,temp (the erratum of SPEC 4), and drag and the left-right F_x yaw moment are included."""
+    v = vehicle
+    lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
+    c, s = math.cos(delta), math.sin(delta)
+    fxf = fx[0] + fx[1]
+    fxr = fx[2] + fx[3]
+    may = mass * ay_road
+    drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * abs(vx)
+    moment_x = 0.5 * v.track_front_m * (fx[1] - fx[0]) * c + 0.5 * v.track_rear_m * (fx[3] - fx[2])
+    return [
+        mass * ax_road + drag - (fxf * c + fxr - fyf_temp * s),  # Eq. 3-41, row 1
+        may - (fyf_temp * c + fyr_temp + fxf * s),  # row 2 (erratum: F̂_yf,temp)
+        v.yaw_inertia_kg_m2 * yaw_accel - moment_x - ((fyf_temp * c + fxf * s) * lf - fyr_temp * lr),  # row 3
+    ]
 
 
 def observability_rank(delta: float, lf: float, lr: float, tol: float = 1e-9) -> int:
@@ -255,15 +277,7 @@ class LateralForceEstimator:
             fyf_temp = may * lr / (lf + lr)
             fyr_temp = may * lf / (lf + lr)
         c, s = math.cos(delta), math.sin(delta)
-        fxf = fx[0] + fx[1]
-        fxr = fx[2] + fx[3]
-        drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * abs(vx)
-        moment_x = 0.5 * v.track_front_m * (fx[1] - fx[0]) * c + 0.5 * v.track_rear_m * (fx[3] - fx[2])
-        y = [
-            mass * ax_road + drag - (fxf * c + fxr - fyf_temp * s),  # Eq. 3-41, row 1
-            may - (fyf_temp * c + fyr_temp + fxf * s),  # row 2 (erratum: F̂_yf,temp)
-            v.yaw_inertia_kg_m2 * psi_dd - moment_x - ((fyf_temp * c + fxf * s) * lf - fyr_temp * lr),  # row 3
-        ]
+        y = measurement_residual(v, ax_road, ay_road, psi_dd, delta, vx, fx, mass, fyf_temp, fyr_temp)
 
         def h(x: Vector) -> Vector:  # Eq. 3-42
             return [-x[0] * s, x[0] * c + x[1], x[0] * c * lf - x[1] * lr]

@@ -42,7 +42,14 @@ class Maneuver:
 
     def plant_parameters(self) -> dict[str, float | int | bool | str]:
         """Flat parameter set of the plant FMU for this maneuver."""
-        out: dict[str, float | int | bool | str] = dict(self.vehicle_parameters().scalar_parameters())
+        vehicle = self.vehicle_parameters()
+        out: dict[str, float | int | bool | str] = dict(vehicle.scalar_parameters())
+        # The vehicle's own tire (the plant FMU builds its tire from these, not from a default set).
+        for tire in (vehicle.tire, vehicle.tire_transient):
+            for f in fields(tire):
+                if f"tire_{f.name}" in out:
+                    raise ValueError(f"plant parameter name tire_{f.name} is used twice")
+                out[f"tire_{f.name}"] = getattr(tire, f.name)
         load = payload_case(self.payload)
         out.update(
             payload_mass_kg=load.mass_kg, payload_x_m=load.x_m, payload_y_m=load.y_m, payload_z_m=load.z_m,

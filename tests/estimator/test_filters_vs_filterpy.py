@@ -74,11 +74,43 @@ def test_ekf_equals_ukf_for_the_linear_measurement():
         assert np.allclose(ukf.x, ekf.x, rtol=1e-9, atol=1e-9)
 
 
+def test_measurement_matrix_is_the_body_equations_jacobian():
+    # H re-derived: synthetic loads that satisfy Eqs. 3-36…3-38 exactly (true axle F_y, F_x, drag,
+    # the left-right F_x yaw moment) give y = C(δ) (F_y − F_y,temp). A row built from F_y instead
+    # of F̂_yf,temp (the printed Eq. 3-41) or a wrong sign in C breaks the identity.
+    from vehicle_estimator.lateral_force_ukf import measurement_residual
+    from vehicle_estimator.parameters import SUV_NOMINAL as v
+
+    rng = np.random.default_rng(3)
+    lf, lr, mass = v.cog_to_front_axle_m, v.cog_to_rear_axle_m, 2100.0
+    for _ in range(50):
+        delta, vx = rng.uniform(-0.6, 0.6), rng.uniform(-5.0, 40.0)
+        fx = list(rng.uniform(-3000, 3000, 4))
+        fyf, fyr = rng.uniform(-8000, 8000, 2)
+        c, s = math.cos(delta), math.sin(delta)
+        fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
+        drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * abs(vx)
+        ax = (fxf * c - fyf * s + fxr - drag) / mass  # Eq. 3-36
+        ay = (fyf * c + fxf * s + fyr) / mass  # Eq. 3-37
+        moment_x = 0.5 * v.track_front_m * (fx[1] - fx[0]) * c + 0.5 * v.track_rear_m * (fx[3] - fx[2])
+        yaw_accel = ((fyf * c + fxf * s) * lf - fyr * lr + moment_x) / v.yaw_inertia_kg_m2  # Eq. 3-38
+        temp = rng.uniform(-8000, 8000, 2)
+        y = measurement_residual(v, ax, ay, yaw_accel, delta, vx, fx, mass, temp[0], temp[1])
+        expected = np.array(measurement_matrix(delta, lf, lr)) @ (np.array([fyf, fyr]) - temp)
+        assert np.allclose(y, expected, rtol=0, atol=1e-6)
+
+
 def test_observability_for_steering_across_plus_minus_0_6_rad():
+    # The state model is a random walk (A = I), so O = [C; C A] has the rank of C(δ): both states
+    # are observable when C's columns are independent. observability_rank is checked on analytic
+    # cases first (it must see a rank loss), then over the steering range with a margin: the
+    # smallest singular value of C stays well away from 0.
+    assert observability_rank(0.3, 1.4, 1.4) == 2
+    assert observability_rank(0.0, -1.0, 1.0) == 1  # C = [[0, 0], [1, 1], [-1, -1]]: F_yf, F_yr inseparable
     for delta in np.linspace(-0.6, 0.6, 121):
         assert observability_rank(float(delta), LF, LR) == 2
-        c = np.array(measurement_matrix(float(delta), LF, LR))
-        assert np.linalg.matrix_rank(np.vstack([c, c @ np.eye(2)])) == 2  # Eq. 3-46 with A = I
+        singular = np.linalg.svd(np.array(measurement_matrix(float(delta), LF, LR)), compute_uv=False)
+        assert singular[-1] > 0.5, delta
 
 
 def test_longitudinal_kf_matches_filterpy_with_the_trusted_rows():
