@@ -30,8 +30,12 @@ class GyroCalibrationGains:
     time_constant_s: float = 5.0  # τ of the exponential window once n ΔT > τ
     limit_rad_s: float = 0.05  # |b̂| bound (SPEC 6: automotive gyros up to 0.005 rad/s)
 
+    RANGES = (
+        ("time_constant_s", 1e-3, 1e4), ("limit_rad_s", 0.0, 1.0)
+    )
+
     def __post_init__(self) -> None:
-        check_ranges(self, (("time_constant_s", 1e-3, 1e4), ("limit_rad_s", 0.0, 1.0)), "gyro-calibration gain")
+        check_ranges(self, self.RANGES, "gyro-calibration gain")
 
 
 class StandstillGyroCalibration:

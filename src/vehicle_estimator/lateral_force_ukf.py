@@ -64,13 +64,14 @@ class LateralForceGains:
     yaw_accel_filter_s: float = 0.02  # τ of the yaw-acceleration derivative
     state_limit_n: float = 30000.0  # |x| bound
 
+    RANGES = (("alpha", 1e-4, 1.0), ("epsilon", 0.0, 10.0), ("beta", 0.0, 10.0), ("process_noise_n2", 1e-12, 1e12),
+              ("measurement_noise_n2", 1e-12, 1e12), ("initial_covariance_n2", 1e-6, 1e14),
+              ("yaw_accel_filter_s", 1e-3, 1.0), ("state_limit_n", 1.0, 1e6))
+
     def __post_init__(self) -> None:
         if self.method not in ("ukf", "ekf"):
             raise ValueError(f"lateral-force gain method={self.method!r} must be 'ukf' or 'ekf'")
-        check_ranges(self, (("alpha", 1e-4, 1.0), ("epsilon", 0.0, 10.0), ("beta", 0.0, 10.0),
-                            ("process_noise_n2", 1e-12, 1e12), ("measurement_noise_n2", 1e-12, 1e12),
-                            ("initial_covariance_n2", 1e-6, 1e14), ("yaw_accel_filter_s", 1e-3, 1.0),
-                            ("state_limit_n", 1.0, 1e6)), "lateral-force gain")
+        check_ranges(self, self.RANGES, "lateral-force gain")
 
 
 def measurement_matrix(delta: float, lf: float, lr: float) -> list[Vector]:

@@ -62,16 +62,21 @@ class LuGreParameters:
 
     sigma0_per_m: float = 100.0
     sigma1_s_per_m: float = 0.8
-    sigma2_s_per_m: float = 0.0  # neglected (thesis: its contribution is small)
+    # σ2 (viscous friction) is neglected, as the thesis does (its contribution is small): the
+    # inverse model of Eqs. 3-63…3-71 has no σ2 term, so it is no parameter either.
     k_per_m: float = 18.0
     mu_coulomb: float = 1.1
     mu_static: float = 1.4
     stribeck_velocity_m_s: float = 3.0  # v_s of Eq. 3-65 (not in Table 5.4: chosen)
 
+    RANGES = (
+        ("sigma0_per_m", 1.0, 1e5), ("sigma1_s_per_m", 1e-3, 100.0),
+        ("k_per_m", 0.0, 1e3), ("mu_coulomb", 0.01, 3.0),
+        ("mu_static", 0.01, 3.0), ("stribeck_velocity_m_s", 0.01, 100.0)
+    )
+
     def __post_init__(self) -> None:
-        check_ranges(self, (("sigma0_per_m", 1.0, 1e5), ("sigma1_s_per_m", 1e-3, 100.0),
-                            ("sigma2_s_per_m", 0.0, 0.0), ("k_per_m", 0.0, 1e3), ("mu_coulomb", 0.01, 3.0),
-                            ("mu_static", 0.01, 3.0), ("stribeck_velocity_m_s", 0.01, 100.0)), "LuGre parameter")
+        check_ranges(self, self.RANGES, "LuGre parameter")
 
 
 @dataclass(frozen=True)
@@ -90,15 +95,17 @@ class LateralVelocityGains:
     straight_hold_s: float = 0.6  # straight driving must last this long before the tire path is trusted
     hold_bank_in_maneuvers: bool = True  # the kinematic path keeps the last bank observed on a quiet road
 
+    RANGES = (
+        ("forgetting", 0.5, 1.0), ("adhesion", 0.01, 2.0),
+        ("slip_velocity_limit_m_s", 0.01, 100.0), ("blend_straight", 0.0, 1.0), ("blend_maneuver", 0.0, 1.0),
+        ("yaw_rate_threshold_rad_s", 0.0, 10.0), ("yaw_accel_threshold_rad_s2", 0.0, 100.0),
+        ("yaw_accel_filter_s", 1e-3, 1.0), ("correction_per_s", 0.0, 100.0),
+        ("min_speed_m_s", 0.0, 20.0),
+        ("min_load_n", 0.0, 1e5), ("straight_hold_s", 0.0, 10.0),
+    )
+
     def __post_init__(self) -> None:
-        check_ranges(self, (
-            ("forgetting", 0.5, 1.0), ("adhesion", 0.01, 2.0),
-            ("slip_velocity_limit_m_s", 0.01, 100.0), ("blend_straight", 0.0, 1.0), ("blend_maneuver", 0.0, 1.0),
-            ("yaw_rate_threshold_rad_s", 0.0, 10.0), ("yaw_accel_threshold_rad_s2", 0.0, 100.0),
-            ("yaw_accel_filter_s", 1e-3, 1.0), ("correction_per_s", 0.0, 100.0),
-            ("min_speed_m_s", 0.0, 20.0),
-            ("min_load_n", 0.0, 1e5), ("straight_hold_s", 0.0, 10.0),
-        ), "lateral-velocity gain")
+        check_ranges(self, self.RANGES, "lateral-velocity gain")
 
 
 class InverseLuGreWheel:

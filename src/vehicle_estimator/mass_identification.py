@@ -79,19 +79,21 @@ class MassIdentificationGains:
     max_ratio: float = 1.8
     yaw_accel_filter_s: float = 0.02
 
+    RANGES = (
+        ("forgetting", 0.9, 1.0), ("initial_covariance_inverse_mass_per_kg2", 1e-14, 1.0),
+        ("initial_covariance_grade", 1e-12, 1.0),
+        ("bias_tolerance_m_s2", 1e-5, 10.0), ("stop_bias_tolerance_m_s2", 1e-5, 10.0), ("max_bias_m_s2", 0.0, 5.0),
+        ("max_unexcited_yaw_rate_rad_s", 0.0, 10.0), ("transient_time_constant_s", 1e-3, 10.0),
+        ("max_transient_n", 0.0, 1e6), ("min_force_n", 0.0, 1e5), ("max_steer_rad", 0.0, 1.0),
+        ("min_speed_m_s", 0.0, 50.0), ("min_gripping_wheels", 0, 4),
+        ("max_pitch_rate_rad_s", 0.0, 10.0), ("min_excited_s", 0.0, 100.0),
+        ("window_s", 0.01, 100.0),
+        ("tolerance", 1e-5, 1.0), ("min_ratio", 0.1, 1.0), ("max_ratio", 1.0, 10.0),
+        ("yaw_accel_filter_s", 1e-3, 1.0),
+    )
+
     def __post_init__(self) -> None:
-        check_ranges(self, (
-            ("forgetting", 0.9, 1.0), ("initial_covariance_inverse_mass_per_kg2", 1e-14, 1.0),
-            ("initial_covariance_grade", 1e-12, 1.0),
-            ("bias_tolerance_m_s2", 1e-5, 10.0), ("stop_bias_tolerance_m_s2", 1e-5, 10.0), ("max_bias_m_s2", 0.0, 5.0),
-            ("max_unexcited_yaw_rate_rad_s", 0.0, 10.0), ("transient_time_constant_s", 1e-3, 10.0),
-            ("max_transient_n", 0.0, 1e6), ("min_force_n", 0.0, 1e5), ("max_steer_rad", 0.0, 1.0),
-            ("min_speed_m_s", 0.0, 50.0), ("min_gripping_wheels", 0, 4),
-            ("max_pitch_rate_rad_s", 0.0, 10.0), ("min_excited_s", 0.0, 100.0),
-            ("window_s", 0.01, 100.0),
-            ("tolerance", 1e-5, 1.0), ("min_ratio", 0.1, 1.0), ("max_ratio", 1.0, 10.0),
-            ("yaw_accel_filter_s", 1e-3, 1.0),
-        ), "mass-identification gain")
+        check_ranges(self, self.RANGES, "mass-identification gain")
 
 
 class MassIdentification:

@@ -1,0 +1,160 @@
+"""Every estimator FMU parameter does something: perturbed on recorded inputs that exercise it, some
+output moves. A parameter that does nothing would mislead a user tuning it (a review found the
+eight ``grade_*`` excitation switches dead: the road observer read the bank's).
+
+The recordings are plant runs (library, seed 1): M3 with a NaN burst on every IMU channel and on
+one wheel speed (so the substitutes and the recovery gains act), then M1 (the mass identification
+converges and stops), M7 (ice: spinning wheels), M9 (a ramp) and M8 (a bank). Each parameter is
+tried with a few values inside its range (×1.5, ÷1.5, ×10, ÷10, its bounds) until one moves an
+output; the run stops at the first step that differs. Some parameters act only in a configuration
+that is not the default; ``CONTEXT`` names it and why. ``INERT`` lists the parameters that cannot
+act on these estimator equations, with the reason; a test checks that they indeed move nothing.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vehicle_estimator.integrated import (
+    EstimatorParameters,
+    IntegratedEstimator,
+    SensorSample,
+    flat_parameter_groups,
+    flat_parameters,
+    parameters_from_flat,
+)
+from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_plant.maneuvers import MANEUVERS
+from vehicle_plant.simulation import run_maneuver
+
+DT = 0.005
+DEFAULTS = flat_parameters(EstimatorParameters())
+
+# parameter → the non-default settings under which it acts, and why it is idle by default.
+CONTEXT: dict[str, dict[str, object]] = {
+    # The PID observer's gains (Table 5.1): used by method="observer"; the default solves the wheel
+    # model for F_x instead (README deviations).
+    **{name: {"fx_method": "observer"} for name in
+       ("fx_kp_n_m_s_per_rad", "fx_ki_n_m_per_rad", "fx_kd_n_m_s2_per_rad", "fx_kp_ratio")},
+    # The roll channel leaves the road-rate separation off by default (roll_pitch_observer, deviation 5).
+    "roll_road_rate_filter_s": {"roll_separate_road_rate": True},
+    "roll_road_rate_deadband_rad_s": {"roll_separate_road_rate": True},
+    # ė's filter feeds only K_D, which is 0 by default (the thesis leaves K_D open).
+    "bank_error_rate_filter_s": {"bank_kd": 0.5},
+    "grade_error_rate_filter_s": {"grade_kd": 0.5},
+    # The lower bound of the identified mass acts only on a car lighter than its nominal mass (every
+    # recording carries a payload): a data sheet that states 2600 kg for a 1980 kg car.
+    "mass_id_min_ratio": {"mass_kg": 2600.0},
+    # The UKF's sigma-point parameters act only with method="ukf" (the default); the EKF has none.
+    # The windowed slip rule's own limits act on the filter only with windowed_rule2 (they also
+    # feed the gripping test, so they move the mass anyway).
+}
+# parameter → why it moves nothing.
+INERT = {
+    # Eq. AI-12: β weights the central sigma point's covariance term; for Eq. 3-42's linear
+    # measurement and the random-walk state model the central point's deviation from the mean is
+    # exactly zero, so β multiplies 0. Kept because Table 5.2 names it (the UKF code is general).
+    "fy_beta": "multiplies the central sigma point's zero deviation (linear measurement, A = I)",
+}
+CHOICES = {"fx_method": ("inverse", "observer"), "fy_method": ("ukf", "ekf"),
+           "roll_reference": ("dynamic", "static"), "pitch_reference": ("dynamic", "static")}
+
+
+def _hostile_m3() -> np.ndarray:
+    r = run_maneuver(MANEUVERS["M3"], DT)
+    x = np.column_stack([r[f"meas_{n}"] for n in INPUT_NAMES])
+    bursts = {"ax": 6.0, "ay": 8.0, "az": 9.0, "roll_rate": 10.0, "pitch_rate": 11.0, "yaw_rate": 12.0,
+              "omega_rl": 13.0, "steering_wheel_angle": 14.0}
+    for name, start in bursts.items():
+        k = int(start / DT)
+        x[k:k + int(0.5 / DT), INPUT_NAMES.index(name)] = math.nan
+    return x
+
+
+def _recording(name: str) -> np.ndarray:
+    r = run_maneuver(MANEUVERS[name], DT)
+    return np.column_stack([r[f"meas_{n}"] for n in INPUT_NAMES])
+
+
+@pytest.fixture(scope="module")
+def recordings() -> list[list[SensorSample]]:
+    arrays = [_hostile_m3()] + [_recording(m) for m in ("M1", "M7", "M9", "M8")]
+    return [[SensorSample.from_list(list(map(float, row))) for row in a] for a in arrays]
+
+
+def _run(values: dict, samples: list[SensorSample], reference: list[dict] | None = None) -> list[dict] | bool:
+    """The outputs of a run (no ``reference``), or whether any output differs from ``reference``."""
+    est = IntegratedEstimator(parameters_from_flat(values))
+    out = []
+    for k, s in enumerate(samples):
+        o = est.step(s, DT).values()
+        if reference is None:
+            out.append(o)
+        elif o != reference[k]:
+            return True
+    return out if reference is None else False
+
+
+def _candidates(name: str, value):
+    if isinstance(value, bool):
+        return [not value]
+    if isinstance(value, str):
+        return [c for c in CHOICES[name] if c != value]
+    if isinstance(value, int):
+        return [value - 1, value + 1]
+    lo = hi = None
+    group, field_name = flat_parameter_groups()[name]
+    cls = type(getattr(EstimatorParameters(), group))
+    for n, a, b in getattr(cls, "RANGES", ()):
+        if n == field_name:
+            lo, hi = a, b
+    base = [value * 1.5, value / 1.5, value * 10.0, value / 10.0] if value != 0.0 else [0.01, 0.1, 1.0]
+    return base + [v for v in (lo, hi) if v is not None]
+
+
+@pytest.fixture(scope="module")
+def baselines(recordings):
+    cache: dict[tuple, list[dict]] = {}
+
+    def get(index: int, context: dict) -> list[dict]:
+        key = (index, tuple(sorted(context.items())))
+        if key not in cache:
+            cache[key] = _run({**DEFAULTS, **context}, recordings[index])
+        return cache[key]
+
+    return get
+
+
+@pytest.mark.parametrize("name", sorted(DEFAULTS))
+def test_parameter_moves_an_output(name, recordings, baselines):
+    if name in INERT:
+        pytest.skip(f"inert: {INERT[name]} (checked by test_inert_parameters_move_nothing)")
+    context = CONTEXT.get(name, {})
+    tried = []
+    for index, samples in enumerate(recordings):
+        reference = baselines(index, context)
+        for candidate in _candidates(name, DEFAULTS[name]):
+            values = {**DEFAULTS, **context, name: candidate}
+            try:
+                parameters_from_flat(values)
+            except ValueError:
+                continue  # outside its range, or against a cross-check: try the next value
+            tried.append(candidate)
+            if _run(values, samples, reference):
+                return
+    pytest.fail(f"{name}: no output moved on any recording with values {tried} (context {context})")
+
+
+@pytest.mark.parametrize("name", sorted(INERT))
+def test_inert_parameters_move_nothing(name, recordings, baselines):
+    # If one of them starts to act, it belongs in the main test, and its documentation is wrong.
+    for candidate in _candidates(name, DEFAULTS[name]):
+        values = {**DEFAULTS, name: candidate}
+        try:
+            parameters_from_flat(values)
+        except ValueError:
+            continue
+        assert not _run(values, recordings[0], baselines(0, {})), (name, candidate)
