@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -100,6 +101,17 @@ class VehicleInputs:
                 raise ValueError(f"brake_torque_{w}={t!r} must be finite and ≥ 0")
 
 
+class CornerOutputs(NamedTuple):
+    """Side outputs of one derivative evaluation, per corner (fl, fr, rl, rr)."""
+
+    fx_vehicle: list[float]  # tire force in the vehicle frame [N]
+    fy_vehicle: list[float]
+    fz: list[float]  # tire load [N]
+    tire_force: list[tuple[float, float]]  # (F_x, F_y) in the wheel frame [N]
+    force_slip: list[tuple[float, float]]  # (κ, tan α) the force was computed with
+    brake_torque: list[float]  # friction torque the brake applies [N m]
+
+
 @dataclass
 class VehicleTruth:
     """Ground truth after a step (SPEC section 6), plus what the sensors need."""
@@ -154,11 +166,6 @@ class VehicleModel:
         self.max_substep_s = max_substep_s
         self.initial_speed_m_s = initial_speed_m_s
         self._derive_constants()
-        # Side outputs of the latest derivative evaluation (read by _make_truth).
-        self._tire_force = [(0.0, 0.0)] * 4
-        self._fz = [0.0] * 4
-        self._brake_actual = [0.0] * 4
-        self._force_slip = [(0.0, 0.0)] * 4
         self._brake_sign = [0.0] * 4  # direction of the brake torque, frozen per sub-step
         self.reset()
 
@@ -210,7 +217,7 @@ class VehicleModel:
         self.inputs = VehicleInputs(brake_torque=(1e6,) * 4)
         self.state = self._static_equilibrium(x)
         self.inputs = VehicleInputs()
-        self.truth = self._make_truth(self.state, self._derivative(self.state))
+        self.truth = self._make_truth(self.state, *self._derivative(self.state))
 
     def _static_equilibrium(self, x: list[float]) -> list[float]:
         """Solve for heave, roll, pitch, unsprung positions and tread deflections at rest.
@@ -236,7 +243,7 @@ class VehicleModel:
             return y
 
         def residual(q: list[float]) -> list[float]:
-            d = self._derivative(apply(x, q))
+            d, _ = self._derivative(apply(x, q))
             res = [d[k] for k in residual_index]
             if not moving:
                 res += [d[U], d[V]]
@@ -259,46 +266,38 @@ class VehicleModel:
         return apply(x, q)
 
     # ------------------------------------------------------------------ dynamics
-    def _derivative(self, x: list[float]) -> list[float]:
-        """State derivative for the inputs held in ``self.inputs`` (pure in x)."""
+    def _derivative(self, x: list[float]) -> tuple[list[float], CornerOutputs]:
+        """State derivative for the inputs held in ``self.inputs`` and the sub-step's brake state
+        (``locked``, ``_brake_sign``, frozen by ``_rk4``), and the corners' side outputs (tire
+        forces, slips, brake torques, loads) the truth and the lock logic read. Pure: it writes no
+        state. Split by subsystem: suspension (corner forces), each corner's tire, tread and wheel
+        spin, then the body (in-plane, heave/roll/pitch, unsprung masses, kinematics)."""
         p = self.params
-        g = self.g
-        tt = p.tire_transient
-        tire = p.tire
-        inp = self.inputs
-        u, v, r = x[U], x[V], x[R_YAW]
         phi, theta = x[PHI], x[THETA]
         sphi, cphi, sth, cth = math.sin(phi), math.cos(phi), math.sin(theta), math.cos(theta)
         s = x[DIST]
         bank, _ = self.road.bank.value_and_slope(s)
         grade, _ = self.road.grade.value_and_slope(s)
-        gx, gy, gz = gravity_in_road_frame(bank, grade, g)
-        gn = -gz
-        delta = inp.steering_wheel_angle / p.steering_ratio
+        gravity = gravity_in_road_frame(bank, grade, self.g)
+        delta = self.inputs.steering_wheel_angle / p.steering_ratio
         cd, sd = math.cos(delta), math.sin(delta)
-        radius = p.effective_radius_m
-        sigma_x, sigma_y = tt.relaxation_length_x_m, tt.relaxation_length_y_m
-        v_low = tt.low_speed_m_s
-        slip_max_x = tt.sliding_slip
-        slip_max_y = tt.sliding_tan_slip_angle
         mu_profile = self.road.mu
         mu_constant = mu_profile.values[0] if len(mu_profile.values) == 1 else None
-        tire_k = tire.packed
-        corner_x, corner_y = self.corner_x, self.corner_y
-        k_spring, c_damper, preload, tire_static = self.k_spring, self.c_damper, self.preload, self.tire_static
-        k_tire, c_tire = p.tire_vertical_stiffness_n_per_m, p.tire_vertical_damping_n_s_per_m
-        locked, brake_sign, tire_force, force_slip = self.locked, self._brake_sign, self._tire_force, self._force_slip
-        drive_torque, brake_torque = inp.drive_torque, inp.brake_torque
-        wheel_inertia = p.wheel_inertia_kg_m2
-        rolling = p.rolling_resistance
-        fz_nominal = tire.fz_nominal_n
-        damping_x, damping_y, pdx1 = tt.damping_x_n_s_per_m, tt.damping_y_n_s_per_m, tire.pdx1
 
         dx = [0.0] * N_STATES
-        fx_v = [0.0] * 4
-        fy_v = [0.0] * 4
-        fz = [0.0] * 4
-        fs = [0.0] * 4
+        fs = self._suspension_forces(x, sphi, cphi, sth, cth)
+        corners = CornerOutputs([0.0] * 4, [0.0] * 4, [0.0] * 4, [(0.0, 0.0)] * 4, [(0.0, 0.0)] * 4, [0.0] * 4)
+        for i in range(4):
+            mu_road = mu_constant if mu_constant is not None else mu_profile.value_and_slope(s + self.corner_x[i])[0]
+            self._corner(i, x, cd, sd, mu_road, dx, corners)
+        self._body(x, dx, fs, corners, gravity, sphi, cphi, sth, cth)
+        return dx, corners
+
+    def _suspension_forces(self, x: list[float], sphi: float, cphi: float, sth: float, cth: float) -> list[float]:
+        """Spring, damper and anti-roll-bar force at each corner [N] (positive pushes the body up)."""
+        p = self.params
+        corner_x, corner_y = self.corner_x, self.corner_y
+        k_spring, c_damper, preload = self.k_spring, self.c_damper, self.preload
         ext = [0.0] * 4
         ext_rate = [0.0] * 4
         for i in range(4):
@@ -309,98 +308,119 @@ class VehicleModel:
         arb_f = p.anti_roll_bar_front_n_per_m * (ext[0] - ext[1])
         arb_r = p.anti_roll_bar_rear_n_per_m * (ext[2] - ext[3])
         arb = (-arb_f, arb_f, -arb_r, arb_r)
+        return [preload[i] - k_spring[i] * ext[i] - c_damper[i] * ext_rate[i] + arb[i] for i in range(4)]
 
-        total_fx = 0.0
-        for i in range(4):
-            xi, yi = corner_x[i], corner_y[i]
-            fs[i] = preload[i] - k_spring[i] * ext[i] - c_damper[i] * ext_rate[i] + arb[i]
-            fzi = tire_static[i] - k_tire * x[ZU + i] - c_tire * x[ZUD + i]
-            if fzi < 0.0:
-                fzi = 0.0  # wheel lift-off: the tire cannot pull
-            fz[i] = fzi
-            # Contact-point velocity in the vehicle frame, then in the wheel frame.
-            vcx_v = u - r * yi
-            vcy_v = v + r * xi
-            if i < 2:
-                vcx = vcx_v * cd + vcy_v * sd
-                vcy = -vcx_v * sd + vcy_v * cd
-            else:
-                vcx, vcy = vcx_v, vcy_v
-            abs_vcx = abs(vcx)
-            omega = x[OMEGA + i]
-            ux, uy = x[DEFL_X + i], x[DEFL_Y + i]
-            kappa = ux / sigma_x
-            tan_alpha = uy / sigma_y
-            slip_vx = radius * omega - vcx
-            # While the tread slides (deflection at its bound) the force follows the kinematic
-            # slip, so a locked wheel brakes with F(κ = -1) without storing a deflection of σ.
-            kappa_force, tan_alpha_force = kappa, tan_alpha
-            v_ref = abs_vcx if abs_vcx > _SLIP_SPEED_FLOOR else _SLIP_SPEED_FLOOR
-            if abs(kappa) >= slip_max_x:
-                kinematic = slip_vx / v_ref
-                if kinematic * kappa > 0.0 and abs(kinematic) > abs(kappa):
-                    kappa_force = kinematic
-            if abs(tan_alpha) >= slip_max_y:
-                kinematic = -vcy / v_ref
-                if kinematic * tan_alpha > 0.0 and abs(kinematic) > abs(tan_alpha):
-                    tan_alpha_force = kinematic
-            mu_road = mu_constant if mu_constant is not None else mu_profile.value_and_slope(s + xi)[0]
-            if fzi >= 1.0:
-                fxw, fyw, _ = mf52(kappa_force, math.atan(tan_alpha_force), fzi, tire_k, mu_road, True)
-            else:
-                fxw = fyw = 0.0  # lifted wheel
-            spin = abs(kappa_force) - 1.0
-            if spin > 0.0:
-                # Beyond κ = ±1 (the Magic Formula's fitted range) the cosine weighting turns the
-                # side force negative; a fully sliding patch instead pushes against its slip
-                # velocity (brush-model limit), so blend to that over 1 < |κ| < 2.
-                slip_speed = math.hypot(slip_vx, vcy)
-                if slip_speed > 1e-9:
-                    weight = spin if spin < 1.0 else 1.0
-                    sliding = _SLIDING_FRICTION_RATIO * mu_road * tire.pdx1 * fzi / slip_speed
-                    fxw += weight * (sliding * slip_vx - fxw)
-                    fyw += weight * (-sliding * vcy - fyw)
-            # Tread deflection dynamics; the tread slides (stops deflecting) beyond its bound.
-            dux = slip_vx - abs_vcx * kappa
-            if (kappa >= slip_max_x and dux > 0.0) or (kappa <= -slip_max_x and dux < 0.0):
-                dux = 0.0
-            duy = -vcy - abs_vcx * tan_alpha
-            if (tan_alpha >= slip_max_y and duy > 0.0) or (tan_alpha <= -slip_max_y and duy < 0.0):
-                duy = 0.0
-            if abs_vcx < v_low and fzi > 0.0:
-                # Low-speed tread damping c·(du/dt) (Kelvin-Voigt contact patch): it vanishes
-                # while the tread slides and is clipped so the force never exceeds friction.
-                fade = (1.0 - abs_vcx / v_low) * fzi / fz_nominal
-                limit = mu_road * fzi * pdx1
-                fxw = _clip(fxw + damping_x * fade * dux, limit)
-                fyw = _clip(fyw + damping_y * fade * duy, limit)
-            dx[DEFL_X + i] = dux
-            dx[DEFL_Y + i] = duy
-            if i < 2:
-                fx_v[i] = fxw * cd - fyw * sd
-                fy_v[i] = fxw * sd + fyw * cd
-            else:
-                fx_v[i] = fxw
-                fy_v[i] = fyw
-            total_fx += fx_v[i]
-            # Wheel spin with rolling resistance and Coulomb brake with stiction.
-            m_rr = -rolling * fzi * radius * math.tanh(omega * radius / 0.1)
-            t_other = drive_torque[i] - radius * fxw + m_rr
-            t_cap = brake_torque[i]
-            sign_i = brake_sign[i]
-            if locked[i]:
-                t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
-            elif sign_i != 0.0:
-                t_brake = -sign_i * t_cap
-            else:
-                t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
-            self._brake_actual[i] = t_brake
-            dx[OMEGA + i] = (t_other + t_brake) / wheel_inertia
-            if locked[i] and abs(t_other) <= t_cap:
-                dx[OMEGA + i] = 0.0
-            tire_force[i] = (fxw, fyw)
-            force_slip[i] = (kappa_force, tan_alpha_force)
+    def _corner(self, i: int, x: list[float], cd: float, sd: float, mu_road: float, dx: list[float],
+                out: CornerOutputs) -> None:
+        """Corner ``i``: tire load, contact-patch velocity, Magic Formula force with the sliding
+        and low-speed extensions, tread deflection rates and wheel spin with the Coulomb brake.
+        Writes the corner's derivatives into ``dx`` and its side outputs into ``out``."""
+        p = self.params
+        tt, tire = p.tire_transient, p.tire
+        radius = p.effective_radius_m
+        sigma_x, sigma_y = tt.relaxation_length_x_m, tt.relaxation_length_y_m
+        v_low = tt.low_speed_m_s
+        slip_max_x, slip_max_y = tt.sliding_slip, tt.sliding_tan_slip_angle
+        u, v, r = x[U], x[V], x[R_YAW]
+        xi, yi = self.corner_x[i], self.corner_y[i]
+        fzi = self.tire_static[i] - p.tire_vertical_stiffness_n_per_m * x[ZU + i] \
+            - p.tire_vertical_damping_n_s_per_m * x[ZUD + i]
+        if fzi < 0.0:
+            fzi = 0.0  # wheel lift-off: the tire cannot pull
+        out.fz[i] = fzi
+        # Contact-point velocity in the vehicle frame, then in the wheel frame.
+        vcx_v = u - r * yi
+        vcy_v = v + r * xi
+        if i < 2:
+            vcx = vcx_v * cd + vcy_v * sd
+            vcy = -vcx_v * sd + vcy_v * cd
+        else:
+            vcx, vcy = vcx_v, vcy_v
+        abs_vcx = abs(vcx)
+        omega = x[OMEGA + i]
+        ux, uy = x[DEFL_X + i], x[DEFL_Y + i]
+        kappa = ux / sigma_x
+        tan_alpha = uy / sigma_y
+        slip_vx = radius * omega - vcx
+        # While the tread slides (deflection at its bound) the force follows the kinematic
+        # slip, so a locked wheel brakes with F(κ = -1) without storing a deflection of σ.
+        kappa_force, tan_alpha_force = kappa, tan_alpha
+        v_ref = abs_vcx if abs_vcx > _SLIP_SPEED_FLOOR else _SLIP_SPEED_FLOOR
+        if abs(kappa) >= slip_max_x:
+            kinematic = slip_vx / v_ref
+            if kinematic * kappa > 0.0 and abs(kinematic) > abs(kappa):
+                kappa_force = kinematic
+        if abs(tan_alpha) >= slip_max_y:
+            kinematic = -vcy / v_ref
+            if kinematic * tan_alpha > 0.0 and abs(kinematic) > abs(tan_alpha):
+                tan_alpha_force = kinematic
+        if fzi >= 1.0:
+            fxw, fyw, _ = mf52(kappa_force, math.atan(tan_alpha_force), fzi, tire.packed, mu_road, True)
+        else:
+            fxw = fyw = 0.0  # lifted wheel
+        spin = abs(kappa_force) - 1.0
+        if spin > 0.0:
+            # Beyond κ = ±1 (the Magic Formula's fitted range) the cosine weighting turns the
+            # side force negative; a fully sliding patch instead pushes against its slip
+            # velocity (brush-model limit), so blend to that over 1 < |κ| < 2.
+            slip_speed = math.hypot(slip_vx, vcy)
+            if slip_speed > 1e-9:
+                weight = spin if spin < 1.0 else 1.0
+                sliding = _SLIDING_FRICTION_RATIO * mu_road * tire.pdx1 * fzi / slip_speed
+                fxw += weight * (sliding * slip_vx - fxw)
+                fyw += weight * (-sliding * vcy - fyw)
+        # Tread deflection dynamics; the tread slides (stops deflecting) beyond its bound.
+        dux = slip_vx - abs_vcx * kappa
+        if (kappa >= slip_max_x and dux > 0.0) or (kappa <= -slip_max_x and dux < 0.0):
+            dux = 0.0
+        duy = -vcy - abs_vcx * tan_alpha
+        if (tan_alpha >= slip_max_y and duy > 0.0) or (tan_alpha <= -slip_max_y and duy < 0.0):
+            duy = 0.0
+        if abs_vcx < v_low and fzi > 0.0:
+            # Low-speed tread damping c·(du/dt) (Kelvin-Voigt contact patch): it vanishes
+            # while the tread slides and is clipped so the force never exceeds friction.
+            fade = (1.0 - abs_vcx / v_low) * fzi / tire.fz_nominal_n
+            limit = mu_road * fzi * tire.pdx1
+            fxw = _clip(fxw + tt.damping_x_n_s_per_m * fade * dux, limit)
+            fyw = _clip(fyw + tt.damping_y_n_s_per_m * fade * duy, limit)
+        dx[DEFL_X + i] = dux
+        dx[DEFL_Y + i] = duy
+        if i < 2:
+            out.fx_vehicle[i] = fxw * cd - fyw * sd
+            out.fy_vehicle[i] = fxw * sd + fyw * cd
+        else:
+            out.fx_vehicle[i] = fxw
+            out.fy_vehicle[i] = fyw
+        # Wheel spin with rolling resistance and Coulomb brake with stiction.
+        m_rr = -p.rolling_resistance * fzi * radius * math.tanh(omega * radius / 0.1)
+        t_other = self.inputs.drive_torque[i] - radius * fxw + m_rr
+        t_cap = self.inputs.brake_torque[i]
+        sign_i = self._brake_sign[i]
+        locked = self.locked[i]
+        if locked:
+            t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
+        elif sign_i != 0.0:
+            t_brake = -sign_i * t_cap
+        else:
+            t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
+        out.brake_torque[i] = t_brake
+        dx[OMEGA + i] = (t_other + t_brake) / p.wheel_inertia_kg_m2
+        if locked and abs(t_other) <= t_cap:
+            dx[OMEGA + i] = 0.0
+        out.tire_force[i] = (fxw, fyw)
+        out.force_slip[i] = (kappa_force, tan_alpha_force)
 
+    def _body(self, x: list[float], dx: list[float], fs: list[float], corners: CornerOutputs,
+              gravity: tuple[float, float, float], sphi: float, cphi: float, sth: float, cth: float) -> None:
+        """The body's derivatives into ``dx``: in-plane u, v, r of the car; heave, roll and pitch of
+        the sprung mass on the suspension forces ``fs``; the unsprung masses on tire load, spring
+        and the roll/pitch-centre link forces; travelled distance, heading and position."""
+        p = self.params
+        gx, gy, gz = gravity
+        gn = -gz
+        u, v, r = x[U], x[V], x[R_YAW]
+        fx_v, fy_v, fz = corners.fx_vehicle, corners.fy_vehicle, corners.fz
+        total_fx = fx_v[0] + fx_v[1] + fx_v[2] + fx_v[3]
         # Roll- and pitch-centre geometry: link forces pressing the wheels down (Fgeo).
         fy_front = fy_v[0] + fy_v[1]
         fy_rear = fy_v[2] + fy_v[3]
@@ -445,8 +465,6 @@ class VehicleModel:
         dx[PSI] = r
         dx[POS_X] = u * cpsi - v * spsi
         dx[POS_Y] = u * spsi + v * cpsi
-        self._fz = fz
-        return dx
 
     # ------------------------------------------------------------------ stepping
     def step(self, inputs: VehicleInputs, dt: float) -> VehicleTruth:
@@ -464,7 +482,7 @@ class VehicleModel:
             raise FloatingPointError(f"plant state became non-finite at t={self.time + dt:.4f} s")
         self.state = x
         self.time += dt
-        self.truth = self._make_truth(x, self._derivative(x))
+        self.truth = self._make_truth(x, *self._derivative(x))
         return self.truth
 
     def _rk4(self, x: list[float], h: float) -> list[float]:
@@ -476,7 +494,7 @@ class VehicleModel:
         for i in range(4):
             w = x[OMEGA + i]
             self._brake_sign[i] = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
-        k1 = f(x)
+        k1, corners = f(x)
         relock = False
         for i in range(4):
             w = x[OMEGA + i]
@@ -488,15 +506,15 @@ class VehicleModel:
                 self._brake_sign[i] = 0.0
                 relock = True
         if relock:
-            k1 = f(x)
+            k1, corners = f(x)
         # The brake torque at the sub-step's start decides whether a locked wheel breaks free: the
         # later stages see a wheel already turning, whose tire force (stiff in slip near standstill)
         # can mask a drive torque far above what the brake holds (it kept driven wheels locked
         # while the car pulled away on them).
-        start_brake = list(self._brake_actual)
-        k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)])
-        k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)])
-        k4 = f([a + h * b for a, b in zip(x, k3)])
+        start_brake = corners.brake_torque
+        k2, _ = f([a + 0.5 * h * b for a, b in zip(x, k1)])
+        k3, _ = f([a + 0.5 * h * b for a, b in zip(x, k2)])
+        k4, _ = f([a + h * b for a, b in zip(x, k3)])
         h6 = h / 6.0
         y = [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
         self._update_locks(x, y, start_brake)
@@ -521,7 +539,7 @@ class VehicleModel:
                     self.locked[i] = True
 
     # ------------------------------------------------------------------ outputs
-    def _make_truth(self, x: list[float], dx: list[float]) -> VehicleTruth:
+    def _make_truth(self, x: list[float], dx: list[float], corners: CornerOutputs) -> VehicleTruth:
         u, v, r = x[U], x[V], x[R_YAW]
         phi, theta = x[PHI], x[THETA]
         s = x[DIST]
@@ -554,10 +572,10 @@ class VehicleModel:
         w1x = cth * wvx - sth * wvz
         w1z = sth * wvx + cth * wvz
         rates = (w1x + x[PHID], cphi * wvy + sphi * w1z, -sphi * wvy + cphi * w1z)
-        forces = self._tire_force
-        fz = self._fz
+        forces = corners.tire_force
+        fz = corners.fz
         mu = tuple(self.road.mu(s + self.corner_x[i]) for i in range(4))
-        torque = tuple(self.inputs.drive_torque[i] + self._brake_actual[i] for i in range(4))
+        torque = tuple(self.inputs.drive_torque[i] + corners.brake_torque[i] for i in range(4))
         return VehicleTruth(
             vx=u, vy=v, yaw_rate=r, roll=phi, pitch=theta,
             fx=tuple(f[0] for f in forces), fy=tuple(f[1] for f in forces), fz=tuple(fz),
@@ -565,8 +583,8 @@ class VehicleModel:
             omega=tuple(x[OMEGA + i] for i in range(4)),
             wheel_angle=tuple(x[WHEEL_ANGLE + i] for i in range(4)),
             wheel_torque=torque, wheel_locked=tuple(self.locked),
-            long_slip=tuple(self._force_slip[i][0] for i in range(4)),
-            slip_angle=tuple(math.atan(self._force_slip[i][1]) for i in range(4)),
+            long_slip=tuple(corners.force_slip[i][0] for i in range(4)),
+            slip_angle=tuple(math.atan(corners.force_slip[i][1]) for i in range(4)),
             specific_force=specific, angular_rate=rates, ax=ax, ay=ay,
             distance=s, heading=x[PSI], position_x=x[POS_X], position_y=x[POS_Y],
         )
