@@ -21,6 +21,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "src"
 FMU_SRC = ROOT / "fmu_src"
+UNITS = SRC / "vehicle_estimator" / "units.py"  # unit table shared by every FMU's fmu_support
 
 # FMU file stem → (slave script, library package, packed package name)
 FMUS = {
@@ -43,12 +44,13 @@ def build(out_dir: Path, names: list[str] | None = None) -> list[Path]:
             # The packed package is named after the FMU *and* a digest of its sources: two builds
             # of the same FMU loaded in one process (an old .ssp beside a fresh one) must not share
             # a module either.
-            sources = sorted((SRC / library).rglob("*.py")) + [FMU_SRC / "fmu_support.py", FMU_SRC / script]
+            sources = sorted((SRC / library).rglob("*.py")) + [FMU_SRC / "fmu_support.py", FMU_SRC / script, UNITS]
             digest = hashlib.sha1(b"".join(f.read_bytes() for f in sources)).hexdigest()[:10]
             unique = f"{packed}_{digest}"
             package = Path(tmp) / unique
             shutil.copytree(SRC / library, package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
             shutil.copy2(FMU_SRC / "fmu_support.py", package / "fmu_support.py")
+            shutil.copy2(UNITS, package / "units.py")  # fmu_support's unit table (the estimator's already has it)
             # pythonfmu imports the script from its own folder, so build from a copy next to the
             # packed library (its imports renamed to the unique package); the folder is removed
             # from sys.path again afterwards.

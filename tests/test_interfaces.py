@@ -121,3 +121,16 @@ def test_rig_connectors_come_from_the_tables():
         assert f'startConnector="meas_{name}" endElement="estimator" endConnector="{name}"' in text
     for s in OUTPUTS:
         assert f'<ssd:Connector name="{s.name}" kind="output"><ssc:{s.type}/>' in text
+
+
+def test_interface_document_is_rendered_from_the_tables(capsys):
+    from vehicle_rigs.cli import main
+
+    assert main(["interface"]) == 0
+    text = capsys.readouterr().out
+    for s in INPUTS + OUTPUTS:
+        assert f"| `{s.name}` |" in text
+    for name in flat_parameters(EstimatorParameters()):
+        assert f"| `{name}` |" in text
+    assert "| `fx_kp_n_m_s_per_rad` | 100.0 | N.m.s/rad | [1e-06, 1e+06] |" in text
+    assert "| `omega_rl` | rad/s |  | 8 / 24 | `guard_wheel_speed_limit_rad_s` |" in text

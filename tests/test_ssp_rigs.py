@@ -157,6 +157,28 @@ def test_bad_connection_and_bad_ssv_are_named(tmp_path, fmu_dir):
         read_ssv(ssv)
 
 
+def test_connections_are_typed(tmp_path, fmu_dir):
+    folder = runnable_copy(tmp_path, fmu_dir)
+    ssd = folder / "SystemStructure.ssd"
+    original = ssd.read_text()
+    # A Boolean output joined to a Real input is refused when the rig is read.
+    locked = '<ssd:Connector name="true_wheel_locked_fl" kind="output"><ssc:Boolean/></ssd:Connector>'
+    broken = original.replace('<ssd:Connector name="true_vx" kind="output"><ssc:Real/></ssd:Connector>',
+                              '<ssd:Connector name="true_vx" kind="output"><ssc:Real/></ssd:Connector>\n' + locked)
+    broken = broken.replace('startConnector="true_vx" endElement="driver"', 'startConnector="true_wheel_locked_fl" '
+                            'endElement="driver"')
+    ssd.write_text(broken)
+    with pytest.raises(RigError, match=r"plant.true_wheel_locked_fl -> driver.vx: joins a Boolean output to a Real"):
+        load_rig(folder)
+    # An SSD whose connector types disagree with the FMU's variables is refused when it runs.
+    for name in ('"true_vx" kind="output"', '"vx" kind="input"'):
+        real, integer = f"<ssd:Connector name={name}><ssc:Real/>", f"<ssd:Connector name={name}><ssc:Integer/>"
+        original = original.replace(real, integer)
+    ssd.write_text(original)
+    with pytest.raises(RigError, match=r"connector .*true_vx is a Integer in the SSD but a Real in VehiclePlant.fmu"):
+        run_rig(load_rig(folder))
+
+
 def test_unknown_parameter_in_a_set_is_named(tmp_path, fmu_dir):
     folder = runnable_copy(tmp_path, fmu_dir)
     ssv = folder / "resources" / "estimator.ssv"

@@ -39,7 +39,9 @@ class LowPass:
         return self._alpha
 
     def step(self, u: float, dt: float) -> float:
-        self.y += self.coefficient(dt) * (u - self.y)
+        if dt != self._dt:  # the coefficient is recomputed only when the step size changes
+            self.coefficient(dt)
+        self.y += self._alpha * (u - self.y)
         return self.y
 
 
@@ -66,8 +68,12 @@ class FilteredDerivative:
             self.started = True
             self.value = 0.0
             return 0.0
-        previous = self.filter.y
-        self.value = (self.filter.step(u, dt) - previous) / dt
+        lowpass = self.filter  # LowPass.step, inlined: this runs ~15 times per estimator step
+        if dt != lowpass._dt:
+            lowpass.coefficient(dt)
+        previous = lowpass.y
+        lowpass.y = previous + lowpass._alpha * (u - previous)
+        self.value = (lowpass.y - previous) / dt
         return self.value
 
 

@@ -230,33 +230,33 @@ class IntegratedEstimator:
         omega, torque = x[6:10], x[10:14]
         # Standstill: the gyros read their biases (gyro_calibration), removed for every block.
         standing = self._standing(ax, omega, dt)
-        gyro_ok = not guard.invalid(_GYROSCOPE)
+        fault = guard.fault  # InputFault bits
+        gyro_ok = not fault & _GYROSCOPE
         p_bias, q_bias, r_bias = self.gyro_calibration.step((p_rate, q_rate, r_rate), standing and gyro_ok, dt)
         p_rate, q_rate, r_rate = p_rate - p_bias, q_rate - q_bias, r_rate - r_bias
         v = self.params.vehicle
         delta = x[14] / v.steering_ratio
-        usable = list(guard.wheel_usable)
+        usable = guard.wheel_usable  # read-only for the blocks (the guard rewrites it next step)
         mass = prev.mass
         ax_road, ay_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
 
         # Graceful degradation (SPEC 9): a faulty IMU channel is replaced by what the other
         # sensors and the previous estimates say, rather than by its last value.
         g = GRAVITY_M_S2
-        if guard.invalid(_YAW_RATE) and usable[2] and usable[3]:  # yaw rate from the rear (unsteered) wheels
+        if fault & _YAW_RATE and usable[2] and usable[3]:  # yaw rate from the rear (unsteered) wheels
             r_rate = v.effective_radius_m * (omega[3] - omega[2]) / v.track_rear_m
-        if guard.invalid(_AY):  # a_y of a quasi-steady turn: ψ̇ v_x plus gravity of the tilt
+        if fault & _AY:  # a_y of a quasi-steady turn: ψ̇ v_x plus gravity of the tilt
             ay = r_rate * prev.vx + g * math.sin(prev.roll + prev.road_bank)
             az = x[2]
-        if guard.invalid(_AX):  # a_x from the velocity estimate's trend plus gravity of the grade
+        if fault & _AX:  # a_x from the velocity estimate's trend plus gravity of the grade
             ax = self.vx_trend.value + g * math.sin(prev.road_grade - prev.pitch) - r_rate * prev.vy
-        roll_model_rate, pitch_model_rate = self.roll_pitch.model_rates
-        roll_rate_substituted = guard.invalid(_ROLL_RATE)
-        pitch_rate_substituted = guard.invalid(_PITCH_RATE)
+        roll_rate_substituted = bool(fault & _ROLL_RATE)
+        pitch_rate_substituted = bool(fault & _PITCH_RATE)
         if roll_rate_substituted:  # roll gyro: the rate of the 1-DOF roll model (Eq. 3-3) stands in
-            p_rate = roll_model_rate
+            p_rate = self.roll_pitch.model_rates[0]
         if pitch_rate_substituted:  # pitch gyro: the 1-DOF pitch model's rate (Eq. 3-4)
-            q_rate = pitch_model_rate
-        accelerometer_substituted = guard.invalid(_ACCELEROMETER)
+            q_rate = self.roll_pitch.model_rates[1]
+        accelerometer_substituted = fault & _ACCELEROMETER
         if accelerometer_substituted:
             ax_road, ay_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
         # Gyro biases are learnt only while the road observer sees the bank (roll) or grade (pitch)
@@ -267,34 +267,34 @@ class IntegratedEstimator:
                                            adapt_pitch_bias=self.road.grade_steady,
                                            roll_rate_substituted=roll_rate_substituted,
                                            pitch_rate_substituted=pitch_rate_substituted)
-        fx = self.longitudinal_force.step(omega, torque, list(prev.fz), dt, usable)
+        fx = self.longitudinal_force.step(omega, torque, prev.fz, dt, usable)
         fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, mass)
-        fy = self.lateral_force.step(ax_road, ay_road, r_rate, delta, prev.vx, list(prev.fx), list(prev.fz),
+        fy = self.lateral_force.step(ax_road, ay_road, r_rate, delta, prev.vx, prev.fx, prev.fz,
                                      mass, dt)
         vx = self.longitudinal_velocity.step(ax_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable)
-        vy = self.lateral_velocity.step(ay_road, r_rate, prev.vx, list(prev.fy), list(prev.fz), omega, delta,
-                                        prev.road_bank, prev.road_grade, dt, bank_observed=self.road.quiet)
-        body_roll_rate, body_pitch_rate = self.roll_pitch.body_rates
+        vy = self.lateral_velocity.step(ay_road, r_rate, prev.vx, dt, fy=prev.fy, fz=prev.fz,
+                                        omega=omega, delta=delta, bank=prev.road_bank, grade=prev.road_grade,
+                                        bank_observed=self.road.quiet)
         # The first step starts from the estimator's initial output: no trend across it.
         self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0
         # The gyro biases the body-angle observer has found are sensor properties: removed here too,
         # or the road angles would integrate them whenever their correction is switched off.
         roll_gyro_bias, pitch_gyro_bias = self.roll_pitch.gyro_biases
-        bank, grade = self.road.step((p_rate - roll_gyro_bias, q_rate - pitch_gyro_bias, r_rate), ax, ay,
-                                     prev.roll, prev.pitch, body_roll_rate, body_pitch_rate, prev.vx, prev.vy,
-                                     self.anchored_time, dt, wheels_stopped=standing)
+        bank, grade = self.road.step((p_rate - roll_gyro_bias, q_rate - pitch_gyro_bias, r_rate), ax, ay, dt,
+                                     roll=prev.roll, pitch=prev.pitch, body_rates=self.roll_pitch.body_rates,
+                                     vx=prev.vx, vy=prev.vy, anchored_s=self.anchored_time, wheels_stopped=standing)
         if accelerometer_substituted:  # no mass information in a substituted accelerometer
             mass = self.mass_identification.mass
         else:
             mass = self.mass_identification.step(ax_road + accel_bias * math.cos(prev.pitch), ay_road, r_rate,
-                                                 delta, prev.vx, list(prev.fx), dt,
+                                                 delta, prev.vx, prev.fx, dt,
                                                  gripping_wheels=self.longitudinal_velocity.gripping_count,
                                                  pitch_rate=q_rate)
         self.vx_trend.step(vx, dt)
 
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,
                               self.mass_identification.converged, bank, grade,
-                              self.longitudinal_velocity.wheel_valid, guard.fault)
+                              self.longitudinal_velocity.wheel_valid, fault)
         self.output = self._finite_or_recover(out, prev)
         self.time += dt
         return self.output
@@ -303,7 +303,8 @@ class IntegratedEstimator:
         """The car stands still: every wheel reads 0 and the accelerometer has been steady for
         STANDING_S. (A car creeping away reads 0 on its toothed wheels too, but its a_x moves.)"""
         settled = self.ax_lowpass.step(ax, dt)
-        if all(abs(w) < 1e-3 for w in omega) and abs(ax - settled) < self.STANDING_AX_BAND:
+        stopped = abs(omega[0]) < 1e-3 and abs(omega[1]) < 1e-3 and abs(omega[2]) < 1e-3 and abs(omega[3]) < 1e-3
+        if stopped and abs(ax - settled) < self.STANDING_AX_BAND:
             self.standing_time += dt
         else:
             self.standing_time = 0.0

@@ -175,9 +175,8 @@ class LateralVelocityEstimator:
     def slip_velocity(self) -> list[float]:
         return [w.slip_velocity for w in self.wheels]
 
-    def step(self, ay_road: float, yaw_rate: float, vx: float, fy: list[float], fz: list[float],
-             omega: list[float], delta: float, bank: float, grade: float, dt: float,
-             bank_observed: bool = True) -> float:
+    def step(self, ay_road: float, yaw_rate: float, vx: float, dt: float, *, fy: list[float], fz: list[float],
+             omega: list[float], delta: float, bank: float, grade: float, bank_observed: bool = True) -> float:
         """v̂_y [m/s]. ``bank_observed``: the road observer's bank comes from its quasi-static angle
         now (the road is quiet); otherwise, with ``hold_bank_in_maneuvers``, the last such bank is used."""
         v, g = self.vehicle, self.gains

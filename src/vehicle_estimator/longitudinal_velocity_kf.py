@@ -63,7 +63,7 @@ from .filters import MovingAverage
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "LongitudinalVelocityKF", "wheel_speeds_at_cog",
-           "rule1_suspect_axles", "rule2_relative", "rule3_far_from_estimate", "rule4_returning"]
+           "rule1_suspect_axles", "rule2_fast_change", "rule2_relative", "rule3_far_from_estimate", "rule4_returning"]
 
 
 @dataclass(frozen=True)
@@ -150,20 +150,30 @@ def rule1_suspect_axles(omega: list[float], accelerating: bool, braking: bool,
     return False, False
 
 
-def rule2_relative(wheel_accel: float, accel: float, alpha3: float) -> bool:
-    """Rule 2, relative form: the wheel accelerates [m/s²] differently from the car by more than α3."""
-    return abs(wheel_accel - accel) > alpha3
+def rule2_fast_change(changes: list[float], alpha1: float) -> list[bool]:
+    """Rule 2: |ω − ω̄_M| [rad/s] above α1 (α1' braking), per wheel."""
+    return [abs(c) > alpha1 for c in changes]
 
 
-def rule3_far_from_estimate(v_cog: float, vx_previous: float, alpha2: float) -> bool:
-    """Rule 3: the wheel's COG speed [m/s] is farther than α2 from the previous v̂_x."""
-    return abs(v_cog - vx_previous) > alpha2
+def rule2_relative(changes: list[float], radius: float, lag: float, accel: float, alpha3: float) -> list[bool]:
+    """Rule 2, relative form: the wheel's acceleration R_e (ω − ω̄_M) / lag [m/s²] (``lag``: the
+    M-average's delay) differs from the car's ``accel`` by more than α3, per wheel."""
+    return [abs(radius * c / lag - accel) > alpha3 for c in changes]
 
 
-def rule4_returning(change: float, accelerating: bool, braking: bool, deadband: float) -> bool:
+def rule3_far_from_estimate(v_cog: list[float], vx_previous: float, alpha2: float) -> list[bool]:
+    """Rule 3: the wheel's COG speed [m/s] is farther than α2 from the previous v̂_x, per wheel."""
+    return [abs(v - vx_previous) > alpha2 for v in v_cog]
+
+
+def rule4_returning(changes: list[float], accelerating: bool, braking: bool, deadband: float) -> list[bool]:
     """Rule 4: accelerating with ω below its M-average (or braking with ω above it) by more than
-    ``deadband`` [rad/s]: a slipping wheel returning, not yet a sound one."""
-    return (accelerating and change < -deadband) or (braking and change > deadband)
+    ``deadband`` [rad/s]: a slipping wheel returning, not yet a sound one; per wheel."""
+    if accelerating:
+        return [c < -deadband for c in changes]
+    if braking:
+        return [c > deadband for c in changes]
+    return [False] * 4
 
 
 class SlipDetector:
@@ -211,23 +221,21 @@ class SlipDetector:
         alpha2 = g.alpha2_brake_m_s if braking else g.alpha2_m_s
         lag = 0.5 * (samples - 1) * dt  # the average's delay behind the current sample
         self.integrated_accel += accel * dt
+        changes = [omega[i] - averages[i] for i in range(4)]
+        windowed = self._windowed_excess(v_cog, usable, dt)
+        fast = rule2_fast_change(changes, alpha1)
+        relative = windowed if g.windowed_rule2 else rule2_relative(changes, self.radius, lag, accel, g.alpha3_m_s2)
+        far = rule3_far_from_estimate(v_cog, vx_previous, alpha2)
+        returning = rule4_returning(changes, accelerating, braking, g.rule4_deadband_rad_s)
         gripping = [u and not r & _RULE1 for u, r in zip(usable, reasons)]
         for i in range(4):
-            change = omega[i] - averages[i]
-            windowed = self._windowed_excess(i, v_cog[i], usable[i], dt)
-            if g.windowed_rule2:
-                relative = windowed
-            else:
-                relative = rule2_relative(self.radius * change / lag, accel, g.alpha3_m_s2)
-            fast_change = abs(change) > alpha1
-            far = rule3_far_from_estimate(v_cog[i], vx_previous, alpha2)
-            if fast_change or relative:
+            if fast[i] or relative[i]:
                 reasons[i] |= _RULE2
-            if fast_change or windowed or far:
+            if fast[i] or windowed[i] or far[i]:
                 gripping[i] = False
-            if far:
+            if far[i]:
                 reasons[i] |= _RULE3
-            if rule4_returning(change, accelerating, braking, g.rule4_deadband_rad_s):
+            if returning[i]:
                 reasons[i] |= _RULE4
         self.gripping = gripping
         self.reasons = reasons
@@ -243,19 +251,22 @@ class SlipDetector:
         self.long_samples = max(self.relative_samples, round(g.long_window_s / dt))
         self.relative_history = [deque(maxlen=self.long_samples + 1) for _ in range(4)]
 
-    def _windowed_excess(self, i: int, v_cog: float, usable: bool, dt: float) -> bool:
-        """The windowed relative test (module docstring, "Gripping wheels"): wheel ``i``'s COG speed
-        has gained on (or lost to) the vehicle's integrated acceleration more than
+    def _windowed_excess(self, v_cog: list[float], usable: list[bool], dt: float) -> list[bool]:
+        """The windowed relative test (module docstring, "Gripping wheels"), per wheel: its COG
+        speed has gained on (or lost to) the vehicle's integrated acceleration more than
         ``alpha3_slow_m_s2`` T over T = ``slow_window_s``, or ``long_excess_m_s`` over ``long_window_s``."""
         g = self.gains
-        history = self.relative_history[i]
-        if usable:
-            history.append(self.relative_averages[i].step(v_cog - self.integrated_accel))
-        n = len(history)
-        excess = history[-1] - history[-1 - self.relative_samples] if n > self.relative_samples else 0.0
-        long_excess = history[-1] - history[0] if n == history.maxlen else 0.0
         slow_limit = g.alpha3_slow_m_s2 * self.relative_samples * dt
-        return abs(excess) > slow_limit or abs(long_excess) > g.long_excess_m_s
+        out = [False] * 4
+        for i in range(4):
+            history = self.relative_history[i]
+            if usable[i]:
+                history.append(self.relative_averages[i].step(v_cog[i] - self.integrated_accel))
+            n = len(history)
+            excess = history[-1] - history[-1 - self.relative_samples] if n > self.relative_samples else 0.0
+            long_excess = history[-1] - history[0] if n == history.maxlen else 0.0
+            out[i] = abs(excess) > slow_limit or abs(long_excess) > g.long_excess_m_s
+        return out
 
     def _release(self, reasons: list[int], v_cog: list[float], usable: list[bool], alpha2: float, dt: float) -> None:
         """``valid`` from this step's reasons, the release delay and the recovery rule."""
@@ -359,4 +370,4 @@ class LongitudinalVelocityKF:
     @property
     def gripping_count(self) -> int:
         """Wheels passing the slip detector's noise-robust gripping test."""
-        return self.slip.gripping_count
+        return sum(self.slip.gripping)

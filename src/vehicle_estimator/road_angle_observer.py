@@ -186,9 +186,9 @@ class RoadAngleObserver:
         """The grade is not changing (|θ̇_r| below ``grade_road_rate_quiet_rad_s``): a pitch-gyro bias may be learnt."""
         return abs(self.rates[1]) < self.grade.gains.road_rate_quiet_rad_s
 
-    def step(self, rates: tuple[float, float, float], ax: float, ay: float, roll: float, pitch: float,
-             roll_rate_body: float, pitch_rate_body: float, vx: float, vy: float, anchored_s: float,
-             dt: float, wheels_stopped: bool = False) -> tuple[float, float]:
+    def step(self, rates: tuple[float, float, float], ax: float, ay: float, dt: float, *, roll: float,
+             pitch: float, body_rates: tuple[float, float], vx: float, vy: float, anchored_s: float,
+             wheels_stopped: bool = False) -> tuple[float, float]:
         """(bank, grade) [rad] from the gyro rates [rad/s], the measured a_x, a_y [m/s²], the body
         angles and rates, and the velocity estimates of the previous step.
 
@@ -213,7 +213,7 @@ class RoadAngleObserver:
         calm = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
         self.quiet_time = self.quiet_time + dt if calm else 0.0
         self.quiet = calm and self.quiet_time >= g.quiet_hold_s
-        self.frame = frame_rates(rates, roll, pitch, roll_rate_body, pitch_rate_body)
+        self.frame = frame_rates(rates, roll, pitch, body_rates[0], body_rates[1])
         bank_rate, grade_rate = road_angle_rates(self.frame, self.bank.angle, self.grade.angle)
         self.rates = (bank_rate, grade_rate)
         gravity = GRAVITY_M_S2

@@ -103,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     p_score = sub.add_parser("score", help="score a result CSV")
     p_score.add_argument("csv", type=Path)
     p_score.add_argument("--rig", default=None, help="rig name (default: the file name)")
+    sub.add_parser("interface", help="print the estimator FMU's interface (Markdown, from the interface table)")
     p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
     p_env.add_argument("ids", nargs="*")
     p_env.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
@@ -138,6 +139,10 @@ def main(argv: list[str] | None = None) -> int:
                 return 1 if misses else 0
         elif args.command == "score":
             print(format_scores([score(args.rig or args.csv.stem, read_csv(args.csv))]))
+        elif args.command == "interface":
+            from .interface_doc import interface_markdown
+
+            print(interface_markdown(), end="")
         elif args.command == "envelope":
             rows = []
             for mid in args.ids or list(MANEUVERS):

@@ -151,6 +151,8 @@ def load_rig(path: str | Path) -> Rig:
             raise RigError(f"{where}: '{b}' is not an output connector of '{a}'")
         if d not in by_name[c].inputs:
             raise RigError(f"{where}: '{d}' is not an input connector of '{c}'")
+        if by_name[a].outputs[b] != by_name[c].inputs[d]:
+            raise RigError(f"{where}: joins a {by_name[a].outputs[b]} output to a {by_name[c].inputs[d]} input")
         connections.append((a, b, c, d))
     experiment = root.find("ssd:DefaultExperiment", NS)
     start = float(experiment.get("startTime", 0.0)) if experiment is not None else 0.0
@@ -202,17 +204,30 @@ def run_rig(rig: Rig, progress=None) -> dict[str, np.ndarray]:
                 raise RigError(f"{rig.root}: parameter set of '{spec.name}': '{unknown[0]}' is not a variable of "
                                f"{spec.fmu.name}")
             fmu.initialize(spec.parameters, rig.start_time)
-        # Per component: its input value references and the (source FMU, value references) feeding them.
+        # Per component: the (source FMU, getter, setter, value references) feeding its inputs, one
+        # group per source and connector type (each connection with its type's get/set call).
         plans = []
         for spec in rig.components:
             fmu = instances[spec.name]
-            feeds = [(a, b, d) for a, b, c, d in rig.connections if c == spec.name]
-            by_source: dict[str, tuple[list[int], list[int]]] = {}
-            for a, b, d in feeds:
-                src, dst = by_source.setdefault(a, ([], []))
+            by_source: dict[tuple[str, str], tuple[list[int], list[int]]] = {}
+            for a, b, c, d in rig.connections:
+                if c != spec.name:
+                    continue
+                kind = spec.inputs[d]
+                for owner, connector in ((instances[a], b), (fmu, d)):
+                    declared = owner.variables[connector].type
+                    if declared != kind:
+                        raise RigError(f"{rig.root}: connector {owner.name}.{connector} is a {kind} in the SSD but a "
+                                       f"{declared} in {owner.path.name}")
+                src, dst = by_source.setdefault((a, kind), ([], []))
                 src.append(instances[a].variables[b].valueReference)
                 dst.append(fmu.variables[d].valueReference)
-            plans.append((fmu, [(instances[a], src, dst) for a, (src, dst) in by_source.items()]))
+            feeds = []
+            for (a, kind), (src, dst) in by_source.items():
+                get = getattr(instances[a].slave, f"get{kind}")  # getReal, getInteger, getBoolean
+                put = getattr(fmu.slave, f"set{kind}")
+                feeds.append((get, put, src, dst))
+            plans.append((fmu, feeds))
         recorded = []
         for spec in rig.components:
             fmu = instances[spec.name]
@@ -235,8 +250,8 @@ def run_rig(rig: Rig, progress=None) -> dict[str, np.ndarray]:
         for k in range(n):
             t = rig.start_time + k * dt
             for fmu, feeds in plans:
-                for source, src_vr, dst_vr in feeds:
-                    fmu.slave.setReal(dst_vr, source.slave.getReal(src_vr))
+                for get, put, src_vr, dst_vr in feeds:
+                    put(dst_vr, get(src_vr))
                 fmu.slave.doStep(t, dt)
             sample(k + 1)
             if progress is not None and (k + 1) % every == 0:

@@ -328,9 +328,10 @@ def test_excitation_switches_wait_for_a_settled_straight():
     quiet, blend = [], []
     for k in range(int(2.0 / DT)):
         yaw_rate = 0.3 if k * DT < 0.5 else 0.0  # a turn, then straight from 0.5 s
-        road.step((0.0, 0.0, yaw_rate), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 15.0, 0.0, 1.0, DT)
-        lateral.step(0.0, yaw_rate, 15.0, [0.0] * 4, fz, [15.0 / VEHICLE.effective_radius_m] * 4, 0.0,
-                     0.0, 0.0, DT, bank_observed=road.quiet)
+        road.step((0.0, 0.0, yaw_rate), 0.0, 0.0, DT, roll=0.0, pitch=0.0, body_rates=(0.0, 0.0), vx=15.0, vy=0.0,
+                  anchored_s=1.0)
+        lateral.step(0.0, yaw_rate, 15.0, DT, fy=[0.0] * 4, fz=fz, omega=[15.0 / VEHICLE.effective_radius_m] * 4,
+                     delta=0.0, bank=0.0, grade=0.0, bank_observed=road.quiet)
         quiet.append(road.quiet)
         blend.append(lateral.blend)
     t = np.arange(1, len(quiet) + 1) * DT

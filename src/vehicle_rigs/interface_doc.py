@@ -1,0 +1,48 @@
+"""The estimator FMU's interface as Markdown, rendered from ``vehicle_estimator.interface`` and the
+parameter dataclasses (``python -m vehicle_rigs interface``): inputs with their fault bits and
+limits, outputs with their units, display units and truth, and every parameter with its default,
+unit and range. Nothing here is typed out by hand: it is the table the FMU is built from.
+"""
+
+from __future__ import annotations
+
+from vehicle_estimator.integrated import EstimatorParameters, flat_parameter_groups, flat_parameters
+from vehicle_estimator.interface import FROZEN_SHIFT, INPUTS, OUTPUTS
+from vehicle_estimator.units import unit_from_name
+
+__all__ = ["interface_markdown", "parameter_rows"]
+
+
+def parameter_rows() -> list[tuple[str, object, str, str]]:
+    """(flat name, default, unit, range) for every estimator parameter."""
+    defaults = EstimatorParameters()
+    values = flat_parameters(defaults)
+    rows = []
+    for flat, (group, field_name) in flat_parameter_groups().items():
+        owner = getattr(defaults, group)
+        ranges = {n: (lo, hi) for n, lo, hi in getattr(type(owner), "RANGES", ())}
+        span = ranges.get(field_name)
+        value = values[flat]
+        unit = "" if isinstance(value, (bool, str)) else unit_from_name(field_name)
+        rows.append((flat, value, unit, f"[{span[0]:g}, {span[1]:g}]" if span else ""))
+    return rows
+
+
+def interface_markdown() -> str:
+    lines = ["# IntegratedEstimatorFmu interface", "",
+             "ISO 8855 axes, SI units (SPEC 3). `input_fault` bit i: input i not finite or out of range; "
+             f"bit i+{FROZEN_SHIFT}: input i frozen.", "", "## Inputs", "",
+             "| name | unit | display | fault bit | bounded by | description |", "|---|---|---|---|---|---|"]
+    for s in INPUTS:
+        lines.append(f"| `{s.name}` | {s.unit} | {s.display_unit or ''} | {s.fault_bit} / {s.fault_bit + FROZEN_SHIFT} "
+                     f"| `guard_{s.limit}` | {s.description} |")
+    lines += ["", "## Outputs", "", "| name | type | unit | display | scored against | description |",
+              "|---|---|---|---|---|---|"]
+    for s in OUTPUTS:
+        truth = f"`{s.truth}`" if s.scored_as else ""
+        lines.append(f"| `{s.name}` | {s.type} | {s.unit} | {s.display_unit or ''} | {truth} | {s.description} |")
+    lines += ["", "## Parameters", "", "| name | default | unit | range |", "|---|---|---|---|"]
+    lines += [f"| `{name}` | {value!r} | {unit} | {span} |" for name, value, unit, span in parameter_rows()]
+    return "\n".join(lines) + "\n"
+
+
