@@ -176,8 +176,9 @@ class IntegratedEstimator:
     """``reset()``, then ``step(sample, dt)`` once per sample (1–10 ms)."""
 
 
-    STANDING_S = 0.5
+    STANDING_S = 0.5  # how long the car must have stood still before the gyros are calibrated
     STANDING_AX_BAND = 0.2  # m/s², a few accelerometer noise σ
+    STOPPED_WHEEL_RAD_S = 1e-3  # a toothed wheel at rest reads 0
 
     def __init__(self, params: EstimatorParameters | None = None) -> None:
         self.params = p = params or EstimatorParameters()
@@ -303,7 +304,8 @@ class IntegratedEstimator:
         """The car stands still: every wheel reads 0 and the accelerometer has been steady for
         STANDING_S. (A car creeping away reads 0 on its toothed wheels too, but its a_x moves.)"""
         settled = self.ax_lowpass.step(ax, dt)
-        stopped = abs(omega[0]) < 1e-3 and abs(omega[1]) < 1e-3 and abs(omega[2]) < 1e-3 and abs(omega[3]) < 1e-3
+        w = self.STOPPED_WHEEL_RAD_S
+        stopped = abs(omega[0]) < w and abs(omega[1]) < w and abs(omega[2]) < w and abs(omega[3]) < w
         if stopped and abs(ax - settled) < self.STANDING_AX_BAND:
             self.standing_time += dt
         else:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .parameters import WHEELS
+from .parameters import GRAVITY_M_S2, WHEELS
 
 __all__ = ["Signal", "INPUTS", "OUTPUTS", "INPUT_NAMES", "OUTPUT_NAMES", "REAL_OUTPUT_NAMES", "DISPLAY_UNITS",
            "FROZEN_SHIFT", "signal", "to_display"]
@@ -73,7 +73,7 @@ def _inputs() -> tuple[Signal, ...]:
     rows += [(f"torque_{w}", "N.m", None, f"net wheel torque (drive minus brake, positive drives forward), {w} wheel",
               "torque_limit_n_m") for w in WHEELS]
     rows += [("steering_wheel_angle", "rad", "deg", "steering-wheel angle, positive left", "steering_limit_rad")]
-    return tuple(Signal(name, "input", "Real", unit, text, display, 9.80665 if name == "az" else 0.0,
+    return tuple(Signal(name, "input", "Real", unit, text, display, GRAVITY_M_S2 if name == "az" else 0.0,
                         fault_bit=bit, limit=limit)
                  for bit, (name, unit, display, text, limit) in enumerate(rows))
 
