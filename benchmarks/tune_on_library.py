@@ -31,10 +31,10 @@ import bench_accuracy  # noqa: E402  (the variants and targets of the benchmark 
 
 from vehicle_estimator import IntegratedEstimator, SensorSample  # noqa: E402
 from vehicle_estimator.integrated import EstimatorParameters, flat_parameters, parameters_from_flat  # noqa: E402
-from vehicle_estimator.interface import INPUT_NAMES  # noqa: E402
+from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS  # noqa: E402
 from vehicle_plant import payload_case  # noqa: E402
 from vehicle_plant.simulation import run_maneuver  # noqa: E402
-from vehicle_rigs.scoring import PAIRS, score  # noqa: E402
+from vehicle_rigs.scoring import score  # noqa: E402
 
 VARIANTS = {name: (m, params) for name, m, params in bench_accuracy.variants()}
 
@@ -59,12 +59,12 @@ def estimator_result(run: dict, params: EstimatorParameters) -> dict[str, np.nda
     columns = [run[f"meas_{n}"] for n in INPUT_NAMES]
     rows = [estimator.step(SensorSample.from_mapping({n: float(c[k]) for n, c in zip(INPUT_NAMES, columns)}),
                            0.005).values() for k in range(len(run["time"]))]
-    result = {"time": run["time"], "plant.true_mass": np.full(len(run["time"]), run["true_mass"]),
-              "plant.true_road_bank": run["road_bank"], "plant.true_road_grade": run["road_grade"]}
-    for truth, _, _ in PAIRS.values():
-        result[f"plant.{truth}"] = run[truth.removeprefix("true_")]
-    for key in list(PAIRS) + ["mass", "road_bank", "road_grade"]:
-        result[f"estimator.{key}"] = np.array([row[key] for row in rows], dtype=float)
+    result = {"time": run["time"]}
+    for s in OUTPUTS:  # every scored output with its truth, as the interface table pairs them
+        if s.scored_as is not None:
+            result[f"plant.{s.truth}"] = run[s.truth.removeprefix("true_")]
+            result[f"estimator.{s.name}"] = np.array([row[s.name] for row in rows], dtype=float)
+    result["plant.true_mass"] = np.full(len(run["time"]), run["true_mass"])
     return result
 
 
@@ -77,7 +77,8 @@ def job(args: tuple[str, int, dict, Path]):
             raise SystemExit(f"unknown estimator parameter {key!r}")
         flat[key] = type(flat[key])(value) if not isinstance(flat[key], bool) else value in ("1", "true", "True")
     params = parameters_from_flat(flat)
-    return name, seed, score(m.id, estimator_result(plant_run(name, seed, cache), params))
+    return name, seed, score(m.id, estimator_result(plant_run(name, seed, cache), params),
+                             mass_band=bench_accuracy.MASS_BAND)
 
 
 def evaluate(overrides: dict, names: list[str], seeds: list[int], cache: Path, workers: int) -> list[str]:
@@ -89,8 +90,8 @@ def evaluate(overrides: dict, names: list[str], seeds: list[int], cache: Path, w
     lines = []
     for target in bench_accuracy.targets():
         for rig in target.rigs:
-            if rig not in scores:
-                continue
+            if rig not in scores or (rig, target.metric) in bench_accuracy.CONTROLS:
+                continue  # a control case says nothing about a candidate (bench_accuracy.CONTROLS)
             values = [s.metric(target.metric) for s in scores[rig]]
             ok = all(v is not None and v <= target.limit for v in values)
             shown = " ".join("None" if v is None else f"{v:.3f}" for v in values)
