@@ -35,6 +35,7 @@ def test_every_output_row_has_its_field_and_every_field_a_row():
     covered = {s.field for s in OUTPUTS}
     assert covered == {f.name for f in dataclasses.fields(EstimatorOutput)}
     assert list(out.values()) == [s.name for s in OUTPUTS]
+    assert EstimatorOutput(fx=(1.0, 2.0, 3.0, 4.0)).values()["fx_rl"] == 3.0
 
 
 def test_every_scored_output_has_a_plant_truth():

@@ -161,11 +161,23 @@ class EstimatorOutput:
     input_fault: int = 0
 
     def values(self) -> dict[str, float | int | bool]:
-        """The interface's output names (``interface.OUTPUTS``) → values."""
-        return {name: getattr(self, f) if w is None else getattr(self, f)[w] for name, f, w in _OUTPUT_FIELDS}
+        """The interface's output names (``interface.OUTPUTS``) → values, in the table's order."""
+        return _output_values(self)
 
 
-_OUTPUT_FIELDS = tuple((s.name, s.field, s.wheel) for s in OUTPUTS)
+def _values_function():
+    """``EstimatorOutput.values`` compiled from the interface table: one dict display with a field
+    read per output, as ``dataclasses`` compiles ``__init__`` (the FMU calls it every step; a loop
+    of getattr over the table costs twice as long)."""
+    items = ", ".join(f"{s.name!r}: out.{s.field}" + ("" if s.wheel is None else f"[{s.wheel}]") for s in OUTPUTS)
+    namespace: dict = {}
+    exec(f"def output_values(out):\n    return {{{items}}}\n", namespace)  # noqa: S102 - text from the table
+    return namespace["output_values"]
+
+
+_output_values = _values_function()
+
+
 # Input-guard bits the composition substitutes (plain ints: checked every step).
 _AX, _AY, _ROLL_RATE, _PITCH_RATE, _YAW_RATE = (int(b) for b in (
     InputFault.AX, InputFault.AY, InputFault.ROLL_RATE, InputFault.PITCH_RATE, InputFault.YAW_RATE))
