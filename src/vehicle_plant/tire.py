@@ -149,10 +149,6 @@ class MagicFormulaCoefficients:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
 
-def _sign(x: float) -> float:
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
-
-
 def mf52(kappa: float, alpha: float, fz: float, k: tuple, lambda_mu: float, combined: bool
            ) -> tuple[float, float, float]:
     """The one implementation of MF 5.2 (module docstring): (Fx, Fy, μy).
@@ -168,7 +164,8 @@ def mf52(kappa: float, alpha: float, fz: float, k: tuple, lambda_mu: float, comb
     # Pure longitudinal slip.
     kappa_x = kappa + phx1 + phx2 * dfz
     mu_x = (pdx1 + pdx2 * dfz) * lambda_mu
-    e_x = (pex1 + pex2 * dfz + pex3 * dfz * dfz) * (1.0 - pex4 * _sign(kappa_x))
+    sign_x = 1.0 if kappa_x > 0.0 else (-1.0 if kappa_x < 0.0 else 0.0)
+    e_x = (pex1 + pex2 * dfz + pex3 * dfz * dfz) * (1.0 - pex4 * sign_x)
     e_x = 1.0 if e_x > 1.0 else e_x
     b_x = (pkx1 + pkx2 * dfz) * math.exp(pkx3 * dfz) / (pcx1 * mu_x)  # Kx/(Cx Dx): Fz cancels
     bx = b_x * kappa_x
@@ -176,7 +173,8 @@ def mf52(kappa: float, alpha: float, fz: float, k: tuple, lambda_mu: float, comb
     # Pure lateral slip.
     alpha_y = alpha + phy1 + phy2 * dfz
     mu_y = (pdy1 + pdy2 * dfz) * lambda_mu
-    e_y = (pey1 + pey2 * dfz) * (1.0 - pey3 * _sign(alpha_y))
+    sign_y = 1.0 if alpha_y > 0.0 else (-1.0 if alpha_y < 0.0 else 0.0)
+    e_y = (pey1 + pey2 * dfz) * (1.0 - pey3 * sign_y)
     e_y = 1.0 if e_y > 1.0 else e_y
     ratio = fz / (pky2 * fz0)
     ky_per_fz = pky1 * 2.0 / (pky2 * (1.0 + ratio * ratio))  # sin(2 atan r) = 2r/(1 + r²): no 1/Fz
@@ -184,18 +182,26 @@ def mf52(kappa: float, alpha: float, fz: float, k: tuple, lambda_mu: float, comb
     fy0 = mu_y * fz * math.sin(pcy1 * atan(by - e_y * (by - atan(by)))) + fz * (pvy1 + pvy2 * dfz)
     if not combined:
         return fx0, fy0, mu_y
-    # Combined-slip weighting functions G (cosine form, normalised to 1 at zero slip).
+    # Combined-slip weighting functions G (cosine form, normalised to 1 at zero slip). With no
+    # horizontal shift (a symmetric tire: sh = 0) the normalising cosine is cos(0) = 1 exactly,
+    # so it is not evaluated (4 atan and 2 cos fewer per call; the same numbers).
     b = rbx1 * math.cos(atan(rbx2 * kappa))
     e = rex1 + rex2 * dfz
     e = 1.0 if e > 1.0 else e
     xs, sh = b * (alpha + rhx1), b * rhx1
-    g_x = (math.cos(rcx1 * atan(xs - e * (xs - atan(xs)))) / math.cos(rcx1 * atan(sh - e * (sh - atan(sh)))))
+    g_x = math.cos(rcx1 * atan(xs - e * (xs - atan(xs))))
+    if sh != 0.0:
+        g_x /= math.cos(rcx1 * atan(sh - e * (sh - atan(sh))))
     b = rby1 * math.cos(atan(rby2 * (alpha - rby3)))
     e = rey1 + rey2 * dfz
     e = 1.0 if e > 1.0 else e
     shift = rhy1 + rhy2 * dfz
     xs, sh = b * (kappa + shift), b * shift
-    g_y = (math.cos(rcy1 * atan(xs - e * (xs - atan(xs)))) / math.cos(rcy1 * atan(sh - e * (sh - atan(sh)))))
+    g_y = math.cos(rcy1 * atan(xs - e * (xs - atan(xs))))
+    if sh != 0.0:
+        g_y /= math.cos(rcy1 * atan(sh - e * (sh - atan(sh))))
+    if rvy1 == 0.0 and rvy2 == 0.0:  # no κ-induced side force (a symmetric tire): S_Vyκ = 0
+        return g_x * fx0, g_y * fy0, mu_y
     sv_y = mu_y * fz * (rvy1 + rvy2 * dfz) * math.cos(atan(rvy4 * alpha)) * math.sin(rvy5 * atan(rvy6 * kappa))
     return g_x * fx0, g_y * fy0 + sv_y, mu_y
 

@@ -286,10 +286,11 @@ class VehicleModel:
 
         dx = [0.0] * N_STATES
         fs = self._suspension_forces(x, sphi, cphi, sth, cth)
-        corners = CornerOutputs([0.0] * 4, [0.0] * 4, [0.0] * 4, [(0.0, 0.0)] * 4, [(0.0, 0.0)] * 4, [0.0] * 4)
-        for i in range(4):
-            mu_road = mu_constant if mu_constant is not None else mu_profile.value_and_slope(s + self.corner_x[i])[0]
-            self._corner(i, x, cd, sd, mu_road, dx, corners)
+        if mu_constant is not None:
+            mu = (mu_constant,) * 4
+        else:
+            mu = tuple(mu_profile.value_and_slope(s + self.corner_x[i])[0] for i in range(4))
+        corners = self._corners(x, cd, sd, mu, dx)
         self._body(x, dx, fs, corners, gravity, sphi, cphi, sth, cth)
         return dx, corners
 
@@ -310,11 +311,11 @@ class VehicleModel:
         arb = (-arb_f, arb_f, -arb_r, arb_r)
         return [preload[i] - k_spring[i] * ext[i] - c_damper[i] * ext_rate[i] + arb[i] for i in range(4)]
 
-    def _corner(self, i: int, x: list[float], cd: float, sd: float, mu_road: float, dx: list[float],
-                out: CornerOutputs) -> None:
-        """Corner ``i``: tire load, contact-patch velocity, Magic Formula force with the sliding
-        and low-speed extensions, tread deflection rates and wheel spin with the Coulomb brake.
-        Writes the corner's derivatives into ``dx`` and its side outputs into ``out``."""
+    def _corners(self, x: list[float], cd: float, sd: float, mu: tuple[float, ...], dx: list[float]) -> CornerOutputs:
+        """Each corner: tire load, contact-patch velocity, Magic Formula force with the sliding and
+        low-speed extensions, tread deflection rates and wheel spin with the Coulomb brake (road
+        friction ``mu`` per corner). Writes the corners' derivatives into ``dx``; returns their side
+        outputs. (One loop over the four corners: this runs 16 times per 5 ms step.)"""
         p = self.params
         tt, tire = p.tire_transient, p.tire
         radius = p.effective_radius_m
@@ -322,93 +323,105 @@ class VehicleModel:
         v_low = tt.low_speed_m_s
         slip_max_x, slip_max_y = tt.sliding_slip, tt.sliding_tan_slip_angle
         u, v, r = x[U], x[V], x[R_YAW]
-        xi, yi = self.corner_x[i], self.corner_y[i]
-        fzi = self.tire_static[i] - p.tire_vertical_stiffness_n_per_m * x[ZU + i] \
-            - p.tire_vertical_damping_n_s_per_m * x[ZUD + i]
-        if fzi < 0.0:
-            fzi = 0.0  # wheel lift-off: the tire cannot pull
-        out.fz[i] = fzi
-        # Contact-point velocity in the vehicle frame, then in the wheel frame.
-        vcx_v = u - r * yi
-        vcy_v = v + r * xi
-        if i < 2:
-            vcx = vcx_v * cd + vcy_v * sd
-            vcy = -vcx_v * sd + vcy_v * cd
-        else:
-            vcx, vcy = vcx_v, vcy_v
-        abs_vcx = abs(vcx)
-        omega = x[OMEGA + i]
-        ux, uy = x[DEFL_X + i], x[DEFL_Y + i]
-        kappa = ux / sigma_x
-        tan_alpha = uy / sigma_y
-        slip_vx = radius * omega - vcx
-        # While the tread slides (deflection at its bound) the force follows the kinematic
-        # slip, so a locked wheel brakes with F(κ = -1) without storing a deflection of σ.
-        kappa_force, tan_alpha_force = kappa, tan_alpha
-        v_ref = abs_vcx if abs_vcx > _SLIP_SPEED_FLOOR else _SLIP_SPEED_FLOOR
-        if abs(kappa) >= slip_max_x:
-            kinematic = slip_vx / v_ref
-            if kinematic * kappa > 0.0 and abs(kinematic) > abs(kappa):
-                kappa_force = kinematic
-        if abs(tan_alpha) >= slip_max_y:
-            kinematic = -vcy / v_ref
-            if kinematic * tan_alpha > 0.0 and abs(kinematic) > abs(tan_alpha):
-                tan_alpha_force = kinematic
-        if fzi >= 1.0:
-            fxw, fyw, _ = mf52(kappa_force, math.atan(tan_alpha_force), fzi, tire.packed, mu_road, True)
-        else:
-            fxw = fyw = 0.0  # lifted wheel
-        spin = abs(kappa_force) - 1.0
-        if spin > 0.0:
-            # Beyond κ = ±1 (the Magic Formula's fitted range) the cosine weighting turns the
-            # side force negative; a fully sliding patch instead pushes against its slip
-            # velocity (brush-model limit), so blend to that over 1 < |κ| < 2.
-            slip_speed = math.hypot(slip_vx, vcy)
-            if slip_speed > 1e-9:
-                weight = spin if spin < 1.0 else 1.0
-                sliding = _SLIDING_FRICTION_RATIO * mu_road * tire.pdx1 * fzi / slip_speed
-                fxw += weight * (sliding * slip_vx - fxw)
-                fyw += weight * (-sliding * vcy - fyw)
-        # Tread deflection dynamics; the tread slides (stops deflecting) beyond its bound.
-        dux = slip_vx - abs_vcx * kappa
-        if (kappa >= slip_max_x and dux > 0.0) or (kappa <= -slip_max_x and dux < 0.0):
-            dux = 0.0
-        duy = -vcy - abs_vcx * tan_alpha
-        if (tan_alpha >= slip_max_y and duy > 0.0) or (tan_alpha <= -slip_max_y and duy < 0.0):
-            duy = 0.0
-        if abs_vcx < v_low and fzi > 0.0:
-            # Low-speed tread damping c·(du/dt) (Kelvin-Voigt contact patch): it vanishes
-            # while the tread slides and is clipped so the force never exceeds friction.
-            fade = (1.0 - abs_vcx / v_low) * fzi / tire.fz_nominal_n
-            limit = mu_road * fzi * tire.pdx1
-            fxw = _clip(fxw + tt.damping_x_n_s_per_m * fade * dux, limit)
-            fyw = _clip(fyw + tt.damping_y_n_s_per_m * fade * duy, limit)
-        dx[DEFL_X + i] = dux
-        dx[DEFL_Y + i] = duy
-        if i < 2:
-            out.fx_vehicle[i] = fxw * cd - fyw * sd
-            out.fy_vehicle[i] = fxw * sd + fyw * cd
-        else:
-            out.fx_vehicle[i] = fxw
-            out.fy_vehicle[i] = fyw
-        # Wheel spin with rolling resistance and Coulomb brake with stiction.
-        m_rr = -p.rolling_resistance * fzi * radius * math.tanh(omega * radius / 0.1)
-        t_other = self.inputs.drive_torque[i] - radius * fxw + m_rr
-        t_cap = self.inputs.brake_torque[i]
-        sign_i = self._brake_sign[i]
-        locked = self.locked[i]
-        if locked:
-            t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
-        elif sign_i != 0.0:
-            t_brake = -sign_i * t_cap
-        else:
-            t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
-        out.brake_torque[i] = t_brake
-        dx[OMEGA + i] = (t_other + t_brake) / p.wheel_inertia_kg_m2
-        if locked and abs(t_other) <= t_cap:
-            dx[OMEGA + i] = 0.0
-        out.tire_force[i] = (fxw, fyw)
-        out.force_slip[i] = (kappa_force, tan_alpha_force)
+        corner_x, corner_y, tire_static = self.corner_x, self.corner_y, self.tire_static
+        k_tire, c_tire = p.tire_vertical_stiffness_n_per_m, p.tire_vertical_damping_n_s_per_m
+        tire_k, pdx1, fz_nominal = tire.packed, tire.pdx1, tire.fz_nominal_n
+        damping_x, damping_y = tt.damping_x_n_s_per_m, tt.damping_y_n_s_per_m
+        rolling, wheel_inertia = p.rolling_resistance, p.wheel_inertia_kg_m2
+        drive_torque, brake_torque = self.inputs.drive_torque, self.inputs.brake_torque
+        locked_wheels, brake_sign = self.locked, self._brake_sign
+        out = CornerOutputs([0.0] * 4, [0.0] * 4, [0.0] * 4, [(0.0, 0.0)] * 4, [(0.0, 0.0)] * 4, [0.0] * 4)
+        fz_out, fx_vehicle, fy_vehicle = out.fz, out.fx_vehicle, out.fy_vehicle
+        tire_force, force_slip, brake_out = out.tire_force, out.force_slip, out.brake_torque
+        for i in range(4):
+            mu_road = mu[i]
+            xi, yi = corner_x[i], corner_y[i]
+            fzi = tire_static[i] - k_tire * x[ZU + i] - c_tire * x[ZUD + i]
+            if fzi < 0.0:
+                fzi = 0.0  # wheel lift-off: the tire cannot pull
+            fz_out[i] = fzi
+            # Contact-point velocity in the vehicle frame, then in the wheel frame.
+            vcx_v = u - r * yi
+            vcy_v = v + r * xi
+            if i < 2:
+                vcx = vcx_v * cd + vcy_v * sd
+                vcy = -vcx_v * sd + vcy_v * cd
+            else:
+                vcx, vcy = vcx_v, vcy_v
+            abs_vcx = abs(vcx)
+            omega = x[OMEGA + i]
+            ux, uy = x[DEFL_X + i], x[DEFL_Y + i]
+            kappa = ux / sigma_x
+            tan_alpha = uy / sigma_y
+            slip_vx = radius * omega - vcx
+            # While the tread slides (deflection at its bound) the force follows the kinematic
+            # slip, so a locked wheel brakes with F(κ = -1) without storing a deflection of σ.
+            kappa_force, tan_alpha_force = kappa, tan_alpha
+            v_ref = abs_vcx if abs_vcx > _SLIP_SPEED_FLOOR else _SLIP_SPEED_FLOOR
+            if abs(kappa) >= slip_max_x:
+                kinematic = slip_vx / v_ref
+                if kinematic * kappa > 0.0 and abs(kinematic) > abs(kappa):
+                    kappa_force = kinematic
+            if abs(tan_alpha) >= slip_max_y:
+                kinematic = -vcy / v_ref
+                if kinematic * tan_alpha > 0.0 and abs(kinematic) > abs(tan_alpha):
+                    tan_alpha_force = kinematic
+            if fzi >= 1.0:
+                fxw, fyw, _ = mf52(kappa_force, math.atan(tan_alpha_force), fzi, tire_k, mu_road, True)
+            else:
+                fxw = fyw = 0.0  # lifted wheel
+            spin = abs(kappa_force) - 1.0
+            if spin > 0.0:
+                # Beyond κ = ±1 (the Magic Formula's fitted range) the cosine weighting turns the
+                # side force negative; a fully sliding patch instead pushes against its slip
+                # velocity (brush-model limit), so blend to that over 1 < |κ| < 2.
+                slip_speed = math.hypot(slip_vx, vcy)
+                if slip_speed > 1e-9:
+                    weight = spin if spin < 1.0 else 1.0
+                    sliding = _SLIDING_FRICTION_RATIO * mu_road * pdx1 * fzi / slip_speed
+                    fxw += weight * (sliding * slip_vx - fxw)
+                    fyw += weight * (-sliding * vcy - fyw)
+            # Tread deflection dynamics; the tread slides (stops deflecting) beyond its bound.
+            dux = slip_vx - abs_vcx * kappa
+            if (kappa >= slip_max_x and dux > 0.0) or (kappa <= -slip_max_x and dux < 0.0):
+                dux = 0.0
+            duy = -vcy - abs_vcx * tan_alpha
+            if (tan_alpha >= slip_max_y and duy > 0.0) or (tan_alpha <= -slip_max_y and duy < 0.0):
+                duy = 0.0
+            if abs_vcx < v_low and fzi > 0.0:
+                # Low-speed tread damping c·(du/dt) (Kelvin-Voigt contact patch): it vanishes
+                # while the tread slides and is clipped so the force never exceeds friction.
+                fade = (1.0 - abs_vcx / v_low) * fzi / fz_nominal
+                limit = mu_road * fzi * pdx1
+                fxw = _clip(fxw + damping_x * fade * dux, limit)
+                fyw = _clip(fyw + damping_y * fade * duy, limit)
+            dx[DEFL_X + i] = dux
+            dx[DEFL_Y + i] = duy
+            if i < 2:
+                fx_vehicle[i] = fxw * cd - fyw * sd
+                fy_vehicle[i] = fxw * sd + fyw * cd
+            else:
+                fx_vehicle[i] = fxw
+                fy_vehicle[i] = fyw
+            # Wheel spin with rolling resistance and Coulomb brake with stiction.
+            m_rr = -rolling * fzi * radius * math.tanh(omega * radius / 0.1)
+            t_other = drive_torque[i] - radius * fxw + m_rr
+            t_cap = brake_torque[i]
+            sign_i = brake_sign[i]
+            locked = locked_wheels[i]
+            if locked:
+                t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
+            elif sign_i != 0.0:
+                t_brake = -sign_i * t_cap
+            else:
+                t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
+            brake_out[i] = t_brake
+            dx[OMEGA + i] = (t_other + t_brake) / wheel_inertia
+            if locked and abs(t_other) <= t_cap:
+                dx[OMEGA + i] = 0.0
+            tire_force[i] = (fxw, fyw)
+            force_slip[i] = (kappa_force, tan_alpha_force)
+        return out
 
     def _body(self, x: list[float], dx: list[float], fs: list[float], corners: CornerOutputs,
               gravity: tuple[float, float, float], sphi: float, cphi: float, sth: float, cth: float) -> None:
@@ -512,8 +525,9 @@ class VehicleModel:
         # can mask a drive torque far above what the brake holds (it kept driven wheels locked
         # while the car pulled away on them).
         start_brake = corners.brake_torque
-        k2, _ = f([a + 0.5 * h * b for a, b in zip(x, k1)])
-        k3, _ = f([a + 0.5 * h * b for a, b in zip(x, k2)])
+        half = 0.5 * h  # a + 0.5 * h * b evaluates as a + (0.5 * h) * b: the same numbers
+        k2, _ = f([a + half * b for a, b in zip(x, k1)])
+        k3, _ = f([a + half * b for a, b in zip(x, k2)])
         k4, _ = f([a + h * b for a, b in zip(x, k3)])
         h6 = h / 6.0
         y = [a + h6 * (b + 2.0 * c + 2.0 * d + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
