@@ -25,21 +25,8 @@ from vehicle_estimator_fmu_lib.integrated import (
     flat_parameters,
     parameters_from_flat,
 )
-from vehicle_estimator_fmu_lib.interface import INPUT_NAMES, INPUTS, OUTPUTS
+from vehicle_estimator_fmu_lib.interface import INPUT_NAMES, INPUTS, OUTPUTS, parameter_description
 
-VEHICLE_DESCRIPTIONS = {
-    "mass_kg": "nominal (empty) vehicle mass; start value of the mass identification",
-    "cog_to_front_axle_m": "COG to front axle, L_f", "cog_to_rear_axle_m": "COG to rear axle, L_r",
-    "track_front_m": "front track width e_f", "track_rear_m": "rear track width e_r",
-    "cog_height_m": "COG height H_COG", "roll_centre_height_m": "roll centre height above ground",
-    "pitch_centre_height_m": "pitch centre height above ground", "roll_inertia_kg_m2": "roll inertia Ixx",
-    "pitch_inertia_kg_m2": "pitch inertia Iyy", "yaw_inertia_kg_m2": "yaw inertia Izz",
-    "roll_stiffness_n_m_per_rad": "roll stiffness K_phi", "roll_damping_n_m_s_per_rad": "roll damping C_phi",
-    "pitch_stiffness_n_m_per_rad": "pitch stiffness K_theta", "pitch_damping_n_m_s_per_rad": "pitch damping C_theta",
-    "effective_radius_m": "tire effective radius R_e", "wheel_inertia_kg_m2": "wheel spin inertia I_w",
-    "drag_area_m2": "drag area Cd*A", "air_density_kg_m3": "air density",
-    "rolling_resistance_coefficient": "rolling resistance coefficient gamma", "steering_ratio": "steering ratio",
-}
 _KINDS = {bool: Boolean, int: Integer, str: String}
 _TYPES = {"Boolean": Boolean, "Integer": Integer}
 
@@ -55,10 +42,7 @@ class IntegratedEstimatorFmu(DescribedSlave):
         # Parameters: every field of EstimatorParameters, flattened; the unit is the name's suffix.
         for (name, value), (group, field_name) in zip(flat_parameters(defaults).items(),
                                                       flat_parameter_groups().values()):
-            if group == "vehicle":
-                text = VEHICLE_DESCRIPTIONS[name]
-            else:
-                text = f"{group.replace('_', ' ')} block: {field_name.replace('_', ' ')}"
+            text = parameter_description(group, field_name)
             kind = _KINDS.get(type(value))
             if kind is None:
                 self.real(name, value, unit_from_name(field_name), text, "parameter")

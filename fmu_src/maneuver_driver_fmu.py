@@ -12,36 +12,9 @@ from dataclasses import fields
 
 from maneuver_driver_fmu_lib.driver import DriverParameters, ManeuverDriver
 from maneuver_driver_fmu_lib.fmu_support import DescribedSlave, unit_from_name
-from maneuver_driver_fmu_lib.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK
+from maneuver_driver_fmu_lib.interface import DRIVER_COMMANDS, DRIVER_DESCRIPTIONS, DRIVER_FEEDBACK
 from pythonfmu import String
 from pythonfmu.enums import Fmi2Status
-
-DESCRIPTIONS = {
-    "steering_profile": "steering profile: straight, step, sine or double_lane_change",
-    "steer_amplitude_rad": "steering-wheel angle amplitude",
-    "steer_frequency_hz": "steering frequency (sine, double lane change)",
-    "steer_start_s": "start time of the steering profile",
-    "steer_cycles": "number of sine periods",
-    "steer_ramp_s": "ramp time of the step profile",
-    "steer_dwell_s": "straight dwell between the two lane changes",
-    "steering_ratio": "steering-wheel angle / road-wheel angle (for path keeping)",
-    "path_gain_rad_per_m": "path keeping: road-wheel angle per metre of lateral offset (0 = off)",
-    "heading_gain": "path keeping: road-wheel angle per radian of heading (0 = off)",
-    "speed_profile": "target speed [m/s] over time [s], 't:v, ...'",
-    "kp_n_m_per_m_s": "speed PI proportional gain (total wheel torque per m/s)",
-    "ki_n_m_per_m": "speed PI integral gain (total wheel torque per m)",
-    "vehicle_mass_kg": "mass used for the torque feedforward",
-    "wheel_radius_m": "wheel radius used for the torque feedforward",
-    "drive_front_share": "share of drive torque on the front axle (0 RWD, 1 FWD)",
-    "brake_front_share": "share of brake torque on the front axle",
-    "max_drive_torque_n_m": "largest drive torque per wheel from the speed controller",
-    "max_brake_torque_n_m": "largest brake torque per wheel from the speed controller",
-    "brake_events": "brake events 't0:t1:front:rear, ...' (torque per wheel, N.m)",
-    "launch_profile": "open-loop launch: total drive torque [N.m] over time [s], 't:T, ...'",
-    "hold_torque_n_m": "parking hold brake torque per wheel",
-    "drive_lag_s": "time constant of the drive torque",
-    "brake_lag_s": "time constant of the brake torque",
-}
 
 
 class ManeuverDriverFmu(DescribedSlave):
@@ -54,9 +27,9 @@ class ManeuverDriverFmu(DescribedSlave):
         for f in fields(DriverParameters):
             value = getattr(defaults, f.name)
             if isinstance(value, str):
-                self.other(String, f.name, value, DESCRIPTIONS[f.name], "parameter")
+                self.other(String, f.name, value, DRIVER_DESCRIPTIONS[f.name], "parameter")
             else:
-                self.real(f.name, value, unit_from_name(f.name), DESCRIPTIONS[f.name], "parameter")
+                self.real(f.name, value, unit_from_name(f.name), DRIVER_DESCRIPTIONS[f.name], "parameter")
         # Inputs and outputs: the interface tables (vehicle_plant.interface).
         self._inputs = [c.name for c, _ in DRIVER_FEEDBACK]
         for c, _ in DRIVER_FEEDBACK:

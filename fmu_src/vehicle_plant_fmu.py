@@ -18,44 +18,13 @@ from dataclasses import fields, replace
 from pythonfmu import Boolean, Integer, String
 from pythonfmu.enums import Fmi2Status
 from vehicle_plant_fmu_lib.fmu_support import DescribedSlave, unit_from_name
-from vehicle_plant_fmu_lib.interface import DRIVER_COMMANDS, MEASUREMENTS, TRUTH
+from vehicle_plant_fmu_lib.interface import DRIVER_COMMANDS, MEASUREMENTS, TRUTH, VEHICLE_DESCRIPTIONS
 from vehicle_plant_fmu_lib.parameters import SUV_EQUINOX, Payload
 from vehicle_plant_fmu_lib.road import Road
 from vehicle_plant_fmu_lib.sensors import SensorModel, SensorParameters
 from vehicle_plant_fmu_lib.tire import MagicFormulaCoefficients, TireTransientParameters
 from vehicle_plant_fmu_lib.vehicle import VehicleInputs, VehicleModel
 
-VEHICLE_DESCRIPTIONS = {
-    "mass_kg": "empty vehicle mass including unsprung masses",
-    "cog_to_front_axle_m": "longitudinal distance COG to front axle (l_f), empty",
-    "cog_to_rear_axle_m": "longitudinal distance COG to rear axle (l_r), empty",
-    "cog_lateral_offset_m": "lateral COG position, left positive, empty",
-    "track_front_m": "front track width",
-    "track_rear_m": "rear track width",
-    "cog_height_m": "COG height above ground, empty",
-    "roll_centre_height_front_m": "front roll centre height",
-    "roll_centre_height_rear_m": "rear roll centre height",
-    "pitch_centre_height_m": "pitch centre height (anti-dive/anti-squat geometry)",
-    "sprung_roll_inertia_kg_m2": "sprung-mass roll inertia about its COG",
-    "sprung_pitch_inertia_kg_m2": "sprung-mass pitch inertia about its COG",
-    "yaw_inertia_kg_m2": "whole-vehicle yaw inertia",
-    "unsprung_mass_front_kg": "unsprung mass per front corner",
-    "unsprung_mass_rear_kg": "unsprung mass per rear corner",
-    "spring_rate_front_n_per_m": "front spring rate at the wheel",
-    "spring_rate_rear_n_per_m": "rear spring rate at the wheel",
-    "damper_rate_front_n_s_per_m": "front damper rate at the wheel",
-    "damper_rate_rear_n_s_per_m": "rear damper rate at the wheel",
-    "anti_roll_bar_front_n_per_m": "front anti-roll bar rate at the wheel",
-    "anti_roll_bar_rear_n_per_m": "rear anti-roll bar rate at the wheel",
-    "tire_vertical_stiffness_n_per_m": "tire vertical stiffness",
-    "tire_vertical_damping_n_s_per_m": "tire vertical damping",
-    "effective_radius_m": "tire effective rolling radius",
-    "wheel_inertia_kg_m2": "wheel spin inertia per wheel",
-    "drag_area_m2": "aerodynamic drag area Cd*A",
-    "air_density_kg_m3": "air density",
-    "rolling_resistance": "rolling resistance coefficient",
-    "steering_ratio": "steering-wheel angle / road-wheel angle",
-}
 
 class VehiclePlant(DescribedSlave):
     author = "vehicle-estimator project"

@@ -135,3 +135,14 @@ def test_interface_document_is_rendered_from_the_tables(capsys):
         assert f"| `{name}` |" in text
     assert "| `fx_kp_n_m_s_per_rad` | 100.0 | N.m.s/rad | [1e-06, 1e+06] |" in text
     assert "| `omega_rl` | rad/s |  | 8 / 24 | `guard_wheel_speed_limit_rad_s` |" in text
+
+
+def test_every_parameter_is_described():
+    from vehicle_estimator.interface import VEHICLE_DESCRIPTIONS as ESTIMATOR_VEHICLE
+    from vehicle_plant.driver import DriverParameters
+    from vehicle_plant.interface import DRIVER_DESCRIPTIONS, VEHICLE_DESCRIPTIONS
+    from vehicle_plant.parameters import SUV_EQUINOX
+
+    assert set(ESTIMATOR_VEHICLE) == {f.name for f in dataclasses.fields(EstimatorParameters().vehicle)}
+    assert set(VEHICLE_DESCRIPTIONS) == set(SUV_EQUINOX.scalar_parameters())
+    assert set(DRIVER_DESCRIPTIONS) == {f.name for f in dataclasses.fields(DriverParameters)}

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from .parameters import GRAVITY_M_S2, WHEELS
 
 __all__ = ["Signal", "INPUTS", "OUTPUTS", "INPUT_NAMES", "OUTPUT_NAMES", "REAL_OUTPUT_NAMES", "DISPLAY_UNITS",
-           "FROZEN_SHIFT", "signal", "to_display"]
+           "FROZEN_SHIFT", "VEHICLE_DESCRIPTIONS", "signal", "to_display", "parameter_description"]
 
 # A frozen input sets its bit shifted by this (bits 16–30; bits 0–14 mean invalid).
 FROZEN_SHIFT = 16
@@ -131,3 +131,27 @@ def to_display(name: str, value: float) -> tuple[float, str]:
     if s.display_unit is None:
         return value, s.unit
     return value * DISPLAY_UNITS[s.display_unit][1], s.display_unit
+
+
+# What each vehicle parameter is (the FMU's descriptions); a block's gains are described by their
+# block and field name (the field's comment in its dataclass says more).
+VEHICLE_DESCRIPTIONS = {
+    "mass_kg": "nominal (empty) vehicle mass; start value of the mass identification",
+    "cog_to_front_axle_m": "COG to front axle, L_f", "cog_to_rear_axle_m": "COG to rear axle, L_r",
+    "track_front_m": "front track width e_f", "track_rear_m": "rear track width e_r",
+    "cog_height_m": "COG height H_COG", "roll_centre_height_m": "roll centre height above ground",
+    "pitch_centre_height_m": "pitch centre height above ground", "roll_inertia_kg_m2": "roll inertia Ixx",
+    "pitch_inertia_kg_m2": "pitch inertia Iyy", "yaw_inertia_kg_m2": "yaw inertia Izz",
+    "roll_stiffness_n_m_per_rad": "roll stiffness K_phi", "roll_damping_n_m_s_per_rad": "roll damping C_phi",
+    "pitch_stiffness_n_m_per_rad": "pitch stiffness K_theta", "pitch_damping_n_m_s_per_rad": "pitch damping C_theta",
+    "effective_radius_m": "tire effective radius R_e", "wheel_inertia_kg_m2": "wheel spin inertia I_w",
+    "drag_area_m2": "drag area Cd*A", "air_density_kg_m3": "air density",
+    "rolling_resistance_coefficient": "rolling resistance coefficient gamma", "steering_ratio": "steering ratio",
+}
+
+
+def parameter_description(group: str, field_name: str) -> str:
+    """The description of parameter ``field_name`` of ``EstimatorParameters.<group>``."""
+    if group == "vehicle":
+        return VEHICLE_DESCRIPTIONS[field_name]
+    return f"{group.replace('_', ' ')} block: {field_name.replace('_', ' ')}"

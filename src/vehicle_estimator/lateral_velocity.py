@@ -56,6 +56,11 @@ from .parameters import GRAVITY_M_S2, VehicleModelParameters
 __all__ = ["LuGreParameters", "LateralVelocityGains", "InverseLuGreWheel", "LateralVelocityEstimator"]
 
 
+# Below min_speed_m_s v̂_y decays to 0 with this time constant (a slow car has no lateral velocity
+# worth estimating, and neither path is defined at v_x = 0).
+STANDSTILL_DECAY_S = 0.2
+
+
 @dataclass(frozen=True)
 class LuGreParameters:
     """1-D LuGre tire (Table 5.4), the same for the four tires."""
@@ -202,7 +207,7 @@ class LateralVelocityEstimator:
         if used:
             self.vy_tire = vy_sum / used
         if abs(vx) < g.min_speed_m_s:
-            self.vy *= math.exp(-dt / 0.2)
+            self.vy *= math.exp(-dt / STANDSTILL_DECAY_S)
             return self.vy
         straight = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
         self.straight_time = self.straight_time + dt if straight else 0.0

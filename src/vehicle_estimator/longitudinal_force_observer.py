@@ -78,9 +78,12 @@ class LongitudinalForceGains:
         return self.kp_n_m_s_per_rad * self.kp_ratio, self.ki_n_m_per_rad, self.kd_n_m_s2_per_rad + wheel_inertia
 
 
+ROLLING_SIGN_SPEED_M_S = 0.1  # rolling speed over which sgn(ω) of the rolling resistance is smoothed
+
+
 def rolling_resistance_moment(gamma: float, radius: float, fz: float, omega: float) -> float:
-    """M_rr = γ R_e F_z sgn(ω) [N m] (module doc), the sign smoothed over ±0.1 m/s of rolling speed."""
-    return gamma * radius * max(fz, 0.0) * math.tanh(omega * radius / 0.1)
+    """M_rr = γ R_e F_z sgn(ω) [N m] (module doc), the sign smoothed over ±ROLLING_SIGN_SPEED_M_S."""
+    return gamma * radius * max(fz, 0.0) * math.tanh(omega * radius / ROLLING_SIGN_SPEED_M_S)
 
 
 class LongitudinalForceObserver:

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from .parameters import WHEELS
 
 __all__ = ["Connector", "DRIVER_COMMANDS", "DRIVER_FEEDBACK", "MEASUREMENTS", "MEASUREMENT_NAMES", "TRUTH",
-           "TRUTH_NAMES", "REAL_TRUTH_NAMES"]
+           "TRUTH_NAMES", "REAL_TRUTH_NAMES", "VEHICLE_DESCRIPTIONS", "DRIVER_DESCRIPTIONS"]
 
 
 @dataclass(frozen=True)
@@ -104,3 +104,65 @@ def _truth() -> tuple[Connector, ...]:
 TRUTH: tuple[Connector, ...] = _truth()
 TRUTH_NAMES: tuple[str, ...] = tuple(c.name for c in TRUTH)
 REAL_TRUTH_NAMES: tuple[str, ...] = tuple(c.name for c in TRUTH if c.type == "Real")
+
+
+# The plant FMU's vehicle parameters (``VehicleParameters.scalar_parameters``), described.
+VEHICLE_DESCRIPTIONS = {
+    "mass_kg": "empty vehicle mass including unsprung masses",
+    "cog_to_front_axle_m": "longitudinal distance COG to front axle (l_f), empty",
+    "cog_to_rear_axle_m": "longitudinal distance COG to rear axle (l_r), empty",
+    "cog_lateral_offset_m": "lateral COG position, left positive, empty",
+    "track_front_m": "front track width",
+    "track_rear_m": "rear track width",
+    "cog_height_m": "COG height above ground, empty",
+    "roll_centre_height_front_m": "front roll centre height",
+    "roll_centre_height_rear_m": "rear roll centre height",
+    "pitch_centre_height_m": "pitch centre height (anti-dive/anti-squat geometry)",
+    "sprung_roll_inertia_kg_m2": "sprung-mass roll inertia about its COG",
+    "sprung_pitch_inertia_kg_m2": "sprung-mass pitch inertia about its COG",
+    "yaw_inertia_kg_m2": "whole-vehicle yaw inertia",
+    "unsprung_mass_front_kg": "unsprung mass per front corner",
+    "unsprung_mass_rear_kg": "unsprung mass per rear corner",
+    "spring_rate_front_n_per_m": "front spring rate at the wheel",
+    "spring_rate_rear_n_per_m": "rear spring rate at the wheel",
+    "damper_rate_front_n_s_per_m": "front damper rate at the wheel",
+    "damper_rate_rear_n_s_per_m": "rear damper rate at the wheel",
+    "anti_roll_bar_front_n_per_m": "front anti-roll bar rate at the wheel",
+    "anti_roll_bar_rear_n_per_m": "rear anti-roll bar rate at the wheel",
+    "tire_vertical_stiffness_n_per_m": "tire vertical stiffness",
+    "tire_vertical_damping_n_s_per_m": "tire vertical damping",
+    "effective_radius_m": "tire effective rolling radius",
+    "wheel_inertia_kg_m2": "wheel spin inertia per wheel",
+    "drag_area_m2": "aerodynamic drag area Cd*A",
+    "air_density_kg_m3": "air density",
+    "rolling_resistance": "rolling resistance coefficient",
+    "steering_ratio": "steering-wheel angle / road-wheel angle",
+}
+
+# The driver FMU's parameters (``DriverParameters``), described.
+DRIVER_DESCRIPTIONS = {
+    "steering_profile": "steering profile: straight, step, sine or double_lane_change",
+    "steer_amplitude_rad": "steering-wheel angle amplitude",
+    "steer_frequency_hz": "steering frequency (sine, double lane change)",
+    "steer_start_s": "start time of the steering profile",
+    "steer_cycles": "number of sine periods",
+    "steer_ramp_s": "ramp time of the step profile",
+    "steer_dwell_s": "straight dwell between the two lane changes",
+    "steering_ratio": "steering-wheel angle / road-wheel angle (for path keeping)",
+    "path_gain_rad_per_m": "path keeping: road-wheel angle per metre of lateral offset (0 = off)",
+    "heading_gain": "path keeping: road-wheel angle per radian of heading (0 = off)",
+    "speed_profile": "target speed [m/s] over time [s], 't:v, ...'",
+    "kp_n_m_per_m_s": "speed PI proportional gain (total wheel torque per m/s)",
+    "ki_n_m_per_m": "speed PI integral gain (total wheel torque per m)",
+    "vehicle_mass_kg": "mass used for the torque feedforward",
+    "wheel_radius_m": "wheel radius used for the torque feedforward",
+    "drive_front_share": "share of drive torque on the front axle (0 RWD, 1 FWD)",
+    "brake_front_share": "share of brake torque on the front axle",
+    "max_drive_torque_n_m": "largest drive torque per wheel from the speed controller",
+    "max_brake_torque_n_m": "largest brake torque per wheel from the speed controller",
+    "brake_events": "brake events 't0:t1:front:rear, ...' (torque per wheel, N.m)",
+    "launch_profile": "open-loop launch: total drive torque [N.m] over time [s], 't:T, ...'",
+    "hold_torque_n_m": "parking hold brake torque per wheel",
+    "drive_lag_s": "time constant of the drive torque",
+    "brake_lag_s": "time constant of the brake torque",
+}
