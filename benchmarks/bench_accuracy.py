@@ -6,9 +6,12 @@ packed with the built FMUs into an .ssp, run by the SSP master and scored (SPEC 
 table — rig, metric, mean and worst over the seeds, thesis figure, target, pass/fail (the worst
 seed must meet the target; a control case, whose truth is the estimator's nominal value, is shown
 but not counted) — writes it as JSON, and ends with ``N passed, M failed``; exits 1 if anything
-failed. The defaults were tuned on seed 1; this reports seeds 2, 3 and 4.
+failed. The sensor-noise seeds are an evaluation set's (SPEC 11, ``vehicle_rigs.evaluation_sets``):
+``--set validation`` (the default: seeds 2, 3, 4, which accepted the design changes so far),
+``--set tuning`` (seed 1, the defaults were chosen on it) or ``--set report`` (drawn from the report
+seed; for the report only). ``--seeds`` runs ad-hoc seeds, reported as belonging to no set.
 
-    python -m vehicle_rigs build && python benchmarks/bench_accuracy.py [--seeds 2 3 4] [--json FILE]
+    python -m vehicle_rigs build && python benchmarks/bench_accuracy.py [--set validation] [--json FILE]
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from vehicle_estimator.parameters import (
     WHEELS,  # noqa: E402
 )
 from vehicle_plant.maneuvers import MANEUVERS, variant
+from vehicle_rigs.evaluation_sets import REPORT_SEED, SET_NAMES, evaluation_set
 from vehicle_rigs.fmu_runner import DEFAULT_FMU_DIR
 from vehicle_rigs.scoring import RigScore, score
 from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
@@ -105,14 +109,23 @@ def _fmt(value: float | None) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, nargs="+", default=[2, 3, 4])
+    parser.add_argument("--set", choices=SET_NAMES, default="validation", help="evaluation set (SPEC 11)")
+    parser.add_argument("--report-seed", type=int, default=REPORT_SEED, help="the report set's draw")
+    parser.add_argument("--seeds", type=int, nargs="+", default=None, help="ad-hoc seeds instead of a set")
     parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
     parser.add_argument("--json", type=Path, default=Path("results/accuracy.json"))
     args = parser.parse_args()
+    if args.seeds is None:
+        chosen = evaluation_set(args.set, args.report_seed)
+        seeds, set_name = list(chosen.sensor_seeds), chosen.name
+        print(f"evaluation set: {chosen.describe()}")
+    else:
+        seeds, set_name = args.seeds, "ad hoc (no evaluation set)"
+        print(f"seeds {seeds}: {set_name}")
     scores: dict[str, list[RigScore]] = {}
     with tempfile.TemporaryDirectory(prefix="accuracy_") as tmp:
         for name, m, params in variants():
-            for seed in args.seeds:
+            for seed in seeds:
                 sys.stderr.write(f"\r{name:<24} seed {seed}   ")
                 sys.stderr.flush()
                 scores.setdefault(name, []).append(run_variant(m, params, seed, args.fmu_dir, Path(tmp)))
@@ -137,7 +150,7 @@ def main() -> int:
             print(f"{rig:<24} {t.metric:<28} {_fmt(mean):>9} {_fmt(worst):>9} {t.thesis:>18} {t.limit:>8.2f}  "
                   f"{verdict}")
     args.json.parent.mkdir(parents=True, exist_ok=True)
-    args.json.write_text(json.dumps({"seeds": args.seeds, "rows": rows}, indent=2))
+    args.json.write_text(json.dumps({"set": set_name, "seeds": seeds, "rows": rows}, indent=2))
     print(f"{passed} passed, {failed} failed")
     return 1 if failed else 0
 
