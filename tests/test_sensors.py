@@ -117,3 +117,75 @@ def test_ideal_sensors_return_truth():
 def test_invalid_sensor_parameter_is_named():
     with pytest.raises(ValueError, match="accel_noise_std_m_s2"):
         replace(SensorParameters(), accel_noise_std_m_s2=-1.0)
+
+
+# -- mounting, calibration and latency (SPEC 10) -------------------------------------------------
+QUIET = SensorParameters(accel_noise_std_m_s2=0.0, gyro_noise_std_rad_s=0.0, accel_bias_x_m_s2=0.0,
+                         accel_bias_y_m_s2=0.0, accel_bias_z_m_s2=0.0, gyro_bias_x_rad_s=0.0, gyro_bias_y_rad_s=0.0,
+                         gyro_bias_z_rad_s=0.0, accel_bias_walk_m_s2_per_sqrt_s=0.0,
+                         gyro_bias_walk_rad_s_per_sqrt_s=0.0, steering_noise_std_rad=0.0,
+                         steering_resolution_rad=0.0)
+
+
+def _turning(yaw_rate: float, ay: float = 3.0) -> VehicleTruth:
+    return VehicleTruth(specific_force=(0.0, ay, 9.81), angular_rate=(0.0, 0.0, yaw_rate))
+
+
+def test_lever_arm_adds_the_centripetal_and_tangential_terms():
+    # IMU 1 m ahead of and 0.3 m left of the COG in a steady turn at r = 0.5 rad/s:
+    # ω × (ω × r) = (−r² x, −r² y, 0); then the yaw rate ramps at 2 rad/s²: ω̇ × r = (−ω̇ y, ω̇ x, 0).
+    params = replace(QUIET, imu_position_x_m=1.0, imu_position_y_m=0.3)
+    model = SensorModel(params)
+    model.reset(_turning(0.5))
+    m = model.sample(_turning(0.5), 0.005, 0.0)
+    assert m["ax"] == pytest.approx(-0.25 * 1.0, abs=1e-12)
+    assert m["ay"] == pytest.approx(3.0 - 0.25 * 0.3, abs=1e-12)
+    assert m["az"] == pytest.approx(9.81, abs=1e-12) and m["yaw_rate"] == 0.5
+    m = model.sample(_turning(0.51), 0.005, 0.0)  # ω̇ = 2 rad/s²
+    assert m["ax"] == pytest.approx(-0.51**2 * 1.0 - 2.0 * 0.3, abs=1e-9)
+    assert m["ay"] == pytest.approx(3.0 - 0.51**2 * 0.3 + 2.0 * 1.0, abs=1e-9)
+
+
+def test_lever_arm_matches_the_plant_kinematics_in_a_steady_circle():
+    # The plant's own truth in a steady turn: an IMU at x = +1 m reads a_x lower by r² x.
+    plant = VehicleModel(SUV_EQUINOX, initial_speed_m_s=15.0)
+    from vehicle_plant.vehicle import VehicleInputs
+
+    inputs = VehicleInputs(steering_wheel_angle=1.2, drive_torque=(0.0, 0.0, 120.0, 120.0))
+    for _ in range(800):  # 4 s: the turn settles
+        truth = plant.step(inputs, 0.005)
+    at_cog, ahead = SensorModel(QUIET), SensorModel(replace(QUIET, imu_position_x_m=1.0))
+    at_cog.reset(truth)
+    ahead.reset(truth)
+    truth = plant.step(inputs, 0.005)
+    a, b = at_cog.sample(truth, 0.005, 1.2), ahead.sample(truth, 0.005, 1.2)
+    r = truth.angular_rate[2]
+    assert abs(r) > 0.3
+    assert b["ax"] - a["ax"] == pytest.approx(-(r**2 + truth.angular_rate[1] ** 2) * 1.0, abs=2e-3)
+
+
+def test_misalignment_and_scale_factors():
+    # A yaw misalignment of 0.01 rad turns 3 m/s² of lateral specific force into +0.03 m/s² of a_x;
+    # a roll misalignment of 0.02 rad turns g into a_y = +g sin(0.02)... with the sensor's sign.
+    model = SensorModel(replace(QUIET, imu_misalignment_z_rad=0.01, accel_scale_y=0.01, gyro_scale_z=-0.02))
+    model.reset(_turning(0.5))
+    m = model.sample(_turning(0.5), 0.005, 0.0)
+    assert m["ax"] == pytest.approx(3.0 * math.sin(0.01), rel=1e-9)
+    assert m["ay"] == pytest.approx(3.0 * math.cos(0.01) * 1.01, rel=1e-9)
+    assert m["yaw_rate"] == pytest.approx(0.5 * 0.98, rel=1e-12)
+    model = SensorModel(replace(QUIET, imu_misalignment_x_rad=0.02))
+    model.reset(_turning(0.0, ay=0.0))
+    m = model.sample(_turning(0.0, ay=0.0), 0.005, 0.0)
+    assert m["ay"] == pytest.approx(9.81 * math.sin(0.02), rel=1e-9)
+    assert m["az"] == pytest.approx(9.81 * math.cos(0.02), rel=1e-9)
+
+
+def test_latency_delays_every_channel_and_steering_offset():
+    params = replace(QUIET, latency_s=0.0075, steering_offset_rad=math.radians(1.0))
+    model = SensorModel(params)
+    model.reset(_turning(0.0, ay=0.0))
+    out = [model.sample(_turning(0.0, ay=0.1 * k), 0.005, 0.01 * k) for k in range(1, 11)]
+    # At t = 50 ms the reading is the ramp's value at 42.5 ms: a_y = 0.1 * 8.5, steering 0.085 + 1°.
+    assert out[-1]["ay"] == pytest.approx(0.85, abs=1e-12)
+    assert out[-1]["steering_wheel_angle"] == pytest.approx(0.085 + math.radians(1.0), abs=1e-12)
+    assert out[0]["ay"] == 0.0  # before the first sample there is nothing newer than the start

@@ -82,8 +82,8 @@ def _truth() -> tuple[Connector, ...]:
     ]
     out = [Connector(f"true_{name}", "Real", unit, text, name) for name, unit, text in rows]
     out += [Connector(f"true_specific_force_{a}", "Real", "m/s2",
-                      f"noise-free specific force at the IMU, body {a} axis", "specific_force", k)
-            for k, a in enumerate("xyz")]
+                      f"noise-free specific force at the sprung-mass COG (an ideal IMU), body {a} axis",
+                      "specific_force", k) for k, a in enumerate("xyz")]
     per_wheel = (
         ("fx", "N", "longitudinal tire force, road plane, wheel frame"),
         ("fy", "N", "lateral tire force, road plane, wheel frame"),

@@ -1,13 +1,20 @@
 """Sensor models sampled once per communication step (200 Hz by default), seeded and reproducible.
 
-- IMU at the sprung-mass COG, body axes (SPEC section 3): specific force including gravity (a car
-  parked on level ground reads az = +g) and body rates p, q, r. Each axis has white noise, a
-  constant bias and a bias random walk: ``b[k+1] = b[k] + σ_rw √Δt n[k]``.
+- IMU, body axes (SPEC section 3): specific force including gravity (a car parked on level ground
+  reads az = +g) and body rates p, q, r. Each axis has white noise, a constant bias and a bias
+  random walk: ``b[k+1] = b[k] + σ_rw √Δt n[k]``. Mounting and calibration (SPEC 10, all 0 by
+  default: an ideal mount at the sprung-mass COG): the IMU sits at ``r`` = ``imu_position_*_m``
+  from the COG, so its accelerometers read f_COG + ω̇ × r + ω × (ω × r) (ω̇ is the backward
+  difference of the body rate over the step); its axes are turned from the body's by the small
+  angles ``imu_misalignment_*_rad`` (roll, pitch, yaw of the sensor frame, applied as
+  Rx(x)ᵀ Ry(y)ᵀ Rz(z)ᵀ to both the specific force and the rates); each axis has a scale-factor
+  error ``*_scale_*`` (fraction). ``latency_s`` delays every channel (linear interpolation
+  between samples when it is not a multiple of the step).
 - Wheel speeds from a toothed wheel: the sensor reports the angle of the teeth that passed since the
   previous report divided by the time between their edges (the usual ABS period measurement), with
   Gaussian jitter on each edge time; with no edge it reports at most one tooth per elapsed time, so
   a stopping wheel decays to zero. This gives quantisation at low speed and noise at high speed.
-- Steering-wheel angle: encoder resolution plus white noise.
+- Steering-wheel angle: encoder resolution plus white noise, plus a fixed ``steering_offset_rad``.
 - Wheel torque: the net torque at the wheel with a per-wheel gain error (drawn once from the seed
   within ± ``torque_gain_error_max``) and white noise.
 
@@ -18,6 +25,7 @@ the same seed gives bit-identical measurements.
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,6 +60,21 @@ class SensorParameters:
     steering_noise_std_rad: float = 0.0005
     torque_gain_error_max: float = 0.03
     torque_noise_std_n_m: float = 5.0
+    # Mounting and calibration (SPEC 10); 0: an ideal IMU at the sprung-mass COG.
+    accel_scale_x: float = 0.0  # scale-factor error, fraction
+    accel_scale_y: float = 0.0
+    accel_scale_z: float = 0.0
+    gyro_scale_x: float = 0.0
+    gyro_scale_y: float = 0.0
+    gyro_scale_z: float = 0.0
+    imu_misalignment_x_rad: float = 0.0  # sensor axes turned about body x, y, z
+    imu_misalignment_y_rad: float = 0.0
+    imu_misalignment_z_rad: float = 0.0
+    imu_position_x_m: float = 0.0  # IMU position relative to the sprung-mass COG, body axes
+    imu_position_y_m: float = 0.0
+    imu_position_z_m: float = 0.0
+    latency_s: float = 0.0  # delay of every measurement
+    steering_offset_rad: float = 0.0
 
     def __post_init__(self) -> None:
         ranges = (
@@ -63,6 +86,12 @@ class SensorParameters:
             ("wheel_teeth", 4, 1000), ("wheel_edge_jitter_s", 0.0, 1e-3),
             ("steering_resolution_rad", 0.0, 0.1), ("steering_noise_std_rad", 0.0, 0.1),
             ("torque_gain_error_max", 0.0, 0.5), ("torque_noise_std_n_m", 0.0, 500.0),
+            ("accel_scale_x", -0.2, 0.2), ("accel_scale_y", -0.2, 0.2), ("accel_scale_z", -0.2, 0.2),
+            ("gyro_scale_x", -0.2, 0.2), ("gyro_scale_y", -0.2, 0.2), ("gyro_scale_z", -0.2, 0.2),
+            ("imu_misalignment_x_rad", -0.1, 0.1), ("imu_misalignment_y_rad", -0.1, 0.1),
+            ("imu_misalignment_z_rad", -0.1, 0.1), ("imu_position_x_m", -3.0, 3.0),
+            ("imu_position_y_m", -1.5, 1.5), ("imu_position_z_m", -1.5, 1.5), ("latency_s", 0.0, 0.1),
+            ("steering_offset_rad", -0.2, 0.2),
         )
         check_ranges(self, ranges, "sensor parameter")
 
@@ -96,7 +125,10 @@ class SensorModel:
             if abs(w) > 1e-3:  # rolling at start: back-extrapolate the last edge
                 frac = truth.wheel_angle[i] - self._edge_index[i] * self.tooth_angle
                 self._edge_time[i] = -frac / w if w > 0 else -(frac - self.tooth_angle) / w
+        self._last_rate = tuple(truth.angular_rate)
+        self._mount = _mounting(p) if p.enabled else None
         self.measurement = self._ideal(truth)
+        self._history: deque[tuple[float, dict[str, float]]] = deque([(0.0, self.measurement)])
 
     def _ideal(self, truth: VehicleTruth) -> dict[str, float]:
         f, w = truth.specific_force, truth.angular_rate
@@ -124,6 +156,9 @@ class SensorModel:
             self.accel_bias[k] += p.accel_bias_walk_m_s2_per_sqrt_s * sqrt_dt * n[6 + k]
             self.gyro_bias[k] += p.gyro_bias_walk_rad_s_per_sqrt_s * sqrt_dt * n[9 + k]
         f, w = truth.specific_force, truth.angular_rate
+        if self._mount is not None:
+            f, w = self._mounted(f, w, dt)
+        self._last_rate = tuple(truth.angular_rate)
         sa, sg = p.accel_noise_std_m_s2, p.gyro_noise_std_rad_s
         m = {
             "ax": f[0] + self.accel_bias[0] + sa * n[0],
@@ -135,14 +170,44 @@ class SensorModel:
         }
         for i, name in enumerate(WHEELS):
             m[f"omega_{name}"] = self._wheel_speed(i, truth.wheel_angle[i], t_prev, dt, n[12 + i])
-        steer = steering_wheel_angle + p.steering_noise_std_rad * n[16]
+        steer = steering_wheel_angle + p.steering_offset_rad + p.steering_noise_std_rad * n[16]
         if p.steering_resolution_rad > 0.0:
             steer = p.steering_resolution_rad * round(steer / p.steering_resolution_rad)
         for i, name in enumerate(WHEELS):
             m[f"torque_{name}"] = truth.wheel_torque[i] * self.torque_gain[i] + p.torque_noise_std_n_m * n[17 + i]
         m["steering_wheel_angle"] = steer
-        self.measurement = m
-        return m
+        self.measurement = self._delayed(m) if p.latency_s > 0.0 else m
+        return self.measurement
+
+    def _mounted(self, f: tuple, w: tuple, dt: float) -> tuple[tuple, tuple]:
+        """What a scaled, misaligned IMU away from the COG reads of the COG's specific force ``f``
+        and the body rate ``w`` (module docstring)."""
+        (rx, ry, rz), rotation, (ax_s, ay_s, az_s, gx_s, gy_s, gz_s) = self._mount
+        if rx or ry or rz:
+            wx, wy, wz = w
+            last = self._last_rate
+            dx, dy, dz = (wx - last[0]) / dt, (wy - last[1]) / dt, (wz - last[2]) / dt  # ω̇
+            cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # ω × r
+            f = (f[0] + dy * rz - dz * ry + wy * cz - wz * cy,
+                 f[1] + dz * rx - dx * rz + wz * cx - wx * cz,
+                 f[2] + dx * ry - dy * rx + wx * cy - wy * cx)
+        if rotation is not None:
+            f, w = _rotate(rotation, f), _rotate(rotation, w)
+        return ((f[0] * (1.0 + ax_s), f[1] * (1.0 + ay_s), f[2] * (1.0 + az_s)),
+                (w[0] * (1.0 + gx_s), w[1] * (1.0 + gy_s), w[2] * (1.0 + gz_s)))
+
+    def _delayed(self, m: dict[str, float]) -> dict[str, float]:
+        """The measurement of ``latency_s`` ago (linearly interpolated between samples)."""
+        history = self._history
+        history.append((self.time, m))
+        target = self.time - self.params.latency_s
+        while len(history) > 2 and history[1][0] <= target:
+            history.popleft()
+        (t0, m0), (t1, m1) = history[0], history[1]
+        if target <= t0:
+            return dict(m0)
+        w = (target - t0) / (t1 - t0)
+        return {k: m0[k] + w * (m1[k] - m0[k]) for k in m0}
 
     def _wheel_speed(self, i: int, angle: float, t_prev: float, dt: float, jitter: float) -> float:
         tooth = self.tooth_angle
@@ -168,3 +233,26 @@ class SensorModel:
         if abs(self._speed[i]) > bound:
             self._speed[i] = math.copysign(bound, self._speed[i])
         return self._speed[i]
+
+
+def _mounting(p: SensorParameters):
+    """(lever arm, rotation body → sensor or None, scale factors) of ``p``'s IMU mount."""
+    x, y, z = p.imu_misalignment_x_rad, p.imu_misalignment_y_rad, p.imu_misalignment_z_rad
+    rotation = None
+    if x or y or z:
+        # Sensor axes = body axes turned by Rz(z) Ry(y) Rx(x): a body vector in sensor axes is
+        # Rx(x)ᵀ Ry(y)ᵀ Rz(z)ᵀ v.
+        cx, sx, cy, sy, cz, sz = math.cos(x), math.sin(x), math.cos(y), math.sin(y), math.cos(z), math.sin(z)
+        rotation = ((cy * cz, cy * sz, -sy),
+                    (sx * sy * cz - cx * sz, sx * sy * sz + cx * cz, sx * cy),
+                    (cx * sy * cz + sx * sz, cx * sy * sz - sx * cz, cx * cy))
+    scales = (p.accel_scale_x, p.accel_scale_y, p.accel_scale_z, p.gyro_scale_x, p.gyro_scale_y, p.gyro_scale_z)
+    if not (x or y or z or p.imu_position_x_m or p.imu_position_y_m or p.imu_position_z_m or any(scales)):
+        return None
+    return (p.imu_position_x_m, p.imu_position_y_m, p.imu_position_z_m), rotation, scales
+
+
+def _rotate(m: tuple, v: tuple) -> tuple[float, float, float]:
+    return (m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+            m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+            m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2])
