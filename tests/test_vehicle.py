@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -236,3 +237,44 @@ def test_invalid_inputs_raise_and_keep_state():
     assert model.state == before
     with pytest.raises(ValueError, match="payload_mass_kg"):
         Payload(mass_kg=-1.0)
+
+
+def test_rolling_radius_follows_the_load_and_the_wheel_rolls_on_it():
+    # SPEC 10: the plant's own rolling radius, R (1 + offset) − (F_z − F_z,static) / (3 k_t). A
+    # free-rolling wheel (no torque, straight) turns at v / R_i: the loaded front wheels of a
+    # braking car roll on a smaller radius than the unloaded rears.
+    from vehicle_plant.vehicle import VehicleInputs
+
+    p = replace(SUV_EQUINOX, rolling_radius_offset_fl=0.01, rolling_radius_offset_rr=-0.015,
+                rolling_radius_load_factor=1.0 / 3.0)
+    model = VehicleModel(p, initial_speed_m_s=20.0)
+    k_t = p.tire_vertical_stiffness_n_per_m
+    truth = model.truth
+    for _ in range(200):
+        truth = model.step(VehicleInputs(), 0.005)  # coasting straight
+    for i, offset in enumerate((0.01, 0.0, 0.0, -0.015)):
+        expected = p.effective_radius_m * (1.0 + offset) - (truth.fz[i] - model.tire_static[i]) / (3.0 * k_t)
+        assert truth.rolling_radius[i] == pytest.approx(expected, abs=1e-9)
+        # Free rolling: the wheel's peripheral speed matches the ground's (tiny rolling-resistance slip).
+        assert truth.omega[i] * truth.rolling_radius[i] == pytest.approx(truth.vx, rel=2e-3)
+    assert truth.omega[0] < truth.omega[1]  # the larger fl radius turns slower ...
+    assert truth.omega[3] > truth.omega[2]  # ... the smaller rr radius faster
+    # Under braking the front loads rise and their radii shrink.
+    for _ in range(100):
+        truth = model.step(VehicleInputs(brake_torque=(900.0, 900.0, 400.0, 400.0)), 0.005)
+    assert truth.fz[1] > model.tire_static[1] and truth.rolling_radius[1] < p.effective_radius_m
+
+
+def test_speed_dependent_rolling_resistance_decelerates_more_at_speed():
+    from vehicle_plant.vehicle import VehicleInputs
+
+    def decel(p, v):
+        model = VehicleModel(replace(p, drag_area_m2=0.0), initial_speed_m_s=v)
+        for _ in range(100):
+            truth = model.step(VehicleInputs(), 0.005)
+        return -truth.ax
+
+    base = decel(SUV_EQUINOX, 30.0)
+    fast = decel(replace(SUV_EQUINOX, rolling_resistance_v2_s2_per_m2=1e-5), 30.0)
+    # f grows by f2 v² = 0.009: about 0.09 m/s² more deceleration at 30 m/s.
+    assert fast - base == pytest.approx(1e-5 * 30.0**2 * G, rel=0.15)

@@ -47,12 +47,14 @@ UNITS: dict[str, dict[str, int] | None] = {
     "m2/s4": {"m": 2, "s": -4},
     "s/m": {"s": 1, "m": -1},
     "1/kg2": {"kg": -2},
+    "s2/m2": {"s": 2, "m": -2},
 }
 
 # Field-name suffix → unit, longest first (the library's names carry their units).
 _SUFFIX_UNITS = (
     ("_n_m_s2_per_rad", "N.m.s2/rad"), ("_m2_s2", "m2/s2"), ("_m2_s4", "m2/s4"), ("_per_kg2", "1/kg2"),
-    ("_n_m_s_per_rad", "N.m.s/rad"), ("_n_m_per_rad", "N.m/rad"), ("_rad_s2", "rad/s2"), ("_m_s3", "m/s3"),
+    ("_n_m_s_per_rad", "N.m.s/rad"), ("_s2_per_m2", "s2/m2"), ("_n_m_per_rad", "N.m/rad"), ("_rad_s2", "rad/s2"),
+    ("_m_s3", "m/s3"),
     ("_per_s2", "1/s2"), ("_per_s", "1/s"), ("_s_per_m", "s/m"), ("_per_m", "1/m"), ("_n2", "N2"),
     ("_n_m_per_m_s", "N.m/(m/s)"), ("_n_m_per_m", "N.m/m"), ("_m_s2_per_sqrt_s", "m/s2/s0.5"),
     ("_rad_s_per_sqrt_s", "rad/s/s0.5"), ("_n_s_per_m", "N.s/m"), ("_n_per_m", "N/m"), ("_kg_m2", "kg.m2"),

@@ -93,6 +93,7 @@ def _truth() -> tuple[Connector, ...]:
         ("long_slip", "1", "longitudinal slip used by the tire force"),
         ("slip_angle", "rad", "slip angle used by the tire force"),
         ("wheel_torque", "N.m", "net drive and brake torque applied to the wheel"),
+        ("rolling_radius", "m", "rolling radius under the wheel's load"),
     )
     out += [Connector(f"true_{q}_{w}", "Real", unit, f"{text}, {w} wheel", q, i)
             for q, unit, text in per_wheel for i, w in enumerate(WHEELS)]
@@ -135,7 +136,14 @@ VEHICLE_DESCRIPTIONS = {
     "wheel_inertia_kg_m2": "wheel spin inertia per wheel",
     "drag_area_m2": "aerodynamic drag area Cd*A",
     "air_density_kg_m3": "air density",
-    "rolling_resistance": "rolling resistance coefficient",
+    "rolling_resistance": "rolling resistance coefficient f0",
+    "rolling_radius_offset_fl": "rolling radius offset of the fl wheel, fraction of the effective radius",
+    "rolling_radius_offset_fr": "rolling radius offset of the fr wheel, fraction of the effective radius",
+    "rolling_radius_offset_rl": "rolling radius offset of the rl wheel, fraction of the effective radius",
+    "rolling_radius_offset_rr": "rolling radius offset of the rr wheel, fraction of the effective radius",
+    "rolling_radius_load_factor": "share of the tire's extra vertical deflection the rolling radius loses (about 1/3)",
+    "rolling_resistance_v2_s2_per_m2": "speed term f2 of the rolling resistance f = f0 + f2 v^2",
+    "rolling_resistance_smoothing_m_s": "rolling speed over which the rolling resistance's sign is smoothed",
     "steering_ratio": "steering-wheel angle / road-wheel angle",
 }
 

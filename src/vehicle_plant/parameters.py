@@ -68,8 +68,20 @@ class VehicleParameters:
     wheel_inertia_kg_m2: float = 1.6  # per wheel, spin axis (wheel, hub, motor rotor)
     drag_area_m2: float = 1.05  # Cd · A
     air_density_kg_m3: float = 1.205
-    rolling_resistance: float = 0.012  # coefficient, rolling-resistance moment = f Fz R
+    rolling_resistance: float = 0.012  # coefficient f0, rolling-resistance moment = f Fz R
     steering_ratio: float = 16.0  # steering-wheel angle / road-wheel angle
+    # The plant's own rolling radius and rolling resistance (SPEC 10; the defaults keep the
+    # catalogue's constant radius and speed-independent resistance): the rolling radius of wheel i
+    # is R (1 + offset_i) − load_factor (F_z − F_z,static,i) / k_t (a radial tire rolls on about a
+    # third of its extra deflection), and f = f0 + f2 v² with the sign of ω smoothed over
+    # ``rolling_resistance_smoothing_m_s`` of rolling speed.
+    rolling_radius_offset_fl: float = 0.0  # fraction of R (wear, pressure, manufacturing)
+    rolling_radius_offset_fr: float = 0.0
+    rolling_radius_offset_rl: float = 0.0
+    rolling_radius_offset_rr: float = 0.0
+    rolling_radius_load_factor: float = 0.0
+    rolling_resistance_v2_s2_per_m2: float = 0.0  # f2
+    rolling_resistance_smoothing_m_s: float = 0.1
     tire: MagicFormulaCoefficients = field(default_factory=MagicFormulaCoefficients)
     tire_transient: TireTransientParameters = field(default_factory=TireTransientParameters)
 
@@ -107,6 +119,11 @@ class VehicleParameters:
         ("air_density_kg_m3", 0.5, 2.0),
         ("rolling_resistance", 0.0, 0.1),
         ("steering_ratio", 1.0, 50.0),
+        ("rolling_radius_offset_fl", -0.1, 0.1), ("rolling_radius_offset_fr", -0.1, 0.1),
+        ("rolling_radius_offset_rl", -0.1, 0.1), ("rolling_radius_offset_rr", -0.1, 0.1),
+        ("rolling_radius_load_factor", 0.0, 1.0),
+        ("rolling_resistance_v2_s2_per_m2", 0.0, 1e-4),
+        ("rolling_resistance_smoothing_m_s", 1e-3, 1.0),
     )
 
     def validate(self) -> None:

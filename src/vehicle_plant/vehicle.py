@@ -30,8 +30,11 @@ through the springs, and the total longitudinal force transfers X h_pc / L betwe
 Deliberate simplifications (each is an error source the estimator must live with, as on a real
 car): no camber or steering compliance; the inertial coupling of body roll/pitch accelerations
 into the in-plane equations is dropped; the inertial (centripetal) terms of the road frame's own
-rotation over a changing bank or grade are dropped (the gyro still sees that rotation); the
-effective rolling radius is constant.
+rotation over a changing bank or grade are dropped (the gyro still sees that rotation).
+
+Rolling radius and resistance: wheel i rolls on R_i = R (1 + offset_i) − c_R (F_z,i − F_z,static,i) / k_t
+(``rolling_radius_*``; constant R by default) and resists with M_rr = (f0 + f2 v_x²) F_z R_i
+tanh(ω R_i / v_s) (f2 = 0, v_s = 0.1 m/s by default).
 
 Integration: classic RK4 with fixed sub-steps inside each communication step. Brakes are Coulomb
 friction with stiction: a wheel whose speed would cross zero under braking is locked (ω = 0
@@ -110,6 +113,7 @@ class CornerOutputs(NamedTuple):
     tire_force: list[tuple[float, float]]  # (F_x, F_y) in the wheel frame [N]
     force_slip: list[tuple[float, float]]  # (κ, tan α) the force was computed with
     brake_torque: list[float]  # friction torque the brake applies [N m]
+    rolling_radius: list[float]  # the wheel's rolling radius under its load [m]
 
 
 @dataclass
@@ -134,7 +138,8 @@ class VehicleTruth:
     wheel_locked: tuple = (False,) * 4
     long_slip: tuple = (0.0,) * 4  # transient κ'
     slip_angle: tuple = (0.0,) * 4  # transient α' [rad]
-    specific_force: tuple = (0.0, 0.0, 0.0)  # at the IMU, body axes [m/s²]
+    rolling_radius: tuple = (0.0,) * 4  # under the wheel's load [m]
+    specific_force: tuple = (0.0, 0.0, 0.0)  # at the sprung-mass COG, body axes [m/s²]
     angular_rate: tuple = (0.0, 0.0, 0.0)  # body axes p, q, r [rad/s]
     ax: float = 0.0  # kinematic acceleration in the vehicle frame [m/s²]
     ay: float = 0.0
@@ -202,14 +207,16 @@ class VehicleModel:
         )
         self.tire_static = tuple(pl + mu * g for pl, mu in zip(self.preload, self.m_unsprung))
         self.wheelbase = wheelbase
+        self.rolling_radius = tuple(r0 * (1.0 + off) for off in (
+            p.rolling_radius_offset_fl, p.rolling_radius_offset_fr, p.rolling_radius_offset_rl,
+            p.rolling_radius_offset_rr))  # at the empty car's static load
 
     def reset(self) -> None:
         """Put the car at rest (or rolling at ``initial_speed_m_s``) in static equilibrium."""
         x = [0.0] * N_STATES
         x[U] = self.initial_speed_m_s
-        r = self.params.effective_radius_m
         for i in range(4):
-            x[OMEGA + i] = self.initial_speed_m_s / r
+            x[OMEGA + i] = self.initial_speed_m_s / self.rolling_radius[i]
         self.time = 0.0
         self.locked = [False] * 4
         # Solve the rest position with the wheels held; the first step's inputs decide whether
@@ -318,7 +325,9 @@ class VehicleModel:
         outputs. (One loop over the four corners: this runs 16 times per 5 ms step.)"""
         p = self.params
         tt, tire = p.tire_transient, p.tire
-        radius = p.effective_radius_m
+        rolling_radius = self.rolling_radius
+        radius_load = p.rolling_radius_load_factor / p.tire_vertical_stiffness_n_per_m
+        rr_v2, rr_smoothing = p.rolling_resistance_v2_s2_per_m2, p.rolling_resistance_smoothing_m_s
         sigma_x, sigma_y = tt.relaxation_length_x_m, tt.relaxation_length_y_m
         v_low = tt.low_speed_m_s
         slip_max_x, slip_max_y = tt.sliding_slip, tt.sliding_tan_slip_angle
@@ -330,9 +339,11 @@ class VehicleModel:
         rolling, wheel_inertia = p.rolling_resistance, p.wheel_inertia_kg_m2
         drive_torque, brake_torque = self.inputs.drive_torque, self.inputs.brake_torque
         locked_wheels, brake_sign = self.locked, self._brake_sign
-        out = CornerOutputs([0.0] * 4, [0.0] * 4, [0.0] * 4, [(0.0, 0.0)] * 4, [(0.0, 0.0)] * 4, [0.0] * 4)
+        out = CornerOutputs([0.0] * 4, [0.0] * 4, [0.0] * 4, [(0.0, 0.0)] * 4, [(0.0, 0.0)] * 4, [0.0] * 4,
+                            [0.0] * 4)
         fz_out, fx_vehicle, fy_vehicle = out.fz, out.fx_vehicle, out.fy_vehicle
         tire_force, force_slip, brake_out = out.tire_force, out.force_slip, out.brake_torque
+        radius_out = out.rolling_radius
         for i in range(4):
             mu_road = mu[i]
             xi, yi = corner_x[i], corner_y[i]
@@ -340,6 +351,8 @@ class VehicleModel:
             if fzi < 0.0:
                 fzi = 0.0  # wheel lift-off: the tire cannot pull
             fz_out[i] = fzi
+            radius = rolling_radius[i] - radius_load * (fzi - tire_static[i])
+            radius_out[i] = radius
             # Contact-point velocity in the vehicle frame, then in the wheel frame.
             vcx_v = u - r * yi
             vcy_v = v + r * xi
@@ -404,7 +417,7 @@ class VehicleModel:
                 fx_vehicle[i] = fxw
                 fy_vehicle[i] = fyw
             # Wheel spin with rolling resistance and Coulomb brake with stiction.
-            m_rr = -rolling * fzi * radius * math.tanh(omega * radius / 0.1)
+            m_rr = -(rolling + rr_v2 * vcx * vcx) * fzi * radius * math.tanh(omega * radius / rr_smoothing)
             t_other = drive_torque[i] - radius * fxw + m_rr
             t_cap = brake_torque[i]
             sign_i = brake_sign[i]
@@ -597,6 +610,7 @@ class VehicleModel:
             omega=tuple(x[OMEGA + i] for i in range(4)),
             wheel_angle=tuple(x[WHEEL_ANGLE + i] for i in range(4)),
             wheel_torque=torque, wheel_locked=tuple(self.locked),
+            rolling_radius=tuple(corners.rolling_radius),
             long_slip=tuple(corners.force_slip[i][0] for i in range(4)),
             slip_angle=tuple(math.atan(corners.force_slip[i][1]) for i in range(4)),
             specific_force=specific, angular_rate=rates, ax=ax, ay=ay,
