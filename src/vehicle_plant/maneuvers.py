@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 
 from .driver import DriverParameters
-from .parameters import VEHICLES, payload_case
+from .parameters import DRIVE_FRONT_SHARE, VEHICLES, VehicleParameters, payload_case, vehicle_with_tires
 from .road import Road
 from .sensors import SensorParameters
 
@@ -33,12 +33,25 @@ class Maneuver:
     initial_speed_m_s: float = 0.0
     sensors: SensorParameters = field(default_factory=SensorParameters)
     thesis: str = ""  # the thesis's description of the envelope and results (SPEC section 7)
+    tire_family: str = "summer"  # parameters.TIRE_FAMILIES
+    # Scalar vehicle fields changed from the set's (a drawn world: rolling-radius offsets, ...).
+    vehicle_overrides: tuple[tuple[str, float], ...] = ()
 
     def road(self) -> Road:
         return Road.from_text(self.road_bank, self.road_grade, self.road_mu)
 
-    def vehicle_parameters(self):
-        return VEHICLES[self.vehicle]
+    def vehicle_parameters(self) -> VehicleParameters:
+        """The plant's vehicle: the named set on its tire family, with the overrides."""
+        return replace(vehicle_with_tires(VEHICLES[self.vehicle], self.tire_family), **dict(self.vehicle_overrides))
+
+    def on_vehicle(self, vehicle: str, tire_family: str = "summer") -> Maneuver:
+        """This maneuver with another vehicle (and tire family), its driver's feedforward and drive
+        layout following the car: ``<id>_<vehicle>[_<family>]``."""
+        v = VEHICLES[vehicle]
+        suffix = vehicle if tire_family == "summer" else f"{vehicle}_{tire_family}"
+        driver = replace(self.driver, vehicle_mass_kg=v.mass_kg, wheel_radius_m=v.effective_radius_m,
+                         steering_ratio=v.steering_ratio, drive_front_share=DRIVE_FRONT_SHARE[vehicle])
+        return replace(self, id=f"{self.id}_{suffix}", vehicle=vehicle, tire_family=tire_family, driver=driver)
 
     def plant_parameters(self) -> dict[str, float | int | bool | str]:
         """Flat parameter set of the plant FMU for this maneuver."""

@@ -9,6 +9,8 @@ Sets:
   h_cog 0.647 m, Izz 4600 kg m²; effective radius 0.351 m of Table 5.4). The thesis does not give the
   mass, wheelbase, track or suspension: those are typical published values for that car.
 - ``COMPACT_CAR``: a compact car like the thesis's 2008 Opel Corsa.
+- ``LIGHT_VAN``, ``SPORTS_SEDAN``: a rear-drive light commercial van and a rear-drive sports sedan (SPEC 10).
+- ``tire_family``: each vehicle's tire as a summer, winter or worn set.
 
 Payload cases follow thesis Table 4.1 (80 kg per person, 30 kg per bag), placed at seat and trunk
 positions chosen so that the full case moves the COG back by about 0.12 m and down by about 0.03 m,
@@ -28,6 +30,12 @@ __all__ = [
     "PayloadItem",
     "SUV_EQUINOX",
     "COMPACT_CAR",
+    "LIGHT_VAN",
+    "SPORTS_SEDAN",
+    "DRIVE_FRONT_SHARE",
+    "TIRE_FAMILIES",
+    "tire_family",
+    "vehicle_with_tires",
     "VEHICLES",
     "PAYLOAD_CASES",
     "payload_case",
@@ -280,4 +288,100 @@ COMPACT_CAR = VehicleParameters(
     tire=MagicFormulaCoefficients(fz_nominal_n=3200.0),
 )
 
-VEHICLES: dict[str, VehicleParameters] = {v.name: v for v in (SUV_EQUINOX, COMPACT_CAR)}
+# A light commercial van (a Transit/Sprinter-class panel van, 3.5 t gross): long wheelbase, high
+# COG, rear drive on a leaf-sprung rear axle (stiff, high rear roll centre), large frontal area.
+LIGHT_VAN = VehicleParameters(
+    name="light_van",
+    mass_kg=2300.0,
+    cog_to_front_axle_m=1.45,
+    cog_to_rear_axle_m=1.85,
+    cog_lateral_offset_m=0.0,
+    track_front_m=1.74,
+    track_rear_m=1.70,
+    cog_height_m=0.82,
+    roll_centre_height_front_m=0.10,
+    roll_centre_height_rear_m=0.38,
+    pitch_centre_height_m=0.20,
+    sprung_roll_inertia_kg_m2=1200.0,
+    sprung_pitch_inertia_kg_m2=5200.0,
+    yaw_inertia_kg_m2=5800.0,
+    unsprung_mass_front_kg=55.0,
+    unsprung_mass_rear_kg=80.0,
+    spring_rate_front_n_per_m=48000.0,
+    spring_rate_rear_n_per_m=75000.0,
+    damper_rate_front_n_s_per_m=4800.0,
+    damper_rate_rear_n_s_per_m=5200.0,
+    anti_roll_bar_front_n_per_m=30000.0,
+    anti_roll_bar_rear_n_per_m=6000.0,
+    tire_vertical_stiffness_n_per_m=330000.0,
+    tire_vertical_damping_n_s_per_m=500.0,
+    effective_radius_m=0.355,
+    wheel_inertia_kg_m2=2.2,
+    drag_area_m2=2.9,
+    rolling_resistance=0.010,
+    steering_ratio=17.5,
+    tire=MagicFormulaCoefficients(fz_nominal_n=6500.0, pky1=20.0, pdy2=-0.12),  # a C-rated van tire
+)
+
+# A sports sedan: low COG, stiff springs and anti-roll bars, wide low-profile tires with a high
+# cornering stiffness and peak friction (a BMW 3-series/Audi A4-class car).
+SPORTS_SEDAN = VehicleParameters(
+    name="sports_sedan",
+    mass_kg=1600.0,
+    cog_to_front_axle_m=1.38,
+    cog_to_rear_axle_m=1.47,
+    cog_lateral_offset_m=0.0,
+    track_front_m=1.58,
+    track_rear_m=1.60,
+    cog_height_m=0.50,
+    roll_centre_height_front_m=0.05,
+    roll_centre_height_rear_m=0.10,
+    pitch_centre_height_m=0.10,
+    sprung_roll_inertia_kg_m2=520.0,
+    sprung_pitch_inertia_kg_m2=2500.0,
+    yaw_inertia_kg_m2=2900.0,
+    unsprung_mass_front_kg=40.0,
+    unsprung_mass_rear_kg=42.0,
+    spring_rate_front_n_per_m=45000.0,
+    spring_rate_rear_n_per_m=50000.0,
+    damper_rate_front_n_s_per_m=4000.0,
+    damper_rate_rear_n_s_per_m=3800.0,
+    anti_roll_bar_front_n_per_m=30000.0,
+    anti_roll_bar_rear_n_per_m=15000.0,
+    tire_vertical_stiffness_n_per_m=310000.0,
+    tire_vertical_damping_n_s_per_m=350.0,
+    effective_radius_m=0.330,
+    wheel_inertia_kg_m2=1.4,
+    drag_area_m2=0.62,
+    rolling_resistance=0.010,
+    steering_ratio=14.0,
+    tire=MagicFormulaCoefficients(fz_nominal_n=4200.0, pky1=30.0, pkx1=26.0, pdx1=1.10, pdy1=1.05),
+)
+
+VEHICLES: dict[str, VehicleParameters] = {v.name: v for v in (SUV_EQUINOX, COMPACT_CAR, LIGHT_VAN, SPORTS_SEDAN)}
+
+# The drive layout of each vehicle (the driver FMU's drive_front_share: 0 RWD, 1 FWD).
+DRIVE_FRONT_SHARE = {"suv_equinox": 0.5, "compact_corsa": 1.0, "light_van": 0.0, "sports_sedan": 0.0}
+
+# Tire families (SPEC 10): each vehicle's own set is its "summer" tire; a "winter" tire has 30 %
+# less cornering and slip stiffness, 10 % less peak friction and a stronger fall of the friction
+# with load; a "worn" summer tire (little tread) is 15 % stiffer with 5 % less peak friction.
+TIRE_FAMILIES = ("summer", "winter", "worn")
+
+
+def tire_family(tire: MagicFormulaCoefficients, family: str) -> MagicFormulaCoefficients:
+    """``tire`` (a vehicle's summer set) as the named family's tire."""
+    if family == "summer":
+        return tire
+    if family == "winter":
+        return replace(tire, pky1=0.7 * tire.pky1, pkx1=0.7 * tire.pkx1, pdx1=0.9 * tire.pdx1, pdy1=0.9 * tire.pdy1,
+                       pdx2=1.5 * tire.pdx2, pdy2=1.5 * tire.pdy2)
+    if family == "worn":
+        return replace(tire, pky1=1.15 * tire.pky1, pkx1=1.15 * tire.pkx1, pdx1=0.95 * tire.pdx1,
+                       pdy1=0.95 * tire.pdy1)
+    raise ValueError(f"unknown tire family {family!r}; known: {', '.join(TIRE_FAMILIES)}")
+
+
+def vehicle_with_tires(vehicle: VehicleParameters, family: str) -> VehicleParameters:
+    """``vehicle`` on its tire set of ``family``."""
+    return replace(vehicle, tire=tire_family(vehicle.tire, family))
