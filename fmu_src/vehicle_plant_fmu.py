@@ -48,6 +48,8 @@ class VehiclePlant(DescribedSlave):
         self.other(String, "road_grade_profile", "0", "grade [rad] along distance [m], 's:v, ...'", "parameter")
         self.other(String, "road_mu_profile", "1.0", "friction coefficient along distance [m], 's:v, ...'",
                    "parameter")
+        self.other(String, "road_mu_right_profile", "", "friction under the right wheels (mu split), "
+                   "'s:v, ...'; empty: as road_mu_profile", "parameter")
         self.real("initial_speed_m_s", 0.0, "m/s", "initial forward speed", "parameter")
         self.real("max_substep_s", 2.5e-3, "s", "largest RK4 sub-step inside a communication step", "parameter")
         for f in fields(SensorParameters):
@@ -83,7 +85,8 @@ class VehiclePlant(DescribedSlave):
             vehicle = replace(SUV_EQUINOX, name="fmu", tire=tire, tire_transient=transient,
                               **{k: v[k] for k in SUV_EQUINOX.scalar_parameters()})
             payload = Payload(**{f.name: v[f"payload_{f.name}"] for f in fields(Payload)})
-            road = Road.from_text(v["road_bank_profile"], v["road_grade_profile"], v["road_mu_profile"])
+            road = Road.from_text(v["road_bank_profile"], v["road_grade_profile"], v["road_mu_profile"],
+                                  v["road_mu_right_profile"])
             sensor_params = SensorParameters(**{f.name: v[f"sensor_{f.name}"] for f in fields(SensorParameters)})
             self.model = VehicleModel(vehicle, road, payload, max_substep_s=v["max_substep_s"],
                                       initial_speed_m_s=v["initial_speed_m_s"])

@@ -75,3 +75,31 @@ def test_new_worlds_run_through_the_fmus_as_the_library_does(fmu_dir, vehicle, f
         assert np.array_equal(fmu[f"true_{key}"], lib[key]), key
     assert np.array_equal(fmu["meas_ay"], lib["meas_ay"])
     assert lib["vx"][-1] > 10.0 and np.max(np.abs(lib["ay"])) > 3.0  # it drives the slalom
+
+
+def test_parked_on_a_crowned_road():
+    # The right half of a road with a 2 % crown: its left edge is higher, bank = atan(0.02).
+    crown = math.atan(0.02)
+    m = replace(MANEUVERS["M1"], road_bank=f"{crown!r}", duration_s=2.0)
+    truth, meas = _settle(VehicleModel(m.vehicle_parameters(), m.road()))
+    assert meas["ay"] == pytest.approx(G * math.sin(crown + truth.roll), abs=2e-3)
+    assert meas["ay"] == pytest.approx(0.196, rel=0.15)
+    assert truth.road_bank == pytest.approx(crown) and truth.roll > 0.0 and abs(truth.vy) < 1e-3
+
+
+def test_mu_split_braking_yaws_toward_the_grippy_side():
+    # Left wheels on ice (μ 0.2), right on dry asphalt: hard braking pulls the car to the right.
+    m = replace(MANEUVERS["M1"], road_mu="0.2", road_mu_right="1.0")
+    model = VehicleModel(m.vehicle_parameters(), m.road(), initial_speed_m_s=20.0)
+    for _ in range(int(1.0 / DT)):
+        truth = model.step(VehicleInputs(brake_torque=(1500.0, 1500.0, 800.0, 800.0)), DT)
+    assert truth.mu == (0.2, 1.0, 0.2, 1.0)
+    assert truth.yaw_rate < -0.02  # clockwise: toward the right, high-μ side
+    assert abs(truth.fx[1]) > 2.0 * abs(truth.fx[0])
+
+
+def test_mu_split_reaches_the_plant_fmu(fmu_dir):
+    m = replace(MANEUVERS["M6"], road_mu="0.3", road_mu_right="0.9", duration_s=3.0)
+    fmu = run_plant_rig(m, fmu_dir)
+    assert fmu["true_mu_fl"][-1] == pytest.approx(0.3) and fmu["true_mu_rr"][-1] == pytest.approx(0.9)
+    assert np.array_equal(fmu["true_vx"], run_maneuver(m)["vx"])

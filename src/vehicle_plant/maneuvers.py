@@ -30,6 +30,7 @@ class Maneuver:
     road_bank: str = "0"
     road_grade: str = "0"
     road_mu: str = "1.0"
+    road_mu_right: str = ""  # friction under the right wheels if it differs (μ split)
     initial_speed_m_s: float = 0.0
     sensors: SensorParameters = field(default_factory=SensorParameters)
     thesis: str = ""  # the thesis's description of the envelope and results (SPEC section 7)
@@ -38,7 +39,7 @@ class Maneuver:
     vehicle_overrides: tuple[tuple[str, float], ...] = ()
 
     def road(self) -> Road:
-        return Road.from_text(self.road_bank, self.road_grade, self.road_mu)
+        return Road.from_text(self.road_bank, self.road_grade, self.road_mu, self.road_mu_right)
 
     def vehicle_parameters(self) -> VehicleParameters:
         """The plant's vehicle: the named set on its tire family, with the overrides."""
@@ -68,6 +69,7 @@ class Maneuver:
             payload_mass_kg=load.mass_kg, payload_x_m=load.x_m, payload_y_m=load.y_m, payload_z_m=load.z_m,
             payload_spread_yaw_inertia_kg_m2=load.spread_yaw_inertia_kg_m2,
             road_bank_profile=self.road_bank, road_grade_profile=self.road_grade, road_mu_profile=self.road_mu,
+            road_mu_right_profile=self.road_mu_right,
             initial_speed_m_s=self.initial_speed_m_s,
         )
         for f in fields(self.sensors):

@@ -78,27 +78,39 @@ class Profile:
 
 @dataclass(frozen=True)
 class Road:
-    """Bank [rad], grade [rad] and friction [-] profiles along the travelled distance."""
+    """Bank [rad], grade [rad] and friction [-] profiles along the travelled distance; ``mu_right``,
+    if given, is the friction under the right-hand wheels (a μ-split road), ``mu`` then the left's.
+    A crowned road is a bank: on the right half of a road with a 2 % cross slope the left edge is
+    higher, bank = atan(0.02)."""
 
     bank: Profile = Profile.constant(0.0)
     grade: Profile = Profile.constant(0.0)
     mu: Profile = Profile.constant(1.0)
+    mu_right: Profile | None = None
 
     def __post_init__(self) -> None:
         if any(abs(b) >= math.radians(45.0) for b in self.bank.values):
             raise ValueError("road bank must stay within ±45° (±0.785 rad)")
         if any(abs(g) >= math.radians(45.0) for g in self.grade.values):
             raise ValueError("road grade must stay within ±45° (±0.785 rad)")
-        if any(not (0.01 <= m <= 2.0) for m in self.mu.values):
-            raise ValueError("road mu must stay within [0.01, 2.0]")
+        for name, profile in (("mu", self.mu), ("mu_right", self.mu_right)):
+            if profile is not None and any(not (0.01 <= m <= 2.0) for m in profile.values):
+                raise ValueError(f"road {name} must stay within [0.01, 2.0]")
 
     @classmethod
-    def from_text(cls, bank: str = "0", grade: str = "0", mu: str = "1.0") -> Road:
+    def from_text(cls, bank: str = "0", grade: str = "0", mu: str = "1.0", mu_right: str = "") -> Road:
+        """From the profile texts of the plant FMU's parameters; an empty ``mu_right``: as ``mu``."""
         return cls(
             Profile.parse(bank, "road_bank_profile"),
             Profile.parse(grade, "road_grade_profile"),
             Profile.parse(mu, "road_mu_profile"),
+            Profile.parse(mu_right, "road_mu_right_profile") if mu_right.strip() else None,
         )
+
+    def mu_under(self, s: float, right: bool) -> float:
+        """Friction under a wheel at distance ``s`` on the left or right side."""
+        profile = self.mu_right if right and self.mu_right is not None else self.mu
+        return profile.value_and_slope(s)[0]
 
 
 def gravity_in_road_frame(bank: float, grade: float, g: float = GRAVITY_M_S2) -> tuple[float, float, float]:

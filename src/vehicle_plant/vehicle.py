@@ -289,14 +289,14 @@ class VehicleModel:
         delta = self.inputs.steering_wheel_angle / p.steering_ratio
         cd, sd = math.cos(delta), math.sin(delta)
         mu_profile = self.road.mu
-        mu_constant = mu_profile.values[0] if len(mu_profile.values) == 1 else None
+        mu_constant = mu_profile.values[0] if len(mu_profile.values) == 1 and self.road.mu_right is None else None
 
         dx = [0.0] * N_STATES
         fs = self._suspension_forces(x, sphi, cphi, sth, cth)
         if mu_constant is not None:
             mu = (mu_constant,) * 4
         else:
-            mu = tuple(mu_profile.value_and_slope(s + self.corner_x[i])[0] for i in range(4))
+            mu = tuple(self.road.mu_under(s + self.corner_x[i], i % 2 == 1) for i in range(4))
         corners = self._corners(x, cd, sd, mu, dx)
         self._body(x, dx, fs, corners, gravity, sphi, cphi, sth, cth)
         return dx, corners
@@ -601,7 +601,7 @@ class VehicleModel:
         rates = (w1x + x[PHID], cphi * wvy + sphi * w1z, -sphi * wvy + cphi * w1z)
         forces = corners.tire_force
         fz = corners.fz
-        mu = tuple(self.road.mu(s + self.corner_x[i]) for i in range(4))
+        mu = tuple(self.road.mu_under(s + self.corner_x[i], i % 2 == 1) for i in range(4))
         torque = tuple(self.inputs.drive_torque[i] + corners.brake_torque[i] for i in range(4))
         return VehicleTruth(
             vx=u, vy=v, yaw_rate=r, roll=phi, pitch=theta,
