@@ -81,3 +81,14 @@ def test_gravity_components_follow_spec_signs():
     gx, gy, gz = gravity_in_road_frame(math.radians(5.0), 0.0, g)
     assert -gy == pytest.approx(0.855, abs=1e-3)  # left edge higher: pulls right, reads +0.855
     assert math.isclose(gx * gx + gy * gy + gz * gz, g * g)
+
+
+def test_table_steering_profile_interpolates_and_names_a_bad_table():
+    from vehicle_plant.driver import DriverParameters, ManeuverDriver
+
+    driver = ManeuverDriver(DriverParameters(steering_profile="table", steer_table="0:0, 2:0.5, 4:-0.5"))
+    assert driver.steering(1.0) == pytest.approx(0.25)
+    assert driver.steering(3.0) == pytest.approx(0.0)
+    assert driver.steering(10.0) == pytest.approx(-0.5)
+    with pytest.raises(ValueError, match="steer_table"):
+        DriverParameters(steering_profile="table", steer_table="0:0, x:1")

@@ -76,10 +76,13 @@ def test_parameter_bindings_are_applied(packed):
 # (interface order, bindings, units, a block) fails here; the accuracy targets are bench_accuracy's.
 # Body angles are looser where the road turns the car (M8's bank transition, M8/M9's ramps), the
 # loads where the payload's position is unknown (M2, M4), the mass on ice (M7: every wheel spins).
+# M10 (a circle entered at speed: no straight driving to anchor v_y, no launch for the mass) and
+# M11 (a hill on a 3-minute drive) carry the misses SPEC 10's worlds were added to expose.
 ROLL_BOUND_DEG = {"M8": 6.0}
-PITCH_BOUND_DEG = {"M8": 2.0, "M9": 2.0}
+PITCH_BOUND_DEG = {"M8": 2.0, "M9": 2.0, "M11": 2.5}
 LOAD_BOUND = {"M2": 0.25, "M4": 0.25}
-MASS_BOUND = {"M7": 0.08}
+MASS_BOUND = {"M7": 0.08, "M10": 0.08}
+VY_BOUND = {"M10": 2.0}
 
 
 @pytest.mark.parametrize("rig", RIGS)
@@ -96,7 +99,7 @@ def test_every_rig_runs_and_estimates_are_bounded(results, rig):
     mass_true = r["plant.true_mass"][-1]
     assert abs(r["estimator.mass"][-1] - mass_true) / mass_true < MASS_BOUND.get(rig, 0.03)
     if moving.any():
-        assert np.max(np.abs(r["estimator.vy"] - r["plant.true_vy"])[moving]) < 1.0
+        assert np.max(np.abs(r["estimator.vy"] - r["plant.true_vy"])[moving]) < VY_BOUND.get(rig, 1.0)
     s = score(rig, r)
     assert all(math.isfinite(sig.rms) for sig in s.signals)
 

@@ -10,6 +10,8 @@ Steering profiles (steering-wheel angle δ_sw, positive left), starting at ``ste
 - ``sine``: slalom, δ_sw = A sin(2π f (t - t0)) for ``steer_cycles`` periods
 - ``double_lane_change``: one full sine period of A, a hold of ``steer_dwell_s`` straight, and one
   full period of -A: out to the next lane and back, as in an ISO 3888-1 test driven open loop
+- ``table``: δ_sw piecewise linear in time from ``steer_table`` ("t:δ, ...", [s:rad]): a road's
+  curves driven open loop (a continuous drive)
 
 Path keeping (``path_gain_rad_per_m`` > 0) adds δ_sw += -ratio (k_y y + k_ψ ψ) so that a straight
 run on a banked road stays in its lane.
@@ -38,7 +40,7 @@ from .road import Profile
 
 __all__ = ["DriverParameters", "ManeuverDriver", "DriverCommand", "STEERING_PROFILES"]
 
-STEERING_PROFILES = ("straight", "step", "sine", "double_lane_change")
+STEERING_PROFILES = ("straight", "step", "sine", "double_lane_change", "table")
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,7 @@ class DriverParameters:
     steer_cycles: float = 3.0
     steer_ramp_s: float = 0.3
     steer_dwell_s: float = 0.5
+    steer_table: str = "0:0"  # "t:δ, ..." [s:rad], the ``table`` profile
     steering_ratio: float = 16.0
     path_gain_rad_per_m: float = 0.0  # road-wheel angle per metre of lateral offset
     heading_gain: float = 0.0  # road-wheel angle per rad of heading error
@@ -85,11 +88,15 @@ class DriverParameters:
         )
         check_ranges(self, ranges, "driver parameter")
         self.speed()  # parse now: a malformed profile fails at initialisation
+        self.steer_table_profile()
         self.events()
         self.launch()
 
     def speed(self) -> Profile:
         return Profile.parse(self.speed_profile, "speed_profile")
+
+    def steer_table_profile(self) -> Profile:
+        return Profile.parse(self.steer_table, "steer_table")
 
     def launch(self) -> Profile | None:
         return Profile.parse(self.launch_profile, "launch_profile") if self.launch_profile.strip() else None
@@ -123,6 +130,7 @@ class ManeuverDriver:
     def __init__(self, params: DriverParameters) -> None:
         self.params = params
         self._speed_profile = params.speed()
+        self._steer_table = params.steer_table_profile()
         self._launch = params.launch()
         self._events = params.events()
         self.reset()
@@ -146,6 +154,8 @@ class ManeuverDriver:
             elif p.steering_profile == "sine":
                 if tau < p.steer_cycles * period:
                     delta = amp * math.sin(2.0 * math.pi * tau / period)
+            elif p.steering_profile == "table":
+                delta = self._steer_table(t)
             elif p.steering_profile == "double_lane_change":
                 if tau < period:
                     delta = amp * math.sin(2.0 * math.pi * tau / period)

@@ -149,13 +149,14 @@ VEHICLE_DESCRIPTIONS = {
 
 # The driver FMU's parameters (``DriverParameters``), described.
 DRIVER_DESCRIPTIONS = {
-    "steering_profile": "steering profile: straight, step, sine or double_lane_change",
+    "steering_profile": "steering profile: straight, step, sine, double_lane_change or table",
     "steer_amplitude_rad": "steering-wheel angle amplitude",
     "steer_frequency_hz": "steering frequency (sine, double lane change)",
     "steer_start_s": "start time of the steering profile",
     "steer_cycles": "number of sine periods",
     "steer_ramp_s": "ramp time of the step profile",
     "steer_dwell_s": "straight dwell between the two lane changes",
+    "steer_table": "steering-wheel angle [rad] over time [s], 't:d, ...' (the table profile)",
     "steering_ratio": "steering-wheel angle / road-wheel angle (for path keeping)",
     "path_gain_rad_per_m": "path keeping: road-wheel angle per metre of lateral offset (0 = off)",
     "heading_gain": "path keeping: road-wheel angle per radian of heading (0 = off)",

@@ -157,6 +157,27 @@ MANEUVERS: dict[str, Maneuver] = {
             road_grade="0:0, 8:0, 18:0.1587", initial_speed_m_s=4.4,
             thesis="grade 9.09 deg identified in 1.2 s",
         ),
+        # SPEC 10's additions (no thesis figures): a steady-state circle entered at speed (a
+        # mid-drive start: no standstill to calibrate on) and a continuous mixed drive.
+        Maneuver(
+            "M10", "steady-state circle at 15 m/s (radius ~45 m), started at speed, dry", 30.0,
+            _driver(steering_profile="step", steer_amplitude_rad=1.3, steer_start_s=2.0, steer_ramp_s=2.0,
+                    path_gain_rad_per_m=0.0, heading_gain=0.0, speed_profile="0:15"),
+            initial_speed_m_s=15.0,
+            thesis="(not in the thesis) ay about 5 m/s2 for 25 s, mid-drive start",
+        ),
+        Maneuver(
+            "M11", "continuous mixed drive, 3 min: city stop-and-go, country-road curves, a hill, 2 % crown",
+            180.0,
+            _driver(steering_profile="table", path_gain_rad_per_m=0.0, heading_gain=0.0,
+                    speed_profile="0:0, 2:0, 8:13.9, 18:13.9, 24:0, 28:0, 34:13.9, 44:13.9, 50:0, 54:0, 62:16, "
+                                  "70:22, 150:22, 160:12, 170:0",
+                    steer_table="0:0, 11:0, 13:0.8, 15:0.8, 17:0, 37:0, 39:-0.8, 41:-0.8, 43:0, 75:0, 78:0.3, "
+                                "84:0.3, 87:0, 95:0, 98:-0.4, 104:-0.4, 107:0, 115:0, 117:0.25, 120:-0.25, "
+                                "123:0.25, 126:0, 180:0"),
+            road_bank="0:0.02", road_grade="0:0, 1000:0, 1100:0.06, 1400:0.06, 1500:-0.04, 1700:-0.04, 1800:0",
+            thesis="(not in the thesis) stop-and-go to 50 km/h, 80 km/h curves, a 6 % hill, crowned road",
+        ),
     )
 }
 
