@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from vehicle_plant import Road, VehicleInputs, VehicleModel
+from vehicle_plant import Road, VehicleInputs, VehicleModel, payload_case
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.parameters import TIRE_FAMILIES, VEHICLES, vehicle_with_tires
 from vehicle_plant.road import GRAVITY_M_S2 as G
@@ -103,3 +103,58 @@ def test_mu_split_reaches_the_plant_fmu(fmu_dir):
     fmu = run_plant_rig(m, fmu_dir)
     assert fmu["true_mu_fl"][-1] == pytest.approx(0.3) and fmu["true_mu_rr"][-1] == pytest.approx(0.9)
     assert np.array_equal(fmu["true_vx"], run_maneuver(m)["vx"])
+
+
+# -- world draws (vehicle_rigs.worlds) -------------------------------------------------------------
+def test_datasheet_is_what_a_kc_rig_measures():
+    from vehicle_estimator.parameters import COMPACT_NOMINAL, SUV_NOMINAL
+    from vehicle_plant.parameters import COMPACT_CAR, SUV_EQUINOX
+    from vehicle_rigs.worlds import datasheet
+
+    for plant, nominal in ((SUV_EQUINOX, SUV_NOMINAL), (COMPACT_CAR, COMPACT_NOMINAL)):
+        sheet = datasheet(plant)
+        # The hand-derived nominal data of the catalogue: the same stiffness to 0.5 %.
+        assert sheet.roll_stiffness_n_m_per_rad == pytest.approx(nominal.roll_stiffness_n_m_per_rad, rel=5e-3)
+        assert sheet.pitch_stiffness_n_m_per_rad == pytest.approx(nominal.pitch_stiffness_n_m_per_rad, rel=5e-3)
+        assert sheet.mass_kg == plant.mass_kg and sheet.cog_height_m == plant.cog_height_m
+    for v in VEHICLES.values():
+        datasheet(v)  # every vehicle gives a valid data sheet (its range checks pass)
+
+
+def test_world_draws_are_reproducible_within_spec_10_and_run_through_the_fmus(fmu_dir, tmp_path):
+    from vehicle_estimator.integrated import flat_parameters
+    from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
+    from vehicle_rigs.ssp_sources import rig_files
+    from vehicle_rigs.worlds import datasheet, draw_world
+
+    base = replace(MANEUVERS["M3"], duration_s=6.0)
+    worlds = [draw_world(base, seed) for seed in range(200, 230)]
+    assert draw_world(base, 207) == worlds[7]  # the seed is the world
+    assert len({w.drawn["vehicle"] for w in worlds}) == 4 and len({w.drawn["tire_family"] for w in worlds}) == 3
+    for w in worlds:
+        s = w.maneuver.sensors
+        assert abs(s.accel_bias_x_m_s2) <= 0.25 and abs(s.imu_position_x_m) <= 0.5 and abs(s.imu_position_y_m) <= 0.3
+        assert 0.0 <= s.latency_s <= 0.010 and abs(s.steering_offset_rad) <= math.radians(1.0)
+        assert abs(s.imu_misalignment_z_rad) <= math.radians(0.5) and abs(s.gyro_scale_x) <= 0.01
+        v = w.maneuver.vehicle_parameters()
+        assert all(abs(getattr(v, f"rolling_radius_offset_{x}")) <= 0.015 for x in ("fl", "fr", "rl", "rr"))
+        nominal, sheet = datasheet(VEHICLES[w.drawn["vehicle"]]), w.estimator.vehicle
+        assert sheet.wheelbase_m == pytest.approx(nominal.wheelbase_m)
+        assert abs(sheet.cog_height_m / nominal.cog_height_m - 1.0) <= 0.05
+        assert abs(sheet.roll_stiffness_n_m_per_rad / nominal.roll_stiffness_n_m_per_rad - 1.0) <= 0.15
+        assert sheet.mass_kg == nominal.mass_kg  # the payload stays unknown
+    # One world end to end: its rig files carry every drawn value, and the FMU run equals the library.
+    w = worlds[0]
+    files = rig_files(w.maneuver, flat_parameters(w.estimator))
+    assert f'name="sensor_latency_s"><ssv:Real value="{w.maneuver.sensors.latency_s!r}"' in files["resources/plant.ssv"]
+    folder = tmp_path / w.name
+    for rel, text in files.items():
+        (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+        (folder / rel).write_text(text)
+    result = run_rig(load_rig(pack_rig(folder, fmu_dir, tmp_path / "w.ssp")))
+    lib = run_maneuver(w.maneuver)
+    assert np.array_equal(result["plant.true_vx"], lib["vx"])
+    assert np.array_equal(result["plant.meas_ax"], lib["meas_ax"])
+    assert np.all(np.isfinite(result["estimator.vx"]))
+    loaded = w.maneuver.vehicle_parameters().with_payload(payload_case(w.maneuver.payload))
+    assert result["plant.true_mass"][-1] == pytest.approx(loaded.mass_kg)

@@ -1,0 +1,97 @@
+"""The estimator on drawn worlds (SPEC 10) through the FMUs and the SSP master (not a test).
+
+Each world of an evaluation set (``--set``, default validation; SPEC 11) is drawn on each named
+maneuver (``vehicle_rigs.worlds.draw_world``: vehicle, tire family, the plant's own rolling radius
+and resistance, sensor imperfections, data-sheet errors), written as a rig, packed with the built
+FMUs, run and scored. Prints one row per run: the world, then v_x and v_y RMS [m/s], roll and
+pitch RMS [deg] (SPEC 11: absolute errors where a signal is barely excited), the mean NRMS of the
+F_x, F_y, F_z of the four wheels [%], the final mass error [%] and the bank and grade RMS [deg].
+JSON in ``results/worlds.json``.
+
+    python -m vehicle_rigs build && python benchmarks/bench_worlds.py [--set validation] [--worlds 4]
+        [--rigs M3 M5 M10 M11]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from vehicle_estimator.integrated import flat_parameters
+from vehicle_plant.maneuvers import MANEUVERS
+from vehicle_rigs.evaluation_sets import REPORT_SEED, SET_NAMES, evaluation_set
+from vehicle_rigs.fmu_runner import DEFAULT_FMU_DIR
+from vehicle_rigs.scoring import score
+from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
+from vehicle_rigs.ssp_sources import rig_files
+from vehicle_rigs.worlds import draw_world
+
+WHEELS = ("fl", "fr", "rl", "rr")
+
+
+def run_world(world, fmu_dir: Path, work: Path) -> dict:
+    folder = work / world.name
+    for rel, text in rig_files(world.maneuver, flat_parameters(world.estimator)).items():
+        path = folder / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding="utf-8")
+    result = run_rig(load_rig(pack_rig(folder, fmu_dir, work / f"{world.name}.ssp")))
+    s = score(world.name, result)
+
+    def rms(name: str, scale: float = 1.0) -> float:
+        err = result[f"estimator.{name}"] - result[f"plant.true_{name}"]
+        return scale * float(np.sqrt(np.mean(err**2)))
+
+    deg = math.degrees(1.0)
+    row = {"world": world.name, "seed": world.seed, **world.drawn,
+           "vx_rms_m_s": rms("vx"), "vy_rms_m_s": rms("vy"), "roll_rms_deg": rms("roll", deg),
+           "pitch_rms_deg": rms("pitch", deg), "mass_error_percent": s.mass_error_percent,
+           "bank_rms_deg": rms("road_bank", deg), "grade_rms_deg": rms("road_grade", deg)}
+    for q in ("fx", "fy", "fz"):
+        row[f"{q}_nrms_percent"] = float(np.mean([s.metric(f"{q}_{w}.nrms_percent") for w in WHEELS]))
+    return row
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--set", choices=SET_NAMES, default="validation")
+    parser.add_argument("--report-seed", type=int, default=REPORT_SEED)
+    parser.add_argument("--worlds", type=int, default=4, help="how many of the set's world draws")
+    parser.add_argument("--rigs", nargs="+", default=["M3", "M5", "M10", "M11"])
+    parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    parser.add_argument("--json", type=Path, default=Path("results/worlds.json"))
+    args = parser.parse_args()
+    chosen = evaluation_set(args.set, args.report_seed)
+    print(f"evaluation set: {chosen.describe()}; first {args.worlds} world draws on {', '.join(args.rigs)}")
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="worlds_") as tmp:
+        for seed in chosen.world_seeds[:args.worlds]:
+            for rig in args.rigs:
+                world = draw_world(MANEUVERS[rig], seed)
+                sys.stderr.write(f"\r{world.name:<40}")
+                sys.stderr.flush()
+                rows.append(run_world(world, args.fmu_dir, Path(tmp)))
+    sys.stderr.write("\n")
+    header = (f"{'world':<38} {'vx':>6} {'vy':>6} {'roll':>6} {'pitch':>6} {'Fx%':>6} {'Fy%':>6} {'Fz%':>6} "
+              f"{'mass%':>6} {'bank':>6} {'grade':>6}")
+    print(header)
+    print(f"{'':<38} {'m/s':>6} {'m/s':>6} {'deg':>6} {'deg':>6} {'NRMS':>6} {'NRMS':>6} {'NRMS':>6} "
+          f"{'err':>6} {'deg':>6} {'deg':>6}   (RMS unless noted)")
+    for r in rows:
+        print(f"{r['world']:<38} {r['vx_rms_m_s']:6.3f} {r['vy_rms_m_s']:6.3f} {r['roll_rms_deg']:6.2f} "
+              f"{r['pitch_rms_deg']:6.2f} {r['fx_nrms_percent']:6.1f} {r['fy_nrms_percent']:6.1f} "
+              f"{r['fz_nrms_percent']:6.1f} {r['mass_error_percent']:6.2f} {r['bank_rms_deg']:6.2f} "
+              f"{r['grade_rms_deg']:6.2f}")
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps({"set": chosen.name, "rows": rows}, indent=2, default=str))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,147 @@
+"""World draws (SPEC 10): the car, its tires, its sensors and the data sheet the estimator is given.
+
+A world is drawn reproducibly from one seed on top of a catalogue maneuver:
+
+- the vehicle (SUV, compact car, light van, sports sedan) and its tire family (summer, winter,
+  worn), the driver's feedforward and drive layout following the car;
+- the plant's own rolling radius (per wheel ±1.5 %, load-dependent with a third of the tire's
+  deflection) and rolling resistance (f2 v² term, its own sign smoothing);
+- the sensors: accelerometer bias N(0, 0.1 m/s²) clipped at ±0.25 per axis, gyro bias
+  N(0, 0.003 rad/s) per axis, scale factors ±1 %, misalignment ±0.5° per axis, the IMU up to
+  ±0.5 m along, ±0.3 m across and ±0.3 m in height from the COG, latency 0–10 ms, wheel-torque
+  gain ±3 % per wheel (drawn by the sensor model from its noise seed), steering offset ±1°;
+- the data sheet: the vehicle's nominal values (``datasheet``, derived from the plant's
+  parameters the way a user reads them off a spec sheet and a K&C rig) with errors: inertias
+  ±10 %, COG height ±5 %, l_f ±3 % (the wheelbase kept), roll and pitch stiffness ±15 %, effective
+  radius ±2 %; the payload stays unknown.
+
+Everything drawn is data: ``World.maneuver`` carries it into the rig's ``plant.ssv`` and
+``driver.ssv``, ``World.estimator`` into ``estimator.ssv``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from vehicle_estimator.integrated import EstimatorParameters
+from vehicle_estimator.parameters import VehicleModelParameters
+from vehicle_plant.maneuvers import Maneuver
+from vehicle_plant.parameters import TIRE_FAMILIES, VEHICLES, VehicleParameters
+from vehicle_plant.sensors import SensorParameters
+
+__all__ = ["World", "draw_world", "datasheet", "draw_sensors", "draw_datasheet"]
+
+
+@dataclass(frozen=True)
+class World:
+    seed: int
+    maneuver: Maneuver  # the plant, driver and sensors of this world
+    estimator: EstimatorParameters  # what the estimator is told (the data sheet, default gains)
+    drawn: dict[str, float | str]  # the drawn quantities, for reports
+
+    @property
+    def name(self) -> str:
+        return self.maneuver.id
+
+
+def datasheet(v: VehicleParameters) -> VehicleModelParameters:
+    """The estimator's nominal data for plant vehicle ``v``, as a user derives them: masses and
+    geometry from the spec sheet, roll and pitch stiffness and damping from the springs, dampers
+    and anti-roll bars at the wheel in series with the tires (a K&C rig measures the body relative
+    to the road), roll and pitch centre as the axle-load-weighted mean of the axles'."""
+    lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
+    wheelbase = lf + lr
+    tf, tr = v.track_front_m, v.track_rear_m
+    kt = v.tire_vertical_stiffness_n_per_m
+
+    def series(a: float, b: float) -> float:
+        return 1.0 / (1.0 / a + 1.0 / b)
+
+    roll = (series(v.spring_rate_front_n_per_m * tf**2 / 2 + v.anti_roll_bar_front_n_per_m * tf**2, kt * tf**2 / 2)
+            + series(v.spring_rate_rear_n_per_m * tr**2 / 2 + v.anti_roll_bar_rear_n_per_m * tr**2, kt * tr**2 / 2))
+    pitch = (series(2 * v.spring_rate_front_n_per_m * lf**2, 2 * kt * lf**2)
+             + series(2 * v.spring_rate_rear_n_per_m * lr**2, 2 * kt * lr**2))
+    roll_damping = v.damper_rate_front_n_s_per_m * tf**2 / 2 + v.damper_rate_rear_n_s_per_m * tr**2 / 2
+    pitch_damping = 2 * v.damper_rate_front_n_s_per_m * lf**2 + 2 * v.damper_rate_rear_n_s_per_m * lr**2
+    return VehicleModelParameters(
+        mass_kg=v.mass_kg, cog_to_front_axle_m=lf, cog_to_rear_axle_m=lr, track_front_m=tf, track_rear_m=tr,
+        cog_height_m=v.cog_height_m,
+        roll_centre_height_m=(v.roll_centre_height_front_m * lr + v.roll_centre_height_rear_m * lf) / wheelbase,
+        pitch_centre_height_m=v.pitch_centre_height_m, roll_inertia_kg_m2=v.sprung_roll_inertia_kg_m2,
+        pitch_inertia_kg_m2=v.sprung_pitch_inertia_kg_m2, yaw_inertia_kg_m2=v.yaw_inertia_kg_m2,
+        roll_stiffness_n_m_per_rad=roll, roll_damping_n_m_s_per_rad=roll_damping,
+        pitch_stiffness_n_m_per_rad=pitch, pitch_damping_n_m_s_per_rad=pitch_damping,
+        effective_radius_m=v.effective_radius_m, wheel_inertia_kg_m2=v.wheel_inertia_kg_m2,
+        drag_area_m2=v.drag_area_m2, air_density_kg_m3=v.air_density_kg_m3,
+        rolling_resistance_coefficient=v.rolling_resistance, steering_ratio=v.steering_ratio,
+    )
+
+
+def draw_sensors(rng: np.random.Generator, noise_seed: int, base: SensorParameters | None = None) -> SensorParameters:
+    """SPEC 10's sensor imperfections drawn from ``rng`` (``noise_seed`` seeds the noise itself)."""
+    base = base or SensorParameters()
+    accel = np.clip(rng.normal(0.0, 0.1, 3), -0.25, 0.25)
+    gyro = rng.normal(0.0, 0.003, 3)
+    scale = rng.uniform(-0.01, 0.01, 6)
+    misalignment = rng.uniform(-math.radians(0.5), math.radians(0.5), 3)
+    position = rng.uniform((-0.5, -0.3, -0.3), (0.5, 0.3, 0.3))
+    return replace(
+        base, seed=noise_seed,
+        accel_bias_x_m_s2=float(accel[0]), accel_bias_y_m_s2=float(accel[1]), accel_bias_z_m_s2=float(accel[2]),
+        gyro_bias_x_rad_s=float(gyro[0]), gyro_bias_y_rad_s=float(gyro[1]), gyro_bias_z_rad_s=float(gyro[2]),
+        accel_scale_x=float(scale[0]), accel_scale_y=float(scale[1]), accel_scale_z=float(scale[2]),
+        gyro_scale_x=float(scale[3]), gyro_scale_y=float(scale[4]), gyro_scale_z=float(scale[5]),
+        imu_misalignment_x_rad=float(misalignment[0]), imu_misalignment_y_rad=float(misalignment[1]),
+        imu_misalignment_z_rad=float(misalignment[2]), imu_position_x_m=float(position[0]),
+        imu_position_y_m=float(position[1]), imu_position_z_m=float(position[2]),
+        latency_s=float(rng.uniform(0.0, 0.010)), torque_gain_error_max=0.03,
+        steering_offset_rad=float(rng.uniform(-math.radians(1.0), math.radians(1.0))),
+    )
+
+
+def draw_datasheet(nominal: VehicleModelParameters, rng: np.random.Generator) -> VehicleModelParameters:
+    """``nominal`` with SPEC 10's data-sheet errors (the wheelbase kept)."""
+    def err(spread: float) -> float:
+        return 1.0 + float(rng.uniform(-spread, spread))
+
+    lf = nominal.cog_to_front_axle_m * err(0.03)
+    return replace(
+        nominal, cog_to_front_axle_m=lf, cog_to_rear_axle_m=nominal.wheelbase_m - lf,
+        cog_height_m=nominal.cog_height_m * err(0.05),
+        roll_inertia_kg_m2=nominal.roll_inertia_kg_m2 * err(0.10),
+        pitch_inertia_kg_m2=nominal.pitch_inertia_kg_m2 * err(0.10),
+        yaw_inertia_kg_m2=nominal.yaw_inertia_kg_m2 * err(0.10),
+        roll_stiffness_n_m_per_rad=nominal.roll_stiffness_n_m_per_rad * err(0.15),
+        pitch_stiffness_n_m_per_rad=nominal.pitch_stiffness_n_m_per_rad * err(0.15),
+        effective_radius_m=nominal.effective_radius_m * err(0.02),
+    )
+
+
+def draw_world(base: Maneuver, seed: int, vehicle: str | None = None, tire_family: str | None = None) -> World:
+    """The world of ``seed`` on maneuver ``base`` (``vehicle``/``tire_family`` fix those choices)."""
+    rng = np.random.Generator(np.random.PCG64(seed))
+    names = sorted(VEHICLES)
+    vehicle = vehicle or names[int(rng.integers(len(names)))]
+    tire_family = tire_family or TIRE_FAMILIES[int(rng.integers(len(TIRE_FAMILIES)))]
+    m = base.on_vehicle(vehicle, tire_family)
+    offsets = rng.uniform(-0.015, 0.015, 4)
+    overrides = (
+        ("rolling_radius_offset_fl", float(offsets[0])), ("rolling_radius_offset_fr", float(offsets[1])),
+        ("rolling_radius_offset_rl", float(offsets[2])), ("rolling_radius_offset_rr", float(offsets[3])),
+        ("rolling_radius_load_factor", 1.0 / 3.0),
+        ("rolling_resistance_v2_s2_per_m2", float(rng.uniform(0.5e-6, 3e-6))),
+        ("rolling_resistance_smoothing_m_s", float(rng.uniform(0.02, 0.2))),
+    )
+    sensors = draw_sensors(rng, noise_seed=seed % (2**31 - 1), base=base.sensors)
+    m = replace(m, id=f"{m.id}_w{seed}", sensors=sensors, vehicle_overrides=overrides)
+    sheet = draw_datasheet(datasheet(VEHICLES[vehicle]), rng)
+    drawn: dict[str, float | str] = {"vehicle": vehicle, "tire_family": tire_family, **dict(overrides)}
+    drawn.update({f"sensor_{k}": getattr(sensors, k) for k in (
+        "accel_bias_x_m_s2", "accel_bias_y_m_s2", "gyro_bias_z_rad_s", "imu_position_x_m", "latency_s",
+        "steering_offset_rad")})
+    drawn.update({f"datasheet_{k}": getattr(sheet, k) for k in ("cog_height_m", "roll_stiffness_n_m_per_rad",
+                                                                 "effective_radius_m")})
+    return World(seed, m, replace(EstimatorParameters(), vehicle=sheet), drawn)
