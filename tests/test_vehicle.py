@@ -274,7 +274,7 @@ def test_speed_dependent_rolling_resistance_decelerates_more_at_speed():
             truth = model.step(VehicleInputs(), 0.005)
         return -truth.ax
 
-    base = decel(SUV_EQUINOX, 30.0)
+    base = decel(replace(SUV_EQUINOX, rolling_resistance_v2_s2_per_m2=0.0), 30.0)
     fast = decel(replace(SUV_EQUINOX, rolling_resistance_v2_s2_per_m2=1e-5), 30.0)
     # f grows by f2 v² = 0.009: about 0.09 m/s² more deceleration at 30 m/s.
     assert fast - base == pytest.approx(1e-5 * 30.0**2 * G, rel=0.15)

@@ -158,3 +158,15 @@ def test_world_draws_are_reproducible_within_spec_10_and_run_through_the_fmus(fm
     assert np.all(np.isfinite(result["estimator.vx"]))
     loaded = w.maneuver.vehicle_parameters().with_payload(payload_case(w.maneuver.payload))
     assert result["plant.true_mass"][-1] == pytest.approx(loaded.mass_kg)
+
+
+def test_a_mid_drive_start_is_steady_from_the_first_step():
+    # M10 starts at 15 m/s: the plant is put in its rolling equilibrium (tread deflections, body
+    # on its springs), so nothing jumps at t = 0 and the sensors read a car cruising.
+    r = run_maneuver(replace(MANEUVERS["M10"], duration_s=1.5))
+    first = r["time"] < 1.5  # before the steering ramp starts at 2 s
+    assert np.all(np.abs(r["vx"][first] - 15.0) < 0.05)
+    assert np.max(np.abs(r["ax"][first])) < 0.3 and np.max(np.abs(r["pitch"][first])) < math.radians(0.2)
+    assert np.all(np.abs(r["omega_fl"] * r["rolling_radius_fl"] - r["vx"]) < 0.05)  # rolling from the start
+    # The wheel-speed sensor has its tooth-timing noise from the first sample, and no bias.
+    assert np.mean(r["meas_omega_fl"][1:] * r["rolling_radius_fl"][1:] - r["vx"][1:]) == pytest.approx(0.0, abs=0.05)

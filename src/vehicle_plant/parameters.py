@@ -78,18 +78,19 @@ class VehicleParameters:
     air_density_kg_m3: float = 1.205
     rolling_resistance: float = 0.012  # coefficient f0, rolling-resistance moment = f Fz R
     steering_ratio: float = 16.0  # steering-wheel angle / road-wheel angle
-    # The plant's own rolling radius and rolling resistance (SPEC 10; the defaults keep the
-    # catalogue's constant radius and speed-independent resistance): the rolling radius of wheel i
-    # is R (1 + offset_i) − load_factor (F_z − F_z,static,i) / k_t (a radial tire rolls on about a
-    # third of its extra deflection), and f = f0 + f2 v² with the sign of ω smoothed over
-    # ``rolling_resistance_smoothing_m_s`` of rolling speed.
+    # The plant's own rolling radius and rolling resistance (SPEC 10: not the estimator's models):
+    # the rolling radius of wheel i is R (1 + offset_i) − load_factor (F_z − F_z,static,i) / k_t (a
+    # radial tire rolls on about a third of its extra deflection; R is the radius at the empty
+    # car's static load), and f = f0 + f2 v² with the sign of ω smoothed over
+    # ``rolling_resistance_smoothing_m_s`` of rolling speed. The estimator assumes a constant R_e
+    # and f0 smoothed over 0.1 m/s. Per-wheel offsets are drawn in the worlds (0 here).
     rolling_radius_offset_fl: float = 0.0  # fraction of R (wear, pressure, manufacturing)
     rolling_radius_offset_fr: float = 0.0
     rolling_radius_offset_rl: float = 0.0
     rolling_radius_offset_rr: float = 0.0
-    rolling_radius_load_factor: float = 0.0
-    rolling_resistance_v2_s2_per_m2: float = 0.0  # f2
-    rolling_resistance_smoothing_m_s: float = 0.1
+    rolling_radius_load_factor: float = 1.0 / 3.0
+    rolling_resistance_v2_s2_per_m2: float = 1.5e-6  # f2: +0.0014 at 30 m/s
+    rolling_resistance_smoothing_m_s: float = 0.05
     tire: MagicFormulaCoefficients = field(default_factory=MagicFormulaCoefficients)
     tire_transient: TireTransientParameters = field(default_factory=TireTransientParameters)
 
