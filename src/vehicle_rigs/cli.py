@@ -104,6 +104,13 @@ def main(argv: list[str] | None = None) -> int:
     p_score.add_argument("csv", type=Path)
     p_score.add_argument("--rig", default=None, help="rig name (default: the file name)")
     sub.add_parser("interface", help="print the estimator FMU's interface (Markdown, from the interface table)")
+    p_camp = sub.add_parser("campaign", help="run a campaign file on Dask (SPEC 12)")
+    p_camp.add_argument("file", type=Path)
+    p_camp.add_argument("--scheduler", default=None, help="a Dask scheduler address (default: a local cluster)")
+    p_camp.add_argument("--workers", type=int, default=None, help="local cluster workers (default: the cores)")
+    p_camp.add_argument("--out", type=Path, default=None, help="results folder (default results/campaigns/<name>)")
+    p_camp.add_argument("--timeout", type=float, default=900.0, help="wall-time limit of one run [s]")
+    p_camp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
     p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
     p_env.add_argument("ids", nargs="*")
     p_env.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
@@ -139,6 +146,21 @@ def main(argv: list[str] | None = None) -> int:
                 return 1 if misses else 0
         elif args.command == "score":
             print(format_scores([score(args.rig or args.csv.stem, read_csv(args.csv))]))
+        elif args.command == "campaign":
+            from .campaign import load_campaign, run_campaign
+
+            try:
+                campaign = load_campaign(args.file)
+            except ValueError as error:
+                print(f"error: {error}", file=sys.stderr)
+                return 2
+            out = args.out or RESULTS / "campaigns" / campaign.name
+            print(f"campaign {campaign.name}: {len(campaign.runs)} runs on the {campaign.set_name} set -> {out}")
+            rows = run_campaign(campaign, out, args.scheduler, args.fmu_dir, args.workers, args.timeout)
+            print((out / "summary.txt").read_text(), end="")
+            failed = sum(r.get("error") is not None for r in rows)
+            print(f"{len(rows) - failed} passed, {failed} failed")
+            return 1 if failed else 0
         elif args.command == "interface":
             from .interface_doc import interface_markdown
 

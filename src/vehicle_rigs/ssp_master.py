@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import os
 import tempfile
+import time
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -190,10 +191,12 @@ def pack_rig(folder: Path, fmu_dir: Path, out: Path) -> Path:
     return out
 
 
-def run_rig(rig: Rig, progress=None) -> dict[str, np.ndarray]:
+def run_rig(rig: Rig, progress=None, timeout_s: float | None = None) -> dict[str, np.ndarray]:
     """Simulate ``rig``; return ``time`` and every output connector as ``component.connector``.
 
-    ``progress``, if given, is called with the fraction done (0…1) about every 2 % of the run."""
+    ``progress``, if given, is called with the fraction done (0…1) about every 2 % of the run;
+    ``timeout_s``, if given, bounds the run's wall time (a ``TimeoutError`` when exceeded)."""
+    started = time.perf_counter()
     instances: dict[str, FmuInstance] = {}
     try:
         for spec in rig.components:
@@ -254,8 +257,11 @@ def run_rig(rig: Rig, progress=None) -> dict[str, np.ndarray]:
                     put(dst_vr, get(src_vr))
                 fmu.slave.doStep(t, dt)
             sample(k + 1)
-            if progress is not None and (k + 1) % every == 0:
-                progress((k + 1) / n)
+            if (k + 1) % every == 0:
+                if progress is not None:
+                    progress((k + 1) / n)
+                if timeout_s is not None and time.perf_counter() - started > timeout_s:
+                    raise TimeoutError(f"{rig.name}: run exceeded its {timeout_s:g} s timeout at t = {t + dt:.2f} s")
         for buf, (component, _, names, _, _) in zip(buffers, recorded):
             for j, name in enumerate(names):
                 columns[f"{component}.{name}"] = buf[:, j]

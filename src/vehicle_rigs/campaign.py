@@ -1,0 +1,323 @@
+"""Campaigns (SPEC 12): many rig runs described by a TOML file, run on Dask, scored, resumable.
+
+A campaign file names its evaluation set (SPEC 11) and a Monte-Carlo grid::
+
+    [campaign]
+    name = "standard"
+    set = "validation"            # tuning | validation | report  (report_seed = N for another draw)
+
+    [grid]
+    rigs = ["M1", "M3", "M10"]
+    vehicles = ["suv_equinox", "light_van"]     # optional: without it each world draws its vehicle
+    tire_families = ["summer", "winter"]        # optional, likewise
+    worlds = 2                                  # the set's first N world draws per combination
+    catalogue = true                            # also each rig as it is, on the set's noise seeds
+    duration_s = 5.0                            # optional: every run cut to this length
+    estimator = { vy_straight_hold_s = 0.6 }    # optional estimator parameter overrides
+
+Every run is described by a ``RunSpec`` (rig, world seed or noise seed, vehicle, tire family,
+overrides, duration); its digest, with the FMUs' digest, names its result, so a finished run is
+not run again (resumable) and a changed FMU runs everything again. Runs go through the FMUs and the
+SSP master exactly as ``bench_accuracy`` does. ``run_campaign`` submits them to a Dask cluster —
+by default a ``LocalCluster`` on this machine's cores, or any scheduler by address — with the
+FMUs scattered to the workers once (each worker checks their digest before use); a run that raises
+(an FMU error, an invalid parameter) or exceeds its timeout is recorded with its error and the
+campaign goes on; each finished run is written at once, so an interrupted campaign keeps them.
+
+Results (``out_dir``): ``runs/<digest>.json`` per run, ``runs.parquet`` (run × signal: NRMS, RMS,
+max, with the run's description and world as columns) and ``summary.txt`` (per signal and rig:
+median, 95th percentile, worst run).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tempfile
+import time
+import tomllib
+import traceback
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from vehicle_plant.maneuvers import MANEUVERS
+
+from .evaluation_sets import REPORT_SEED, evaluation_set
+from .fmu_runner import DEFAULT_FMU_DIR
+from .scoring import PAIRS
+
+__all__ = ["RunSpec", "Campaign", "run_campaign", "execute_run", "fmu_digest", "load_campaign", "summarize"]
+
+FMU_FILES = ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that decides one run's result."""
+
+    rig: str
+    world_seed: int | None = None  # a drawn world (vehicle_rigs.worlds), or None: the catalogue rig
+    noise_seed: int | None = None  # the catalogue rig's sensor-noise seed (None: its own)
+    vehicle: str | None = None
+    tire_family: str | None = None
+    duration_s: float | None = None
+    estimator_overrides: tuple[tuple[str, float | int | bool | str], ...] = ()
+
+    def digest(self, fmus: str) -> str:
+        text = json.dumps({"run": asdict(self), "fmus": fmus}, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+    def label(self) -> str:
+        world = f"w{self.world_seed}" if self.world_seed is not None else f"s{self.noise_seed}"
+        parts = [self.rig, self.vehicle or "", self.tire_family or "", world]
+        return "_".join(p for p in parts if p)
+
+
+@dataclass(frozen=True)
+class Campaign:
+    name: str
+    set_name: str
+    runs: tuple[RunSpec, ...]
+
+
+def load_campaign(path: Path) -> Campaign:
+    """Read a campaign file; a ValueError names the file and the entry at fault."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except (OSError, tomllib.TOMLDecodeError) as error:
+        raise ValueError(f"{path}: {error}") from None
+    head, grid = data.get("campaign", {}), data.get("grid", {})
+    name = head.get("name", path.stem)
+    chosen = evaluation_set(head.get("set", "validation"), int(head.get("report_seed", REPORT_SEED)))
+    rigs = grid.get("rigs", list(MANEUVERS))
+    unknown = [r for r in rigs if r not in MANEUVERS]
+    if unknown:
+        raise ValueError(f"{path}: [grid] rigs: unknown rig {unknown[0]!r}; known: {', '.join(MANEUVERS)}")
+    vehicles = grid.get("vehicles", [None])
+    families = grid.get("tire_families", [None])
+    worlds = int(grid.get("worlds", 0))
+    duration = grid.get("duration_s")
+    overrides = tuple(sorted(grid.get("estimator", {}).items()))
+    runs: list[RunSpec] = []
+    if grid.get("catalogue", False):
+        runs += [RunSpec(rig, noise_seed=seed, duration_s=duration, estimator_overrides=overrides)
+                 for rig in rigs for seed in chosen.sensor_seeds]
+    for rig in rigs:
+        for vehicle in vehicles:
+            for family in families:
+                runs += [RunSpec(rig, world_seed=seed, vehicle=vehicle, tire_family=family, duration_s=duration,
+                                 estimator_overrides=overrides) for seed in chosen.world_seeds[:worlds]]
+    if not runs:
+        raise ValueError(f"{path}: the campaign has no runs ([grid] worlds = 0 and catalogue = false)")
+    return Campaign(name, chosen.name, tuple(runs))
+
+
+def fmu_digest(fmu_dir: Path) -> str:
+    h = hashlib.sha256()
+    for name in FMU_FILES:
+        path = Path(fmu_dir) / name
+        if not path.is_file():
+            raise FileNotFoundError(f"FMU not found: {path} (run `python -m vehicle_rigs build`)")
+        h.update(path.read_bytes())
+    return h.hexdigest()[:20]
+
+
+_WORKER_FMUS: dict[str, Path] = {}
+
+
+def _worker_fmu_dir(fmus: dict[str, bytes], digest: str) -> Path:
+    """The FMUs unpacked once per worker process, checked against their digest."""
+    if digest not in _WORKER_FMUS:
+        h = hashlib.sha256()
+        for name in FMU_FILES:
+            h.update(fmus[name])
+        if h.hexdigest()[:20] != digest:
+            raise RuntimeError(f"FMUs received do not match their digest {digest}")
+        folder = Path(tempfile.mkdtemp(prefix=f"campaign_fmus_{digest}_"))
+        for name in FMU_FILES:
+            (folder / name).write_bytes(fmus[name])
+        _WORKER_FMUS[digest] = folder
+    return _WORKER_FMUS[digest]
+
+
+def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: float | None = None) -> dict:
+    """Run ``spec`` through the FMUs and the SSP master; the result row (never raises: an error,
+    a timeout included, is recorded in the row's ``error``)."""
+    from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
+
+    from .scoring import score
+    from .ssp_master import load_rig, pack_rig, run_rig
+    from .ssp_sources import rig_files
+    from .worlds import draw_world
+
+    start = time.perf_counter()
+    row: dict = {"run": spec.label(), "digest": spec.digest(digest), **asdict(spec)}
+    row["estimator_overrides"] = json.dumps(dict(spec.estimator_overrides))
+    try:
+        fmu_dir = _worker_fmu_dir(fmus, digest)
+        base = MANEUVERS[spec.rig]
+        if spec.duration_s is not None:
+            base = replace(base, duration_s=float(spec.duration_s))
+        if spec.world_seed is not None:
+            world = draw_world(base, spec.world_seed, spec.vehicle, spec.tire_family)
+            maneuver, params, drawn = world.maneuver, world.estimator, world.drawn
+        else:
+            maneuver = base if spec.noise_seed is None else replace(
+                base, sensors=replace(base.sensors, seed=spec.noise_seed))
+            params, drawn = EstimatorParameters(), {"vehicle": base.vehicle, "tire_family": base.tire_family}
+        flat = flat_parameters(params)
+        for key, value in spec.estimator_overrides:
+            if key not in flat:
+                raise ValueError(f"unknown estimator parameter {key!r}")
+            flat[key] = value
+        with tempfile.TemporaryDirectory(prefix="campaign_run_") as tmp:
+            folder = Path(tmp) / "rig"
+            for rel, text in rig_files(maneuver, flat).items():
+                (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+                (folder / rel).write_text(text, encoding="utf-8")
+            result = run_rig(load_rig(pack_rig(folder, fmu_dir, Path(tmp) / "rig.ssp")), timeout_s=timeout_s)
+        s = score(maneuver.id, result)
+        row.update({f"world_{k}": v for k, v in drawn.items()})
+        row["signals"] = []
+        for sig in s.signals:
+            truth = result[f"plant.{PAIRS[sig.signal][0]}"] * PAIRS[sig.signal][2]
+            peak = float(np.max(np.abs(truth)))
+            row["signals"].append({**asdict(sig), "truth_peak": peak, "excited": peak >= _excitation(sig.signal)})
+        row.update(mass_error_percent=s.mass_error_percent, mass_convergence_s=s.mass_convergence_s,
+                   bank_steady_error_deg=s.bank_steady_error_deg, grade_steady_error_deg=s.grade_steady_error_deg,
+                   bank_rms_deg=_rms_deg(result, "road_bank"), grade_rms_deg=_rms_deg(result, "road_grade"))
+        row["error"] = None
+    except Exception as error:  # a failed run is a result too (SPEC 12)
+        row["error"] = f"{type(error).__name__}: {error}"
+        row["traceback"] = traceback.format_exc(limit=5)
+    row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+def _excitation(signal: str) -> float:
+    """SPEC 11: below this peak of its truth (in the reported unit) a signal is scored by its RMS
+    error, not its NRMS (a near-zero denominator)."""
+    if signal == "vy":
+        return 0.5  # m/s
+    if signal == "roll":
+        return 1.0  # deg
+    if signal == "pitch":
+        return 0.5  # deg
+    if signal[:3] in ("fx_", "fy_", "fz_"):
+        return 1000.0  # N
+    return 0.0
+
+
+def _rms_deg(result: dict, name: str) -> float:
+    err = result[f"estimator.{name}"] - result[f"plant.true_{name}"]
+    return math.degrees(float(np.sqrt(np.mean(err**2))))
+
+
+def run_campaign(campaign: Campaign, out_dir: Path, scheduler: str | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
+                 workers: int | None = None, timeout_s: float = 900.0, progress: bool = True,
+                 on_row: Callable[[dict], None] | None = None) -> list[dict]:
+    """Run every unfinished run of ``campaign`` on Dask; return all rows (finished before and now).
+    ``timeout_s`` bounds each run's wall time; ``on_row`` is called with each row as it finishes."""
+    from distributed import Client, LocalCluster, as_completed
+    from tqdm import tqdm
+
+    out_dir = Path(out_dir)
+    runs_dir = out_dir / "runs"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    digest = fmu_digest(fmu_dir)
+    pending = [spec for spec in campaign.runs if not (runs_dir / f"{spec.digest(digest)}.json").is_file()]
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                               dashboard_address=None)
+        client = Client(cluster)
+    else:
+        client = Client(scheduler)
+    try:
+        if pending:
+            fmus = client.scatter({name: (Path(fmu_dir) / name).read_bytes() for name in FMU_FILES}, broadcast=True)
+            futures = {client.submit(execute_run, spec, fmus, digest, timeout_s, pure=False): spec for spec in pending}
+            failures = 0
+            bar = tqdm(total=len(pending), desc=campaign.name, unit="run", disable=not progress)
+            try:
+                for future in as_completed(futures):
+                    spec = futures[future]
+                    try:
+                        row = future.result()
+                    except Exception as error:  # the worker died, or the task could not be run
+                        row = {"run": spec.label(), "digest": spec.digest(digest), **asdict(spec),
+                               "estimator_overrides": json.dumps(dict(spec.estimator_overrides)),
+                               "error": f"{type(error).__name__}: {error}"}
+                    failures += row.get("error") is not None
+                    (runs_dir / f"{row['digest']}.json").write_text(json.dumps(row, default=str))
+                    if on_row is not None:
+                        on_row(row)
+                    bar.set_postfix(failed=failures)
+                    bar.update(1)
+            finally:
+                bar.close()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    rows = [json.loads((runs_dir / f"{spec.digest(digest)}.json").read_text()) for spec in campaign.runs
+            if (runs_dir / f"{spec.digest(digest)}.json").is_file()]
+    write_table(rows, out_dir / "runs.parquet")
+    (out_dir / "summary.txt").write_text(summarize(rows, campaign))
+    return rows
+
+
+def write_table(rows: list[dict], path: Path) -> Path:
+    """One row per run × signal (NRMS, RMS, max) with the run's description and world as columns."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    records = []
+    for row in rows:
+        meta = {k: (json.dumps(v) if isinstance(v, (list, dict)) else v) for k, v in row.items()
+                if k not in ("signals", "traceback")}
+        for sig in row.get("signals") or [{"signal": None, "nrms_percent": None, "rms": None, "max_abs": None,
+                                           "unit": None}]:
+            records.append({**meta, **sig})
+    columns = sorted({k for r in records for k in r})
+    table = pa.table({c: [None if r.get(c) is None else str(r[c]) if not isinstance(r.get(c), (int, float, bool))
+                          else r[c] for r in records] for c in columns})
+    pq.write_table(table, path)
+    return path
+
+
+def summarize(rows: list[dict], campaign: Campaign) -> str:
+    """Per signal and rig: median, 95th percentile and worst run — NRMS [%] where the signal is
+    excited, its RMS error (m/s, deg, N) where it is not (SPEC 11); mass error [%], bank and grade
+    RMS [deg]."""
+    lines = [f"campaign {campaign.name} on the {campaign.set_name} set: {len(rows)} runs, "
+             f"{sum(r.get('error') is not None for r in rows)} failed"]
+    by: dict[tuple[str, str], list[tuple[float, str]]] = {}
+    for row in rows:
+        if row.get("error") is not None:
+            continue
+        for sig in row["signals"]:
+            # SPEC 11: NRMS where the signal is excited, its absolute RMS error where it is not.
+            metric, value = ((f"{sig['signal']}.nrms_percent", sig["nrms_percent"]) if sig.get("excited", True)
+                             else (f"{sig['signal']}.rms_{sig['unit'].replace('/', '_')}", sig["rms"]))
+            if value is not None and math.isfinite(value):
+                by.setdefault((row["rig"], metric), []).append((value, row["run"]))
+        for key in ("mass_error_percent", "bank_rms_deg", "grade_rms_deg"):
+            if row.get(key) is not None:
+                by.setdefault((row["rig"], key), []).append((row[key], row["run"]))
+    lines.append(f"{'rig':<6} {'metric':<24} {'runs':>5} {'median':>9} {'p95':>9} {'worst':>9}  worst run")
+    for (rig, metric), values in sorted(by.items()):
+        v = np.array([x for x, _ in values])
+        worst = max(values)
+        lines.append(f"{rig:<6} {metric:<24} {len(v):5d} {np.median(v):9.3f} {np.percentile(v, 95):9.3f} "
+                     f"{worst[0]:9.3f}  {worst[1]}")
+    for row in rows:
+        if row.get("error") is not None:
+            lines.append(f"FAILED {row['run']}: {row['error']}")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,111 @@
+"""Campaigns (SPEC 12) on a real Dask scheduler and worker, started as separate processes."""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from vehicle_rigs.campaign import RunSpec, load_campaign, run_campaign
+from vehicle_rigs.evaluation_sets import VALIDATION
+
+CAMPAIGN = """
+[campaign]
+name = "small"
+set = "validation"
+
+[grid]
+rigs = ["M9"]
+vehicles = ["sports_sedan"]
+worlds = 1
+catalogue = true
+duration_s = 2.0
+"""
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def scheduler():
+    """A Dask scheduler and one worker, as separate processes on 127.0.0.1 (stopped afterwards)."""
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    bindir = Path(sys.executable).parent
+    dask = str(bindir / "dask") if (bindir / "dask").exists() else "dask"
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        from distributed import Client
+
+        deadline = time.monotonic() + 60.0
+        while True:
+            try:
+                Client(address, timeout=2).close()
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
+        procs.append(subprocess.Popen([dask, "worker", address, "--nworkers", "1", "--nthreads", "1",
+                                       "--no-dashboard", "--host", "127.0.0.1"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        with Client(address, timeout=10) as client:
+            client.wait_for_workers(1, timeout=60)
+        yield address
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def test_campaign_file_names_its_set_and_runs(tmp_path):
+    path = tmp_path / "small.toml"
+    path.write_text(CAMPAIGN)
+    c = load_campaign(path)
+    assert c.set_name == "validation"
+    assert [r.noise_seed for r in c.runs if r.world_seed is None] == list(VALIDATION.sensor_seeds)
+    assert [r.world_seed for r in c.runs if r.world_seed is not None] == [VALIDATION.world_seeds[0]]
+    path.write_text(CAMPAIGN.replace('rigs = ["M9"]', 'rigs = ["M99"]'))
+    with pytest.raises(ValueError, match=r"small.toml: \[grid\] rigs: unknown rig 'M99'"):
+        load_campaign(path)
+
+
+def test_campaign_on_a_scheduler_address_is_resumable_and_records_failures(scheduler, fmu_dir, tmp_path):
+    path = tmp_path / "small.toml"
+    path.write_text(CAMPAIGN)
+    campaign = load_campaign(path)
+    # One run that must fail: an estimator parameter outside its range.
+    bad = RunSpec("M9", noise_seed=2, duration_s=2.0, estimator_overrides=(("mass_kg", -5.0),))
+    campaign = type(campaign)(campaign.name, campaign.set_name, campaign.runs + (bad,))
+    out = tmp_path / "out"
+    seen = []
+    rows = run_campaign(campaign, out, scheduler=scheduler, fmu_dir=fmu_dir, progress=False, on_row=seen.append)
+    assert len(rows) == len(seen) == 5
+    failed = [r for r in rows if r["error"] is not None]
+    assert len(failed) == 1 and "mass_kg=-5.0 outside allowed range" in failed[0]["error"]
+    good = [r for r in rows if r["error"] is None]
+    assert {r["world_vehicle"] for r in good} == {"suv_equinox", "sports_sedan"}
+    table = pq.read_table(out / "runs.parquet").to_pydict()
+    assert set(table["run"]) == {r["run"] for r in rows} and "nrms_percent" in table and "world_vehicle" in table
+    assert "failed" in (out / "summary.txt").read_text() and "FAILED M9_s2" in (out / "summary.txt").read_text()
+    # Resumable: nothing runs again, the results stay.
+    again = []
+    rows2 = run_campaign(campaign, out, scheduler=scheduler, fmu_dir=fmu_dir, progress=False, on_row=again.append)
+    assert again == [] and len(rows2) == 5
+    # A run's result is its digest's file: the same description on other FMUs would be another run.
+    digest = json.loads(next((out / "runs").glob("*.json")).read_text())["digest"]
+    assert (out / "runs" / f"{digest}.json").is_file()
