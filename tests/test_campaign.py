@@ -101,7 +101,9 @@ def test_campaign_on_a_scheduler_address_is_resumable_and_records_failures(sched
     assert {r["world_vehicle"] for r in good} == {"suv_equinox", "sports_sedan"}
     table = pq.read_table(out / "runs.parquet").to_pydict()
     assert set(table["run"]) == {r["run"] for r in rows} and "nrms_percent" in table and "world_vehicle" in table
-    assert "failed" in (out / "summary.txt").read_text() and "FAILED M9_s2" in (out / "summary.txt").read_text()
+    summary = (out / "summary.txt").read_text()
+    assert "FAILED M9_s2" in summary and "M9     grade_steady_error_deg" in summary
+    assert summary.splitlines()[-1].endswith(" failed") and " passed, " in summary.splitlines()[-1]
     # Resumable: nothing runs again, the results stay.
     again = []
     rows2 = run_campaign(campaign, out, scheduler=scheduler, fmu_dir=fmu_dir, progress=False, on_row=again.append)

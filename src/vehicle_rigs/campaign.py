@@ -50,6 +50,7 @@ from vehicle_plant.maneuvers import MANEUVERS
 from .evaluation_sets import REPORT_SEED, evaluation_set
 from .fmu_runner import DEFAULT_FMU_DIR
 from .scoring import PAIRS
+from .targets import CONTROLS, MASS_BAND, targets
 
 __all__ = ["RunSpec", "Campaign", "run_campaign", "execute_run", "fmu_digest", "load_campaign", "summarize"]
 
@@ -182,7 +183,7 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
                 (folder / rel).parent.mkdir(parents=True, exist_ok=True)
                 (folder / rel).write_text(text, encoding="utf-8")
             result = run_rig(load_rig(pack_rig(folder, fmu_dir, Path(tmp) / "rig.ssp")), timeout_s=timeout_s)
-        s = score(maneuver.id, result)
+        s = score(maneuver.id, result, mass_band=MASS_BAND)
         row.update({f"world_{k}": v for k, v in drawn.items()})
         row["signals"] = []
         for sig in s.signals:
@@ -191,6 +192,7 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
             row["signals"].append({**asdict(sig), "truth_peak": peak, "excited": peak >= _excitation(sig.signal)})
         row.update(mass_error_percent=s.mass_error_percent, mass_convergence_s=s.mass_convergence_s,
                    bank_steady_error_deg=s.bank_steady_error_deg, grade_steady_error_deg=s.grade_steady_error_deg,
+                   bank_settle_s=s.bank_settle_s, grade_settle_s=s.grade_settle_s,
                    bank_rms_deg=_rms_deg(result, "road_bank"), grade_rms_deg=_rms_deg(result, "road_grade"))
         row["error"] = None
     except Exception as error:  # a failed run is a result too (SPEC 12)
@@ -320,4 +322,30 @@ def summarize(rows: list[dict], campaign: Campaign) -> str:
     for row in rows:
         if row.get("error") is not None:
             lines.append(f"FAILED {row['run']}: {row['error']}")
+    passed, failed = 0, 0
+    lines.append("targets (half the thesis's errors) against each rig's worst run:")
+    lines.append(f"  {'rig':<6} {'metric':<26} {'worst':>9} {'target':>8}")
+    for target in targets():
+        for rig in target.rigs:
+            runs = [r for r in rows if r.get("rig") == rig and r.get("error") is None]
+            if not runs or (rig, target.metric) in CONTROLS:
+                continue
+            values = [_metric(r, target.metric) for r in runs]
+            worst = None if any(v is None for v in values) else max(values)
+            ok = worst is not None and worst <= target.limit
+            passed, failed = passed + ok, failed + (not ok)
+            shown = "never" if worst is None else f"{worst:9.3f}"
+            lines.append(f"  {rig:<6} {target.metric:<26} {shown:>9} {target.limit:8.2f}  {'pass' if ok else 'FAIL'}")
+    lines.append(f"{passed} passed, {failed} failed")
     return "\n".join(lines) + "\n"
+
+
+def _metric(row: dict, name: str) -> float | None:
+    """A ``RigScore.metric``-style value from a run's row."""
+    if "." in name:
+        signal, field = name.split(".", 1)
+        for sig in row["signals"]:
+            if sig["signal"] == signal:
+                return sig[field]
+        return None
+    return row.get(name)

@@ -157,10 +157,11 @@ def main(argv: list[str] | None = None) -> int:
             out = args.out or RESULTS / "campaigns" / campaign.name
             print(f"campaign {campaign.name}: {len(campaign.runs)} runs on the {campaign.set_name} set -> {out}")
             rows = run_campaign(campaign, out, args.scheduler, args.fmu_dir, args.workers, args.timeout)
-            print((out / "summary.txt").read_text(), end="")
-            failed = sum(r.get("error") is not None for r in rows)
-            print(f"{len(rows) - failed} passed, {failed} failed")
-            return 1 if failed else 0
+            summary = (out / "summary.txt").read_text()
+            print(summary, end="")  # ends with the targets' "N passed, M failed"
+            failed_runs = sum(r.get("error") is not None for r in rows)
+            missed = not summary.rstrip().endswith(" 0 failed")
+            return 1 if failed_runs or missed else 0
         elif args.command == "interface":
             from .interface_doc import interface_markdown
 
