@@ -122,3 +122,24 @@ def test_the_shipped_standard_campaign_covers_the_worlds():
     assert {r.tire_family for r in worlds} == {"summer", "winter"}
     assert len({r.world_seed for r in worlds}) == 2 and len(c.runs) == 11 * 4 * 2 * 2 + 11 * 3
     assert len({r.digest("fmus") for r in c.runs}) == len(c.runs)  # every run its own result
+
+
+def test_report_is_one_html_file_with_its_figures(tmp_path, fmu_dir):
+    import re
+
+    from vehicle_rigs.campaign import Campaign, execute_run, fmu_digest
+    from vehicle_rigs.campaign_report import write_report
+
+    digest = fmu_digest(fmu_dir)
+    fmus = {n: (fmu_dir / n).read_bytes() for n in ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu",
+                                                   "IntegratedEstimatorFmu.fmu")}
+    specs = (RunSpec("M9", noise_seed=2, duration_s=2.0), RunSpec("M1", world_seed=200, duration_s=2.0),
+             RunSpec("M9", noise_seed=3, duration_s=2.0, estimator_overrides=(("mass_kg", -1.0),)))
+    rows = [execute_run(s, fmus, digest) for s in specs]
+    path = write_report(rows, Campaign("tiny", "validation", specs), tmp_path, fmu_dir)
+    page = path.read_text()
+    assert page.startswith("<!DOCTYPE html>") and "validation</b> set" in page
+    images = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
+    assert len(images) >= 5 and all(len(i) > 1000 for i in images)  # distributions + worst runs
+    assert "Failed runs" in page and "mass_kg=-1.0" in page
+    assert "worst" in page and ("M1_w200" in page or "M9_s2" in page)

@@ -25,8 +25,9 @@ FMUs scattered to the workers once (each worker checks their digest before use);
 campaign goes on; each finished run is written at once, so an interrupted campaign keeps them.
 
 Results (``out_dir``): ``runs/<digest>.json`` per run, ``runs.parquet`` (run × signal: NRMS, RMS,
-max, with the run's description and world as columns) and ``summary.txt`` (per signal and rig:
-median, 95th percentile, worst run).
+max, with the run's description and world as columns), ``summary.txt`` (per signal and rig:
+median, 95th percentile, worst run; then each rig's worst run against the targets) and
+``report.html`` (``campaign_report``: distributions and the worst runs' time histories).
 """
 
 from __future__ import annotations
@@ -150,39 +151,13 @@ def _worker_fmu_dir(fmus: dict[str, bytes], digest: str) -> Path:
 def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: float | None = None) -> dict:
     """Run ``spec`` through the FMUs and the SSP master; the result row (never raises: an error,
     a timeout included, is recorded in the row's ``error``)."""
-    from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
-
     from .scoring import score
-    from .ssp_master import load_rig, pack_rig, run_rig
-    from .ssp_sources import rig_files
-    from .worlds import draw_world
 
     start = time.perf_counter()
     row: dict = {"run": spec.label(), "digest": spec.digest(digest), **asdict(spec)}
     row["estimator_overrides"] = json.dumps(dict(spec.estimator_overrides))
     try:
-        fmu_dir = _worker_fmu_dir(fmus, digest)
-        base = MANEUVERS[spec.rig]
-        if spec.duration_s is not None:
-            base = replace(base, duration_s=float(spec.duration_s))
-        if spec.world_seed is not None:
-            world = draw_world(base, spec.world_seed, spec.vehicle, spec.tire_family)
-            maneuver, params, drawn = world.maneuver, world.estimator, world.drawn
-        else:
-            maneuver = base if spec.noise_seed is None else replace(
-                base, sensors=replace(base.sensors, seed=spec.noise_seed))
-            params, drawn = EstimatorParameters(), {"vehicle": base.vehicle, "tire_family": base.tire_family}
-        flat = flat_parameters(params)
-        for key, value in spec.estimator_overrides:
-            if key not in flat:
-                raise ValueError(f"unknown estimator parameter {key!r}")
-            flat[key] = value
-        with tempfile.TemporaryDirectory(prefix="campaign_run_") as tmp:
-            folder = Path(tmp) / "rig"
-            for rel, text in rig_files(maneuver, flat).items():
-                (folder / rel).parent.mkdir(parents=True, exist_ok=True)
-                (folder / rel).write_text(text, encoding="utf-8")
-            result = run_rig(load_rig(pack_rig(folder, fmu_dir, Path(tmp) / "rig.ssp")), timeout_s=timeout_s)
+        maneuver, drawn, result = simulate(spec, _worker_fmu_dir(fmus, digest), timeout_s)
         s = score(maneuver.id, result, mass_band=MASS_BAND)
         row.update({f"world_{k}": v for k, v in drawn.items()})
         row["signals"] = []
@@ -200,6 +175,38 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
         row["traceback"] = traceback.format_exc(limit=5)
     row["wall_s"] = time.perf_counter() - start
     return row
+
+
+def simulate(spec: RunSpec, fmu_dir: Path, timeout_s: float | None = None) -> tuple:
+    """(maneuver, drawn world values, recorded result) of ``spec`` through the FMUs in ``fmu_dir``."""
+    from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
+
+    from .ssp_master import load_rig, pack_rig, run_rig
+    from .ssp_sources import rig_files
+    from .worlds import draw_world
+
+    base = MANEUVERS[spec.rig]
+    if spec.duration_s is not None:
+        base = replace(base, duration_s=float(spec.duration_s))
+    if spec.world_seed is not None:
+        world = draw_world(base, spec.world_seed, spec.vehicle, spec.tire_family)
+        maneuver, params, drawn = world.maneuver, world.estimator, world.drawn
+    else:
+        maneuver = base if spec.noise_seed is None else replace(
+            base, sensors=replace(base.sensors, seed=spec.noise_seed))
+        params, drawn = EstimatorParameters(), {"vehicle": base.vehicle, "tire_family": base.tire_family}
+    flat = flat_parameters(params)
+    for key, value in spec.estimator_overrides:
+        if key not in flat:
+            raise ValueError(f"unknown estimator parameter {key!r}")
+        flat[key] = value
+    with tempfile.TemporaryDirectory(prefix="campaign_run_") as tmp:
+        folder = Path(tmp) / "rig"
+        for rel, text in rig_files(maneuver, flat).items():
+            (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+            (folder / rel).write_text(text, encoding="utf-8")
+        result = run_rig(load_rig(pack_rig(folder, fmu_dir, Path(tmp) / "rig.ssp")), timeout_s=timeout_s)
+    return maneuver, drawn, result
 
 
 def _excitation(signal: str) -> float:
@@ -223,7 +230,7 @@ def _rms_deg(result: dict, name: str) -> float:
 
 def run_campaign(campaign: Campaign, out_dir: Path, scheduler: str | None = None, fmu_dir: Path = DEFAULT_FMU_DIR,
                  workers: int | None = None, timeout_s: float = 900.0, progress: bool = True,
-                 on_row: Callable[[dict], None] | None = None) -> list[dict]:
+                 on_row: Callable[[dict], None] | None = None, report: bool = True) -> list[dict]:
     """Run every unfinished run of ``campaign`` on Dask; return all rows (finished before and now).
     ``timeout_s`` bounds each run's wall time; ``on_row`` is called with each row as it finishes."""
     from distributed import Client, LocalCluster, as_completed
@@ -272,6 +279,10 @@ def run_campaign(campaign: Campaign, out_dir: Path, scheduler: str | None = None
             if (runs_dir / f"{spec.digest(digest)}.json").is_file()]
     write_table(rows, out_dir / "runs.parquet")
     (out_dir / "summary.txt").write_text(summarize(rows, campaign))
+    if report:
+        from .campaign_report import write_report
+
+        write_report(rows, campaign, out_dir, fmu_dir)
     return rows
 
 
