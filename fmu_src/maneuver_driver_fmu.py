@@ -57,7 +57,8 @@ class ManeuverDriverFmu(DescribedSlave):
         v = self.values
         # The command is for the step that starts now; it is published at the step's end, where
         # a Gauss-Seidel master reads it before stepping the plant over the same interval.
-        cmd = self.driver.step(current_time, step_size, *(v[name] for name in self._inputs))
+        x = [v[name] for name in self._inputs]  # DRIVER_FEEDBACK's order: vx, yaw, y, four wheel speeds
+        cmd = self.driver.step(current_time, step_size, x[0], x[1], x[2], tuple(x[3:7]))
         for c in DRIVER_COMMANDS:
             value = getattr(cmd, c.source)
             v[c.name] = value if c.index is None else value[c.index]

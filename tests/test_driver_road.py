@@ -92,3 +92,18 @@ def test_table_steering_profile_interpolates_and_names_a_bad_table():
     assert driver.steering(10.0) == pytest.approx(-0.5)
     with pytest.raises(ValueError, match="steer_table"):
         DriverParameters(steering_profile="table", steer_table="0:0, x:1")
+
+
+def test_traction_control_cuts_the_drive_of_a_spinning_wheel():
+    from vehicle_plant.driver import DriverParameters, ManeuverDriver
+
+    params = DriverParameters(speed_profile="0:10", traction_control_slip=0.15, wheel_radius_m=0.3,
+                              drive_front_share=1.0, drive_lag_s=0.0)
+    v = 5.0
+    grip, half, spin = v / 0.3, 1.2 * v / 0.3, 1.4 * v / 0.3  # slip 0, 0.2, 0.4
+    cmd = ManeuverDriver(params).step(0.0, 0.005, v, wheel_speeds=(grip, half, grip, grip))
+    assert cmd.drive_torque[0] > 0.0 and cmd.drive_torque[1] == pytest.approx(cmd.drive_torque[0] * (1 - 0.05 / 0.15))
+    cmd = ManeuverDriver(params).step(0.0, 0.005, v, wheel_speeds=(spin, grip, grip, grip))
+    assert cmd.drive_torque[0] == 0.0 and cmd.drive_torque[1] > 0.0
+    off = ManeuverDriver(DriverParameters(speed_profile="0:10", drive_front_share=1.0, drive_lag_s=0.0))
+    assert off.step(0.0, 0.005, v, wheel_speeds=(spin, grip, grip, grip)).drive_torque[0] > 0.0  # off by default

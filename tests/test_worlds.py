@@ -170,3 +170,13 @@ def test_a_mid_drive_start_is_steady_from_the_first_step():
     assert np.all(np.abs(r["omega_fl"] * r["rolling_radius_fl"] - r["vx"]) < 0.05)  # rolling from the start
     # The wheel-speed sensor has its tooth-timing noise from the first sample, and no bias.
     assert np.mean(r["meas_omega_fl"][1:] * r["rolling_radius_fl"][1:] - r["vx"][1:]) == pytest.approx(0.0, abs=0.05)
+
+
+def test_drawn_worlds_drive_with_traction_control_on_low_mu(fmu_dir):
+    # Without it a robot driver's PI launch spun a 2WD car's front wheels to 2200 rad/s on M4's μ 0.4.
+    from vehicle_rigs.campaign import RunSpec, simulate
+
+    _, _, r = simulate(RunSpec("M4", world_seed=200, vehicle="compact_corsa", tire_family="winter",
+                               duration_s=8.0), fmu_dir)
+    assert np.max(r["plant.true_omega_fl"]) < 1.5 * np.max(r["plant.true_vx"]) / 0.29
+    assert r["plant.true_vx"][-1] > 6.0  # it still reaches the maneuver's speed

@@ -25,7 +25,9 @@ which goes to the driven wheels (``drive_front_share``: 0 RWD, 1 FWD, between AW
 and to the brakes (``brake_front_share``) when negative. Brake events ("t0:t1:T_front:T_rear, ...",
 torque per wheel) override the controller: drive torque zero, brakes at the given torques, the
 integrator frozen. A launch profile ("t:T, ...", total drive torque) overrides the controller while
-it lasts (not limited by ``max_drive_torque_n_m``). Below 0.3 m/s with a zero target the car is
+it lasts (not limited by ``max_drive_torque_n_m``). Traction control (``traction_control_slip`` > 0,
+off in the catalogue; on in the drawn worlds, as on every car with ESC): a driven wheel's drive
+torque is cut as its slip passes the limit; it needs the true wheel speeds. Below 0.3 m/s with a zero target the car is
 held with the parking torque. Drive and brake torques follow their commands through first-order
 lags (motor and brake-pressure dynamics), so no torque steps into the tires.
 """
@@ -71,6 +73,7 @@ class DriverParameters:
     launch_profile: str = ""  # "t:T, ..." total drive torque, open loop while it lasts
     hold_torque_n_m: float = 1500.0  # per wheel, parking hold
     drive_lag_s: float = 0.05  # first-order lag of the drive torque (motor/driveline)
+    traction_control_slip: float = 0.0  # drive slip above which the drive torque is cut (0: off)
     brake_lag_s: float = 0.08  # first-order lag of the brake torque (pressure build-up)
 
     def __post_init__(self) -> None:
@@ -84,7 +87,7 @@ class DriverParameters:
             ("kp_n_m_per_m_s", 0.0, 1e5), ("ki_n_m_per_m", 0.0, 1e5), ("vehicle_mass_kg", 100.0, 20000.0),
             ("wheel_radius_m", 0.15, 1.0), ("drive_front_share", 0.0, 1.0), ("brake_front_share", 0.0, 1.0),
             ("max_drive_torque_n_m", 0.0, 2e4), ("max_brake_torque_n_m", 0.0, 2e4), ("hold_torque_n_m", 0.0, 2e4),
-            ("drive_lag_s", 0.0, 2.0), ("brake_lag_s", 0.0, 2.0),
+            ("drive_lag_s", 0.0, 2.0), ("brake_lag_s", 0.0, 2.0), ("traction_control_slip", 0.0, 1.0),
         )
         check_ranges(self, ranges, "driver parameter")
         self.speed()  # parse now: a malformed profile fails at initialisation
@@ -165,9 +168,11 @@ class ManeuverDriver:
         return delta - p.steering_ratio * keep
 
     def step(
-        self, t: float, dt: float, speed: float, heading: float = 0.0, lateral_position: float = 0.0
+        self, t: float, dt: float, speed: float, heading: float = 0.0, lateral_position: float = 0.0,
+        wheel_speeds: tuple[float, float, float, float] | None = None,
     ) -> DriverCommand:
-        """Command for the step starting at ``t`` [s] given the true ``speed`` [m/s]."""
+        """Command for the step starting at ``t`` [s] given the true ``speed`` [m/s] (and, for the
+        traction control, the true ``wheel_speeds`` [rad/s])."""
         p = self.params
         for name, value in (("t", t), ("dt", dt), ("vx", speed), ("yaw_angle", heading),
                             ("lateral_position", lateral_position)):
@@ -198,6 +203,8 @@ class ManeuverDriver:
                 self.integral += error * dt  # anti-windup: no integration while saturated
             if total >= 0.0:
                 drive = self._split_drive(total, front)
+                if p.traction_control_slip > 0.0 and wheel_speeds is not None:
+                    drive = self._traction_control(drive, speed, wheel_speeds)
             else:
                 b = -total
                 bf = min(p.max_brake_torque_n_m, b * p.brake_front_share / 2.0)
@@ -211,6 +218,19 @@ class ManeuverDriver:
             self._brake[i] += a_brake * (brake[i] - self._brake[i])
         self.command = DriverCommand(steer, tuple(self._drive), tuple(self._brake))
         return self.command
+
+    def _traction_control(self, drive: list[float], speed: float, wheel_speeds) -> list[float]:
+        """Cut a wheel's drive torque as its slip (R ω − v) / max(v, 1 m/s) passes
+        ``traction_control_slip``: to nothing at twice that slip (the drive lag smooths the cut)."""
+        limit = self.params.traction_control_slip
+        radius = self.params.wheel_radius_m
+        reference = max(abs(speed), 1.0)
+        out = list(drive)
+        for i in range(4):
+            slip = (radius * wheel_speeds[i] - speed) / reference
+            if out[i] > 0.0 and slip > limit:
+                out[i] *= max(0.0, 1.0 - (slip - limit) / limit)
+        return out
 
     def _split_drive(self, total: float, front: float, cap: float | None = None) -> list[float]:
         cap = self.params.max_drive_torque_n_m if cap is None else cap

@@ -47,7 +47,8 @@ DRIVER_FEEDBACK: tuple[tuple[Connector, str], ...] = (
     (Connector("vx", "Real", "m/s", "vehicle longitudinal speed (from the plant's truth)"), "true_vx"),
     (Connector("yaw_angle", "Real", "rad", "vehicle heading (for path keeping)"), "true_heading"),
     (Connector("lateral_position", "Real", "m", "lateral position (for path keeping)"), "true_position_y"),
-)
+) + tuple((Connector(f"omega_{w}", "Real", "rad/s", f"{w} wheel speed (for the traction control)"), f"true_omega_{w}")
+          for w in WHEELS)
 
 MEASUREMENTS: tuple[Connector, ...] = (
     (Connector("ax", "Real", "m/s2", "measured specific force, body x (including gravity)"),
@@ -173,5 +174,6 @@ DRIVER_DESCRIPTIONS = {
     "launch_profile": "open-loop launch: total drive torque [N.m] over time [s], 't:T, ...'",
     "hold_torque_n_m": "parking hold brake torque per wheel",
     "drive_lag_s": "time constant of the drive torque",
+    "traction_control_slip": "drive slip above which a wheel's drive torque is cut (0: no traction control)",
     "brake_lag_s": "time constant of the brake torque",
 }

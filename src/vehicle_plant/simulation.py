@@ -49,7 +49,7 @@ def run_maneuver(m: Maneuver, dt: float = 0.005, max_substep_s: float = 2.5e-3) 
     record(0.0, truth, sensors.measurement)
     for k in range(n):
         t = k * dt
-        cmd = driver.step(t, dt, truth.vx, truth.heading, truth.position_y)
+        cmd = driver.step(t, dt, truth.vx, truth.heading, truth.position_y, truth.omega)
         truth = plant.step(VehicleInputs(cmd.steering_wheel_angle, cmd.drive_torque, cmd.brake_torque), dt)
         meas = sensors.sample(truth, dt, cmd.steering_wheel_angle)
         record(t + dt, truth, meas)

@@ -136,7 +136,10 @@ def draw_world(base: Maneuver, seed: int, vehicle: str | None = None, tire_famil
         ("rolling_resistance_smoothing_m_s", float(rng.uniform(0.02, 0.2))),
     )
     sensors = draw_sensors(rng, noise_seed=seed % (2**31 - 1), base=base.sensors)
-    m = replace(m, id=f"{m.id}_w{seed}", sensors=sensors, vehicle_overrides=overrides)
+    # Traction control, as on every car with ESC: a robot driver's PI launch would otherwise spin a
+    # 2WD car's wheels to thousands of rad/s on μ 0.4 (measured: 2200 rad/s on M4's compact car).
+    driver = replace(m.driver, traction_control_slip=0.15)
+    m = replace(m, id=f"{m.id}_w{seed}", sensors=sensors, vehicle_overrides=overrides, driver=driver)
     sheet = draw_datasheet(datasheet(VEHICLES[vehicle]), rng)
     drawn: dict[str, float | str] = {"vehicle": vehicle, "tire_family": tire_family, **dict(overrides)}
     drawn.update({f"sensor_{k}": getattr(sensors, k) for k in (
