@@ -33,7 +33,7 @@ from vehicle_rigs.evaluation_sets import REPORT_SEED, SET_NAMES, evaluation_set
 from vehicle_rigs.fmu_runner import DEFAULT_FMU_DIR
 from vehicle_rigs.scoring import RigScore, score
 from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
-from vehicle_rigs.ssp_sources import rig_files
+from vehicle_rigs.ssp_sources import write_rig
 from vehicle_rigs.targets import CONTROLS, MASS_BAND, PAYLOADS, Target, targets  # noqa: F401 (the tuning aid's)
 
 
@@ -51,10 +51,7 @@ def variants() -> list[tuple[str, object, EstimatorParameters]]:
 def run_variant(m, params: EstimatorParameters, seed: int, fmu_dir: Path, work: Path) -> RigScore:
     seeded = replace(m, sensors=replace(m.sensors, seed=seed))
     folder = work / f"{m.id}_seed{seed}"
-    for rel, text in rig_files(seeded, flat_parameters(params)).items():
-        path = folder / rel
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text, encoding="utf-8")
+    write_rig(seeded, folder, flat_parameters(params))
     archive = pack_rig(folder, fmu_dir, work / f"{folder.name}.ssp")
     return score(m.id, run_rig(load_rig(archive)), mass_band=MASS_BAND)
 

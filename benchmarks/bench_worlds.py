@@ -18,38 +18,28 @@ import argparse
 import json
 import math
 import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
-from vehicle_estimator.integrated import flat_parameters
-from vehicle_plant.maneuvers import MANEUVERS
+from vehicle_estimator.parameters import WHEELS
+from vehicle_rigs.campaign import RunSpec, simulate
 from vehicle_rigs.evaluation_sets import REPORT_SEED, SET_NAMES, evaluation_set
 from vehicle_rigs.fmu_runner import DEFAULT_FMU_DIR
 from vehicle_rigs.scoring import score
-from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
-from vehicle_rigs.ssp_sources import rig_files
-from vehicle_rigs.worlds import draw_world
-
-WHEELS = ("fl", "fr", "rl", "rr")
 
 
-def run_world(world, fmu_dir: Path, work: Path) -> dict:
-    folder = work / world.name
-    for rel, text in rig_files(world.maneuver, flat_parameters(world.estimator)).items():
-        path = folder / rel
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(text, encoding="utf-8")
-    result = run_rig(load_rig(pack_rig(folder, fmu_dir, work / f"{world.name}.ssp")))
-    s = score(world.name, result)
+def run_world(rig: str, seed: int, fmu_dir: Path) -> dict:
+    """World ``seed`` drawn on ``rig``, run through the FMUs (``campaign.simulate``) and scored."""
+    maneuver, drawn, result = simulate(RunSpec(rig, world_seed=seed), fmu_dir)
+    s = score(maneuver.id, result)
 
     def rms(name: str, scale: float = 1.0) -> float:
         err = result[f"estimator.{name}"] - result[f"plant.true_{name}"]
         return scale * float(np.sqrt(np.mean(err**2)))
 
     deg = math.degrees(1.0)
-    row = {"world": world.name, "seed": world.seed, **world.drawn,
+    row = {"world": maneuver.id, "seed": seed, **drawn,
            "vx_rms_m_s": rms("vx"), "vy_rms_m_s": rms("vy"), "roll_rms_deg": rms("roll", deg),
            "pitch_rms_deg": rms("pitch", deg), "mass_error_percent": s.mass_error_percent,
            "bank_rms_deg": rms("road_bank", deg), "grade_rms_deg": rms("road_grade", deg)}
@@ -70,13 +60,11 @@ def main() -> int:
     chosen = evaluation_set(args.set, args.report_seed)
     print(f"evaluation set: {chosen.describe()}; first {args.worlds} world draws on {', '.join(args.rigs)}")
     rows = []
-    with tempfile.TemporaryDirectory(prefix="worlds_") as tmp:
-        for seed in chosen.world_seeds[:args.worlds]:
-            for rig in args.rigs:
-                world = draw_world(MANEUVERS[rig], seed)
-                sys.stderr.write(f"\r{world.name:<40}")
-                sys.stderr.flush()
-                rows.append(run_world(world, args.fmu_dir, Path(tmp)))
+    for seed in chosen.world_seeds[:args.worlds]:
+        for rig in args.rigs:
+            sys.stderr.write(f"\r{rig} world {seed:<30}")
+            sys.stderr.flush()
+            rows.append(run_world(rig, seed, args.fmu_dir))
     sys.stderr.write("\n")
     header = (f"{'world':<38} {'vx':>6} {'vy':>6} {'roll':>6} {'pitch':>6} {'Fx%':>6} {'Fy%':>6} {'Fz%':>6} "
               f"{'mass%':>6} {'bank':>6} {'grade':>6}")

@@ -124,7 +124,7 @@ def test_datasheet_is_what_a_kc_rig_measures():
 def test_world_draws_are_reproducible_within_spec_10_and_run_through_the_fmus(fmu_dir, tmp_path):
     from vehicle_estimator.integrated import flat_parameters
     from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
-    from vehicle_rigs.ssp_sources import rig_files
+    from vehicle_rigs.ssp_sources import rig_files, write_rig
     from vehicle_rigs.worlds import datasheet, draw_world
 
     base = replace(MANEUVERS["M3"], duration_s=6.0)
@@ -147,10 +147,7 @@ def test_world_draws_are_reproducible_within_spec_10_and_run_through_the_fmus(fm
     w = worlds[0]
     files = rig_files(w.maneuver, flat_parameters(w.estimator))
     assert f'name="sensor_latency_s"><ssv:Real value="{w.maneuver.sensors.latency_s!r}"' in files["resources/plant.ssv"]
-    folder = tmp_path / w.name
-    for rel, text in files.items():
-        (folder / rel).parent.mkdir(parents=True, exist_ok=True)
-        (folder / rel).write_text(text)
+    folder = write_rig(w.maneuver, tmp_path / w.name, flat_parameters(w.estimator))
     result = run_rig(load_rig(pack_rig(folder, fmu_dir, tmp_path / "w.ssp")))
     lib = run_maneuver(w.maneuver)
     assert np.array_equal(result["plant.true_vx"], lib["vx"])

@@ -154,8 +154,7 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
     from .scoring import score
 
     start = time.perf_counter()
-    row: dict = {"run": spec.label(), "digest": spec.digest(digest), **asdict(spec)}
-    row["estimator_overrides"] = json.dumps(dict(spec.estimator_overrides))
+    row = _row_head(spec, digest)
     try:
         maneuver, drawn, result = simulate(spec, _worker_fmu_dir(fmus, digest), timeout_s)
         s = score(maneuver.id, result, mass_band=MASS_BAND)
@@ -177,12 +176,18 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
     return row
 
 
+def _row_head(spec: RunSpec, digest: str) -> dict:
+    """The columns that describe a run (every row has them, finished or failed)."""
+    return {"run": spec.label(), "digest": spec.digest(digest), **asdict(spec),
+            "estimator_overrides": json.dumps(dict(spec.estimator_overrides))}
+
+
 def simulate(spec: RunSpec, fmu_dir: Path, timeout_s: float | None = None) -> tuple:
     """(maneuver, drawn world values, recorded result) of ``spec`` through the FMUs in ``fmu_dir``."""
     from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
 
     from .ssp_master import load_rig, pack_rig, run_rig
-    from .ssp_sources import rig_files
+    from .ssp_sources import write_rig
     from .worlds import draw_world
 
     base = MANEUVERS[spec.rig]
@@ -201,10 +206,7 @@ def simulate(spec: RunSpec, fmu_dir: Path, timeout_s: float | None = None) -> tu
             raise ValueError(f"unknown estimator parameter {key!r}")
         flat[key] = value
     with tempfile.TemporaryDirectory(prefix="campaign_run_") as tmp:
-        folder = Path(tmp) / "rig"
-        for rel, text in rig_files(maneuver, flat).items():
-            (folder / rel).parent.mkdir(parents=True, exist_ok=True)
-            (folder / rel).write_text(text, encoding="utf-8")
+        folder = write_rig(maneuver, Path(tmp) / "rig", flat)
         result = run_rig(load_rig(pack_rig(folder, fmu_dir, Path(tmp) / "rig.ssp")), timeout_s=timeout_s)
     return maneuver, drawn, result
 
@@ -260,9 +262,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, scheduler: str | None = None
                     try:
                         row = future.result()
                     except Exception as error:  # the worker died, or the task could not be run
-                        row = {"run": spec.label(), "digest": spec.digest(digest), **asdict(spec),
-                               "estimator_overrides": json.dumps(dict(spec.estimator_overrides)),
-                               "error": f"{type(error).__name__}: {error}"}
+                        row = {**_row_head(spec, digest), "error": f"{type(error).__name__}: {error}"}
                     failures += row.get("error") is not None
                     (runs_dir / f"{row['digest']}.json").write_text(json.dumps(row, default=str))
                     if on_row is not None:

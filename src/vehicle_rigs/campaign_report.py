@@ -23,9 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_estimator.parameters import WHEELS
+
 __all__ = ["write_report", "HEADLINES"]
 
-WHEELS = ("fl", "fr", "rl", "rr")
 # headline metric → (label, unit, signal plotted for the worst run, scale of that signal)
 HEADLINES = {
     "vx_rms": ("v_x RMS", "m/s", "vx", 1.0),

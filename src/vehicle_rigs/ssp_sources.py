@@ -19,7 +19,7 @@ from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
 from vehicle_plant.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK, TRUTH
 from vehicle_plant.maneuvers import MANEUVERS, Maneuver
 
-__all__ = ["COMPONENTS", "write_rig_sources", "write_all", "rig_files", "SSP_DIR"]
+__all__ = ["COMPONENTS", "write_rig", "write_rig_sources", "write_all", "rig_files", "SSP_DIR"]
 
 SSP_DIR = Path(__file__).resolve().parents[2] / "ssp"
 NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
@@ -123,13 +123,17 @@ def rig_files(m: Maneuver, estimator_parameters: dict | None = None) -> dict[str
     }
 
 
-def write_rig_sources(m: Maneuver, root: Path = SSP_DIR) -> Path:
-    folder = root / m.id
-    for rel, text in rig_files(m).items():
+def write_rig(m: Maneuver, folder: Path, estimator_parameters: dict | None = None) -> Path:
+    """Write the rig sources of ``m`` (``rig_files``) into ``folder``; return it."""
+    for rel, text in rig_files(m, estimator_parameters).items():
         path = folder / rel
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text, encoding="utf-8")
     return folder
+
+
+def write_rig_sources(m: Maneuver, root: Path = SSP_DIR) -> Path:
+    return write_rig(m, root / m.id)
 
 
 def write_all(root: Path = SSP_DIR) -> list[Path]:
