@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from .checks import check_ranges
 from .interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS
-from .parameters import GRAVITY_M_S2
+from .parameters import GRAVITY_M_S2, WHEELS
 
 __all__ = ["INPUT_NAMES", "InputGuardParameters", "InputGuard", "FROZEN_SHIFT", "InputFault", "ACCELEROMETER",
            "GYROSCOPE"]
@@ -113,4 +113,4 @@ _IMU_BITS = int(ACCELEROMETER | GYROSCOPE)
 # A wheel is unusable when its speed or its torque is invalid or frozen.
 _WHEEL_BITS = tuple(
     int(InputFault[f"OMEGA_{w}"] | InputFault[f"TORQUE_{w}"] | InputFault[f"OMEGA_{w}_FROZEN"]
-        | InputFault[f"TORQUE_{w}_FROZEN"]) for w in ("FL", "FR", "RL", "RR"))
+        | InputFault[f"TORQUE_{w}_FROZEN"]) for w in (name.upper() for name in WHEELS))
