@@ -3,8 +3,10 @@
 Each FMU is self-contained: its slave script from ``fmu_src/`` plus a private copy of the library
 it needs, packed under a name no other FMU uses (pythonfmu FMUs in one process share one
 interpreter and module cache, so two FMUs packing a package of the same name would clash). The
-libraries use only relative imports, which makes the renaming safe. The host needs only Python
-with numpy.
+libraries use only relative imports, which makes the renaming safe. The plant FMU needs Python with
+numpy and numba (its equations are compiled; the machine code is built here and shipped inside the
+FMU as numba's cache, so a host on a machine of the same CPU type loads it without compiling); the
+driver needs numpy; the estimator only the standard library.
 
     python build_fmu.py [--out DIR]
 """
@@ -13,15 +15,20 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import importlib
 import shutil
 import sys
 import tempfile
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "src"
 FMU_SRC = ROOT / "fmu_src"
 UNITS = SRC / "vehicle_estimator" / "units.py"  # unit table shared by every FMU's fmu_support
+
+# FMUs whose packed library has compiled kernels: module → its warm-up function (ships numba's cache)
+COMPILED = {"VehiclePlant": ("dynamics", "warm_up")}
 
 # FMU file stem → (slave script, library package, packed package name)
 FMUS = {
@@ -58,6 +65,8 @@ def build(out_dir: Path, names: list[str] | None = None) -> list[Path]:
             staged.write_text((FMU_SRC / script).read_text().replace(f"{packed}.", f"{unique}."))
             try:
                 path = FmuBuilder.build_FMU(staged, dest=out_dir / f"{model}.fmu", project_files=[package])
+                if model in COMPILED:
+                    _ship_compiled_cache(Path(path), package, *COMPILED[model])
             finally:
                 while tmp in sys.path:
                     sys.path.remove(tmp)
@@ -66,6 +75,24 @@ def build(out_dir: Path, names: list[str] | None = None) -> list[Path]:
                 del sys.modules[key]
         built.append(Path(path))
     return built
+
+
+def _ship_compiled_cache(fmu: Path, package: Path, module: str, warm_up: str) -> None:
+    """Compile the packed library's kernels (``module.warm_up()``) and add numba's cache files to
+    the FMU beside the sources they belong to (pythonfmu's builder leaves ``__pycache__`` out).
+
+    numba keys a cache entry by the source file's content digest, the signature and the CPU, not by
+    the path: the extracted FMU finds it wherever it is unpacked. On another CPU type numba compiles
+    once and caches beside the extracted sources."""
+    cache = package / "__pycache__"
+    shutil.rmtree(cache, ignore_errors=True)
+    getattr(importlib.import_module(f"{package.name}.{module}"), warm_up)()
+    files = sorted(f for f in cache.glob("*") if f.suffix in (".nbi", ".nbc"))
+    if not files:
+        return  # numba not installed (or disabled): the FMU compiles nothing and runs interpreted
+    with zipfile.ZipFile(fmu, "a", compression=zipfile.ZIP_DEFLATED) as archive:
+        for f in files:
+            archive.write(f, arcname=f"resources/{package.name}/__pycache__/{f.name}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -13,6 +13,7 @@ module (``vehicle_estimator/units.py``, packed into the plant's package too).
 from __future__ import annotations
 
 import math
+import operator
 from collections.abc import Callable
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement
@@ -45,6 +46,7 @@ class DescribedSlave(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.values: dict[str, Any] = {}
+        self._real_getters: dict[tuple[int, ...], Callable[[dict], tuple]] = {}
 
     # -- declarations -------------------------------------------------------------------------
     def _accessors(self, name: str, cast: Callable[[Any], Any]):
@@ -97,11 +99,19 @@ class DescribedSlave(Fmi2Slave):
         return names
 
     def get_real(self, vrs):
-        names, values = self._real_names(), self.values
-        try:
-            return [values[names[vr]] for vr in vrs]
-        except KeyError:
-            return super().get_real(vrs)
+        # A master asks for the same value references every step: one C-level itemgetter per list.
+        key = tuple(vrs)
+        getter = self._real_getters.get(key)
+        if getter is None:
+            names = self._real_names()
+            if not all(vr in names for vr in key):
+                return super().get_real(vrs)
+            getter = operator.itemgetter(*(names[vr] for vr in key)) if len(key) != 1 else None
+            if getter is None:
+                name = names[key[0]]
+                getter = lambda values: (values[name],)  # noqa: E731 - itemgetter of one key is no tuple
+            self._real_getters[key] = getter
+        return list(getter(self.values))
 
     def set_real(self, vrs, values):
         names = self._real_names()

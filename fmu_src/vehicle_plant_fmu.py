@@ -72,7 +72,8 @@ class VehiclePlant(DescribedSlave):
             else:
                 self.other(Boolean, c.name, False, c.description, "output")
         self._inputs = [c.name for c in DRIVER_COMMANDS]
-        self._truth = [(c.name, c.source, c.index, bool if c.type == "Boolean" else float) for c in TRUTH]
+        self._measurements = [(f"meas_{c.name}", c.name) for c in MEASUREMENTS]
+        self._publish_truth = _truth_publisher()
         self.model: VehicleModel | None = None
         self.sensors: SensorModel | None = None
 
@@ -118,8 +119,18 @@ class VehiclePlant(DescribedSlave):
 
     def _publish(self, truth, measurement) -> None:
         v = self.values
-        for name, value in measurement.items():
-            v[f"meas_{name}"] = value
-        for name, attribute, index, cast in self._truth:
-            value = getattr(truth, attribute)
-            v[name] = cast(value if index is None else value[index])
+        for key, name in self._measurements:
+            v[key] = measurement[name]
+        self._publish_truth(v, truth)
+
+
+def _truth_publisher():
+    """``publish(values, truth)`` writing every TRUTH output from a ``VehicleTruth``, compiled from
+    the interface table into one function of plain assignments (it runs every 5 ms)."""
+    lines = ["def publish(v, t):"]
+    for c in TRUTH:
+        source = f"t.{c.source}" if c.index is None else f"t.{c.source}[{c.index}]"
+        lines.append(f"    v[{c.name!r}] = {'bool' if c.type == 'Boolean' else 'float'}({source})")
+    namespace: dict = {}
+    exec("\n".join(lines), namespace)  # noqa: S102 - generated from our own interface table
+    return namespace["publish"]

@@ -157,3 +157,30 @@ def test_cli_envelope_exits_cleanly(fmu_dir):
                               capture_output=True, text=True, timeout=120)
         assert done.returncode == 0, done.stderr[-2000:]
         assert "M9" in done.stdout
+
+
+def test_plant_fmu_ships_its_compiled_code(fmu_dir, tmp_path):
+    """The plant FMU carries numba's cache of its kernels: a fresh process that unpacks it anywhere
+    loads the machine code instead of compiling (on this machine's CPU type)."""
+    import json
+    import subprocess
+    import sys
+    import zipfile
+
+    pytest.importorskip("numba")
+    with zipfile.ZipFile(fmu_dir / "VehiclePlant.fmu") as archive:
+        cached = [n for n in archive.namelist() if n.endswith((".nbi", ".nbc"))]
+        archive.extractall(tmp_path)
+    assert any("dynamics.step" in n for n in cached), cached
+    resources = tmp_path / "resources"
+    package = next(p.name for p in resources.iterdir() if p.name.startswith("vehicle_plant_fmu_lib"))
+    code = (f"import sys, json; sys.path.insert(0, {str(resources)!r}); import importlib\n"
+            f"lib = importlib.import_module({package!r}); dyn = importlib.import_module({package!r} + '.dynamics')\n"
+            f"v = importlib.import_module({package!r} + '.vehicle')\n"
+            "m = v.VehicleModel(lib.SUV_EQUINOX); m.step(v.VehicleInputs(), 0.005)\n"
+            "s = dyn.step.stats\n"
+            "print(json.dumps([dyn.JIT, sum(s.cache_hits.values()), sum(s.cache_misses.values())]))")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True, text=True)
+    jit, hits, misses = json.loads(out.stdout)
+    assert jit and hits >= 1 and misses == 0, (hits, misses)

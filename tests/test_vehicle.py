@@ -229,12 +229,12 @@ def test_invalid_parameters_are_named(name: str, value: float):
 
 def test_invalid_inputs_raise_and_keep_state():
     model = VehicleModel(SUV_EQUINOX)
-    before = list(model.state)
+    before = model.state.copy()
     with pytest.raises(ValueError, match="drive_torque_fl"):
         model.step(VehicleInputs(0.0, (math.nan, 0.0, 0.0, 0.0), (0.0,) * 4), DT)
     with pytest.raises(ValueError, match="brake_torque_rr"):
         model.step(VehicleInputs(0.0, (0.0,) * 4, (0.0, 0.0, 0.0, -1.0)), DT)
-    assert model.state == before
+    assert (model.state == before).all()
     with pytest.raises(ValueError, match="payload_mass_kg"):
         Payload(mass_kg=-1.0)
 

@@ -97,6 +97,8 @@ class SensorParameters:
 
 
 _N_DRAWS = 6 + 6 + 4 + 1 + 4  # white noise, bias walk, wheel jitter, steering, torque
+_OMEGA_KEYS = tuple(f"omega_{w}" for w in WHEELS)
+_TORQUE_KEYS = tuple(f"torque_{w}" for w in WHEELS)
 
 
 class SensorModel:
@@ -168,13 +170,15 @@ class SensorModel:
             "pitch_rate": w[1] + self.gyro_bias[1] + sg * n[4],
             "yaw_rate": w[2] + self.gyro_bias[2] + sg * n[5],
         }
-        for i, name in enumerate(WHEELS):
-            m[f"omega_{name}"] = self._wheel_speed(i, truth.wheel_angle[i], t_prev, dt, n[12 + i])
+        angle = truth.wheel_angle
+        for i, key in enumerate(_OMEGA_KEYS):
+            m[key] = self._wheel_speed(i, angle[i], t_prev, dt, n[12 + i])
         steer = steering_wheel_angle + p.steering_offset_rad + p.steering_noise_std_rad * n[16]
         if p.steering_resolution_rad > 0.0:
             steer = p.steering_resolution_rad * round(steer / p.steering_resolution_rad)
-        for i, name in enumerate(WHEELS):
-            m[f"torque_{name}"] = truth.wheel_torque[i] * self.torque_gain[i] + p.torque_noise_std_n_m * n[17 + i]
+        torque, gain, noise = truth.wheel_torque, self.torque_gain, p.torque_noise_std_n_m
+        for i, key in enumerate(_TORQUE_KEYS):
+            m[key] = torque[i] * gain[i] + noise * n[17 + i]
         m["steering_wheel_angle"] = steer
         self.measurement = self._delayed(m) if p.latency_s > 0.0 else m
         return self.measurement

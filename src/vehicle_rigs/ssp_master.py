@@ -21,17 +21,24 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from fmpy.fmi2 import (
+    fmi2Boolean,
+    fmi2Integer,
+    fmi2Real,
+    fmi2ValueReference,
+)
 from lxml import etree
 
 from .fmu_runner import FmuInstance
 
 __all__ = ["RigError", "Rig", "ComponentSpec", "load_rig", "pack_rig", "run_rig", "write_csv", "read_csv",
-           "write_mat"]
+           "write_mat", "STEP_TIMING_KEY"]
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues"}
 STEP_ANNOTATION = "org.vehicle-estimator.fixed-step"
+STEP_TIMING_KEY = "communication step"  # run_rig's step_timing entry for the whole step
 
 
 class RigError(ValueError):
@@ -191,11 +198,55 @@ def pack_rig(folder: Path, fmu_dir: Path, out: Path) -> Path:
     return out
 
 
-def run_rig(rig: Rig, progress=None, timeout_s: float | None = None) -> dict[str, np.ndarray]:
+_CTYPES = {"Real": fmi2Real, "Integer": fmi2Integer, "Boolean": fmi2Boolean}
+
+
+class _Outputs:
+    """One component's output connectors of one FMI type, read into a C buffer (``read``) after each
+    of its steps; ``view`` is that buffer as a numpy array (what the recording and the feeds copy)."""
+
+    def __init__(self, slave, names: list[str], vrs: list[int], kind: str) -> None:
+        n = len(vrs)
+        self.names, self.kind = names, kind
+        self.buffer = (_CTYPES[kind] * n)()
+        self.view = np.ctypeslib.as_array(self.buffer)
+        self._slave, self._n, self._vrs = slave, n, (fmi2ValueReference * n)(*vrs)
+        self._getter = getattr(slave, f"fmi2Get{kind}")  # fmpy raises FMICallException on an error status
+
+    def read(self) -> None:
+        self._getter(self._slave.component, self._vrs, self._n, self.buffer)
+
+
+class _Feed:
+    """The connections from one source's outputs of one type to one component's inputs: the values
+    the source's ``_Outputs`` read after its last step, written to the inputs in one set call."""
+
+    def __init__(self, source: _Outputs, positions: list[int], target, target_vrs: list[int]) -> None:
+        n = len(positions)
+        self._source, self._positions = source, np.asarray(positions, dtype=np.intp)
+        self._buffer = (_CTYPES[source.kind] * n)()
+        self._view = np.ctypeslib.as_array(self._buffer)
+        self._target, self._n, self._vrs = target, n, (fmi2ValueReference * n)(*target_vrs)
+        self._setter = getattr(target, f"fmi2Set{source.kind}")
+
+    def write(self) -> None:
+        self._view[:] = self._source.view[self._positions]
+        self._setter(self._target.component, self._vrs, self._n, self._buffer)
+
+
+def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
+            step_timing: dict[str, list[float]] | None = None) -> dict[str, np.ndarray]:
     """Simulate ``rig``; return ``time`` and every output connector as ``component.connector``.
 
     ``progress``, if given, is called with the fraction done (0…1) about every 2 % of the run;
-    ``timeout_s``, if given, bounds the run's wall time (a ``TimeoutError`` when exceeded)."""
+    ``timeout_s``, if given, bounds the run's wall time (a ``TimeoutError`` when exceeded);
+    ``step_timing``, if given, receives each component's doStep wall times [s] under its name and
+    each whole communication step's (exchange, doSteps, recording) under ``STEP_TIMING_KEY``.
+
+    Each component's outputs are read once, right after its doStep (and after initialisation); its
+    connections and the recording copy from that reading. This is the Gauss-Seidel exchange exactly,
+    direct feedthrough included: a component's outputs can change only when its inputs are set,
+    which happens just before its own doStep, after which they are read again."""
     started = time.perf_counter()
     instances: dict[str, FmuInstance] = {}
     try:
@@ -207,8 +258,15 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None) -> dict[str
                 raise RigError(f"{rig.root}: parameter set of '{spec.name}': '{unknown[0]}' is not a variable of "
                                f"{spec.fmu.name}")
             fmu.initialize(spec.parameters, rig.start_time)
-        # Per component: the (source FMU, getter, setter, value references) feeding its inputs, one
-        # group per source and connector type (each connection with its type's get/set call).
+        # Each component's output connectors, one reading per FMI type.
+        outputs: dict[tuple[str, str], _Outputs] = {}
+        for spec in rig.components:
+            fmu = instances[spec.name]
+            for kind in ("Real", "Integer", "Boolean"):
+                names = [n for n, t in spec.outputs.items() if t == kind]
+                if names:
+                    outputs[spec.name, kind] = _Outputs(fmu.slave, names, fmu.vr(names), kind)
+        # Per component: the feeds of its inputs, one per source component and connector type.
         plans = []
         for spec in rig.components:
             fmu = instances[spec.name]
@@ -222,48 +280,54 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None) -> dict[str
                     if declared != kind:
                         raise RigError(f"{rig.root}: connector {owner.name}.{connector} is a {kind} in the SSD but a "
                                        f"{declared} in {owner.path.name}")
+                source = outputs.get((a, kind))
+                if source is None or b not in source.names:
+                    raise RigError(f"{rig.root}: connection {a}.{b} -> {c}.{d}: {a}.{b} is not an output connector")
                 src, dst = by_source.setdefault((a, kind), ([], []))
-                src.append(instances[a].variables[b].valueReference)
+                src.append(source.names.index(b))
                 dst.append(fmu.variables[d].valueReference)
-            feeds = []
-            for (a, kind), (src, dst) in by_source.items():
-                get = getattr(instances[a].slave, f"get{kind}")  # getReal, getInteger, getBoolean
-                put = getattr(fmu.slave, f"set{kind}")
-                feeds.append((get, put, src, dst))
-            plans.append((fmu, feeds))
-        recorded = []
-        for spec in rig.components:
-            fmu = instances[spec.name]
-            for kind in ("Real", "Integer", "Boolean"):
-                names = [n for n, t in spec.outputs.items() if t == kind]
-                if names:
-                    recorded.append((spec.name, kind, names, fmu.vr(names), fmu))
+            feeds = [_Feed(outputs[a, kind], src, fmu.slave, dst) for (a, kind), (src, dst) in by_source.items()]
+            readers = [outputs[key] for key in outputs if key[0] == spec.name]
+            plans.append((fmu.slave.doStep, feeds, readers))
+        recorded = list(outputs.items())
         n = int(round((rig.stop_time - rig.start_time) / rig.step_size))
-        columns: dict[str, np.ndarray] = {}
-        buffers = [np.empty((n + 1, len(names))) for _, _, names, _, _ in recorded]
-
-        def sample(row: int) -> None:
-            for buf, (_, kind, _, vr, fmu) in zip(buffers, recorded):
-                get = {"Real": fmu.slave.getReal, "Integer": fmu.slave.getInteger, "Boolean": fmu.slave.getBoolean}
-                buf[row] = get[kind](vr)
-
-        sample(0)
+        buffers = [np.empty((n + 1, len(reader.names))) for _, reader in recorded]
+        for buf, (_, reader) in zip(buffers, recorded):
+            reader.read()
+            buf[0] = reader.view
         dt = rig.step_size
         every = max(1, n // 50)
+        clock = time.perf_counter
+        timings = whole = None
+        if step_timing is not None:
+            timings = [step_timing.setdefault(spec.name, []) for spec in rig.components]
+            whole = step_timing.setdefault(STEP_TIMING_KEY, [])
         for k in range(n):
+            step_start = clock()
             t = rig.start_time + k * dt
-            for fmu, feeds in plans:
-                for get, put, src_vr, dst_vr in feeds:
-                    put(dst_vr, get(src_vr))
-                fmu.slave.doStep(t, dt)
-            sample(k + 1)
+            for c, (do_step, feeds, readers) in enumerate(plans):
+                for feed in feeds:
+                    feed.write()
+                if timings is None:
+                    do_step(t, dt)
+                else:
+                    begin = clock()
+                    do_step(t, dt)
+                    timings[c].append(clock() - begin)
+                for reader in readers:
+                    reader.read()
+            for buf, (_, reader) in zip(buffers, recorded):
+                buf[k + 1] = reader.view
+            if whole is not None:
+                whole.append(clock() - step_start)
             if (k + 1) % every == 0:
                 if progress is not None:
                     progress((k + 1) / n)
                 if timeout_s is not None and time.perf_counter() - started > timeout_s:
                     raise TimeoutError(f"{rig.name}: run exceeded its {timeout_s:g} s timeout at t = {t + dt:.2f} s")
-        for buf, (component, _, names, _, _) in zip(buffers, recorded):
-            for j, name in enumerate(names):
+        columns: dict[str, np.ndarray] = {}
+        for buf, ((component, _), reader) in zip(buffers, recorded):
+            for j, name in enumerate(reader.names):
                 columns[f"{component}.{name}"] = buf[:, j]
         columns["time"] = rig.start_time + np.arange(n + 1) * dt
         return columns
