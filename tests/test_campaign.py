@@ -104,10 +104,10 @@ def test_campaign_on_a_scheduler_address_is_resumable_and_records_failures(sched
     summary = (out / "summary.txt").read_text()
     assert "FAILED M9_s2" in summary and "M9     grade_steady_error_deg" in summary
     assert summary.splitlines()[-1].endswith(" failed") and " passed, " in summary.splitlines()[-1]
-    # Resumable: nothing runs again, the results stay.
+    # Resumable: no finished run runs again, the results stay; the failed one is tried again.
     again = []
     rows2 = run_campaign(campaign, out, scheduler=scheduler, fmu_dir=fmu_dir, progress=False, on_row=again.append)
-    assert again == [] and len(rows2) == 5
+    assert [r["run"] for r in again] == [failed[0]["run"]] and len(rows2) == 5
     # A run's result is its digest's file: the same description on other FMUs would be another run.
     digest = json.loads(next((out / "runs").glob("*.json")).read_text())["digest"]
     assert (out / "runs" / f"{digest}.json").is_file()

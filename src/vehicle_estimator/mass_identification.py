@@ -40,6 +40,8 @@ Stop rule (the thesis: "a switch ... until the changes in the identified vehicle
 (relative) over the last ``window_s`` of excited time, and g √P22 is below
 ``stop_bias_tolerance_m_s2`` (stricter than the bias's own use: once stopped, nothing improves).
 The mass is bounded to [``min_ratio``, ``max_ratio``] × nominal, the bias to ±``max_bias_m_s2``.
+With ``enabled`` false nothing is identified: the data-sheet mass (and no accelerometer bias) is
+used throughout, as in the thesis's sensitivity study of section 4.2.1, before 4.2.2 adds the RLS.
 """
 
 from __future__ import annotations
@@ -57,6 +59,7 @@ __all__ = ["MassIdentificationGains", "MassIdentification"]
 
 @dataclass(frozen=True)
 class MassIdentificationGains:
+    enabled: bool = True  # False: the data-sheet mass throughout (the thesis's sensitivity study, 4.2.1)
     forgetting: float = 0.9995
     initial_covariance_inverse_mass_per_kg2: float = 1e-7  # P0 of Ψ1 [1/kg²]
     initial_covariance_grade: float = 1e-3  # P0 of Ψ2 (σ 0.03: a bias of ±0.3 m/s²)
@@ -135,7 +138,7 @@ class MassIdentification:
         f_x (the accelerometer turned by the estimated pitch) is off by g times the pitch error."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
-        if self.converged:
+        if self.converged or not g.enabled:
             return self.mass
         fxf, fxr = fx[0] + fx[1], fx[2] + fx[3]
         total = fxf + fxr

@@ -15,14 +15,17 @@ A campaign file names its evaluation set (SPEC 11) and a Monte-Carlo grid::
     duration_s = 5.0                            # optional: every run cut to this length
     estimator = { vy_straight_hold_s = 0.6 }    # optional estimator parameter overrides
 
+and/or one-at-a-time sensitivity tables (``[[sensitivity]]``, see ``vehicle_rigs.sensitivity``).
+
 Every run is described by a ``RunSpec`` (rig, world seed or noise seed, vehicle, tire family,
 overrides, duration); its digest, with the FMUs' digest, names its result, so a finished run is
-not run again (resumable) and a changed FMU runs everything again. Runs go through the FMUs and the
-SSP master exactly as ``bench_accuracy`` does. ``run_campaign`` submits them to a Dask cluster —
-by default a ``LocalCluster`` on this machine's cores, or any scheduler by address — with the
-FMUs scattered to the workers once (each worker checks their digest before use); a run that raises
-(an FMU error, an invalid parameter) or exceeds its timeout is recorded with its error and the
-campaign goes on; each finished run is written at once, so an interrupted campaign keeps them.
+not run again (resumable; a failed one is tried again) and a changed FMU runs everything again.
+Runs go through the FMUs and the SSP master exactly as ``bench_accuracy`` does. ``run_campaign``
+submits them to a Dask cluster — by default a ``LocalCluster`` on this machine's cores, or any
+scheduler by address — with the FMUs scattered to the workers once (each worker checks their
+digest before use); a run that raises (an FMU error, an invalid parameter) or exceeds its timeout
+is recorded with its error and the campaign goes on; each finished run is written at once, so an
+interrupted campaign keeps them.
 
 Results (``out_dir``): ``runs/<digest>.json`` per run, ``runs.parquet`` (run × signal: NRMS, RMS,
 max, with the run's description and world as columns), ``summary.txt`` (per signal and rig:
@@ -58,6 +61,9 @@ __all__ = ["RunSpec", "Campaign", "run_campaign", "execute_run", "fmu_digest", "
 FMU_FILES = ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu")
 
 
+_ADDED_FIELDS = ("payload", "score_window_s")  # left out of the digest while unset: older results stay valid
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """Everything that decides one run's result."""
@@ -69,14 +75,21 @@ class RunSpec:
     tire_family: str | None = None
     duration_s: float | None = None
     estimator_overrides: tuple[tuple[str, float | int | bool | str], ...] = ()
+    payload: str | None = None  # the catalogue rig with another payload case (None: its own)
+    score_window_s: tuple[float, float] | None = None  # score only this time window (None: the whole run)
 
     def digest(self, fmus: str) -> str:
-        text = json.dumps({"run": asdict(self), "fmus": fmus}, sort_keys=True, default=str)
+        described = {k: v for k, v in asdict(self).items() if v is not None or k not in _ADDED_FIELDS}
+        text = json.dumps({"run": described, "fmus": fmus}, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:20]
 
     def label(self) -> str:
         world = f"w{self.world_seed}" if self.world_seed is not None else f"s{self.noise_seed}"
-        parts = [self.rig, self.vehicle or "", self.tire_family or "", world]
+        parts = [self.rig, self.vehicle or "", self.tire_family or "", world, self.payload or ""]
+        if self.estimator_overrides:  # runs that differ only in their estimator data stay apart
+            parts.append("p" + hashlib.sha1(repr(self.estimator_overrides).encode()).hexdigest()[:6])
+        if self.score_window_s is not None:
+            parts.append(f"t{self.score_window_s[0]:g}-{self.score_window_s[1]:g}")
         return "_".join(p for p in parts if p)
 
 
@@ -85,6 +98,7 @@ class Campaign:
     name: str
     set_name: str
     runs: tuple[RunSpec, ...]
+    sensitivity: tuple = ()  # vehicle_rigs.sensitivity.SensitivityTable, one per [[sensitivity]] table
 
 
 def load_campaign(path: Path) -> Campaign:
@@ -94,7 +108,7 @@ def load_campaign(path: Path) -> Campaign:
         data = tomllib.loads(path.read_text())
     except (OSError, tomllib.TOMLDecodeError) as error:
         raise ValueError(f"{path}: {error}") from None
-    head, grid = data.get("campaign", {}), data.get("grid", {})
+    head, grid = data.get("campaign", {}), data.get("grid", {"rigs": []} if "sensitivity" in data else {})
     name = head.get("name", path.stem)
     chosen = evaluation_set(head.get("set", "validation"), int(head.get("report_seed", REPORT_SEED)))
     rigs = grid.get("rigs", list(MANEUVERS))
@@ -115,9 +129,20 @@ def load_campaign(path: Path) -> Campaign:
             for family in families:
                 runs += [RunSpec(rig, world_seed=seed, vehicle=vehicle, tire_family=family, duration_s=duration,
                                  estimator_overrides=overrides) for seed in chosen.world_seeds[:worlds]]
+    tables = ()
+    if "sensitivity" in data:
+        from .sensitivity import parse_tables
+
+        tables = parse_tables(data["sensitivity"], chosen, path)
+        known = set(runs)
+        for table in tables:
+            for spec in table.runs():
+                if spec not in known:
+                    known.add(spec)
+                    runs.append(spec)
     if not runs:
         raise ValueError(f"{path}: the campaign has no runs ([grid] worlds = 0 and catalogue = false)")
-    return Campaign(name, chosen.name, tuple(runs))
+    return Campaign(name, chosen.name, tuple(runs), tables)
 
 
 def fmu_digest(fmu_dir: Path) -> str:
@@ -157,6 +182,9 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
     row = _row_head(spec, digest)
     try:
         maneuver, drawn, result = simulate(spec, _worker_fmu_dir(fmus, digest), timeout_s)
+        if spec.score_window_s is not None:
+            inside = (result["time"] >= spec.score_window_s[0]) & (result["time"] <= spec.score_window_s[1])
+            result = {name: values[inside] for name, values in result.items()}
         s = score(maneuver.id, result, mass_band=MASS_BAND)
         row.update({f"world_{k}": v for k, v in drawn.items()})
         row["signals"] = []
@@ -193,6 +221,8 @@ def simulate(spec: RunSpec, fmu_dir: Path, timeout_s: float | None = None) -> tu
     base = MANEUVERS[spec.rig]
     if spec.duration_s is not None:
         base = replace(base, duration_s=float(spec.duration_s))
+    if spec.payload is not None:
+        base = replace(base, payload=spec.payload)
     if spec.world_seed is not None:
         world = draw_world(base, spec.world_seed, spec.vehicle, spec.tire_family)
         maneuver, params, drawn = world.maneuver, world.estimator, world.drawn
@@ -242,7 +272,7 @@ def run_campaign(campaign: Campaign, out_dir: Path, scheduler: str | None = None
     runs_dir = out_dir / "runs"
     runs_dir.mkdir(parents=True, exist_ok=True)
     digest = fmu_digest(fmu_dir)
-    pending = [spec for spec in campaign.runs if not (runs_dir / f"{spec.digest(digest)}.json").is_file()]
+    pending = [spec for spec in campaign.runs if not _finished(runs_dir / f"{spec.digest(digest)}.json")]
     cluster = None
     if scheduler is None:
         cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
@@ -286,6 +316,17 @@ def run_campaign(campaign: Campaign, out_dir: Path, scheduler: str | None = None
     return rows
 
 
+def _finished(path: Path) -> bool:
+    """Whether the run stored at ``path`` finished: a failed run (an error, a timeout, a worker that
+    died) is tried again when the campaign is resumed."""
+    if not path.is_file():
+        return False
+    try:
+        return json.loads(path.read_text()).get("error") is None
+    except (OSError, ValueError):
+        return False
+
+
 def write_table(rows: list[dict], path: Path) -> Path:
     """One row per run × signal (NRMS, RMS, max) with the run's description and world as columns."""
     import pyarrow as pa
@@ -308,9 +349,15 @@ def write_table(rows: list[dict], path: Path) -> Path:
 def summarize(rows: list[dict], campaign: Campaign) -> str:
     """Per signal and rig: median, 95th percentile and worst run — NRMS [%] where the signal is
     excited, its RMS error (m/s, deg, N) where it is not (SPEC 11); mass error [%], bank and grade
-    RMS [deg]."""
+    RMS [deg]. A sensitivity campaign prints its tables beside the thesis's instead."""
     lines = [f"campaign {campaign.name} on the {campaign.set_name} set: {len(rows)} runs, "
              f"{sum(r.get('error') is not None for r in rows)} failed"]
+    if campaign.sensitivity:
+        from .sensitivity import format_tables
+
+        lines.append(format_tables(campaign.sensitivity, rows))
+        lines += [f"FAILED {row['run']}: {row['error']}" for row in rows if row.get("error") is not None]
+        return "\n".join(lines) + "\n"
     by: dict[tuple[str, str], list[tuple[float, str]]] = {}
     for row in rows:
         if row.get("error") is not None:
