@@ -46,7 +46,9 @@ class DescribedSlave(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.values: dict[str, Any] = {}
-        self._real_getters: dict[tuple[int, ...], Callable[[dict], tuple]] = {}
+        self._names_by_kind: dict[type, dict[int, str]] = {}
+        self._getters: dict[tuple[type, tuple[int, ...]], Callable[[dict], tuple]] = {}
+        self._setters: dict[tuple[int, ...], tuple[str, ...]] = {}
 
     # -- declarations -------------------------------------------------------------------------
     def _accessors(self, name: str, cast: Callable[[Any], Any]):
@@ -88,39 +90,52 @@ class DescribedSlave(Fmi2Slave):
         self.register_variable(kind(name, **kwargs))
 
     # -- fast value access ----------------------------------------------------------------------
-    # pythonfmu's get_real/set_real check each variable's class with isinstance on every call;
-    # at 200 Hz with ~100 signals that is a sizeable share of a rig's time. Real variables here
-    # all live in ``self.values``, so their names are looked up by value reference directly.
-    def _real_names(self) -> dict[int, str]:
-        names = self.__dict__.get("_real_by_vr")
+    # pythonfmu's get_*/set_* check each variable's class with isinstance and call its accessor on
+    # every call; at 200 Hz with ~100 signals that is a sizeable share of a rig's time. Every
+    # variable here lives in ``self.values``, and a master asks for the same value references every
+    # step: each list of them is checked once and then read with one C-level itemgetter.
+    def _names_of(self, kind: type) -> dict[int, str]:
+        names = self._names_by_kind.get(kind)
         if names is None:
-            names = {vr: v.name for vr, v in self.vars.items() if isinstance(v, UnitReal)}
-            self._real_by_vr = names
+            names = {vr: v.name for vr, v in self.vars.items() if isinstance(v, kind)}
+            self._names_by_kind[kind] = names
         return names
 
-    def get_real(self, vrs):
-        # A master asks for the same value references every step: one C-level itemgetter per list.
-        key = tuple(vrs)
-        getter = self._real_getters.get(key)
+    def _fast_get(self, kind: type, vrs, fallback):
+        key = (kind, tuple(vrs))
+        getter = self._getters.get(key)
         if getter is None:
-            names = self._real_names()
-            if not all(vr in names for vr in key):
-                return super().get_real(vrs)
-            getter = operator.itemgetter(*(names[vr] for vr in key)) if len(key) != 1 else None
-            if getter is None:
-                name = names[key[0]]
-                getter = lambda values: (values[name],)  # noqa: E731 - itemgetter of one key is no tuple
-            self._real_getters[key] = getter
-        return list(getter(self.values))
+            names = self._names_of(kind)
+            if not all(vr in names for vr in key[1]):
+                return fallback(vrs)  # pythonfmu's path names the variable at fault
+            selected = [names[vr] for vr in key[1]]
+            if len(selected) == 1:
+                getter = lambda values, name=selected[0]: (values[name],)  # noqa: E731 - one key: no tuple
+            else:
+                getter = operator.itemgetter(*selected)
+            self._getters[key] = getter
+        return getter(self.values)
+
+    def get_real(self, vrs):
+        return list(self._fast_get(UnitReal, vrs, super().get_real))
+
+    def get_integer(self, vrs):
+        return [int(v) for v in self._fast_get(Integer, vrs, super().get_integer)]
+
+    def get_boolean(self, vrs):
+        return [bool(v) for v in self._fast_get(Boolean, vrs, super().get_boolean)]
 
     def set_real(self, vrs, values):
-        names = self._real_names()
-        if all(vr in names for vr in vrs):
-            store = self.values
-            for vr, value in zip(vrs, values):
-                store[names[vr]] = float(value)
-        else:
-            super().set_real(vrs, values)
+        key = tuple(vrs)
+        names = self._setters.get(key)
+        if names is None:
+            real = self._names_of(UnitReal)
+            if not all(vr in real for vr in key):
+                return super().set_real(vrs, values)
+            names = self._setters[key] = tuple(real[vr] for vr in key)
+        store = self.values
+        for name, value in zip(names, values):
+            store[name] = float(value)
 
     # -- checks -------------------------------------------------------------------------------
     # pythonfmu 0.7 turns any Python exception into fmi2Fatal, after which fmi2FreeInstance
