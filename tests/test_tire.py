@@ -125,3 +125,15 @@ def test_zero_and_negative_load_give_no_force_and_no_nan():
 def test_invalid_coefficient_is_named():
     with pytest.raises(ValueError, match="pdx1"):
         replace(MagicFormulaCoefficients(), pdx1=-1.0)
+
+
+def test_cornering_stiffness_is_the_slope_at_zero_slip():
+    from vehicle_plant.tire import MagicFormulaCoefficients, cornering_stiffness, pure_lateral_force
+
+    c = MagicFormulaCoefficients()
+    for fz in (2000.0, 4600.0, 7000.0):
+        h = 1e-6
+        slope = (pure_lateral_force(h, fz, c)[0] - pure_lateral_force(-h, fz, c)[0]) / (2 * h)
+        assert cornering_stiffness(fz, c) == pytest.approx(slope, rel=1e-6)
+        assert cornering_stiffness(fz, c) == pytest.approx(cornering_stiffness(fz, c), rel=0)
+    assert cornering_stiffness(0.5, c) == 0.0

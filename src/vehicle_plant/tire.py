@@ -50,6 +50,7 @@ __all__ = [
     "pure_longitudinal_force",
     "pure_lateral_force",
     "combined_slip_forces",
+    "cornering_stiffness",
     "TireTransientParameters",
 ]
 
@@ -204,6 +205,14 @@ def mf52(kappa: float, alpha: float, fz: float, k: tuple, lambda_mu: float, comb
         return g_x * fx0, g_y * fy0, mu_y
     sv_y = mu_y * fz * (rvy1 + rvy2 * dfz) * math.cos(atan(rvy4 * alpha)) * math.sin(rvy5 * atan(rvy6 * kappa))
     return g_x * fx0, g_y * fy0 + sv_y, mu_y
+
+
+def cornering_stiffness(fz: float, c: MagicFormulaCoefficients) -> float:
+    """K_y = ∂F_y/∂α at α = 0 [N/rad] for load ``fz`` [N]: B_y C_y D_y = pky1 Fz0 sin(2 atan(Fz / (pky2 Fz0)))
+    (MF 5.2, no camber; independent of the friction scaling)."""
+    if fz < _MIN_LOAD_N:
+        return 0.0
+    return c.pky1 * c.fz_nominal_n * math.sin(2.0 * math.atan(fz / (c.pky2 * c.fz_nominal_n)))
 
 
 def pure_longitudinal_force(

@@ -1,0 +1,166 @@
+"""Axle cornering stiffness identified online (issue 12, capability 1; not in the thesis).
+
+Linear single-track tires, F_y,f = C_f α_f and F_y,r = C_r α_r (wheel-frame forces summed per
+axle), with the axle slip angles
+
+    α_f = δ − (v_y + l_f ψ̇) / v_x,      α_r = −(v_y − l_r ψ̇) / v_x.
+
+Their difference does not contain v_y — the unknown the stiffness is wanted for:
+
+    y := α_f − α_r = δ − L ψ̇ / v_x = F_y,f / C_f − F_y,r / C_r.
+
+Normalised by the axle's static load W (so the parameters are O(0.05 rad)):
+
+    y = φᵀ θ,   φ = [F_y,f / W_f,  −F_y,r / W_r],   θ = [W_f / C_f,  W_r / C_r],
+
+a linear regression in measured signals (δ, ψ̇), the velocity estimate and the lateral-force
+estimates (which come from a_y and ψ̈, not from v_y), solved by two-parameter recursive least
+squares with forgetting (``filters.RecursiveLeastSquares2``).
+
+Identifiability: both parameters need the axle forces' ratio to vary, i.e. yaw acceleration
+(F_y,f l_f − F_y,r l_r = I_zz ψ̈): a slalom or a lane change. A steady circle fixes only the
+understeer gradient (one direction of θ), which the covariance shows: the result is not reported
+valid there.
+
+Dynamics and offsets. The forces follow the slip through the tire's relaxation length σ (time
+constant σ / v_x), so y is passed through the same first-order lag. A steering-angle offset and the
+yaw-gyro bias are constants in y (0.2° of road-wheel angle is 10 % of α at 3 m/s²); both sides of
+the regression are high-passed (``highpass_s``), which removes them and keeps a maneuver's content.
+
+Samples are used in the linear range only: v̂_x ≥ ``min_speed_m_s``, |a_y| ≤ ``max_lateral_accel_m_s2``,
+|a_x| ≤ ``max_longitudinal_accel_m_s2`` (combined slip lowers F_y) and the axle forces' excitation
+|φ1| + |φ2| ≥ ``min_excitation``. ``valid``: at least ``min_excited_s`` of such samples, and each
+stiffness's relative standard deviation σ_e √P_ii / θ_i below ``max_relative_std`` (σ_e² the
+exponentially weighted residual variance, P the RLS covariance for unit noise).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .checks import check_ranges
+from .filters import RecursiveLeastSquares2
+from .parameters import GRAVITY_M_S2, VehicleModelParameters
+
+__all__ = ["CorneringStiffnessGains", "CorneringStiffnessIdentification"]
+
+
+@dataclass(frozen=True)
+class CorneringStiffnessGains:
+    initial_per_load_per_rad: float = 15.0  # C / W before identification (a typical passenger tire)
+    initial_relative_std: float = 0.5  # prior uncertainty of W / C, relative
+    slip_noise_rad: float = 1e-3  # σ of y's error (gyro noise and bias through L / v_x, steering resolution)
+    forgetting: float = 0.9995  # memory ~ 10 s of samples at 200 Hz
+    relaxation_length_m: float = 0.5  # lateral relaxation length σ of a passenger tire
+    highpass_s: float = 2.0  # time constant of the high-pass on both sides of the regression
+    min_speed_m_s: float = 5.0
+    max_lateral_accel_m_s2: float = 3.0  # tuned on the tuning set (seed 1, worlds 100-102): 3-7 tried
+    max_longitudinal_accel_m_s2: float = 2.0
+    min_excitation: float = 0.05  # |F_y,f / W_f| + |F_y,r / W_r|
+    min_excited_s: float = 3.0
+    max_relative_std: float = 0.1
+    residual_time_constant_s: float = 5.0
+
+    RANGES = (
+        ("initial_per_load_per_rad", 1.0, 100.0), ("initial_relative_std", 1e-3, 10.0),
+        ("slip_noise_rad", 1e-6, 1.0),
+        ("forgetting", 0.9, 1.0), ("relaxation_length_m", 0.0, 5.0), ("highpass_s", 0.05, 100.0),
+        ("min_speed_m_s", 0.5, 70.0), ("max_lateral_accel_m_s2", 0.1, 20.0),
+        ("max_longitudinal_accel_m_s2", 0.1, 20.0), ("min_excitation", 0.0, 2.0),
+        ("min_excited_s", 0.0, 1000.0), ("max_relative_std", 1e-3, 10.0),
+        ("residual_time_constant_s", 0.01, 1000.0),
+    )
+
+    def __post_init__(self) -> None:
+        check_ranges(self, self.RANGES, "cornering-stiffness gain")
+
+
+class _HighPass:
+    """First-order high-pass, x − LowPass(x) with time constant τ (exact discretisation)."""
+
+    def __init__(self, tau_s: float) -> None:
+        self.tau = tau_s
+        self.reset()
+
+    def reset(self) -> None:
+        self.mean = None
+
+    def step(self, x: float, dt: float) -> float:
+        if self.mean is None:
+            self.mean = x
+        else:
+            self.mean += (1.0 - math.exp(-dt / self.tau)) * (x - self.mean)
+        return x - self.mean
+
+
+class CorneringStiffnessIdentification:
+    """``reset()``, then ``step(...)`` each sample; ``front``, ``rear`` [N/rad] and ``valid``."""
+
+    def __init__(self, vehicle: VehicleModelParameters, gains: CorneringStiffnessGains | None = None) -> None:
+        self.vehicle = v = vehicle
+        self.gains = g = gains or CorneringStiffnessGains()
+        wheelbase = v.wheelbase_m
+        self.load_front = v.mass_kg * GRAVITY_M_S2 * v.cog_to_rear_axle_m / wheelbase
+        self.load_rear = v.mass_kg * GRAVITY_M_S2 * v.cog_to_front_axle_m / wheelbase
+        theta0 = 1.0 / g.initial_per_load_per_rad
+        # The RLS covariance is for unit measurement noise: the prior variance over the noise's.
+        p0 = (g.initial_relative_std * theta0 / g.slip_noise_rad) ** 2
+        self.rls = RecursiveLeastSquares2((theta0, theta0), p0, g.forgetting, p_max=20.0 * p0,
+                                          theta_min=(1e-3, 1e-3), theta_max=(10.0, 10.0))
+        self._filters = [_HighPass(g.highpass_s) for _ in range(3)]
+        self.reset()
+
+    def reset(self) -> None:
+        self.rls.reset()
+        for f in self._filters:
+            f.reset()
+        self.lagged_slip = 0.0
+        self.residual_variance = 0.0
+        self.excited_time = 0.0
+        self.valid = False
+        self._update_outputs()
+
+    def _update_outputs(self) -> None:
+        theta_f, theta_r = self.rls.theta
+        self.front = self.load_front / theta_f
+        self.rear = self.load_rear / theta_r
+
+    def relative_std(self) -> tuple[float, float]:
+        """σ_e √P_ii / θ_i for front and rear (the stiffnesses' relative standard deviations)."""
+        sigma = math.sqrt(self.residual_variance)
+        theta_f, theta_r = self.rls.theta
+        return sigma * math.sqrt(max(self.rls.p11, 0.0)) / theta_f, sigma * math.sqrt(max(self.rls.p22, 0.0)) / theta_r
+
+    def step(self, fy: list[float] | tuple[float, ...], delta: float, yaw_rate: float, vx: float, ax_road: float,
+             ay_road: float, dt: float) -> tuple[float, float]:
+        """(C_f, C_r) [N/rad] from the wheel-frame lateral-force estimates ``fy`` (fl, fr, rl, rr),
+        the road-wheel angle ``delta`` [rad], yaw rate, v̂_x and the road-plane specific forces."""
+        g = self.gains
+        if vx < g.min_speed_m_s:
+            self.lagged_slip = 0.0
+            for f in self._filters:
+                f.reset()
+            return self.front, self.rear
+        slip = delta - self.vehicle.wheelbase_m * yaw_rate / vx  # α_f − α_r
+        # The forces lag the slip by the relaxation length: lag the slip the same way.
+        if g.relaxation_length_m > 0.0:
+            self.lagged_slip += (1.0 - math.exp(-dt * vx / g.relaxation_length_m)) * (slip - self.lagged_slip)
+        else:
+            self.lagged_slip = slip
+        y = self._filters[0].step(self.lagged_slip, dt)
+        phi_f = self._filters[1].step((fy[0] + fy[1]) / self.load_front, dt)
+        phi_r = self._filters[2].step(-(fy[2] + fy[3]) / self.load_rear, dt)
+        linear = abs(ay_road) <= g.max_lateral_accel_m_s2 and abs(ax_road) <= g.max_longitudinal_accel_m_s2
+        if not (linear and abs(phi_f) + abs(phi_r) >= g.min_excitation):
+            return self.front, self.rear
+        theta_f, theta_r = self.rls.theta
+        error = y - (phi_f * theta_f + phi_r * theta_r)
+        self.rls.step(y, phi_f, phi_r)
+        self.residual_variance += (1.0 - math.exp(-dt / g.residual_time_constant_s)) * (
+            error * error - self.residual_variance)
+        self.excited_time += dt
+        self._update_outputs()
+        std_f, std_r = self.relative_std()
+        self.valid = self.excited_time >= g.min_excited_s and max(std_f, std_r) <= g.max_relative_std
+        return self.front, self.rear

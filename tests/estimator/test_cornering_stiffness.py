@@ -1,0 +1,71 @@
+"""Axle cornering stiffness identification on a linear single-track car (analytic cases)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from vehicle_estimator.cornering_stiffness import CorneringStiffnessGains, CorneringStiffnessIdentification
+from vehicle_estimator.parameters import GRAVITY_M_S2, VehicleModelParameters
+
+V = VehicleModelParameters()
+CF, CR = 190e3, 160e3  # the car's axle stiffnesses [N/rad]
+
+
+def _drive(steer, seconds: float, vx: float = 15.0, offset: float = 0.0, sigma: float = 0.5, dt: float = 0.005,
+           gains: CorneringStiffnessGains | None = None) -> CorneringStiffnessIdentification:
+    """A linear bicycle model with relaxation-length tires, driven by ``steer(t)``; the block sees
+    its axle forces (split evenly per wheel), yaw rate, speed and a_y, and a steering angle read with
+    ``offset``."""
+    block = CorneringStiffnessIdentification(V, gains)
+    m, izz, lf, lr = V.mass_kg, V.yaw_inertia_kg_m2, V.cog_to_front_axle_m, V.cog_to_rear_axle_m
+    vy = r = 0.0
+    fyf = fyr = 0.0
+    for k in range(int(seconds / dt)):
+        delta = steer(k * dt)
+        alpha_f = delta - (vy + lf * r) / vx
+        alpha_r = -(vy - lr * r) / vx
+        # Relaxation length: the forces follow C α with time constant σ / v_x.
+        a = 1.0 - math.exp(-dt * vx / sigma) if sigma > 0 else 1.0
+        fyf += a * (CF * alpha_f - fyf)
+        fyr += a * (CR * alpha_r - fyr)
+        ay = (fyf + fyr) / m
+        block.step((fyf / 2, fyf / 2, fyr / 2, fyr / 2), delta + offset, r, vx, 0.0, ay, dt)
+        vy += dt * (ay - vx * r)
+        r += dt * (lf * fyf - lr * fyr) / izz
+    return block
+
+
+def slalom(t: float) -> float:
+    return 0.03 * math.sin(2.0 * math.pi * 0.5 * t) + 0.015 * math.sin(2.0 * math.pi * 1.3 * t)
+
+
+def test_a_slalom_identifies_both_axles():
+    block = _drive(slalom, 20.0)
+    assert block.front == pytest.approx(CF, rel=0.02) and block.rear == pytest.approx(CR, rel=0.02)
+    assert block.valid
+
+
+def test_a_steering_offset_and_no_lag_model_are_absorbed():
+    block = _drive(slalom, 20.0, offset=math.radians(0.3))
+    assert block.front == pytest.approx(CF, rel=0.03) and block.rear == pytest.approx(CR, rel=0.03)
+
+
+def test_a_turn_in_identifies_and_the_steady_circle_adds_nothing():
+    # The transient into the circle excites the yaw dynamics; in the steady turn the axle forces
+    # keep a fixed ratio (only the understeer gradient is seen), and the high-pass removes it.
+    block = _drive(lambda t: 0.02 * min(1.0, t / 2.0), 20.0)
+    assert block.front == pytest.approx(CF, rel=0.02) and block.rear == pytest.approx(CR, rel=0.02)
+    assert block.excited_time < 6.0
+
+
+def test_nothing_is_learnt_at_low_speed_or_under_hard_acceleration():
+    load_front = V.mass_kg * GRAVITY_M_S2 * V.cog_to_rear_axle_m / V.wheelbase_m
+    prior = CorneringStiffnessGains().initial_per_load_per_rad * load_front
+    slow = _drive(slalom, 10.0, vx=3.0)
+    assert slow.excited_time == 0.0 and not slow.valid and slow.front == pytest.approx(prior)
+    block = CorneringStiffnessIdentification(V)
+    for k in range(2000):
+        block.step((1000.0, 1000.0, -800.0, -800.0), slalom(k * 0.005), 0.1, 15.0, 3.0, 1.0, 0.005)
+    assert block.excited_time == 0.0 and block.front == pytest.approx(prior)
