@@ -135,5 +135,4 @@ def test_cornering_stiffness_is_the_slope_at_zero_slip():
         h = 1e-6
         slope = (pure_lateral_force(h, fz, c)[0] - pure_lateral_force(-h, fz, c)[0]) / (2 * h)
         assert cornering_stiffness(fz, c) == pytest.approx(slope, rel=1e-6)
-        assert cornering_stiffness(fz, c) == pytest.approx(cornering_stiffness(fz, c), rel=0)
     assert cornering_stiffness(0.5, c) == 0.0
