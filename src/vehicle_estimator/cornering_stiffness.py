@@ -152,7 +152,7 @@ class CorneringStiffnessIdentification:
         phi_f = self._filters[1].step((fy[0] + fy[1]) / self.load_front, dt)
         phi_r = self._filters[2].step(-(fy[2] + fy[3]) / self.load_rear, dt)
         linear = abs(ay_road) <= g.max_lateral_accel_m_s2 and abs(ax_road) <= g.max_longitudinal_accel_m_s2
-        if not (linear and abs(phi_f) + abs(phi_r) >= g.min_excitation):
+        if not (linear and abs(phi_f) + abs(phi_r) >= g.min_excitation and math.isfinite(y)):
             return self.front, self.rear
         theta_f, theta_r = self.rls.theta
         error = y - (phi_f * theta_f + phi_r * theta_r)

@@ -17,6 +17,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 
+from .cornering_stiffness import CorneringStiffnessGains, CorneringStiffnessIdentification
 from .filters import FilteredDerivative, LowPass
 from .gyro_calibration import GyroCalibrationGains, StandstillGyroCalibration
 from .input_guard import ACCELEROMETER, GYROSCOPE, InputFault, InputGuard, InputGuardParameters
@@ -37,6 +38,7 @@ __all__ = ["EstimatorParameters", "SensorSample", "EstimatorOutput", "Integrated
 # Filter constants of the composition (not block gains: they only condition substitute signals).
 VX_TREND_FILTER_S = 0.05  # v̇_x from the velocity estimate, to stand in for a faulty a_x
 STANDSTILL_AX_CUTOFF_HZ = 0.5  # the a_x level a standing car's reading is compared with
+CORNERING_ANCHORED_S = 1.0  # wheel-anchored v̂_x for this long before the cornering stiffness learns
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,7 @@ class EstimatorParameters:
     mass: MassIdentificationGains = field(default_factory=MassIdentificationGains)
     guard: InputGuardParameters = field(default_factory=InputGuardParameters)
     gyro_calibration: GyroCalibrationGains = field(default_factory=GyroCalibrationGains)
+    cornering: CorneringStiffnessGains = field(default_factory=CorneringStiffnessGains)
 
 
 # Flat parameter names (the FMU's and the rigs' .ssv): vehicle fields as they are, each block's
@@ -66,7 +69,7 @@ GROUP_PREFIXES = {
     "roll": "roll", "pitch": "pitch", "longitudinal_force": "fx", "lateral_force": "fy",
     "longitudinal_velocity": "vx", "lugre": "lugre", "lateral_velocity": "vy", "bank": "bank", "grade": "grade",
     "road": "road", "mass": "mass_id", "guard": "guard",
-    "gyro_calibration": "gyro_cal",
+    "gyro_calibration": "gyro_cal", "cornering": "cornering",
 }
 
 
@@ -159,6 +162,8 @@ class EstimatorOutput:
     road_grade: float = 0.0
     wheel_valid: tuple[bool, ...] = (True,) * 4
     input_fault: int = 0
+    cornering_stiffness: tuple[float, float] = (0.0, 0.0)  # front, rear axle [N/rad]
+    cornering_stiffness_valid: bool = False
 
     def values(self) -> dict[str, float | int | bool]:
         """The interface's output names (``interface.OUTPUTS``) → values, in the table's order."""
@@ -207,9 +212,10 @@ class IntegratedEstimator:
         self.road = RoadAngleObserver(p.bank, p.grade, p.road)
         self.mass_identification = MassIdentification(v, p.mass)
         self.gyro_calibration = StandstillGyroCalibration(p.gyro_calibration)
+        self.cornering_stiffness = CorneringStiffnessIdentification(v, p.cornering)
         self._blocks = (self.roll_pitch, self.longitudinal_force, self.vertical_force, self.lateral_force,
                         self.longitudinal_velocity, self.lateral_velocity, self.road, self.mass_identification,
-                        self.gyro_calibration)
+                        self.gyro_calibration, self.cornering_stiffness)
         self.reset()
 
     def reset(self) -> None:
@@ -223,9 +229,11 @@ class IntegratedEstimator:
         m, g, wheelbase = v.mass_kg, GRAVITY_M_S2, v.wheelbase_m
         front = m * g * v.cog_to_rear_axle_m / wheelbase / 2.0
         rear = m * g * v.cog_to_front_axle_m / wheelbase / 2.0
-        self.output = EstimatorOutput(mass=m, fz=(front, front, rear, rear))
+        cs = self.cornering_stiffness
+        self.output = EstimatorOutput(mass=m, fz=(front, front, rear, rear), cornering_stiffness=(cs.front, cs.rear))
         self.time = 0.0
         self.anchored_time = 0.0
+        self.velocity_settled = False
 
     def step(self, sample: SensorSample, dt: float) -> EstimatorOutput:
         """Advance every block by one sample of ``dt`` seconds; return (and keep) the outputs."""
@@ -304,10 +312,15 @@ class IntegratedEstimator:
                                                  gripping_wheels=self.longitudinal_velocity.gripping_count,
                                                  pitch_rate=q_rate)
         self.vx_trend.step(vx, dt)
+        cs = self.cornering_stiffness
+        # Only once v̂_x has settled on the wheels (a mid-drive start begins at v̂_x = 0).
+        self.velocity_settled = self.velocity_settled or self.anchored_time >= CORNERING_ANCHORED_S
+        if self.velocity_settled:
+            cs.step(fy, delta, r_rate, vx, ax_road, ay_road, dt)
 
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,
                               self.mass_identification.converged, bank, grade,
-                              self.longitudinal_velocity.wheel_valid, fault)
+                              self.longitudinal_velocity.wheel_valid, fault, (cs.front, cs.rear), cs.valid)
         self.output = self._finite_or_recover(out, prev)
         self.time += dt
         return self.output
@@ -329,6 +342,7 @@ class IntegratedEstimator:
         # Fast path (every step): one sum is finite exactly when all its terms are (an overflow to
         # ±Inf is caught too); the block-by-block search runs only when something is not.
         total = out.vx + out.vy + out.roll + out.pitch + out.mass + out.road_bank + out.road_grade
+        total += out.cornering_stiffness[0] + out.cornering_stiffness[1]
         if math.isfinite(total + sum(out.fx) + sum(out.fy) + sum(out.fz)):
             return out
         checks = (
@@ -336,6 +350,7 @@ class IntegratedEstimator:
             (self.vertical_force, ("fz",)), (self.lateral_force, ("fy",)),
             (self.longitudinal_velocity, ("vx",)), (self.lateral_velocity, ("vy",)),
             (self.road, ("road_bank", "road_grade")), (self.mass_identification, ("mass",)),
+            (self.cornering_stiffness, ("cornering_stiffness",)),
         )
         for block, names in checks:
             bad = False

@@ -103,6 +103,13 @@ def _outputs() -> tuple[Signal, ...]:
     rows += [Signal(f"wheel_valid_{w}", "output", "Boolean", "1",
                     f"{w} wheel speed used by the velocity filter (slip-detection matrix N)", start=True,
                     field="wheel_valid", wheel=i) for i, w in enumerate(WHEELS)]
+    rows += [real(f"cornering_stiffness_{axle}", "N/rad",
+                  f"{axle} axle cornering stiffness (both tires), identified while cornering in the linear range",
+                  scored_as=None, plot=None, field="cornering_stiffness", wheel=i)
+             for i, axle in enumerate(("front", "rear"))]
+    rows += [Signal("cornering_stiffness_valid", "output", "Boolean", "1",
+                    "the cornering stiffnesses are identified (enough excitation, relative std below the bound)",
+                    start=False, field="cornering_stiffness_valid")]
     rows += [Signal("input_fault", "output", "Integer", "1",
                     f"bit mask of faulty inputs: bit i (0-14) input i not finite or out of range, bit i+{FROZEN_SHIFT} "
                     "input i frozen; inputs in SPEC 5 order", start=0, field="input_fault")]

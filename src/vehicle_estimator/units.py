@@ -37,6 +37,7 @@ UNITS: dict[str, dict[str, int] | None] = {
     "1/s2": {"s": -2},
     "m/s3": {"m": 1, "s": -3},
     "rad/s2": {"rad": 1, "s": -2},
+    "N/rad": {"kg": 1, "m": 1, "s": -2, "rad": -1},
     "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
     "N.m.s/rad2": {"kg": 1, "m": 2, "s": -1, "rad": -2},

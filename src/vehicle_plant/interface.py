@@ -98,6 +98,9 @@ def _truth() -> tuple[Connector, ...]:
     )
     out += [Connector(f"true_{q}_{w}", "Real", unit, f"{text}, {w} wheel", q, i)
             for q, unit, text in per_wheel for i, w in enumerate(WHEELS)]
+    out += [Connector(f"true_cornering_stiffness_{axle}", "Real", "N/rad",
+                      f"{axle} axle's cornering stiffness at the static load (both tires' Magic Formula K_y)",
+                      "cornering_stiffness", i) for i, axle in enumerate(("front", "rear"))]
     out += [Connector(f"true_wheel_locked_{w}", "Boolean", "1", f"{w} wheel held by its brake", "wheel_locked", i)
             for i, w in enumerate(WHEELS)]
     return tuple(out)

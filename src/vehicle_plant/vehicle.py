@@ -66,6 +66,7 @@ from .dynamics import (
 )
 from .parameters import WHEELS, Payload, VehicleParameters
 from .road import Road
+from .tire import cornering_stiffness
 
 __all__ = ["VehicleModel", "VehicleInputs", "VehicleTruth", "STATE_NAMES"]
 
@@ -121,6 +122,7 @@ class VehicleTruth:
     long_slip: tuple = (0.0,) * 4  # transient κ'
     slip_angle: tuple = (0.0,) * 4  # transient α' [rad]
     rolling_radius: tuple = (0.0,) * 4  # under the wheel's load [m]
+    cornering_stiffness: tuple = (0.0, 0.0)  # front, rear axle at the static load [N/rad]
     specific_force: tuple = (0.0, 0.0, 0.0)  # at the sprung-mass COG, body axes [m/s²]
     angular_rate: tuple = (0.0, 0.0, 0.0)  # body axes p, q, r [rad/s]
     ax: float = 0.0  # kinematic acceleration in the vehicle frame [m/s²]
@@ -196,6 +198,10 @@ class VehicleModel:
         self._set_inputs(self.inputs)
         self._evaluate(self.state)
         dyn.truth_signals(self.state, self._dx, self._p, self._road, self._signals)
+        static = self._corners[C_FZ].tolist()  # at rest (or rolling steadily) in equilibrium
+        tire = self.params.tire
+        self._cornering_stiffness = (cornering_stiffness(static[0], tire) + cornering_stiffness(static[1], tire),
+                                     cornering_stiffness(static[2], tire) + cornering_stiffness(static[3], tire))
         self.truth = self._make_truth()
 
     def _set_inputs(self, inputs: VehicleInputs) -> None:
@@ -284,6 +290,7 @@ class VehicleModel:
             rolling_radius=tuple(corners[C_RADIUS]), long_slip=tuple(corners[C_KAPPA]),
             slip_angle=tuple(math.atan(t) for t in corners[C_TAN_ALPHA]),
             specific_force=tuple(sig[S_FX:S_FZ + 1]), angular_rate=tuple(sig[S_P:S_R + 1]),
+            cornering_stiffness=self._cornering_stiffness,
             ax=sig[S_AX], ay=sig[S_AY],
             distance=x[DIST], heading=x[PSI], position_x=x[POS_X], position_y=x[POS_Y],
         )

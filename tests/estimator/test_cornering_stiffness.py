@@ -69,3 +69,25 @@ def test_nothing_is_learnt_at_low_speed_or_under_hard_acceleration():
     for k in range(2000):
         block.step((1000.0, 1000.0, -800.0, -800.0), slalom(k * 0.005), 0.1, 15.0, 3.0, 1.0, 0.005)
     assert block.excited_time == 0.0 and block.front == pytest.approx(prior)
+
+
+@pytest.mark.parametrize("rig", ["M2", "M3"])
+def test_on_the_plant_valid_only_when_close(rig):
+    """On the catalogue car (its own Magic Formula tires): the lane change identifies both axles;
+    wherever the flag says valid, the stiffness is within 15 % of the tires' K_y at the static load."""
+    from vehicle_estimator import IntegratedEstimator, SensorSample
+    from vehicle_estimator.interface import INPUT_NAMES
+    from vehicle_plant.maneuvers import MANEUVERS
+    from vehicle_plant.simulation import run_maneuver
+
+    r = run_maneuver(MANEUVERS[rig])
+    truth = (r["cornering_stiffness_front"][0], r["cornering_stiffness_rear"][0])  # the plant's truth
+    est = IntegratedEstimator()
+    valid_seen = False
+    for k in range(len(r["time"])):
+        o = est.step(SensorSample.from_mapping({n: float(r[f"meas_{n}"][k]) for n in INPUT_NAMES}), 0.005)
+        if o.cornering_stiffness_valid:
+            valid_seen = True
+            for estimate, true in zip(o.cornering_stiffness, truth):
+                assert abs(estimate / true - 1.0) <= 0.15, (r["time"][k], estimate, true)
+    assert valid_seen == (rig == "M2")

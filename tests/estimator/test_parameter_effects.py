@@ -42,6 +42,9 @@ CONTEXT: dict[str, dict[str, object]] = {
     # The lower bound of the identified mass acts only on a car lighter than its nominal mass (every
     # recording carries a payload): a data sheet that states 2600 kg for a 1980 kg car.
     "mass_id_min_ratio": {"mass_kg": 2600.0},
+    # The validity bound acts once enough excitation has been seen; the recordings' slaloms give
+    # the cornering identification less than its default 3 s of linear-range samples.
+    "cornering_max_relative_std": {"cornering_min_excited_s": 0.5},
     # The UKF's sigma-point parameters act only with method="ukf" (the default); the EKF has none.
     # The windowed slip rule's own limits act on the filter only with windowed_rule2 (they also
     # feed the gripping test, so they move the mass anyway).
