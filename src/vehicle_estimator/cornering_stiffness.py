@@ -77,10 +77,12 @@ class CorneringStiffnessGains:
 
 
 class _HighPass:
-    """First-order high-pass, x − LowPass(x) with time constant τ (exact discretisation)."""
+    """First-order high-pass, x − LowPass(x) with time constant τ (exact discretisation; the
+    factor is kept for the last step size, since samples come at a fixed rate)."""
 
     def __init__(self, tau_s: float) -> None:
         self.tau = tau_s
+        self._dt, self._gain = 0.0, 0.0
         self.reset()
 
     def reset(self) -> None:
@@ -90,7 +92,9 @@ class _HighPass:
         if self.mean is None:
             self.mean = x
         else:
-            self.mean += (1.0 - math.exp(-dt / self.tau)) * (x - self.mean)
+            if dt != self._dt:
+                self._dt, self._gain = dt, 1.0 - math.exp(-dt / self.tau)
+            self.mean += self._gain * (x - self.mean)
         return x - self.mean
 
 
@@ -109,6 +113,7 @@ class CorneringStiffnessIdentification:
         self.rls = RecursiveLeastSquares2((theta0, theta0), p0, g.forgetting, p_max=20.0 * p0,
                                           theta_min=(1e-3, 1e-3), theta_max=(10.0, 10.0))
         self._filters = [_HighPass(g.highpass_s) for _ in range(3)]
+        self._residual_dt, self._residual_gain = 0.0, 0.0
         self.reset()
 
     def reset(self) -> None:
@@ -157,8 +162,9 @@ class CorneringStiffnessIdentification:
         theta_f, theta_r = self.rls.theta
         error = y - (phi_f * theta_f + phi_r * theta_r)
         self.rls.step(y, phi_f, phi_r)
-        self.residual_variance += (1.0 - math.exp(-dt / g.residual_time_constant_s)) * (
-            error * error - self.residual_variance)
+        if dt != self._residual_dt:
+            self._residual_dt, self._residual_gain = dt, 1.0 - math.exp(-dt / g.residual_time_constant_s)
+        self.residual_variance += self._residual_gain * (error * error - self.residual_variance)
         self.excited_time += dt
         self._update_outputs()
         std_f, std_r = self.relative_std()
