@@ -131,6 +131,12 @@ class CorneringStiffnessIdentification:
         self.front = self.load_front / theta_f
         self.rear = self.load_rear / theta_r
 
+    @property
+    def rear_relative_std(self) -> float:
+        """The rear stiffness's relative standard deviation: the covariance's once valid, the
+        prior's before."""
+        return self.relative_std()[1] if self.valid else self.gains.initial_relative_std
+
     def relative_std(self) -> tuple[float, float]:
         """σ_e √P_ii / θ_i for front and rear (the stiffnesses' relative standard deviations)."""
         sigma = math.sqrt(self.residual_variance)

@@ -295,7 +295,9 @@ class IntegratedEstimator:
         vx = self.longitudinal_velocity.step(ax_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable)
         vy = self.lateral_velocity.step(ay_road, r_rate, prev.vx, dt, fy=prev.fy, fz=prev.fz,
                                         omega=omega, delta=delta, bank=prev.road_bank, grade=prev.road_grade,
-                                        bank_observed=self.road.quiet)
+                                        bank_observed=self.road.quiet, rear_stiffness=self.cornering_stiffness.rear,
+                                        rear_stiffness_relative_std=self.cornering_stiffness.rear_relative_std,
+                                        ax_road=ax_road)
         # The first step starts from the estimator's initial output: no trend across it.
         self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0
         # The gyro biases the body-angle observer has found are sensor properties: removed here too,

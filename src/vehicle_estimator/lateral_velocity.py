@@ -99,6 +99,15 @@ class LateralVelocityGains:
     min_load_n: float = 300.0  # wheels below it are not used by the tire path
     straight_hold_s: float = 0.6  # straight driving must last this long before the tire path is trusted
     hold_bank_in_maneuvers: bool = True  # the kinematic path keeps the last bank observed on a quiet road
+    # Rear-axle tire path (issue 12): v_y = l_r ψ̇ − v_x F_yr / C_r fused by a scalar Kalman filter.
+    axle_path: bool = False
+    axle_process_noise_m2_s3: float = 0.04  # growth rate of the kinematic path's variance ((0.2 m/s²)² per s)
+    axle_noise_m_s: float = 0.05  # the rear-axle path's noise floor
+    axle_stiffness_floor: float = 0.1  # least relative uncertainty granted to an identified stiffness
+    axle_error_correlation_s: float = 1.0  # the path's error is a bias (stiffness), not white: its time scale
+    axle_max_utilisation: float = 0.8  # |F_yr| / F_zr beyond which the linear tire is not used at all
+    axle_utilisation_scale: float = 0.5  # u0: the linear tire's relative error grows as (|F_yr| / F_zr / u0)²
+    axle_max_longitudinal_accel_m_s2: float = 2.0  # combined slip: braking or driving hard lowers F_y
 
     RANGES = (
         ("forgetting", 0.5, 1.0), ("adhesion", 0.01, 2.0),
@@ -107,6 +116,10 @@ class LateralVelocityGains:
         ("yaw_accel_filter_s", 1e-3, 1.0), ("correction_per_s", 0.0, 100.0),
         ("min_speed_m_s", 0.0, 20.0),
         ("min_load_n", 0.0, 1e5), ("straight_hold_s", 0.0, 10.0),
+        ("axle_process_noise_m2_s3", 1e-8, 100.0), ("axle_noise_m_s", 1e-4, 10.0),
+        ("axle_stiffness_floor", 0.0, 10.0), ("axle_max_utilisation", 0.0, 3.0),
+        ("axle_utilisation_scale", 0.01, 10.0), ("axle_error_correlation_s", 0.0, 100.0),
+        ("axle_max_longitudinal_accel_m_s2", 0.0, 50.0),
     )
 
     def __post_init__(self) -> None:
@@ -175,15 +188,39 @@ class LateralVelocityEstimator:
         self.blend = 0.0
         self.straight_time = 0.0
         self.bank = 0.0
+        self.variance = 1.0  # of v̂_y [m²/s²] (the rear-axle path's Kalman filter)
+        self.vy_axle = 0.0
 
     @property
     def slip_velocity(self) -> list[float]:
         return [w.slip_velocity for w in self.wheels]
 
     def step(self, ay_road: float, yaw_rate: float, vx: float, dt: float, *, fy: list[float], fz: list[float],
-             omega: list[float], delta: float, bank: float, grade: float, bank_observed: bool = True) -> float:
+             omega: list[float], delta: float, bank: float, grade: float, bank_observed: bool = True,
+             rear_stiffness: float = 0.0, rear_stiffness_relative_std: float = 1.0, ax_road: float = 0.0) -> float:
         """v̂_y [m/s]. ``bank_observed``: the road observer's bank comes from its quasi-static angle
-        now (the road is quiet); otherwise, with ``hold_bank_in_maneuvers``, the last such bank is used."""
+        now (the road is quiet); otherwise, with ``hold_bank_in_maneuvers``, the last such bank is used.
+        ``rear_stiffness`` [N/rad] and its relative standard deviation feed the rear-axle path.
+
+        Rear-axle path (``axle_path``; issue 12, not in the thesis): the unsteered axle's slip angle
+        α_r = −(v_y − l_r ψ̇)/v_x = F_yr / C_r gives v_y,r = l_r ψ̇ − v_x F_yr / C_r, with variance
+        σ² = σ0² + (v_x α_r s)², s = s_C + (u / u0)² for a stiffness known to s_C (relative) at the
+        axle's utilisation u = |F_yr| / F_zr (the linear tire's error grows towards the peak). That
+        error is a bias lasting ``axle_error_correlation_s``, so each sample's variance is σ² times
+        that time over the step (else 200 samples a second of one bias would be believed). A scalar Kalman filter on
+        v̂_y predicts with the kinematic path (variance growing at q) and updates with v_y,r, so
+        the tire path weighs in by its uncertainty: fully when straight (α_r ≈ 0), little in a hard
+        turn on an unidentified stiffness. Not at all with |F_yr| / F_zr above ``axle_max_utilisation``
+        or |a_x| above ``axle_max_longitudinal_accel_m_s2`` (combined slip). (Gating on the slip
+        detector's gripping rear wheels was tried on the tuning set and lost M7, M8 and M10's gains:
+        the lateral-force estimates hold while the wheels spin.)
+
+        Off by default: on the tuning set (seed 1, worlds 100–103) it halves the median v_y RMS
+        (0.195 → 0.105 m/s over 40 runs; the steady circle M10 0.80 → 0.26, the ice launch M7
+        0.16 → 0.06),
+        but the catalogue slalom M3 goes from 0.024 to 0.28 m/s and M6's worst run gets worse:
+        in slaloms the stiffness is not identified and the prior's bias is in phase with the
+        maneuver. Issue 12's next step."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if bank_observed or not g.hold_bank_in_maneuvers:
@@ -215,6 +252,21 @@ class LateralVelocityEstimator:
         vy_dot_kin = ay_road - yaw_rate * vx - GRAVITY_M_S2 * math.cos(grade) * math.sin(self.bank)  # Eq. 3-61
         correction = self.blend * g.correction_per_s * (self.vy_tire - self.vy) if used else 0.0
         vy = self.vy + dt * (vy_dot_kin + correction)  # Eq. 3-62, complementary form
+        fyr, fzr = fy[2] + fy[3], fz[2] + fz[3]
+        linear = abs(ax_road) <= g.axle_max_longitudinal_accel_m_s2 and abs(fyr) <= g.axle_max_utilisation * fzr
+        if g.axle_path and linear and rear_stiffness > 0.0 and fz[2] >= g.min_load_n and fz[3] >= g.min_load_n:
+            alpha_r = fyr / rear_stiffness
+            self.vy_axle = lr * yaw_rate - vx * alpha_r
+            utilisation = abs(fyr) / fzr / g.axle_utilisation_scale
+            relative = max(rear_stiffness_relative_std, g.axle_stiffness_floor) + utilisation * utilisation
+            spread = vx * alpha_r * relative
+            # Per sample: the error persists for ~axle_error_correlation_s, so 200 samples a second
+            # of it are worth one sample per correlation time, not 200 independent ones.
+            noise = (g.axle_noise_m_s * g.axle_noise_m_s + spread * spread) * max(1.0, g.axle_error_correlation_s / dt)
+            self.variance += g.axle_process_noise_m2_s3 * dt
+            gain = self.variance / (self.variance + noise)
+            vy += gain * (self.vy_axle - vy)
+            self.variance *= 1.0 - gain
         bound = 0.5 * abs(vx) + 1.0
         self.vy = max(-bound, min(bound, vy))
         return self.vy

@@ -91,3 +91,27 @@ def test_on_the_plant_valid_only_when_close(rig):
             for estimate, true in zip(o.cornering_stiffness, truth):
                 assert abs(estimate / true - 1.0) <= 0.15, (r["time"][k], estimate, true)
     assert valid_seen == (rig == "M2")
+
+
+@pytest.mark.parametrize("axle_path", [False, True])
+def test_the_rear_axle_path_anchors_v_y_in_a_long_turn(axle_path):
+    """A steady 20 s turn whose lateral accelerometer reads 0.2 m/s² high: the kinematic path
+    integrates the bias into v_y without bound; the rear-axle tire path (α_r = F_yr / C_r) holds it."""
+    from dataclasses import replace
+
+    from vehicle_estimator.lateral_velocity import LateralVelocityEstimator, LateralVelocityGains
+
+    gains = replace(LateralVelocityGains(), axle_path=axle_path)
+    block = LateralVelocityEstimator(V, gains=gains)
+    vx, r, alpha_r = 15.0, 0.3, 0.02
+    vy_true = V.cog_to_rear_axle_m * r - vx * alpha_r
+    fzr = V.mass_kg * GRAVITY_M_S2 * V.cog_to_front_axle_m / V.wheelbase_m
+    fyr = CR * alpha_r
+    fy, fz = (2000.0, 2000.0, fyr / 2, fyr / 2), (4500.0, 4500.0, fzr / 2, fzr / 2)
+    for _ in range(4000):
+        vy = block.step(vx * r + 0.2, r, vx, 0.005, fy=list(fy), fz=list(fz), omega=[vx / 0.35] * 4,
+                        delta=0.05, bank=0.0, grade=0.0, rear_stiffness=CR, rear_stiffness_relative_std=0.05)
+    if axle_path:
+        assert vy == pytest.approx(vy_true, abs=0.25)  # the bias times the fusion's ~1 s time constant
+    else:
+        assert abs(vy - vy_true) > 1.0

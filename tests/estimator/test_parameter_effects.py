@@ -45,6 +45,10 @@ CONTEXT: dict[str, dict[str, object]] = {
     # The validity bound acts once enough excitation has been seen; the recordings' slaloms give
     # the cornering identification less than its default 3 s of linear-range samples.
     "cornering_max_relative_std": {"cornering_min_excited_s": 0.5},
+    # The rear-axle tire path of the lateral velocity is off by default (lateral_velocity.py).
+    **{f"vy_axle_{name}": {"vy_axle_path": True} for name in (
+        "process_noise_m2_s3", "noise_m_s", "stiffness_floor", "max_utilisation", "utilisation_scale",
+        "error_correlation_s", "max_longitudinal_accel_m_s2")},
     # The UKF's sigma-point parameters act only with method="ukf" (the default); the EKF has none.
     # The windowed slip rule's own limits act on the filter only with windowed_rule2 (they also
     # feed the gripping test, so they move the mass anyway).
