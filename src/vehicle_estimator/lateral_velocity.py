@@ -105,6 +105,7 @@ class LateralVelocityGains:
     axle_noise_m_s: float = 0.05  # the rear-axle path's noise floor
     axle_stiffness_floor: float = 0.1  # least relative uncertainty granted to an identified stiffness
     axle_error_correlation_s: float = 1.0  # the path's error is a bias (stiffness), not white: its time scale
+    axle_yaw_accel_noise_m_s_per_rad_s2: float = 3.0  # transients (tire lag, the force split), per |ψ̈|; 0.3-3 tried
     axle_max_utilisation: float = 0.8  # |F_yr| / F_zr beyond which the linear tire is not used at all
     axle_utilisation_scale: float = 0.5  # u0: the linear tire's relative error grows as (|F_yr| / F_zr / u0)²
     axle_max_longitudinal_accel_m_s2: float = 2.0  # combined slip: braking or driving hard lowers F_y
@@ -119,6 +120,7 @@ class LateralVelocityGains:
         ("axle_process_noise_m2_s3", 1e-8, 100.0), ("axle_noise_m_s", 1e-4, 10.0),
         ("axle_stiffness_floor", 0.0, 10.0), ("axle_max_utilisation", 0.0, 3.0),
         ("axle_utilisation_scale", 0.01, 10.0), ("axle_error_correlation_s", 0.0, 100.0),
+        ("axle_yaw_accel_noise_m_s_per_rad_s2", 0.0, 100.0),
         ("axle_max_longitudinal_accel_m_s2", 0.0, 50.0),
     )
 
@@ -205,7 +207,8 @@ class LateralVelocityEstimator:
         Rear-axle path (``axle_path``; issue 12, not in the thesis): the unsteered axle's slip angle
         α_r = −(v_y − l_r ψ̇)/v_x = F_yr / C_r gives v_y,r = l_r ψ̇ − v_x F_yr / C_r, with variance
         σ² = σ0² + (v_x α_r s)², s = s_C + (u / u0)² for a stiffness known to s_C (relative) at the
-        axle's utilisation u = |F_yr| / F_zr (the linear tire's error grows towards the peak). That
+        axle's utilisation u = |F_yr| / F_zr (the linear tire's error grows towards the peak), plus
+        ``axle_yaw_accel_noise_m_s_per_rad_s2`` × |ψ̈| in transients (tire lag, the axle split). That
         error is a bias lasting ``axle_error_correlation_s``, so each sample's variance is σ² times
         that time over the step (else 200 samples a second of one bias would be believed). A scalar Kalman filter on
         v̂_y predicts with the kinematic path (variance growing at q) and updates with v_y,r, so
@@ -216,11 +219,11 @@ class LateralVelocityEstimator:
         the lateral-force estimates hold while the wheels spin.)
 
         Off by default: on the tuning set (seed 1, worlds 100–103) it halves the median v_y RMS
-        (0.195 → 0.105 m/s over 40 runs; the steady circle M10 0.80 → 0.26, the ice launch M7
-        0.16 → 0.06),
-        but the catalogue slalom M3 goes from 0.024 to 0.28 m/s and M6's worst run gets worse:
-        in slaloms the stiffness is not identified and the prior's bias is in phase with the
-        maneuver. Issue 12's next step."""
+        (0.195 → 0.103 m/s over 40 runs; the steady circle M10 0.80 → 0.25, the ice launch M7
+        0.16 → 0.08), but the catalogue slalom M3 goes from 0.024 to 0.078 m/s (0.28 before the
+        yaw-acceleration term de-weighted transients) and M6's runs get worse (0.012 → 0.108 on
+        seed 1): in slaloms the stiffness is not identified and the prior's bias is in phase with
+        the maneuver. Issue 12's next step."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if bank_observed or not g.hold_bank_in_maneuvers:
@@ -260,9 +263,11 @@ class LateralVelocityEstimator:
             utilisation = abs(fyr) / fzr / g.axle_utilisation_scale
             relative = max(rear_stiffness_relative_std, g.axle_stiffness_floor) + utilisation * utilisation
             spread = vx * alpha_r * relative
+            transient = g.axle_yaw_accel_noise_m_s_per_rad_s2 * psi_dd
             # Per sample: the error persists for ~axle_error_correlation_s, so 200 samples a second
             # of it are worth one sample per correlation time, not 200 independent ones.
-            noise = (g.axle_noise_m_s * g.axle_noise_m_s + spread * spread) * max(1.0, g.axle_error_correlation_s / dt)
+            noise = (g.axle_noise_m_s * g.axle_noise_m_s + spread * spread + transient * transient) * max(
+                1.0, g.axle_error_correlation_s / dt)
             self.variance += g.axle_process_noise_m2_s3 * dt
             gain = self.variance / (self.variance + noise)
             vy += gain * (self.vy_axle - vy)

@@ -48,7 +48,7 @@ CONTEXT: dict[str, dict[str, object]] = {
     # The rear-axle tire path of the lateral velocity is off by default (lateral_velocity.py).
     **{f"vy_axle_{name}": {"vy_axle_path": True} for name in (
         "process_noise_m2_s3", "noise_m_s", "stiffness_floor", "max_utilisation", "utilisation_scale",
-        "error_correlation_s", "max_longitudinal_accel_m_s2")},
+        "error_correlation_s", "max_longitudinal_accel_m_s2", "yaw_accel_noise_m_s_per_rad_s2")},
     # The UKF's sigma-point parameters act only with method="ukf" (the default); the EKF has none.
     # The windowed slip rule's own limits act on the filter only with windowed_rule2 (they also
     # feed the gripping test, so they move the mass anyway).
