@@ -195,7 +195,7 @@ class IntegratedEstimator:
 
     STANDING_S = 0.5  # how long the car must have stood still before the gyros are calibrated
     STANDING_AX_BAND = 0.2  # m/s², a few accelerometer noise σ
-    STOPPED_WHEEL_RAD_S = 1e-3  # a toothed wheel at rest reads 0
+    STOPPED_WHEEL_RAD_S = 0.15  # a toothed wheel reads tooth / time since its last edge: no edge for ~1 s
 
     def __init__(self, params: EstimatorParameters | None = None) -> None:
         self.params = p = params or EstimatorParameters()
@@ -225,6 +225,7 @@ class IntegratedEstimator:
         self.vx_trend.reset()
         self.ax_lowpass.reset(0.0)
         self.standing_time = 0.0
+        self.stopped_time = 0.0
         v = self.params.vehicle
         m, g, wheelbase = v.mass_kg, GRAVITY_M_S2, v.wheelbase_m
         front = m * g * v.cog_to_rear_axle_m / wheelbase / 2.0
@@ -251,6 +252,13 @@ class IntegratedEstimator:
         omega, torque = x[6:10], x[10:14]
         # Standstill: the gyros read their biases (gyro_calibration), removed for every block.
         standing = self._standing(ax, omega, dt)
+        if standing:
+            self.stopped_time += dt
+        else:
+            mass_gains = self.params.mass
+            if mass_gains.reopen_after_stop and self.stopped_time >= mass_gains.reopen_stop_s:
+                self.mass_identification.reopen()  # driving off after a stop long enough for a load change
+            self.stopped_time = 0.0
         fault = guard.fault  # InputFault bits
         gyro_ok = not fault & _GYROSCOPE
         p_bias, q_bias, r_bias = self.gyro_calibration.step((p_rate, q_rate, r_rate), standing and gyro_ok, dt)

@@ -40,6 +40,10 @@ Stop rule (the thesis: "a switch ... until the changes in the identified vehicle
 (relative) over the last ``window_s`` of excited time, and g √P22 is below
 ``stop_bias_tolerance_m_s2`` (stricter than the bias's own use: once stopped, nothing improves).
 The mass is bounded to [``min_ratio``, ``max_ratio``] × nominal, the bias to ±``max_bias_m_s2``.
+Re-identification (``reopen_after_stop``; deviation: the thesis identifies once per journey): a
+standstill of ``reopen_stop_s`` or more — people or luggage may have got in or out — re-opens the
+RLS when the car drives off (``reopen``).
+
 With ``enabled`` false nothing is identified: the data-sheet mass (and no accelerometer bias) is
 used throughout, as in the thesis's sensitivity study of section 4.2.1, before 4.2.2 adds the RLS.
 """
@@ -60,6 +64,8 @@ __all__ = ["MassIdentificationGains", "MassIdentification"]
 @dataclass(frozen=True)
 class MassIdentificationGains:
     enabled: bool = True  # False: the data-sheet mass throughout (the thesis's sensitivity study, 4.2.1)
+    reopen_after_stop: bool = True  # a long stop may change the load: identify again when driving off
+    reopen_stop_s: float = 2.0  # standing at least this long (after the standstill test's 0.5 s) re-opens
     forgetting: float = 0.9995
     initial_covariance_inverse_mass_per_kg2: float = 1e-7  # P0 of Ψ1 [1/kg²]
     initial_covariance_grade: float = 1e-3  # P0 of Ψ2 (σ 0.03: a bias of ±0.3 m/s²)
@@ -92,7 +98,7 @@ class MassIdentificationGains:
         ("max_pitch_rate_rad_s", 0.0, 10.0), ("min_excited_s", 0.0, 100.0),
         ("window_s", 0.01, 100.0),
         ("tolerance", 1e-5, 1.0), ("min_ratio", 0.1, 1.0), ("max_ratio", 1.0, 10.0),
-        ("yaw_accel_filter_s", 1e-3, 1.0),
+        ("yaw_accel_filter_s", 1e-3, 1.0), ("reopen_stop_s", 0.0, 1e4),
     )
 
     def __post_init__(self) -> None:
@@ -125,6 +131,18 @@ class MassIdentification:
         self.converged = False
         self.excited_time = 0.0
         self.history: deque[tuple[float, float]] = deque()
+
+    def reopen(self) -> None:
+        """After a stop long enough to change the load (issue 12, not in the thesis, whose RLS runs
+        once per journey): identify the mass again. The covariance of 1/m returns to its initial
+        value, so the new samples outweigh the old load's; the accelerometer bias (a sensor
+        property) and its covariance are kept. The last identified mass is reported until
+        ``min_excited_s`` of new excitation."""
+        self.rls.p11 = self.gains.initial_covariance_inverse_mass_per_kg2
+        self.rls.p12 = 0.0
+        self.converged = False
+        self.excited_time = 0.0
+        self.history.clear()
 
     def step(self, ax_road: float, ay_road: float, yaw_rate: float, delta: float, vx: float, fx: list[float],
              dt: float, *, gripping_wheels: int = 4, pitch_rate: float = 0.0) -> float:

@@ -169,6 +169,13 @@ class VehicleModel:
         self.locked = np.zeros(4, dtype=np.bool_)
         self.reset()
 
+    def set_payload(self, payload: Payload) -> None:
+        """Change the load now (people getting in at a stop): mass, COG and inertias of the loaded
+        car change; the state is kept, so the body settles on its springs to the new load."""
+        self.payload = payload
+        self.params = self.empty.with_payload(payload)
+        self._p = dyn.derived_parameters(self.params, self.empty)
+
     @property
     def m_total(self) -> float:
         """Mass of the loaded car [kg]."""

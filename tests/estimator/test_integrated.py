@@ -140,3 +140,43 @@ def test_invalid_gain_is_named():
 
     with pytest.raises(ValueError, match="kp_ratio"):
         EstimatorParameters(longitudinal_force=LongitudinalForceGains(kp_ratio=1.5))
+
+
+def test_mass_is_identified_again_after_a_stop_with_a_new_load():
+    """Issue 12 capability 6: drive, stop, three passengers and two bags get in, drive off — the
+    mass RLS re-opens after the stop and is within 2 % of the new mass within 5 s of driving off
+    (the thesis's identifies once per journey and would keep the old load)."""
+    from dataclasses import replace
+
+    from vehicle_estimator import IntegratedEstimator, SensorSample
+    from vehicle_plant.driver import ManeuverDriver
+    from vehicle_plant.maneuvers import maneuver
+    from vehicle_plant.parameters import payload_case
+    from vehicle_plant.sensors import SensorModel
+    from vehicle_plant.simulation import build_plant
+    from vehicle_plant.vehicle import VehicleInputs
+
+    base = maneuver("M1")
+    m = replace(base, duration_s=22.0, driver=replace(
+        base.driver, speed_profile="0:0, 1:0, 4.6:15, 5.6:15, 8.6:0, 14:0, 17.6:15, 18.6:15, 21.6:0"))
+    plant, driver, sensors = build_plant(m), ManeuverDriver(m.driver), SensorModel(m.sensors)
+    sensors.reset(plant.truth)
+    estimator, dt, truth = IntegratedEstimator(), 0.005, plant.truth
+    drive_off, within = None, None
+    for k in range(int(m.duration_s / dt)):
+        t = k * dt
+        if k == int(11.0 / dt):
+            plant.set_payload(payload_case("case5_driver_3_bags"))
+        cmd = driver.step(t, dt, truth.vx, truth.heading, truth.position_y, truth.omega)
+        truth = plant.step(VehicleInputs(cmd.steering_wheel_angle, cmd.drive_torque, cmd.brake_torque), dt)
+        out = estimator.step(SensorSample.from_mapping(sensors.sample(truth, dt, cmd.steering_wheel_angle)), dt)
+        if t > 11.0 and drive_off is None and truth.vx > 0.1:
+            drive_off = t
+        error = abs(out.mass / truth.mass - 1.0)
+        if t < 11.0 and t > 8.0:
+            assert error < 0.02  # the first load was identified
+        if drive_off is not None and within is None and error <= 0.02:
+            within = t
+    assert truth.mass == pytest.approx(payload_case("case5_driver_3_bags").mass_kg + 1900.0)
+    assert within is not None and within - drive_off < 5.0
+    assert abs(out.mass / truth.mass - 1.0) < 0.02

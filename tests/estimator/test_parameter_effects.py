@@ -4,7 +4,8 @@ eight ``grade_*`` excitation switches dead: the road observer read the bank's).
 
 The recordings are plant runs (library, seed 1): M3 with a NaN burst on every IMU channel and on
 one wheel speed (so the substitutes and the recovery gains act), then M1 (the mass identification
-converges and stops), M7 (ice: spinning wheels), M9 (a ramp) and M8 (a bank). Each parameter is
+converges and stops), M7 (ice: spinning wheels), M9 (a ramp), M8 (a bank) and M1 with a 5 s stop
+(the mass identification re-opens). Each parameter is
 tried with a few values inside its range (×1.5, ÷1.5, ×10, ÷10, its bounds) until one moves an
 output; the run stops at the first step that differs. Some parameters act only in a configuration
 that is not the default; ``CONTEXT`` names it and why. ``INERT`` lists the parameters that cannot
@@ -80,9 +81,20 @@ def _recording(name: str) -> np.ndarray:
     return np.column_stack([r[f"meas_{n}"] for n in INPUT_NAMES])
 
 
+def _long_stop() -> np.ndarray:
+    """M1's launch, a 5 s stop, and a second launch (what re-opens the mass identification)."""
+    from dataclasses import replace
+
+    m = MANEUVERS["M1"]
+    m = replace(m, duration_s=20.0, driver=replace(
+        m.driver, speed_profile="0:0, 1:0, 4.6:15, 5.6:15, 8.6:0, 14:0, 17:12, 20:12"))
+    r = run_maneuver(m, DT)
+    return np.column_stack([r[f"meas_{n}"] for n in INPUT_NAMES])
+
+
 @pytest.fixture(scope="module")
 def recordings() -> list[list[SensorSample]]:
-    arrays = [_hostile_m3()] + [_recording(m) for m in ("M1", "M7", "M9", "M8")]
+    arrays = [_hostile_m3()] + [_recording(m) for m in ("M1", "M7", "M9", "M8")] + [_long_stop()]
     return [[SensorSample.from_list(list(map(float, row))) for row in a] for a in arrays]
 
 
