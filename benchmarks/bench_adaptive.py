@@ -1,0 +1,91 @@
+"""Issue 12's adaptive blocks on an evaluation set (library runs, no FMI; not a test).
+
+- Cornering stiffness: for M2, M3, M5 and M10 on the set's noise seeds and first four worlds, the
+  identified front/rear stiffness against the plant's (both tires' K_y at the static load) at the
+  end of the run, and the worst error while ``cornering_stiffness_valid`` was true.
+- Rear-axle v_y path (``vy_axle_path``): v_y RMS per rig with the path off and on, median and worst
+  over the runs, and the count of runs above SPEC 11's 0.10 m/s.
+
+    python benchmarks/bench_adaptive.py --set tuning|validation [--worlds 4]
+"""
+
+from __future__ import annotations
+
+import argparse
+from dataclasses import replace
+
+import numpy as np
+
+from vehicle_estimator import IntegratedEstimator, SensorSample
+from vehicle_estimator.integrated import EstimatorParameters, flat_parameters, parameters_from_flat
+from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_plant.maneuvers import maneuver
+from vehicle_plant.simulation import run_maneuver
+from vehicle_rigs.evaluation_sets import evaluation_set
+from vehicle_rigs.worlds import draw_world
+
+STIFFNESS_RIGS = ("M2", "M3", "M5", "M10")
+VY_RIGS = ("M2", "M3", "M5", "M6", "M7", "M8", "M10", "M11")
+
+
+def _runs(rig: str, seeds, worlds):
+    """(label, recorded plant run, sensor samples, estimator parameters) per seed and world."""
+    for label, kind, value in [(f"s{s}", "seed", s) for s in seeds] + [(f"w{w}", "world", w) for w in worlds]:
+        if kind == "seed":
+            base = maneuver(rig)
+            m, params = replace(base, sensors=replace(base.sensors, seed=value)), EstimatorParameters()
+        else:
+            world = draw_world(maneuver(rig), value)
+            m, params = world.maneuver, world.estimator
+        r = run_maneuver(m)
+        samples = [SensorSample.from_mapping({n: float(r[f"meas_{n}"][k]) for n in INPUT_NAMES})
+                   for k in range(len(r["time"]))]
+        yield label, r, samples, params
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--set", default="validation", choices=("tuning", "validation", "report"))
+    parser.add_argument("--worlds", type=int, default=4)
+    args = parser.parse_args()
+    chosen = evaluation_set(args.set)
+    seeds, worlds = chosen.sensor_seeds, chosen.world_seeds[:args.worlds]
+    print(f"{args.set} set: noise seeds {list(seeds)}, worlds {list(worlds)}")
+    print("cornering stiffness: final error front/rear [%], V = valid at some point (worst error while valid)")
+    for rig in STIFFNESS_RIGS:
+        cells = []
+        for label, r, samples, params in _runs(rig, seeds, worlds):
+            truth = (r["cornering_stiffness_front"][0], r["cornering_stiffness_rear"][0])
+            est, worst, valid = IntegratedEstimator(params), 0.0, False
+            for s in samples:
+                out = est.step(s, 0.005)
+                if out.cornering_stiffness_valid:
+                    valid = True
+                    worst = max(worst, *(abs(e / t - 1.0) for e, t in zip(out.cornering_stiffness, truth)))
+            final = [100.0 * (e / t - 1.0) for e, t in zip(out.cornering_stiffness, truth)]
+            cells.append(f"{label}:{final[0]:+.0f}/{final[1]:+.0f}" + (f" V{100 * worst:.0f}" if valid else ""))
+        print(f"  {rig:<4} " + "  ".join(cells))
+    print("v_y RMS [m/s] with the rear-axle path off | on: median / worst over the runs")
+    all_runs = {False: [], True: []}
+    for rig in VY_RIGS:
+        per = {False: [], True: []}
+        for _, r, samples, params in _runs(rig, seeds, worlds):
+            for on in (False, True):
+                flat = flat_parameters(params)
+                flat["vy_axle_path"] = on
+                est = IntegratedEstimator(parameters_from_flat(flat))
+                vy = np.array([est.step(s, 0.005).vy for s in samples])
+                per[on].append(float(np.sqrt(np.mean((vy - r["vy"]) ** 2))))
+        for on in (False, True):
+            all_runs[on] += per[on]
+        print(f"  {rig:<4} off {np.median(per[False]):.3f} / {max(per[False]):.3f}   "
+              f"on {np.median(per[True]):.3f} / {max(per[True]):.3f}")
+    for on in (False, True):
+        v = all_runs[on]
+        print(f"  all  {'on ' if on else 'off'}: median {np.median(v):.3f}, worst {max(v):.3f}, "
+              f"{sum(x > 0.10 for x in v)} of {len(v)} runs above 0.10 m/s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
