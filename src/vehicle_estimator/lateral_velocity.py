@@ -223,7 +223,9 @@ class LateralVelocityEstimator:
         0.16 → 0.08), but the catalogue slalom M3 goes from 0.024 to 0.078 m/s (0.28 before the
         yaw-acceleration term de-weighted transients) and M6's runs get worse (0.012 → 0.108 on
         seed 1): in slaloms the stiffness is not identified and the prior's bias is in phase with
-        the maneuver. Issue 12's next step."""
+        the maneuver. The validation set agrees (``benchmarks/bench_adaptive.py --set validation``,
+        56 runs: median 0.081 → 0.083, worst 2.67 → 1.26 m/s; M8, M10, M7 much better, M3, M6, M11
+        worse). Issue 12's next step."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if bank_observed or not g.hold_bank_in_maneuvers:
