@@ -40,7 +40,7 @@ import math
 from dataclasses import dataclass
 
 from .checks import check_ranges
-from .filters import RecursiveLeastSquares2
+from .filters import LowPass, RecursiveLeastSquares2
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["CorneringStiffnessGains", "CorneringStiffnessIdentification"]
@@ -77,25 +77,21 @@ class CorneringStiffnessGains:
 
 
 class _HighPass:
-    """First-order high-pass, x − LowPass(x) with time constant τ (exact discretisation; the
-    factor is kept for the last step size, since samples come at a fixed rate)."""
+    """First-order high-pass x − LowPass(x) with time constant τ, started at the first sample."""
 
     def __init__(self, tau_s: float) -> None:
-        self.tau = tau_s
-        self._dt, self._gain = 0.0, 0.0
+        self.trend = LowPass(1.0 / (2.0 * math.pi * tau_s))
         self.reset()
 
     def reset(self) -> None:
-        self.mean = None
+        self.started = False
 
     def step(self, x: float, dt: float) -> float:
-        if self.mean is None:
-            self.mean = x
-        else:
-            if dt != self._dt:
-                self._dt, self._gain = dt, 1.0 - math.exp(-dt / self.tau)
-            self.mean += self._gain * (x - self.mean)
-        return x - self.mean
+        if not self.started:
+            self.trend.reset(x)
+            self.started = True
+            return 0.0
+        return x - self.trend.step(x, dt)
 
 
 class CorneringStiffnessIdentification:
@@ -113,7 +109,7 @@ class CorneringStiffnessIdentification:
         self.rls = RecursiveLeastSquares2((theta0, theta0), p0, g.forgetting, p_max=20.0 * p0,
                                           theta_min=(1e-3, 1e-3), theta_max=(10.0, 10.0))
         self._filters = [_HighPass(g.highpass_s) for _ in range(3)]
-        self._residual_dt, self._residual_gain = 0.0, 0.0
+        self._residual = LowPass(1.0 / (2.0 * math.pi * g.residual_time_constant_s))  # of the squared error
         self.reset()
 
     def reset(self) -> None:
@@ -121,7 +117,7 @@ class CorneringStiffnessIdentification:
         for f in self._filters:
             f.reset()
         self.lagged_slip = 0.0
-        self.residual_variance = 0.0
+        self._residual.reset()
         self.excited_time = 0.0
         self.valid = False
         self._update_outputs()
@@ -136,6 +132,11 @@ class CorneringStiffnessIdentification:
         """The rear stiffness's relative standard deviation: the covariance's once valid, the
         prior's before."""
         return self.relative_std()[1] if self.valid else self.gains.initial_relative_std
+
+    @property
+    def residual_variance(self) -> float:
+        """σ_e²: the exponentially weighted mean of the squared regression error."""
+        return self._residual.y
 
     def relative_std(self) -> tuple[float, float]:
         """σ_e √P_ii / θ_i for front and rear (the stiffnesses' relative standard deviations)."""
@@ -168,9 +169,7 @@ class CorneringStiffnessIdentification:
         theta_f, theta_r = self.rls.theta
         error = y - (phi_f * theta_f + phi_r * theta_r)
         self.rls.step(y, phi_f, phi_r)
-        if dt != self._residual_dt:
-            self._residual_dt, self._residual_gain = dt, 1.0 - math.exp(-dt / g.residual_time_constant_s)
-        self.residual_variance += self._residual_gain * (error * error - self.residual_variance)
+        self._residual.step(error * error, dt)
         self.excited_time += dt
         self._update_outputs()
         std_f, std_r = self.relative_std()
