@@ -44,7 +44,6 @@ start = time.perf_counter()
 sys.path.insert(0, {resources!r})
 import importlib
 lib = importlib.import_module({package!r})
-from dataclasses import replace
 vehicle = importlib.import_module({package!r} + ".vehicle")
 model = vehicle.VehicleModel(lib.SUV_EQUINOX)
 model.step(vehicle.VehicleInputs(), 0.005)

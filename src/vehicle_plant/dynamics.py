@@ -554,19 +554,9 @@ def step(x, n_sub: int, h: float, p, tire, road, inputs, locked, brake_sign, dx,
 
 
 def warm_up() -> None:
-    """Compile (or load from the on-disk cache) every kernel with the argument types the plant uses."""
+    """Compile (or load from the on-disk cache) every kernel with the argument types the plant uses:
+    by building a plant and stepping it once, so the types are the model's own."""
     from .parameters import SUV_EQUINOX
+    from .vehicle import VehicleInputs, VehicleModel
 
-    p = derived_parameters(SUV_EQUINOX, SUV_EQUINOX)
-    road = road_arrays(Road())
-    x = np.zeros(N_STATES)
-    x[U] = 1.0
-    inputs = np.zeros(N_INPUTS)
-    locked = np.zeros(4, dtype=np.bool_)
-    brake_sign = np.zeros(4)
-    dx = np.empty(N_STATES)
-    corners = np.empty((N_CORNER_OUTPUTS, 4))
-    signals = np.empty(N_SIGNALS)
-    derivative(x, p, SUV_EQUINOX.tire.packed, road, inputs, locked, brake_sign, dx, corners)
-    truth_signals(x, dx, p, road, signals)
-    step(x, 1, 1e-3, p, SUV_EQUINOX.tire.packed, road, inputs, locked, brake_sign, dx, corners, signals)
+    VehicleModel(SUV_EQUINOX, initial_speed_m_s=1.0).step(VehicleInputs(), 1e-3)

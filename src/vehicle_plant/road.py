@@ -107,11 +107,6 @@ class Road:
             Profile.parse(mu_right, "road_mu_right_profile") if mu_right.strip() else None,
         )
 
-    def mu_under(self, s: float, right: bool) -> float:
-        """Friction under a wheel at distance ``s`` on the left or right side."""
-        profile = self.mu_right if right and self.mu_right is not None else self.mu
-        return profile.value_and_slope(s)[0]
-
 
 def gravity_in_road_frame(bank: float, grade: float, g: float = GRAVITY_M_S2) -> tuple[float, float, float]:
     """Gravity (gx, gy, gz) [m/s²] in the road-plane vehicle frame (x along heading, z road normal).

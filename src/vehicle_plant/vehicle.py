@@ -35,7 +35,6 @@ from .dynamics import (
     DIST,
     N_STATES,
     OMEGA,
-    P_CORNER_X,
     P_MASS,
     P_ROLLING_RADIUS,
     P_TIRE_STATIC,
@@ -185,11 +184,6 @@ class VehicleModel:
     def tire_static(self) -> tuple[float, ...]:
         """Static tire loads of the empty car on a level road [N] (fl, fr, rl, rr)."""
         return tuple(self._p[P_TIRE_STATIC:P_TIRE_STATIC + 4].tolist())
-
-    @property
-    def corner_x(self) -> tuple[float, ...]:
-        """Wheel-centre x relative to the loaded COG [m]."""
-        return tuple(self._p[P_CORNER_X:P_CORNER_X + 4].tolist())
 
     def reset(self) -> None:
         """Put the car at rest (or rolling at ``initial_speed_m_s``) in static equilibrium."""

@@ -28,7 +28,7 @@ mean NRMS over them beside the thesis's figure, and the spread over the cases (t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
@@ -195,7 +195,3 @@ def format_tables(tables: tuple[SensitivityTable, ...], rows: list[dict]) -> str
             lines.append(f"  {row.label:<10}" + "".join(f"{c:>{width}}" for c in cells) + f"{spread:>{width}}")
     return "\n".join(lines)
 
-
-def with_seeds(table: SensitivityTable, seeds: tuple[int, ...]) -> SensitivityTable:
-    """``table`` on other noise seeds (a quicker study, or a test)."""
-    return replace(table, seeds=tuple(seeds), specs={})
