@@ -301,10 +301,12 @@ class IntegratedEstimator:
         fy = self.lateral_force.step(ax_road, ay_road, r_rate, delta, prev.vx, prev.fx, prev.fz,
                                      mass, dt)
         vx = self.longitudinal_velocity.step(ax_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable)
+        cs = self.cornering_stiffness
+        axle = self.params.lateral_velocity.axle_path  # the rear-axle path reads the identified stiffness
         vy = self.lateral_velocity.step(ay_road, r_rate, prev.vx, dt, fy=prev.fy, fz=prev.fz,
                                         omega=omega, delta=delta, bank=prev.road_bank, grade=prev.road_grade,
-                                        bank_observed=self.road.quiet, rear_stiffness=self.cornering_stiffness.rear,
-                                        rear_stiffness_relative_std=self.cornering_stiffness.rear_relative_std,
+                                        bank_observed=self.road.quiet, rear_stiffness=cs.rear if axle else 0.0,
+                                        rear_stiffness_relative_std=cs.rear_relative_std if axle else 1.0,
                                         ax_road=ax_road)
         # The first step starts from the estimator's initial output: no trend across it.
         self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0

@@ -257,23 +257,33 @@ class LateralVelocityEstimator:
         vy_dot_kin = ay_road - yaw_rate * vx - GRAVITY_M_S2 * math.cos(grade) * math.sin(self.bank)  # Eq. 3-61
         correction = self.blend * g.correction_per_s * (self.vy_tire - self.vy) if used else 0.0
         vy = self.vy + dt * (vy_dot_kin + correction)  # Eq. 3-62, complementary form
-        fyr, fzr = fy[2] + fy[3], fz[2] + fz[3]
-        linear = abs(ax_road) <= g.axle_max_longitudinal_accel_m_s2 and abs(fyr) <= g.axle_max_utilisation * fzr
-        if g.axle_path and linear and rear_stiffness > 0.0 and fz[2] >= g.min_load_n and fz[3] >= g.min_load_n:
-            alpha_r = fyr / rear_stiffness
-            self.vy_axle = lr * yaw_rate - vx * alpha_r
-            utilisation = abs(fyr) / fzr / g.axle_utilisation_scale
-            relative = max(rear_stiffness_relative_std, g.axle_stiffness_floor) + utilisation * utilisation
-            spread = vx * alpha_r * relative
-            transient = g.axle_yaw_accel_noise_m_s_per_rad_s2 * psi_dd
-            # Per sample: the error persists for ~axle_error_correlation_s, so 200 samples a second
-            # of it are worth one sample per correlation time, not 200 independent ones.
-            noise = (g.axle_noise_m_s * g.axle_noise_m_s + spread * spread + transient * transient) * max(
-                1.0, g.axle_error_correlation_s / dt)
-            self.variance += g.axle_process_noise_m2_s3 * dt
-            gain = self.variance / (self.variance + noise)
-            vy += gain * (self.vy_axle - vy)
-            self.variance *= 1.0 - gain
+        if g.axle_path and rear_stiffness > 0.0 and fz[2] >= g.min_load_n and fz[3] >= g.min_load_n:
+            vy = self._axle_update(vy, yaw_rate, vx, dt, fy[2] + fy[3], fz[2] + fz[3], rear_stiffness,
+                                   rear_stiffness_relative_std, ax_road, psi_dd)
         bound = 0.5 * abs(vx) + 1.0
         self.vy = max(-bound, min(bound, vy))
         return self.vy
+
+    def _axle_update(self, vy: float, yaw_rate: float, vx: float, dt: float, fyr: float, fzr: float,
+                     rear_stiffness: float, rear_stiffness_relative_std: float, ax_road: float,
+                     psi_dd: float) -> float:
+        """The rear-axle path's Kalman update of ``vy`` (``step``'s docstring)."""
+        g = self.gains
+        lr = self.vehicle.cog_to_rear_axle_m
+        if abs(ax_road) > g.axle_max_longitudinal_accel_m_s2 or abs(fyr) > g.axle_max_utilisation * fzr:
+            return vy  # combined slip or near the peak: the linear tire does not hold
+        alpha_r = fyr / rear_stiffness
+        self.vy_axle = lr * yaw_rate - vx * alpha_r
+        utilisation = abs(fyr) / fzr / g.axle_utilisation_scale
+        relative = max(rear_stiffness_relative_std, g.axle_stiffness_floor) + utilisation * utilisation
+        spread = vx * alpha_r * relative
+        transient = g.axle_yaw_accel_noise_m_s_per_rad_s2 * psi_dd
+        # Per sample: the error persists for ~axle_error_correlation_s, so 200 samples a second
+        # of it are worth one sample per correlation time, not 200 independent ones.
+        noise = (g.axle_noise_m_s * g.axle_noise_m_s + spread * spread + transient * transient) * max(
+            1.0, g.axle_error_correlation_s / dt)
+        self.variance += g.axle_process_noise_m2_s3 * dt
+        gain = self.variance / (self.variance + noise)
+        vy += gain * (self.vy_axle - vy)
+        self.variance *= 1.0 - gain
+        return vy
