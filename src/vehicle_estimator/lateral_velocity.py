@@ -218,10 +218,11 @@ class LateralVelocityEstimator:
         detector's gripping rear wheels was tried on the tuning set and lost M7, M8 and M10's gains:
         the lateral-force estimates hold while the wheels spin.)
 
-        Off by default: on the tuning set (seed 1, worlds 100–103) it halves the median v_y RMS
-        (0.195 → 0.103 m/s over 40 runs; the steady circle M10 0.80 → 0.25, the ice launch M7
-        0.16 → 0.08), but the catalogue slalom M3 goes from 0.024 to 0.078 m/s (0.28 before the
-        yaw-acceleration term de-weighted transients) and M6's runs get worse (0.012 → 0.108 on
+        Off by default: on the tuning set (seed 1, worlds 100–103;
+        ``benchmarks/bench_adaptive.py --set tuning``) it halves the median v_y RMS (0.189 → 0.102
+        m/s over 40 runs; the steady circle M10 0.80 → 0.25, the ice launch M7 0.16 → 0.08), but the
+        catalogue slalom M3 goes from 0.024 to 0.078 m/s (0.28 before the yaw-acceleration term
+        de-weighted transients) and M6's runs get worse (0.012 → 0.108 on
         seed 1): in slaloms the stiffness is not identified and the prior's bias is in phase with
         the maneuver. The validation set agrees (``benchmarks/bench_adaptive.py --set validation``,
         56 runs: median 0.081 → 0.083, worst 2.67 → 1.26 m/s; M8, M10, M7 much better, M3, M6, M11
