@@ -6,7 +6,7 @@
 - Rear-axle v_y path (``vy_axle_path``): v_y RMS per rig with the path off and on, median and worst
   over the runs, and the count of runs above SPEC 11's 0.10 m/s.
 
-    python benchmarks/bench_adaptive.py --set tuning|validation [--worlds 4]
+    python benchmarks/bench_adaptive.py --set tuning|validation [--worlds 4] [--per-run]
 """
 
 from __future__ import annotations
@@ -47,6 +47,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--set", default="validation", choices=("tuning", "validation", "report"))
     parser.add_argument("--worlds", type=int, default=4)
+    parser.add_argument("--per-run", action="store_true", help="also each run's v_y RMS, off and on")
     args = parser.parse_args()
     chosen = evaluation_set(args.set)
     seeds, worlds = chosen.sensor_seeds, chosen.world_seeds[:args.worlds]
@@ -69,7 +70,9 @@ def main() -> int:
     all_runs = {False: [], True: []}
     for rig in VY_RIGS:
         per = {False: [], True: []}
-        for _, r, samples, params in _runs(rig, seeds, worlds):
+        labels = []
+        for label, r, samples, params in _runs(rig, seeds, worlds):
+            labels.append(label)
             for on in (False, True):
                 flat = flat_parameters(params)
                 flat["vy_axle_path"] = on
@@ -80,6 +83,9 @@ def main() -> int:
             all_runs[on] += per[on]
         print(f"  {rig:<4} off {np.median(per[False]):.3f} / {max(per[False]):.3f}   "
               f"on {np.median(per[True]):.3f} / {max(per[True]):.3f}")
+        if args.per_run:
+            cells = (f"{label}: {a:.3f}|{b:.3f}" for label, a, b in zip(labels, per[False], per[True]))
+            print("       " + "  ".join(cells))
     for on in (False, True):
         v = all_runs[on]
         print(f"  all  {'on ' if on else 'off'}: median {np.median(v):.3f}, worst {max(v):.3f}, "
