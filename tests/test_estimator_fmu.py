@@ -18,7 +18,8 @@ from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.fmu_runner import ESTIMATOR_OUTPUTS, FmuInstance, run_estimator_rig
 
 FMU = "IntegratedEstimatorFmu.fmu"
-SPEC5_OUTPUTS = set(ESTIMATOR_OUTPUTS) | {"mass_converged", "input_fault", "cornering_stiffness_valid"} | {
+SPEC5_OUTPUTS = set(ESTIMATOR_OUTPUTS) | {"mass_converged", "input_fault", "cornering_stiffness_valid",
+                                          "road_friction_valid"} | {
     f"wheel_valid_{w}" for w in ("fl", "fr", "rl", "rr")}
 
 

@@ -107,7 +107,7 @@ class CorneringStiffnessIdentification:
         # The RLS covariance is for unit measurement noise: the prior variance over the noise's.
         p0 = (g.initial_relative_std * theta0 / g.slip_noise_rad) ** 2
         self.rls = RecursiveLeastSquares2((theta0, theta0), p0, g.forgetting, p_max=20.0 * p0,
-                                          theta_min=(1e-3, 1e-3), theta_max=(10.0, 10.0))
+                                          theta_min=(0.01, 0.01), theta_max=(1.0, 1.0))  # C / W in 1…100 /rad
         self._filters = [_HighPass(g.highpass_s) for _ in range(3)]
         self._residual = LowPass(1.0 / (2.0 * math.pi * g.residual_time_constant_s))  # of the squared error
         self.reset()

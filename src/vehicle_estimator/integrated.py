@@ -29,6 +29,7 @@ from .longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVel
 from .mass_identification import MassIdentification, MassIdentificationGains
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 from .road_angle_observer import RoadAngleGains, RoadAngleObserver, RoadExcitationGains
+from .road_friction import RoadFrictionEstimator, RoadFrictionGains
 from .roll_pitch_observer import ROLL_GAINS, BodyAngleGains, RollPitchObserver
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
@@ -61,6 +62,7 @@ class EstimatorParameters:
     guard: InputGuardParameters = field(default_factory=InputGuardParameters)
     gyro_calibration: GyroCalibrationGains = field(default_factory=GyroCalibrationGains)
     cornering: CorneringStiffnessGains = field(default_factory=CorneringStiffnessGains)
+    friction: RoadFrictionGains = field(default_factory=RoadFrictionGains)
 
 
 # Flat parameter names (the FMU's and the rigs' .ssv): vehicle fields as they are, each block's
@@ -69,7 +71,7 @@ GROUP_PREFIXES = {
     "roll": "roll", "pitch": "pitch", "longitudinal_force": "fx", "lateral_force": "fy",
     "longitudinal_velocity": "vx", "lugre": "lugre", "lateral_velocity": "vy", "bank": "bank", "grade": "grade",
     "road": "road", "mass": "mass_id", "guard": "guard",
-    "gyro_calibration": "gyro_cal", "cornering": "cornering",
+    "gyro_calibration": "gyro_cal", "cornering": "cornering", "friction": "friction",
 }
 
 
@@ -164,6 +166,8 @@ class EstimatorOutput:
     input_fault: int = 0
     cornering_stiffness: tuple[float, float] = (0.0, 0.0)  # front, rear axle [N/rad]
     cornering_stiffness_valid: bool = False
+    road_friction: float = 1.0
+    road_friction_valid: bool = False
 
     def values(self) -> dict[str, float | int | bool]:
         """The interface's output names (``interface.OUTPUTS``) → values, in the table's order."""
@@ -187,6 +191,13 @@ _output_values = _values_function()
 _AX, _AY, _ROLL_RATE, _PITCH_RATE, _YAW_RATE = (int(b) for b in (
     InputFault.AX, InputFault.AY, InputFault.ROLL_RATE, InputFault.PITCH_RATE, InputFault.YAW_RATE))
 _ACCELEROMETER, _GYROSCOPE = int(ACCELEROMETER), int(GYROSCOPE)
+
+
+def static_wheel_loads(v: VehicleModelParameters) -> tuple[float, float, float, float]:
+    """F_z of each wheel (fl, fr, rl, rr) [N] of the nominal car standing on a level road."""
+    weight = v.mass_kg * GRAVITY_M_S2 / v.wheelbase_m / 2.0
+    front, rear = weight * v.cog_to_rear_axle_m, weight * v.cog_to_front_axle_m
+    return front, front, rear, rear
 
 
 class IntegratedEstimator:
@@ -213,9 +224,10 @@ class IntegratedEstimator:
         self.mass_identification = MassIdentification(v, p.mass)
         self.gyro_calibration = StandstillGyroCalibration(p.gyro_calibration)
         self.cornering_stiffness = CorneringStiffnessIdentification(v, p.cornering)
+        self.road_friction = RoadFrictionEstimator(v.wheelbase_m, static_wheel_loads(v), p.friction)
         self._blocks = (self.roll_pitch, self.longitudinal_force, self.vertical_force, self.lateral_force,
                         self.longitudinal_velocity, self.lateral_velocity, self.road, self.mass_identification,
-                        self.gyro_calibration, self.cornering_stiffness)
+                        self.gyro_calibration, self.cornering_stiffness, self.road_friction)
         self.reset()
 
     def reset(self) -> None:
@@ -227,11 +239,9 @@ class IntegratedEstimator:
         self.standing_time = 0.0
         self.stopped_time = 0.0
         v = self.params.vehicle
-        m, g, wheelbase = v.mass_kg, GRAVITY_M_S2, v.wheelbase_m
-        front = m * g * v.cog_to_rear_axle_m / wheelbase / 2.0
-        rear = m * g * v.cog_to_front_axle_m / wheelbase / 2.0
         cs = self.cornering_stiffness
-        self.output = EstimatorOutput(mass=m, fz=(front, front, rear, rear), cornering_stiffness=(cs.front, cs.rear))
+        self.output = EstimatorOutput(mass=v.mass_kg, fz=static_wheel_loads(v), cornering_stiffness=(cs.front, cs.rear),
+                                      road_friction=self.road_friction.mu)
         self.time = 0.0
         self.anchored_time = 0.0
         self.velocity_settled = False
@@ -329,10 +339,15 @@ class IntegratedEstimator:
         self.velocity_settled = self.velocity_settled or self.anchored_time >= CORNERING_ANCHORED_S
         if self.velocity_settled:
             cs.step(fy, delta, r_rate, vx, ax_road, ay_road, dt)
+            friction = self.road_friction.step(fx, fy, fz, self.longitudinal_velocity.wheel_cog, vx, delta, r_rate,
+                                               (cs.front, cs.rear) if cs.valid else None, usable, dt)
+        else:
+            friction = self.road_friction.mu
 
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,
                               self.mass_identification.converged, bank, grade,
-                              self.longitudinal_velocity.wheel_valid, fault, (cs.front, cs.rear), cs.valid)
+                              self.longitudinal_velocity.wheel_valid, fault, (cs.front, cs.rear), cs.valid,
+                              friction, self.road_friction.valid)
         self.output = self._finite_or_recover(out, prev)
         self.time += dt
         return self.output
@@ -354,7 +369,7 @@ class IntegratedEstimator:
         # Fast path (every step): one sum is finite exactly when all its terms are (an overflow to
         # ±Inf is caught too); the block-by-block search runs only when something is not.
         total = out.vx + out.vy + out.roll + out.pitch + out.mass + out.road_bank + out.road_grade
-        total += out.cornering_stiffness[0] + out.cornering_stiffness[1]
+        total += out.cornering_stiffness[0] + out.cornering_stiffness[1] + out.road_friction
         if math.isfinite(total + sum(out.fx) + sum(out.fy) + sum(out.fz)):
             return out
         checks = (
@@ -362,7 +377,7 @@ class IntegratedEstimator:
             (self.vertical_force, ("fz",)), (self.lateral_force, ("fy",)),
             (self.longitudinal_velocity, ("vx",)), (self.lateral_velocity, ("vy",)),
             (self.road, ("road_bank", "road_grade")), (self.mass_identification, ("mass",)),
-            (self.cornering_stiffness, ("cornering_stiffness",)),
+            (self.cornering_stiffness, ("cornering_stiffness",)), (self.road_friction, ("road_friction",)),
         )
         for block, names in checks:
             bad = False

@@ -110,6 +110,12 @@ def _outputs() -> tuple[Signal, ...]:
     rows += [Signal("cornering_stiffness_valid", "output", "Boolean", "1",
                     "the cornering stiffnesses are identified (enough excitation, relative std below the bound)",
                     start=False, field="cornering_stiffness_valid")]
+    rows += [real("road_friction", "1", "tire-road peak friction coefficient, identified where a tire reaches "
+                  "its peak (a lower bound, or the prior, otherwise)", truth="true_peak_friction", scored_as=None,
+                  plot=None),
+             Signal("road_friction_valid", "output", "Boolean", "1",
+                    "road_friction was identified from a tire at its peak within the last friction_valid_hold_s",
+                    start=False, field="road_friction_valid")]
     rows += [Signal("input_fault", "output", "Integer", "1",
                     f"bit mask of faulty inputs: bit i (0-14) input i not finite or out of range, bit i+{FROZEN_SHIFT} "
                     "input i frozen; inputs in SPEC 5 order", start=0, field="input_fault")]

@@ -76,6 +76,8 @@ def _truth() -> tuple[Connector, ...]:
         ("mass", "kg", "actual vehicle mass including payload"),
         ("road_bank", "rad", "road bank under the car, positive left edge higher"),
         ("road_grade", "rad", "road grade under the car, positive uphill"),
+        ("peak_friction", "1", "tire-road peak friction coefficient: the wheels' mean of road mu times the "
+                                "tire's peak (mean of pure-slip Dx/Fz, Dy/Fz) at its static load"),
         ("distance", "m", "travelled distance"),
         ("heading", "rad", "heading angle"),
         ("position_x", "m", "position along the initial heading"),

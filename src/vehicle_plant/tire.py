@@ -51,6 +51,7 @@ __all__ = [
     "pure_lateral_force",
     "combined_slip_forces",
     "cornering_stiffness",
+    "peak_friction",
     "TireTransientParameters",
 ]
 
@@ -213,6 +214,13 @@ def cornering_stiffness(fz: float, c: MagicFormulaCoefficients) -> float:
     if fz < _MIN_LOAD_N:
         return 0.0
     return c.pky1 * c.fz_nominal_n * math.sin(2.0 * math.atan(fz / (c.pky2 * c.fz_nominal_n)))
+
+
+def peak_friction(fz: float, c: MagicFormulaCoefficients) -> float:
+    """The tire's peak friction coefficient at load ``fz`` [N] on a road of μ scaling 1: the mean of
+    the pure-slip peaks D_x / F_z = pdx1 + pdx2 dfz and D_y / F_z = pdy1 + pdy2 dfz (MF 5.2)."""
+    dfz = (fz - c.fz_nominal_n) / c.fz_nominal_n
+    return 0.5 * (c.pdx1 + c.pdx2 * dfz + c.pdy1 + c.pdy2 * dfz)
 
 
 def pure_longitudinal_force(

@@ -65,7 +65,7 @@ from .dynamics import (
 )
 from .parameters import WHEELS, Payload, VehicleParameters
 from .road import Road
-from .tire import cornering_stiffness
+from .tire import cornering_stiffness, peak_friction
 
 __all__ = ["VehicleModel", "VehicleInputs", "VehicleTruth", "STATE_NAMES"]
 
@@ -122,6 +122,7 @@ class VehicleTruth:
     slip_angle: tuple = (0.0,) * 4  # transient α' [rad]
     rolling_radius: tuple = (0.0,) * 4  # under the wheel's load [m]
     cornering_stiffness: tuple = (0.0, 0.0)  # front, rear axle at the static load [N/rad]
+    peak_friction: float = 1.0  # tire-road peak μ: the wheels' mean of road μ × the tire's peak at static load
     specific_force: tuple = (0.0, 0.0, 0.0)  # at the sprung-mass COG, body axes [m/s²]
     angular_rate: tuple = (0.0, 0.0, 0.0)  # body axes p, q, r [rad/s]
     ax: float = 0.0  # kinematic acceleration in the vehicle frame [m/s²]
@@ -203,6 +204,7 @@ class VehicleModel:
         tire = self.params.tire
         self._cornering_stiffness = (cornering_stiffness(static[0], tire) + cornering_stiffness(static[1], tire),
                                      cornering_stiffness(static[2], tire) + cornering_stiffness(static[3], tire))
+        self._tire_peak = [0.25 * peak_friction(fz, tire) for fz in static]  # per wheel, weighted for the mean
         self.truth = self._make_truth()
 
     def _set_inputs(self, inputs: VehicleInputs) -> None:
@@ -292,6 +294,7 @@ class VehicleModel:
             slip_angle=tuple(math.atan(t) for t in corners[C_TAN_ALPHA]),
             specific_force=tuple(sig[S_FX:S_FZ + 1]), angular_rate=tuple(sig[S_P:S_R + 1]),
             cornering_stiffness=self._cornering_stiffness,
+            peak_friction=sum(p * mu for p, mu in zip(self._tire_peak, sig[S_MU:S_MU + 4])),
             ax=sig[S_AX], ay=sig[S_AY],
             distance=x[DIST], heading=x[PSI], position_x=x[POS_X], position_y=x[POS_Y],
         )

@@ -1,0 +1,268 @@
+"""Road friction coefficient μ from force utilisation at saturation (issue 12, capability 3; the
+thesis's "future work", section 6.2).
+
+A tire cannot transmit more than μ F_z, so each wheel's utilisation
+
+    u_i = √(F_x,i² + F_y,i²) / F_z,i                     (force estimates of the other blocks)
+
+is a lower bound on μ at every instant, and equals μ when the tire is at its peak. The block
+reports μ only when it sees a tire at (or beyond) its peak, which needs evidence that does not
+come from the forces themselves:
+
+- **Longitudinal**: wheel i's slip ratio κ_i = (V_x,COG,i − v̂_x) / v̂_x (the wheel speed at the
+  COG, ``longitudinal_velocity_kf.wheel_speeds_at_cog``) beyond ``slip_saturation`` in the
+  direction of its force (a driven wheel spinning up, a braked wheel locking). The rolling-radius
+  spread of real tires (±1.5 %) and the data-sheet radius error (±2 %) stay well below it. Then
+  μ_i = u_i of that wheel (the longitudinal force observer's F_x comes from the wheel's own spin
+  dynamics, so it is the force the road gives, not the torque asked for).
+- **Lateral** (per axle): the linear single-track relation of ``cornering_stiffness``,
+  δ − L ψ̇ / v_x = F_y,f / C_f − F_y,r / C_r, fails when one axle saturates: its slip grows
+  beyond F_y / C. The excess e = (δ − L ψ̇ / v_x) − (F_y,f / C_f − F_y,r / C_r), high-passed like
+  the stiffness regression (a steering offset and a yaw-gyro bias are constants in it), above
+  ``lateral_excess_rad`` with the sign of F_y,f says the front axle is past its linear range
+  (understeer); with the opposite sign, the rear (oversteer). The axle's force utilisation at that
+  moment, |ΣF_y| / ΣF_z, is a sample of μ, corrected for the part of the peak the axle has not yet
+  reached at that excess by the brush model (Pacejka, *Tire and Vehicle Dynamics*, section 3.2.2):
+  with z = C α the linear force, F = z − z²/(3 μ F_z) + z³/(27 μ² F_z²) for z < 3 μ F_z, so given
+  F and α = F / C + e, μ F_z solves a quadratic in w = 1 / (μ F_z):
+
+      (z³/27) w² − (z²/3) w + (z − F) = 0,   w = [z²/3 − √(z⁴/9 − 4 (z³/27)(z − F))] / (2 z³/27).
+
+The estimate follows the saturation samples through a low-pass (``estimate_filter_s``); ``valid``
+holds while the last saturation sample is younger than ``valid_hold_s`` (a road can change while
+nothing tests it: an old estimate is reported, but not as valid). Before any saturation the
+output is ``prior``, raised to the largest utilisation seen (a lower bound can only raise it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .checks import check_ranges
+from .filters import LowPass
+
+__all__ = ["RoadFrictionGains", "RoadFrictionEstimator", "brush_friction"]
+
+
+@dataclass(frozen=True)
+class RoadFrictionGains:
+    enabled: bool = True
+    prior: float = 1.0  # μ reported before any evidence (a dry road)
+    utilisation_filter_s: float = 0.05  # low-pass of each wheel's utilisation (force-estimate noise)
+    min_load_n: float = 300.0  # a wheel lighter than this (lifted) says nothing
+    min_speed_m_s: float = 2.0
+    slip_saturation: float = 0.12  # |κ| beyond it (in the force's direction) the tire is past its peak
+    min_slip_speed_m_s: float = 0.5  # and |V_x,COG,i − v̂_x| beyond it (v̂_x lags at a launch)
+    # Beyond it the wheel is locked or spinning freely: its measured torque is the brake's or the
+    # engine's, not the road's, and its F_x estimate says nothing about μ.
+    max_slip: float = 0.6
+    persist_s: float = 0.05  # the saturation evidence must hold this long (a transient is not a peak)
+    min_force_utilisation: float = 0.03  # |F_x| / F_z below it the slip is not the road's doing
+    lateral_excess_rad: float = 0.02  # axle slip beyond the linear model's (module docstring)
+    lateral_min_speed_m_s: float = 5.0
+    lateral_highpass_s: float = 2.0
+    # A lateral sample only near the axle's force peak: utilisation ≥ this share of its peak-hold
+    # (which decays at ``lateral_peak_decay_per_s``): a force reversing in a slalom lags its slip.
+    lateral_peak_share: float = 0.85
+    lateral_peak_decay_per_s: float = 0.5
+    relaxation_length_m: float = 0.5  # the forces lag the slip by σ / v_x (as in the stiffness block)
+    # C / F_z of an axle while the cornering stiffness is not identified (a typical passenger tire)
+    fallback_stiffness_per_load_per_rad: float = 15.0
+    # μ falls with load (about 10 % per 100 % of load, typical of passenger tires): a sample at
+    # load F_z is referred to the static load W by u / (1 − k (F_z / W − 1)).
+    load_sensitivity: float = 0.1
+    max_brush_correction: float = 1.25  # the brush model's μ F_z / F at most this (its shape is not the tire's)
+    combined_share: float = 0.1  # axle |F_x| / F_z above it: the axle saturates in combined slip
+    estimate_filter_s: float = 0.3
+    valid_hold_s: float = 3.0
+    upper_limit: float = 2.0
+
+    RANGES = (
+        ("prior", 0.05, 2.0), ("utilisation_filter_s", 1e-3, 5.0), ("min_load_n", 0.0, 1e5),
+        ("min_speed_m_s", 0.1, 50.0), ("slip_saturation", 0.01, 1.0), ("min_slip_speed_m_s", 0.0, 10.0),
+        ("max_slip", 0.05, 1.0), ("persist_s", 0.0, 5.0), ("min_force_utilisation", 0.0, 1.0),
+        ("lateral_excess_rad", 1e-3, 0.5), ("lateral_min_speed_m_s", 0.5, 70.0), ("lateral_highpass_s", 0.05, 100.0),
+        ("lateral_peak_share", 0.0, 1.0), ("lateral_peak_decay_per_s", 0.0, 100.0),
+        ("relaxation_length_m", 0.0, 5.0), ("fallback_stiffness_per_load_per_rad", 1.0, 100.0),
+        ("load_sensitivity", 0.0, 0.5), ("max_brush_correction", 1.0, 3.0),
+        ("combined_share", 0.0, 1.0), ("estimate_filter_s", 1e-3, 10.0), ("valid_hold_s", 0.0, 1000.0),
+        ("upper_limit", 0.1, 5.0),
+    )
+
+    def __post_init__(self) -> None:
+        check_ranges(self, self.RANGES, "road-friction gain")
+
+
+def brush_friction(force: float, linear_force: float) -> float:
+    """μ F_z [N] of a brush-model tire giving ``force`` where the linear tire gives ``linear_force``
+    (z = C α), from the quadratic of the module docstring; ``force`` when the tire is linear
+    (F ≥ z: no saturation seen) and 2/3… of z's sliding limit z / 3 when F is beyond the model."""
+    z, f = abs(linear_force), abs(force)
+    if z <= f or z <= 0.0:
+        return f
+    a, b, c = z**3 / 27.0, -(z**2) / 3.0, z - f
+    disc = b * b - 4.0 * a * c
+    if disc <= 0.0:  # F below the model's smallest value for this z: fully sliding, μ F_z = z / 3
+        return z / 3.0
+    w = (-b - math.sqrt(disc)) / (2.0 * a)  # the root with z < 3 μ F_z (the adhesion branch)
+    return 1.0 / w if w > 0.0 else f
+
+
+class _HighPass:
+    def __init__(self, tau_s: float) -> None:
+        self.trend = LowPass(1.0 / (2.0 * math.pi * tau_s))
+        self.started = False
+
+    def reset(self) -> None:
+        self.started = False
+
+    def step(self, x: float, dt: float) -> float:
+        if not self.started:
+            self.started = True
+            self.trend.reset(x)
+            return 0.0
+        return x - self.trend.step(x, dt)
+
+
+class RoadFrictionEstimator:
+    """``reset()``, then ``step(...)`` each sample; ``mu``, ``valid`` and ``lower_bound``."""
+
+    def __init__(self, wheelbase_m: float, static_loads_n: tuple[float, float, float, float],
+                 gains: RoadFrictionGains | None = None) -> None:
+        self.wheelbase_m = wheelbase_m
+        self.static_loads_n = static_loads_n  # fl, fr, rl, rr on a level road [N]
+        self.gains = g = gains or RoadFrictionGains()
+        self._utilisation = [LowPass(1.0 / (2.0 * math.pi * g.utilisation_filter_s)) for _ in range(4)]
+        self._estimate = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))
+        self._highpass = [_HighPass(g.lateral_highpass_s) for _ in range(3)]
+        self.reset()
+
+    def reset(self) -> None:
+        for f in self._utilisation:
+            f.reset(0.0)
+        for f in self._highpass:
+            f.reset()
+        self._estimate.reset(self.gains.prior)
+        self.identified = False
+        self.since_evidence = math.inf
+        self.lower_bound = 0.0
+        self.lagged_slip = 0.0
+        self.axle_peak = [0.0, 0.0]  # peak-hold of each axle's lateral utilisation
+        self.wheel_persist = [0.0] * 4  # how long each wheel's slip has shown saturation
+        self.axle_persist = [0.0, 0.0]  # how long each axle's slip excess has
+        self.mu = self.gains.prior
+        self.valid = False
+        self.source = ""  # what the last sample came from: "longitudinal", "front", "rear"
+        self.sample: float | None = None  # this step's saturation sample of μ, if any
+
+    def step(self, fx, fy, fz, wheel_cog, vx: float, delta: float, yaw_rate: float,
+             stiffness: tuple[float, float] | None, usable, dt: float) -> float:
+        """μ̂ from the force estimates (fl, fr, rl, rr) [N], the wheels' COG speeds [m/s], v̂_x,
+        the road-wheel angle, the yaw rate, the identified axle cornering stiffnesses (C_f, C_r)
+        [N/rad] (None while they are not: ``fallback_stiffness_per_load_per_rad`` × the axle load
+        stands in) and which wheels have valid inputs."""
+        g = self.gains
+        if not g.enabled:
+            return self.mu
+        sample = None
+        utilisation = [0.0] * 4
+        for i in range(4):
+            load = fz[i]
+            u = math.hypot(fx[i], fy[i]) / load if load > g.min_load_n else 0.0
+            utilisation[i] = self._utilisation[i].step(u, dt)
+        k = g.load_sensitivity
+        static = self.static_loads_n
+        for i in range(4):  # referred to the static load
+            utilisation[i] /= max(0.5, 1.0 - k * (fz[i] / static[i] - 1.0))
+        bound = max(utilisation)
+        # The lower bound: the largest utilisation of this saturation-free stretch (kept).
+        self.lower_bound = max(self.lower_bound, min(bound, g.upper_limit))
+        speed = abs(vx)
+        if speed >= g.min_speed_m_s:
+            for i in range(4):
+                if not usable[i] or fz[i] <= g.min_load_n:
+                    continue
+                kappa = (wheel_cog[i] - vx) / speed
+                force_share = fx[i] / fz[i]
+                saturated = (g.slip_saturation < abs(kappa) < g.max_slip and abs(kappa) * speed > g.min_slip_speed_m_s
+                             and kappa * force_share > 0.0 and abs(force_share) > g.min_force_utilisation)
+                self.wheel_persist[i] = self.wheel_persist[i] + dt if saturated else 0.0
+                if saturated and self.wheel_persist[i] >= g.persist_s:
+                    mu_i = utilisation[i]
+                    sample = mu_i if sample is None else max(sample, mu_i)
+                    self.source = "longitudinal"
+        lateral = self._lateral_sample(fx, fy, fz, vx, delta, yaw_rate, stiffness, dt)
+        if lateral is not None and (sample is None or lateral > sample):
+            sample = lateral
+        self.sample = sample
+        if sample is not None:
+            sample = min(sample, g.upper_limit)
+            if not self.identified:
+                self._estimate.reset(sample)
+                self.identified = True
+            self.mu = self._estimate.step(sample, dt)
+            self.since_evidence = 0.0
+            self.lower_bound = 0.0  # a new stretch: the bound restarts from the saturation's μ
+        else:
+            self.since_evidence += dt
+            base = self.mu if self.identified else g.prior
+            self.mu = max(base, self.lower_bound)
+            if self.lower_bound > self._estimate.y:
+                self._estimate.reset(self.lower_bound)
+        self.valid = self.since_evidence <= g.valid_hold_s
+        return self.mu
+
+    def _lateral_sample(self, fx, fy, fz, vx: float, delta: float, yaw_rate: float,
+                        stiffness: tuple[float, float] | None, dt: float) -> float | None:
+        """μ from the axle that has left its linear range (module docstring), or None."""
+        g = self.gains
+        if vx < g.lateral_min_speed_m_s:
+            self.lagged_slip = 0.0
+            for f in self._highpass:
+                f.reset()
+            return None
+        if stiffness is None:
+            per_load = g.fallback_stiffness_per_load_per_rad
+            c_front, c_rear = per_load * (fz[0] + fz[1]), per_load * (fz[2] + fz[3])
+        else:
+            c_front, c_rear = stiffness
+        slip = delta - self.wheelbase_m * yaw_rate / vx  # α_f − α_r
+        if g.relaxation_length_m > 0.0:
+            self.lagged_slip += (1.0 - math.exp(-dt * vx / g.relaxation_length_m)) * (slip - self.lagged_slip)
+        else:
+            self.lagged_slip = slip
+        f_front, f_rear = fy[0] + fy[1], fy[2] + fy[3]
+        y = self._highpass[0].step(self.lagged_slip, dt)
+        front_slip = self._highpass[1].step(f_front / c_front, dt)
+        rear_slip = self._highpass[2].step(f_rear / c_rear, dt)
+        excess = y - (front_slip - rear_slip)
+        load_front, load_rear = fz[0] + fz[1], fz[2] + fz[3]
+        decay = g.lateral_peak_decay_per_s * dt
+        use = [0.0, 0.0]
+        for k, (force, load) in enumerate(((f_front, load_front), (f_rear, load_rear))):
+            use[k] = abs(force) / load if load > 2.0 * g.min_load_n else 0.0
+            self.axle_peak[k] = max(use[k], self.axle_peak[k] - decay)
+        front_out = abs(excess) >= g.lateral_excess_rad and excess * f_front > 0.0  # front needs more slip
+        rear_out = abs(excess) >= g.lateral_excess_rad and excess * f_rear < 0.0 and not front_out  # rear slides
+        self.axle_persist[0] = self.axle_persist[0] + dt if front_out else 0.0
+        self.axle_persist[1] = self.axle_persist[1] + dt if rear_out else 0.0
+        if not (front_out or rear_out):
+            return None
+        if front_out:
+            axle, force, load, stiff = 0, f_front, load_front, c_front
+        else:
+            axle, force, load, stiff = 1, f_rear, load_rear, c_rear
+        if (self.axle_persist[axle] < g.persist_s or load <= 2.0 * g.min_load_n
+                or use[axle] < g.lateral_peak_share * self.axle_peak[axle]):
+            return None
+        self.source = ("front", "rear")[axle]
+        first = 2 * axle
+        longitudinal = fx[first] + fx[first + 1]
+        static = self.static_loads_n[first] + self.static_loads_n[first + 1]
+        referred = max(0.5, 1.0 - g.load_sensitivity * (load / static - 1.0))
+        if abs(longitudinal) > g.combined_share * load:  # at its combined limit: μ is the force's share
+            return math.hypot(force, longitudinal) / load / referred
+        linear = force + stiff * math.copysign(abs(excess), force)  # z = C α with α = F / C + e
+        correction = min(brush_friction(force, linear) / abs(force), g.max_brush_correction) if force else 1.0
+        return correction * use[axle] / referred
