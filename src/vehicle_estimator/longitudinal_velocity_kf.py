@@ -37,6 +37,24 @@ wheels with invalid inputs are never used. The bias state starts with σ 0.1 m/s
 slipping wheel that slips through the rules at a launch sets it to 0.1 m/s², which the filter then
 integrates for as long as every wheel spins (M7: 0.6 m/s after 5 s; v_x NRMS 5.7 → 3.8 %).
 
+Noise-aware thresholds: the relative form differentiates over the M-window's delay
+λ = (M − 1) ΔT / 2, which turns wheel-speed noise σ_ω into σ_a ≈ R_e σ_ω / λ of apparent
+acceleration — at 80 km/h the toothed wheels' timing noise makes that 5–7 m/s², and with a fixed
+α3 every sound wheel was rejected on almost every step (M11, seed 1: no wheel used from 65 s to
+the end, the grade then ran open-loop to −6°). The threshold is therefore
+α3' = max(α3, n_σ R_e σ̂ / λ), with σ̂² the exponentially weighted variance of ω − ω̄_M about its
+own slow mean (noise passes; a steady spin-up makes ω − ω̄_M a constant and does not), the
+smallest of the usable wheels' (a spinning wheel does not raise its own threshold); it does not
+depend on the sample rate (held inputs at 1 ms steps read as less noisy successive differences).
+Beyond the noise a spin-up is still caught by rule 3 and the absolute rule 2. Rule 4's deadband
+is raised the same way (to n_σ σ̂): with a wrong grade, v̇_x reads "accelerating" on a steady cruise, and noise alone then
+put a wheel "on the wrong side". Both only above ``noise_min_speed_m_s`` (pulling away, the
+quantised wheels' noise is large and the slips that matter are small). Rule 1's deadband stays
+fixed: raised too (tried on the tuning set), it let a slipping driven axle in under hard
+acceleration at 12 m/s, and M1's grade RMS doubled. Tuning set (seed 1, worlds 100-101, library
+runs of M1-M7, M9, M11): M11 v_x RMS 12.3 → 0.26 m/s (w100) and 0.33 → 0.09 m/s (w101), its v_y
+0.71 → 0.11 m/s; M1 w101 grade 0.43 → 0.78°; M11 seed 1's grade still 2.8° (the crest of its hill).
+
 Gripping wheels (for the mass identification): the relative form of rule 2 differentiates one
 M-window, which turns the wheel-speed sensor's tooth-timing noise (σ ≈ 0.1 m/s at 50 km/h) into
 σ ≈ 5 m/s² of apparent acceleration: it rejects a sound wheel about half of the time. For the
@@ -81,6 +99,11 @@ class LongitudinalVelocityGains:
     alpha2_brake_m_s: float = 0.6  # rule 3, braking (α2')
     window_s: float = 0.05  # rule 2's moving-average window (M = window / ΔT samples)
     alpha3_m_s2: float = 1.5  # rule 2, relative form: wheel acceleration minus vehicle acceleration
+    # α3 and rule 4's deadband raised to this many σ of the wheel-speed noise (module docstring,
+    # "Noise-aware thresholds"); 0 leaves them fixed
+    rule2_noise_sigmas: float = 4.0
+    noise_time_constant_s: float = 0.5  # of the wheel-speed noise estimate
+    noise_min_speed_m_s: float = 10.0  # below it the thresholds stay fixed
     alpha3_slow_m_s2: float = 0.6  # gripping test: the same over ``slow_window_s``
     slow_window_s: float = 0.25
     long_window_s: float = 1.0  # windowed form, long window: a slow creep on ice
@@ -99,6 +122,8 @@ class LongitudinalVelocityGains:
         ("accel_threshold_m_s2", 0.0, 20.0), ("rule1_deadband_rad_s", 0.0, 100.0),
         ("alpha1_rad_s", 0.0, 1e3), ("alpha1_brake_rad_s", 0.0, 1e3), ("alpha2_m_s", 0.0, 100.0),
         ("alpha2_brake_m_s", 0.0, 100.0), ("window_s", 0.002, 5.0), ("alpha3_m_s2", 0.0, 100.0),
+        ("rule2_noise_sigmas", 0.0, 100.0), ("noise_time_constant_s", 0.005, 100.0),
+        ("noise_min_speed_m_s", 0.0, 100.0),
         ("alpha3_slow_m_s2", 0.0, 100.0), ("slow_window_s", 0.01, 10.0),
         ("long_window_s", 0.01, 10.0), ("long_excess_m_s", 0.0, 100.0),
         ("rule4_deadband_rad_s", 0.0, 100.0),
@@ -193,6 +218,9 @@ class SlipDetector:
         for a in self.averages + self.relative_averages:
             a.reset()
         self.integrated_accel = 0.0  # ∫ v̇_x dt [m/s]: the vehicle's own speed change
+        self.noise_variance = [0.0] * 4  # σ̂² of ω − ω̄_M per wheel [rad²/s²]
+        self.noise_sigma = 0.0  # n_σ σ̂ of the last step [rad/s]
+        self.change_mean = [0.0] * 4  # slow mean of ω − ω̄_M per wheel [rad/s]
         self.relative_history: list[deque[float]] = [deque(maxlen=self.long_samples + 1) for _ in range(4)]
         self.out_timer = [0.0] * 4  # time left out
         self.recovery_time = 0.0
@@ -213,7 +241,8 @@ class SlipDetector:
         braking = accel < -g.accel_threshold_m_s2
         averages = [self.averages[i].step(omega[i]) if usable[i] else omega[i] for i in range(4)]
         reasons = [0 if u else _INVALID for u in usable]
-        front_suspect, rear_suspect = rule1_suspect_axles(omega, accelerating, braking, g.rule1_deadband_rad_s)
+        front_suspect, rear_suspect = rule1_suspect_axles(omega, accelerating, braking,
+                                                          g.rule1_deadband_rad_s)
         for i, suspect in ((0, front_suspect), (1, front_suspect), (2, rear_suspect), (3, rear_suspect)):
             if suspect:
                 reasons[i] |= _RULE1
@@ -222,11 +251,18 @@ class SlipDetector:
         lag = 0.5 * (samples - 1) * dt  # the average's delay behind the current sample
         self.integrated_accel += accel * dt
         changes = [omega[i] - averages[i] for i in range(4)]
+        # Noise-aware thresholds (module docstring): rule 4 compares a wheel with its average,
+        # rule 2's relative form an acceleration.
+        sigma = self._noise_sigma(changes, usable, dt) * g.rule2_noise_sigmas
+        if vx_previous < g.noise_min_speed_m_s:  # pulling away: quantised wheels, and the slips that matter
+            sigma = 0.0
+        self.noise_sigma = sigma
         windowed = self._windowed_excess(v_cog, usable, dt)
         fast = rule2_fast_change(changes, alpha1)
-        relative = windowed if g.windowed_rule2 else rule2_relative(changes, self.radius, lag, accel, g.alpha3_m_s2)
+        alpha3 = max(g.alpha3_m_s2, self.radius * sigma / lag)
+        relative = windowed if g.windowed_rule2 else rule2_relative(changes, self.radius, lag, accel, alpha3)
         far = rule3_far_from_estimate(v_cog, vx_previous, alpha2)
-        returning = rule4_returning(changes, accelerating, braking, g.rule4_deadband_rad_s)
+        returning = rule4_returning(changes, accelerating, braking, max(g.rule4_deadband_rad_s, sigma))
         gripping = [u and not r & _RULE1 for u, r in zip(usable, reasons)]
         for i in range(4):
             if fast[i] or relative[i]:
@@ -241,6 +277,18 @@ class SlipDetector:
         self.reasons = reasons
         self._release(reasons, v_cog, usable, alpha2, dt)
         return self.valid
+
+    def _noise_sigma(self, changes: list[float], usable: list[bool], dt: float) -> float:
+        """σ̂ [rad/s] of ω − ω̄_M: the smallest usable wheel's (module docstring)."""
+        weight = min(1.0, dt / self.gains.noise_time_constant_s)
+        smallest = math.inf
+        for i in range(4):
+            if usable[i]:
+                c = changes[i]
+                self.change_mean[i] += weight * (c - self.change_mean[i])
+                self.noise_variance[i] += weight * ((c - self.change_mean[i]) ** 2 - self.noise_variance[i])
+                smallest = min(smallest, self.noise_variance[i])
+        return math.sqrt(smallest) if smallest < math.inf else 0.0
 
     def _resize_windows(self, samples: int, dt: float) -> None:
         g = self.gains
