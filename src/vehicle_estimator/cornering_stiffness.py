@@ -40,7 +40,7 @@ import math
 from dataclasses import dataclass
 
 from .checks import check_ranges
-from .filters import LowPass, RecursiveLeastSquares2
+from .filters import HighPass, LowPass, RecursiveLeastSquares2, relaxation_lag
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["CorneringStiffnessGains", "CorneringStiffnessIdentification"]
@@ -76,24 +76,6 @@ class CorneringStiffnessGains:
         check_ranges(self, self.RANGES, "cornering-stiffness gain")
 
 
-class _HighPass:
-    """First-order high-pass x − LowPass(x) with time constant τ, started at the first sample."""
-
-    def __init__(self, tau_s: float) -> None:
-        self.trend = LowPass(1.0 / (2.0 * math.pi * tau_s))
-        self.reset()
-
-    def reset(self) -> None:
-        self.started = False
-
-    def step(self, x: float, dt: float) -> float:
-        if not self.started:
-            self.trend.reset(x)
-            self.started = True
-            return 0.0
-        return x - self.trend.step(x, dt)
-
-
 class CorneringStiffnessIdentification:
     """``reset()``, then ``step(...)`` each sample; ``front``, ``rear`` [N/rad] and ``valid``."""
 
@@ -108,7 +90,7 @@ class CorneringStiffnessIdentification:
         p0 = (g.initial_relative_std * theta0 / g.slip_noise_rad) ** 2
         self.rls = RecursiveLeastSquares2((theta0, theta0), p0, g.forgetting, p_max=20.0 * p0,
                                           theta_min=(0.01, 0.01), theta_max=(1.0, 1.0))  # C / W in 1…100 /rad
-        self._filters = [_HighPass(g.highpass_s) for _ in range(3)]
+        self._filters = [HighPass(g.highpass_s) for _ in range(3)]
         self._residual = LowPass(1.0 / (2.0 * math.pi * g.residual_time_constant_s))  # of the squared error
         self.reset()
 
@@ -156,10 +138,7 @@ class CorneringStiffnessIdentification:
             return self.front, self.rear
         slip = delta - self.vehicle.wheelbase_m * yaw_rate / vx  # α_f − α_r
         # The forces lag the slip by the relaxation length: lag the slip the same way.
-        if g.relaxation_length_m > 0.0:
-            self.lagged_slip += (1.0 - math.exp(-dt * vx / g.relaxation_length_m)) * (slip - self.lagged_slip)
-        else:
-            self.lagged_slip = slip
+        self.lagged_slip = relaxation_lag(self.lagged_slip, slip, vx, g.relaxation_length_m, dt)
         y = self._filters[0].step(self.lagged_slip, dt)
         phi_f = self._filters[1].step((fy[0] + fy[1]) / self.load_front, dt)
         phi_r = self._filters[2].step(-(fy[2] + fy[3]) / self.load_rear, dt)

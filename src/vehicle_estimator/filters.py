@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-__all__ = ["LowPass", "FilteredDerivative", "MovingAverage", "RecursiveLeastSquares2"]
+__all__ = ["LowPass", "HighPass", "FilteredDerivative", "MovingAverage", "RecursiveLeastSquares2", "relaxation_lag"]
 
 
 class LowPass:
@@ -43,6 +43,33 @@ class LowPass:
             self.coefficient(dt)
         self.y += self._alpha * (u - self.y)
         return self.y
+
+
+class HighPass:
+    """First-order high-pass x − LowPass(x) with time constant τ [s], started at the first sample
+    (its output there is 0: no step from an unknown past)."""
+
+    def __init__(self, tau_s: float) -> None:
+        self.trend = LowPass(1.0 / (2.0 * math.pi * tau_s))
+        self.reset()
+
+    def reset(self) -> None:
+        self.started = False
+
+    def step(self, x: float, dt: float) -> float:
+        if not self.started:
+            self.trend.reset(x)
+            self.started = True
+            return 0.0
+        return x - self.trend.step(x, dt)
+
+
+def relaxation_lag(lagged: float, target: float, speed_m_s: float, length_m: float, dt: float) -> float:
+    """One step of a tire's relaxation lag: ``lagged`` follows ``target`` with time constant
+    σ / v_x (relaxation length σ [m]); no lag with σ = 0."""
+    if length_m <= 0.0:
+        return target
+    return lagged + (1.0 - math.exp(-dt * speed_m_s / length_m)) * (target - lagged)
 
 
 class FilteredDerivative:

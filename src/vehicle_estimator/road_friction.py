@@ -40,7 +40,7 @@ import math
 from dataclasses import dataclass
 
 from .checks import check_ranges
-from .filters import LowPass
+from .filters import HighPass, LowPass, relaxation_lag
 
 __all__ = ["RoadFrictionGains", "RoadFrictionEstimator", "brush_friction"]
 
@@ -109,22 +109,6 @@ def brush_friction(force: float, linear_force: float) -> float:
     return 1.0 / w if w > 0.0 else f
 
 
-class _HighPass:
-    def __init__(self, tau_s: float) -> None:
-        self.trend = LowPass(1.0 / (2.0 * math.pi * tau_s))
-        self.started = False
-
-    def reset(self) -> None:
-        self.started = False
-
-    def step(self, x: float, dt: float) -> float:
-        if not self.started:
-            self.started = True
-            self.trend.reset(x)
-            return 0.0
-        return x - self.trend.step(x, dt)
-
-
 class RoadFrictionEstimator:
     """``reset()``, then ``step(...)`` each sample; ``mu``, ``valid`` and ``lower_bound``."""
 
@@ -135,7 +119,7 @@ class RoadFrictionEstimator:
         self.gains = g = gains or RoadFrictionGains()
         self._utilisation = [LowPass(1.0 / (2.0 * math.pi * g.utilisation_filter_s)) for _ in range(4)]
         self._estimate = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))
-        self._highpass = [_HighPass(g.lateral_highpass_s) for _ in range(3)]
+        self._highpass = [HighPass(g.lateral_highpass_s) for _ in range(3)]
         self.reset()
 
     def reset(self) -> None:
@@ -228,10 +212,7 @@ class RoadFrictionEstimator:
         else:
             c_front, c_rear = stiffness
         slip = delta - self.wheelbase_m * yaw_rate / vx  # α_f − α_r
-        if g.relaxation_length_m > 0.0:
-            self.lagged_slip += (1.0 - math.exp(-dt * vx / g.relaxation_length_m)) * (slip - self.lagged_slip)
-        else:
-            self.lagged_slip = slip
+        self.lagged_slip = relaxation_lag(self.lagged_slip, slip, vx, g.relaxation_length_m, dt)
         f_front, f_rear = fy[0] + fy[1], fy[2] + fy[3]
         y = self._highpass[0].step(self.lagged_slip, dt)
         front_slip = self._highpass[1].step(f_front / c_front, dt)
