@@ -23,7 +23,7 @@ from vehicle_plant_fmu_lib.parameters import SUV_EQUINOX, Payload
 from vehicle_plant_fmu_lib.road import Road
 from vehicle_plant_fmu_lib.sensors import SensorModel, SensorParameters
 from vehicle_plant_fmu_lib.tire import MagicFormulaCoefficients, TireTransientParameters
-from vehicle_plant_fmu_lib.vehicle import VehicleInputs, VehicleModel
+from vehicle_plant_fmu_lib.vehicle import LoadChange, VehicleInputs, VehicleModel
 
 
 class VehiclePlant(DescribedSlave):
@@ -44,6 +44,12 @@ class VehiclePlant(DescribedSlave):
         for f in fields(Payload):
             self.real(f"payload_{f.name}", getattr(payload, f.name), unit_from_name(f.name),
                       f"lumped payload: {f.name.replace('_', ' ')} (position relative to the empty COG)", "parameter")
+        for f in fields(Payload):
+            self.real(f"payload_after_{f.name}", getattr(payload, f.name), unit_from_name(f.name),
+                      f"payload after the load change: {f.name.replace('_', ' ')}", "parameter")
+        self.other(Boolean, "load_change_enabled", False, "change the payload to payload_after_* at "
+                   "load_change_time_s (people getting in or out at a stop)", "parameter")
+        self.real("load_change_time_s", 0.0, "s", "time of the load change", "parameter")
         self.other(String, "road_bank_profile", "0", "bank [rad] along distance [m], 's:v, ...'", "parameter")
         self.other(String, "road_grade_profile", "0", "grade [rad] along distance [m], 's:v, ...'", "parameter")
         self.other(String, "road_mu_profile", "1.0", "friction coefficient along distance [m], 's:v, ...'",
@@ -89,8 +95,12 @@ class VehiclePlant(DescribedSlave):
             road = Road.from_text(v["road_bank_profile"], v["road_grade_profile"], v["road_mu_profile"],
                                   v["road_mu_right_profile"])
             sensor_params = SensorParameters(**{f.name: v[f"sensor_{f.name}"] for f in fields(SensorParameters)})
+            change = None
+            if v["load_change_enabled"]:
+                after = Payload(**{f.name: v[f"payload_after_{f.name}"] for f in fields(Payload)})
+                change = LoadChange(v["load_change_time_s"], after)
             self.model = VehicleModel(vehicle, road, payload, max_substep_s=v["max_substep_s"],
-                                      initial_speed_m_s=v["initial_speed_m_s"])
+                                      initial_speed_m_s=v["initial_speed_m_s"], load_change=change)
         except (ValueError, TypeError, ArithmeticError) as error:
             self.fail(f"{self.instance_name}: invalid parameter: {error}")
             return

@@ -117,10 +117,10 @@ def test_the_shipped_standard_campaign_covers_the_worlds():
     c = load_campaign(Path(__file__).resolve().parents[1] / "ssp" / "campaigns" / "standard.toml")
     assert c.set_name == "validation"
     worlds = [r for r in c.runs if r.world_seed is not None]
-    assert {r.rig for r in c.runs} == {f"M{i}" for i in range(1, 12)}
+    assert {r.rig for r in c.runs} == {f"M{i}" for i in range(1, 13)}
     assert {r.vehicle for r in worlds} == {"suv_equinox", "compact_corsa", "light_van", "sports_sedan"}
     assert {r.tire_family for r in worlds} == {"summer", "winter"}
-    assert len({r.world_seed for r in worlds}) == 2 and len(c.runs) == 11 * 4 * 2 * 2 + 11 * 3
+    assert len({r.world_seed for r in worlds}) == 2 and len(c.runs) == 12 * 4 * 2 * 2 + 12 * 3
     assert len({r.digest("fmus") for r in c.runs}) == len(c.runs)  # every run its own result
 
 

@@ -79,7 +79,9 @@ def test_parameter_bindings_are_applied(packed):
 # M10 (a circle entered at speed: no straight driving to anchor v_y, no launch for the mass) and
 # M11 (a hill on a 3-minute drive) carry the misses SPEC 10's worlds were added to expose.
 ROLL_BOUND_DEG = {"M8": 6.0}
-PITCH_BOUND_DEG = {"M8": 2.0, "M9": 2.0, "M11": 2.5}
+# M12's load change tilts the parked body 0.8 deg nose-up; at rest that is indistinguishable from
+# a grade to the accelerometers, and the estimator splits it between the two (0.63 deg pitch error).
+PITCH_BOUND_DEG = {"M8": 2.0, "M9": 2.0, "M11": 2.5, "M12": 1.0}
 LOAD_BOUND = {"M2": 0.25, "M4": 0.25}
 MASS_BOUND = {"M7": 0.08, "M10": 0.08}
 VY_BOUND = {"M10": 2.0}
@@ -102,6 +104,22 @@ def test_every_rig_runs_and_estimates_are_bounded(results, rig):
         assert np.max(np.abs(r["estimator.vy"] - r["plant.true_vy"])[moving]) < VY_BOUND.get(rig, 1.0)
     s = score(rig, r)
     assert all(math.isfinite(sig.rms) for sig in s.signals)
+
+
+def test_load_change_reaches_the_plant_fmu_and_the_mass_is_identified_again(results):
+    """M12: the SSV's load change reaches the plant FMU at 11 s; the estimator's mass, identified
+    on the first load, follows the new one after driving off at 14 s (issue 12, capability 6)."""
+    from vehicle_plant.parameters import payload_case
+
+    r = results["M12"]
+    t, mass_true, mass = r["time"], r["plant.true_mass"], r["estimator.mass"]
+    first = 1900.0 + payload_case("case1_driver").mass_kg
+    second = 1900.0 + payload_case("case5_driver_3_bags").mass_kg
+    assert mass_true[t < 10.99] == pytest.approx(first) and mass_true[t > 11.01] == pytest.approx(second)
+    at_stop = (t > 9.0) & (t < 14.0)
+    assert np.max(np.abs(mass[at_stop] / first - 1.0)) < 0.03  # the first load, kept while standing
+    after = t > 19.0  # 5 s after driving off
+    assert np.max(np.abs(mass[after] / second - 1.0)) < 0.025
 
 
 def test_results_are_written_as_csv_and_mat(results, tmp_path):

@@ -278,3 +278,31 @@ def test_speed_dependent_rolling_resistance_decelerates_more_at_speed():
     fast = decel(replace(SUV_EQUINOX, rolling_resistance_v2_s2_per_m2=1e-5), 30.0)
     # f grows by f2 v² = 0.009: about 0.09 m/s² more deceleration at 30 m/s.
     assert fast - base == pytest.approx(1e-5 * 30.0**2 * G, rel=0.15)
+
+
+def test_load_change_at_a_stop_settles_the_parked_car_on_the_new_load():
+    """People getting in (LoadChange): the weight on the wheels becomes the new mass's, the body
+    sinks, the truth's static-load tire values follow, and reset() restores the first load."""
+    from vehicle_plant.vehicle import LoadChange
+
+    after = payload_case("case5_driver_3_bags")
+    model = VehicleModel(SUV_EQUINOX, payload=payload_case("case1_driver"),
+                         load_change=LoadChange(1.0, after))
+    from vehicle_plant.vehicle import STATE_NAMES
+
+    heave = STATE_NAMES.index("heave")
+    before = run(model, HELD, 0.9)[-1]
+    heave_before = model.state[heave]
+    settled = run(model, HELD, 2.1)[-1]
+    m_after = SUV_EQUINOX.mass_kg + after.mass_kg
+    assert before.mass == pytest.approx(SUV_EQUINOX.mass_kg + payload_case("case1_driver").mass_kg)
+    assert settled.mass == pytest.approx(m_after)
+    assert sum(settled.fz) == pytest.approx(m_after * G, rel=2e-3)
+    assert abs(model.state[heave] - heave_before) > 1e-3  # the body moved on its springs to the new load
+    assert settled.cornering_stiffness[1] > before.cornering_stiffness[1]  # more load on the rear tires
+    assert settled.peak_friction < before.peak_friction  # load sensitivity of the peak
+    model.reset()
+    assert model.truth.mass == pytest.approx(before.mass)
+    assert model.truth.cornering_stiffness == pytest.approx(before.cornering_stiffness)
+    with pytest.raises(ValueError, match="load_change_time_s"):
+        LoadChange(float("nan"), after)

@@ -12,9 +12,10 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 
 from .driver import DriverParameters
-from .parameters import DRIVE_FRONT_SHARE, VEHICLES, VehicleParameters, payload_case, vehicle_with_tires
+from .parameters import DRIVE_FRONT_SHARE, VEHICLES, Payload, VehicleParameters, payload_case, vehicle_with_tires
 from .road import Road
 from .sensors import SensorParameters
+from .vehicle import LoadChange
 
 __all__ = ["Maneuver", "MANEUVERS", "maneuver", "variant"]
 
@@ -27,6 +28,10 @@ class Maneuver:
     driver: DriverParameters
     vehicle: str = "suv_equinox"
     payload: str = "case1_driver"
+    # A load change at a stop (issue 12, capability 6): from load_change_s on, the car carries
+    # payload_after (a payload case name); empty: no change.
+    payload_after: str = ""
+    load_change_s: float = 0.0
     road_bank: str = "0"
     road_grade: str = "0"
     road_mu: str = "1.0"
@@ -37,6 +42,9 @@ class Maneuver:
     tire_family: str = "summer"  # parameters.TIRE_FAMILIES
     # Scalar vehicle fields changed from the set's (a drawn world: rolling-radius offsets, ...).
     vehicle_overrides: tuple[tuple[str, float], ...] = ()
+
+    def load_change(self) -> LoadChange | None:
+        return LoadChange(self.load_change_s, payload_case(self.payload_after)) if self.payload_after else None
 
     def road(self) -> Road:
         return Road.from_text(self.road_bank, self.road_grade, self.road_mu, self.road_mu_right)
@@ -72,6 +80,9 @@ class Maneuver:
             road_mu_right_profile=self.road_mu_right,
             initial_speed_m_s=self.initial_speed_m_s,
         )
+        after = payload_case(self.payload_after) if self.payload_after else Payload()
+        out.update({f"payload_after_{f.name}": getattr(after, f.name) for f in fields(Payload)})
+        out.update(load_change_enabled=bool(self.payload_after), load_change_time_s=self.load_change_s)
         for f in fields(self.sensors):
             out[f"sensor_{f.name}"] = getattr(self.sensors, f.name)
         return out
@@ -177,6 +188,13 @@ MANEUVERS: dict[str, Maneuver] = {
                                 "123:0.25, 126:0, 180:0"),
             road_bank="0:0.02", road_grade="0:0, 1000:0, 1100:0.06, 1400:0.06, 1500:-0.04, 1700:-0.04, 1800:0",
             thesis="(not in the thesis) stop-and-go to 50 km/h, 80 km/h curves, a 6 % hill, crowned road",
+        ),
+        Maneuver(
+            "M12", "drive, stop, three passengers and two bags get in at 11 s, drive off at 14 s, straight, dry",
+            22.0,
+            _driver(speed_profile="0:0, 1:0, 4.6:15, 5.6:15, 8.6:0, 14:0, 17.6:15, 18.6:15, 21.6:0"),
+            payload_after="case5_driver_3_bags", load_change_s=11.0,
+            thesis="(not in the thesis) mass re-identified after a stop with a load change (issue 12)",
         ),
     )
 }

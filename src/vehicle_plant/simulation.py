@@ -22,7 +22,7 @@ __all__ = ["build_plant", "run_maneuver"]
 def build_plant(m: Maneuver, max_substep_s: float = 2.5e-3) -> VehicleModel:
     return VehicleModel(
         m.vehicle_parameters(), m.road(), payload_case(m.payload),
-        max_substep_s=max_substep_s, initial_speed_m_s=m.initial_speed_m_s,
+        max_substep_s=max_substep_s, initial_speed_m_s=m.initial_speed_m_s, load_change=m.load_change(),
     )
 
 

@@ -67,7 +67,7 @@ from .parameters import WHEELS, Payload, VehicleParameters
 from .road import Road
 from .tire import cornering_stiffness, peak_friction
 
-__all__ = ["VehicleModel", "VehicleInputs", "VehicleTruth", "STATE_NAMES"]
+__all__ = ["VehicleModel", "VehicleInputs", "VehicleTruth", "LoadChange", "STATE_NAMES"]
 
 STATE_NAMES = (
     ["vx", "vy", "yaw_rate", "heave", "heave_rate", "roll", "roll_rate", "pitch", "pitch_rate"]
@@ -135,6 +135,19 @@ class VehicleTruth:
 
 
 
+@dataclass(frozen=True)
+class LoadChange:
+    """People or luggage getting in or out: from ``time_s`` [s] on, the car carries ``payload``
+    (meant for a stop; the plant applies it whatever the car is doing)."""
+
+    time_s: float
+    payload: Payload
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.time_s) and self.time_s >= 0.0):
+            raise ValueError(f"load_change_time_s={self.time_s!r} must be finite and >= 0")
+
+
 class VehicleModel:
     """The 14-DOF plant: ``reset()``, then ``step(inputs, dt)`` once per communication step.
 
@@ -147,13 +160,16 @@ class VehicleModel:
         payload: Payload | None = None,
         max_substep_s: float = 2.5e-3,
         initial_speed_m_s: float = 0.0,
+        load_change: LoadChange | None = None,
     ) -> None:
         if not (1e-4 <= max_substep_s <= 0.01):
             raise ValueError(f"max_substep_s={max_substep_s!r} outside allowed range [0.0001, 0.01]")
         if not (math.isfinite(initial_speed_m_s) and 0.0 <= initial_speed_m_s <= 70.0):
             raise ValueError(f"initial_speed_m_s={initial_speed_m_s!r} outside allowed range [0, 70]")
         self.empty = params
-        self.payload = payload or Payload()
+        self.initial_payload = payload or Payload()
+        self.payload = self.initial_payload
+        self.load_change = load_change
         self.params = params.with_payload(self.payload)
         self.road = road or Road()
         self.max_substep_s = max_substep_s
@@ -175,6 +191,9 @@ class VehicleModel:
         self.payload = payload
         self.params = self.empty.with_payload(payload)
         self._p = dyn.derived_parameters(self.params, self.empty)
+        # The truth's static-load tire values follow the new load (a car at rest with it).
+        at_rest = VehicleModel(self.empty, self.road, payload, self.max_substep_s)
+        self._set_static_tire_truth(at_rest._corners[C_FZ].tolist())
 
     @property
     def m_total(self) -> float:
@@ -188,6 +207,11 @@ class VehicleModel:
 
     def reset(self) -> None:
         """Put the car at rest (or rolling at ``initial_speed_m_s``) in static equilibrium."""
+        if self.payload is not self.initial_payload:
+            self.payload = self.initial_payload
+            self.params = self.empty.with_payload(self.payload)
+            self._p = dyn.derived_parameters(self.params, self.empty)
+        self._load_changed = False
         x = np.zeros(N_STATES)
         x[U] = self.initial_speed_m_s
         x[OMEGA:OMEGA + 4] = self.initial_speed_m_s / self._p[P_ROLLING_RADIUS:P_ROLLING_RADIUS + 4]
@@ -200,12 +224,15 @@ class VehicleModel:
         self._set_inputs(self.inputs)
         self._evaluate(self.state)
         dyn.truth_signals(self.state, self._dx, self._p, self._road, self._signals)
-        static = self._corners[C_FZ].tolist()  # at rest (or rolling steadily) in equilibrium
+        self._set_static_tire_truth(self._corners[C_FZ].tolist())  # at rest (or rolling steadily)
+        self.truth = self._make_truth()
+
+    def _set_static_tire_truth(self, static: list[float]) -> None:
+        """Axle cornering stiffness and peak friction at the static wheel loads ``static`` [N]."""
         tire = self.params.tire
         self._cornering_stiffness = (cornering_stiffness(static[0], tire) + cornering_stiffness(static[1], tire),
                                      cornering_stiffness(static[2], tire) + cornering_stiffness(static[3], tire))
         self._tire_peak = [0.25 * peak_friction(fz, tire) for fz in static]  # per wheel, weighted for the mean
-        self.truth = self._make_truth()
 
     def _set_inputs(self, inputs: VehicleInputs) -> None:
         dyn.pack_inputs(inputs.steering_wheel_angle, inputs.drive_torque, inputs.brake_torque, self._inputs)
@@ -273,6 +300,10 @@ class VehicleModel:
             raise FloatingPointError(f"plant state became non-finite at t={self.time + dt:.4f} s")
         self.state, self.locked, self._brake_sign = x, locked, brake_sign
         self.time += dt
+        change = self.load_change
+        if change is not None and not self._load_changed and self.time >= change.time_s - 1e-9:
+            self._load_changed = True
+            self.set_payload(change.payload)
         self.truth = self._make_truth()
         return self.truth
 

@@ -49,6 +49,9 @@ def targets() -> list[Target]:
     # mass_convergence_s is scored on the error target's band (MASS_BAND), not SPEC 8's 3 %.
     out += [Target(mass_rigs, "mass_error_percent", 1.5, "0.68-2.91 %"),
             Target(mass_rigs, "mass_convergence_s", 5.0, "< 5 s (1.5 % band)")]
+    # Issue 12, capability 6: the load changes at the stop, the mass must be within 2 % of the new
+    # one (its timing, within 5 s of driving off, is tests/estimator/test_integrated.py's).
+    out += [Target(("M12",), "mass_error_percent", 2.0, "(not in the thesis) re-identified, issue 12: 2 %")]
     return out
 
 
