@@ -168,6 +168,8 @@ class EstimatorOutput:
     cornering_stiffness_valid: bool = False
     road_friction: float = 1.0
     road_friction_valid: bool = False
+    # Identified sensor biases: a_x [m/s²], roll, pitch, yaw gyro [rad/s] (interface: accel_bias_x …).
+    sensor_biases: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
     def values(self) -> dict[str, float | int | bool]:
         """The interface's output names (``interface.OUTPUTS``) → values, in the table's order."""
@@ -347,7 +349,8 @@ class IntegratedEstimator:
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,
                               self.mass_identification.converged, bank, grade,
                               self.longitudinal_velocity.wheel_valid, fault, (cs.front, cs.rear), cs.valid,
-                              friction, self.road_friction.valid)
+                              friction, self.road_friction.valid,
+                              (accel_bias, p_bias + roll_gyro_bias, q_bias + pitch_gyro_bias, r_bias))
         self.output = self._finite_or_recover(out, prev)
         self.time += dt
         return self.output

@@ -116,6 +116,16 @@ def _outputs() -> tuple[Signal, ...]:
              Signal("road_friction_valid", "output", "Boolean", "1",
                     "road_friction was identified from a tire at its peak within the last friction_valid_hold_s",
                     start=False, field="road_friction_valid")]
+    rows += [real(name, unit, text, display, truth="", scored_as=None, plot=None, field="sensor_biases", wheel=i)
+             for i, (name, unit, display, text) in enumerate((
+                 ("accel_bias_x", "m/s2", None, "identified accelerometer x bias (the mass identification's "
+                  "intercept while driving; 0 until identified), removed from a_x for every block"),
+                 ("gyro_bias_roll", "rad/s", "deg/s", "identified roll-rate gyro bias (standstill calibration plus "
+                  "the roll observer's bias state, learnt while driving)"),
+                 ("gyro_bias_pitch", "rad/s", "deg/s", "identified pitch-rate gyro bias (standstill calibration "
+                  "plus the pitch observer's bias state, learnt while driving)"),
+                 ("gyro_bias_yaw", "rad/s", "deg/s", "identified yaw-rate gyro bias (standstill calibration)"),
+             ))]
     rows += [Signal("input_fault", "output", "Integer", "1",
                     f"bit mask of faulty inputs: bit i (0-14) input i not finite or out of range, bit i+{FROZEN_SHIFT} "
                     "input i frozen; inputs in SPEC 5 order", start=0, field="input_fault")]

@@ -180,3 +180,24 @@ def test_mass_is_identified_again_after_a_stop_with_a_new_load():
     assert truth.mass == pytest.approx(payload_case("case5_driver_3_bags").mass_kg + 1900.0)
     assert within is not None and within - drive_off < 5.0
     assert abs(out.mass / truth.mass - 1.0) < 0.02
+
+
+def test_identified_sensor_biases_are_output():
+    """Issue 12, capability 4 (the observable part): the accelerometer x bias (mass RLS intercept,
+    while driving) and the three gyro biases (standstill calibration plus the body-angle observers'
+    bias states) are outputs, and on M1 they are the sensor model's biases."""
+    from vehicle_estimator import IntegratedEstimator, SensorSample
+    from vehicle_plant.maneuvers import maneuver
+    from vehicle_plant.simulation import run_maneuver
+
+    m = maneuver("M1")
+    r = run_maneuver(m)
+    estimator = IntegratedEstimator()
+    for k in range(1, len(r["time"])):
+        out = estimator.step(SensorSample.from_mapping({n: float(r[f"meas_{n}"][k]) for n in INPUT_NAMES}), 0.005)
+    s = m.sensors
+    values = out.values()
+    assert values["accel_bias_x"] == pytest.approx(s.accel_bias_x_m_s2, abs=0.03)
+    assert values["gyro_bias_roll"] == pytest.approx(s.gyro_bias_x_rad_s, abs=5e-4)
+    assert values["gyro_bias_pitch"] == pytest.approx(s.gyro_bias_y_rad_s, abs=5e-4)
+    assert values["gyro_bias_yaw"] == pytest.approx(s.gyro_bias_z_rad_s, abs=5e-4)
