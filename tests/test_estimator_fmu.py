@@ -19,7 +19,7 @@ from vehicle_rigs.fmu_runner import ESTIMATOR_OUTPUTS, FmuInstance, run_estimato
 
 FMU = "IntegratedEstimatorFmu.fmu"
 SPEC5_OUTPUTS = set(ESTIMATOR_OUTPUTS) | {"mass_converged", "input_fault", "cornering_stiffness_valid",
-                                          "road_friction_valid"} | {
+                                          "road_friction_valid", "input_implausible", "estimate_degraded"} | {
     f"wheel_valid_{w}" for w in ("fl", "fr", "rl", "rr")}
 
 

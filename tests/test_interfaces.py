@@ -78,9 +78,10 @@ def test_input_fault_bits_follow_the_table():
 
 
 def test_input_limits_come_from_the_guard_parameters():
-    params = InputGuardParameters(accel_limit_m_s2=50.0, steering_limit_rad=3.0)
+    params = InputGuardParameters(accel_limit_m_s2=30.0, plausible_accel_m_s2=25.0, steering_limit_rad=3.0)
     limits = params.limits()
-    assert limits[INPUT_NAMES.index("ay")] == 50.0 and limits[-1] == 3.0
+    assert limits[INPUT_NAMES.index("az")] == 30.0 and limits[-1] == 3.0
+    assert limits[INPUT_NAMES.index("ay")] == 25.0  # no more than a car on a road can reach
     assert all(hasattr(params, s.limit) for s in INPUTS)
 
 

@@ -1,18 +1,43 @@
-"""Input checks and fault flags (SPEC section 9): NaN/Inf or out-of-range inputs, frozen sensors.
+"""Input checks and fault flags (SPEC section 9, issue 13): values a sensor cannot deliver.
 
 Every input has a bit in ``input_fault`` (the FMU's Integer output), in SPEC 5's order (the
 ``fault_bit`` of its row in ``interface.INPUTS``); ``InputFault`` names them:
 
-    bit  0..5   ax, ay, az, roll_rate, pitch_rate, yaw_rate   not finite or outside their range
+    bit  0..5   ax, ay, az, roll_rate, pitch_rate, yaw_rate   invalid this sample
     bit  6..9   omega_fl … omega_rr
     bit 10..13  torque_fl … torque_rr
     bit 14      steering_wheel_angle
-    bit 16..30  the same inputs, frozen: bit-identical for ``frozen_s`` while the IMU is alive
-                (wheel speed, torque and steering only when not 0: a wheel at rest reads 0)
+    bit 16..30  the same inputs, frozen
+
+*Invalid* is decided on the sample itself, so it is flagged on the step it arrives and never used:
+
+- not finite, or outside the sensor's measuring range (``*_limit_*``: the defaults are the ranges
+  of common automotive sensors — an ESC inertial cluster's ±5 g and ±300 °/s, a wheel-speed
+  sensor's 350 rad/s, 10 kN·m at the wheel, ±800° at the steering wheel);
+- for a_x and a_y, beyond what tires on a road can produce (``plausible_accel_m_s2``, 2 g: a car
+  at 1.2 g with a margin for a jolt; a value inside the sensor's range but beyond this is not the
+  car's motion);
+- a *spike*: a change from the last valid sample faster than the channel's physical rate limit
+  (``*_rate_limit_*``: jerk 3000 m/s³, angular acceleration 200 rad/s², a locking wheel's
+  6000 rad/s², 500 rad/s at the steering wheel, where scripted maneuvers jump by 2 rad), unless
+  the samples that follow confirm the new level (three mutually consistent
+  samples: a real step, e.g. a bias step, which the plausibility checks of ``sensor_health``
+  judge instead).
+
+*Frozen* needs a few samples and a channel known to be noisy — one whose samples have differed
+from their predecessor in nearly every sample (fewer than 2 % repeats in a block of
+``noisy_window_s``):
+real sensors are, ideal simulated ones need not be, and an exactly constant ideal signal is not a
+fault. Such a channel is frozen while the car moves when it reads bit-identical for ``frozen_s``
+(an IMU channel; a moving wheel; a non-zero torque), or when it is *stale* — more than
+``stale_fraction`` of the last ``stale_window_s`` samples repeat their predecessor (a bus dropping
+updates, an intermittent connector). The steering
+angle is quantised and legitimately constant for seconds; a frozen steering sensor is found by
+``sensor_health``'s steering/yaw cross-check instead.
 
 An invalid value is replaced by the last valid one (hold); a wheel whose speed or torque is invalid
 or frozen is marked unusable, so the velocity filter and the force observer leave it out. Each bit
-clears on the first valid sample (recovery is immediate; the blocks then re-converge).
+clears on the first valid sample.
 """
 
 from __future__ import annotations
@@ -33,71 +58,143 @@ InputFault = enum.IntFlag("InputFault", {
     **{s.name.upper(): 1 << s.fault_bit for s in INPUTS},
     **{f"{s.name.upper()}_FROZEN": 1 << (s.fault_bit + FROZEN_SHIFT) for s in INPUTS},
 }, module=__name__)
-InputFault.__doc__ = "The bits of ``input_fault``: an input invalid (NaN/Inf/out of range) or frozen."
+InputFault.__doc__ = "The bits of ``input_fault``: an input invalid (NaN/Inf/out of range/spike) or frozen."
 # Channel groups (invalid bits) the composition substitutes as a whole.
 ACCELEROMETER = InputFault.AX | InputFault.AY | InputFault.AZ
 GYROSCOPE = InputFault.ROLL_RATE | InputFault.PITCH_RATE | InputFault.YAW_RATE
-_IMU_CHANNELS = 6  # inputs 0–5: the IMU, whose noise proves it is alive
+_SPIKE_CONFIRM_SAMPLES = 3  # a new level held this long is a step, not a spike
+_WHEEL_SPEEDS = range(6, 10)
+_TORQUES = range(10, 14)
+_STEERING = 14
+_MOVING_WHEEL_RAD_S = 10.0  # the car moves: frozen IMU channels can be told
 
 
 @dataclass(frozen=True)
 class InputGuardParameters:
-    accel_limit_m_s2: float = 100.0
-    rate_limit_rad_s: float = 10.0
+    accel_limit_m_s2: float = 50.0
+    plausible_accel_m_s2: float = 20.0  # |a_x|, |a_y| a car on a road can reach (tires ≤ ~1.2 g)
+    rate_limit_rad_s: float = 5.0
     wheel_speed_limit_rad_s: float = 600.0
-    torque_limit_n_m: float = 20000.0
-    steering_limit_rad: float = 20.0
-    frozen_s: float = 0.5
+    torque_limit_n_m: float = 10000.0
+    steering_limit_rad: float = 14.0
+    accel_rate_limit_m_s3: float = 3000.0
+    gyro_rate_limit_rad_s2: float = 200.0
+    wheel_rate_limit_rad_s2: float = 6000.0
+    torque_rate_limit_n_m_per_s: float = 2.0e6  # a brake can step its torque within a sample
+    steering_rate_limit_rad_s: float = 500.0  # scripted maneuvers step the steering wheel by 2 rad
+    frozen_s: float = 0.1
+    stale_window_s: float = 0.2
+    stale_fraction: float = 0.3
+    noisy_window_s: float = 0.25
+    wheel_teeth: int = 48  # a toothed wheel has a new edge in every sample above 2π / (teeth ΔT)
 
-    RANGES = (("accel_limit_m_s2", 1.0, 1e4), ("rate_limit_rad_s", 0.1, 1e3), ("wheel_speed_limit_rad_s", 1.0, 1e5),
-              ("torque_limit_n_m", 1.0, 1e6), ("steering_limit_rad", 0.1, 100.0), ("frozen_s", 0.01, 1e3))
+    RANGES = (("accel_limit_m_s2", 1.0, 1e4), ("plausible_accel_m_s2", 1.0, 1e4), ("rate_limit_rad_s", 0.1, 1e3),
+              ("wheel_speed_limit_rad_s", 1.0, 1e5),
+              ("torque_limit_n_m", 1.0, 1e6), ("steering_limit_rad", 0.1, 100.0),
+              ("accel_rate_limit_m_s3", 1.0, 1e8), ("gyro_rate_limit_rad_s2", 0.1, 1e7),
+              ("wheel_rate_limit_rad_s2", 1.0, 1e8), ("torque_rate_limit_n_m_per_s", 1.0, 1e10),
+              ("steering_rate_limit_rad_s", 0.1, 1e6), ("frozen_s", 0.01, 1e3),
+              ("stale_window_s", 0.01, 10.0), ("stale_fraction", 0.0, 1.0), ("noisy_window_s", 0.05, 100.0),
+              ("wheel_teeth", 1, 10000))
 
     def __post_init__(self) -> None:
         check_ranges(self, self.RANGES, "input-guard parameter")
 
     def limits(self) -> tuple[float, ...]:
-        """|value| bound of each input, in SPEC 5 order (the ``limit`` field of its interface row)."""
-        return tuple(getattr(self, s.limit) for s in INPUTS)
+        """|value| bound of each input, in SPEC 5 order: the ``limit`` field of its interface row
+        (the measuring range), for a_x and a_y no more than the physical limit."""
+        ranges = [getattr(self, s.limit) for s in INPUTS]
+        ranges[0] = min(ranges[0], self.plausible_accel_m_s2)
+        ranges[1] = min(ranges[1], self.plausible_accel_m_s2)
+        return tuple(ranges)
+
+    def rate_limits(self) -> tuple[float, ...]:
+        """|d value / dt| bound of each input, in SPEC 5 order."""
+        return ((self.accel_rate_limit_m_s3,) * 3 + (self.gyro_rate_limit_rad_s2,) * 3
+                + (self.wheel_rate_limit_rad_s2,) * 4 + (self.torque_rate_limit_n_m_per_s,) * 4
+                + (self.steering_rate_limit_rad_s,))
 
 
 class InputGuard:
+    """``reset()``, then ``step(values, dt)`` → the cleaned inputs; ``fault`` holds the bits."""
+
     def __init__(self, params: InputGuardParameters | None = None) -> None:
         self.params = params or InputGuardParameters()
         self.limit = self.params.limits()
+        self.rate_limit = self.params.rate_limits()
         self.reset()
 
     def reset(self) -> None:
         n = len(INPUT_NAMES)
         self.held = [0.0] * n
         self.held[INPUT_NAMES.index("az")] = GRAVITY_M_S2  # a parked car's az until the first valid sample
-        self.previous = [math.nan] * n
+        self.has_valid = [False] * n
+        self.previous = [math.nan] * n  # the last finite, in-range sample (valid or a spike candidate)
+        self.candidates = [0] * n  # consecutive consistent samples away from the held value
+        self.age = [0.0] * n  # time since the held value was sampled [s]
         self.unchanged_s = [0.0] * n
+        self.stale = [0.0] * n  # exponentially weighted fraction of repeated samples
+        self.block_samples = [0] * n  # samples and repeats in the current noisy_window_s block
+        self.block_repeats = [0] * n
+        self.noisy = [False] * n  # latched: the channel has shown sensor noise
         self.fault = 0
         self.wheel_usable = [True] * 4
 
     def step(self, values: list[float], dt: float) -> list[float]:
         """The cleaned inputs (invalid ones held); updates ``fault`` and ``wheel_usable``."""
+        p = self.params
         fault = 0
-        held, previous, unchanged, limit = self.held, self.previous, self.unchanged_s, self.limit
-        imu_alive = False
+        held, previous, unchanged, limit, stale = self.held, self.previous, self.unchanged_s, self.limit, self.stale
+        stale_weight = min(1.0, dt / p.stale_window_s)
+        block = max(1, int(round(p.noisy_window_s / dt)))
+        noisy = self.noisy
+        age = self.age
         for i, value in enumerate(values):
+            age[i] += dt
             if value != value or value in (math.inf, -math.inf) or abs(value) > limit[i]:
                 fault |= 1 << i
                 unchanged[i] = 0.0
+                self.candidates[i] = 0
                 continue
-            if value == previous[i]:
-                unchanged[i] += dt
-            else:
-                unchanged[i] = 0.0
-                if i < _IMU_CHANNELS:
-                    imu_alive = True
+            repeated = 1.0 if value == previous[i] else 0.0
+            stale[i] += stale_weight * (repeated - stale[i])
+            if not noisy[i]:
+                self.block_samples[i] += 1
+                self.block_repeats[i] += value == previous[i]
+                if self.block_samples[i] >= block:
+                    noisy[i] = self.block_repeats[i] <= 0.02 * block
+                    self.block_samples[i] = self.block_repeats[i] = 0
+            unchanged[i] = unchanged[i] + dt if repeated else 0.0
+            step_limit = self.rate_limit[i] * dt
+            if self.has_valid[i] and abs(value - held[i]) > self.rate_limit[i] * age[i]:
+                # Too fast a change from the last valid sample: a spike, unless the following
+                # samples agree with it (then it was a real step and the new level is taken).
+                consistent = abs(value - previous[i]) <= step_limit
+                self.candidates[i] = self.candidates[i] + 1 if consistent or self.candidates[i] == 0 else 1
+                previous[i] = value
+                if self.candidates[i] <= _SPIKE_CONFIRM_SAMPLES:
+                    fault |= 1 << i
+                    age[i] -= dt  # a spike candidate is a sample: it earns the held value no allowance
+                    continue
+            self.candidates[i] = 0
             previous[i] = value
             held[i] = value
-        if imu_alive or self.fault & _IMU_BITS:
-            frozen_s = self.params.frozen_s
-            for i in range(len(values)):
-                # A wheel at rest, no torque or a centred wheel legitimately read a constant 0.
-                if unchanged[i] >= frozen_s and (i < _IMU_CHANNELS or previous[i] != 0.0):
+            age[i] = 0.0
+            self.has_valid[i] = True
+        moving = any(abs(held[i]) > _MOVING_WHEEL_RAD_S for i in _WHEEL_SPEEDS)
+        if moving:
+            frozen_s, stale_fraction = p.frozen_s, p.stale_fraction
+            for i in range(_STEERING):
+                if not noisy[i]:
+                    continue
+                v = previous[i]
+                if i in _WHEEL_SPEEDS:
+                    live = abs(v) > 1.5 * 2.0 * math.pi / (p.wheel_teeth * dt)  # an edge in every sample
+                elif i in _TORQUES:
+                    live = v != 0.0  # no torque legitimately reads a constant 0
+                else:
+                    live = True
+                if live and (unchanged[i] >= frozen_s or stale[i] > stale_fraction):
                     fault |= 1 << (FROZEN_SHIFT + i)
         self.fault = fault
         for w in range(4):
@@ -109,7 +206,6 @@ class InputGuard:
         return bool(self.fault & channels)
 
 
-_IMU_BITS = int(ACCELEROMETER | GYROSCOPE)
 # A wheel is unusable when its speed or its torque is invalid or frozen.
 _WHEEL_BITS = tuple(
     int(InputFault[f"OMEGA_{w}"] | InputFault[f"TORQUE_{w}"] | InputFault[f"OMEGA_{w}_FROZEN"]

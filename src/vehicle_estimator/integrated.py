@@ -14,14 +14,15 @@ value is reset (it has then lost its history, never the estimator its outputs).
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 
 from .cornering_stiffness import CorneringStiffnessGains, CorneringStiffnessIdentification
-from .filters import FilteredDerivative, LowPass
+from .filters import LowPass
 from .gyro_calibration import GyroCalibrationGains, StandstillGyroCalibration
 from .input_guard import ACCELEROMETER, GYROSCOPE, InputFault, InputGuard, InputGuardParameters
-from .interface import INPUT_NAMES, OUTPUTS
+from .interface import FROZEN_SHIFT, INPUT_NAMES, OUTPUTS
 from .lateral_force_ukf import LateralForceEstimator, LateralForceGains
 from .lateral_velocity import LateralVelocityEstimator, LateralVelocityGains, LuGreParameters
 from .longitudinal_force_observer import LongitudinalForceGains, LongitudinalForceObserver
@@ -31,13 +32,14 @@ from .parameters import GRAVITY_M_S2, VehicleModelParameters
 from .road_angle_observer import RoadAngleGains, RoadAngleObserver, RoadExcitationGains
 from .road_friction import RoadFrictionEstimator, RoadFrictionGains
 from .roll_pitch_observer import ROLL_GAINS, BodyAngleGains, RollPitchObserver
+from .sensor_health import SensorHealthGains, SensorHealthMonitor
+from .single_track_reference import SingleTrackGains, SingleTrackReference
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
 __all__ = ["EstimatorParameters", "SensorSample", "EstimatorOutput", "IntegratedEstimator", "GROUP_PREFIXES",
            "flat_parameters", "parameters_from_flat", "flat_parameter_groups"]
 
 # Filter constants of the composition (not block gains: they only condition substitute signals).
-VX_TREND_FILTER_S = 0.05  # v̇_x from the velocity estimate, to stand in for a faulty a_x
 STANDSTILL_AX_CUTOFF_HZ = 0.5  # the a_x level a standing car's reading is compared with
 CORNERING_ANCHORED_S = 1.0  # wheel-anchored v̂_x for this long before the cornering stiffness learns
 
@@ -63,6 +65,8 @@ class EstimatorParameters:
     gyro_calibration: GyroCalibrationGains = field(default_factory=GyroCalibrationGains)
     cornering: CorneringStiffnessGains = field(default_factory=CorneringStiffnessGains)
     friction: RoadFrictionGains = field(default_factory=RoadFrictionGains)
+    health: SensorHealthGains = field(default_factory=SensorHealthGains)
+    single_track: SingleTrackGains = field(default_factory=SingleTrackGains)
 
 
 # Flat parameter names (the FMU's and the rigs' .ssv): vehicle fields as they are, each block's
@@ -71,7 +75,8 @@ GROUP_PREFIXES = {
     "roll": "roll", "pitch": "pitch", "longitudinal_force": "fx", "lateral_force": "fy",
     "longitudinal_velocity": "vx", "lugre": "lugre", "lateral_velocity": "vy", "bank": "bank", "grade": "grade",
     "road": "road", "mass": "mass_id", "guard": "guard",
-    "gyro_calibration": "gyro_cal", "cornering": "cornering", "friction": "friction",
+    "gyro_calibration": "gyro_cal", "cornering": "cornering", "friction": "friction", "health": "health",
+    "single_track": "st",
 }
 
 
@@ -164,6 +169,8 @@ class EstimatorOutput:
     road_grade: float = 0.0
     wheel_valid: tuple[bool, ...] = (True,) * 4
     input_fault: int = 0
+    input_implausible: int = 0  # bit i: input i disagrees with the other sensors (sensor_health)
+    estimate_degraded: bool = False  # some input is being substituted
     cornering_stiffness: tuple[float, float] = (0.0, 0.0)  # front, rear axle [N/rad]
     cornering_stiffness_valid: bool = False
     road_friction: float = 1.0
@@ -193,6 +200,33 @@ _output_values = _values_function()
 _AX, _AY, _ROLL_RATE, _PITCH_RATE, _YAW_RATE = (int(b) for b in (
     InputFault.AX, InputFault.AY, InputFault.ROLL_RATE, InputFault.PITCH_RATE, InputFault.YAW_RATE))
 _ACCELEROMETER, _GYROSCOPE = int(ACCELEROMETER), int(GYROSCOPE)
+_AZ, _STEERING = int(InputFault.AZ), int(InputFault.STEERING_WHEEL_ANGLE)
+_ALL_INPUTS = (1 << len(INPUT_NAMES)) - 1
+_WHEEL_SPEED_BITS = tuple(1 << INPUT_NAMES.index(f"omega_{w}") for w in ("fl", "fr", "rl", "rr"))
+_TORQUE_BITS = tuple(1 << INPUT_NAMES.index(f"torque_{w}") for w in ("fl", "fr", "rl", "rr"))
+
+
+LATERAL_HISTORY = 60  # steps (0.3 s at 200 Hz)
+IMPLAUSIBLE_LOOKBACK_S = 0.1  # how long before its alarm a plausibility test's fault began, typically
+
+
+def _detection_lookback(guard: InputGuard, bad: int, fault: int, dt: float) -> float:
+    """How long ago the newest lateral-channel fault (yaw rate or a_y) began [s]: 0 for an invalid
+    sample, the channel's constant time for a frozen one, else the plausibility tests' latency."""
+    lookback = 0.0
+    for bit in (_YAW_RATE, _AY):
+        if not bad & bit:
+            continue
+        i = bit.bit_length() - 1
+        if fault & bit:
+            continue  # invalid: found on the step it arrived
+        if fault & (bit << FROZEN_SHIFT):  # constant since it froze, or stale over the stale window
+            frozen_for = guard.unchanged_s[i]
+            stale = frozen_for < guard.params.frozen_s
+            lookback = max(lookback, (guard.params.stale_window_s if stale else frozen_for) + dt)
+        else:
+            lookback = max(lookback, IMPLAUSIBLE_LOOKBACK_S)
+    return lookback
 
 
 def static_wheel_loads(v: VehicleModelParameters) -> tuple[float, float, float, float]:
@@ -214,7 +248,6 @@ class IntegratedEstimator:
         self.params = p = params or EstimatorParameters()
         v = p.vehicle
         self.guard = InputGuard(p.guard)
-        self.vx_trend = FilteredDerivative(VX_TREND_FILTER_S)
         self.ax_lowpass = LowPass(STANDSTILL_AX_CUTOFF_HZ)
         self.roll_pitch = RollPitchObserver(v, p.roll, p.pitch)
         self.longitudinal_force = LongitudinalForceObserver(v, p.longitudinal_force)
@@ -227,16 +260,18 @@ class IntegratedEstimator:
         self.gyro_calibration = StandstillGyroCalibration(p.gyro_calibration)
         self.cornering_stiffness = CorneringStiffnessIdentification(v, p.cornering)
         self.road_friction = RoadFrictionEstimator(v.wheelbase_m, static_wheel_loads(v), p.friction)
+        self.health = SensorHealthMonitor(v, p.health)
+        self.single_track = SingleTrackReference(v, p.single_track)
         self._blocks = (self.roll_pitch, self.longitudinal_force, self.vertical_force, self.lateral_force,
                         self.longitudinal_velocity, self.lateral_velocity, self.road, self.mass_identification,
-                        self.gyro_calibration, self.cornering_stiffness, self.road_friction)
+                        self.gyro_calibration, self.cornering_stiffness, self.road_friction, self.health,
+                        self.single_track)
         self.reset()
 
     def reset(self) -> None:
         for block in self._blocks:
             block.reset()
         self.guard.reset()
-        self.vx_trend.reset()
         self.ax_lowpass.reset(0.0)
         self.standing_time = 0.0
         self.stopped_time = 0.0
@@ -247,11 +282,30 @@ class IntegratedEstimator:
         self.time = 0.0
         self.anchored_time = 0.0
         self.velocity_settled = False
+        self.arithmetic_recoveries = 0
+        self.lateral_sound = (0.0, 0.0)  # (v̂_y, ψ̇) of the last step with sound yaw rate and a_y
+        # The last LATERAL_HISTORY steps' (v̂_y, ψ̇, model v_y, model ψ̇): a fault found late (frozen
+        # for frozen_s, or by a plausibility test) is taken back to where it began.
+        self.lateral_history: deque = deque(maxlen=LATERAL_HISTORY)
 
     def step(self, sample: SensorSample, dt: float) -> EstimatorOutput:
-        """Advance every block by one sample of ``dt`` seconds; return (and keep) the outputs."""
+        """Advance every block by one sample of ``dt`` seconds; return (and keep) the outputs.
+
+        Never raises for a finite, positive ``dt``: an arithmetic failure inside a block (a defect;
+        ``arithmetic_recoveries`` counts them) resets every block and holds the last outputs, as a
+        non-finite output does (SPEC 9)."""
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"step size dt={dt!r} must be finite and positive")
+        try:
+            return self._step(sample, dt)
+        except ArithmeticError:
+            held = self.output
+            time, recoveries = self.time + dt, self.arithmetic_recoveries + 1
+            self.reset()
+            self.output, self.time, self.arithmetic_recoveries = held, time, recoveries
+            return self.output
+
+    def _step(self, sample: SensorSample, dt: float) -> EstimatorOutput:
         prev = self.output
         guard = self.guard
         x = guard.step(sample.as_list(), dt)
@@ -272,32 +326,69 @@ class IntegratedEstimator:
                 self.mass_identification.reopen()  # driving off after a stop long enough for a load change
             self.stopped_time = 0.0
         fault = guard.fault  # InputFault bits
-        gyro_ok = not fault & _GYROSCOPE
+        # Every input that is invalid or frozen this step, or implausible against the others: one
+        # bit per input (SPEC 5 order). Each such channel is substituted below.
+        bad = (fault | (fault >> FROZEN_SHIFT)) & _ALL_INPUTS
+        bad_before = bad | self.health.implausible  # last step's verdict on plausibility
+        gyro_ok = not bad_before & _GYROSCOPE
         p_bias, q_bias, r_bias = self.gyro_calibration.step((p_rate, q_rate, r_rate), standing and gyro_ok, dt)
         p_rate, q_rate, r_rate = p_rate - p_bias, q_rate - q_bias, r_rate - r_bias
         v = self.params.vehicle
+        lv = self.longitudinal_velocity
+        usable = list(guard.wheel_usable)
+        x_checked = x[:3] + [p_rate, q_rate, r_rate] + x[6:]
+        implausible = self.health.step(x_checked, bad, usable, lv.wheel_cog, lv.slip.gripping, r_rate, prev.vx,
+                                       prev.vy, prev.roll, prev.pitch, self.roll_pitch.model_rates,
+                                       self.velocity_settled, dt)
+        bad |= implausible
+        for w in range(4):
+            if bad & (_WHEEL_SPEED_BITS[w] | _TORQUE_BITS[w]):
+                usable[w] = False
         delta = x[14] / v.steering_ratio
-        usable = guard.wheel_usable  # read-only for the blocks (the guard rewrites it next step)
         mass = prev.mass
         ax_road, ay_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
 
         # Graceful degradation (SPEC 9): a faulty IMU channel is replaced by what the other
         # sensors and the previous estimates say, rather than by its last value.
         g = GRAVITY_M_S2
-        if fault & _YAW_RATE and usable[2] and usable[3]:  # yaw rate from the rear (unsteered) wheels
-            r_rate = v.effective_radius_m * (omega[3] - omega[2]) / v.track_rear_m
-        if fault & _AY:  # a_y of a quasi-steady turn: ψ̇ v_x plus gravity of the tilt
+        # The single-track model follows the sound sensors and predicts through a yaw-rate or a_y fault.
+        lateral_bad = bool(bad & (_YAW_RATE | _AY))
+        cs = self.cornering_stiffness
+        self.single_track.step(delta, prev.vx, r_rate, ay_road, not bad & _YAW_RATE, not bad & _AY, mass,
+                               (cs.front, cs.rear) if cs.valid else None, self.road_friction.mu, dt)
+        model = self.single_track
+        if lateral_bad and model.onset is None and self.lateral_history:
+            # A new fault: it began before it was found (a frozen channel: when it last changed; a
+            # plausibility alarm: about its CUSUM latency). Restart from the history of then.
+            lookback = _detection_lookback(guard, bad, fault, dt)
+            back = min(len(self.lateral_history), int(round(lookback / dt)) + 1)
+            vy_then, r_then, model_vy_then, model_r_then = self.lateral_history[-back]
+            self.lateral_sound = (vy_then, r_then)
+            model.onset = (model_vy_then, model_r_then)
+        model_vy_change, model_yaw_change = model.delta_since_onset(lateral_bad)
+        if bad & _YAW_RATE:
+            if prev.vx > self.params.single_track.min_speed_m_s:  # the last sound rate plus the model's change
+                r_rate = self.lateral_sound[1] + model_yaw_change
+            elif usable[2] and usable[3]:  # the rear (unsteered) wheels, less the offset learnt against the gyro
+                r_rate = self.health.yaw_rate_substitute
+            else:  # the steering's neutral-steer yaw rate
+                r_rate = prev.vx * delta / v.wheelbase_m
+        if bad & _STEERING and prev.vx > 1.0:  # the steering the yaw rate needs (neutral steer)
+            delta = v.wheelbase_m * r_rate / prev.vx
+        if bad & _AY:  # a_y of a quasi-steady turn: ψ̇ v_x plus gravity of the tilt
             ay = r_rate * prev.vx + g * math.sin(prev.roll + prev.road_bank)
-            az = x[2]
-        if fault & _AX:  # a_x from the velocity estimate's trend plus gravity of the grade
-            ax = self.vx_trend.value + g * math.sin(prev.road_grade - prev.pitch) - r_rate * prev.vy
-        roll_rate_substituted = bool(fault & _ROLL_RATE)
-        pitch_rate_substituted = bool(fault & _PITCH_RATE)
+        if bad & _AZ:  # gravity in the body frame
+            az = g * math.cos(prev.roll + prev.road_bank) * math.cos(prev.pitch - prev.road_grade)
+        if bad & _AX:  # a_x from the gripping wheels' acceleration plus gravity of the grade (not from
+            # v̂_x's own trend: fed back into the velocity filter, that loop is unstable)
+            ax = self.health.wheel_acceleration + g * math.sin(prev.road_grade - prev.pitch) - r_rate * prev.vy
+        roll_rate_substituted = bool(bad & _ROLL_RATE)
+        pitch_rate_substituted = bool(bad & _PITCH_RATE)
         if roll_rate_substituted:  # roll gyro: the rate of the 1-DOF roll model (Eq. 3-3) stands in
             p_rate = self.roll_pitch.model_rates[0]
         if pitch_rate_substituted:  # pitch gyro: the 1-DOF pitch model's rate (Eq. 3-4)
             q_rate = self.roll_pitch.model_rates[1]
-        accelerometer_substituted = fault & _ACCELEROMETER
+        accelerometer_substituted = bad & _ACCELEROMETER
         if accelerometer_substituted:
             ax_road, ay_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
         # Gyro biases are learnt only while the road observer sees the bank (roll) or grade (pitch)
@@ -320,6 +411,14 @@ class IntegratedEstimator:
                                         bank_observed=self.road.quiet, rear_stiffness=cs.rear if axle else 0.0,
                                         rear_stiffness_relative_std=cs.rear_relative_std if axle else 1.0,
                                         ax_road=ax_road)
+        if lateral_bad and prev.vx > self.params.single_track.min_speed_m_s:
+            # v̇_y = a_y − ψ̇ v_x has lost a term: v̂_y follows the single-track model's change since
+            # the fault began (the block's state too, so that it resumes from there).
+            vy = self.lateral_velocity.vy = self.lateral_sound[0] + model_vy_change
+        elif not lateral_bad:
+            self.lateral_sound = (vy, r_rate)
+        if not lateral_bad:
+            self.lateral_history.append((vy, r_rate, model.vy, model.yaw_rate))
         # The first step starts from the estimator's initial output: no trend across it.
         self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0
         # The gyro biases the body-angle observer has found are sensor properties: removed here too,
@@ -335,7 +434,6 @@ class IntegratedEstimator:
                                                  delta, prev.vx, prev.fx, dt,
                                                  gripping_wheels=self.longitudinal_velocity.gripping_count,
                                                  pitch_rate=q_rate)
-        self.vx_trend.step(vx, dt)
         cs = self.cornering_stiffness
         # Only once v̂_x has settled on the wheels (a mid-drive start begins at v̂_x = 0).
         self.velocity_settled = self.velocity_settled or self.anchored_time >= CORNERING_ANCHORED_S
@@ -348,8 +446,9 @@ class IntegratedEstimator:
 
         out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,
                               self.mass_identification.converged, bank, grade,
-                              self.longitudinal_velocity.wheel_valid, fault, (cs.front, cs.rear), cs.valid,
-                              friction, self.road_friction.valid,
+                              self.longitudinal_velocity.wheel_valid, fault, implausible | self.health.noisy,
+                              bool(bad),
+                              (cs.front, cs.rear), cs.valid, friction, self.road_friction.valid,
                               (accel_bias, p_bias + roll_gyro_bias, q_bias + pitch_gyro_bias, r_bias))
         self.output = self._finite_or_recover(out, prev)
         self.time += dt

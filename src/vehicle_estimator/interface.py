@@ -127,8 +127,15 @@ def _outputs() -> tuple[Signal, ...]:
                  ("gyro_bias_yaw", "rad/s", "deg/s", "identified yaw-rate gyro bias (standstill calibration)"),
              ))]
     rows += [Signal("input_fault", "output", "Integer", "1",
-                    f"bit mask of faulty inputs: bit i (0-14) input i not finite or out of range, bit i+{FROZEN_SHIFT} "
-                    "input i frozen; inputs in SPEC 5 order", start=0, field="input_fault")]
+                    f"bit mask of faulty inputs: bit i (0-14) input i not finite, out of its range or a spike, "
+                    f"bit i+{FROZEN_SHIFT} input i frozen or stale; inputs in SPEC 5 order", start=0,
+                    field="input_fault"),
+             Signal("input_implausible", "output", "Integer", "1",
+                    "bit mask of inputs that disagree with the other sensors (analytic redundancy) or carry a noise "
+                    "burst: bit i (0-14) input i, SPEC 5 order", start=0, field="input_implausible"),
+             Signal("estimate_degraded", "output", "Boolean", "1",
+                    "some input is faulty or implausible and is being substituted from the other sensors",
+                    start=False, field="estimate_degraded")]
     return tuple(rows)
 
 

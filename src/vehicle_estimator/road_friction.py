@@ -208,7 +208,8 @@ class RoadFrictionEstimator:
             return None
         if stiffness is None:
             per_load = g.fallback_stiffness_per_load_per_rad
-            c_front, c_rear = per_load * (fz[0] + fz[1]), per_load * (fz[2] + fz[3])
+            floor = max(2.0 * g.min_load_n, 1.0)  # an axle whose estimated load is ~0 (both wheels lifted)
+            c_front, c_rear = per_load * max(fz[0] + fz[1], floor), per_load * max(fz[2] + fz[3], floor)
         else:
             c_front, c_rear = stiffness
         slip = delta - self.wheelbase_m * yaw_rate / vx  # α_f − α_r

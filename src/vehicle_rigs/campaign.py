@@ -61,7 +61,7 @@ __all__ = ["RunSpec", "Campaign", "run_campaign", "execute_run", "fmu_digest", "
 FMU_FILES = ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu")
 
 
-_ADDED_FIELDS = ("payload", "score_window_s")  # left out of the digest while unset: older results stay valid
+_ADDED_FIELDS = ("payload", "score_window_s", "faults")  # left out of the digest while unset: older results stay valid
 
 
 @dataclass(frozen=True)
@@ -77,6 +77,14 @@ class RunSpec:
     estimator_overrides: tuple[tuple[str, float | int | bool | str], ...] = ()
     payload: str | None = None  # the catalogue rig with another payload case (None: its own)
     score_window_s: tuple[float, float] | None = None  # score only this time window (None: the whole run)
+    # Sensor faults injected between the plant and the estimator (issue 13): each
+    # (channel, kind, start_s, duration_s, magnitude or None), see fault_injection.Fault.
+    faults: tuple[tuple, ...] | None = None
+
+    def fault_list(self) -> tuple:
+        from .fault_injection import Fault
+
+        return tuple(Fault(*f) for f in self.faults or ())
 
     def digest(self, fmus: str) -> str:
         described = {k: v for k, v in asdict(self).items() if v is not None or k not in _ADDED_FIELDS}
@@ -90,6 +98,8 @@ class RunSpec:
             parts.append("p" + hashlib.sha1(repr(self.estimator_overrides).encode()).hexdigest()[:6])
         if self.score_window_s is not None:
             parts.append(f"t{self.score_window_s[0]:g}-{self.score_window_s[1]:g}")
+        if self.faults:
+            parts.append("+".join(f.label() for f in self.fault_list()))
         return "_".join(p for p in parts if p)
 
 
@@ -129,6 +139,8 @@ def load_campaign(path: Path) -> Campaign:
             for family in families:
                 runs += [RunSpec(rig, world_seed=seed, vehicle=vehicle, tire_family=family, duration_s=duration,
                                  estimator_overrides=overrides) for seed in chosen.world_seeds[:worlds]]
+    if "faults" in data:
+        runs += _fault_runs(data["faults"], chosen, path)
     tables = ()
     if "sensitivity" in data:
         from .sensitivity import parse_tables
@@ -143,6 +155,41 @@ def load_campaign(path: Path) -> Campaign:
     if not runs:
         raise ValueError(f"{path}: the campaign has no runs ([grid] worlds = 0 and catalogue = false)")
     return Campaign(name, chosen.name, tuple(runs), tables)
+
+
+def _fault_runs(table: dict, chosen, path: Path) -> list[RunSpec]:
+    """The runs of a ``[faults]`` table: each rig × vehicle × input × kind once with one fault, the
+    ``double`` pairs with both channels faulty at once (``double_kinds``), and each rig × vehicle
+    clean (the false-alarm runs and the references the faulted runs are compared with)."""
+    from vehicle_estimator.interface import INPUT_NAMES
+
+    from .fault_injection import FAULT_KINDS, Fault
+
+    rigs = table.get("rigs", ["M3"])
+    vehicles = table.get("vehicles", [None])
+    channels = table.get("channels", list(INPUT_NAMES))
+    kinds = table.get("kinds", list(FAULT_KINDS))
+    start, duration = float(table.get("start_s", 8.0)), float(table.get("duration_s", 1.0))
+    seed = int(table.get("noise_seed", chosen.sensor_seeds[0]))
+    run_s = table.get("run_s")  # each run cut to this length (None: the rig's own)
+    try:
+        for channel in channels:
+            for kind in kinds:
+                Fault(channel, kind, start, duration)
+    except ValueError as error:
+        raise ValueError(f"{path}: [faults]: {error}") from None
+    runs = []
+    for rig in rigs:
+        if rig not in MANEUVERS:
+            raise ValueError(f"{path}: [faults] rigs: unknown rig {rig!r}")
+        for vehicle in vehicles:
+            faulted = [((channel, kind, start, duration, None),) for channel in channels for kind in kinds]
+            double_kinds = table.get("double_kinds", ["nan", "stuck", "bias"])
+            faulted += [tuple((channel, kind, start, duration, None) for channel in pair)
+                        for pair in table.get("double", []) for kind in double_kinds]
+            runs += [RunSpec(rig, noise_seed=seed, vehicle=vehicle, duration_s=run_s, faults=faults)
+                     for faults in [None, *faulted]]
+    return runs
 
 
 def fmu_digest(fmu_dir: Path) -> str:
@@ -181,7 +228,16 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
     start = time.perf_counter()
     row = _row_head(spec, digest)
     try:
-        maneuver, drawn, result = simulate(spec, _worker_fmu_dir(fmus, digest), timeout_s)
+        fmu_dir = _worker_fmu_dir(fmus, digest)
+        maneuver, drawn, result = simulate(spec, fmu_dir, timeout_s)
+        flagged = (result["estimator.input_fault"] != 0) | (result.get("estimator.input_implausible", 0) != 0)
+        if spec.faults:
+            from .fault_injection import fault_metrics
+
+            clean = _clean_result(replace(spec, faults=None), fmu_dir, digest, timeout_s)
+            row["fault"] = fault_metrics(clean, result, spec.fault_list())
+            flagged = flagged & (result["time"] < min(f.start_s for f in spec.fault_list()) - 1e-9)
+        row["flagged_samples"] = int(np.count_nonzero(flagged))  # a clean run's are false alarms
         if spec.score_window_s is not None:
             inside = (result["time"] >= spec.score_window_s[0]) & (result["time"] <= spec.score_window_s[1])
             result = {name: values[inside] for name, values in result.items()}
@@ -223,6 +279,8 @@ def simulate(spec: RunSpec, fmu_dir: Path, timeout_s: float | None = None) -> tu
         base = replace(base, duration_s=float(spec.duration_s))
     if spec.payload is not None:
         base = replace(base, payload=spec.payload)
+    if spec.world_seed is None and spec.vehicle is not None:  # the catalogue rig on another vehicle
+        base = base.on_vehicle(spec.vehicle, spec.tire_family or "summer")
     if spec.world_seed is not None:
         world = draw_world(base, spec.world_seed, spec.vehicle, spec.tire_family)
         maneuver, params, drawn = world.maneuver, world.estimator, world.drawn
@@ -237,8 +295,26 @@ def simulate(spec: RunSpec, fmu_dir: Path, timeout_s: float | None = None) -> tu
         flat[key] = value
     with tempfile.TemporaryDirectory(prefix="campaign_run_") as tmp:
         folder = write_rig(maneuver, Path(tmp) / "rig", flat)
-        result = run_rig(load_rig(pack_rig(folder, fmu_dir, Path(tmp) / "rig.ssp")), timeout_s=timeout_s)
+        injector = None
+        if spec.faults:
+            from .fault_injection import FaultInjector
+
+            injector = FaultInjector(spec.fault_list(), seed=maneuver.sensors.seed)
+        result = run_rig(load_rig(pack_rig(folder, fmu_dir, Path(tmp) / "rig.ssp")), timeout_s=timeout_s,
+                         injector=injector)
     return maneuver, drawn, result
+
+
+_CLEAN_CACHE: dict[str, dict] = {}  # per worker process: the clean runs the fault runs compare with
+
+
+def _clean_result(spec: RunSpec, fmu_dir: Path, digest: str, timeout_s: float | None) -> dict:
+    key = spec.digest(digest)
+    if key not in _CLEAN_CACHE:
+        if len(_CLEAN_CACHE) >= 8:
+            _CLEAN_CACHE.pop(next(iter(_CLEAN_CACHE)))
+        _CLEAN_CACHE[key] = simulate(spec, fmu_dir, timeout_s)[2]
+    return _CLEAN_CACHE[key]
 
 
 def _excitation(signal: str) -> float:
@@ -352,6 +428,10 @@ def summarize(rows: list[dict], campaign: Campaign) -> str:
     RMS [deg]. A sensitivity campaign prints its tables beside the thesis's instead."""
     lines = [f"campaign {campaign.name} on the {campaign.set_name} set: {len(rows)} runs, "
              f"{sum(r.get('error') is not None for r in rows)} failed"]
+    if any("fault" in r for r in rows):
+        from .fault_injection import summarize_faults
+
+        lines.append(summarize_faults(rows))
     if campaign.sensitivity:
         from .sensitivity import format_tables
 

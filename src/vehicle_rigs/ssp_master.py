@@ -13,6 +13,7 @@ inputs from the outputs its sources have at that moment). Every output connector
 from __future__ import annotations
 
 import csv
+import ctypes
 import os
 import tempfile
 import time
@@ -234,9 +235,41 @@ class _Feed:
         self._setter(self._target.component, self._vrs, self._n, self._buffer)
 
 
+class _Injection:
+    """A feed that rewrites one component's Real inputs through a fault injector (after the
+    connections' feeds have written them; ``time`` is set by the master each step)."""
+
+    time = 0.0
+
+    def __init__(self, rig: Rig, spec, fmu, outputs: dict, injector) -> None:
+        self.injector = injector
+        self.names = list(injector.channels)
+        sources = {d: (a, b) for a, b, c, d in rig.connections if c == spec.name}
+        missing = [name for name in self.names if name not in sources]
+        if missing:
+            raise RigError(f"{rig.root}: fault on {spec.name}.{missing[0]}, which no connection feeds")
+        self.sources = [(outputs[sources[name][0], "Real"], outputs[sources[name][0], "Real"].names.index(
+            sources[name][1])) for name in self.names]
+        self.slave = fmu.slave
+        self.vrs = (fmi2ValueReference * len(self.names))(*(fmu.variables[name].valueReference for name in self.names))
+        self.buffer = (ctypes.c_double * len(self.names))()
+
+    def write(self) -> None:
+        clean = [float(source.view[index]) for source, index in self.sources]
+        faulty = self.injector.apply_channels(self.time, clean)
+        for j, value in enumerate(faulty):
+            self.buffer[j] = value
+        self.slave.fmi2SetReal(self.slave.component, self.vrs, len(self.names), self.buffer)
+
+
 def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
-            step_timing: dict[str, list[float]] | None = None) -> dict[str, np.ndarray]:
+            step_timing: dict[str, list[float]] | None = None, injector=None,
+            injected_component: str = "estimator") -> dict[str, np.ndarray]:
     """Simulate ``rig``; return ``time`` and every output connector as ``component.connector``.
+
+    ``injector``, if given (a ``fault_injection.FaultInjector``), corrupts the Real inputs of
+    ``injected_component`` named by its faults' channels after the connections have set them, as
+    a fault between a sensor and the estimator would (the sources run as in the clean rig).
 
     ``progress``, if given, is called with the fraction done (0…1) about every 2 % of the run;
     ``timeout_s``, if given, bounds the run's wall time (a ``TimeoutError`` when exceeded);
@@ -288,6 +321,8 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
                 dst.append(fmu.variables[d].valueReference)
             feeds = [_Feed(outputs[a, kind], src, fmu.slave, dst) for (a, kind), (src, dst) in by_source.items()]
             readers = [outputs[key] for key in outputs if key[0] == spec.name]
+            if injector is not None and spec.name == injected_component:
+                feeds.append(_Injection(rig, spec, fmu, outputs, injector))
             plans.append((fmu.slave.doStep, feeds, readers))
         recorded = list(outputs.items())
         n = int(round((rig.stop_time - rig.start_time) / rig.step_size))
@@ -305,6 +340,8 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
         for k in range(n):
             step_start = clock()
             t = rig.start_time + k * dt
+            if injector is not None:
+                _Injection.time = t + dt  # the inputs of this step are the sources' state at t + dt
             for c, (do_step, feeds, readers) in enumerate(plans):
                 for feed in feeds:
                     feed.write()

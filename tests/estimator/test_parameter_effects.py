@@ -3,7 +3,8 @@ output moves. A parameter that does nothing would mislead a user tuning it (a re
 eight ``grade_*`` excitation switches dead: the road observer read the bank's).
 
 The recordings are plant runs (library, seed 1): M3 with a NaN burst on every IMU channel and on
-one wheel speed (so the substitutes and the recovery gains act), then M1 (the mass identification
+one wheel speed (so the substitutes and the recovery gains act), M2 with frozen, biased, noisy and
+stale sensors (the plausibility tests, issue 13), then M1 (the mass identification
 converges and stops), M7 (ice: spinning wheels), M9 (a ramp), M8 (a bank) and M1 with a 5 s stop
 (the mass identification re-opens). Each parameter is
 tried with a few values inside its range (×1.5, ÷1.5, ×10, ÷10, its bounds) until one moves an
@@ -76,6 +77,26 @@ def _hostile_m3() -> np.ndarray:
     return x
 
 
+def _faulty_m2() -> np.ndarray:
+    """M2 with the faults the plausibility tests are for (issue 13): a wheel-speed bias, a frozen
+    yaw rate, a noise burst on a_y, a bias step on a_x, a wheel reading zero, a stale roll rate, a pitch-rate spike, a
+    yaw-rate bias on the straight before the lane change, a frozen steering wheel in it, a step
+    in a_x faster than its rate limit."""
+    from vehicle_rigs.fault_injection import Fault, FaultInjector
+
+    r = run_maneuver(MANEUVERS["M2"], DT)
+    faults = (Fault("omega_rr", "bias", 3.5, 1.2, 1.5), Fault("yaw_rate", "bias", 4.8, 1.1, 0.05),
+              Fault("yaw_rate", "stuck", 6.5, 0.5),
+              Fault("steering_wheel_angle", "stuck", 7.2, 0.8), Fault("ay", "noise", 8.5, 0.5),
+              Fault("ax", "bias", 9.5, 1.0, 1.0), Fault("omega_fl", "zero", 11.0, 0.5),
+              Fault("roll_rate", "dropout", 12.0, 0.5), Fault("pitch_rate", "spike", 13.0, 0.1),
+              Fault("az", "bias", 14.0, 1.0, 2.0), Fault("roll_rate", "bias", 15.0, 1.0, 0.2),
+              Fault("ax", "bias", 16.5, 0.3, 20.0))  # a step faster than the spike limit
+    injector = FaultInjector(faults)
+    return np.array([injector.apply(float(t), [float(r[f"meas_{n}"][k]) for n in INPUT_NAMES])
+                     for k, t in enumerate(r["time"])])
+
+
 def _recording(name: str) -> np.ndarray:
     r = run_maneuver(MANEUVERS[name], DT)
     return np.column_stack([r[f"meas_{n}"] for n in INPUT_NAMES])
@@ -94,7 +115,7 @@ def _long_stop() -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def recordings() -> list[list[SensorSample]]:
-    arrays = [_hostile_m3()] + [_recording(m) for m in ("M1", "M7", "M9", "M8")] + [_long_stop()]
+    arrays = [_hostile_m3(), _faulty_m2()] + [_recording(m) for m in ("M1", "M7", "M9", "M8")] + [_long_stop()]
     return [[SensorSample.from_list(list(map(float, row))) for row in a] for a in arrays]
 
 

@@ -1,0 +1,384 @@
+"""Sensor plausibility by analytic redundancy (issue 13; not in the thesis).
+
+The input guard (``input_guard``) rejects what a sensor cannot deliver: non-finite, out-of-range,
+spiking and frozen samples. What remains are plausible-looking wrong values — a bias step, a drift,
+a scale error, a noise burst, a value inside the range but not what the car is doing. They are
+found by comparing each channel with what the *other* sensors say it should read, the residual
+``e = y − ŷ(other sensors)``:
+
+    yaw rate      ŷ = R_e (ω_rr − ω_rl) / e_r                       rear (unsteered) wheels
+    a_x           ŷ = d/dt mean(v_wheel at the COG) − ψ̇ v_y          gripping wheels
+    a_y           ŷ = ψ̇ v_x                                         steady cornering only
+    a_z           ŷ = g cos φ cos θ                                 body angles of the last step
+    roll rate     ŷ = φ̇ of the 1-DOF roll model (Eq. 3-3, from a_y)
+    pitch rate    ŷ = θ̇ of the 1-DOF pitch model (Eq. 3-4, from a_x), as θ̇ = q cos φ − r sin φ
+    wheel i       ŷ = median of the other wheels' speeds at the COG
+    steering      ŷ: δ = L ψ̇ / v_x + (understeer: within the band)  the yaw rate's steering
+
+Each residual is judged by a ``ResidualTest``: a slow offset ``ē`` (time constant
+``offset_time_constant_s``, learnt only while the channel is sound) absorbs what the references
+cannot know — road grade and bank, rolling-radius mismatch, a steering offset, a sensor's
+constant bias; where the gyros say how the road turns the gravity term (a_x: −g θ̇; a_y: +g φ̇,
+Euler rates from p, q, r), the offset is carried along with them, so a ramp or a bank transition
+is not a fault — and a CUSUM on the normalised deviation ``z = |e − ē| / σ`` with a
+drift ``κ`` and a threshold ``h``
+
+    S ← max(0, S + z − κ),    alarm when S > h
+
+flags a large fault at once (z ≫ h in one sample) and a small one in (h / (z − κ)) samples. σ is a
+floor plus terms that grow with the excitation (load transfer, slip under torque, transients), so
+the test is strict on a straight road and lenient in a slalom, where the references are worse. The
+alarm clears once ``z`` has stayed below ``κ`` for ``clear_s``.
+
+A *noise burst* is found by each channel's second difference y_k − 2 y_{k−1} + y_{k−2} (which a
+signal's own dynamics barely reach at 200 Hz): its short-window mean square against the level
+learnt while the channel is sound (``NoiseBurstTest``), each sample's square clipped at
+``noise_clip`` × that level so that a jolt from the road (a few samples) is not a burst.
+
+Torque channels have no cross-check here (a wheel's torque is only related to the other sensors
+through the tire force it causes, which the force observer estimates from that same torque); the
+input guard's range, spike and frozen checks are theirs.
+
+``SensorHealthMonitor.step`` returns the bit mask of implausible inputs (bit i = input i, SPEC 5
+order), which the composition substitutes, and keeps ``noisy``, the inputs with a noise burst,
+which it reports but keeps using (every substitute is worse than an unbiased noisy sensor: on a
+slalom a yaw-rate noise burst moved v_y by 0.02 m/s used, by 1.4 m/s substituted). The FMU's
+``input_implausible`` is the union. The references' learnt offsets serve the substitutes
+(``yaw_rate_substitute``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .checks import check_ranges
+from .filters import FilteredDerivative, LowPass
+from .parameters import GRAVITY_M_S2, VehicleModelParameters
+
+__all__ = ["SensorHealthGains", "ResidualTest", "NoiseBurstTest", "SensorHealthMonitor"]
+
+_AX, _AY, _AZ, _P, _Q, _R = range(6)
+_STEER = 14
+
+
+@dataclass(frozen=True)
+class SensorHealthGains:
+    """Thresholds of the plausibility tests (σ terms in each channel's unit)."""
+
+    enabled: bool = True
+    cusum_drift: float = 3.0  # κ [σ]
+    cusum_threshold: float = 50.0  # h [σ·samples]
+    cusum_max_step: float = 13.0  # z is clipped here: a gross fault alarms in 5 samples
+    clear_s: float = 0.3
+    offset_time_constant_s: float = 3.0
+    min_speed_m_s: float = 3.0  # below it the wheel-based references are too coarse
+    yaw_sigma_rad_s: float = 0.015  # toothed-wheel timing noise through the 0.25 s filter
+    yaw_sigma_per_ay_speed: float = 2.0e-3  # rad/s per (m/s² · m/s): load transfer changes the rolling radii
+    ax_sigma_m_s2: float = 0.3
+    ay_sigma_m_s2: float = 0.35
+    az_sigma_m_s2: float = 0.4
+    body_rate_sigma_rad_s: float = 0.03  # the road's own roll and pitch rates (a ramp, a crest) are in the gyro
+    body_rate_sigma_per_model: float = 0.4  # fraction of the model's own rate
+    body_rate_sigma_per_ay_s: float = 0.05  # rad/s per m/s²: the 1-DOF models are poor in transients
+    wheel_sigma_m_s: float = 0.3
+    wheel_sigma_per_speed: float = 0.01
+    wheel_sigma_per_torque_m_s_per_n_m: float = 2.5e-4  # slip under drive or brake torque
+    steering_sigma_rad_s: float = 0.03
+    steering_sigma_per_yaw: float = 0.5  # understeer and saturation (low mu): the yaw per steering is uncertain
+    excitation_hold_s: float = 1.0  # the |a_y| envelope the σ terms grow with decays over this
+    noise_ratio: float = 20.0  # short/learnt mean square of the second difference that is a burst
+    noise_clip: float = 40.0  # each sample adds at most this × the learnt level (a jolt is not a burst)
+    noise_window_s: float = 0.05
+    noise_learn_time_constant_s: float = 5.0
+
+    RANGES = (
+        ("cusum_drift", 0.0, 100.0), ("cusum_threshold", 0.0, 1e6), ("cusum_max_step", 0.0, 1e6),
+        ("clear_s", 0.0, 100.0),
+        ("offset_time_constant_s", 0.01, 1e4), ("min_speed_m_s", 0.0, 100.0),
+        ("yaw_sigma_rad_s", 1e-5, 10.0), ("yaw_sigma_per_ay_speed", 0.0, 10.0),
+        ("ax_sigma_m_s2", 1e-4, 100.0),
+("ay_sigma_m_s2", 1e-4, 100.0),
+("body_rate_sigma_per_ay_s", 0.0, 10.0), ("excitation_hold_s", 1e-3, 100.0),
+("az_sigma_m_s2", 1e-4, 100.0),
+        ("body_rate_sigma_rad_s", 1e-5, 10.0), ("body_rate_sigma_per_model", 0.0, 100.0),
+        ("wheel_sigma_m_s", 1e-4, 100.0), ("wheel_sigma_per_speed", 0.0, 10.0),
+        ("wheel_sigma_per_torque_m_s_per_n_m", 0.0, 1.0),
+        ("steering_sigma_rad_s", 1e-5, 10.0),
+        ("steering_sigma_per_yaw", 0.0, 100.0), ("noise_ratio", 1.0, 1e8), ("noise_clip", 1.0, 1e8),
+        ("noise_window_s", 1e-3, 10.0),
+        ("noise_learn_time_constant_s", 0.01, 1e4),
+    )
+
+    def __post_init__(self) -> None:
+        check_ranges(self, self.RANGES, "sensor-health gain")
+
+
+class ResidualTest:
+    """Learnt offset + CUSUM on one residual (module docstring). ``step`` → alarm."""
+
+    def __init__(self, gains: SensorHealthGains, filter_s: float = 0.0) -> None:
+        self.gains = gains
+        self.filter_s = filter_s  # low-pass of the residual (the wheel-based references are noisy)
+        self.reset()
+
+    def reset(self) -> None:
+        self.filtered = math.nan
+        self.residual = 0.0
+        self.offset = 0.0
+        self.learnt_s = 0.0  # how long the offset has been learnt (it starts from the first residual)
+        self.cusum = 0.0
+        self.alarm = False
+        self.quiet_s = 0.0
+        self.z = 0.0
+
+    def step(self, residual: float, sigma: float, active: bool, dt: float, offset_rate: float = 0.0) -> bool:
+        """``offset_rate``: how fast the other sensors say the offset moves (the road's angle
+        turning the gravity component, from the gyros) [residual unit / s]."""
+        g = self.gains
+        self.offset += offset_rate * dt
+        if self.filter_s > 0.0:  # filtered whether judged or not: a flickering gate must not restart it
+            if self.filtered != self.filtered or not math.isfinite(residual):
+                self.filtered = residual if math.isfinite(residual) else math.nan
+            else:
+                self.filtered += min(1.0, dt / self.filter_s) * (residual - self.filtered)
+            residual = self.filtered
+        self.residual = residual
+        if not active or residual != residual:
+            self.cusum = 0.0
+            self.z = 0.0
+            return self.alarm
+        if self.learnt_s == 0.0:
+            self.offset = residual
+        deviation = residual - self.offset
+        z = abs(deviation) / sigma
+        self.z = z
+        # z is clipped so that a road's jolt (a sample or two far out) cannot alarm alone; a gross
+        # fault still alarms within h / (z_max − κ) samples.
+        self.cusum = max(0.0, self.cusum + min(z, g.cusum_max_step) - g.cusum_drift)
+        if not self.alarm and self.cusum > g.cusum_threshold:
+            self.alarm = True
+            self.quiet_s = 0.0
+        elif self.alarm:
+            self.quiet_s = self.quiet_s + dt if z < g.cusum_drift else 0.0
+            if self.quiet_s >= g.clear_s:
+                self.alarm = False
+                self.cusum = 0.0
+        if not self.alarm and z < g.cusum_drift:
+            self.learnt_s += dt
+            weight = max(dt / g.offset_time_constant_s, dt / max(self.learnt_s, dt) * 0.5)
+            self.offset += min(weight, 1.0) * deviation
+        return self.alarm
+
+
+class NoiseBurstTest:
+    """Short-window mean square of the second difference against its learnt level."""
+
+    def __init__(self, gains: SensorHealthGains, floor: float) -> None:
+        self.gains = gains
+        self.floor = floor  # mean-square floor: a quantised or ideal channel's learnt level is ~0
+        self.reset()
+
+    def reset(self) -> None:
+        self.x1 = self.x2 = math.nan
+        self.short = 0.0
+        self.learnt = 0.0
+        self.samples = 0
+        self.alarm = False
+
+    def step(self, x: float, valid: bool, dt: float, scale: float = 1.0) -> bool:
+        """``scale`` divides the second difference (a channel whose noise grows with its value)."""
+        if not valid:
+            self.x1 = self.x2 = math.nan
+            return self.alarm
+        d2 = (x - 2.0 * self.x1 + self.x2) / scale
+        self.x2, self.x1 = self.x1, x
+        if d2 != d2:
+            return self.alarm
+        g = self.gains
+        level = max(self.learnt, self.floor)
+        square = d2 * d2
+        self.short += min(1.0, dt / g.noise_window_s) * (min(square, g.noise_clip * level) - self.short)
+        self.alarm = self.samples * dt > 1.0 and self.short > g.noise_ratio * level
+        if not self.alarm:
+            self.samples += 1
+            weight = max(dt / g.noise_learn_time_constant_s, 1.0 / self.samples)
+            self.learnt += weight * (min(square, 10.0 * level if self.samples * dt > 1.0 else square)
+                                     - self.learnt)
+        return self.alarm
+
+
+# Mean-square floors of the second difference per channel (well below real sensors' noise; the
+# wheels' is of ω / |ω|; the steering's is a driver's fastest kink, 8 rad/s within a sample).
+_NOISE_FLOORS = (1e-4,) * 3 + (1e-7,) * 3 + (1e-8,) * 4 + (1.6e-3,)
+# a_y is judged only in steady cornering, |ψ̈| below this (then v̇_y ≈ 0), its σ growing by this
+# fraction of ψ̇ v_x (roll and load transfer); the catalogue has no steady turn to tune them on
+# beyond the circle M10, so they are constants rather than gains.
+_AY_STEADY_YAW_ACCEL_RAD_S2 = 0.03
+_AX_SIGMA_PER_ACCEL = 0.1  # a_x's σ grows by this fraction of the wheels' acceleration (slip under it)
+_AY_SIGMA_PER_LATERAL = 0.12
+_FREE_WHEEL_BRAKE_N_M = 50.0  # with less brake torque than this a rolling wheel cannot lock
+_YAW_CHECK_MAX_AY_M_S2 = 6.0  # beyond ~0.6 g (held) the inner wheels unload: no rear-wheel yaw check
+_EDGE_EVERY_SAMPLE_RAD_S = 30.0  # a 48-tooth wheel has a new edge in every 5 ms sample above ~26 rad/s
+_NOISE_CHANNELS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 14)
+
+
+class SensorHealthMonitor:
+    """``reset()``, then ``step(...)`` once per sample → the implausible-input bit mask."""
+
+    def __init__(self, vehicle: VehicleModelParameters, gains: SensorHealthGains | None = None) -> None:
+        self.vehicle = vehicle
+        self.gains = g = gains or SensorHealthGains()
+        filters = {_R: 0.25, 6: 0.1, 7: 0.1, 8: 0.1, 9: 0.1, _P: 0.05, _Q: 0.05, _STEER: 0.05}
+        self.tests = [ResidualTest(g, filters.get(i, 0.0)) for i in range(15)]
+        self.noise = {i: NoiseBurstTest(g, floor) for i, floor in zip(_NOISE_CHANNELS, _NOISE_FLOORS)}
+        self.wheel_accel = FilteredDerivative(0.1)
+        self.ax_filter = LowPass(1.0 / (2.0 * math.pi * 0.1))
+        self.yaw_accel = FilteredDerivative(0.1)
+        self.reset()
+
+    def reset(self) -> None:
+        for t in self.tests:
+            t.reset()
+        for t in self.noise.values():
+            t.reset()
+        self.wheel_accel.reset()
+        self.ax_filter.reset(0.0)
+        self.yaw_accel.reset()
+        self.implausible = 0
+        self.noisy = 0
+        self.rear_yaw_rate = 0.0
+        self.ay_envelope = 0.0
+        self.yaw_envelope = 0.0
+        self.wheel_acceleration = 0.0  # d/dt of the gripping wheels' mean speed at the COG [m/s²]
+
+    @property
+    def yaw_rate_substitute(self) -> float:
+        """The rear wheels' yaw rate with the offset learnt against the sound gyro removed [rad/s]."""
+        return self.rear_yaw_rate + self.tests[_R].offset
+
+    def step(self, x: list[float], bad: int, usable: list[bool], wheel_cog: list[float],
+             wheel_gripping: list[bool], yaw_rate: float, vx: float, vy: float, roll: float, pitch: float,
+             model_rates: tuple[float, float], settled: bool, dt: float) -> int:
+        """``x``: the guard's cleaned inputs (gyro biases removed); ``bad``: this step's invalid or
+        frozen inputs (bit per input); ``usable``: wheels with valid speed and torque;
+        ``wheel_cog``/``wheel_gripping``: the velocity filter's wheel speeds at the COG and
+        slip verdicts of the last step; ``settled``: v̂_x has been anchored on the wheels (a
+        mid-drive start begins at 0); the rest the last step's estimates."""
+        g = self.gains
+        if not g.enabled:
+            return 0
+        v = self.vehicle
+        tests = self.tests
+        speed = abs(vx)
+        moving = speed > g.min_speed_m_s and settled
+        ay, ax = x[_AY], x[_AX]
+        ok = [not bad & (1 << i) for i in range(15)]  # judged: its own test runs (and can clear)
+        # A reference for the others: neither faulty now nor found implausible in the last step.
+        ref = [ok[i] and not self.implausible & (1 << i) for i in range(15)]
+        # The lateral excitation the σ terms grow with: |a_y|, held and decaying over excitation_hold_s.
+        decayed = self.ay_envelope * (1.0 - min(1.0, dt / g.excitation_hold_s))
+        envelope = self.ay_envelope = max(abs(ay) if ok[_AY] else decayed, decayed)
+
+        # Noise bursts: reported (``noisy``), not substituted — the blocks' filters average noise,
+        # and every substitute is worse than a noisy but unbiased sensor.
+        implausible = 0
+        noisy = 0
+        for i, test in self.noise.items():
+            if 6 <= i <= 9:  # toothed-wheel timing noise grows as ω²: judge Δ²ω / ω²
+                w = abs(x[i])
+                if test.step(x[i], ok[i] and w > _EDGE_EVERY_SAMPLE_RAD_S, dt, max(w, 1.0) ** 2):
+                    noisy |= 1 << i
+            elif test.step(x[i], ok[i], dt):
+                noisy |= 1 << i
+        self.noisy = noisy
+
+        # Yaw rate against the rear wheels, per metre travelled (a rolling-radius mismatch between
+        # the wheels is a constant fraction of the speed: the learnt offset then holds at any speed).
+        rear_ok = usable[2] and usable[3] and ref[8] and ref[9]
+        self.rear_yaw_rate = v.effective_radius_m * (x[9] - x[8]) / v.track_rear_m
+        per_metre = 1.0 / max(speed, g.min_speed_m_s, 1.0)
+        sigma = (g.yaw_sigma_rad_s + g.yaw_sigma_per_ay_speed * envelope * speed) * per_metre
+        tests[_R].step((x[_R] - self.rear_yaw_rate) * per_metre, sigma,
+                       ok[_R] and rear_ok and moving and wheel_gripping[2] and wheel_gripping[3]
+                       and envelope < _YAW_CHECK_MAX_AY_M_S2
+                       and min(abs(x[8]), abs(x[9])) > _EDGE_EVERY_SAMPLE_RAD_S, dt)  # not quantised
+        yaw_sound = ref[_R] and not tests[_R].alarm  # the other tests lean on the yaw rate
+
+        # a_x against the gripping wheels' acceleration.
+        gripping = [i for i in range(4) if usable[i] and ref[6 + i] and wheel_gripping[i]]
+        # The wheels are the reference even when the slip rules doubt them all (never v̂_x: a
+        # substitute a_x from v̂_x's own trend closes an unstable loop).
+        sound = gripping or [i for i in range(4) if usable[i] and ref[6 + i]]
+        mean_speed = sum(wheel_cog[i] for i in sound) / len(sound) if sound else 0.0
+        wheel_accel = self.wheel_acceleration = self.wheel_accel.step(mean_speed, dt)
+        ax_filtered = self.ax_filter.step(ax, dt)
+        # σ grows with the reference's acceleration, not the measurement's (a faulty value must
+        # not widen its own band).
+        sigma = g.ax_sigma_m_s2 + _AX_SIGMA_PER_ACCEL * abs(wheel_accel)
+        # Judged while two wheels grip (not only all four: a faulty a_x drags v̂_x away and the slip
+        # rules then doubt wheels; a gross a_x is the guard's physical-limit check).
+        # The gravity term in the residual turns with the body's total pitch: −g θ̇, θ̇ = q cos φ − r sin φ
+        # (the yaw rate leaks into the pitch gyro of a rolled body).
+        euler_pitch_rate = x[_Q] * math.cos(roll) - x[_R] * math.sin(roll)
+        tests[_AX].step(ax_filtered - (wheel_accel - yaw_rate * vy), sigma,
+                        ok[_AX] and moving and len(gripping) >= 2, dt,
+                        -GRAVITY_M_S2 * euler_pitch_rate if ref[_Q] and ref[_R] else 0.0)
+
+        # a_y against ψ̇ v_x while the yaw rate is steady (v̇_y ≈ 0).
+        yaw_accel = self.yaw_accel.step(yaw_rate, dt)
+        steady = abs(yaw_accel) < _AY_STEADY_YAW_ACCEL_RAD_S2
+        sigma = g.ay_sigma_m_s2 + _AY_SIGMA_PER_LATERAL * abs(yaw_rate * vx)
+        tests[_AY].step(ay - yaw_rate * vx, sigma, ok[_AY] and yaw_sound and moving and steady, dt,
+                        GRAVITY_M_S2 * (x[_P] + x[_R] * math.tan(pitch)) if ref[_P] else 0.0)  # g sin(φ), φ̇
+
+        # a_z against gravity in the body frame.
+        tests[_AZ].step(x[_AZ] - GRAVITY_M_S2 * math.cos(roll) * math.cos(pitch), g.az_sigma_m_s2, ok[_AZ], dt)
+
+        # Roll and pitch rates against the 1-DOF models.
+        roll_model, pitch_model = model_rates
+        sigma = (g.body_rate_sigma_rad_s + g.body_rate_sigma_per_model * abs(roll_model)
+                 + g.body_rate_sigma_per_ay_s * envelope)
+        tests[_P].step(x[_P] - roll_model, sigma, ok[_P] and ref[_AY] and not tests[_AY].alarm, dt)
+        pitch_rate = x[_Q] * math.cos(roll) - x[_R] * math.sin(roll)
+        sigma = (g.body_rate_sigma_rad_s + g.body_rate_sigma_per_model * abs(pitch_model)
+                 + g.body_rate_sigma_per_ay_s * envelope)
+        tests[_Q].step(pitch_rate - pitch_model, sigma, ok[_Q] and ref[_AX] and not tests[_AX].alarm and yaw_sound,
+                       dt)
+
+        # Each wheel against the median of the other gripping wheels, as a fraction of the speed (a
+        # radius mismatch is). A wheel is judged while it grips, or when it reads far slower than
+        # the others with too little torque on it to lock (a wheel reading 0 without a brake on it
+        # is a sensor's fault; a free wheel spinning fast on ice is not), or while it is flagged
+        # (so that it can clear).
+        wheel_load = v.mass_kg * GRAVITY_M_S2 / 4.0
+        for i in range(4):
+            others = sorted(wheel_cog[j] for j in range(4)
+                            if j != i and usable[j] and ref[6 + j] and wheel_gripping[j])
+            torque = abs(x[10 + i])
+            if len(others) < 2:
+                tests[6 + i].step(0.0, 1.0, False, dt)
+                continue
+            median = others[len(others) // 2] if len(others) % 2 else 0.5 * (others[0] + others[1])
+            free = x[10 + i] > -_FREE_WHEEL_BRAKE_N_M  # no brake torque that could lock it
+            if not (wheel_gripping[i] or (free and wheel_cog[i] < 0.5 * median) or tests[6 + i].alarm):
+                tests[6 + i].step(0.0, 1.0, False, dt)
+                continue
+            sigma = (g.wheel_sigma_m_s + g.wheel_sigma_per_speed * speed
+                     + g.wheel_sigma_per_torque_m_s_per_n_m * torque * max(speed, 1.0) * 2000.0 / wheel_load)
+            tests[6 + i].step((wheel_cog[i] - median) * per_metre, sigma * per_metre,
+                              ok[6 + i] and ok[10 + i] and moving, dt)
+
+        # Steering against the yaw rate (neutral steer plus an understeer band).
+        delta = x[_STEER] / v.steering_ratio
+        steer_yaw = speed * delta / v.wheelbase_m if moving else 0.0
+        yaw_decayed = self.yaw_envelope * (1.0 - min(1.0, dt / g.excitation_hold_s))
+        self.yaw_envelope = max(abs(yaw_rate), abs(steer_yaw), yaw_decayed)
+        sigma = g.steering_sigma_rad_s + g.steering_sigma_per_yaw * self.yaw_envelope
+        tests[_STEER].step(yaw_rate - steer_yaw, sigma, ok[_STEER] and yaw_sound and moving and abs(ay) < 6.0, dt)
+
+        for i in (_AX, _AY, _AZ, _P, _Q, _R, 6, 7, 8, 9, _STEER):
+            if tests[i].alarm:
+                implausible |= 1 << i
+        self.implausible = implausible
+        return implausible

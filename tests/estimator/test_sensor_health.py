@@ -1,0 +1,162 @@
+"""Sensor faults (issue 13): the input guard's spike/frozen/stale checks, the plausibility tests'
+analytic cases, and the composition on a slalom with faulty sensors (library runs)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vehicle_estimator import IntegratedEstimator, SensorSample
+from vehicle_estimator.input_guard import FROZEN_SHIFT, InputGuard
+from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_estimator.sensor_health import NoiseBurstTest, ResidualTest, SensorHealthGains
+from vehicle_rigs.fault_injection import Fault, FaultInjector
+
+DT = 0.005
+YAW = INPUT_NAMES.index("yaw_rate")
+AX = INPUT_NAMES.index("ax")
+
+
+def test_residual_test_alarms_after_h_over_z_minus_kappa_samples_and_clears():
+    g = SensorHealthGains()
+    test = ResidualTest(g)
+    for _ in range(400):  # a constant residual is an offset, learnt
+        assert not test.step(0.3, 0.1, True, DT)
+    steps = 0
+    while not test.step(0.3 + 0.6, 0.1, True, DT):  # z = 6: (6 - κ) per sample
+        steps += 1
+        assert steps < 100
+    assert steps + 1 == math.ceil(g.cusum_threshold / (6.0 - g.cusum_drift))
+    cleared_after = 0
+    while test.step(0.3, 0.1, True, DT):
+        cleared_after += 1
+    assert cleared_after * DT == pytest.approx(g.clear_s, abs=2 * DT)
+    test.step(5.0, 0.1, False, DT)  # not judged while inactive
+    assert not test.alarm
+
+
+def test_residual_test_clips_a_jolt():
+    test = ResidualTest(SensorHealthGains())
+    for _ in range(400):
+        test.step(0.0, 0.1, True, DT)
+    for _ in range(3):  # three samples 100 σ out: a road's jolt
+        assert not test.step(10.0, 0.1, True, DT)
+
+
+def test_noise_burst_is_found_and_a_jolt_is_not():
+    rng = np.random.default_rng(3)
+    test = NoiseBurstTest(SensorHealthGains(), floor=1e-8)
+    for k in range(600):
+        assert not test.step(0.05 * rng.standard_normal(), True, DT), k
+    assert not any(test.step(v, True, DT) for v in (3.0, -2.0, 0.0))  # one jolt
+    for _ in range(200):
+        test.step(0.05 * rng.standard_normal(), True, DT)
+    found = next(k for k in range(100) if test.step(0.5 * rng.standard_normal(), True, DT))
+    assert found * DT < 0.1
+
+
+def _guard_run(column: int, value, moving: bool = True, noise: bool = True, n: int = 600):
+    """The guard on n samples of a noisy (or ideal) moving car whose ``column`` is value(k, clean)."""
+    rng = np.random.default_rng(1)
+    guard = InputGuard()
+    faults = []
+    for k in range(n):
+        x = [0.05 * rng.standard_normal() if noise else 0.0 for _ in INPUT_NAMES]
+        x[2] += 9.81
+        for w in range(6, 10):
+            x[w] = (40.0 if moving else 0.0) + (0.1 * rng.standard_normal() if noise else 0.0)
+        x[column] = value(k, x[column])
+        out = guard.step(x, DT)
+        faults.append((guard.fault, out[column]))
+    return faults
+
+
+def test_spike_is_flagged_on_its_step_and_held_a_real_step_is_taken():
+    faults = _guard_run(AX, lambda k, v: v + (40.0 if k == 300 else 0.0))
+    assert faults[300][0] & (1 << AX) and abs(faults[300][1]) < 1.0  # flagged, the last valid value held
+    assert not faults[301][0] & (1 << AX)
+    az = INPUT_NAMES.index("az")
+    steps = _guard_run(az, lambda k, v: v + (20.0 if k >= 300 else 0.0))
+    assert all(f & (1 << az) for f, _ in steps[300:303]) and not steps[303][0] & (1 << az)
+    assert steps[303][1] > 29.0  # a level that stays is a step: taken after three samples
+    beyond = _guard_run(AX, lambda k, v: 25.0 if k >= 300 else v)  # in the sensor's range, not a car's
+    assert all(f & (1 << AX) for f, _ in beyond[300:])
+
+
+def test_frozen_channel_at_speed_within_a_tenth_of_a_second_and_an_ideal_one_is_not():
+    frozen = _guard_run(YAW, lambda k, v: 0.1234 if k >= 300 else v)
+    first = next(k for k, (f, _) in enumerate(frozen) if f & (1 << (YAW + FROZEN_SHIFT)))
+    assert (first - 300) * DT <= 0.1 + 1e-9
+    assert not any(f & (1 << (YAW + FROZEN_SHIFT)) for f, _ in frozen[:300])
+    ideal = _guard_run(YAW, lambda k, v: 0.0, noise=False)  # an ideal simulated sensor: exactly 0
+    assert not any(f for f, _ in ideal)
+    parked = _guard_run(YAW, lambda k, v: 0.1234 if k >= 300 else v, moving=False)
+    assert not any(f & (1 << (YAW + FROZEN_SHIFT)) for f, _ in parked)  # parked: cannot be told
+
+
+def test_stale_channel_is_flagged():
+    held = {}
+
+    def every_other_repeated(k, v):
+        if k < 300 or k % 2:
+            held["v"] = v
+            return v
+        return held["v"]
+
+    stale = _guard_run(YAW, every_other_repeated)
+    assert any(f & (1 << (YAW + FROZEN_SHIFT)) for f, _ in stale[300:400])
+    assert not any(f for f, _ in stale[:300])
+
+
+@pytest.fixture(scope="module")
+def m3():
+    from vehicle_plant.maneuvers import MANEUVERS
+    from vehicle_plant.simulation import run_maneuver
+
+    r = run_maneuver(MANEUVERS["M3"], DT)
+    samples = [[float(r[f"meas_{n}"][k]) for n in INPUT_NAMES] for k in range(len(r["time"]))]
+    return r, samples
+
+
+def _estimate(r, samples, faults=()):
+    injector = FaultInjector(faults)
+    est = IntegratedEstimator()
+    out = []
+    for k in range(1, len(samples)):
+        values = injector.apply(float(r["time"][k]), samples[k]) if faults else samples[k]
+        out.append(est.step(SensorSample.from_list(values), DT).values())
+    return out
+
+
+@pytest.fixture(scope="module")
+def clean_m3(m3):
+    return _estimate(*m3)
+
+
+def test_clean_slalom_raises_no_flag(clean_m3):
+    assert not any(o["input_fault"] or o["input_implausible"] or o["estimate_degraded"] for o in clean_m3)
+
+
+@pytest.mark.parametrize("fault, bit, latency_s, output, limit", [
+    # Frozen yaw rate in the slalom: flagged within the issue's 0.3 s; v_y held by the single-track
+    # model (it moved 6.4 m/s when the frozen value was used, 1.3 m/s substituted without the model).
+    (Fault("yaw_rate", "stuck", 8.0, 1.0), YAW, 0.3, "vy", 0.45),
+    # a_x at 0.9 × the old guard's limit (90 m/s², 0.5 s): out of the accelerometer's range now.
+    (Fault("ax", "out_of_range", 8.0, 0.5, 45.0), AX, 0.03, "vx", 0.4),
+    (Fault("ay", "nan", 8.0, 1.0), INPUT_NAMES.index("ay"), 0.0, "vy", 0.45),
+])
+def test_faulty_channel_is_flagged_substituted_and_bounded(m3, clean_m3, fault, bit, latency_s, output, limit):
+    r, samples = m3
+    out = _estimate(r, samples, (fault,))
+    t = r["time"][1:]
+    flagged = [(o["input_fault"] >> bit & 1) or (o["input_fault"] >> (bit + FROZEN_SHIFT) & 1)
+               or (o["input_implausible"] >> bit & 1) for o in out]
+    first = next(k for k in range(len(out)) if flagged[k] and t[k] >= fault.start_s - 1e-9)
+    assert t[first] - fault.start_s <= latency_s + 1e-9
+    during = (t >= fault.start_s) & (t <= fault.end_s)
+    deviation = max(abs(out[k][output] - clean_m3[k][output]) for k in np.nonzero(during)[0])
+    assert deviation < limit
+    assert out[first]["estimate_degraded"] and not out[-1]["estimate_degraded"]  # and it recovers
+    assert all(math.isfinite(v) for o in out for v in o.values())

@@ -1,0 +1,106 @@
+"""Fault injection (issue 13): the injector's kinds, the metrics, the campaign file, and a faulted
+run through the FMUs and the SSP master as a campaign runs it."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_rigs.fault_injection import FAULT_KINDS, Fault, FaultInjector, fault_metrics, summarize_faults
+
+DT = 0.005
+YAW = INPUT_NAMES.index("yaw_rate")
+
+
+def _inject(kind: str, clean=lambda t: 1.0 + t, seconds: float = 3.0, **kw) -> tuple[np.ndarray, np.ndarray]:
+    fault = Fault("yaw_rate", kind, 1.0, 1.0, **kw)
+    injector = FaultInjector((fault,))
+    t = np.arange(1, int(seconds / DT) + 1) * DT
+    out = []
+    for tk in t:
+        values = [0.0] * len(INPUT_NAMES)
+        values[YAW] = clean(tk)
+        out.append(injector.apply(float(tk), values)[YAW])
+    return t, np.array(out)
+
+
+@pytest.mark.parametrize("kind", FAULT_KINDS)
+def test_each_kind_changes_only_its_window(kind):
+    t, y = _inject(kind)
+    clean = 1.0 + t
+    window = (t >= 1.0 - 1e-9) & (t < 2.0 - 1e-9) if kind != "spike" else np.isclose(t, 1.0)
+    assert np.array_equal(y[~window], clean[~window])
+    changed = ~np.isclose(y[window], clean[window], equal_nan=False) | np.isnan(y[window])
+    assert changed.any(), kind
+
+
+def test_kinds_do_what_they_say():
+    t, y = _inject("stuck")
+    inside = (t >= 1.0) & (t < 2.0)
+    assert np.all(y[inside] == pytest.approx(1.0 + 1.0 - DT))  # the last value delivered before
+    _, y = _inject("bias", magnitude=0.5)
+    assert y[inside] == pytest.approx(1.0 + t[inside] + 0.5)
+    _, y = _inject("drift", magnitude=0.5)
+    assert y[inside] == pytest.approx(1.0 + t[inside] + 0.5 * (t[inside] - 1.0))
+    _, y = _inject("scale", magnitude=0.1)
+    assert y[inside] == pytest.approx(1.1 * (1.0 + t[inside]))
+    _, y = _inject("intermittent")
+    assert np.count_nonzero(y[inside] == 0.0) == pytest.approx(inside.sum() / 2, abs=2)
+    _, y = _inject("dropout")
+    repeats = np.count_nonzero(np.diff(y[inside]) == 0.0)
+    assert 0.3 * inside.sum() < repeats < 0.7 * inside.sum()
+    with pytest.raises(ValueError, match="unknown fault kind"):
+        Fault("yaw_rate", "melted")
+    with pytest.raises(ValueError, match="unknown estimator input"):
+        Fault("yaw", "nan")
+
+
+def test_metrics_on_a_synthetic_run():
+    t = np.arange(0, 10, DT)
+    truth = {f"plant.true_{n}": np.zeros_like(t) for n in ("vx", "vy", "roll", "pitch", "road_bank", "road_grade")}
+    clean = {"time": t, **truth, **{f"estimator.{n}": np.zeros_like(t) for n in
+                                    ("vx", "vy", "roll", "pitch", "road_bank", "road_grade")},
+             "estimator.input_fault": np.zeros_like(t), "estimator.input_implausible": np.zeros_like(t)}
+    faulted = {k: v.copy() for k, v in clean.items()}
+    during = (t >= 4.0) & (t < 5.0)
+    faulted["estimator.vy"][during] = 0.4
+    faulted["estimator.vy"][(t >= 5.0) & (t < 5.5)] = 0.2  # back within 0.5 s
+    faulted["estimator.input_implausible"][t >= 4.1] = 1 << YAW
+    m = fault_metrics(clean, faulted, (Fault("yaw_rate", "bias", 4.0, 1.0),))
+    assert m["latency_s"]["yaw_rate:bias@4+1"] == pytest.approx(0.1, abs=DT)
+    assert m["deviation"]["vy"] == pytest.approx(0.4) and m["deviation"]["vx"] == 0.0
+    assert m["recovery_s"]["vy"] == pytest.approx(0.5, abs=DT) and m["recovery_s"]["vx"] == 0.0
+    assert not m["flags_before_fault"]
+    row = {"run": "x", "faults": [["yaw_rate", "bias", 4.0, 1.0, None]], "fault": m, "error": None}
+    text = summarize_faults([row, {"run": "c", "faults": None, "error": None, "flagged_samples": 3}])
+    assert "bias" in text and "with a false flag: 1 (c)" in text and "bias flagged within 1 s: 1 of 1" in text
+
+
+def test_the_shipped_fault_campaign():
+    from vehicle_rigs.campaign import load_campaign
+
+    c = load_campaign(Path(__file__).resolve().parents[1] / "ssp" / "campaigns" / "faults.toml")
+    assert len(c.runs) == 3 * 2 * (1 + 15 * 11 + 3)
+    assert len({r.digest("x") for r in c.runs}) == len(c.runs)
+    assert {len(r.faults or ()) for r in c.runs} == {0, 1, 2}
+
+
+def test_a_faulted_run_through_the_fmus(fmu_dir):
+    """As the campaign runs it: the master corrupts the estimator FMU's yaw-rate input; the row
+    carries the metrics against the clean run (computed in the same worker)."""
+    from vehicle_rigs.campaign import FMU_FILES, RunSpec, execute_run, fmu_digest
+
+    fmus = {n: (fmu_dir / n).read_bytes() for n in FMU_FILES}
+    digest = fmu_digest(fmu_dir)
+    spec = RunSpec("M3", noise_seed=2, duration_s=10.0, faults=(("yaw_rate", "stuck", 7.0, 1.0, None),))
+    row = execute_run(spec, fmus, digest)
+    assert row["error"] is None, row.get("traceback")
+    m = row["fault"]
+    assert m["latency_s"]["yaw_rate:stuck@7+1"] <= 0.3
+    assert not m["flags_before_fault"] and row["flagged_samples"] == 0
+    assert all(math.isfinite(v) for v in m["deviation"].values())
+    assert m["deviation"]["vy"] < 0.6  # 6.4 m/s when the frozen value was used (issue 13)
