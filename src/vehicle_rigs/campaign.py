@@ -288,6 +288,13 @@ def simulate(spec: RunSpec, fmu_dir: Path, timeout_s: float | None = None) -> tu
         maneuver = base if spec.noise_seed is None else replace(
             base, sensors=replace(base.sensors, seed=spec.noise_seed))
         params, drawn = EstimatorParameters(), {"vehicle": base.vehicle, "tire_family": base.tire_family}
+        if spec.vehicle is not None and spec.vehicle != MANEUVERS[spec.rig].vehicle:
+            # The catalogue rig on another car: the estimator is given that car's data sheet.
+            from vehicle_plant.parameters import VEHICLES
+
+            from .worlds import datasheet
+
+            params = replace(params, vehicle=datasheet(VEHICLES[spec.vehicle]))
     flat = flat_parameters(params)
     for key, value in spec.estimator_overrides:
         if key not in flat:
