@@ -137,6 +137,7 @@ class InputGuard:
         self.block_samples = [0] * n  # samples and repeats in the current noisy_window_s block
         self.block_repeats = [0] * n
         self.noisy = [False] * n  # latched: the channel has shown sensor noise
+        self.live_s = [0.0] * n  # how long the channel has been in its judgeable regime
         self.fault = 0
         self.wheel_usable = [True] * 4
 
@@ -194,7 +195,10 @@ class InputGuard:
                     live = v != 0.0  # no torque legitimately reads a constant 0
                 else:
                     live = True
-                if live and (unchanged[i] >= frozen_s or stale[i] > stale_fraction):
+                # Repeats from before (a slow toothed wheel between edges) do not count as stale.
+                self.live_s[i] = self.live_s[i] + dt if live else 0.0
+                judged_stale = self.live_s[i] >= p.stale_window_s and stale[i] > stale_fraction
+                if live and (unchanged[i] >= frozen_s or judged_stale):
                     fault |= 1 << (FROZEN_SHIFT + i)
         self.fault = fault
         for w in range(4):

@@ -72,7 +72,7 @@ class SensorHealthGains:
     cusum_max_step: float = 13.0  # z is clipped here: a gross fault alarms in 5 samples
     clear_s: float = 0.3
     offset_time_constant_s: float = 3.0
-    min_speed_m_s: float = 3.0  # below it the wheel-based references are too coarse
+    min_speed_m_s: float = 5.0  # below it the toothed wheels' quantisation makes their references too coarse
     yaw_sigma_rad_s: float = 0.015  # toothed-wheel timing noise through the 0.25 s filter
     yaw_sigma_per_ay_speed: float = 2.0e-3  # rad/s per (m/s² · m/s): load transfer changes the rolling radii
     ax_sigma_m_s2: float = 0.3
