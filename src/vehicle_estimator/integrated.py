@@ -28,7 +28,7 @@ from .lateral_velocity import LateralVelocityEstimator, LateralVelocityGains, Lu
 from .longitudinal_force_observer import LongitudinalForceGains, LongitudinalForceObserver
 from .longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF
 from .mass_identification import MassIdentification, MassIdentificationGains
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .parameters import GRAVITY_M_S2, WHEELS, VehicleModelParameters
 from .road_angle_observer import RoadAngleGains, RoadAngleObserver, RoadExcitationGains
 from .road_friction import RoadFrictionEstimator, RoadFrictionGains
 from .roll_pitch_observer import ROLL_GAINS, BodyAngleGains, RollPitchObserver
@@ -202,8 +202,10 @@ _AX, _AY, _ROLL_RATE, _PITCH_RATE, _YAW_RATE = (int(b) for b in (
 _ACCELEROMETER, _GYROSCOPE = int(ACCELEROMETER), int(GYROSCOPE)
 _AZ, _STEERING = int(InputFault.AZ), int(InputFault.STEERING_WHEEL_ANGLE)
 _ALL_INPUTS = (1 << len(INPUT_NAMES)) - 1
-_WHEEL_SPEED_BITS = tuple(1 << INPUT_NAMES.index(f"omega_{w}") for w in ("fl", "fr", "rl", "rr"))
-_TORQUE_BITS = tuple(1 << INPUT_NAMES.index(f"torque_{w}") for w in ("fl", "fr", "rl", "rr"))
+# A wheel is usable while neither its speed nor its torque is bad (the guard's rule, with the
+# plausibility tests' verdicts added).
+_WHEEL_INPUT_BITS = tuple((1 << INPUT_NAMES.index(f"omega_{w}")) | (1 << INPUT_NAMES.index(f"torque_{w}"))
+                          for w in WHEELS)
 
 
 LATERAL_HISTORY = 60  # steps (0.3 s at 200 Hz)
@@ -283,7 +285,7 @@ class IntegratedEstimator:
         self.anchored_time = 0.0
         self.velocity_settled = False
         self.arithmetic_recoveries = 0
-        self.lateral_sound = (0.0, 0.0)  # (v̂_y, ψ̇) of the last step with sound yaw rate and a_y
+        self.lateral_sound = (0.0, 0.0)  # (v̂_y, ψ̇) of the sound step a lateral fault restarts from
         # The last LATERAL_HISTORY steps' (v̂_y, ψ̇, model v_y, model ψ̇): a fault found late (frozen
         # for frozen_s, or by a plausibility test) is taken back to where it began.
         self.lateral_history: deque = deque(maxlen=LATERAL_HISTORY)
@@ -335,15 +337,12 @@ class IntegratedEstimator:
         p_rate, q_rate, r_rate = p_rate - p_bias, q_rate - q_bias, r_rate - r_bias
         v = self.params.vehicle
         lv = self.longitudinal_velocity
-        usable = list(guard.wheel_usable)
         x_checked = x[:3] + [p_rate, q_rate, r_rate] + x[6:]
-        implausible = self.health.step(x_checked, bad, usable, lv.wheel_cog, lv.slip.gripping, r_rate, prev.vx,
-                                       prev.vy, prev.roll, prev.pitch, self.roll_pitch.model_rates,
+        implausible = self.health.step(x_checked, bad, guard.wheel_usable, lv.wheel_cog, lv.slip.gripping, r_rate,
+                                       prev.vx, prev.vy, prev.roll, prev.pitch, self.roll_pitch.model_rates,
                                        self.velocity_settled, dt)
         bad |= implausible
-        for w in range(4):
-            if bad & (_WHEEL_SPEED_BITS[w] | _TORQUE_BITS[w]):
-                usable[w] = False
+        usable = [not bad & bits for bits in _WHEEL_INPUT_BITS]
         delta = x[14] / v.steering_ratio
         mass = prev.mass
         ax_road, ay_road, _, _ = road_plane_specific_force(ax, ay, az, prev.roll, prev.pitch)
@@ -415,8 +414,6 @@ class IntegratedEstimator:
             # v̇_y = a_y − ψ̇ v_x has lost a term: v̂_y follows the single-track model's change since
             # the fault began (the block's state too, so that it resumes from there).
             vy = self.lateral_velocity.vy = self.lateral_sound[0] + model_vy_change
-        elif not lateral_bad:
-            self.lateral_sound = (vy, r_rate)
         if not lateral_bad:
             self.lateral_history.append((vy, r_rate, model.vy, model.yaw_rate))
         # The first step starts from the estimator's initial output: no trend across it.

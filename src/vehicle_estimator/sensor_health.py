@@ -250,7 +250,11 @@ class SensorHealthMonitor:
         self.rear_yaw_rate = 0.0
         self.ay_envelope = 0.0
         self.yaw_envelope = 0.0
-        self.wheel_acceleration = 0.0  # d/dt of the gripping wheels' mean speed at the COG [m/s²]
+
+    @property
+    def wheel_acceleration(self) -> float:
+        """d/dt of the gripping wheels' mean speed at the COG in the last step [m/s²]."""
+        return self.wheel_accel.value
 
     @property
     def yaw_rate_substitute(self) -> float:
@@ -311,7 +315,7 @@ class SensorHealthMonitor:
         # substitute a_x from v̂_x's own trend closes an unstable loop).
         sound = gripping or [i for i in range(4) if usable[i] and ref[6 + i]]
         mean_speed = sum(wheel_cog[i] for i in sound) / len(sound) if sound else 0.0
-        wheel_accel = self.wheel_acceleration = self.wheel_accel.step(mean_speed, dt)
+        wheel_accel = self.wheel_accel.step(mean_speed, dt)
         ax_filtered = self.ax_filter.step(ax, dt)
         # σ grows with the reference's acceleration, not the measurement's (a faulty value must
         # not widen its own band).

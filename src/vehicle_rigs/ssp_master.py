@@ -239,9 +239,8 @@ class _Injection:
     """A feed that rewrites one component's Real inputs through a fault injector (after the
     connections' feeds have written them; ``time`` is set by the master each step)."""
 
-    time = 0.0
-
     def __init__(self, rig: Rig, spec, fmu, outputs: dict, injector) -> None:
+        self.time = 0.0
         self.injector = injector
         self.names = list(injector.channels)
         sources = {d: (a, b) for a, b, c, d in rig.connections if c == spec.name}
@@ -301,6 +300,7 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
                     outputs[spec.name, kind] = _Outputs(fmu.slave, names, fmu.vr(names), kind)
         # Per component: the feeds of its inputs, one per source component and connector type.
         plans = []
+        injection = None  # the fault injector's feed, if any
         for spec in rig.components:
             fmu = instances[spec.name]
             by_source: dict[tuple[str, str], tuple[list[int], list[int]]] = {}
@@ -322,7 +322,8 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
             feeds = [_Feed(outputs[a, kind], src, fmu.slave, dst) for (a, kind), (src, dst) in by_source.items()]
             readers = [outputs[key] for key in outputs if key[0] == spec.name]
             if injector is not None and spec.name == injected_component:
-                feeds.append(_Injection(rig, spec, fmu, outputs, injector))
+                injection = _Injection(rig, spec, fmu, outputs, injector)
+                feeds.append(injection)
             plans.append((fmu.slave.doStep, feeds, readers))
         recorded = list(outputs.items())
         n = int(round((rig.stop_time - rig.start_time) / rig.step_size))
@@ -340,8 +341,8 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
         for k in range(n):
             step_start = clock()
             t = rig.start_time + k * dt
-            if injector is not None:
-                _Injection.time = t + dt  # the inputs of this step are the sources' state at t + dt
+            if injection is not None:
+                injection.time = t + dt  # the inputs of this step are the sources' state at t + dt
             for c, (do_step, feeds, readers) in enumerate(plans):
                 for feed in feeds:
                     feed.write()
