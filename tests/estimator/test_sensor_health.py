@@ -160,3 +160,24 @@ def test_faulty_channel_is_flagged_substituted_and_bounded(m3, clean_m3, fault, 
     assert deviation < limit
     assert out[first]["estimate_degraded"] and not out[-1]["estimate_degraded"]  # and it recovers
     assert all(math.isfinite(v) for o in out for v in o.values())
+
+
+def test_an_arithmetic_failure_inside_a_block_holds_the_outputs_instead_of_raising(m3, monkeypatch):
+    """SPEC 9 / issue 13: a defect that raises inside a block (a ZeroDivisionError was found in
+    road_friction on an a_y fault) must not reach the host: the blocks are reset, the outputs held."""
+    r, samples = m3
+    est = IntegratedEstimator()
+    for k in range(1, 1200):
+        held = est.step(SensorSample.from_list(samples[k]), DT)
+
+    def broken(*args, **kwargs):
+        raise ZeroDivisionError("float division by zero")
+
+    monkeypatch.setattr(est.lateral_force, "step", broken)
+    out = est.step(SensorSample.from_list(samples[1200]), DT)
+    assert out is held and est.arithmetic_recoveries == 1
+    assert est.time == pytest.approx(1200 * DT)
+    monkeypatch.undo()
+    for k in range(1201, 1400):  # and it carries on from the reset
+        out = est.step(SensorSample.from_list(samples[k]), DT)
+    assert all(math.isfinite(float(v)) for v in out.values().values())
