@@ -1,14 +1,26 @@
 """Build every FMU of the project into ``plant_fmus/`` (or ``--out DIR``).
 
-Each FMU is self-contained: its slave script from ``fmu_src/`` plus a private copy of the library
-it needs, packed under a name no other FMU uses (pythonfmu FMUs in one process share one
-interpreter and module cache, so two FMUs packing a package of the same name would clash). The
-libraries use only relative imports, which makes the renaming safe. The plant FMU needs Python with
-numpy and numba (its equations are compiled; the machine code is built here and shipped inside the
-FMU as numba's cache, so a host on a machine of the same CPU type loads it without compiling); the
-driver needs numpy; the estimator only the standard library.
+Each FMU is self-contained and made of:
 
-    python build_fmu.py [--out DIR]
+- ``binaries/linux64/<model>.so``: ``fmu_src/fmi2_python.c`` compiled with the system C compiler
+  (the same code for every FMU). It links no Python: it uses the host's Python when the host has
+  one (fmpy, libcosimpy) and otherwise loads the libpython named in ``resources/fmu_entry.txt``
+  (a C or C++ tool), and it never finalizes the interpreter.
+- ``resources/<package>/``: a private copy of the library the slave needs, its slave script, and
+  the runtime (``fmu_support``, ``fmi2_instance``), packed under a name made of the FMU and a digest
+  of its sources. All Python FMUs in one process share one interpreter and module cache, so neither
+  two FMUs nor two builds of one FMU may share a module; the libraries use only relative imports,
+  which makes the renaming safe.
+- ``resources/fmu_entry.txt``: the package and slave class, and the Python the FMU was built with
+  (libpython, its home, and for the plant and driver the site-packages holding numpy and numba).
+- ``modelDescription.xml`` and ``documentation/`` (``index.html`` from the interface,
+  ``externalDependencies.txt``), written by ``fmu_src/model_description.py``.
+
+The plant FMU needs Python with numpy and numba (its equations are compiled; the machine code is
+built here and shipped inside the FMU as numba's cache, so a host on a machine of the same CPU
+type loads it without compiling); the driver needs numpy; the estimator only the standard library.
+
+    python build_fmu.py [--out DIR] [NAME ...]
 """
 
 from __future__ import annotations
@@ -16,9 +28,14 @@ from __future__ import annotations
 import argparse
 import hashlib
 import importlib
+import platform
 import shutil
+import subprocess
 import sys
+import sysconfig
 import tempfile
+import tomllib
+import uuid
 import zipfile
 from pathlib import Path
 
@@ -26,60 +43,181 @@ ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "src"
 FMU_SRC = ROOT / "fmu_src"
 UNITS = SRC / "vehicle_estimator" / "units.py"  # unit table shared by every FMU's fmu_support
+RUNTIME = [FMU_SRC / "fmu_support.py", FMU_SRC / "fmi2_instance.py"]
+C_SOURCE = FMU_SRC / "fmi2_python.c"
+PLATFORM = "linux64"
+COPYRIGHT = "Copyright (c) 2026 the vehicle-estimator project"
 
 # FMUs whose packed library has compiled kernels: module → its warm-up function (ships numba's cache)
 COMPILED = {"VehiclePlant": ("dynamics", "warm_up")}
 
-# FMU file stem → (slave script, library package, packed package name)
+# FMU model identifier → (slave script, library package, packed package name, third-party modules)
 FMUS = {
-    "VehiclePlant": ("vehicle_plant_fmu.py", "vehicle_plant", "vehicle_plant_fmu_lib"),
-    "ManeuverDriverFmu": ("maneuver_driver_fmu.py", "vehicle_plant", "maneuver_driver_fmu_lib"),
-    "IntegratedEstimatorFmu": ("integrated_estimator_fmu.py", "vehicle_estimator", "vehicle_estimator_fmu_lib"),
+    "VehiclePlant": ("vehicle_plant_fmu.py", "vehicle_plant", "vehicle_plant_fmu_lib", ("numpy", "numba")),
+    "ManeuverDriverFmu": ("maneuver_driver_fmu.py", "vehicle_plant", "maneuver_driver_fmu_lib", ("numpy",)),
+    "IntegratedEstimatorFmu": ("integrated_estimator_fmu.py", "vehicle_estimator", "vehicle_estimator_fmu_lib", ()),
 }
+GUID_NAMESPACE = uuid.UUID("6f1c3a52-93d4-4c1e-9a57-0a4e2c9b7d11")
+
+
+def project_version() -> str:
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+
+
+def compile_binary(folder: Path) -> Path:
+    """``fmi2_python.c`` as a shared library in ``folder`` (the system compiler, ``cc``)."""
+    target = folder / "fmi2_python.so"
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    if compiler is None:
+        raise RuntimeError("building the FMUs needs a C compiler (cc or gcc) on PATH")
+    command = [compiler, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror",
+               "-Wno-unused-parameter", "-Wno-format-truncation", "-o", str(target), str(C_SOURCE), "-ldl", "-lpthread"]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"compiling {C_SOURCE.name} failed:\n{done.stderr}")
+    return target
+
+
+def python_runtime(modules: tuple[str, ...]) -> dict[str, object]:
+    """The Python this build runs on, as a C host must find it: libpython, home, and the folders
+    holding the third-party ``modules`` an FMU imports."""
+    library = Path(sysconfig.get_config_var("LIBDIR") or "") / (sysconfig.get_config_var("INSTSONAME") or "")
+    paths = []
+    for name in modules:
+        folder = str(Path(importlib.import_module(name).__file__).resolve().parents[1])
+        if folder not in paths:
+            paths.append(folder)
+    return {
+        "libpython": str(library) if library.is_file() else "",
+        "python_home": sys.base_prefix,
+        "python_path": paths,
+        "version": platform.python_version(),
+        "packages": {name: importlib.import_module(name).__version__ for name in modules},
+    }
+
+
+def external_dependencies(model: str, runtime: dict[str, object]) -> str:
+    """``documentation/externalDependencies.txt``: what a host machine must have."""
+    packages = runtime["packages"]
+    needs = ", ".join(f"{k} {v}" for k, v in packages.items()) if packages else "nothing beyond the standard library"
+    lines = [
+        f"{model}: external dependencies",
+        "",
+        f"Platform: {PLATFORM} (x86_64 Linux, glibc). Other platforms are not built.",
+        f"Python: CPython {runtime['version']} (built with it; the Python code uses only the language of 3.11).",
+        f"Python packages: {needs}.",
+        "",
+        "In a Python host (fmpy, libcosimpy, a Python-based tool) the FMU runs on the host's own",
+        "interpreter and imports any packages it needs from the host's environment.",
+        "",
+        "In a C or C++ host (FMI Library, Simulink, Dymola, OpenModelica, a HIL tool) the FMU starts",
+        "an embedded interpreter from the shared libpython recorded when it was built:",
+        f"    libpython:   {runtime['libpython'] or '(none: the building Python has no shared libpython)'}",
+        f"    Python home: {runtime['python_home']}",
+    ]
+    for path in runtime["python_path"]:
+        lines.append(f"    packages:    {path}")
+    lines += [
+        "That Python must be installed at the same place on the host machine (a CPython built with",
+        "--enable-shared; pyenv, Debian's libpython3.11 and python.org builds are). The interpreter is",
+        "never finalized by the FMU. Nothing else is needed: no environment variable, no Python on PATH.",
+    ]
+    return "\n".join(lines) + "\n"
 
 
 def build(out_dir: Path, names: list[str] | None = None) -> list[Path]:
     """Build the FMUs named in ``names`` (default all) into ``out_dir``; return their paths."""
-    from pythonfmu.builder import FmuBuilder
-
     out_dir.mkdir(parents=True, exist_ok=True)
     built = []
-    for model, (script, library, packed) in FMUS.items():
-        if names and model not in names:
-            continue
-        with tempfile.TemporaryDirectory(prefix=f"build_{model}_") as tmp:
-            # The packed package is named after the FMU *and* a digest of its sources: two builds
-            # of the same FMU loaded in one process (an old .ssp beside a fresh one) must not share
-            # a module either.
-            sources = sorted((SRC / library).rglob("*.py")) + [FMU_SRC / "fmu_support.py", FMU_SRC / script, UNITS]
-            digest = hashlib.sha1(b"".join(f.read_bytes() for f in sources)).hexdigest()[:10]
-            unique = f"{packed}_{digest}"
-            package = Path(tmp) / unique
-            shutil.copytree(SRC / library, package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-            shutil.copy2(FMU_SRC / "fmu_support.py", package / "fmu_support.py")
-            shutil.copy2(UNITS, package / "units.py")  # fmu_support's unit table (the estimator's already has it)
-            # pythonfmu imports the script from its own folder, so build from a copy next to the
-            # packed library (its imports renamed to the unique package); the folder is removed
-            # from sys.path again afterwards.
-            staged = Path(tmp) / script
-            staged.write_text((FMU_SRC / script).read_text().replace(f"{packed}.", f"{unique}."))
-            try:
-                path = FmuBuilder.build_FMU(staged, dest=out_dir / f"{model}.fmu", project_files=[package])
-                if model in COMPILED:
-                    _ship_compiled_cache(Path(path), package, *COMPILED[model])
-            finally:
-                while tmp in sys.path:
-                    sys.path.remove(tmp)
-            sys.modules.pop(Path(script).stem, None)  # a rebuild in this process must re-import
-            for key in [k for k in sys.modules if k == unique or k.startswith(unique + ".")]:
-                del sys.modules[key]
-        built.append(Path(path))
+    version = project_version()
+    with tempfile.TemporaryDirectory(prefix="build_fmus_") as work:
+        binary = compile_binary(Path(work))
+        for model, (script, library, packed, modules) in FMUS.items():
+            if names and model not in names:
+                continue
+            built.append(_build_one(model, script, library, packed, modules, binary, out_dir, version))
     return built
 
 
-def _ship_compiled_cache(fmu: Path, package: Path, module: str, warm_up: str) -> None:
-    """Compile the packed library's kernels (``module.warm_up()``) and add numba's cache files to
-    the FMU beside the sources they belong to (pythonfmu's builder leaves ``__pycache__`` out).
+def _build_one(model: str, script: str, library: str, packed: str, modules: tuple[str, ...], binary: Path,
+               out_dir: Path, version: str) -> Path:
+    sys.path.insert(0, str(FMU_SRC))
+    try:
+        from model_description import FmuInfo, documentation_html, model_description_xml
+    finally:
+        sys.path.remove(str(FMU_SRC))
+    with tempfile.TemporaryDirectory(prefix=f"build_{model}_") as tmp:
+        # The packed package is named after the FMU *and* a digest of its sources: two builds of
+        # the same FMU loaded in one process (an old .ssp beside a fresh one) must not share a
+        # module either. The GUID follows from the same digest (a rebuild of the same sources is
+        # the same FMU).
+        sources = sorted((SRC / library).rglob("*.py")) + RUNTIME + [FMU_SRC / script, UNITS, C_SOURCE]
+        digest = hashlib.sha1(version.encode() + b"".join(f.read_bytes() for f in sources)).hexdigest()
+        unique = f"{packed}_{digest[:10]}"
+        guid = "{" + str(uuid.uuid5(GUID_NAMESPACE, f"{model}:{digest}")) + "}"
+        resources = Path(tmp) / "resources"
+        package = resources / unique
+        shutil.copytree(SRC / library, package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        for f in RUNTIME:
+            shutil.copy2(f, package / f.name)
+        shutil.copy2(UNITS, package / "units.py")  # fmu_support's unit table (the estimator's already has it)
+        (package / "_fmu_build.py").write_text(
+            f'"""Written by build_fmu.py."""\nGUID = {guid!r}\nMODEL = {model!r}\nVERSION = {version!r}\n')
+        slave_module = Path(script).stem
+        (package / script).write_text((FMU_SRC / script).read_text().replace(f"{packed}.", f"{unique}."))
+        runtime = python_runtime(modules)
+        entry = [f"package={unique}", f"slave={unique}.{slave_module}:{model}",
+                 f"libpython={runtime['libpython']}", f"python_home={runtime['python_home']}"]
+        entry += [f"python_path={p}" for p in runtime["python_path"]]
+        (resources / "fmu_entry.txt").write_text("\n".join(entry) + "\n")
+
+        sys.path.insert(0, str(resources))
+        try:
+            module = importlib.import_module(f"{unique}.{slave_module}")
+            slave_class = getattr(module, model)
+            slave = slave_class(instance_name="build")
+            support = importlib.import_module(f"{unique}.fmu_support")
+            runtime_module = importlib.import_module(f"{unique}.fmi2_instance")
+            info = FmuInfo(
+                model_name=model, model_identifier=model, guid=guid, description=slave_class.description,
+                author=slave_class.author, version=version, copyright=COPYRIGHT, license="MIT",
+                default_experiment=(0.0, 30.0, 0.005),
+                log_categories=[(c, _CATEGORY_TEXT[c]) for c in runtime_module.LOG_CATEGORIES])
+            xml = model_description_xml(info, slave.variables, support.UNITS, support.DISPLAY_UNITS)
+            dependencies = external_dependencies(model, runtime)
+            sections = slave.documentation_sections() if hasattr(slave, "documentation_sections") else []
+            page = documentation_html(info, slave.variables, sections, dependencies)
+            if model in COMPILED:
+                _compile_cache(package, *COMPILED[model])
+        finally:
+            sys.path.remove(str(resources))
+            for key in [k for k in sys.modules if k == unique or k.startswith(unique + ".")]:
+                del sys.modules[key]
+
+        target = out_dir / f"{model}.fmu"
+        with zipfile.ZipFile(target, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+            archive.writestr("modelDescription.xml", xml)
+            archive.write(binary, f"binaries/{PLATFORM}/{model}.so")
+            archive.writestr("documentation/index.html", page)
+            archive.writestr("documentation/externalDependencies.txt", dependencies)
+            for f in sorted(resources.rglob("*")):
+                if f.is_dir() or (f.parent.name == "__pycache__" and f.suffix not in (".nbi", ".nbc")):
+                    continue  # bytecode is left out; numba's cache of the compiled kernels is shipped
+                archive.write(f, "resources/" + f.relative_to(resources).as_posix())
+    return target
+
+
+_CATEGORY_TEXT = {
+    "logStatusWarning": "warnings (ignored log categories, outputs kept at start values)",
+    "logStatusDiscard": "refused steps (step size not a multiple of the sample time, non-finite commands)",
+    "logStatusError": "errors (invalid parameters, calls in the wrong state, wrong types, unknown references)",
+    "logAll": "everything, including informational messages",
+}
+
+
+def _compile_cache(package: Path, module: str, warm_up: str) -> None:
+    """Compile the packed library's kernels (``module.warm_up()``) so that numba's cache files lie
+    beside the sources they belong to (shipped by ``_build_one``).
 
     numba keys a cache entry by the source file's content digest, the signature and the CPU, not by
     the path: the extracted FMU finds it wherever it is unpacked. On another CPU type numba compiles
@@ -87,12 +225,6 @@ def _ship_compiled_cache(fmu: Path, package: Path, module: str, warm_up: str) ->
     cache = package / "__pycache__"
     shutil.rmtree(cache, ignore_errors=True)
     getattr(importlib.import_module(f"{package.name}.{module}"), warm_up)()
-    files = sorted(f for f in cache.glob("*") if f.suffix in (".nbi", ".nbc"))
-    if not files:
-        return  # numba not installed (or disabled): the FMU compiles nothing and runs interpreted
-    with zipfile.ZipFile(fmu, "a", compression=zipfile.ZIP_DEFLATED) as archive:
-        for f in files:
-            archive.write(f, arcname=f"resources/{package.name}/__pycache__/{f.name}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,86 +1,107 @@
 """Integrated-estimator FMU (FMI 2.0 co-simulation): a thin wrapper of ``vehicle_estimator``.
 
 Interface (SPEC 5): the inputs and outputs of ``vehicle_estimator.interface`` (one table, with
-units and descriptions). Parameters: the vehicle (``<field>``) and every gain of every block
-(``<block>_<field>``), with the library's defaults, the unit their name's suffix declares, and the
-library's range checks at initialisation.
-
-Errors: pythonfmu turns a Python exception into fmi2Fatal and the host then crashes in
-fmi2FreeInstance, so this slave never raises. An invalid parameter is logged as fmi2Error naming it
-and its range when initialisation ends, and every doStep then returns fmi2Discard; bad input values
-are the estimator's business (SPEC 9: flagged in ``input_fault``, outputs stay finite). The library
-is packed as ``vehicle_estimator_fmu_lib``, a name no other FMU uses.
+units, display units and descriptions). Parameters: the vehicle (``<field>``) and every gain of
+every block (``<block>_<field>``), with the library's defaults, the unit their name's suffix
+declares, the library's ``RANGES`` as min/max, and the library's checks when initialisation ends
+(``fmi2ExitInitializationMode`` returns fmi2Error naming an invalid one); and ``sample_time_s``,
+the estimator's own step: a communication step of n samples runs n estimator steps on the held
+inputs, any other step is refused (``fmi2_instance``). Bad input values are the estimator's
+business (SPEC 9: flagged in ``input_fault``, outputs stay finite). The library is packed as
+``vehicle_estimator_fmu_lib``, a name no other FMU uses.
 """
 
 from __future__ import annotations
 
-from pythonfmu import Boolean, Integer, String
-from pythonfmu.enums import Fmi2Status
-from vehicle_estimator_fmu_lib.fmu_support import DescribedSlave, unit_from_name
+import html
+
+from vehicle_estimator_fmu_lib.fmu_support import Boolean, Integer, Slave, Status, String, unit_from_name
+from vehicle_estimator_fmu_lib.input_guard import InputFault
 from vehicle_estimator_fmu_lib.integrated import (
     EstimatorParameters,
     IntegratedEstimator,
     SensorSample,
     flat_parameter_groups,
+    flat_parameter_ranges,
     flat_parameters,
     parameters_from_flat,
 )
-from vehicle_estimator_fmu_lib.interface import INPUT_NAMES, INPUTS, OUTPUTS, parameter_description
+from vehicle_estimator_fmu_lib.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS, OUTPUTS, parameter_description
 
 _KINDS = {bool: Boolean, int: Integer, str: String}
-_TYPES = {"Boolean": Boolean, "Integer": Integer}
+SAMPLE_TIME_S = 0.005
 
 
-class IntegratedEstimatorFmu(DescribedSlave):
-    author = "vehicle-estimator project"
+class IntegratedEstimatorFmu(Slave):
     description = ("Integrated vehicle-state, tire-force and parameter estimator (Rezaeian 2015): "
                    "vx, vy, roll, pitch, Fx/Fy/Fz per wheel, mass, road bank and grade")
+    sample_time_parameter = "sample_time_s"
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
         defaults = EstimatorParameters()
+        ranges = flat_parameter_ranges()
         # Parameters: every field of EstimatorParameters, flattened; the unit is the name's suffix.
         for (name, value), (group, field_name) in zip(flat_parameters(defaults).items(),
                                                       flat_parameter_groups().values()):
             text = parameter_description(group, field_name)
             kind = _KINDS.get(type(value))
             if kind is None:
-                self.real(name, value, unit_from_name(field_name), text, "parameter")
+                low, high = ranges.get(name, (None, None))
+                self.real(name, value, unit_from_name(field_name), text, "parameter", low, high)
             else:
                 self.other(kind, name, value, text, "parameter")
+        self.real("sample_time_s", SAMPLE_TIME_S, "s", "the estimator's sample time: a communication step must be "
+                  "a whole multiple of it (n samples: n estimator steps on the held inputs)", "parameter", 1e-4, 0.1)
         # Inputs and outputs: the interface table.
         for s in INPUTS + OUTPUTS:
             if s.type == "Real":
                 start = defaults.vehicle.mass_kg if s.name == "mass" else s.start
-                self.real(s.name, start, s.unit, s.description, s.causality)
+                self.real(s.name, start, s.unit, s.description, s.causality, display_unit=s.display_unit)
             else:
-                self.other(_TYPES[s.type], s.name, s.start, s.description, s.causality)
+                self.other(s.type, s.name, s.start, s.description, s.causality)
         self.estimator: IntegratedEstimator | None = None
 
     def parameters(self) -> EstimatorParameters:
         """The EstimatorParameters the current parameter values describe (raises ValueError)."""
         return parameters_from_flat(self.values)
 
-    def exit_initialization_mode(self) -> None:
-        try:
-            self.estimator = IntegratedEstimator(self.parameters())
-        except (ValueError, TypeError) as error:
-            self.fail(f"{self.instance_name}: invalid parameter: {error}")
-            return
+    def initialize(self) -> None:
+        self.estimator = IntegratedEstimator(self.parameters())
         self._publish()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.error is not None or self.estimator is None:
-            return self.fail(self.error or f"{self.instance_name}: doStep before initialisation")
         v = self.values
         sample = SensorSample.from_list([v[name] for name in INPUT_NAMES])
         try:
             self.estimator.step(sample, step_size)
         except Exception as error:  # a defect, never the user's input: report it, keep the last outputs
-            self.log(f"{self.instance_name}: t={current_time:.4f} s: estimator error {error!r}", Fmi2Status.error)
+            self.log(f"t={current_time:.4f} s: estimator error {error!r}", Status.ERROR)
             return False
         self._publish()
         return True
 
     def _publish(self) -> None:
         self.values.update(self.estimator.output.values())
+
+    def documentation_sections(self) -> list[tuple[str, str]]:
+        conventions = (
+            "<ul><li>Axes: ISO 8855 (x forward, y left, z up), SI units; angles in rad (shown in deg).</li>"
+            "<li>Roll positive right side down; pitch positive nose down; road bank positive left edge higher; "
+            "road grade positive uphill.</li>"
+            "<li>Accelerometer inputs are specific force (parked level: a_z = +9.81 m/s²).</li>"
+            "<li>Wheel order fl, fr, rl, rr; torques are net (drive minus brake), positive driving forward.</li>"
+            f"<li>Sample time <code>sample_time_s</code> (default {SAMPLE_TIME_S} s): communication steps must be "
+            "whole multiples of it; any other step returns fmi2Discard.</li></ul>")
+        rows = "".join(
+            f"<tr><td>{s.fault_bit}</td><td>{s.fault_bit + FROZEN_SHIFT}</td>"
+            f"<td><code>{html.escape(s.name)}</code></td>"
+            f"<td><code>InputFault.{InputFault(1 << s.fault_bit).name}</code></td></tr>" for s in INPUTS)
+        faults = (
+            "<p><code>input_fault</code>: bit i — input i is not finite, outside its measuring range, or a spike "
+            f"(the value is not used, the last valid one is held); bit i+{FROZEN_SHIFT} — input i is frozen or "
+            "stale. <code>input_implausible</code>: bit i — input i disagrees with the other sensors (analytic "
+            "redundancy) or carries a noise burst. <code>estimate_degraded</code>: some input is being substituted."
+            "</p><table><thead><tr><th>invalid bit</th><th>frozen bit</th><th>input</th><th>name</th></tr></thead>"
+            f"<tbody>{rows}</tbody></table>")
+        return [("Conventions", conventions), ("Fault bits", faults)]

@@ -2,8 +2,9 @@
 
 It reads the plant's true speed, heading and lateral position and commands the steering-wheel
 angle and per-wheel drive and brake torques. The maneuver is entirely in its parameters (steering
-profile, speed profile, brake events, launch torque), so a rig is data. Its library is packed as
-``maneuver_driver_fmu_lib``, a name no other FMU uses.
+profile, speed profile, brake events, launch torque), so a rig is data. A malformed parameter
+makes ``fmi2ExitInitializationMode`` return fmi2Error naming it; a non-finite input refuses the
+step (fmi2Discard). Its library is packed as ``maneuver_driver_fmu_lib``, a name no other FMU uses.
 """
 
 from __future__ import annotations
@@ -11,14 +12,11 @@ from __future__ import annotations
 from dataclasses import fields
 
 from maneuver_driver_fmu_lib.driver import DriverParameters, ManeuverDriver
-from maneuver_driver_fmu_lib.fmu_support import DescribedSlave, unit_from_name
+from maneuver_driver_fmu_lib.fmu_support import AUTO, Slave, Status, String, unit_from_name
 from maneuver_driver_fmu_lib.interface import DRIVER_COMMANDS, DRIVER_DESCRIPTIONS, DRIVER_FEEDBACK
-from pythonfmu import String
-from pythonfmu.enums import Fmi2Status
 
 
-class ManeuverDriverFmu(DescribedSlave):
-    author = "vehicle-estimator project"
+class ManeuverDriverFmu(Slave):
     description = "Robot driver: steering profiles, PI speed tracking, brake events and launch"
 
     def __init__(self, **kwargs) -> None:
@@ -33,26 +31,20 @@ class ManeuverDriverFmu(DescribedSlave):
         # Inputs and outputs: the interface tables (vehicle_plant.interface).
         self._inputs = [c.name for c, _ in DRIVER_FEEDBACK]
         for c, _ in DRIVER_FEEDBACK:
-            self.real(c.name, 0.0, c.unit, c.description, "input")
+            self.real(c.name, 0.0, c.unit, c.description, "input", display_unit=_display(c.name))
         for c in DRIVER_COMMANDS:
             self.real(c.name, 0.0, c.unit, c.description, "output")
         self.driver: ManeuverDriver | None = None
 
-    def exit_initialization_mode(self) -> None:
-        try:
-            params = DriverParameters(**{f.name: self.values[f.name] for f in fields(DriverParameters)})
-        except (ValueError, TypeError) as error:
-            self.fail(f"{self.instance_name}: invalid parameter: {error}")
-            return
-        self.driver = ManeuverDriver(params)
+    def initialize(self) -> None:
+        self.driver = ManeuverDriver(DriverParameters(**{f.name: self.values[f.name]
+                                                         for f in fields(DriverParameters)}))
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.error is not None or self.driver is None:
-            return self.fail(self.error or f"{self.instance_name}: doStep before initialisation")
         bad = self.nonfinite_input(self._inputs)
         if bad is not None:
-            self.log(f"{self.instance_name}: t={current_time:.4f} s: input {bad} is {self.values[bad]!r}; "
-                     "a finite value is required (step refused)", Fmi2Status.error)
+            self.log(f"t={current_time:.4f} s: input {bad} is {self.values[bad]!r}; a finite value is required "
+                     "(step refused)", Status.DISCARD)
             return False
         v = self.values
         # The command is for the step that starts now; it is published at the step's end, where
@@ -63,3 +55,8 @@ class ManeuverDriverFmu(DescribedSlave):
             value = getattr(cmd, c.source)
             v[c.name] = value if c.index is None else value[c.index]
         return True
+
+
+def _display(name: str) -> str | None:
+    """Wheel spin speeds are shown in rad/s; other rates in deg/s, speeds in km/h."""
+    return None if "omega" in name else AUTO

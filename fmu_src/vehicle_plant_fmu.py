@@ -2,10 +2,10 @@
 
 Inputs are the driver's commands; outputs are the sensor measurements (``meas_*``, what the
 estimator sees) and the ground truth (``true_*``, what it is scored against). Parameters are the
-vehicle, tire, payload, road and sensor settings; all are checked when initialisation ends. An
-invalid one is logged as an fmi2Error naming it and its range, and every doStep then fails
-(pythonfmu cannot fail fmi2ExitInitializationMode without crashing the host, see fmu_support).
-A NaN or infinite input is refused with an error message; the state is kept, never NaN.
+vehicle, tire, payload, road and sensor settings; all are checked when initialisation ends
+(``fmi2ExitInitializationMode`` returns fmi2Error naming an invalid one and its range). A NaN or
+infinite input refuses the step (fmi2Discard with a message); the state is kept, never NaN. Any
+positive step size is integrated (RK4 sub-steps of at most ``max_substep_s``).
 
 The library is packed into this FMU's resources as ``vehicle_plant_fmu_lib`` (see build_fmu.py),
 a name no other FMU uses.
@@ -15,9 +15,7 @@ from __future__ import annotations
 
 from dataclasses import fields, replace
 
-from pythonfmu import Boolean, Integer, String
-from pythonfmu.enums import Fmi2Status
-from vehicle_plant_fmu_lib.fmu_support import DescribedSlave, unit_from_name
+from vehicle_plant_fmu_lib.fmu_support import AUTO, Boolean, Integer, Slave, Status, String, unit_from_name
 from vehicle_plant_fmu_lib.interface import DRIVER_COMMANDS, MEASUREMENTS, TRUTH, VEHICLE_DESCRIPTIONS
 from vehicle_plant_fmu_lib.parameters import SUV_EQUINOX, Payload
 from vehicle_plant_fmu_lib.road import Road
@@ -26,8 +24,7 @@ from vehicle_plant_fmu_lib.tire import MagicFormulaCoefficients, TireTransientPa
 from vehicle_plant_fmu_lib.vehicle import LoadChange, VehicleInputs, VehicleModel
 
 
-class VehiclePlant(DescribedSlave):
-    author = "vehicle-estimator project"
+class VehiclePlant(Slave):
     description = "14-DOF vehicle plant with Magic Formula tires, road profiles and 200 Hz sensors"
 
     def __init__(self, **kwargs) -> None:
@@ -71,19 +68,18 @@ class VehiclePlant(DescribedSlave):
         for c in DRIVER_COMMANDS:
             self.real(c.name, 0.0, c.unit, c.description, "input")
         for c in MEASUREMENTS:
-            self.real(f"meas_{c.name}", 0.0, c.unit, c.description, "output")
+            self.real(f"meas_{c.name}", 0.0, c.unit, c.description, "output", display_unit=_display(c.name))
         for c in TRUTH:
             if c.type == "Real":
-                self.real(c.name, 0.0, c.unit, c.description, "output")
+                self.real(c.name, 0.0, c.unit, c.description, "output", display_unit=_display(c.name))
             else:
                 self.other(Boolean, c.name, False, c.description, "output")
         self._inputs = [c.name for c in DRIVER_COMMANDS]
         self._measurements = [(f"meas_{c.name}", c.name) for c in MEASUREMENTS]
-        self._publish_truth = _truth_publisher()
         self.model: VehicleModel | None = None
         self.sensors: SensorModel | None = None
 
-    def exit_initialization_mode(self) -> None:
+    def initialize(self) -> None:
         v = self.values
         try:
             tire = MagicFormulaCoefficients(**{f.name: v[f"tire_{f.name}"] for f in fields(MagicFormulaCoefficients)})
@@ -101,21 +97,18 @@ class VehiclePlant(DescribedSlave):
                 change = LoadChange(v["load_change_time_s"], after)
             self.model = VehicleModel(vehicle, road, payload, max_substep_s=v["max_substep_s"],
                                       initial_speed_m_s=v["initial_speed_m_s"], load_change=change)
-        except (ValueError, TypeError, ArithmeticError) as error:
-            self.fail(f"{self.instance_name}: invalid parameter: {error}")
-            return
+        except ArithmeticError as error:
+            raise ValueError(str(error)) from None
         self.sensors = SensorModel(sensor_params)
         self.sensors.reset(self.model.truth)
         self._publish(self.model.truth, self.sensors.measurement)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.error is not None or self.model is None:
-            return self.fail(self.error or f"{self.instance_name}: doStep before initialisation")
         bad = self.nonfinite_input(self._inputs)
         if bad is not None:
             # A non-finite command is the master's error: refuse the step, keep the state.
-            self.log(f"{self.instance_name}: t={current_time:.4f} s: input {bad} is {self.values[bad]!r}; "
-                     "a finite value is required (step refused, state kept)", Fmi2Status.error)
+            self.log(f"t={current_time:.4f} s: input {bad} is {self.values[bad]!r}; "
+                     "a finite value is required (step refused, state kept)", Status.DISCARD)
             return False
         v = self.values
         x = [v[name] for name in self._inputs]  # DRIVER_COMMANDS' order
@@ -123,7 +116,8 @@ class VehiclePlant(DescribedSlave):
         try:
             truth = self.model.step(inputs, step_size)
         except (ValueError, FloatingPointError) as error:
-            return self.fail(f"{self.instance_name}: t={current_time:.4f} s: {error}")
+            self.log(f"t={current_time:.4f} s: {error}", Status.ERROR)
+            return False
         self._publish(truth, self.sensors.sample(truth, step_size, inputs.steering_wheel_angle))
         return True
 
@@ -131,7 +125,7 @@ class VehiclePlant(DescribedSlave):
         v = self.values
         for key, name in self._measurements:
             v[key] = measurement[name]
-        self._publish_truth(v, truth)
+        _PUBLISH_TRUTH(v, truth)
 
 
 def _truth_publisher():
@@ -144,3 +138,11 @@ def _truth_publisher():
     namespace: dict = {}
     exec("\n".join(lines), namespace)  # noqa: S102 - generated from our own interface table
     return namespace["publish"]
+
+
+_PUBLISH_TRUTH = _truth_publisher()  # module level: an FMU state holds no generated function
+
+
+def _display(name: str) -> str | None:
+    """Wheel spin speeds are shown in rad/s; other rates in deg/s, speeds in km/h, angles in deg."""
+    return None if "omega" in name else AUTO

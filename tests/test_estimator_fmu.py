@@ -148,13 +148,14 @@ def test_reset_and_rerun_is_identical(fmu_dir, recorded):
     assert np.array_equal(first, second)
 
 
-@pytest.mark.parametrize("dt", [0.001, 0.005, 0.01])
-def test_step_sizes(fmu_dir, dt):
+@pytest.mark.parametrize("dt, sample_time", [(0.001, 0.001), (0.005, None), (0.01, None), (0.01, 0.01)])
+def test_step_sizes(fmu_dir, dt, sample_time):
+    """Sample times other than 5 ms, and 10 ms communication steps sub-stepped at 5 ms."""
     m = replace(MANEUVERS["M3"], duration_s=6.0)
     r = run_maneuver(m, dt=dt)
     fmu = FmuInstance(fmu_dir / FMU, f"estimator_dt_{dt}")
     try:
-        fmu.initialize({})
+        fmu.initialize({} if sample_time is None else {"sample_time_s": sample_time})
         in_vr, out_vr = fmu.vr(list(INPUT_NAMES)), fmu.vr(["vx", "fz_fl"])
         out = []
         for k in range(len(r["time"]) - 1):
@@ -167,6 +168,26 @@ def test_step_sizes(fmu_dir, dt):
     late = r["time"][:-1] > 3.0
     assert np.all(np.isfinite(out))
     assert np.sqrt(np.mean((out[late, 0] - r["vx"][:-1][late]) ** 2)) < 0.3
+
+
+def test_a_long_communication_step_is_sub_stepped_on_held_inputs(fmu_dir, recorded):
+    """h = 1 s is 200 estimator samples on the held inputs: the same outputs, bit for bit, as 200
+    steps of 5 ms with the inputs unchanged (it pinned the outputs at their clamps before)."""
+    signals, _ = recorded
+    row = [float(signals[n][600]) for n in INPUT_NAMES]
+    results = []
+    for steps, h in ((1, 1.0), (200, 0.005)):
+        fmu = FmuInstance(fmu_dir / FMU, f"estimator_h_{h}")
+        try:
+            fmu.initialize({})
+            in_vr, out_vr = fmu.vr(list(INPUT_NAMES)), fmu.vr(ESTIMATOR_OUTPUTS)
+            fmu.slave.setReal(in_vr, row)
+            for k in range(steps):
+                fmu.slave.doStep(k * h, h)
+            results.append(fmu.slave.getReal(out_vr))
+        finally:
+            fmu.close()
+    assert results[0] == results[1]
 
 
 @pytest.mark.parametrize("name, value, pattern", [

@@ -100,20 +100,28 @@ def test_malformed_profile_is_named(fmu_dir):
         driver.close()
 
 
-def test_nan_input_gives_fmi_error_and_never_nan_states(fmu_dir):
+def test_nan_input_refuses_the_step_and_a_saved_state_recovers(fmu_dir):
+    """A NaN command: fmi2Discard with a message, outputs stay finite; FMI 2.0 then allows no further
+    step (stepFailed) until the master restores a saved FMU state and gives a finite input."""
     plant = FmuInstance(fmu_dir / "VehiclePlant.fmu", "nan_plant")
     try:
         plant.initialize(MANEUVERS["M1"].plant_parameters())
         outputs = [v.name for v in plant.description.modelVariables if v.causality == "output" and v.type == "Real"]
         vr = plant.vr(outputs)
+        saved = plant.slave.getFMUstate()
         plant.set({"drive_torque_fl": math.nan})
-        with pytest.raises(Exception, match="fmi2DoStep"):
+        with pytest.raises(Exception, match="fmi2DoStep failed with status 2"):
             plant.slave.doStep(0.0, 0.005)
-        assert "drive_torque_fl is nan" in plant.errors()
+        assert any(status == 2 and "drive_torque_fl is nan" in text for status, text in plant.messages)
         assert all(math.isfinite(x) for x in plant.slave.getReal(vr))
+        with pytest.raises(Exception, match="fmi2DoStep failed with status 3"):
+            plant.slave.doStep(0.0, 0.005)  # stepFailed: no step before a restore
+        assert "fmi2DoStep is not allowed in stepFailed" in plant.errors()
+        plant.slave.setFMUstate(saved)
         plant.set({"drive_torque_fl": 100.0})  # the master recovers by giving a finite input
         plant.slave.doStep(0.0, 0.005)
         assert all(math.isfinite(x) for x in plant.slave.getReal(vr))
+        plant.slave.freeFMUstate(saved)
     finally:
         plant.close()
 

@@ -37,7 +37,7 @@ from .single_track_reference import SingleTrackGains, SingleTrackReference
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
 __all__ = ["EstimatorParameters", "SensorSample", "EstimatorOutput", "IntegratedEstimator", "GROUP_PREFIXES",
-           "flat_parameters", "parameters_from_flat", "flat_parameter_groups"]
+           "flat_parameters", "parameters_from_flat", "flat_parameter_groups", "flat_parameter_ranges"]
 
 # Filter constants of the composition (not block gains: they only condition substitute signals).
 STANDSTILL_AX_CUTOFF_HZ = 0.5  # the a_x level a standing car's reading is compared with
@@ -102,6 +102,17 @@ _FLAT_NAMES = flat_parameter_groups()  # checked once, at import
 def flat_parameters(params: EstimatorParameters) -> dict[str, float | int | bool | str]:
     """``params`` as flat name → value (the estimator FMU's parameter names)."""
     return {flat: getattr(getattr(params, group), name) for flat, (group, name) in _FLAT_NAMES.items()}
+
+
+def flat_parameter_ranges() -> dict[str, tuple[float, float]]:
+    """Flat parameter name → (low, high) of its dataclass's ``RANGES`` check (the FMU's min/max);
+    parameters without a range check are absent."""
+    defaults = EstimatorParameters()
+    ranges = {name: (low, high) for name, low, high in getattr(defaults.vehicle, "RANGES", ())}
+    for group, prefix in GROUP_PREFIXES.items():
+        for name, low, high in getattr(getattr(defaults, group), "RANGES", ()):
+            ranges[f"{prefix}_{name}"] = (low, high)
+    return ranges
 
 
 def parameters_from_flat(values: Mapping[str, float | int | bool | str]) -> EstimatorParameters:

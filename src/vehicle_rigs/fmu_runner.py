@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import (
     FMU2Slave,
     calloc,
@@ -123,19 +124,20 @@ class FmuInstance:
         self.slave.setupExperiment(startTime=start_time)
         self.slave.enterInitializationMode()
         self.set(parameters)
-        self.slave.exitInitializationMode()
+        try:
+            self.slave.exitInitializationMode()
+        except FMICallException:  # fmi2Error: the FMU logged which parameter is invalid
+            raise ValueError(f"{self.path.name} ({self.name}) failed to initialise: {self.errors()}") from None
         self.initialized = True
-        if self.errors():  # our slaves report invalid parameters by logging (see fmu_support)
-            raise ValueError(f"{self.path.name} ({self.name}) failed to initialise: {self.errors()}")
 
     def close(self) -> None:
         try:
             if self.initialized:  # fmi2Terminate is only allowed once initialisation has ended
                 self.slave.terminate()
+        except FMICallException:
+            pass  # an instance in FMI's error mode cannot terminate; freeing it is what is left
         finally:
-            # Free the instance but keep the shared library loaded: unloading a pythonfmu binary
-            # (fmpy's freeInstance does dlclose) corrupts the heap of the hosting interpreter and
-            # aborts it at exit ("corrupted double-linked list", measured with pythonfmu 0.7.0).
+            # Free the instance, keep the shared library loaded (one load per FMU and process).
             self.slave.fmi2FreeInstance(self.slave.component)
 
 

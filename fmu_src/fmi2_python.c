@@ -1,0 +1,894 @@
+/*
+ * FMI 2.0 co-simulation binary for the project's Python FMUs (every FMU built by build_fmu.py).
+ *
+ * A thin C layer: it finds or starts a Python interpreter, imports the FMU's packed runtime
+ * (resources/<package>/fmi2_instance.py) and forwards every fmi2 call to it. The Python side owns
+ * the FMI state machine, the value-reference and type checks, sub-stepping and the FMU state; this
+ * file only marshals arguments and checks what Python cannot see: null and unknown pointers.
+ *
+ * Why not pythonfmu's binary (README "FMUs"): it leaves the Python C API unresolved, so a plain C
+ * host cannot load it (undefined symbol _Py_NoneStruct); it maps any Python exception to fmi2Fatal,
+ * after which the host crashes; and it calls Py_Finalize when unloaded, which aborts processes at
+ * exit. Here:
+ *
+ *  - No Python symbol is linked. The C API is looked up with dlsym when the first instance is
+ *    made: in the host process if it already has Python (fmpy, libcosimpy), else in the libpython
+ *    named in resources/fmu_entry.txt, opened with RTLD_GLOBAL so that extension modules (numpy,
+ *    math in a shared-stdlib Python) find it. Only functions of Python's stable ABI are used.
+ *  - The interpreter this library starts is never finalized (no destructor, no atexit hook).
+ *  - Every status comes from the Python runtime, which never returns fmi2Fatal; a Python exception
+ *    that escapes it anyway is logged and returned as fmi2Error.
+ *  - A component or FMU-state pointer that this library did not hand out (or already freed) is
+ *    answered with fmi2Error and never dereferenced: live ones are kept in a registry.
+ *
+ * The FMI 2.0 types are declared below as the standard's headers define them (fmi2TypesPlatform.h,
+ * fmi2FunctionTypes.h) so that the build needs nothing but a C compiler.
+ */
+
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <limits.h>
+#include <pthread.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <stdint.h>
+#include <string.h>
+#include <sys/types.h>
+
+#define EXPORT __attribute__((visibility("default")))
+
+/* ---- FMI 2.0 types ------------------------------------------------------------------------- */
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef void *fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char *fmi2String;
+typedef char fmi2Byte;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+typedef void *(*fmi2CallbackAllocateMemory)(size_t, size_t);
+typedef void (*fmi2CallbackFreeMemory)(void *);
+typedef void (*fmi2StepFinished)(fmi2ComponentEnvironment, fmi2Status);
+typedef struct {
+    fmi2CallbackLogger logger;
+    fmi2CallbackAllocateMemory allocateMemory;
+    fmi2CallbackFreeMemory freeMemory;
+    fmi2StepFinished stepFinished;
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+/* ---- the Python C API, looked up at run time ------------------------------------------------ */
+typedef struct _object PyObject;
+typedef ssize_t Py_ssize_t;
+
+static struct {
+    int (*Py_IsInitialized)(void);
+    void (*Py_InitializeEx)(int);
+    void (*Py_SetPythonHome)(const wchar_t *);
+    wchar_t *(*Py_DecodeLocale)(const char *, size_t *);
+    void *(*PyEval_SaveThread)(void);
+    int (*PyGILState_Ensure)(void);
+    void (*PyGILState_Release)(int);
+    PyObject *(*PyImport_ImportModule)(const char *);
+    PyObject *(*PyObject_GetAttrString)(PyObject *, const char *);
+    PyObject *(*PyObject_CallObject)(PyObject *, PyObject *);
+    PyObject *(*PyObject_Str)(PyObject *);
+    PyObject *(*PyTuple_New)(Py_ssize_t);
+    int (*PyTuple_SetItem)(PyObject *, Py_ssize_t, PyObject *);
+    PyObject *(*PyTuple_GetItem)(PyObject *, Py_ssize_t);
+    Py_ssize_t (*PyTuple_Size)(PyObject *);
+    PyObject *(*PyList_GetItem)(PyObject *, Py_ssize_t);
+    Py_ssize_t (*PyList_Size)(PyObject *);
+    int (*PyList_Insert)(PyObject *, Py_ssize_t, PyObject *);
+    int (*PySequence_Contains)(PyObject *, PyObject *);
+    PyObject *(*PyLong_FromLong)(long);
+    long (*PyLong_AsLong)(PyObject *);
+    PyObject *(*PyFloat_FromDouble)(double);
+    double (*PyFloat_AsDouble)(PyObject *);
+    PyObject *(*PyBool_FromLong)(long);
+    PyObject *(*PyUnicode_FromString)(const char *);
+    PyObject *(*PyUnicode_DecodeFSDefault)(const char *);
+    const char *(*PyUnicode_AsUTF8AndSize)(PyObject *, Py_ssize_t *);
+    PyObject *(*PyBytes_FromStringAndSize)(const char *, Py_ssize_t);
+    int (*PyBytes_AsStringAndSize)(PyObject *, char **, Py_ssize_t *);
+    PyObject *(*PyErr_Occurred)(void);
+    void (*PyErr_Fetch)(PyObject **, PyObject **, PyObject **);
+    void (*PyErr_Clear)(void);
+    PyObject *(*PySys_GetObject)(const char *);
+    void (*Py_IncRef)(PyObject *);
+    void (*Py_DecRef)(PyObject *);
+} py;
+
+static pthread_mutex_t registry_lock = PTHREAD_MUTEX_INITIALIZER;
+static int python_ready = 0;    /* the API is resolved and an interpreter runs */
+static int python_started = 0;  /* this library started that interpreter (a C host) */
+static char python_problem[1024] = "";
+
+/* ---- components and FMU states --------------------------------------------------------------- */
+#define COMPONENT_MAGIC 0x56454649u /* "VEFI" */
+#define STATE_MAGIC 0x56455354u     /* "VEST" */
+#define LOG_PENDING 0x100
+
+typedef struct Component {
+    unsigned magic;
+    struct Component *next;
+    char *instance_name;
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment environment;
+    PyObject *instance;
+    PyObject *m_get_real, *m_get_integer, *m_get_boolean, *m_get_string;
+    PyObject *m_set_real, *m_set_integer, *m_set_boolean, *m_do_step;
+    char **strings; /* what the last fmi2GetString returned: valid until the next call */
+    size_t n_strings;
+    struct StateHandle *states;
+} Component;
+
+typedef struct StateHandle {
+    unsigned magic;
+    struct StateHandle *next;
+    PyObject *state;
+} StateHandle;
+
+static Component *components = NULL;
+
+static Component *find_component(fmi2Component c) {
+    Component *found = NULL;
+    pthread_mutex_lock(&registry_lock);
+    for (Component *k = components; k; k = k->next)
+        if ((void *)k == c) { found = k; break; }
+    pthread_mutex_unlock(&registry_lock);
+    return (found && found->magic == COMPONENT_MAGIC) ? found : NULL;
+}
+
+static StateHandle *find_state(Component *k, fmi2FMUstate s) {
+    for (StateHandle *h = k->states; h; h = h->next)
+        if ((void *)h == s && h->magic == STATE_MAGIC) return h;
+    return NULL;
+}
+
+/* The logger is variadic and printf-like: pass the message as the format, '%' doubled, so that a
+ * host that formats and one that prints the format verbatim both show the text. */
+static void log_text(Component *k, const char *name, fmi2CallbackLogger logger, fmi2ComponentEnvironment env,
+                     fmi2Status status, const char *category, const char *text) {
+    if (!logger) return;
+    size_t n = strlen(text), extra = 0;
+    for (size_t i = 0; i < n; i++) extra += text[i] == '%';
+    char *escaped = malloc(n + extra + 1);
+    if (!escaped) return;
+    char *out = escaped;
+    for (size_t i = 0; i < n; i++) {
+        *out++ = text[i];
+        if (text[i] == '%') *out++ = '%';
+    }
+    *out = 0;
+    logger(env, name ? name : (k ? k->instance_name : "?"), status, category, escaped);
+    free(escaped);
+}
+
+static void log_component(Component *k, fmi2Status status, const char *text) {
+    log_text(k, k->instance_name, k->logger, k->environment, status,
+             status >= fmi2Error ? "logStatusError" : "logAll", text);
+}
+
+/* Text of the pending Python exception (cleared); caller holds the GIL. */
+static void python_error_text(char *buffer, size_t size, const char *context) {
+    PyObject *type = NULL, *value = NULL, *traceback = NULL;
+    py.PyErr_Fetch(&type, &value, &traceback);
+    const char *detail = "unknown error";
+    PyObject *text = value ? py.PyObject_Str(value) : (type ? py.PyObject_Str(type) : NULL);
+    Py_ssize_t length = 0;
+    if (text) {
+        const char *utf8 = py.PyUnicode_AsUTF8AndSize(text, &length);
+        if (utf8) detail = utf8;
+    }
+    snprintf(buffer, size, "%s: %s", context, detail);
+    if (text) py.Py_DecRef(text);
+    if (type) py.Py_DecRef(type);
+    if (value) py.Py_DecRef(value);
+    if (traceback) py.Py_DecRef(traceback);
+    py.PyErr_Clear();
+}
+
+/* Forward the runtime's queued log messages to the host; caller holds the GIL. */
+static void drain_log(Component *k) {
+    PyObject *take = py.PyObject_GetAttrString(k->instance, "take_log");
+    PyObject *messages = take ? py.PyObject_CallObject(take, NULL) : NULL;
+    if (take) py.Py_DecRef(take);
+    if (!messages) {
+        py.PyErr_Clear();
+        return;
+    }
+    Py_ssize_t n = py.PyTuple_Size(messages);
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *item = py.PyTuple_GetItem(messages, i);
+        if (!item || py.PyTuple_Size(item) != 3) continue;
+        long status = py.PyLong_AsLong(py.PyTuple_GetItem(item, 0));
+        const char *category = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(item, 1), NULL);
+        const char *text = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(item, 2), NULL);
+        if (category && text)
+            log_text(k, k->instance_name, k->logger, k->environment, (fmi2Status)status, category, text);
+    }
+    py.PyErr_Clear();
+    py.Py_DecRef(messages);
+}
+
+/* Call ``method(*args)`` (steals args); the result is (status, payload) or a bare status.
+ * Returns the FMI status, *payload a new reference or NULL. Caller holds the GIL. */
+static fmi2Status call_runtime(Component *k, PyObject *method, PyObject *args, PyObject **payload) {
+    if (payload) *payload = NULL;
+    if (!args) {
+        char text[512];
+        python_error_text(text, sizeof text, "argument conversion failed");
+        log_component(k, fmi2Error, text);
+        return fmi2Error;
+    }
+    PyObject *result = py.PyObject_CallObject(method, args);
+    py.Py_DecRef(args);
+    if (!result) {
+        char text[1024];
+        python_error_text(text, sizeof text, "internal error in the FMU's runtime");
+        log_component(k, fmi2Error, text);
+        return fmi2Error;
+    }
+    long code;
+    if (py.PyTuple_Size(result) == 2) {
+        code = py.PyLong_AsLong(py.PyTuple_GetItem(result, 0));
+        if (payload) {
+            *payload = py.PyTuple_GetItem(result, 1);
+            py.Py_IncRef(*payload);
+        }
+    } else {
+        py.PyErr_Clear(); /* not a tuple */
+        code = py.PyLong_AsLong(result);
+    }
+    py.Py_DecRef(result);
+    if (py.PyErr_Occurred()) {
+        py.PyErr_Clear();
+        code = fmi2Error;
+    }
+    if (code & LOG_PENDING) drain_log(k);
+    code &= 0xff;
+    if (code < fmi2OK || code > fmi2Error) code = fmi2Error; /* never fmi2Fatal */
+    return (fmi2Status)code;
+}
+
+static PyObject *bytes_of(const void *data, size_t size) {
+    return py.PyBytes_FromStringAndSize((const char *)data, (Py_ssize_t)size);
+}
+
+/* A 1- or 2-tuple of new references (NULL items allowed: the tuple is then NULL). */
+static PyObject *args_of(int n, PyObject *a, PyObject *b) {
+    if (!a || (n == 2 && !b)) {
+        if (a) py.Py_DecRef(a);
+        if (b) py.Py_DecRef(b);
+        return NULL;
+    }
+    PyObject *t = py.PyTuple_New(n);
+    py.PyTuple_SetItem(t, 0, a);
+    if (n == 2) py.PyTuple_SetItem(t, 1, b);
+    return t;
+}
+
+/* ---- finding and starting Python ------------------------------------------------------------- */
+static void *python_symbol(void *library, const char *name) {
+    void *symbol = library ? dlsym(library, name) : NULL;
+    return symbol ? symbol : dlsym(RTLD_DEFAULT, name);
+}
+
+#define RESOLVE(name)                                                                   \
+    do {                                                                                \
+        *(void **)(&py.name) = python_symbol(library, #name);                           \
+        if (!py.name) {                                                                 \
+            snprintf(python_problem, sizeof python_problem, "Python API %s not found", #name); \
+            return -1;                                                                  \
+        }                                                                               \
+    } while (0)
+
+static int resolve_python_api(void *library) {
+    RESOLVE(Py_IsInitialized); RESOLVE(Py_InitializeEx); RESOLVE(PyEval_SaveThread);
+    RESOLVE(PyGILState_Ensure); RESOLVE(PyGILState_Release); RESOLVE(PyImport_ImportModule);
+    RESOLVE(PyObject_GetAttrString); RESOLVE(PyObject_CallObject); RESOLVE(PyObject_Str);
+    RESOLVE(PyTuple_New); RESOLVE(PyTuple_SetItem); RESOLVE(PyTuple_GetItem); RESOLVE(PyTuple_Size);
+    RESOLVE(PyList_GetItem); RESOLVE(PyList_Size); RESOLVE(PyList_Insert); RESOLVE(PySequence_Contains);
+    RESOLVE(PyLong_FromLong); RESOLVE(PyLong_AsLong); RESOLVE(PyFloat_FromDouble); RESOLVE(PyFloat_AsDouble);
+    RESOLVE(PyBool_FromLong); RESOLVE(PyUnicode_FromString); RESOLVE(PyUnicode_DecodeFSDefault);
+    RESOLVE(PyUnicode_AsUTF8AndSize); RESOLVE(PyBytes_FromStringAndSize); RESOLVE(PyBytes_AsStringAndSize);
+    RESOLVE(PyErr_Occurred); RESOLVE(PyErr_Fetch); RESOLVE(PyErr_Clear); RESOLVE(PySys_GetObject);
+    RESOLVE(Py_IncRef); RESOLVE(Py_DecRef);
+    /* optional: pins the standard library to the Python the FMU was built with */
+    *(void **)(&py.Py_SetPythonHome) = python_symbol(library, "Py_SetPythonHome");
+    *(void **)(&py.Py_DecodeLocale) = python_symbol(library, "Py_DecodeLocale");
+    return 0;
+}
+
+typedef struct {
+    char package[256];
+    char slave[256];
+    char libpython[PATH_MAX];
+    char python_home[PATH_MAX];
+    char python_path[8][PATH_MAX];
+    int n_python_path;
+    char resources[PATH_MAX];
+} Entry;
+
+/* resources/fmu_entry.txt beside this library's binaries/<platform>/ folder (key=value lines). */
+static int read_entry(Entry *entry, char *problem, size_t size) {
+    memset(entry, 0, sizeof *entry);
+    Dl_info info;
+    if (!dladdr((void *)&read_entry, &info) || !info.dli_fname) {
+        snprintf(problem, size, "cannot locate the FMU's binary");
+        return -1;
+    }
+    char path[PATH_MAX];
+    if (!realpath(info.dli_fname, path)) snprintf(path, sizeof path, "%s", info.dli_fname);
+    for (int up = 0; up < 3; up++) { /* .../binaries/linux64/X.so -> ... */
+        char *slash = strrchr(path, '/');
+        if (!slash) { snprintf(problem, size, "unexpected binary path %s", info.dli_fname); return -1; }
+        *slash = 0;
+    }
+    snprintf(entry->resources, sizeof entry->resources, "%s/resources", path);
+    char file[PATH_MAX + 32];
+    snprintf(file, sizeof file, "%s/fmu_entry.txt", entry->resources);
+    FILE *f = fopen(file, "r");
+    if (!f) { snprintf(problem, size, "cannot read %s", file); return -1; }
+    char line[PATH_MAX + 64];
+    while (fgets(line, sizeof line, f)) {
+        line[strcspn(line, "\r\n")] = 0;
+        char *eq = strchr(line, '=');
+        if (!eq) continue;
+        *eq = 0;
+        const char *key = line, *value = eq + 1;
+        if (!strcmp(key, "package")) snprintf(entry->package, sizeof entry->package, "%s", value);
+        else if (!strcmp(key, "slave")) snprintf(entry->slave, sizeof entry->slave, "%s", value);
+        else if (!strcmp(key, "libpython")) snprintf(entry->libpython, sizeof entry->libpython, "%s", value);
+        else if (!strcmp(key, "python_home")) snprintf(entry->python_home, sizeof entry->python_home, "%s", value);
+        else if (!strcmp(key, "python_path") && entry->n_python_path < 8)
+            snprintf(entry->python_path[entry->n_python_path++], PATH_MAX, "%s", value);
+    }
+    fclose(f);
+    if (!entry->package[0] || !entry->slave[0]) { snprintf(problem, size, "%s is incomplete", file); return -1; }
+    return 0;
+}
+
+static void add_to_sys_path(const char *folder, int front) {
+    PyObject *path = py.PySys_GetObject("path"); /* borrowed */
+    PyObject *item = py.PyUnicode_DecodeFSDefault(folder);
+    if (path && item && py.PySequence_Contains(path, item) == 0)
+        py.PyList_Insert(path, front ? 0 : py.PyList_Size(path), item);
+    if (item) py.Py_DecRef(item);
+    py.PyErr_Clear();
+}
+
+/* Resolve the API and make sure an interpreter runs; with registry_lock held. */
+static int ensure_python(const Entry *entry) {
+    if (python_ready) return 0;
+    void *library = NULL;
+    if (!dlsym(RTLD_DEFAULT, "Py_IsInitialized")) { /* a host without Python: a C or C++ tool */
+        if (!entry->libpython[0]) {
+            snprintf(python_problem, sizeof python_problem, "no Python in the host and no libpython recorded");
+            return -1;
+        }
+        library = dlopen(entry->libpython, RTLD_NOW | RTLD_GLOBAL);
+        if (!library) {
+            snprintf(python_problem, sizeof python_problem, "cannot load %s: %s (see documentation/"
+                     "externalDependencies.txt)", entry->libpython, dlerror());
+            return -1;
+        }
+    }
+    if (resolve_python_api(library) != 0) return -1;
+    if (!py.Py_IsInitialized()) {
+        if (entry->python_home[0] && py.Py_SetPythonHome && py.Py_DecodeLocale && !getenv("PYTHONHOME")) {
+            static wchar_t *home = NULL; /* must outlive the interpreter */
+            home = py.Py_DecodeLocale(entry->python_home, NULL);
+            if (home) py.Py_SetPythonHome(home);
+        }
+        py.Py_InitializeEx(0); /* 0: leave the host's signal handlers alone */
+        python_started = 1;
+        py.PyEval_SaveThread(); /* release the GIL: every call below takes it with PyGILState */
+    }
+    python_ready = 1;
+    return 0;
+}
+
+/* ---- instantiation --------------------------------------------------------------------------- */
+static PyObject *method_of(PyObject *instance, const char *name) {
+    PyObject *m = py.PyObject_GetAttrString(instance, name);
+    if (!m) py.PyErr_Clear();
+    return m;
+}
+
+EXPORT const char *fmi2GetTypesPlatform(void) { return "default"; }
+EXPORT const char *fmi2GetVersion(void) { return "2.0"; }
+
+EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                                     fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                                     fmi2Boolean visible, fmi2Boolean loggingOn) {
+    fmi2CallbackLogger logger = functions ? functions->logger : NULL;
+    fmi2ComponentEnvironment env = functions ? functions->componentEnvironment : NULL;
+    const char *name = (instanceName && instanceName[0]) ? instanceName : NULL;
+    char problem[2048] = "";
+    if (!name) snprintf(problem, sizeof problem, "fmi2Instantiate: an instance name is required");
+    else if (fmuType != fmi2CoSimulation)
+        snprintf(problem, sizeof problem, "fmi2Instantiate: this FMU supports co-simulation only");
+    else if (!fmuGUID) snprintf(problem, sizeof problem, "fmi2Instantiate: no GUID given");
+    if (problem[0]) {
+        log_text(NULL, name ? name : "?", logger, env, fmi2Error, "logStatusError", problem);
+        return NULL;
+    }
+    Entry entry;
+    if (read_entry(&entry, problem, sizeof problem) != 0) {
+        log_text(NULL, name, logger, env, fmi2Error, "logStatusError", problem);
+        return NULL;
+    }
+    pthread_mutex_lock(&registry_lock);
+    int ok = ensure_python(&entry);
+    pthread_mutex_unlock(&registry_lock);
+    if (ok != 0) {
+        snprintf(problem, sizeof problem, "fmi2Instantiate: %s", python_problem);
+        log_text(NULL, name, logger, env, fmi2Error, "logStatusError", problem);
+        return NULL;
+    }
+    Component *k = calloc(1, sizeof *k);
+    if (!k) return NULL;
+    k->magic = COMPONENT_MAGIC;
+    k->instance_name = strdup(name);
+    k->logger = logger;
+    k->environment = env;
+
+    int gil = py.PyGILState_Ensure();
+    add_to_sys_path(entry.resources, 1);
+    if (python_started)
+        for (int i = 0; i < entry.n_python_path; i++) add_to_sys_path(entry.python_path[i], 0);
+    char module_name[300];
+    snprintf(module_name, sizeof module_name, "%s.fmi2_instance", entry.package);
+    PyObject *module = py.PyImport_ImportModule(module_name);
+    PyObject *factory = module ? py.PyObject_GetAttrString(module, "instantiate") : NULL;
+    PyObject *instance = NULL;
+    if (factory) {
+        PyObject *args = py.PyTuple_New(6);
+        py.PyTuple_SetItem(args, 0, py.PyUnicode_FromString(entry.slave));
+        py.PyTuple_SetItem(args, 1, py.PyUnicode_FromString(name));
+        py.PyTuple_SetItem(args, 2, py.PyUnicode_FromString(fmuGUID));
+        py.PyTuple_SetItem(args, 3, py.PyUnicode_FromString(fmuResourceLocation ? fmuResourceLocation : ""));
+        py.PyTuple_SetItem(args, 4, py.PyBool_FromLong(visible));
+        py.PyTuple_SetItem(args, 5, py.PyBool_FromLong(loggingOn));
+        instance = py.PyObject_CallObject(factory, args);
+        py.Py_DecRef(args);
+    }
+    if (!instance) python_error_text(problem, sizeof problem, "fmi2Instantiate: cannot start the FMU's Python runtime");
+    if (module) py.Py_DecRef(module);
+    if (factory) py.Py_DecRef(factory);
+    if (instance) {
+        k->instance = instance;
+        k->m_get_real = method_of(instance, "get_real");
+        k->m_get_integer = method_of(instance, "get_integer");
+        k->m_get_boolean = method_of(instance, "get_boolean");
+        k->m_get_string = method_of(instance, "get_string");
+        k->m_set_real = method_of(instance, "set_real");
+        k->m_set_integer = method_of(instance, "set_integer");
+        k->m_set_boolean = method_of(instance, "set_boolean");
+        k->m_do_step = method_of(instance, "do_step");
+        /* the runtime refuses a wrong GUID or an unusable resource location: it says so here */
+        PyObject *failed = method_of(instance, "instantiation_problem");
+        fmi2Status status = failed ? call_runtime(k, failed, py.PyTuple_New(0), NULL) : fmi2Error;
+        if (failed) py.Py_DecRef(failed);
+        if (status != fmi2OK || !k->m_do_step) {
+            py.Py_DecRef(instance);
+            k->instance = NULL;
+            snprintf(problem, sizeof problem, "fmi2Instantiate: instance %s not created", name);
+        }
+    }
+    py.PyGILState_Release(gil);
+    if (!k->instance) {
+        log_text(NULL, name, logger, env, fmi2Error, "logStatusError", problem);
+        free(k->instance_name);
+        free(k);
+        return NULL;
+    }
+    pthread_mutex_lock(&registry_lock);
+    k->next = components;
+    components = k;
+    pthread_mutex_unlock(&registry_lock);
+    return k;
+}
+
+static void free_strings(Component *k) {
+    for (size_t i = 0; i < k->n_strings; i++) free(k->strings[i]);
+    free(k->strings);
+    k->strings = NULL;
+    k->n_strings = 0;
+}
+
+EXPORT void fmi2FreeInstance(fmi2Component c) {
+    pthread_mutex_lock(&registry_lock);
+    Component **link = &components;
+    while (*link && (void *)*link != c) link = &(*link)->next;
+    Component *k = *link;
+    if (k) *link = k->next;
+    pthread_mutex_unlock(&registry_lock);
+    if (!k || k->magic != COMPONENT_MAGIC) return; /* unknown or already freed: nothing to do */
+    int gil = py.PyGILState_Ensure();
+    PyObject *release = method_of(k->instance, "free_instance");
+    if (release) {
+        call_runtime(k, release, py.PyTuple_New(0), NULL);
+        py.Py_DecRef(release);
+    }
+    PyObject **methods[] = {&k->m_get_real, &k->m_get_integer, &k->m_get_boolean, &k->m_get_string,
+                            &k->m_set_real, &k->m_set_integer, &k->m_set_boolean, &k->m_do_step, &k->instance};
+    for (size_t i = 0; i < sizeof methods / sizeof *methods; i++)
+        if (*methods[i]) { py.Py_DecRef(*methods[i]); *methods[i] = NULL; }
+    for (StateHandle *h = k->states, *next; h; h = next) {
+        next = h->next;
+        if (h->state) py.Py_DecRef(h->state);
+        h->magic = 0;
+        free(h);
+    }
+    py.PyGILState_Release(gil);
+    free_strings(k);
+    k->magic = 0;
+    free(k->instance_name);
+    free(k);
+}
+
+/* ---- the common pattern: look the component up, take the GIL, call the runtime -------------- */
+#define ENTER(c)                                   \
+    Component *k = find_component(c);              \
+    if (!k) return fmi2Error;                      \
+    int gil = py.PyGILState_Ensure();              \
+    fmi2Status status
+#define LEAVE()                                    \
+    {                                              \
+        py.PyGILState_Release(gil);                \
+        return status;                             \
+    }
+
+/* Refuse a call whose arguments C can already see are wrong (the runtime records the error). */
+static fmi2Status refuse(Component *k, const char *function, const char *reason) {
+    char text[512];
+    snprintf(text, sizeof text, "%s: %s", function, reason);
+    PyObject *m = method_of(k->instance, "refuse");
+    if (!m) { log_component(k, fmi2Error, text); return fmi2Error; }
+    fmi2Status status = call_runtime(k, m, args_of(1, py.PyUnicode_FromString(text), NULL), NULL);
+    py.Py_DecRef(m);
+    return status;
+}
+
+/* Call a runtime method by name with a tuple of arguments (stolen). */
+static fmi2Status call_named(Component *k, const char *name, PyObject *args, PyObject **payload) {
+    PyObject *m = method_of(k->instance, name);
+    if (!m) {
+        if (args) py.Py_DecRef(args);
+        return refuse(k, name, "not implemented by the runtime");
+    }
+    fmi2Status status = call_runtime(k, m, args, payload);
+    py.Py_DecRef(m);
+    return status;
+}
+
+#define MAX_VALUE_REFERENCES 1000000u
+
+#define CHECK_ARRAYS(function, vr, nvr, value)                                                  \
+    if (nvr > MAX_VALUE_REFERENCES) { status = refuse(k, function, "too many value references"); LEAVE(); } \
+    if (nvr > 0 && (!vr || !value)) { status = refuse(k, function, "null array"); LEAVE(); }
+
+EXPORT fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                                      const fmi2String categories[]) {
+    ENTER(c);
+    if (nCategories > 0 && !categories) { status = refuse(k, "fmi2SetDebugLogging", "null category array"); LEAVE(); }
+    if (nCategories > 1000) { status = refuse(k, "fmi2SetDebugLogging", "too many categories"); LEAVE(); }
+    PyObject *names = py.PyTuple_New((Py_ssize_t)nCategories);
+    for (size_t i = 0; names && i < nCategories; i++)
+        py.PyTuple_SetItem(names, (Py_ssize_t)i, py.PyUnicode_FromString(categories[i] ? categories[i] : ""));
+    status = call_named(k, "set_debug_logging", args_of(2, py.PyBool_FromLong(loggingOn), names), NULL);
+    LEAVE();
+}
+
+EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                                      fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
+    ENTER(c);
+    PyObject *args = py.PyTuple_New(5);
+    py.PyTuple_SetItem(args, 0, py.PyBool_FromLong(toleranceDefined));
+    py.PyTuple_SetItem(args, 1, py.PyFloat_FromDouble(tolerance));
+    py.PyTuple_SetItem(args, 2, py.PyFloat_FromDouble(startTime));
+    py.PyTuple_SetItem(args, 3, py.PyBool_FromLong(stopTimeDefined));
+    py.PyTuple_SetItem(args, 4, py.PyFloat_FromDouble(stopTime));
+    status = call_named(k, "setup_experiment", args, NULL);
+    LEAVE();
+}
+
+#define SIMPLE_CALL(fmi_name, method)                    \
+    EXPORT fmi2Status fmi_name(fmi2Component c) {        \
+        ENTER(c);                                        \
+        status = call_named(k, method, py.PyTuple_New(0), NULL); \
+        LEAVE();                                         \
+    }
+
+SIMPLE_CALL(fmi2EnterInitializationMode, "enter_initialization_mode")
+SIMPLE_CALL(fmi2ExitInitializationMode, "exit_initialization_mode")
+SIMPLE_CALL(fmi2Terminate, "terminate")
+SIMPLE_CALL(fmi2Reset, "reset")
+SIMPLE_CALL(fmi2CancelStep, "cancel_step")
+
+/* ---- get and set: value references and values travel as packed bytes ------------------------- */
+#define GET_NUMERIC(fmi_name, ctype, method)                                                      \
+    EXPORT fmi2Status fmi_name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, ctype value[]) { \
+        ENTER(c);                                                                                 \
+        CHECK_ARRAYS(#fmi_name, vr, nvr, value);                                                  \
+        PyObject *payload = NULL;                                                                 \
+        status = call_runtime(k, k->method, args_of(1, bytes_of(vr, nvr * sizeof *vr), NULL), &payload); \
+        if (status <= fmi2Warning) {                                                              \
+            char *data = NULL;                                                                    \
+            Py_ssize_t size = 0;                                                                  \
+            if (!payload || py.PyBytes_AsStringAndSize(payload, &data, &size) != 0 ||             \
+                (size_t)size != nvr * sizeof(ctype)) {                                            \
+                py.PyErr_Clear();                                                                 \
+                status = refuse(k, #fmi_name, "the runtime returned a malformed value buffer");   \
+            } else if (size) {                                                                    \
+                memcpy(value, data, (size_t)size);                                                \
+            }                                                                                     \
+        }                                                                                         \
+        if (payload) py.Py_DecRef(payload);                                                       \
+        LEAVE();                                                                                  \
+    }
+
+GET_NUMERIC(fmi2GetReal, fmi2Real, m_get_real)
+GET_NUMERIC(fmi2GetInteger, fmi2Integer, m_get_integer)
+GET_NUMERIC(fmi2GetBoolean, fmi2Boolean, m_get_boolean)
+
+#define SET_NUMERIC(fmi_name, ctype, method)                                                      \
+    EXPORT fmi2Status fmi_name(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const ctype value[]) { \
+        ENTER(c);                                                                                 \
+        CHECK_ARRAYS(#fmi_name, vr, nvr, value);                                                  \
+        status = call_runtime(k, k->method, args_of(2, bytes_of(vr, nvr * sizeof *vr),            \
+                                                    bytes_of(value, nvr * sizeof(ctype))), NULL); \
+        LEAVE();                                                                                  \
+    }
+
+SET_NUMERIC(fmi2SetReal, fmi2Real, m_set_real)
+SET_NUMERIC(fmi2SetInteger, fmi2Integer, m_set_integer)
+SET_NUMERIC(fmi2SetBoolean, fmi2Boolean, m_set_boolean)
+
+EXPORT fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
+    ENTER(c);
+    CHECK_ARRAYS("fmi2GetString", vr, nvr, value);
+    PyObject *payload = NULL;
+    status = call_runtime(k, k->m_get_string, args_of(1, bytes_of(vr, nvr * sizeof *vr), NULL), &payload);
+    if (status <= fmi2Warning) {
+        if (!payload || py.PyTuple_Size(payload) != (Py_ssize_t)nvr) {
+            py.PyErr_Clear();
+            status = refuse(k, "fmi2GetString", "the runtime returned a malformed string list");
+        } else {
+            free_strings(k);
+            k->strings = calloc(nvr ? nvr : 1, sizeof *k->strings);
+            k->n_strings = nvr;
+            for (size_t i = 0; i < nvr; i++) {
+                const char *text = py.PyUnicode_AsUTF8AndSize(py.PyTuple_GetItem(payload, (Py_ssize_t)i), NULL);
+                k->strings[i] = strdup(text ? text : "");
+                value[i] = k->strings[i];
+            }
+            py.PyErr_Clear();
+        }
+    }
+    if (payload) py.Py_DecRef(payload);
+    LEAVE();
+}
+
+EXPORT fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
+    ENTER(c);
+    CHECK_ARRAYS("fmi2SetString", vr, nvr, value);
+    PyObject *texts = py.PyTuple_New((Py_ssize_t)nvr);
+    for (size_t i = 0; texts && i < nvr; i++) {
+        if (!value[i]) {
+            py.Py_DecRef(texts);
+            status = refuse(k, "fmi2SetString", "null string");
+            LEAVE();
+        }
+        PyObject *text = py.PyUnicode_FromString(value[i]);
+        if (!text) { /* not UTF-8 */
+            py.PyErr_Clear();
+            py.Py_DecRef(texts);
+            status = refuse(k, "fmi2SetString", "a string that is not valid UTF-8");
+            LEAVE();
+        }
+        py.PyTuple_SetItem(texts, (Py_ssize_t)i, text);
+    }
+    status = call_named(k, "set_string", args_of(2, bytes_of(vr, nvr * sizeof *vr), texts), NULL);
+    LEAVE();
+}
+
+/* ---- stepping ---------------------------------------------------------------------------------- */
+EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                             fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
+    ENTER(c);
+    PyObject *args = py.PyTuple_New(3);
+    py.PyTuple_SetItem(args, 0, py.PyFloat_FromDouble(currentCommunicationPoint));
+    py.PyTuple_SetItem(args, 1, py.PyFloat_FromDouble(communicationStepSize));
+    py.PyTuple_SetItem(args, 2, py.PyBool_FromLong(noSetFMUStatePriorToCurrentPoint));
+    status = call_runtime(k, k->m_do_step, args, NULL);
+    LEAVE();
+}
+
+#define STATUS_QUERY(fmi_name, ctype, convert)                                                     \
+    EXPORT fmi2Status fmi_name(fmi2Component c, const fmi2StatusKind s, ctype *value) {            \
+        ENTER(c);                                                                                  \
+        if (!value) { status = refuse(k, #fmi_name, "null value pointer"); LEAVE(); }              \
+        PyObject *payload = NULL;                                                                  \
+        status = call_named(k, "get_status", args_of(2, py.PyUnicode_FromString(#ctype), py.PyLong_FromLong(s)), \
+                            &payload);                                                             \
+        if (status <= fmi2Warning && payload) { convert; }                                         \
+        py.PyErr_Clear();                                                                          \
+        if (payload) py.Py_DecRef(payload);                                                        \
+        LEAVE();                                                                                   \
+    }
+
+STATUS_QUERY(fmi2GetStatus, fmi2Status, *value = (fmi2Status)py.PyLong_AsLong(payload))
+STATUS_QUERY(fmi2GetRealStatus, fmi2Real, *value = py.PyFloat_AsDouble(payload))
+STATUS_QUERY(fmi2GetIntegerStatus, fmi2Integer, *value = (fmi2Integer)py.PyLong_AsLong(payload))
+STATUS_QUERY(fmi2GetBooleanStatus, fmi2Boolean, *value = (fmi2Boolean)py.PyLong_AsLong(payload))
+
+EXPORT fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) {
+    ENTER(c);
+    (void)s;
+    if (value) *value = "";
+    status = call_named(k, "get_status", args_of(2, py.PyUnicode_FromString("fmi2String"), py.PyLong_FromLong(s)),
+                        NULL);
+    LEAVE();
+}
+
+/* ---- capabilities this FMU declares false: refused with a message ------------------------------ */
+EXPORT fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference vUnknown_ref[],
+                                               size_t nUnknown, const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                               const fmi2Real dvKnown[], fmi2Real dvUnknown[]) {
+    ENTER(c);
+    (void)vUnknown_ref; (void)nUnknown; (void)vKnown_ref; (void)nKnown; (void)dvKnown; (void)dvUnknown;
+    status = refuse(k, "fmi2GetDirectionalDerivative", "not provided (providesDirectionalDerivative=false)");
+    LEAVE();
+}
+
+EXPORT fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                              const fmi2Integer order[], const fmi2Real value[]) {
+    ENTER(c);
+    (void)vr; (void)nvr; (void)order; (void)value;
+    status = refuse(k, "fmi2SetRealInputDerivatives", "not supported (canInterpolateInputs=false)");
+    LEAVE();
+}
+
+EXPORT fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr,
+                                               const fmi2Integer order[], fmi2Real value[]) {
+    ENTER(c);
+    (void)vr; (void)nvr; (void)order; (void)value;
+    status = refuse(k, "fmi2GetRealOutputDerivatives", "not supported (maxOutputDerivativeOrder=0)");
+    LEAVE();
+}
+
+/* ---- FMU state ------------------------------------------------------------------------------- */
+static fmi2Status new_state(Component *k, PyObject *state, fmi2FMUstate *handle) {
+    StateHandle *h = calloc(1, sizeof *h);
+    if (!h) {
+        py.Py_DecRef(state);
+        return refuse(k, "fmi2GetFMUstate", "out of memory");
+    }
+    h->magic = STATE_MAGIC;
+    h->state = state;
+    h->next = k->states;
+    k->states = h;
+    *handle = h;
+    return fmi2OK;
+}
+
+EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    ENTER(c);
+    if (!FMUstate) { status = refuse(k, "fmi2GetFMUstate", "null state pointer"); LEAVE(); }
+    StateHandle *existing = *FMUstate ? find_state(k, *FMUstate) : NULL;
+    PyObject *payload = NULL;
+    status = call_named(k, "get_fmu_state", py.PyTuple_New(0), &payload);
+    if (status <= fmi2Warning && payload) {
+        if (existing) { /* FMI 2.0: a given state is overwritten */
+            py.Py_DecRef(existing->state);
+            existing->state = payload;
+        } else {
+            fmi2Status made = new_state(k, payload, FMUstate);
+            if (made != fmi2OK) status = made;
+        }
+    } else if (payload) {
+        py.Py_DecRef(payload);
+    }
+    LEAVE();
+}
+
+EXPORT fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
+    ENTER(c);
+    StateHandle *h = FMUstate ? find_state(k, FMUstate) : NULL;
+    if (!h) { status = refuse(k, "fmi2SetFMUstate", "not a state of this instance"); LEAVE(); }
+    py.Py_IncRef(h->state);
+    status = call_named(k, "set_fmu_state", args_of(1, h->state, NULL), NULL);
+    LEAVE();
+}
+
+EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
+    ENTER(c);
+    status = fmi2OK;
+    if (!FMUstate || !*FMUstate) LEAVE(); /* FMI 2.0: freeing a NULL state is a no-op */
+    StateHandle **link = &k->states;
+    while (*link && (void *)*link != *FMUstate) link = &(*link)->next;
+    if (!*link) { status = refuse(k, "fmi2FreeFMUstate", "not a state of this instance"); LEAVE(); }
+    StateHandle *h = *link;
+    *link = h->next;
+    py.Py_DecRef(h->state);
+    h->magic = 0;
+    free(h);
+    *FMUstate = NULL;
+    LEAVE();
+}
+
+static fmi2Status serialized(Component *k, fmi2FMUstate FMUstate, char **data, Py_ssize_t *size, PyObject **bytes) {
+    StateHandle *h = FMUstate ? find_state(k, FMUstate) : NULL;
+    *bytes = NULL;
+    if (!h) return refuse(k, "fmi2SerializeFMUstate", "not a state of this instance");
+    py.Py_IncRef(h->state);
+    fmi2Status status = call_named(k, "serialize_fmu_state", args_of(1, h->state, NULL), bytes);
+    if (status <= fmi2Warning && (!*bytes || py.PyBytes_AsStringAndSize(*bytes, data, size) != 0)) {
+        py.PyErr_Clear();
+        status = refuse(k, "fmi2SerializeFMUstate", "the runtime returned no bytes");
+    }
+    return status;
+}
+
+EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t *size) {
+    ENTER(c);
+    if (!size) { status = refuse(k, "fmi2SerializedFMUstateSize", "null size pointer"); LEAVE(); }
+    char *data = NULL;
+    Py_ssize_t length = 0;
+    PyObject *bytes = NULL;
+    status = serialized(k, FMUstate, &data, &length, &bytes);
+    if (status <= fmi2Warning) *size = (size_t)length;
+    if (bytes) py.Py_DecRef(bytes);
+    LEAVE();
+}
+
+EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[],
+                                        size_t size) {
+    ENTER(c);
+    if (!serializedState) { status = refuse(k, "fmi2SerializeFMUstate", "null buffer"); LEAVE(); }
+    char *data = NULL;
+    Py_ssize_t length = 0;
+    PyObject *bytes = NULL;
+    status = serialized(k, FMUstate, &data, &length, &bytes);
+    if (status <= fmi2Warning) {
+        if ((size_t)length > size) status = refuse(k, "fmi2SerializeFMUstate", "buffer smaller than fmi2SerializedFMUstateSize");
+        else memcpy(serializedState, data, (size_t)length);
+    }
+    if (bytes) py.Py_DecRef(bytes);
+    LEAVE();
+}
+
+EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
+                                          fmi2FMUstate *FMUstate) {
+    ENTER(c);
+    if (!FMUstate || (size > 0 && !serializedState) || size > (size_t)PTRDIFF_MAX) {
+        status = refuse(k, "fmi2DeSerializeFMUstate", "null or oversized argument");
+        LEAVE();
+    }
+    PyObject *state = NULL;
+    status = call_named(k, "deserialize_fmu_state", args_of(1, bytes_of(serializedState, size), NULL), &state);
+    if (status <= fmi2Warning && state) {
+        StateHandle *existing = *FMUstate ? find_state(k, *FMUstate) : NULL;
+        if (existing) {
+            py.Py_DecRef(existing->state);
+            existing->state = state;
+        } else {
+            fmi2Status made = new_state(k, state, FMUstate);
+            if (made != fmi2OK) status = made;
+        }
+    } else if (state) {
+        py.Py_DecRef(state);
+    }
+    LEAVE();
+}

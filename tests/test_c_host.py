@@ -1,0 +1,169 @@
+"""The FMUs in a plain C host (no Python in the program, no Python environment variables), as
+FMI Library-based tools, Simulink or Dymola load them: dlopen(RTLD_NOW | RTLD_LOCAL).
+
+``tests/c_host/fmi2_host.c`` is compiled with the system compiler and driven by a script of FMI
+calls; value references come from the modelDescription. Every run must exit 0 — a crash of the
+host (SIGSEGV, SIGABRT at exit) fails the test whatever the statuses were.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import zipfile
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import read_model_description
+
+from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_plant.maneuvers import MANEUVERS
+from vehicle_plant.simulation import run_maneuver
+from vehicle_rigs.fmu_runner import FmuInstance
+
+HOST_SOURCE = Path(__file__).parent / "c_host" / "fmi2_host.c"
+CLEAN_ENV = {"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"}  # no PYTHONPATH, PYTHONHOME, VIRTUAL_ENV, ...
+
+
+@pytest.fixture(scope="session")
+def c_host(tmp_path_factory) -> Path:
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    assert compiler, "the system C compiler is needed to build the FMUs and this host"
+    target = tmp_path_factory.mktemp("c_host") / "fmi2_host"
+    subprocess.run([compiler, "-O1", "-Wall", "-Werror", "-o", str(target), str(HOST_SOURCE), "-ldl"], check=True)
+    return target
+
+
+@dataclass
+class CFmu:
+    """An FMU extracted for the C host, with its variables by name."""
+
+    folder: Path
+    model: str
+    guid: str
+    variables: dict
+
+    def vr(self, name: str) -> int:
+        return self.variables[name].valueReference
+
+    def run(self, host: Path, script: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
+        binary = self.folder / "binaries" / "linux64" / f"{self.model}.so"
+        uri = (self.folder / "resources").as_uri()
+        return subprocess.run([str(host), str(binary), uri, self.guid], input=script, capture_output=True,
+                              text=True, timeout=timeout, env=CLEAN_ENV, cwd="/")
+
+
+def extract(fmu_dir: Path, model: str, into: Path) -> CFmu:
+    path = fmu_dir / f"{model}.fmu"
+    folder = into / model
+    if not folder.exists():
+        with zipfile.ZipFile(path) as archive:
+            archive.extractall(folder)
+    md = read_model_description(str(path))
+    return CFmu(folder, model, md.guid, {v.name: v for v in md.modelVariables})
+
+
+def outputs_of(stdout: str) -> np.ndarray:
+    return np.array([[float(x) for x in line.split()[1:]] for line in stdout.splitlines() if line.startswith("y ")])
+
+
+def statuses(stdout: str) -> dict[str, list[int]]:
+    """command → the statuses it returned, in order."""
+    found: dict[str, list[int]] = {}
+    for line in stdout.splitlines():
+        parts = line.split()
+        if len(parts) == 2 and parts[1].lstrip("-").isdigit():
+            found.setdefault(parts[0], []).append(int(parts[1]))
+        elif "| status" in line:
+            found.setdefault(parts[0], []).append(int(line.rsplit(" ", 1)[1]))
+    return found
+
+
+@pytest.fixture(scope="module")
+def m3_inputs():
+    """10 s of rig M3's sensor signals (the estimator's inputs), SPEC 5 order."""
+    r = run_maneuver(replace(MANEUVERS["M3"], duration_s=10.0))
+    return np.column_stack([r[f"meas_{n}"] for n in INPUT_NAMES])
+
+
+def python_host_run(fmu_dir: Path, model: str, parameters: dict, inputs: list[str], outputs: list[str],
+                    rows: np.ndarray, dt: float) -> np.ndarray:
+    fmu = FmuInstance(fmu_dir / f"{model}.fmu", f"python_{model}")
+    try:
+        fmu.initialize(parameters)
+        in_vr, out_vr = fmu.vr(inputs), fmu.vr(outputs)
+        result = []
+        for k, row in enumerate(rows):
+            fmu.slave.setReal(in_vr, [float(x) for x in row])
+            fmu.slave.doStep(k * dt, dt)
+            result.append(fmu.slave.getReal(out_vr))
+        return np.array(result)
+    finally:
+        fmu.close()
+
+
+def run_script(fmu: CFmu, parameters: dict, inputs: list[str], outputs: list[str], rows: np.ndarray,
+               dt: float) -> str:
+    lines = ["instantiate c_host", "setup 0"]
+    for name, value in parameters.items():
+        kind = fmu.variables[name].type
+        if kind == "Real":
+            lines.append(f"setr {fmu.vr(name)} {float(value)!r}")
+        elif kind == "Boolean":
+            lines.append(f"setb {fmu.vr(name)} {int(bool(value))}")
+        elif kind == "Integer":
+            lines.append(f"seti {fmu.vr(name)} {int(value)}")
+        else:
+            lines.append(f"sets {fmu.vr(name)} {value}")
+    lines = lines[:2] + ["enter"] + lines[2:] + ["exit"]
+    lines.append(f"run {len(rows)} {dt!r} {len(inputs)} {' '.join(str(fmu.vr(n)) for n in inputs)} "
+                 f"{len(outputs)} {' '.join(str(fmu.vr(n)) for n in outputs)}")
+    lines += [" ".join(repr(float(x)) for x in row) for row in rows]
+    lines += ["terminate", "free"]
+    return "\n".join(lines) + "\n"
+
+
+def test_estimator_runs_in_a_c_host_as_in_fmpy(fmu_dir, c_host, tmp_path, m3_inputs):
+    fmu = extract(fmu_dir, "IntegratedEstimatorFmu", tmp_path)
+    outputs = [n for n, v in fmu.variables.items() if v.causality == "output" and v.type == "Real"]
+    done = fmu.run(c_host, run_script(fmu, {}, list(INPUT_NAMES), outputs, m3_inputs, 0.005))
+    assert done.returncode == 0, done.stderr[-3000:]
+    status = statuses(done.stdout)
+    assert "instantiate ok" in done.stdout
+    assert status["exit"] == [0] and status["terminate"] == [0] and done.stdout.rstrip().endswith("done")
+    in_c = outputs_of(done.stdout)
+    in_python = python_host_run(fmu_dir, fmu.model, {}, list(INPUT_NAMES), outputs, m3_inputs, 0.005)
+    assert in_c.shape == in_python.shape == (len(m3_inputs), len(outputs))
+    assert np.array_equal(in_c, in_python)  # the same code on the same interpreter: bit for bit
+    assert in_c[-1, outputs.index("vx")] > 10.0  # and it estimated something: M3 runs at ~15 m/s
+
+
+def test_plant_runs_in_a_c_host_as_in_fmpy(fmu_dir, c_host, tmp_path):
+    """The plant imports numpy and numba (from the site-packages recorded at build time) in the
+    interpreter the FMU starts; it must also leave the C host without an abort at exit."""
+    fmu = extract(fmu_dir, "VehiclePlant", tmp_path)
+    parameters = MANEUVERS["M3"].plant_parameters()
+    inputs = ["steering_wheel_angle", "drive_torque_fl", "drive_torque_fr", "drive_torque_rl", "drive_torque_rr"]
+    outputs = ["true_vx", "true_vy", "true_roll", "meas_ay", "meas_omega_rl", "true_fz_fl"]
+    t = np.arange(2000) * 0.005  # 10 s: launch, then a sine steer
+    rows = np.column_stack([0.8 * np.sin(0.5 * np.pi * t) * (t > 4.0)] + [np.full_like(t, 250.0)] * 4)
+    done = fmu.run(c_host, run_script(fmu, parameters, inputs, outputs, rows, 0.005))
+    assert done.returncode == 0, done.stderr[-3000:]
+    in_c = outputs_of(done.stdout)
+    in_python = python_host_run(fmu_dir, fmu.model, parameters, inputs, outputs, rows, 0.005)
+    assert np.array_equal(in_c, in_python)
+    assert in_c[-1, 0] > 5.0 and np.abs(in_c[:, 3]).max() > 1.0
+
+
+def test_missing_libpython_is_an_error_not_a_crash(fmu_dir, c_host, tmp_path):
+    """A host machine without the recorded Python: fmi2Instantiate returns NULL with a message."""
+    fmu = extract(fmu_dir, "IntegratedEstimatorFmu", tmp_path / "moved")
+    entry = fmu.folder / "resources" / "fmu_entry.txt"
+    text = entry.read_text()
+    entry.write_text("\n".join("libpython=/nonexistent/libpython3.11.so.1.0" if line.startswith("libpython=")
+                               else line for line in text.splitlines()) + "\n")
+    done = fmu.run(c_host, "instantiate x\nfree\n")
+    assert done.returncode == 0, done.stderr
+    assert "instantiate null" in done.stdout and "cannot load /nonexistent/libpython3.11.so.1.0" in done.stderr
