@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -31,6 +32,51 @@ def test_fmu_validates_and_declares_units(fmu_dir, name):
             assert v.unit in units, v.name
             assert v.description, v.name
     assert md.coSimulation.modelIdentifier == name.removesuffix(".fmu")
+
+
+@pytest.mark.parametrize("name", FMUS)
+def test_model_description_is_complete(fmu_dir, name):
+    """SPEC 13: DefaultExperiment, version, copyright, license, display units, min/max on
+    parameters, output dependencies, the capabilities the runtime honours, documentation."""
+    import tomllib
+    import zipfile
+
+    md = read_model_description(str(fmu_dir / name))
+    version = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["version"]
+    assert md.version == version and md.license == "MIT" and "Copyright" in md.copyright
+    experiment = md.defaultExperiment
+    assert (experiment.startTime, experiment.stopTime, experiment.stepSize) == ("0.0", "30.0", "0.005")
+    cs = md.coSimulation
+    assert cs.canGetAndSetFMUstate and cs.canSerializeFMUstate and not cs.canBeInstantiatedOnlyOncePerProcess
+    displays = {u.name: {d.name: d.factor for d in u.displayUnits} for u in md.unitDefinitions}
+    assert displays["rad"]["deg"] == pytest.approx(57.29577951308232)
+    if "m/s" in displays:
+        assert displays["m/s"]["km/h"] == 3.6
+    by_name = {v.name: v for v in md.modelVariables}
+    from vehicle_estimator.interface import signal
+
+    for v in md.modelVariables:
+        if v.type != "Real" or v.unit not in ("rad", "m/s", "rad/s"):
+            continue
+        if name == "IntegratedEstimatorFmu.fmu" and v.causality != "parameter":
+            assert v.displayUnit == signal(v.name).display_unit, v.name  # the interface table's choice
+        elif "omega" not in v.name:
+            assert v.displayUnit == {"rad": "deg", "m/s": "km/h", "rad/s": "deg/s"}[v.unit], v.name
+    outputs = [u for u in md.outputs]
+    assert outputs and all(u.dependencies == [] for u in outputs)  # no direct feedthrough
+    assert {u.variable.name for u in md.initialUnknowns} == {u.variable.name for u in outputs}
+    with zipfile.ZipFile(fmu_dir / name) as archive:
+        page = archive.read("documentation/index.html").decode()
+        needs = archive.read("documentation/externalDependencies.txt").decode()
+    assert all(v.name in page for v in md.modelVariables)
+    assert "libpython" in needs and "CPython 3." in needs
+    if name == "IntegratedEstimatorFmu.fmu":
+        assert (by_name["mass_kg"].min, by_name["mass_kg"].max) == ("100.0", "20000.0")
+        assert by_name["roll"].displayUnit == "deg" and by_name["omega_fl"].displayUnit is None
+        assert "nothing beyond the standard library" in needs
+        assert "Fault bits" in page and "OMEGA_RL" in page and "ISO 8855" in page
+    else:
+        assert "numpy" in needs
 
 
 def test_fmus_pack_their_library_under_distinct_names(fmu_dir):

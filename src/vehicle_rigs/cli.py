@@ -27,6 +27,7 @@ from vehicle_plant.maneuvers import MANEUVERS, maneuver
 
 from .envelope import envelope, format_table
 from .fmu_runner import DEFAULT_FMU_DIR, run_plant_rig
+from .realtime import RealtimePacer
 from .scoring import check_thresholds, format_scores, score, write_json
 from .ssp_master import RigError, load_rig, pack_rig, read_csv, run_rig, write_csv, write_mat
 from .ssp_sources import SSP_DIR, write_all
@@ -66,13 +67,18 @@ def _progress(label: str):
     return report
 
 
-def run_one(name: str, out: Path, plots: bool = False):
+def run_one(name: str, out: Path, plots: bool = False, realtime: bool = False):
+    """Run rig ``name``, write its results and score; ``realtime`` paces it to the wall clock and
+    prints the per-step latency report (``vehicle_rigs.realtime``)."""
     rig = load_rig(resolve_rig(name))
+    pacer = RealtimePacer(rig.step_size) if realtime else None
     start = time.perf_counter()
-    result = run_rig(rig, progress=_progress(f"{rig.name:<4}"))
+    result = run_rig(rig, progress=_progress(f"{rig.name:<4}"), pacer=pacer)
     elapsed = time.perf_counter() - start
     sys.stderr.write(f"{rig.name}: {rig.stop_time:.0f} s simulated in {elapsed:.1f} s "
                      f"({rig.stop_time / elapsed:.1f}x real time)\n")
+    if pacer is not None:
+        print(f"{rig.name}: {pacer.report().format()}")
     folder = out / rig.name
     write_csv(result, folder / f"{rig.name}.csv")
     write_mat(result, folder / f"{rig.name}.mat")
@@ -116,6 +122,8 @@ def main(argv: list[str] | None = None) -> int:
     sub.add_parser("ssp-sources", help="rewrite ssp/ from the maneuver catalogue")
     p_run = sub.add_parser("run", help="run one rig and score it")
     p_run.add_argument("rig")
+    p_run.add_argument("--realtime", action="store_true",
+                       help="pace the rig to the wall clock (HIL-style); report step latency and deadline misses")
     p_all = sub.add_parser("run-all", help="run every rig")
     p_reg = sub.add_parser("regress", help="run rigs and compare with thresholds")
     p_reg.add_argument("thresholds", type=Path)
@@ -134,6 +142,10 @@ def main(argv: list[str] | None = None) -> int:
     p_camp.add_argument("--out", type=Path, default=None, help="results folder (default results/campaigns/<name>)")
     p_camp.add_argument("--timeout", type=float, default=900.0, help="wall-time limit of one run [s]")
     p_camp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    p_cross = sub.add_parser("cross-check", help="write the estimator's FMI cross-check files for a rig")
+    p_cross.add_argument("rig", nargs="?", default="M3")
+    p_cross.add_argument("--out", type=Path, default=RESULTS / "cross-check")
+    p_cross.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
     p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
     p_env.add_argument("ids", nargs="*")
     p_env.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
@@ -157,7 +169,8 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 thresholds = json.loads(args.thresholds.read_text())
                 names = args.rigs or list(thresholds)
-            scores = [run_one(n, args.out, args.plots) for n in names]
+            realtime = getattr(args, "realtime", False)
+            scores = [run_one(n, args.out, args.plots, realtime) for n in names]
             print(format_scores(scores))
             write_json(scores, args.out / "scores.json")
             if args.command == "regress":
@@ -189,6 +202,12 @@ def main(argv: list[str] | None = None) -> int:
             from .interface_doc import interface_markdown
 
             print(interface_markdown(), end="")
+        elif args.command == "cross-check":
+            from .cross_check import write_cross_check
+
+            folder = write_cross_check(resolve_rig(args.rig), args.fmu_dir, args.out)
+            for path in sorted(folder.iterdir()):
+                print(f"wrote {path}")
         elif args.command == "envelope":
             rows = []
             for mid in args.ids or list(MANEUVERS):

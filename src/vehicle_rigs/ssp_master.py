@@ -263,7 +263,7 @@ class _Injection:
 
 def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
             step_timing: dict[str, list[float]] | None = None, injector=None,
-            injected_component: str = "estimator") -> dict[str, np.ndarray]:
+            injected_component: str = "estimator", pacer=None) -> dict[str, np.ndarray]:
     """Simulate ``rig``; return ``time`` and every output connector as ``component.connector``.
 
     ``injector``, if given (a ``fault_injection.FaultInjector``), corrupts the Real inputs of
@@ -273,7 +273,9 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
     ``progress``, if given, is called with the fraction done (0…1) about every 2 % of the run;
     ``timeout_s``, if given, bounds the run's wall time (a ``TimeoutError`` when exceeded);
     ``step_timing``, if given, receives each component's doStep wall times [s] under its name and
-    each whole communication step's (exchange, doSteps, recording) under ``STEP_TIMING_KEY``.
+    each whole communication step's (exchange, doSteps, recording) under ``STEP_TIMING_KEY``;
+    ``pacer``, if given (a ``realtime.RealtimePacer`` with the rig's step as its period), releases
+    each communication step at its wall-clock time and records its latency (HIL-style runs).
 
     Each component's outputs are read once, right after its doStep (and after initialisation); its
     connections and the recording copy from that reading. This is the Gauss-Seidel exchange exactly,
@@ -339,6 +341,8 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
             timings = [step_timing.setdefault(spec.name, []) for spec in rig.components]
             whole = step_timing.setdefault(STEP_TIMING_KEY, [])
         for k in range(n):
+            if pacer is not None:
+                pacer.wait(k)
             step_start = clock()
             t = rig.start_time + k * dt
             if injection is not None:
@@ -358,6 +362,8 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
                 buf[k + 1] = reader.view
             if whole is not None:
                 whole.append(clock() - step_start)
+            if pacer is not None:
+                pacer.done(k)
             if (k + 1) % every == 0:
                 if progress is not None:
                     progress((k + 1) / n)
