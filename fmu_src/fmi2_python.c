@@ -102,6 +102,7 @@ static struct {
     void (*PyErr_Fetch)(PyObject **, PyObject **, PyObject **);
     void (*PyErr_Clear)(void);
     PyObject *(*PySys_GetObject)(const char *);
+    int (*PySys_SetObject)(const char *, PyObject *);
     void (*Py_IncRef)(PyObject *);
     void (*Py_DecRef)(PyObject *);
 } py;
@@ -109,6 +110,9 @@ static struct {
 static pthread_mutex_t registry_lock = PTHREAD_MUTEX_INITIALIZER;
 static int python_ready = 0;    /* the API is resolved and an interpreter runs */
 static int python_started = 0;  /* this library started that interpreter (a C host) */
+/* Set in sys by whichever of the project's FMU libraries started the interpreter: a second FMU
+ * loaded into the same C host then knows it must add its recorded site-packages too. */
+#define EMBEDDED_MARKER "_vehicle_estimator_fmu_embedded"
 static char python_problem[1024] = "";
 
 /* ---- components and FMU states --------------------------------------------------------------- */
@@ -300,7 +304,7 @@ static int resolve_python_api(void *library) {
     RESOLVE(PyLong_FromLong); RESOLVE(PyLong_AsLong); RESOLVE(PyFloat_FromDouble); RESOLVE(PyFloat_AsDouble);
     RESOLVE(PyBool_FromLong); RESOLVE(PyUnicode_FromString); RESOLVE(PyUnicode_DecodeFSDefault);
     RESOLVE(PyUnicode_AsUTF8AndSize); RESOLVE(PyBytes_FromStringAndSize); RESOLVE(PyBytes_AsStringAndSize);
-    RESOLVE(PyErr_Occurred); RESOLVE(PyErr_Fetch); RESOLVE(PyErr_Clear); RESOLVE(PySys_GetObject);
+    RESOLVE(PyErr_Occurred); RESOLVE(PyErr_Fetch); RESOLVE(PyErr_Clear); RESOLVE(PySys_GetObject); RESOLVE(PySys_SetObject);
     RESOLVE(Py_IncRef); RESOLVE(Py_DecRef);
     /* optional: pins the standard library to the Python the FMU was built with */
     *(void **)(&py.Py_SetPythonHome) = python_symbol(library, "Py_SetPythonHome");
@@ -443,8 +447,13 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     k->environment = env;
 
     int gil = py.PyGILState_Ensure();
+    if (python_started) {
+        PyObject *flag = py.PyBool_FromLong(1);
+        py.PySys_SetObject(EMBEDDED_MARKER, flag);
+        py.Py_DecRef(flag);
+    }
     add_to_sys_path(entry.resources, 1);
-    if (python_started)
+    if (python_started || py.PySys_GetObject(EMBEDDED_MARKER))
         for (int i = 0; i < entry.n_python_path; i++) add_to_sys_path(entry.python_path[i], 0);
     char module_name[300];
     snprintf(module_name, sizeof module_name, "%s.fmi2_instance", entry.package);

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import fields, replace
 
+from vehicle_plant_fmu_lib.dynamics import warm_up
 from vehicle_plant_fmu_lib.fmu_support import AUTO, Boolean, Integer, Slave, Status, String, unit_from_name
 from vehicle_plant_fmu_lib.interface import DRIVER_COMMANDS, MEASUREMENTS, TRUTH, VEHICLE_DESCRIPTIONS
 from vehicle_plant_fmu_lib.parameters import SUV_EQUINOX, Payload
@@ -99,6 +100,7 @@ class VehiclePlant(Slave):
                                       initial_speed_m_s=v["initial_speed_m_s"], load_change=change)
         except ArithmeticError as error:
             raise ValueError(str(error)) from None
+        _warm_up_once()
         self.sensors = SensorModel(sensor_params)
         self.sensors.reset(self.model.truth)
         self._publish(self.model.truth, self.sensors.measurement)
@@ -146,3 +148,14 @@ _PUBLISH_TRUTH = _truth_publisher()  # module level: an FMU state holds no gener
 def _display(name: str) -> str | None:
     """Wheel spin speeds are shown in rad/s; other rates in deg/s, speeds in km/h, angles in deg."""
     return None if "omega" in name else AUTO
+
+
+_WARM: list[bool] = []
+
+
+def _warm_up_once() -> None:
+    """Load the compiled kernels during initialisation, not in the first doStep: their first call
+    (numba's dispatch, loading its cache) takes about 10 ms, two real-time deadlines of a 5 ms step."""
+    if not _WARM:
+        warm_up()
+        _WARM.append(True)

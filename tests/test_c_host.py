@@ -48,10 +48,14 @@ class CFmu:
     def vr(self, name: str) -> int:
         return self.variables[name].valueReference
 
-    def run(self, host: Path, script: str, timeout: float = 120.0) -> subprocess.CompletedProcess:
-        binary = self.folder / "binaries" / "linux64" / f"{self.model}.so"
-        uri = (self.folder / "resources").as_uri()
-        return subprocess.run([str(host), str(binary), uri, self.guid], input=script, capture_output=True,
+    def arguments(self) -> list[str]:
+        return [str(self.folder / "binaries" / "linux64" / f"{self.model}.so"), (self.folder / "resources").as_uri(),
+                self.guid]
+
+    def run(self, host: Path, script: str, timeout: float = 120.0, second: CFmu | None = None
+            ) -> subprocess.CompletedProcess:
+        extra = second.arguments() if second is not None else []
+        return subprocess.run([str(host), *self.arguments(), *extra], input=script, capture_output=True,
                               text=True, timeout=timeout, env=CLEAN_ENV, cwd="/")
 
 
@@ -167,3 +171,15 @@ def test_missing_libpython_is_an_error_not_a_crash(fmu_dir, c_host, tmp_path):
     done = fmu.run(c_host, "instantiate x\nfree\n")
     assert done.returncode == 0, done.stderr
     assert "instantiate null" in done.stdout and "cannot load /nonexistent/libpython3.11.so.1.0" in done.stderr
+
+
+def test_estimator_and_plant_in_one_c_host_process(fmu_dir, c_host, tmp_path):
+    """Two of the FMUs' libraries in one C host (as an SSP importer loads a rig): the first starts
+    the interpreter, the second uses it and still finds numpy and numba (the plant's needs)."""
+    estimator = extract(fmu_dir, "IntegratedEstimatorFmu", tmp_path)
+    plant = extract(fmu_dir, "VehiclePlant", tmp_path)
+    script = "instantiate est\nsetup 0\nenter\nexit\ndostep 0 0.005\nsecond\ndostep 0.005 0.005\nterminate\nfree\n"
+    done = estimator.run(c_host, script, second=plant)
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert statuses(done.stdout)["second"] == [0], done.stderr[-3000:]
+    assert statuses(done.stdout)["dostep"] == [0, 0]

@@ -86,7 +86,6 @@ def test_fmus_pack_their_library_under_distinct_names(fmu_dir):
     for name in FMUS:
         names = zipfile.ZipFile(fmu_dir / name).namelist()
         libs = {n.split("/")[1] for n in names if n.startswith("resources/") and n.count("/") >= 2}
-        libs.discard("pythonfmu")
         packages.append(libs)
     assert packages[0].isdisjoint(packages[1])
 
@@ -198,11 +197,9 @@ def test_every_maneuver_runs_through_fmpy_and_reaches_its_envelope(fmu_dir, caps
 
 
 def test_cli_envelope_exits_cleanly(fmu_dir):
-    """Driver and plant FMUs side by side in one process, then interpreter exit: no heap abort.
-
-    Unloading two pythonfmu binaries that were loaded together aborted the host at exit in 3 of
-    4 runs before the runner stopped unloading them; run the CLI as a user does, three times.
-    """
+    """Driver and plant FMUs side by side in one process, then the interpreter's own exit (the
+    CLI no longer skips its teardown): no abort. pythonfmu's binaries aborted 3 of 4 such runs;
+    run the CLI as a user does, three times."""
     import subprocess
     import sys
 

@@ -6,7 +6,7 @@ friction along the distance), ``parameters`` (vehicle sets and payload cases), `
 driver), ``maneuvers`` (the catalogue M1–M9).
 
 All imports inside this package are relative, so the FMU build can pack it under a distinct name
-per FMU (pythonfmu FMUs in one process share one module cache).
+per FMU (the Python FMUs in one process share one interpreter and module cache).
 """
 
 from .parameters import COMPACT_CAR, SUV_EQUINOX, VEHICLES, Payload, VehicleParameters, payload_case

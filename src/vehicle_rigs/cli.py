@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 import time
 from pathlib import Path
@@ -91,26 +90,9 @@ def run_one(name: str, out: Path, plots: bool = False, realtime: bool = False):
     return s
 
 
-def exit_without_teardown(code: int) -> None:
-    """Leave the process with ``code`` once stdout and stderr are flushed, skipping the
-    interpreter's teardown.
-
-    Workaround (issue 14 owns the fix): the pythonfmu binaries of the FMUs a run loaded stay mapped
-    until exit, and their teardown after the interpreter's occasionally corrupts the heap
-    (``corrupted double-linked list``, SIGABRT) — about one process in a hundred here, after every
-    result was written. Nothing of ours needs the teardown: files are closed and flushed by then."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
-
-
 def run() -> None:
-    """The console-script entry point: ``main`` and a clean exit (``exit_without_teardown``)."""
-    try:
-        code = main()
-    except SystemExit as stop:  # argparse's --help and usage errors
-        code = stop.code if isinstance(stop.code, int) else (0 if stop.code is None else 2)
-    exit_without_teardown(code)
+    """The console-script entry point."""
+    raise SystemExit(main())
 
 
 def main(argv: list[str] | None = None) -> int:

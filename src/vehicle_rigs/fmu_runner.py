@@ -50,9 +50,8 @@ def _extracted(path: Path) -> str:
     """One extraction per distinct FMU (by content) for the whole process.
 
     The binaries stay loaded after their instances are freed (see ``close``), so every extraction
-    of the same FMU to a new folder would load another copy of its shared library; after a few
-    dozen copies pythonfmu's binaries crash the process (measured: a segfault in fmi2Terminate).
-    Reusing one folder per FMU content makes every later load the same, already loaded library.
+    of the same FMU to a new folder would load another copy of its shared library; reusing one
+    folder per FMU content makes every later load the same, already loaded library.
     """
     digest = hashlib.sha1(path.read_bytes()).hexdigest()
     if digest not in _EXTRACTED:

@@ -11,10 +11,15 @@ schedule: lateness never accumulates) and must finish it before the next release
 
 Waiting sleeps until shortly before the release and spins the rest (``time.sleep`` overshoots by
 tens of microseconds on Linux; a 5 ms period tolerates that, a HIL bench's scheduler would not).
+
+``prepare()`` (before the first step) collects garbage and freezes the objects that exist then
+(``gc.freeze``), as real-time Python hosts do: a full collection over the FMUs' objects took a few
+milliseconds inside a step otherwise; ``finish()`` unfreezes them.
 """
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from dataclasses import dataclass
@@ -58,6 +63,14 @@ class RealtimePacer:
     def reset(self) -> None:
         self.start: float | None = None
         self.latencies: list[float] = []
+
+    def prepare(self) -> None:
+        """Before the paced loop: collect, then freeze what exists (no full collection mid-run)."""
+        gc.collect()
+        gc.freeze()
+
+    def finish(self) -> None:
+        gc.unfreeze()
 
     def release_time(self, k: int) -> float:
         return self.start + k * self.period_s

@@ -340,6 +340,8 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
         if step_timing is not None:
             timings = [step_timing.setdefault(spec.name, []) for spec in rig.components]
             whole = step_timing.setdefault(STEP_TIMING_KEY, [])
+        if pacer is not None:
+            pacer.prepare()
         for k in range(n):
             if pacer is not None:
                 pacer.wait(k)
@@ -369,6 +371,8 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
                     progress((k + 1) / n)
                 if timeout_s is not None and time.perf_counter() - started > timeout_s:
                     raise TimeoutError(f"{rig.name}: run exceeded its {timeout_s:g} s timeout at t = {t + dt:.2f} s")
+        if pacer is not None:
+            pacer.finish()
         columns: dict[str, np.ndarray] = {}
         for buf, ((component, _), reader) in zip(buffers, recorded):
             for j, name in enumerate(reader.names):

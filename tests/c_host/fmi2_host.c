@@ -13,6 +13,8 @@
  *   savestate | restorestate | serialize | deserialize       FMU state (one slot, one byte buffer)
  *   null_vr_get | null_value_set | garbage_component | garbage_state | huge_nvr   hostile calls
  *   unsupported                                              directional derivative etc.
+ *   second         with BINARY2 URI2 GUID2 as extra arguments: a second FMU's library in the same
+ *                  process — instantiate, initialise, 200 steps of 5 ms, terminate, free
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -50,7 +52,10 @@ static void *sym(const char *name) {
 }
 
 int main(int argc, char **argv) {
-    if (argc != 4) { fprintf(stderr, "usage: %s BINARY RESOURCE_URI GUID < script\n", argv[0]); return 2; }
+    if (argc != 4 && argc != 7) {
+        fprintf(stderr, "usage: %s BINARY RESOURCE_URI GUID [BINARY2 URI2 GUID2] < script\n", argv[0]);
+        return 2;
+    }
     lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 3; }
     fmi2Component (*instantiate)(const char *, int, const char *, const char *, const Callbacks *, int, int) =
@@ -201,6 +206,28 @@ int main(int argc, char **argv) {
             fmi2ValueReference vr = 0;
             double v = 0;
             s = get_real(c, &vr, (size_t)-1, &v);
+        } else if (!strcmp(command, "second") && argc == 7) {
+            void *lib2 = dlopen(argv[4], RTLD_NOW | RTLD_LOCAL);
+            if (!lib2) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 3; }
+            void *first = lib;
+            lib = lib2;
+            fmi2Component (*instantiate2)(const char *, int, const char *, const char *, const Callbacks *, int, int) =
+                sym("fmi2Instantiate");
+            fmi2Status (*setup2)(fmi2Component, int, double, double, int, double) = sym("fmi2SetupExperiment");
+            fmi2Status (*enter2)(fmi2Component) = sym("fmi2EnterInitializationMode");
+            fmi2Status (*exit2)(fmi2Component) = sym("fmi2ExitInitializationMode");
+            fmi2Status (*step2)(fmi2Component, double, double, int) = sym("fmi2DoStep");
+            fmi2Status (*terminate2)(fmi2Component) = sym("fmi2Terminate");
+            void (*free2)(fmi2Component) = sym("fmi2FreeInstance");
+            lib = first;
+            fmi2Component c2 = instantiate2("second", 1, argv[6], argv[5], &callbacks, 0, 1);
+            s = c2 ? fmi2OK : fmi2Error;
+            if (s == fmi2OK) s = setup2(c2, 0, 0.0, 0.0, 0, 0.0);
+            if (s == fmi2OK) s = enter2(c2);
+            if (s == fmi2OK) s = exit2(c2);
+            for (int k = 0; k < 200 && s == fmi2OK; k++) s = step2(c2, k * 0.005, 0.005, 1);
+            if (s == fmi2OK) s = terminate2(c2);
+            if (c2) free2(c2);
         } else if (!strcmp(command, "unsupported")) {
             s = directional(c, NULL, 0, NULL, 0, NULL, NULL);
         } else {
