@@ -144,21 +144,41 @@ def test_estimator_runs_in_a_c_host_as_in_fmpy(fmu_dir, c_host, tmp_path, m3_inp
     assert in_c[-1, outputs.index("vx")] > 10.0  # and it estimated something: M3 runs at ~15 m/s
 
 
+def recorded_commands(m, dt: float = 0.005) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """The driver's commands of maneuver ``m`` (DRIVER_COMMANDS order) and the library's run."""
+    from vehicle_plant.driver import ManeuverDriver
+    from vehicle_plant.simulation import build_plant
+    from vehicle_plant.vehicle import VehicleInputs
+
+    plant, driver = build_plant(m), ManeuverDriver(m.driver)
+    truth, rows = plant.truth, []
+    for k in range(int(round(m.duration_s / dt))):
+        cmd = driver.step(k * dt, dt, truth.vx, truth.heading, truth.position_y, truth.omega)
+        rows.append([cmd.steering_wheel_angle, *cmd.drive_torque, *cmd.brake_torque])
+        truth = plant.step(VehicleInputs(cmd.steering_wheel_angle, cmd.drive_torque, cmd.brake_torque), dt)
+    return np.array(rows), run_maneuver(m, dt)
+
+
 def test_plant_runs_in_a_c_host_as_in_fmpy(fmu_dir, c_host, tmp_path):
-    """The plant imports numpy and numba (from the site-packages recorded at build time) in the
-    interpreter the FMU starts; it must also leave the C host without an abort at exit."""
+    """10 s of rig M3's driver commands into the plant: the C host's outputs equal fmpy's and the
+    library's, bit for bit. The plant imports numpy and numba (from the site-packages recorded at
+    build time) in the interpreter the FMU starts, and must leave the C host without an abort."""
+    from vehicle_plant.interface import DRIVER_COMMANDS
+
+    m = replace(MANEUVERS["M3"], duration_s=10.0)
+    rows, library = recorded_commands(m)
     fmu = extract(fmu_dir, "VehiclePlant", tmp_path)
-    parameters = MANEUVERS["M3"].plant_parameters()
-    inputs = ["steering_wheel_angle", "drive_torque_fl", "drive_torque_fr", "drive_torque_rl", "drive_torque_rr"]
+    parameters = m.plant_parameters()
+    inputs = [c.name for c in DRIVER_COMMANDS]
     outputs = ["true_vx", "true_vy", "true_roll", "meas_ay", "meas_omega_rl", "true_fz_fl"]
-    t = np.arange(2000) * 0.005  # 10 s: launch, then a sine steer
-    rows = np.column_stack([0.8 * np.sin(0.5 * np.pi * t) * (t > 4.0)] + [np.full_like(t, 250.0)] * 4)
     done = fmu.run(c_host, run_script(fmu, parameters, inputs, outputs, rows, 0.005))
     assert done.returncode == 0, done.stderr[-3000:]
     in_c = outputs_of(done.stdout)
     in_python = python_host_run(fmu_dir, fmu.model, parameters, inputs, outputs, rows, 0.005)
     assert np.array_equal(in_c, in_python)
-    assert in_c[-1, 0] > 5.0 and np.abs(in_c[:, 3]).max() > 1.0
+    for j, name in enumerate(outputs):
+        assert np.array_equal(in_c[:, j], library[name.removeprefix("true_")][1:]), name
+    assert in_c[-1, 0] > 10.0 and np.abs(in_c[:, 3]).max() > 5.0  # the slalom
 
 
 def test_missing_libpython_is_an_error_not_a_crash(fmu_dir, c_host, tmp_path):
