@@ -150,38 +150,40 @@ class InputGuard:
         block = max(1, int(round(p.noisy_window_s / dt)))
         noisy = self.noisy
         age = self.age
+        candidates, rate_limit, has_valid = self.candidates, self.rate_limit, self.has_valid
+        block_samples, block_repeats = self.block_samples, self.block_repeats
         for i, value in enumerate(values):
             age[i] += dt
-            if value != value or value in (math.inf, -math.inf) or abs(value) > limit[i]:
+            if not abs(value) <= limit[i]:  # NaN, ±Inf (every limit is finite) or out of range
                 fault |= 1 << i
                 unchanged[i] = 0.0
-                self.candidates[i] = 0
+                candidates[i] = 0
                 continue
-            repeated = 1.0 if value == previous[i] else 0.0
+            last = previous[i]
+            repeated = 1.0 if value == last else 0.0
             stale[i] += stale_weight * (repeated - stale[i])
             if not noisy[i]:
-                self.block_samples[i] += 1
-                self.block_repeats[i] += value == previous[i]
-                if self.block_samples[i] >= block:
-                    noisy[i] = self.block_repeats[i] <= 0.02 * block
-                    self.block_samples[i] = self.block_repeats[i] = 0
+                block_samples[i] += 1
+                block_repeats[i] += value == last
+                if block_samples[i] >= block:
+                    noisy[i] = block_repeats[i] <= 0.02 * block
+                    block_samples[i] = block_repeats[i] = 0
             unchanged[i] = unchanged[i] + dt if repeated else 0.0
-            step_limit = self.rate_limit[i] * dt
-            if self.has_valid[i] and abs(value - held[i]) > self.rate_limit[i] * age[i]:
+            if has_valid[i] and abs(value - held[i]) > rate_limit[i] * age[i]:
                 # Too fast a change from the last valid sample: a spike, unless the following
                 # samples agree with it (then it was a real step and the new level is taken).
-                consistent = abs(value - previous[i]) <= step_limit
-                self.candidates[i] = self.candidates[i] + 1 if consistent or self.candidates[i] == 0 else 1
+                consistent = abs(value - last) <= rate_limit[i] * dt
+                candidates[i] = candidates[i] + 1 if consistent or candidates[i] == 0 else 1
                 previous[i] = value
-                if self.candidates[i] <= _SPIKE_CONFIRM_SAMPLES:
+                if candidates[i] <= _SPIKE_CONFIRM_SAMPLES:
                     fault |= 1 << i
                     age[i] -= dt  # a spike candidate is a sample: it earns the held value no allowance
                     continue
-            self.candidates[i] = 0
+            candidates[i] = 0
             previous[i] = value
             held[i] = value
             age[i] = 0.0
-            self.has_valid[i] = True
+            has_valid[i] = True
         moving = any(abs(held[i]) > _MOVING_WHEEL_RAD_S for i in _WHEEL_SPEEDS)
         if moving:
             frozen_s, stale_fraction = p.frozen_s, p.stale_fraction

@@ -120,6 +120,9 @@ class ResidualTest:
     def __init__(self, gains: SensorHealthGains, filter_s: float = 0.0) -> None:
         self.gains = gains
         self.filter_s = filter_s  # low-pass of the residual (the wheel-based references are noisy)
+        # the gains read every step (the dataclass is frozen)
+        self._max_step, self._drift = gains.cusum_max_step, gains.cusum_drift
+        self._threshold, self._clear_s = gains.cusum_threshold, gains.clear_s
         self.reset()
 
     def reset(self) -> None:
@@ -131,17 +134,23 @@ class ResidualTest:
         self.alarm = False
         self.quiet_s = 0.0
         self.z = 0.0
+        self._dt = math.nan  # the step the cached weights are for
 
     def step(self, residual: float, sigma: float, active: bool, dt: float, offset_rate: float = 0.0) -> bool:
         """``offset_rate``: how fast the other sensors say the offset moves (the road's angle
         turning the gravity component, from the gyros) [residual unit / s]."""
-        g = self.gains
-        self.offset += offset_rate * dt
+        if dt != self._dt:
+            self._dt = dt
+            self._filter_weight = min(1.0, dt / self.filter_s) if self.filter_s > 0.0 else 1.0
+            self._offset_weight = dt / self.gains.offset_time_constant_s
+        if offset_rate:
+            self.offset += offset_rate * dt
         if self.filter_s > 0.0:  # filtered whether judged or not: a flickering gate must not restart it
-            if self.filtered != self.filtered or not math.isfinite(residual):
+            filtered = self.filtered
+            if filtered != filtered or not math.isfinite(residual):
                 self.filtered = residual if math.isfinite(residual) else math.nan
             else:
-                self.filtered += min(1.0, dt / self.filter_s) * (residual - self.filtered)
+                self.filtered = filtered + self._filter_weight * (residual - filtered)
             residual = self.filtered
         self.residual = residual
         if not active or residual != residual:
@@ -153,22 +162,25 @@ class ResidualTest:
         deviation = residual - self.offset
         z = abs(deviation) / sigma
         self.z = z
+        drift = self._drift
         # z is clipped so that a road's jolt (a sample or two far out) cannot alarm alone; a gross
         # fault still alarms within h / (z_max − κ) samples.
-        self.cusum = max(0.0, self.cusum + min(z, g.cusum_max_step) - g.cusum_drift)
-        if not self.alarm and self.cusum > g.cusum_threshold:
-            self.alarm = True
+        cusum = self.cusum + (self._max_step if self._max_step < z else z) - drift
+        cusum = self.cusum = cusum if cusum > 0.0 else 0.0
+        alarm = self.alarm
+        if not alarm and cusum > self._threshold:
+            alarm = self.alarm = True
             self.quiet_s = 0.0
-        elif self.alarm:
-            self.quiet_s = self.quiet_s + dt if z < g.cusum_drift else 0.0
-            if self.quiet_s >= g.clear_s:
-                self.alarm = False
+        elif alarm:
+            self.quiet_s = self.quiet_s + dt if z < drift else 0.0
+            if self.quiet_s >= self._clear_s:
+                alarm = self.alarm = False
                 self.cusum = 0.0
-        if not self.alarm and z < g.cusum_drift:
-            self.learnt_s += dt
-            weight = max(dt / g.offset_time_constant_s, dt / max(self.learnt_s, dt) * 0.5)
+        if not alarm and z < drift:
+            learnt_s = self.learnt_s = self.learnt_s + dt
+            weight = max(self._offset_weight, dt / max(learnt_s, dt) * 0.5)
             self.offset += min(weight, 1.0) * deviation
-        return self.alarm
+        return alarm
 
 
 class NoiseBurstTest:
@@ -185,27 +197,49 @@ class NoiseBurstTest:
         self.learnt = 0.0
         self.samples = 0
         self.alarm = False
+        self._dt = math.nan  # the step the cached filter weights are for
 
     def step(self, x: float, valid: bool, dt: float, scale: float = 1.0) -> bool:
-        """``scale`` divides the second difference (a channel whose noise grows with its value)."""
+        """``scale`` divides the second difference (a channel whose noise grows with its value).
+
+        short ← short + min(1, ΔT/T_w) (min(d², clip·level) − short); level = max(learnt, floor);
+        alarm when short > ratio · level after the first second; otherwise learnt follows d²
+        (clipped at 10 level) with weight max(ΔT/τ, 1/n). Written out with cached weights: it runs
+        eleven times per sample."""
         if not valid:
             self.x1 = self.x2 = math.nan
             return self.alarm
-        d2 = (x - 2.0 * self.x1 + self.x2) / scale
-        self.x2, self.x1 = self.x1, x
+        x1 = self.x1
+        d2 = (x - 2.0 * x1 + self.x2) / scale
+        self.x2 = x1
+        self.x1 = x
         if d2 != d2:
             return self.alarm
-        g = self.gains
-        level = max(self.learnt, self.floor)
+        if dt != self._dt:
+            g = self.gains
+            self._dt = dt
+            self._short_weight = min(1.0, dt / g.noise_window_s)
+            self._learn_weight = dt / g.noise_learn_time_constant_s
+            self._clip = g.noise_clip
+            self._ratio = g.noise_ratio
+        learnt = self.learnt
+        floor = self.floor
+        level = floor if floor > learnt else learnt
         square = d2 * d2
-        self.short += min(1.0, dt / g.noise_window_s) * (min(square, g.noise_clip * level) - self.short)
-        self.alarm = self.samples * dt > 1.0 and self.short > g.noise_ratio * level
-        if not self.alarm:
-            self.samples += 1
-            weight = max(dt / g.noise_learn_time_constant_s, 1.0 / self.samples)
-            self.learnt += weight * (min(square, 10.0 * level if self.samples * dt > 1.0 else square)
-                                     - self.learnt)
-        return self.alarm
+        clip = self._clip * level
+        short = self.short
+        short += self._short_weight * ((clip if clip < square else square) - short)
+        self.short = short
+        warm = self.samples * dt > 1.0
+        alarm = self.alarm = warm and short > self._ratio * level
+        if not alarm:
+            samples = self.samples = self.samples + 1
+            count_weight = 1.0 / samples
+            weight = count_weight if count_weight > self._learn_weight else self._learn_weight
+            warm = samples * dt > 1.0
+            limit = 10.0 * level if warm else square
+            self.learnt = learnt + weight * ((limit if limit < square else square) - learnt)
+        return alarm
 
 
 # Mean-square floors of the second difference per channel (well below real sensors' noise; the
@@ -221,6 +255,8 @@ _FREE_WHEEL_BRAKE_N_M = 50.0  # with less brake torque than this a rolling wheel
 _YAW_CHECK_MAX_AY_M_S2 = 6.0  # beyond ~0.6 g (held) the inner wheels unload: no rear-wheel yaw check
 _EDGE_EVERY_SAMPLE_RAD_S = 30.0  # a 48-tooth wheel has a new edge in every 5 ms sample above ~26 rad/s
 _NOISE_CHANNELS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 14)
+_ALL_SOUND = (True,) * 15  # ``ok`` and ``ref`` when no input is bad or implausible (the usual step)
+_JUDGED = (_AX, _AY, _AZ, _P, _Q, _R, 6, 7, 8, 9, _STEER)
 
 
 class SensorHealthMonitor:
@@ -232,6 +268,8 @@ class SensorHealthMonitor:
         filters = {_R: 0.25, 6: 0.1, 7: 0.1, 8: 0.1, 9: 0.1, _P: 0.05, _Q: 0.05, _STEER: 0.05}
         self.tests = [ResidualTest(g, filters.get(i, 0.0)) for i in range(15)]
         self.noise = {i: NoiseBurstTest(g, floor) for i, floor in zip(_NOISE_CHANNELS, _NOISE_FLOORS)}
+        self._noise_imu_steering = [(i, t) for i, t in self.noise.items() if not 6 <= i <= 9]
+        self._noise_wheels = [(i, t) for i, t in self.noise.items() if 6 <= i <= 9]
         self.wheel_accel = FilteredDerivative(0.1)
         self.ax_filter = LowPass(1.0 / (2.0 * math.pi * 0.1))
         self.yaw_accel = FilteredDerivative(0.1)
@@ -277,9 +315,14 @@ class SensorHealthMonitor:
         speed = abs(vx)
         moving = speed > g.min_speed_m_s and settled
         ay, ax = x[_AY], x[_AX]
-        ok = [not bad & (1 << i) for i in range(15)]  # judged: its own test runs (and can clear)
-        # A reference for the others: neither faulty now nor found implausible in the last step.
-        ref = [ok[i] and not self.implausible & (1 << i) for i in range(15)]
+        # ok: judged (its own test runs and can clear); ref: a reference for the others — neither
+        # faulty now nor found implausible in the last step.
+        if bad:
+            ok = [not bad & (1 << i) for i in range(15)]
+        else:
+            ok = _ALL_SOUND
+        excluded = bad | self.implausible
+        ref = [not excluded & (1 << i) for i in range(15)] if excluded else _ALL_SOUND
         # The lateral excitation the σ terms grow with: |a_y|, held and decaying over excitation_hold_s.
         decayed = self.ay_envelope * (1.0 - min(1.0, dt / g.excitation_hold_s))
         envelope = self.ay_envelope = max(abs(ay) if ok[_AY] else decayed, decayed)
@@ -288,12 +331,12 @@ class SensorHealthMonitor:
         # and every substitute is worse than a noisy but unbiased sensor.
         implausible = 0
         noisy = 0
-        for i, test in self.noise.items():
-            if 6 <= i <= 9:  # toothed-wheel timing noise grows as ω²: judge Δ²ω / ω²
-                w = abs(x[i])
-                if test.step(x[i], ok[i] and w > _EDGE_EVERY_SAMPLE_RAD_S, dt, max(w, 1.0) ** 2):
-                    noisy |= 1 << i
-            elif test.step(x[i], ok[i], dt):
+        for i, test in self._noise_imu_steering:
+            if test.step(x[i], ok[i], dt):
+                noisy |= 1 << i
+        for i, test in self._noise_wheels:  # toothed-wheel timing noise grows as ω²: judge Δ²ω / ω²
+            w = abs(x[i])
+            if test.step(x[i], ok[i] and w > _EDGE_EVERY_SAMPLE_RAD_S, dt, max(w, 1.0) ** 2):
                 noisy |= 1 << i
         self.noisy = noisy
 
@@ -356,9 +399,9 @@ class SensorHealthMonitor:
         # is a sensor's fault; a free wheel spinning fast on ice is not), or while it is flagged
         # (so that it can clear).
         wheel_load = v.mass_kg * GRAVITY_M_S2 / 4.0
+        references = [j for j in range(4) if usable[j] and ref[6 + j] and wheel_gripping[j]]
         for i in range(4):
-            others = sorted(wheel_cog[j] for j in range(4)
-                            if j != i and usable[j] and ref[6 + j] and wheel_gripping[j])
+            others = sorted([wheel_cog[j] for j in references if j != i])
             torque = abs(x[10 + i])
             if len(others) < 2:
                 tests[6 + i].step(0.0, 1.0, False, dt)
@@ -381,7 +424,7 @@ class SensorHealthMonitor:
         sigma = g.steering_sigma_rad_s + g.steering_sigma_per_yaw * self.yaw_envelope
         tests[_STEER].step(yaw_rate - steer_yaw, sigma, ok[_STEER] and yaw_sound and moving and abs(ay) < 6.0, dt)
 
-        for i in (_AX, _AY, _AZ, _P, _Q, _R, 6, 7, 8, 9, _STEER):
+        for i in _JUDGED:
             if tests[i].alarm:
                 implausible |= 1 << i
         self.implausible = implausible
