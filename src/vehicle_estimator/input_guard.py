@@ -80,7 +80,10 @@ class InputGuardParameters:
     accel_rate_limit_m_s3: float = 3000.0
     gyro_rate_limit_rad_s2: float = 200.0
     wheel_rate_limit_rad_s2: float = 6000.0
-    torque_rate_limit_n_m_per_s: float = 2.0e6  # a brake can step its torque within a sample
+    # 2500 N·m within a 5 ms sample: hydraulic brakes build ~3 kN·m in 0.1 s and dump it about as
+    # fast under ABS; the fastest step in the catalogue is 1144 N·m (M6's lock), on the tuning
+    # worlds 1065 (validation worlds: 1004). Was 2e6 (never a spike): +3 kN·m spikes passed.
+    torque_rate_limit_n_m_per_s: float = 5.0e5
     steering_rate_limit_rad_s: float = 500.0  # scripted maneuvers step the steering wheel by 2 rad
     frozen_s: float = 0.1
     stale_window_s: float = 0.2
