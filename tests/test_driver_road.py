@@ -107,3 +107,20 @@ def test_traction_control_cuts_the_drive_of_a_spinning_wheel():
     assert cmd.drive_torque[0] == 0.0 and cmd.drive_torque[1] > 0.0
     off = ManeuverDriver(DriverParameters(speed_profile="0:10", drive_front_share=1.0, drive_lag_s=0.0))
     assert off.step(0.0, 0.005, v, wheel_speeds=(spin, grip, grip, grip)).drive_torque[0] > 0.0  # off by default
+
+
+def test_a_catalogue_maneuver_on_a_two_wheel_drive_car_does_not_spin_its_wheels():
+    """The SUV's launch torque on the compact car's two driven wheels: its traction control keeps
+    the wheels near the car's speed (without it they reached 1035 rad/s on M1)."""
+    import numpy as np
+
+    from vehicle_plant.maneuvers import MANEUVERS, TRACTION_CONTROL_SLIP
+    from vehicle_plant.simulation import run_maneuver
+
+    m = MANEUVERS["M1"].on_vehicle("compact_corsa")
+    assert m.driver.traction_control_slip == TRACTION_CONTROL_SLIP
+    assert MANEUVERS["M7"].on_vehicle("suv_equinox").driver.traction_control_slip == 0.0  # its own car: as defined
+    r = run_maneuver(m)
+    wheels = np.column_stack([r[f"meas_omega_{w}"] for w in ("fl", "fr", "rl", "rr")])
+    assert np.abs(wheels).max() < 80.0  # 15 m/s is 50 rad/s
+    assert r["vx"].max() > 14.0  # and it still drives the maneuver

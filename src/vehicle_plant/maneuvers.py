@@ -17,7 +17,10 @@ from .road import Road
 from .sensors import SensorParameters
 from .vehicle import LoadChange
 
-__all__ = ["Maneuver", "MANEUVERS", "maneuver", "variant"]
+__all__ = ["Maneuver", "MANEUVERS", "maneuver", "variant", "TRACTION_CONTROL_SLIP"]
+
+# Drive slip at which a car's traction control cuts the drive torque (ESC on every current car).
+TRACTION_CONTROL_SLIP = 0.15
 
 
 @dataclass(frozen=True)
@@ -55,11 +58,18 @@ class Maneuver:
 
     def on_vehicle(self, vehicle: str, tire_family: str = "summer") -> Maneuver:
         """This maneuver with another vehicle (and tire family), its driver's feedforward and drive
-        layout following the car: ``<id>_<vehicle>[_<family>]``."""
+        layout following the car: ``<id>_<vehicle>[_<family>]``. On a car other than the maneuver's
+        own, the driver gets that car's traction control (as the drawn worlds do): the catalogue's
+        launch torque, meant for the SUV's four driven wheels, spun the compact car's two front
+        wheels to 1035 rad/s on M1 (and the estimator then rightly flagged them out of range)."""
         v = VEHICLES[vehicle]
         suffix = vehicle if tire_family == "summer" else f"{vehicle}_{tire_family}"
+        traction = self.driver.traction_control_slip
+        if vehicle != self.vehicle and traction == 0.0:
+            traction = TRACTION_CONTROL_SLIP
         driver = replace(self.driver, vehicle_mass_kg=v.mass_kg, wheel_radius_m=v.effective_radius_m,
-                         steering_ratio=v.steering_ratio, drive_front_share=DRIVE_FRONT_SHARE[vehicle])
+                         steering_ratio=v.steering_ratio, drive_front_share=DRIVE_FRONT_SHARE[vehicle],
+                         traction_control_slip=traction)
         return replace(self, id=f"{self.id}_{suffix}", vehicle=vehicle, tire_family=tire_family, driver=driver)
 
     def plant_parameters(self) -> dict[str, float | int | bool | str]:

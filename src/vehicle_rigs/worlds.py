@@ -28,7 +28,7 @@ import numpy as np
 
 from vehicle_estimator.integrated import EstimatorParameters
 from vehicle_estimator.parameters import VehicleModelParameters
-from vehicle_plant.maneuvers import Maneuver
+from vehicle_plant.maneuvers import TRACTION_CONTROL_SLIP, Maneuver
 from vehicle_plant.parameters import TIRE_FAMILIES, VEHICLES, VehicleParameters
 from vehicle_plant.sensors import SensorParameters
 
@@ -138,7 +138,7 @@ def draw_world(base: Maneuver, seed: int, vehicle: str | None = None, tire_famil
     sensors = draw_sensors(rng, noise_seed=seed % (2**31 - 1), base=base.sensors)
     # Traction control, as on every car with ESC: a robot driver's PI launch would otherwise spin a
     # 2WD car's wheels to thousands of rad/s on μ 0.4 (measured: 2200 rad/s on M4's compact car).
-    driver = replace(m.driver, traction_control_slip=0.15)
+    driver = replace(m.driver, traction_control_slip=TRACTION_CONTROL_SLIP)
     m = replace(m, id=f"{m.id}_w{seed}", sensors=sensors, vehicle_overrides=overrides, driver=driver)
     sheet = draw_datasheet(datasheet(VEHICLES[vehicle]), rng)
     drawn: dict[str, float | str] = {"vehicle": vehicle, "tire_family": tire_family, **dict(overrides)}
