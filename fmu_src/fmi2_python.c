@@ -792,23 +792,29 @@ static fmi2Status new_state(Component *k, PyObject *state, fmi2FMUstate *handle)
     return fmi2OK;
 }
 
+/* Keep ``state`` (a new reference, or NULL) in *handle after a runtime call that returned
+ * ``status``: overwrite the handle's state if it is one of ours (FMI 2.0), else make a handle. */
+static fmi2Status keep_state(Component *k, fmi2FMUstate *handle, PyObject *state, fmi2Status status) {
+    if (status > fmi2Warning || !state) {
+        if (state) py.Py_DecRef(state);
+        return status;
+    }
+    StateHandle *existing = *handle ? find_state(k, *handle) : NULL;
+    if (existing) {
+        py.Py_DecRef(existing->state);
+        existing->state = state;
+        return status;
+    }
+    fmi2Status made = new_state(k, state, handle);
+    return made != fmi2OK ? made : status;
+}
+
 EXPORT fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     ENTER(c);
     if (!FMUstate) { status = refuse(k, "fmi2GetFMUstate", "null state pointer"); LEAVE(); }
-    StateHandle *existing = *FMUstate ? find_state(k, *FMUstate) : NULL;
     PyObject *payload = NULL;
     status = call_named(k, "get_fmu_state", py.PyTuple_New(0), &payload);
-    if (status <= fmi2Warning && payload) {
-        if (existing) { /* FMI 2.0: a given state is overwritten */
-            py.Py_DecRef(existing->state);
-            existing->state = payload;
-        } else {
-            fmi2Status made = new_state(k, payload, FMUstate);
-            if (made != fmi2OK) status = made;
-        }
-    } else if (payload) {
-        py.Py_DecRef(payload);
-    }
+    status = keep_state(k, FMUstate, payload, status);
     LEAVE();
 }
 
@@ -887,17 +893,6 @@ EXPORT fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serial
     }
     PyObject *state = NULL;
     status = call_named(k, "deserialize_fmu_state", args_of(1, bytes_of(serializedState, size), NULL), &state);
-    if (status <= fmi2Warning && state) {
-        StateHandle *existing = *FMUstate ? find_state(k, *FMUstate) : NULL;
-        if (existing) {
-            py.Py_DecRef(existing->state);
-            existing->state = state;
-        } else {
-            fmi2Status made = new_state(k, state, FMUstate);
-            if (made != fmi2OK) status = made;
-        }
-    } else if (state) {
-        py.Py_DecRef(state);
-    }
+    status = keep_state(k, FMUstate, state, status);
     LEAVE();
 }

@@ -83,20 +83,6 @@ ESTIMATOR_PROBES = {
 }
 
 
-@pytest.mark.parametrize("probe", list(ESTIMATOR_PROBES))
-def test_estimator_probe_in_the_c_host(fmu_dir, c_host, tmp_path_factory, probe):  # noqa: F811
-    fmu = extract(fmu_dir, "IntegratedEstimatorFmu", tmp_path_factory.getbasetemp() / "probe_fmus")
-    script, expected, message = ESTIMATOR_PROBES[probe]
-    done = fmu.run(c_host, vrs(fmu, script))
-    assert done.returncode == 0, f"host crashed ({done.returncode}): {done.stderr[-2000:]}"
-    assert done.stdout.rstrip().endswith("done")
-    found = statuses(done.stdout)
-    for command, codes in expected.items():
-        assert found.get(command, [])[:len(codes)] == codes, (command, found, done.stderr[-1500:])
-    assert all(code != 4 for codes in found.values() for code in codes)  # never fmi2Fatal
-    assert message in done.stderr, done.stderr[-1500:]
-
-
 PLANT_PROBES = {
     "set_real_on_a_string": (INIT.replace("exit\n", "") + "setr {road_bank_profile} 1\nfree\n", {"setr": [ERROR]},
                              "is a String, not a Real"),
@@ -111,16 +97,29 @@ PLANT_PROBES = {
 }
 
 
-@pytest.mark.parametrize("probe", list(PLANT_PROBES))
-def test_plant_probe_in_the_c_host(fmu_dir, c_host, tmp_path_factory, probe):  # noqa: F811
-    fmu = extract(fmu_dir, "VehiclePlant", tmp_path_factory.getbasetemp() / "probe_fmus")
-    script, expected, message = PLANT_PROBES[probe]
-    done = fmu.run(c_host, vrs(fmu, script))
+def _probe(fmu_dir, host, folder, model: str, probe: tuple) -> None:
+    """Run one probe (script, expected statuses per command, message) in its own C-host process."""
+    fmu = extract(fmu_dir, model, folder)
+    script, expected, message = probe
+    done = fmu.run(host, vrs(fmu, script))
     assert done.returncode == 0, f"host crashed ({done.returncode}): {done.stderr[-2000:]}"
+    assert done.stdout.rstrip().endswith("done")
     found = statuses(done.stdout)
     for command, codes in expected.items():
         assert found.get(command, [])[:len(codes)] == codes, (command, found, done.stderr[-1500:])
-    assert message in done.stderr
+    assert all(code != 4 for codes in found.values() for code in codes)  # never fmi2Fatal
+    assert message in done.stderr, done.stderr[-1500:]
+
+
+@pytest.mark.parametrize("probe", list(ESTIMATOR_PROBES))
+def test_estimator_probe_in_the_c_host(fmu_dir, c_host, tmp_path_factory, probe):  # noqa: F811
+    _probe(fmu_dir, c_host, tmp_path_factory.getbasetemp() / "probe_fmus", "IntegratedEstimatorFmu",
+           ESTIMATOR_PROBES[probe])
+
+
+@pytest.mark.parametrize("probe", list(PLANT_PROBES))
+def test_plant_probe_in_the_c_host(fmu_dir, c_host, tmp_path_factory, probe):  # noqa: F811
+    _probe(fmu_dir, c_host, tmp_path_factory.getbasetemp() / "probe_fmus", "VehiclePlant", PLANT_PROBES[probe])
 
 
 def test_wrong_guid_is_refused(fmu_dir, c_host, tmp_path):  # noqa: F811
