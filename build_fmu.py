@@ -60,8 +60,12 @@ FMUS = {
 GUID_NAMESPACE = uuid.UUID("6f1c3a52-93d4-4c1e-9a57-0a4e2c9b7d11")
 
 
+def _project() -> dict:
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+
+
 def project_version() -> str:
-    return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    return _project()["version"]
 
 
 def compile_binary(folder: Path) -> Path:
@@ -180,7 +184,7 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
             runtime_module = importlib.import_module(f"{unique}.fmi2_instance")
             info = FmuInfo(
                 model_name=model, model_identifier=model, guid=guid, description=slave_class.description,
-                author=slave_class.author, version=version, copyright=COPYRIGHT, license="MIT",
+                author=slave_class.author, version=version, copyright=COPYRIGHT, license=_project()["license"],
                 default_experiment=(0.0, 30.0, 0.005),
                 log_categories=[(c, _CATEGORY_TEXT[c]) for c in runtime_module.LOG_CATEGORIES])
             xml = model_description_xml(info, slave.variables, support.UNITS, support.DISPLAY_UNITS)
