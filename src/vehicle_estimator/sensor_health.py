@@ -286,6 +286,7 @@ class SensorHealthMonitor:
         self.implausible = 0
         self.noisy = 0
         self.rear_yaw_rate = 0.0
+        self.yaw_per_metre = 1.0  # the yaw residual's normalisation of the last step [1/m]
         self.ay_envelope = 0.0
         self.yaw_envelope = 0.0
 
@@ -296,8 +297,9 @@ class SensorHealthMonitor:
 
     @property
     def yaw_rate_substitute(self) -> float:
-        """The rear wheels' yaw rate with the offset learnt against the sound gyro removed [rad/s]."""
-        return self.rear_yaw_rate + self.tests[_R].offset
+        """The rear wheels' yaw rate with the offset learnt against the sound gyro removed [rad/s]
+        (the offset is per metre travelled, as the yaw test's residual)."""
+        return self.rear_yaw_rate + self.tests[_R].offset / self.yaw_per_metre
 
     def step(self, x: list[float], bad: int, usable: list[bool], wheel_cog: list[float],
              wheel_gripping: list[bool], yaw_rate: float, vx: float, vy: float, roll: float, pitch: float,
@@ -344,7 +346,7 @@ class SensorHealthMonitor:
         # the wheels is a constant fraction of the speed: the learnt offset then holds at any speed).
         rear_ok = usable[2] and usable[3] and ref[8] and ref[9]
         self.rear_yaw_rate = v.effective_radius_m * (x[9] - x[8]) / v.track_rear_m
-        per_metre = 1.0 / max(speed, g.min_speed_m_s, 1.0)
+        per_metre = self.yaw_per_metre = 1.0 / max(speed, g.min_speed_m_s, 1.0)
         sigma = (g.yaw_sigma_rad_s + g.yaw_sigma_per_ay_speed * envelope * speed) * per_metre
         tests[_R].step((x[_R] - self.rear_yaw_rate) * per_metre, sigma,
                        ok[_R] and rear_ok and moving and wheel_gripping[2] and wheel_gripping[3]

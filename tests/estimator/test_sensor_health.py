@@ -181,3 +181,24 @@ def test_an_arithmetic_failure_inside_a_block_holds_the_outputs_instead_of_raisi
     for k in range(1201, 1400):  # and it carries on from the reset
         out = est.step(SensorSample.from_list(samples[k]), DT)
     assert all(math.isfinite(float(v)) for v in out.values().values())
+
+
+def test_yaw_rate_substitute_removes_the_learnt_offset_in_rad_per_s():
+    """Yaw gyro = rear wheels' yaw rate + a per-metre offset c·v (a rear-wheel radius mismatch):
+    once learnt, the rear wheels' substitute reads the gyro (it added c instead of c·v before)."""
+    from vehicle_estimator.parameters import VehicleModelParameters
+    from vehicle_estimator.sensor_health import SensorHealthMonitor
+
+    v = VehicleModelParameters()
+    monitor = SensorHealthMonitor(v)
+    speed, rear_yaw, per_metre_offset = 15.0, 0.1, 0.002
+    omega = speed / v.effective_radius_m
+    split = rear_yaw * v.track_rear_m / v.effective_radius_m / 2.0
+    gyro = rear_yaw + per_metre_offset * speed
+    steer = v.steering_ratio * v.wheelbase_m * gyro / speed
+    x = [0.0, gyro * speed, 9.80665, 0.0, 0.0, gyro, omega - split, omega + split, omega - split, omega + split,
+         0.0, 0.0, 0.0, 0.0, steer]
+    for _ in range(2000):
+        monitor.step(x, 0, [True] * 4, [speed] * 4, [True] * 4, gyro, speed, 0.0, 0.0, 0.0, (0.0, 0.0), True, DT)
+    assert monitor.implausible == 0
+    assert monitor.yaw_rate_substitute == pytest.approx(gyro, abs=1e-6)
