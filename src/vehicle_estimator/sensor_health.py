@@ -136,9 +136,11 @@ class ResidualTest:
         self.z = 0.0
         self._dt = math.nan  # the step the cached weights are for
 
-    def step(self, residual: float, sigma: float, active: bool, dt: float, offset_rate: float = 0.0) -> bool:
+    def step(self, residual: float, sigma: float, active: bool, dt: float, offset_rate: float = 0.0,
+             learn: bool = True) -> bool:
         """``offset_rate``: how fast the other sensors say the offset moves (the road's angle
-        turning the gravity component, from the gyros) [residual unit / s]."""
+        turning the gravity component, from the gyros) [residual unit / s]; ``learn``: the offset
+        may be seeded and learnt now (judging goes on either way)."""
         if dt != self._dt:
             self._dt = dt
             self._filter_weight = min(1.0, dt / self.filter_s) if self.filter_s > 0.0 else 1.0
@@ -158,6 +160,10 @@ class ResidualTest:
             self.z = 0.0
             return self.alarm
         if self.learnt_s == 0.0:
+            if not learn:
+                self.cusum = 0.0
+                self.z = 0.0
+                return self.alarm  # nothing to judge against before the first offset
             self.offset = residual
         deviation = residual - self.offset
         z = abs(deviation) / sigma
@@ -176,7 +182,7 @@ class ResidualTest:
             if self.quiet_s >= self._clear_s:
                 alarm = self.alarm = False
                 self.cusum = 0.0
-        if not alarm and z < drift:
+        if not alarm and z < drift and learn:
             learnt_s = self.learnt_s = self.learnt_s + dt
             weight = max(self._offset_weight, dt / max(learnt_s, dt) * 0.5)
             self.offset += min(weight, 1.0) * deviation
@@ -253,6 +259,10 @@ _AX_SIGMA_PER_ACCEL = 0.1  # a_x's σ grows by this fraction of the wheels' acce
 _AY_SIGMA_PER_LATERAL = 0.12
 _FREE_WHEEL_BRAKE_N_M = 50.0  # with less brake torque than this a rolling wheel cannot lock
 _YAW_CHECK_MAX_AY_M_S2 = 6.0  # beyond ~0.6 g (held) the inner wheels unload: no rear-wheel yaw check
+# The yaw test's offset is learnt only below this (held) |a_y|: in a curve the load transfer changes
+# the rear wheels' rolling radii, a term that grows with a_y and is not an offset (learnt through a
+# long curve and carried onto the straight, it raised a false alarm on M11, validation world 200).
+_YAW_LEARN_MAX_AY_M_S2 = 1.0
 _EDGE_EVERY_SAMPLE_RAD_S = 30.0  # a 48-tooth wheel has a new edge in every 5 ms sample above ~26 rad/s
 _NOISE_CHANNELS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 14)
 _ALL_SOUND = (True,) * 15  # ``ok`` and ``ref`` when no input is bad or implausible (the usual step)
@@ -351,7 +361,8 @@ class SensorHealthMonitor:
         tests[_R].step((x[_R] - self.rear_yaw_rate) * per_metre, sigma,
                        ok[_R] and rear_ok and moving and wheel_gripping[2] and wheel_gripping[3]
                        and envelope < _YAW_CHECK_MAX_AY_M_S2
-                       and min(abs(x[8]), abs(x[9])) > _EDGE_EVERY_SAMPLE_RAD_S, dt)  # not quantised
+                       and min(abs(x[8]), abs(x[9])) > _EDGE_EVERY_SAMPLE_RAD_S, dt,  # not quantised
+                       learn=envelope < _YAW_LEARN_MAX_AY_M_S2)
         yaw_sound = ref[_R] and not tests[_R].alarm  # the other tests lean on the yaw rate
 
         # a_x against the gripping wheels' acceleration.

@@ -191,7 +191,7 @@ def test_yaw_rate_substitute_removes_the_learnt_offset_in_rad_per_s():
 
     v = VehicleModelParameters()
     monitor = SensorHealthMonitor(v)
-    speed, rear_yaw, per_metre_offset = 15.0, 0.1, 0.002
+    speed, rear_yaw, per_metre_offset = 15.0, 0.02, 0.002  # a gentle curve (a_y 0.75 m/s²): the offset is learnt
     omega = speed / v.effective_radius_m
     split = rear_yaw * v.track_rear_m / v.effective_radius_m / 2.0
     gyro = rear_yaw + per_metre_offset * speed
@@ -202,3 +202,36 @@ def test_yaw_rate_substitute_removes_the_learnt_offset_in_rad_per_s():
         monitor.step(x, 0, [True] * 4, [speed] * 4, [True] * 4, gyro, speed, 0.0, 0.0, 0.0, (0.0, 0.0), True, DT)
     assert monitor.implausible == 0
     assert monitor.yaw_rate_substitute == pytest.approx(gyro, abs=1e-6)
+
+
+def test_a_long_curve_does_not_teach_the_yaw_test_a_false_offset():
+    """In a curve the rear wheels' yaw rate differs from the gyro by a term growing with a_y (the
+    load transfer changes their rolling radii). Learnt as the offset through a long curve, it raised
+    an alarm on the following straight (M11 on validation world 200); learnt only on the straight,
+    the curve is judged with its wider band and the straight stays clean."""
+    from vehicle_estimator.parameters import VehicleModelParameters
+    from vehicle_estimator.sensor_health import SensorHealthMonitor
+
+    v = VehicleModelParameters()
+    monitor = SensorHealthMonitor(v)
+    speed, offset_per_metre, curve_term_per_ay = 22.0, 0.0086, -0.0014  # rad/m, rad/m per m/s² (w200)
+    omega = speed / v.effective_radius_m
+
+    def sample(yaw_rate: float, ay: float) -> list[float]:
+        wheels_yaw = yaw_rate - (offset_per_metre + curve_term_per_ay * ay) * speed
+        split = wheels_yaw * v.track_rear_m / v.effective_radius_m / 2.0
+        steer = v.steering_ratio * v.wheelbase_m * yaw_rate / speed
+        return [0.0, ay, 9.80665, 0.0, 0.0, yaw_rate, omega - split, omega + split, omega - split, omega + split,
+                0.0, 0.0, 0.0, 0.0, steer]
+
+    flags = []
+    # straight, a long left curve, a straight on which the test is not judged for 20 s (the slip rules
+    # doubting the rear wheels, as on w200), then judged again
+    for yaw_rate, seconds, gripping in ((0.0, 20.0, True), (-3.8 / speed, 8.0, True), (0.0, 20.0, False),
+                                        (0.0, 20.0, True)):
+        x = sample(yaw_rate, yaw_rate * speed)
+        grip = [True, True, gripping, gripping]
+        for _ in range(int(seconds / DT)):
+            flags.append(monitor.step(x, 0, [True] * 4, [speed] * 4, grip, yaw_rate, speed, 0.0, 0.0, 0.0,
+                                      (0.0, 0.0), True, DT))
+    assert not any(f & (1 << YAW) for f in flags)
