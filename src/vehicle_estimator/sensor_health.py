@@ -25,7 +25,10 @@ drift ``κ`` and a threshold ``h``
 
     S ← max(0, S + z − κ),    alarm when S > h
 
-flags a large fault at once (z ≫ h in one sample) and a small one in (h / (z − κ)) samples. σ is a
+flags a large fault at once (z ≫ h in one sample) and a small one in (h / (z − κ)) samples. The yaw
+test's offset is learnt per metre travelled (a rear-wheel radius mismatch is then one constant at
+any speed) and only with little lateral excitation: in a curve the load transfer changes the rear
+wheels' rolling radii by a term that grows with a_y and is not an offset. σ is a
 floor plus terms that grow with the excitation (load transfer, slip under torque, transients), so
 the test is strict on a straight road and lenient in a slalom, where the references are worse. The
 alarm clears once ``z`` has stayed below ``κ`` for ``clear_s``.
