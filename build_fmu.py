@@ -60,12 +60,9 @@ FMUS = {
 GUID_NAMESPACE = uuid.UUID("6f1c3a52-93d4-4c1e-9a57-0a4e2c9b7d11")
 
 
-def _project() -> dict:
+def project_metadata() -> dict:
+    """The ``[project]`` table of ``pyproject.toml`` (version and license of every FMU)."""
     return tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-
-
-def project_version() -> str:
-    return _project()["version"]
 
 
 def compile_binary(folder: Path) -> Path:
@@ -133,18 +130,19 @@ def build(out_dir: Path, names: list[str] | None = None) -> list[Path]:
     """Build the FMUs named in ``names`` (default all) into ``out_dir``; return their paths."""
     out_dir.mkdir(parents=True, exist_ok=True)
     built = []
-    version = project_version()
+    project = project_metadata()
     with tempfile.TemporaryDirectory(prefix="build_fmus_") as work:
         binary = compile_binary(Path(work))
         for model, (script, library, packed, modules) in FMUS.items():
             if names and model not in names:
                 continue
-            built.append(_build_one(model, script, library, packed, modules, binary, out_dir, version))
+            built.append(_build_one(model, script, library, packed, modules, binary, out_dir, project))
     return built
 
 
 def _build_one(model: str, script: str, library: str, packed: str, modules: tuple[str, ...], binary: Path,
-               out_dir: Path, version: str) -> Path:
+               out_dir: Path, project: dict) -> Path:
+    version = project["version"]
     sys.path.insert(0, str(FMU_SRC))
     try:
         from model_description import FmuInfo, documentation_html, model_description_xml
@@ -181,12 +179,11 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
             slave_class = getattr(module, model)
             slave = slave_class(instance_name="build")
             support = importlib.import_module(f"{unique}.fmu_support")
-            runtime_module = importlib.import_module(f"{unique}.fmi2_instance")
             info = FmuInfo(
                 model_name=model, model_identifier=model, guid=guid, description=slave_class.description,
-                author=slave_class.author, version=version, copyright=COPYRIGHT, license=_project()["license"],
+                author=slave_class.author, version=version, copyright=COPYRIGHT, license=project["license"],
                 default_experiment=(0.0, 30.0, 0.005),
-                log_categories=[(c, _CATEGORY_TEXT[c]) for c in runtime_module.LOG_CATEGORIES])
+                log_categories=list(support.LOG_CATEGORIES.items()))
             xml = model_description_xml(info, slave.variables, support.UNITS, support.DISPLAY_UNITS)
             dependencies = external_dependencies(model, runtime)
             sections = slave.documentation_sections() if hasattr(slave, "documentation_sections") else []
@@ -209,14 +206,6 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
                     continue  # bytecode is left out; numba's cache of the compiled kernels is shipped
                 archive.write(f, "resources/" + f.relative_to(resources).as_posix())
     return target
-
-
-_CATEGORY_TEXT = {
-    "logStatusWarning": "warnings (ignored log categories, outputs kept at start values)",
-    "logStatusDiscard": "refused steps (step size not a multiple of the sample time, non-finite commands)",
-    "logStatusError": "errors (invalid parameters, calls in the wrong state, wrong types, unknown references)",
-    "logAll": "everything, including informational messages",
-}
 
 
 def _compile_cache(package: Path, module: str, warm_up: str) -> None:

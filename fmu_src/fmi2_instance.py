@@ -46,12 +46,11 @@ from enum import IntEnum
 from typing import Any
 
 from ._fmu_build import GUID
-from .fmu_support import Boolean, Integer, Real, Slave, Status, String
+from .fmu_support import LOG_CATEGORIES, Boolean, Integer, Real, Slave, Status, String, log_category
 
-__all__ = ["Fmi2Instance", "Mode", "instantiate", "LOG_PENDING", "LOG_CATEGORIES"]
+__all__ = ["Fmi2Instance", "Mode", "instantiate", "LOG_PENDING"]
 
 LOG_PENDING = 0x100  # status flag: messages are queued for the host's logger
-LOG_CATEGORIES = ("logStatusWarning", "logStatusDiscard", "logStatusError", "logAll")
 _STATE_MAGIC = b"VEFMU-STATE"
 _STATE_FORMAT = 1
 _RELATIVE_STEP_TOLERANCE = 1e-9  # a step is a multiple of the sample time to this relative error
@@ -126,16 +125,18 @@ class Fmi2Instance:
         self._provisional_at = -1
 
     # -- status and log plumbing -------------------------------------------------------------
-    def _status(self, status: int) -> int:
+    def _collect(self) -> None:
+        """Move the slave's queued messages to the instance's queue."""
         if self.slave.messages:
             self.messages.extend(self.slave.messages)
             self.slave.messages.clear()
+
+    def _status(self, status: int) -> int:
+        self._collect()
         return status | LOG_PENDING if self.messages else status
 
     def _log(self, status: int, text: str) -> None:
-        category = {WARNING: "logStatusWarning", DISCARD: "logStatusDiscard", ERROR: "logStatusError"}.get(status,
-                                                                                                          "logAll")
-        self.messages.append((status, category, f"{self.instance_name}: {text}"))
+        self.messages.append((status, log_category(status), f"{self.instance_name}: {text}"))
 
     def _error(self, text: str) -> int:
         """Log ``text`` as an error, enter error mode (FMI 2.0), return fmi2Error."""
@@ -151,9 +152,7 @@ class Fmi2Instance:
 
     def take_log(self) -> tuple[tuple[int, str, str], ...]:
         """The queued messages the host's logger should get (cleared)."""
-        if self.slave.messages:
-            self.messages.extend(self.slave.messages)
-            self.slave.messages.clear()
+        self._collect()
         messages = tuple(m for m in self.messages
                          if m[0] >= WARNING or (self.logging_on and (m[1] in self.categories)))
         self.messages.clear()

@@ -138,7 +138,15 @@ typedef struct StateHandle {
     unsigned magic;
     struct StateHandle *next;
     PyObject *state;
+    PyObject *serialized; /* its bytes once serialised: fmi2SerializedFMUstateSize, then fmi2SerializeFMUstate */
 } StateHandle;
+
+/* Release what a state handle holds (the handle itself stays). */
+static void release_state(StateHandle *h) {
+    if (h->state) py.Py_DecRef(h->state);
+    if (h->serialized) py.Py_DecRef(h->serialized);
+    h->state = h->serialized = NULL;
+}
 
 static Component *components = NULL;
 
@@ -535,7 +543,7 @@ EXPORT void fmi2FreeInstance(fmi2Component c) {
         if (*methods[i]) { py.Py_DecRef(*methods[i]); *methods[i] = NULL; }
     for (StateHandle *h = k->states, *next; h; h = next) {
         next = h->next;
-        if (h->state) py.Py_DecRef(h->state);
+        release_state(h);
         h->magic = 0;
         free(h);
     }
@@ -801,7 +809,7 @@ static fmi2Status keep_state(Component *k, fmi2FMUstate *handle, PyObject *state
     }
     StateHandle *existing = *handle ? find_state(k, *handle) : NULL;
     if (existing) {
-        py.Py_DecRef(existing->state);
+        release_state(existing);
         existing->state = state;
         return status;
     }
@@ -836,22 +844,32 @@ EXPORT fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
     if (!*link) { status = refuse(k, "fmi2FreeFMUstate", "not a state of this instance"); LEAVE(); }
     StateHandle *h = *link;
     *link = h->next;
-    py.Py_DecRef(h->state);
+    release_state(h);
     h->magic = 0;
     free(h);
     *FMUstate = NULL;
     LEAVE();
 }
 
-static fmi2Status serialized(Component *k, fmi2FMUstate FMUstate, char **data, Py_ssize_t *size, PyObject **bytes) {
+/* The serialised bytes of state handle ``FMUstate`` (made once, then kept by the handle: a host
+ * asks for the size and then the bytes). *data stays valid while the handle's state is unchanged. */
+static fmi2Status serialized(Component *k, const char *function, fmi2FMUstate FMUstate, char **data,
+                             Py_ssize_t *size) {
     StateHandle *h = FMUstate ? find_state(k, FMUstate) : NULL;
-    *bytes = NULL;
-    if (!h) return refuse(k, "fmi2SerializeFMUstate", "not a state of this instance");
-    py.Py_IncRef(h->state);
-    fmi2Status status = call_named(k, "serialize_fmu_state", args_of(1, h->state, NULL), bytes);
-    if (status <= fmi2Warning && (!*bytes || py.PyBytes_AsStringAndSize(*bytes, data, size) != 0)) {
+    if (!h) return refuse(k, function, "not a state of this instance");
+    fmi2Status status = fmi2OK;
+    if (!h->serialized) {
+        py.Py_IncRef(h->state);
+        status = call_named(k, "serialize_fmu_state", args_of(1, h->state, NULL), &h->serialized);
+        if (status > fmi2Warning && h->serialized) {
+            py.Py_DecRef(h->serialized);
+            h->serialized = NULL;
+        }
+        if (status > fmi2Warning) return status;
+    }
+    if (!h->serialized || py.PyBytes_AsStringAndSize(h->serialized, data, size) != 0) {
         py.PyErr_Clear();
-        status = refuse(k, "fmi2SerializeFMUstate", "the runtime returned no bytes");
+        return refuse(k, function, "the runtime returned no bytes");
     }
     return status;
 }
@@ -861,10 +879,8 @@ EXPORT fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUst
     if (!size) { status = refuse(k, "fmi2SerializedFMUstateSize", "null size pointer"); LEAVE(); }
     char *data = NULL;
     Py_ssize_t length = 0;
-    PyObject *bytes = NULL;
-    status = serialized(k, FMUstate, &data, &length, &bytes);
+    status = serialized(k, "fmi2SerializedFMUstateSize", FMUstate, &data, &length);
     if (status <= fmi2Warning) *size = (size_t)length;
-    if (bytes) py.Py_DecRef(bytes);
     LEAVE();
 }
 
@@ -874,13 +890,11 @@ EXPORT fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, 
     if (!serializedState) { status = refuse(k, "fmi2SerializeFMUstate", "null buffer"); LEAVE(); }
     char *data = NULL;
     Py_ssize_t length = 0;
-    PyObject *bytes = NULL;
-    status = serialized(k, FMUstate, &data, &length, &bytes);
+    status = serialized(k, "fmi2SerializeFMUstate", FMUstate, &data, &length);
     if (status <= fmi2Warning) {
         if ((size_t)length > size) status = refuse(k, "fmi2SerializeFMUstate", "buffer smaller than fmi2SerializedFMUstateSize");
         else memcpy(serializedState, data, (size_t)length);
     }
-    if (bytes) py.Py_DecRef(bytes);
     LEAVE();
 }
 

@@ -31,7 +31,7 @@ from typing import Any
 from .units import UNITS, unit_from_name
 
 __all__ = ["Slave", "Variable", "Status", "Real", "Integer", "Boolean", "String", "DISPLAY_UNITS", "AUTO",
-           "unit_from_name", "UNITS"]
+           "LOG_CATEGORIES", "log_category", "unit_from_name", "UNITS"]
 
 Real, Integer, Boolean, String = "Real", "Integer", "Boolean", "String"
 AUTO = "auto"  # a Real's display unit follows from its unit (DISPLAY_UNITS)
@@ -52,6 +52,22 @@ class Status(IntEnum):
     WARNING = 1
     DISCARD = 2
     ERROR = 3
+
+
+# The FMUs' log categories (modelDescription <LogCategories>) and what each carries.
+LOG_CATEGORIES: dict[str, str] = {
+    "logStatusWarning": "warnings (ignored log categories, outputs kept at start values)",
+    "logStatusDiscard": "refused steps (step size not a multiple of the sample time, non-finite commands)",
+    "logStatusError": "errors (invalid parameters, calls in the wrong state, wrong types, unknown references)",
+    "logAll": "everything, including informational messages",
+}
+_STATUS_CATEGORY = {Status.WARNING: "logStatusWarning", Status.DISCARD: "logStatusDiscard",
+                    Status.ERROR: "logStatusError"}
+
+
+def log_category(status: int) -> str:
+    """The log category of a message with ``status``."""
+    return _STATUS_CATEGORY.get(status, "logAll")
 
 
 @dataclass(frozen=True)
@@ -129,8 +145,7 @@ class Slave:
     def log(self, message: str, status: int = Status.OK, category: str | None = None) -> None:
         """Queue ``message`` for the host's logger."""
         if category is None:
-            category = {Status.WARNING: "logStatusWarning", Status.DISCARD: "logStatusDiscard",
-                        Status.ERROR: "logStatusError"}.get(Status(status), "logAll")
+            category = log_category(status)
         self.messages.append((int(status), category, f"{self.instance_name}: {message}"))
 
     def nonfinite_input(self, names: list[str]) -> str | None:

@@ -13,6 +13,7 @@ a name no other FMU uses.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import fields, replace
 
 from vehicle_plant_fmu_lib.dynamics import warm_up
@@ -150,12 +151,9 @@ def _display(name: str) -> str | None:
     return None if "omega" in name else AUTO
 
 
-_WARM: list[bool] = []
-
-
+@functools.cache
 def _warm_up_once() -> None:
     """Load the compiled kernels during initialisation, not in the first doStep: their first call
-    (numba's dispatch, loading its cache) takes about 10 ms, two real-time deadlines of a 5 ms step."""
-    if not _WARM:
-        warm_up()
-        _WARM.append(True)
+    (numba's dispatch, loading its cache) takes about 10 ms, two real-time deadlines of a 5 ms step.
+    Once per process (``functools.cache``)."""
+    warm_up()

@@ -189,3 +189,19 @@ def test_probes_in_a_python_host(fmu_dir):
     for name, (first, after) in by_name.items():
         if name != "odd step":
             assert first == ERROR and after == ERROR, name
+
+
+def test_a_state_handle_overwritten_serialises_its_new_state(fmu_dir, c_host, tmp_path):  # noqa: F811
+    """fmi2GetFMUstate into an existing handle replaces its state, and what the handle serialises
+    (the bytes are kept between fmi2SerializedFMUstateSize and fmi2SerializeFMUstate) follows."""
+    fmu = extract(fmu_dir, "VehiclePlant", tmp_path)
+    steps = "".join(f"dostep {k * 0.005!r} 0.005\n" for k in range(40))
+    later = "".join(f"dostep {(40 + k) * 0.005!r} 0.005\n" for k in range(40))
+    script = vrs(fmu, INIT + "setr {drive_torque_fl} 800\nsetr {drive_torque_fr} 800\n" + steps
+                 + "savestate\nserialize\n" + later + "savestate\nserialize\ngetr {true_vx}\n"
+                 + "".join(f"dostep {(80 + k) * 0.005!r} 0.005\n" for k in range(40))
+                 + "deserialize\ngetr {true_vx}\nfree\n")
+    done = fmu.run(c_host, script)
+    assert done.returncode == 0, done.stderr[-2000:]
+    readings = [line.split()[1] for line in done.stdout.splitlines() if line.startswith("getr ")]
+    assert len(readings) == 2 and readings[0] == readings[1] and float(readings[0]) > 0.1, readings
