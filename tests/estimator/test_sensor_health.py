@@ -85,6 +85,17 @@ def test_spike_is_flagged_on_its_step_and_held_a_real_step_is_taken():
     assert all(f & (1 << AX) for f, _ in beyond[300:])
 
 
+def test_a_wheel_torque_spike_is_flagged_and_a_brake_step_is_not():
+    """+3 kN·m for one sample is a spike (the guard let it through at 10 kN·m per sample); a 1.2 kN·m
+    brake step (the catalogue's fastest, M6's lock) is taken on its step."""
+    torque = INPUT_NAMES.index("torque_fl")
+    spike = _guard_run(torque, lambda k, v: v + (3000.0 if k == 300 else 0.0))
+    assert spike[300][0] & (1 << torque) and abs(spike[300][1]) < 1.0
+    assert not any(f & (1 << torque) for f, _ in spike[301:])
+    brake = _guard_run(torque, lambda k, v: v - (1200.0 if k >= 300 else 0.0))
+    assert not any(f & (1 << torque) for f, _ in brake) and brake[300][1] < -1100.0
+
+
 def test_frozen_channel_at_speed_within_a_tenth_of_a_second_and_an_ideal_one_is_not():
     frozen = _guard_run(YAW, lambda k, v: 0.1234 if k >= 300 else v)
     first = next(k for k, (f, _) in enumerate(frozen) if f & (1 << (YAW + FROZEN_SHIFT)))
