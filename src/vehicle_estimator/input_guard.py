@@ -143,14 +143,19 @@ class InputGuard:
         self.live_s = [0.0] * n  # how long the channel has been in its judgeable regime
         self.fault = 0
         self.wheel_usable = [True] * 4
+        self._dt = math.nan  # the step size the per-step constants are for
 
     def step(self, values: list[float], dt: float) -> list[float]:
         """The cleaned inputs (invalid ones held); updates ``fault`` and ``wheel_usable``."""
         p = self.params
         fault = 0
         held, previous, unchanged, limit, stale = self.held, self.previous, self.unchanged_s, self.limit, self.stale
-        stale_weight = min(1.0, dt / p.stale_window_s)
-        block = max(1, int(round(p.noisy_window_s / dt)))
+        if dt != self._dt:  # the per-step constants, recomputed only when the step size changes
+            self._dt = dt
+            self._stale_weight = min(1.0, dt / p.stale_window_s)
+            self._block = max(1, int(round(p.noisy_window_s / dt)))
+            self._live_wheel_rad_s = 1.5 * 2.0 * math.pi / (p.wheel_teeth * dt)  # an edge in every sample
+        stale_weight, block = self._stale_weight, self._block
         noisy = self.noisy
         age = self.age
         candidates, rate_limit, has_valid = self.candidates, self.rate_limit, self.has_valid
@@ -187,17 +192,19 @@ class InputGuard:
             held[i] = value
             age[i] = 0.0
             has_valid[i] = True
-        moving = any(abs(held[i]) > _MOVING_WHEEL_RAD_S for i in _WHEEL_SPEEDS)
+        w0, w1, w2, w3 = held[6], held[7], held[8], held[9]  # the wheel speeds (SPEC 5 order)
+        moving = max(w0, w1, w2, w3) > _MOVING_WHEEL_RAD_S or min(w0, w1, w2, w3) < -_MOVING_WHEEL_RAD_S
         if moving:
             frozen_s, stale_fraction = p.frozen_s, p.stale_fraction
+            live_wheel = self._live_wheel_rad_s
             for i in range(_STEERING):
                 if not noisy[i]:
                     continue
                 v = previous[i]
-                if i in _WHEEL_SPEEDS:
-                    live = abs(v) > 1.5 * 2.0 * math.pi / (p.wheel_teeth * dt)  # an edge in every sample
-                elif i in _TORQUES:
-                    live = v != 0.0  # no torque legitimately reads a constant 0
+                if 6 <= i <= 9:  # a wheel speed: an edge in every sample
+                    live = abs(v) > live_wheel
+                elif 10 <= i:  # a torque: none legitimately reads a constant 0
+                    live = v != 0.0
                 else:
                     live = True
                 # Repeats from before (a slow toothed wheel between edges) do not count as stale.

@@ -145,56 +145,76 @@ class UnscentedKalmanFilter2:
         self.x = list(self.x0)
         self.p = [[self.p0, 0.0], [0.0, self.p0]]
 
-    def sigma_points(self, x: Vector, p: list[Vector]) -> list[Vector]:
-        """x, x ± rows of the upper Cholesky factor of (n + λ) P (AI-5, AI-6, AI-14)."""
-        scale = 2.0 + self.lam
-        a, b, c = scale * p[0][0], scale * p[0][1], scale * p[1][1]
-        u11 = math.sqrt(a)
-        u12 = b / u11
-        u22 = math.sqrt(max(c - u12 * u12, 0.0))
-        x1, x2 = x
-        return [[x1, x2], [x1 + u11, x2 + u12], [x1, x2 + u22], [x1 - u11, x2 - u12], [x1, x2 - u22]]
-
     def predict(self) -> None:
-        """AI-8…AI-10 with f = identity; then the sigma points are redrawn (AI-14)."""
-        chi = self.sigma_points(self.x, self.p)
-        w = [self.wm0] + [self.wi] * 4
-        wc = [self.wc0] + [self.wi] * 4
-        m1 = sum(wk * s[0] for wk, s in zip(w, chi))
-        m2 = sum(wk * s[1] for wk, s in zip(w, chi))
-        p11 = p12 = p22 = 0.0
-        for wk, s in zip(wc, chi):
-            d1, d2 = s[0] - m1, s[1] - m2
-            p11 += wk * d1 * d1
-            p12 += wk * d1 * d2
-            p22 += wk * d2 * d2
+        """AI-8…AI-10 with f = identity; then the sigma points are redrawn (AI-14).
+
+        Written out for the five points of n = 2 (it runs every sample): χ0 = x, χ1,3 = x ± u1,
+        χ2,4 = x ± u2, with u1, u2 the rows of the Cholesky factor."""
+        (x1, x2), (u11, u12, u22) = self.x, self._factor(self.p)
+        wm0, wc0, wi = self.wm0, self.wc0, self.wi
+        points = ((x1 + u11, x2 + u12), (x1, x2 + u22), (x1 - u11, x2 - u12), (x1, x2 - u22))
+        m1 = wm0 * x1 + wi * (points[0][0] + points[1][0] + points[2][0] + points[3][0])  # AI-8
+        m2 = wm0 * x2 + wi * (points[0][1] + points[1][1] + points[2][1] + points[3][1])
+        d1, d2 = x1 - m1, x2 - m2
+        p11, p12, p22 = wc0 * d1 * d1, wc0 * d1 * d2, wc0 * d2 * d2  # AI-9
+        for s1, s2 in points:
+            d1, d2 = s1 - m1, s2 - m2
+            p11 += wi * d1 * d1
+            p12 += wi * d1 * d2
+            p22 += wi * d2 * d2
         self.x = [m1, m2]
-        self.p = [[p11 + self.q, p12], [p12, p22 + self.q]]
+        q = self.q
+        self.p = [[p11 + q, p12], [p12, p22 + q]]  # AI-10
+
+    def _factor(self, p: list[Vector]) -> tuple[float, float, float]:
+        """u11, u12, u22: the upper Cholesky factor of (n + λ) P (AI-5)."""
+        scale = 2.0 + self.lam
+        u11 = math.sqrt(scale * p[0][0])
+        u12 = scale * p[0][1] / u11
+        return u11, u12, math.sqrt(max(scale * p[1][1] - u12 * u12, 0.0))
 
     def update(self, y: Vector, h: Callable[[Vector], Vector]) -> None:
-        """AI-14…AI-21."""
-        chi = self.sigma_points(self.x, self.p)
-        gam = [h(s) for s in chi]
-        w = [self.wm0] + [self.wi] * 4
-        wc = [self.wc0] + [self.wi] * 4
-        ym = [sum(w[k] * gam[k][j] for k in range(5)) for j in range(3)]  # AI-16
-        s = [[0.0] * 3 for _ in range(3)]
-        pxy = [[0.0] * 3 for _ in range(2)]
+        """AI-14…AI-21, written out for five sigma points and three measurements."""
         x1, x2 = self.x
-        for k in range(5):
-            dy = [gam[k][j] - ym[j] for j in range(3)]
-            dx = (chi[k][0] - x1, chi[k][1] - x2)
-            wk = wc[k]
-            for i in range(3):
-                for j in range(i, 3):
-                    s[i][j] += wk * dy[i] * dy[j]
-                pxy[0][i] += wk * dx[0] * dy[i]
-                pxy[1][i] += wk * dx[1] * dy[i]
-        for i in range(3):
-            s[i][i] += self.r[i]  # AI-17
-            for j in range(i):
-                s[i][j] = s[j][i]
-        _gain_update(self, s, pxy, [y[j] - ym[j] for j in range(3)])
+        u11, u12, u22 = self._factor(self.p)
+        wm0, wc0, wi = self.wm0, self.wc0, self.wi
+        g0 = h((x1, x2))
+        # the spread directions ±u1, ±u2 and their images
+        ga, gb = h((x1 + u11, x2 + u12)), h((x1, x2 + u22))
+        gc, gd = h((x1 - u11, x2 - u12)), h((x1, x2 - u22))
+        spread = ((u11, u12, ga), (0.0, u22, gb), (-u11, -u12, gc), (0.0, -u22, gd))
+        ym0 = wm0 * g0[0] + wi * (ga[0] + gb[0] + gc[0] + gd[0])  # AI-16
+        ym1 = wm0 * g0[1] + wi * (ga[1] + gb[1] + gc[1] + gd[1])
+        ym2 = wm0 * g0[2] + wi * (ga[2] + gb[2] + gc[2] + gd[2])
+        # the centre point: its state deviation is 0, so it adds to S only (AI-17, AI-18)
+        e0, e1, e2 = g0[0] - ym0, g0[1] - ym1, g0[2] - ym2
+        s00, s01, s02 = wc0 * e0 * e0, wc0 * e0 * e1, wc0 * e0 * e2
+        s11, s12, s22 = wc0 * e1 * e1, wc0 * e1 * e2, wc0 * e2 * e2
+        c00 = c01 = c02 = c10 = c11 = c12 = 0.0  # Pxy
+        for dx1, dx2, gk in spread:
+            e0, e1, e2 = gk[0] - ym0, gk[1] - ym1, gk[2] - ym2
+            s00 += wi * e0 * e0
+            s01 += wi * e0 * e1
+            s02 += wi * e0 * e2
+            s11 += wi * e1 * e1
+            s12 += wi * e1 * e2
+            s22 += wi * e2 * e2
+            a, b = wi * dx1, wi * dx2
+            c00 += a * e0
+            c01 += a * e1
+            c02 += a * e2
+            c10 += b * e0
+            c11 += b * e1
+            c12 += b * e2
+        r = self.r
+        s = [[s00 + r[0], s01, s02], [s01, s11 + r[1], s12], [s02, s12, s22 + r[2]]]
+        _gain_update(self, s, [[c00, c01, c02], [c10, c11, c12]], [y[0] - ym0, y[1] - ym1, y[2] - ym2])
+
+    def sigma_points(self, x: Vector, p: list[Vector]) -> list[Vector]:
+        """x, x ± rows of the upper Cholesky factor of (n + λ) P (AI-5, AI-6, AI-14)."""
+        u11, u12, u22 = self._factor(p)
+        x1, x2 = x
+        return [[x1, x2], [x1 + u11, x2 + u12], [x1, x2 + u22], [x1 - u11, x2 - u12], [x1, x2 - u22]]
 
 
 class ExtendedKalmanFilter2:
@@ -226,17 +246,21 @@ def _gain_update(f, s: list[Vector], pxy: list[Vector], innovation: Vector) -> N
 
     K S Kᵀ is computed as K Pxyᵀ (the same matrix, since K S = Pxy): with Table 5.2's R ≪ H P Hᵀ,
     S is ill-conditioned and multiplying by it again loses the small covariance entirely. The
-    result is symmetrised and its diagonal kept positive (thesis 6.2: bounded states)."""
-    si = _inverse3(s)
-    k = [[sum(pxy[i][m] * si[m][j] for m in range(3)) for j in range(3)] for i in range(2)]
-    f.x = [f.x[i] + sum(k[i][j] * innovation[j] for j in range(3)) for i in range(2)]
+    result is symmetrised and its diagonal kept positive (thesis 6.2: bounded states). Written out
+    for 2 states and 3 measurements."""
+    (i00, i01, i02), (_, i11, i12), (_, _, i22) = _inverse3(s)
+    (a0, a1, a2), (b0, b1, b2) = pxy
+    k00, k01, k02 = a0 * i00 + a1 * i01 + a2 * i02, a0 * i01 + a1 * i11 + a2 * i12, a0 * i02 + a1 * i12 + a2 * i22
+    k10, k11, k12 = b0 * i00 + b1 * i01 + b2 * i02, b0 * i01 + b1 * i11 + b2 * i12, b0 * i02 + b1 * i12 + b2 * i22
+    n0, n1, n2 = innovation
+    x = f.x
+    f.x = [x[0] + (k00 * n0 + k01 * n1 + k02 * n2), x[1] + (k10 * n0 + k11 * n1 + k12 * n2)]
     p = f.p
-    p11 = p[0][0] - sum(k[0][m] * pxy[0][m] for m in range(3))
-    p22 = p[1][1] - sum(k[1][m] * pxy[1][m] for m in range(3))
-    p12 = p[0][1] - 0.5 * sum(k[0][m] * pxy[1][m] + k[1][m] * pxy[0][m] for m in range(3))
+    p11 = p[0][0] - (k00 * a0 + k01 * a1 + k02 * a2)
+    p22 = p[1][1] - (k10 * b0 + k11 * b1 + k12 * b2)
+    p12 = p[0][1] - 0.5 * ((k00 * b0 + k10 * a0) + (k01 * b1 + k11 * a1) + (k02 * b2 + k12 * a2))
     floor = 1e-12
-    p11, p22 = max(p11, floor), max(p22, floor)
-    f.p = [[p11, p12], [p12, p22]]
+    f.p = [[p11 if p11 > floor else floor, p12], [p12, p22 if p22 > floor else floor]]
 
 
 class LateralForceEstimator:

@@ -149,26 +149,31 @@ class InverseLuGreWheel:
         self.z = 0.0
         self.slip_velocity = 0.0
         self.weight = 0.0  # Σ λ^k, the least-squares normaliser
+        self._dt = math.nan  # the step size the bristle decay is for
 
     def step(self, fy: float, fz: float, rolling_speed: float, dt: float) -> float:
         t, g = self.tire, self.gains
+        if dt != self._dt:  # the bristle's decay over one step, recomputed only when the step size changes
+            self._dt = dt
+            self._bristle_decay = math.exp(-t.sigma0_per_m * dt / t.sigma1_s_per_m)
+        sigma0 = t.sigma0_per_m
         mu = max(-2.0, min(2.0, fy / fz))
-        target = mu / t.sigma0_per_m
-        z_new = target + (self.z - target) * math.exp(-t.sigma0_per_m * dt / t.sigma1_s_per_m)  # σ1 ż' + σ0 z' = μ
-        z_dot = (mu - t.sigma0_per_m * z_new) / t.sigma1_s_per_m
+        target = mu / sigma0
+        z_new = target + (self.z - target) * self._bristle_decay  # σ1 ż' + σ0 z' = μ
+        z_dot = (mu - sigma0 * z_new) / t.sigma1_s_per_m
         self.z = z_new
         y = z_dot + t.k_per_m * abs(rolling_speed) * z_new  # Eq. 3-69
         v_prev = self.slip_velocity
-        decay = math.exp(-math.sqrt(abs(v_prev) / t.stribeck_velocity_m_s))
+        speed = abs(v_prev)
+        decay = math.exp(-math.sqrt(speed / t.stribeck_velocity_m_s))
         stribeck = t.mu_coulomb + (t.mu_static - t.mu_coulomb) * decay  # g(v_r), Eq. 3-65
-        psi2 = -t.sigma0_per_m * abs(v_prev) / (g.adhesion * stribeck)  # Eq. 3-70, second entry
+        psi2 = -sigma0 * speed / (g.adhesion * stribeck)  # Eq. 3-70, second entry
         raw = psi2 * z_new - y  # v_r = −Ψ1 = Ψ2 z' − y
-        lam = g.forgetting
-        self.weight = lam * self.weight + 1.0
-        v_r = v_prev + (raw - v_prev) / self.weight  # recursive weighted least squares of a constant
+        weight = self.weight = g.forgetting * self.weight + 1.0
+        v_r = v_prev + (raw - v_prev) / weight  # recursive weighted least squares of a constant
         limit = g.slip_velocity_limit_m_s
-        self.slip_velocity = max(-limit, min(limit, v_r))
-        return self.slip_velocity
+        v_r = self.slip_velocity = max(-limit, min(limit, v_r))
+        return v_r
 
 
 class LateralVelocityEstimator:

@@ -80,8 +80,7 @@ from .checks import check_ranges
 from .filters import MovingAverage
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "LongitudinalVelocityKF", "wheel_speeds_at_cog",
-           "rule1_suspect_axles", "rule2_fast_change", "rule2_relative", "rule3_far_from_estimate", "rule4_returning"]
+__all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "LongitudinalVelocityKF", "wheel_speeds_at_cog"]
 
 
 @dataclass(frozen=True)
@@ -163,44 +162,6 @@ class SlipReason(enum.IntFlag):
 _RULE1, _RULE2, _RULE3, _RULE4, _INVALID = (int(r) for r in SlipReason)  # plain ints for the per-step path
 
 
-def rule1_suspect_axles(omega: list[float], accelerating: bool, braking: bool,
-                        deadband: float) -> tuple[bool, bool]:
-    """Rule 1: (front, rear) axle suspect. Accelerating, the axle whose speed sum exceeds the
-    other's by ``deadband`` [rad/s] spins; braking, the one below the other's by it locks."""
-    front, rear = omega[0] + omega[1], omega[2] + omega[3]
-    if accelerating:
-        return front >= rear + deadband, rear >= front + deadband
-    if braking:
-        return front <= rear - deadband, rear <= front - deadband
-    return False, False
-
-
-def rule2_fast_change(changes: list[float], alpha1: float) -> list[bool]:
-    """Rule 2: |ω − ω̄_M| [rad/s] above α1 (α1' braking), per wheel."""
-    return [abs(c) > alpha1 for c in changes]
-
-
-def rule2_relative(changes: list[float], radius: float, lag: float, accel: float, alpha3: float) -> list[bool]:
-    """Rule 2, relative form: the wheel's acceleration R_e (ω − ω̄_M) / lag [m/s²] (``lag``: the
-    M-average's delay) differs from the car's ``accel`` by more than α3, per wheel."""
-    return [abs(radius * c / lag - accel) > alpha3 for c in changes]
-
-
-def rule3_far_from_estimate(v_cog: list[float], vx_previous: float, alpha2: float) -> list[bool]:
-    """Rule 3: the wheel's COG speed [m/s] is farther than α2 from the previous v̂_x, per wheel."""
-    return [abs(v - vx_previous) > alpha2 for v in v_cog]
-
-
-def rule4_returning(changes: list[float], accelerating: bool, braking: bool, deadband: float) -> list[bool]:
-    """Rule 4: accelerating with ω below its M-average (or braking with ω above it) by more than
-    ``deadband`` [rad/s]: a slipping wheel returning, not yet a sound one; per wheel."""
-    if accelerating:
-        return [c < -deadband for c in changes]
-    if braking:
-        return [c > deadband for c in changes]
-    return [False] * 4
-
-
 class SlipDetector:
     """Rules 1–4 of section 3.3.1: which wheels the Kalman filter may use (matrix N, Eq. 3-59)."""
 
@@ -239,18 +200,22 @@ class SlipDetector:
             self._resize_windows(samples, dt)
         accelerating = accel > g.accel_threshold_m_s2
         braking = accel < -g.accel_threshold_m_s2
-        averages = [self.averages[i].step(omega[i]) if usable[i] else omega[i] for i in range(4)]
-        reasons = [0 if u else _INVALID for u in usable]
-        front_suspect, rear_suspect = rule1_suspect_axles(omega, accelerating, braking,
-                                                          g.rule1_deadband_rad_s)
-        for i, suspect in ((0, front_suspect), (1, front_suspect), (2, rear_suspect), (3, rear_suspect)):
-            if suspect:
-                reasons[i] |= _RULE1
         alpha1 = g.alpha1_brake_rad_s if braking else g.alpha1_rad_s
         alpha2 = g.alpha2_brake_m_s if braking else g.alpha2_m_s
         lag = 0.5 * (samples - 1) * dt  # the average's delay behind the current sample
         self.integrated_accel += accel * dt
-        changes = [omega[i] - averages[i] for i in range(4)]
+        averages = self.averages
+        changes = [omega[i] - averages[i].step(omega[i]) if usable[i] else 0.0 for i in range(4)]  # ω − ω̄_M
+        # Rule 1: accelerating, the axle whose speed sum exceeds the other's by the deadband spins;
+        # braking, the one below the other's by it locks.
+        front, rear = omega[0] + omega[1], omega[2] + omega[3]
+        deadband = g.rule1_deadband_rad_s
+        if accelerating:
+            front_suspect, rear_suspect = front >= rear + deadband, rear >= front + deadband
+        elif braking:
+            front_suspect, rear_suspect = front <= rear - deadband, rear <= front - deadband
+        else:
+            front_suspect = rear_suspect = False
         # Noise-aware thresholds (module docstring): rule 4 compares a wheel with its average,
         # rule 2's relative form an acceleration.
         sigma = self._noise_sigma(changes, usable, dt) * g.rule2_noise_sigmas
@@ -258,21 +223,33 @@ class SlipDetector:
             sigma = 0.0
         self.noise_sigma = sigma
         windowed = self._windowed_excess(v_cog, usable, dt)
-        fast = rule2_fast_change(changes, alpha1)
         alpha3 = max(g.alpha3_m_s2, self.radius * sigma / lag)
-        relative = windowed if g.windowed_rule2 else rule2_relative(changes, self.radius, lag, accel, alpha3)
-        far = rule3_far_from_estimate(v_cog, vx_previous, alpha2)
-        returning = rule4_returning(changes, accelerating, braking, max(g.rule4_deadband_rad_s, sigma))
-        gripping = [u and not r & _RULE1 for u, r in zip(usable, reasons)]
+        rule4_deadband = max(g.rule4_deadband_rad_s, sigma)
+        windowed_rule2, radius = g.windowed_rule2, self.radius
+        reasons = [0] * 4
+        gripping = [False] * 4
         for i in range(4):
-            if fast[i] or relative[i]:
-                reasons[i] |= _RULE2
-            if fast[i] or windowed[i] or far[i]:
-                gripping[i] = False
-            if far[i]:
-                reasons[i] |= _RULE3
-            if returning[i]:
-                reasons[i] |= _RULE4
+            u = usable[i]
+            reason = 0 if u else _INVALID
+            if (front_suspect if i < 2 else rear_suspect):
+                reason |= _RULE1
+            change = changes[i]
+            fast = abs(change) > alpha1  # rule 2: |ω − ω̄_M| above α1 (α1' braking)
+            # rule 2, relative form: the wheel's acceleration R_e (ω − ω̄_M) / lag differs from the
+            # car's by more than α3 (or the windowed form)
+            relative = windowed[i] if windowed_rule2 else abs(radius * change / lag - accel) > alpha3
+            far = abs(v_cog[i] - vx_previous) > alpha2  # rule 3: farther than α2 from the previous v̂_x
+            # rule 4: accelerating with ω below its average (braking: above it) by the deadband —
+            # a slipping wheel on its way back, not yet a sound one
+            returning = (change < -rule4_deadband) if accelerating else (change > rule4_deadband) if braking else False
+            gripping[i] = u and not reason & _RULE1 and not (fast or windowed[i] or far)
+            if fast or relative:
+                reason |= _RULE2
+            if far:
+                reason |= _RULE3
+            if returning:
+                reason |= _RULE4
+            reasons[i] = reason
         self.gripping = gripping
         self.reasons = reasons
         self._release(reasons, v_cog, usable, alpha2, dt)

@@ -151,14 +151,12 @@ class RoadFrictionEstimator:
             return self.mu
         sample = None
         utilisation = [0.0] * 4
+        k, min_load, static, filters = g.load_sensitivity, g.min_load_n, self.static_loads_n, self._utilisation
         for i in range(4):
             load = fz[i]
-            u = math.hypot(fx[i], fy[i]) / load if load > g.min_load_n else 0.0
-            utilisation[i] = self._utilisation[i].step(u, dt)
-        k = g.load_sensitivity
-        static = self.static_loads_n
-        for i in range(4):  # referred to the static load
-            utilisation[i] /= max(0.5, 1.0 - k * (fz[i] / static[i] - 1.0))
+            u = math.hypot(fx[i], fy[i]) / load if load > min_load else 0.0
+            # referred to the static load
+            utilisation[i] = filters[i].step(u, dt) / max(0.5, 1.0 - k * (load / static[i] - 1.0))
         bound = max(utilisation)
         # The lower bound: the largest utilisation of this saturation-free stretch (kept).
         self.lower_bound = max(self.lower_bound, min(bound, g.upper_limit))

@@ -192,63 +192,101 @@ class ResidualTest:
         return alarm
 
 
-class NoiseBurstTest:
-    """Short-window mean square of the second difference against its learnt level."""
+class NoiseBurstBank:
+    """Short-window mean square of each channel's second difference against its learnt level.
 
-    def __init__(self, gains: SensorHealthGains, floor: float) -> None:
+    Per channel, with d = Δ²y / scale (scale = 1, or max(|y|, 1)² for a channel whose noise grows
+    as its value squared — the toothed wheels' timing noise):
+
+        short ← short + min(1, ΔT/T_w) (min(d², clip·level) − short),   level = max(learnt, floor)
+        alarm when short > ratio · level after the channel's first second; otherwise
+        learnt ← learnt + max(ΔT/τ, 1/n) (min(d², 10 level) − learnt)    (n: samples learnt)
+
+    A channel whose ``valid`` is false, or whose |y| is below its ``min_magnitude`` (a toothed wheel
+    too slow for an edge in every sample), restarts its difference. All channels are stepped in one
+    loop over per-channel lists: it runs every sample."""
+
+    def __init__(self, gains: SensorHealthGains, floors: tuple[float, ...],
+                 relative: tuple[bool, ...] | None = None, min_magnitude: float = 0.0,
+                 channels: tuple[int, ...] | None = None) -> None:
         self.gains = gains
-        self.floor = floor  # mean-square floor: a quantised or ideal channel's learnt level is ~0
+        self.floors = tuple(floors)  # mean-square floors: a quantised or ideal channel's learnt level is ~0
+        n = len(self.floors)
+        # where each channel is in the lists ``step`` is given (default: in order)
+        self.channels = tuple(channels) if channels is not None else tuple(range(n))
+        if len(self.channels) != n:
+            raise ValueError(f"noise bank: {len(self.channels)} channel indices for {n} channels")
+        self.relative = tuple(relative) if relative is not None else (False,) * n
+        if len(self.relative) != n:
+            raise ValueError(f"noise bank: {len(self.relative)} relative flags for {n} channels")
+        self.min_magnitude = min_magnitude  # for the relative channels only
         self.reset()
 
     def reset(self) -> None:
-        self.x1 = self.x2 = math.nan
-        self.short = 0.0
-        self.learnt = 0.0
-        self.samples = 0
-        self.alarm = False
+        n = len(self.floors)
+        self.x1 = [math.nan] * n
+        self.x2 = [math.nan] * n
+        self.short = [0.0] * n
+        self.learnt = [0.0] * n
+        self.samples = [0] * n
+        self.alarm = [False] * n
         self._dt = math.nan  # the step the cached filter weights are for
 
-    def step(self, x: float, valid: bool, dt: float, scale: float = 1.0) -> bool:
-        """``scale`` divides the second difference (a channel whose noise grows with its value).
-
-        short ← short + min(1, ΔT/T_w) (min(d², clip·level) − short); level = max(learnt, floor);
-        alarm when short > ratio · level after the first second; otherwise learnt follows d²
-        (clipped at 10 level) with weight max(ΔT/τ, 1/n). Written out with cached weights: it runs
-        eleven times per sample."""
-        if not valid:
-            self.x1 = self.x2 = math.nan
-            return self.alarm
-        x1 = self.x1
-        d2 = (x - 2.0 * x1 + self.x2) / scale
-        self.x2 = x1
-        self.x1 = x
-        if d2 != d2:
-            return self.alarm
+    def step(self, values: list[float], valid: list[bool], dt: float) -> list[bool]:
+        """One sample of every channel (channel k at ``values[channels[k]]``) → alarms, in the bank's
+        channel order."""
         if dt != self._dt:
             g = self.gains
             self._dt = dt
             self._short_weight = min(1.0, dt / g.noise_window_s)
             self._learn_weight = dt / g.noise_learn_time_constant_s
-            self._clip = g.noise_clip
-            self._ratio = g.noise_ratio
-        learnt = self.learnt
-        floor = self.floor
-        level = floor if floor > learnt else learnt
-        square = d2 * d2
-        clip = self._clip * level
-        short = self.short
-        short += self._short_weight * ((clip if clip < square else square) - short)
-        self.short = short
-        warm = self.samples * dt > 1.0
-        alarm = self.alarm = warm and short > self._ratio * level
-        if not alarm:
-            samples = self.samples = self.samples + 1
-            count_weight = 1.0 / samples
-            weight = count_weight if count_weight > self._learn_weight else self._learn_weight
-            warm = samples * dt > 1.0
-            limit = 10.0 * level if warm else square
-            self.learnt = learnt + weight * ((limit if limit < square else square) - learnt)
-        return alarm
+        short_weight, learn_weight = self._short_weight, self._learn_weight
+        clip_factor, ratio, min_magnitude = self.gains.noise_clip, self.gains.noise_ratio, self.min_magnitude
+        x1s, x2s, shorts, learnts, counts, alarms = self.x1, self.x2, self.short, self.learnt, self.samples, self.alarm
+        for i, (channel, floor, relative) in enumerate(zip(self.channels, self.floors, self.relative)):
+            x = values[channel]
+            if relative:
+                w = x if x >= 0.0 else -x
+                if not (valid[channel] and w > min_magnitude):
+                    x1s[i] = x2s[i] = math.nan
+                    continue
+                scale = w * w if w > 1.0 else 1.0
+            elif not valid[channel]:
+                x1s[i] = x2s[i] = math.nan
+                continue
+            else:
+                scale = 1.0
+            x1 = x1s[i]
+            d2 = (x - 2.0 * x1 + x2s[i]) / scale
+            x2s[i] = x1
+            x1s[i] = x
+            if d2 != d2:
+                continue
+            learnt = learnts[i]
+            level = floor if floor > learnt else learnt
+            square = d2 * d2
+            clip = clip_factor * level
+            short = shorts[i]
+            short += short_weight * ((clip if clip < square else square) - short)
+            shorts[i] = short
+            alarm = alarms[i] = counts[i] * dt > 1.0 and short > ratio * level  # warm after a second
+            if not alarm:
+                samples = counts[i] = counts[i] + 1
+                count_weight = 1.0 / samples
+                weight = count_weight if count_weight > learn_weight else learn_weight
+                limit = 10.0 * level if samples * dt > 1.0 else square
+                learnts[i] = learnt + weight * ((limit if limit < square else square) - learnt)
+        return alarms
+
+
+class NoiseBurstTest(NoiseBurstBank):
+    """One channel of ``NoiseBurstBank``: ``step(x, valid, dt)`` → alarm."""
+
+    def __init__(self, gains: SensorHealthGains, floor: float) -> None:
+        super().__init__(gains, (floor,))
+
+    def step(self, x: float, valid: bool, dt: float) -> bool:  # type: ignore[override]
+        return super().step([x], [valid], dt)[0]
 
 
 # Mean-square floors of the second difference per channel (well below real sensors' noise; the
@@ -280,9 +318,9 @@ class SensorHealthMonitor:
         self.gains = g = gains or SensorHealthGains()
         filters = {_R: 0.25, 6: 0.1, 7: 0.1, 8: 0.1, 9: 0.1, _P: 0.05, _Q: 0.05, _STEER: 0.05}
         self.tests = [ResidualTest(g, filters.get(i, 0.0)) for i in range(15)]
-        self.noise = {i: NoiseBurstTest(g, floor) for i, floor in zip(_NOISE_CHANNELS, _NOISE_FLOORS)}
-        self._noise_imu_steering = [(i, t) for i, t in self.noise.items() if not 6 <= i <= 9]
-        self._noise_wheels = [(i, t) for i, t in self.noise.items() if 6 <= i <= 9]
+        # toothed-wheel timing noise grows as ω²: the wheels' second differences are judged as Δ²ω / ω²
+        self.noise = NoiseBurstBank(g, _NOISE_FLOORS, tuple(6 <= i <= 9 for i in _NOISE_CHANNELS),
+                                    min_magnitude=_EDGE_EVERY_SAMPLE_RAD_S, channels=_NOISE_CHANNELS)
         self.wheel_accel = FilteredDerivative(0.1)
         self.ax_filter = LowPass(1.0 / (2.0 * math.pi * 0.1))
         self.yaw_accel = FilteredDerivative(0.1)
@@ -291,8 +329,7 @@ class SensorHealthMonitor:
     def reset(self) -> None:
         for t in self.tests:
             t.reset()
-        for t in self.noise.values():
-            t.reset()
+        self.noise.reset()
         self.wheel_accel.reset()
         self.ax_filter.reset(0.0)
         self.yaw_accel.reset()
@@ -346,12 +383,8 @@ class SensorHealthMonitor:
         # and every substitute is worse than a noisy but unbiased sensor.
         implausible = 0
         noisy = 0
-        for i, test in self._noise_imu_steering:
-            if test.step(x[i], ok[i], dt):
-                noisy |= 1 << i
-        for i, test in self._noise_wheels:  # toothed-wheel timing noise grows as ω²: judge Δ²ω / ω²
-            w = abs(x[i])
-            if test.step(x[i], ok[i] and w > _EDGE_EVERY_SAMPLE_RAD_S, dt, max(w, 1.0) ** 2):
+        for i, alarm in zip(_NOISE_CHANNELS, self.noise.step(x, ok, dt)):
+            if alarm:
                 noisy |= 1 << i
         self.noisy = noisy
 
@@ -416,8 +449,13 @@ class SensorHealthMonitor:
         # (so that it can clear).
         wheel_load = v.mass_kg * GRAVITY_M_S2 / 4.0
         references = [j for j in range(4) if usable[j] and ref[6 + j] and wheel_gripping[j]]
+        reference_speeds = sorted([wheel_cog[j] for j in references])
         for i in range(4):
-            others = sorted([wheel_cog[j] for j in references if j != i])
+            if i in references:
+                others = reference_speeds.copy()
+                others.remove(wheel_cog[i])
+            else:
+                others = reference_speeds
             torque = abs(x[10 + i])
             if len(others) < 2:
                 tests[6 + i].step(0.0, 1.0, False, dt)
