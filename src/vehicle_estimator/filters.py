@@ -116,13 +116,17 @@ class MovingAverage:
     def reset(self) -> None:
         self.window: deque[float] = deque(maxlen=self.length)
         self.total = 0.0
+        self.count = 0  # samples in the window
 
     def step(self, u: float) -> float:
-        if len(self.window) == self.length:
-            self.total -= self.window[0]
-        self.window.append(u)
+        window = self.window
+        if self.count == self.length:
+            self.total -= window[0]
+        else:
+            self.count += 1
+        window.append(u)
         self.total += u
-        return self.total / len(self.window)
+        return self.total / self.count
 
 
 class RecursiveLeastSquares2:

@@ -161,31 +161,32 @@ class InputGuard:
         candidates, rate_limit, has_valid = self.candidates, self.rate_limit, self.has_valid
         block_samples, block_repeats = self.block_samples, self.block_repeats
         for i, value in enumerate(values):
-            age[i] += dt
-            if not abs(value) <= limit[i]:  # NaN, ±Inf (every limit is finite) or out of range
+            bound = limit[i]
+            if not -bound <= value <= bound:  # NaN, ±Inf (every limit is finite) or out of range
                 fault |= 1 << i
                 unchanged[i] = 0.0
                 candidates[i] = 0
+                age[i] += dt
                 continue
             last = previous[i]
-            repeated = 1.0 if value == last else 0.0
-            stale[i] += stale_weight * (repeated - stale[i])
+            repeated = value == last
+            stale[i] += stale_weight * ((1.0 if repeated else 0.0) - stale[i])
             if not noisy[i]:
                 block_samples[i] += 1
-                block_repeats[i] += value == last
+                block_repeats[i] += repeated
                 if block_samples[i] >= block:
                     noisy[i] = block_repeats[i] <= 0.02 * block
                     block_samples[i] = block_repeats[i] = 0
             unchanged[i] = unchanged[i] + dt if repeated else 0.0
-            if has_valid[i] and abs(value - held[i]) > rate_limit[i] * age[i]:
+            # age: the time since the held value was sampled, this sample included
+            if has_valid[i] and abs(value - held[i]) > rate_limit[i] * (age[i] + dt):
                 # Too fast a change from the last valid sample: a spike, unless the following
                 # samples agree with it (then it was a real step and the new level is taken).
                 consistent = abs(value - last) <= rate_limit[i] * dt
                 candidates[i] = candidates[i] + 1 if consistent or candidates[i] == 0 else 1
                 previous[i] = value
                 if candidates[i] <= _SPIKE_CONFIRM_SAMPLES:
-                    fault |= 1 << i
-                    age[i] -= dt  # a spike candidate is a sample: it earns the held value no allowance
+                    fault |= 1 << i  # a spike candidate is a sample: it earns the held value no allowance
                     continue
             candidates[i] = 0
             previous[i] = value
@@ -195,8 +196,8 @@ class InputGuard:
         w0, w1, w2, w3 = held[6], held[7], held[8], held[9]  # the wheel speeds (SPEC 5 order)
         moving = max(w0, w1, w2, w3) > _MOVING_WHEEL_RAD_S or min(w0, w1, w2, w3) < -_MOVING_WHEEL_RAD_S
         if moving:
-            frozen_s, stale_fraction = p.frozen_s, p.stale_fraction
-            live_wheel = self._live_wheel_rad_s
+            frozen_s, stale_fraction, stale_window = p.frozen_s, p.stale_fraction, p.stale_window_s
+            live_wheel, live_s = self._live_wheel_rad_s, self.live_s
             for i in range(_STEERING):
                 if not noisy[i]:
                     continue
@@ -208,9 +209,8 @@ class InputGuard:
                 else:
                     live = True
                 # Repeats from before (a slow toothed wheel between edges) do not count as stale.
-                self.live_s[i] = self.live_s[i] + dt if live else 0.0
-                judged_stale = self.live_s[i] >= p.stale_window_s and stale[i] > stale_fraction
-                if live and (unchanged[i] >= frozen_s or judged_stale):
+                live_for = live_s[i] = live_s[i] + dt if live else 0.0
+                if live and (unchanged[i] >= frozen_s or (live_for >= stale_window and stale[i] > stale_fraction)):
                     fault |= 1 << (FROZEN_SHIFT + i)
         self.fault = fault
         for w in range(4):

@@ -277,6 +277,7 @@ class LateralForceEstimator:
                                                  g.initial_covariance_n2)
         else:
             self.filter = ExtendedKalmanFilter2(g.process_noise_n2, r, [0.0, 0.0], g.initial_covariance_n2)
+        self._unscented = isinstance(self.filter, UnscentedKalmanFilter2)
         self.yaw_accel = FilteredDerivative(g.yaw_accel_filter_s)
         self.reset()
 
@@ -303,25 +304,34 @@ class LateralForceEstimator:
             fyr_temp = may * lf / (lf + lr)
         c, s = math.cos(delta), math.sin(delta)
         y = measurement_residual(v, ax_road, ay_road, psi_dd, delta, vx, fx, mass, fyf_temp, fyr_temp)
+        c_lf = c * lf
 
         def h(x: Vector) -> Vector:  # Eq. 3-42
-            return [-x[0] * s, x[0] * c + x[1], x[0] * c * lf - x[1] * lr]
+            x1 = x[0]
+            return (-x1 * s, x1 * c + x[1], x1 * c_lf - x[1] * lr)
 
         f = self.filter
         f.predict()  # Eq. 3-43
-        if isinstance(f, UnscentedKalmanFilter2):
+        if self._unscented:
             f.update(y, h)  # Eq. 3-44
         else:
             f.update(y, h, measurement_matrix(delta, lf, lr))
         limit = g.state_limit_n
-        f.x = [min(max(f.x[0], -limit), limit), min(max(f.x[1], -limit), limit)]
-        fyf = fyf_temp + f.x[0]
-        fyr = fyr_temp + f.x[1]
+        x1, x2 = f.x
+        x1 = f.x[0] = min(max(x1, -limit), limit)
+        x2 = f.x[1] = min(max(x2, -limit), limit)
+        fyf = fyf_temp + x1
+        fyr = fyr_temp + x2
         self.axle = (fyf, fyr)
         out = self.force
-        for k, (axle_force, left, right) in enumerate(((fyf, fz[0], fz[1]), (fyr, fz[2], fz[3]))):
-            total = left + right
-            share = left / total if total > 1.0 else 0.5
-            out[2 * k] = share * axle_force  # Eqs. 3-47, 3-49
-            out[2 * k + 1] = (1.0 - share) * axle_force  # Eqs. 3-48, 3-50
+        left, right = fz[0], fz[1]
+        total = left + right
+        share = left / total if total > 1.0 else 0.5
+        out[0] = share * fyf  # Eq. 3-47
+        out[1] = (1.0 - share) * fyf  # Eq. 3-48
+        left, right = fz[2], fz[3]
+        total = left + right
+        share = left / total if total > 1.0 else 0.5
+        out[2] = share * fyr  # Eq. 3-49
+        out[3] = (1.0 - share) * fyr  # Eq. 3-50
         return out

@@ -157,7 +157,9 @@ class InverseLuGreWheel:
             self._dt = dt
             self._bristle_decay = math.exp(-t.sigma0_per_m * dt / t.sigma1_s_per_m)
         sigma0 = t.sigma0_per_m
-        mu = max(-2.0, min(2.0, fy / fz))
+        mu = fy / fz
+        if not -2.0 <= mu <= 2.0:  # clipped to ±2 (NaN → 2, as max(−2, min(2, ·)) would)
+            mu = -2.0 if mu < -2.0 else 2.0
         target = mu / sigma0
         z_new = target + (self.z - target) * self._bristle_decay  # σ1 ż' + σ0 z' = μ
         z_dot = (mu - sigma0 * z_new) / t.sigma1_s_per_m
@@ -172,7 +174,9 @@ class InverseLuGreWheel:
         weight = self.weight = g.forgetting * self.weight + 1.0
         v_r = v_prev + (raw - v_prev) / weight  # recursive weighted least squares of a constant
         limit = g.slip_velocity_limit_m_s
-        v_r = self.slip_velocity = max(-limit, min(limit, v_r))
+        if not -limit <= v_r <= limit:  # NaN → the limit, as max(−l, min(l, ·)) would
+            v_r = -limit if v_r < -limit else limit
+        self.slip_velocity = v_r
         return v_r
 
 

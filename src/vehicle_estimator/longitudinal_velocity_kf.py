@@ -180,6 +180,7 @@ class SlipDetector:
             a.reset()
         self.integrated_accel = 0.0  # ∫ v̇_x dt [m/s]: the vehicle's own speed change
         self.noise_variance = [0.0] * 4  # σ̂² of ω − ω̄_M per wheel [rad²/s²]
+        self._noise_dt = math.nan  # the step size the noise estimate's weight is for
         self.noise_sigma = 0.0  # n_σ σ̂ of the last step [rad/s]
         self.change_mean = [0.0] * 4  # slow mean of ω − ω̄_M per wheel [rad/s]
         self.relative_history: list[deque[float]] = [deque(maxlen=self.long_samples + 1) for _ in range(4)]
@@ -257,14 +258,19 @@ class SlipDetector:
 
     def _noise_sigma(self, changes: list[float], usable: list[bool], dt: float) -> float:
         """σ̂ [rad/s] of ω − ω̄_M: the smallest usable wheel's (module docstring)."""
-        weight = min(1.0, dt / self.gains.noise_time_constant_s)
+        if dt != self._noise_dt:
+            self._noise_dt = dt
+            self._noise_weight = min(1.0, dt / self.gains.noise_time_constant_s)
+        weight = self._noise_weight
+        mean, variance = self.change_mean, self.noise_variance
         smallest = math.inf
         for i in range(4):
             if usable[i]:
                 c = changes[i]
-                self.change_mean[i] += weight * (c - self.change_mean[i])
-                self.noise_variance[i] += weight * ((c - self.change_mean[i]) ** 2 - self.noise_variance[i])
-                smallest = min(smallest, self.noise_variance[i])
+                m = mean[i] = mean[i] + weight * (c - mean[i])
+                var = variance[i] = variance[i] + weight * ((c - m) ** 2 - variance[i])
+                if var < smallest:
+                    smallest = var
         return math.sqrt(smallest) if smallest < math.inf else 0.0
 
     def _resize_windows(self, samples: int, dt: float) -> None:

@@ -148,6 +148,8 @@ class ResidualTest:
             self._dt = dt
             self._filter_weight = min(1.0, dt / self.filter_s) if self.filter_s > 0.0 else 1.0
             self._offset_weight = dt / self.gains.offset_time_constant_s
+            # beyond this, ΔT / (2 t_learnt) < ΔT/τ (with a margin far above rounding)
+            self._mean_until_s = 0.5 * self.gains.offset_time_constant_s * (1.0 + 1e-9)
         if offset_rate:
             self.offset += offset_rate * dt
         if self.filter_s > 0.0:  # filtered whether judged or not: a flickering gate must not restart it
@@ -187,8 +189,13 @@ class ResidualTest:
                 self.cusum = 0.0
         if not alarm and z < drift and learn:
             learnt_s = self.learnt_s = self.learnt_s + dt
-            weight = max(self._offset_weight, dt / max(learnt_s, dt) * 0.5)
-            self.offset += min(weight, 1.0) * deviation
+            # weight max(ΔT/τ, ΔT / (2 t_learnt)), at most 1: the mean of what was learnt, then a
+            # low-pass of τ once 2 t_learnt > τ (the common case, taken without the divisions)
+            if learnt_s > self._mean_until_s:
+                weight = self._offset_weight
+            else:
+                weight = max(self._offset_weight, dt / max(learnt_s, dt) * 0.5)
+            self.offset += (weight if weight < 1.0 else 1.0) * deviation
         return alarm
 
 
@@ -220,6 +227,7 @@ class NoiseBurstBank:
         if len(self.relative) != n:
             raise ValueError(f"noise bank: {len(self.relative)} relative flags for {n} channels")
         self.min_magnitude = min_magnitude  # for the relative channels only
+        self._table = tuple(zip(range(n), self.channels, self.floors, self.relative))
         self.reset()
 
     def reset(self) -> None:
@@ -243,21 +251,21 @@ class NoiseBurstBank:
         short_weight, learn_weight = self._short_weight, self._learn_weight
         clip_factor, ratio, min_magnitude = self.gains.noise_clip, self.gains.noise_ratio, self.min_magnitude
         x1s, x2s, shorts, learnts, counts, alarms = self.x1, self.x2, self.short, self.learnt, self.samples, self.alarm
-        for i, (channel, floor, relative) in enumerate(zip(self.channels, self.floors, self.relative)):
+        for i, channel, floor, relative in self._table:
             x = values[channel]
             if relative:
                 w = x if x >= 0.0 else -x
                 if not (valid[channel] and w > min_magnitude):
                     x1s[i] = x2s[i] = math.nan
                     continue
-                scale = w * w if w > 1.0 else 1.0
-            elif not valid[channel]:
+                x1 = x1s[i]
+                d2 = (x - 2.0 * x1 + x2s[i]) / (w * w if w > 1.0 else 1.0)
+            elif valid[channel]:
+                x1 = x1s[i]
+                d2 = x - 2.0 * x1 + x2s[i]
+            else:
                 x1s[i] = x2s[i] = math.nan
                 continue
-            else:
-                scale = 1.0
-            x1 = x1s[i]
-            d2 = (x - 2.0 * x1 + x2s[i]) / scale
             x2s[i] = x1
             x1s[i] = x
             if d2 != d2:
@@ -269,9 +277,10 @@ class NoiseBurstBank:
             short = shorts[i]
             short += short_weight * ((clip if clip < square else square) - short)
             shorts[i] = short
-            alarm = alarms[i] = counts[i] * dt > 1.0 and short > ratio * level  # warm after a second
+            samples = counts[i]
+            alarm = alarms[i] = samples * dt > 1.0 and short > ratio * level  # warm after a second
             if not alarm:
-                samples = counts[i] = counts[i] + 1
+                samples = counts[i] = samples + 1
                 count_weight = 1.0 / samples
                 weight = count_weight if count_weight > learn_weight else learn_weight
                 limit = 10.0 * level if samples * dt > 1.0 else square
@@ -339,6 +348,7 @@ class SensorHealthMonitor:
         self.yaw_per_metre = 1.0  # the yaw residual's normalisation of the last step [1/m]
         self.ay_envelope = 0.0
         self.yaw_envelope = 0.0
+        self._dt = math.nan  # the step size the per-step constants are for
 
     @property
     def wheel_acceleration(self) -> float:
@@ -375,8 +385,11 @@ class SensorHealthMonitor:
             ok = _ALL_SOUND
         excluded = bad | self.implausible
         ref = [not excluded & (1 << i) for i in range(15)] if excluded else _ALL_SOUND
+        if dt != self._dt:  # per-step constants, recomputed only when the step size changes
+            self._dt = dt
+            self._envelope_keep = 1.0 - min(1.0, dt / g.excitation_hold_s)
         # The lateral excitation the σ terms grow with: |a_y|, held and decaying over excitation_hold_s.
-        decayed = self.ay_envelope * (1.0 - min(1.0, dt / g.excitation_hold_s))
+        decayed = self.ay_envelope * self._envelope_keep
         envelope = self.ay_envelope = max(abs(ay) if ok[_AY] else decayed, decayed)
 
         # Noise bursts: reported (``noisy``), not substituted — the blocks' filters average noise,
@@ -402,11 +415,16 @@ class SensorHealthMonitor:
         yaw_sound = ref[_R] and not tests[_R].alarm  # the other tests lean on the yaw rate
 
         # a_x against the gripping wheels' acceleration.
-        gripping = [i for i in range(4) if usable[i] and ref[6 + i] and wheel_gripping[i]]
+        sound = [i for i in range(4) if usable[i] and ref[6 + i]]
+        gripping = [i for i in sound if wheel_gripping[i]]
         # The wheels are the reference even when the slip rules doubt them all (never v̂_x: a
         # substitute a_x from v̂_x's own trend closes an unstable loop).
-        sound = gripping or [i for i in range(4) if usable[i] and ref[6 + i]]
-        mean_speed = sum(wheel_cog[i] for i in sound) / len(sound) if sound else 0.0
+        sound = gripping or sound
+        mean_speed = 0.0
+        if sound:
+            for i in sound:
+                mean_speed += wheel_cog[i]
+            mean_speed /= len(sound)
         wheel_accel = self.wheel_accel.step(mean_speed, dt)
         ax_filtered = self.ax_filter.step(ax, dt)
         # σ grows with the reference's acceleration, not the measurement's (a faulty value must
@@ -448,7 +466,7 @@ class SensorHealthMonitor:
         # is a sensor's fault; a free wheel spinning fast on ice is not), or while it is flagged
         # (so that it can clear).
         wheel_load = v.mass_kg * GRAVITY_M_S2 / 4.0
-        references = [j for j in range(4) if usable[j] and ref[6 + j] and wheel_gripping[j]]
+        references = gripping
         reference_speeds = sorted([wheel_cog[j] for j in references])
         for i in range(4):
             if i in references:
@@ -473,7 +491,7 @@ class SensorHealthMonitor:
         # Steering against the yaw rate (neutral steer plus an understeer band).
         delta = x[_STEER] / v.steering_ratio
         steer_yaw = speed * delta / v.wheelbase_m if moving else 0.0
-        yaw_decayed = self.yaw_envelope * (1.0 - min(1.0, dt / g.excitation_hold_s))
+        yaw_decayed = self.yaw_envelope * self._envelope_keep
         self.yaw_envelope = max(abs(yaw_rate), abs(steer_yaw), yaw_decayed)
         sigma = g.steering_sigma_rad_s + g.steering_sigma_per_yaw * self.yaw_envelope
         tests[_STEER].step(yaw_rate - steer_yaw, sigma, ok[_STEER] and yaw_sound and moving and abs(ay) < 6.0, dt)
