@@ -313,10 +313,22 @@ _YAW_CHECK_MAX_AY_M_S2 = 6.0  # beyond ~0.6 g (held) the inner wheels unload: no
 # the rear wheels' rolling radii, a term that grows with a_y and is not an offset (learnt through a
 # long curve and carried onto the straight, it raised a false alarm on M11, validation world 200).
 _YAW_LEARN_MAX_AY_M_S2 = 1.0
+_WHEELS_AGREE = 0.1  # without gripping wheels, the others' spread within this fraction of their median
 _EDGE_EVERY_SAMPLE_RAD_S = 30.0  # a 48-tooth wheel has a new edge in every 5 ms sample above ~26 rad/s
 _NOISE_CHANNELS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 14)
 _ALL_SOUND = (True,) * 15  # ``ok`` and ``ref`` when no input is bad or implausible (the usual step)
 _JUDGED = (_AX, _AY, _AZ, _P, _Q, _R, 6, 7, 8, 9, _STEER)
+
+
+def middle_mean(values: list[float]) -> float:
+    """Mean of the values without the largest and the smallest once there are three or more (the
+    median of three, the mean of the middle two of four); 0 for none."""
+    n = len(values)
+    if n < 3:
+        return sum(values) / n if n else 0.0
+    ordered = sorted(values)
+    middle = ordered[1:-1]
+    return sum(middle) / len(middle)
 
 
 class SensorHealthMonitor:
@@ -415,16 +427,14 @@ class SensorHealthMonitor:
         yaw_sound = ref[_R] and not tests[_R].alarm  # the other tests lean on the yaw rate
 
         # a_x against the gripping wheels' acceleration.
-        sound = [i for i in range(4) if usable[i] and ref[6 + i]]
-        gripping = [i for i in sound if wheel_gripping[i]]
+        usable_wheels = [i for i in range(4) if usable[i] and ref[6 + i]]
+        gripping = [i for i in usable_wheels if wheel_gripping[i]]
         # The wheels are the reference even when the slip rules doubt them all (never v̂_x: a
-        # substitute a_x from v̂_x's own trend closes an unstable loop).
-        sound = gripping or sound
-        mean_speed = 0.0
-        if sound:
-            for i in sound:
-                mean_speed += wheel_cog[i]
-            mean_speed /= len(sound)
+        # substitute a_x from v̂_x's own trend closes an unstable loop). Their middle, not their
+        # mean: a wheel that has just gone wrong (read 0, say) and is not yet found must not move
+        # the reference — it would make a sound a_x implausible and then stand in for it.
+        sound = gripping or usable_wheels
+        mean_speed = middle_mean([wheel_cog[i] for i in sound])
         wheel_accel = self.wheel_accel.step(mean_speed, dt)
         ax_filtered = self.ax_filter.step(ax, dt)
         # σ grows with the reference's acceleration, not the measurement's (a faulty value must
@@ -466,7 +476,12 @@ class SensorHealthMonitor:
         # is a sensor's fault; a free wheel spinning fast on ice is not), or while it is flagged
         # (so that it can clear).
         wheel_load = v.mass_kg * GRAVITY_M_S2 / 4.0
-        references = gripping
+        # The reference wheels: the gripping ones; while fewer than two grip (the slip rules doubt
+        # every wheel for a while after one goes wrong, and in hard maneuvers), every usable wheel,
+        # and then only a wheel far slower than their median with no brake on it is judged — a
+        # wheel reading 0 at speed is found whatever the slip rules say.
+        fallback = len(gripping) < 2
+        references = usable_wheels if fallback else gripping
         reference_speeds = sorted([wheel_cog[j] for j in references])
         for i in range(4):
             if i in references:
@@ -480,7 +495,11 @@ class SensorHealthMonitor:
                 continue
             median = others[len(others) // 2] if len(others) % 2 else 0.5 * (others[0] + others[1])
             free = x[10 + i] > -_FREE_WHEEL_BRAKE_N_M  # no brake torque that could lock it
-            if not (wheel_gripping[i] or (free and wheel_cog[i] < 0.5 * median) or tests[6 + i].alarm):
+            # without gripping references, the others must agree within _WHEELS_AGREE of their
+            # median (on ice the spinning wheels do not, and a slower one is not a fault)
+            slower = free and wheel_cog[i] < 0.5 * median and (
+                not fallback or others[-1] - others[0] < _WHEELS_AGREE * abs(median))
+            if not ((wheel_gripping[i] and not fallback) or slower or tests[6 + i].alarm):
                 tests[6 + i].step(0.0, 1.0, False, dt)
                 continue
             sigma = (g.wheel_sigma_m_s + g.wheel_sigma_per_speed * speed

@@ -246,3 +246,56 @@ def test_a_long_curve_does_not_teach_the_yaw_test_a_false_offset():
             flags.append(monitor.step(x, 0, [True] * 4, [speed] * 4, grip, yaw_rate, speed, 0.0, 0.0, 0.0,
                                       (0.0, 0.0), True, DT))
     assert not any(f & (1 << YAW) for f in flags)
+
+
+def _straight_drive(monitor, seconds: float, speed: float, wheel_speeds, gripping, rng, torque: float = 0.0):
+    """A straight drive at ``speed`` with noisy sensors; ``wheel_speeds(k)`` gives the four COG speeds."""
+    v = monitor.vehicle
+    flags = []
+    for k in range(int(seconds / DT)):
+        cog = [c + 0.05 * rng.standard_normal() for c in wheel_speeds(k)]
+        x = [0.02 * rng.standard_normal(), 0.02 * rng.standard_normal(), 9.80665 + 0.02 * rng.standard_normal(),
+             0.001 * rng.standard_normal(), 0.001 * rng.standard_normal(), 0.001 * rng.standard_normal(),
+             *(c / v.effective_radius_m for c in cog), torque, torque, torque, torque, 0.0]
+        flags.append(monitor.step(x, 0, [True] * 4, cog, gripping(k), 0.0, speed, 0.0, 0.0, 0.0, (0.0, 0.0), True, DT))
+    return flags
+
+
+def test_a_wheel_reading_zero_is_found_while_the_slip_rules_doubt_every_wheel():
+    """The wheels are judged against the median of the others. While the slip rules doubt every
+    wheel (a slalom, or right after one wheel has gone wrong) there were no reference wheels and a
+    front wheel reading 0 at 15 m/s went unflagged (validation set, M3 on the compact car: v̂_x 2.9 m/s
+    off); the usable wheels' median is then the reference for a wheel far slower than it."""
+    from vehicle_estimator.parameters import VehicleModelParameters
+    from vehicle_estimator.sensor_health import SensorHealthMonitor
+
+    monitor = SensorHealthMonitor(VehicleModelParameters())
+    rng = np.random.default_rng(7)
+    speed = 15.0
+    nobody = lambda k: [False] * 4  # noqa: E731
+    assert not any(_straight_drive(monitor, 3.0, speed, lambda k: [speed] * 4, nobody, rng))
+    flags = _straight_drive(monitor, 1.0, speed, lambda k: [speed, 0.0, speed, speed], nobody, rng)
+    bit = 1 << INPUT_NAMES.index("omega_fr")
+    found = next((k for k, f in enumerate(flags) if f & bit), None)
+    assert found is not None and found * DT < 0.3
+    assert not any(f & ~bit for f in flags)  # nothing else is blamed
+
+
+def test_one_wheel_going_wrong_does_not_make_a_sound_ax_implausible():
+    """a_x is judged against the wheels' acceleration: of the gripping wheels, or of every usable one
+    while the slip rules doubt them all. With one wheel reading 0 and the verdicts flickering (as
+    they do in a slalom) the wheels' mean stepped by 3.75 m/s at every flicker — a huge wheel
+    acceleration — and the sound a_x was found implausible, then substituted by the corrupted wheels
+    (validation set, M3 on the compact car: v̂_x 2.9 m/s off); the wheels' middle does not move."""
+    from vehicle_estimator.parameters import VehicleModelParameters
+    from vehicle_estimator.sensor_health import SensorHealthMonitor
+
+    monitor = SensorHealthMonitor(VehicleModelParameters())
+    rng = np.random.default_rng(8)
+    speed = 15.0
+    everyone = lambda k: [True] * 4  # noqa: E731
+    torque = 600.0  # driving: the wheel test's band is wide, so the zero-reading wheel is found late
+    assert not any(_straight_drive(monitor, 3.0, speed, lambda k: [speed] * 4, everyone, rng, torque))
+    flags = _straight_drive(monitor, 1.0, speed, lambda k: [speed, 0.0, speed, speed],
+                            lambda k: [False, False, True, True] if k % 30 < 10 else [False] * 4, rng, torque)
+    assert not any(f & (1 << AX) for f in flags)
