@@ -87,6 +87,24 @@ def test_the_shipped_fault_campaign():
     assert len(c.runs) == 3 * 2 * (1 + 15 * 11 + 3)
     assert len({r.digest("x") for r in c.runs}) == len(c.runs)
     assert {len(r.faults or ()) for r in c.runs} == {0, 1, 2}
+    assert c.set_name == "validation" and {r.noise_seed for r in c.runs} == {2}
+
+
+def test_a_campaign_file_runs_on_another_evaluation_set():
+    """``load_campaign(path, "report")`` (the CLI's ``--set report``): the same grid on the report
+    set's first noise seed, which no other set uses; an unknown set is an error naming the file."""
+    from vehicle_rigs.campaign import load_campaign
+    from vehicle_rigs.evaluation_sets import TUNING, VALIDATION, report_set
+
+    path = Path(__file__).resolve().parents[1] / "ssp" / "campaigns" / "faults.toml"
+    own, report = load_campaign(path), load_campaign(path, "report")
+    assert report.set_name == "report" and len(report.runs) == len(own.runs)
+    seeds = {r.noise_seed for r in report.runs}
+    assert seeds == {report_set().sensor_seeds[0]}
+    assert not seeds & set(TUNING.sensor_seeds + VALIDATION.sensor_seeds)
+    assert not {r.digest("x") for r in report.runs} & {r.digest("x") for r in own.runs}
+    with pytest.raises(ValueError, match="faults.toml"):
+        load_campaign(path, "holdout")
 
 
 def test_a_faulted_run_through_the_fmus(fmu_dir):

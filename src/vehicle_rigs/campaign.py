@@ -111,8 +111,9 @@ class Campaign:
     sensitivity: tuple = ()  # vehicle_rigs.sensitivity.SensitivityTable, one per [[sensitivity]] table
 
 
-def load_campaign(path: Path) -> Campaign:
-    """Read a campaign file; a ValueError names the file and the entry at fault."""
+def load_campaign(path: Path, set_name: str | None = None) -> Campaign:
+    """Read a campaign file; a ValueError names the file and the entry at fault. ``set_name``
+    (tuning, validation, report) runs the file's grid on that evaluation set instead of its own."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
@@ -120,7 +121,10 @@ def load_campaign(path: Path) -> Campaign:
         raise ValueError(f"{path}: {error}") from None
     head, grid = data.get("campaign", {}), data.get("grid", {"rigs": []} if "sensitivity" in data else {})
     name = head.get("name", path.stem)
-    chosen = evaluation_set(head.get("set", "validation"), int(head.get("report_seed", REPORT_SEED)))
+    try:
+        chosen = evaluation_set(set_name or head.get("set", "validation"), int(head.get("report_seed", REPORT_SEED)))
+    except ValueError as error:
+        raise ValueError(f"{path}: {error}") from None
     rigs = grid.get("rigs", list(MANEUVERS))
     unknown = [r for r in rigs if r not in MANEUVERS]
     if unknown:

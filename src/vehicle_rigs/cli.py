@@ -121,7 +121,10 @@ def main(argv: list[str] | None = None) -> int:
     p_camp.add_argument("file", type=Path)
     p_camp.add_argument("--scheduler", default=None, help="a Dask scheduler address (default: a local cluster)")
     p_camp.add_argument("--workers", type=int, default=None, help="local cluster workers (default: the cores)")
-    p_camp.add_argument("--out", type=Path, default=None, help="results folder (default results/campaigns/<name>)")
+    p_camp.add_argument("--set", dest="set_name", choices=("tuning", "validation", "report"), default=None,
+                        help="run the file's grid on this evaluation set (default: the file's own)")
+    p_camp.add_argument("--out", type=Path, default=None,
+                        help="results folder (default results/campaigns/<name>, <name>-<set> with another --set)")
     p_camp.add_argument("--timeout", type=float, default=900.0, help="wall-time limit of one run [s]")
     p_camp.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
     p_cross = sub.add_parser("cross-check", help="write the estimator's FMI cross-check files for a rig")
@@ -168,11 +171,13 @@ def main(argv: list[str] | None = None) -> int:
             from .campaign import load_campaign, run_campaign
 
             try:
-                campaign = load_campaign(args.file)
+                campaign = load_campaign(args.file, args.set_name)
+                own = load_campaign(args.file).set_name if args.set_name else campaign.set_name
             except ValueError as error:
                 print(f"error: {error}", file=sys.stderr)
                 return 2
-            out = args.out or RESULTS / "campaigns" / campaign.name
+            folder = campaign.name if campaign.set_name == own else f"{campaign.name}-{campaign.set_name}"
+            out = args.out or RESULTS / "campaigns" / folder
             print(f"campaign {campaign.name}: {len(campaign.runs)} runs on the {campaign.set_name} set -> {out}")
             rows = run_campaign(campaign, out, args.scheduler, args.fmu_dir, args.workers, args.timeout)
             summary = (out / "summary.txt").read_text()
