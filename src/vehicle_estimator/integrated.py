@@ -434,7 +434,9 @@ class IntegratedEstimator:
         roll_gyro_bias, pitch_gyro_bias = self.roll_pitch.gyro_biases
         bank, grade = self.road.step((p_rate - roll_gyro_bias, q_rate - pitch_gyro_bias, r_rate), ax, ay, dt,
                                      roll=prev.roll, pitch=prev.pitch, body_rates=self.roll_pitch.body_rates,
-                                     vx=prev.vx, vy=prev.vy, anchored_s=self.anchored_time, wheels_stopped=standing)
+                                     vx=prev.vx, vy=prev.vy, anchored_s=self.anchored_time, wheels_stopped=standing,
+                                     roll_rate_substituted=roll_rate_substituted,
+                                     pitch_rate_substituted=pitch_rate_substituted)
         if accelerometer_substituted:  # no mass information in a substituted accelerometer
             mass = self.mass_identification.mass
         else:

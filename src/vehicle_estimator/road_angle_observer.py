@@ -188,7 +188,8 @@ class RoadAngleObserver:
 
     def step(self, rates: tuple[float, float, float], ax: float, ay: float, dt: float, *, roll: float,
              pitch: float, body_rates: tuple[float, float], vx: float, vy: float, anchored_s: float,
-             wheels_stopped: bool = False) -> tuple[float, float]:
+             wheels_stopped: bool = False, roll_rate_substituted: bool = False,
+             pitch_rate_substituted: bool = False) -> tuple[float, float]:
         """(bank, grade) [rad] from the gyro rates [rad/s], the measured a_x, a_y [m/s²], the body
         angles and rates, and the velocity estimates of the previous step.
 
@@ -215,6 +216,12 @@ class RoadAngleObserver:
         self.quiet = calm and self.quiet_time >= g.quiet_hold_s
         self.frame = frame_rates(rates, roll, pitch, body_rates[0], body_rates[1])
         bank_rate, grade_rate = road_angle_rates(self.frame, self.bank.angle, self.grade.angle)
+        # A substituted gyro says nothing of the road: its axis is not integrated (the road's
+        # angle is carried, and corrected by its quasi-static angle where the road is quiet).
+        if roll_rate_substituted:
+            bank_rate = 0.0
+        if pitch_rate_substituted:
+            grade_rate = 0.0
         self.rates = (bank_rate, grade_rate)
         gravity = GRAVITY_M_S2
         bank_static = math.asin(max(-1.0, min(1.0, (ay - yaw_rate * vx) / gravity))) - roll  # Eq. 4-13

@@ -67,12 +67,20 @@ class BodyAngleGains:
     road_rate_filter_s: float = 0.2  # low-pass of the rate the body model cannot explain
     road_rate_deadband_rad_s: float = 0.02  # below it that rate is the body model's error, not the road
     recovery_s: float = 1.0  # after a substituted gyro rate: K1 stays at its slow-excitation value this long
+    # While the gyro is substituted (issue 13, ``substitute_model_angle``): the angle follows the 1-DOF
+    # model's angle led by ``substitute_lead_s``, φ_m + τ φ̇_m (the model lags the body by about that
+    # much), pulled towards it at ``substitute_gain_per_s``, and no gyro bias is learnt; false keeps
+    # the older behaviour (the model rate integrated, K1 towards the low-passed model angle).
+    substitute_model_angle: bool = True
+    substitute_lead_s: float = 0.02
+    substitute_gain_per_s: float = 5.0
 
     RANGES = (
         ("gain_slow_per_s", 0.0, 50.0), ("gain_fast_per_s", 0.0, 50.0), ("gain_filter_per_s", 0.0, 50.0),
         ("jerk_threshold_m_s3", 0.0, 1e3), ("jerk_filter_s", 1e-3, 1.0), ("filter_cutoff_hz", 0.01, 50.0),
         ("bias_gain_per_s2", 0.0, 10.0), ("bias_limit_rad_s", 0.0, 1.0), ("angle_limit_rad", 0.01, 1.5),
         ("road_rate_filter_s", 1e-3, 10.0), ("road_rate_deadband_rad_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0),
+        ("substitute_lead_s", 0.0, 1.0), ("substitute_gain_per_s", 0.0, 100.0),
     )
 
     def __post_init__(self) -> None:
@@ -84,7 +92,7 @@ class BodyAngleGains:
 
 
 # The roll channel's defaults: deviation 5 off (see the module docstring).
-ROLL_GAINS = BodyAngleGains(separate_road_rate=False)
+ROLL_GAINS = BodyAngleGains(separate_road_rate=False, substitute_lead_s=0.04)
 
 
 class BodyAngleObserver:
@@ -109,6 +117,7 @@ class BodyAngleObserver:
         self.bias = 0.0  # b̂
         self.model_angle = 0.0
         self.model_rate = 0.0
+        self.model_accel = 0.0
         self.model_filter.reset()
         self.jerk.reset()
         self.slow = True
@@ -126,7 +135,8 @@ class BodyAngleObserver:
             self.model_angle = moment / k_eff  # Eq. 3-5 / 3-9
             return self.model_angle
         inertia = self.inertia + mass * self.arm * self.arm
-        accel_angle = (moment - self.damping * self.model_rate - k_eff * self.model_angle) / inertia  # Eq. 3-3
+        accel_angle = self.model_accel = (moment - self.damping * self.model_rate - k_eff * self.model_angle
+                                          ) / inertia  # Eq. 3-3
         self.model_rate += dt * accel_angle
         self.model_angle += dt * self.model_rate
         return self.model_angle
@@ -155,13 +165,19 @@ class BodyAngleObserver:
             self.road_rate = unexplained - math.copysign(band, unexplained)
         else:
             self.road_rate = 0.0
-        self.last_rate = rate - self.road_rate - self.bias + k1 * error  # φ̂̇ (deviation 5)
+        if rate_substituted and gns.substitute_model_angle:  # the led model angle stands in for the gyro's integral
+            lead = gns.substitute_lead_s
+            target = self.model_angle + lead * self.model_rate
+            self.last_rate = (self.model_rate + lead * self.model_accel
+                              + gns.substitute_gain_per_s * (target - self.angle))
+        else:
+            self.last_rate = rate - self.road_rate - self.bias + k1 * error  # φ̂̇ (deviation 5)
         angle = self.angle + dt * self.last_rate  # Eq. 3-6
         limit = gns.angle_limit_rad
         self.angle = limit if angle > limit else (-limit if angle < -limit else angle)
         alpha = self.model_filter.coefficient(dt)
         self.filtered += alpha * (self.angle - self.filtered) + dt * gns.gain_filter_per_s * error  # Eq. 3-7
-        if self.slow and adapt_bias and gns.bias_gain_per_s2 > 0.0:
+        if self.slow and adapt_bias and not rate_substituted and gns.bias_gain_per_s2 > 0.0:  # a gyro's bias
             bias = self.bias - dt * gns.bias_gain_per_s2 * error
             bl = gns.bias_limit_rad_s
             self.bias = bl if bias > bl else (-bl if bias < -bl else bias)

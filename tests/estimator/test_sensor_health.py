@@ -299,3 +299,24 @@ def test_one_wheel_going_wrong_does_not_make_a_sound_ax_implausible():
     flags = _straight_drive(monitor, 1.0, speed, lambda k: [speed, 0.0, speed, speed],
                             lambda k: [False, False, True, True] if k % 30 < 10 else [False] * 4, rng, torque)
     assert not any(f & (1 << AX) for f in flags)
+
+
+@pytest.mark.parametrize("channel, angle, road", [("roll_rate", "roll", "road_bank"),
+                                                  ("pitch_rate", "pitch", "road_grade")])
+def test_a_body_gyro_outage_in_the_slalom_keeps_the_angle_on_the_model_and_the_road_still(
+        m3, clean_m3, channel, angle, road):
+    """A roll (pitch) gyro reading NaN for 1 s in the slalom (tuning seed): the angle follows the 1-DOF
+    model's, led by the model's lag, instead of integrating the model's rate (which left roll 1.5° off
+    in this slalom), and the road observer does not integrate the substituted axis (the bank drifted
+    0.8° during the fault). (Afterwards, while the body angle is pulled back onto the gyro, the bank
+    still takes up to 0.5° of that correction; holding it then was tried and lost as much elsewhere.)"""
+    r, samples = m3
+    fault = Fault(channel, "nan", 8.0, 1.0)
+    out = _estimate(r, samples, (fault,))
+    t = r["time"][1:]
+    during = np.nonzero((t >= fault.start_s) & (t <= fault.end_s))[0]
+    after = np.nonzero((t >= fault.start_s) & (t <= fault.end_s + 1.0))[0]
+    body = max(abs(out[k][angle] - clean_m3[k][angle]) for k in after)
+    tilt = max(abs(out[k][road] - clean_m3[k][road]) for k in during)
+    assert math.degrees(body) < 0.8
+    assert math.degrees(tilt) < 0.2
