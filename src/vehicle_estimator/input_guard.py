@@ -28,10 +28,12 @@ Every input has a bit in ``input_fault`` (the FMU's Integer output), in SPEC 5's
 from their predecessor in nearly every sample (fewer than 2 % repeats in a block of
 ``noisy_window_s``):
 real sensors are, ideal simulated ones need not be, and an exactly constant ideal signal is not a
-fault. Such a channel is frozen while the car moves when it reads bit-identical for ``frozen_s``
-(an IMU channel; a moving wheel; a non-zero torque), or when it is *stale* — more than
-``stale_fraction`` of the last ``stale_window_s`` samples repeat their predecessor (a bus dropping
-updates, an intermittent connector). The steering
+fault. Such a channel is frozen when it reads bit-identical for ``frozen_s`` — an IMU channel while
+the car rolls at all (a wheel above 2 rad/s), a moving wheel or a non-zero torque while it moves
+(a wheel above 10 rad/s) — or when it is *stale* — more than ``stale_fraction`` of the last
+``stale_window_s`` samples repeat their predecessor (a bus dropping updates, an intermittent
+connector). A channel found frozen stays frozen while it keeps its value, whatever the speed: an
+accelerometer frozen as the car brakes to a stop is not taken back when it stands. The steering
 angle is quantised and legitimately constant for seconds; a frozen steering sensor is found by
 ``sensor_health``'s steering/yaw cross-check instead.
 
@@ -66,7 +68,8 @@ _SPIKE_CONFIRM_SAMPLES = 3  # a new level held this long is a step, not a spike
 _WHEEL_SPEEDS = range(6, 10)
 _TORQUES = range(10, 14)
 _STEERING = 14
-_MOVING_WHEEL_RAD_S = 10.0  # the car moves: frozen IMU channels can be told
+_MOVING_WHEEL_RAD_S = 10.0  # the car moves: frozen wheel and torque channels can be told
+_ROLLING_WHEEL_RAD_S = 2.0  # the car rolls at all (0.8 m/s): a frozen IMU channel can be told
 
 
 @dataclass(frozen=True)
@@ -144,6 +147,7 @@ class InputGuard:
         self.fault = 0
         self.wheel_usable = [True] * 4
         self._dt = math.nan  # the step size the per-step constants are for
+        self._frozen = 0  # the channels frozen in the last step (bit per input)
 
     def step(self, values: list[float], dt: float) -> list[float]:
         """The cleaned inputs (invalid ones held); updates ``fault`` and ``wheel_usable``."""
@@ -194,11 +198,13 @@ class InputGuard:
             age[i] = 0.0
             has_valid[i] = True
         w0, w1, w2, w3 = held[6], held[7], held[8], held[9]  # the wheel speeds (SPEC 5 order)
-        moving = max(w0, w1, w2, w3) > _MOVING_WHEEL_RAD_S or min(w0, w1, w2, w3) < -_MOVING_WHEEL_RAD_S
-        if moving:
+        fastest = max(w0, w1, w2, w3, -min(w0, w1, w2, w3))
+        moving = fastest > _MOVING_WHEEL_RAD_S
+        rolling = fastest > _ROLLING_WHEEL_RAD_S
+        if rolling:
             frozen_s, stale_fraction, stale_window = p.frozen_s, p.stale_fraction, p.stale_window_s
             live_wheel, live_s = self._live_wheel_rad_s, self.live_s
-            for i in range(_STEERING):
+            for i in range(_STEERING if moving else 6):  # the IMU channels are judged at any rolling speed
                 if not noisy[i]:
                     continue
                 v = previous[i]
@@ -212,6 +218,14 @@ class InputGuard:
                 live_for = live_s[i] = live_s[i] + dt if live else 0.0
                 if live and (unchanged[i] >= frozen_s or (live_for >= stale_window and stale[i] > stale_fraction)):
                     fault |= 1 << (FROZEN_SHIFT + i)
+        # A channel found frozen stays frozen while it keeps its value, moving or not: an
+        # accelerometer frozen as the car brakes to a stop is not taken back when it stands.
+        latched = self._frozen & ~fault
+        if latched:
+            for i in range(_STEERING):
+                if latched >> i & 1 and unchanged[i] > 0.0:
+                    fault |= 1 << (FROZEN_SHIFT + i)
+        self._frozen = fault >> FROZEN_SHIFT
         self.fault = fault
         for w in range(4):
             self.wheel_usable[w] = not fault & _WHEEL_BITS[w]

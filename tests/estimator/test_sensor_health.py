@@ -320,3 +320,30 @@ def test_a_body_gyro_outage_in_the_slalom_keeps_the_angle_on_the_model_and_the_r
     tilt = max(abs(out[k][road] - clean_m3[k][road]) for k in during)
     assert math.degrees(body) < 0.8
     assert math.degrees(tilt) < 0.2
+
+
+def test_an_accelerometer_frozen_as_the_car_brakes_to_a_stop_is_found_and_stays_found():
+    """The frozen test waited for a wheel above 10 rad/s, so an a_x frozen at 3 m/s while braking to
+    a stop (M1 at 8 s) was never found (v̂_x 1.5 m/s off, pitch 1.1°); the IMU channels are now judged
+    while the car rolls at all, and a channel found frozen stays frozen while it keeps its value,
+    moving or not — until it changes."""
+    rng = np.random.default_rng(2)
+    guard = InputGuard()
+    flags = []
+    frozen_ax = None
+    for k in range(600):
+        wheel = max(0.0, 8.7 * (1.0 - k / 300.0))  # 3 m/s to a stop in 1.5 s, then standing
+        x = [0.05 * rng.standard_normal() for _ in INPUT_NAMES]
+        x[2] += 9.81
+        for w in range(6, 10):
+            x[w] = wheel
+        if 100 <= k < 500:
+            frozen_ax = x[AX] if frozen_ax is None else frozen_ax
+            x[AX] = frozen_ax
+        guard.step(x, DT)
+        flags.append(bool(guard.fault & (1 << (AX + FROZEN_SHIFT))))
+    assert not any(flags[:100])
+    first = next(k for k in range(100, 600) if flags[k])
+    assert (first - 100) * DT <= 0.3
+    assert all(flags[first:500])  # through the stop (the wheels read 0 from sample 300)
+    assert not any(flags[501:])  # it changes again: no longer frozen
