@@ -120,9 +120,12 @@ class SensorHealthGains:
 class ResidualTest:
     """Learnt offset + CUSUM on one residual (module docstring). ``step`` → alarm."""
 
-    def __init__(self, gains: SensorHealthGains, filter_s: float = 0.0) -> None:
+    def __init__(self, gains: SensorHealthGains, filter_s: float = 0.0, seed_limit: float = math.inf) -> None:
         self.gains = gains
         self.filter_s = filter_s  # low-pass of the residual (the wheel-based references are noisy)
+        # the offset is seeded only from a residual within this bound: a larger one is no sensor
+        # offset but a reference not yet settled (it would never be unlearnt: see step)
+        self.seed_limit = seed_limit
         # the gains read every step (the dataclass is frozen)
         self._max_step, self._drift = gains.cusum_max_step, gains.cusum_drift
         self._threshold, self._clear_s = gains.cusum_threshold, gains.clear_s
@@ -165,7 +168,7 @@ class ResidualTest:
             self.z = 0.0
             return self.alarm
         if self.learnt_s == 0.0:
-            if not learn:
+            if not learn or not -self.seed_limit <= residual <= self.seed_limit:
                 self.cusum = 0.0
                 self.z = 0.0
                 return self.alarm  # nothing to judge against before the first offset
@@ -307,6 +310,11 @@ _NOISE_FLOORS = (1e-4,) * 3 + (1e-7,) * 3 + (1e-8,) * 4 + (1.6e-3,)
 _AY_STEADY_YAW_ACCEL_RAD_S2 = 0.03
 _AX_SIGMA_PER_ACCEL = 0.1  # a_x's σ grows by this fraction of the wheels' acceleration (slip under it)
 _AY_SIGMA_PER_LATERAL = 0.12
+# The a_x test's offset (accelerometer bias, grade, the wheels' radius error as an acceleration) is
+# seeded only below this: a 15 % grade and the largest bias are 1.7 m/s². Its residual carries
+# −ψ̇ v̂_y, which on a mid-drive start in a circle is off by metres per second until v̂_y settles:
+# seeded there (+2.9 m/s² on M10, tuning world 105) the offset never left and a_x was flagged.
+_SEED_LIMITS = {_AX: 2.0}
 _FREE_WHEEL_BRAKE_N_M = 50.0  # with less brake torque than this a rolling wheel cannot lock
 _YAW_CHECK_MAX_AY_M_S2 = 6.0  # beyond ~0.6 g (held) the inner wheels unload: no rear-wheel yaw check
 # The yaw test's offset is learnt only below this (held) |a_y|: in a curve the load transfer changes
@@ -338,7 +346,7 @@ class SensorHealthMonitor:
         self.vehicle = vehicle
         self.gains = g = gains or SensorHealthGains()
         filters = {_R: 0.25, 6: 0.1, 7: 0.1, 8: 0.1, 9: 0.1, _P: 0.05, _Q: 0.05, _STEER: 0.05}
-        self.tests = [ResidualTest(g, filters.get(i, 0.0)) for i in range(15)]
+        self.tests = [ResidualTest(g, filters.get(i, 0.0), _SEED_LIMITS.get(i, math.inf)) for i in range(15)]
         # toothed-wheel timing noise grows as ω²: the wheels' second differences are judged as Δ²ω / ω²
         self.noise = NoiseBurstBank(g, _NOISE_FLOORS, tuple(6 <= i <= 9 for i in _NOISE_CHANNELS),
                                     min_magnitude=_EDGE_EVERY_SAMPLE_RAD_S, channels=_NOISE_CHANNELS)

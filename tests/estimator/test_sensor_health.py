@@ -37,6 +37,21 @@ def test_residual_test_alarms_after_h_over_z_minus_kappa_samples_and_clears():
     assert not test.alarm
 
 
+def test_an_offset_is_not_seeded_from_a_residual_beyond_its_bound():
+    """The offset is seeded from the first judged residual and learnt only while z < κ, so a seed
+    taken from an unsettled reference never leaves: the a_x test seeded +2.9 m/s² at a mid-drive start
+    in a circle (M10, tuning world 105, while v̂_y was still metres per second off) and flagged a
+    sound a_x for the rest of the run. A residual beyond the bound seeds nothing and judges nothing."""
+    g = SensorHealthGains()
+    test = ResidualTest(g, seed_limit=2.0)
+    for _ in range(100):  # the reference settling: 2.9 m/s² off
+        assert not test.step(2.9, 0.1, True, DT)
+    assert test.learnt_s == 0.0
+    for _ in range(400):  # settled: the real offset (bias and grade), 0.3 m/s²
+        assert not test.step(0.3 + 0.05 * math.sin(_ / 7.0), 0.1, True, DT)
+    assert test.offset == pytest.approx(0.3, abs=0.05)
+
+
 def test_residual_test_clips_a_jolt():
     test = ResidualTest(SensorHealthGains())
     for _ in range(400):
