@@ -35,6 +35,10 @@ Deviations from the thesis, each to reduce error (documented here and tested):
    observer; the dead band keeps the body model's own transient errors out of it. Used for pitch
    only: in a slalom the roll model's transient errors exceed any useful dead band (M5 roll NRMS
    1.3 % → 5.6 % with it), while bank transitions are slow enough for the model correction.
+6. Gyro substitution (issue 13, not in the thesis): while the gyro is faulty the angle follows the
+   model's, led by its lag, φ_m + τ φ̇_m, pulled towards it at ``substitute_gain_per_s`` (the 1-DOF
+   model lags the body by ~40 ms in roll: in M3 its error is 0.52° RMS, 0.27° led), and no gyro bias
+   is learnt; integrating the model's rate instead left roll 1.5° off in a 1 s outage in a slalom.
 """
 
 from __future__ import annotations

@@ -7,7 +7,8 @@ found by comparing each channel with what the *other* sensors say it should read
 ``e = y − ŷ(other sensors)``:
 
     yaw rate      ŷ = R_e (ω_rr − ω_rl) / e_r                       rear (unsteered) wheels
-    a_x           ŷ = d/dt mean(v_wheel at the COG) − ψ̇ v_y          gripping wheels
+    a_x           ŷ = d/dt middle(v_wheel at the COG) − ψ̇ v_y        gripping wheels (their middle:
+                                                                   the mean without the extremes)
     a_y           ŷ = ψ̇ v_x                                         steady cornering only
     a_z           ŷ = g cos φ cos θ                                 body angles of the last step
     roll rate     ŷ = φ̇ of the 1-DOF roll model (Eq. 3-3, from a_y)
@@ -35,7 +36,7 @@ alarm clears once ``z`` has stayed below ``κ`` for ``clear_s``.
 
 A *noise burst* is found by each channel's second difference y_k − 2 y_{k−1} + y_{k−2} (which a
 signal's own dynamics barely reach at 200 Hz): its short-window mean square against the level
-learnt while the channel is sound (``NoiseBurstTest``), each sample's square clipped at
+learnt while the channel is sound (``NoiseBurstBank``), each sample's square clipped at
 ``noise_clip`` × that level so that a jolt from the road (a few samples) is not a burst.
 
 Torque channels have no cross-check here (a wheel's torque is only related to the other sensors
@@ -59,7 +60,8 @@ from .checks import check_ranges
 from .filters import FilteredDerivative, LowPass
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["SensorHealthGains", "ResidualTest", "NoiseBurstTest", "SensorHealthMonitor"]
+__all__ = ["SensorHealthGains", "ResidualTest", "NoiseBurstBank", "NoiseBurstTest", "SensorHealthMonitor",
+           "middle_mean"]
 
 _AX, _AY, _AZ, _P, _Q, _R = range(6)
 _STEER = 14
