@@ -242,6 +242,13 @@ def _detection_lookback(guard: InputGuard, bad: int, fault: int, dt: float) -> f
     return lookback
 
 
+def _frozen_for(guard: InputGuard, fault: int, bit: int) -> float:
+    """How long the input ``bit`` has read one value if the guard finds it frozen now, else 0 [s]."""
+    if not fault & (bit << FROZEN_SHIFT):
+        return 0.0
+    return guard.unchanged_s[bit.bit_length() - 1]
+
+
 def static_wheel_loads(v: VehicleModelParameters) -> tuple[float, float, float, float]:
     """F_z of each wheel (fl, fr, rl, rr) [N] of the nominal car standing on a level road."""
     weight = v.mass_kg * GRAVITY_M_S2 / v.wheelbase_m / 2.0
@@ -408,7 +415,9 @@ class IntegratedEstimator:
                                            adapt_roll_bias=self.road.bank_steady,
                                            adapt_pitch_bias=self.road.grade_steady,
                                            roll_rate_substituted=roll_rate_substituted,
-                                           pitch_rate_substituted=pitch_rate_substituted)
+                                           pitch_rate_substituted=pitch_rate_substituted,
+                                           roll_faulty_for_s=_frozen_for(guard, fault, _ROLL_RATE),
+                                           pitch_faulty_for_s=_frozen_for(guard, fault, _PITCH_RATE))
         fx = self.longitudinal_force.step(omega, torque, prev.fz, dt, usable)
         fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, mass)
         fy = self.lateral_force.step(ax_road, ay_road, r_rate, delta, prev.vx, prev.fx, prev.fz,

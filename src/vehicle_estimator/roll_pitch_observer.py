@@ -44,6 +44,7 @@ Deviations from the thesis, each to reduce error (documented here and tested):
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 from .checks import check_ranges
@@ -95,6 +96,8 @@ class BodyAngleGains:
             raise ValueError(f"body-angle gain reference={self.reference!r} must be 'dynamic' or 'static'")
 
 
+_HISTORY_SAMPLES = 100  # the angles of the last sound samples kept (0.5 s at 200 Hz) for a late-found fault
+
 # The roll channel's defaults: deviation 5 off (see the module docstring).
 ROLL_GAINS = BodyAngleGains(separate_road_rate=False, substitute_lead_s=0.04)
 
@@ -129,6 +132,8 @@ class BodyAngleObserver:
         self.road_rate = 0.0
         self.unexplained_rate.reset()
         self.recovery_time = 0.0
+        self.substituting = False
+        self.history: deque[tuple[float, float]] = deque(maxlen=_HISTORY_SAMPLES)  # (angle, model angle)
 
     def reference_angle(self, accel: float, mass: float, dt: float) -> float:
         """Model angle from the specific force: Eq. 3-5, or Eq. 3-3 integrated (semi-implicit)."""
@@ -146,15 +151,24 @@ class BodyAngleObserver:
         return self.model_angle
 
     def step(self, rate: float, accel: float, mass: float, dt: float, *, adapt_bias: bool = True,
-             rate_substituted: bool = False) -> float:
+             rate_substituted: bool = False, faulty_for_s: float = 0.0) -> float:
         """Advance with the measured body-axis rate [rad/s], the specific force [m/s²] driving the
         angle, the identified mass [kg]; return the angle estimate [rad]. ``adapt_bias`` false
         freezes the gyro-bias state (the road is turning the frame: its rate is not a bias).
         ``rate_substituted``: the gyro is faulty and ``rate`` stands in for it; the integral has
         then drifted from the body, so for ``recovery_s`` afterwards K1 keeps its slow-excitation
         value and the model pulls the estimate back faster (a 0.5 s roll-gyro dropout in a slalom
-        left 0.83° one second later with the fast-excitation K1, 0.58° with this)."""
+        left 0.83° one second later with the fast-excitation K1, 0.58° with this).
+        ``faulty_for_s``: how long before it was found the gyro already read wrong (a frozen
+        channel: since it froze); on the first substituted step the angle is taken back to that
+        time and carried by the model's change since (the wrong rate integrated meanwhile is dropped)."""
         gns = self.gains
+        history = self.history
+        if rate_substituted and not self.substituting and faulty_for_s > 0.0 and history:
+            back = min(len(history), int(round(faulty_for_s / dt)) + 1)
+            angle_then, model_then = history[-back]
+            self.angle = angle_then + (self.model_angle - model_then)
+        self.substituting = rate_substituted
         reference = self.model_filter.step(self.reference_angle(accel, mass, dt), dt)  # φ_s,f
         self.slow = abs(self.jerk.step(accel, dt)) < gns.jerk_threshold_m_s3
         error = reference - self.filtered
@@ -181,6 +195,8 @@ class BodyAngleObserver:
         self.angle = limit if angle > limit else (-limit if angle < -limit else angle)
         alpha = self.model_filter.coefficient(dt)
         self.filtered += alpha * (self.angle - self.filtered) + dt * gns.gain_filter_per_s * error  # Eq. 3-7
+        if not rate_substituted:
+            history.append((self.angle, self.model_angle))
         if self.slow and adapt_bias and not rate_substituted and gns.bias_gain_per_s2 > 0.0:  # a gyro's bias
             bias = self.bias - dt * gns.bias_gain_per_s2 * error
             bl = gns.bias_limit_rad_s
@@ -206,7 +222,8 @@ class RollPitchObserver:
 
     def step(self, roll_rate: float, pitch_rate: float, yaw_rate: float, ax: float, ay: float, mass: float,
              dt: float, *, adapt_roll_bias: bool = True, adapt_pitch_bias: bool = True,
-             roll_rate_substituted: bool = False, pitch_rate_substituted: bool = False) -> tuple[float, float]:
+             roll_rate_substituted: bool = False, pitch_rate_substituted: bool = False,
+             roll_faulty_for_s: float = 0.0, pitch_faulty_for_s: float = 0.0) -> tuple[float, float]:
         """(roll, pitch) [rad] from the gyro rates [rad/s], the road-plane specific forces [m/s²]
         and the mass [kg].
 
@@ -227,9 +244,9 @@ class RollPitchObserver:
         r_frame = cph * z1
         q_rel, r_rel = pitch_rate - q_frame, yaw_rate - r_frame
         phi = self.roll.step(roll_rate - p_frame, ay, mass, dt, adapt_bias=adapt_roll_bias,
-                             rate_substituted=roll_rate_substituted)
+                             rate_substituted=roll_rate_substituted, faulty_for_s=roll_faulty_for_s)
         theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt, adapt_bias=adapt_pitch_bias,
-                                rate_substituted=pitch_rate_substituted)
+                                rate_substituted=pitch_rate_substituted, faulty_for_s=pitch_faulty_for_s)
         return phi, theta
 
     @property

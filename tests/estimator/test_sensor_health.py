@@ -362,3 +362,16 @@ def test_an_accelerometer_frozen_as_the_car_brakes_to_a_stop_is_found_and_stays_
     assert (first - 100) * DT <= 0.3
     assert all(flags[first:500])  # through the stop (the wheels read 0 from sample 300)
     assert not any(flags[501:])  # it changes again: no longer frozen
+
+
+def test_a_roll_gyro_found_frozen_late_is_taken_back_to_where_it_froze(m3, clean_m3):
+    """A roll gyro reading 0 in the slalom is found frozen ~0.08 s later, when the body rolling at
+    23°/s has left the integral 1.6° behind; the angle is then taken back to where it was when the
+    channel froze plus the model's change since, instead of being pulled back from there at 5/s."""
+    r, samples = m3
+    fault = Fault("roll_rate", "zero", 8.0, 1.0)
+    out = _estimate(r, samples, (fault,))
+    t = r["time"][1:]
+    found = next(k for k in range(len(out)) if t[k] >= 8.0 and out[k]["input_fault"] >> (3 + FROZEN_SHIFT) & 1)
+    after = range(found, found + 40)  # the 0.2 s after it is found
+    assert math.degrees(max(abs(out[k]["roll"] - clean_m3[k]["roll"]) for k in after)) < 0.6
