@@ -65,9 +65,8 @@ InputFault.__doc__ = "The bits of ``input_fault``: an input invalid (NaN/Inf/out
 ACCELEROMETER = InputFault.AX | InputFault.AY | InputFault.AZ
 GYROSCOPE = InputFault.ROLL_RATE | InputFault.PITCH_RATE | InputFault.YAW_RATE
 _SPIKE_CONFIRM_SAMPLES = 3  # a new level held this long is a step, not a spike
-_WHEEL_SPEEDS = range(6, 10)
-_TORQUES = range(10, 14)
-_STEERING = 14
+# Inputs in SPEC 5 order: 0–5 the IMU, 6–9 the wheel speeds, 10–13 the wheel torques, 14 the steering.
+_FIRST_WHEEL_SPEED, _FIRST_TORQUE, _STEERING = 6, 10, 14
 _MOVING_WHEEL_RAD_S = 10.0  # the car moves: frozen wheel and torque channels can be told
 _ROLLING_WHEEL_RAD_S = 2.0  # the car rolls at all (0.8 m/s): a frozen IMU channel can be told
 
@@ -197,23 +196,24 @@ class InputGuard:
             held[i] = value
             age[i] = 0.0
             has_valid[i] = True
-        w0, w1, w2, w3 = held[6], held[7], held[8], held[9]  # the wheel speeds (SPEC 5 order)
+        w0, w1, w2, w3 = held[_FIRST_WHEEL_SPEED:_FIRST_TORQUE]
         fastest = max(w0, w1, w2, w3, -min(w0, w1, w2, w3))
         moving = fastest > _MOVING_WHEEL_RAD_S
         rolling = fastest > _ROLLING_WHEEL_RAD_S
         if rolling:
             frozen_s, stale_fraction, stale_window = p.frozen_s, p.stale_fraction, p.stale_window_s
             live_wheel, live_s = self._live_wheel_rad_s, self.live_s
-            for i in range(_STEERING if moving else 6):  # the IMU channels are judged at any rolling speed
+            # the IMU channels are judged at any rolling speed, the wheels and torques while moving
+            for i in range(_STEERING if moving else _FIRST_WHEEL_SPEED):
                 if not noisy[i]:
                     continue
                 v = previous[i]
-                if 6 <= i <= 9:  # a wheel speed: an edge in every sample
-                    live = abs(v) > live_wheel
-                elif 10 <= i:  # a torque: none legitimately reads a constant 0
-                    live = v != 0.0
-                else:
+                if i < _FIRST_WHEEL_SPEED:
                     live = True
+                elif i < _FIRST_TORQUE:  # a wheel speed: an edge in every sample
+                    live = abs(v) > live_wheel
+                else:  # a torque: none legitimately reads a constant 0
+                    live = v != 0.0
                 # Repeats from before (a slow toothed wheel between edges) do not count as stale.
                 live_for = live_s[i] = live_s[i] + dt if live else 0.0
                 if live and (unchanged[i] >= frozen_s or (live_for >= stale_window and stale[i] > stale_fraction)):

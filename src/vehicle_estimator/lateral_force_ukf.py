@@ -145,14 +145,24 @@ class UnscentedKalmanFilter2:
         self.x = list(self.x0)
         self.p = [[self.p0, 0.0], [0.0, self.p0]]
 
+    def sigma_points(self) -> tuple[tuple[float, float, float], tuple[tuple[float, float], ...]]:
+        """(u11, u12, u22), (χ1, χ2, χ3, χ4): the upper Cholesky factor of (n + λ) P, whose rows
+        u1 = (u11, u12), u2 = (0, u22) are the spread directions, and the points x + u1, x + u2,
+        x − u1, x − u2 (χ0 = x) (AI-5, AI-6, AI-14)."""
+        p = self.p
+        scale = 2.0 + self.lam
+        u11 = math.sqrt(scale * p[0][0])
+        u12 = scale * p[0][1] / u11
+        u22 = math.sqrt(max(scale * p[1][1] - u12 * u12, 0.0))
+        x1, x2 = self.x
+        return (u11, u12, u22), ((x1 + u11, x2 + u12), (x1, x2 + u22), (x1 - u11, x2 - u12), (x1, x2 - u22))
+
     def predict(self) -> None:
         """AI-8…AI-10 with f = identity; then the sigma points are redrawn (AI-14).
 
-        Written out for the five points of n = 2 (it runs every sample): χ0 = x, χ1,3 = x ± u1,
-        χ2,4 = x ± u2, with u1, u2 the rows of the Cholesky factor."""
-        (x1, x2), (u11, u12, u22) = self.x, self._factor(self.p)
+        Written out for the five points of n = 2 (it runs every sample)."""
+        (x1, x2), (_, points) = self.x, self.sigma_points()
         wm0, wc0, wi = self.wm0, self.wc0, self.wi
-        points = ((x1 + u11, x2 + u12), (x1, x2 + u22), (x1 - u11, x2 - u12), (x1, x2 - u22))
         m1 = wm0 * x1 + wi * (points[0][0] + points[1][0] + points[2][0] + points[3][0])  # AI-8
         m2 = wm0 * x2 + wi * (points[0][1] + points[1][1] + points[2][1] + points[3][1])
         d1, d2 = x1 - m1, x2 - m2
@@ -166,22 +176,14 @@ class UnscentedKalmanFilter2:
         q = self.q
         self.p = [[p11 + q, p12], [p12, p22 + q]]  # AI-10
 
-    def _factor(self, p: list[Vector]) -> tuple[float, float, float]:
-        """u11, u12, u22: the upper Cholesky factor of (n + λ) P (AI-5)."""
-        scale = 2.0 + self.lam
-        u11 = math.sqrt(scale * p[0][0])
-        u12 = scale * p[0][1] / u11
-        return u11, u12, math.sqrt(max(scale * p[1][1] - u12 * u12, 0.0))
-
     def update(self, y: Vector, h: Callable[[Vector], Vector]) -> None:
         """AI-14…AI-21, written out for five sigma points and three measurements."""
         x1, x2 = self.x
-        u11, u12, u22 = self._factor(self.p)
+        (u11, u12, u22), (chi1, chi2, chi3, chi4) = self.sigma_points()
         wm0, wc0, wi = self.wm0, self.wc0, self.wi
         g0 = h((x1, x2))
         # the spread directions ±u1, ±u2 and their images
-        ga, gb = h((x1 + u11, x2 + u12)), h((x1, x2 + u22))
-        gc, gd = h((x1 - u11, x2 - u12)), h((x1, x2 - u22))
+        ga, gb, gc, gd = h(chi1), h(chi2), h(chi3), h(chi4)
         spread = ((u11, u12, ga), (0.0, u22, gb), (-u11, -u12, gc), (0.0, -u22, gd))
         ym0 = wm0 * g0[0] + wi * (ga[0] + gb[0] + gc[0] + gd[0])  # AI-16
         ym1 = wm0 * g0[1] + wi * (ga[1] + gb[1] + gc[1] + gd[1])
@@ -209,12 +211,6 @@ class UnscentedKalmanFilter2:
         r = self.r
         s = [[s00 + r[0], s01, s02], [s01, s11 + r[1], s12], [s02, s12, s22 + r[2]]]
         _gain_update(self, s, [[c00, c01, c02], [c10, c11, c12]], [y[0] - ym0, y[1] - ym1, y[2] - ym2])
-
-    def sigma_points(self, x: Vector, p: list[Vector]) -> list[Vector]:
-        """x, x ± rows of the upper Cholesky factor of (n + λ) P (AI-5, AI-6, AI-14)."""
-        u11, u12, u22 = self._factor(p)
-        x1, x2 = x
-        return [[x1, x2], [x1 + u11, x2 + u12], [x1, x2 + u22], [x1 - u11, x2 - u12], [x1, x2 - u22]]
 
 
 class ExtendedKalmanFilter2:

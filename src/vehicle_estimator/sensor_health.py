@@ -293,14 +293,17 @@ class NoiseBurstBank:
         return alarms
 
 
-class NoiseBurstTest(NoiseBurstBank):
-    """One channel of ``NoiseBurstBank``: ``step(x, valid, dt)`` → alarm."""
+class NoiseBurstTest:
+    """One channel of ``NoiseBurstBank``: ``reset()``, ``step(x, valid, dt)`` → alarm."""
 
     def __init__(self, gains: SensorHealthGains, floor: float) -> None:
-        super().__init__(gains, (floor,))
+        self.bank = NoiseBurstBank(gains, (floor,))
 
-    def step(self, x: float, valid: bool, dt: float) -> bool:  # type: ignore[override]
-        return super().step([x], [valid], dt)[0]
+    def reset(self) -> None:
+        self.bank.reset()
+
+    def step(self, x: float, valid: bool, dt: float) -> bool:
+        return self.bank.step([x], [valid], dt)[0]
 
 
 # Mean-square floors of the second difference per channel (well below real sensors' noise; the
@@ -503,7 +506,8 @@ class SensorHealthMonitor:
             if len(others) < 2:
                 tests[6 + i].step(0.0, 1.0, False, dt)
                 continue
-            median = others[len(others) // 2] if len(others) % 2 else 0.5 * (others[0] + others[1])
+            n = len(others)  # sorted
+            median = others[n // 2] if n % 2 else 0.5 * (others[n // 2 - 1] + others[n // 2])
             free = x[10 + i] > -_FREE_WHEEL_BRAKE_N_M  # no brake torque that could lock it
             # without gripping references, the others must agree within _WHEELS_AGREE of their
             # median (on ice the spinning wheels do not, and a slower one is not a fault)
