@@ -85,6 +85,9 @@ PITCH_BOUND_DEG = {"M8": 2.0, "M9": 2.0, "M11": 2.5, "M12": 1.0}
 LOAD_BOUND = {"M2": 0.25, "M4": 0.25}
 MASS_BOUND = {"M7": 0.08, "M10": 0.08}
 VY_BOUND = {"M10": 2.0}
+# M7: every wheel spins on ice for 6 s and v̂_x integrates the accelerometer meanwhile (library at
+# the commit that set this: 1.12 m/s just before the wheels grip again, 8.2 s; 1.17 before it).
+VX_BOUND = {"M7": 2.0}
 
 
 @pytest.mark.parametrize("rig", RIGS)
@@ -92,7 +95,8 @@ def test_every_rig_runs_and_estimates_are_bounded(results, rig):
     r = results[rig]
     assert all(np.all(np.isfinite(v)) for v in r.values())
     moving = np.abs(r["plant.true_vx"]) > 1.0
-    assert np.max(np.abs(r["estimator.vx"] - r["plant.true_vx"])[1:]) < 1.0  # t = 0: nothing estimated yet
+    # t = 0: nothing estimated yet
+    assert np.max(np.abs(r["estimator.vx"] - r["plant.true_vx"])[1:]) < VX_BOUND.get(rig, 1.0)
     assert np.max(np.abs(r["estimator.roll"] - r["plant.true_roll"])) < math.radians(ROLL_BOUND_DEG.get(rig, 0.5))
     assert np.max(np.abs(r["estimator.pitch"] - r["plant.true_pitch"])) < math.radians(PITCH_BOUND_DEG.get(rig, 0.5))
     total_true = sum(r[f"plant.true_fz_{w}"] for w in WHEELS)

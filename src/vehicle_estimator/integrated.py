@@ -213,6 +213,9 @@ _AX, _AY, _ROLL_RATE, _PITCH_RATE, _YAW_RATE = (int(b) for b in (
 _ACCELEROMETER, _GYROSCOPE = int(ACCELEROMETER), int(GYROSCOPE)
 _AZ, _STEERING = int(InputFault.AZ), int(InputFault.STEERING_WHEEL_ANGLE)
 _ALL_INPUTS = (1 << len(INPUT_NAMES)) - 1
+# Wheels agree (for the grade's v̇_x) within α2 plus this fraction of the speed: rolling radii
+# differ by percents (data sheet, wear, load), i.e. 0.7 m/s at 80 km/h.
+_WHEELS_AGREE_PER_SPEED = 0.05
 # A wheel is usable while neither its speed nor its torque is bad (the guard's rule, with the
 # plausibility tests' verdicts added).
 _WHEEL_INPUT_BITS = tuple((1 << INPUT_NAMES.index(f"omega_{w}")) | (1 << INPUT_NAMES.index(f"torque_{w}"))
@@ -301,6 +304,7 @@ class IntegratedEstimator:
                                       road_friction=self.road_friction.mu)
         self.time = 0.0
         self.anchored_time = 0.0
+        self.wheels_agree_time = 0.0
         self.velocity_settled = False
         self.arithmetic_recoveries = 0
         self.lateral_sound = (0.0, 0.0)  # (v̂_y, ψ̇) of the sound step a lateral fault restarts from
@@ -422,7 +426,8 @@ class IntegratedEstimator:
         fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, mass)
         fy = self.lateral_force.step(ax_road, ay_road, r_rate, delta, prev.vx, prev.fx, prev.fz,
                                      mass, dt)
-        vx = self.longitudinal_velocity.step(ax_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable)
+        vx = self.longitudinal_velocity.step(ax_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable,
+                                             torque)
         cs = self.cornering_stiffness
         axle = self.params.lateral_velocity.axle_path  # the rear-axle path reads the identified stiffness
         vy = self.lateral_velocity.step(ay_road, r_rate, prev.vx, dt, fy=prev.fy, fz=prev.fz,
@@ -438,12 +443,22 @@ class IntegratedEstimator:
             self.lateral_history.append((vy, r_rate, model.vy, model.yaw_rate))
         # The first step starts from the estimator's initial output: no trend across it.
         self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0
+        # The grade's v̇_x needs more: the usable wheels must also agree with each other (their COG
+        # speeds within α2) — evidence that needs no estimate. Four wheels spinning up on ice pass
+        # the fast rules one at a time, v̂_x follows them, and its derivative is no car's
+        # acceleration (M7, tuning world 100: the grade ran to its limit).
+        lv = self.longitudinal_velocity
+        speeds = [lv.wheel_cog[i] for i in range(4) if usable[i]]
+        agree = len(speeds) >= 2 and max(speeds) - min(speeds) < (lv.gains.alpha2_m_s
+                                                                 + _WHEELS_AGREE_PER_SPEED * abs(prev.vx))
+        self.wheels_agree_time = self.wheels_agree_time + dt if agree and self.anchored_time > 0.0 else 0.0
         # The gyro biases the body-angle observer has found are sensor properties: removed here too,
         # or the road angles would integrate them whenever their correction is switched off.
         roll_gyro_bias, pitch_gyro_bias = self.roll_pitch.gyro_biases
         bank, grade = self.road.step((p_rate - roll_gyro_bias, q_rate - pitch_gyro_bias, r_rate), ax, ay, dt,
                                      roll=prev.roll, pitch=prev.pitch, body_rates=self.roll_pitch.body_rates,
-                                     vx=prev.vx, vy=prev.vy, anchored_s=self.anchored_time, wheels_stopped=standing,
+                                     vx=prev.vx, vy=prev.vy, anchored_s=self.wheels_agree_time,
+                                     wheels_stopped=standing,
                                      roll_rate_substituted=roll_rate_substituted,
                                      pitch_rate_substituted=pitch_rate_substituted)
         if accelerometer_substituted:  # no mass information in a substituted accelerometer

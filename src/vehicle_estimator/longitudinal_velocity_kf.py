@@ -28,7 +28,16 @@ Slip rules (the thresholds are the thesis's α1, α1', α2, α2' and window M, c
     accelerates faster than the car can.
  3. |V_x,COG,i − v̂_x(k−1)| > α2 (α2' braking): a wheel far from the vehicle speed.
  4. accelerating and ω below its average, or braking and ω above it: a slipping wheel returning.
-"Accelerating" and "braking" mean |v̇_x| above ``accel_threshold``. Additions for robustness
+"Accelerating" and "braking" mean |v̇_x| above ``accel_threshold`` — and, added (issue 12), the wheel
+torques driving (braking) the car by as much beyond the data sheet's rolling and air resistance,
+Σ T / (R_e m) − (γ m g + ½ ρ C_d A v̂_x²) / m (``drive_state_from_torque``): v̇_x carries the grade
+estimate, and a grade 4° wrong made a steady cruise "accelerating" — rule 1 then rejected the
+axle that rolls faster on its radius, no grade correction came, and v̂_x drifted on the wrong grade
+(M11, tuning worlds 100 and 104: grade 2.9° → 0.5° RMS; tuning-set v_x and v_y medians unchanged).
+The torques alone would not do: a car climbing at constant speed is driven without slipping, and
+slaloms need drive torque against the tires' cornering drag. The gripping test (the mass
+identification's) keeps v̇_x's verdict: it would rather lose samples than take doubtful ones.
+Additions for robustness
 (thesis section 6.2: estimators must survive wrong inputs): a flagged wheel stays out for
 ``release_delay_s``; if no wheel has been trusted for ``recovery_s`` while the usable wheels agree
 among themselves within α2, they are taken back (the estimate, not the wheels, has drifted);
@@ -108,6 +117,8 @@ class LongitudinalVelocityGains:
     long_window_s: float = 1.0  # windowed form, long window: a slow creep on ice
     long_excess_m_s: float = 0.3  # its limit on the speed gained beyond the vehicle's
     windowed_rule2: bool = False  # the filter uses the windowed (noise-robust) relative form too
+    # "accelerating"/"braking" of rules 1, 2, 4 from the wheel torques, not from v̇_x (docstring)
+    drive_state_from_torque: bool = True
     rule4_deadband_rad_s: float = 0.05  # ω must be this far on the wrong side of its average
     release_delay_s: float = 0.05
     recovery_s: float = 0.3
@@ -191,16 +202,33 @@ class SlipDetector:
         self.reasons = [0] * 4
 
     def step(self, omega: list[float], v_cog: list[float], vx_previous: float, accel: float, dt: float,
-             usable: list[bool]) -> list[bool]:
+             usable: list[bool], drive_accel: float | None = None) -> list[bool]:
         """The wheels the filter may use (``valid``), from the wheel speeds [rad/s], their COG speeds
         [m/s], the previous v̂_x, the vehicle's acceleration [m/s²] and which wheels have valid inputs.
-        Also updates ``gripping`` and ``reasons`` (``SlipReason`` bits per wheel)."""
+        ``drive_accel``: the acceleration the wheel torques drive beyond the resistances [m/s²]; when
+        given (and ``drive_state_from_torque``) it, not ``accel``, says whether the car accelerates or
+        brakes (module docstring). Also updates ``gripping`` and ``reasons`` (``SlipReason`` bits per
+        wheel)."""
         g = self.gains
         samples = max(2, round(g.window_s / dt))
         if samples != self.window_samples:  # the window M follows the step size
             self._resize_windows(samples, dt)
-        accelerating = accel > g.accel_threshold_m_s2
-        braking = accel < -g.accel_threshold_m_s2
+        threshold = g.accel_threshold_m_s2
+        accelerating = accel > threshold
+        braking = accel < -threshold
+        # the gripping test (the mass identification's) keeps v̇_x's verdict: it would rather lose
+        # samples than take doubtful ones
+        grip_front = grip_rear = False
+        front, rear = omega[0] + omega[1], omega[2] + omega[3]
+        deadband = g.rule1_deadband_rad_s
+        if accelerating:
+            grip_front, grip_rear = front >= rear + deadband, rear >= front + deadband
+        elif braking:
+            grip_front, grip_rear = front <= rear - deadband, rear <= front - deadband
+        if drive_accel is not None and g.drive_state_from_torque:
+            # and the torques must drive (brake) the car: v̇_x carries the grade estimate
+            accelerating = accelerating and drive_accel > threshold
+            braking = braking and drive_accel < -threshold
         alpha1 = g.alpha1_brake_rad_s if braking else g.alpha1_rad_s
         alpha2 = g.alpha2_brake_m_s if braking else g.alpha2_m_s
         lag = 0.5 * (samples - 1) * dt  # the average's delay behind the current sample
@@ -209,8 +237,6 @@ class SlipDetector:
         changes = [omega[i] - averages[i].step(omega[i]) if usable[i] else 0.0 for i in range(4)]  # ω − ω̄_M
         # Rule 1: accelerating, the axle whose speed sum exceeds the other's by the deadband spins;
         # braking, the one below the other's by it locks.
-        front, rear = omega[0] + omega[1], omega[2] + omega[3]
-        deadband = g.rule1_deadband_rad_s
         if accelerating:
             front_suspect, rear_suspect = front >= rear + deadband, rear >= front + deadband
         elif braking:
@@ -243,7 +269,7 @@ class SlipDetector:
             # rule 4: accelerating with ω below its average (braking: above it) by the deadband —
             # a slipping wheel on its way back, not yet a sound one
             returning = (change < -rule4_deadband) if accelerating else (change > rule4_deadband) if braking else False
-            gripping[i] = u and not reason & _RULE1 and not (fast or windowed[i] or far)
+            gripping[i] = u and not (grip_front if i < 2 else grip_rear) and not (fast or windowed[i] or far)
             if fast or relative:
                 reason |= _RULE2
             if far:
@@ -346,6 +372,7 @@ class LongitudinalVelocityKF:
         self.started = False
         self.wheel_cog = [0.0] * 4
         self.accel = 0.0
+        self.drive_accel: float | None = None  # what the wheel torques drive beyond the resistances [m/s²]
 
     def predict(self, accel: float, dt: float) -> None:
         """Eq. 3-53 (with ΔT in the transition) and Eq. AII-5."""
@@ -369,7 +396,7 @@ class LongitudinalVelocityKF:
         self.p22 = p22 - k2 * p12
 
     def step(self, ax_road: float, yaw_rate: float, vy: float, grade: float, omega: list[float], delta: float,
-             dt: float, usable: list[bool] | None = None) -> float:
+             dt: float, usable: list[bool] | None = None, torque: list[float] | None = None) -> float:
         """v̂_x [m/s] from the road-plane specific force ``ax_road`` [m/s²], the yaw rate, the
         previous v̂_y and grade, the wheel speeds and road-wheel angle; ``usable`` marks wheels
         with valid inputs."""
@@ -383,7 +410,16 @@ class LongitudinalVelocityKF:
             self.vx = min(trusted) if trusted else 0.0
         accel = ax_road + yaw_rate * vy - GRAVITY_M_S2 * math.sin(grade)  # Eq. 3-51 without b
         self.accel = accel
-        valid = self.slip.step(omega, v_cog, self.vx, accel, dt, usable)
+        drive_accel = None
+        if torque is not None:
+            v = self.vehicle
+            speed = self.vx
+            resistance = (v.rolling_resistance_coefficient * v.mass_kg * GRAVITY_M_S2 * (1.0 if speed > 0.5 else 0.0)
+                          + 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * speed * abs(speed))
+            drive = sum(torque[i] for i in range(4) if usable[i]) / v.effective_radius_m
+            drive_accel = (drive - resistance) / v.mass_kg
+        self.drive_accel = drive_accel
+        valid = self.slip.step(omega, v_cog, self.vx, accel, dt, usable, drive_accel)
         self.predict(accel, dt)
         for i in range(4):
             if valid[i]:

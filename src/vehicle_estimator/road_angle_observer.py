@@ -24,6 +24,23 @@ Observer (Eqs. 4-14…4-16, the same for grade with Eqs. 4-19…4-21):
 
     φ̂̇_r = φ̇_r + K_p e + K_i ∫e + K_D ė,      φ̂̇_r,f = a φ̂_r,f + b φ̂_r + K_1 e,    e = φ_r,s,f − φ̂_r,f
 
+Deviations in the grade's quasi-static angle (issue 12: no grade from a maneuver on a flat road).
+v̇_x is the filtered derivative of v̂_x, i.e. v̇_x through a first-order lag of τ; the measured side
+(a_x + ψ̇ v_y and the body pitch) goes through the same lag, and the lagged angle is led by τ times
+the kinematic grade rate (the gyros' rate has no lag):
+
+    θ_r,s = asin((LP_τ(a_x,m + ψ̇ v_y) − v̇_x) / g) + LP_τ(θ̂_v) + τ θ̇_r
+
+— without the lag every change of the acceleration is a grade for a few τ (M1, tuning world 104:
+a 4 m/s² throttle release in 0.2 s put 2.6° into the estimate). Its corrections are weighted by
+1 / (1 + (a / a_0)²), a = max(|LP_τ(a_x)|, |v̇_x|): the reference's errors (wheel slip, rolling
+radii a few percent apart, the body-pitch model) grow with the acceleration, and v̂_x also jumps
+when the velocity filter changes the wheels it trusts. Tuning set (library runs, worlds 100–105 ×
+M1–M12, sensor seed of each world): flat-road grade RMS ≤ 0.3° in 10 → 29 of 54 runs (median
+0.48 → 0.29°) with the whole change (the lag, the weight a_0 = 1 m/s², the velocity filter's
+torque-based drive state, ``longitudinal_velocity_kf``, and the wheels' agreement before v̇_x is
+used, ``integrated``); validation (worlds 200–205): 4 → 15 of 54, median 0.69 → 0.62°.
+
 The excitation switch (Figure 4.3) turns every correction off (and freezes the integral) while
 the yaw rate or its derivative is large: then φ_r,s is wrong and the kinematic rate alone carries
 the estimate. Deviation: it turns them back on only after ``quiet_hold_s`` below both thresholds —
@@ -82,11 +99,15 @@ class RoadExcitationGains:
     accel_derivative_filter_s: float = 0.1  # v̇_x from the velocity estimate
     anchor_s: float = 0.3  # wheels trusted this long before v̇_x is used (3 filter time constants)
     min_grade_speed_m_s: float = 2.0  # below it, unless every wheel stands still, no grade correction
+    # the grade's corrections weighted by 1 / (1 + (a / this)²), a = |a_x| lagged: the quasi-static
+    # grade's errors (wheel slip, rolling radius, the body-pitch model) grow with the acceleration;
+    # 0 = always full weight
+    grade_reference_accel_m_s2: float = 1.0
 
     RANGES = (
         ("yaw_rate_threshold_rad_s", 0.0, 10.0), ("yaw_accel_threshold_rad_s2", 0.0, 100.0),
         ("yaw_accel_filter_s", 1e-3, 1.0), ("quiet_hold_s", 0.0, 10.0), ("accel_derivative_filter_s", 1e-3, 2.0),
-        ("anchor_s", 0.0, 10.0), ("min_grade_speed_m_s", 0.0, 20.0),
+        ("anchor_s", 0.0, 10.0), ("min_grade_speed_m_s", 0.0, 20.0), ("grade_reference_accel_m_s2", 0.0, 100.0),
     )
 
     def __post_init__(self) -> None:
@@ -133,7 +154,8 @@ class _Channel:
         self.error_rate.reset()
         self.started = False
 
-    def step(self, kinematic_rate: float, static_angle: float, quiet: bool, dt: float) -> float:
+    def step(self, kinematic_rate: float, static_angle: float, quiet: bool, dt: float, weight: float = 1.0) -> float:
+        """``weight`` (0…1) scales the corrections: how far the quasi-static angle is trusted now."""
         g = self.gains
         if not self.started:  # start from the quasi-static angle (a parked car knows its road)
             self.started = True
@@ -145,12 +167,13 @@ class _Channel:
         correction = 0.0
         if quiet:
             il = g.integral_limit_rad_s
-            self.integral = max(-il, min(il, self.integral + g.ki_per_s2 * error * dt))
-            correction = g.kp_per_s * error + self.integral + g.kd * d_error
+            self.integral = max(-il, min(il, self.integral + weight * g.ki_per_s2 * error * dt))
+            correction = weight * (g.kp_per_s * error + g.kd * d_error) + self.integral
         limit = g.angle_limit_rad
         self.angle = max(-limit, min(limit, self.angle + dt * (kinematic_rate + correction)))  # Eq. 4-14
         alpha = self.reference.coefficient(dt)
-        self.filtered += alpha * (self.angle - self.filtered) + (dt * g.k1_per_s * error if quiet else 0.0)  # 4-15
+        k1_term = dt * weight * g.k1_per_s * error if quiet else 0.0
+        self.filtered += alpha * (self.angle - self.filtered) + k1_term  # Eq. 4-15
         return self.angle
 
 
@@ -164,6 +187,10 @@ class RoadAngleObserver:
         self.excitation = excitation or RoadExcitationGains()
         self.yaw_accel = FilteredDerivative(self.excitation.yaw_accel_filter_s)
         self.vx_rate = FilteredDerivative(self.excitation.accel_derivative_filter_s)
+        # a_x and the body pitch through the same lag as v̇_x (see ``step``)
+        lag_hz = 1.0 / (2.0 * math.pi * self.excitation.accel_derivative_filter_s)
+        self.lagged_accel = LowPass(lag_hz)
+        self.lagged_pitch = LowPass(lag_hz)
         self.reset()
 
     def reset(self) -> None:
@@ -171,6 +198,9 @@ class RoadAngleObserver:
         self.grade.reset()
         self.yaw_accel.reset()
         self.vx_rate.reset()
+        self.lagged_accel.reset()
+        self.lagged_pitch.reset()
+        self._lag_started = False
         self.rates = (0.0, 0.0)
         self.frame = (0.0, 0.0, 0.0)
         self.quiet = True
@@ -202,6 +232,16 @@ class RoadAngleObserver:
         g = self.excitation
         yaw_rate = rates[2]
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
+        # v̇_x is a filtered derivative, i.e. v̇_x through a first-order lag of τ: the measured side
+        # of Eq. 4-18 goes through the same lag, or every change of the acceleration (a throttle
+        # release, the onset of braking) appears as a grade for a few τ (M1, tuning world 104: a
+        # 4 m/s² release in 0.2 s put 2.6° of grade into the estimate, held for the rest of the run).
+        if not self._lag_started:
+            self._lag_started = True
+            self.lagged_accel.reset(ax + yaw_rate * vy)
+            self.lagged_pitch.reset(pitch)
+        lagged_accel = self.lagged_accel.step(ax + yaw_rate * vy, dt)
+        lagged_pitch = self.lagged_pitch.step(pitch, dt)
         if anchored_s > 0.0:
             vx_dot = self.vx_rate.step(vx, dt)
             if anchored_s < g.anchor_s:
@@ -231,6 +271,14 @@ class RoadAngleObserver:
             # first quasi-static angle).
             grade = self.grade.step(grade_rate, self.grade.angle, False, dt) if self.grade.started else 0.0
         else:
-            grade_static = math.asin(max(-1.0, min(1.0, (ax - vx_dot + yaw_rate * vy) / gravity))) + pitch  # 4-18
-            grade = self.grade.step(grade_rate, grade_static, self.quiet, dt)
+            # the lagged grade, led by τ times its kinematic rate (the gyros' rate has no lag): a
+            # real grade change is then not followed τ late
+            grade_static = (math.asin(max(-1.0, min(1.0, (lagged_accel - vx_dot) / gravity))) + lagged_pitch
+                            + g.accel_derivative_filter_s * grade_rate)  # Eq. 4-18
+            a0 = g.grade_reference_accel_m_s2
+            # the larger of the measured and the wheels' acceleration: v̂_x also jumps when the
+            # filter changes the wheels it trusts (their radii differ by percents)
+            accel = max(abs(lagged_accel), abs(vx_dot))
+            weight = 1.0 / (1.0 + (accel / a0) ** 2) if a0 > 0.0 else 1.0
+            grade = self.grade.step(grade_rate, grade_static, self.quiet, dt, weight)
         return bank, grade

@@ -254,6 +254,22 @@ class TestSlipRules:
         valid, reasons = out[-1]
         assert valid == [False, False, True, True] and reasons[0] & 1
 
+    def test_rule1_needs_the_torques_to_drive_the_car(self):
+        """A steady cruise with the front wheels 1 % larger in speed (their radii): a grade estimate
+        4° too low makes v̇_x read +0.7 m/s² "accelerating", but the torques drive nothing beyond the
+        resistances — rule 1 must not reject an axle on the grade estimate's word (issue 12: on
+        M11's hill the drifted grade kept every wheel out for 80 s). With the torques driving,
+        the faster axle is out as before."""
+        radius = VEHICLE.effective_radius_m
+        omega = [60.6, 60.6, 60.0, 60.0]
+        for drive_accel, front_out in ((0.0, False), (1.0, True)):
+            det = SlipDetector(self.gains, radius)
+            for _ in range(100):
+                det.step(omega, [w * radius for w in omega], 60.3 * radius, 0.7, DT, [True] * 4,
+                         drive_accel=drive_accel)
+            assert bool(det.reasons[0] & 1) is front_out and bool(det.reasons[1] & 1) is front_out
+            assert det.valid[2:] == [True, True]
+
     def test_rule2_jump_fires_and_releases(self):
         n = 200
         omegas = [(20.0 + (3.0 if 50 <= k < 52 else 0.0), 20.0, 20.0, 20.0) for k in range(n)]
@@ -338,3 +354,23 @@ def test_excitation_switches_wait_for_a_settled_straight():
     settled = t > 0.5 + 0.6 + 0.25  # the hold plus the yaw-acceleration filters' tails
     assert not any(np.array(quiet)[(t > 0.5) & (t < 1.05)]) and all(np.array(quiet)[settled])
     assert all(np.array(blend)[(t > 0.5) & (t < 1.05)] == 0.0) and all(np.array(blend)[settled] == 1.0)
+
+
+def test_grade_reference_follows_no_change_of_acceleration():
+    """A flat road, v̂_x exact: a 4 m/s² launch released in 0.2 s, a cruise, a 6 m/s² brake. The
+    accelerometer reads v̇_x (no bias, no pitch). v̇_x is a filtered derivative, so the measured
+    side of the quasi-static grade must go through the same lag — else every change of the
+    acceleration is a grade for a few filter time constants (issue 12: 2.6° held on M1)."""
+    from vehicle_estimator.road_angle_observer import RoadAngleObserver
+
+    road = RoadAngleObserver()
+    vx, worst = 0.0, 0.0
+    for k in range(int(16.0 / DT)):
+        t = k * DT
+        accel = (4.0 if 1.0 <= t < 4.0 else 4.0 * (4.2 - t) / 0.2 if 4.0 <= t < 4.2 else
+                 -6.0 if 9.0 <= t < 10.5 else 0.0)
+        vx += accel * DT
+        grade = road.step((0.0, 0.0, 0.0), accel, 0.0, DT, roll=0.0, pitch=0.0, body_rates=(0.0, 0.0),
+                          vx=vx, vy=0.0, anchored_s=10.0, wheels_stopped=vx == 0.0)[1]
+        worst = max(worst, abs(grade))
+    assert worst < math.radians(0.1)

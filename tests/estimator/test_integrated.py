@@ -201,3 +201,42 @@ def test_identified_sensor_biases_are_output():
     assert values["gyro_bias_roll"] == pytest.approx(s.gyro_bias_x_rad_s, abs=5e-4)
     assert values["gyro_bias_pitch"] == pytest.approx(s.gyro_bias_y_rad_s, abs=5e-4)
     assert values["gyro_bias_yaw"] == pytest.approx(s.gyro_bias_z_rad_s, abs=5e-4)
+
+
+def _world_run(rig: str, seed: int) -> dict[str, float]:
+    """RMS errors of the estimator library on a drawn world (SPEC 10) of the tuning set."""
+    from vehicle_plant.maneuvers import maneuver
+    from vehicle_rigs.worlds import draw_world
+
+    world = draw_world(maneuver(rig), seed)
+    r = run_maneuver(world.maneuver)
+    estimator = IntegratedEstimator(world.estimator)
+    columns = [r[f"meas_{n}"] for n in INPUT_NAMES]
+    names = ("vx", "vy", "road_grade")
+    out = {n: np.zeros(len(r["time"])) for n in names}
+    for k in range(len(r["time"])):
+        values = estimator.step(SensorSample.from_list([float(c[k]) for c in columns]), DT).values()
+        for n in names:
+            out[n][k] = values[n]
+    return {n: float(np.sqrt(np.mean((out[n] - r[n]) ** 2))) for n in names}
+
+
+def test_no_grade_from_four_wheels_spinning_up_on_ice():
+    """Issue 12 (no observer integrates without a reference): M7 on tuning world 100, an AWD SUV
+    on worn tires on ice — all four wheels spin up together, pass the fast slip rules one at a
+    time, and v̂_x follows them. Their derivative is no car's acceleration: the grade's reference
+    waits for wheels that agree with each other. Flat road (before: 6° RMS, the grade at its 34°
+    limit)."""
+    errors = _world_run("M7", 100)
+    assert errors["road_grade"] < math.radians(1.0)
+
+
+def test_the_wheels_come_back_after_a_hill_crest():
+    """Issue 12 (wheels re-admitted on evidence that does not depend on the drifted estimate):
+    M11 on tuning world 100. At the crest of its 6 % hill the grade estimate went 4° wrong, the
+    velocity filter's v̇_x then read "accelerating" on a steady cruise, rule 1 kept the wheels out
+    and the grade was never corrected again (before: 2.9° RMS over the 3-minute drive). Rule 1
+    now also asks the wheel torques whether the car is driven."""
+    errors = _world_run("M11", 100)
+    assert errors["road_grade"] < math.radians(1.0)
+    assert errors["vx"] < 0.35
