@@ -448,9 +448,14 @@ class IntegratedEstimator:
         # the fast rules one at a time, v̂_x follows them, and its derivative is no car's
         # acceleration (M7, tuning world 100: the grade ran to its limit).
         lv = self.longitudinal_velocity
-        speeds = [lv.wheel_cog[i] for i in range(4) if usable[i]]
-        agree = len(speeds) >= 2 and max(speeds) - min(speeds) < (lv.gains.alpha2_m_s
-                                                                 + _WHEELS_AGREE_PER_SPEED * abs(prev.vx))
+        cog, count, fastest, slowest = lv.wheel_cog, 0, -math.inf, math.inf
+        for i in range(4):
+            if usable[i]:
+                count += 1
+                speed = cog[i]
+                fastest = speed if speed > fastest else fastest
+                slowest = speed if speed < slowest else slowest
+        agree = count >= 2 and fastest - slowest < lv.gains.alpha2_m_s + _WHEELS_AGREE_PER_SPEED * abs(prev.vx)
         self.wheels_agree_time = self.wheels_agree_time + dt if agree and self.anchored_time > 0.0 else 0.0
         # The gyro biases the body-angle observer has found are sensor properties: removed here too,
         # or the road angles would integrate them whenever their correction is switched off.

@@ -362,6 +362,10 @@ class LongitudinalVelocityKF:
         self.vehicle = vehicle
         self.gains = gains or LongitudinalVelocityGains()
         self.slip = SlipDetector(self.gains, vehicle.effective_radius_m)
+        # the data sheet's constants of the drive state (``step``)
+        self._per_torque = 1.0 / (vehicle.effective_radius_m * vehicle.mass_kg)  # [m/s² per N m]
+        self._rolling_accel = vehicle.rolling_resistance_coefficient * GRAVITY_M_S2  # [m/s²]
+        self._drag_per_speed2 = 0.5 * vehicle.air_density_kg_m3 * vehicle.drag_area_m2 / vehicle.mass_kg  # [1/m]
         self.reset()
 
     def reset(self, vx: float = 0.0) -> None:
@@ -412,12 +416,14 @@ class LongitudinalVelocityKF:
         self.accel = accel
         drive_accel = None
         if torque is not None:
-            v = self.vehicle
+            # Σ T / (R_e m) − (γ g + ½ ρ C_d A v̂_x² / m): what the torques drive beyond the resistances
             speed = self.vx
-            resistance = (v.rolling_resistance_coefficient * v.mass_kg * GRAVITY_M_S2 * (1.0 if speed > 0.5 else 0.0)
-                          + 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * speed * abs(speed))
-            drive = sum(torque[i] for i in range(4) if usable[i]) / v.effective_radius_m
-            drive_accel = (drive - resistance) / v.mass_kg
+            drive = 0.0
+            for i in range(4):
+                if usable[i]:
+                    drive += torque[i]
+            drive_accel = (drive * self._per_torque - (self._rolling_accel if speed > 0.5 else 0.0)
+                           - self._drag_per_speed2 * speed * abs(speed))
         self.drive_accel = drive_accel
         valid = self.slip.step(omega, v_cog, self.vx, accel, dt, usable, drive_accel)
         self.predict(accel, dt)
