@@ -33,9 +33,9 @@ the kinematic grade rate (the gyros' rate has no lag):
 
 — without the lag every change of the acceleration is a grade for a few τ (M1, tuning world 104:
 a 4 m/s² throttle release in 0.2 s put 2.6° into the estimate). Its corrections are weighted by
-1 / (1 + (a / a_0)²), a = max(|LP_τ(a_x)|, |v̇_x|): the reference's errors (wheel slip, rolling
-radii a few percent apart, the body-pitch model) grow with the acceleration, and v̂_x also jumps
-when the velocity filter changes the wheels it trusts. Tuning set (library runs, worlds 100–105 ×
+1 / (1 + (v̇_x / a_0)²): the reference's errors (wheel slip, rolling radii a few percent apart, the
+body-pitch model) grow with the car's acceleration, and v̂_x also jumps when the velocity filter
+changes the wheels it trusts. Tuning set (library runs, worlds 100–105 ×
 M1–M12, sensor seed of each world): flat-road grade RMS ≤ 0.3° in 10 → 29 of 54 runs (median
 0.48 → 0.29°) with the whole change (the lag, the weight a_0 = 1 m/s², the velocity filter's
 torque-based drive state, ``longitudinal_velocity_kf``, and the wheels' agreement before v̇_x is
@@ -276,9 +276,9 @@ class RoadAngleObserver:
             grade_static = (math.asin(max(-1.0, min(1.0, (lagged_accel - vx_dot) / gravity))) + lagged_pitch
                             + g.accel_derivative_filter_s * grade_rate)  # Eq. 4-18
             a0 = g.grade_reference_accel_m_s2
-            # the larger of the measured and the wheels' acceleration: v̂_x also jumps when the
-            # filter changes the wheels it trusts (their radii differ by percents)
-            accel = max(abs(lagged_accel), abs(vx_dot))
-            weight = 1.0 / (1.0 + (accel / a0) ** 2) if a0 > 0.0 else 1.0
+            # the car's acceleration, not the measured a_x: on a 9° ramp that is 1.5 m/s² of
+            # gravity (M9's steady grade error went 0.27 → 0.43° on the validation worlds with it);
+            # v̂_x also jumps when the filter changes the wheels it trusts, and is weighted down then
+            weight = 1.0 / (1.0 + (vx_dot / a0) ** 2) if a0 > 0.0 else 1.0
             grade = self.grade.step(grade_rate, grade_static, self.quiet, dt, weight)
         return bank, grade
