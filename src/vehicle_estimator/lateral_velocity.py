@@ -100,7 +100,7 @@ class LateralVelocityGains:
     straight_hold_s: float = 0.6  # straight driving must last this long before the tire path is trusted
     hold_bank_in_maneuvers: bool = True  # the kinematic path keeps the last bank observed on a quiet road
     # Rear-axle tire path (issue 12): v_y = l_r ψ̇ − v_x F_yr / C_r fused by a scalar Kalman filter.
-    axle_path: bool = False
+    axle_path: bool = True
     axle_process_noise_m2_s3: float = 0.04  # growth rate of the kinematic path's variance ((0.2 m/s²)² per s)
     axle_noise_m_s: float = 0.05  # the rear-axle path's noise floor
     axle_stiffness_floor: float = 0.1  # least relative uncertainty granted to an identified stiffness
@@ -227,15 +227,19 @@ class LateralVelocityEstimator:
         detector's gripping rear wheels was tried on the tuning set and lost M7, M8 and M10's gains:
         the lateral-force estimates hold while the wheels spin.)
 
-        Off by default: on the tuning set (seed 1, worlds 100–103;
-        ``benchmarks/bench_adaptive.py --set tuning``) it halves the median v_y RMS (0.189 → 0.102
-        m/s over 40 runs; the steady circle M10 0.80 → 0.25, the ice launch M7 0.16 → 0.08), but the
-        catalogue slalom M3 goes from 0.024 to 0.078 m/s (0.28 before the yaw-acceleration term
-        de-weighted transients) and M6's runs get worse (0.012 → 0.108 on
-        seed 1): in slaloms the stiffness is not identified and the prior's bias is in phase with
-        the maneuver. The validation set agrees (``benchmarks/bench_adaptive.py --set validation``,
-        56 runs: median 0.081 → 0.083, worst 2.67 → 1.26 m/s; M8, M10, M7 much better, M3, M6, M11
-        worse). Issue 12's next step."""
+        On by default since issue 12's grade work (the road observer no longer makes a grade, and
+        with it a bank and a v̂_x error, out of a maneuver; library runs of worlds × M1–M12, the
+        worlds' sensor seeds): v_y RMS ≤ 0.10 m/s in 37 → 50 of 72 tuning runs (worlds 100–105,
+        median 0.095 → 0.069 m/s; the steady circle M10 1.72 → 0.31, M8's bank 0.31 → 0.09, the ice
+        launch M7 0.15 → 0.08) and 40 → 53 of 72 validation runs (worlds 200–205, median 0.081 →
+        0.061; every rig's median better or equal). Before that work it was off: the validation set
+        then gave median 0.081 → 0.083 (``benchmarks/bench_adaptive.py --set validation``). Known
+        cost: the catalogue's M6 (a 43 km/h slalom on μ 0.4 whose v_y peaks at 0.15 m/s) goes from
+        0.011 to 0.085 m/s RMS on seed 1 (NRMS 7 → 57 %; its 4 % target fails either way): at the
+        first slalom swing the stiffness RLS, not yet valid, runs to its bound (C/W = 100 /rad) and
+        the path believes it — narrower bounds or the prior until valid cost the worlds more than
+        they saved there (tuning: 50 → 44–48 of 72). ``axle_path = False`` restores the thesis's
+        path alone."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if bank_observed or not g.hold_bank_in_maneuvers:

@@ -240,3 +240,11 @@ def test_the_wheels_come_back_after_a_hill_crest():
     errors = _world_run("M11", 100)
     assert errors["road_grade"] < math.radians(1.0)
     assert errors["vx"] < 0.35
+
+
+@pytest.mark.parametrize("rig, bound_m_s", [("M8", 0.15), ("M10", 0.5)])
+def test_lateral_velocity_is_anchored_where_nothing_drives_straight(rig, bound_m_s):
+    """Issue 12 capability 2, on by default: the rear-axle tire path holds v_y where the kinematic
+    path has no straight driving to re-anchor on — M8's 15° bank (tuning world 101: 0.32 m/s RMS
+    with the thesis's path alone) and M10's circle entered at speed (0.86 m/s)."""
+    assert _world_run(rig, 101)["vy"] < bound_m_s
