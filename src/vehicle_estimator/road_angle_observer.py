@@ -36,7 +36,7 @@ a 4 m/s² throttle release in 0.2 s put 2.6° into the estimate). Its correction
 1 / (1 + (v̇_x / a_0)²): the reference's errors (wheel slip, rolling radii a few percent apart, the
 body-pitch model) grow with the car's acceleration, and v̂_x also jumps when the velocity filter
 changes the wheels it trusts. Tuning set (library runs, worlds 100–105 ×
-M1–M12, sensor seed of each world): flat-road grade RMS ≤ 0.3° in 10 → 29 of 54 runs (median
+M1–M12, sensor seed of each world): flat-road grade RMS ≤ 0.3° in 10 → 28 of 54 runs (median
 0.48 → 0.29°) with the whole change (the lag, the weight a_0 = 1 m/s², the velocity filter's
 torque-based drive state, ``longitudinal_velocity_kf``, and the wheels' agreement before v̇_x is
 used, ``integrated``); validation (worlds 200–205): 4 → 15 of 54, median 0.69 → 0.62°.
