@@ -117,7 +117,7 @@ class LongitudinalVelocityGains:
     long_window_s: float = 1.0  # windowed form, long window: a slow creep on ice
     long_excess_m_s: float = 0.3  # its limit on the speed gained beyond the vehicle's
     windowed_rule2: bool = False  # the filter uses the windowed (noise-robust) relative form too
-    # "accelerating"/"braking" of rules 1, 2, 4 from the wheel torques, not from v̇_x (docstring)
+    # "accelerating"/"braking" of rules 1, 2, 4 need the wheel torques to agree with v̇_x (docstring)
     drive_state_from_torque: bool = True
     rule4_deadband_rad_s: float = 0.05  # ω must be this far on the wrong side of its average
     release_delay_s: float = 0.05
@@ -206,9 +206,9 @@ class SlipDetector:
         """The wheels the filter may use (``valid``), from the wheel speeds [rad/s], their COG speeds
         [m/s], the previous v̂_x, the vehicle's acceleration [m/s²] and which wheels have valid inputs.
         ``drive_accel``: the acceleration the wheel torques drive beyond the resistances [m/s²]; when
-        given (and ``drive_state_from_torque``) it, not ``accel``, says whether the car accelerates or
-        brakes (module docstring). Also updates ``gripping`` and ``reasons`` (``SlipReason`` bits per
-        wheel)."""
+        given (and ``drive_state_from_torque``) the car accelerates (brakes) for rules 1, 2 and 4 only
+        if both it and ``accel`` say so (module docstring). Also updates ``gripping`` (on ``accel``'s
+        verdict alone) and ``reasons`` (``SlipReason`` bits per wheel)."""
         g = self.gains
         samples = max(2, round(g.window_s / dt))
         if samples != self.window_samples:  # the window M follows the step size

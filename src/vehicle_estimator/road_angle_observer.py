@@ -99,8 +99,8 @@ class RoadExcitationGains:
     accel_derivative_filter_s: float = 0.1  # v̇_x from the velocity estimate
     anchor_s: float = 0.3  # wheels trusted this long before v̇_x is used (3 filter time constants)
     min_grade_speed_m_s: float = 2.0  # below it, unless every wheel stands still, no grade correction
-    # the grade's corrections weighted by 1 / (1 + (a / this)²), a = |a_x| lagged: the quasi-static
-    # grade's errors (wheel slip, rolling radius, the body-pitch model) grow with the acceleration;
+    # the grade's corrections weighted by 1 / (1 + (v̇_x / this)²): the quasi-static grade's errors
+    # (wheel slip, rolling radius, the body-pitch model) grow with the car's acceleration;
     # 0 = always full weight
     grade_reference_accel_m_s2: float = 1.0
 
