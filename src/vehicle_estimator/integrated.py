@@ -213,9 +213,6 @@ _AX, _AY, _ROLL_RATE, _PITCH_RATE, _YAW_RATE = (int(b) for b in (
 _ACCELEROMETER, _GYROSCOPE = int(ACCELEROMETER), int(GYROSCOPE)
 _AZ, _STEERING = int(InputFault.AZ), int(InputFault.STEERING_WHEEL_ANGLE)
 _ALL_INPUTS = (1 << len(INPUT_NAMES)) - 1
-# Wheels agree (for the grade's v̇_x) within α2 plus this fraction of the speed: rolling radii
-# differ by percents (data sheet, wear, load), i.e. 0.7 m/s at 80 km/h.
-_WHEELS_AGREE_PER_SPEED = 0.05
 # A wheel is usable while neither its speed nor its torque is bad (the guard's rule, with the
 # plausibility tests' verdicts added).
 _WHEEL_INPUT_BITS = tuple((1 << INPUT_NAMES.index(f"omega_{w}")) | (1 << INPUT_NAMES.index(f"torque_{w}"))
@@ -443,20 +440,9 @@ class IntegratedEstimator:
             self.lateral_history.append((vy, r_rate, model.vy, model.yaw_rate))
         # The first step starts from the estimator's initial output: no trend across it.
         self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0
-        # The grade's v̇_x needs more: the usable wheels must also agree with each other (their COG
-        # speeds within α2) — evidence that needs no estimate. Four wheels spinning up on ice pass
-        # the fast rules one at a time, v̂_x follows them, and its derivative is no car's
-        # acceleration (M7, tuning world 100: the grade ran to its limit).
-        lv = self.longitudinal_velocity
-        cog, count, fastest, slowest = lv.wheel_cog, 0, -math.inf, math.inf
-        for i in range(4):
-            if usable[i]:
-                count += 1
-                speed = cog[i]
-                fastest = speed if speed > fastest else fastest
-                slowest = speed if speed < slowest else slowest
-        agree = count >= 2 and fastest - slowest < lv.gains.alpha2_m_s + _WHEELS_AGREE_PER_SPEED * abs(prev.vx)
-        self.wheels_agree_time = self.wheels_agree_time + dt if agree and self.anchored_time > 0.0 else 0.0
+        # The grade's v̇_x needs more: the usable wheels must also agree with each other.
+        agree = self.longitudinal_velocity.wheels_agree and self.anchored_time > 0.0
+        self.wheels_agree_time = self.wheels_agree_time + dt if agree else 0.0
         # The gyro biases the body-angle observer has found are sensor properties: removed here too,
         # or the road angles would integrate them whenever their correction is switched off.
         roll_gyro_bias, pitch_gyro_bias = self.roll_pitch.gyro_biases

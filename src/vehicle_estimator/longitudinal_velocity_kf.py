@@ -89,7 +89,8 @@ from .checks import check_ranges
 from .filters import MovingAverage
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "LongitudinalVelocityKF", "wheel_speeds_at_cog"]
+__all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "LongitudinalVelocityKF", "wheel_speeds_at_cog",
+           "speed_spread", "rule1_suspects"]
 
 
 @dataclass(frozen=True)
@@ -171,6 +172,32 @@ class SlipReason(enum.IntFlag):
 
 
 _RULE1, _RULE2, _RULE3, _RULE4, _INVALID = (int(r) for r in SlipReason)  # plain ints for the per-step path
+# The usable wheels agree (the road observer's condition for v̇_x) within α2 plus this fraction of
+# the speed: rolling radii differ by percents (data sheet, wear, load), i.e. 0.7 m/s at 80 km/h.
+_WHEELS_AGREE_PER_SPEED = 0.05
+
+
+def speed_spread(v_cog: list[float], among: list[bool]) -> float:
+    """max − min of the COG speeds of the wheels marked in ``among`` [m/s]; ∞ for fewer than two."""
+    count, fastest, slowest = 0, -math.inf, math.inf
+    for i in range(4):
+        if among[i]:
+            count += 1
+            speed = v_cog[i]
+            fastest = speed if speed > fastest else fastest
+            slowest = speed if speed < slowest else slowest
+    return fastest - slowest if count >= 2 else math.inf
+
+
+def rule1_suspects(front: float, rear: float, deadband: float, accelerating: bool,
+                   braking: bool) -> tuple[bool, bool]:
+    """Rule 1 (front, rear): accelerating, the axle whose speed sum ``front``/``rear`` [rad/s]
+    exceeds the other's by the deadband spins; braking, the one below the other's by it locks."""
+    if accelerating:
+        return front >= rear + deadband, rear >= front + deadband
+    if braking:
+        return front <= rear - deadband, rear <= front - deadband
+    return False, False
 
 
 class SlipDetector:
@@ -218,13 +245,9 @@ class SlipDetector:
         braking = accel < -threshold
         # the gripping test (the mass identification's) keeps v̇_x's verdict: it would rather lose
         # samples than take doubtful ones
-        grip_front = grip_rear = False
         front, rear = omega[0] + omega[1], omega[2] + omega[3]
         deadband = g.rule1_deadband_rad_s
-        if accelerating:
-            grip_front, grip_rear = front >= rear + deadband, rear >= front + deadband
-        elif braking:
-            grip_front, grip_rear = front <= rear - deadband, rear <= front - deadband
+        grip_front, grip_rear = rule1_suspects(front, rear, deadband, accelerating, braking)
         if drive_accel is not None and g.drive_state_from_torque:
             # and the torques must drive (brake) the car: v̇_x carries the grade estimate
             accelerating = accelerating and drive_accel > threshold
@@ -235,14 +258,7 @@ class SlipDetector:
         self.integrated_accel += accel * dt
         averages = self.averages
         changes = [omega[i] - averages[i].step(omega[i]) if usable[i] else 0.0 for i in range(4)]  # ω − ω̄_M
-        # Rule 1: accelerating, the axle whose speed sum exceeds the other's by the deadband spins;
-        # braking, the one below the other's by it locks.
-        if accelerating:
-            front_suspect, rear_suspect = front >= rear + deadband, rear >= front + deadband
-        elif braking:
-            front_suspect, rear_suspect = front <= rear - deadband, rear <= front - deadband
-        else:
-            front_suspect = rear_suspect = False
+        front_suspect, rear_suspect = rule1_suspects(front, rear, deadband, accelerating, braking)  # rule 1
         # Noise-aware thresholds (module docstring): rule 4 compares a wheel with its average,
         # rule 2's relative form an acceleration.
         sigma = self._noise_sigma(changes, usable, dt) * g.rule2_noise_sigmas
@@ -331,14 +347,13 @@ class SlipDetector:
         # Recovery: no wheel trusted, but the usable wheels outside rule 1's suspect axle agree with
         # each other within α2 for ``recovery_s``: the estimate has drifted, not the wheels
         # (spinning or locked wheels disagree). They are taken back whatever rules 2–4 say.
-        steady = [i for i in range(4) if usable[i] and not reasons[i] & _RULE1]
-        speeds = [v_cog[i] for i in steady]
-        agree = len(steady) >= 2 and max(speeds) - min(speeds) < alpha2
+        steady = [usable[i] and not reasons[i] & _RULE1 for i in range(4)]
+        agree = speed_spread(v_cog, steady) < alpha2
         nobody = not any(self.valid)
         self.recovery_time = self.recovery_time + dt if (agree and nobody) else 0.0
         recovering = self.recovery_time >= g.recovery_s
         for i in range(4):
-            if recovering and i in steady:
+            if recovering and steady[i]:
                 self.out_timer[i] = 0.0
                 self.valid[i] = True
                 continue
@@ -377,6 +392,7 @@ class LongitudinalVelocityKF:
         self.wheel_cog = [0.0] * 4
         self.accel = 0.0
         self.drive_accel: float | None = None  # what the wheel torques drive beyond the resistances [m/s²]
+        self.wheels_agree = False  # the usable wheels' COG speeds agree with each other (``step``)
 
     def predict(self, accel: float, dt: float) -> None:
         """Eq. 3-53 (with ΔT in the transition) and Eq. AII-5."""
@@ -408,6 +424,10 @@ class LongitudinalVelocityKF:
         usable = usable or [True] * 4
         v_cog = wheel_speeds_at_cog(self.vehicle, omega, yaw_rate, delta, vy)
         self.wheel_cog = v_cog
+        # Evidence that needs no estimate (the road observer takes v̇_x only while it holds): four
+        # wheels spinning up on ice pass the fast rules one at a time and v̂_x follows them, but they
+        # do not agree with each other (M7, tuning world 100: the grade ran to its limit).
+        self.wheels_agree = speed_spread(v_cog, usable) < g.alpha2_m_s + _WHEELS_AGREE_PER_SPEED * abs(self.vx)
         if not self.started:
             self.started = True
             trusted = [v_cog[i] for i in range(4) if usable[i]]

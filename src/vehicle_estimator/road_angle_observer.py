@@ -224,7 +224,8 @@ class RoadAngleObserver:
         angles and rates, and the velocity estimates of the previous step.
 
         v̇_x of Eq. 4-18 is the filtered derivative of v̂_x, used only once the velocity filter has
-        trusted a wheel for ``anchor_s`` (``anchored_s``: for how long it has): when it trusts no
+        trusted a wheel, with the usable wheels agreeing, for ``anchor_s`` (``anchored_s``: for how
+        long it has): when it trusts no
         wheel it integrates the grade, and differentiating it would feed the grade back into
         itself. Otherwise the grade is carried by its kinematic rate alone. Below
         ``min_grade_speed_m_s`` v̇_x is used only with every wheel standing still (``wheels_stopped``,
