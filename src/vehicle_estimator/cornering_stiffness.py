@@ -32,6 +32,12 @@ Samples are used in the linear range only: v̂_x ≥ ``min_speed_m_s``, |a_y| �
 |φ1| + |φ2| ≥ ``min_excitation``. ``valid``: at least ``min_excited_s`` of such samples, and each
 stiffness's relative standard deviation σ_e √P_ii / θ_i below ``max_relative_std`` (σ_e² the
 exponentially weighted residual variance, P the RLS covariance for unit noise).
+
+For the lateral-velocity tire path (``rear_for_use``): the prior C / W = ``initial_per_load_per_rad``
+with its spread until ``min_excited_for_use_s`` of excitation — a few samples of a slalom's first
+swing can throw the RLS to a bound (the catalogue's M6, seed 1: C / W = 15 → 98 /rad in one step),
+which a tire path then believes; the estimate and its covariance's spread after that, valid or
+not (where it never becomes valid — a constant bank, a circle — it still beats the prior).
 """
 
 from __future__ import annotations
@@ -59,6 +65,7 @@ class CorneringStiffnessGains:
     max_longitudinal_accel_m_s2: float = 2.0
     min_excitation: float = 0.05  # |F_y,f / W_f| + |F_y,r / W_r|
     min_excited_s: float = 3.0
+    min_excited_for_use_s: float = 0.5  # before this much excitation the tire path gets the prior (0.5-2 tried)
     max_relative_std: float = 0.1
     residual_time_constant_s: float = 5.0
 
@@ -68,7 +75,7 @@ class CorneringStiffnessGains:
         ("forgetting", 0.9, 1.0), ("relaxation_length_m", 0.0, 5.0), ("highpass_s", 0.05, 100.0),
         ("min_speed_m_s", 0.5, 70.0), ("max_lateral_accel_m_s2", 0.1, 20.0),
         ("max_longitudinal_accel_m_s2", 0.1, 20.0), ("min_excitation", 0.0, 2.0),
-        ("min_excited_s", 0.0, 1000.0), ("max_relative_std", 1e-3, 10.0),
+        ("min_excited_s", 0.0, 1000.0), ("min_excited_for_use_s", 0.0, 1000.0), ("max_relative_std", 1e-3, 10.0),
         ("residual_time_constant_s", 0.01, 1000.0),
     )
 
@@ -108,6 +115,14 @@ class CorneringStiffnessIdentification:
         theta_f, theta_r = self.rls.theta
         self.front = self.load_front / theta_f
         self.rear = self.load_rear / theta_r
+
+    @property
+    def rear_for_use(self) -> tuple[float, float]:
+        """The rear stiffness [N/rad] to run a tire model on, and its relative standard deviation:
+        the prior's until ``min_excited_for_use_s`` of excitation, then the estimate's."""
+        if self.excited_time < self.gains.min_excited_for_use_s:
+            return self.load_rear * self.gains.initial_per_load_per_rad, self.gains.initial_relative_std
+        return self.rear, self.rear_relative_std
 
     @property
     def rear_relative_std(self) -> float:

@@ -427,11 +427,12 @@ class IntegratedEstimator:
                                              torque)
         cs = self.cornering_stiffness
         axle = self.params.lateral_velocity.axle_path  # the rear-axle path reads the identified stiffness
+        rear_stiffness, rear_relative_std = cs.rear_for_use if axle else (0.0, 1.0)
         vy = self.lateral_velocity.step(ay_road, r_rate, prev.vx, dt, fy=prev.fy, fz=prev.fz,
                                         omega=omega, delta=delta, bank=prev.road_bank, grade=prev.road_grade,
-                                        bank_observed=self.road.quiet, rear_stiffness=cs.rear if axle else 0.0,
-                                        rear_stiffness_relative_std=cs.rear_relative_std if axle else 1.0,
-                                        ax_road=ax_road)
+                                        bank_observed=self.road.quiet, rear_stiffness=rear_stiffness,
+                                        rear_stiffness_relative_std=rear_relative_std,
+                                        fx_rear=prev.fx[2] + prev.fx[3])
         if lateral_bad and prev.vx > self.params.single_track.min_speed_m_s:
             # v̇_y = a_y − ψ̇ v_x has lost a term: v̂_y follows the single-track model's change since
             # the fault began (the block's state too, so that it resumes from there).

@@ -106,9 +106,8 @@ class LateralVelocityGains:
     axle_stiffness_floor: float = 0.1  # least relative uncertainty granted to an identified stiffness
     axle_error_correlation_s: float = 1.0  # the path's error is a bias (stiffness), not white: its time scale
     axle_yaw_accel_noise_m_s_per_rad_s2: float = 3.0  # transients (tire lag, the force split), per |ψ̈|; 0.3-3 tried
-    axle_max_utilisation: float = 0.8  # |F_yr| / F_zr beyond which the linear tire is not used at all
-    axle_utilisation_scale: float = 0.5  # u0: the linear tire's relative error grows as (|F_yr| / F_zr / u0)²
-    axle_max_longitudinal_accel_m_s2: float = 2.0  # combined slip: braking or driving hard lowers F_y
+    axle_max_utilisation: float = 0.8  # |F_r| / F_zr beyond which the linear tire is not used at all
+    axle_utilisation_scale: float = 0.5  # u0: the linear tire's relative error grows as (|F_r| / F_zr / u0)²
 
     RANGES = (
         ("forgetting", 0.5, 1.0), ("adhesion", 0.01, 2.0),
@@ -121,7 +120,6 @@ class LateralVelocityGains:
         ("axle_stiffness_floor", 0.0, 10.0), ("axle_max_utilisation", 0.0, 3.0),
         ("axle_utilisation_scale", 0.01, 10.0), ("axle_error_correlation_s", 0.0, 100.0),
         ("axle_yaw_accel_noise_m_s_per_rad_s2", 0.0, 100.0),
-        ("axle_max_longitudinal_accel_m_s2", 0.0, 50.0),
     )
 
     def __post_init__(self) -> None:
@@ -208,7 +206,7 @@ class LateralVelocityEstimator:
 
     def step(self, ay_road: float, yaw_rate: float, vx: float, dt: float, *, fy: list[float], fz: list[float],
              omega: list[float], delta: float, bank: float, grade: float, bank_observed: bool = True,
-             rear_stiffness: float = 0.0, rear_stiffness_relative_std: float = 1.0, ax_road: float = 0.0) -> float:
+             rear_stiffness: float = 0.0, rear_stiffness_relative_std: float = 1.0, fx_rear: float = 0.0) -> float:
         """v̂_y [m/s]. ``bank_observed``: the road observer's bank comes from its quasi-static angle
         now (the road is quiet); otherwise, with ``hold_bank_in_maneuvers``, the last such bank is used.
         ``rear_stiffness`` [N/rad] and its relative standard deviation feed the rear-axle path.
@@ -216,16 +214,19 @@ class LateralVelocityEstimator:
         Rear-axle path (``axle_path``; issue 12, not in the thesis): the unsteered axle's slip angle
         α_r = −(v_y − l_r ψ̇)/v_x = F_yr / C_r gives v_y,r = l_r ψ̇ − v_x F_yr / C_r, with variance
         σ² = σ0² + (v_x α_r s)², s = s_C + (u / u0)² for a stiffness known to s_C (relative) at the
-        axle's utilisation u = |F_yr| / F_zr (the linear tire's error grows towards the peak), plus
+        axle's utilisation u = |F_r| / F_zr, F_r = (F_xr, F_yr) (the linear tire's error grows
+        towards the peak, and a driving or braking force uses the same grip: combined slip), plus
         ``axle_yaw_accel_noise_m_s_per_rad_s2`` × |ψ̈| in transients (tire lag, the axle split). That
         error is a bias lasting ``axle_error_correlation_s``, so each sample's variance is σ² times
         that time over the step (else 200 samples a second of one bias would be believed). A scalar Kalman filter on
         v̂_y predicts with the kinematic path (variance growing at q) and updates with v_y,r, so
         the tire path weighs in by its uncertainty: fully when straight (α_r ≈ 0), little in a hard
-        turn on an unidentified stiffness. Not at all with |F_yr| / F_zr above ``axle_max_utilisation``
-        or |a_x| above ``axle_max_longitudinal_accel_m_s2`` (combined slip). (Gating on the slip
-        detector's gripping rear wheels was tried on the tuning set and lost M7, M8 and M10's gains:
-        the lateral-force estimates hold while the wheels spin.)
+        turn on an unidentified stiffness. Not at all with |F_r| / F_zr above ``axle_max_utilisation``.
+        (Gating on the slip detector's gripping rear wheels was tried on the tuning set and lost M7,
+        M8 and M10's gains: the lateral-force estimates hold while the wheels spin. Gating on
+        |a_x| > 2 m/s² instead of the combined utilisation kept the path out of every straight
+        acceleration, so a slalom after one began on the initial variance and took its first
+        samples at full gain.)
 
         On by default since issue 12's grade work (the road observer no longer makes a grade, and
         with it a bank and a v̂_x error, out of a maneuver; library runs of worlds × M1–M12, the
@@ -233,13 +234,20 @@ class LateralVelocityEstimator:
         median 0.095 → 0.069 m/s; the steady circle M10 1.72 → 0.31, M8's bank 0.31 → 0.09, the ice
         launch M7 0.15 → 0.08) and 40 → 53 of 72 validation runs (worlds 200–205, median 0.081 →
         0.061; every rig's median better or equal). Before that work it was off: the validation set
-        then gave median 0.081 → 0.083 (``benchmarks/bench_adaptive.py --set validation``). Known
-        cost: the catalogue's M6 (a 43 km/h slalom on μ 0.4 whose v_y peaks at 0.15 m/s) goes from
-        0.011 to 0.085 m/s RMS on seed 1 (NRMS 7 → 57 %; its 4 % target fails either way): at the
-        first slalom swing the stiffness RLS, not yet valid, runs to its bound (C/W = 100 /rad) and
-        the path believes it — narrower bounds or the prior until valid cost the worlds more than
-        they saved there (tuning: 50 → 44–48 of 72). ``axle_path = False`` restores the thesis's
-        path alone."""
+        then gave median 0.081 → 0.083 (``benchmarks/bench_adaptive.py --set validation``).
+
+        The catalogue's M6 (a 43 km/h slalom on μ 0.4, v_y peaking at 0.15 m/s) first lost by it
+        (0.011 → 0.091 m/s RMS on seed 1): the first swing threw the stiffness RLS to its bound
+        and the path, on its initial variance after an acceleration it had sat out, believed it.
+        With the prior stiffness until 0.5 s of excitation (``CorneringStiffnessIdentification.
+        rear_for_use``) and the combined-slip utilisation instead of an a_x gate: M6 NRMS 57 → 4.9 %
+        on tuning seed 1 (6.8 % with the thesis's path alone), 64 / 59 / 53 → 7.0 / 6.2 / 5.6 % on
+        validation seeds 2–4 (library runs); worlds × M1–M12: 50 → 51 of 72 tuning runs ≤ 0.10 m/s
+        (median 0.069 → 0.067), 53 → 52 of 72 validation runs (median 0.0606 → 0.0597); the price
+        is M5's v_y NRMS 4.5 / 3.4 / 6.4 → 4.9 / 3.9 / 6.9 % (validation seeds 2–4). Narrower RLS
+        bounds, the prior until valid or while at a bound (M8's constant bank lives on an estimate
+        that never leaves its bound) and a spread from the prior's disagreement cost the worlds
+        more (tuning: 37–48 of 72). ``axle_path = False`` restores the thesis's path alone."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if bank_observed or not g.hold_bank_in_maneuvers:
@@ -273,22 +281,23 @@ class LateralVelocityEstimator:
         vy = self.vy + dt * (vy_dot_kin + correction)  # Eq. 3-62, complementary form
         if g.axle_path and rear_stiffness > 0.0 and fz[2] >= g.min_load_n and fz[3] >= g.min_load_n:
             vy = self._axle_update(vy, yaw_rate, vx, dt, fy[2] + fy[3], fz[2] + fz[3], rear_stiffness,
-                                   rear_stiffness_relative_std, ax_road, psi_dd)
+                                   rear_stiffness_relative_std, fx_rear, psi_dd)
         bound = 0.5 * abs(vx) + 1.0
         self.vy = max(-bound, min(bound, vy))
         return self.vy
 
     def _axle_update(self, vy: float, yaw_rate: float, vx: float, dt: float, fyr: float, fzr: float,
-                     rear_stiffness: float, rear_stiffness_relative_std: float, ax_road: float,
+                     rear_stiffness: float, rear_stiffness_relative_std: float, fx_rear: float,
                      psi_dd: float) -> float:
         """The rear-axle path's Kalman update of ``vy`` (``step``'s docstring)."""
         g = self.gains
         lr = self.vehicle.cog_to_rear_axle_m
-        if abs(ax_road) > g.axle_max_longitudinal_accel_m_s2 or abs(fyr) > g.axle_max_utilisation * fzr:
-            return vy  # combined slip or near the peak: the linear tire does not hold
+        force = math.hypot(fx_rear, fyr)  # combined slip: driving or braking force uses the tire's grip too
+        if force > g.axle_max_utilisation * fzr:
+            return vy  # near the peak: the linear tire does not hold
         alpha_r = fyr / rear_stiffness
         self.vy_axle = lr * yaw_rate - vx * alpha_r
-        utilisation = abs(fyr) / fzr / g.axle_utilisation_scale
+        utilisation = force / fzr / g.axle_utilisation_scale
         relative = max(rear_stiffness_relative_std, g.axle_stiffness_floor) + utilisation * utilisation
         spread = vx * alpha_r * relative
         transient = g.axle_yaw_accel_noise_m_s_per_rad_s2 * psi_dd

@@ -115,3 +115,37 @@ def test_the_rear_axle_path_anchors_v_y_in_a_long_turn(axle_path):
         assert vy == pytest.approx(vy_true, abs=0.25)  # the bias times the fusion's ~1 s time constant
     else:
         assert abs(vy - vy_true) > 1.0
+
+
+def test_the_tire_path_gets_the_prior_until_the_regression_has_been_excited():
+    """A few samples of the first swing can throw the RLS to a bound: until it has seen
+    ``min_excited_for_use_s`` of excitation, ``rear_for_use`` is the prior with its spread."""
+    block = _drive(slalom, 0.3)  # the swing has started, not 0.5 s of excitation yet
+    prior = block.load_rear * block.gains.initial_per_load_per_rad
+    assert 0.0 < block.excited_time < block.gains.min_excited_for_use_s
+    assert block.rear_for_use == (pytest.approx(prior), block.gains.initial_relative_std)
+    block = _drive(slalom, 20.0)
+    assert block.rear_for_use == (block.rear, block.rear_relative_std)
+    assert block.rear_for_use[0] == pytest.approx(CR, rel=0.15)
+
+
+def test_the_rear_axle_path_stays_out_of_combined_slip():
+    """The driving force uses the tire's grip too: past ``axle_max_utilisation`` of the combined
+    force |F_r| / F_zr the linear tire is not used, however small F_yr is; below it, it is."""
+    from dataclasses import replace
+
+    from vehicle_estimator.lateral_velocity import LateralVelocityEstimator, LateralVelocityGains
+
+    # Without the thesis's straight-driving correction, so that only the axle path holds v_y.
+    gains = replace(LateralVelocityGains(), blend_straight=0.0, blend_maneuver=0.0)
+    fzr = V.mass_kg * GRAVITY_M_S2 * V.cog_to_front_axle_m / V.wheelbase_m
+    moved = {}
+    for fx_rear in (0.0, 0.9 * fzr):
+        block = LateralVelocityEstimator(V, gains=gains)
+        vy = 0.0
+        for _ in range(400):  # straight: the path says v_y = 0, the accelerometer pushes v_y away
+            vy = block.step(0.3, 0.0, 15.0, 0.005, fy=[0.0] * 4, fz=[fzr / 2] * 4, omega=[15.0 / 0.35] * 4,
+                            delta=0.0, bank=0.0, grade=0.0, rear_stiffness=CR, rear_stiffness_relative_std=0.05,
+                            fx_rear=fx_rear)
+        moved[fx_rear] = vy
+    assert abs(moved[0.0]) < 0.1 and moved[0.9 * fzr] > 0.5  # 0.3 m/s² for 2 s: 0.6 m/s without the path

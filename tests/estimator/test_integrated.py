@@ -209,8 +209,13 @@ def _world_run(rig: str, seed: int) -> dict[str, float]:
     from vehicle_rigs.worlds import draw_world
 
     world = draw_world(maneuver(rig), seed)
-    r = run_maneuver(world.maneuver)
-    estimator = IntegratedEstimator(world.estimator)
+    return _library_errors(world.maneuver, world.estimator)
+
+
+def _library_errors(m, params: EstimatorParameters) -> dict[str, float]:
+    """RMS errors of v̂_x, v̂_y and the grade of the estimator library on the plant's run of ``m``."""
+    r = run_maneuver(m)
+    estimator = IntegratedEstimator(params)
     columns = [r[f"meas_{n}"] for n in INPUT_NAMES]
     names = ("vx", "vy", "road_grade")
     out = {n: np.zeros(len(r["time"])) for n in names}
@@ -240,6 +245,17 @@ def test_the_wheels_come_back_after_a_hill_crest():
     errors = _world_run("M11", 100)
     assert errors["road_grade"] < math.radians(1.0)
     assert errors["vx"] < 0.35
+
+
+def test_lateral_velocity_is_not_taken_from_a_stiffness_the_first_swing_made():
+    """The catalogue's M6 (tuning seed 1: a slalom on μ 0.4, v_y peaking at 0.15 m/s): at the
+    first swing the stiffness RLS jumps to its bound (C / W = 100 /rad) from a few samples, and
+    the rear-axle path, its variance still the initial one after the acceleration, believed it —
+    0.09 m/s RMS against 0.011 with the thesis's path alone. The path now uses the prior stiffness
+    until the RLS has 0.5 s of excitation, and runs through the acceleration (the combined-slip
+    utilisation instead of an a_x gate) so that its variance is that of a tracked v_y: 0.008."""
+    m = replace(MANEUVERS["M6"], sensors=replace(MANEUVERS["M6"].sensors, seed=1))
+    assert _library_errors(m, EstimatorParameters())["vy"] < 0.02
 
 
 @pytest.mark.parametrize("rig, bound_m_s", [("M8", 0.15), ("M10", 0.5)])
