@@ -6,7 +6,11 @@ and resistance, sensor imperfections, data-sheet errors), written as a rig, pack
 FMUs, run and scored. Prints one row per run: the world, then v_x and v_y RMS [m/s], roll and
 pitch RMS [deg] (SPEC 11: absolute errors where a signal is barely excited), the mean NRMS of the
 F_x, F_y, F_z of the four wheels [%], the final mass error [%] and the bank and grade RMS [deg].
-JSON in ``results/worlds.json``.
+Every run is also scored from t = 10 s on against each output's band (``vehicle_rigs.output_bands``):
+for a run that starts mid-drive (M9, M10) that is issue 12's "every output within its target band
+10 s after the start" (its misses are listed); the standstill starts of the same worlds are the
+control (per output: how many runs meet the band in each group). JSON in
+``results/worlds.json``.
 
     python -m vehicle_rigs build && python benchmarks/bench_worlds.py [--set validation] [--worlds 4]
         [--rigs M3 M5 M10 M11]
@@ -26,7 +30,10 @@ from vehicle_estimator.parameters import WHEELS
 from vehicle_rigs.campaign import RunSpec, simulate
 from vehicle_rigs.evaluation_sets import REPORT_SEED, SET_NAMES, evaluation_set
 from vehicle_rigs.fmu_runner import DEFAULT_FMU_DIR
+from vehicle_rigs.output_bands import check_bands
 from vehicle_rigs.scoring import score
+
+MID_DRIVE_WINDOW_S = 10.0  # issue 12: within the bands 10 s after a mid-drive start
 
 
 def run_world(rig: str, seed: int, fmu_dir: Path) -> dict:
@@ -45,7 +52,41 @@ def run_world(rig: str, seed: int, fmu_dir: Path) -> dict:
            "bank_rms_deg": rms("road_bank", deg), "grade_rms_deg": rms("road_grade", deg)}
     for q in ("fx", "fy", "fz"):
         row[f"{q}_nrms_percent"] = float(np.mean([s.metric(f"{q}_{w}.nrms_percent") for w in WHEELS]))
+    # Every run is checked against the output bands from 10 s on; a mid-drive start's check is
+    # issue 12's target, a standstill start's the control: what the world costs without the start.
+    row["mid_drive_start"] = maneuver.initial_speed_m_s > 0.0
+    row["bands_from_s"] = MID_DRIVE_WINDOW_S
+    row["bands"] = [{"output": b.band.output, "measure": b.band.measure, "value": b.value,
+                     "limit": b.band.limit, "ok": b.ok} for b in check_bands(result, MID_DRIVE_WINDOW_S)]
     return row
+
+
+def print_bands(rows: list[dict]) -> None:
+    """The band check from 10 s on: each mid-drive start's misses, then per output how many judged
+    runs met the band — mid-drive starts against the standstill starts of the same worlds."""
+    started = [r for r in rows if r["mid_drive_start"]]
+    if not started:
+        return
+    met = 0
+    print(f"\nmid-drive starts, every output from t = {MID_DRIVE_WINDOW_S:g} s against its band "
+          "(vehicle_rigs.output_bands; value / band, NRMS % or RMS m/s, deg):")
+    for r in started:
+        judged = [b for b in r["bands"] if b["ok"] is not None]
+        missed = [b for b in judged if not b["ok"]]
+        met += not missed
+        text = ", ".join(f"{b['output']} {b['value']:.3g}/{b['limit']:g}" for b in missed) or "every band met"
+        print(f"  {r['world']:<38} {len(judged) - len(missed):2d} of {len(judged):2d} judged bands met: {text}")
+    print(f"  {met} of {len(started)} mid-drive starts with every judged output within its band")
+    groups = {"mid-drive starts": started, "standstill starts": [r for r in rows if not r["mid_drive_start"]]}
+    outputs = [b["output"] for b in started[0]["bands"]]
+    print("  per output, runs within the band of those judged (from 10 s on):")
+    print(f"    {'output':<11}" + "".join(f" {name:>18}" for name in groups))
+    for name in outputs:
+        cells = []
+        for group in groups.values():
+            judged = [b for r in group for b in r["bands"] if b["output"] == name and b["ok"] is not None]
+            cells.append(f"{sum(b['ok'] for b in judged)} of {len(judged)}" if judged else "-")
+        print(f"    {name:<11}" + "".join(f" {c:>18}" for c in cells))
 
 
 def main() -> int:
@@ -76,6 +117,7 @@ def main() -> int:
               f"{r['pitch_rms_deg']:6.2f} {r['fx_nrms_percent']:6.1f} {r['fy_nrms_percent']:6.1f} "
               f"{r['fz_nrms_percent']:6.1f} {r['mass_error_percent']:6.2f} {r['bank_rms_deg']:6.2f} "
               f"{r['grade_rms_deg']:6.2f}")
+    print_bands(rows)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"set": chosen.name, "rows": rows}, indent=2, default=str))
     return 0
