@@ -47,7 +47,8 @@ def run_world(rig: str, seed: int, fmu_dir: Path) -> dict:
 
     deg = math.degrees(1.0)
     row = {"world": maneuver.id, "seed": seed, **drawn,
-           "vx_rms_m_s": rms("vx"), "vy_rms_m_s": rms("vy"), "roll_rms_deg": rms("roll", deg),
+           "vx_rms_m_s": rms("vx"), "vy_rms_m_s": rms("vy"), "vy_nrms_percent": s.metric("vy.nrms_percent"),
+           "vy_peak_m_s": float(np.max(np.abs(result["plant.true_vy"]))), "roll_rms_deg": rms("roll", deg),
            "pitch_rms_deg": rms("pitch", deg), "mass_error_percent": s.mass_error_percent,
            "bank_rms_deg": rms("road_bank", deg), "grade_rms_deg": rms("road_grade", deg)}
     for q in ("fx", "fy", "fz"):
