@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_NAMES
 from vehicle_rigs.fault_injection import FAULT_KINDS, Fault, FaultInjector, fault_metrics, summarize_faults
 
 DT = 0.005
@@ -78,6 +78,31 @@ def test_metrics_on_a_synthetic_run():
     row = {"run": "x", "faults": [["yaw_rate", "bias", 4.0, 1.0, None]], "fault": m, "error": None}
     text = summarize_faults([row, {"run": "c", "faults": None, "error": None, "flagged_samples": 3}])
     assert "bias" in text and "with a false flag: 1 (c)" in text and "bias flagged within 1 s: 1 of 1" in text
+
+
+def test_frozen_faults_are_counted_at_speed_too():
+    """Issue 13's frozen target is "at speed": the summary also counts the stuck faults during which
+    the car never went below 5 m/s (a wheel frozen while the car stops is not that case)."""
+    t = np.arange(0, 10, DT)
+    names = ("vx", "vy", "roll", "pitch", "road_bank", "road_grade")
+    base = {"time": t, **{f"plant.true_{n}": np.zeros_like(t) for n in names},
+            **{f"estimator.{n}": np.zeros_like(t) for n in names},
+            "estimator.input_fault": np.zeros_like(t), "estimator.input_implausible": np.zeros_like(t)}
+    rows = []
+    for speed, flagged_at in ((15.0, 4.05), (15.0, None), (3.0, None)):
+        clean = {k: v.copy() for k, v in base.items()}
+        clean["plant.true_vx"][:] = speed
+        faulted = {k: v.copy() for k, v in clean.items()}
+        if flagged_at is not None:
+            faulted["estimator.input_fault"][t >= flagged_at] = 1 << (YAW + FROZEN_SHIFT)
+        fault = Fault("yaw_rate", "stuck", 4.0, 1.0)
+        m = fault_metrics(clean, faulted, (fault,))
+        assert m["min_speed_m_s"][fault.label()] == pytest.approx(speed)
+        rows.append({"run": f"r{len(rows)}", "faults": [["yaw_rate", "stuck", 4.0, 1.0, None]], "fault": m,
+                     "error": None})
+    text = summarize_faults(rows)
+    assert "stuck flagged within 0.3 s: 1 of 3" in text
+    assert "stuck at speed (>= 5 m/s throughout) flagged within 0.3 s: 1 of 2" in text
 
 
 def test_the_shipped_fault_campaign():

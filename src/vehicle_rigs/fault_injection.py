@@ -188,15 +188,20 @@ def fault_metrics(clean: dict[str, np.ndarray], faulted: dict[str, np.ndarray], 
                   prefix: str = "estimator.", truth_prefix: str = "plant.true_") -> dict:
     """Detection latency [s] (None: never flagged) of each fault, the largest deviation of each
     output from the clean run during the faults and the recovery time [s] after their end (None:
-    not recovered by the end of the run), and the flags raised before the first fault starts."""
+    not recovered by the end of the run), the flags raised before the first fault starts, and per
+    fault the least true speed during it [m/s] (``min_speed_m_s``: issue 13's "frozen at speed")."""
     t = faulted["time"]
     start = min(f.start_s for f in faults)
     end = max(f.end_s for f in faults)
     fault_word = faulted[f"{prefix}input_fault"].astype(np.int64)
     implausible = faulted.get(f"{prefix}input_implausible")
     implausible = np.zeros_like(fault_word) if implausible is None else implausible.astype(np.int64)
-    latency = {}
+    latency, min_speed = {}, {}
+    speed = faulted.get(f"{truth_prefix}vx")
     for f in faults:
+        if speed is not None:
+            window = (t >= f.start_s - 1e-9) & (t <= f.end_s + 1e-9)
+            min_speed[f.label()] = float(np.min(np.abs(speed[window]))) if window.any() else None
         mask_fault, mask_implausible = _channel_bits(f.channel)
         flagged = ((fault_word & mask_fault) != 0) | ((implausible & mask_implausible) != 0)
         hits = np.nonzero(flagged & (t >= f.start_s - 1e-9))[0]
@@ -223,11 +228,13 @@ def fault_metrics(clean: dict[str, np.ndarray], faulted: dict[str, np.ndarray], 
             recovery[name] = float(t[outside[-1] + 1] - end)
     false_flags = bool(np.any(fault_word[before] != 0) or np.any(implausible[before] != 0))
     return {"latency_s": latency, "deviation": deviation, "recovery_s": recovery,
-            "flags_before_fault": false_flags}
+            "flags_before_fault": false_flags, "min_speed_m_s": min_speed}
 
 
 # Issue 13's detection targets [s] by fault kind (bias steps: 1 s; frozen: 0.3 s; the same step: 0).
 LATENCY_TARGETS = {"nan": 0.0, "out_of_range": 0.0, "spike": 0.0, "stuck": 0.3, "bias": 1.0}
+# "At speed": the car above the plausibility tests' least speed (sensor_health) for the whole fault.
+AT_SPEED_M_S = 5.0
 _UNITS = {"vx": ("m/s", 1.0), "vy": ("m/s", 1.0), "roll": ("deg", math.degrees(1.0)),
           "pitch": ("deg", math.degrees(1.0)), "road_bank": ("deg", math.degrees(1.0)),
           "road_grade": ("deg", math.degrees(1.0))}
@@ -268,4 +275,11 @@ def summarize_faults(rows: list[dict]) -> str:
         if group:
             met = sum(v is not None and v <= target + 1e-9 for v in group)
             lines.append(f"target: {kind} flagged within {target:g} s: {met} of {len(group)}")
+            if kind == "stuck":  # issue 13's target is for a frozen input at speed
+                fast = [v for r in faulted if all(f[1] == kind for f in r["faults"])
+                        for label, v in r["fault"]["latency_s"].items()
+                        if (r["fault"].get("min_speed_m_s") or {}).get(label, 0.0) >= AT_SPEED_M_S]
+                met = sum(v is not None and v <= target + 1e-9 for v in fast)
+                lines.append(f"target: {kind} at speed (>= {AT_SPEED_M_S:g} m/s throughout) flagged within "
+                             f"{target:g} s: {met} of {len(fast)}")
     return "\n".join(lines)
