@@ -246,8 +246,9 @@ class LateralVelocityEstimator:
         (median 0.069 → 0.067), 53 → 52 of 72 validation runs (median 0.0606 → 0.0597); the price
         is M5's v_y NRMS 4.5 / 3.4 / 6.4 → 4.9 / 3.9 / 6.9 % (validation seeds 2–4). Narrower RLS
         bounds, the prior until valid or while at a bound (M8's constant bank lives on an estimate
-        that never leaves its bound) and a spread from the prior's disagreement cost the worlds
-        more (tuning: 37–48 of 72). ``axle_path = False`` restores the thesis's path alone."""
+        that never leaves its bound) and, at a bound, a spread from the disagreement with the
+        prior's slip angle cost the worlds more (tuning: 44–48 of 72). ``axle_path = False``
+        restores the thesis's path alone."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if bank_observed or not g.hold_bank_in_maneuvers:
