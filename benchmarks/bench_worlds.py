@@ -58,14 +58,15 @@ def run_world(rig: str, seed: int, fmu_dir: Path) -> dict:
     row["mid_drive_start"] = maneuver.initial_speed_m_s > 0.0
     row["bands_from_s"] = MID_DRIVE_WINDOW_S
     row["bands"] = [{"output": b.band.output, "measure": b.band.measure, "value": b.value,
-                     "limit": b.band.limit, "ok": b.ok} for b in check_bands(result, MID_DRIVE_WINDOW_S)]
+                     "limit": b.band.limit, "ok": b.ok} for b in check_bands(result, MID_DRIVE_WINDOW_S)
+                    ] if result["time"][-1] > MID_DRIVE_WINDOW_S else []  # a run shorter than the window: none
     return row
 
 
 def print_bands(rows: list[dict]) -> None:
     """The band check from 10 s on: each mid-drive start's misses, then per output how many judged
     runs met the band — mid-drive starts against the standstill starts of the same worlds."""
-    started = [r for r in rows if r["mid_drive_start"]]
+    started = [r for r in rows if r["mid_drive_start"] and r["bands"]]
     if not started:
         return
     met = 0
@@ -78,7 +79,8 @@ def print_bands(rows: list[dict]) -> None:
         text = ", ".join(f"{b['output']} {b['value']:.3g}/{b['limit']:g}" for b in missed) or "every band met"
         print(f"  {r['world']:<38} {len(judged) - len(missed):2d} of {len(judged):2d} judged bands met: {text}")
     print(f"  {met} of {len(started)} mid-drive starts with every judged output within its band")
-    groups = {"mid-drive starts": started, "standstill starts": [r for r in rows if not r["mid_drive_start"]]}
+    groups = {"mid-drive starts": started,
+              "standstill starts": [r for r in rows if not r["mid_drive_start"] and r["bands"]]}
     outputs = [b["output"] for b in started[0]["bands"]]
     print("  per output, runs within the band of those judged (from 10 s on):")
     print(f"    {'output':<11}" + "".join(f" {name:>18}" for name in groups))
