@@ -147,3 +147,26 @@ def test_a_faulted_run_through_the_fmus(fmu_dir):
     assert not m["flags_before_fault"] and row["flagged_samples"] == 0
     assert all(math.isfinite(v) for v in m["deviation"].values())
     assert m["deviation"]["vy"] < 0.6  # 6.4 m/s when the frozen value was used (issue 13)
+
+
+def test_flagged_inputs_names_every_bit_that_was_set():
+    from vehicle_rigs.fault_injection import flagged_inputs
+
+    ax, wheel = INPUT_NAMES.index("ax"), INPUT_NAMES.index("omega_fl")
+    fault = np.array([0, 1 << ax, 0, 1 << (wheel + FROZEN_SHIFT)])
+    implausible = np.array([1 << YAW, 0, 0, 0])
+    assert flagged_inputs(fault, implausible) == ["ax", "yaw_rate", "omega_fl"]
+    assert flagged_inputs(np.zeros(3), None) == [] and flagged_inputs(np.zeros(0), np.zeros(0)) == []
+
+
+def test_a_clean_campaign_lists_its_runs_with_flags():
+    """In a campaign without faults every flag is either a false alarm or a real excess (a wheel
+    spinning beyond the sensor's range): the summary counts those runs and names the inputs."""
+    from vehicle_rigs.campaign import Campaign, summarize
+
+    rows = [{"run": "M1_a", "rig": "M1", "error": None, "signals": [], "flagged_samples": 0, "flagged_inputs": []},
+            {"run": "M7_b", "rig": "M7", "error": None, "signals": [], "flagged_samples": 120,
+             "flagged_inputs": ["omega_fl", "omega_fr"]}]
+    text = summarize(rows, Campaign("c", "validation", ()))
+    assert "clean runs with an input flagged (input_fault or input_implausible): 1 of 2" in text
+    assert "M7_b: 120 samples, omega_fl, omega_fr" in text

@@ -242,6 +242,11 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
             row["fault"] = fault_metrics(clean, result, spec.fault_list())
             flagged = flagged & (result["time"] < min(f.start_s for f in spec.fault_list()) - 1e-9)
         row["flagged_samples"] = int(np.count_nonzero(flagged))  # a clean run's are false alarms
+        from .fault_injection import flagged_inputs
+
+        implausible = result.get("estimator.input_implausible")
+        row["flagged_inputs"] = flagged_inputs(result["estimator.input_fault"][flagged],
+                                               None if implausible is None else implausible[flagged])
         if spec.score_window_s is not None:
             inside = (result["time"] >= spec.score_window_s[0]) & (result["time"] <= spec.score_window_s[1])
             result = {name: values[inside] for name, values in result.items()}
@@ -471,6 +476,13 @@ def summarize(rows: list[dict], campaign: Campaign) -> str:
     for row in rows:
         if row.get("error") is not None:
             lines.append(f"FAILED {row['run']}: {row['error']}")
+    if not any("fault" in r for r in rows):  # every run is clean: any flag is a false alarm or a real excess
+        ran = [r for r in rows if r.get("error") is None and "flagged_samples" in r]
+        flagged = sorted((r for r in ran if r["flagged_samples"] > 0), key=lambda r: -r["flagged_samples"])
+        lines.append(f"clean runs with an input flagged (input_fault or input_implausible): {len(flagged)} of "
+                     f"{len(ran)}" + ("; most samples: " if flagged else ""))
+        lines += [f"  {r['run']}: {r['flagged_samples']} samples, {', '.join(r.get('flagged_inputs') or ['?'])}"
+                  for r in flagged[:10]]
     passed, failed = 0, 0
     lines.append("targets (half the thesis's errors) against each rig's worst run:")
     lines.append(f"  {'rig':<6} {'metric':<26} {'worst':>9} {'target':>8}")

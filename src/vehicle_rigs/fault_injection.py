@@ -34,7 +34,7 @@ import numpy as np
 
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS
 
-__all__ = ["FAULT_KINDS", "MAGNITUDES", "Fault", "FaultInjector", "channel_class", "fault_metrics",
+__all__ = ["FAULT_KINDS", "MAGNITUDES", "Fault", "FaultInjector", "channel_class", "fault_metrics", "flagged_inputs",
            "summarize_faults", "DEVIATION_LIMITS", "RECOVERY_TOLERANCE", "LATENCY_TARGETS"]
 
 FAULT_KINDS = ("nan", "out_of_range", "spike", "stuck", "zero", "dropout", "bias", "drift", "scale", "noise",
@@ -182,6 +182,20 @@ def _channel_bits(channel: str) -> tuple[int, int]:
     """(input_fault mask, input_implausible mask) of one input."""
     bit = next(s.fault_bit for s in INPUTS if s.name == channel)
     return (1 << bit) | (1 << (bit + FROZEN_SHIFT)), 1 << bit
+
+
+def flagged_inputs(fault_word: np.ndarray, implausible_word: np.ndarray | None = None) -> list[str]:
+    """The inputs (``INPUT_NAMES``) whose ``input_fault`` bit (invalid or frozen) or
+    ``input_implausible`` bit is set in any sample of the given words."""
+    fault = int(np.bitwise_or.reduce(fault_word.astype(np.int64))) if len(fault_word) else 0
+    implausible = (int(np.bitwise_or.reduce(implausible_word.astype(np.int64)))
+                   if implausible_word is not None and len(implausible_word) else 0)
+    out = []
+    for spec in INPUTS:
+        bits = (1 << spec.fault_bit) | (1 << (spec.fault_bit + FROZEN_SHIFT))
+        if fault & bits or implausible & (1 << spec.fault_bit):
+            out.append(spec.name)
+    return out
 
 
 def fault_metrics(clean: dict[str, np.ndarray], faulted: dict[str, np.ndarray], faults: tuple[Fault, ...],
