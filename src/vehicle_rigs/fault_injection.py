@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS
+from vehicle_estimator.sensor_health import SensorHealthGains
 
 __all__ = ["FAULT_KINDS", "MAGNITUDES", "Fault", "FaultInjector", "channel_class", "fault_metrics", "flagged_inputs",
            "summarize_faults", "DEVIATION_LIMITS", "RECOVERY_TOLERANCE", "LATENCY_TARGETS"]
@@ -191,10 +192,10 @@ def flagged_inputs(fault_word: np.ndarray, implausible_word: np.ndarray | None =
     implausible = (int(np.bitwise_or.reduce(implausible_word.astype(np.int64)))
                    if implausible_word is not None and len(implausible_word) else 0)
     out = []
-    for spec in INPUTS:
-        bits = (1 << spec.fault_bit) | (1 << (spec.fault_bit + FROZEN_SHIFT))
-        if fault & bits or implausible & (1 << spec.fault_bit):
-            out.append(spec.name)
+    for name in INPUT_NAMES:
+        mask_fault, mask_implausible = _channel_bits(name)
+        if fault & mask_fault or implausible & mask_implausible:
+            out.append(name)
     return out
 
 
@@ -248,7 +249,7 @@ def fault_metrics(clean: dict[str, np.ndarray], faulted: dict[str, np.ndarray], 
 # Issue 13's detection targets [s] by fault kind (bias steps: 1 s; frozen: 0.3 s; the same step: 0).
 LATENCY_TARGETS = {"nan": 0.0, "out_of_range": 0.0, "spike": 0.0, "stuck": 0.3, "bias": 1.0}
 # "At speed": the car above the plausibility tests' least speed (sensor_health) for the whole fault.
-AT_SPEED_M_S = 5.0
+AT_SPEED_M_S = SensorHealthGains().min_speed_m_s
 _UNITS = {"vx": ("m/s", 1.0), "vy": ("m/s", 1.0), "roll": ("deg", math.degrees(1.0)),
           "pitch": ("deg", math.degrees(1.0)), "road_bank": ("deg", math.degrees(1.0)),
           "road_grade": ("deg", math.degrees(1.0))}
