@@ -109,6 +109,23 @@ def test_traction_control_cuts_the_drive_of_a_spinning_wheel():
     assert off.step(0.0, 0.005, v, wheel_speeds=(spin, grip, grip, grip)).drive_torque[0] > 0.0  # off by default
 
 
+def test_traction_control_cuts_a_launch_profile_too():
+    """M7's open-loop launch (860 N·m on ice) went past the traction control: on a 2WD car the
+    driven wheels reached 1680 rad/s, beyond the wheel-speed sensors' range, and the estimator
+    rightly flagged them out of range on every such validation world."""
+    from vehicle_plant.driver import DriverParameters, ManeuverDriver
+
+    params = DriverParameters(speed_profile="0:10", launch_profile="0:860, 5:860", traction_control_slip=0.15,
+                              wheel_radius_m=0.3, drive_front_share=1.0, drive_lag_s=0.0)
+    v = 2.0
+    grip, spin = v / 0.3, 1.5 * v / 0.3
+    cmd = ManeuverDriver(params).step(1.0, 0.005, v, wheel_speeds=(spin, grip, grip, grip))
+    assert cmd.drive_torque[0] == 0.0 and cmd.drive_torque[1] == pytest.approx(430.0)
+    open_loop = ManeuverDriver(DriverParameters(speed_profile="0:10", launch_profile="0:860, 5:860",
+                                                drive_front_share=1.0, drive_lag_s=0.0))
+    assert open_loop.step(1.0, 0.005, v, wheel_speeds=(spin, grip, grip, grip)).drive_torque[0] == pytest.approx(430.0)
+
+
 def test_a_catalogue_maneuver_on_a_two_wheel_drive_car_does_not_spin_its_wheels():
     """The SUV's launch torque on the compact car's two driven wheels: its traction control keeps
     the wheels near the car's speed (without it they reached 1035 rad/s on M1)."""

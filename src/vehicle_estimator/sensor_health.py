@@ -7,7 +7,7 @@ found by comparing each channel with what the *other* sensors say it should read
 ``e = y − ŷ(other sensors)``:
 
     yaw rate      ŷ = R_e (ω_rr − ω_rl) / e_r                       rear (unsteered) wheels
-    a_x           ŷ = d/dt middle(v_wheel at the COG) − ψ̇ v_y        gripping wheels (their middle:
+    a_x           ŷ = middle(d/dt v_wheel at the COG) − ψ̇ v_y        gripping wheels (their middle:
                                                                    the mean without the extremes)
     a_y           ŷ = ψ̇ v_x                                         steady cornering only
     a_z           ŷ = g cos φ cos θ                                 body angles of the last step
@@ -211,8 +211,15 @@ class NoiseBurstBank:
     as its value squared — the toothed wheels' timing noise):
 
         short ← short + min(1, ΔT/T_w) (min(d², clip·level) − short),   level = max(learnt, floor)
-        alarm when short > ratio · level after the channel's first second; otherwise
-        learnt ← learnt + max(ΔT/τ, 1/n) (min(d², 10 level) − learnt)    (n: samples learnt)
+        lag   ← lag + min(1, ΔT/T_w) (d_k d_{k−1} − lag)                  (d clipped as its square)
+        alarm when short > ratio · level and lag < −ρ · short after the channel's first second;
+        otherwise learnt ← learnt + max(ΔT/τ, 1/n) (min(d², 10 level) − learnt)    (n: samples learnt)
+
+The second condition asks the burst to be broadband: white noise added to y has
+E[d_k d_{k−1}] / E[d²] = −4/6, whereas a signal's own oscillation at ω (below a quarter of the
+sample rate) has cos(ωT) > 0 — a 20 Hz driveline shudder of ±1 m/s² under traction control on μ 0.4
+(M4, validation world 201) reached 33 × a_x's learnt level and was flagged without it. ρ = 0.2
+(``_NOISE_MIN_ANTICORRELATION``) lets a burst through once it carries most of the window's power.
 
     A channel whose ``valid`` is false, or whose |y| is below its ``min_magnitude`` (a toothed wheel
     too slow for an edge in every sample), restarts its difference. All channels are stepped in one
@@ -240,6 +247,8 @@ class NoiseBurstBank:
         self.x1 = [math.nan] * n
         self.x2 = [math.nan] * n
         self.short = [0.0] * n
+        self.lag = [0.0] * n
+        self.d1 = [math.nan] * n  # the last (clipped) second difference
         self.learnt = [0.0] * n
         self.samples = [0] * n
         self.alarm = [False] * n
@@ -256,12 +265,13 @@ class NoiseBurstBank:
         short_weight, learn_weight = self._short_weight, self._learn_weight
         clip_factor, ratio, min_magnitude = self.gains.noise_clip, self.gains.noise_ratio, self.min_magnitude
         x1s, x2s, shorts, learnts, counts, alarms = self.x1, self.x2, self.short, self.learnt, self.samples, self.alarm
+        lags, d1s = self.lag, self.d1
         for i, channel, floor, relative in self._table:
             x = values[channel]
             if relative:
                 w = x if x >= 0.0 else -x
                 if not (valid[channel] and w > min_magnitude):
-                    x1s[i] = x2s[i] = math.nan
+                    x1s[i] = x2s[i] = d1s[i] = math.nan
                     continue
                 x1 = x1s[i]
                 d2 = (x - 2.0 * x1 + x2s[i]) / (w * w if w > 1.0 else 1.0)
@@ -269,7 +279,7 @@ class NoiseBurstBank:
                 x1 = x1s[i]
                 d2 = x - 2.0 * x1 + x2s[i]
             else:
-                x1s[i] = x2s[i] = math.nan
+                x1s[i] = x2s[i] = d1s[i] = math.nan
                 continue
             x2s[i] = x1
             x1s[i] = x
@@ -279,11 +289,22 @@ class NoiseBurstBank:
             level = floor if floor > learnt else learnt
             square = d2 * d2
             clip = clip_factor * level
+            if clip < square:  # d clipped to the square's clip, its sign kept
+                d2 *= math.sqrt(clip / square)
+                clipped = clip
+            else:
+                clipped = square
             short = shorts[i]
-            short += short_weight * ((clip if clip < square else square) - short)
+            short += short_weight * (clipped - short)
             shorts[i] = short
+            d1 = d1s[i]
+            d1s[i] = d2
+            lag = lags[i]
+            if d1 == d1:
+                lag = lags[i] = lag + short_weight * (d2 * d1 - lag)
             samples = counts[i]
-            alarm = alarms[i] = samples * dt > 1.0 and short > ratio * level  # warm after a second
+            alarm = alarms[i] = (samples * dt > 1.0  # warm after a second
+                                 and short > ratio * level and lag < -_NOISE_MIN_ANTICORRELATION * short)
             if not alarm:
                 samples = counts[i] = samples + 1
                 count_weight = 1.0 / samples
@@ -309,6 +330,9 @@ class NoiseBurstTest:
 # Mean-square floors of the second difference per channel (well below real sensors' noise; the
 # wheels' is of ω / |ω|; the steering's is a driver's fastest kink, 8 rad/s within a sample).
 _NOISE_FLOORS = (1e-4,) * 3 + (1e-7,) * 3 + (1e-8,) * 4 + (1.6e-3,)
+# A noise burst's second differences must be anticorrelated by at least this (white noise: 2/3; a
+# signal's own oscillation below a quarter of the sample rate: correlated): NoiseBurstBank.
+_NOISE_MIN_ANTICORRELATION = 0.2
 # a_y is judged only in steady cornering, |ψ̈| below this (then v̇_y ≈ 0), its σ growing by this
 # fraction of ψ̇ v_x (roll and load transfer); the catalogue has no steady turn to tune them on
 # beyond the circle M10, so they are constants rather than gains.
@@ -355,7 +379,11 @@ class SensorHealthMonitor:
         # toothed-wheel timing noise grows as ω²: the wheels' second differences are judged as Δ²ω / ω²
         self.noise = NoiseBurstBank(g, _NOISE_FLOORS, tuple(6 <= i <= 9 for i in _NOISE_CHANNELS),
                                     min_magnitude=_EDGE_EVERY_SAMPLE_RAD_S, channels=_NOISE_CHANNELS)
-        self.wheel_accel = FilteredDerivative(0.1)
+        # one derivative per wheel, the reference their middle: the derivative of the wheels' middle
+        # speed steps whenever the set of gripping wheels changes (their rolling radii differ by a
+        # few per cent: a 0.1 m/s step at 15 m/s is a 1 m/s² pulse through the 0.1 s filter, and
+        # a locked wheel leaving the set a 20 m/s² one), which alarmed a sound a_x.
+        self.wheel_accels = [FilteredDerivative(0.1) for _ in range(4)]
         self.ax_filter = LowPass(1.0 / (2.0 * math.pi * 0.1))
         self.yaw_accel = FilteredDerivative(0.1)
         self.reset()
@@ -364,7 +392,9 @@ class SensorHealthMonitor:
         for t in self.tests:
             t.reset()
         self.noise.reset()
-        self.wheel_accel.reset()
+        for d in self.wheel_accels:
+            d.reset()
+        self._wheel_acceleration = 0.0
         self.ax_filter.reset(0.0)
         self.yaw_accel.reset()
         self.implausible = 0
@@ -377,8 +407,8 @@ class SensorHealthMonitor:
 
     @property
     def wheel_acceleration(self) -> float:
-        """d/dt of the gripping wheels' mean speed at the COG in the last step [m/s²]."""
-        return self.wheel_accel.value
+        """The middle of the gripping wheels' accelerations at the COG in the last step [m/s²]."""
+        return self._wheel_acceleration
 
     @property
     def yaw_rate_substitute(self) -> float:
@@ -447,8 +477,11 @@ class SensorHealthMonitor:
         # mean: a wheel that has just gone wrong (read 0, say) and is not yet found must not move
         # the reference — it would make a sound a_x implausible and then stand in for it.
         sound = gripping or usable_wheels
-        mean_speed = middle_mean([wheel_cog[i] for i in sound])
-        wheel_accel = self.wheel_accel.step(mean_speed, dt)
+        accels = self.wheel_accels
+        for i in range(4):
+            if wheel_cog[i] == wheel_cog[i]:  # a NaN would stay in the filter for good
+                accels[i].step(wheel_cog[i], dt)
+        wheel_accel = self._wheel_acceleration = middle_mean([accels[i].value for i in sound])
         ax_filtered = self.ax_filter.step(ax, dt)
         # σ grows with the reference's acceleration, not the measurement's (a faulty value must
         # not widen its own band).

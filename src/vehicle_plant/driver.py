@@ -27,7 +27,8 @@ torque per wheel) override the controller: drive torque zero, brakes at the give
 integrator frozen. A launch profile ("t:T, ...", total drive torque) overrides the controller while
 it lasts (not limited by ``max_drive_torque_n_m``). Traction control (``traction_control_slip`` > 0,
 off in the catalogue; on in the drawn worlds, as on every car with ESC): a driven wheel's drive
-torque is cut as its slip passes the limit; it needs the true wheel speeds. Below 0.3 m/s with a zero target the car is
+torque — the controller's or a launch profile's — is cut as its slip passes the limit; it needs the
+true wheel speeds. Below 0.3 m/s with a zero target the car is
 held with the parking torque. Drive and brake torques follow their commands through first-order
 lags (motor and brake-pressure dynamics), so no torque steps into the tires.
 """
@@ -189,6 +190,11 @@ class ManeuverDriver:
         elif self._launch is not None and t <= self._launch.distances_m[-1]:
             total = max(0.0, self._launch(t))
             drive = self._split_drive(total, front, cap=math.inf)  # open loop: the profile is the limit
+            # Traction control cuts a launch as it cuts the controller's torque: M7's 860 N·m launch
+            # on ice, meant for the SUV's four wheels, spun a 2WD car's driven wheels past 600 rad/s
+            # (1680 rad/s on the compact car), beyond any wheel-speed sensor's range.
+            if p.traction_control_slip > 0.0 and wheel_speeds is not None:
+                drive = self._traction_control(drive, speed, wheel_speeds)
             self.integral = 0.0
         elif v_ref <= 0.0 and speed < 0.3:
             brake = [p.hold_torque_n_m] * 4

@@ -72,6 +72,26 @@ def test_noise_burst_is_found_and_a_jolt_is_not():
     assert found * DT < 0.1
 
 
+def test_a_signal_oscillating_is_no_noise_burst_and_a_burst_on_it_still_is():
+    """A noise burst is broadband: its second differences are anticorrelated (white noise: −2/3 at
+    lag 1), a signal's own oscillation's are correlated. A driveline shudder under traction control
+    (M4 on μ 0.4, validation world 201: ±1 m/s² at ~20 Hz on a_x) was flagged as a noise burst."""
+    rng = np.random.default_rng(5)
+    test = NoiseBurstTest(SensorHealthGains(), floor=1e-8)
+    n = 0
+
+    def sample(shudder: float, burst: float) -> float:
+        nonlocal n
+        n += 1
+        return shudder * math.sin(2.0 * math.pi * 25.0 * n * DT) + 0.05 * rng.standard_normal() + (
+            burst * rng.standard_normal())
+
+    assert not any(test.step(sample(0.0, 0.0), True, DT) for _ in range(600))
+    assert not any(test.step(sample(1.5, 0.0), True, DT) for _ in range(100))  # 0.5 s of shudder
+    found = next((k for k in range(100) if test.step(sample(1.5, 0.5), True, DT)), None)
+    assert found is not None and found * DT < 0.1
+
+
 def _guard_run(column: int, value, moving: bool = True, noise: bool = True, n: int = 600):
     """The guard on n samples of a noisy (or ideal) moving car whose ``column`` is value(k, clean)."""
     rng = np.random.default_rng(1)
@@ -375,3 +395,40 @@ def test_a_roll_gyro_found_frozen_late_is_taken_back_to_where_it_froze(m3, clean
     found = next(k for k in range(len(out)) if t[k] >= 8.0 and out[k]["input_fault"] >> (3 + FROZEN_SHIFT) & 1)
     after = range(found, found + 40)  # the 0.2 s after it is found
     assert math.degrees(max(abs(out[k]["roll"] - clean_m3[k]["roll"]) for k in after)) < 0.6
+
+
+@pytest.mark.parametrize("case", ["front_wheels_locked", "rolling_radii_differ"])
+def test_the_gripping_set_changing_does_not_make_a_sound_ax_implausible(case):
+    """The a_x reference is the middle of the gripping wheels' accelerations. It was the derivative
+    of their middle speed, which steps whenever the set of gripping wheels changes: braking on μ 0.4
+    with the front wheels locked (M6) the reference went from the mean of a locked and a rolling
+    wheel (6 m/s) to the rolling wheels' speed (12 m/s) and back as the slip verdicts flickered, and
+    at 15 m/s on wheels whose rolling radii differ by 2 % (M10, a mid-drive start) by 0.1 m/s — a
+    sound a_x was flagged for 1100 samples (M6) and for the whole run (M10) on six validation worlds."""
+    from vehicle_estimator.parameters import VehicleModelParameters
+    from vehicle_estimator.sensor_health import SensorHealthMonitor
+
+    vehicle = VehicleModelParameters()
+    monitor = SensorHealthMonitor(vehicle)
+    rng = np.random.default_rng(11)
+    if case == "front_wheels_locked":
+        decel, speed0, ratios, torque = 2.6, 12.5, (0.0, 0.0, 1.0, 1.0), (-800.0, -800.0, -240.0, -240.0)
+        grip_sets = ([False, False, True, True], [False] * 4)
+    else:
+        decel, speed0, ratios, torque = 0.0, 15.0, (1.005, 1.005, 0.986, 0.99), (100.0,) * 4
+        grip_sets = ([True] * 4, [True, True, False, False], [False, False, True, True])
+    flags, references = [], []
+    for k in range(int(2.0 / DT)):
+        speed = speed0 - decel * k * DT
+        cog = [speed * r + 0.02 * rng.standard_normal() for r in ratios]
+        x = [-decel + 0.05 * rng.standard_normal(), 0.02 * rng.standard_normal(),
+             9.80665 + 0.02 * rng.standard_normal(), 0.001 * rng.standard_normal(),
+             0.001 * rng.standard_normal(), 0.001 * rng.standard_normal(),
+             *(c / vehicle.effective_radius_m for c in cog), *torque, 0.0]
+        gripping = grip_sets[(k // 7) % len(grip_sets)]  # the slip verdicts flickering
+        flags.append(monitor.step(x, 0, [True] * 4, cog, gripping, 0.0, speed, 0.0, 0.0, 0.0, (0.0, 0.0),
+                                  True, DT))
+        if k * DT > 0.5 and sum(gripping) >= 2:
+            references.append(monitor.wheel_acceleration)
+    assert not any(f & (1 << AX) for f in flags)
+    assert np.max(np.abs(np.array(references) + decel)) < 1.0  # the gripping wheels' own deceleration
