@@ -30,7 +30,8 @@ from their predecessor in nearly every sample (fewer than 2 % repeats in a block
 real sensors are, ideal simulated ones need not be, and an exactly constant ideal signal is not a
 fault. Such a channel is frozen when it reads bit-identical for ``frozen_s`` — an IMU channel while
 the car rolls at all (a wheel above 2 rad/s), a moving wheel or a non-zero torque while it moves
-(a wheel above 10 rad/s) — or when it is *stale* — more than ``stale_fraction`` of the last
+(a wheel above 10 rad/s); a wheel too slow for an edge in every sample once it has also turned two
+teeth (at its own reading) without a new one — or when it is *stale* — more than ``stale_fraction`` of the last
 ``stale_window_s`` samples repeat their predecessor (a bus dropping updates, an intermittent
 connector). A channel found frozen stays frozen while it keeps its value, whatever the speed: an
 accelerometer frozen as the car brakes to a stop is not taken back when it stands. The steering
@@ -203,6 +204,7 @@ class InputGuard:
         if rolling:
             frozen_s, stale_fraction, stale_window = p.frozen_s, p.stale_fraction, p.stale_window_s
             live_wheel, live_s = self._live_wheel_rad_s, self.live_s
+            two_teeth = 4.0 * math.pi / p.wheel_teeth  # [rad]
             # the IMU channels are judged at any rolling speed, the wheels and torques while moving
             for i in range(_STEERING if moving else _FIRST_WHEEL_SPEED):
                 if not noisy[i]:
@@ -211,7 +213,14 @@ class InputGuard:
                 if i < _FIRST_WHEEL_SPEED:
                     live = True
                 elif i < _FIRST_TORQUE:  # a wheel speed: an edge in every sample
-                    live = abs(v) > live_wheel
+                    speed = v if v >= 0.0 else -v
+                    live = speed > live_wheel
+                    # Slower, a toothed wheel repeats its reading only until its next edge: one
+                    # unchanged while the wheel turned two teeth is frozen (M2 at 13.9 m/s, 39 rad/s
+                    # and just under an edge in every sample, kept a frozen wheel for its 1 s fault).
+                    if (not live and speed > _ROLLING_WHEEL_RAD_S and unchanged[i] >= frozen_s
+                            and unchanged[i] * speed >= two_teeth):
+                        fault |= 1 << (FROZEN_SHIFT + i)
                 else:  # a torque: none legitimately reads a constant 0
                     live = v != 0.0
                 # Repeats from before (a slow toothed wheel between edges) do not count as stale.

@@ -305,6 +305,7 @@ class IntegratedEstimator:
         self.velocity_settled = False
         self.arithmetic_recoveries = 0
         self.lateral_sound = (0.0, 0.0)  # (v̂_y, ψ̇) of the sound step a lateral fault restarts from
+        self.lateral_model_change = None  # the model's Δv_y since the fault's onset, at the last step
         # The last LATERAL_HISTORY steps' (v̂_y, ψ̇, model v_y, model ψ̇): a fault found late (frozen
         # for frozen_s, or by a plausibility test) is taken back to where it began.
         self.lateral_history: deque = deque(maxlen=LATERAL_HISTORY)
@@ -428,15 +429,26 @@ class IntegratedEstimator:
         cs = self.cornering_stiffness
         axle = self.params.lateral_velocity.axle_path  # the rear-axle path reads the identified stiffness
         rear_stiffness, rear_relative_std = cs.rear_for_use if axle else (0.0, 1.0)
+        kinematic_rate = None
+        if lateral_bad and prev.vx > self.params.single_track.min_speed_m_s:
+            # v̇_y = a_y − ψ̇ v_x has lost a term: v̂_y is predicted by the single-track model's change
+            # (from the sound state the fault began at), and the block's rear-axle path still corrects
+            # it where the tire is linear. Overwriting v̂_y with the model's change alone discarded
+            # that correction: a_y lost for 1 s in M2's double lane change left v̂_y 0.17 m/s off,
+            # removed only 2.3 s after the fault, on the next straight (tuning seed 1, library).
+            if self.lateral_model_change is None:  # the fault's first step: restart from then
+                self.lateral_velocity.vy = self.lateral_sound[0] + model_vy_change
+                kinematic_rate = 0.0
+            else:
+                kinematic_rate = (model_vy_change - self.lateral_model_change) / dt
+            self.lateral_model_change = model_vy_change
+        else:
+            self.lateral_model_change = None
         vy = self.lateral_velocity.step(ay_road, r_rate, prev.vx, dt, fy=prev.fy, fz=prev.fz,
                                         omega=omega, delta=delta, bank=prev.road_bank, grade=prev.road_grade,
                                         bank_observed=self.road.quiet, rear_stiffness=rear_stiffness,
                                         rear_stiffness_relative_std=rear_relative_std,
-                                        fx_rear=prev.fx[2] + prev.fx[3])
-        if lateral_bad and prev.vx > self.params.single_track.min_speed_m_s:
-            # v̇_y = a_y − ψ̇ v_x has lost a term: v̂_y follows the single-track model's change since
-            # the fault began (the block's state too, so that it resumes from there).
-            vy = self.lateral_velocity.vy = self.lateral_sound[0] + model_vy_change
+                                        fx_rear=prev.fx[2] + prev.fx[3], kinematic_rate=kinematic_rate)
         if not lateral_bad:
             self.lateral_history.append((vy, r_rate, model.vy, model.yaw_rate))
         # The first step starts from the estimator's initial output: no trend across it.
@@ -453,7 +465,10 @@ class IntegratedEstimator:
                                      wheels_stopped=standing,
                                      roll_rate_substituted=roll_rate_substituted,
                                      pitch_rate_substituted=pitch_rate_substituted)
-        if accelerometer_substituted:  # no mass information in a substituted accelerometer
+        if bad:
+            # No mass information while any input is substituted: a held wheel force (its speed or
+            # torque faulty) left out of the force sum took the mass 115 kg and the a_x bias
+            # 0.24 m/s² off in M2's 1 s fault, and the grade 0.6° with it (tuning seed 1, library).
             mass = self.mass_identification.mass
         else:
             mass = self.mass_identification.step(ax_road + accel_bias * math.cos(prev.pitch), ay_road, r_rate,

@@ -206,10 +206,13 @@ class LateralVelocityEstimator:
 
     def step(self, ay_road: float, yaw_rate: float, vx: float, dt: float, *, fy: list[float], fz: list[float],
              omega: list[float], delta: float, bank: float, grade: float, bank_observed: bool = True,
-             rear_stiffness: float = 0.0, rear_stiffness_relative_std: float = 1.0, fx_rear: float = 0.0) -> float:
+             rear_stiffness: float = 0.0, rear_stiffness_relative_std: float = 1.0, fx_rear: float = 0.0,
+             kinematic_rate: float | None = None) -> float:
         """v̂_y [m/s]. ``bank_observed``: the road observer's bank comes from its quasi-static angle
         now (the road is quiet); otherwise, with ``hold_bank_in_maneuvers``, the last such bank is used.
         ``rear_stiffness`` [N/rad] and its relative standard deviation feed the rear-axle path.
+        ``kinematic_rate`` [m/s²], when given, stands in for Eq. 3-61's v̇_y,kin (a lateral sensor
+        fault: the composition's single-track model predicts instead).
 
         Rear-axle path (``axle_path``; issue 12, not in the thesis): the unsteered axle's slip angle
         α_r = −(v_y − l_r ψ̇)/v_x = F_yr / C_r gives v_y,r = l_r ψ̇ − v_x F_yr / C_r, with variance
@@ -277,7 +280,10 @@ class LateralVelocityEstimator:
         straight = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
         self.straight_time = self.straight_time + dt if straight else 0.0
         self.blend = g.blend_straight if straight and self.straight_time >= g.straight_hold_s else g.blend_maneuver
-        vy_dot_kin = ay_road - yaw_rate * vx - GRAVITY_M_S2 * math.cos(grade) * math.sin(self.bank)  # Eq. 3-61
+        if kinematic_rate is None:
+            vy_dot_kin = ay_road - yaw_rate * vx - GRAVITY_M_S2 * math.cos(grade) * math.sin(self.bank)  # Eq. 3-61
+        else:
+            vy_dot_kin = kinematic_rate
         correction = self.blend * g.correction_per_s * (self.vy_tire - self.vy) if used else 0.0
         vy = self.vy + dt * (vy_dot_kin + correction)  # Eq. 3-62, complementary form
         if g.axle_path and rear_stiffness > 0.0 and fz[2] >= g.min_load_n and fz[3] >= g.min_load_n:

@@ -124,6 +124,9 @@ class LongitudinalForceObserver:
         for i in range(4):
             if valid is not None and not valid[i]:
                 self.omega_hat[i] = omega[i] if math.isfinite(omega[i]) else self.omega_hat[i]
+                # restarted when the wheel is valid again: differentiated across the fault, the
+                # held and the returned speed made a force spike (the mass RLS took it)
+                self.wheel_accel[i].reset()
                 continue
             if inverse:  # Eq. 3-13 solved for F_x with a filtered ω̇ (deviation, see module doc)
                 m_rr = rolling_resistance_moment(gamma, radius, fz[i], omega[i])

@@ -129,6 +129,7 @@ class BodyAngleObserver:
         self.jerk.reset()
         self.slow = True
         self.last_rate = 0.0
+        self.rate_for_road = 0.0  # the body rate the road observer removes from the gyro (``body_rates``)
         self.road_rate = 0.0
         self.unexplained_rate.reset()
         self.recovery_time = 0.0
@@ -186,10 +187,16 @@ class BodyAngleObserver:
         if rate_substituted and gns.substitute_model_angle:  # the led model angle stands in for the gyro's integral
             lead = gns.substitute_lead_s
             target = self.model_angle + lead * self.model_rate
-            self.last_rate = (self.model_rate + lead * self.model_accel
-                              + gns.substitute_gain_per_s * (target - self.angle))
+            self.last_rate = self.rate_for_road = (self.model_rate + lead * self.model_accel
+                                                   + gns.substitute_gain_per_s * (target - self.angle))
         else:
-            self.last_rate = rate - self.road_rate - self.bias + k1 * error  # φ̂̇ (deviation 5)
+            correction = k1 * error
+            self.last_rate = rate - self.road_rate - self.bias + correction  # φ̂̇ (deviation 5)
+            # After a substituted gyro the estimate re-converges on the model: that correction is the
+            # estimate's own, not the body turning against the road, and the road observer (frame =
+            # gyro − body rate) took it as a road rate — a 1 s roll-gyro NaN in a slalom moved the bank
+            # by 0.5° in the second after it (M3, tuning seed 1, library).
+            self.rate_for_road = self.last_rate - correction if self.recovery_time > 0.0 else self.last_rate
         angle = self.angle + dt * self.last_rate  # Eq. 3-6
         limit = gns.angle_limit_rad
         self.angle = limit if angle > limit else (-limit if angle < -limit else angle)
@@ -251,8 +258,9 @@ class RollPitchObserver:
 
     @property
     def body_rates(self) -> tuple[float, float]:
-        """Body roll and pitch rates implied by the last step (gyro minus frame rate and bias) [rad/s]."""
-        return self.roll.last_rate, self.pitch.last_rate
+        """Body roll and pitch rates implied by the last step (gyro minus frame rate and bias) [rad/s],
+        for the road observer: without the re-convergence after a substituted gyro."""
+        return self.roll.rate_for_road, self.pitch.rate_for_road
 
     @property
     def model_rates(self) -> tuple[float, float]:

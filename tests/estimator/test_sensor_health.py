@@ -156,6 +156,40 @@ def test_stale_channel_is_flagged():
     assert not any(f for f, _ in stale[:300])
 
 
+@pytest.mark.parametrize("rig", ["M1", "M2"])
+def test_a_wheel_frozen_below_an_edge_in_every_sample_is_found_and_a_sound_slow_one_is_not(rig):
+    """A toothed wheel repeats its reading only until its next edge. The frozen rule asked for an edge
+    in every sample (39 rad/s), so a wheel frozen at M2's 13.9 m/s (39.2 rad/s) was never found
+    (validation set, fault campaign); below that a reading unchanged while the wheel turned two
+    teeth is frozen. The plant's toothed wheels on M1 (a launch and a stop from 15 m/s) and M2 are not."""
+    from vehicle_plant.maneuvers import MANEUVERS
+    from vehicle_plant.simulation import run_maneuver
+
+    r = run_maneuver(MANEUVERS[rig], DT)
+    wheel = INPUT_NAMES.index("omega_fr")
+    frozen_bits = sum(1 << (FROZEN_SHIFT + INPUT_NAMES.index(f"omega_{w}")) for w in ("fl", "fr", "rl", "rr"))
+    samples = [[float(r[f"meas_{n}"][k]) for n in INPUT_NAMES] for k in range(len(r["time"]))]
+    guard = InputGuard()
+    flagged = 0
+    for x in samples:
+        guard.step(x, DT)
+        flagged += bool(guard.fault & frozen_bits)
+    assert flagged == 0
+    if rig == "M2":
+        start = int(8.0 / DT)
+        assert 26.0 < samples[start][wheel] < guard._live_wheel_rad_s  # slower than an edge in every sample
+        guard = InputGuard()
+        found = None
+        for k, x in enumerate(samples[: start + int(1.0 / DT)]):
+            if k >= start:
+                x = x.copy()
+                x[wheel] = samples[start][wheel]
+            guard.step(x, DT)
+            if found is None and guard.fault & (1 << (FROZEN_SHIFT + wheel)):
+                found = k
+        assert found is not None and (found - start) * DT <= 0.3
+
+
 @pytest.fixture(scope="module")
 def m3():
     from vehicle_plant.maneuvers import MANEUVERS
@@ -432,3 +466,46 @@ def test_the_gripping_set_changing_does_not_make_a_sound_ax_implausible(case):
             references.append(monitor.wheel_acceleration)
     assert not any(f & (1 << AX) for f in flags)
     assert np.max(np.abs(np.array(references) + decel)) < 1.0  # the gripping wheels' own deceleration
+
+
+def test_after_a_roll_gyro_fault_the_bank_does_not_take_the_roll_estimate_re_converging(m3, clean_m3):
+    """After a substituted roll gyro the roll estimate re-converges on its model; the road observer
+    (frame rate = gyro − body rate) took that correction for the road turning: a 1 s roll-gyro NaN
+    in the slalom moved the bank by 0.5° in the second after the fault (tuning seed 1)."""
+    r, samples = m3
+    out = _estimate(r, samples, (Fault("roll_rate", "nan", 8.0, 1.0),))
+    t = r["time"][1:]
+    after = [k for k in range(len(out)) if 9.0 <= t[k] <= 11.0]
+    assert math.degrees(max(abs(out[k]["road_bank"] - clean_m3[k]["road_bank"]) for k in after)) < 0.25
+
+
+@pytest.fixture(scope="module")
+def m2():
+    from vehicle_plant.maneuvers import MANEUVERS
+    from vehicle_plant.simulation import run_maneuver
+
+    r = run_maneuver(MANEUVERS["M2"], DT)
+    samples = [[float(r[f"meas_{n}"][k]) for n in INPUT_NAMES] for k in range(len(r["time"]))]
+    return r, samples, _estimate(r, samples)
+
+
+def test_the_mass_is_not_identified_while_a_wheel_is_faulty(m2):
+    """A wheel whose speed reads 0 holds its force estimate; the mass RLS took the force sum with
+    it and moved the mass by 115 kg and the a_x bias by 0.24 m/s² in the 1 s fault — the grade
+    then 0.6° off three seconds later (M2, tuning seed 1)."""
+    r, samples, clean = m2
+    out = _estimate(r, samples, (Fault("omega_fl", "zero", 8.0, 1.0),))
+    assert max(abs(o["mass"] - c["mass"]) for o, c in zip(out, clean)) < 10.0
+    assert max(abs(o["road_grade"] - c["road_grade"]) for o, c in zip(out, clean)) < math.radians(0.1)
+
+
+def test_the_rear_axle_path_keeps_correcting_the_lateral_velocity_through_an_ay_fault(m2):
+    """Through an a_y fault v̂_y is predicted by the single-track model; it was overwritten with the
+    model's change alone, which discarded the rear-axle path's correction: a 1 s a_y NaN in M2's
+    double lane change left v̂_y 0.17 m/s off the clean run until the next straight, 2.3 s after the
+    fault (tuning seed 1); with the correction it stays within 0.05 m/s."""
+    r, samples, clean = m2
+    out = _estimate(r, samples, (Fault("ay", "nan", 8.0, 1.0),))
+    t = r["time"][1:]
+    after = [k for k in range(len(out)) if 9.0 <= t[k] <= 11.0]
+    assert max(abs(out[k]["vy"] - clean[k]["vy"]) for k in after) < 0.06
