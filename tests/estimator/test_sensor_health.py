@@ -509,3 +509,26 @@ def test_the_rear_axle_path_keeps_correcting_the_lateral_velocity_through_an_ay_
     t = r["time"][1:]
     after = [k for k in range(len(out)) if 9.0 <= t[k] <= 11.0]
     assert max(abs(out[k]["vy"] - clean[k]["vy"]) for k in after) < 0.06
+
+
+@pytest.mark.parametrize("rig, vehicle, tires, seed", [
+    ("M6", "light_van", "winter", 200),  # a_x: the gripping set flickering with the front wheels locked
+    ("M10", "suv_equinox", "summer", 200),  # a_x: the same with radii 2 % apart, at a mid-drive start
+    ("M4", "sports_sedan", "summer", 201),  # a_x "noise": a 20 Hz shudder under traction control
+    ("M7", "compact_corsa", "winter", 201),  # the wheels: a launch spun them past the sensor's range
+])
+def test_the_worlds_that_raised_false_flags_raise_none(rig, vehicle, tires, seed):
+    """Clean runs of the standard campaign's validation worlds that had an input flagged (19 of 228
+    before; each case's cause is in the test named on its line)."""
+    from vehicle_plant.maneuvers import maneuver
+    from vehicle_plant.simulation import run_maneuver
+    from vehicle_rigs.worlds import draw_world
+
+    world = draw_world(maneuver(rig), seed, vehicle, tires)
+    r = run_maneuver(world.maneuver, DT)
+    est = IntegratedEstimator(world.estimator)
+    flagged = 0
+    for k in range(len(r["time"])):
+        out = est.step(SensorSample.from_list([float(r[f"meas_{n}"][k]) for n in INPUT_NAMES]), DT).values()
+        flagged += bool(out["input_fault"] or out["input_implausible"])
+    assert flagged == 0
