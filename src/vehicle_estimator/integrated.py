@@ -25,7 +25,7 @@ from .input_guard import ACCELEROMETER, GYROSCOPE, InputFault, InputGuard, Input
 from .interface import FROZEN_SHIFT, INPUT_NAMES, OUTPUTS
 from .lateral_force_ukf import LateralForceEstimator, LateralForceGains
 from .lateral_velocity import LateralVelocityEstimator, LateralVelocityGains, LuGreParameters
-from .longitudinal_force_observer import LongitudinalForceGains, LongitudinalForceObserver
+from .longitudinal_force_observer import LongitudinalForceGains, LongitudinalForceObserver, specific_force_from_tires
 from .longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF
 from .mass_identification import MassIdentification, MassIdentificationGains
 from .parameters import GRAVITY_M_S2, WHEELS, VehicleModelParameters
@@ -220,6 +220,9 @@ _WHEEL_INPUT_BITS = tuple((1 << INPUT_NAMES.index(f"omega_{w}")) | (1 << INPUT_N
 
 
 LATERAL_HISTORY = 60  # steps (0.3 s at 200 Hz)
+# a faulty a_x is replaced by the tire forces' specific force above this speed (below it a held brake
+# torque is no ground force), by the wheels' acceleration below it
+_FORCE_SUBSTITUTE_MIN_SPEED_M_S = 2.0
 IMPLAUSIBLE_LOOKBACK_S = 0.1  # how long before its alarm a plausibility test's fault began, typically
 
 
@@ -398,9 +401,15 @@ class IntegratedEstimator:
             ay = r_rate * prev.vx + g * math.sin(prev.roll + prev.road_bank)
         if bad & _AZ:  # gravity in the body frame
             az = g * math.cos(prev.roll + prev.road_bank) * math.cos(prev.pitch - prev.road_grade)
-        if bad & _AX:  # a_x from the gripping wheels' acceleration plus gravity of the grade (not from
-            # v̂_x's own trend: fed back into the velocity filter, that loop is unstable)
-            ax = self.health.wheel_acceleration + g * math.sin(prev.road_grade - prev.pitch) - r_rate * prev.vy
+        if bad & _AX:
+            if prev.vx > _FORCE_SUBSTITUTE_MIN_SPEED_M_S and all(usable):
+                # the tire forces' specific force, turned into the pitched body (its error is a
+                # quarter of the wheels' acceleration's: ``specific_force_from_tires``)
+                ax = (specific_force_from_tires(v, prev.fx, prev.fy, delta, prev.vx, mass) * math.cos(prev.pitch)
+                      - g * math.sin(prev.pitch))
+            else:  # the gripping wheels' acceleration plus gravity of the grade (not from v̂_x's own
+                # trend: fed back into the velocity filter, that loop is unstable)
+                ax = self.health.wheel_acceleration + g * math.sin(prev.road_grade - prev.pitch) - r_rate * prev.vy
         roll_rate_substituted = bool(bad & _ROLL_RATE)
         pitch_rate_substituted = bool(bad & _PITCH_RATE)
         if roll_rate_substituted:  # roll gyro: the rate of the 1-DOF roll model (Eq. 3-3) stands in

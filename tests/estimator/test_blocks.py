@@ -11,7 +11,11 @@ import pytest
 from vehicle_estimator.filters import RecursiveLeastSquares2
 from vehicle_estimator.gyro_calibration import GyroCalibrationGains, StandstillGyroCalibration
 from vehicle_estimator.lateral_velocity import InverseLuGreWheel, LateralVelocityGains, LuGreParameters
-from vehicle_estimator.longitudinal_force_observer import LongitudinalForceGains, LongitudinalForceObserver
+from vehicle_estimator.longitudinal_force_observer import (
+    LongitudinalForceGains,
+    LongitudinalForceObserver,
+    specific_force_from_tires,
+)
 from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, SlipDetector
 from vehicle_estimator.mass_identification import MassIdentification
 from vehicle_estimator.parameters import GRAVITY_M_S2 as G
@@ -374,3 +378,20 @@ def test_grade_reference_follows_no_change_of_acceleration():
                           vx=vx, vy=0.0, anchored_s=10.0, wheels_stopped=vx == 0.0)[1]
         worst = max(worst, abs(grade))
     assert worst < math.radians(0.1)
+
+
+def test_specific_force_from_tires_analytic_cases():
+    """Driving straight, the tire forces over the mass less the air drag; steered, the front
+    lateral forces' component along the car; climbing a grade at constant speed, the tires carry
+    m g sin θ, which is what an accelerometer reads (its specific force), so no gravity term."""
+    v = VehicleModelParameters()
+    m = 2000.0
+    assert specific_force_from_tires(v, [500.0] * 4, [0.0] * 4, 0.0, 0.0, m) == pytest.approx(1.0)
+    drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * 20.0**2
+    assert specific_force_from_tires(v, [drag / 4.0] * 4, [0.0] * 4, 0.0, 20.0, m) == pytest.approx(0.0, abs=1e-12)
+    delta = 0.1
+    steered = specific_force_from_tires(v, [0.0] * 4, [1000.0, 1000.0, 800.0, 800.0], delta, 0.0, m)
+    assert steered == pytest.approx(-2000.0 * math.sin(delta) / m)
+    grade = math.radians(5.0)
+    climbing = specific_force_from_tires(v, [m * G * math.sin(grade) / 4.0] * 4, [0.0] * 4, 0.0, 0.0, m)
+    assert climbing == pytest.approx(G * math.sin(grade))

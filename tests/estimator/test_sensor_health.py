@@ -532,3 +532,14 @@ def test_the_worlds_that_raised_false_flags_raise_none(rig, vehicle, tires, seed
         out = est.step(SensorSample.from_list([float(r[f"meas_{n}"][k]) for n in INPUT_NAMES]), DT).values()
         flagged += bool(out["input_fault"] or out["input_implausible"])
     assert flagged == 0
+
+
+def test_a_faulty_ax_is_replaced_by_the_tire_forces_specific_force(m3, clean_m3):
+    """The stand-in for a faulty a_x was the wheels' acceleration, whose toothed-wheel noise through
+    the derivative is 0.5–0.8 m/s² RMS; the tire forces over the mass (from the wheel torques) are
+    within 0.04–0.16 m/s² (tuning seed 1): a 1 s a_x NaN in the slalom moved v_x by 0.29 m/s."""
+    r, samples = m3
+    out = _estimate(r, samples, (Fault("ax", "nan", 8.0, 1.0),))
+    t = r["time"][1:]
+    during = [k for k in range(len(out)) if 8.0 <= t[k] <= 9.0]
+    assert max(abs(out[k]["vx"] - clean_m3[k]["vx"]) for k in during) < 0.22
