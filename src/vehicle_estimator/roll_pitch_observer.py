@@ -39,6 +39,11 @@ Deviations from the thesis, each to reduce error (documented here and tested):
    model's, led by its lag, φ_m + τ φ̇_m, pulled towards it at ``substitute_gain_per_s`` (the 1-DOF
    model lags the body by ~40 ms in roll: in M3 its error is 0.52° RMS, 0.27° led), and no gyro bias
    is learnt; integrating the model's rate instead left roll 1.5° off in a 1 s outage in a slalom.
+   The scale and lead are fitted online to the sound observer's angle, φ̂ ≈ a φ_m + b φ̇_m
+   (``substitute_fit_forgetting``): the model's stiffness, COG height and damping are the data
+   sheet's, and its structure is one degree of freedom (tuning seed 1, library, the substitute's
+   error against the true roll fitted offline on the whole run: M3 0.34 → 0.22–0.25° RMS, M2
+   0.14–0.23 → 0.10–0.20°; fitted scales 0.92–0.96, leads 0.03–0.06 s).
 """
 
 from __future__ import annotations
@@ -48,7 +53,7 @@ from collections import deque
 from dataclasses import dataclass
 
 from .checks import check_ranges
-from .filters import FilteredDerivative, LowPass
+from .filters import FilteredDerivative, LowPass, RecursiveLeastSquares2
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["BodyAngleGains", "BodyAngleObserver", "RollPitchObserver", "ROLL_GAINS"]
@@ -79,6 +84,11 @@ class BodyAngleGains:
     substitute_model_angle: bool = True
     substitute_lead_s: float = 0.02
     substitute_gain_per_s: float = 5.0
+    # The substitute's scale and lead are fitted to the sound observer's angle, φ̂ ≈ a φ_m + b φ̇_m,
+    # by least squares forgetting with this factor per sample (0.999: ~5 s at 200 Hz), while
+    # |φ_m| exceeds ``substitute_fit_min_angle_rad``; 1 keeps (1, ``substitute_lead_s``)
+    substitute_fit_forgetting: float = 0.999
+    substitute_fit_min_angle_rad: float = 0.004
 
     RANGES = (
         ("gain_slow_per_s", 0.0, 50.0), ("gain_fast_per_s", 0.0, 50.0), ("gain_filter_per_s", 0.0, 50.0),
@@ -86,6 +96,7 @@ class BodyAngleGains:
         ("bias_gain_per_s2", 0.0, 10.0), ("bias_limit_rad_s", 0.0, 1.0), ("angle_limit_rad", 0.01, 1.5),
         ("road_rate_filter_s", 1e-3, 10.0), ("road_rate_deadband_rad_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0),
         ("substitute_lead_s", 0.0, 1.0), ("substitute_gain_per_s", 0.0, 100.0),
+        ("substitute_fit_forgetting", 0.9, 1.0), ("substitute_fit_min_angle_rad", 0.0, 1.0),
     )
 
     def __post_init__(self) -> None:
@@ -116,6 +127,10 @@ class BodyAngleObserver:
         self.model_filter = LowPass(gains.filter_cutoff_hz)
         self.jerk = FilteredDerivative(gains.jerk_filter_s)
         self.unexplained_rate = LowPass(1.0 / (2.0 * math.pi * gains.road_rate_filter_s))
+        # scale within ±50 % (the data sheet's roll stiffness is ±15 %), lead within 0–0.15 s
+        self.substitute_fit = RecursiveLeastSquares2((1.0, gains.substitute_lead_s), 0.1,
+                                                     gains.substitute_fit_forgetting, p_max=1.0,
+                                                     theta_min=(0.5, 0.0), theta_max=(1.5, 0.15))
         self.reset()
 
     def reset(self) -> None:
@@ -134,6 +149,7 @@ class BodyAngleObserver:
         self.unexplained_rate.reset()
         self.recovery_time = 0.0
         self.substituting = False
+        self.substitute_fit.reset()
         self.history: deque[tuple[float, float]] = deque(maxlen=_HISTORY_SAMPLES)  # (angle, model angle)
 
     def reference_angle(self, accel: float, mass: float, dt: float) -> float:
@@ -184,10 +200,11 @@ class BodyAngleObserver:
             self.road_rate = unexplained - math.copysign(band, unexplained)
         else:
             self.road_rate = 0.0
+        fit = self.substitute_fit
         if rate_substituted and gns.substitute_model_angle:  # the led model angle stands in for the gyro's integral
-            lead = gns.substitute_lead_s
-            target = self.model_angle + lead * self.model_rate
-            self.last_rate = self.rate_for_road = (self.model_rate + lead * self.model_accel
+            scale, lead = fit.theta
+            target = scale * self.model_angle + lead * self.model_rate
+            self.last_rate = self.rate_for_road = (scale * self.model_rate + lead * self.model_accel
                                                    + gns.substitute_gain_per_s * (target - self.angle))
         else:
             correction = k1 * error
@@ -204,6 +221,10 @@ class BodyAngleObserver:
         self.filtered += alpha * (self.angle - self.filtered) + dt * gns.gain_filter_per_s * error  # Eq. 3-7
         if not rate_substituted:
             history.append((self.angle, self.model_angle))
+            # the substitute's fit, on the sound estimate (not while it re-converges after a fault)
+            if (gns.substitute_fit_forgetting < 1.0 and self.recovery_time <= 0.0
+                    and abs(self.model_angle) > gns.substitute_fit_min_angle_rad):
+                fit.step(self.angle, self.model_angle, self.model_rate)
         if self.slow and adapt_bias and not rate_substituted and gns.bias_gain_per_s2 > 0.0:  # a gyro's bias
             bias = self.bias - dt * gns.bias_gain_per_s2 * error
             bl = gns.bias_limit_rad_s

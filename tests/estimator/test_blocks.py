@@ -20,7 +20,7 @@ from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains
 from vehicle_estimator.mass_identification import MassIdentification
 from vehicle_estimator.parameters import GRAVITY_M_S2 as G
 from vehicle_estimator.parameters import VehicleModelParameters
-from vehicle_estimator.roll_pitch_observer import BodyAngleGains, RollPitchObserver
+from vehicle_estimator.roll_pitch_observer import ROLL_GAINS, BodyAngleGains, BodyAngleObserver, RollPitchObserver
 from vehicle_estimator.vertical_force import VerticalForceEstimator
 
 VEHICLE = VehicleModelParameters()
@@ -395,3 +395,33 @@ def test_specific_force_from_tires_analytic_cases():
     grade = math.radians(5.0)
     climbing = specific_force_from_tires(v, [m * G * math.sin(grade) / 4.0] * 4, [0.0] * 4, 0.0, 0.0, m)
     assert climbing == pytest.approx(G * math.sin(grade))
+
+
+@pytest.mark.parametrize("fit", [True, False])
+def test_the_roll_substitute_learns_the_body_it_stands_in_for(fit):
+    """A body that rolls 0.8 × the data sheet's model (a stiffer car) in a 0.5 Hz slalom: with the
+    gyro sound for 20 s the substitute's scale is fitted to the observer's angle, so that through a
+    1 s gyro outage the angle follows the body, not the model (0.2 × the roll amplitude off)."""
+    gains = replace(ROLL_GAINS, substitute_fit_forgetting=0.999 if fit else 1.0)
+    v = VEHICLE
+    args = (v.roll_stiffness_n_m_per_rad, v.roll_damping_n_m_s_per_rad, v.roll_inertia_kg_m2, v.roll_arm_m, 1.0)
+    observer, body = BodyAngleObserver(gains, *args), BodyAngleObserver(gains, *args)
+    m = v.mass_kg
+    previous = 0.0
+    errors = []
+    for k in range(int(21.0 / DT)):
+        ay = 5.0 * math.sin(2.0 * math.pi * 0.5 * k * DT)
+        body.reference_angle(ay, m, DT)
+        true_angle = 0.8 * body.model_angle
+        rate = (true_angle - previous) / DT
+        previous = true_angle
+        outage = k * DT >= 20.0
+        angle = observer.step(0.0 if outage else rate, ay, m, DT, rate_substituted=outage)
+        if outage:
+            errors.append(abs(angle - true_angle))
+    amplitude = 0.8 * m * v.roll_arm_m * 5.0 / (v.roll_stiffness_n_m_per_rad - m * G * v.roll_arm_m)
+    if fit:
+        assert observer.substitute_fit.theta[0] == pytest.approx(0.8, abs=0.05)
+        assert max(errors) < 0.08 * amplitude
+    else:
+        assert max(errors) > 0.15 * amplitude
