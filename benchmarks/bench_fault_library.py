@@ -56,14 +56,29 @@ def estimate(run: dict, params: EstimatorParameters, faults: tuple[Fault, ...] =
     return out
 
 
-def one_run(job: tuple) -> tuple[str, str, int, list]:
-    rig, vehicle, seed, kind, channels = job
+def recording(rig: str, vehicle: str, seed: int) -> tuple[dict, EstimatorParameters]:
+    """The plant library's run of ``rig`` on ``vehicle`` (noise seed ``seed``, ``RUN_S`` long) and
+    the estimator parameters the fault campaign gives that car (its data sheet)."""
     m = maneuver(rig).on_vehicle(vehicle)
     m = replace(m, duration_s=RUN_S, sensors=replace(m.sensors, seed=seed))
-    run = run_maneuver(m)
     params = EstimatorParameters()
-    if vehicle != "suv_equinox":  # the car's data sheet, as the campaign gives it
+    if vehicle != "suv_equinox":
         params = replace(params, vehicle=datasheet(VEHICLES[vehicle]))
+    return run_maneuver(m), params
+
+
+def run_grid(function, set_name: str, extra: tuple, workers: int) -> tuple[int, list]:
+    """``function((rig, vehicle, seed, *extra))`` over RIGS × VEHICLE_NAMES on the set's first
+    noise seed, in ``workers`` processes → (seed, results in grid order)."""
+    seed = evaluation_set(set_name).sensor_seeds[0]
+    jobs = [(rig, vehicle, seed, *extra) for rig in RIGS for vehicle in VEHICLE_NAMES]
+    with ProcessPoolExecutor(workers) as pool:
+        return seed, list(pool.map(function, jobs))
+
+
+def one_run(job: tuple) -> tuple[str, str, int, list]:
+    rig, vehicle, seed, kind, channels = job
+    run, params = recording(rig, vehicle, seed)
     clean = estimate(run, params)
     flags = int(np.count_nonzero(clean["estimator.input_fault"].astype(int)
                                  | clean["estimator.input_implausible"].astype(int)))
@@ -85,10 +100,7 @@ def main() -> int:
     parser.add_argument("--set", choices=SET_NAMES, default="tuning")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    seed = evaluation_set(args.set).sensor_seeds[0]
-    jobs = [(rig, vehicle, seed, args.kind, args.channels) for rig in RIGS for vehicle in VEHICLE_NAMES]
-    with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(one_run, jobs))
+    seed, rows = run_grid(one_run, args.set, (args.kind, args.channels), args.workers)
     print(f"{args.kind} faults at {START_S:g} s for {DURATION_S:g} s, {args.set} set (noise seed {seed}), library runs")
     flagged = {c: 0 for c in args.channels}
     recovered = {c: 0 for c in args.channels}

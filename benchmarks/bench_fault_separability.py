@@ -20,26 +20,19 @@ six runs in the order M1 SUV, M1 compact, M2 SUV, M2 compact, M3 SUV, M3 compact
 from __future__ import annotations
 
 import argparse
-from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 
 import numpy as np
+from bench_fault_library import recording, run_grid  # the same recordings and grid (run from benchmarks/)
 
 from vehicle_estimator import IntegratedEstimator, SensorSample
 from vehicle_estimator.integrated import EstimatorParameters
 from vehicle_estimator.interface import INPUT_NAMES
-from vehicle_plant.maneuvers import maneuver
-from vehicle_plant.parameters import VEHICLES
-from vehicle_plant.simulation import run_maneuver
-from vehicle_rigs.evaluation_sets import SET_NAMES, evaluation_set
+from vehicle_rigs.evaluation_sets import SET_NAMES
 from vehicle_rigs.fault_injection import Fault, FaultInjector
-from vehicle_rigs.worlds import datasheet
 
-RIGS = ("M1", "M2", "M3")
-VEHICLE_NAMES = ("suv_equinox", "compact_corsa")
 # the channels with a residual test (sensor_health), and the test's index
 CHANNELS = ("ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate", "omega_fl", "omega_rr", "steering_wheel_angle")
-START_S, DURATION_S, RUN_S, WITHIN_S = 8.0, 1.0, 14.0, 0.8
+START_S, DURATION_S, WITHIN_S = 8.0, 1.0, 0.8
 
 
 def signed_deviations(run: dict, params: EstimatorParameters, fault: Fault | None) -> np.ndarray:
@@ -68,12 +61,7 @@ def low_pass(x: np.ndarray, tau_s: float, dt: float = 0.005) -> np.ndarray:
 
 def one_run(job: tuple) -> dict:
     rig, vehicle, seed, kind, taus = job
-    m = maneuver(rig).on_vehicle(vehicle)
-    m = replace(m, duration_s=RUN_S, sensors=replace(m.sensors, seed=seed))
-    run = run_maneuver(m)
-    params = EstimatorParameters()
-    if vehicle != "suv_equinox":  # the car's data sheet, as the campaign gives it
-        params = replace(params, vehicle=datasheet(VEHICLES[vehicle]))
+    run, params = recording(rig, vehicle, seed)
     clean = signed_deviations(run, params, None)
     t = run["time"]
     early = (t >= START_S) & (t < START_S + WITHIN_S)
@@ -94,10 +82,7 @@ def main() -> int:
     parser.add_argument("--taus", type=float, nargs="+", default=[0.1, 0.25, 0.5])
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    seed = evaluation_set(args.set).sensor_seeds[0]
-    jobs = [(rig, vehicle, seed, args.kind, args.taus) for rig in RIGS for vehicle in VEHICLE_NAMES]
-    with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(one_run, jobs))
+    seed, rows = run_grid(one_run, args.set, (args.kind, args.taus), args.workers)
     print(f"{args.kind} faults, {args.set} set (noise seed {seed}): max |low-passed signed deviation| [σ]")
     print(f"{'channel':<22} {'tau s':>5}  {'clean (6 runs)':<36} {'fault, first 0.8 s (6 runs)'}")
     for channel in CHANNELS:
