@@ -6,11 +6,13 @@ Each FMU is self-contained and made of:
   (the same code for every FMU). It links no Python: it uses the host's Python when the host has
   one (fmpy, libcosimpy) and otherwise loads the libpython named in ``resources/fmu_entry.txt``
   (a C or C++ tool), and it never finalizes the interpreter.
-- ``resources/<package>/``: a private copy of the library the slave needs, its slave script, and
-  the runtime (``fmu_support``, ``fmi2_instance``), packed under a name made of the FMU and a digest
+- ``resources/<package>/``: a private copy of the library the slave needs, its slave script, the
+  runtime (``fmu_support``, ``fmi2_instance``) and the shared units and checks (``vehicle_common``,
+  as the subpackage ``<package>.vehicle_common``), packed under a name made of the FMU and a digest
   of its sources. All Python FMUs in one process share one interpreter and module cache, so neither
-  two FMUs nor two builds of one FMU may share a module; the libraries use only relative imports,
-  which makes the renaming safe.
+  two FMUs nor two builds of one FMU may share a module; the libraries import each other's modules
+  relatively, and their imports of ``vehicle_common`` are pointed at the packed copy, which makes
+  the renaming safe.
 - ``resources/fmu_entry.txt``: the package and slave class, and the Python the FMU was built with
   (libpython, its home, and for the plant and driver the site-packages holding numpy and numba).
 - ``modelDescription.xml`` and ``documentation/`` (``index.html`` from the interface,
@@ -29,6 +31,7 @@ import argparse
 import hashlib
 import importlib
 import platform
+import re
 import shutil
 import subprocess
 import sys
@@ -42,14 +45,14 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "src"
 FMU_SRC = ROOT / "fmu_src"
-UNITS = SRC / "vehicle_estimator" / "units.py"  # unit table shared by every FMU's fmu_support
+COMMON = SRC / "vehicle_common"  # units and checks: every FMU's library and runtime import them
 RUNTIME = [FMU_SRC / "fmu_support.py", FMU_SRC / "fmi2_instance.py"]
 C_SOURCE = FMU_SRC / "fmi2_python.c"
 PLATFORM = "linux64"
 COPYRIGHT = "Copyright (c) 2026 the vehicle-estimator project"
 
 # FMUs whose packed library has compiled kernels: module → its warm-up function (ships numba's cache)
-COMPILED = {"VehiclePlant": ("dynamics", "warm_up")}
+COMPILED = {"VehiclePlant": ("vehicle", "warm_up")}
 
 # FMU model identifier → (slave script, library package, packed package name, third-party modules)
 FMUS = {
@@ -153,7 +156,8 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
         # the same FMU loaded in one process (an old .ssp beside a fresh one) must not share a
         # module either. The GUID follows from the same digest (a rebuild of the same sources is
         # the same FMU).
-        sources = sorted((SRC / library).rglob("*.py")) + RUNTIME + [FMU_SRC / script, UNITS, C_SOURCE]
+        sources = (sorted((SRC / library).rglob("*.py")) + sorted(COMMON.rglob("*.py")) + RUNTIME
+                   + [FMU_SRC / script, C_SOURCE])
         digest = hashlib.sha1(version.encode() + b"".join(f.read_bytes() for f in sources)).hexdigest()
         unique = f"{packed}_{digest[:10]}"
         guid = "{" + str(uuid.uuid5(GUID_NAMESPACE, f"{model}:{digest}")) + "}"
@@ -162,7 +166,8 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
         shutil.copytree(SRC / library, package, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         for f in RUNTIME:
             shutil.copy2(f, package / f.name)
-        shutil.copy2(UNITS, package / "units.py")  # fmu_support's unit table (the estimator's already has it)
+        shutil.copytree(COMMON, package / COMMON.name, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        _use_packed_common(package, f"{unique}.{COMMON.name}")
         (package / "_fmu_build.py").write_text(
             f'"""Written by build_fmu.py."""\nGUID = {guid!r}\nMODEL = {model!r}\nVERSION = {version!r}\n')
         slave_module = Path(script).stem
@@ -206,6 +211,17 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
                     continue  # bytecode is left out; numba's cache of the compiled kernels is shipped
                 archive.write(f, "resources/" + f.relative_to(resources).as_posix())
     return target
+
+
+def _use_packed_common(package: Path, packed_name: str) -> None:
+    """Point every import of ``vehicle_common`` in the packed ``package`` at its packed copy
+    ``packed_name`` (an absolute import of a name no other FMU uses)."""
+    pattern = re.compile(rf"^(\s*)(from|import) {COMMON.name}\b", re.MULTILINE)
+    for path in package.rglob("*.py"):
+        text = path.read_text(encoding="utf-8")
+        packed = pattern.sub(rf"\1\2 {packed_name}", text)
+        if packed != text:
+            path.write_text(packed, encoding="utf-8")
 
 
 def _compile_cache(package: Path, module: str, warm_up: str) -> None:

@@ -24,7 +24,8 @@ from dataclasses import replace
 from pathlib import Path
 from statistics import fmean
 
-from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
+from vehicle_estimator.estimator_parameters import EstimatorParameters
+from vehicle_estimator.flat_parameters import flat_parameters
 from vehicle_estimator.parameters import (
     COMPACT_NOMINAL,  # noqa: E402
 )

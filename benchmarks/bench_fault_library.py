@@ -23,7 +23,7 @@ from dataclasses import replace
 import numpy as np
 
 from vehicle_estimator import IntegratedEstimator, SensorSample
-from vehicle_estimator.integrated import EstimatorParameters
+from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUT_NAMES
 from vehicle_plant.maneuvers import maneuver
 from vehicle_plant.parameters import VEHICLES

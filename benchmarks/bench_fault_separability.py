@@ -3,7 +3,7 @@
 The fault campaign's bias steps (0.5 m/s², 0.02 rad/s, ...) are not flagged. This measures why,
 per plausibility test of ``vehicle_estimator.sensor_health``: on library runs of the fault
 campaign's maneuvers and vehicles (M1, M2, M3 × SUV, compact car, the set's first noise seed), the
-test's signed normalised deviation d = (e − ē) / σ (``ResidualTest.z`` with the sign of e − ē) is
+test's signed normalised deviation d = (e − ē) / σ (``ResidualTestBank.z`` with the sign of e − ē) is
 low-passed over τ, and
 
 - clean: the largest |d̄| of the clean run, anywhere in it (what a detector on d̄ must stay below);
@@ -25,7 +25,7 @@ import numpy as np
 from bench_fault_library import recording, run_grid  # the same recordings and grid (run from benchmarks/)
 
 from vehicle_estimator import IntegratedEstimator, SensorSample
-from vehicle_estimator.integrated import EstimatorParameters
+from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_rigs.evaluation_sets import SET_NAMES
 from vehicle_rigs.fault_injection import Fault, FaultInjector
@@ -46,8 +46,9 @@ def signed_deviations(run: dict, params: EstimatorParameters, fault: Fault | Non
         if injector:
             values = injector.apply(float(t), values)
         estimator.step(SensorSample.from_list(values), 0.005)
-        for i, test in enumerate(estimator.health.tests):
-            out[k, i] = test.z if test.residual >= test.offset else -test.z
+        tests = estimator.health.tests
+        for i in range(len(INPUT_NAMES)):
+            out[k, i] = tests.z[i] if tests.residual[i] >= tests.offset[i] else -tests.z[i]
     return out
 
 

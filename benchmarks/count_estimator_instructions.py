@@ -49,6 +49,10 @@ def _recording(path: Path) -> int:
 def _instructions(src: Path, recording: Path, steps: int, out: Path) -> int:
     env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
     env["PYTHONPATH"] = str(src)
+    env["PYTHONHASHSEED"] = "0"  # the same dict and set layouts in every run
+    # Once outside valgrind first, so that both counted runs find the bytecode caches written
+    # (a first run compiles every module, which the run without steps would be charged for).
+    subprocess.run([sys.executable, "-c", CHILD, str(recording), "0"], env=env, capture_output=True, check=True)
     command = ["valgrind", "--tool=callgrind", f"--callgrind-out-file={out}", sys.executable, "-c", CHILD,
                str(recording), str(steps)]
     done = subprocess.run(command, env=env, capture_output=True, text=True, check=True)

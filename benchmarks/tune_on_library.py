@@ -30,7 +30,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_accuracy  # noqa: E402  (the variants and targets of the benchmark itself)
 
 from vehicle_estimator import IntegratedEstimator, SensorSample  # noqa: E402
-from vehicle_estimator.integrated import EstimatorParameters, flat_parameters, parameters_from_flat  # noqa: E402
+from vehicle_estimator.estimator_parameters import EstimatorParameters
+from vehicle_estimator.flat_parameters import flat_parameters, parameters_from_flat  # noqa: E402
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS  # noqa: E402
 from vehicle_plant import payload_case  # noqa: E402
 from vehicle_plant.simulation import run_maneuver  # noqa: E402

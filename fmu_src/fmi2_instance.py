@@ -46,7 +46,7 @@ from enum import IntEnum
 from typing import Any
 
 from ._fmu_build import GUID
-from .fmu_support import LOG_CATEGORIES, Boolean, Integer, Real, Slave, Status, String, log_category
+from .fmu_support import CASTS, LOG_CATEGORIES, Boolean, Integer, Real, Slave, Status, String, log_category
 
 __all__ = ["Fmi2Instance", "Mode", "instantiate", "LOG_PENDING"]
 
@@ -383,7 +383,7 @@ class Fmi2Instance:
                             "fmi2ExitInitializationMode (reset the instance to change it)")
             names = tuple(v.name for v in found)
             parameters = sum(v.causality == "parameter" for v in found)
-            cast = {Real: float, Integer: int, Boolean: bool, String: str}[kind]
+            cast = CASTS[kind]
             unpack = None if kind == String else struct.Struct(f"={len(names)}{_PACK[kind]}").unpack
             setter = (names, parameters, cast, unpack)
             self._setters[(kind, key, before_start)] = setter

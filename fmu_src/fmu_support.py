@@ -17,8 +17,8 @@ state, which is the slave's whole ``__dict__`` (so every block's internal state 
 construction). ``build_fmu.model_description`` writes the modelDescription from the declarations.
 
 This file is packed into each FMU's own library package (``build_fmu.py``), so every FMU imports
-its own copy under a distinct module name; its unit table is the library's ``units`` module
-(``vehicle_estimator/units.py``, packed into the plant's package too). Standard library only.
+its own copy under a distinct module name; its unit tables are ``vehicle_common.units``, packed
+into each FMU likewise. Standard library only.
 """
 
 from __future__ import annotations
@@ -28,21 +28,14 @@ from dataclasses import dataclass
 from enum import IntEnum
 from typing import Any
 
-from .units import UNITS, unit_from_name
+from vehicle_common.units import DISPLAY_UNITS, UNITS, unit_from_name
 
-__all__ = ["Slave", "Variable", "Status", "Real", "Integer", "Boolean", "String", "DISPLAY_UNITS", "AUTO",
+__all__ = ["Slave", "Variable", "Status", "Real", "Integer", "Boolean", "String", "CASTS", "DISPLAY_UNITS", "AUTO",
            "LOG_CATEGORIES", "log_category", "unit_from_name", "UNITS"]
 
 Real, Integer, Boolean, String = "Real", "Integer", "Boolean", "String"
 AUTO = "auto"  # a Real's display unit follows from its unit (DISPLAY_UNITS)
-_CASTS = {Real: float, Integer: int, Boolean: bool, String: str}
-
-# unit → (display unit, factor): FMI's display value = factor · value (SPEC 13: deg, deg/s, km/h)
-DISPLAY_UNITS: dict[str, tuple[str, float]] = {
-    "rad": ("deg", 180.0 / math.pi),
-    "rad/s": ("deg/s", 180.0 / math.pi),
-    "m/s": ("km/h", 3.6),
-}
+CASTS = {Real: float, Integer: int, Boolean: bool, String: str}  # the Python type of each FMI type
 
 
 class Status(IntEnum):
@@ -124,7 +117,7 @@ class Slave:
     def other(self, kind: str, name: str, start: Any, description: str, causality: str) -> None:
         """Declare an Integer, Boolean or String."""
         variability = "fixed" if causality == "parameter" else "discrete"
-        self._declare(Variable(name, kind, causality, variability, _CASTS[kind](start), description,
+        self._declare(Variable(name, kind, causality, variability, CASTS[kind](start), description,
                                len(self.variables)))
 
     def _declare(self, variable: Variable) -> None:
@@ -154,3 +147,13 @@ class Slave:
             if not math.isfinite(self.values[name]):
                 return name
         return None
+
+    def refuse_nonfinite_inputs(self, current_time: float, names: list[str]) -> bool:
+        """Whether the step must be refused because an input in ``names`` is NaN or infinite: a
+        non-finite command is the master's error. Logs the input at fault (fmi2Discard's message)."""
+        bad = self.nonfinite_input(names)
+        if bad is None:
+            return False
+        self.log(f"t={current_time:.4f} s: input {bad} is {self.values[bad]!r}; a finite value is required "
+                 "(step refused, state kept)", Status.DISCARD)
+        return True

@@ -12,7 +12,7 @@ from __future__ import annotations
 from dataclasses import fields
 
 from maneuver_driver_fmu_lib.driver import DriverParameters, ManeuverDriver
-from maneuver_driver_fmu_lib.fmu_support import AUTO, Slave, Status, String, unit_from_name
+from maneuver_driver_fmu_lib.fmu_support import AUTO, Slave, String, unit_from_name
 from maneuver_driver_fmu_lib.interface import DRIVER_COMMANDS, DRIVER_DESCRIPTIONS, DRIVER_FEEDBACK
 
 
@@ -41,10 +41,7 @@ class ManeuverDriverFmu(Slave):
                                                          for f in fields(DriverParameters)}))
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        bad = self.nonfinite_input(self._inputs)
-        if bad is not None:
-            self.log(f"t={current_time:.4f} s: input {bad} is {self.values[bad]!r}; a finite value is required "
-                     "(step refused)", Status.DISCARD)
+        if self.refuse_nonfinite_inputs(current_time, self._inputs):
             return False
         v = self.values
         # The command is for the step that starts now; it is published at the step's end, where

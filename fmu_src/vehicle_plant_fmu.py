@@ -16,14 +16,13 @@ from __future__ import annotations
 import functools
 from dataclasses import fields, replace
 
-from vehicle_plant_fmu_lib.dynamics import warm_up
 from vehicle_plant_fmu_lib.fmu_support import AUTO, Boolean, Integer, Slave, Status, String, unit_from_name
 from vehicle_plant_fmu_lib.interface import DRIVER_COMMANDS, MEASUREMENTS, TRUTH, VEHICLE_DESCRIPTIONS
 from vehicle_plant_fmu_lib.parameters import SUV_EQUINOX, Payload
 from vehicle_plant_fmu_lib.road import Road
 from vehicle_plant_fmu_lib.sensors import SensorModel, SensorParameters
 from vehicle_plant_fmu_lib.tire import MagicFormulaCoefficients, TireTransientParameters
-from vehicle_plant_fmu_lib.vehicle import LoadChange, VehicleInputs, VehicleModel
+from vehicle_plant_fmu_lib.vehicle import LoadChange, VehicleInputs, VehicleModel, warm_up
 
 
 class VehiclePlant(Slave):
@@ -107,11 +106,7 @@ class VehiclePlant(Slave):
         self._publish(self.model.truth, self.sensors.measurement)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        bad = self.nonfinite_input(self._inputs)
-        if bad is not None:
-            # A non-finite command is the master's error: refuse the step, keep the state.
-            self.log(f"t={current_time:.4f} s: input {bad} is {self.values[bad]!r}; "
-                     "a finite value is required (step refused, state kept)", Status.DISCARD)
+        if self.refuse_nonfinite_inputs(current_time, self._inputs):
             return False
         v = self.values
         x = [v[name] for name in self._inputs]  # DRIVER_COMMANDS' order

@@ -8,9 +8,11 @@ import math
 import pytest
 from fmpy import read_model_description
 
-from vehicle_estimator import integrated
+from vehicle_estimator import flat_parameters as flat_parameter_module
+from vehicle_estimator.estimator_io import EstimatorOutput, SensorSample
+from vehicle_estimator.estimator_parameters import EstimatorParameters
+from vehicle_estimator.flat_parameters import flat_parameters
 from vehicle_estimator.input_guard import ACCELEROMETER, GYROSCOPE, InputFault, InputGuard, InputGuardParameters
-from vehicle_estimator.integrated import EstimatorOutput, EstimatorParameters, SensorSample, flat_parameters
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS, OUTPUTS, signal, to_display
 from vehicle_plant.interface import DRIVER_COMMANDS, MEASUREMENTS, TRUTH, TRUTH_NAMES
 from vehicle_plant.maneuvers import MANEUVERS
@@ -94,12 +96,12 @@ def test_display_units():
 
 
 def test_flat_parameter_names_are_checked_for_collisions(monkeypatch):
-    names = integrated.flat_parameter_groups()
+    names = flat_parameter_module.flat_parameter_groups()
     assert len(names) == len(flat_parameters(EstimatorParameters()))
     # A block prefix that would flatten its fields onto another block's is refused.
-    monkeypatch.setitem(integrated.GROUP_PREFIXES, "roll", "pitch")
+    monkeypatch.setitem(flat_parameter_module.GROUP_PREFIXES, "roll", "pitch")
     with pytest.raises(ValueError, match="'pitch_gain_slow_per_s' of pitch.gain_slow_per_s collides with roll"):
-        integrated.flat_parameter_groups()
+        flat_parameter_module.flat_parameter_groups()
 
 
 def test_no_unit_override_is_needed(fmu_dir):
@@ -147,3 +149,16 @@ def test_every_parameter_is_described():
     assert set(ESTIMATOR_VEHICLE) == {f.name for f in dataclasses.fields(EstimatorParameters().vehicle)}
     assert set(VEHICLE_DESCRIPTIONS) == set(SUV_EQUINOX.scalar_parameters())
     assert set(DRIVER_DESCRIPTIONS) == {f.name for f in dataclasses.fields(DriverParameters)}
+
+
+def test_the_inputs_index_constants_name_their_rows_and_the_groups_lie_together():
+    """The composition slices the gyros, the wheel speeds and the torques out of the inputs: each
+    group must be contiguous in the table's order."""
+    from vehicle_estimator import interface
+
+    assert INPUT_NAMES[interface.INPUT_AX] == "ax" and INPUT_NAMES[interface.INPUT_YAW_RATE] == "yaw_rate"
+    assert INPUT_NAMES[interface.INPUT_STEERING] == "steering_wheel_angle"
+    assert [INPUT_NAMES[i] for i in interface.INPUT_OMEGA] == ["omega_fl", "omega_fr", "omega_rl", "omega_rr"]
+    gyros = (interface.INPUT_ROLL_RATE, interface.INPUT_PITCH_RATE, interface.INPUT_YAW_RATE)
+    for group in (gyros, interface.INPUT_OMEGA, interface.INPUT_TORQUE):
+        assert list(group) == list(range(group[0], group[0] + len(group)))

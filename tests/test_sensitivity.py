@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
+from vehicle_estimator.estimator_parameters import EstimatorParameters
+from vehicle_estimator.flat_parameters import flat_parameters
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.parameters import payload_case
 from vehicle_rigs.campaign import RunSpec, load_campaign

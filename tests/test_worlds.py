@@ -122,7 +122,7 @@ def test_datasheet_is_what_a_kc_rig_measures():
 
 
 def test_world_draws_are_reproducible_within_spec_10_and_run_through_the_fmus(fmu_dir, tmp_path):
-    from vehicle_estimator.integrated import flat_parameters
+    from vehicle_estimator.flat_parameters import flat_parameters
     from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
     from vehicle_rigs.ssp_sources import rig_files, write_rig
     from vehicle_rigs.worlds import datasheet, draw_world

@@ -45,7 +45,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .filters import HighPass, LowPass, RecursiveLeastSquares2, relaxation_lag
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
@@ -57,7 +58,7 @@ class CorneringStiffnessGains:
     initial_per_load_per_rad: float = 15.0  # C / W before identification (a typical passenger tire)
     initial_relative_std: float = 0.5  # prior uncertainty of W / C, relative
     slip_noise_rad: float = 1e-3  # σ of y's error (gyro noise and bias through L / v_x, steering resolution)
-    forgetting: float = 0.9995  # memory ~ 10 s of samples at 200 Hz
+    forgetting: float = 0.9995  # λ per 5 ms (parameters.FORGETTING_REFERENCE_SAMPLE_S): memory ~ 10 s
     relaxation_length_m: float = 0.5  # lateral relaxation length σ of a passenger tire
     highpass_s: float = 2.0  # time constant of the high-pass on both sides of the regression
     min_speed_m_s: float = 5.0
@@ -117,6 +118,11 @@ class CorneringStiffnessIdentification:
         self.rear = self.load_rear / theta_r
 
     @property
+    def identified(self) -> tuple[float, float] | None:
+        """(C_f, C_r) [N/rad] once the identification is valid, else None."""
+        return (self.front, self.rear) if self.valid else None
+
+    @property
     def rear_for_use(self) -> tuple[float, float]:
         """The rear stiffness [N/rad] to run a tire model on, and its relative standard deviation:
         the prior's until ``min_excited_for_use_s`` of excitation, then the estimate's."""
@@ -162,7 +168,7 @@ class CorneringStiffnessIdentification:
             return self.front, self.rear
         theta_f, theta_r = self.rls.theta
         error = y - (phi_f * theta_f + phi_r * theta_r)
-        self.rls.step(y, phi_f, phi_r)
+        self.rls.step(y, phi_f, phi_r, dt)
         self._residual.step(error * error, dt)
         self.excited_time += dt
         self._update_outputs()

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
 
 __all__ = ["GyroCalibrationGains", "StandstillGyroCalibration"]
 

@@ -1,6 +1,6 @@
-"""Input checks and fault flags (SPEC section 9, issue 13): values a sensor cannot deliver.
+"""Input checks and fault flags: values a sensor cannot deliver.
 
-Every input has a bit in ``input_fault`` (the FMU's Integer output), in SPEC 5's order (the
+Every input has a bit in ``input_fault`` (the FMU's Integer output), in the interface's order (the
 ``fault_bit`` of its row in ``interface.INPUTS``); ``InputFault`` names them:
 
     bit  0..5   ax, ay, az, roll_rate, pitch_rate, yaw_rate   invalid this sample
@@ -49,8 +49,9 @@ import enum
 import math
 from dataclasses import dataclass
 
-from .checks import check_ranges
-from .interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS
+from vehicle_common.checks import check_ranges
+
+from .interface import FROZEN_SHIFT, INPUT_AZ, INPUT_NAMES, INPUT_OMEGA, INPUT_STEERING, INPUT_TORQUE, INPUTS
 from .parameters import GRAVITY_M_S2, WHEELS
 
 __all__ = ["INPUT_NAMES", "InputGuardParameters", "InputGuard", "FROZEN_SHIFT", "InputFault", "ACCELEROMETER",
@@ -66,8 +67,8 @@ InputFault.__doc__ = "The bits of ``input_fault``: an input invalid (NaN/Inf/out
 ACCELEROMETER = InputFault.AX | InputFault.AY | InputFault.AZ
 GYROSCOPE = InputFault.ROLL_RATE | InputFault.PITCH_RATE | InputFault.YAW_RATE
 _SPIKE_CONFIRM_SAMPLES = 3  # a new level held this long is a step, not a spike
-# Inputs in SPEC 5 order: 0–5 the IMU, 6–9 the wheel speeds, 10–13 the wheel torques, 14 the steering.
-_FIRST_WHEEL_SPEED, _FIRST_TORQUE, _STEERING = 6, 10, 14
+# Inputs in the interface's order: the IMU, the wheel speeds, the wheel torques, the steering.
+_FIRST_WHEEL_SPEED, _FIRST_TORQUE, _STEERING = INPUT_OMEGA[0], INPUT_TORQUE[0], INPUT_STEERING
 _MOVING_WHEEL_RAD_S = 10.0  # the car moves: frozen wheel and torque channels can be told
 _ROLLING_WHEEL_RAD_S = 2.0  # the car rolls at all (0.8 m/s): a frozen IMU channel can be told
 
@@ -107,7 +108,7 @@ class InputGuardParameters:
         check_ranges(self, self.RANGES, "input-guard parameter")
 
     def limits(self) -> tuple[float, ...]:
-        """|value| bound of each input, in SPEC 5 order: the ``limit`` field of its interface row
+        """|value| bound of each input, in the interface's order: the ``limit`` field of its interface row
         (the measuring range), for a_x and a_y no more than the physical limit."""
         ranges = [getattr(self, s.limit) for s in INPUTS]
         ranges[0] = min(ranges[0], self.plausible_accel_m_s2)
@@ -115,7 +116,7 @@ class InputGuardParameters:
         return tuple(ranges)
 
     def rate_limits(self) -> tuple[float, ...]:
-        """|d value / dt| bound of each input, in SPEC 5 order."""
+        """|d value / dt| bound of each input, in the interface's order."""
         return ((self.accel_rate_limit_m_s3,) * 3 + (self.gyro_rate_limit_rad_s2,) * 3
                 + (self.wheel_rate_limit_rad_s2,) * 4 + (self.torque_rate_limit_n_m_per_s,) * 4
                 + (self.steering_rate_limit_rad_s,))
@@ -133,7 +134,7 @@ class InputGuard:
     def reset(self) -> None:
         n = len(INPUT_NAMES)
         self.held = [0.0] * n
-        self.held[INPUT_NAMES.index("az")] = GRAVITY_M_S2  # a parked car's az until the first valid sample
+        self.held[INPUT_AZ] = GRAVITY_M_S2  # a parked car's az until the first valid sample
         self.has_valid = [False] * n
         self.previous = [math.nan] * n  # the last finite, in-range sample (valid or a spike candidate)
         self.candidates = [0] * n  # consecutive consistent samples away from the held value
@@ -239,6 +240,19 @@ class InputGuard:
         for w in range(4):
             self.wheel_usable[w] = not fault & _WHEEL_BITS[w]
         return held
+
+    def frozen_for_s(self, i: int) -> float:
+        """How long input ``i`` has read one value if it is flagged frozen now, else 0 [s]."""
+        if not self.fault & (1 << (FROZEN_SHIFT + i)):
+            return 0.0
+        return self.unchanged_s[i]
+
+    def frozen_onset_s(self, i: int, dt: float) -> float:
+        """How long ago the frozen fault flagged on input ``i`` began [s]: when it last changed, or,
+        for a channel found stale before it read one value for ``frozen_s``, the stale window."""
+        frozen_for = self.unchanged_s[i]
+        stale = frozen_for < self.params.frozen_s
+        return (self.params.stale_window_s if stale else frozen_for) + dt
 
     def invalid(self, channels: int) -> bool:
         """Any of ``channels`` (InputFault bits) invalid in the last step."""

@@ -17,23 +17,20 @@ is the name's suffix, the range the dataclass's ``RANGES``), flattened by
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+
+from vehicle_common.units import to_display as display_value
 
 from .parameters import GRAVITY_M_S2, WHEELS
 
-__all__ = ["Signal", "INPUTS", "OUTPUTS", "INPUT_NAMES", "OUTPUT_NAMES", "REAL_OUTPUT_NAMES", "DISPLAY_UNITS",
-           "FROZEN_SHIFT", "VEHICLE_DESCRIPTIONS", "signal", "to_display", "parameter_description"]
+__all__ = ["Signal", "INPUTS", "OUTPUTS", "INPUT_NAMES", "OUTPUT_NAMES", "REAL_OUTPUT_NAMES",
+           "FROZEN_SHIFT", "VEHICLE_DESCRIPTIONS", "signal", "to_display", "parameter_description", "INPUT_AX",
+           "INPUT_AY", "INPUT_AZ", "INPUT_ROLL_RATE", "INPUT_PITCH_RATE", "INPUT_YAW_RATE", "INPUT_OMEGA",
+           "INPUT_TORQUE", "INPUT_STEERING"]
 
 # A frozen input sets its bit shifted by this (bits 16–30; bits 0–14 mean invalid).
 FROZEN_SHIFT = 16
 
-# display unit → (SI unit, factor): display value = factor × SI value (FMI 2.0 DisplayUnit).
-DISPLAY_UNITS: dict[str, tuple[str, float]] = {
-    "deg": ("rad", math.degrees(1.0)),
-    "deg/s": ("rad/s", math.degrees(1.0)),
-    "km/h": ("m/s", 3.6),
-}
 
 
 @dataclass(frozen=True)
@@ -45,7 +42,7 @@ class Signal:
     type: str  # FMI type: "Real" | "Integer" | "Boolean"
     unit: str  # SI unit as FMI writes it ("1" dimensionless)
     description: str
-    display_unit: str | None = None  # a key of DISPLAY_UNITS
+    display_unit: str | None = None  # the unit's display unit in vehicle_common.units.DISPLAY_UNITS, or None
     start: float | int | bool = 0.0
     # Inputs: bit of ``input_fault`` (frozen: bit + FROZEN_SHIFT) and the InputGuardParameters field
     # bounding |value|.
@@ -144,6 +141,12 @@ OUTPUTS: tuple[Signal, ...] = _outputs()
 INPUT_NAMES: tuple[str, ...] = tuple(s.name for s in INPUTS)
 OUTPUT_NAMES: tuple[str, ...] = tuple(s.name for s in OUTPUTS)
 REAL_OUTPUT_NAMES: tuple[str, ...] = tuple(s.name for s in OUTPUTS if s.type == "Real")
+# Each input's position in INPUT_NAMES: ``SensorSample.as_list``'s order and its ``input_fault`` bit.
+INPUT_AX, INPUT_AY, INPUT_AZ, INPUT_ROLL_RATE, INPUT_PITCH_RATE, INPUT_YAW_RATE = (
+    INPUT_NAMES.index(name) for name in ("ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"))
+INPUT_OMEGA: tuple[int, ...] = tuple(INPUT_NAMES.index(f"omega_{w}") for w in WHEELS)  # fl, fr, rl, rr
+INPUT_TORQUE: tuple[int, ...] = tuple(INPUT_NAMES.index(f"torque_{w}") for w in WHEELS)
+INPUT_STEERING = INPUT_NAMES.index("steering_wheel_angle")
 _BY_NAME = {s.name: s for s in INPUTS + OUTPUTS}
 
 
@@ -160,7 +163,7 @@ def to_display(name: str, value: float) -> tuple[float, str]:
     s = signal(name)
     if s.display_unit is None:
         return value, s.unit
-    return value * DISPLAY_UNITS[s.display_unit][1], s.display_unit
+    return display_value(value, s.unit, s.display_unit), s.display_unit
 
 
 # What each vehicle parameter is (the FMU's descriptions); a block's gains are described by their

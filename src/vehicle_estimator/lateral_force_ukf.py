@@ -41,7 +41,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .parameters import VehicleModelParameters
 
 __all__ = ["LateralForceGains", "UnscentedKalmanFilter2", "ExtendedKalmanFilter2", "LateralForceEstimator",

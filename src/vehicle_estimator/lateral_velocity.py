@@ -49,9 +49,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .filters import FilteredDerivative
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .parameters import GRAVITY_M_S2, VehicleModelParameters, forgetting_per_step
 
 __all__ = ["LuGreParameters", "LateralVelocityGains", "InverseLuGreWheel", "LateralVelocityEstimator"]
 
@@ -86,7 +87,7 @@ class LuGreParameters:
 
 @dataclass(frozen=True)
 class LateralVelocityGains:
-    forgetting: float = 0.98  # λ of Eqs. 3-73, 3-74
+    forgetting: float = 0.98  # λ of Eqs. 3-73, 3-74, per 5 ms (parameters.FORGETTING_REFERENCE_SAMPLE_S)
     adhesion: float = 1.0  # ϑ of Eq. 3-63 (road adhesion level)
     slip_velocity_limit_m_s: float = 5.0  # |v_r| bound
     blend_straight: float = 1.0  # α when driving straight
@@ -154,6 +155,7 @@ class InverseLuGreWheel:
         if dt != self._dt:  # the bristle's decay over one step, recomputed only when the step size changes
             self._dt = dt
             self._bristle_decay = math.exp(-t.sigma0_per_m * dt / t.sigma1_s_per_m)
+            self._forgetting = forgetting_per_step(g.forgetting, dt)
         sigma0 = t.sigma0_per_m
         mu = fy / fz
         if not -2.0 <= mu <= 2.0:  # clipped to ±2 (NaN → 2, as max(−2, min(2, ·)) would)
@@ -169,7 +171,7 @@ class InverseLuGreWheel:
         stribeck = t.mu_coulomb + (t.mu_static - t.mu_coulomb) * decay  # g(v_r), Eq. 3-65
         psi2 = -sigma0 * speed / (g.adhesion * stribeck)  # Eq. 3-70, second entry
         raw = psi2 * z_new - y  # v_r = −Ψ1 = Ψ2 z' − y
-        weight = self.weight = g.forgetting * self.weight + 1.0
+        weight = self.weight = self._forgetting * self.weight + 1.0
         v_r = v_prev + (raw - v_prev) / weight  # recursive weighted least squares of a constant
         limit = g.slip_velocity_limit_m_s
         if not -limit <= v_r <= limit:  # NaN → the limit, as max(−l, min(l, ·)) would
@@ -203,6 +205,10 @@ class LateralVelocityEstimator:
     @property
     def slip_velocity(self) -> list[float]:
         return [w.slip_velocity for w in self.wheels]
+
+    def reseed(self, vy: float) -> None:
+        """Restart v̂_y from ``vy`` [m/s] (a sound value from before a lateral sensor fault)."""
+        self.vy = vy
 
     def step(self, ay_road: float, yaw_rate: float, vx: float, dt: float, *, fy: list[float], fz: list[float],
              omega: list[float], delta: float, bank: float, grade: float, bank_observed: bool = True,

@@ -42,7 +42,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .filters import FilteredDerivative
 from .parameters import VehicleModelParameters
 

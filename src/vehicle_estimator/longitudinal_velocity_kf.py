@@ -85,7 +85,8 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .filters import MovingAverage
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
@@ -459,6 +460,11 @@ class LongitudinalVelocityKF:
     def wheel_valid(self) -> tuple[bool, ...]:
         """The wheels the last update used (the slip-detection matrix N, Eq. 3-59)."""
         return tuple(self.slip.valid)
+
+    @property
+    def gripping(self) -> list[bool]:
+        """Per wheel: the slower, noise-robust gripping verdict of the last step (``SlipDetector``)."""
+        return self.slip.gripping
 
     @property
     def gripping_count(self) -> int:

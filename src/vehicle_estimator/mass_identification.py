@@ -54,7 +54,8 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .filters import FilteredDerivative, LowPass, RecursiveLeastSquares2
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
@@ -66,7 +67,7 @@ class MassIdentificationGains:
     enabled: bool = True  # False: the data-sheet mass throughout (the thesis's sensitivity study, 4.2.1)
     reopen_after_stop: bool = True  # a long stop may change the load: identify again when driving off
     reopen_stop_s: float = 2.0  # standing at least this long (after the standstill test's 0.5 s) re-opens
-    forgetting: float = 0.9995
+    forgetting: float = 0.9995  # λ per 5 ms (parameters.FORGETTING_REFERENCE_SAMPLE_S): memory ~ 10 s
     initial_covariance_inverse_mass_per_kg2: float = 1e-7  # P0 of Ψ1 [1/kg²]
     initial_covariance_grade: float = 1e-3  # P0 of Ψ2 (σ 0.03: a bias of ±0.3 m/s²)
     bias_tolerance_m_s2: float = 0.08  # g √P22 (RLS covariance, unit noise) below which the bias is used
@@ -178,7 +179,7 @@ class MassIdentification:
         drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * vx
         phi1 = (fxf * math.cos(delta) - (v.yaw_inertia_kg_m2 * psi_dd - fxf * math.sin(delta) * wheelbase)
                 / wheelbase * tan_d + fxr - drag)  # Eq. 4-31
-        inverse_mass, intercept = self.rls.step(y, phi1, -GRAVITY_M_S2)
+        inverse_mass, intercept = self.rls.step(y, phi1, -GRAVITY_M_S2, dt)
         bias_sigma = GRAVITY_M_S2 * math.sqrt(max(self.rls.p22, 0.0))  # for unit measurement noise
         if bias_sigma < g.bias_tolerance_m_s2:  # else the last identified value stands (0 at first)
             self.accel_bias = -GRAVITY_M_S2 * intercept

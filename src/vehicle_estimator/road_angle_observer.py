@@ -54,7 +54,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .filters import FilteredDerivative, LowPass
 from .parameters import GRAVITY_M_S2
 

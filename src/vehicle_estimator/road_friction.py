@@ -39,7 +39,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .filters import HighPass, LowPass, relaxation_lag
 
 __all__ = ["RoadFrictionGains", "RoadFrictionEstimator", "brush_friction"]

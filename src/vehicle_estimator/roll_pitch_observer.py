@@ -52,7 +52,8 @@ import math
 from collections import deque
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .filters import FilteredDerivative, LowPass, RecursiveLeastSquares2
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
@@ -85,7 +86,7 @@ class BodyAngleGains:
     substitute_lead_s: float = 0.02
     substitute_gain_per_s: float = 5.0
     # The substitute's scale and lead are fitted to the sound observer's angle, φ̂ ≈ a φ_m + b φ̇_m,
-    # by least squares forgetting with this factor per sample (0.999: ~5 s at 200 Hz), while
+    # by least squares forgetting with this factor per 5 ms (0.999: ~5 s at any sample rate), while
     # |φ_m| exceeds ``substitute_fit_min_angle_rad``; 1 keeps (1, ``substitute_lead_s``)
     substitute_fit_forgetting: float = 0.999
     substitute_fit_min_angle_rad: float = 0.004
@@ -224,7 +225,7 @@ class BodyAngleObserver:
             # the substitute's fit, on the sound estimate (not while it re-converges after a fault)
             if (gns.substitute_fit_forgetting < 1.0 and self.recovery_time <= 0.0
                     and abs(self.model_angle) > gns.substitute_fit_min_angle_rad):
-                fit.step(self.angle, self.model_angle, self.model_rate)
+                fit.step(self.angle, self.model_angle, self.model_rate, dt)
         if self.slow and adapt_bias and not rate_substituted and gns.bias_gain_per_s2 > 0.0:  # a gyro's bias
             bias = self.bias - dt * gns.bias_gain_per_s2 * error
             bl = gns.bias_limit_rad_s

@@ -1,4 +1,4 @@
-"""Sensor plausibility by analytic redundancy (issue 13; not in the thesis).
+"""Sensor plausibility by analytic redundancy (not in the thesis).
 
 The input guard (``input_guard``) rejects what a sensor cannot deliver: non-finite, out-of-range,
 spiking and frozen samples. What remains are plausible-looking wrong values — a bias step, a drift,
@@ -16,7 +16,7 @@ found by comparing each channel with what the *other* sensors say it should read
     wheel i       ŷ = median of the other wheels' speeds at the COG
     steering      ŷ: δ = L ψ̇ / v_x + (understeer: within the band)  the yaw rate's steering
 
-Each residual is judged by a ``ResidualTest``: a slow offset ``ē`` (time constant
+Each residual is judged by a channel of the ``ResidualTestBank``: a slow offset ``ē`` (time constant
 ``offset_time_constant_s``, learnt only while the channel is sound) absorbs what the references
 cannot know — road grade and bank, rolling-radius mismatch, a steering offset, a sensor's
 constant bias; where the gyros say how the road turns the gravity term (a_x: −g θ̇; a_y: +g φ̇,
@@ -43,8 +43,8 @@ Torque channels have no cross-check here (a wheel's torque is only related to th
 through the tire force it causes, which the force observer estimates from that same torque); the
 input guard's range, spike and frozen checks are theirs.
 
-``SensorHealthMonitor.step`` returns the bit mask of implausible inputs (bit i = input i, SPEC 5
-order), which the composition substitutes, and keeps ``noisy``, the inputs with a noise burst,
+``SensorHealthMonitor.step`` returns the bit mask of implausible inputs (bit i = input i, the
+interface's order), which the composition substitutes, and keeps ``noisy``, the inputs with a noise burst,
 which it reports but keeps using (every substitute is worse than an unbiased noisy sensor: on a
 slalom a yaw-rate noise burst moved v_y by 0.02 m/s used, by 1.4 m/s substituted). The FMU's
 ``input_implausible`` is the union. The references' learnt offsets serve the substitutes
@@ -56,15 +56,25 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .filters import FilteredDerivative, LowPass
+from .interface import (
+    INPUT_AX,
+    INPUT_AY,
+    INPUT_AZ,
+    INPUT_NAMES,
+    INPUT_OMEGA,
+    INPUT_PITCH_RATE,
+    INPUT_ROLL_RATE,
+    INPUT_STEERING,
+    INPUT_TORQUE,
+    INPUT_YAW_RATE,
+)
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["SensorHealthGains", "ResidualTest", "NoiseBurstBank", "NoiseBurstTest", "SensorHealthMonitor",
-           "middle_mean"]
-
-_AX, _AY, _AZ, _P, _Q, _R = range(6)
-_STEER = 14
+__all__ = ["SensorHealthGains", "ResidualTestBank", "ResidualTest", "NoiseBurstBank", "NoiseBurstTest",
+           "SensorHealthMonitor", "middle_mean"]
 
 
 @dataclass(frozen=True)
@@ -119,89 +129,125 @@ class SensorHealthGains:
         check_ranges(self, self.RANGES, "sensor-health gain")
 
 
-class ResidualTest:
-    """Learnt offset + CUSUM on one residual (module docstring). ``step`` → alarm."""
+class ResidualTestBank:
+    """Learnt offset + CUSUM on each channel's residual (module docstring), every channel's state in
+    one list per quantity, indexed by the channel (the input's index in the interface table).
 
-    def __init__(self, gains: SensorHealthGains, filter_s: float = 0.0, seed_limit: float = math.inf) -> None:
+    ``step(rows, dt)`` judges the channels of ``rows``, each ``(channel, residual, σ, active, learn,
+    offset_rate)``: ``active`` false leaves the channel unjudged (its CUSUM restarts); ``learn``: the
+    offset may be seeded and learnt now (judging goes on either way); ``offset_rate``: how fast the
+    other sensors say the offset moves (the road's angle turning the gravity component, from the
+    gyros) [residual unit / s]. A channel with a ``filter_s`` is low-passed first, whether judged
+    or not (a flickering gate must not restart it). ``alarm[channel]`` holds the verdicts."""
+
+    def __init__(self, gains: SensorHealthGains, filter_s: tuple[float, ...], seed_limits: tuple[float, ...]) -> None:
+        if len(filter_s) != len(seed_limits):
+            raise ValueError(f"residual bank: {len(filter_s)} filter times for {len(seed_limits)} seed limits")
         self.gains = gains
-        self.filter_s = filter_s  # low-pass of the residual (the wheel-based references are noisy)
+        self.filter_s = tuple(filter_s)  # low-pass of the residual (the wheel-based references are noisy)
         # the offset is seeded only from a residual within this bound: a larger one is no sensor
         # offset but a reference not yet settled (it would never be unlearnt: see step)
-        self.seed_limit = seed_limit
-        # the gains read every step (the dataclass is frozen)
-        self._max_step, self._drift = gains.cusum_max_step, gains.cusum_drift
-        self._threshold, self._clear_s = gains.cusum_threshold, gains.clear_s
+        self.seed_limits = tuple(seed_limits)
         self.reset()
 
     def reset(self) -> None:
-        self.filtered = math.nan
-        self.residual = 0.0
-        self.offset = 0.0
-        self.learnt_s = 0.0  # how long the offset has been learnt (it starts from the first residual)
-        self.cusum = 0.0
-        self.alarm = False
-        self.quiet_s = 0.0
-        self.z = 0.0
+        n = len(self.filter_s)
+        self.filtered = [math.nan] * n
+        self.residual = [0.0] * n
+        self.offset = [0.0] * n
+        self.learnt_s = [0.0] * n  # how long each offset has been learnt (it starts from the first residual)
+        self.cusum = [0.0] * n
+        self.alarm = [False] * n
+        self.quiet_s = [0.0] * n
+        self.z = [0.0] * n
         self._dt = math.nan  # the step the cached weights are for
+
+    def step(self, rows, dt: float) -> None:
+        if dt != self._dt:
+            g = self.gains
+            self._dt = dt
+            self._filter_weight = [min(1.0, dt / f) if f > 0.0 else 1.0 for f in self.filter_s]
+            self._offset_weight = dt / g.offset_time_constant_s
+            # beyond this, ΔT / (2 t_learnt) < ΔT/τ (with a margin far above rounding)
+            self._mean_until_s = 0.5 * g.offset_time_constant_s * (1.0 + 1e-9)
+        g = self.gains
+        max_step, drift, threshold, clear_s = g.cusum_max_step, g.cusum_drift, g.cusum_threshold, g.clear_s
+        offset_weight, mean_until_s, filter_weight = self._offset_weight, self._mean_until_s, self._filter_weight
+        filter_s, filtered_values, seed_limits = self.filter_s, self.filtered, self.seed_limits
+        offsets, learnt, cusums, alarms, quiet, zs = (self.offset, self.learnt_s, self.cusum, self.alarm, self.quiet_s,
+                                                      self.z)
+        residuals = self.residual
+        for i, residual, sigma, active, learn, offset_rate in rows:
+            if offset_rate:
+                offsets[i] += offset_rate * dt
+            if filter_s[i] > 0.0:
+                filtered = filtered_values[i]
+                finite = residual - residual == 0.0  # false for ±Inf and NaN (math.isfinite without a call)
+                if filtered != filtered or not finite:
+                    filtered_values[i] = residual if finite else math.nan
+                else:
+                    filtered_values[i] = filtered + filter_weight[i] * (residual - filtered)
+                residual = filtered_values[i]
+            residuals[i] = residual
+            if not active or residual != residual:
+                cusums[i] = zs[i] = 0.0
+                continue
+            if learnt[i] == 0.0:
+                if not learn or not -seed_limits[i] <= residual <= seed_limits[i]:
+                    cusums[i] = zs[i] = 0.0
+                    continue  # nothing to judge against before the first offset
+                offsets[i] = residual
+            deviation = residual - offsets[i]
+            z = zs[i] = (deviation if deviation >= 0.0 else -deviation) / sigma
+            # z is clipped so that a road's jolt (a sample or two far out) cannot alarm alone; a
+            # gross fault still alarms within h / (z_max − κ) samples.
+            cusum = cusums[i] + (max_step if max_step < z else z) - drift
+            cusum = cusums[i] = cusum if cusum > 0.0 else 0.0
+            alarm = alarms[i]
+            if not alarm and cusum > threshold:
+                alarm = alarms[i] = True
+                quiet[i] = 0.0
+            elif alarm:
+                quiet[i] = quiet[i] + dt if z < drift else 0.0
+                if quiet[i] >= clear_s:
+                    alarm = alarms[i] = False
+                    cusums[i] = 0.0
+            if not alarm and z < drift and learn:
+                learnt_s = learnt[i] = learnt[i] + dt
+                # weight max(ΔT/τ, ΔT / (2 t_learnt)), at most 1: the mean of what was learnt, then
+                # a low-pass of τ once 2 t_learnt > τ (the common case, taken without the divisions)
+                if learnt_s > mean_until_s:
+                    weight = offset_weight
+                else:
+                    weight = max(offset_weight, dt / max(learnt_s, dt) * 0.5)
+                offsets[i] += (weight if weight < 1.0 else 1.0) * deviation
+
+
+class ResidualTest:
+    """One channel of ``ResidualTestBank``: ``reset()``, ``step(residual, σ, active, dt)`` → alarm."""
+
+    def __init__(self, gains: SensorHealthGains, filter_s: float = 0.0, seed_limit: float = math.inf) -> None:
+        self.bank = ResidualTestBank(gains, (filter_s,), (seed_limit,))
+
+    def reset(self) -> None:
+        self.bank.reset()
 
     def step(self, residual: float, sigma: float, active: bool, dt: float, offset_rate: float = 0.0,
              learn: bool = True) -> bool:
-        """``offset_rate``: how fast the other sensors say the offset moves (the road's angle
-        turning the gravity component, from the gyros) [residual unit / s]; ``learn``: the offset
-        may be seeded and learnt now (judging goes on either way)."""
-        if dt != self._dt:
-            self._dt = dt
-            self._filter_weight = min(1.0, dt / self.filter_s) if self.filter_s > 0.0 else 1.0
-            self._offset_weight = dt / self.gains.offset_time_constant_s
-            # beyond this, ΔT / (2 t_learnt) < ΔT/τ (with a margin far above rounding)
-            self._mean_until_s = 0.5 * self.gains.offset_time_constant_s * (1.0 + 1e-9)
-        if offset_rate:
-            self.offset += offset_rate * dt
-        if self.filter_s > 0.0:  # filtered whether judged or not: a flickering gate must not restart it
-            filtered = self.filtered
-            if filtered != filtered or not math.isfinite(residual):
-                self.filtered = residual if math.isfinite(residual) else math.nan
-            else:
-                self.filtered = filtered + self._filter_weight * (residual - filtered)
-            residual = self.filtered
-        self.residual = residual
-        if not active or residual != residual:
-            self.cusum = 0.0
-            self.z = 0.0
-            return self.alarm
-        if self.learnt_s == 0.0:
-            if not learn or not -self.seed_limit <= residual <= self.seed_limit:
-                self.cusum = 0.0
-                self.z = 0.0
-                return self.alarm  # nothing to judge against before the first offset
-            self.offset = residual
-        deviation = residual - self.offset
-        z = abs(deviation) / sigma
-        self.z = z
-        drift = self._drift
-        # z is clipped so that a road's jolt (a sample or two far out) cannot alarm alone; a gross
-        # fault still alarms within h / (z_max − κ) samples.
-        cusum = self.cusum + (self._max_step if self._max_step < z else z) - drift
-        cusum = self.cusum = cusum if cusum > 0.0 else 0.0
-        alarm = self.alarm
-        if not alarm and cusum > self._threshold:
-            alarm = self.alarm = True
-            self.quiet_s = 0.0
-        elif alarm:
-            self.quiet_s = self.quiet_s + dt if z < drift else 0.0
-            if self.quiet_s >= self._clear_s:
-                alarm = self.alarm = False
-                self.cusum = 0.0
-        if not alarm and z < drift and learn:
-            learnt_s = self.learnt_s = self.learnt_s + dt
-            # weight max(ΔT/τ, ΔT / (2 t_learnt)), at most 1: the mean of what was learnt, then a
-            # low-pass of τ once 2 t_learnt > τ (the common case, taken without the divisions)
-            if learnt_s > self._mean_until_s:
-                weight = self._offset_weight
-            else:
-                weight = max(self._offset_weight, dt / max(learnt_s, dt) * 0.5)
-            self.offset += (weight if weight < 1.0 else 1.0) * deviation
-        return alarm
+        self.bank.step(((0, residual, sigma, active, learn, offset_rate),), dt)
+        return self.bank.alarm[0]
+
+    @property
+    def alarm(self) -> bool:
+        return self.bank.alarm[0]
+
+    @property
+    def offset(self) -> float:
+        return self.bank.offset[0]
+
+    @property
+    def learnt_s(self) -> float:
+        return self.bank.learnt_s[0]
 
 
 class NoiseBurstBank:
@@ -327,12 +373,25 @@ class NoiseBurstTest:
         return self.bank.step([x], [valid], dt)[0]
 
 
+# The inputs' positions in the interface table.
+_AX, _AY, _AZ, _P, _Q, _R = INPUT_AX, INPUT_AY, INPUT_AZ, INPUT_ROLL_RATE, INPUT_PITCH_RATE, INPUT_YAW_RATE
+_OMEGA, _TORQUE, _STEER = INPUT_OMEGA, INPUT_TORQUE, INPUT_STEERING
+_N_INPUTS = len(INPUT_NAMES)
+_FL, _FR, _RL, _RR = _WHEEL_POSITIONS = range(4)  # wheel positions in the wheel tuples
+
 # Mean-square floors of the second difference per channel (well below real sensors' noise; the
 # wheels' is of ω / |ω|; the steering's is a driver's fastest kink, 8 rad/s within a sample).
-_NOISE_FLOORS = (1e-4,) * 3 + (1e-7,) * 3 + (1e-8,) * 4 + (1.6e-3,)
+_NOISE_FLOORS = {_AX: 1e-4, _AY: 1e-4, _AZ: 1e-4, _P: 1e-7, _Q: 1e-7, _R: 1e-7,
+                 **dict.fromkeys(_OMEGA, 1e-8), _STEER: 1.6e-3}
+_NOISE_CHANNELS = tuple(_NOISE_FLOORS)  # every input but the torques
 # A noise burst's second differences must be anticorrelated by at least this (white noise: 2/3; a
 # signal's own oscillation below a quarter of the sample rate: correlated): NoiseBurstBank.
 _NOISE_MIN_ANTICORRELATION = 0.2
+# Low-pass time constants of the residuals [s]: the wheel-based references are noisy (the yaw
+# rate from the rear wheels' difference most), the body-rate models and the steering less so.
+_RESIDUAL_FILTER_S = {_R: 0.25, **dict.fromkeys(_OMEGA, 0.1), _P: 0.05, _Q: 0.05, _STEER: 0.05}
+_DERIVATIVE_FILTER_S = 0.1  # the wheels' accelerations and the yaw acceleration [s]
+_AX_FILTER_TIME_CONSTANT_S = 0.1  # a_x is low-passed like the wheels' derivative it is compared with [s]
 # a_y is judged only in steady cornering, |ψ̈| below this (then v̇_y ≈ 0), its σ growing by this
 # fraction of ψ̇ v_x (roll and load transfer); the catalogue has no steady turn to tune them on
 # beyond the circle M10, so they are constants rather than gains.
@@ -345,16 +404,24 @@ _AY_SIGMA_PER_LATERAL = 0.12
 # seeded there (+2.9 m/s² on M10, tuning world 105) the offset never left and a_x was flagged.
 _SEED_LIMITS = {_AX: 2.0}
 _FREE_WHEEL_BRAKE_N_M = 50.0  # with less brake torque than this a rolling wheel cannot lock
-_YAW_CHECK_MAX_AY_M_S2 = 6.0  # beyond ~0.6 g (held) the inner wheels unload: no rear-wheel yaw check
+# Beyond ~0.6 g the inner wheels unload: no rear-wheel yaw check (|a_y| held), and the yaw rate
+# per steering is the tires' saturation, not the car's geometry: no steering check (|a_y| now).
+_YAW_CHECK_MAX_AY_M_S2 = 6.0
 # The yaw test's offset is learnt only below this (held) |a_y|: in a curve the load transfer changes
 # the rear wheels' rolling radii, a term that grows with a_y and is not an offset (learnt through a
 # long curve and carried onto the straight, it raised a false alarm on M11, validation world 200).
 _YAW_LEARN_MAX_AY_M_S2 = 1.0
 _WHEELS_AGREE = 0.1  # without gripping wheels, the others' spread within this fraction of their median
-_EDGE_EVERY_SAMPLE_RAD_S = 30.0  # a 48-tooth wheel has a new edge in every 5 ms sample above ~26 rad/s
-_NOISE_CHANNELS = (0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 14)
-_ALL_SOUND = (True,) * 15  # ``ok`` and ``ref`` when no input is bad or implausible (the usual step)
-_JUDGED = (_AX, _AY, _AZ, _P, _Q, _R, 6, 7, 8, 9, _STEER)
+_MIN_REFERENCE_WHEELS = 2  # a_x and the wheels are judged against at least this many gripping wheels
+_FAR_SLOWER_FRACTION = 0.5  # a wheel below this fraction of the others' median reads far slower
+_MIN_NORMALISING_SPEED_M_S = 1.0  # per-metre residuals and slip σ are normalised by at least this speed
+# A toothed wheel's reading is quantised below an edge in every sample, 2π / (teeth ΔT) (26 rad/s
+# for 48 teeth at 5 ms): its references are judged above this multiple of that speed.
+_EDGE_EVERY_SAMPLE_MARGIN = 30.0 * 48 * 0.005 / (2.0 * math.pi)
+# The wheels' σ under torque is given per N·m at this wheel load; a heavier car slips less.
+_TORQUE_SIGMA_REFERENCE_LOAD_N = 2000.0
+_ALL_SOUND = (True,) * _N_INPUTS  # ``ok`` and ``ref`` when no input is bad or implausible (the usual step)
+_JUDGED = (_AX, _AY, _AZ, _P, _Q, _R, *_OMEGA, _STEER)
 
 
 def middle_mean(values: list[float]) -> float:
@@ -369,28 +436,31 @@ def middle_mean(values: list[float]) -> float:
 
 
 class SensorHealthMonitor:
-    """``reset()``, then ``step(...)`` once per sample → the implausible-input bit mask."""
+    """``reset()``, then ``step(...)`` once per sample → the implausible-input bit mask.
 
-    def __init__(self, vehicle: VehicleModelParameters, gains: SensorHealthGains | None = None) -> None:
+    ``wheel_teeth``: the wheel-speed sensors' teeth per revolution (their quantisation)."""
+
+    def __init__(self, vehicle: VehicleModelParameters, gains: SensorHealthGains | None = None,
+                 wheel_teeth: int = 48) -> None:
         self.vehicle = vehicle
+        self.wheel_teeth = wheel_teeth
         self.gains = g = gains or SensorHealthGains()
-        filters = {_R: 0.25, 6: 0.1, 7: 0.1, 8: 0.1, 9: 0.1, _P: 0.05, _Q: 0.05, _STEER: 0.05}
-        self.tests = [ResidualTest(g, filters.get(i, 0.0), _SEED_LIMITS.get(i, math.inf)) for i in range(15)]
+        self.tests = ResidualTestBank(g, tuple(_RESIDUAL_FILTER_S.get(i, 0.0) for i in range(_N_INPUTS)),
+                                      tuple(_SEED_LIMITS.get(i, math.inf) for i in range(_N_INPUTS)))
         # toothed-wheel timing noise grows as ω²: the wheels' second differences are judged as Δ²ω / ω²
-        self.noise = NoiseBurstBank(g, _NOISE_FLOORS, tuple(6 <= i <= 9 for i in _NOISE_CHANNELS),
-                                    min_magnitude=_EDGE_EVERY_SAMPLE_RAD_S, channels=_NOISE_CHANNELS)
+        self.noise = NoiseBurstBank(g, tuple(_NOISE_FLOORS.values()), tuple(i in _OMEGA for i in _NOISE_CHANNELS),
+                                    channels=_NOISE_CHANNELS)
         # one derivative per wheel, the reference their middle: the derivative of the wheels' middle
         # speed steps whenever the set of gripping wheels changes (their rolling radii differ by a
         # few per cent: a 0.1 m/s step at 15 m/s is a 1 m/s² pulse through the 0.1 s filter, and
         # a locked wheel leaving the set a 20 m/s² one), which alarmed a sound a_x.
-        self.wheel_accels = [FilteredDerivative(0.1) for _ in range(4)]
-        self.ax_filter = LowPass(1.0 / (2.0 * math.pi * 0.1))
-        self.yaw_accel = FilteredDerivative(0.1)
+        self.wheel_accels = [FilteredDerivative(_DERIVATIVE_FILTER_S) for _ in range(4)]
+        self.ax_filter = LowPass(1.0 / (2.0 * math.pi * _AX_FILTER_TIME_CONSTANT_S))
+        self.yaw_accel = FilteredDerivative(_DERIVATIVE_FILTER_S)
         self.reset()
 
     def reset(self) -> None:
-        for t in self.tests:
-            t.reset()
+        self.tests.reset()
         self.noise.reset()
         for d in self.wheel_accels:
             d.reset()
@@ -414,7 +484,7 @@ class SensorHealthMonitor:
     def yaw_rate_substitute(self) -> float:
         """The rear wheels' yaw rate with the offset learnt against the sound gyro removed [rad/s]
         (the offset is per metre travelled, as the yaw test's residual)."""
-        return self.rear_yaw_rate + self.tests[_R].offset / self.yaw_per_metre
+        return self.rear_yaw_rate + self.tests.offset[_R] / self.yaw_per_metre
 
     def step(self, x: list[float], bad: int, usable: list[bool], wheel_cog: list[float],
              wheel_gripping: list[bool], yaw_rate: float, vx: float, vy: float, roll: float, pitch: float,
@@ -427,51 +497,73 @@ class SensorHealthMonitor:
         g = self.gains
         if not g.enabled:
             return 0
-        v = self.vehicle
-        tests = self.tests
-        speed = abs(vx)
-        moving = speed > g.min_speed_m_s and settled
-        ay, ax = x[_AY], x[_AX]
-        # ok: judged (its own test runs and can clear); ref: a reference for the others — neither
-        # faulty now nor found implausible in the last step.
-        if bad:
-            ok = [not bad & (1 << i) for i in range(15)]
-        else:
-            ok = _ALL_SOUND
-        excluded = bad | self.implausible
-        ref = [not excluded & (1 << i) for i in range(15)] if excluded else _ALL_SOUND
         if dt != self._dt:  # per-step constants, recomputed only when the step size changes
             self._dt = dt
             self._envelope_keep = 1.0 - min(1.0, dt / g.excitation_hold_s)
+            self._edge_every_sample_rad_s = _EDGE_EVERY_SAMPLE_MARGIN * 2.0 * math.pi / (self.wheel_teeth * dt)
+            self.noise.min_magnitude = self._edge_every_sample_rad_s
+        speed = abs(vx)
+        moving = speed > g.min_speed_m_s and settled
+        # ok: judged (its own test runs and can clear); ref: a reference for the others — neither
+        # faulty now nor found implausible in the last step.
+        ok = [not bad & (1 << i) for i in range(_N_INPUTS)] if bad else _ALL_SOUND
+        excluded = bad | self.implausible
+        ref = [not excluded & (1 << i) for i in range(_N_INPUTS)] if excluded else _ALL_SOUND
         # The lateral excitation the σ terms grow with: |a_y|, held and decaying over excitation_hold_s.
         decayed = self.ay_envelope * self._envelope_keep
-        envelope = self.ay_envelope = max(abs(ay) if ok[_AY] else decayed, decayed)
+        envelope = self.ay_envelope = max(abs(x[_AY]) if ok[_AY] else decayed, decayed)
 
         # Noise bursts: reported (``noisy``), not substituted — the blocks' filters average noise,
         # and every substitute is worse than a noisy but unbiased sensor.
-        implausible = 0
         noisy = 0
         for i, alarm in zip(_NOISE_CHANNELS, self.noise.step(x, ok, dt)):
             if alarm:
                 noisy |= 1 << i
         self.noisy = noisy
 
-        # Yaw rate against the rear wheels, per metre travelled (a rolling-radius mismatch between
-        # the wheels is a constant fraction of the speed: the learnt offset then holds at any speed).
-        rear_ok = usable[2] and usable[3] and ref[8] and ref[9]
-        self.rear_yaw_rate = v.effective_radius_m * (x[9] - x[8]) / v.track_rear_m
-        per_metre = self.yaw_per_metre = 1.0 / max(speed, g.min_speed_m_s, 1.0)
-        sigma = (g.yaw_sigma_rad_s + g.yaw_sigma_per_ay_speed * envelope * speed) * per_metre
-        tests[_R].step((x[_R] - self.rear_yaw_rate) * per_metre, sigma,
-                       ok[_R] and rear_ok and moving and wheel_gripping[2] and wheel_gripping[3]
-                       and envelope < _YAW_CHECK_MAX_AY_M_S2
-                       and min(abs(x[8]), abs(x[9])) > _EDGE_EVERY_SAMPLE_RAD_S, dt,  # not quantised
-                       learn=envelope < _YAW_LEARN_MAX_AY_M_S2)
-        yaw_sound = ref[_R] and not tests[_R].alarm  # the other tests lean on the yaw rate
-
-        # a_x against the gripping wheels' acceleration.
-        usable_wheels = [i for i in range(4) if usable[i] and ref[6 + i]]
+        # The tests in the order their verdicts are leant on: the yaw rate (every lateral test
+        # needs it), then the accelerations and the wheels, then the body rates (on the
+        # accelerations' verdicts) and the steering.
+        # The wheels the a_x and wheel tests lean on: usable and not found implausible, and of
+        # those the ones the slip rules find gripping.
+        usable_wheels = [i for i in _WHEEL_POSITIONS if usable[i] and ref[_OMEGA[i]]]
         gripping = [i for i in usable_wheels if wheel_gripping[i]]
+        tests = self.tests
+        tests.step((self._yaw_row(x, ok, ref, usable, wheel_gripping, speed, moving, envelope),), dt)
+        yaw_sound = ref[_R] and not tests.alarm[_R]
+        tests.step(self._acceleration_rows(x, ok, ref, usable_wheels, gripping, wheel_cog, yaw_rate, vx, vy, roll,
+                                           pitch, moving, yaw_sound, dt)
+                   + self._wheel_rows(x, ok, usable_wheels, gripping, wheel_cog, wheel_gripping, speed, moving), dt)
+        tests.step(self._body_rate_rows(x, ok, ref, roll, model_rates, envelope, yaw_sound)
+                   + (self._steering_row(x, ok, yaw_rate, speed, moving, yaw_sound),), dt)
+
+        alarms = tests.alarm
+        implausible = 0
+        for i in _JUDGED:
+            if alarms[i]:
+                implausible |= 1 << i
+        self.implausible = implausible
+        return implausible
+
+    def _yaw_row(self, x, ok, ref, usable, wheel_gripping, speed: float, moving: bool, envelope: float) -> tuple:
+        """Yaw rate against the rear wheels, per metre travelled (a rolling-radius mismatch between
+        the wheels is a constant fraction of the speed: the learnt offset then holds at any speed)."""
+        g, v = self.gains, self.vehicle
+        rl, rr = x[_OMEGA[_RL]], x[_OMEGA[_RR]]
+        rear_ok = usable[_RL] and usable[_RR] and ref[_OMEGA[_RL]] and ref[_OMEGA[_RR]]
+        self.rear_yaw_rate = v.effective_radius_m * (rr - rl) / v.track_rear_m
+        per_metre = self.yaw_per_metre = 1.0 / max(speed, g.min_speed_m_s, _MIN_NORMALISING_SPEED_M_S)
+        sigma = (g.yaw_sigma_rad_s + g.yaw_sigma_per_ay_speed * envelope * speed) * per_metre
+        active = (ok[_R] and rear_ok and moving and wheel_gripping[_RL] and wheel_gripping[_RR]
+                  and envelope < _YAW_CHECK_MAX_AY_M_S2
+                  and min(abs(rl), abs(rr)) > self._edge_every_sample_rad_s)  # not quantised
+        return _R, (x[_R] - self.rear_yaw_rate) * per_metre, sigma, active, envelope < _YAW_LEARN_MAX_AY_M_S2, 0.0
+
+    def _acceleration_rows(self, x, ok, ref, usable_wheels, gripping, wheel_cog, yaw_rate: float, vx: float,
+                           vy: float, roll: float, pitch: float, moving: bool, yaw_sound: bool, dt: float) -> tuple:
+        """a_x against the gripping wheels' acceleration, a_y against ψ̇ v_x in steady cornering,
+        a_z against gravity in the body frame."""
+        g = self.gains
         # The wheels are the reference even when the slip rules doubt them all (never v̂_x: a
         # substitute a_x from v̂_x's own trend closes an unstable loop). Their middle, not their
         # mean: a wheel that has just gone wrong (read 0, say) and is not yet found must not move
@@ -482,88 +574,97 @@ class SensorHealthMonitor:
             if wheel_cog[i] == wheel_cog[i]:  # a NaN would stay in the filter for good
                 accels[i].step(wheel_cog[i], dt)
         wheel_accel = self._wheel_acceleration = middle_mean([accels[i].value for i in sound])
-        ax_filtered = self.ax_filter.step(ax, dt)
+        ax_filtered = self.ax_filter.step(x[_AX], dt)
         # σ grows with the reference's acceleration, not the measurement's (a faulty value must
-        # not widen its own band).
-        sigma = g.ax_sigma_m_s2 + _AX_SIGMA_PER_ACCEL * abs(wheel_accel)
-        # Judged while two wheels grip (not only all four: a faulty a_x drags v̂_x away and the slip
-        # rules then doubt wheels; a gross a_x is the guard's physical-limit check).
-        # The gravity term in the residual turns with the body's total pitch: −g θ̇, θ̇ = q cos φ − r sin φ
-        # (the yaw rate leaks into the pitch gyro of a rolled body).
+        # not widen its own band). Judged while two wheels grip (not only all four: a faulty a_x
+        # drags v̂_x away and the slip rules then doubt wheels; a gross a_x is the guard's
+        # physical-limit check). The gravity term in the residual turns with the body's total
+        # pitch: −g θ̇, θ̇ = q cos φ − r sin φ (the yaw rate leaks into the pitch gyro of a rolled body).
         euler_pitch_rate = x[_Q] * math.cos(roll) - x[_R] * math.sin(roll)
-        tests[_AX].step(ax_filtered - (wheel_accel - yaw_rate * vy), sigma,
-                        ok[_AX] and moving and len(gripping) >= 2, dt,
-                        -GRAVITY_M_S2 * euler_pitch_rate if ref[_Q] and ref[_R] else 0.0)
+        ax_row = (_AX, ax_filtered - (wheel_accel - yaw_rate * vy),
+                  g.ax_sigma_m_s2 + _AX_SIGMA_PER_ACCEL * abs(wheel_accel),
+                  ok[_AX] and moving and len(gripping) >= _MIN_REFERENCE_WHEELS, True,
+                  -GRAVITY_M_S2 * euler_pitch_rate if ref[_Q] and ref[_R] else 0.0)
+        # a_y while the yaw rate is steady (v̇_y ≈ 0); its gravity term turns with g sin(φ), φ̇.
+        steady = abs(self.yaw_accel.step(yaw_rate, dt)) < _AY_STEADY_YAW_ACCEL_RAD_S2
+        ay_row = (_AY, x[_AY] - yaw_rate * vx, g.ay_sigma_m_s2 + _AY_SIGMA_PER_LATERAL * abs(yaw_rate * vx),
+                  ok[_AY] and yaw_sound and moving and steady, True,
+                  GRAVITY_M_S2 * (x[_P] + x[_R] * math.tan(pitch)) if ref[_P] else 0.0)
+        az_row = (_AZ, x[_AZ] - GRAVITY_M_S2 * math.cos(roll) * math.cos(pitch), g.az_sigma_m_s2, ok[_AZ], True, 0.0)
+        return ax_row, ay_row, az_row
 
-        # a_y against ψ̇ v_x while the yaw rate is steady (v̇_y ≈ 0).
-        yaw_accel = self.yaw_accel.step(yaw_rate, dt)
-        steady = abs(yaw_accel) < _AY_STEADY_YAW_ACCEL_RAD_S2
-        sigma = g.ay_sigma_m_s2 + _AY_SIGMA_PER_LATERAL * abs(yaw_rate * vx)
-        tests[_AY].step(ay - yaw_rate * vx, sigma, ok[_AY] and yaw_sound and moving and steady, dt,
-                        GRAVITY_M_S2 * (x[_P] + x[_R] * math.tan(pitch)) if ref[_P] else 0.0)  # g sin(φ), φ̇
-
-        # a_z against gravity in the body frame.
-        tests[_AZ].step(x[_AZ] - GRAVITY_M_S2 * math.cos(roll) * math.cos(pitch), g.az_sigma_m_s2, ok[_AZ], dt)
-
-        # Roll and pitch rates against the 1-DOF models.
+    def _body_rate_rows(self, x, ok, ref, roll: float, model_rates: tuple[float, float], envelope: float,
+                        yaw_sound: bool) -> tuple:
+        """Roll and pitch rates against the 1-DOF models (Eq. 3-3, 3-4), each while the
+        acceleration driving its model is sound."""
+        g = self.gains
+        alarms = self.tests.alarm
         roll_model, pitch_model = model_rates
         sigma = (g.body_rate_sigma_rad_s + g.body_rate_sigma_per_model * abs(roll_model)
                  + g.body_rate_sigma_per_ay_s * envelope)
-        tests[_P].step(x[_P] - roll_model, sigma, ok[_P] and ref[_AY] and not tests[_AY].alarm, dt)
+        roll_row = (_P, x[_P] - roll_model, sigma, ok[_P] and ref[_AY] and not alarms[_AY], True, 0.0)
         pitch_rate = x[_Q] * math.cos(roll) - x[_R] * math.sin(roll)
         sigma = (g.body_rate_sigma_rad_s + g.body_rate_sigma_per_model * abs(pitch_model)
                  + g.body_rate_sigma_per_ay_s * envelope)
-        tests[_Q].step(pitch_rate - pitch_model, sigma, ok[_Q] and ref[_AX] and not tests[_AX].alarm and yaw_sound,
-                       dt)
+        pitch_row = (_Q, pitch_rate - pitch_model, sigma, ok[_Q] and ref[_AX] and not alarms[_AX] and yaw_sound,
+                     True, 0.0)
+        return roll_row, pitch_row
 
-        # Each wheel against the median of the other gripping wheels, as a fraction of the speed (a
-        # radius mismatch is). A wheel is judged while it grips, or when it reads far slower than
-        # the others with too little torque on it to lock (a wheel reading 0 without a brake on it
-        # is a sensor's fault; a free wheel spinning fast on ice is not), or while it is flagged
-        # (so that it can clear).
+    def _wheel_rows(self, x, ok, usable_wheels, gripping, wheel_cog, wheel_gripping, speed: float,
+                    moving: bool) -> tuple:
+        """Each wheel against the median of the other gripping wheels, as a fraction of the speed (a
+        radius mismatch is). A wheel is judged while it grips, or when it reads far slower than
+        the others with too little torque on it to lock (a wheel reading 0 without a brake on it
+        is a sensor's fault; a free wheel spinning fast on ice is not), or while it is flagged
+        (so that it can clear).
+
+        The reference wheels: the gripping ones; while fewer than two grip (the slip rules doubt
+        every wheel for a while after one goes wrong, and in hard maneuvers), every usable wheel,
+        and then only a wheel far slower than their median with no brake on it is judged — a
+        wheel reading 0 at speed is found whatever the slip rules say."""
+        g, v = self.gains, self.vehicle
+        alarms = self.tests.alarm
+        per_metre = self.yaw_per_metre
         wheel_load = v.mass_kg * GRAVITY_M_S2 / 4.0
-        # The reference wheels: the gripping ones; while fewer than two grip (the slip rules doubt
-        # every wheel for a while after one goes wrong, and in hard maneuvers), every usable wheel,
-        # and then only a wheel far slower than their median with no brake on it is judged — a
-        # wheel reading 0 at speed is found whatever the slip rules say.
-        fallback = len(gripping) < 2
+        fallback = len(gripping) < _MIN_REFERENCE_WHEELS
         references = usable_wheels if fallback else gripping
         reference_speeds = sorted([wheel_cog[j] for j in references])
+        rows = []
         for i in range(4):
+            channel, torque_channel = _OMEGA[i], _TORQUE[i]
             if i in references:
                 others = reference_speeds.copy()
                 others.remove(wheel_cog[i])
             else:
                 others = reference_speeds
-            torque = abs(x[10 + i])
             if len(others) < 2:
-                tests[6 + i].step(0.0, 1.0, False, dt)
+                rows.append((channel, 0.0, 1.0, False, True, 0.0))
                 continue
             n = len(others)  # sorted
             median = others[n // 2] if n % 2 else 0.5 * (others[n // 2 - 1] + others[n // 2])
-            free = x[10 + i] > -_FREE_WHEEL_BRAKE_N_M  # no brake torque that could lock it
+            free = x[torque_channel] > -_FREE_WHEEL_BRAKE_N_M  # no brake torque that could lock it
             # without gripping references, the others must agree within _WHEELS_AGREE of their
             # median (on ice the spinning wheels do not, and a slower one is not a fault)
-            slower = free and wheel_cog[i] < 0.5 * median and (
+            slower = free and wheel_cog[i] < _FAR_SLOWER_FRACTION * median and (
                 not fallback or others[-1] - others[0] < _WHEELS_AGREE * abs(median))
-            if not ((wheel_gripping[i] and not fallback) or slower or tests[6 + i].alarm):
-                tests[6 + i].step(0.0, 1.0, False, dt)
+            if not ((wheel_gripping[i] and not fallback) or slower or alarms[channel]):
+                rows.append((channel, 0.0, 1.0, False, True, 0.0))
                 continue
+            torque = abs(x[torque_channel])
             sigma = (g.wheel_sigma_m_s + g.wheel_sigma_per_speed * speed
-                     + g.wheel_sigma_per_torque_m_s_per_n_m * torque * max(speed, 1.0) * 2000.0 / wheel_load)
-            tests[6 + i].step((wheel_cog[i] - median) * per_metre, sigma * per_metre,
-                              ok[6 + i] and ok[10 + i] and moving, dt)
+                     + g.wheel_sigma_per_torque_m_s_per_n_m * torque * max(speed, _MIN_NORMALISING_SPEED_M_S)
+                     * _TORQUE_SIGMA_REFERENCE_LOAD_N / wheel_load)
+            rows.append((channel, (wheel_cog[i] - median) * per_metre, sigma * per_metre,
+                         ok[channel] and ok[torque_channel] and moving, True, 0.0))
+        return tuple(rows)
 
-        # Steering against the yaw rate (neutral steer plus an understeer band).
+    def _steering_row(self, x, ok, yaw_rate: float, speed: float, moving: bool, yaw_sound: bool) -> tuple:
+        """Steering against the yaw rate (neutral steer plus an understeer band)."""
+        g, v = self.gains, self.vehicle
         delta = x[_STEER] / v.steering_ratio
         steer_yaw = speed * delta / v.wheelbase_m if moving else 0.0
         yaw_decayed = self.yaw_envelope * self._envelope_keep
         self.yaw_envelope = max(abs(yaw_rate), abs(steer_yaw), yaw_decayed)
         sigma = g.steering_sigma_rad_s + g.steering_sigma_per_yaw * self.yaw_envelope
-        tests[_STEER].step(yaw_rate - steer_yaw, sigma, ok[_STEER] and yaw_sound and moving and abs(ay) < 6.0, dt)
-
-        for i in _JUDGED:
-            if tests[i].alarm:
-                implausible |= 1 << i
-        self.implausible = implausible
-        return implausible
+        return (_STEER, yaw_rate - steer_yaw, sigma,
+                ok[_STEER] and yaw_sound and moving and abs(x[_AY]) < _YAW_CHECK_MAX_AY_M_S2, True, 0.0)

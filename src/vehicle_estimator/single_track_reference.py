@@ -1,5 +1,5 @@
 """Linear single-track model run beside the estimator: the stand-in for a faulty yaw rate or a_y
-(issue 13; not in the thesis).
+(not in the thesis).
 
 With the yaw-rate gyro or the lateral accelerometer faulty, the kinematic lateral velocity
 v̇_y = a_y − ψ̇ v_x has lost one of its two terms, and the composition's algebraic substitutes
@@ -22,7 +22,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["SingleTrackGains", "SingleTrackReference"]
@@ -95,6 +96,16 @@ class SingleTrackReference:
         bound = vx  # |v_y| ≤ v_x: a 45° side slip is beyond any state this model describes
         self.vy = max(-bound, min(bound, vy))
         self.yaw_rate = max(-5.0, min(5.0, r))
+
+    @property
+    def fault_onset_known(self) -> bool:
+        """A fault's onset has been marked (``mark_onset`` or the first faulty ``delta_since_onset``)."""
+        return self.onset is not None
+
+    def mark_onset(self, vy: float, yaw_rate: float) -> None:
+        """The current fault began when the model's state was (``vy`` [m/s], ``yaw_rate`` [rad/s]):
+        its change is counted from there (a fault found after it began)."""
+        self.onset = (vy, yaw_rate)
 
     def delta_since_onset(self, faulty: bool) -> tuple[float, float]:
         """(Δv_y, Δψ̇) of the model since the current fault began (0, 0 while none is)."""

@@ -38,7 +38,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .road import Profile
 
 __all__ = ["DriverParameters", "ManeuverDriver", "DriverCommand", "STEERING_PROFILES"]

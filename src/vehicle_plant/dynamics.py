@@ -70,7 +70,7 @@ except ImportError:  # pragma: no cover - exercised by the NUMBA_DISABLE_JIT ref
 
 __all__ = [
     "JIT", "N_STATES", "N_CORNER_OUTPUTS", "N_INPUTS", "derived_parameters", "road_arrays", "pack_inputs",
-    "derivative", "advance", "truth_signals", "step", "warm_up",
+    "derivative", "advance", "truth_signals", "step",
 ]
 
 # State layout.
@@ -321,17 +321,7 @@ def corner_forces(x, p, tire, road, inputs, locked, brake_sign, cd: float, sd: f
         else:
             corners[C_FX_VEHICLE, i] = fxw
             corners[C_FY_VEHICLE, i] = fyw
-        # Wheel spin with rolling resistance and Coulomb brake with stiction.
-        m_rr = -(p[P_RR_F0] + p[P_RR_F2] * vcx * vcx) * fzi * radius * math.tanh(omega * radius / p[P_RR_SMOOTHING])
-        t_other = inputs[I_DRIVE + i] - radius * fxw + m_rr
-        t_cap = inputs[I_BRAKE + i]
-        if locked[i] or brake_sign[i] == 0.0:
-            t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
-        else:
-            t_brake = -brake_sign[i] * t_cap
-        dx[OMEGA + i] = (t_other + t_brake) / p[P_WHEEL_INERTIA]
-        if locked[i] and abs(t_other) <= t_cap:
-            dx[OMEGA + i] = 0.0
+        dx[OMEGA + i], t_brake = _wheel_spin_rate(p, inputs, locked[i], brake_sign[i], i, omega, radius, fxw, vcx, fzi)
         corners[C_FZ, i] = fzi
         corners[C_FX_TIRE, i] = fxw
         corners[C_FY_TIRE, i] = fyw
@@ -339,6 +329,25 @@ def corner_forces(x, p, tire, road, inputs, locked, brake_sign, cd: float, sd: f
         corners[C_TAN_ALPHA, i] = tan_alpha_force
         corners[C_BRAKE, i] = t_brake
         corners[C_RADIUS, i] = radius
+
+
+@_compiled
+def _wheel_spin_rate(p, inputs, locked: bool, brake_sign: float, i: int, omega: float, radius: float, fxw: float,
+                     vcx: float, fzi: float) -> tuple:
+    """(ω̇, brake torque) of wheel ``i``: drive torque, the tire's F_x at the rolling radius, rolling
+    resistance and a Coulomb brake with stiction (a locked wheel stays locked while the brake
+    holds the other torques)."""
+    m_rr = -(p[P_RR_F0] + p[P_RR_F2] * vcx * vcx) * fzi * radius * math.tanh(omega * radius / p[P_RR_SMOOTHING])
+    t_other = inputs[I_DRIVE + i] - radius * fxw + m_rr
+    t_cap = inputs[I_BRAKE + i]
+    if locked or brake_sign == 0.0:
+        t_brake = -t_other if abs(t_other) <= t_cap else math.copysign(t_cap, -t_other)
+    else:
+        t_brake = -brake_sign * t_cap
+    omega_dot = (t_other + t_brake) / p[P_WHEEL_INERTIA]
+    if locked and abs(t_other) <= t_cap:
+        omega_dot = 0.0
+    return omega_dot, t_brake
 
 
 @_compiled
@@ -551,12 +560,3 @@ def step(x, n_sub: int, h: float, p, tire, road, inputs, locked, brake_sign, dx,
     derivative(y, p, tire, road, inputs, locked, brake_sign, dx, corners)
     truth_signals(y, dx, p, road, signals)
     return y
-
-
-def warm_up() -> None:
-    """Compile (or load from the on-disk cache) every kernel with the argument types the plant uses:
-    by building a plant and stepping it once, so the types are the model's own."""
-    from .parameters import SUV_EQUINOX
-    from .vehicle import VehicleInputs, VehicleModel
-
-    VehicleModel(SUV_EQUINOX, initial_speed_m_s=1.0).step(VehicleInputs(), 1e-3)

@@ -21,7 +21,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .tire import MagicFormulaCoefficients, TireTransientParameters
 
 __all__ = [

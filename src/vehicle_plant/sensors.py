@@ -30,9 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
+
 from .interface import MEASUREMENT_NAMES
-from .parameters import WHEELS
 from .vehicle import VehicleTruth
 
 __all__ = ["SensorParameters", "SensorModel", "MEASUREMENT_NAMES"]
@@ -97,8 +97,6 @@ class SensorParameters:
 
 
 _N_DRAWS = 6 + 6 + 4 + 1 + 4  # white noise, bias walk, wheel jitter, steering, torque
-_OMEGA_KEYS = tuple(f"omega_{w}" for w in WHEELS)
-_TORQUE_KEYS = tuple(f"torque_{w}" for w in WHEELS)
 
 
 class SensorModel:
@@ -133,13 +131,8 @@ class SensorModel:
         self._history: deque[tuple[float, dict[str, float]]] = deque([(0.0, self.measurement)])
 
     def _ideal(self, truth: VehicleTruth) -> dict[str, float]:
-        f, w = truth.specific_force, truth.angular_rate
-        m = {"ax": f[0], "ay": f[1], "az": f[2], "roll_rate": w[0], "pitch_rate": w[1], "yaw_rate": w[2]}
-        for i, name in enumerate(WHEELS):
-            m[f"omega_{name}"] = truth.omega[i]
-            m[f"torque_{name}"] = truth.wheel_torque[i]
-        m["steering_wheel_angle"] = self._steering
-        return m
+        return dict(zip(MEASUREMENT_NAMES, (*truth.specific_force, *truth.angular_rate, *truth.omega,
+                                            *truth.wheel_torque, self._steering)))
 
 
     def sample(self, truth: VehicleTruth, dt: float, steering_wheel_angle: float) -> dict[str, float]:
@@ -162,24 +155,18 @@ class SensorModel:
             f, w = self._mounted(f, w, dt)
         self._last_rate = tuple(truth.angular_rate)
         sa, sg = p.accel_noise_std_m_s2, p.gyro_noise_std_rad_s
-        m = {
-            "ax": f[0] + self.accel_bias[0] + sa * n[0],
-            "ay": f[1] + self.accel_bias[1] + sa * n[1],
-            "az": f[2] + self.accel_bias[2] + sa * n[2],
-            "roll_rate": w[0] + self.gyro_bias[0] + sg * n[3],
-            "pitch_rate": w[1] + self.gyro_bias[1] + sg * n[4],
-            "yaw_rate": w[2] + self.gyro_bias[2] + sg * n[5],
-        }
+        # in the order of MEASUREMENT_NAMES: accelerometer, gyros, wheel speeds, torques, steering
+        values = [f[k] + self.accel_bias[k] + sa * n[k] for k in range(3)]
+        values += [w[k] + self.gyro_bias[k] + sg * n[3 + k] for k in range(3)]
         angle = truth.wheel_angle
-        for i, key in enumerate(_OMEGA_KEYS):
-            m[key] = self._wheel_speed(i, angle[i], t_prev, dt, n[12 + i])
+        values += [self._wheel_speed(i, angle[i], t_prev, dt, n[12 + i]) for i in range(4)]
+        torque, gain, noise = truth.wheel_torque, self.torque_gain, p.torque_noise_std_n_m
+        values += [torque[i] * gain[i] + noise * n[17 + i] for i in range(4)]
         steer = steering_wheel_angle + p.steering_offset_rad + p.steering_noise_std_rad * n[16]
         if p.steering_resolution_rad > 0.0:
             steer = p.steering_resolution_rad * round(steer / p.steering_resolution_rad)
-        torque, gain, noise = truth.wheel_torque, self.torque_gain, p.torque_noise_std_n_m
-        for i, key in enumerate(_TORQUE_KEYS):
-            m[key] = torque[i] * gain[i] + noise * n[17 + i]
-        m["steering_wheel_angle"] = steer
+        values.append(steer)
+        m = dict(zip(MEASUREMENT_NAMES, values))
         self.measurement = self._delayed(m) if p.latency_s > 0.0 else m
         return self.measurement
 

@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
-from .checks import check_ranges
+from vehicle_common.checks import check_ranges
 
 __all__ = [
     "MagicFormulaCoefficients",

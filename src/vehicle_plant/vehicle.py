@@ -63,11 +63,11 @@ from .dynamics import (
     V,
     Z,
 )
-from .parameters import WHEELS, Payload, VehicleParameters
+from .parameters import SUV_EQUINOX, WHEELS, Payload, VehicleParameters
 from .road import Road
 from .tire import cornering_stiffness, peak_friction
 
-__all__ = ["VehicleModel", "VehicleInputs", "VehicleTruth", "LoadChange", "STATE_NAMES"]
+__all__ = ["VehicleModel", "VehicleInputs", "VehicleTruth", "LoadChange", "STATE_NAMES", "warm_up"]
 
 STATE_NAMES = (
     ["vx", "vy", "yaw_rate", "heave", "heave_rate", "roll", "roll_rate", "pitch", "pitch_rate"]
@@ -329,3 +329,9 @@ class VehicleModel:
             ax=sig[S_AX], ay=sig[S_AY],
             distance=x[DIST], heading=x[PSI], position_x=x[POS_X], position_y=x[POS_Y],
         )
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) every kernel of ``dynamics`` with the argument types
+    the plant uses: by building a plant and stepping it once, so the types are the model's own."""
+    VehicleModel(SUV_EQUINOX, initial_speed_m_s=1.0).step(VehicleInputs(), 1e-3)

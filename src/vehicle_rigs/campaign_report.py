@@ -3,7 +3,7 @@
 ``write_report(rows, campaign, out_dir, fmu_dir)`` writes ``report.html`` with every figure
 embedded (PNG, base64), so the file can be mailed or attached to a CI run:
 
-1. the summary (``campaign.summarize``) and the failed runs;
+1. the summary (``campaign_summary.summarize``) and the failed runs;
 2. the distribution of each headline metric over the runs, per rig (box plots): v_x, v_y RMS
    [m/s], roll, pitch RMS [deg], the four wheels' mean F_x, F_y, F_z NRMS [%], mass error [%],
    bank and grade RMS [deg];
@@ -24,6 +24,9 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_estimator.parameters import WHEELS
+
+from .campaign_runs import RunSpec, simulate
+from .campaign_summary import summarize
 
 __all__ = ["write_report", "HEADLINES"]
 
@@ -65,8 +68,6 @@ def write_report(rows: list[dict], campaign, out_dir: Path, fmu_dir: Path) -> Pa
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from .campaign import RunSpec, simulate, summarize
 
     good = [r for r in rows if r.get("error") is None]
     values = {r["run"]: _headlines(r) for r in good}

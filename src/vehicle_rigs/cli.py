@@ -24,8 +24,11 @@ from pathlib import Path
 
 from vehicle_plant.maneuvers import MANEUVERS, maneuver
 
+from .campaign import load_campaign, run_campaign
+from .cross_check import write_cross_check
 from .envelope import envelope, format_table
 from .fmu_runner import DEFAULT_FMU_DIR, run_plant_rig
+from .interface_doc import interface_markdown
 from .realtime import RealtimePacer
 from .scoring import check_thresholds, format_scores, score, write_json
 from .ssp_master import RigError, load_rig, pack_rig, read_csv, run_rig, write_csv, write_mat
@@ -95,7 +98,7 @@ def run() -> None:
     raise SystemExit(main())
 
 
-def main(argv: list[str] | None = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="vehicle_rigs", description="Rigs, scoring and tooling")
     sub = parser.add_subparsers(dest="command", required=True)
     p_build = sub.add_parser("build", help="build the FMUs and pack the rigs")
@@ -117,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     p_score.add_argument("csv", type=Path)
     p_score.add_argument("--rig", default=None, help="rig name (default: the file name)")
     sub.add_parser("interface", help="print the estimator FMU's interface (Markdown, from the interface table)")
-    p_camp = sub.add_parser("campaign", help="run a campaign file on Dask (SPEC 12)")
+    p_camp = sub.add_parser("campaign", help="run a campaign file on Dask")
     p_camp.add_argument("file", type=Path)
     p_camp.add_argument("--scheduler", default=None, help="a Dask scheduler address (default: a local cluster)")
     p_camp.add_argument("--workers", type=int, default=None, help="local cluster workers (default: the cores)")
@@ -134,77 +137,104 @@ def main(argv: list[str] | None = None) -> int:
     p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
     p_env.add_argument("ids", nargs="*")
     p_env.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
-    args = parser.parse_args(argv)
+    return parser
 
+
+def _build(args) -> int:
+    for path in build(args.fmu_dir):
+        print(f"built {path}")
+    return 0
+
+
+def _list(args) -> int:
+    for m in MANEUVERS.values():
+        print(f"{m.id:<4} {m.duration_s:5.1f} s  {m.title}  [{m.vehicle}, {m.payload}, mu {m.road_mu}]")
+    return 0
+
+
+def _ssp_sources(args) -> int:
+    for path in write_all():
+        print(f"wrote {path}")
+    return 0
+
+
+def _run_rigs(args) -> int:
+    """``run``, ``run-all`` and ``regress``: run rigs, print and save their scores (and for
+    ``regress`` compare them with the thresholds file)."""
+    if args.command == "run":
+        names = [args.rig]
+    elif args.command == "run-all":
+        names = list(MANEUVERS)
+    else:
+        thresholds = json.loads(args.thresholds.read_text())
+        names = args.rigs or list(thresholds)
+    realtime = getattr(args, "realtime", False)
+    scores = [run_one(n, args.out, args.plots, realtime) for n in names]
+    print(format_scores(scores))
+    write_json(scores, args.out / "scores.json")
+    if args.command != "regress":
+        return 0
+    misses = check_thresholds(scores, thresholds)
+    for miss in misses:
+        print(f"REGRESSION: {miss}")
+    checked = sum(len(v) for k, v in thresholds.items() if k in {s.rig for s in scores})
+    print(f"{checked - len(misses)} passed, {len(misses)} failed")
+    return 1 if misses else 0
+
+
+def _score(args) -> int:
+    print(format_scores([score(args.rig or args.csv.stem, read_csv(args.csv))]))
+    return 0
+
+
+def _campaign(args) -> int:
     try:
-        if args.command == "build":
-            for path in build(args.fmu_dir):
-                print(f"built {path}")
-        elif args.command == "list":
-            for m in MANEUVERS.values():
-                print(f"{m.id:<4} {m.duration_s:5.1f} s  {m.title}  [{m.vehicle}, {m.payload}, mu {m.road_mu}]")
-        elif args.command == "ssp-sources":
-            for path in write_all():
-                print(f"wrote {path}")
-        elif args.command in ("run", "run-all", "regress"):
-            if args.command == "run":
-                names = [args.rig]
-            elif args.command == "run-all":
-                names = list(MANEUVERS)
-            else:
-                thresholds = json.loads(args.thresholds.read_text())
-                names = args.rigs or list(thresholds)
-            realtime = getattr(args, "realtime", False)
-            scores = [run_one(n, args.out, args.plots, realtime) for n in names]
-            print(format_scores(scores))
-            write_json(scores, args.out / "scores.json")
-            if args.command == "regress":
-                misses = check_thresholds(scores, thresholds)
-                for miss in misses:
-                    print(f"REGRESSION: {miss}")
-                checked = sum(len(v) for k, v in thresholds.items() if k in {s.rig for s in scores})
-                print(f"{checked - len(misses)} passed, {len(misses)} failed")
-                return 1 if misses else 0
-        elif args.command == "score":
-            print(format_scores([score(args.rig or args.csv.stem, read_csv(args.csv))]))
-        elif args.command == "campaign":
-            from .campaign import load_campaign, run_campaign
+        campaign = load_campaign(args.file, args.set_name)
+        own = load_campaign(args.file).set_name if args.set_name else campaign.set_name
+    except ValueError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    folder = campaign.name if campaign.set_name == own else f"{campaign.name}-{campaign.set_name}"
+    out = args.out or RESULTS / "campaigns" / folder
+    print(f"campaign {campaign.name}: {len(campaign.runs)} runs on the {campaign.set_name} set -> {out}")
+    rows = run_campaign(campaign, out, args.scheduler, args.fmu_dir, args.workers, args.timeout)
+    summary = (out / "summary.txt").read_text()
+    print(summary, end="")  # ends with the targets' "N passed, M failed"
+    failed_runs = sum(r.get("error") is not None for r in rows)
+    missed = not summary.rstrip().endswith(" 0 failed")
+    return 1 if failed_runs or missed else 0
 
-            try:
-                campaign = load_campaign(args.file, args.set_name)
-                own = load_campaign(args.file).set_name if args.set_name else campaign.set_name
-            except ValueError as error:
-                print(f"error: {error}", file=sys.stderr)
-                return 2
-            folder = campaign.name if campaign.set_name == own else f"{campaign.name}-{campaign.set_name}"
-            out = args.out or RESULTS / "campaigns" / folder
-            print(f"campaign {campaign.name}: {len(campaign.runs)} runs on the {campaign.set_name} set -> {out}")
-            rows = run_campaign(campaign, out, args.scheduler, args.fmu_dir, args.workers, args.timeout)
-            summary = (out / "summary.txt").read_text()
-            print(summary, end="")  # ends with the targets' "N passed, M failed"
-            failed_runs = sum(r.get("error") is not None for r in rows)
-            missed = not summary.rstrip().endswith(" 0 failed")
-            return 1 if failed_runs or missed else 0
-        elif args.command == "interface":
-            from .interface_doc import interface_markdown
 
-            print(interface_markdown(), end="")
-        elif args.command == "cross-check":
-            from .cross_check import write_cross_check
+def _interface(args) -> int:
+    print(interface_markdown(), end="")
+    return 0
 
-            folder = write_cross_check(resolve_rig(args.rig), args.fmu_dir, args.out)
-            for path in sorted(folder.iterdir()):
-                print(f"wrote {path}")
-        elif args.command == "envelope":
-            rows = []
-            for mid in args.ids or list(MANEUVERS):
-                m = maneuver(mid)
-                rows.append(envelope(m, run_plant_rig(m, args.fmu_dir)))
-            print(format_table(rows))
+
+def _cross_check(args) -> int:
+    folder = write_cross_check(resolve_rig(args.rig), args.fmu_dir, args.out)
+    for path in sorted(folder.iterdir()):
+        print(f"wrote {path}")
+    return 0
+
+
+def _envelope(args) -> int:
+    rows = [envelope(maneuver(mid), run_plant_rig(maneuver(mid), args.fmu_dir)) for mid in args.ids or list(MANEUVERS)]
+    print(format_table(rows))
+    return 0
+
+
+_COMMANDS = {"build": _build, "list": _list, "ssp-sources": _ssp_sources, "run": _run_rigs, "run-all": _run_rigs,
+             "regress": _run_rigs, "score": _score, "campaign": _campaign, "interface": _interface,
+             "cross-check": _cross_check, "envelope": _envelope}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command](args)
     except RigError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    return 0
 
 
 if __name__ == "__main__":

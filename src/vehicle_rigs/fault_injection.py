@@ -59,19 +59,18 @@ RECOVERY_TOLERANCE = {"vx": 0.05, "vy": 0.05, "roll": math.radians(0.1), "pitch"
                       "road_bank": math.radians(0.2), "road_grade": math.radians(0.2)}
 
 
+# An input's class (its magnitudes and kinds of fault) by the input-guard bound of its interface row.
+_CLASS_BY_LIMIT = {"accel_limit_m_s2": "accel", "rate_limit_rad_s": "rate", "wheel_speed_limit_rad_s": "wheel",
+                   "torque_limit_n_m": "torque", "steering_limit_rad": "steering"}
+_CLASSES = {s.name: _CLASS_BY_LIMIT[s.limit] for s in INPUTS}
+
+
 def channel_class(channel: str) -> str:
     """accel | rate | wheel | torque | steering for an estimator input name."""
-    if channel in ("ax", "ay", "az"):
-        return "accel"
-    if channel.endswith("_rate"):
-        return "rate"
-    if channel.startswith("omega_"):
-        return "wheel"
-    if channel.startswith("torque_"):
-        return "torque"
-    if channel == "steering_wheel_angle":
-        return "steering"
-    raise ValueError(f"unknown estimator input {channel!r}; known: {', '.join(INPUT_NAMES)}")
+    try:
+        return _CLASSES[channel]
+    except KeyError:
+        raise ValueError(f"unknown estimator input {channel!r}; known: {', '.join(INPUT_NAMES)}") from None
 
 
 @dataclass(frozen=True)

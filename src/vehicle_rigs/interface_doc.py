@@ -6,9 +6,10 @@ unit and range. Nothing here is typed out by hand: it is the table the FMU is bu
 
 from __future__ import annotations
 
-from vehicle_estimator.integrated import EstimatorParameters, flat_parameter_groups, flat_parameters
+from vehicle_common.units import unit_from_name
+from vehicle_estimator.estimator_parameters import EstimatorParameters
+from vehicle_estimator.flat_parameters import flat_parameter_groups, flat_parameters
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUTS, OUTPUTS
-from vehicle_estimator.units import unit_from_name
 
 __all__ = ["interface_markdown", "parameter_rows"]
 

@@ -31,11 +31,12 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
+from vehicle_estimator.estimator_parameters import EstimatorParameters
+from vehicle_estimator.flat_parameters import flat_parameters
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.parameters import PAYLOAD_CASES, payload_case
 
-from .campaign import RunSpec
+from .campaign_runs import RunSpec
 from .scoring import PAIRS
 
 __all__ = ["SensitivityRow", "SensitivityTable", "parse_tables", "format_tables", "INERTIAL_DATA"]

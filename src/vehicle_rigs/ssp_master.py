@@ -261,6 +261,65 @@ class _Injection:
         self.slave.fmi2SetReal(self.slave.component, self.vrs, len(self.names), self.buffer)
 
 
+def _instantiate(rig: Rig, instances: dict[str, FmuInstance]) -> None:
+    """Instantiate and initialise every component into ``instances`` (a dict the caller closes
+    whatever happens), with the parameters of its parameter set."""
+    for spec in rig.components:
+        fmu = FmuInstance(spec.fmu, f"{rig.name}.{spec.name}")
+        instances[spec.name] = fmu
+        unknown = [k for k in spec.parameters if k not in fmu.variables]
+        if unknown:
+            raise RigError(f"{rig.root}: parameter set of '{spec.name}': '{unknown[0]}' is not a variable of "
+                           f"{spec.fmu.name}")
+        fmu.initialize(spec.parameters, rig.start_time)
+
+
+def _output_readers(rig: Rig, instances: dict[str, FmuInstance]) -> dict[tuple[str, str], _Outputs]:
+    """Each component's output connectors, one reading per FMI type: (component, type) → reader."""
+    outputs: dict[tuple[str, str], _Outputs] = {}
+    for spec in rig.components:
+        fmu = instances[spec.name]
+        for kind in ("Real", "Integer", "Boolean"):
+            names = [n for n, t in spec.outputs.items() if t == kind]
+            if names:
+                outputs[spec.name, kind] = _Outputs(fmu.slave, names, fmu.vr(names), kind)
+    return outputs
+
+
+def _exchange_plans(rig: Rig, instances: dict[str, FmuInstance], outputs: dict[tuple[str, str], _Outputs],
+                    injector, injected_component: str) -> tuple[list, _Injection | None]:
+    """Per component, in the rig's order: (its doStep, the feeds of its inputs — one per source
+    component and connector type, checked against both FMUs' declarations —, its output readers);
+    and the fault injector's feed, if any."""
+    plans = []
+    injection = None
+    for spec in rig.components:
+        fmu = instances[spec.name]
+        by_source: dict[tuple[str, str], tuple[list[int], list[int]]] = {}
+        for a, b, c, d in rig.connections:
+            if c != spec.name:
+                continue
+            kind = spec.inputs[d]
+            for owner, connector in ((instances[a], b), (fmu, d)):
+                declared = owner.variables[connector].type
+                if declared != kind:
+                    raise RigError(f"{rig.root}: connector {owner.name}.{connector} is a {kind} in the SSD but a "
+                                   f"{declared} in {owner.path.name}")
+            source = outputs.get((a, kind))
+            if source is None or b not in source.names:
+                raise RigError(f"{rig.root}: connection {a}.{b} -> {c}.{d}: {a}.{b} is not an output connector")
+            src, dst = by_source.setdefault((a, kind), ([], []))
+            src.append(source.names.index(b))
+            dst.append(fmu.variables[d].valueReference)
+        feeds = [_Feed(outputs[a, kind], src, fmu.slave, dst) for (a, kind), (src, dst) in by_source.items()]
+        readers = [outputs[key] for key in outputs if key[0] == spec.name]
+        if injector is not None and spec.name == injected_component:
+            injection = _Injection(rig, spec, fmu, outputs, injector)
+            feeds.append(injection)
+        plans.append((fmu.slave.doStep, feeds, readers))
+    return plans, injection
+
+
 def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
             step_timing: dict[str, list[float]] | None = None, injector=None,
             injected_component: str = "estimator", pacer=None) -> dict[str, np.ndarray]:
@@ -284,49 +343,9 @@ def run_rig(rig: Rig, progress=None, timeout_s: float | None = None,
     started = time.perf_counter()
     instances: dict[str, FmuInstance] = {}
     try:
-        for spec in rig.components:
-            fmu = FmuInstance(spec.fmu, f"{rig.name}.{spec.name}")
-            instances[spec.name] = fmu
-            unknown = [k for k in spec.parameters if k not in fmu.variables]
-            if unknown:
-                raise RigError(f"{rig.root}: parameter set of '{spec.name}': '{unknown[0]}' is not a variable of "
-                               f"{spec.fmu.name}")
-            fmu.initialize(spec.parameters, rig.start_time)
-        # Each component's output connectors, one reading per FMI type.
-        outputs: dict[tuple[str, str], _Outputs] = {}
-        for spec in rig.components:
-            fmu = instances[spec.name]
-            for kind in ("Real", "Integer", "Boolean"):
-                names = [n for n, t in spec.outputs.items() if t == kind]
-                if names:
-                    outputs[spec.name, kind] = _Outputs(fmu.slave, names, fmu.vr(names), kind)
-        # Per component: the feeds of its inputs, one per source component and connector type.
-        plans = []
-        injection = None  # the fault injector's feed, if any
-        for spec in rig.components:
-            fmu = instances[spec.name]
-            by_source: dict[tuple[str, str], tuple[list[int], list[int]]] = {}
-            for a, b, c, d in rig.connections:
-                if c != spec.name:
-                    continue
-                kind = spec.inputs[d]
-                for owner, connector in ((instances[a], b), (fmu, d)):
-                    declared = owner.variables[connector].type
-                    if declared != kind:
-                        raise RigError(f"{rig.root}: connector {owner.name}.{connector} is a {kind} in the SSD but a "
-                                       f"{declared} in {owner.path.name}")
-                source = outputs.get((a, kind))
-                if source is None or b not in source.names:
-                    raise RigError(f"{rig.root}: connection {a}.{b} -> {c}.{d}: {a}.{b} is not an output connector")
-                src, dst = by_source.setdefault((a, kind), ([], []))
-                src.append(source.names.index(b))
-                dst.append(fmu.variables[d].valueReference)
-            feeds = [_Feed(outputs[a, kind], src, fmu.slave, dst) for (a, kind), (src, dst) in by_source.items()]
-            readers = [outputs[key] for key in outputs if key[0] == spec.name]
-            if injector is not None and spec.name == injected_component:
-                injection = _Injection(rig, spec, fmu, outputs, injector)
-                feeds.append(injection)
-            plans.append((fmu.slave.doStep, feeds, readers))
+        _instantiate(rig, instances)
+        outputs = _output_readers(rig, instances)
+        plans, injection = _exchange_plans(rig, instances, outputs, injector, injected_component)
         recorded = list(outputs.items())
         n = int(round((rig.stop_time - rig.start_time) / rig.step_size))
         buffers = [np.empty((n + 1, len(reader.names))) for _, reader in recorded]

@@ -14,7 +14,8 @@ from __future__ import annotations
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from vehicle_estimator.integrated import EstimatorParameters, flat_parameters
+from vehicle_estimator.estimator_parameters import EstimatorParameters
+from vehicle_estimator.flat_parameters import flat_parameters
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
 from vehicle_plant.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK, TRUTH
 from vehicle_plant.maneuvers import MANEUVERS, Maneuver

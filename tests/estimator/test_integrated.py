@@ -264,3 +264,30 @@ def test_lateral_velocity_is_anchored_where_nothing_drives_straight(rig, bound_m
     path has no straight driving to re-anchor on — M8's 15° bank (tuning world 101: 0.32 m/s RMS
     with the thesis's path alone) and M10's circle entered at speed (0.86 m/s)."""
     assert _world_run(rig, 101)["vy"] < bound_m_s
+
+
+# Each estimate's RMS error against the truth (after the first 2 s): at 2 and 10 ms within 25 % of
+# the 5 ms figure plus a floor (the sensors' own noise per sample differs with the rate).
+_RATE_FLOORS = {"vx": 0.01, "vy": 0.005, "roll": 1e-4, "pitch": 1e-4, "fx_fl": 10.0, "fx_rl": 10.0,
+                "fy_fl": 20.0, "fy_rr": 20.0, "fz_fl": 20.0, "fz_rr": 20.0, "mass": 5.0,
+                "road_bank": 1e-3, "road_grade": 1e-3}
+
+
+def _rms_errors(name: str, dt: float) -> dict[str, float]:
+    r = run_maneuver(MANEUVERS[name], dt)
+    samples = [SensorSample.from_list([float(r[f"meas_{n}"][k]) for n in INPUT_NAMES]) for k in range(len(r["time"]))]
+    outputs = run(samples, dt)
+    late = r["time"] > 2.0
+    return {s: float(np.sqrt(np.mean((np.array([o[s] for o in outputs]) - r[s])[late] ** 2))) for s in _RATE_FLOORS}
+
+
+@pytest.mark.parametrize("name", ["M2", "M3"])
+def test_equally_accurate_at_2_5_and_10_ms(name):
+    """Every window, memory and threshold is in seconds: recorded and estimated at 2 ms and at
+    10 ms, each estimate is as accurate as at the 5 ms the gains were chosen at."""
+    reference = _rms_errors(name, 0.005)
+    for dt in (0.002, 0.01):
+        errors = _rms_errors(name, dt)
+        worse = {s: (round(errors[s], 5), round(reference[s], 5)) for s in _RATE_FLOORS
+                 if errors[s] > 1.25 * reference[s] + _RATE_FLOORS[s]}
+        assert worse == {}, f"dt = {dt}: (RMS error, at 5 ms) {worse}"

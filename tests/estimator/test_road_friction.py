@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vehicle_estimator import IntegratedEstimator, SensorSample
-from vehicle_estimator.integrated import static_wheel_loads
+from vehicle_estimator.estimator_parameters import static_wheel_loads
 from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_estimator.parameters import VehicleModelParameters
 from vehicle_estimator.road_friction import RoadFrictionEstimator, RoadFrictionGains, brush_friction

@@ -1,7 +1,5 @@
-"""Parameter range checks shared by every parameter dataclass of the estimator library.
-
-The plant library has its twin: each FMU packs only its own library, so neither may import the
-other."""
+"""Parameter range checks of every parameter dataclass (the estimator's gains, the plant's
+vehicle, tire, sensor and driver parameters)."""
 
 from __future__ import annotations
 

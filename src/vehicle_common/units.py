@@ -3,13 +3,23 @@
 Library field names carry their SI unit (``cog_height_m``, ``roll_stiffness_n_m_per_rad``,
 ``process_noise_velocity_m2_s2``); ``unit_from_name`` reads it back, so no parameter needs a unit
 typed out anywhere else. ``UNITS`` gives each unit's SI base-unit exponents for FMI's
-``<UnitDefinitions>``. Standard library only: ``build_fmu.py`` packs this file into every FMU
-(the plant's and the driver's packages too), and the tooling documents parameters with it.
+``<UnitDefinitions>``, ``DISPLAY_UNITS`` the unit each SI unit is shown in (FMI 2.0
+``DisplayUnit``: display value = factor × value). Standard library only.
 """
 
 from __future__ import annotations
 
-__all__ = ["UNITS", "unit_from_name"]
+import math
+
+__all__ = ["UNITS", "DISPLAY_UNITS", "unit_from_name", "to_display"]
+
+# SI unit → (display unit, factor): an angle in degrees, a rate in degrees per second, a speed in
+# km/h; display value = factor × value.
+DISPLAY_UNITS: dict[str, tuple[str, float]] = {
+    "rad": ("deg", math.degrees(1.0)),
+    "rad/s": ("deg/s", math.degrees(1.0)),
+    "m/s": ("km/h", 3.6),
+}
 
 # unit → SI base-unit exponents (kg, m, s, rad); units with non-integer exponents have none.
 UNITS: dict[str, dict[str, int] | None] = {
@@ -72,3 +82,14 @@ def unit_from_name(name: str) -> str:
         if name.endswith(suffix):
             return unit
     return "1"
+
+
+def to_display(value: float, unit: str, display_unit: str | None) -> float:
+    """``value`` [``unit``] in ``display_unit`` (``None``: the value itself); a ValueError when
+    ``DISPLAY_UNITS`` does not show ``unit`` in ``display_unit``."""
+    if display_unit is None:
+        return value
+    shown, factor = DISPLAY_UNITS.get(unit, (None, 1.0))
+    if shown != display_unit:
+        raise ValueError(f"unit {unit!r} is not shown in {display_unit!r}")
+    return factor * value

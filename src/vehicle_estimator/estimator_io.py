@@ -1,0 +1,88 @@
+"""What the estimator takes and gives each step: ``SensorSample`` (the interface's inputs) and
+``EstimatorOutput`` (its outputs), both in the interface table's order and names
+(``interface.INPUTS``, ``interface.OUTPUTS``), SI units, ISO 8855 axes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from .interface import INPUT_NAMES, OUTPUTS
+from .parameters import GRAVITY_M_S2
+
+__all__ = ["SensorSample", "EstimatorOutput"]
+
+
+@dataclass
+class SensorSample:
+    """One sample of the sensor set (the interface's inputs), SI units, ISO 8855 axes."""
+
+    ax: float = 0.0
+    ay: float = 0.0
+    az: float = GRAVITY_M_S2
+    roll_rate: float = 0.0
+    pitch_rate: float = 0.0
+    yaw_rate: float = 0.0
+    omega: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    torque: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    steering_wheel_angle: float = 0.0
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, float]) -> SensorSample:
+        """From the interface's input names (``ax`` … ``omega_fl`` … ``steering_wheel_angle``)."""
+        return cls.from_list([values[name] for name in INPUT_NAMES])
+
+    @classmethod
+    def from_list(cls, x: list[float]) -> SensorSample:
+        """From the inputs in the interface's order (``as_list``'s inverse)."""
+        return cls(x[0], x[1], x[2], x[3], x[4], x[5], (x[6], x[7], x[8], x[9]), (x[10], x[11], x[12], x[13]), x[14])
+
+    def as_list(self) -> list[float]:
+        """The inputs in the interface's order (``interface.INPUT_NAMES``)."""
+        return [self.ax, self.ay, self.az, self.roll_rate, self.pitch_rate, self.yaw_rate, *self.omega,
+                *self.torque, self.steering_wheel_angle]
+
+
+@dataclass
+class EstimatorOutput:
+    """The interface's outputs (wheel tuples in fl, fr, rl, rr order)."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+    fx: tuple[float, ...] = (0.0,) * 4
+    fy: tuple[float, ...] = (0.0,) * 4
+    fz: tuple[float, ...] = (0.0,) * 4
+    mass: float = 0.0
+    mass_converged: bool = False
+    road_bank: float = 0.0
+    road_grade: float = 0.0
+    wheel_valid: tuple[bool, ...] = (True,) * 4
+    input_fault: int = 0
+    input_implausible: int = 0  # bit i: input i disagrees with the other sensors (sensor_health)
+    estimate_degraded: bool = False  # some input is being substituted
+    cornering_stiffness: tuple[float, float] = (0.0, 0.0)  # front, rear axle [N/rad]
+    cornering_stiffness_valid: bool = False
+    road_friction: float = 1.0
+    road_friction_valid: bool = False
+    # Identified sensor biases: a_x [m/s²], roll, pitch, yaw gyro [rad/s] (interface: accel_bias_x …).
+    sensor_biases: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    def values(self) -> dict[str, float | int | bool]:
+        """The interface's output names (``interface.OUTPUTS``) → values, in the table's order."""
+        return _output_values(self)
+
+
+def _values_function():
+    """``EstimatorOutput.values`` compiled from the interface table: one dict display with a field
+    read per output, as ``dataclasses`` compiles ``__init__`` (the FMU calls it every step; a loop
+    of getattr over the table costs twice as long)."""
+    items = ", ".join(f"{s.name!r}: out.{s.field}" + ("" if s.wheel is None else f"[{s.wheel}]") for s in OUTPUTS)
+    namespace: dict = {}
+    exec(f"def output_values(out):\n    return {{{items}}}\n", namespace)  # noqa: S102 - text from the table
+    return namespace["output_values"]
+
+
+_output_values = _values_function()
