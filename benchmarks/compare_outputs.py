@@ -99,6 +99,14 @@ def differences(ours: dict[str, np.ndarray], theirs: dict[str, np.ndarray]) -> l
     return lines
 
 
+def report(what: str, lines: list[str]) -> int:
+    """Print how many of ``what`` differ and each difference; the exit status (1: any differs)."""
+    print(f"{what}: {len(lines)} differ")
+    for line in lines:
+        print("  " + line)
+    return 1 if lines else 0
+
+
 def rig_results(folder: Path) -> dict[str, np.ndarray]:
     """Every recorded connector of every rig in a ``run-all`` results folder, ``rig/connector`` → array."""
     from scipy.io import loadmat
@@ -128,12 +136,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.rig_results is not None:
         ours, theirs = (rig_results(folder) for folder in args.rig_results)
-        lines = differences(ours, theirs)
-        print(f"{len(ours)} recorded connectors of {args.rig_results[0]} against {args.rig_results[1]}: "
-              f"{len(lines)} differ")
-        for line in lines:
-            print("  " + line)
-        return 1 if lines else 0
+        return report(f"{len(ours)} recorded connectors of {args.rig_results[0]} against {args.rig_results[1]}",
+                      differences(ours, theirs))
     if args.against is None:
         parser.error("--against COMMIT is required (or --rig-results OURS THEIRS)")
     with tempfile.TemporaryDirectory(prefix="compare_outputs_") as work:
@@ -150,12 +154,8 @@ def main(argv: list[str] | None = None) -> int:
                                 args.faults)
             finally:
                 subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(other)], check=False)
-    lines = differences(ours, theirs)
-    print(f"{len(ours)} arrays of {', '.join(args.maneuvers)} at dt = {args.dt} s against {args.against}: "
-          f"{len(lines)} differ")
-    for line in lines:
-        print("  " + line)
-    return 1 if lines else 0
+    return report(f"{len(ours)} arrays of {', '.join(args.maneuvers)} at dt = {args.dt} s against {args.against}",
+                  differences(ours, theirs))
 
 
 if __name__ == "__main__":

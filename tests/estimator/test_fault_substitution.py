@@ -116,31 +116,10 @@ def test_the_guard_dates_a_frozen_channel_from_its_last_change():
     assert guard.frozen_for_s(INPUT_AY) == 0.0  # not frozen
 
 
-class _Model:
-    """A single-track model's state as the recovery reads and marks it."""
-
-    def __init__(self) -> None:
-        self.vy = self.yaw_rate = 0.0
-        self.onset = None
-
-    fault_onset_known = property(lambda self: self.onset is not None)
-
-    def mark_onset(self, vy, yaw_rate):
-        self.onset = (vy, yaw_rate)
-
-    def delta_since_onset(self, faulty):
-        if not faulty:
-            self.onset = None
-            return 0.0, 0.0
-        if self.onset is None:
-            self.onset = (self.vy, self.yaw_rate)
-        return self.vy - self.onset[0], self.yaw_rate - self.onset[1]
-
-
 @pytest.mark.parametrize("dt", [0.001, 0.002, 0.005, 0.01])
 def test_the_history_spans_its_seconds_at_any_step_size(dt):
     recovery = LateralFaultRecovery(min_model_speed_m_s=3.0)
-    model = _Model()
+    model = SingleTrackReference(V)  # its state set by hand below
     for k in range(2000):
         model.vy, model.yaw_rate = 0.01 * k, 0.001 * k
         recovery.record(0.1 * k, 0.2 * k, model, dt)
@@ -149,7 +128,7 @@ def test_the_history_spans_its_seconds_at_any_step_size(dt):
 
 def test_a_fault_found_late_restarts_from_the_sample_it_began_at():
     recovery = LateralFaultRecovery(min_model_speed_m_s=3.0)
-    model = _Model()
+    model = SingleTrackReference(V)  # its state set by hand below
     for k in range(100):
         model.vy, model.yaw_rate = 0.01 * k, 0.001 * k
         recovery.record(0.1 * k, 0.2 * k, model, DT)
