@@ -37,7 +37,7 @@ MID_DRIVE_WINDOW_S = 10.0  # issue 12: within the bands 10 s after a mid-drive s
 
 
 def run_world(rig: str, seed: int, fmu_dir: Path) -> dict:
-    """World ``seed`` drawn on ``rig``, run through the FMUs (``campaign.simulate``) and scored."""
+    """World ``seed`` drawn on ``rig``, run through the FMUs (``campaign_runs.simulate``) and scored."""
     maneuver, drawn, result = simulate(RunSpec(rig, world_seed=seed), fmu_dir)
     s = score(maneuver.id, result)
 

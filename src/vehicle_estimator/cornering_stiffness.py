@@ -58,7 +58,7 @@ class CorneringStiffnessGains:
     initial_per_load_per_rad: float = 15.0  # C / W before identification (a typical passenger tire)
     initial_relative_std: float = 0.5  # prior uncertainty of W / C, relative
     slip_noise_rad: float = 1e-3  # σ of y's error (gyro noise and bias through L / v_x, steering resolution)
-    forgetting: float = 0.9995  # λ per 5 ms (parameters.FORGETTING_REFERENCE_SAMPLE_S): memory ~ 10 s
+    forgetting: float = 0.9995  # λ per 5 ms (parameters.REFERENCE_SAMPLE_S): memory ~ 10 s
     relaxation_length_m: float = 0.5  # lateral relaxation length σ of a passenger tire
     highpass_s: float = 2.0  # time constant of the high-pass on both sides of the regression
     min_speed_m_s: float = 5.0

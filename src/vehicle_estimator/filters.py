@@ -141,7 +141,7 @@ class RecursiveLeastSquares2:
     ``p_max`` bounds the covariance trace (no wind-up without excitation; thesis section 6.2's
     "bounds on states and parameters"), ``theta_min``/``theta_max`` bound the parameters.
     ``forgetting`` is λ per sample, or, where ``step`` is given the step size ``dt``, per
-    ``parameters.FORGETTING_REFERENCE_SAMPLE_S`` (λ^(ΔT / 5 ms) per step: the same memory in seconds
+    ``parameters.REFERENCE_SAMPLE_S`` (λ^(ΔT / 5 ms) per step: the same memory in seconds
     at any sample rate).
     """
 

@@ -12,7 +12,7 @@ it is stored in; a test checks that every row has its field.
 
 Parameters are the fields of ``EstimatorParameters``' dataclasses (name, type, default; the unit
 is the name's suffix, the range the dataclass's ``RANGES``), flattened by
-``integrated.flat_parameters``; they are not repeated here.
+``flat_parameters``; they are not repeated here.
 """
 
 from __future__ import annotations

@@ -43,7 +43,8 @@ from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
 
-from .parameters import VehicleModelParameters
+from .filters import FilteredDerivative
+from .parameters import REFERENCE_SAMPLE_S, VehicleModelParameters
 
 __all__ = ["LateralForceGains", "UnscentedKalmanFilter2", "ExtendedKalmanFilter2", "LateralForceEstimator",
            "measurement_matrix", "measurement_residual", "observability_rank"]
@@ -59,7 +60,7 @@ class LateralForceGains:
     alpha: float = 0.5  # α_Fy
     epsilon: float = 0.1  # ε_Fy (κ of Merwe's points)
     beta: float = 2.0  # β_Fy
-    process_noise_n2: float = 0.1**2  # Q_Fy = q I (per step)
+    process_noise_n2: float = 0.1**2  # Q_Fy = q I per 5 ms step (parameters.REFERENCE_SAMPLE_S; q ΔT / 5 ms per step)
     measurement_noise_n2: float = 0.01**2  # R_Fy = r I (rows in N, N, N m)
     initial_covariance_n2: float = 1e6  # P_0 = p0 I
     yaw_accel_filter_s: float = 0.02  # τ of the yaw-acceleration derivative
@@ -264,8 +265,6 @@ class LateralForceEstimator:
     """F̂_y per wheel [N] from the measured accelerations and the estimated F_x, F_z and mass."""
 
     def __init__(self, vehicle: VehicleModelParameters, gains: LateralForceGains | None = None) -> None:
-        from .filters import FilteredDerivative
-
         self.vehicle = vehicle
         self.gains = g = gains or LateralForceGains()
         r = [g.measurement_noise_n2] * 3
@@ -283,10 +282,14 @@ class LateralForceEstimator:
         self.yaw_accel.reset()
         self.force = [0.0] * 4
         self.axle = (0.0, 0.0)
+        self._dt = math.nan  # the step the filter's process noise is for
 
     def step(self, ax_road: float, ay_road: float, yaw_rate: float, delta: float, vx: float,
              fx: list[float], fz: list[float], mass: float, dt: float) -> list[float]:
         v, g = self.vehicle, self.gains
+        if dt != self._dt:  # Q is given per 5 ms step: the forces' random walk grows with time
+            self._dt = dt
+            self.filter.q = g.process_noise_n2 * (dt / REFERENCE_SAMPLE_S)
         lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         fz_front = fz[0] + fz[1]

@@ -87,7 +87,7 @@ class LuGreParameters:
 
 @dataclass(frozen=True)
 class LateralVelocityGains:
-    forgetting: float = 0.98  # λ of Eqs. 3-73, 3-74, per 5 ms (parameters.FORGETTING_REFERENCE_SAMPLE_S)
+    forgetting: float = 0.98  # λ of Eqs. 3-73, 3-74, per 5 ms (parameters.REFERENCE_SAMPLE_S)
     adhesion: float = 1.0  # ϑ of Eq. 3-63 (road adhesion level)
     slip_velocity_limit_m_s: float = 5.0  # |v_r| bound
     blend_straight: float = 1.0  # α when driving straight

@@ -88,7 +88,7 @@ from dataclasses import dataclass
 from vehicle_common.checks import check_ranges
 
 from .filters import MovingAverage
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .parameters import GRAVITY_M_S2, REFERENCE_SAMPLE_S, VehicleModelParameters
 
 __all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "LongitudinalVelocityKF", "wheel_speeds_at_cog",
            "speed_spread", "rule1_suspects"]
@@ -96,8 +96,9 @@ __all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "Longitudi
 
 @dataclass(frozen=True)
 class LongitudinalVelocityGains:
-    process_noise_velocity_m2_s2: float = 0.01**2  # Q_vx (Table 5.3), (m/s)² per step
-    process_noise_bias_m2_s4: float = 1e-4**2  # (m/s²)² per step: the accelerometer bias wanders slowly
+    # Q per 5 ms step (parameters.REFERENCE_SAMPLE_S; Q ΔT / 5 ms per step at another sample time)
+    process_noise_velocity_m2_s2: float = 0.01**2  # Q_vx (Table 5.3), (m/s)²
+    process_noise_bias_m2_s4: float = 1e-4**2  # (m/s²)²: the accelerometer bias wanders slowly
     measurement_noise_m2_s2: float = 0.001**2  # R_vx (Table 5.3), (m/s)²
     initial_covariance_m2_s2: float = 1.0  # P_0 of v_x, (m/s)²
     initial_covariance_bias_m2_s4: float = 0.01  # P_0 of the bias: σ 0.1 m/s² (thesis: P_0 = p0 I; docstring)
@@ -394,15 +395,21 @@ class LongitudinalVelocityKF:
         self.accel = 0.0
         self.drive_accel: float | None = None  # what the wheel torques drive beyond the resistances [m/s²]
         self.wheels_agree = False  # the usable wheels' COG speeds agree with each other (``step``)
+        self._q_dt = math.nan  # the step the process noise per step is for
 
     def predict(self, accel: float, dt: float) -> None:
         """Eq. 3-53 (with ΔT in the transition) and Eq. AII-5."""
         g = self.gains
+        if dt != self._q_dt:  # Q is given per 5 ms step: the random walks' variances grow with time
+            self._q_dt = dt
+            scale = dt / REFERENCE_SAMPLE_S
+            self._q_velocity = g.process_noise_velocity_m2_s2 * scale
+            self._q_bias = g.process_noise_bias_m2_s4 * scale
         self.vx = self.vx + dt * (accel + self.bias)
         p11, p12, p22 = self.p11, self.p12, self.p22
-        self.p11 = p11 + 2.0 * dt * p12 + dt * dt * p22 + g.process_noise_velocity_m2_s2
+        self.p11 = p11 + 2.0 * dt * p12 + dt * dt * p22 + self._q_velocity
         self.p12 = p12 + dt * p22
-        self.p22 = p22 + g.process_noise_bias_m2_s4
+        self.p22 = p22 + self._q_bias
 
     def update(self, measurement: float) -> None:
         """One scalar update with H = [1 0] (Eqs. AII-7…AII-9)."""

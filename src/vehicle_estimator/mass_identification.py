@@ -67,7 +67,7 @@ class MassIdentificationGains:
     enabled: bool = True  # False: the data-sheet mass throughout (the thesis's sensitivity study, 4.2.1)
     reopen_after_stop: bool = True  # a long stop may change the load: identify again when driving off
     reopen_stop_s: float = 2.0  # standing at least this long (after the standstill test's 0.5 s) re-opens
-    forgetting: float = 0.9995  # λ per 5 ms (parameters.FORGETTING_REFERENCE_SAMPLE_S): memory ~ 10 s
+    forgetting: float = 0.9995  # λ per 5 ms (parameters.REFERENCE_SAMPLE_S): memory ~ 10 s
     initial_covariance_inverse_mass_per_kg2: float = 1e-7  # P0 of Ψ1 [1/kg²]
     initial_covariance_grade: float = 1e-3  # P0 of Ψ2 (σ 0.03: a bias of ±0.3 m/s²)
     bias_tolerance_m_s2: float = 0.08  # g √P22 (RLS covariance, unit noise) below which the bias is used

@@ -15,16 +15,20 @@ from vehicle_common.checks import check_ranges
 __all__ = ["VehicleModelParameters", "GRAVITY_M_S2", "WHEELS", "SUV_NOMINAL", "COMPACT_NOMINAL"]
 
 GRAVITY_M_S2 = 9.80665
-# The sample time the per-sample forgetting factors λ of the least-squares blocks are given at
-# (the thesis's 200 Hz, Eqs. 3-73, 3-74). At another step ΔT a block forgets λ^(ΔT / this) per
-# sample, so that its memory ΔT / (1 − λ) stays the same in seconds.
-FORGETTING_REFERENCE_SAMPLE_S = 0.005
+# The sample time the per-sample gains are given at (the thesis's 200 Hz): the forgetting factors
+# λ of the least-squares blocks (Eqs. 3-73, 3-74) and the plausibility tests' CUSUM. At another
+# step ΔT a block forgets λ^(ΔT / this) per sample, so that its memory ΔT / (1 − λ) stays the same
+# in seconds, and a CUSUM adds ΔT / this of a sample's deviation, so that it alarms after the
+# same time.
+REFERENCE_SAMPLE_S = 0.005
 
 
 def forgetting_per_step(forgetting: float, dt: float) -> float:
     """The forgetting factor per step of ``dt`` seconds of ``forgetting`` given per
-    ``FORGETTING_REFERENCE_SAMPLE_S`` (exactly ``forgetting`` at that step)."""
-    return forgetting ** (dt / FORGETTING_REFERENCE_SAMPLE_S)
+    ``REFERENCE_SAMPLE_S`` (exactly ``forgetting`` at that step)."""
+    return forgetting ** (dt / REFERENCE_SAMPLE_S)
+
+
 WHEELS = ("fl", "fr", "rl", "rr")
 
 

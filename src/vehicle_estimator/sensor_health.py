@@ -24,9 +24,10 @@ Euler rates from p, q, r), the offset is carried along with them, so a ramp or a
 is not a fault — and a CUSUM on the normalised deviation ``z = |e − ē| / σ`` with a
 drift ``κ`` and a threshold ``h``
 
-    S ← max(0, S + z − κ),    alarm when S > h
+    S ← max(0, S + (min(z, z_max) − κ) ΔT / T_ref),    alarm when S > h    (T_ref = 5 ms)
 
-flags a large fault at once (z ≫ h in one sample) and a small one in (h / (z − κ)) samples. The yaw
+flags a large fault within h / (z_max − κ) reference samples and a small one in h / (z − κ), the
+same time at any sample rate (the gains are per 5 ms sample, the thesis's 200 Hz). The yaw
 test's offset is learnt per metre travelled (a rear-wheel radius mismatch is then one constant at
 any speed) and only with little lateral excitation: in a curve the load transfer changes the rear
 wheels' rolling radii by a term that grows with a_y and is not an offset. σ is a
@@ -71,7 +72,7 @@ from .interface import (
     INPUT_TORQUE,
     INPUT_YAW_RATE,
 )
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .parameters import GRAVITY_M_S2, REFERENCE_SAMPLE_S, VehicleModelParameters
 
 __all__ = ["SensorHealthGains", "ResidualTestBank", "ResidualTest", "NoiseBurstBank", "NoiseBurstTest",
            "SensorHealthMonitor", "middle_mean"]
@@ -83,8 +84,8 @@ class SensorHealthGains:
 
     enabled: bool = True
     cusum_drift: float = 3.0  # κ [σ]
-    cusum_threshold: float = 50.0  # h [σ·samples]
-    cusum_max_step: float = 13.0  # z is clipped here: a gross fault alarms in 5 samples
+    cusum_threshold: float = 50.0  # h [σ·samples of 5 ms]: a CUSUM adds ΔT / 5 ms of z − κ per sample
+    cusum_max_step: float = 13.0  # z is clipped here: a gross fault alarms in 5 samples of 5 ms (25 ms)
     clear_s: float = 0.3
     offset_time_constant_s: float = 3.0
     min_speed_m_s: float = 5.0  # below it the toothed wheels' quantisation makes their references too coarse
@@ -168,11 +169,13 @@ class ResidualTestBank:
             self._dt = dt
             self._filter_weight = [min(1.0, dt / f) if f > 0.0 else 1.0 for f in self.filter_s]
             self._offset_weight = dt / g.offset_time_constant_s
+            self._cusum_scale = dt / REFERENCE_SAMPLE_S  # the CUSUM's gains are per 5 ms sample
             # beyond this, ΔT / (2 t_learnt) < ΔT/τ (with a margin far above rounding)
             self._mean_until_s = 0.5 * g.offset_time_constant_s * (1.0 + 1e-9)
         g = self.gains
         max_step, drift, threshold, clear_s = g.cusum_max_step, g.cusum_drift, g.cusum_threshold, g.clear_s
         offset_weight, mean_until_s, filter_weight = self._offset_weight, self._mean_until_s, self._filter_weight
+        scale = self._cusum_scale
         filter_s, filtered_values, seed_limits = self.filter_s, self.filtered, self.seed_limits
         offsets, learnt, cusums, alarms, quiet, zs = (self.offset, self.learnt_s, self.cusum, self.alarm, self.quiet_s,
                                                       self.z)
@@ -201,7 +204,7 @@ class ResidualTestBank:
             z = zs[i] = (deviation if deviation >= 0.0 else -deviation) / sigma
             # z is clipped so that a road's jolt (a sample or two far out) cannot alarm alone; a
             # gross fault still alarms within h / (z_max − κ) samples.
-            cusum = cusums[i] + (max_step if max_step < z else z) - drift
+            cusum = cusums[i] + (max_step if max_step < z else z) * scale - drift * scale
             cusum = cusums[i] = cusum if cusum > 0.0 else 0.0
             alarm = alarms[i]
             if not alarm and cusum > threshold:

@@ -17,8 +17,8 @@ A campaign file names its evaluation set (SPEC 11) and a Monte-Carlo grid::
 
 and/or one-at-a-time sensitivity tables (``[[sensitivity]]``, see ``vehicle_rigs.sensitivity``).
 
-Every run is described by a ``RunSpec`` (rig, world seed or noise seed, vehicle, tire family,
-overrides, duration); its digest, with the FMUs' digest, names its result, so a finished run is
+Every run is described by a ``RunSpec`` (``campaign_runs``: rig, world seed or noise seed,
+vehicle, tire family, overrides, duration); its digest, with the FMUs' digest, names its result, so a finished run is
 not run again (resumable; a failed one is tried again) and a changed FMU runs everything again.
 Runs go through the FMUs and the SSP master exactly as ``bench_accuracy`` does. ``run_campaign``
 submits them to a Dask cluster — by default a ``LocalCluster`` on this machine's cores, or any
@@ -28,8 +28,9 @@ is recorded with its error and the campaign goes on; each finished run is writte
 interrupted campaign keeps them.
 
 Results (``out_dir``): ``runs/<digest>.json`` per run, ``runs.parquet`` (run × signal: NRMS, RMS,
-max, with the run's description and world as columns), ``summary.txt`` (per signal and rig:
-median, 95th percentile, worst run; then each rig's worst run against the targets) and
+max, with the run's description and world as columns), ``summary.txt`` (``campaign_summary``:
+per signal and rig: median, 95th percentile, worst run; then each rig's worst run against the
+targets) and
 ``report.html`` (``campaign_report``: distributions and the worst runs' time histories).
 """
 

@@ -273,21 +273,34 @@ _RATE_FLOORS = {"vx": 0.01, "vy": 0.005, "roll": 1e-4, "pitch": 1e-4, "fx_fl": 1
                 "road_bank": 1e-3, "road_grade": 1e-3}
 
 
-def _rms_errors(name: str, dt: float) -> dict[str, float]:
+def _rms_errors(name: str, dt: float) -> tuple[dict[str, float], dict[str, int]]:
+    """Each estimate's RMS error after 2 s, and how many samples each input was flagged in."""
     r = run_maneuver(MANEUVERS[name], dt)
     samples = [SensorSample.from_list([float(r[f"meas_{n}"][k]) for n in INPUT_NAMES]) for k in range(len(r["time"]))]
     outputs = run(samples, dt)
     late = r["time"] > 2.0
-    return {s: float(np.sqrt(np.mean((np.array([o[s] for o in outputs]) - r[s])[late] ** 2))) for s in _RATE_FLOORS}
+    errors = {s: float(np.sqrt(np.mean((np.array([o[s] for o in outputs]) - r[s])[late] ** 2))) for s in _RATE_FLOORS}
+    flagged = {}
+    for o in outputs:
+        bits = o["input_fault"] | (o["input_fault"] >> FROZEN_SHIFT) | o["input_implausible"]
+        for i, n in enumerate(INPUT_NAMES):
+            if bits >> i & 1:
+                flagged[n] = flagged.get(n, 0) + 1
+    return errors, flagged
 
 
 @pytest.mark.parametrize("name", ["M2", "M3"])
-def test_equally_accurate_at_2_5_and_10_ms(name):
-    """Every window, memory and threshold is in seconds: recorded and estimated at 2 ms and at
-    10 ms, each estimate is as accurate as at the 5 ms the gains were chosen at."""
-    reference = _rms_errors(name, 0.005)
-    for dt in (0.002, 0.01):
-        errors = _rms_errors(name, dt)
+def test_equally_accurate_at_1_2_5_and_10_ms(name):
+    """Every window, memory and threshold is in seconds: recorded and estimated at 1, 2 and 10 ms,
+    each estimate is as accurate as at the 5 ms the gains were chosen at, and no sound input is
+    flagged. (M3's script ends its slalom with a 2.3 rad steering step within one sample; faster
+    than a steering wheel turns at 1 and 2 ms, it is held until three samples confirm it.)"""
+    reference, _ = _rms_errors(name, 0.005)
+    for dt in (0.001, 0.002, 0.01):
+        errors, flagged = _rms_errors(name, dt)
         worse = {s: (round(errors[s], 5), round(reference[s], 5)) for s in _RATE_FLOORS
                  if errors[s] > 1.25 * reference[s] + _RATE_FLOORS[s]}
         assert worse == {}, f"dt = {dt}: (RMS error, at 5 ms) {worse}"
+        steering = flagged.pop("steering_wheel_angle", 0)
+        assert steering <= 3, f"dt = {dt}: the steering flagged in {steering} samples"
+        assert flagged == {}, f"dt = {dt}: inputs flagged on a clean run (samples) {flagged}"
