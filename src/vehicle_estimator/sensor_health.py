@@ -524,13 +524,13 @@ class SensorHealthMonitor:
                 noisy |= 1 << i
         self.noisy = noisy
 
-        # The tests in the order their verdicts are leant on: the yaw rate (every lateral test
-        # needs it), then the accelerations and the wheels, then the body rates (on the
-        # accelerations' verdicts) and the steering.
         # The wheels the a_x and wheel tests lean on: usable and not found implausible, and of
         # those the ones the slip rules find gripping.
         usable_wheels = [i for i in _WHEEL_POSITIONS if usable[i] and ref[_OMEGA[i]]]
         gripping = [i for i in usable_wheels if wheel_gripping[i]]
+        # The tests in the order their verdicts are leant on: the yaw rate (every lateral test
+        # needs it), then the accelerations and the wheels, then the body rates (on the
+        # accelerations' verdicts) and the steering.
         tests = self.tests
         tests.step((self._yaw_row(x, ok, ref, usable, wheel_gripping, speed, moving, envelope),), dt)
         yaw_sound = ref[_R] and not tests.alarm[_R]
