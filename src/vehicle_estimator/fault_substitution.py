@@ -30,7 +30,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from .input_guard import ACCELEROMETER, InputFault, InputGuard
+from .input_guard import InputFault, InputGuard
 from .interface import FROZEN_SHIFT
 from .longitudinal_force_observer import specific_force_from_tires
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
@@ -51,7 +51,6 @@ AX, AY, AZ = int(InputFault.AX), int(InputFault.AY), int(InputFault.AZ)
 ROLL_RATE, PITCH_RATE, YAW_RATE = int(InputFault.ROLL_RATE), int(InputFault.PITCH_RATE), int(InputFault.YAW_RATE)
 STEERING = int(InputFault.STEERING_WHEEL_ANGLE)
 LATERAL = YAW_RATE | AY  # the channels whose loss removes a term of v̇_y
-_ACCELEROMETER = int(ACCELEROMETER)
 
 
 def detection_lookback_s(guard: InputGuard, bad: int, dt: float) -> float:

@@ -55,7 +55,7 @@ from .interface import FROZEN_SHIFT, INPUT_AZ, INPUT_NAMES, INPUT_OMEGA, INPUT_S
 from .parameters import GRAVITY_M_S2, WHEELS
 
 __all__ = ["INPUT_NAMES", "InputGuardParameters", "InputGuard", "FROZEN_SHIFT", "InputFault", "ACCELEROMETER",
-           "GYROSCOPE"]
+           "GYROSCOPE", "edge_every_sample_rad_s"]
 
 # InputFault.AX … InputFault.STEERING_WHEEL_ANGLE (invalid) and InputFault.AX_FROZEN … (frozen).
 InputFault = enum.IntFlag("InputFault", {
@@ -71,6 +71,12 @@ _SPIKE_CONFIRM_SAMPLES = 3  # a new level held this long is a step, not a spike
 _FIRST_WHEEL_SPEED, _FIRST_TORQUE, _STEERING = INPUT_OMEGA[0], INPUT_TORQUE[0], INPUT_STEERING
 _MOVING_WHEEL_RAD_S = 10.0  # the car moves: frozen wheel and torque channels can be told
 _ROLLING_WHEEL_RAD_S = 2.0  # the car rolls at all (0.8 m/s): a frozen IMU channel can be told
+
+
+def edge_every_sample_rad_s(wheel_teeth: int, dt: float) -> float:
+    """The wheel speed above which a toothed wheel of ``wheel_teeth`` has a new edge in every sample
+    of ``dt`` seconds, 2π / (teeth ΔT) [rad/s]; slower, its reading repeats between edges."""
+    return 2.0 * math.pi / (wheel_teeth * dt)
 
 
 @dataclass(frozen=True)
@@ -159,7 +165,7 @@ class InputGuard:
             self._dt = dt
             self._stale_weight = min(1.0, dt / p.stale_window_s)
             self._block = max(1, int(round(p.noisy_window_s / dt)))
-            self._live_wheel_rad_s = 1.5 * 2.0 * math.pi / (p.wheel_teeth * dt)  # an edge in every sample
+            self._live_wheel_rad_s = 1.5 * edge_every_sample_rad_s(p.wheel_teeth, dt)
         stale_weight, block = self._stale_weight, self._block
         noisy = self.noisy
         age = self.age

@@ -60,6 +60,7 @@ from dataclasses import dataclass
 from vehicle_common.checks import check_ranges
 
 from .filters import FilteredDerivative, LowPass
+from .input_guard import edge_every_sample_rad_s
 from .interface import (
     INPUT_AX,
     INPUT_AY,
@@ -418,8 +419,8 @@ _WHEELS_AGREE = 0.1  # without gripping wheels, the others' spread within this f
 _MIN_REFERENCE_WHEELS = 2  # a_x and the wheels are judged against at least this many gripping wheels
 _FAR_SLOWER_FRACTION = 0.5  # a wheel below this fraction of the others' median reads far slower
 _MIN_NORMALISING_SPEED_M_S = 1.0  # per-metre residuals and slip σ are normalised by at least this speed
-# A toothed wheel's reading is quantised below an edge in every sample, 2π / (teeth ΔT) (26 rad/s
-# for 48 teeth at 5 ms): its references are judged above this multiple of that speed.
+# A toothed wheel's reading is quantised below an edge in every sample (``edge_every_sample_rad_s``:
+# 26 rad/s for 48 teeth at 5 ms): its references are judged above this multiple of that speed.
 _EDGE_EVERY_SAMPLE_MARGIN = 30.0 * 48 * 0.005 / (2.0 * math.pi)
 # The wheels' σ under torque is given per N·m at this wheel load; a heavier car slips less.
 _TORQUE_SIGMA_REFERENCE_LOAD_N = 2000.0
@@ -503,7 +504,7 @@ class SensorHealthMonitor:
         if dt != self._dt:  # per-step constants, recomputed only when the step size changes
             self._dt = dt
             self._envelope_keep = 1.0 - min(1.0, dt / g.excitation_hold_s)
-            self._edge_every_sample_rad_s = _EDGE_EVERY_SAMPLE_MARGIN * 2.0 * math.pi / (self.wheel_teeth * dt)
+            self._edge_every_sample_rad_s = _EDGE_EVERY_SAMPLE_MARGIN * edge_every_sample_rad_s(self.wheel_teeth, dt)
             self.noise.min_magnitude = self._edge_every_sample_rad_s
         speed = abs(vx)
         moving = speed > g.min_speed_m_s and settled
