@@ -59,11 +59,14 @@ UNITS: dict[str, dict[str, int] | None] = {
     "s/m": {"s": 1, "m": -1},
     "1/kg2": {"kg": -2},
     "s2/m2": {"s": 2, "m": -2},
+    "s3/m": {"s": 3, "m": -1},
+    "rad.s2/m": {"rad": 1, "s": 2, "m": -1},
 }
 
 # Field-name suffix → unit, longest first (the library's names carry their units).
 _SUFFIX_UNITS = (
-    ("_n_m_s2_per_rad", "N.m.s2/rad"), ("_m2_s2", "m2/s2"), ("_m2_s4", "m2/s4"), ("_per_kg2", "1/kg2"),
+    ("_n_m_s2_per_rad", "N.m.s2/rad"), ("_rad_s2_per_m", "rad.s2/m"), ("_s3_per_m", "s3/m"), ("_m2_s2", "m2/s2"),
+    ("_m2_s4", "m2/s4"), ("_per_kg2", "1/kg2"),
     ("_n_m_s_per_rad", "N.m.s/rad"), ("_s2_per_m2", "s2/m2"), ("_n_m_per_rad", "N.m/rad"), ("_rad_s2", "rad/s2"),
     ("_m_s3", "m/s3"),
     ("_per_s2", "1/s2"), ("_per_s", "1/s"), ("_s_per_m", "s/m"), ("_per_m", "1/m"), ("_n2", "N2"),

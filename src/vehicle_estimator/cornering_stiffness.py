@@ -29,9 +29,20 @@ the regression are high-passed (``highpass_s``), which removes them and keeps a 
 
 Samples are used in the linear range only: v̂_x ≥ ``min_speed_m_s``, |a_y| ≤ ``max_lateral_accel_m_s2``,
 |a_x| ≤ ``max_longitudinal_accel_m_s2`` (combined slip lowers F_y) and the axle forces' excitation
-|φ1| + |φ2| ≥ ``min_excitation``. ``valid``: at least ``min_excited_s`` of such samples, and each
+|φ1| + |φ2| ≥ ``min_excitation``. ``valid``: at least ``min_excited_s`` of such samples, each
 stiffness's relative standard deviation σ_e √P_ii / θ_i below ``max_relative_std`` (σ_e² the
-exponentially weighted residual variance, P the RLS covariance for unit noise).
+exponentially weighted residual variance, P the RLS covariance for unit noise), and the share of y
+the regression leaves unexplained, √(σ_e² / E[y²]), below ``max_unexplained_share``: a regression
+that explains little of y describes noise or a tire outside the linear model, whatever its
+covariance says.
+
+Errors in the regressor. The forces are estimates: noise of variance σ_φ² on φ_i attenuates the
+least-squares θ_i by σ_φ² / E[φ_i²] (errors-in-variables; θ̂ too small, C too large), which the
+RLS covariance does not show — on a straight road the forces are noise only, φ carries nothing
+else, and the regression fits the noise with a small residual. Each axle's attenuation, from the
+force estimates' 1σ (``step``'s ``axle_force_std``) and the exponentially weighted E[φ_i²] over
+the RLS's memory, is added to its relative standard deviation (``relative_std``): a regression
+whose regressor is mostly noise is never valid.
 
 For the lateral-velocity tire path (``rear_for_use``): the prior C / W = ``initial_per_load_per_rad``
 with its spread until ``min_excited_for_use_s`` of excitation — a few samples of a slalom's first
@@ -48,7 +59,7 @@ from dataclasses import dataclass
 from vehicle_common.checks import check_ranges
 
 from .filters import HighPass, LowPass, RecursiveLeastSquares2, relaxation_lag
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .parameters import GRAVITY_M_S2, REFERENCE_SAMPLE_S, VehicleModelParameters
 
 __all__ = ["CorneringStiffnessGains", "CorneringStiffnessIdentification"]
 
@@ -68,6 +79,10 @@ class CorneringStiffnessGains:
     min_excited_s: float = 3.0
     min_excited_for_use_s: float = 0.5  # before this much excitation the tire path gets the prior (0.5-2 tried)
     max_relative_std: float = 0.1
+    # √(σ_e² / E[y²]) above it the regression does not describe the data (``unexplained_share``):
+    # not valid (tuning set: 0.1-0.3 where the identification is within 40 %, 0.85-1 on straight
+    # highway stretches, where it is 2.5-3.5 times too stiff)
+    max_unexplained_share: float = 0.5
     residual_time_constant_s: float = 5.0
 
     RANGES = (
@@ -77,6 +92,7 @@ class CorneringStiffnessGains:
         ("min_speed_m_s", 0.5, 70.0), ("max_lateral_accel_m_s2", 0.1, 20.0),
         ("max_longitudinal_accel_m_s2", 0.1, 20.0), ("min_excitation", 0.0, 2.0),
         ("min_excited_s", 0.0, 1000.0), ("min_excited_for_use_s", 0.0, 1000.0), ("max_relative_std", 1e-3, 10.0),
+        ("max_unexplained_share", 0.0, 1.0),
         ("residual_time_constant_s", 0.01, 1000.0),
     )
 
@@ -100,6 +116,11 @@ class CorneringStiffnessIdentification:
                                           theta_min=(0.01, 0.01), theta_max=(1.0, 1.0))  # C / W in 1…100 /rad
         self._filters = [HighPass(g.highpass_s) for _ in range(3)]
         self._residual = LowPass(1.0 / (2.0 * math.pi * g.residual_time_constant_s))  # of the squared error
+        self._output_power = LowPass(1.0 / (2.0 * math.pi * g.residual_time_constant_s))  # of y²
+        # E[φ_i²] and E[σ_φ,i²] over the RLS's memory (the attenuation of ``relative_std``)
+        memory_hz = (1.0 - g.forgetting) / REFERENCE_SAMPLE_S / (2.0 * math.pi)
+        self._regressor_power = [LowPass(memory_hz), LowPass(memory_hz)]
+        self._regressor_noise = [LowPass(memory_hz), LowPass(memory_hz)]
         self.reset()
 
     def reset(self) -> None:
@@ -108,6 +129,10 @@ class CorneringStiffnessIdentification:
             f.reset()
         self.lagged_slip = 0.0
         self._residual.reset()
+        self._output_power.reset()
+        for f in self._regressor_power + self._regressor_noise:
+            f.reset(0.0)
+        self.attenuation = [1.0, 1.0]  # σ_φ² / E[φ²] per axle: 1 before any sample
         self.excited_time = 0.0
         self.valid = False
         self._update_outputs()
@@ -141,16 +166,52 @@ class CorneringStiffnessIdentification:
         """σ_e²: the exponentially weighted mean of the squared regression error."""
         return self._residual.y
 
-    def relative_std(self) -> tuple[float, float]:
-        """σ_e √P_ii / θ_i for front and rear (the stiffnesses' relative standard deviations)."""
+    def covariance_relative_std(self) -> tuple[float, float]:
+        """σ_e √P_ii / θ_i, front and rear: the RLS's relative standard deviations (white residuals)."""
         sigma = math.sqrt(self.residual_variance)
         theta_f, theta_r = self.rls.theta
         return sigma * math.sqrt(max(self.rls.p11, 0.0)) / theta_f, sigma * math.sqrt(max(self.rls.p22, 0.0)) / theta_r
 
+    def relative_std(self) -> tuple[float, float]:
+        """The stiffnesses' relative standard deviations, front and rear: the RLS's and the
+        errors-in-variables attenuation σ_φ² / E[φ_i²] (module docstring) in quadrature."""
+        front, rear = self.covariance_relative_std()
+        a_front, a_rear = self.attenuation
+        return math.sqrt(front * front + a_front * a_front), math.sqrt(rear * rear + a_rear * a_rear)
+
+    @property
+    def unexplained_share(self) -> float:
+        """√(σ_e² / E[y²]) over the residual's time constant: 0 when the regression explains the
+        slip difference y, 1 when it explains nothing (y and the forces unrelated: noise, or
+        excitation the linear model does not describe)."""
+        power = self._output_power.y
+        return min(math.sqrt(self._residual.y / power), 1.0) if power > 0.0 else 1.0
+
+    @property
+    def in_use(self) -> bool:
+        """Whether the estimate has seen ``min_excited_for_use_s`` of excitation (before, the
+        lateral-velocity tire path is given the prior)."""
+        return self.excited_time >= self.gains.min_excited_for_use_s
+
+    def std(self) -> tuple[float, float]:
+        """1σ of (C_f, C_r) [N/rad]: the identification's once it has seen ``min_excited_for_use_s``
+        of excitation (never more than the prior's relative spread of its own estimate); before,
+        the prior's (``initial_relative_std`` of the prior C) with the distance the first samples
+        have moved the estimate from the prior."""
+        g = self.gains
+        prior = g.initial_relative_std
+        if self.excited_time < g.min_excited_for_use_s:
+            # the prior's spread, and as far as the first samples have thrown the estimate from it
+            c_front, c_rear = self.load_front * g.initial_per_load_per_rad, self.load_rear * g.initial_per_load_per_rad
+            return (math.hypot(prior * c_front, self.front - c_front), math.hypot(prior * c_rear, self.rear - c_rear))
+        front, rear = self.relative_std()
+        return min(front, prior) * self.front, min(rear, prior) * self.rear
+
     def step(self, fy: list[float] | tuple[float, ...], delta: float, yaw_rate: float, vx: float, ax_road: float,
-             ay_road: float, dt: float) -> tuple[float, float]:
+             ay_road: float, dt: float, axle_force_std: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float]:
         """(C_f, C_r) [N/rad] from the wheel-frame lateral-force estimates ``fy`` (fl, fr, rl, rr),
-        the road-wheel angle ``delta`` [rad], yaw rate, v̂_x and the road-plane specific forces."""
+        the road-wheel angle ``delta`` [rad], yaw rate, v̂_x and the road-plane specific forces;
+        ``axle_force_std`` is the 1σ [N] of the front and rear axle's force estimate."""
         g = self.gains
         if vx < g.min_speed_m_s:
             self.lagged_slip = 0.0
@@ -170,8 +231,15 @@ class CorneringStiffnessIdentification:
         error = y - (phi_f * theta_f + phi_r * theta_r)
         self.rls.step(y, phi_f, phi_r, dt)
         self._residual.step(error * error, dt)
+        self._output_power.step(y * y, dt)
+        for k, (phi, load) in enumerate(((phi_f, self.load_front), (phi_r, self.load_rear))):
+            noise = axle_force_std[k] / load
+            power = self._regressor_power[k].step(phi * phi, dt)
+            noise_power = self._regressor_noise[k].step(noise * noise, dt)
+            self.attenuation[k] = min(noise_power / power, 1.0) if power > 0.0 else 1.0
         self.excited_time += dt
         self._update_outputs()
         std_f, std_r = self.relative_std()
-        self.valid = self.excited_time >= g.min_excited_s and max(std_f, std_r) <= g.max_relative_std
+        self.valid = (self.excited_time >= g.min_excited_s and max(std_f, std_r) <= g.max_relative_std
+                      and self.unexplained_share <= g.max_unexplained_share)
         return self.front, self.rear

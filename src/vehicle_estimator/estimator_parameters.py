@@ -22,6 +22,7 @@ from .road_friction import RoadFrictionGains
 from .roll_pitch_observer import ROLL_GAINS, BodyAngleGains
 from .sensor_health import SensorHealthGains
 from .single_track_reference import SingleTrackGains
+from .uncertainty import DatasheetSpread, ErrorModelGains, SensorSpec, ValidityBounds
 
 __all__ = ["EstimatorParameters", "static_wheel_loads"]
 
@@ -49,6 +50,11 @@ class EstimatorParameters:
     friction: RoadFrictionGains = field(default_factory=RoadFrictionGains)
     health: SensorHealthGains = field(default_factory=SensorHealthGains)
     single_track: SingleTrackGains = field(default_factory=SingleTrackGains)
+    # What the sensors' and the vehicle's data sheets leave open, the flags' bounds, the error models
+    sensor_spec: SensorSpec = field(default_factory=SensorSpec)
+    datasheet_spread: DatasheetSpread = field(default_factory=DatasheetSpread)
+    validity: ValidityBounds = field(default_factory=ValidityBounds)
+    error_model: ErrorModelGains = field(default_factory=ErrorModelGains)
 
 
 

@@ -24,7 +24,8 @@ GROUP_PREFIXES = {
     "longitudinal_velocity": "vx", "lugre": "lugre", "lateral_velocity": "vy", "bank": "bank", "grade": "grade",
     "road": "road", "mass": "mass_id", "guard": "guard",
     "gyro_calibration": "gyro_cal", "cornering": "cornering", "friction": "friction", "health": "health",
-    "single_track": "st",
+    "single_track": "st", "sensor_spec": "spec", "datasheet_spread": "sheet", "validity": "valid",
+    "error_model": "std",
 }
 
 

@@ -59,3 +59,8 @@ class StandstillGyroCalibration:
                 b = self.bias[k] + weight * (rates[k] - self.bias[k])
                 self.bias[k] = limit if b > limit else (-limit if b < -limit else b)
         return self.bias
+
+    @property
+    def calibrated(self) -> bool:
+        """Whether a standstill has calibrated the biases (else they are 0, the data sheet's)."""
+        return self.samples > 0

@@ -18,7 +18,8 @@ A step, in order (``IntegratedEstimator._step``):
 5. the blocks of Figure 1.2: body angles, the three force blocks, the two velocity blocks, road
    angles, mass, then the cornering stiffness and the road friction;
 6. every output is checked to be finite; a block that produced a non-finite value is reset (it
-   has then lost its history, never the estimator its outputs).
+   has then lost its history, never the estimator its outputs);
+7. the 1σ of every output and the validity flags derived from it (``uncertainty``).
 """
 
 from __future__ import annotations
@@ -55,6 +56,7 @@ from .road_friction import RoadFrictionEstimator
 from .roll_pitch_observer import RollPitchObserver
 from .sensor_health import SensorHealthMonitor
 from .single_track_reference import SingleTrackReference
+from .uncertainty import BlockStates, OutputUncertainty
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
 __all__ = ["IntegratedEstimator", "EstimatorParameters", "SensorSample", "EstimatorOutput"]
@@ -101,7 +103,10 @@ class IntegratedEstimator:
         self.health = SensorHealthMonitor(v, p.health, p.guard.wheel_teeth)
         self.single_track = SingleTrackReference(v, p.single_track)
         self.lateral_recovery = LateralFaultRecovery(p.single_track.min_speed_m_s)
-        self._blocks = (self.roll_pitch, self.longitudinal_force, self.vertical_force, self.lateral_force,
+        self.uncertainty = OutputUncertainty(v, p.sensor_spec, p.datasheet_spread, p.validity, p.error_model)
+        self._block_states = BlockStates()  # what the uncertainty reads of the blocks, refilled each step
+        self._blocks = (self.uncertainty, self.roll_pitch, self.longitudinal_force,
+                        self.vertical_force, self.lateral_force,
                         self.longitudinal_velocity, self.lateral_velocity, self.road, self.mass_identification,
                         self.gyro_calibration, self.cornering_stiffness, self.road_friction, self.health,
                         self.single_track, self.lateral_recovery)
@@ -113,7 +118,8 @@ class IntegratedEstimator:
         self.guard.reset()
         self.ax_lowpass.reset(0.0)
         self.standing_time = 0.0
-        self.stopped_time = 0.0
+        self.stopped_time = 0.0  # how long the wheels have stood (a load change possible)
+        self.wheels_stopped_time = 0.0
         v = self.params.vehicle
         cs = self.cornering_stiffness
         self.output = EstimatorOutput(mass=v.mass_kg, fz=static_wheel_loads(v), cornering_stiffness=(cs.front, cs.rear),
@@ -185,17 +191,20 @@ class IntegratedEstimator:
                               bool(bad),
                               (cs.front, cs.rear), cs.valid, friction, self.road_friction.valid,
                               (accel_bias, p_bias + roll_gyro_bias, q_bias + pitch_gyro_bias, r_bias))
-        # 6. never a non-finite output
-        self.output = self._finite_or_recover(out, prev)
+        # 6. never a non-finite output; 7. the 1σ of every output and the flags derived from it
+        self.output = self._with_uncertainty(self._finite_or_recover(out, prev), ax_road, ay_road, p_rate, q_rate,
+                                             r_rate)
         self.time += dt
         return self.output
 
     # -- the stages of a step, in order ---------------------------------------------------------
     def _standstill(self, ax: float, omega: list[float], dt: float) -> bool:
-        """Whether the car stands (``_standing``); driving off after a stop long enough for a load
-        change reopens the mass identification."""
+        """Whether the car stands (``_standing``); driving off after the wheels have stood long
+        enough for a load change reopens the mass identification."""
         standing = self._standing(ax, omega, dt)
-        if standing:
+        # A load changes while the wheels stand, whatever the accelerometer reads (people getting
+        # in rock the body: the standstill test's steady a_x fails while they do).
+        if self.wheels_stopped_time > 0.0:
             self.stopped_time += dt
         else:
             mass_gains = self.params.mass
@@ -325,9 +334,32 @@ class IntegratedEstimator:
         if not self.velocity_settled:
             return self.road_friction.mu
         cs = self.cornering_stiffness
-        cs.step(fy, delta, r_rate, vx, ax_road, ay_road, dt)
+        fy_std = self.output.fy_std  # the last step's: the regressor's noise
+        cs.step(fy, delta, r_rate, vx, ax_road, ay_road, dt, (fy_std[0] + fy_std[1], fy_std[2] + fy_std[3]))
         return self.road_friction.step(fx, fy, fz, self.longitudinal_velocity.wheel_cog, vx, delta, r_rate,
                                        cs.identified, usable, dt)
+
+    def _with_uncertainty(self, out: EstimatorOutput, ax_road: float, ay_road: float, p_rate: float,
+                          q_rate: float, r_rate: float) -> EstimatorOutput:
+        """``out`` with the 1σ of every estimate and its validity flags (``uncertainty``) from the
+        blocks' covariances and states."""
+        mass_identification, friction, cs = self.mass_identification, self.road_friction, self.cornering_stiffness
+        states = self._block_states
+        states.vx_variance = self.longitudinal_velocity.vx_variance
+        states.axle_force_std = self.lateral_force.axle_force_std
+        states.yaw_moment_force = self.lateral_force.yaw_moment_force
+        states.mass_identified = mass_identification.identified
+        states.load_may_change = self.stopped_time >= self.params.mass.reopen_stop_s
+        states.mass_covariance_std = mass_identification.covariance_std()
+        states.bias_identified = mass_identification.bias_identified
+        states.cornering_prior_std = cs.std()
+        states.cornering_terms = ((cs.covariance_relative_std(), tuple(cs.attenuation), cs.unexplained_share)
+                                  if cs.in_use else None)
+        states.friction_identified = friction.identified
+        states.friction_spread = friction.sample_spread
+        states.friction_age_s = friction.since_evidence
+        states.gyros_calibrated = self.gyro_calibration.calibrated
+        return self.uncertainty.step(out, ax_road, ay_road, (p_rate, q_rate, r_rate), states)
 
     def _standing(self, ax: float, omega: list[float], dt: float) -> bool:
         """The car stands still: every wheel reads 0 and the accelerometer has been steady for
@@ -335,6 +367,7 @@ class IntegratedEstimator:
         settled = self.ax_lowpass.step(ax, dt)
         w = self.STOPPED_WHEEL_RAD_S
         stopped = abs(omega[0]) < w and abs(omega[1]) < w and abs(omega[2]) < w and abs(omega[3]) < w
+        self.wheels_stopped_time = self.wheels_stopped_time + dt if stopped else 0.0
         if stopped and abs(ax - settled) < self.STANDING_AX_BAND:
             self.standing_time += dt
         else:

@@ -24,7 +24,8 @@ from vehicle_common.units import to_display as display_value
 from .parameters import GRAVITY_M_S2, WHEELS
 
 __all__ = ["Signal", "INPUTS", "OUTPUTS", "INPUT_NAMES", "OUTPUT_NAMES", "REAL_OUTPUT_NAMES",
-           "FROZEN_SHIFT", "VEHICLE_DESCRIPTIONS", "signal", "to_display", "parameter_description", "INPUT_AX",
+           "FROZEN_SHIFT", "STD_OUTPUTS", "VEHICLE_DESCRIPTIONS", "UNCERTAINTY_DESCRIPTIONS",
+           "signal", "to_display", "parameter_description", "INPUT_AX",
            "INPUT_AY", "INPUT_AZ", "INPUT_ROLL_RATE", "INPUT_PITCH_RATE", "INPUT_YAW_RATE", "INPUT_OMEGA",
            "INPUT_TORQUE", "INPUT_STEERING"]
 
@@ -55,6 +56,7 @@ class Signal:
     truth: str | None = None
     scored_as: str | None = None
     plot: str | None = None  # the figure of vehicle_rigs.plots it is drawn in
+    std_of: str | None = None  # a ``<output>_std`` row: the output it is the 1σ of
 
 
 def _inputs() -> tuple[Signal, ...]:
@@ -102,14 +104,14 @@ def _outputs() -> tuple[Signal, ...]:
                     field="wheel_valid", wheel=i) for i, w in enumerate(WHEELS)]
     rows += [real(f"cornering_stiffness_{axle}", "N/rad",
                   f"{axle} axle cornering stiffness (both tires), identified while cornering in the linear range",
-                  scored_as=None, plot=None, field="cornering_stiffness", wheel=i)
+                  scored_as=None, plot="identified", field="cornering_stiffness", wheel=i)
              for i, axle in enumerate(("front", "rear"))]
     rows += [Signal("cornering_stiffness_valid", "output", "Boolean", "1",
                     "the cornering stiffnesses are identified (enough excitation, relative std below the bound)",
                     start=False, field="cornering_stiffness_valid")]
     rows += [real("road_friction", "1", "tire-road peak friction coefficient, identified where a tire reaches "
                   "its peak (a lower bound, or the prior, otherwise)", truth="true_peak_friction", scored_as=None,
-                  plot=None),
+                  plot="identified"),
              Signal("road_friction_valid", "output", "Boolean", "1",
                     "road_friction was identified from a tire at its peak within the last friction_valid_hold_s",
                     start=False, field="road_friction_valid")]
@@ -133,6 +135,12 @@ def _outputs() -> tuple[Signal, ...]:
              Signal("estimate_degraded", "output", "Boolean", "1",
                     "some input is faulty or implausible and is being substituted from the other sensors",
                     start=False, field="estimate_degraded")]
+    # The 1σ of every estimate (vehicle_estimator.uncertainty), after the table's other rows.
+    estimates = [s for s in rows if s.type == "Real"]
+    rows += [Signal(f"{s.name}_std", "output", "Real", s.unit, f"1 sigma of {s.name} (its standard deviation: the "
+                    "filters' covariances, the error models and what the sensors and the data sheet leave open)",
+                    s.display_unit, field=f"{s.field}_std" if s.field != "sensor_biases" else "sensor_bias_std",
+                    wheel=s.wheel, truth="", std_of=s.name) for s in estimates]
     return tuple(rows)
 
 
@@ -141,6 +149,8 @@ OUTPUTS: tuple[Signal, ...] = _outputs()
 INPUT_NAMES: tuple[str, ...] = tuple(s.name for s in INPUTS)
 OUTPUT_NAMES: tuple[str, ...] = tuple(s.name for s in OUTPUTS)
 REAL_OUTPUT_NAMES: tuple[str, ...] = tuple(s.name for s in OUTPUTS if s.type == "Real")
+# Each estimate's 1σ output: estimate name → its ``<name>_std`` output.
+STD_OUTPUTS: dict[str, str] = {s.std_of: s.name for s in OUTPUTS if s.std_of is not None}
 # Each input's position in INPUT_NAMES: ``SensorSample.as_list``'s order and its ``input_fault`` bit.
 INPUT_AX, INPUT_AY, INPUT_AZ, INPUT_ROLL_RATE, INPUT_PITCH_RATE, INPUT_YAW_RATE = (
     INPUT_NAMES.index(name) for name in ("ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate"))
@@ -183,8 +193,42 @@ VEHICLE_DESCRIPTIONS = {
 }
 
 
+# What each parameter of the uncertainty's groups is (vehicle_estimator.uncertainty).
+UNCERTAINTY_DESCRIPTIONS = {
+    "sensor_spec": {
+        "accel_offset_std_m_s2": "1 sigma of each accelerometer axis's offset (sensor data sheet); the road "
+                                 "bank's and, until the mass identification finds it, the grade's sigma never fall "
+                                 "below it / g",
+        "gyro_offset_std_rad_s": "1 sigma of each gyro's offset (sensor data sheet), until a standstill calibrates it",
+        "torque_gain_relative_std": "1 sigma of the wheel-torque signal's gain error, relative",
+        "steering_offset_std_rad": "1 sigma of the steering-wheel angle's offset",
+    },
+    "datasheet_spread": {
+        "mass_relative_std": "1 sigma of the vehicle mass (the unknown payload) relative to mass_kg, until identified",
+        "cog_height_relative_std": "1 sigma of cog_height_m, relative (the vertical forces' load transfer)",
+        "inertia_relative_std": "1 sigma of the inertias, relative",
+        "roll_stiffness_relative_std": "1 sigma of roll_stiffness_n_m_per_rad, relative (the roll angle's scale)",
+        "pitch_stiffness_relative_std": "1 sigma of pitch_stiffness_n_m_per_rad, relative (the pitch angle's scale)",
+        "effective_radius_relative_std": "1 sigma of effective_radius_m, relative (v_x's and F_x's scale)",
+        "road_friction_std": "1 sigma of the road-friction prior, until a tire has shown its peak",
+    },
+    "validity": {
+        "mass_relative_error": "mass_converged is true when the identification has stopped and the mass is within "
+                               "this share of the estimate at 99 % (2.576 sigma)",
+        "cornering_stiffness_relative_error": "cornering_stiffness_valid is true when the identification is excited "
+                                              "and both axles are within this share at 99 % (2.576 sigma)",
+        "road_friction_error": "road_friction_valid is true when a tire showed its peak lately and the friction is "
+                               "within this at 99 % (2.576 sigma)",
+    },
+}
+
+
 def parameter_description(group: str, field_name: str) -> str:
     """The description of parameter ``field_name`` of ``EstimatorParameters.<group>``."""
     if group == "vehicle":
         return VEHICLE_DESCRIPTIONS[field_name]
+    if group == "error_model":
+        return f"error model of the 1 sigma outputs, fitted on the tuning set: {field_name.replace('_', ' ')}"
+    if field_name in UNCERTAINTY_DESCRIPTIONS.get(group, {}):
+        return UNCERTAINTY_DESCRIPTIONS[group][field_name]
     return f"{group.replace('_', ' ')} block: {field_name.replace('_', ' ')}"

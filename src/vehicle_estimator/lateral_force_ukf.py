@@ -282,6 +282,7 @@ class LateralForceEstimator:
         self.yaw_accel.reset()
         self.force = [0.0] * 4
         self.axle = (0.0, 0.0)
+        self.yaw_moment_force = 0.0  # I_zz ψ̈ / L [N]: the axle-force difference the yaw acceleration asks for
         self._dt = math.nan  # the step the filter's process noise is for
 
     def step(self, ax_road: float, ay_road: float, yaw_rate: float, delta: float, vx: float,
@@ -292,6 +293,7 @@ class LateralForceEstimator:
             self.filter.q = g.process_noise_n2 * (dt / REFERENCE_SAMPLE_S)
         lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
+        self.yaw_moment_force = v.yaw_inertia_kg_m2 * psi_dd / (lf + lr)
         fz_front = fz[0] + fz[1]
         fz_rear = fz[2] + fz[3]
         fz_total = fz_front + fz_rear
@@ -335,3 +337,10 @@ class LateralForceEstimator:
         out[2] = share * fyr  # Eq. 3-49
         out[3] = (1.0 - share) * fyr  # Eq. 3-50
         return out
+
+    @property
+    def axle_force_std(self) -> tuple[float, float]:
+        """The filter's 1σ of the front and rear axle forces [N] (√P of the two states, Eq. AI-21):
+        what the measurement residuals leave open, not the model's own error."""
+        p = self.filter.p
+        return math.sqrt(max(p[0][0], 0.0)), math.sqrt(max(p[1][1], 0.0))

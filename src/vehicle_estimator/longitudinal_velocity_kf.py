@@ -464,6 +464,11 @@ class LongitudinalVelocityKF:
         return self.vx
 
     @property
+    def vx_variance(self) -> float:
+        """P11 [(m/s)²]: the filter's variance of v̂_x."""
+        return self.p11
+
+    @property
     def wheel_valid(self) -> tuple[bool, ...]:
         """The wheels the last update used (the slip-detection matrix N, Eq. 3-59)."""
         return tuple(self.slip.valid)

@@ -57,7 +57,7 @@ from dataclasses import dataclass
 from vehicle_common.checks import check_ranges
 
 from .filters import FilteredDerivative, LowPass, RecursiveLeastSquares2
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .parameters import GRAVITY_M_S2, REFERENCE_SAMPLE_S, VehicleModelParameters
 
 __all__ = ["MassIdentificationGains", "MassIdentification"]
 
@@ -66,7 +66,7 @@ __all__ = ["MassIdentificationGains", "MassIdentification"]
 class MassIdentificationGains:
     enabled: bool = True  # False: the data-sheet mass throughout (the thesis's sensitivity study, 4.2.1)
     reopen_after_stop: bool = True  # a long stop may change the load: identify again when driving off
-    reopen_stop_s: float = 2.0  # standing at least this long (after the standstill test's 0.5 s) re-opens
+    reopen_stop_s: float = 1.0  # the wheels standing this long re-opens (people get in within seconds)
     forgetting: float = 0.9995  # λ per 5 ms (parameters.REFERENCE_SAMPLE_S): memory ~ 10 s
     initial_covariance_inverse_mass_per_kg2: float = 1e-7  # P0 of Ψ1 [1/kg²]
     initial_covariance_grade: float = 1e-3  # P0 of Ψ2 (σ 0.03: a bias of ±0.3 m/s²)
@@ -106,6 +106,10 @@ class MassIdentificationGains:
         check_ranges(self, self.RANGES, "mass-identification gain")
 
 
+# σ_e² [m²/s⁴] before the first sample: an accelerometer's noise and the force model's error
+RESIDUAL_PRIOR_M2_S4 = 0.04
+
+
 class MassIdentification:
     def __init__(self, vehicle: VehicleModelParameters, gains: MassIdentificationGains | None = None) -> None:
         self.vehicle = vehicle
@@ -118,6 +122,9 @@ class MassIdentification:
         self.yaw_accel = FilteredDerivative(g.yaw_accel_filter_s)
         self.force_trend = LowPass(1.0 / (2.0 * math.pi * g.transient_time_constant_s))
         self.accel_trend = LowPass(1.0 / (2.0 * math.pi * g.transient_time_constant_s))
+        # σ_e²: the exponentially weighted squared regression error, over the RLS's own memory
+        memory_s = REFERENCE_SAMPLE_S / max(1.0 - g.forgetting, 1e-6)
+        self._residual = LowPass(1.0 / (2.0 * math.pi * memory_s))
         self.reset()
 
     def reset(self) -> None:
@@ -127,6 +134,7 @@ class MassIdentification:
         self.yaw_accel.reset()
         self.force_trend.reset()
         self.accel_trend.reset()
+        self._residual.reset(RESIDUAL_PRIOR_M2_S4)
         self.mass = self.vehicle.mass_kg
         self.accel_bias = 0.0
         self.converged = False
@@ -179,6 +187,9 @@ class MassIdentification:
         drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * vx
         phi1 = (fxf * math.cos(delta) - (v.yaw_inertia_kg_m2 * psi_dd - fxf * math.sin(delta) * wheelbase)
                 / wheelbase * tan_d + fxr - drag)  # Eq. 4-31
+        theta = self.rls.theta
+        error = y - phi1 * theta[0] + GRAVITY_M_S2 * theta[1]
+        self._residual.step(error * error, dt)
         inverse_mass, intercept = self.rls.step(y, phi1, -GRAVITY_M_S2, dt)
         bias_sigma = GRAVITY_M_S2 * math.sqrt(max(self.rls.p22, 0.0))  # for unit measurement noise
         if bias_sigma < g.bias_tolerance_m_s2:  # else the last identified value stands (0 at first)
@@ -198,3 +209,29 @@ class MassIdentification:
             if (max(masses) - min(masses)) / self.mass < g.tolerance:
                 self.converged = True  # the stop rule: the RLS is switched off for the journey
         return self.mass
+
+    @property
+    def identified(self) -> bool:
+        """Whether the reported mass is the RLS's (``min_excited_s`` of excitation since the start
+        or the last ``reopen``), not the nominal or the last load's."""
+        return self.excited_time >= self.gains.min_excited_s
+
+    @property
+    def residual_std(self) -> float:
+        """σ_e [m/s²]: the regression error's exponentially weighted RMS (Eq. 4-30 − φᵀθ̂)."""
+        return math.sqrt(self._residual.y)
+
+    def covariance_std(self) -> tuple[float, float]:
+        """(σ of 1/m̂ turned into kg, σ of the a_x bias [m/s²]) from the RLS covariance scaled by
+        σ_e: σ_m = m̂² σ_e √P11, σ_b = g σ_e √P22 (P is for unit noise). The regressor's errors
+        (the force estimates') are not in it: the error model scales it (``uncertainty``)."""
+        sigma = self.residual_std
+        rls = self.rls
+        mass = 1.0 / rls.theta[0] if rls.theta[0] > 0.0 else self.mass
+        return (mass * mass * sigma * math.sqrt(max(rls.p11, 0.0)),
+                GRAVITY_M_S2 * sigma * math.sqrt(max(rls.p22, 0.0)))
+
+    @property
+    def bias_identified(self) -> bool:
+        """Whether ``accel_bias`` is the RLS's intercept (else 0: not yet identified)."""
+        return self.accel_bias != 0.0

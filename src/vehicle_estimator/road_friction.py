@@ -121,6 +121,7 @@ class RoadFrictionEstimator:
         self._utilisation = [LowPass(1.0 / (2.0 * math.pi * g.utilisation_filter_s)) for _ in range(4)]
         self._estimate = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))
         self._highpass = [HighPass(g.lateral_highpass_s) for _ in range(3)]
+        self._spread = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))  # of (sample − μ̂)²
         self.reset()
 
     def reset(self) -> None:
@@ -129,6 +130,7 @@ class RoadFrictionEstimator:
         for f in self._highpass:
             f.reset()
         self._estimate.reset(self.gains.prior)
+        self._spread.reset(0.0)
         self.identified = False
         self.since_evidence = math.inf
         self.lower_bound = 0.0
@@ -184,6 +186,8 @@ class RoadFrictionEstimator:
             if not self.identified:
                 self._estimate.reset(sample)
                 self.identified = True
+            deviation = sample - self._estimate.y
+            self._spread.step(deviation * deviation, dt)
             self.mu = self._estimate.step(sample, dt)
             self.since_evidence = 0.0
             self.lower_bound = 0.0  # a new stretch: the bound restarts from the saturation's μ
@@ -247,3 +251,9 @@ class RoadFrictionEstimator:
         linear = force + stiff * math.copysign(abs(excess), force)  # z = C α with α = F / C + e
         correction = min(brush_friction(force, linear) / abs(force), g.max_brush_correction) if force else 1.0
         return correction * use[axle] / referred
+
+    @property
+    def sample_spread(self) -> float:
+        """The saturation samples' RMS scatter about the estimate (their low-passed squared
+        deviation), 0 before the first."""
+        return math.sqrt(self._spread.y)

@@ -7,9 +7,9 @@ embedded (PNG, base64), so the file can be mailed or attached to a CI run:
 2. the distribution of each headline metric over the runs, per rig (box plots): v_x, v_y RMS
    [m/s], roll, pitch RMS [deg], the four wheels' mean F_x, F_y, F_z NRMS [%], mass error [%],
    bank and grade RMS [deg];
-3. for the worst run of each of v_x, v_y, roll, pitch, mass and grade, its time history next to
-   the truth — re-simulated here from its description (runs are deterministic per seed, so this is
-   the run the table scored).
+3. for the worst run of each of v_x, v_y, roll, pitch, mass and grade, its time history with the
+   estimate's ±2σ band next to the truth — re-simulated here from its description (runs are
+   deterministic per seed, so this is the run the table scored).
 """
 
 from __future__ import annotations
@@ -104,7 +104,12 @@ def write_report(rows: list[dict], campaign, out_dir: Path, fmu_dir: Path) -> Pa
             t = cache["time"]
             fig, ax = plt.subplots(figsize=(10, 2.8))
             ax.plot(t, cache[f"plant.true_{signal}"] * scale, "k-", lw=1.2, label="truth (plant)")
-            ax.plot(t, cache[f"estimator.{signal}"] * scale, "r--", lw=1.0, label="estimate")
+            estimate = cache[f"estimator.{signal}"] * scale
+            ax.plot(t, estimate, "r--", lw=1.0, label="estimate")
+            std = cache.get(f"estimator.{signal}_std")
+            if std is not None:
+                ax.fill_between(t, estimate - 2.0 * std * scale, estimate + 2.0 * std * scale, color="r",
+                                alpha=0.18, lw=0, label="estimate ± 2σ")
             ax.set_xlabel("time [s]")
             ax.set_ylabel(f"{signal} [{'deg' if scale != 1.0 else unit if signal != 'mass' else 'kg'}]")
             ax.set_title(f"worst {label}: {run['run']} ({values[run['run']][key]:.3g} {unit})", fontsize=10)

@@ -24,6 +24,7 @@ from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.flat_parameters import flat_parameters
 from vehicle_plant.maneuvers import MANEUVERS
 
+from .calibration import flag_reliability, output_calibration, validity_bounds
 from .fault_injection import flagged_inputs
 from .scoring import PAIRS, score
 from .ssp_master import load_rig, pack_rig, run_rig
@@ -147,6 +148,8 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
                    bank_steady_error_deg=s.bank_steady_error_deg, grade_steady_error_deg=s.grade_steady_error_deg,
                    bank_settle_s=s.bank_settle_s, grade_settle_s=s.grade_settle_s,
                    bank_rms_deg=_rms_deg(result, "road_bank"), grade_rms_deg=_rms_deg(result, "road_grade"))
+        row["calibration"] = output_calibration(result)
+        row["flags"] = flag_reliability(result, validity_bounds(dict(spec.estimator_overrides)))
         row["error"] = None
     except Exception as error:  # a failed run is a result too (SPEC 12)
         row["error"] = f"{type(error).__name__}: {error}"

@@ -16,7 +16,7 @@ from .fault_injection import summarize_faults
 from .sensitivity import format_tables
 from .targets import CONTROLS, targets
 
-__all__ = ["write_table", "summarize"]
+__all__ = ["write_table", "summarize", "calibration_lines"]
 
 
 def write_table(rows: list[dict], path: Path) -> Path:
@@ -79,6 +79,7 @@ def summarize(rows: list[dict], campaign: Campaign) -> str:
                      f"{len(ran)}" + ("; most samples: " if flagged else ""))
         lines += [f"  {r['run']}: {r['flagged_samples']} samples, {', '.join(r.get('flagged_inputs') or ['?'])}"
                   for r in flagged[:10]]
+    lines += calibration_lines(rows)
     passed, failed = 0, 0
     lines.append("targets (half the thesis's errors) against each rig's worst run:")
     lines.append(f"  {'rig':<6} {'metric':<26} {'worst':>9} {'target':>8}")
@@ -95,6 +96,45 @@ def summarize(rows: list[dict], campaign: Campaign) -> str:
             lines.append(f"  {rig:<6} {target.metric:<26} {shown:>9} {target.limit:8.2f}  {'pass' if ok else 'FAIL'}")
     lines.append(f"{passed} passed, {failed} failed")
     return "\n".join(lines) + "\n"
+
+
+def calibration_lines(rows: list[dict]) -> list[str]:
+    """The uncertainty's calibration per output and rig (coverage of ±2σ: median and
+    5th-percentile run; sharpness, median σ / RMS error: median run), and per flag the share of
+    valid samples beyond its bound (worst run)."""
+    good = [r for r in rows if r.get("error") is None and r.get("calibration")]
+    if not good:
+        return []
+    by: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    for row in good:
+        for name, c in row["calibration"].items():
+            by.setdefault((name, row["rig"]), []).append((c["coverage"], c["sharpness"]))
+    lines = ["uncertainty calibration (coverage: share of samples with |error| <= 2 sigma; sharpness: "
+             "median sigma / RMS error):",
+             f"  {'output':<26} {'rig':<5} {'runs':>4} {'cov med':>8} {'cov p5':>7} {'sharp med':>9}"]
+    for (name, rig), values in sorted(by.items(), key=lambda kv: (kv[0][0], _rig_order(kv[0][1]))):
+        cov = np.array([c for c, _ in values])
+        sharp = np.array([h for _, h in values if math.isfinite(h)])
+        shown = f"{np.median(sharp):9.2f}" if len(sharp) else f"{'-':>9}"
+        lines.append(f"  {name:<26} {rig:<5} {len(cov):4d} {np.median(cov):8.3f} {np.percentile(cov, 5):7.3f} {shown}")
+    lines.append("validity flags (valid: share of samples true; beyond: share of the valid samples whose error "
+                 "exceeds the flag's bound):")
+    lines.append(f"  {'flag':<26} {'runs valid':>10} {'valid':>7} {'beyond, all':>11} {'worst run':>9}  worst run")
+    for flag in sorted({f for r in good for f in r.get("flags", {})}):
+        stats = [(r["flags"][flag], r["run"]) for r in good if flag in r.get("flags", {})]
+        valid = sum(s["valid_samples"] for s, _ in stats)
+        samples = sum(s["samples"] for s, _ in stats)
+        beyond = sum(s["beyond_bound"] * s["valid_samples"] for s, _ in stats)
+        worst = max(stats, key=lambda x: x[0]["beyond_bound"])
+        runs_valid = sum(s["valid_samples"] > 0 for s, _ in stats)
+        lines.append(f"  {flag:<26} {runs_valid:5d}/{len(stats):<4d} {valid / samples if samples else 0.0:7.3f} "
+                     f"{beyond / valid if valid else 0.0:11.4f} {worst[0]['beyond_bound']:9.4f}  "
+                     f"{worst[1] if worst[0]['beyond_bound'] > 0 else '-'}")
+    return lines
+
+
+def _rig_order(rig: str) -> int:
+    return int(rig[1:]) if rig[1:].isdigit() else 0
 
 
 def _metric(row: dict, name: str) -> float | None:

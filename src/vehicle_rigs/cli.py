@@ -24,6 +24,7 @@ from pathlib import Path
 
 from vehicle_plant.maneuvers import MANEUVERS, maneuver
 
+from .calibration import flag_reliability, format_calibration, output_calibration, validity_bounds
 from .campaign import load_campaign, run_campaign
 from .cross_check import write_cross_check
 from .envelope import envelope, format_table
@@ -86,6 +87,11 @@ def run_one(name: str, out: Path, plots: bool = False, realtime: bool = False):
     write_mat(result, folder / f"{rig.name}.mat")
     s = score(rig.name, result)
     write_json([s], folder / f"{rig.name}_score.json")
+    calibration = output_calibration(result)
+    flags = flag_reliability(result, validity_bounds(rig.component("estimator").parameters))
+    (folder / f"{rig.name}_calibration.json").write_text(json.dumps({"outputs": calibration, "flags": flags},
+                                                                    indent=1))
+    print(format_calibration(rig.name, calibration, flags))
     if plots:
         from .plots import plot_rig
 

@@ -1,4 +1,5 @@
-"""PNG plots of each estimate against the truth, in the spirit of thesis Figures 5.10–5.43."""
+"""PNG plots of each estimate against the truth, in the spirit of thesis Figures 5.10–5.43, with
+the estimate's ±2σ band (its ``_std`` output)."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vehicle_estimator.interface import OUTPUTS
+from vehicle_estimator.interface import OUTPUTS, STD_OUTPUTS
 
 __all__ = ["plot_rig", "PANELS"]
 
@@ -39,7 +40,12 @@ def plot_rig(rig: str, result: dict[str, np.ndarray], out_dir: Path) -> list[Pat
         fig, axes = plt.subplots(len(rows), 1, figsize=(9, 1.9 * len(rows)), sharex=True)
         for ax, (est, truth, scale, unit) in zip(np.atleast_1d(axes), rows):
             ax.plot(t, result[f"plant.{truth}"] * scale, "k-", lw=1.2, label="truth (plant)")
-            ax.plot(t, result[f"estimator.{est}"] * scale, "r--", lw=1.0, label="estimate")
+            estimate = result[f"estimator.{est}"] * scale
+            ax.plot(t, estimate, "r--", lw=1.0, label="estimate")
+            std = result.get(f"estimator.{STD_OUTPUTS.get(est, '')}")
+            if std is not None:  # the estimate's ±2σ: where the truth should lie 95 % of the time
+                ax.fill_between(t, estimate - 2.0 * std * scale, estimate + 2.0 * std * scale, color="r", alpha=0.18,
+                                lw=0, label="estimate ± 2σ")
             ax.set_ylabel(f"{est} [{unit}]")
             ax.grid(True, alpha=0.3)
         np.atleast_1d(axes)[0].legend(loc="upper right", fontsize=8)

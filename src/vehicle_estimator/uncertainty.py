@@ -1,0 +1,398 @@
+"""The 1σ of every estimate, and the validity flags derived from it.
+
+Every output of the estimator gets a standard deviation in its own unit (``<output>_std``):
+
+- from a block's own covariance where it has one: the velocity Kalman filter's P11, the
+  lateral-force UKF's P of the axle forces, the mass RLS's P scaled by its residual σ_e, the
+  cornering-stiffness RLS's with its errors-in-variables attenuation (``cornering_stiffness``);
+- from an error model propagated through the block where it has none: the body angles (the 1-DOF
+  roll and pitch model's steady gain, Eq. 3-5, times what the data sheet and the accelerometer
+  leave open), the vertical forces (Eqs. 3-21…3-27 differentiated by the COG height, the mass and
+  the accelerometer offsets), the longitudinal forces (the effective radius and the torque gain,
+  F_x = (T − I_ω ω̇) / R_e), the road angles (the offsets over g, and the body angle they are
+  taken relative to);
+- always including what the sensors and the data sheet leave open (``SensorSpec``,
+  ``DatasheetSpread``): with an IMU and wheel speeds only, a constant a_y offset and a constant bank
+  give the same readings, so σ_bank never falls below σ_ay-offset / g; the a_x offset is separated
+  from the grade only once the mass identification has found it as its intercept.
+
+Each model is a sum of independent terms in quadrature, σ² = Σ (c_i f_i)²: the f_i are the
+physical terms above, signals the estimator has, and each empirical c_i (``ErrorModelGains``: what
+the physics leaves unexplained — the observers' transient lag, the tire models' error) was fitted
+once on the tuning set by ``benchmarks/fit_uncertainty.py`` (non-negative least squares of the
+squared errors on the squared terms, one parameter set for every car and world).
+
+Validity flags. ``ValidityBounds`` declares, per flag, the error a user accepts; the flag is true
+exactly when the estimate's 99 % interval (±2.576 σ) lies within it and the block's own gates
+(converged, excited, a recent saturation) hold: a valid estimate has an error beyond its bound in
+at most 1 % of the samples, if the σ is honest.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from vehicle_common.checks import check_ranges
+
+from .estimator_io import EstimatorOutput
+from .parameters import GRAVITY_M_S2, VehicleModelParameters
+
+__all__ = ["SensorSpec", "DatasheetSpread", "ValidityBounds", "ErrorModelGains", "OutputUncertainty", "BlockStates",
+           "CONFIDENCE_99", "body_angle_gain", "quadrature"]
+
+CONFIDENCE_99 = 2.576  # two-sided 99 % quantile of the normal distribution
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """What the sensors' data sheets leave open, 1σ (defaults: an automotive-grade MEMS IMU, a
+    calibrated torque estimate and a steering-angle sensor after end-of-line calibration)."""
+
+    accel_offset_std_m_s2: float = 0.1  # each accelerometer axis's offset (≈ 10 mg)
+    gyro_offset_std_rad_s: float = 0.003  # each gyro's offset (≈ 0.17 °/s)
+    torque_gain_relative_std: float = 0.02  # the wheel-torque signal's gain error
+    steering_offset_std_rad: float = 0.01  # the steering-wheel angle's offset (road wheel: over the ratio)
+
+    RANGES = (("accel_offset_std_m_s2", 0.0, 5.0), ("gyro_offset_std_rad_s", 0.0, 1.0),
+              ("torque_gain_relative_std", 0.0, 1.0), ("steering_offset_std_rad", 0.0, 1.0))
+
+    def __post_init__(self) -> None:
+        check_ranges(self, self.RANGES, "sensor-spec uncertainty")
+
+
+@dataclass(frozen=True)
+class DatasheetSpread:
+    """What the vehicle data sheet leaves open, 1σ relative to its value (defaults: a careful
+    data sheet — the payload unknown, a K&C rig's stiffnesses), and the road-friction prior's
+    spread (dry asphalt to snow)."""
+
+    mass_relative_std: float = 0.10  # the unknown payload
+    cog_height_relative_std: float = 0.03
+    inertia_relative_std: float = 0.06
+    roll_stiffness_relative_std: float = 0.09
+    pitch_stiffness_relative_std: float = 0.09
+    effective_radius_relative_std: float = 0.012
+    road_friction_std: float = 0.3  # of the friction prior, before a tire has shown its peak
+
+    RANGES = (("mass_relative_std", 0.0, 2.0), ("cog_height_relative_std", 0.0, 1.0),
+              ("inertia_relative_std", 0.0, 1.0), ("roll_stiffness_relative_std", 0.0, 1.0),
+              ("pitch_stiffness_relative_std", 0.0, 1.0), ("effective_radius_relative_std", 0.0, 0.5),
+              ("road_friction_std", 0.0, 2.0))
+
+    def __post_init__(self) -> None:
+        check_ranges(self, self.RANGES, "data-sheet uncertainty")
+
+
+@dataclass(frozen=True)
+class ValidityBounds:
+    """The error each validity flag vouches for: true when ±2.576 σ lies within it."""
+
+    mass_relative_error: float = 0.08  # mass_converged: |m̂ − m| within 8 % of m̂
+    cornering_stiffness_relative_error: float = 0.3  # cornering_stiffness_valid: both axles within 30 %
+    road_friction_error: float = 0.15  # road_friction_valid: |μ̂ − μ| within 0.15
+
+    RANGES = (("mass_relative_error", 1e-4, 10.0), ("cornering_stiffness_relative_error", 1e-4, 10.0),
+              ("road_friction_error", 1e-4, 10.0))
+
+    def __post_init__(self) -> None:
+        check_ranges(self, self.RANGES, "validity bound")
+
+
+@dataclass(frozen=True)
+class ErrorModelGains:
+    """The error models' empirical coefficients (module docstring), fitted on the tuning set's world
+    draws (``python benchmarks/fit_uncertainty.py --set tuning --worlds 2``: 24 runs, every rig);
+    0 where a term explained nothing there."""
+
+    vx_floor_m_s: float = 0.075
+    vx_covariance_scale: float = 0.0  # on the Kalman filter's √P11
+    vx_per_accel_s: float = 0.0  # slip and latency: [m/s per m/s²] of |a_x|
+    vx_per_variance_s_per_m: float = 88  # on P11: the open-loop drift while few wheels are valid
+    vy_floor_m_s: float = 0.0074
+    vy_per_accel_s: float = 0.14  # [m/s per m/s²] of |a_y|
+    vy_per_sideslip_accel_s: float = 0.15  # [m/s per m/s²] of |a_y − ψ̇ v̂_x| (= |v̇_y|): transients
+    roll_floor_rad: float = 0.0019
+    roll_per_rate_s: float = 0.24  # the observer's transient lag [rad per rad/s]
+    pitch_floor_rad: float = 0.0018
+    pitch_per_rate_s: float = 0.18
+    fx_floor_n: float = 23
+    fx_relative: float = 0.054  # the wheel-dynamics model's error, relative to |F_x|
+    fy_floor_n: float = 45
+    fy_covariance_scale: float = 64  # on the UKF's axle-force √P
+    fy_relative: float = 0.22  # relative to the axle's |F_y|
+    fy_per_yaw_moment: float = 0.5  # on I_zz |ψ̈| / L: the yaw-acceleration derivative's lag and noise
+    fz_floor_n: float = 231.0
+    fz_per_accel_kg: float = 38  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
+    mass_covariance_scale: float = 2.9  # on the RLS's σ_e √P (the regressor's errors)
+    mass_floor_relative: float = 0.015  # while identifying
+    mass_converged_floor_relative: float = 0.017  # once the stop rule has ended the identification
+    road_floor_rad: float = 0.0063
+    road_per_accel_rad_s2_per_m: float = 0.0  # [rad per m/s²] of the road-plane specific force
+    friction_floor: float = 0.038  # a saturation sample's own error
+    friction_per_s: float = 0.0  # growth [1/s] since the last saturation sample
+    gyro_calibrated_std_rad_s: float = 3e-4  # a gyro bias found at standstill
+    cornering_covariance_scale: float = 0.0  # on the RLS's relative σ (its residuals are not white)
+    cornering_attenuation_scale: float = 0.98  # on the errors-in-variables attenuation
+    cornering_unexplained_scale: float = 2.2  # on the share of the slip difference the regression leaves
+    cornering_floor_relative: float = 0.14  # the linear single-track model's own error
+
+    RANGES = ()  # every coefficient in [0, 1e6] (set below from the fields)
+
+    def __post_init__(self) -> None:
+        check_ranges(self, self.RANGES, "error-model gain")
+
+
+ErrorModelGains.RANGES = tuple((f.name, 0.0, 1e6) for f in fields(ErrorModelGains))
+
+
+def quadrature(*terms: float) -> float:
+    """√(Σ t²): independent error terms combined."""
+    return math.sqrt(sum(t * t for t in terms))
+
+
+def body_angle_gain(mass_kg: float, arm_m: float, stiffness_n_m_per_rad: float) -> float:
+    """The steady body angle per specific force [rad per m/s²] of the 1-DOF model of Eq. 3-3 with
+    its gravity term, m H / (K − m g H) (Eq. 3-5): how an accelerometer offset enters roll or
+    pitch."""
+    return mass_kg * arm_m / (stiffness_n_m_per_rad - mass_kg * GRAVITY_M_S2 * arm_m)
+
+
+@dataclass
+class BlockStates:
+    """What the error models read of the blocks each step (each named by its block)."""
+
+    vx_variance: float = 0.0  # LongitudinalVelocityKF.vx_variance [(m/s)²]
+    axle_force_std: tuple[float, float] = (0.0, 0.0)  # LateralForceEstimator.axle_force_std [N]
+    yaw_moment_force: float = 0.0  # LateralForceEstimator.yaw_moment_force [N]
+    mass_identified: bool = False  # MassIdentification.identified
+    load_may_change: bool = False  # stood long enough for a load change (the composition's standstill)
+    mass_covariance_std: tuple[float, float] = (0.0, 0.0)  # MassIdentification.covariance_std() [kg, m/s²]
+    bias_identified: bool = False  # MassIdentification.bias_identified
+    cornering_prior_std: tuple[float, float] = (0.0, 0.0)  # CorneringStiffnessIdentification.std() [N/rad]
+    # (covariance_relative_std(), attenuation, unexplained_share) once ``in_use``, else None
+    cornering_terms: tuple[tuple[float, float], tuple[float, float], float] | None = None
+    friction_identified: bool = False  # RoadFrictionEstimator.identified
+    friction_spread: float = 0.0  # RoadFrictionEstimator.sample_spread
+    friction_age_s: float = math.inf  # RoadFrictionEstimator.since_evidence
+    gyros_calibrated: bool = False  # StandstillGyroCalibration.calibrated
+
+
+class OutputUncertainty:
+    """``reset()``, then ``step(...)`` once per estimator step after every block: fills the
+    ``*_std`` fields of the step's ``EstimatorOutput`` and derives its validity flags.
+
+    With ``record_terms`` set, ``terms`` keeps per output the last step's
+    (fixed variance, features, ``ErrorModelGains`` names) with σ² = fixed + Σ (c_i f_i)²: what the
+    fitting script fits the coefficients on."""
+
+    def __init__(self, vehicle: VehicleModelParameters, sensors: SensorSpec, sheet: DatasheetSpread,
+                 bounds: ValidityBounds, gains: ErrorModelGains) -> None:
+        self.vehicle, self.sensors, self.sheet, self.bounds, self.gains = vehicle, sensors, sheet, bounds, gains
+        v = vehicle
+        self._roll_gain = body_angle_gain(v.mass_kg, v.roll_arm_m, v.roll_stiffness_n_m_per_rad)
+        self._pitch_gain = body_angle_gain(v.mass_kg, abs(v.pitch_arm_m), v.pitch_stiffness_n_m_per_rad)
+        self._roll_relative = math.hypot(sheet.roll_stiffness_relative_std, sheet.cog_height_relative_std)
+        self._pitch_relative = math.hypot(sheet.pitch_stiffness_relative_std, sheet.cog_height_relative_std)
+        self._fx_sheet = math.hypot(sheet.effective_radius_relative_std, sensors.torque_gain_relative_std)
+        wheelbase = v.wheelbase_m
+        self._axle_share = (v.cog_to_rear_axle_m / wheelbase, v.cog_to_front_axle_m / wheelbase)
+        self._tracks = (v.track_front_m, v.track_rear_m)
+        self._half_height_per_wheelbase = v.cog_height_m / (2.0 * wheelbase)
+        self.record_terms = False
+        self.reset()
+
+    def reset(self) -> None:
+        self.terms: dict[str, tuple | None] = {}
+
+    def step(self, out: EstimatorOutput, ax_road: float, ay_road: float, rates: tuple[float, float, float],
+             blocks: BlockStates) -> EstimatorOutput:
+        """Fill ``out``'s σ fields and validity flags from this step's road-plane specific forces,
+        body rates (p, q, r) and the blocks' states; ``out``'s flags enter as the blocks' own
+        gates and can only be made stricter."""
+        s, g = self.sensors, self.gains
+        # the a_x offset is the mass RLS's intercept once identified, else the data sheet's
+        accel_x_std = s.accel_offset_std_m_s2
+        if blocks.bias_identified:
+            accel_x_std = min(accel_x_std, g.mass_covariance_scale * blocks.mass_covariance_std[1])
+        self._motion(out, ax_road, ay_road, rates, blocks.vx_variance, accel_x_std)
+        self._identified(out, blocks)
+        self._forces(out, ax_road, ay_road, blocks, accel_x_std)
+        grav = GRAVITY_M_S2
+        # road angles: the offsets over g (a constant offset and a constant road angle give the
+        # same readings), the body angle they are taken relative to, and the observers' own error
+        road_floor2 = g.road_floor_rad ** 2
+        out.road_bank_std = math.sqrt((s.accel_offset_std_m_s2 / grav) ** 2 + out.roll_std ** 2 + road_floor2
+                                      + (g.road_per_accel_rad_s2_per_m * ay_road) ** 2)
+        out.road_grade_std = math.sqrt((accel_x_std / grav) ** 2 + out.pitch_std ** 2 + road_floor2
+                                       + (g.road_per_accel_rad_s2_per_m * ax_road) ** 2)
+        gyro_std = min(g.gyro_calibrated_std_rad_s if blocks.gyros_calibrated else s.gyro_offset_std_rad_s,
+                       s.gyro_offset_std_rad_s)
+        out.sensor_bias_std = (accel_x_std, gyro_std, gyro_std, gyro_std)
+        if self.record_terms:
+            self.terms = self._terms(out, ax_road, ay_road, rates, blocks, accel_x_std)
+        self._flags(out)
+        return out
+
+    def _motion(self, out: EstimatorOutput, ax_road: float, ay_road: float, rates: tuple[float, float, float],
+                vx_variance: float, accel_x_std: float) -> None:
+        """σ of v_x, v_y, roll and pitch."""
+        d, g = self.sheet, self.gains
+        # v_x: the filter's P11 (its drift while few wheels are valid), the effective radius's scale
+        vx_radius = d.effective_radius_relative_std * out.vx
+        out.vx_std = math.sqrt(g.vx_covariance_scale ** 2 * vx_variance + vx_radius * vx_radius
+                               + g.vx_floor_m_s ** 2 + (g.vx_per_accel_s * ax_road) ** 2
+                               + (g.vx_per_variance_s_per_m * vx_variance) ** 2)
+        # v_y: an observer without a covariance; its error grows with the lateral excitation
+        sideslip_accel = ay_road - rates[2] * out.vx  # v̇_y of the kinematics (Eq. 3-61)
+        out.vy_std = math.sqrt(g.vy_floor_m_s ** 2 + (g.vy_per_accel_s * ay_road) ** 2
+                               + (g.vy_per_sideslip_accel_s * sideslip_accel) ** 2)
+        # roll and pitch: the model's steady gain (Eq. 3-5) times the offsets, the data sheet's
+        # stiffness and COG height on the angle, the observer's lag in transients
+        roll_offset = self.sensors.accel_offset_std_m_s2 * self._roll_gain
+        roll_sheet = self._roll_relative * out.roll
+        out.roll_std = math.sqrt(roll_offset * roll_offset + roll_sheet * roll_sheet + g.roll_floor_rad ** 2
+                                 + (g.roll_per_rate_s * rates[0]) ** 2)
+        pitch_offset = accel_x_std * self._pitch_gain
+        pitch_sheet = self._pitch_relative * out.pitch
+        out.pitch_std = math.sqrt(pitch_offset * pitch_offset + pitch_sheet * pitch_sheet + g.pitch_floor_rad ** 2
+                                  + (g.pitch_per_rate_s * rates[1]) ** 2)
+
+    def _identified(self, out: EstimatorOutput, blocks: BlockStates) -> None:
+        """σ of the mass, the cornering stiffnesses and the road friction."""
+        d, g = self.sheet, self.gains
+        mass = out.mass
+        # mass: the prior's spread (the unknown payload) until the RLS has its own estimate, and
+        # again from a stop long enough for a load change until the RLS has re-identified it
+        nominal_std = d.mass_relative_std * self.vehicle.mass_kg
+        if blocks.mass_identified and not blocks.load_may_change:
+            rls_std = g.mass_covariance_scale * blocks.mass_covariance_std[0]
+            floor = (g.mass_converged_floor_relative if out.mass_converged else g.mass_floor_relative) * mass
+            out.mass_std = min(nominal_std, math.sqrt(rls_std * rls_std + floor * floor))
+        else:
+            out.mass_std = nominal_std
+        # cornering stiffness: the prior's until the identification is in use, then its RLS
+        # covariance, its errors-in-variables attenuation and the share of y it leaves unexplained
+        if blocks.cornering_terms is None:
+            out.cornering_stiffness_std = blocks.cornering_prior_std
+        else:
+            (rls_f, rls_r), (att_f, att_r), unexplained = blocks.cornering_terms
+            cov, att = g.cornering_covariance_scale, g.cornering_attenuation_scale
+            model = math.hypot(g.cornering_unexplained_scale * unexplained, g.cornering_floor_relative)
+            front, rear = out.cornering_stiffness
+            out.cornering_stiffness_std = (front * quadrature(cov * rls_f, att * att_f, model),
+                                           rear * quadrature(cov * rls_r, att * att_r, model))
+        # road friction: the prior's spread until a tire has shown its peak
+        if blocks.friction_identified:
+            age = g.friction_per_s * blocks.friction_age_s if g.friction_per_s > 0.0 else 0.0  # (0 · ∞)
+            out.road_friction_std = min(d.road_friction_std, quadrature(g.friction_floor, blocks.friction_spread, age))
+        else:
+            out.road_friction_std = d.road_friction_std
+
+    def _forces(self, out: EstimatorOutput, ax_road: float, ay_road: float, blocks: BlockStates,
+                accel_x_std: float) -> None:
+        """σ of the tire forces: F_z from Eqs. 3-21…3-27 differentiated by H, m and the offsets;
+        F_y from the UKF's covariance, the model's error, the mass and the a_y offset, split as
+        the force (Eqs. 3-47…3-50); F_x from the radius, the torque gain and the wheel model."""
+        g = self.gains
+        mass = out.mass
+        mass_relative = out.mass_std / mass if mass > 0.0 else 1.0
+        accel_y_std = self.sensors.accel_offset_std_m_s2
+        abs_ax, abs_ay = abs(ax_road), abs(ay_road)
+        longitudinal = mass * abs_ax * self._half_height_per_wheelbase  # load transfer per wheel
+        longitudinal_offset = mass * accel_x_std * self._half_height_per_wheelbase
+        dynamic = g.fz_per_accel_kg * (abs_ax + abs_ay)
+        fz_floor2 = g.fz_floor_n ** 2 + dynamic * dynamic
+        fx_relative2 = self._fx_sheet ** 2 + g.fx_relative ** 2
+        fx_floor2 = g.fx_floor_n ** 2
+        yaw_moment2 = (g.fy_per_yaw_moment * blocks.yaw_moment_force) ** 2
+        h_rel = self.sheet.cog_height_relative_std
+        fz, fy, fx = out.fz, out.fy, out.fx
+        fz_std, fy_std, fx_std = [0.0] * 4, [0.0] * 4, [0.0] * 4
+        for axle in (0, 1):
+            axle_mass = mass * self._axle_share[axle]
+            lateral = axle_mass * self.vehicle.cog_height_m / self._tracks[axle]
+            transfer = h_rel * (longitudinal + lateral * abs_ay)
+            offsets2 = longitudinal_offset ** 2 + (lateral * accel_y_std) ** 2
+            axle_fy = fy[2 * axle] + fy[2 * axle + 1]
+            ukf = g.fy_covariance_scale * blocks.axle_force_std[axle]
+            relative = math.hypot(g.fy_relative, mass_relative) * axle_fy
+            axle_fy_std = math.sqrt(ukf * ukf + relative * relative + (axle_mass * accel_y_std) ** 2 + yaw_moment2)
+            axle_load = fz[2 * axle] + fz[2 * axle + 1]
+            for w in (2 * axle, 2 * axle + 1):
+                load = fz[w]
+                weight = mass_relative * load
+                fz_std[w] = math.sqrt(transfer * transfer + weight * weight + offsets2 + fz_floor2)
+                share = load / axle_load if axle_load > 1.0 else 0.5
+                fy_std[w] = math.hypot(share * axle_fy_std, g.fy_floor_n)
+                fx_std[w] = math.sqrt(fx_floor2 + fx_relative2 * fx[w] * fx[w])
+        out.fx_std, out.fy_std, out.fz_std = tuple(fx_std), tuple(fy_std), tuple(fz_std)
+
+    def _flags(self, out: EstimatorOutput) -> None:
+        """Each flag: the block's gates, and the 99 % interval within the declared bound."""
+        b = self.bounds
+        out.mass_converged = out.mass_converged and CONFIDENCE_99 * out.mass_std <= b.mass_relative_error * out.mass
+        front, rear = out.cornering_stiffness
+        std_front, std_rear = out.cornering_stiffness_std
+        bound = b.cornering_stiffness_relative_error / CONFIDENCE_99
+        out.cornering_stiffness_valid = (out.cornering_stiffness_valid and std_front <= bound * front
+                                         and std_rear <= bound * rear)
+        out.road_friction_valid = (out.road_friction_valid
+                                   and CONFIDENCE_99 * out.road_friction_std <= b.road_friction_error)
+
+    def _terms(self, out: EstimatorOutput, ax_road: float, ay_road: float, rates: tuple[float, float, float],
+               blocks: BlockStates, accel_x_std: float) -> dict[str, tuple | None]:
+        """Per output (fixed variance, features, their ``ErrorModelGains`` names): the models above
+        with the empirical coefficients taken out."""
+        s, d, g = self.sensors, self.sheet, self.gains
+        grav, mass = GRAVITY_M_S2, out.mass
+        abs_ax, abs_ay = abs(ax_road), abs(ay_road)
+        accel_y_std = s.accel_offset_std_m_s2
+        roll_fixed = (accel_y_std * self._roll_gain) ** 2 + (self._roll_relative * out.roll) ** 2
+        pitch_fixed = (accel_x_std * self._pitch_gain) ** 2 + (self._pitch_relative * out.pitch) ** 2
+        mass_rls = blocks.mass_covariance_std[0]
+        # the mass only where the RLS's σ is reported (not the prior's); the stop rule picks the floor
+        rls_reported = (blocks.mass_identified and not blocks.load_may_change
+                        and out.mass_std < d.mass_relative_std * self.vehicle.mass_kg)
+        converged = out.mass_converged  # the block's own gate (``_flags`` runs after)
+        terms: dict[str, tuple | None] = {
+            "vx": ((d.effective_radius_relative_std * out.vx) ** 2,
+                   (math.sqrt(blocks.vx_variance), 1.0, abs_ax, blocks.vx_variance),
+                   ("vx_covariance_scale", "vx_floor_m_s", "vx_per_accel_s", "vx_per_variance_s_per_m")),
+            "vy": (0.0, (1.0, abs_ay, abs(ay_road - rates[2] * out.vx)),
+                   ("vy_floor_m_s", "vy_per_accel_s", "vy_per_sideslip_accel_s")),
+            "roll": (roll_fixed, (1.0, rates[0]), ("roll_floor_rad", "roll_per_rate_s")),
+            "pitch": (pitch_fixed, (1.0, rates[1]), ("pitch_floor_rad", "pitch_per_rate_s")),
+            "mass": (0.0, (mass_rls, 0.0 if converged else mass, mass if converged else 0.0),
+                     ("mass_covariance_scale", "mass_floor_relative", "mass_converged_floor_relative"))
+            if rls_reported else None,
+            "road_bank": ((accel_y_std / grav) ** 2 + out.roll_std ** 2, (1.0, abs_ay),
+                          ("road_floor_rad", "road_per_accel_rad_s2_per_m")),
+            "road_grade": ((accel_x_std / grav) ** 2 + out.pitch_std ** 2, (1.0, abs_ax),
+                           ("road_floor_rad", "road_per_accel_rad_s2_per_m")),
+            "road_friction": (blocks.friction_spread ** 2, (1.0, blocks.friction_age_s),
+                              ("friction_floor", "friction_per_s")) if blocks.friction_identified else None,
+        }
+        if blocks.cornering_terms is not None:
+            names = ("cornering_covariance_scale", "cornering_attenuation_scale", "cornering_unexplained_scale",
+                     "cornering_floor_relative")
+            (rls_f, rls_r), (att_f, att_r), unexplained = blocks.cornering_terms
+            for name, c, rls, att in (("front", out.cornering_stiffness[0], rls_f, att_f),
+                                      ("rear", out.cornering_stiffness[1], rls_r, att_r)):
+                terms[f"cornering_stiffness_{name}"] = (0.0, (c * rls, c * att, c * unexplained, c), names)
+        mass_relative = out.mass_std / mass if mass > 0.0 else 1.0
+        fz_floor2 = g.fz_floor_n ** 2 + (g.fz_per_accel_kg * (abs_ax + abs_ay)) ** 2
+        for w in range(4):
+            axle = w // 2
+            axle_load = out.fz[2 * axle] + out.fz[2 * axle + 1]
+            share = out.fz[w] / axle_load if axle_load > 1.0 else 0.5
+            axle_fy = out.fy[2 * axle] + out.fy[2 * axle + 1]
+            axle_mass = mass * self._axle_share[axle]
+            terms[f"fx_{w}"] = ((self._fx_sheet * out.fx[w]) ** 2, (1.0, abs(out.fx[w])), ("fx_floor_n", "fx_relative"))
+            terms[f"fy_{w}"] = (share ** 2 * ((mass_relative * axle_fy) ** 2 + (axle_mass * accel_y_std) ** 2),
+                                (share * blocks.axle_force_std[axle], share * abs(axle_fy), 1.0,
+                                 share * abs(blocks.yaw_moment_force)),
+                                ("fy_covariance_scale", "fy_relative", "fy_floor_n", "fy_per_yaw_moment"))
+            terms[f"fz_{w}"] = (out.fz_std[w] ** 2 - fz_floor2, (1.0, abs_ax + abs_ay),
+                                ("fz_floor_n", "fz_per_accel_kg"))
+        return terms

@@ -1,0 +1,207 @@
+"""The 1σ outputs and the flags derived from them: analytic cases where the right σ is known, the
+sensors' unobservable offsets, and flags that never vouch beyond their bound."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from vehicle_estimator import EstimatorOutput, IntegratedEstimator, SensorSample
+from vehicle_estimator.cornering_stiffness import CorneringStiffnessIdentification
+from vehicle_estimator.estimator_parameters import EstimatorParameters
+from vehicle_estimator.filters import RecursiveLeastSquares2
+from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS, STD_OUTPUTS
+from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF
+from vehicle_estimator.parameters import GRAVITY_M_S2, VehicleModelParameters
+from vehicle_estimator.uncertainty import (
+    CONFIDENCE_99,
+    BlockStates,
+    DatasheetSpread,
+    ErrorModelGains,
+    OutputUncertainty,
+    SensorSpec,
+    ValidityBounds,
+    body_angle_gain,
+)
+
+V = VehicleModelParameters()
+
+
+def test_every_estimate_has_a_std_output_in_its_unit():
+    real = [s for s in OUTPUTS if s.type == "Real" and s.std_of is None]
+    assert {s.name for s in real} == set(STD_OUTPUTS)
+    by_name = {s.name: s for s in OUTPUTS}
+    for name, std in STD_OUTPUTS.items():
+        assert std == f"{name}_std" and by_name[std].unit == by_name[name].unit
+    out = IntegratedEstimator().step(SensorSample(), 0.005).values()
+    assert all(math.isfinite(out[std]) and out[std] > 0.0 for std in STD_OUTPUTS.values())
+
+
+def test_the_velocity_filter_variance_is_its_error_variance():
+    """A Kalman filter on its own linear model: v_x a random walk driven by an acceleration with a
+    random-walk bias, four wheel measurements of known noise; across runs the error variance of
+    v̂_x equals the filter's P11 (which ``vx_std`` is built on)."""
+    gains = LongitudinalVelocityGains()
+    dt, steps, runs = 0.005, 600, 300
+    rng = np.random.default_rng(7)
+    errors = []
+    variance = None
+    for _ in range(runs):
+        kf = LongitudinalVelocityKF(V, gains)
+        kf.reset(10.0)
+        vx, bias = 10.0 + rng.normal(0.0, math.sqrt(gains.initial_covariance_m2_s2)), 0.0
+        for _ in range(steps):
+            accel = 0.5
+            bias += rng.normal(0.0, math.sqrt(gains.process_noise_bias_m2_s4))
+            vx += dt * (accel + bias) + rng.normal(0.0, math.sqrt(gains.process_noise_velocity_m2_s2))
+            kf.predict(accel, dt)
+            for _ in range(4):
+                kf.update(vx + rng.normal(0.0, math.sqrt(gains.measurement_noise_m2_s2)))
+        errors.append(kf.vx - vx)
+        variance = kf.vx_variance
+    assert np.var(errors) == pytest.approx(variance, rel=0.2)
+
+
+def test_an_rls_with_known_noise_has_the_spread_its_covariance_says():
+    """y = φ1 θ1 + φ2 θ2 + e with white e of σ 0.3: the spread of θ̂ over 300 runs is σ √P."""
+    rng = np.random.default_rng(3)
+    theta = (2.0, -1.0)
+    estimates, predicted = [], []
+    for _ in range(300):
+        rls = RecursiveLeastSquares2((0.0, 0.0), 1e6, 1.0)
+        for _ in range(200):
+            phi1, phi2 = rng.normal(), rng.normal()
+            rls.step(phi1 * theta[0] + phi2 * theta[1] + rng.normal(0.0, 0.3), phi1, phi2)
+        estimates.append(rls.theta[0])
+        predicted.append(0.3 * math.sqrt(rls.p11))
+    assert np.std(estimates) == pytest.approx(np.mean(predicted), rel=0.15)
+
+
+def test_noise_only_forces_are_not_an_identification():
+    """Driving straight, the lateral forces are the force estimates' noise: whatever the RLS
+    fits, its errors-in-variables attenuation is near 1 and it is never valid."""
+    block = CorneringStiffnessIdentification(V)
+    rng = np.random.default_rng(1)
+    load = V.mass_kg * GRAVITY_M_S2 / 2
+    for _ in range(6000):  # 30 s at 25 m/s, steering noise only
+        fy = tuple(rng.normal(0.0, 0.05 * load / 2) for _ in range(4))
+        block.step(fy, rng.normal(0.0, 0.001), rng.normal(0.0, 0.002), 25.0, 0.0, 0.0, 0.005,
+                   axle_force_std=(0.05 * load / math.sqrt(2), 0.05 * load / math.sqrt(2)))
+    assert block.excited_time > 3.0
+    assert not block.valid
+    assert min(block.attenuation) > 0.5 and block.unexplained_share > 0.9
+
+
+def _uncertainty(**overrides) -> OutputUncertainty:
+    return OutputUncertainty(V, SensorSpec(), DatasheetSpread(), ValidityBounds(), replace(ErrorModelGains(),
+                                                                                            **overrides))
+
+
+def test_the_road_angles_never_claim_more_than_the_offsets_allow():
+    """A constant a_y offset and a constant bank read the same: σ_bank ≥ σ_ay-offset / g, and
+    σ_grade ≥ σ_ax-offset / g until the mass identification has found the a_x offset."""
+    model = _uncertainty(road_floor_rad=0.0, roll_floor_rad=0.0, roll_per_rate_s=0.0)
+    spec = SensorSpec()
+    out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), BlockStates())
+    assert out.road_bank_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
+    assert out.road_grade_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
+    found = BlockStates(bias_identified=True, mass_identified=True, mass_covariance_std=(10.0, 0.01))
+    out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), found)
+    assert out.road_bank_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
+    assert out.road_grade_std < 0.5 * spec.accel_offset_std_m_s2 / GRAVITY_M_S2
+    assert out.sensor_bias_std[0] == pytest.approx(ErrorModelGains().mass_covariance_scale * 0.01)
+
+
+def test_the_body_angles_carry_the_offsets_through_the_roll_model():
+    """An a_y offset δ tilts the 1-DOF model's angle by m H δ / (K − m g H) (Eq. 3-5)."""
+    model = _uncertainty(roll_floor_rad=0.0, roll_per_rate_s=0.0)
+    out = model.step(EstimatorOutput(mass=V.mass_kg), 0.0, 0.0, (0.0, 0.0, 0.0), BlockStates())
+    gain = body_angle_gain(V.mass_kg, V.roll_arm_m, V.roll_stiffness_n_m_per_rad)
+    assert gain == pytest.approx(V.mass_kg * V.roll_arm_m / (V.roll_stiffness_n_m_per_rad
+                                                             - V.mass_kg * GRAVITY_M_S2 * V.roll_arm_m))
+    assert out.roll_std == pytest.approx(SensorSpec().accel_offset_std_m_s2 * gain)
+
+
+def test_the_vertical_forces_carry_the_cog_height():
+    """Braking at 8 m/s²: the load transfer m a H / L per axle is uncertain by the COG height's share."""
+    model = _uncertainty(fz_floor_n=0.0, fz_per_accel_kg=0.0)
+    sheet, spec = DatasheetSpread(), SensorSpec()
+    fz = (6000.0, 6000.0, 3000.0, 3000.0)
+    out = model.step(EstimatorOutput(mass=V.mass_kg, fz=fz), -8.0, 0.0, (0.0, 0.0, 0.0),
+                     BlockStates(mass_identified=False))
+    transfer = V.mass_kg * 8.0 * V.cog_height_m / (2 * V.wheelbase_m)
+    offset = V.mass_kg * spec.accel_offset_std_m_s2 * V.cog_height_m / (2 * V.wheelbase_m)
+    lateral_offset = V.mass_kg * V.cog_to_rear_axle_m / V.wheelbase_m * V.cog_height_m / V.track_front_m
+    lateral_offset *= spec.accel_offset_std_m_s2
+    weight = sheet.mass_relative_std * fz[0]
+    expected = math.sqrt((sheet.cog_height_relative_std * transfer) ** 2 + weight ** 2 + offset ** 2
+                         + lateral_offset ** 2)
+    assert out.fz_std[0] == pytest.approx(expected)
+
+
+def test_a_flag_is_true_only_while_its_99_percent_interval_is_within_its_bound():
+    bounds = ValidityBounds()
+    model = OutputUncertainty(V, SensorSpec(), DatasheetSpread(), bounds, ErrorModelGains())
+    tight = BlockStates(mass_identified=True, mass_covariance_std=(1.0, 0.01), friction_identified=True,
+                        friction_age_s=0.5)
+    out = model.step(EstimatorOutput(mass=V.mass_kg, mass_converged=True, road_friction_valid=True), 0.0, 0.0,
+                     (0.0, 0.0, 0.0), tight)
+    assert out.mass_converged == (CONFIDENCE_99 * out.mass_std <= bounds.mass_relative_error * out.mass)
+    assert out.road_friction_valid == (CONFIDENCE_99 * out.road_friction_std <= bounds.road_friction_error)
+    assert out.mass_converged and out.road_friction_valid
+    # the block's own gate can only make it stricter
+    out = model.step(EstimatorOutput(mass=V.mass_kg, mass_converged=False), 0.0, 0.0, (0.0, 0.0, 0.0), tight)
+    assert not out.mass_converged
+    # a σ beyond the bound: false whatever the block says
+    loose = BlockStates(mass_identified=True, mass_covariance_std=(500.0, 0.01), friction_identified=True,
+                        friction_spread=0.3, friction_age_s=0.5)
+    out = model.step(EstimatorOutput(mass=V.mass_kg, mass_converged=True, road_friction_valid=True), 0.0, 0.0,
+                     (0.0, 0.0, 0.0), loose)
+    assert not out.mass_converged and not out.road_friction_valid
+
+
+def _crowned_highway(seed: int):
+    """The mixed drive's 80 km/h stretch on its 2 % crown, on a world the defaults were not tuned on."""
+    from vehicle_plant.maneuvers import maneuver
+    from vehicle_plant.simulation import run_maneuver
+    from vehicle_rigs.worlds import draw_world
+
+    world = draw_world(replace(maneuver("M11"), duration_s=150.0), seed, vehicle="compact_corsa")
+    run = run_maneuver(world.maneuver)
+    est = IntegratedEstimator(world.estimator)
+    columns = [run[f"meas_{n}"] for n in INPUT_NAMES]
+    for k in range(len(run["time"])):
+        yield run, k, est.step(SensorSample.from_list([float(c[k]) for c in columns]), 0.005)
+
+
+def test_on_a_crowned_highway_the_flags_and_the_bank_sigma_stay_honest():
+    """Straight at 22 m/s on a 2 % crown (a constant bank): the cornering-stiffness regression
+    sees noise, and is never valid; the bank's σ never falls below the a_y offset's over g; the
+    mass flag is true only within its bound."""
+    bounds = ValidityBounds()
+    floor = SensorSpec().accel_offset_std_m_s2 / GRAVITY_M_S2
+    valid_mass = 0
+    for run, k, out in _crowned_highway(201):
+        assert out.road_bank_std >= floor
+        if run["time"][k] > 70.0:
+            assert not out.cornering_stiffness_valid, run["time"][k]
+        if out.mass_converged:
+            valid_mass += 1
+            assert abs(out.mass - run["mass"][k]) <= bounds.mass_relative_error * out.mass
+    assert valid_mass > 0
+
+
+def test_parameters_reach_the_flat_names():
+    from vehicle_estimator.flat_parameters import flat_parameters, parameters_from_flat
+
+    flat = flat_parameters(EstimatorParameters())
+    assert flat["spec_accel_offset_std_m_s2"] == SensorSpec().accel_offset_std_m_s2
+    assert flat["sheet_cog_height_relative_std"] == DatasheetSpread().cog_height_relative_std
+    assert flat["valid_mass_relative_error"] == ValidityBounds().mass_relative_error
+    flat["valid_mass_relative_error"] = 0.2
+    assert parameters_from_flat(flat).validity.mass_relative_error == 0.2
+    with pytest.raises(ValueError, match="spec_accel_offset_std_m_s2"):
+        parameters_from_flat({**flat, "spec_accel_offset_std_m_s2": -1.0})
