@@ -34,6 +34,7 @@ from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_estimator.uncertainty import ErrorModelGains
 from vehicle_plant.maneuvers import MANEUVERS, maneuver
 from vehicle_plant.simulation import run_maneuver
+from vehicle_rigs.calibration import FLAGS
 from vehicle_rigs.evaluation_sets import SET_NAMES, evaluation_set
 from vehicle_rigs.worlds import draw_world
 
@@ -60,11 +61,21 @@ def one_run(job: tuple[str, int, int]) -> dict:
     estimator.uncertainty.record_terms = True
     columns = [run[f"meas_{n}"] for n in INPUT_NAMES]
     rows: dict[str, list] = defaultdict(list)
+    flags: dict[str, list[tuple[bool, bool]]] = defaultdict(list)  # flag → (valid, beyond its bound) per sample
+    bounds = world.estimator.validity
     for k in range(len(run["time"])):
         out = estimator.step(SensorSample.from_list([float(c[k]) for c in columns]), 0.005)
+        values = out.values()
+        for flag, (names, field, relative) in FLAGS.items():
+            bound = getattr(bounds, field)
+            beyond = False
+            for name in names:
+                estimate = values[name]
+                limit = bound * abs(estimate) if relative else bound
+                beyond = beyond or abs(estimate - float(run[TRUTH[name]][k])) > limit
+            flags[flag].append((bool(getattr(out, flag)), beyond))
         if run["time"][k] < SKIP_S or k % every:
             continue
-        values = out.values()
         for key, terms in estimator.uncertainty.terms.items():
             if terms is None:
                 continue
@@ -74,7 +85,23 @@ def one_run(job: tuple[str, int, int]) -> dict:
         for name in ("cornering_stiffness_front", "cornering_stiffness_rear", "mass", "road_friction"):
             if name not in estimator.uncertainty.terms or estimator.uncertainty.terms[name] is None:
                 rows[name].append((values[name] - float(run[TRUTH[name]][k]), values[f"{name}_std"], None))
-    return {"run": f"{rig}_w{seed}", "rows": dict(rows)}
+    return {"run": f"{rig}_w{seed}", "rows": dict(rows), "flags": _flags(flags)}
+
+
+def _flags(samples: dict[str, list[tuple[bool, bool]]]) -> dict[str, tuple[int, int, int]]:
+    """flag → (samples, valid samples, valid samples beyond the bound)."""
+    return {flag: (len(v), sum(a for a, _ in v), sum(a and b for a, b in v)) for flag, v in samples.items()}
+
+
+def print_flags(runs: list[dict]) -> None:
+    print(f"{'flag':28s} {'valid share':>11s} {'beyond, all':>11s} {'runs > 1 %':>10s}  worst run")
+    for flag in FLAGS:
+        stats = [(r["flags"][flag], r["run"]) for r in runs]
+        n, valid, beyond = (sum(s[i] for s, _ in stats) for i in range(3))
+        share = [(s[2] / s[1] if s[1] else 0.0, run) for s, run in stats]
+        worst = max(share)
+        print(f"{flag:28s} {valid / n:11.3f} {beyond / valid if valid else 0.0:11.4f} "
+              f"{sum(x > 0.01 for x, _ in share):10d}  {worst[1]} ({worst[0]:.3f})")
 
 
 def fit(runs: list[dict]) -> dict[str, float]:
@@ -169,6 +196,8 @@ def main() -> None:
     print(f"{len(runs)} runs on the {args.set} set ({', '.join(r['run'] for r in runs)})")
     print("\nthe defaults' calibration:")
     calibration(runs, None)
+    print("\nthe defaults' validity flags (valid samples whose error exceeds the flag's bound):")
+    print_flags(runs)
     if args.check:
         return
     fitted = fit(runs)

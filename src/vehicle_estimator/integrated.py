@@ -357,6 +357,7 @@ class IntegratedEstimator:
                                   if cs.in_use else None)
         states.friction_identified = friction.identified
         states.friction_spread = friction.sample_spread
+        states.friction_model_std = friction.brush_model_std
         states.friction_age_s = friction.since_evidence
         states.gyros_calibrated = self.gyro_calibration.calibrated
         return self.uncertainty.step(out, ax_road, ay_road, (p_rate, q_rate, r_rate), states)

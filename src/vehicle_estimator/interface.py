@@ -201,12 +201,12 @@ UNCERTAINTY_DESCRIPTIONS = {
                                  "below it / g",
         "gyro_offset_std_rad_s": "1 sigma of each gyro's offset (sensor data sheet), until a standstill calibrates it",
         "torque_gain_relative_std": "1 sigma of the wheel-torque signal's gain error, relative",
-        "steering_offset_std_rad": "1 sigma of the steering-wheel angle's offset",
     },
     "datasheet_spread": {
         "mass_relative_std": "1 sigma of the vehicle mass (the unknown payload) relative to mass_kg, until identified",
         "cog_height_relative_std": "1 sigma of cog_height_m, relative (the vertical forces' load transfer)",
-        "inertia_relative_std": "1 sigma of the inertias, relative",
+        "inertia_relative_std": "1 sigma of the inertias, relative (the yaw inertia splits the axles' lateral "
+                                "forces)",
         "roll_stiffness_relative_std": "1 sigma of roll_stiffness_n_m_per_rad, relative (the roll angle's scale)",
         "pitch_stiffness_relative_std": "1 sigma of pitch_stiffness_n_m_per_rad, relative (the pitch angle's scale)",
         "effective_radius_relative_std": "1 sigma of effective_radius_m, relative (v_x's and F_x's scale)",

@@ -76,6 +76,9 @@ class RoadFrictionGains:
     max_brush_correction: float = 1.25  # the brush model's μ F_z / F at most this (its shape is not the tire's)
     combined_share: float = 0.1  # axle |F_x| / F_z above it: the axle saturates in combined slip
     estimate_filter_s: float = 0.3
+    # The samples' scatter assumed before they have shown theirs (``sample_spread`` starts here at
+    # the first saturation and follows the samples' squared deviations): one sample is no proof.
+    initial_sample_spread: float = 0.3
     valid_hold_s: float = 3.0
     upper_limit: float = 2.0
 
@@ -87,7 +90,8 @@ class RoadFrictionGains:
         ("lateral_peak_share", 0.0, 1.0), ("lateral_peak_decay_per_s", 0.0, 100.0),
         ("relaxation_length_m", 0.0, 5.0), ("fallback_stiffness_per_load_per_rad", 1.0, 100.0),
         ("load_sensitivity", 0.0, 0.5), ("max_brush_correction", 1.0, 3.0),
-        ("combined_share", 0.0, 1.0), ("estimate_filter_s", 1e-3, 10.0), ("valid_hold_s", 0.0, 1000.0),
+        ("combined_share", 0.0, 1.0), ("estimate_filter_s", 1e-3, 10.0), ("initial_sample_spread", 0.0, 2.0),
+        ("valid_hold_s", 0.0, 1000.0),
         ("upper_limit", 0.1, 5.0),
     )
 
@@ -122,6 +126,7 @@ class RoadFrictionEstimator:
         self._estimate = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))
         self._highpass = [HighPass(g.lateral_highpass_s) for _ in range(3)]
         self._spread = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))  # of (sample − μ̂)²
+        self._lateral = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))  # of "the sample was an axle's"
         self.reset()
 
     def reset(self) -> None:
@@ -131,6 +136,7 @@ class RoadFrictionEstimator:
             f.reset()
         self._estimate.reset(self.gains.prior)
         self._spread.reset(0.0)
+        self._lateral.reset(0.0)
         self.identified = False
         self.since_evidence = math.inf
         self.lower_bound = 0.0
@@ -183,11 +189,15 @@ class RoadFrictionEstimator:
         self.sample = sample
         if sample is not None:
             sample = min(sample, g.upper_limit)
+            lateral_sample = 1.0 if self.source != "longitudinal" else 0.0
             if not self.identified:
                 self._estimate.reset(sample)
+                self._spread.reset(g.initial_sample_spread ** 2)
+                self._lateral.reset(lateral_sample)
                 self.identified = True
             deviation = sample - self._estimate.y
             self._spread.step(deviation * deviation, dt)
+            self._lateral.step(lateral_sample, dt)
             self.mu = self._estimate.step(sample, dt)
             self.since_evidence = 0.0
             self.lower_bound = 0.0  # a new stretch: the bound restarts from the saturation's μ
@@ -255,5 +265,18 @@ class RoadFrictionEstimator:
     @property
     def sample_spread(self) -> float:
         """The saturation samples' RMS scatter about the estimate (their low-passed squared
-        deviation), 0 before the first."""
+        deviation, from ``initial_sample_spread`` at the first), 0 before the first."""
         return math.sqrt(self._spread.y)
+
+    @property
+    def lateral_share(self) -> float:
+        """The share of the estimate's samples that came from an axle's lateral excess (through
+        the brush model, less direct than a wheel's slip), low-passed like the estimate."""
+        return self._lateral.y
+
+    @property
+    def brush_model_std(self) -> float:
+        """1σ of μ̂ from the brush model's shape (not the tire's): its correction of an axle's
+        sample lies anywhere in [1, ``max_brush_correction``], σ = (max − 1) / √12 of a uniform
+        spread over that range, relative, weighted by the share of such samples."""
+        return self._lateral.y * self.mu * (self.gains.max_brush_correction - 1.0) / math.sqrt(12.0)

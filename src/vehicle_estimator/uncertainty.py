@@ -46,16 +46,15 @@ CONFIDENCE_99 = 2.576  # two-sided 99 % quantile of the normal distribution
 
 @dataclass(frozen=True)
 class SensorSpec:
-    """What the sensors' data sheets leave open, 1σ (defaults: an automotive-grade MEMS IMU, a
-    calibrated torque estimate and a steering-angle sensor after end-of-line calibration)."""
+    """What the sensors' data sheets leave open, 1σ (defaults: an automotive-grade MEMS IMU and a
+    calibrated torque estimate)."""
 
     accel_offset_std_m_s2: float = 0.1  # each accelerometer axis's offset (≈ 10 mg)
     gyro_offset_std_rad_s: float = 0.003  # each gyro's offset (≈ 0.17 °/s)
     torque_gain_relative_std: float = 0.02  # the wheel-torque signal's gain error
-    steering_offset_std_rad: float = 0.01  # the steering-wheel angle's offset (road wheel: over the ratio)
 
     RANGES = (("accel_offset_std_m_s2", 0.0, 5.0), ("gyro_offset_std_rad_s", 0.0, 1.0),
-              ("torque_gain_relative_std", 0.0, 1.0), ("steering_offset_std_rad", 0.0, 1.0))
+              ("torque_gain_relative_std", 0.0, 1.0))
 
     def __post_init__(self) -> None:
         check_ranges(self, self.RANGES, "sensor-spec uncertainty")
@@ -122,15 +121,15 @@ class ErrorModelGains:
     fy_covariance_scale: float = 64  # on the UKF's axle-force √P
     fy_relative: float = 0.22  # relative to the axle's |F_y|
     fy_per_yaw_moment: float = 0.5  # on I_zz |ψ̈| / L: the yaw-acceleration derivative's lag and noise
-    fz_floor_n: float = 231.0
-    fz_per_accel_kg: float = 38  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
-    mass_covariance_scale: float = 2.9  # on the RLS's σ_e √P (the regressor's errors)
-    mass_floor_relative: float = 0.015  # while identifying
-    mass_converged_floor_relative: float = 0.017  # once the stop rule has ended the identification
+    fz_floor_n: float = 264.0
+    fz_per_accel_kg: float = 36  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
+    mass_covariance_scale: float = 0.0019  # on the RLS's σ_e √P (the regressor's errors)
+    mass_floor_relative: float = 0.035  # while identifying
+    mass_converged_floor_relative: float = 0.019  # once the stop rule has ended the identification
     road_floor_rad: float = 0.0063
     road_per_accel_rad_s2_per_m: float = 0.0  # [rad per m/s²] of the road-plane specific force
-    friction_floor: float = 0.038  # a saturation sample's own error
-    friction_per_s: float = 0.0  # growth [1/s] since the last saturation sample
+    friction_floor: float = 0.011  # a saturation sample's own error
+    friction_per_s: float = 0.002  # growth [1/s] since the last saturation sample
     gyro_calibrated_std_rad_s: float = 3e-4  # a gyro bias found at standstill
     cornering_covariance_scale: float = 0.0  # on the RLS's relative σ (its residuals are not white)
     cornering_attenuation_scale: float = 0.98  # on the errors-in-variables attenuation
@@ -174,6 +173,7 @@ class BlockStates:
     cornering_terms: tuple[tuple[float, float], tuple[float, float], float] | None = None
     friction_identified: bool = False  # RoadFrictionEstimator.identified
     friction_spread: float = 0.0  # RoadFrictionEstimator.sample_spread
+    friction_model_std: float = 0.0  # RoadFrictionEstimator.brush_model_std
     friction_age_s: float = math.inf  # RoadFrictionEstimator.since_evidence
     gyros_calibrated: bool = False  # StandstillGyroCalibration.calibrated
 
@@ -285,7 +285,8 @@ class OutputUncertainty:
         # road friction: the prior's spread until a tire has shown its peak
         if blocks.friction_identified:
             age = g.friction_per_s * blocks.friction_age_s if g.friction_per_s > 0.0 else 0.0  # (0 · ∞)
-            out.road_friction_std = min(d.road_friction_std, quadrature(g.friction_floor, blocks.friction_spread, age))
+            out.road_friction_std = min(d.road_friction_std, quadrature(g.friction_floor, blocks.friction_model_std,
+                                                                        blocks.friction_spread, age))
         else:
             out.road_friction_std = d.road_friction_std
 
@@ -305,7 +306,9 @@ class OutputUncertainty:
         fz_floor2 = g.fz_floor_n ** 2 + dynamic * dynamic
         fx_relative2 = self._fx_sheet ** 2 + g.fx_relative ** 2
         fx_floor2 = g.fx_floor_n ** 2
-        yaw_moment2 = (g.fy_per_yaw_moment * blocks.yaw_moment_force) ** 2
+        # I_zz ψ̈ / L splits the axle forces (Eq. 3-41 row 3): the yaw inertia's spread and the
+        # derivative's error
+        yaw_moment2 = (g.fy_per_yaw_moment ** 2 + self.sheet.inertia_relative_std ** 2) * blocks.yaw_moment_force ** 2
         h_rel = self.sheet.cog_height_relative_std
         fz, fy, fx = out.fz, out.fy, out.fx
         fz_std, fy_std, fx_std = [0.0] * 4, [0.0] * 4, [0.0] * 4
@@ -370,8 +373,9 @@ class OutputUncertainty:
                           ("road_floor_rad", "road_per_accel_rad_s2_per_m")),
             "road_grade": ((accel_x_std / grav) ** 2 + out.pitch_std ** 2, (1.0, abs_ax),
                            ("road_floor_rad", "road_per_accel_rad_s2_per_m")),
-            "road_friction": (blocks.friction_spread ** 2, (1.0, blocks.friction_age_s),
-                              ("friction_floor", "friction_per_s")) if blocks.friction_identified else None,
+            "road_friction": (blocks.friction_spread ** 2 + blocks.friction_model_std ** 2,
+                              (1.0, min(blocks.friction_age_s, 1e3)), ("friction_floor", "friction_per_s"))
+            if blocks.friction_identified else None,
         }
         if blocks.cornering_terms is not None:
             names = ("cornering_covariance_scale", "cornering_attenuation_scale", "cornering_unexplained_scale",
@@ -389,7 +393,8 @@ class OutputUncertainty:
             axle_fy = out.fy[2 * axle] + out.fy[2 * axle + 1]
             axle_mass = mass * self._axle_share[axle]
             terms[f"fx_{w}"] = ((self._fx_sheet * out.fx[w]) ** 2, (1.0, abs(out.fx[w])), ("fx_floor_n", "fx_relative"))
-            terms[f"fy_{w}"] = (share ** 2 * ((mass_relative * axle_fy) ** 2 + (axle_mass * accel_y_std) ** 2),
+            terms[f"fy_{w}"] = (share ** 2 * ((mass_relative * axle_fy) ** 2 + (axle_mass * accel_y_std) ** 2
+                                              + (d.inertia_relative_std * blocks.yaw_moment_force) ** 2),
                                 (share * blocks.axle_force_std[axle], share * abs(axle_fy), 1.0,
                                  share * abs(blocks.yaw_moment_force)),
                                 ("fy_covariance_scale", "fy_relative", "fy_floor_n", "fy_per_yaw_moment"))

@@ -18,6 +18,12 @@ from .targets import CONTROLS, targets
 
 __all__ = ["write_table", "summarize", "calibration_lines"]
 
+# The calibration's targets: a Gaussian's ±2σ covers 95 %; an honest σ is about the RMS error.
+COVERAGE_BAND = (0.90, 0.99)  # of the median run of a rig
+COVERAGE_P5_MIN = 0.80  # of its 5th-percentile run
+SHARPNESS_BAND = (0.7, 1.5)  # median σ / RMS error, median run
+FLAG_BEYOND_MAX = 0.01  # of a flag's valid samples, every run
+
 
 def write_table(rows: list[dict], path: Path) -> Path:
     """One row per run × signal (NRMS, RMS, max) with the run's description and world as columns."""
@@ -112,11 +118,18 @@ def calibration_lines(rows: list[dict]) -> list[str]:
     lines = ["uncertainty calibration (coverage: share of samples with |error| <= 2 sigma; sharpness: "
              "median sigma / RMS error):",
              f"  {'output':<26} {'rig':<5} {'runs':>4} {'cov med':>8} {'cov p5':>7} {'sharp med':>9}"]
+    met = {"median": 0, "p5": 0, "sharpness": 0}
     for (name, rig), values in sorted(by.items(), key=lambda kv: (kv[0][0], _rig_order(kv[0][1]))):
         cov = np.array([c for c, _ in values])
         sharp = np.array([h for _, h in values if math.isfinite(h)])
         shown = f"{np.median(sharp):9.2f}" if len(sharp) else f"{'-':>9}"
         lines.append(f"  {name:<26} {rig:<5} {len(cov):4d} {np.median(cov):8.3f} {np.percentile(cov, 5):7.3f} {shown}")
+        met["median"] += bool(COVERAGE_BAND[0] <= np.median(cov) <= COVERAGE_BAND[1])
+        met["p5"] += bool(np.percentile(cov, 5) >= COVERAGE_P5_MIN)
+        met["sharpness"] += bool(len(sharp) and SHARPNESS_BAND[0] <= np.median(sharp) <= SHARPNESS_BAND[1])
+    lines.append(f"  of {len(by)} (output, rig) pairs: median-run coverage in {COVERAGE_BAND[0]}-{COVERAGE_BAND[1]}: "
+                 f"{met['median']}; 5th-percentile run >= {COVERAGE_P5_MIN}: {met['p5']}; median sharpness in "
+                 f"{SHARPNESS_BAND[0]}-{SHARPNESS_BAND[1]}: {met['sharpness']}")
     lines.append("validity flags (valid: share of samples true; beyond: share of the valid samples whose error "
                  "exceeds the flag's bound):")
     lines.append(f"  {'flag':<26} {'runs valid':>10} {'valid':>7} {'beyond, all':>11} {'worst run':>9}  worst run")
@@ -127,9 +140,10 @@ def calibration_lines(rows: list[dict]) -> list[str]:
         beyond = sum(s["beyond_bound"] * s["valid_samples"] for s, _ in stats)
         worst = max(stats, key=lambda x: x[0]["beyond_bound"])
         runs_valid = sum(s["valid_samples"] > 0 for s, _ in stats)
+        over = sum(s["beyond_bound"] > FLAG_BEYOND_MAX for s, _ in stats)
         lines.append(f"  {flag:<26} {runs_valid:5d}/{len(stats):<4d} {valid / samples if samples else 0.0:7.3f} "
                      f"{beyond / valid if valid else 0.0:11.4f} {worst[0]['beyond_bound']:9.4f}  "
-                     f"{worst[1] if worst[0]['beyond_bound'] > 0 else '-'}")
+                     f"{worst[1] if worst[0]['beyond_bound'] > 0 else '-'}; runs above {FLAG_BEYOND_MAX:.0%}: {over}")
     return lines
 
 

@@ -47,6 +47,11 @@ CONTEXT: dict[str, dict[str, object]] = {
     # The validity bound acts once enough excitation has been seen; the recordings' slaloms give
     # the cornering identification less than its default 3 s of linear-range samples.
     "cornering_max_relative_std": {"cornering_min_excited_s": 0.5},
+    "cornering_max_unexplained_share": {"cornering_min_excited_s": 0.5, "cornering_max_relative_std": 10.0},
+    # The flag's bound acts only where the identification's own gates pass, which on these
+    # recordings needs them as loose as the previous two.
+    "valid_cornering_stiffness_relative_error": {"cornering_min_excited_s": 0.5, "cornering_max_relative_std": 10.0,
+                                                 "cornering_max_unexplained_share": 1.0},
     # The rear-axle tire path of the lateral velocity is off by default (lateral_velocity.py).
     **{f"vy_axle_{name}": {"vy_axle_path": True} for name in (
         "process_noise_m2_s3", "noise_m_s", "stiffness_floor", "max_utilisation", "utilisation_scale",

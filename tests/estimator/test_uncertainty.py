@@ -103,7 +103,7 @@ def _uncertainty(**overrides) -> OutputUncertainty:
 def test_the_road_angles_never_claim_more_than_the_offsets_allow():
     """A constant a_y offset and a constant bank read the same: σ_bank ≥ σ_ay-offset / g, and
     σ_grade ≥ σ_ax-offset / g until the mass identification has found the a_x offset."""
-    model = _uncertainty(road_floor_rad=0.0, roll_floor_rad=0.0, roll_per_rate_s=0.0)
+    model = _uncertainty(road_floor_rad=0.0, roll_floor_rad=0.0, roll_per_rate_s=0.0, mass_covariance_scale=1.0)
     spec = SensorSpec()
     out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), BlockStates())
     assert out.road_bank_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
@@ -112,7 +112,7 @@ def test_the_road_angles_never_claim_more_than_the_offsets_allow():
     out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), found)
     assert out.road_bank_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
     assert out.road_grade_std < 0.5 * spec.accel_offset_std_m_s2 / GRAVITY_M_S2
-    assert out.sensor_bias_std[0] == pytest.approx(ErrorModelGains().mass_covariance_scale * 0.01)
+    assert out.sensor_bias_std[0] == pytest.approx(0.01)
 
 
 def test_the_body_angles_carry_the_offsets_through_the_roll_model():
@@ -144,7 +144,8 @@ def test_the_vertical_forces_carry_the_cog_height():
 
 def test_a_flag_is_true_only_while_its_99_percent_interval_is_within_its_bound():
     bounds = ValidityBounds()
-    model = OutputUncertainty(V, SensorSpec(), DatasheetSpread(), bounds, ErrorModelGains())
+    gains = replace(ErrorModelGains(), mass_covariance_scale=1.0)  # σ_m is the RLS's σ here
+    model = OutputUncertainty(V, SensorSpec(), DatasheetSpread(), bounds, gains)
     tight = BlockStates(mass_identified=True, mass_covariance_std=(1.0, 0.01), friction_identified=True,
                         friction_age_s=0.5)
     out = model.step(EstimatorOutput(mass=V.mass_kg, mass_converged=True, road_friction_valid=True), 0.0, 0.0,
