@@ -104,4 +104,19 @@ class IntegratedEstimatorFmu(Slave):
             "redundancy) or carries a noise burst. <code>estimate_degraded</code>: some input is being substituted."
             "</p><table><thead><tr><th>invalid bit</th><th>frozen bit</th><th>input</th><th>name</th></tr></thead>"
             f"<tbody>{rows}</tbody></table>")
-        return [("Conventions", conventions), ("Fault bits", faults)]
+        uncertainty = (
+            "<p>Every estimate <code>x</code> has an output <code>x_std</code>: its 1&sigma; in the same unit, from "
+            "the filters' covariances, error models through the blocks that have none, and what the sensors and "
+            "the data sheet leave open. Set those from your data sheets: <code>spec_accel_offset_std_m_s2</code>, "
+            "<code>spec_gyro_offset_std_rad_s</code>, <code>spec_torque_gain_relative_std</code> (sensors), "
+            "<code>sheet_*_relative_std</code> (mass, COG height, inertias, roll and pitch stiffness, effective "
+            "radius) and <code>sheet_road_friction_std</code>. With an IMU and wheel speeds only, a constant a_y "
+            "offset and a constant bank read the same: <code>road_bank_std</code> never falls below "
+            "<code>spec_accel_offset_std_m_s2</code> / g. The <code>std_*</code> parameters are the error models' "
+            "coefficients, fitted on simulated worlds; leave them unless you refit them.</p>"
+            "<p>Validity flags: <code>mass_converged</code>, <code>cornering_stiffness_valid</code> and "
+            "<code>road_friction_valid</code> are true only while the estimate's 99 % interval "
+            "(&plusmn;2.576&sigma;) lies within the bound you declare (<code>valid_mass_relative_error</code>, "
+            "<code>valid_cornering_stiffness_relative_error</code>, <code>valid_road_friction_error</code>) and "
+            "the identification's own gates hold.</p>")
+        return [("Conventions", conventions), ("Uncertainty and validity", uncertainty), ("Fault bits", faults)]

@@ -75,6 +75,9 @@ def test_model_description_is_complete(fmu_dir, name):
         assert by_name["roll"].displayUnit == "deg" and by_name["omega_fl"].displayUnit is None
         assert "nothing beyond the standard library" in needs
         assert "Fault bits" in page and "OMEGA_RL" in page and "ISO 8855" in page
+        assert "Uncertainty and validity" in page and "spec_accel_offset_std_m_s2" in page
+        assert by_name["road_bank_std"].unit == "rad" and by_name["road_bank_std"].displayUnit == "deg"
+        assert by_name["spec_accel_offset_std_m_s2"].causality == "parameter"
     else:
         assert "numpy" in needs
 

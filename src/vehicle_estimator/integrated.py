@@ -192,8 +192,7 @@ class IntegratedEstimator:
                               (cs.front, cs.rear), cs.valid, friction, self.road_friction.valid,
                               (accel_bias, p_bias + roll_gyro_bias, q_bias + pitch_gyro_bias, r_bias))
         # 6. never a non-finite output; 7. the 1σ of every output and the flags derived from it
-        self.output = self._with_uncertainty(self._finite_or_recover(out, prev), ax_road, ay_road, p_rate, q_rate,
-                                             r_rate)
+        self.output = self._with_uncertainty(self._finite_or_recover(out, prev), ax_road, ay_road, r_rate)
         self.time += dt
         return self.output
 
@@ -339,8 +338,8 @@ class IntegratedEstimator:
         return self.road_friction.step(fx, fy, fz, self.longitudinal_velocity.wheel_cog, vx, delta, r_rate,
                                        cs.identified, usable, dt)
 
-    def _with_uncertainty(self, out: EstimatorOutput, ax_road: float, ay_road: float, p_rate: float,
-                          q_rate: float, r_rate: float) -> EstimatorOutput:
+    def _with_uncertainty(self, out: EstimatorOutput, ax_road: float, ay_road: float,
+                          r_rate: float) -> EstimatorOutput:
         """``out`` with the 1σ of every estimate and its validity flags (``uncertainty``) from the
         blocks' covariances and states."""
         mass_identification, friction, cs = self.mass_identification, self.road_friction, self.cornering_stiffness
@@ -360,7 +359,8 @@ class IntegratedEstimator:
         states.friction_model_std = friction.brush_model_std
         states.friction_age_s = friction.since_evidence
         states.gyros_calibrated = self.gyro_calibration.calibrated
-        return self.uncertainty.step(out, ax_road, ay_road, (p_rate, q_rate, r_rate), states)
+        roll_unexplained, pitch_unexplained = self.roll_pitch.unexplained_rates
+        return self.uncertainty.step(out, ax_road, ay_road, (roll_unexplained, pitch_unexplained, r_rate), states)
 
     def _standing(self, ax: float, omega: list[float], dt: float) -> bool:
         """The car stands still: every wheel reads 0 and the accelerometer has been steady for

@@ -290,6 +290,13 @@ class RollPitchObserver:
         return self.roll.model_rate, self.pitch.model_rate
 
     @property
+    def unexplained_rates(self) -> tuple[float, float]:
+        """The roll and pitch gyro rates the 1-DOF models cannot explain, low-passed over
+        ``road_rate_filter_s`` [rad/s]: a road turning the body (a bank transition, a ramp),
+        sustained, where the models' own lag alternates in a slalom and averages out."""
+        return self.roll.unexplained_rate.y, self.pitch.unexplained_rate.y
+
+    @property
     def gyro_biases(self) -> tuple[float, float]:
         """The roll and pitch gyro biases the observer has found [rad/s]."""
         return self.roll.bias, self.pitch.bias

@@ -112,27 +112,27 @@ class ErrorModelGains:
     vy_per_accel_s: float = 0.14  # [m/s per m/s²] of |a_y|
     vy_per_sideslip_accel_s: float = 0.15  # [m/s per m/s²] of |a_y − ψ̇ v̂_x| (= |v̇_y|): transients
     roll_floor_rad: float = 0.0019
-    roll_per_rate_s: float = 0.24  # the observer's transient lag [rad per rad/s]
-    pitch_floor_rad: float = 0.0018
-    pitch_per_rate_s: float = 0.18
+    roll_per_unexplained_rate_s: float = 0.44  # [rad per rad/s] of the gyro rate the body model cannot explain
+    pitch_floor_rad: float = 0.0015
+    pitch_per_unexplained_rate_s: float = 0.56
     fx_floor_n: float = 23
     fx_relative: float = 0.054  # the wheel-dynamics model's error, relative to |F_x|
     fy_floor_n: float = 45
     fy_covariance_scale: float = 64  # on the UKF's axle-force √P
     fy_relative: float = 0.22  # relative to the axle's |F_y|
     fy_per_yaw_moment: float = 0.5  # on I_zz |ψ̈| / L: the yaw-acceleration derivative's lag and noise
-    fz_floor_n: float = 264.0
-    fz_per_accel_kg: float = 36  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
-    mass_covariance_scale: float = 0.0019  # on the RLS's σ_e √P (the regressor's errors)
-    mass_floor_relative: float = 0.035  # while identifying
-    mass_converged_floor_relative: float = 0.019  # once the stop rule has ended the identification
-    road_floor_rad: float = 0.0063
+    fz_floor_n: float = 263.0
+    fz_per_accel_kg: float = 37  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
+    mass_covariance_scale: float = 2.9  # on the RLS's σ_e √P (the regressor's errors)
+    mass_floor_relative: float = 0.015  # while identifying
+    mass_converged_floor_relative: float = 0.017  # once the stop rule has ended the identification
+    road_floor_rad: float = 0.0061
     road_per_accel_rad_s2_per_m: float = 0.0  # [rad per m/s²] of the road-plane specific force
     friction_floor: float = 0.011  # a saturation sample's own error
     friction_per_s: float = 0.002  # growth [1/s] since the last saturation sample
     gyro_calibrated_std_rad_s: float = 3e-4  # a gyro bias found at standstill
     cornering_covariance_scale: float = 0.0  # on the RLS's relative σ (its residuals are not white)
-    cornering_attenuation_scale: float = 0.98  # on the errors-in-variables attenuation
+    cornering_attenuation_scale: float = 0.97  # on the errors-in-variables attenuation
     cornering_unexplained_scale: float = 2.2  # on the share of the slip difference the regression leaves
     cornering_floor_relative: float = 0.14  # the linear single-track model's own error
 
@@ -208,8 +208,9 @@ class OutputUncertainty:
     def step(self, out: EstimatorOutput, ax_road: float, ay_road: float, rates: tuple[float, float, float],
              blocks: BlockStates) -> EstimatorOutput:
         """Fill ``out``'s σ fields and validity flags from this step's road-plane specific forces,
-        body rates (p, q, r) and the blocks' states; ``out``'s flags enter as the blocks' own
-        gates and can only be made stricter."""
+        ``rates`` (the roll and pitch rates the 1-DOF body models cannot explain, low-passed: a
+        road turning the body — and the yaw rate) and the blocks' states; ``out``'s flags
+        enter as the blocks' own gates and can only be made stricter."""
         s, g = self.sensors, self.gains
         # the a_x offset is the mass RLS's intercept once identified, else the data sheet's
         accel_x_std = s.accel_offset_std_m_s2
@@ -248,15 +249,16 @@ class OutputUncertainty:
         out.vy_std = math.sqrt(g.vy_floor_m_s ** 2 + (g.vy_per_accel_s * ay_road) ** 2
                                + (g.vy_per_sideslip_accel_s * sideslip_accel) ** 2)
         # roll and pitch: the model's steady gain (Eq. 3-5) times the offsets, the data sheet's
-        # stiffness and COG height on the angle, the observer's lag in transients
+        # stiffness and COG height on the angle, and the gyro rate the body model cannot explain
+        # (a road turning the body, which the observer follows only through its correction)
         roll_offset = self.sensors.accel_offset_std_m_s2 * self._roll_gain
         roll_sheet = self._roll_relative * out.roll
         out.roll_std = math.sqrt(roll_offset * roll_offset + roll_sheet * roll_sheet + g.roll_floor_rad ** 2
-                                 + (g.roll_per_rate_s * rates[0]) ** 2)
+                                 + (g.roll_per_unexplained_rate_s * rates[0]) ** 2)
         pitch_offset = accel_x_std * self._pitch_gain
         pitch_sheet = self._pitch_relative * out.pitch
         out.pitch_std = math.sqrt(pitch_offset * pitch_offset + pitch_sheet * pitch_sheet + g.pitch_floor_rad ** 2
-                                  + (g.pitch_per_rate_s * rates[1]) ** 2)
+                                  + (g.pitch_per_unexplained_rate_s * rates[1]) ** 2)
 
     def _identified(self, out: EstimatorOutput, blocks: BlockStates) -> None:
         """σ of the mass, the cornering stiffnesses and the road friction."""
@@ -364,8 +366,8 @@ class OutputUncertainty:
                    ("vx_covariance_scale", "vx_floor_m_s", "vx_per_accel_s", "vx_per_variance_s_per_m")),
             "vy": (0.0, (1.0, abs_ay, abs(ay_road - rates[2] * out.vx)),
                    ("vy_floor_m_s", "vy_per_accel_s", "vy_per_sideslip_accel_s")),
-            "roll": (roll_fixed, (1.0, rates[0]), ("roll_floor_rad", "roll_per_rate_s")),
-            "pitch": (pitch_fixed, (1.0, rates[1]), ("pitch_floor_rad", "pitch_per_rate_s")),
+            "roll": (roll_fixed, (1.0, rates[0]), ("roll_floor_rad", "roll_per_unexplained_rate_s")),
+            "pitch": (pitch_fixed, (1.0, rates[1]), ("pitch_floor_rad", "pitch_per_unexplained_rate_s")),
             "mass": (0.0, (mass_rls, 0.0 if converged else mass, mass if converged else 0.0),
                      ("mass_covariance_scale", "mass_floor_relative", "mass_converged_floor_relative"))
             if rls_reported else None,
