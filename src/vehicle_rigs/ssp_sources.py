@@ -36,7 +36,8 @@ ESTIMATOR_INPUTS = list(INPUT_NAMES)
 DRIVER_OUTPUTS = [c.name for c in DRIVER_COMMANDS]
 # The plant's truth a rig exposes: what the driver needs and what scoring and the reports compare.
 TRUTH_CONNECTORS = (["true_vx", "true_vy", "true_yaw_rate", "true_roll", "true_pitch", "true_mass", "true_road_bank",
-                     "true_road_grade", "true_heading", "true_position_y"]
+                     "true_road_grade", "true_heading", "true_position_y", "true_peak_friction",
+                     "true_cornering_stiffness_front", "true_cornering_stiffness_rear"]
                     + [c.name for c in TRUTH if c.source in ("fx", "fy", "fz", "mu", "omega", "long_slip")])
 
 
