@@ -48,6 +48,9 @@ CONTEXT: dict[str, dict[str, object]] = {
     # the cornering identification less than its default 3 s of linear-range samples.
     "cornering_max_relative_std": {"cornering_min_excited_s": 0.5},
     "cornering_max_unexplained_share": {"cornering_min_excited_s": 0.5, "cornering_max_relative_std": 10.0},
+    # How long the identification must have been excited before it may be valid: its other gates
+    # (the covariance, the unexplained share) keep it invalid on these recordings.
+    "cornering_min_excited_s": {"cornering_max_relative_std": 10.0, "cornering_max_unexplained_share": 1.0},
     # The flag's bound acts only where the identification's own gates pass, which on these
     # recordings needs them as loose as the previous two.
     "valid_cornering_stiffness_relative_error": {"cornering_min_excited_s": 0.5, "cornering_max_relative_std": 10.0,

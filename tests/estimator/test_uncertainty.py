@@ -103,7 +103,8 @@ def _uncertainty(**overrides) -> OutputUncertainty:
 def test_the_road_angles_never_claim_more_than_the_offsets_allow():
     """A constant a_y offset and a constant bank read the same: σ_bank ≥ σ_ay-offset / g, and
     σ_grade ≥ σ_ax-offset / g until the mass identification has found the a_x offset."""
-    model = _uncertainty(road_floor_rad=0.0, roll_floor_rad=0.0, roll_per_unexplained_rate_s=0.0, mass_covariance_scale=1.0)
+    model = _uncertainty(road_floor_rad=0.0, roll_floor_rad=0.0, roll_per_unexplained_rate_s=0.0,
+                         mass_covariance_scale=1.0)
     spec = SensorSpec()
     out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), BlockStates())
     assert out.road_bank_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
