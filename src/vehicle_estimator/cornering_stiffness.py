@@ -193,19 +193,14 @@ class CorneringStiffnessIdentification:
         lateral-velocity tire path is given the prior)."""
         return self.excited_time >= self.gains.min_excited_for_use_s
 
-    def std(self) -> tuple[float, float]:
-        """1σ of (C_f, C_r) [N/rad]: the identification's once it has seen ``min_excited_for_use_s``
-        of excitation (never more than the prior's relative spread of its own estimate); before,
-        the prior's (``initial_relative_std`` of the prior C) with the distance the first samples
-        have moved the estimate from the prior."""
+    def prior_std(self) -> tuple[float, float]:
+        """1σ of (C_f, C_r) [N/rad] before ``in_use``: the prior's (``initial_relative_std`` of the
+        prior C) with the distance the first samples have thrown the estimate from it. (Once in
+        use, the covariance, the attenuation and ``unexplained_share`` describe it.)"""
         g = self.gains
         prior = g.initial_relative_std
-        if self.excited_time < g.min_excited_for_use_s:
-            # the prior's spread, and as far as the first samples have thrown the estimate from it
-            c_front, c_rear = self.load_front * g.initial_per_load_per_rad, self.load_rear * g.initial_per_load_per_rad
-            return (math.hypot(prior * c_front, self.front - c_front), math.hypot(prior * c_rear, self.rear - c_rear))
-        front, rear = self.relative_std()
-        return min(front, prior) * self.front, min(rear, prior) * self.rear
+        c_front, c_rear = self.load_front * g.initial_per_load_per_rad, self.load_rear * g.initial_per_load_per_rad
+        return (math.hypot(prior * c_front, self.front - c_front), math.hypot(prior * c_rear, self.rear - c_rear))
 
     def step(self, fy: list[float] | tuple[float, ...], delta: float, yaw_rate: float, vx: float, ax_road: float,
              ay_road: float, dt: float, axle_force_std: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float]:

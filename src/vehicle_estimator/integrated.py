@@ -118,8 +118,7 @@ class IntegratedEstimator:
         self.guard.reset()
         self.ax_lowpass.reset(0.0)
         self.standing_time = 0.0
-        self.stopped_time = 0.0  # how long the wheels have stood (a load change possible)
-        self.wheels_stopped_time = 0.0
+        self.wheels_stopped_time = 0.0  # how long the wheels have stood (a load change possible)
         v = self.params.vehicle
         cs = self.cornering_stiffness
         self.output = EstimatorOutput(mass=v.mass_kg, fz=static_wheel_loads(v), cornering_stiffness=(cs.front, cs.rear),
@@ -200,16 +199,14 @@ class IntegratedEstimator:
     def _standstill(self, ax: float, omega: list[float], dt: float) -> bool:
         """Whether the car stands (``_standing``); driving off after the wheels have stood long
         enough for a load change reopens the mass identification."""
+        stood_s = self.wheels_stopped_time  # until this sample
         standing = self._standing(ax, omega, dt)
         # A load changes while the wheels stand, whatever the accelerometer reads (people getting
         # in rock the body: the standstill test's steady a_x fails while they do).
-        if self.wheels_stopped_time > 0.0:
-            self.stopped_time += dt
-        else:
-            mass_gains = self.params.mass
-            if mass_gains.reopen_after_stop and self.stopped_time >= mass_gains.reopen_stop_s:
-                self.mass_identification.reopen()
-            self.stopped_time = 0.0
+        mass_gains = self.params.mass
+        if (self.wheels_stopped_time == 0.0 and mass_gains.reopen_after_stop
+                and stood_s >= mass_gains.reopen_stop_s):
+            self.mass_identification.reopen()
         return standing
 
     def _calibrated_imu(self, x: list[float], accel_bias: float, standing: bool, bad: int,
@@ -348,12 +345,13 @@ class IntegratedEstimator:
         states.axle_force_std = self.lateral_force.axle_force_std
         states.yaw_moment_force = self.lateral_force.yaw_moment_force
         states.mass_identified = mass_identification.identified
-        states.load_may_change = self.stopped_time >= self.params.mass.reopen_stop_s
+        states.load_may_change = self.wheels_stopped_time >= self.params.mass.reopen_stop_s
         states.mass_covariance_std = mass_identification.covariance_std()
         states.bias_identified = mass_identification.bias_identified
-        states.cornering_prior_std = cs.std()
-        states.cornering_terms = ((cs.covariance_relative_std(), tuple(cs.attenuation), cs.unexplained_share)
-                                  if cs.in_use else None)
+        if cs.in_use:
+            states.cornering_terms = (cs.covariance_relative_std(), tuple(cs.attenuation), cs.unexplained_share)
+        else:
+            states.cornering_terms, states.cornering_prior_std = None, cs.prior_std()
         states.friction_identified = friction.identified
         states.friction_spread = friction.sample_spread
         states.friction_model_std = friction.brush_model_std

@@ -168,7 +168,7 @@ class BlockStates:
     load_may_change: bool = False  # stood long enough for a load change (the composition's standstill)
     mass_covariance_std: tuple[float, float] = (0.0, 0.0)  # MassIdentification.covariance_std() [kg, m/s²]
     bias_identified: bool = False  # MassIdentification.bias_identified
-    cornering_prior_std: tuple[float, float] = (0.0, 0.0)  # CorneringStiffnessIdentification.std() [N/rad]
+    cornering_prior_std: tuple[float, float] = (0.0, 0.0)  # CorneringStiffnessIdentification.prior_std() [N/rad]
     # (covariance_relative_std(), attenuation, unexplained_share) once ``in_use``, else None
     cornering_terms: tuple[tuple[float, float], tuple[float, float], float] | None = None
     friction_identified: bool = False  # RoadFrictionEstimator.identified
