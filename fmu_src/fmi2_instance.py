@@ -24,8 +24,9 @@ state machine) asks of a slave, so that no host can make the FMU misbehave:
 - **FMU state.** ``fmi2GetFMUstate`` deep-copies the slave's whole ``__dict__`` (every block's
   internal state, the variable values) and the runtime's mode and time; restoring it and
   re-running reproduces the run bit for bit. Serialised: a header (magic, format version, the
-  FMU's GUID, SHA-256 of the payload) and a pickle; corrupted or foreign bytes are refused before
-  anything is unpickled.
+  FMU's GUID, SHA-256 of the payload) and the state as JSON of numbers and names
+  (``fmu_state_codec``): corrupted or foreign bytes are refused, and no bytes a host is given can
+  make deserialisation run code (the hash guards against accidents, not against a forger).
 - **Logging.** Messages are queued (``take_log``) and the status returned with ``LOG_PENDING`` set
   so the C layer forwards them to the host's logger. Warnings and errors are always forwarded;
   ``fmi2OK``-level messages only with logging on.
@@ -40,19 +41,19 @@ import hashlib
 import importlib
 import math
 import operator
-import pickle
 import struct
 from enum import IntEnum
 from typing import Any
 
 from ._fmu_build import GUID
+from .fmu_state_codec import StateFormatError, decode_state, encode_state
 from .fmu_support import CASTS, LOG_CATEGORIES, Boolean, Integer, Real, Slave, Status, String, log_category
 
 __all__ = ["Fmi2Instance", "Mode", "instantiate", "LOG_PENDING"]
 
 LOG_PENDING = 0x100  # status flag: messages are queued for the host's logger
 _STATE_MAGIC = b"VEFMU-STATE"
-_STATE_FORMAT = 1
+_STATE_FORMAT = 2  # 2: JSON of numbers and names (1 was a pickle, never read)
 _RELATIVE_STEP_TOLERANCE = 1e-9  # a step is a multiple of the sample time to this relative error
 OK, WARNING, DISCARD, ERROR = (int(s) for s in (Status.OK, Status.WARNING, Status.DISCARD, Status.ERROR))
 
@@ -96,6 +97,21 @@ class _State:
         self.start_time = instance.start_time
         self.last_successful_time = instance.last_successful_time
         self.parameters_set = instance.parameters_set
+
+
+def _state_fields_valid(fields: Any) -> bool:
+    """Whether decoded fields have the shape ``_State`` gives them (a forged state is refused
+    before it touches the instance)."""
+    if type(fields) is not dict or set(fields) != set(_State.__slots__) or type(fields["slave"]) is not dict:
+        return False
+    if any(type(k) is not str or not k.isidentifier() or k in Fmi2Instance._NOT_STATE for k in fields["slave"]):
+        return False
+    if fields["guid"] != GUID:
+        return False
+    if type(fields["mode"]) is not int or fields["mode"] not in set(int(m) for m in Mode):
+        return False
+    return all(type(fields[k]) in (int, float) for k in ("time", "start_time", "last_successful_time",
+                                                         "parameters_set"))
 
 
 class Fmi2Instance:
@@ -453,12 +469,17 @@ class Fmi2Instance:
         try:
             if not isinstance(state, _State):
                 return self._error("fmi2SerializeFMUstate: not a state of this FMU"), None
-            payload = pickle.dumps({name: getattr(state, name) for name in _State.__slots__},
-                                   protocol=pickle.HIGHEST_PROTOCOL)
+            payload = encode_state({name: getattr(state, name) for name in _State.__slots__},
+                                   self._own_packages())
             header = _STATE_MAGIC + struct.pack("=H", _STATE_FORMAT) + GUID.encode("ascii").ljust(64, b" ")
             return self._status(OK), header + hashlib.sha256(payload).digest() + payload
         except Exception as error:  # noqa: BLE001
             return self._internal("fmi2SerializeFMUstate", error), None
+
+    def _own_packages(self) -> frozenset[str]:
+        """The top-level modules whose classes a state may hold: the packed library this runtime
+        is part of and the slave's module."""
+        return frozenset((__name__.split(".")[0], self.slave_class.__module__.split(".")[0]))
 
     def deserialize_fmu_state(self, data: bytes) -> tuple[int, Any]:
         call = "fmi2DeSerializeFMUstate"
@@ -474,7 +495,12 @@ class Fmi2Instance:
                                    f"not of this FMU ({GUID!r}, format {_STATE_FORMAT})"), None
             if hashlib.sha256(payload).digest() != digest:
                 return self._error(f"{call}: the state's checksum does not match (corrupted bytes)"), None
-            fields = pickle.loads(payload)  # noqa: S301 - checksummed bytes of this FMU's own states
+            try:
+                fields = decode_state(payload, self._own_packages())
+            except StateFormatError as error:
+                return self._error(f"{call}: refused: {error}"), None
+            if not _state_fields_valid(fields):
+                return self._error(f"{call}: refused: the state's fields are not those of an FMU state"), None
             state = _State.__new__(_State)
             for name in _State.__slots__:
                 setattr(state, name, fields[name])

@@ -112,3 +112,93 @@ def test_plant_state_restores_bit_for_bit(fmu_dir):
     finally:
         plant.close()
         fresh.close()
+
+
+def _forged(guid: str, payload: bytes, version: int = 2) -> bytes:
+    """A state file as a forger writes it: the right magic, format, GUID and SHA-256 of its payload
+    (all public knowledge), any payload."""
+    import hashlib
+    import struct
+
+    header = b"VEFMU-STATE" + struct.pack("=H", version) + guid.encode("ascii").ljust(64, b" ")
+    return header + hashlib.sha256(payload).digest() + payload
+
+
+class _Touch:
+    """Unpickling this runs ``Path(marker).touch()``: what a forger would put in a pickle."""
+
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __reduce__(self):
+        import pathlib
+
+        return (pathlib.Path.touch, (pathlib.Path(self.marker),))
+
+
+def _with_attribute(tree: dict, name: str) -> bytes:
+    """The state ``tree`` with an attribute ``name`` added to its first object."""
+    import copy
+    import json
+
+    forged = copy.deepcopy(tree)
+    slave = dict(forged["v"])["slave"]
+    node = next(node for _, node in slave["v"] if isinstance(node, dict) and node.get("$") == "object")
+    node["v"].insert(0, [name, 1])
+    return json.dumps(forged).encode()
+
+
+def test_a_forged_state_with_a_valid_header_and_hash_is_refused_and_runs_nothing(fmu_dir, tmp_path):
+    import json
+    import pickle
+
+    from fmpy.fmi1 import FMICallException
+
+    marker = tmp_path / "code_ran"
+    fmu = FmuInstance(fmu_dir / "IntegratedEstimatorFmu.fmu", "forged")
+    try:
+        fmu.initialize({})
+        guid = fmu.description.guid
+        genuine = fmu.slave.serializeFMUstate(fmu.slave.getFMUstate())
+        tree = json.loads(genuine[11 + 2 + 64 + 32:])
+        package = next(c for _, v in tree["v"] if isinstance(v, dict) and v.get("$") == "dict"
+                       for _, node in v["v"] if isinstance(node, dict) and node.get("$") == "object"
+                       for c in [node["class"].split(".")[0]])
+
+        def with_class(name: str) -> bytes:
+            text = json.dumps(tree)
+            first = next(node["class"] for _, v in tree["v"] if isinstance(v, dict) and v.get("$") == "dict"
+                         for _, node in v["v"] if isinstance(node, dict) and node.get("$") == "object")
+            return text.replace(json.dumps(first), json.dumps(name), 1).encode()
+
+        pickled = {name: _Touch(str(marker)) for name in ("guid", "slave", "mode", "time", "start_time",
+                                                          "last_successful_time", "parameters_set")}
+        forgeries = {
+            "a pickle in the current format": _forged(guid, pickle.dumps(pickled)),
+            "a pickle in the old pickle format": _forged(guid, pickle.dumps(pickled), version=1),
+            "a standard-library function as a class": _forged(guid, with_class("posix:system")),
+            "a builtin as a class": _forged(guid, with_class("builtins:eval")),
+            "this FMU's own function as a class": _forged(guid, with_class(f"{package}.flat_parameters:"
+                                                                               "flat_parameters")),
+            "a module never imported": _forged(guid, with_class(f"{package}_evil.module:Class")),
+            "a dunder attribute": _forged(guid, _with_attribute(tree, "__class__")),
+        }
+        accepted = []
+        for what, data in forgeries.items():
+            try:
+                fmu.slave.deSerializeFMUstate(data)
+                accepted.append(what)
+            except FMICallException:
+                pass
+            assert not marker.exists(), what
+            assert any("refused" in text or "format" in text for _, text in fmu.messages[-2:]), what
+        assert not accepted
+        # The genuine state still restores the instance after every refusal.
+        state = fmu.slave.deSerializeFMUstate(genuine)
+        fmu.slave.setFMUstate(state)
+        fmu.slave.freeFMUstate(state)
+        fmu.slave.doStep(0.0, DT)
+    finally:
+        fmu.close()
+    assert not marker.exists()
+    assert json.loads(genuine[11 + 2 + 64 + 32:])  # the payload is plain JSON: numbers and names
