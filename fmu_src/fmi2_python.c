@@ -34,6 +34,7 @@
 #include <stdlib.h>
 #include <stdint.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/types.h>
 
 #define EXPORT __attribute__((visibility("default")))
@@ -73,6 +74,7 @@ static struct {
     void (*Py_InitializeEx)(int);
     void (*Py_SetPythonHome)(const wchar_t *);
     wchar_t *(*Py_DecodeLocale)(const char *, size_t *);
+    const char *(*Py_GetVersion)(void);
     void *(*PyEval_SaveThread)(void);
     int (*PyGILState_Ensure)(void);
     void (*PyGILState_Release)(int);
@@ -317,6 +319,7 @@ static int resolve_python_api(void *library) {
     /* optional: pins the standard library to the Python the FMU was built with */
     *(void **)(&py.Py_SetPythonHome) = python_symbol(library, "Py_SetPythonHome");
     *(void **)(&py.Py_DecodeLocale) = python_symbol(library, "Py_DecodeLocale");
+    *(void **)(&py.Py_GetVersion) = python_symbol(library, "Py_GetVersion");
     return 0;
 }
 
@@ -378,6 +381,46 @@ static void add_to_sys_path(const char *folder, int front) {
     py.PyErr_Clear();
 }
 
+static int is_file(const char *path) {
+    struct stat st;
+    return stat(path, &st) == 0 && S_ISREG(st.st_mode);
+}
+
+/* Py_InitializeEx ends the whole process when it cannot import the standard library (a Python
+   home that was moved, deleted or is not a Python at all), so no status would ever reach the
+   host. Check first that the home the interpreter will use holds the standard library of this
+   libpython's version: the modules initialisation imports (encodings, os, site), as files or in
+   the zipped library. 0: usable (or nothing to check), -1: not, with python_problem set. */
+static int python_home_usable(const Entry *entry) {
+    const char *setting = getenv("PYTHONHOME");
+    const char *origin = "the PYTHONHOME environment variable";
+    if (!setting || !setting[0]) {
+        setting = entry->python_home;
+        origin = "resources/fmu_entry.txt";
+    }
+    if (!setting[0] || !py.Py_GetVersion) return 0; /* Python's own search: its built-in prefix */
+    char home[PATH_MAX];
+    snprintf(home, sizeof home, "%s", setting);
+    home[strcspn(home, ":")] = 0; /* PYTHONHOME may be prefix:exec_prefix */
+    int major = 0, minor = 0;
+    if (sscanf(py.Py_GetVersion(), "%d.%d", &major, &minor) != 2) return 0;
+    char path[PATH_MAX + 64];
+    snprintf(path, sizeof path, "%s/lib/python%d%d.zip", home, major, minor);
+    if (is_file(path)) return 0;
+    static const char *needed[] = {"encodings/__init__.py", "os.py", "site.py"};
+    for (size_t i = 0; i < sizeof needed / sizeof needed[0]; i++) {
+        snprintf(path, sizeof path, "%s/lib/python%d.%d/%s", home, major, minor, needed[i]);
+        if (!is_file(path)) {
+            snprintf(python_problem, sizeof python_problem,
+                     "the Python home %s (from %s) holds no standard library of Python %d.%d (%s is missing): "
+                     "Python was not started; install that Python there, or set PYTHONHOME to one "
+                     "(see documentation/externalDependencies.txt)", home, origin, major, minor, path);
+            return -1;
+        }
+    }
+    return 0;
+}
+
 /* Resolve the API and make sure an interpreter runs; with registry_lock held. */
 static int ensure_python(const Entry *entry) {
     if (python_ready) return 0;
@@ -396,6 +439,7 @@ static int ensure_python(const Entry *entry) {
     }
     if (resolve_python_api(library) != 0) return -1;
     if (!py.Py_IsInitialized()) {
+        if (python_home_usable(entry) != 0) return -1;
         if (entry->python_home[0] && py.Py_SetPythonHome && py.Py_DecodeLocale && !getenv("PYTHONHOME")) {
             static wchar_t *home = NULL; /* must outlive the interpreter */
             home = py.Py_DecodeLocale(entry->python_home, NULL);

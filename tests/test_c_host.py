@@ -193,6 +193,31 @@ def test_missing_libpython_is_an_error_not_a_crash(fmu_dir, c_host, tmp_path):
     assert "instantiate null" in done.stdout and "cannot load /nonexistent/libpython3.11.so.1.0" in done.stderr
 
 
+@pytest.mark.parametrize("home", ["empty", "not_python", "env_not_python"])
+def test_a_python_home_that_is_not_a_python_is_an_error_not_a_crash(fmu_dir, c_host, tmp_path, home):
+    """Python ends the process when its home holds no standard library; the FMU checks the home
+    (recorded, or the host's PYTHONHOME) first and answers fmi2Instantiate with NULL and a message."""
+    fmu = extract(fmu_dir, "IntegratedEstimatorFmu", tmp_path / "moved")
+    entry = fmu.folder / "resources" / "fmu_entry.txt"
+    original = entry.read_text()
+    fake = tmp_path / "fake_home"
+    (fake / "lib" / "python3.11").mkdir(parents=True)
+    if home != "empty":  # a folder that looks like a Python at a glance: the version folder, no stdlib
+        (fake / "lib" / "python3.11" / "os.py").write_text("raise SystemExit('not a Python')\n")
+    env = dict(CLEAN_ENV)
+    if home == "env_not_python":
+        env["PYTHONHOME"] = str(fake)
+    else:
+        entry.write_text("\n".join(f"python_home={fake}" if line.startswith("python_home=") else line
+                                   for line in original.splitlines()) + "\n")
+    done = subprocess.run([str(c_host), *fmu.arguments()], input="instantiate x\nfree\n", capture_output=True,
+                          text=True, timeout=60, env=env, cwd="/")
+    assert done.returncode == 0, done.stderr  # the host lives on
+    assert "instantiate null" in done.stdout
+    assert f"the Python home {fake}" in done.stderr and "holds no standard library" in done.stderr
+    assert "PYTHONHOME" in done.stderr if home == "env_not_python" else "fmu_entry.txt" in done.stderr
+
+
 def test_estimator_and_plant_in_one_c_host_process(fmu_dir, c_host, tmp_path):
     """Two of the FMUs' libraries in one C host (as an SSP importer loads a rig): the first starts
     the interpreter, the second uses it and still finds numpy and numba (the plant's needs)."""
