@@ -96,7 +96,7 @@ def test_campaign_on_a_scheduler_address_is_resumable_and_records_failures(sched
     rows = run_campaign(campaign, out, scheduler=scheduler, fmu_dir=fmu_dir, progress=False, on_row=seen.append)
     assert len(rows) == len(seen) == 5
     failed = [r for r in rows if r["error"] is not None]
-    assert len(failed) == 1 and "mass_kg=-5.0 outside allowed range" in failed[0]["error"]
+    assert len(failed) == 1 and "mass_kg = -5 is outside its allowed range" in failed[0]["error"]
     good = [r for r in rows if r["error"] is None]
     assert {r["world_vehicle"] for r in good} == {"suv_equinox", "sports_sedan"}
     table = pq.read_table(out / "runs.parquet").to_pydict()
@@ -141,5 +141,5 @@ def test_report_is_one_html_file_with_its_figures(tmp_path, fmu_dir):
     assert page.startswith("<!DOCTYPE html>") and "validation</b> set" in page
     images = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
     assert len(images) >= 5 and all(len(i) > 1000 for i in images)  # distributions + worst runs
-    assert "Failed runs" in page and "mass_kg=-1.0" in page
+    assert "Failed runs" in page and "mass_kg = -1 is outside its allowed range" in page
     assert "worst" in page and ("M1_w200" in page or "M9_s2" in page)

@@ -77,7 +77,62 @@ def test_metrics_on_a_synthetic_run():
     assert not m["flags_before_fault"]
     row = {"run": "x", "faults": [["yaw_rate", "bias", 4.0, 1.0, None]], "fault": m, "error": None}
     text = summarize_faults([row, {"run": "c", "faults": None, "error": None, "flagged_samples": 3}])
-    assert "bias" in text and "with a false flag: 1 (c)" in text and "bias flagged within 1 s: 1 of 1" in text
+    assert "with a false flag: 1 (c)" in text
+    # runs, failed, within limits (vy deviated 0.4 > 0.3), recovered, flagged, in time
+    assert _count_row(text, "per fault kind:", "bias") == ["1", "0", "0", "1", "1", "1/1"]
+    assert "target fault.bias.not_flagged_within_1_s: 0 (limit 0) pass" in text
+    assert "target fault.clean_runs_with_a_false_flag_or_failed: 1 (limit 0) FAIL" in text
+
+
+def _count_row(text: str, table: str, name: str, at_speed: bool = False) -> list[str]:
+    """The counts of row ``name`` in ``table`` of a fault summary (the at-speed half with ``at_speed``)."""
+    lines = text.splitlines()
+    start = lines.index(table)
+    row = next(line for line in lines[start + 2:] if line.split()[0] == name)
+    left, right = row.split("|")
+    return (right if at_speed else left).split()[0 if at_speed else 1:]
+
+
+def test_what_a_fault_leaves_behind_counts_and_a_spike_is_judged_by_its_aftermath():
+    """The deviation window runs from the fault's start to 1 s after its end: a spike's one sample
+    cannot hide the estimate it knocks off, and an error that lingers after the fault counts."""
+    t = np.arange(0, 10, DT)
+    names = ("vx", "vy", "roll", "pitch", "road_bank", "road_grade")
+    clean = {"time": t, **{f"plant.true_{n}": np.zeros_like(t) for n in names},
+             **{f"estimator.{n}": np.zeros_like(t) for n in names},
+             "estimator.input_fault": np.zeros_like(t), "estimator.input_implausible": np.zeros_like(t)}
+    faulted = {k: v.copy() for k, v in clean.items()}
+    faulted["estimator.vx"][(t > 4.0 + DT / 2) & (t < 4.8)] = 0.5  # after the spike's only sample
+    spike = Fault("ax", "spike", 4.0, 1.0)
+    assert fault_metrics(clean, faulted, (spike,))["deviation"]["vx"] == pytest.approx(0.5)
+    lingering = {k: v.copy() for k, v in clean.items()}
+    lingering["estimator.vy"][(t > 5.2) & (t < 5.6)] = 0.4  # after a 1 s fault ended at 5 s
+    assert fault_metrics(clean, lingering, (Fault("ay", "bias", 4.0, 1.0),))["deviation"]["vy"] == pytest.approx(0.4)
+    beyond = {k: v.copy() for k, v in clean.items()}
+    beyond["estimator.vy"][t > 6.5] = 0.4  # more than 1 s after: recovery's business, not deviation's
+    m = fault_metrics(clean, beyond, (Fault("ay", "bias", 4.0, 1.0),))
+    assert m["deviation"]["vy"] == 0.0 and m["recovery_s"]["vy"] is None
+
+
+def test_a_failed_fault_run_counts_as_a_failure_everywhere():
+    t = np.arange(0, 10, DT)
+    names = ("vx", "vy", "roll", "pitch", "road_bank", "road_grade")
+    clean = {"time": t, **{f"plant.true_{n}": np.full_like(t, 20.0 if n == "vx" else 0.0) for n in names},
+             **{f"estimator.{n}": np.full_like(t, 20.0 if n == "vx" else 0.0) for n in names},
+             "estimator.input_fault": np.zeros_like(t), "estimator.input_implausible": np.zeros_like(t)}
+    faulted = {k: v.copy() for k, v in clean.items()}
+    faulted["estimator.input_fault"][t >= 4.0] = 1 << YAW
+    fault = ["yaw_rate", "nan", 4.0, 1.0, None]
+    good = {"run": "good", "rig": "M1", "noise_seed": 2, "faults": [fault], "error": None,
+            "fault": fault_metrics(clean, faulted, (Fault(*fault),))}
+    failed = {"run": "failed", "rig": "M1", "noise_seed": 2, "faults": [["ay", "nan", 4.0, 1.0, None]],
+              "error": "TimeoutError: run exceeded 900 s"}
+    text = summarize_faults([good, failed])
+    assert _count_row(text, "per fault kind:", "nan") == ["2", "1", "1", "1", "1", "1/2"]
+    # the failed run's window was measured by the good one (the plant runs alike): it is at speed
+    assert _count_row(text, "per fault kind:", "nan", at_speed=True) == ["2", "1", "1", "1", "1", "1/2"]
+    assert _count_row(text, "per input:", "ay") == ["1", "1", "0", "0", "0", "0/1"]
+    assert "target fault.nan.not_flagged_within_0_s: 1 (limit 0) FAIL" in text
 
 
 def test_frozen_faults_are_counted_at_speed_too():
@@ -98,11 +153,12 @@ def test_frozen_faults_are_counted_at_speed_too():
         fault = Fault("yaw_rate", "stuck", 4.0, 1.0)
         m = fault_metrics(clean, faulted, (fault,))
         assert m["min_speed_m_s"][fault.label()] == pytest.approx(speed)
-        rows.append({"run": f"r{len(rows)}", "faults": [["yaw_rate", "stuck", 4.0, 1.0, None]], "fault": m,
-                     "error": None})
+        rows.append({"run": f"r{len(rows)}", "noise_seed": len(rows), "faults": [["yaw_rate", "stuck", 4.0, 1.0, None]],
+                     "fault": m, "error": None})
     text = summarize_faults(rows)
-    assert "stuck flagged within 0.3 s: 1 of 3" in text
-    assert "stuck at speed (>= 5 m/s throughout) flagged within 0.3 s: 1 of 2" in text
+    assert _count_row(text, "per fault kind:", "stuck") == ["3", "0", "3", "3", "1", "1/3"]
+    assert _count_row(text, "per fault kind:", "stuck", at_speed=True) == ["2", "0", "2", "2", "1", "1/2"]
+    assert "target fault.stuck_at_speed.not_flagged_within_0.3_s: 1 (limit 0) FAIL" in text
 
 
 def test_the_shipped_fault_campaign():

@@ -214,9 +214,9 @@ def test_unknown_parameter_in_a_set_is_named(tmp_path, fmu_dir):
 
 def test_thresholds_catch_a_regression(results):
     s = score("M3", results["M3"])
-    assert check_thresholds([s], {"M3": {"vx.nrms_percent": 100.0, "mass_error_percent": 50.0}}) == []
-    misses = check_thresholds([s], {"M3": {"vx.nrms_percent": 1e-6}})
-    assert len(misses) == 1 and "vx.nrms_percent" in misses[0]
+    assert check_thresholds([s], {"M3": {"vx.nrms_percent": 100.0, "mass_error_percent": 50.0}}) == (2, [])
+    checked, misses = check_thresholds([s], {"M3": {"vx.nrms_percent": 1e-6}})
+    assert checked == 1 and len(misses) == 1 and "vx.nrms_percent" in misses[0]
 
 
 def test_cli_regress_exits_non_zero_on_a_miss(packed, tmp_path, monkeypatch, capsys):

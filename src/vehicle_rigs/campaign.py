@@ -37,43 +37,189 @@ targets) and
 from __future__ import annotations
 
 import json
+import math
 import os
 import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
+from vehicle_estimator.estimator_parameters import EstimatorParameters
+from vehicle_estimator.flat_parameters import flat_parameters
 from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_plant.maneuvers import MANEUVERS
+from vehicle_plant.parameters import PAYLOAD_CASES, TIRE_FAMILIES, VEHICLES
 
 from .campaign_report import write_report
 from .campaign_runs import FMU_FILES, Campaign, RunSpec, execute_run, fmu_digest, row_head, simulate
 from .campaign_summary import summarize, write_table
-from .evaluation_sets import REPORT_SEED, evaluation_set
+from .evaluation_sets import REPORT_SEED, SET_NAMES, evaluation_set
 from .fault_injection import FAULT_KINDS, Fault
 from .fmu_runner import DEFAULT_FMU_DIR
+from .input_checks import InputError, check_keys, check_type, known
+from .scoring import PAIRS
 from .sensitivity import parse_tables
 
 __all__ = ["RunSpec", "Campaign", "run_campaign", "execute_run", "fmu_digest", "load_campaign", "summarize",
            "simulate", "write_table", "FMU_FILES"]
 
+def _list_of(where: str, value, kind: str, allowed) -> list:
+    """A non-empty list of names from ``allowed``."""
+    if not isinstance(value, list) or not value:
+        raise InputError(f"{where}: expected a non-empty list of {kind}s, found {value!r}")
+    return [known(kind, v, allowed, where) for v in value]
+
+
+def _number(where: str, value, positive: bool = False, integer: bool = False) -> float:
+    check_type(where, value, (int,) if integer else (int, float), "an integer" if integer else "a finite number")
+    if (value <= 0) if positive else (value < 0):
+        raise InputError(f"{where}: {value!r} must be {'positive' if positive else 'zero or more'}")
+    return value
+
+
+def _overrides(where: str, table) -> None:
+    """Estimator parameter overrides: known names, each of its parameter's type."""
+    if not isinstance(table, dict):
+        raise InputError(f"{where}: expected a table of estimator parameters, found {table!r}")
+    nominal = flat_parameters(EstimatorParameters())
+    for key, value in table.items():
+        known("estimator parameter", key, nominal, where)
+        expected = type(nominal[key])
+        ok = isinstance(value, bool) if expected is bool else (
+            isinstance(value, (int, float)) and not isinstance(value, bool) if expected in (int, float)
+            else isinstance(value, expected))
+        if not ok or (expected is int and not isinstance(value, int)):
+            raise InputError(f"{where}: {key} = {value!r}: expected a {expected.__name__}")
+
+
+_TOP = ("campaign", "grid", "faults", "sensitivity")
+_CAMPAIGN_KEYS = ("name", "set", "report_seed")
+_GRID_KEYS = ("rigs", "vehicles", "tire_families", "worlds", "catalogue", "duration_s", "estimator")
+_FAULT_KEYS = ("rigs", "vehicles", "channels", "kinds", "start_s", "duration_s", "noise_seed", "run_s", "double",
+               "double_kinds", "worlds", "catalogue")
+_TABLE_KEYS = ("table", "title", "rig", "payload", "data_sheet", "vary", "cases", "offsets", "factors", "estimator",
+               "rows", "window_s", "case_labels", "note")
+_ROW_KEYS = ("signal", "thesis", "label", "rig", "payload", "data_sheet", "vary", "window_s")
+
+
+def check_campaign_file(data: dict, path: Path) -> None:
+    """The campaign file's schema: every table and key known (a misspelt key is refused, with the
+    allowed ones), every name known (rigs, vehicles, tire families, inputs, fault kinds, estimator
+    parameters, signals, payload cases) and every number of the right kind."""
+    check_keys(f"{path}", data, _TOP)
+    head = data.get("campaign", {})
+    if not isinstance(head, dict):
+        raise InputError(f"{path}: [campaign] must be a table")
+    check_keys(f"{path}: [campaign]", head, _CAMPAIGN_KEYS)
+    if "name" in head:
+        check_type(f"{path}: [campaign] name", head["name"], str, "a name")
+    if "set" in head:
+        known("evaluation set", head["set"], SET_NAMES, f"{path}: [campaign] set")
+    if "report_seed" in head:
+        _number(f"{path}: [campaign] report_seed", head["report_seed"], integer=True)
+    if "grid" in data:
+        grid = data["grid"]
+        where = f"{path}: [grid]"
+        if not isinstance(grid, dict):
+            raise InputError(f"{where} must be a table")
+        check_keys(where, grid, _GRID_KEYS)
+        _grid_values(where, grid)
+        if "catalogue" in grid:
+            check_type(f"{where} catalogue", grid["catalogue"], bool, "true or false")
+        if "duration_s" in grid:
+            _number(f"{where} duration_s", grid["duration_s"], positive=True)
+        if "estimator" in grid:
+            _overrides(f"{where} estimator", grid["estimator"])
+    if "faults" in data:
+        table = data["faults"]
+        where = f"{path}: [faults]"
+        if not isinstance(table, dict):
+            raise InputError(f"{where} must be a table")
+        check_keys(where, table, _FAULT_KEYS)
+        _grid_values(where, table)
+        if "channels" in table:
+            _list_of(f"{where} channels", table["channels"], "estimator input", INPUT_NAMES)
+        for key in ("kinds", "double_kinds"):
+            if key in table:
+                _list_of(f"{where} {key}", table[key], "fault kind", FAULT_KINDS)
+        for key in ("start_s", "noise_seed"):
+            if key in table:
+                _number(f"{where} {key}", table[key], integer=key == "noise_seed")
+        for key in ("duration_s", "run_s"):
+            if key in table:
+                _number(f"{where} {key}", table[key], positive=True)
+        if "catalogue" in table:
+            check_type(f"{where} catalogue", table["catalogue"], bool, "true or false")
+        for pair in table.get("double", []):
+            if not (isinstance(pair, list) and len(pair) == 2):
+                raise InputError(f"{where} double: each entry is a pair of inputs, found {pair!r}")
+            _list_of(f"{where} double", pair, "estimator input", INPUT_NAMES)
+    if "sensitivity" in data:
+        if not isinstance(data["sensitivity"], list):
+            raise InputError(f"{path}: sensitivity must be an array of tables ([[sensitivity]])")
+        for entry in data["sensitivity"]:
+            where = f"{path}: [[sensitivity]] table {entry.get('table', '?')}"
+            check_keys(where, entry, _TABLE_KEYS)
+            if "rig" in entry:
+                known("rig", entry["rig"], MANEUVERS, f"{where} rig")
+            if "estimator" in entry:
+                _overrides(f"{where} estimator", entry["estimator"])
+            for row in entry.get("rows", []):
+                check_keys(f"{where} row {row.get('signal', '?')}", row, _ROW_KEYS)
+                if "signal" in row:
+                    known("signal", row["signal"], PAIRS, f"{where} row")
+                for key in ("payload", "data_sheet"):
+                    if key in row:
+                        known("payload case", row[key], PAYLOAD_CASES, f"{where} row {row.get('signal')}")
+
+
+def _grid_values(where: str, table: dict) -> None:
+    if "rigs" in table:
+        _list_of(f"{where} rigs", table["rigs"], "rig", MANEUVERS)
+    if "vehicles" in table:
+        _list_of(f"{where} vehicles", table["vehicles"], "vehicle", VEHICLES)
+    if "tire_families" in table:
+        _list_of(f"{where} tire_families", table["tire_families"], "tire family", TIRE_FAMILIES)
+    if "worlds" in table:
+        _number(f"{where} worlds", table["worlds"], integer=True)
+
+
+def check_estimator_overrides(campaign: Campaign, fmu_dir: Path) -> None:
+    """Every estimator override of the campaign's runs within the range the estimator FMU in
+    ``fmu_dir`` declares for it (checked before any run starts, not by each run failing)."""
+    from fmpy import read_model_description
+
+    overrides = {pair for spec in campaign.runs for pair in spec.estimator_overrides}
+    if not overrides:
+        return
+    variables = {v.name: v for v in read_model_description(str(Path(fmu_dir) / FMU_FILES[2])).modelVariables}
+    for key, value in sorted(overrides, key=repr):
+        variable = variables.get(key)
+        if variable is None or isinstance(value, (bool, str)):
+            continue  # a name the file check knows but this FMU lacks fails its runs, named
+        low = -math.inf if variable.min is None else float(variable.min)
+        high = math.inf if variable.max is None else float(variable.max)
+        if not low <= value <= high:
+            raise InputError(f"campaign {campaign.name}: estimator {key} = {value:g} is outside its allowed range "
+                             f"[{low:g}, {high:g}]")
+
+
 def load_campaign(path: Path, set_name: str | None = None) -> Campaign:
-    """Read a campaign file; a ValueError names the file and the entry at fault. ``set_name``
-    (tuning, validation, report) runs the file's grid on that evaluation set instead of its own."""
+    """Read and check a campaign file (``check_campaign_file``); an InputError (a ValueError)
+    names the file and the entry at fault. ``set_name`` (tuning, validation, report) runs the
+    file's grid on that evaluation set instead of its own."""
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
-    except (OSError, tomllib.TOMLDecodeError) as error:
-        raise ValueError(f"{path}: {error}") from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise InputError(f"{path}: {error}") from None
+    check_campaign_file(data, path)
     head, grid = data.get("campaign", {}), data.get("grid", {"rigs": []} if "sensitivity" in data else {})
     name = head.get("name", path.stem)
     try:
         chosen = evaluation_set(set_name or head.get("set", "validation"), int(head.get("report_seed", REPORT_SEED)))
     except ValueError as error:
-        raise ValueError(f"{path}: {error}") from None
+        raise InputError(f"{path}: {error}") from None
     rigs = grid.get("rigs", list(MANEUVERS))
-    unknown = [r for r in rigs if r not in MANEUVERS]
-    if unknown:
-        raise ValueError(f"{path}: [grid] rigs: unknown rig {unknown[0]!r}; known: {', '.join(MANEUVERS)}")
     vehicles = grid.get("vehicles", [None])
     families = grid.get("tire_families", [None])
     worlds = int(grid.get("worlds", 0))
@@ -100,14 +246,17 @@ def load_campaign(path: Path, set_name: str | None = None) -> Campaign:
                     known.add(spec)
                     runs.append(spec)
     if not runs:
-        raise ValueError(f"{path}: the campaign has no runs ([grid] worlds = 0 and catalogue = false)")
+        raise InputError(f"{path}: the campaign has no runs ([grid] worlds = 0 and catalogue = false)")
     return Campaign(name, chosen.name, tuple(runs), tables)
 
 
 def _fault_runs(table: dict, chosen, path: Path) -> list[RunSpec]:
-    """The runs of a ``[faults]`` table: each rig × vehicle × input × kind once with one fault, the
-    ``double`` pairs with both channels faulty at once (``double_kinds``), and each rig × vehicle
-    clean (the false-alarm runs and the references the faulted runs are compared with)."""
+    """The runs of a ``[faults]`` table: for each rig × vehicle on the catalogue rig (with the
+    set's first noise seed; ``catalogue = false`` leaves it out) and on each of the set's first
+    ``worlds`` world draws (the world draws its vehicle when ``vehicles`` is not given): each input
+    × kind once with one fault, the ``double`` pairs with both channels faulty at once
+    (``double_kinds``), and the run clean (the false-alarm runs and the references the faulted
+    runs are compared with)."""
     rigs = table.get("rigs", ["M3"])
     vehicles = table.get("vehicles", [None])
     channels = table.get("channels", list(INPUT_NAMES))
@@ -121,17 +270,20 @@ def _fault_runs(table: dict, chosen, path: Path) -> list[RunSpec]:
                 Fault(channel, kind, start, duration)
     except ValueError as error:
         raise ValueError(f"{path}: [faults]: {error}") from None
+    worlds = int(table.get("worlds", 0))
+    faulted = [((channel, kind, start, duration, None),) for channel in channels for kind in kinds]
+    double_kinds = table.get("double_kinds", ["nan", "stuck", "bias"])
+    faulted += [tuple((channel, kind, start, duration, None) for channel in pair)
+                for pair in table.get("double", []) for kind in double_kinds]
     runs = []
     for rig in rigs:
-        if rig not in MANEUVERS:
-            raise ValueError(f"{path}: [faults] rigs: unknown rig {rig!r}")
         for vehicle in vehicles:
-            faulted = [((channel, kind, start, duration, None),) for channel in channels for kind in kinds]
-            double_kinds = table.get("double_kinds", ["nan", "stuck", "bias"])
-            faulted += [tuple((channel, kind, start, duration, None) for channel in pair)
-                        for pair in table.get("double", []) for kind in double_kinds]
-            runs += [RunSpec(rig, noise_seed=seed, vehicle=vehicle, duration_s=run_s, faults=faults)
-                     for faults in [None, *faulted]]
+            if table.get("catalogue", True):
+                runs += [RunSpec(rig, noise_seed=seed, vehicle=vehicle, duration_s=run_s, faults=faults)
+                         for faults in [None, *faulted]]
+            for world in chosen.world_seeds[:worlds]:
+                runs += [RunSpec(rig, world_seed=world, vehicle=vehicle, duration_s=run_s, faults=faults)
+                         for faults in [None, *faulted]]
     return runs
 
 

@@ -7,16 +7,18 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .campaign_runs import Campaign
-from .fault_injection import summarize_faults
+from .fault_injection import fault_target_results, summarize_faults
 from .sensitivity import format_tables
 from .targets import CONTROLS, targets
 
-__all__ = ["write_table", "summarize", "calibration_lines"]
+__all__ = ["write_table", "summarize", "calibration_lines", "TargetResult", "CampaignOutcome", "target_results",
+           "campaign_outcome"]
 
 # The calibration's targets: a Gaussian's ±2σ covers 95 %; an honest σ is about the RMS error.
 COVERAGE_BAND = (0.90, 0.99)  # of the median run of a rig
@@ -42,6 +44,68 @@ def write_table(rows: list[dict], path: Path) -> Path:
                           else r[c] for r in records] for c in columns})
     pq.write_table(table, path)
     return path
+
+
+@dataclass(frozen=True)
+class TargetResult:
+    """One target against a campaign's runs: ``value`` is the worst run's (None: never reached)."""
+
+    rig: str
+    metric: str
+    value: float | None
+    limit: float
+    passed: bool
+
+
+@dataclass(frozen=True)
+class CampaignOutcome:
+    """What a campaign's exit status is decided by: its runs, failed runs and target results."""
+
+    runs: int
+    failed_runs: tuple[str, ...]
+    targets: tuple[TargetResult, ...]
+
+    @property
+    def missed(self) -> tuple[TargetResult, ...]:
+        return tuple(t for t in self.targets if not t.passed)
+
+    @property
+    def passed(self) -> bool:
+        return self.runs > 0 and not self.failed_runs and not self.missed
+
+    def format(self) -> str:
+        verdict = "PASS" if self.passed else "FAIL"
+        return (f"outcome: {verdict}: {self.runs} runs, {len(self.failed_runs)} failed; "
+                f"{len(self.targets) - len(self.missed)} of {len(self.targets)} targets met")
+
+
+def target_results(rows: list[dict]) -> list[TargetResult]:
+    """The accuracy targets (half the thesis's errors) against each rig's worst clean run, then
+    the fault campaign's detection targets. A failed run is no result; a target of a rig without
+    any successful run is not evaluated (the failed run is counted against the campaign)."""
+    out = []
+    clean = [r for r in rows if r.get("error") is None and not r.get("faults")]
+    for target in targets():
+        for rig in target.rigs:
+            runs = [r for r in clean if r.get("rig") == rig]
+            if not runs or (rig, target.metric) in CONTROLS:
+                continue
+            values = [_metric(r, target.metric) for r in runs]
+            worst = None if any(v is None for v in values) else max(values)
+            out.append(TargetResult(rig, target.metric, worst, target.limit,
+                                    worst is not None and worst <= target.limit))
+    out += [TargetResult(*t) for t in fault_target_results(rows)]
+    return out
+
+
+def campaign_outcome(rows: list[dict], campaign: Campaign) -> CampaignOutcome:
+    """The structured result the campaign command's exit status comes from. A sensitivity
+    campaign has no targets (its runs vary the estimator's data on purpose): only its runs count."""
+    failed = tuple(r["run"] for r in rows if r.get("error") is not None)
+    missing = len(campaign.runs) - len(rows)  # runs whose result was never written
+    failed += tuple(f"(no result) {i}" for i in range(missing))
+    found = () if campaign.sensitivity else tuple(target_results(rows))
+    return CampaignOutcome(len(campaign.runs), failed, found)
 
 
 def summarize(rows: list[dict], campaign: Campaign) -> str:
@@ -86,20 +150,14 @@ def summarize(rows: list[dict], campaign: Campaign) -> str:
         lines += [f"  {r['run']}: {r['flagged_samples']} samples, {', '.join(r.get('flagged_inputs') or ['?'])}"
                   for r in flagged[:10]]
     lines += calibration_lines(rows)
-    passed, failed = 0, 0
-    lines.append("targets (half the thesis's errors) against each rig's worst run:")
+    lines.append("targets (half the thesis's errors) against each rig's worst clean run:")
     lines.append(f"  {'rig':<6} {'metric':<26} {'worst':>9} {'target':>8}")
-    for target in targets():
-        for rig in target.rigs:
-            runs = [r for r in rows if r.get("rig") == rig and r.get("error") is None]
-            if not runs or (rig, target.metric) in CONTROLS:
-                continue
-            values = [_metric(r, target.metric) for r in runs]
-            worst = None if any(v is None for v in values) else max(values)
-            ok = worst is not None and worst <= target.limit
-            passed, failed = passed + ok, failed + (not ok)
-            shown = "never" if worst is None else f"{worst:9.3f}"
-            lines.append(f"  {rig:<6} {target.metric:<26} {shown:>9} {target.limit:8.2f}  {'pass' if ok else 'FAIL'}")
+    results = [t for t in target_results(rows) if not t.metric.startswith("fault.")]
+    for t in results:
+        shown = "never" if t.value is None else f"{t.value:9.3f}"
+        lines.append(f"  {t.rig:<6} {t.metric:<26} {shown:>9} {t.limit:8.2f}  {'pass' if t.passed else 'FAIL'}")
+    passed = sum(t.passed for t in results)
+    failed = len(results) - passed
     lines.append(f"{passed} passed, {failed} failed")
     return "\n".join(lines) + "\n"
 

@@ -12,6 +12,11 @@ Commands:
 
 Results go to ``results/<rig>/``: ``<rig>.csv``, ``<rig>.mat``, ``<rig>_score.json`` and, with
 ``--plots``, PNG figures of every estimate against the truth.
+
+Every command checks its inputs before it simulates (files exist and parse, output folders are
+writable, FMUs are readable, rig, vehicle, signal and metric names are known) and reports a problem
+in one line. Exit status: 0 done, 1 a threshold or target missed or a run failed, 2 bad input
+(including a gate that would check nothing).
 """
 
 from __future__ import annotations
@@ -25,14 +30,17 @@ from pathlib import Path
 from vehicle_plant.maneuvers import MANEUVERS, maneuver
 
 from .calibration import flag_reliability, format_calibration, output_calibration, validity_bounds
-from .campaign import load_campaign, run_campaign
+from .campaign import check_estimator_overrides, load_campaign, run_campaign
+from .campaign_runs import FMU_FILES
+from .campaign_summary import campaign_outcome
 from .cross_check import write_cross_check
 from .envelope import envelope, format_table
 from .fmu_runner import DEFAULT_FMU_DIR, run_plant_rig
+from .input_checks import InputError, check_fmu_folder, check_writable_folder, known, load_thresholds
 from .interface_doc import interface_markdown
 from .realtime import RealtimePacer
-from .scoring import check_thresholds, format_scores, score, write_json
-from .ssp_master import RigError, load_rig, pack_rig, read_csv, run_rig, write_csv, write_mat
+from .scoring import METRIC_NAMES, REQUIRED_COLUMNS, check_thresholds, format_scores, score, write_json
+from .ssp_master import Rig, RigError, load_rig, pack_rig, read_csv, run_rig, write_csv, write_mat
 from .ssp_sources import SSP_DIR, write_all
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -50,14 +58,29 @@ def build(fmu_dir: Path = DEFAULT_FMU_DIR, ssp_dir: Path = SSP_DIR) -> list[Path
     return built
 
 
+def packed_rigs(ssp_dir: Path | None = None) -> list[str]:
+    """The IDs of the rigs packed in ``ssp_dir`` (default ssp/)."""
+    folder = ssp_dir or SSP_DIR
+    return sorted((p.stem for p in folder.glob("*.ssp")), key=lambda n: (len(n), n)) if folder.is_dir() else []
+
+
 def resolve_rig(name: str, ssp_dir: Path | None = None) -> Path:
+    """A rig by ID (``M3``: ssp/M3.ssp), by rig folder (holding SystemStructure.ssd) or by ``.ssp``
+    path. A folder that is not a rig (``results/M3``) does not shadow the rig of that ID."""
     path = Path(name)
-    if path.exists():
+    if path.suffix == ".ssp" and path.is_file():
+        return path
+    if path.is_dir() and (path / "SystemStructure.ssd").is_file():
         return path
     archive = (ssp_dir or SSP_DIR) / f"{name.upper()}.ssp"
     if archive.is_file():
         return archive
-    raise RigError(f"rig {name!r}: neither a path nor {archive} (run `python -m vehicle_rigs build`)")
+    if name.upper() in MANEUVERS:
+        raise RigError(f"rig {name!r}: {archive} is not built (run `python -m vehicle_rigs build`)")
+    if path.exists():
+        raise RigError(f"rig {name!r}: {path} is neither a rig folder (with SystemStructure.ssd) nor an .ssp archive")
+    raise RigError(f"unknown rig {name!r}; known: {', '.join(packed_rigs(ssp_dir) or MANEUVERS)}, "
+                   "or a rig folder or .ssp path")
 
 
 def _progress(label: str):
@@ -70,10 +93,11 @@ def _progress(label: str):
     return report
 
 
-def run_one(name: str, out: Path, plots: bool = False, realtime: bool = False):
-    """Run rig ``name``, write its results and score; ``realtime`` paces it to the wall clock and
-    prints the per-step latency report (``vehicle_rigs.realtime``)."""
-    rig = load_rig(resolve_rig(name))
+def run_one(rig: Rig | str, out: Path, plots: bool = False, realtime: bool = False):
+    """Run ``rig`` (loaded, or by name), write its results and score; ``realtime`` paces it to the
+    wall clock and prints the per-step latency report (``vehicle_rigs.realtime``)."""
+    if isinstance(rig, str):
+        rig = load_rig(resolve_rig(rig))
     pacer = RealtimePacer(rig.step_size) if realtime else None
     start = time.perf_counter()
     result = run_rig(rig, progress=_progress(f"{rig.name:<4}"), pacer=pacer)
@@ -147,6 +171,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _build(args) -> int:
+    check_writable_folder(args.fmu_dir, "FMU folder")
     for path in build(args.fmu_dir):
         print(f"built {path}")
     return 0
@@ -167,29 +192,35 @@ def _ssp_sources(args) -> int:
 def _run_rigs(args) -> int:
     """``run``, ``run-all`` and ``regress``: run rigs, print and save their scores (and for
     ``regress`` compare them with the thresholds file)."""
-    if args.command == "run":
-        names = [args.rig]
-    elif args.command == "run-all":
-        names = list(MANEUVERS)
+    # Everything is checked before the first rig runs: the output folder, every rig, the thresholds.
+    check_writable_folder(args.out)
+    if args.command == "regress":
+        selected = [load_rig(resolve_rig(n)) for n in args.rigs]
+        names_known = [*dict.fromkeys([*MANEUVERS, *packed_rigs(), *(r.name for r in selected)])]
+        thresholds = load_thresholds(args.thresholds, [r.name for r in selected], names_known, METRIC_NAMES)
+        rigs = selected or [load_rig(resolve_rig(n)) for n in thresholds]
     else:
-        thresholds = json.loads(args.thresholds.read_text())
-        names = args.rigs or list(thresholds)
+        rigs = [load_rig(resolve_rig(n)) for n in ([args.rig] if args.command == "run" else list(MANEUVERS))]
     realtime = getattr(args, "realtime", False)
-    scores = [run_one(n, args.out, args.plots, realtime) for n in names]
+    scores = [run_one(rig, args.out, args.plots, realtime) for rig in rigs]
     print(format_scores(scores))
     write_json(scores, args.out / "scores.json")
     if args.command != "regress":
         return 0
-    misses = check_thresholds(scores, thresholds)
+    checked, misses = check_thresholds(scores, thresholds)
     for miss in misses:
         print(f"REGRESSION: {miss}")
-    checked = sum(len(v) for k, v in thresholds.items() if k in {s.rig for s in scores})
     print(f"{checked - len(misses)} passed, {len(misses)} failed")
     return 1 if misses else 0
 
 
 def _score(args) -> int:
-    print(format_scores([score(args.rig or args.csv.stem, read_csv(args.csv))]))
+    result = read_csv(args.csv)
+    missing = [c for c in REQUIRED_COLUMNS if c not in result]
+    if missing:
+        raise InputError(f"{args.csv}: not a rig result: no column {missing[0]!r}"
+                         + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""))
+    print(format_scores([score(args.rig or args.csv.stem, result)]))
     return 0
 
 
@@ -198,17 +229,21 @@ def _campaign(args) -> int:
         campaign = load_campaign(args.file, args.set_name)
         own = load_campaign(args.file).set_name if args.set_name else campaign.set_name
     except ValueError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
+        raise InputError(str(error)) from None
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers {args.workers}: at least 1")
+    if not args.timeout > 0:
+        raise InputError(f"--timeout {args.timeout}: a positive number of seconds")
+    check_fmu_folder(args.fmu_dir, FMU_FILES)
+    check_estimator_overrides(campaign, args.fmu_dir)
     folder = campaign.name if campaign.set_name == own else f"{campaign.name}-{campaign.set_name}"
-    out = args.out or RESULTS / "campaigns" / folder
+    out = check_writable_folder(args.out or RESULTS / "campaigns" / folder)
     print(f"campaign {campaign.name}: {len(campaign.runs)} runs on the {campaign.set_name} set -> {out}")
     rows = run_campaign(campaign, out, args.scheduler, args.fmu_dir, args.workers, args.timeout)
-    summary = (out / "summary.txt").read_text()
-    print(summary, end="")  # ends with the targets' "N passed, M failed"
-    failed_runs = sum(r.get("error") is not None for r in rows)
-    missed = not summary.rstrip().endswith(" 0 failed")
-    return 1 if failed_runs or missed else 0
+    print((out / "summary.txt").read_text(), end="")
+    outcome = campaign_outcome(rows, campaign)
+    print(outcome.format())
+    return 0 if outcome.passed else 1
 
 
 def _interface(args) -> int:
@@ -217,14 +252,20 @@ def _interface(args) -> int:
 
 
 def _cross_check(args) -> int:
-    folder = write_cross_check(resolve_rig(args.rig), args.fmu_dir, args.out)
+    check_fmu_folder(args.fmu_dir, ("IntegratedEstimatorFmu.fmu",))
+    rig = resolve_rig(args.rig)
+    load_rig(rig)
+    check_writable_folder(args.out)
+    folder = write_cross_check(rig, args.fmu_dir, args.out)
     for path in sorted(folder.iterdir()):
         print(f"wrote {path}")
     return 0
 
 
 def _envelope(args) -> int:
-    rows = [envelope(maneuver(mid), run_plant_rig(maneuver(mid), args.fmu_dir)) for mid in args.ids or list(MANEUVERS)]
+    ids = [known("rig", mid, MANEUVERS) for mid in args.ids] or list(MANEUVERS)
+    check_fmu_folder(args.fmu_dir, ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu"))
+    rows = [envelope(maneuver(mid), run_plant_rig(maneuver(mid), args.fmu_dir)) for mid in ids]
     print(format_table(rows))
     return 0
 
@@ -235,10 +276,10 @@ _COMMANDS = {"build": _build, "list": _list, "ssp-sources": _ssp_sources, "run":
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+    args = _parser().parse_args(argv)  # a malformed command line: argparse's message, status 2
     try:
         return _COMMANDS[args.command](args)
-    except RigError as error:
+    except (InputError, RigError) as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
 

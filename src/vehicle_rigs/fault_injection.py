@@ -21,8 +21,12 @@ Kinds (``m`` is the fault's magnitude, by default the channel class's ``MAGNITUD
 
 The injector is deterministic for a given ``seed``. ``fault_metrics`` compares a faulted run with
 the clean run of the same rig: detection latency (from the channel's bits in ``input_fault`` and
-``input_implausible``), the largest deviation of each output from the clean run during the fault,
-and the time after the fault's end until every output is back within the clean run's error band.
+``input_implausible``), the largest deviation of each output from the clean run from the fault's
+start to ``DEVIATION_AFTER_S`` after its end (what a fault leaves behind counts, and a one-sample
+spike is judged by what it does next), and the time after the fault's end until every output is
+back within the clean run's error band. ``summarize_faults`` counts per input and per kind, over
+all runs and over the runs at speed, the runs within every deviation limit, recovered in time and
+flagged in time; a failed run counts as a failure in each.
 """
 
 from __future__ import annotations
@@ -36,7 +40,8 @@ from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS
 from vehicle_estimator.sensor_health import SensorHealthGains
 
 __all__ = ["FAULT_KINDS", "MAGNITUDES", "Fault", "FaultInjector", "channel_class", "fault_metrics", "flagged_inputs",
-           "summarize_faults", "DEVIATION_LIMITS", "RECOVERY_TOLERANCE", "LATENCY_TARGETS"]
+           "summarize_faults", "fault_target_results", "DEVIATION_LIMITS", "RECOVERY_TOLERANCE", "LATENCY_TARGETS",
+           "DEVIATION_AFTER_S", "RECOVERY_TARGET_S"]
 
 FAULT_KINDS = ("nan", "out_of_range", "spike", "stuck", "zero", "dropout", "bias", "drift", "scale", "noise",
                "intermittent")
@@ -54,6 +59,10 @@ MAGNITUDES: dict[str, dict[str, float]] = {
 # (SI units: m/s, rad).
 DEVIATION_LIMITS = {"vx": 0.3, "vy": 0.3, "roll": math.radians(0.5), "pitch": math.radians(0.5),
                     "road_bank": math.radians(1.0), "road_grade": math.radians(1.0)}
+# The deviation window runs from a fault's start to this long after its end [s].
+DEVIATION_AFTER_S = 1.0
+# An output must be back within the clean run's error band this long after the fault's end [s].
+RECOVERY_TARGET_S = 1.0
 # An output has recovered when its error is within the clean run's error (over ±0.5 s) plus this.
 RECOVERY_TOLERANCE = {"vx": 0.05, "vy": 0.05, "roll": math.radians(0.1), "pitch": math.radians(0.1),
                       "road_bank": math.radians(0.2), "road_grade": math.radians(0.2)}
@@ -201,7 +210,8 @@ def flagged_inputs(fault_word: np.ndarray, implausible_word: np.ndarray | None =
 def fault_metrics(clean: dict[str, np.ndarray], faulted: dict[str, np.ndarray], faults: tuple[Fault, ...],
                   prefix: str = "estimator.", truth_prefix: str = "plant.true_") -> dict:
     """Detection latency [s] (None: never flagged) of each fault, the largest deviation of each
-    output from the clean run during the faults and the recovery time [s] after their end (None:
+    output from the clean run from the first fault's start to ``DEVIATION_AFTER_S`` after the last
+    one's end, and the recovery time [s] after their end (None:
     not recovered by the end of the run), the flags raised before the first fault starts, and per
     fault the least true speed during it [m/s] (``min_speed_m_s``: issue 13's "frozen at speed")."""
     t = faulted["time"]
@@ -221,7 +231,7 @@ def fault_metrics(clean: dict[str, np.ndarray], faulted: dict[str, np.ndarray], 
         hits = np.nonzero(flagged & (t >= f.start_s - 1e-9))[0]
         latency[f.label()] = float(t[hits[0]] - f.start_s) if hits.size else None
     before = t < start - 1e-9
-    during = (t >= start - 1e-9) & (t <= end + 1e-9)
+    during = (t >= start - 1e-9) & (t <= end + DEVIATION_AFTER_S + 1e-9)
     deviation, recovery = {}, {}
     step = float(t[1] - t[0])
     window = max(1, int(round(0.5 / step)))
@@ -245,55 +255,165 @@ def fault_metrics(clean: dict[str, np.ndarray], faulted: dict[str, np.ndarray], 
             "flags_before_fault": false_flags, "min_speed_m_s": min_speed}
 
 
-# Issue 13's detection targets [s] by fault kind (bias steps: 1 s; frozen: 0.3 s; the same step: 0).
+# Detection targets [s] by fault kind (bias steps: 1 s; frozen: 0.3 s; invalid values: the same step).
 LATENCY_TARGETS = {"nan": 0.0, "out_of_range": 0.0, "spike": 0.0, "stuck": 0.3, "bias": 1.0}
 # "At speed": the car above the plausibility tests' least speed (sensor_health) for the whole fault.
 AT_SPEED_M_S = SensorHealthGains().min_speed_m_s
+# The frozen-input target holds at speed only: a sensor frozen while the car stands is not wrong.
+_TARGET_AT_SPEED_ONLY = frozenset(("stuck",))
 _UNITS = {"vx": ("m/s", 1.0), "vy": ("m/s", 1.0), "roll": ("deg", math.degrees(1.0)),
           "pitch": ("deg", math.degrees(1.0)), "road_bank": ("deg", math.degrees(1.0)),
           "road_grade": ("deg", math.degrees(1.0))}
 
 
+@dataclass(frozen=True)
+class _FaultedRun:
+    """One faulted run as the summary counts it (a failed run: every check False)."""
+
+    run: str
+    channels: tuple[str, ...]
+    kinds: tuple[str, ...]
+    failed: bool
+    at_speed: bool | None  # None: unknown (a failed run whose window no other run measured)
+    within_limits: bool
+    recovered: bool
+    flagged: bool  # every fault flagged at some time
+    in_time: bool | None  # every fault flagged within its kind's target (None: the kind has none)
+    latencies: tuple[float | None, ...]
+
+
+def _window_key(row: dict, fault: list) -> tuple:
+    return (row.get("rig"), row.get("vehicle"), row.get("tire_family"), row.get("world_seed"), row.get("noise_seed"),
+            row.get("duration_s"), float(fault[2]), float(fault[3]), fault[1] == "spike")
+
+
+def _faulted_runs(rows: list[dict]) -> list[_FaultedRun]:
+    """Every run with a fault, failed ones included, judged against the limits and targets."""
+    speeds: dict[tuple, float] = {}  # the plant runs alike whatever the fault: a window's speed is shared
+    for row in rows:
+        if row.get("error") is None and row.get("fault"):
+            for fault in row["faults"]:
+                label = Fault(*fault).label()
+                value = (row["fault"].get("min_speed_m_s") or {}).get(label)
+                if value is not None:
+                    speeds[_window_key(row, fault)] = value
+    out = []
+    for row in rows:
+        faults = row.get("faults") or []
+        if not faults:
+            continue
+        keys = [_window_key(row, f) for f in faults]
+        known_speeds = [speeds.get(k) for k in keys]
+        at_speed = None if any(v is None for v in known_speeds) else all(v >= AT_SPEED_M_S for v in known_speeds)
+        kinds = tuple(f[1] for f in faults)
+        channels = tuple(f[0] for f in faults)
+        has_target = all(k in LATENCY_TARGETS for k in kinds)
+        if row.get("error") is not None or not row.get("fault"):
+            out.append(_FaultedRun(row["run"], channels, kinds, True, at_speed, False, False, False,
+                                   False if has_target else None, tuple(None for _ in faults)))
+            continue
+        m = row["fault"]
+        latencies = tuple(m["latency_s"].get(Fault(*f).label()) for f in faults)
+        within = all(m["deviation"][n] <= DEVIATION_LIMITS[n] for n in DEVIATION_LIMITS)
+        recovery = list(m["recovery_s"].values())
+        recovered = all(v is not None and v <= RECOVERY_TARGET_S for v in recovery)
+        in_time = (all(v is not None and v <= LATENCY_TARGETS[k] + 1e-9 for v, k in zip(latencies, kinds))
+                   if has_target else None)
+        out.append(_FaultedRun(row["run"], channels, kinds, False, at_speed, within, recovered,
+                               all(v is not None for v in latencies), in_time, latencies))
+    return out
+
+
+def _counts(group: list[_FaultedRun]) -> str:
+    """runs, failed, within limits, recovered, flagged, flagged in time (of those with a target)."""
+    timed = [r for r in group if r.in_time is not None]
+    in_time = f"{sum(bool(r.in_time) for r in timed)}/{len(timed)}" if timed else "-"
+    return (f"{len(group):>5} {sum(r.failed for r in group):>4} {sum(r.within_limits for r in group):>6} "
+            f"{sum(r.recovered for r in group):>6} {sum(r.flagged for r in group):>6} {in_time:>8}")
+
+
+_COUNT_HEADER = f"{'runs':>5} {'fail':>4} {'within':>6} {'recov':>6} {'flag':>6} {'in time':>8}"
+
+
+def _count_table(title: str, groups: dict[str, list[_FaultedRun]]) -> list[str]:
+    lines = [title, f"  {'':<22} {_COUNT_HEADER}  | at speed: {_COUNT_HEADER}"]
+    for name, group in groups.items():
+        fast = [r for r in group if r.at_speed]
+        lines.append(f"  {name:<22} {_counts(group)}  |           {_counts(fast)}")
+    return lines
+
+
 def summarize_faults(rows: list[dict]) -> str:
-    """The fault campaign's table: per fault kind, how many runs flagged the fault and how fast,
-    the worst deviation of each output from the clean run during the fault (against the issue's
-    limits), the slowest recovery; then the clean runs' false flags and the targets."""
-    faulted = [r for r in rows if r.get("fault") and r.get("error") is None]
-    clean = [r for r in rows if r.get("faults") in (None, []) and r.get("error") is None]
-    lines = ["", "fault injection (issue 13): latency = first flag of the faulty input after the fault starts; "
-             "deviation = largest |faulted - clean| during the fault; recovery = time after the fault until "
-             "every output is back within the clean run's error band (+ tolerance)"]
-    header = f"{'kind':>13} {'runs':>5} {'flagged':>8} {'latency med/max s':>18}  " + "  ".join(
-        f"{name:>10}" for name in DEVIATION_LIMITS) + f"  {'recovery max s':>14}  runs over a limit"
-    lines.append(header)
-    kinds = sorted({f[1] for r in faulted for f in r["faults"]}, key=lambda k: FAULT_KINDS.index(k))
+    """The fault campaign's summary. Per fault kind and per input, over all runs and over the runs
+    at speed: runs, failed runs, runs within every deviation limit, recovered within the recovery
+    target, flagged, flagged within the kind's latency target; the same overall; the worst
+    deviation of each output per kind; the clean runs' false flags; the targets."""
+    judged = _faulted_runs(rows)
+    clean = [r for r in rows if not r.get("faults") and r.get("error") is None]
+    limits = ", ".join(f"{n} {DEVIATION_LIMITS[n] * _UNITS[n][1]:g} {_UNITS[n][0]}" for n in DEVIATION_LIMITS)
+    lines = ["", "fault injection: within = every output's largest |faulted - clean| from the fault's start to "
+             f"{DEVIATION_AFTER_S:g} s after its end within its limit ({limits}); recov = every output back "
+             f"within the clean run's error band (+ tolerance) {RECOVERY_TARGET_S:g} s after the fault; "
+             "flag = the faulty input flagged (input_fault or input_implausible) after the fault starts; "
+             "in time = within the kind's latency target ("
+             + ", ".join(f"{k} {v:g} s" for k, v in LATENCY_TARGETS.items())
+             + f"); at speed = true v_x >= {AT_SPEED_M_S:g} m/s throughout the fault; a failed run fails every check"]
+    kinds = sorted({k for r in judged for k in r.kinds}, key=FAULT_KINDS.index)
+    by_kind = {kind: [r for r in judged if set(r.kinds) == {kind}] for kind in kinds}
+    channels = sorted({c for r in judged for c in r.channels}, key=INPUT_NAMES.index)
+    by_input = {c: [r for r in judged if c in r.channels] for c in channels}
+    lines += _count_table("per fault kind:", by_kind)
+    lines += _count_table("per input:", by_input)
+    lines += _count_table("overall:", {"single faults": [r for r in judged if len(r.channels) == 1],
+                                       "double faults": [r for r in judged if len(r.channels) > 1],
+                                       "all faulted runs": judged})
+    ran = [r for r in rows if r.get("faults") and r.get("error") is None and r.get("fault")]
+    lines.append("worst deviation per kind (successful runs) and the slowest recovery [s]:")
+    lines.append(f"  {'kind':>13} {'latency med/max s':>18}  " + "  ".join(f"{n:>10}" for n in DEVIATION_LIMITS)
+                 + f"  {'recovery':>9}")
     for kind in kinds:
-        group = [r for r in faulted if all(f[1] == kind for f in r["faults"])]
-        latencies = [v for r in group for v in r["fault"]["latency_s"].values()]
-        found = [v for v in latencies if v is not None]
-        worst = {name: max(r["fault"]["deviation"][name] for r in group) for name in DEVIATION_LIMITS}
+        group = [r for r in ran if all(f[1] == kind for f in r["faults"])]
+        if not group:
+            continue
+        found = [v for r in group for v in r["fault"]["latency_s"].values() if v is not None]
+        worst = {n: max(r["fault"]["deviation"][n] for r in group) for n in DEVIATION_LIMITS}
         recoveries = [v for r in group for v in r["fault"]["recovery_s"].values()]
         slowest = "never" if any(v is None for v in recoveries) else f"{max(recoveries):.2f}"
-        over = sum(any(r["fault"]["deviation"][n] > DEVIATION_LIMITS[n] for n in DEVIATION_LIMITS) for r in group)
         lat = f"{np.median(found):.3f}/{max(found):.3f}" if found else "-"
-        lines.append(f"{kind:>13} {len(group):>5} {len(found):>4}/{len(latencies):<3} {lat:>18}  " + "  ".join(
-            f"{worst[n] * _UNITS[n][1]:>6.2f} {_UNITS[n][0]:<3}" for n in DEVIATION_LIMITS)
-            + f"  {slowest:>14}  {over}")
-    limits = ", ".join(f"{n} {DEVIATION_LIMITS[n] * _UNITS[n][1]:g} {_UNITS[n][0]}" for n in DEVIATION_LIMITS)
-    lines.append(f"deviation limits: {limits}; recovery target 1 s")
+        lines.append(f"  {kind:>13} {lat:>18}  " + "  ".join(
+            f"{worst[n] * _UNITS[n][1]:>6.2f} {_UNITS[n][0]:<3}" for n in DEVIATION_LIMITS) + f"  {slowest:>9}")
     false_runs = [r["run"] for r in clean if r.get("flagged_samples", 0) > 0]
     lines.append(f"clean runs: {len(clean)}, with a false flag: {len(false_runs)}"
                  + (f" ({', '.join(false_runs[:5])})" if false_runs else ""))
-    for kind, target in LATENCY_TARGETS.items():
-        group = [v for r in faulted if all(f[1] == kind for f in r["faults"]) for v in r["fault"]["latency_s"].values()]
-        if group:
-            met = sum(v is not None and v <= target + 1e-9 for v in group)
-            lines.append(f"target: {kind} flagged within {target:g} s: {met} of {len(group)}")
-            if kind == "stuck":  # issue 13's target is for a frozen input at speed
-                fast = [v for r in faulted if all(f[1] == kind for f in r["faults"])
-                        for label, v in r["fault"]["latency_s"].items()
-                        if (r["fault"].get("min_speed_m_s") or {}).get(label, 0.0) >= AT_SPEED_M_S]
-                met = sum(v is not None and v <= target + 1e-9 for v in fast)
-                lines.append(f"target: {kind} at speed (>= {AT_SPEED_M_S:g} m/s throughout) flagged within "
-                             f"{target:g} s: {met} of {len(fast)}")
+    for _scope, metric, value, limit, passed in fault_target_results(rows):
+        shown = "-" if value is None else f"{value:g}"
+        lines.append(f"target {metric}: {shown} (limit {limit:g}) {'pass' if passed else 'FAIL'}")
     return "\n".join(lines)
+
+
+def fault_target_results(rows: list[dict]) -> list[tuple[str, str, float | None, float, bool]]:
+    """The fault campaign's targets as (scope, metric, value, limit, passed): per kind with a
+    latency target, the runs not flagged in time (the frozen-input target over the runs at speed);
+    over every faulted run, the runs outside a deviation limit and the runs not recovered in
+    time; over the clean runs, those with a false flag. A failed run misses every target it is in."""
+    judged = _faulted_runs(rows)
+    if not judged:
+        return []
+    out = []
+    for kind, target in LATENCY_TARGETS.items():
+        group = [r for r in judged if set(r.kinds) == {kind}]
+        if kind in _TARGET_AT_SPEED_ONLY:
+            group = [r for r in group if r.at_speed is not False]
+        if group:
+            late = sum(not r.in_time for r in group)
+            scope = " at speed" if kind in _TARGET_AT_SPEED_ONLY else ""
+            out.append(("faults", f"fault.{kind}{scope.replace(' ', '_')}.not_flagged_within_{target:g}_s",
+                        float(late), 0.0, late == 0))
+    outside = sum(not r.within_limits for r in judged)
+    late = sum(not r.recovered for r in judged)
+    out.append(("faults", "fault.runs_outside_deviation_limits", float(outside), 0.0, outside == 0))
+    out.append(("faults", f"fault.runs_not_recovered_within_{RECOVERY_TARGET_S:g}_s", float(late), 0.0, late == 0))
+    clean = [r for r in rows if not r.get("faults")]
+    false = sum(r.get("error") is not None or r.get("flagged_samples", 0) > 0 for r in clean)
+    out.append(("faults", "fault.clean_runs_with_a_false_flag_or_failed", float(false), 0.0, false == 0))
+    return out

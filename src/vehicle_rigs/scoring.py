@@ -23,7 +23,7 @@ import numpy as np
 from vehicle_estimator.interface import OUTPUTS
 
 __all__ = ["SignalScore", "RigScore", "score", "format_scores", "check_thresholds", "PAIRS",
-           "mass_convergence_time"]
+           "mass_convergence_time", "METRIC_NAMES", "REQUIRED_COLUMNS"]
 
 # estimate connector → (truth connector, reported unit, scale to the reported unit): angles in degrees.
 PAIRS = {s.name: (s.truth, "deg", math.degrees(1.0)) if s.unit == "rad" else (s.truth, s.unit, 1.0)
@@ -67,6 +67,17 @@ class RigScore:
                     return getattr(s, field)
             raise KeyError(f"no signal {signal!r} in the score of {self.rig}")
         return getattr(self, name)
+
+
+# Every metric a RigScore has by name (``RigScore.metric``): per signal its NRMS, RMS and largest
+# error, and the scalar figures.
+METRIC_NAMES = tuple(f"{signal}.{field}" for signal in PAIRS for field in ("nrms_percent", "rms", "max_abs")) + (
+    "mass_final_kg", "mass_error_percent", "mass_convergence_s", "bank_steady_error_deg", "bank_settle_s",
+    "grade_steady_error_deg", "grade_settle_s")
+# The columns of a recorded run that ``score`` reads.
+REQUIRED_COLUMNS = ("time", *(f"plant.{truth}" for truth, _, _ in PAIRS.values()), *(f"estimator.{e}" for e in PAIRS),
+                    "plant.true_mass", "estimator.mass", "plant.true_road_bank", "estimator.road_bank",
+                    "plant.true_road_grade", "estimator.road_grade")
 
 
 def _nrms(truth: np.ndarray, estimate: np.ndarray) -> float:
@@ -150,15 +161,17 @@ def write_json(scores: list[RigScore], path: Path) -> Path:
     return path
 
 
-def check_thresholds(scores: list[RigScore], thresholds: dict) -> list[str]:
-    """Misses as messages. ``thresholds``: {rig: {metric: max allowed}}, metric as in ``RigScore.metric``."""
+def check_thresholds(scores: list[RigScore], thresholds: dict) -> tuple[int, list[str]]:
+    """(comparisons made, misses as messages). ``thresholds``: {rig: {metric: max allowed}}, metric
+    as in ``RigScore.metric``; every rig of ``thresholds`` must have a score (a KeyError otherwise).
+    A metric that could not be computed (None, NaN: never converged, no excitation) is a miss."""
     misses = []
     by_rig = {s.rig: s for s in scores}
+    checked = 0
     for rig, limits in thresholds.items():
-        if rig not in by_rig:
-            continue
         for metric, limit in limits.items():
             value = by_rig[rig].metric(metric)
+            checked += 1
             if value is None or (isinstance(value, float) and math.isnan(value)) or value > limit:
                 misses.append(f"{rig} {metric} = {value} exceeds {limit}")
-    return misses
+    return checked, misses

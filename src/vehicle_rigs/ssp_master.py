@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import ctypes
+import math
 import os
 import tempfile
 import time
@@ -22,6 +23,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from fmpy import read_model_description
 from fmpy.fmi2 import (
     fmi2Boolean,
     fmi2Integer,
@@ -31,6 +33,7 @@ from fmpy.fmi2 import (
 from lxml import etree
 
 from .fmu_runner import FmuInstance
+from .input_checks import InputError, check_fmu
 
 __all__ = ["RigError", "Rig", "ComponentSpec", "load_rig", "pack_rig", "run_rig", "write_csv", "read_csv",
            "write_mat", "STEP_TIMING_KEY"]
@@ -98,14 +101,19 @@ def read_ssv(path: Path) -> dict:
         typed = p[0]
         kind = etree.QName(typed).localname
         raw = typed.get("value")
-        if kind == "Real":
-            values[p.get("name")] = float(raw)
-        elif kind == "Integer":
-            values[p.get("name")] = int(raw)
-        elif kind == "Boolean":
-            values[p.get("name")] = raw == "true"
-        else:
-            values[p.get("name")] = raw
+        try:
+            if kind == "Real":
+                values[p.get("name")] = float(raw)
+            elif kind == "Integer":
+                values[p.get("name")] = int(raw)
+            elif kind == "Boolean":
+                if raw not in ("true", "false"):
+                    raise ValueError(raw)
+                values[p.get("name")] = raw == "true"
+            else:
+                values[p.get("name")] = raw
+        except (TypeError, ValueError):
+            raise RigError(f"{path}: parameter {p.get('name')}: {raw!r} is not an SSV {kind} value") from None
     return values
 
 
@@ -139,6 +147,7 @@ def load_rig(path: str | Path) -> Rig:
             raise RigError(f"{ssd_path}: Component '{name}': source '{source}' not found "
                            f"(run `python -m vehicle_rigs build`)")
         spec = ComponentSpec(name, fmu)
+        sources: dict[str, Path] = {}
         for conn in c.findall("ssd:Connectors/ssd:Connector", NS):
             kind = etree.QName(conn[0]).localname if len(conn) else "Real"
             (spec.inputs if conn.get("kind") == "input" else spec.outputs)[conn.get("name")] = kind
@@ -147,7 +156,10 @@ def load_rig(path: str | Path) -> Rig:
             if ssv is None:
                 raise RigError(f"{ssd_path}: Component '{name}': ParameterBinding without a source")
             prefix = binding.get("prefix") or ""
-            spec.parameters.update({prefix + k: v for k, v in read_ssv(root_dir / ssv).items()})
+            values = read_ssv(root_dir / ssv)
+            spec.parameters.update({prefix + k: v for k, v in values.items()})
+            sources.update({prefix + k: root_dir / ssv for k in values})
+        _check_parameters(spec, sources, ssd_path)
         components.append(spec)
     by_name = {c.name: c for c in components}
     connections = []
@@ -179,6 +191,37 @@ def load_rig(path: str | Path) -> Rig:
         components = [by_name[n] for n in order] + [c for c in components if c.name not in order]
     return Rig(root.get("name"), root_dir, components, connections, start, stop, step,
                root.get("description", ""), tempdir)
+
+
+def _check_parameters(spec: ComponentSpec, sources: dict[str, Path], ssd_path: Path) -> None:
+    """Before anything runs: the component's FMU is readable and every value of its parameter set
+    names one of its parameters, has its type and lies within its declared min/max."""
+    try:
+        check_fmu(spec.fmu)
+        description = read_model_description(str(spec.fmu), validate=False)
+    except InputError as error:
+        raise RigError(f"{ssd_path}: Component '{spec.name}': {error}") from None
+    except Exception as error:  # noqa: BLE001 - fmpy raises several kinds for a broken description
+        raise RigError(f"{ssd_path}: Component '{spec.name}': {spec.fmu} has no readable modelDescription.xml: "
+                       f"{error}") from None
+    variables = {v.name: v for v in description.modelVariables}
+    for name, value in spec.parameters.items():
+        where = f"{sources.get(name, ssd_path)}: parameter set of '{spec.name}': {name}"
+        variable = variables.get(name)
+        if variable is None:
+            raise RigError(f"{where}: '{name}' is not a variable of {spec.fmu.name}")
+        if variable.causality not in ("parameter", "input") or variable.variability == "constant":
+            raise RigError(f"{where}: a {variable.causality} of {spec.fmu.name}, not a parameter")
+        expected = {"Real": (int, float), "Integer": (int,), "Boolean": (bool,), "String": (str,)}[variable.type]
+        if isinstance(value, bool) != (variable.type == "Boolean") or not isinstance(value, expected):
+            raise RigError(f"{where}: {value!r} given, {spec.fmu.name} declares a {variable.type}")
+        if variable.type in ("Real", "Integer"):
+            if not math.isfinite(value):
+                raise RigError(f"{where}: {value!r} is not a finite number")
+            low = -math.inf if variable.min is None else float(variable.min)
+            high = math.inf if variable.max is None else float(variable.max)
+            if not low <= value <= high:
+                raise RigError(f"{where} = {value:g} is outside its allowed range [{low:g}, {high:g}]")
 
 
 def pack_rig(folder: Path, fmu_dir: Path, out: Path) -> Path:
@@ -271,7 +314,10 @@ def _instantiate(rig: Rig, instances: dict[str, FmuInstance]) -> None:
         if unknown:
             raise RigError(f"{rig.root}: parameter set of '{spec.name}': '{unknown[0]}' is not a variable of "
                            f"{spec.fmu.name}")
-        fmu.initialize(spec.parameters, rig.start_time)
+        try:
+            fmu.initialize(spec.parameters, rig.start_time)
+        except ValueError as error:  # the FMU refused a value (its message names it)
+            raise RigError(f"{rig.root}: {error}") from None
 
 
 def _output_readers(rig: Rig, instances: dict[str, FmuInstance]) -> dict[tuple[str, str], _Outputs]:
@@ -418,11 +464,32 @@ def write_csv(result: dict[str, np.ndarray], path: Path) -> Path:
 
 
 def read_csv(path: Path) -> dict[str, np.ndarray]:
-    """A result written by ``write_csv``, column name → array."""
-    if not Path(path).is_file():
+    """A result written by ``write_csv``, column name → array; a RigError names the line of a
+    truncated or damaged file."""
+    path = Path(path)
+    if not path.is_file():
         raise RigError(f"{path}: result file not found")
-    data = np.genfromtxt(path, delimiter=",", names=True, deletechars="", dtype=float)
-    return {name: np.asarray(data[name]) for name in data.dtype.names}
+    try:
+        with open(path, newline="") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            if not header or header[0] != "time" or len(set(header)) != len(header):
+                raise RigError(f"{path}: not a result table (the first row must name the columns, 'time' first)")
+            rows = []
+            for line, row in enumerate(reader, start=2):
+                if len(row) != len(header):
+                    raise RigError(f"{path}: line {line} has {len(row)} values for {len(header)} columns "
+                                   "(a truncated or damaged file)")
+                try:
+                    rows.append([float(v) for v in row])
+                except ValueError:
+                    raise RigError(f"{path}: line {line} holds a value that is not a number") from None
+    except (OSError, UnicodeDecodeError, csv.Error) as error:
+        raise RigError(f"{path}: cannot be read as a result table: {error}") from None
+    if len(rows) < 2:
+        raise RigError(f"{path}: a result table needs at least two samples, it has {len(rows)}")
+    data = np.array(rows)
+    return {name: data[:, k] for k, name in enumerate(header)}
 
 
 def write_mat(result: dict[str, np.ndarray], path: Path) -> Path:
