@@ -163,12 +163,15 @@ def test_frozen_faults_are_counted_at_speed_too():
 
 def test_the_shipped_fault_campaign():
     from vehicle_rigs.campaign import load_campaign
+    from vehicle_rigs.evaluation_sets import VALIDATION
 
     c = load_campaign(Path(__file__).resolve().parents[1] / "ssp" / "campaigns" / "faults.toml")
-    assert len(c.runs) == 3 * 2 * (1 + 15 * 11 + 3)
+    assert len(c.runs) == 3 * 2 * (1 + 15 * 11 + 3)  # 3 rigs x (catalogue + 1 world) x (clean + faults)
     assert len({r.digest("x") for r in c.runs}) == len(c.runs)
     assert {len(r.faults or ()) for r in c.runs} == {0, 1, 2}
-    assert c.set_name == "validation" and {r.noise_seed for r in c.runs} == {2}
+    assert c.set_name == "validation"
+    assert {r.noise_seed for r in c.runs if r.world_seed is None} == {VALIDATION.sensor_seeds[0]}
+    assert {r.world_seed for r in c.runs if r.world_seed is not None} == {VALIDATION.world_seeds[0]}
 
 
 def test_a_campaign_file_runs_on_another_evaluation_set():
@@ -180,8 +183,9 @@ def test_a_campaign_file_runs_on_another_evaluation_set():
     path = Path(__file__).resolve().parents[1] / "ssp" / "campaigns" / "faults.toml"
     own, report = load_campaign(path), load_campaign(path, "report")
     assert report.set_name == "report" and len(report.runs) == len(own.runs)
-    seeds = {r.noise_seed for r in report.runs}
+    seeds = {r.noise_seed for r in report.runs if r.world_seed is None}
     assert seeds == {report_set().sensor_seeds[0]}
+    assert {r.world_seed for r in report.runs if r.world_seed is not None} == {report_set().world_seeds[0]}
     assert not seeds & set(TUNING.sensor_seeds + VALIDATION.sensor_seeds)
     assert not {r.digest("x") for r in report.runs} & {r.digest("x") for r in own.runs}
     with pytest.raises(ValueError, match="faults.toml"):

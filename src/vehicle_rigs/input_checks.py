@@ -30,7 +30,8 @@ def known(kind: str, value: Any, allowed: Iterable[str], where: str = "") -> str
     if isinstance(value, str) and value in allowed:
         return value
     prefix = f"{where}: " if where else ""
-    close = difflib.get_close_matches(str(value), allowed, n=3, cutoff=0.6)
+    close = [a for a in allowed if a.lower() == str(value).lower()] or difflib.get_close_matches(
+        str(value), allowed, n=3, cutoff=0.6)
     hint = f"; did you mean {' or '.join(close)}? Known:" if close else "; known:"
     listed = ", ".join(allowed[:24]) + (f", … ({len(allowed)} in all)" if len(allowed) > 24 else "")
     raise InputError(f"{prefix}unknown {kind} {value!r}{hint} {listed}")
