@@ -26,7 +26,7 @@ from vehicle_plant.maneuvers import MANEUVERS
 
 from .calibration import flag_reliability, output_calibration, validity_bounds
 from .fault_injection import flagged_inputs
-from .scoring import PAIRS, score
+from .scoring import PAIRS, excitation_floor, score
 from .ssp_master import load_rig, pack_rig, run_rig
 from .ssp_sources import write_rig
 from .targets import MASS_BAND
@@ -143,7 +143,7 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
         for sig in s.signals:
             truth = result[f"plant.{PAIRS[sig.signal][0]}"] * PAIRS[sig.signal][2]
             peak = float(np.max(np.abs(truth)))
-            row["signals"].append({**asdict(sig), "truth_peak": peak, "excited": peak >= _excitation(sig.signal)})
+            row["signals"].append({**asdict(sig), "truth_peak": peak, "excited": peak >= excitation_floor(sig.signal)})
         row.update(mass_error_percent=s.mass_error_percent, mass_convergence_s=s.mass_convergence_s,
                    bank_steady_error_deg=s.bank_steady_error_deg, grade_steady_error_deg=s.grade_steady_error_deg,
                    bank_settle_s=s.bank_settle_s, grade_settle_s=s.grade_settle_s,
@@ -214,20 +214,6 @@ def _clean_result(spec: RunSpec, fmu_dir: Path, digest: str, timeout_s: float | 
             _CLEAN_CACHE.pop(next(iter(_CLEAN_CACHE)))
         _CLEAN_CACHE[key] = simulate(spec, fmu_dir, timeout_s)[2]
     return _CLEAN_CACHE[key]
-
-
-def _excitation(signal: str) -> float:
-    """SPEC 11: below this peak of its truth (in the reported unit) a signal is scored by its RMS
-    error, not its NRMS (a near-zero denominator)."""
-    if signal == "vy":
-        return 0.5  # m/s
-    if signal == "roll":
-        return 1.0  # deg
-    if signal == "pitch":
-        return 0.5  # deg
-    if signal[:3] in ("fx_", "fy_", "fz_"):
-        return 1000.0  # N
-    return 0.0
 
 
 def _rms_deg(result: dict, name: str) -> float:

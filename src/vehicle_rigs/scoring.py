@@ -23,7 +23,7 @@ import numpy as np
 from vehicle_estimator.interface import OUTPUTS
 
 __all__ = ["SignalScore", "RigScore", "score", "format_scores", "check_thresholds", "PAIRS",
-           "mass_convergence_time", "METRIC_NAMES", "REQUIRED_COLUMNS"]
+           "mass_convergence_time", "METRIC_NAMES", "REQUIRED_COLUMNS", "excitation_floor"]
 
 # estimate connector → (truth connector, reported unit, scale to the reported unit): angles in degrees.
 PAIRS = {s.name: (s.truth, "deg", math.degrees(1.0)) if s.unit == "rad" else (s.truth, s.unit, 1.0)
@@ -78,6 +78,20 @@ METRIC_NAMES = tuple(f"{signal}.{field}" for signal in PAIRS for field in ("nrms
 REQUIRED_COLUMNS = ("time", *(f"plant.{truth}" for truth, _, _ in PAIRS.values()), *(f"estimator.{e}" for e in PAIRS),
                     "plant.true_mass", "estimator.mass", "plant.true_road_bank", "estimator.road_bank",
                     "plant.true_road_grade", "estimator.road_grade")
+
+
+def excitation_floor(signal: str) -> float:
+    """Below this peak of its truth (in the reported unit) a signal is scored by its RMS error,
+    not its NRMS: a near-zero denominator makes NRMS say nothing (v_y on a straight line)."""
+    if signal == "vy":
+        return 0.5  # m/s
+    if signal == "roll":
+        return 1.0  # deg
+    if signal == "pitch":
+        return 0.5  # deg
+    if signal[:3] in ("fx_", "fy_", "fz_"):
+        return 1000.0  # N
+    return 0.0
 
 
 def _nrms(truth: np.ndarray, estimate: np.ndarray) -> float:
