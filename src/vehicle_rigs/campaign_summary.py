@@ -122,7 +122,7 @@ def summarize(rows: list[dict], campaign: Campaign) -> str:
         return "\n".join(lines) + "\n"
     by: dict[tuple[str, str], list[tuple[float, str]]] = {}
     for row in rows:
-        if row.get("error") is not None:
+        if row.get("error") is not None or row.get("faults"):  # accuracy is the clean runs'
             continue
         for sig in row["signals"]:
             # SPEC 11: NRMS where the signal is excited, its absolute RMS error where it is not.
