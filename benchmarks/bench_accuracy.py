@@ -1,12 +1,12 @@
-"""Accuracy benchmark (issue 5): every rig, M3 with each payload case and with the compact car,
+"""Accuracy benchmark: every rig, M3 with each payload case and with the compact car,
 on three noise seeds, against the targets (half the thesis's errors) and the thesis's figures.
 
 Runs the product path: for each variant and seed the rig sources are written to a temporary folder,
-packed with the built FMUs into an .ssp, run by the SSP master and scored (SPEC 8). Prints one
+packed with the built FMUs into an .ssp, run by the SSP master and scored. Prints one
 table — rig, metric, mean and worst over the seeds, thesis figure, target, pass/fail (the worst
 seed must meet the target; a control case, whose truth is the estimator's nominal value, is shown
 but not counted) — writes it as JSON, and ends with ``N passed, M failed``; exits 1 if anything
-failed. The sensor-noise seeds are an evaluation set's (SPEC 11, ``vehicle_rigs.evaluation_sets``):
+failed. The sensor-noise seeds are an evaluation set's (``vehicle_rigs.evaluation_sets``):
 ``--set validation`` (the default: seeds 2, 3, 4, which accepted the design changes so far),
 ``--set tuning`` (seed 1, the defaults were chosen on it) or ``--set report`` (drawn from the report
 seed; for the report only). ``--seeds`` runs ad-hoc seeds, reported as belonging to no set.
@@ -63,7 +63,7 @@ def _fmt(value: float | None) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--set", choices=SET_NAMES, default="validation", help="evaluation set (SPEC 11)")
+    parser.add_argument("--set", choices=SET_NAMES, default="validation", help="evaluation set")
     parser.add_argument("--report-seed", type=int, default=REPORT_SEED, help="the report set's draw")
     parser.add_argument("--seeds", type=int, nargs="+", default=None, help="ad-hoc seeds instead of a set")
     parser.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)

@@ -1,12 +1,12 @@
-"""Issue 12's adaptive blocks on an evaluation set (library runs, no FMI; not a test).
+"""The adaptive blocks (road friction, cornering stiffness, v_y) on an evaluation set (library runs; not a test).
 
 - Cornering stiffness: for M2, M3, M5 and M10 on the set's noise seeds and first four worlds, the
   identified front/rear stiffness against the plant's (both tires' K_y at the static load) at the
   end of the run, and the worst error while ``cornering_stiffness_valid`` was true.
 - Rear-axle v_y path (``vy_axle_path``): v_y RMS per rig with the path off and on, median and worst
-  over the runs, and the count of runs above SPEC 11's 0.10 m/s.
+  over the runs, and the count of runs above the protocol's 0.10 m/s.
 - Road friction: per run the share of time ``road_friction_valid`` was true, the worst error while
-  it was (issue 12's target: never above 0.2), and the error 3 s after the true utilisation of some
+  it was (the target: never above 0.2), and the error 3 s after the true utilisation of some
   tire (|F| / (F_z μ_peak), plant truth) first exceeded 50 % (target ±0.1; "-" if it never did).
 
     python benchmarks/bench_adaptive.py --set tuning|validation [--worlds 4] [--per-run]

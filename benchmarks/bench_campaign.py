@@ -1,4 +1,4 @@
-"""Campaign throughput on a local Dask cluster: 1 worker against N (not a test; SPEC 12, issue 11).
+"""Campaign throughput on a local Dask cluster: 1 worker against N (not a test).
 
 Runs the same small campaign (``--runs`` world draws of M3 cut to ``--seconds``, through the FMUs)
 on a ``LocalCluster`` of 1 worker and of ``--workers`` workers, each into a fresh results folder,

@@ -1,13 +1,13 @@
 """Per-step time of ``IntegratedEstimator.step`` over 60 s of 200 Hz sensor data.
 
 The data is the plant's sensor output for M3 (slalom with acceleration and braking) repeated to
-60 s; the timing covers only the estimator. Prints median, p99 and maximum in µs. Targets
-(issue 3): median ≤ 100 µs, p99 ≤ 300 µs on one core.
+60 s; the timing covers only the estimator. Prints median, p99 and maximum in µs. Targets:
+median ≤ 100 µs, p99 ≤ 300 µs on one core.
 
 ``--against REF`` also times the estimator of an earlier commit (checked out with ``git worktree``
 into a temporary directory) on the same samples, alternating the two in separate processes
-(``--rounds`` each), and prints the ratio of the medians — the comparison issue 12 asks for
-("at most 1.2× the previous release, measured in one run"). A machine's absolute figures vary by
+(``--rounds`` each), and prints the ratio of the medians (a release may cost at most 1.2× the
+previous one, measured in one run). A machine's absolute figures vary by
 2× from one to the next; the ratio of interleaved runs does not.
 
     python benchmarks/bench_estimator_step.py [--seconds 60] [--method ukf|ekf] [--against 1ef7d7a]
@@ -100,7 +100,7 @@ def compare(ref: str, seconds: float, method: str, rounds: int) -> None:
                            check=False, capture_output=True)
     ours, theirs = statistics.median(medians["this tree"]), statistics.median(medians[ref])
     print(f"median of {rounds} rounds: this tree {ours:.1f} us, {ref} {theirs:.1f} us, ratio {ours / theirs:.2f} "
-          f"(issue 12's target: <= 1.2)")
+          f"(the target: <= 1.2)")
 
 
 def main() -> int:

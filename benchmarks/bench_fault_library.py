@@ -1,4 +1,4 @@
-"""The fault campaign's grid as library runs, for tuning (issue 13; not a test).
+"""The fault campaign's grid as library runs, for tuning (not a test).
 
 The fault campaign (``ssp/campaigns/faults.toml``) runs through the FMUs on the validation or the
 report set. Changes are tuned before that on the tuning set with this: the estimator library on

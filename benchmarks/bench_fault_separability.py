@@ -1,4 +1,4 @@
-"""How far a small fault stands out from the plausibility tests' own error (issue 13; not a test).
+"""How far a small fault stands out from the plausibility tests' own error (not a test).
 
 The fault campaign's bias steps (0.5 m/s², 0.02 rad/s, ...) are not flagged. This measures why,
 per plausibility test of ``vehicle_estimator.sensor_health``: on library runs of the fault

@@ -1,6 +1,6 @@
 """Speed of the full SSP rig M3 (driver, plant and estimator FMUs) through our fmpy master.
 
-All figures come from one run on one machine, so their ratios are what to compare (SPEC 12):
+All figures come from one run on one machine, so their ratios are what to compare:
 
 - each FMU's doStep wall time inside the rig (median and p99 over M3 extended to 30 s; the car
   stands held after 17 s);
@@ -11,8 +11,8 @@ All figures come from one run on one machine, so their ratios are what to compar
   running its first step with the machine code the FMU ships (numba's cache), and the same with
   the cache removed (a compile from scratch, what a host on another CPU type pays once).
 
-Targets (issue 11): plant doStep ≤ 0.5× the estimator's doStep; rig step ≤ 2× the estimator's
-doStep. Issue 4's: estimator doStep ≤ 120 µs median; rig ≥ 10× real time. Run after
+Targets: plant doStep ≤ 0.5× the estimator's doStep; rig step ≤ 2× the estimator's
+doStep; estimator doStep ≤ 120 µs median; rig ≥ 10× real time. Run after
 `python -m vehicle_rigs build`:
 
     python benchmarks/bench_rig.py [--repeat N]

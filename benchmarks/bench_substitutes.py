@@ -1,4 +1,4 @@
-"""How good each stand-in for a faulty input is, on clean runs (issue 13; not a test).
+"""How good each stand-in for a faulty input is, on clean runs (not a test).
 
 While an input is faulty the composition (``vehicle_estimator.integrated``) runs every block on a
 substitute built from the other sensors and the last estimates. This measures each candidate

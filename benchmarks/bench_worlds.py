@@ -1,13 +1,13 @@
-"""The estimator on drawn worlds (SPEC 10) through the FMUs and the SSP master (not a test).
+"""The estimator on drawn worlds through the FMUs and the SSP master (not a test).
 
-Each world of an evaluation set (``--set``, default validation; SPEC 11) is drawn on each named
+Each world of an evaluation set (``--set``, default validation) is drawn on each named
 maneuver (``vehicle_rigs.worlds.draw_world``: vehicle, tire family, the plant's own rolling radius
 and resistance, sensor imperfections, data-sheet errors), written as a rig, packed with the built
 FMUs, run and scored. Prints one row per run: the world, then v_x and v_y RMS [m/s], roll and
-pitch RMS [deg] (SPEC 11: absolute errors where a signal is barely excited), the mean NRMS of the
+pitch RMS [deg] (absolute errors where a signal is barely excited), the mean NRMS of the
 F_x, F_y, F_z of the four wheels [%], the final mass error [%] and the bank and grade RMS [deg].
 Every run is also scored from t = 10 s on against each output's band (``vehicle_rigs.output_bands``):
-for a run that starts mid-drive (M9, M10) that is issue 12's "every output within its target band
+for a run that starts mid-drive (M9, M10) that is the "every output within its target band
 10 s after the start" (its misses are listed); the standstill starts of the same worlds are the
 control (per output: how many runs meet the band in each group). JSON in
 ``results/worlds.json``.
@@ -33,7 +33,7 @@ from vehicle_rigs.fmu_runner import DEFAULT_FMU_DIR
 from vehicle_rigs.output_bands import check_bands
 from vehicle_rigs.scoring import score
 
-MID_DRIVE_WINDOW_S = 10.0  # issue 12: within the bands 10 s after a mid-drive start
+MID_DRIVE_WINDOW_S = 10.0  # within the bands 10 s after a mid-drive start
 
 
 def run_world(rig: str, seed: int, fmu_dir: Path) -> dict:
@@ -54,7 +54,7 @@ def run_world(rig: str, seed: int, fmu_dir: Path) -> dict:
     for q in ("fx", "fy", "fz"):
         row[f"{q}_nrms_percent"] = float(np.mean([s.metric(f"{q}_{w}.nrms_percent") for w in WHEELS]))
     # Every run is checked against the output bands from 10 s on; a mid-drive start's check is
-    # issue 12's target, a standstill start's the control: what the world costs without the start.
+    # The target; a standstill start's the control: what the world costs without the start.
     row["mid_drive_start"] = maneuver.initial_speed_m_s > 0.0
     row["bands_from_s"] = MID_DRIVE_WINDOW_S
     row["bands"] = [{"output": b.band.output, "measure": b.band.measure, "value": b.value,

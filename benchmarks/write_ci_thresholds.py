@@ -1,4 +1,4 @@
-"""Rewrite ``benchmarks/ci_thresholds.json``: the regression guard's thresholds (issue 5).
+"""Rewrite ``benchmarks/ci_thresholds.json``: the regression guard's thresholds.
 
 Runs the guarded rigs (M5, M9 — short, and between them braking, slalom and a grade) through the
 SSP master on their own seed, and writes each achieved figure times ``FACTOR`` plus a small

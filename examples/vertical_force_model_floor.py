@@ -4,7 +4,7 @@ Feeds `VerticalForceEstimator` (thesis Eqs. 3-21…3-27 with its documented devi
 plant's own specific force, body roll and pitch, the true (loaded) mass and the loaded COG, and
 prints each wheel's NRMS (Eq. 4-22) against the plant's F_z. What remains is the quasi-static
 model itself against the 14-DOF body (suspension dynamics, dampers, unsprung masses): the floor
-under any estimator built on these equations. Issue 5's target for F_z is 3.5 %.
+under any estimator built on these equations. The target for F_z is 3.5 %.
 
     python examples/vertical_force_model_floor.py M2 M3 M4
 """

@@ -1,13 +1,13 @@
 """Integrated-estimator FMU (FMI 2.0 co-simulation): a thin wrapper of ``vehicle_estimator``.
 
-Interface (SPEC 5): the inputs and outputs of ``vehicle_estimator.interface`` (one table, with
+Interface: the inputs and outputs of ``vehicle_estimator.interface`` (one table, with
 units, display units and descriptions). Parameters: the vehicle (``<field>``) and every gain of
 every block (``<block>_<field>``), with the library's defaults, the unit their name's suffix
 declares, the library's ``RANGES`` as min/max, and the library's checks when initialisation ends
 (``fmi2ExitInitializationMode`` returns fmi2Error naming an invalid one); and ``sample_time_s``,
 the estimator's own step: a communication step of n samples runs n estimator steps on the held
 inputs, any other step is refused (``fmi2_instance``). Bad input values are the estimator's
-business (SPEC 9: flagged in ``input_fault``, outputs stay finite). The library is packed as
+business (flagged in ``input_fault``, outputs stay finite). The library is packed as
 ``vehicle_estimator_fmu_lib``, a name no other FMU uses.
 """
 

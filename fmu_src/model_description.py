@@ -1,6 +1,6 @@
 """modelDescription.xml and documentation/index.html of an FMU, from its slave's declarations.
 
-Build-time only (``build_fmu.py``): the FMU itself never reads these. What SPEC 13 asks of a
+Build-time only (``build_fmu.py``): the FMU itself never reads these. What FMI tools expect of a
 complete modelDescription is written here: ``DefaultExperiment``, version, copyright, license,
 units with their SI base-unit exponents and display units (deg, deg/s, km/h), min/max on
 parameters, log categories, the capability flags the runtime (``fmi2_instance``) honours, and the

@@ -87,7 +87,7 @@ def statuses(stdout: str) -> dict[str, list[int]]:
 
 @pytest.fixture(scope="module")
 def m3_inputs():
-    """10 s of rig M3's sensor signals (the estimator's inputs), SPEC 5 order."""
+    """10 s of rig M3's sensor signals (the estimator's inputs), interface order."""
     r = run_maneuver(replace(MANEUVERS["M3"], duration_s=10.0))
     return np.column_stack([r[f"meas_{n}"] for n in INPUT_NAMES])
 

@@ -1,4 +1,4 @@
-"""Campaigns (SPEC 12) on a real Dask scheduler and worker, started as separate processes."""
+"""Campaigns on a real Dask scheduler and worker, started as separate processes."""
 
 from __future__ import annotations
 

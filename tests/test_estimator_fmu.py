@@ -18,7 +18,7 @@ from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.fmu_runner import ESTIMATOR_OUTPUTS, FmuInstance, run_estimator_rig
 
 FMU = "IntegratedEstimatorFmu.fmu"
-SPEC5_OUTPUTS = set(ESTIMATOR_OUTPUTS) | {"mass_converged", "input_fault", "cornering_stiffness_valid",
+INTERFACE_OUTPUTS = set(ESTIMATOR_OUTPUTS) | {"mass_converged", "input_fault", "cornering_stiffness_valid",
                                           "road_friction_valid", "input_implausible", "estimate_degraded"} | {
     f"wheel_valid_{w}" for w in ("fl", "fr", "rl", "rr")}
 
@@ -42,7 +42,7 @@ def test_estimator_fmu_validates_with_the_spec_interface(fmu_dir):
     md = read_model_description(path)
     variables = {v.name: v for v in md.modelVariables}
     assert {n for n, v in variables.items() if v.causality == "input"} == set(INPUT_NAMES)
-    assert {n for n, v in variables.items() if v.causality == "output"} == SPEC5_OUTPUTS
+    assert {n for n, v in variables.items() if v.causality == "output"} == INTERFACE_OUTPUTS
     assert variables["mass_converged"].type == "Boolean" and variables["input_fault"].type == "Integer"
     units = {u.name for u in md.unitDefinitions}
     for v in md.modelVariables:

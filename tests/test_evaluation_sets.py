@@ -1,4 +1,4 @@
-"""The protocol's sets (SPEC 11) are disjoint, reproducible, and what the accuracy benchmark runs."""
+"""The protocol's sets are disjoint, reproducible, and what the accuracy benchmark runs."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def test_sets_are_disjoint_and_the_report_set_is_reproducible():
         assert not set(a.world_seeds) & set(b.world_seeds), (a.name, b.name)
     assert not set(report.sensor_seeds) & set(report.world_seeds)
     assert report_set(REPORT_SEED + 1).sensor_seeds != report.sensor_seeds  # a new draw is new
-    assert TUNING.sensor_seeds == (1,) and VALIDATION.sensor_seeds == (2, 3, 4)  # the history (SPEC 11)
+    assert TUNING.sensor_seeds == (1,) and VALIDATION.sensor_seeds == (2, 3, 4)  # the history
     with pytest.raises(ValueError, match="unknown evaluation set 'training'"):
         evaluation_set("training")
 

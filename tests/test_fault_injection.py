@@ -1,4 +1,4 @@
-"""Fault injection (issue 13): the injector's kinds, the metrics, the campaign file, and a faulted
+"""Fault injection: the injector's kinds, the metrics, the campaign file, and a faulted
 run through the FMUs and the SSP master as a campaign runs it."""
 
 from __future__ import annotations
@@ -136,7 +136,7 @@ def test_a_failed_fault_run_counts_as_a_failure_everywhere():
 
 
 def test_frozen_faults_are_counted_at_speed_too():
-    """Issue 13's frozen target is "at speed": the summary also counts the stuck faults during which
+    """The frozen target is "at speed": the summary also counts the stuck faults during which
     the car never went below 5 m/s (a wheel frozen while the car stops is not that case)."""
     t = np.arange(0, 10, DT)
     names = ("vx", "vy", "roll", "pitch", "road_bank", "road_grade")
@@ -206,7 +206,7 @@ def test_a_faulted_run_through_the_fmus(fmu_dir):
     assert m["latency_s"]["yaw_rate:stuck@7+1"] <= 0.3
     assert not m["flags_before_fault"] and row["flagged_samples"] == 0
     assert all(math.isfinite(v) for v in m["deviation"].values())
-    assert m["deviation"]["vy"] < 0.6  # 6.4 m/s when the frozen value was used (issue 13)
+    assert m["deviation"]["vy"] < 0.6  # 6.4 m/s when the frozen value was used
 
 
 def test_flagged_inputs_names_every_bit_that_was_set():

@@ -36,7 +36,7 @@ def test_fmu_validates_and_declares_units(fmu_dir, name):
 
 @pytest.mark.parametrize("name", FMUS)
 def test_model_description_is_complete(fmu_dir, name):
-    """SPEC 13: DefaultExperiment, version, copyright, license, display units, min/max on
+    """DefaultExperiment, version, copyright, license, display units, min/max on
     parameters, output dependencies, the capabilities the runtime honours, documentation."""
     import tomllib
     import zipfile

@@ -1,4 +1,4 @@
-"""The output-band check of a run window (issue 12's mid-drive start), on synthetic runs."""
+"""The output-band check of a run window (the mid-drive start), on synthetic runs."""
 
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ def _by_output(rows):
 def test_a_perfect_estimate_meets_every_band_and_unexcited_signals_are_not_judged():
     rows = _by_output(check_bands(_run()))
     assert set(rows) == {b.output for b in output_bands(True)}
-    assert rows["pitch"].ok is None  # 0.1° of pitch: SPEC 11, below 0.5° NRMS means nothing
+    assert rows["pitch"].ok is None  # 0.1° of pitch: below 0.5° NRMS means nothing
     assert all(r.ok for name, r in rows.items() if name != "pitch")
 
 

@@ -1,4 +1,4 @@
-"""Accuracy guard (issue 5): short rigs against thresholds at the achieved figures plus a margin.
+"""Accuracy guard: short rigs against thresholds at the achieved figures plus a margin.
 
 `benchmarks/ci_thresholds.json` holds, for M5 and M9 on the rigs' own seed, the NRMS of each
 estimate, the mass error and the grade error achieved when it was written, times 1.25 plus a small

@@ -119,7 +119,7 @@ def test_invalid_sensor_parameter_is_named():
         replace(SensorParameters(), accel_noise_std_m_s2=-1.0)
 
 
-# -- mounting, calibration and latency (SPEC 10) -------------------------------------------------
+# -- mounting, calibration and latency ---------------------------------------------------------
 QUIET = SensorParameters(accel_noise_std_m_s2=0.0, gyro_noise_std_rad_s=0.0, accel_bias_x_m_s2=0.0,
                          accel_bias_y_m_s2=0.0, accel_bias_z_m_s2=0.0, gyro_bias_x_rad_s=0.0, gyro_bias_y_rad_s=0.0,
                          gyro_bias_z_rad_s=0.0, accel_bias_walk_m_s2_per_sqrt_s=0.0,

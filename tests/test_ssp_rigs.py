@@ -77,7 +77,7 @@ def test_parameter_bindings_are_applied(packed):
 # Body angles are looser where the road turns the car (M8's bank transition, M8/M9's ramps), the
 # loads where the payload's position is unknown (M2, M4), the mass on ice (M7: every wheel spins).
 # M10 (a circle entered at speed: no straight driving to anchor v_y, no launch for the mass) and
-# M11 (a hill on a 3-minute drive) carry the misses SPEC 10's worlds were added to expose.
+# M11 (a hill on a 3-minute drive) carry the misses the drawn worlds were added to expose.
 ROLL_BOUND_DEG = {"M8": 6.0}
 # M12's load change tilts the parked body 0.8 deg nose-up; at rest that is indistinguishable from
 # a grade to the accelerometers, and the estimator splits it between the two (0.63 deg pitch error).
@@ -112,7 +112,7 @@ def test_every_rig_runs_and_estimates_are_bounded(results, rig):
 
 def test_load_change_reaches_the_plant_fmu_and_the_mass_is_identified_again(results):
     """M12: the SSV's load change reaches the plant FMU at 11 s; the estimator's mass, identified
-    on the first load, follows the new one after driving off at 14 s (issue 12, capability 6)."""
+    on the first load, follows the new one after driving off at 14 s."""
     from vehicle_plant.parameters import payload_case
 
     r = results["M12"]

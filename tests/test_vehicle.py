@@ -120,7 +120,7 @@ def test_steady_cornering_matches_linear_single_track():
     r_linear = truth.vx * delta / (wheelbase + understeer * truth.vx**2)
     assert truth.yaw_rate == pytest.approx(r_linear, rel=0.05)
     assert truth.yaw_rate > 0.0  # left steer turns left
-    assert truth.roll > 0.0  # left turn rolls the body right side down (SPEC 3: positive)
+    assert truth.roll > 0.0  # left turn rolls the body right side down (positive)
 
 
 @pytest.mark.parametrize("mu", [0.8, 0.4])
@@ -240,7 +240,7 @@ def test_invalid_inputs_raise_and_keep_state():
 
 
 def test_rolling_radius_follows_the_load_and_the_wheel_rolls_on_it():
-    # SPEC 10: the plant's own rolling radius, R (1 + offset) − (F_z − F_z,static) / (3 k_t). A
+    # The plant's own rolling radius, R (1 + offset) − (F_z − F_z,static) / (3 k_t). A
     # free-rolling wheel (no torque, straight) turns at v / R_i: the loaded front wheels of a
     # braking car roll on a smaller radius than the unloaded rears.
     from vehicle_plant.vehicle import VehicleInputs

@@ -1,4 +1,4 @@
-"""The wider world of SPEC 10: every vehicle on every tire family, parked facts and FMU = library."""
+"""The drawn worlds: every vehicle on every tire family, parked facts and FMU = library."""
 
 from __future__ import annotations
 
@@ -56,7 +56,7 @@ def test_tire_families_differ_as_specified(vehicle):
                  for f in TIRE_FAMILIES}
     peak = {f: max(pure_longitudinal_force(k, fz, vehicle_with_tires(VEHICLES[vehicle], f).tire)
                    for k in np.linspace(0.02, 0.4, 60)) for f in TIRE_FAMILIES}
-    assert stiffness["winter"] == pytest.approx(0.7 * stiffness["summer"], rel=0.03)  # SPEC 10: ±30 %
+    assert stiffness["winter"] == pytest.approx(0.7 * stiffness["summer"], rel=0.03)  # ±30 %
     assert stiffness["worn"] == pytest.approx(1.15 * stiffness["summer"], rel=0.03)
     assert peak["winter"] < 0.92 * peak["summer"] and peak["worn"] < peak["summer"]
     # Load sensitivity: the winter tire's friction falls faster with load.

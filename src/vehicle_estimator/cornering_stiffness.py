@@ -1,4 +1,4 @@
-"""Axle cornering stiffness identified online (issue 12, capability 1; not in the thesis).
+"""Axle cornering stiffness identified online (not in the thesis).
 
 Linear single-track tires, F_y,f = C_f α_f and F_y,r = C_r α_r (wheel-frame forces summed per
 axle), with the axle slip angles
@@ -46,7 +46,7 @@ whose regressor is mostly noise is never valid.
 
 For the lateral-velocity tire path (``rear_for_use``): the prior C / W = ``initial_per_load_per_rad``
 with its spread until ``min_excited_for_use_s`` of excitation — a few samples of a slalom's first
-swing can throw the RLS to a bound (the catalogue's M6, seed 1: C / W = 15 → 98 /rad in one step),
+swing can throw the RLS to a bound (C / W from 15 to 98 /rad in one step on a μ-0.4 slalom),
 which a tire path then believes; the estimate and its covariance's spread after that, valid or
 not (where it never becomes valid — a constant bank, a circle — it still beats the prior).
 """
@@ -73,15 +73,15 @@ class CorneringStiffnessGains:
     relaxation_length_m: float = 0.5  # lateral relaxation length σ of a passenger tire
     highpass_s: float = 2.0  # time constant of the high-pass on both sides of the regression
     min_speed_m_s: float = 5.0
-    max_lateral_accel_m_s2: float = 3.0  # tuned on the tuning set (seed 1, worlds 100-102): 3-7 tried
+    max_lateral_accel_m_s2: float = 3.0  # beyond it the tires leave their linear range
     max_longitudinal_accel_m_s2: float = 2.0
     min_excitation: float = 0.05  # |F_y,f / W_f| + |F_y,r / W_r|
     min_excited_s: float = 3.0
     min_excited_for_use_s: float = 0.5  # before this much excitation the tire path gets the prior (0.5-2 tried)
     max_relative_std: float = 0.1
     # √(σ_e² / E[y²]) above it the regression does not describe the data (``unexplained_share``):
-    # not valid (tuning set: 0.1-0.3 where the identification is within 40 %, 0.85-1 on straight
-    # highway stretches, where it is 2.5-3.5 times too stiff)
+    # not valid (it is 0.1-0.3 where the identification is within 40 %, near 1 on a straight
+    # crowned highway, where the regression fits noise)
     max_unexplained_share: float = 0.5
     residual_time_constant_s: float = 5.0
 

@@ -28,7 +28,7 @@ __all__ = ["GyroCalibrationGains", "StandstillGyroCalibration"]
 class GyroCalibrationGains:
     enabled: bool = True
     time_constant_s: float = 5.0  # τ of the exponential window once n ΔT > τ
-    limit_rad_s: float = 0.05  # |b̂| bound (SPEC 6: automotive gyros up to 0.005 rad/s)
+    limit_rad_s: float = 0.05  # |b̂| bound (automotive gyros up to 0.005 rad/s)
 
     RANGES = (
         ("time_constant_s", 1e-3, 1e4), ("limit_rad_s", 0.0, 1.0)

@@ -1,4 +1,4 @@
-"""The estimator's interface as one table: every input and output of SPEC 5, declared once.
+"""The estimator's interface as one table: every input and output of the estimator FMU, declared once.
 
 Each row is a ``Signal``: name, causality, FMI type, SI unit, display unit, description, and for
 inputs the ``input_fault`` bit and the input-guard parameter that bounds it, for outputs the
@@ -36,7 +36,7 @@ FROZEN_SHIFT = 16
 
 @dataclass(frozen=True)
 class Signal:
-    """One FMU input or output (SPEC 5)."""
+    """One FMU input or output."""
 
     name: str
     causality: str  # "input" | "output"
@@ -127,11 +127,11 @@ def _outputs() -> tuple[Signal, ...]:
              ))]
     rows += [Signal("input_fault", "output", "Integer", "1",
                     f"bit mask of faulty inputs: bit i (0-14) input i not finite, out of its range or a spike, "
-                    f"bit i+{FROZEN_SHIFT} input i frozen or stale; inputs in SPEC 5 order", start=0,
+                    f"bit i+{FROZEN_SHIFT} input i frozen or stale; inputs in interface order", start=0,
                     field="input_fault"),
              Signal("input_implausible", "output", "Integer", "1",
                     "bit mask of inputs that disagree with the other sensors (analytic redundancy) or carry a noise "
-                    "burst: bit i (0-14) input i, SPEC 5 order", start=0, field="input_implausible"),
+                    "burst: bit i (0-14) input i, interface order", start=0, field="input_implausible"),
              Signal("estimate_degraded", "output", "Boolean", "1",
                     "some input is faulty or implausible and is being substituted from the other sensors",
                     start=False, field="estimate_degraded")]

@@ -21,7 +21,7 @@ F_drag = ½ ρ C_d A v_x² in row 1 and the yaw moment of the left-right longitu
 difference M_x = (e_f/2)(F_xfr − F_xfl) cos δ + (e_r/2)(F_xrr − F_xrl) in row 3.
 
 Yaw acceleration ψ̈: the filtered derivative s/(τ s + 1) of the measured yaw rate (τ =
-``yaw_accel_filter_s``), the only source a stock sensor set offers (SPEC 4 erratum).
+``yaw_accel_filter_s``), the only source a stock sensor set offers (a gap in the thesis).
 
 Observability (Eq. 3-46): O = [C; C A] with A = I has rank 2 for every δ (rows 2 and 3 of C are
 independent whenever L_f cos δ + L_r ≠ 0); ``observability_rank`` checks it.
@@ -88,7 +88,7 @@ def measurement_residual(vehicle: VehicleModelParameters, ax_road: float, ay_roa
     """y of Eq. 3-41: what the body equations 3-36…3-38 leave of the specific forces and the yaw
     acceleration once the F_x estimates and the temporary F_y split (Eqs. 3-33, 3-34) are taken
     out. With the true axle forces F_y, y = C(δ) (F_y − F_y,temp) exactly (Eq. 3-42); row 2 uses
-    F̂_yf,temp (the erratum of SPEC 4), and drag and the left-right F_x yaw moment are included."""
+    F̂_yf,temp (an erratum of the thesis), and drag and the left-right F_x yaw moment are included."""
     v = vehicle
     lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
     c, s = math.cos(delta), math.sin(delta)

@@ -1,7 +1,7 @@
 """Lateral velocity: kinematics blended with an inverse LuGre tire model whose slip velocity is
 identified by recursive least squares (thesis section 3.3.2, Eqs. 3-61…3-76, Table 5.4).
 
-Kinematic path (Eq. 3-61, SPEC 3 conventions, road-plane specific force f_y):
+Kinematic path (Eq. 3-61, the conventions of docs/conventions.md, road-plane specific force f_y):
 
     v̇_y,kin = f_y − ψ̇ v_x − g cos θ_r sin φ_r
 
@@ -12,7 +12,7 @@ state z' = −z:
     μ = F_y / F_z = σ0 z' + σ1 ż'                                         (Eq. 3-64, σ2 = 0)
     ż' = −v_r − σ0 |v_r| z' / (ϑ g(v_r)) − K |R_e ω| z'                   (Eq. 3-63)
 
-z' and ż' follow from the estimated forces by integrating σ1 ż' + σ0 z' = μ (SPEC 4 erratum),
+z' and ż' follow from the estimated forces by integrating σ1 ż' + σ0 z' = μ (a gap in the thesis),
 exactly for a held μ: z'(k) = μ/σ0 + (z'(k−1) − μ/σ0) exp(−σ0 ΔT/σ1). Then
 
     y = ż' + K |R_e ω| z' = φᵀ Ψ,   φ = [1, z'],   Ψ = [−v_r, −σ0 |v_r| / (ϑ g(v_r))]   (3-68…3-71)
@@ -32,16 +32,14 @@ where α ∈ [0, 1] is large when the yaw rate and its derivative are small (str
 the tire path) and small in a maneuver (trust kinematics), as section 3.3.2 prescribes — straight
 only once it has lasted ``straight_hold_s`` (deviation: at the end of a slalom the tire forces are
 still settling and the inverse model's slip velocity is off by several tenths of a m/s; pulling
-toward it then left M6 with 0.15 m/s; seed 1: M6 v_y NRMS 17.5 → 8.6 %, M5 5.6 → 4.8 %) — and k_c
+toward it then would leave the error behind) — and k_c
 [1/s] sets how fast the tire path pulls the estimate. Below ``min_speed_m_s`` the lateral velocity
 decays to zero (a car that barely moves has no side slip to speak of and kinematics divide by v_x).
 
 Bank in the kinematic path (deviation, ``hold_bank_in_maneuvers``): the bank the road observer had
 when it last saw a quiet road (``bank_observed`` in ``step``), not its current estimate. In a
 maneuver that observer can only integrate the frame's roll rate, i.e. the body-roll-rate errors,
-and g sin(φ_r) is the kinematic path's largest error term (1° of bank is 0.17 m/s² of v̇_y). Tuned
-on seed 1: M5 v_y NRMS 7.9 → 5.6 %, M6 19.5 → 17.5 %; seeds 2–4: M6 worst 20.7 → 17.8 %, M5 worst
-8.0 → 8.0 % (mean 6.5 → 6.7 %).
+and g sin(φ_r) is the kinematic path's largest error term (1° of bank is 0.17 m/s² of v̇_y).
 """
 
 from __future__ import annotations
@@ -91,7 +89,7 @@ class LateralVelocityGains:
     adhesion: float = 1.0  # ϑ of Eq. 3-63 (road adhesion level)
     slip_velocity_limit_m_s: float = 5.0  # |v_r| bound
     blend_straight: float = 1.0  # α when driving straight
-    blend_maneuver: float = 0.0  # α in a maneuver (tuned on seed 1: the tire path is too soft in maneuvers)
+    blend_maneuver: float = 0.0  # α in a maneuver (the inverse LuGre tire path is too soft in maneuvers)
     yaw_rate_threshold_rad_s: float = 0.05
     yaw_accel_threshold_rad_s2: float = 0.2
     yaw_accel_filter_s: float = 0.05
@@ -100,7 +98,7 @@ class LateralVelocityGains:
     min_load_n: float = 300.0  # wheels below it are not used by the tire path
     straight_hold_s: float = 0.6  # straight driving must last this long before the tire path is trusted
     hold_bank_in_maneuvers: bool = True  # the kinematic path keeps the last bank observed on a quiet road
-    # Rear-axle tire path (issue 12): v_y = l_r ψ̇ − v_x F_yr / C_r fused by a scalar Kalman filter.
+    # Rear-axle tire path: v_y = l_r ψ̇ − v_x F_yr / C_r fused by a scalar Kalman filter.
     axle_path: bool = True
     axle_process_noise_m2_s3: float = 0.04  # growth rate of the kinematic path's variance ((0.2 m/s²)² per s)
     axle_noise_m_s: float = 0.05  # the rear-axle path's noise floor
@@ -220,7 +218,7 @@ class LateralVelocityEstimator:
         ``kinematic_rate`` [m/s²], when given, stands in for Eq. 3-61's v̇_y,kin (a lateral sensor
         fault: the composition's single-track model predicts instead).
 
-        Rear-axle path (``axle_path``; issue 12, not in the thesis): the unsteered axle's slip angle
+        Rear-axle path (``axle_path``; not in the thesis): the unsteered axle's slip angle
         α_r = −(v_y − l_r ψ̇)/v_x = F_yr / C_r gives v_y,r = l_r ψ̇ − v_x F_yr / C_r, with variance
         σ² = σ0² + (v_x α_r s)², s = s_C + (u / u0)² for a stiffness known to s_C (relative) at the
         axle's utilisation u = |F_r| / F_zr, F_r = (F_xr, F_yr) (the linear tire's error grows
@@ -231,33 +229,15 @@ class LateralVelocityEstimator:
         v̂_y predicts with the kinematic path (variance growing at q) and updates with v_y,r, so
         the tire path weighs in by its uncertainty: fully when straight (α_r ≈ 0), little in a hard
         turn on an unidentified stiffness. Not at all with |F_r| / F_zr above ``axle_max_utilisation``.
-        (Gating on the slip detector's gripping rear wheels was tried on the tuning set and lost M7,
-        M8 and M10's gains: the lateral-force estimates hold while the wheels spin. Gating on
-        |a_x| > 2 m/s² instead of the combined utilisation kept the path out of every straight
-        acceleration, so a slalom after one began on the initial variance and took its first
-        samples at full gain.)
-
-        On by default since issue 12's grade work (the road observer no longer makes a grade, and
-        with it a bank and a v̂_x error, out of a maneuver; library runs of worlds × M1–M12, the
-        worlds' sensor seeds): v_y RMS ≤ 0.10 m/s in 37 → 50 of 72 tuning runs (worlds 100–105,
-        median 0.095 → 0.069 m/s; the steady circle M10 1.72 → 0.31, M8's bank 0.31 → 0.09, the ice
-        launch M7 0.15 → 0.08) and 40 → 53 of 72 validation runs (worlds 200–205, median 0.081 →
-        0.061; every rig's median better or equal). Before that work it was off: the validation set
-        then gave median 0.081 → 0.083 (``benchmarks/bench_adaptive.py --set validation``).
-
-        The catalogue's M6 (a 43 km/h slalom on μ 0.4, v_y peaking at 0.15 m/s) first lost by it
-        (0.011 → 0.091 m/s RMS on seed 1): the first swing threw the stiffness RLS to its bound
-        and the path, on its initial variance after an acceleration it had sat out, believed it.
-        With the prior stiffness until 0.5 s of excitation (``CorneringStiffnessIdentification.
-        rear_for_use``) and the combined-slip utilisation instead of an a_x gate: M6 NRMS 57 → 4.9 %
-        on tuning seed 1 (6.8 % with the thesis's path alone), 64 / 59 / 53 → 7.0 / 6.2 / 5.6 % on
-        validation seeds 2–4 (library runs); worlds × M1–M12: 50 → 51 of 72 tuning runs ≤ 0.10 m/s
-        (median 0.069 → 0.067), 53 → 52 of 72 validation runs (median 0.0606 → 0.0597); the price
-        is M5's v_y NRMS 4.5 / 3.4 / 6.4 → 4.9 / 3.9 / 6.9 % (validation seeds 2–4). Narrower RLS
-        bounds, the prior until valid or while at a bound (M8's constant bank lives on an estimate
-        that never leaves its bound) and, at a bound, a spread from the disagreement with the
-        prior's slip angle cost the worlds more (tuning: 44–48 of 72). ``axle_path = False``
-        restores the thesis's path alone."""
+        The gate is the combined utilisation, not the slip detector's gripping rear wheels (the
+        lateral-force estimates hold while the wheels spin) nor |a_x| (a path kept out of every
+        straight acceleration would enter the next slalom on its initial variance and take its
+        first samples at full gain). Until the stiffness identification has 0.5 s of excitation
+        the path uses the prior stiffness (``CorneringStiffnessIdentification.rear_for_use``): a
+        slalom's first swing can throw the RLS to a bound, and a path that believed it would
+        carry that error. With the kinematic path alone, a bank the road observer made out of a
+        maneuver and the tire path's lag both stay in v̂_y; the rear-axle path removes most of
+        both on the drawn worlds. ``axle_path = False`` restores the thesis's path alone."""
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if bank_observed or not g.hold_bank_in_maneuvers:

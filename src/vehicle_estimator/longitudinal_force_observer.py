@@ -1,6 +1,6 @@
 """Longitudinal tire force observer per wheel (thesis section 3.2.1, Eqs. 3-13…3-20, Table 5.1).
 
-Wheel dynamics (Eq. 3-13, with net torque T = T_d − T_b, SPEC 3):
+Wheel dynamics (Eq. 3-13, with net torque T = T_d − T_b, positive driving forward):
 
     I_ω ω̇ = T − R_e F_x − M_rr,     M_rr = γ R_e F_z sgn(ω)  (rolling resistance, see below)
 
@@ -33,8 +33,8 @@ The observer's force follows the true one through its fast pole (≈ 36 ms): mea
 sensors on M3 it lags by 12 ms and its NRMS is 2.5 %, most of it in the torque ramps. Solving the
 wheel model directly takes the measured torque as it is and filters only the inertial term, which
 is small (I_ω ω̇ / R_e ≈ 70 N at 5 m/s² against T / R_e ≈ 2.5 kN), so the filter that tames the
-wheel-speed sensor's tooth-timing noise costs almost no lag. Tuned on seed 1: M2/M3 F_x NRMS
-3.1–4.4 % → 0.7–2.5 %. ``method="observer"`` is the thesis's PID observer.
+wheel-speed sensor's tooth-timing noise costs almost no lag. ``method="observer"`` is the
+thesis's PID observer.
 """
 
 from __future__ import annotations
@@ -59,7 +59,7 @@ class LongitudinalForceGains:
     ki_n_m_per_rad: float = 1.0  # K_i
     kd_n_m_s2_per_rad: float = 0.001  # K_d
     kp_ratio: float = 0.9  # K_p' / K_p, in (0, 1) by Eq. 3-19
-    derivative_filter_s: float = 0.1  # T of Eq. 3-14 (filters the wheel-speed sensor jitter; tuned on seed 1)
+    derivative_filter_s: float = 0.1  # T of Eq. 3-14 (filters the wheel-speed sensor jitter)
     force_limit_n: float = 30000.0  # |F̂_x| bound
     include_rolling_resistance: bool = True  # include γ R_e F_z in the wheel model (deviation, see module doc)
     method: str = "inverse"  # "inverse" (the wheel model solved for F_x, deviation) or "observer" (Eqs. 3-15…3-20)
@@ -98,9 +98,8 @@ def specific_force_from_tires(vehicle: VehicleModelParameters, fx: list[float], 
     Gravity needs no term: an accelerometer measures the specific force, which on a grade is the
     tire and air forces over the mass. F_x comes from the wheel torques (``LongitudinalForceObserver``:
     the measured torque less a filtered inertial term), so it carries none of the toothed wheels'
-    timing noise that differentiating their speeds does (tuning seed 1, library runs of M1–M3 on
-    the SUV and the compact car, error against the true specific force: 0.04–0.16 m/s² RMS, the
-    wheels' acceleration 0.51–0.78). Not valid at a standstill, where a held brake torque meets no
+    timing noise that differentiating their speeds does (it is several times closer to the true
+    specific force than the wheels' acceleration). Not valid at a standstill, where a held brake torque meets no
     wheel acceleration and no ground force."""
     c, s = math.cos(delta), math.sin(delta)
     total = (fx[0] + fx[1]) * c - (fy[0] + fy[1]) * s + fx[2] + fx[3]

@@ -2,7 +2,7 @@
 and rule-based slip detection (thesis section 3.3.1, Eqs. 3-51…3-60, rules 1–4, Table 5.3,
 Appendix II).
 
-Model (Eqs. 3-51, 3-52, in SPEC 3's conventions, with the road-plane specific force f_x that the
+Model (Eqs. 3-51, 3-52, in the conventions of docs/conventions.md, with the road-plane specific force f_x that the
 accelerometer gives once turned by the estimated pitch):
 
     v̇_x = f_x + ψ̇ v_y − g sin θ_r + b,      ḃ = 0
@@ -28,12 +28,12 @@ Slip rules (the thresholds are the thesis's α1, α1', α2, α2' and window M, c
     accelerates faster than the car can.
  3. |V_x,COG,i − v̂_x(k−1)| > α2 (α2' braking): a wheel far from the vehicle speed.
  4. accelerating and ω below its average, or braking and ω above it: a slipping wheel returning.
-"Accelerating" and "braking" mean |v̇_x| above ``accel_threshold`` — and, added (issue 12), the wheel
+"Accelerating" and "braking" mean |v̇_x| above ``accel_threshold`` — and the wheel
 torques driving (braking) the car by as much beyond the data sheet's rolling and air resistance,
 Σ T / (R_e m) − (γ m g + ½ ρ C_d A v̂_x²) / m (``drive_state_from_torque``): v̇_x carries the grade
 estimate, and a grade 4° wrong made a steady cruise "accelerating" — rule 1 then rejected the
 axle that rolls faster on its radius, no grade correction came, and v̂_x drifted on the wrong grade
-(M11, tuning worlds 100 and 104: grade 2.9° → 0.5° RMS; tuning-set v_x and v_y medians unchanged).
+(the crest of a hill).
 The torques alone would not do: a car climbing at constant speed is driven without slipping, and
 slaloms need drive torque against the tires' cornering drag. The gripping test (the mass
 identification's) keeps v̇_x's verdict: it would rather lose samples than take doubtful ones.
@@ -44,13 +44,13 @@ among themselves within α2, they are taken back (the estimate, not the wheels, 
 wheels with invalid inputs are never used. The bias state starts with σ 0.1 m/s²
 (``initial_covariance_bias_m2_s4``) rather than the thesis's P_0 = p0 I: with σ 1 m/s² the first
 slipping wheel that slips through the rules at a launch sets it to 0.1 m/s², which the filter then
-integrates for as long as every wheel spins (M7: 0.6 m/s after 5 s; v_x NRMS 5.7 → 3.8 %).
+integrates for as long as every wheel spins (0.6 m/s after 5 s of an ice launch).
 
 Noise-aware thresholds: the relative form differentiates over the M-window's delay
 λ = (M − 1) ΔT / 2, which turns wheel-speed noise σ_ω into σ_a ≈ R_e σ_ω / λ of apparent
 acceleration — at 80 km/h the toothed wheels' timing noise makes that 5–7 m/s², and with a fixed
-α3 every sound wheel was rejected on almost every step (M11, seed 1: no wheel used from 65 s to
-the end, the grade then ran open-loop to −6°). The threshold is therefore
+α3 every sound wheel would be rejected on almost every step, and the grade would then run
+open-loop. The threshold is therefore
 α3' = max(α3, n_σ R_e σ̂ / λ), with σ̂² the exponentially weighted variance of ω − ω̄_M about its
 own slow mean (noise passes; a steady spin-up makes ω − ω̄_M a constant and does not), the
 smallest of the usable wheels' (a spinning wheel does not raise its own threshold); it does not
@@ -59,10 +59,7 @@ Beyond the noise a spin-up is still caught by rule 3 and the absolute rule 2. Ru
 is raised the same way (to n_σ σ̂): with a wrong grade, v̇_x reads "accelerating" on a steady cruise, and noise alone then
 put a wheel "on the wrong side". Both only above ``noise_min_speed_m_s`` (pulling away, the
 quantised wheels' noise is large and the slips that matter are small). Rule 1's deadband stays
-fixed: raised too (tried on the tuning set), it let a slipping driven axle in under hard
-acceleration at 12 m/s, and M1's grade RMS doubled. Tuning set (seed 1, worlds 100-101, library
-runs of M1-M7, M9, M11): M11 v_x RMS 12.3 → 0.26 m/s (w100) and 0.33 → 0.09 m/s (w101), its v_y
-0.71 → 0.11 m/s; M1 w101 grade 0.43 → 0.78°; M11 seed 1's grade still 2.8° (the crest of its hill).
+fixed: raised too, it lets a slipping driven axle in under hard acceleration at 12 m/s.
 
 Gripping wheels (for the mass identification): the relative form of rule 2 differentiates one
 M-window, which turns the wheel-speed sensor's tooth-timing noise (σ ≈ 0.1 m/s at 50 km/h) into
@@ -73,9 +70,9 @@ test: rules 1, 2 (absolute form) and 3, and the windowed relative form — the w
 has not gained (or lost) on the vehicle's integrated acceleration more than ``alpha3_slow_m_s2`` T
 over the last T = ``slow_window_s``, nor more than ``long_excess_m_s`` over ``long_window_s`` (a
 slow creep on ice); both ends are M-sample means of d = V_x,COG,i − ∫ v̇_x dt.
-``windowed_rule2`` makes the filter use the windowed form as well; it is off because, tuned on
-seed 1, it cost more than it gained (M5 v_x NRMS 1.4 → 1.8 %, M7 5.5 → 4.7 %): slower to reject a
-slipping wheel, and it still rejects standing wheels that the drifting integral disagrees with.
+``windowed_rule2`` makes the filter use the windowed form as well; it is off because it costs
+more than it gains: it is slower to reject a slipping wheel, and it still rejects standing wheels
+that the drifting integral disagrees with.
 """
 
 from __future__ import annotations
@@ -434,7 +431,7 @@ class LongitudinalVelocityKF:
         self.wheel_cog = v_cog
         # Evidence that needs no estimate (the road observer takes v̇_x only while it holds): four
         # wheels spinning up on ice pass the fast rules one at a time and v̂_x follows them, but they
-        # do not agree with each other (M7, tuning world 100: the grade ran to its limit).
+        # do not agree with each other (four wheels spinning up on ice would run the grade to its limit).
         self.wheels_agree = speed_spread(v_cog, usable) < g.alpha2_m_s + _WHEELS_AGREE_PER_SPEED * abs(self.vx)
         if not self.started:
             self.started = True

@@ -82,7 +82,7 @@ class MassIdentificationGains:
     min_speed_m_s: float = 1.0
     min_gripping_wheels: int = 2
     max_pitch_rate_rad_s: float = 0.03
-    min_excited_s: float = 0.3  # tuned on seed 1 (1.0 s: the loads carry the nominal mass 0.7 s longer)
+    min_excited_s: float = 0.3  # excitation before the mass is reported (the loads use it from then on)
     window_s: float = 1.0
     tolerance: float = 0.005
     min_ratio: float = 0.7
@@ -142,7 +142,7 @@ class MassIdentification:
         self.history: deque[tuple[float, float]] = deque()
 
     def reopen(self) -> None:
-        """After a stop long enough to change the load (issue 12, not in the thesis, whose RLS runs
+        """After a stop long enough to change the load (not in the thesis, whose RLS runs
         once per journey): identify the mass again. The covariance of 1/m returns to its initial
         value, so the new samples outweigh the old load's; the accelerometer bias (a sensor
         property) and its covariance are kept. The last identified mass is reported until

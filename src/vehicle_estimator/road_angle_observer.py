@@ -1,6 +1,6 @@
 """Road bank and grade observers (thesis section 4.1, Eqs. 4-1…4-21).
 
-Angles (SPEC 3): bank φ_r positive when the road's left edge is higher (roll sense), grade θ_r
+Angles: bank φ_r positive when the road's left edge is higher (roll sense), grade θ_r
 positive uphill. The road (frame) orientation is Rz(ψ) Ry(−θ_r) Rx(φ_r); the body sits on it
 rotated by pitch θ_v (nose down positive) and roll φ_v.
 
@@ -24,29 +24,26 @@ Observer (Eqs. 4-14…4-16, the same for grade with Eqs. 4-19…4-21):
 
     φ̂̇_r = φ̇_r + K_p e + K_i ∫e + K_D ė,      φ̂̇_r,f = a φ̂_r,f + b φ̂_r + K_1 e,    e = φ_r,s,f − φ̂_r,f
 
-Deviations in the grade's quasi-static angle (issue 12: no grade from a maneuver on a flat road).
+Deviations in the grade's quasi-static angle (no grade from a maneuver on a flat road).
 v̇_x is the filtered derivative of v̂_x, i.e. v̇_x through a first-order lag of τ; the measured side
 (a_x + ψ̇ v_y and the body pitch) goes through the same lag, and the lagged angle is led by τ times
 the kinematic grade rate (the gyros' rate has no lag):
 
     θ_r,s = asin((LP_τ(a_x,m + ψ̇ v_y) − v̇_x) / g) + LP_τ(θ̂_v) + τ θ̇_r
 
-— without the lag every change of the acceleration is a grade for a few τ (M1, tuning world 104:
-a 4 m/s² throttle release in 0.2 s put 2.6° into the estimate). Its corrections are weighted by
+— without the lag every change of the acceleration is a grade for a few τ (a 4 m/s² throttle
+release in 0.2 s would put 2.6° into the estimate). Its corrections are weighted by
 1 / (1 + (v̇_x / a_0)²): the reference's errors (wheel slip, rolling radii a few percent apart, the
 body-pitch model) grow with the car's acceleration, and v̂_x also jumps when the velocity filter
-changes the wheels it trusts. Tuning set (library runs, worlds 100–105 ×
-M1–M12, sensor seed of each world): flat-road grade RMS ≤ 0.3° in 10 → 28 of 54 runs (median
-0.48 → 0.29°) with the whole change (the lag, the weight a_0 = 1 m/s², the velocity filter's
-torque-based drive state, ``longitudinal_velocity_kf``, and the wheels' agreement before v̇_x is
-used, ``integrated``); validation (worlds 200–205): 4 → 15 of 54, median 0.69 → 0.62°.
+changes the wheels it trusts. Two more guards keep the reference honest: the velocity filter's
+torque-based drive state (``longitudinal_velocity_kf``) and the wheels' agreement before v̇_x is
+used (``integrated``).
 
 The excitation switch (Figure 4.3) turns every correction off (and freezes the integral) while
 the yaw rate or its derivative is large: then φ_r,s is wrong and the kinematic rate alone carries
 the estimate. Deviation: it turns them back on only after ``quiet_hold_s`` below both thresholds —
-a slalom passes through zero yaw rate twice a period, and each pass fed the bank a quasi-static
-angle that still carries v̇_y (seed 1: M6 v_y NRMS 8.6 → 7.3 %, M8 bank 0.54 → 0.52°; M7's
-maximum v_y error grows 0.40 → 0.53 m/s, its slow slide is then held in the bank longer).
+a slalom passes through zero yaw rate twice a period, and each pass would feed the bank a
+quasi-static angle that still carries v̇_y (the price: a slow slide is held in the bank longer).
 """
 
 from __future__ import annotations
@@ -236,8 +233,7 @@ class RoadAngleObserver:
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         # v̇_x is a filtered derivative, i.e. v̇_x through a first-order lag of τ: the measured side
         # of Eq. 4-18 goes through the same lag, or every change of the acceleration (a throttle
-        # release, the onset of braking) appears as a grade for a few τ (M1, tuning world 104: a
-        # 4 m/s² release in 0.2 s put 2.6° of grade into the estimate, held for the rest of the run).
+        # release, the onset of braking) appears as a grade for a few τ.
         if not self._lag_started:
             self._lag_started = True
             self.lagged_accel.reset(ax + yaw_rate * vy)
@@ -279,7 +275,7 @@ class RoadAngleObserver:
                             + g.accel_derivative_filter_s * grade_rate)  # Eq. 4-18
             a0 = g.grade_reference_accel_m_s2
             # the car's acceleration, not the measured a_x: on a 9° ramp that is 1.5 m/s² of
-            # gravity (M9's steady grade error went 0.27 → 0.43° on the validation worlds with it);
+            # gravity, which would weigh a steady grade's own corrections down;
             # v̂_x also jumps when the filter changes the wheels it trusts, and is weighted down then
             weight = 1.0 / (1.0 + (vx_dot / a0) ** 2) if a0 > 0.0 else 1.0
             grade = self.grade.step(grade_rate, grade_static, self.quiet, dt, weight)

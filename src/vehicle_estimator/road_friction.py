@@ -1,4 +1,4 @@
-"""Road friction coefficient μ from force utilisation at saturation (issue 12, capability 3; the
+"""Road friction coefficient μ from force utilisation at saturation (the
 thesis's "future work", section 6.2).
 
 A tire cannot transmit more than μ F_z, so each wheel's utilisation

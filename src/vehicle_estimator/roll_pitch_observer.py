@@ -13,7 +13,7 @@ it (Section 3.1.2's rules). The pitch channel is the same with a_x (Eqs. 3-9…3
 
 Deviations from the thesis, each to reduce error (documented here and tested):
 
-1. Sign conventions (SPEC 3): roll positive right side down, pitch positive nose down. A positive
+1. Sign conventions: roll positive right side down, pitch positive nose down. A positive
    a_y (left turn) rolls the body right side down, so φ_s has the sign of a_y; a positive a_x
    (acceleration) pitches the nose up, so θ_s has the sign of −a_x.
 2. Model angle: instead of the static relation φ_s = m H_RC a_y / K_φ (Eq. 3-5), the 1-DOF roll
@@ -33,17 +33,16 @@ Deviations from the thesis, each to reduce error (documented here and tested):
    in 2 s that is a 4° body-pitch error (rate / K1) and a grade estimate lagging by as much. The
    model rate is driven by the accelerometer only, so this closes no loop through the road
    observer; the dead band keeps the body model's own transient errors out of it. Used for pitch
-   only: in a slalom the roll model's transient errors exceed any useful dead band (M5 roll NRMS
-   1.3 % → 5.6 % with it), while bank transitions are slow enough for the model correction.
-6. Gyro substitution (issue 13, not in the thesis): while the gyro is faulty the angle follows the
+   only: in a slalom the roll model's transient errors exceed any useful dead band (the roll
+   error would grow several times), while bank transitions are slow enough for the model correction.
+6. Gyro substitution (not in the thesis): while the gyro is faulty the angle follows the
    model's, led by its lag, φ_m + τ φ̇_m, pulled towards it at ``substitute_gain_per_s`` (the 1-DOF
    model lags the body by ~40 ms in roll: in M3 its error is 0.52° RMS, 0.27° led), and no gyro bias
    is learnt; integrating the model's rate instead left roll 1.5° off in a 1 s outage in a slalom.
    The scale and lead are fitted online to the sound observer's angle, φ̂ ≈ a φ_m + b φ̇_m
    (``substitute_fit_forgetting``): the model's stiffness, COG height and damping are the data
-   sheet's, and its structure is one degree of freedom (tuning seed 1, library, the substitute's
-   error against the true roll fitted offline on the whole run: M3 0.34 → 0.22–0.25° RMS, M2
-   0.14–0.23 → 0.10–0.20°; fitted scales 0.92–0.96, leads 0.03–0.06 s).
+   sheet's, and its structure is one degree of freedom (fitted scales come out a few percent
+   below 1, leads 0.03–0.06 s).
 """
 
 from __future__ import annotations
@@ -78,7 +77,7 @@ class BodyAngleGains:
     road_rate_filter_s: float = 0.2  # low-pass of the rate the body model cannot explain
     road_rate_deadband_rad_s: float = 0.02  # below it that rate is the body model's error, not the road
     recovery_s: float = 1.0  # after a substituted gyro rate: K1 stays at its slow-excitation value this long
-    # While the gyro is substituted (issue 13, ``substitute_model_angle``): the angle follows the 1-DOF
+    # While the gyro is substituted (``substitute_model_angle``): the angle follows the 1-DOF
     # model's angle led by ``substitute_lead_s``, φ_m + τ φ̇_m (the model lags the body by about that
     # much), pulled towards it at ``substitute_gain_per_s``, and no gyro bias is learnt; false keeps
     # the older behaviour (the model rate integrated, K1 towards the low-passed model angle).
@@ -212,8 +211,8 @@ class BodyAngleObserver:
             self.last_rate = rate - self.road_rate - self.bias + correction  # φ̂̇ (deviation 5)
             # After a substituted gyro the estimate re-converges on the model: that correction is the
             # estimate's own, not the body turning against the road, and the road observer (frame =
-            # gyro − body rate) took it as a road rate — a 1 s roll-gyro NaN in a slalom moved the bank
-            # by 0.5° in the second after it (M3, tuning seed 1, library).
+            # gyro − body rate) would take it as a road rate (a 1 s roll-gyro NaN in a slalom would
+            # move the bank by 0.5° in the second after it).
             self.rate_for_road = self.last_rate - correction if self.recovery_time > 0.0 else self.last_rate
         angle = self.angle + dt * self.last_rate  # Eq. 3-6
         limit = gns.angle_limit_rad

@@ -405,7 +405,7 @@ _AY_SIGMA_PER_LATERAL = 0.12
 # The a_x test's offset (accelerometer bias, grade, the wheels' radius error as an acceleration) is
 # seeded only below this: a 15 % grade and the largest bias are 1.7 m/s². Its residual carries
 # −ψ̇ v̂_y, which on a mid-drive start in a circle is off by metres per second until v̂_y settles:
-# seeded there (+2.9 m/s² on M10, tuning world 105) the offset never left and a_x was flagged.
+# seeded there (+2.9 m/s² in a circle entered at speed) the offset would never leave and a_x be flagged.
 _SEED_LIMITS = {_AX: 2.0}
 _FREE_WHEEL_BRAKE_N_M = 50.0  # with less brake torque than this a rolling wheel cannot lock
 # Beyond ~0.6 g the inner wheels unload: no rear-wheel yaw check (|a_y| held), and the yaw rate

@@ -1,13 +1,13 @@
 """Vertical tire forces from the measured accelerations (thesis section 3.2.2, Eqs. 3-21…3-27).
 
-The IMU's specific force (a_x, a_y, a_z in body axes, a_z ≈ +g at rest, SPEC 3) is turned into
+The IMU's specific force (a_x, a_y, a_z in body axes, a_z ≈ +g at rest) is turned into
 the road-plane frame with the estimated pitch θ (positive nose down) and roll φ (positive right
 side down):
 
     f_x = a_x cos θ + a_z sin θ,        f_zθ = a_z cos θ − a_x sin θ               (pitch plane)
     f_y = a_y cos φ − f_zθ sin φ,       f_z = a_y sin φ + f_zθ cos φ               (roll plane)
 
-Axle loads from the pitch plane (Eqs. 3-21, 3-22; with a_z of SPEC 3's sign):
+Axle loads from the pitch plane (Eqs. 3-21, 3-22; with a_z of the conventions' sign):
 
     F_zf = m (L_r f_zθ − H f_x) / L,     F_zr = m (L_f f_zθ + H f_x) / L
 

@@ -6,7 +6,7 @@ vertical motion of the four unsprung masses, and the spin of the four wheels. Ad
 longitudinal and lateral tread deflections of each tire (relaxation length), travelled distance,
 heading, position and wheel rotation angles (for the wheel-speed sensors).
 
-Frames (ISO 8855, SPEC section 3): the *vehicle frame* has x along the heading in the road plane,
+Frames (ISO 8855, docs/conventions.md): the *vehicle frame* has x along the heading in the road plane,
 y to the left in the road plane, z along the road normal. Roll is right-handed about x (positive =
 right side down), pitch right-handed about y (positive = nose down), both relative to the road.
 

@@ -1,4 +1,4 @@
-"""The maneuver catalogue M1–M9 (thesis chapter 5, SPEC section 7) as data.
+"""The maneuver catalogue M1–M9 (thesis chapter 5) and its additions M10–M12, as data.
 
 A ``Maneuver`` names the vehicle set, payload case, road, initial speed, driver parameters and
 sensor settings; ``plant_parameters()`` and ``driver_parameters()`` give the flat FMU parameter
@@ -31,7 +31,7 @@ class Maneuver:
     driver: DriverParameters
     vehicle: str = "suv_equinox"
     payload: str = "case1_driver"
-    # A load change at a stop (issue 12, capability 6): from load_change_s on, the car carries
+    # A load change at a stop: from load_change_s on, the car carries
     # payload_after (a payload case name); empty: no change.
     payload_after: str = ""
     load_change_s: float = 0.0
@@ -41,7 +41,7 @@ class Maneuver:
     road_mu_right: str = ""  # friction under the right wheels if it differs (μ split)
     initial_speed_m_s: float = 0.0
     sensors: SensorParameters = field(default_factory=SensorParameters)
-    thesis: str = ""  # the thesis's description of the envelope and results (SPEC section 7)
+    thesis: str = ""  # the thesis's description of the envelope and results
     tire_family: str = "summer"  # parameters.TIRE_FAMILIES
     # Scalar vehicle fields changed from the set's (a drawn world: rolling-radius offsets, ...).
     vehicle_overrides: tuple[tuple[str, float], ...] = ()
@@ -178,7 +178,7 @@ MANEUVERS: dict[str, Maneuver] = {
             road_grade="0:0, 8:0, 18:0.1587", initial_speed_m_s=4.4,
             thesis="grade 9.09 deg identified in 1.2 s",
         ),
-        # SPEC 10's additions (no thesis figures): a steady-state circle entered at speed (a
+        # Additions (no thesis figures): a steady-state circle entered at speed (a
         # mid-drive start: no standstill to calibrate on) and a continuous mixed drive.
         Maneuver(
             "M10", "steady-state circle at 15 m/s (radius ~45 m), started at speed, dry", 30.0,
@@ -204,7 +204,7 @@ MANEUVERS: dict[str, Maneuver] = {
             22.0,
             _driver(speed_profile="0:0, 1:0, 4.6:15, 5.6:15, 8.6:0, 14:0, 17.6:15, 18.6:15, 21.6:0"),
             payload_after="case5_driver_3_bags", load_change_s=11.0,
-            thesis="(not in the thesis) mass re-identified after a stop with a load change (issue 12)",
+            thesis="(not in the thesis) mass re-identified after a stop with a load change",
         ),
     )
 }

@@ -9,7 +9,7 @@ Sets:
   h_cog 0.647 m, Izz 4600 kg m²; effective radius 0.351 m of Table 5.4). The thesis does not give the
   mass, wheelbase, track or suspension: those are typical published values for that car.
 - ``COMPACT_CAR``: a compact car like the thesis's 2008 Opel Corsa.
-- ``LIGHT_VAN``, ``SPORTS_SEDAN``: a rear-drive light commercial van and a rear-drive sports sedan (SPEC 10).
+- ``LIGHT_VAN``, ``SPORTS_SEDAN``: a rear-drive light commercial van and a rear-drive sports sedan.
 - ``tire_family``: each vehicle's tire as a summer, winter or worn set.
 
 Payload cases follow thesis Table 4.1 (80 kg per person, 30 kg per bag), placed at seat and trunk
@@ -79,7 +79,7 @@ class VehicleParameters:
     air_density_kg_m3: float = 1.205
     rolling_resistance: float = 0.012  # coefficient f0, rolling-resistance moment = f Fz R
     steering_ratio: float = 16.0  # steering-wheel angle / road-wheel angle
-    # The plant's own rolling radius and rolling resistance (SPEC 10: not the estimator's models):
+    # The plant's own rolling radius and rolling resistance (not the estimator's models):
     # the rolling radius of wheel i is R (1 + offset_i) − load_factor (F_z − F_z,static,i) / k_t (a
     # radial tire rolls on about a third of its extra deflection; R is the radius at the empty
     # car's static load), and f = f0 + f2 v² with the sign of ω smoothed over
@@ -365,7 +365,7 @@ VEHICLES: dict[str, VehicleParameters] = {v.name: v for v in (SUV_EQUINOX, COMPA
 # The drive layout of each vehicle (the driver FMU's drive_front_share: 0 RWD, 1 FWD).
 DRIVE_FRONT_SHARE = {"suv_equinox": 0.5, "compact_corsa": 1.0, "light_van": 0.0, "sports_sedan": 0.0}
 
-# Tire families (SPEC 10): each vehicle's own set is its "summer" tire; a "winter" tire has 30 %
+# Tire families: each vehicle's own set is its "summer" tire; a "winter" tire has 30 %
 # less cornering and slip stiffness, 10 % less peak friction and a stronger fall of the friction
 # with load; a "worn" summer tire (little tread) is 15 % stiffer with 5 % less peak friction.
 TIRE_FAMILIES = ("summer", "winter", "worn")

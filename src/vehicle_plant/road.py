@@ -8,7 +8,7 @@ rig can carry them as SSP/FMI String parameters:
 
 A single number ("0.4") is a constant profile.
 
-Sign conventions (SPEC section 3): bank in the roll sense, positive when the road's left edge is
+Sign conventions: bank in the roll sense, positive when the road's left edge is
 higher; grade positive uphill; mu is the tire-road peak friction coefficient.
 """
 

@@ -1,8 +1,8 @@
 """Sensor models sampled once per communication step (200 Hz by default), seeded and reproducible.
 
-- IMU, body axes (SPEC section 3): specific force including gravity (a car parked on level ground
+- IMU, body axes: specific force including gravity (a car parked on level ground
   reads az = +g) and body rates p, q, r. Each axis has white noise, a constant bias and a bias
-  random walk: ``b[k+1] = b[k] + σ_rw √Δt n[k]``. Mounting and calibration (SPEC 10, all 0 by
+  random walk: ``b[k+1] = b[k] + σ_rw √Δt n[k]``. Mounting and calibration (all 0 by
   default: an ideal mount at the sprung-mass COG): the IMU sits at ``r`` = ``imu_position_*_m``
   from the COG, so its accelerometers read f_COG + ω̇ × r + ω × (ω × r) (ω̇ is the backward
   difference of the body rate over the step); its axes are turned from the body's by the small
@@ -60,7 +60,7 @@ class SensorParameters:
     steering_noise_std_rad: float = 0.0005
     torque_gain_error_max: float = 0.03
     torque_noise_std_n_m: float = 5.0
-    # Mounting and calibration (SPEC 10); 0: an ideal IMU at the sprung-mass COG.
+    # Mounting and calibration; 0: an ideal IMU at the sprung-mass COG.
     accel_scale_x: float = 0.0  # scale-factor error, fraction
     accel_scale_y: float = 0.0
     accel_scale_z: float = 0.0

@@ -100,7 +100,7 @@ class VehicleInputs:
 
 @dataclass
 class VehicleTruth:
-    """Ground truth after a step (SPEC section 6), plus what the sensors need."""
+    """Ground truth after a step, plus what the sensors need."""
 
     vx: float = 0.0
     vy: float = 0.0

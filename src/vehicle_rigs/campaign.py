@@ -1,6 +1,6 @@
-"""Campaigns (SPEC 12): many rig runs described by a TOML file, run on Dask, scored, resumable.
+"""Campaigns: many rig runs described by a TOML file, run on Dask, scored, resumable.
 
-A campaign file names its evaluation set (SPEC 11) and a Monte-Carlo grid::
+A campaign file names its evaluation set and a Monte-Carlo grid::
 
     [campaign]
     name = "standard"

@@ -49,7 +49,7 @@ def _headlines(row: dict) -> dict[str, float]:
     sig = {s["signal"]: s for s in row["signals"]}
     out = {f"{q}_rms": sig[q]["rms"] for q in ("vx", "vy", "roll", "pitch")}
     for q in ("fx", "fy", "fz"):
-        # SPEC 11: a force below 1 kN peak has no meaningful NRMS; such wheels are left out.
+        # A force below 1 kN peak has no meaningful NRMS; such wheels are left out.
         excited = [sig[f"{q}_{w}"]["nrms_percent"] for w in WHEELS if sig[f"{q}_{w}"].get("excited", True)]
         out[f"{q}_nrms"] = float(np.mean(excited)) if excited else math.nan
     for key in ("mass_error_percent", "bank_rms_deg", "grade_rms_deg"):
@@ -73,7 +73,7 @@ def write_report(rows: list[dict], campaign, out_dir: Path, fmu_dir: Path) -> Pa
     values = {r["run"]: _headlines(r) for r in good}
     rigs = sorted({r["rig"] for r in good}, key=lambda x: int(x[1:]) if x[1:].isdigit() else 0)
     parts = [f"<h1>Campaign {html.escape(campaign.name)}</h1>",
-             f"<p>{len(rows)} runs on the <b>{html.escape(campaign.set_name)}</b> set (SPEC 11), "
+             f"<p>{len(rows)} runs on the <b>{html.escape(campaign.set_name)}</b> set, "
              f"{len(rows) - len(good)} failed.</p>",
              f"<h2>Summary</h2><pre>{html.escape(summarize(rows, campaign))}</pre>"]
     if good:

@@ -53,7 +53,7 @@ class RunSpec:
     estimator_overrides: tuple[tuple[str, float | int | bool | str], ...] = ()
     payload: str | None = None  # the catalogue rig with another payload case (None: its own)
     score_window_s: tuple[float, float] | None = None  # score only this time window (None: the whole run)
-    # Sensor faults injected between the plant and the estimator (issue 13): each
+    # Sensor faults injected between the plant and the estimator: each
     # (channel, kind, start_s, duration_s, magnitude or None), see fault_injection.Fault.
     faults: tuple[tuple, ...] | None = None
 
@@ -151,7 +151,7 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
         row["calibration"] = output_calibration(result)
         row["flags"] = flag_reliability(result, validity_bounds(dict(spec.estimator_overrides)))
         row["error"] = None
-    except Exception as error:  # a failed run is a result too (SPEC 12)
+    except Exception as error:  # a failed run is a result too
         row["error"] = f"{type(error).__name__}: {error}"
         row["traceback"] = traceback.format_exc(limit=5)
     row["wall_s"] = time.perf_counter() - start

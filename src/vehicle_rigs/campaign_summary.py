@@ -110,7 +110,7 @@ def campaign_outcome(rows: list[dict], campaign: Campaign) -> CampaignOutcome:
 
 def summarize(rows: list[dict], campaign: Campaign) -> str:
     """Per signal and rig: median, 95th percentile and worst run — NRMS [%] where the signal is
-    excited, its RMS error (m/s, deg, N) where it is not (SPEC 11); mass error [%], bank and grade
+    excited, its RMS error (m/s, deg, N) where it is not; mass error [%], bank and grade
     RMS [deg]. A sensitivity campaign prints its tables beside the thesis's instead."""
     lines = [f"campaign {campaign.name} on the {campaign.set_name} set: {len(rows)} runs, "
              f"{sum(r.get('error') is not None for r in rows)} failed"]
@@ -125,7 +125,7 @@ def summarize(rows: list[dict], campaign: Campaign) -> str:
         if row.get("error") is not None or row.get("faults"):  # accuracy is the clean runs'
             continue
         for sig in row["signals"]:
-            # SPEC 11: NRMS where the signal is excited, its absolute RMS error where it is not.
+            # NRMS where the signal is excited, its absolute RMS error where it is not.
             metric, value = ((f"{sig['signal']}.nrms_percent", sig["nrms_percent"]) if sig.get("excited", True)
                              else (f"{sig['signal']}.rms_{sig['unit'].replace('/', '_')}", sig["rms"]))
             if value is not None and math.isfinite(value):

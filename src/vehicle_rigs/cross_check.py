@@ -6,7 +6,7 @@ The layout and files of the FMI cross-check rules (modelica/fmi-cross-check,
 - ``<model>.fmu``;
 - ``<model>_in.csv``: ``time`` and the 15 inputs, recorded from a rig's plant (its sensors) at the
   rig's communication step;
-- ``<model>_ref.csv``: ``time`` and the estimator's main outputs (SPEC 5: v_x, v_y, roll, pitch,
+- ``<model>_ref.csv``: ``time`` and the estimator's main outputs (v_x, v_y, roll, pitch,
   the forces, mass, bank, grade), from fmpy simulating the FMU on ``_in.csv`` — the reference
   importer reading the same file a vendor's tool reads;
 - ``<model>_ref.opt``: StartTime, StopTime, StepSize, RelTol;

@@ -1,4 +1,4 @@
-"""Achieved envelope of each maneuver next to the thesis's description (SPEC section 7).
+"""Achieved envelope of each maneuver next to the thesis's description.
 
 For a run of the driver and plant FMUs: speed range, longitudinal acceleration range (kinematic),
 lateral acceleration range as an accelerometer reads it (specific force, like the thesis's
@@ -56,7 +56,7 @@ def envelope(m: Maneuver, result: dict[str, np.ndarray]) -> Envelope:
 
 def format_table(rows: list[Envelope]) -> str:
     header = (f"{'rig':<4} {'vx [m/s]':>13} {'ax [m/s2]':>14} {'ay [m/s2]':>14} {'|slip|':>6} "
-              f"{'spin s fl/fr/rl/rr':>20} {'lock s fl/fr/rl/rr':>20}  thesis (SPEC 7)")
+              f"{'spin s fl/fr/rl/rr':>20} {'lock s fl/fr/rl/rr':>20}  thesis")
     lines = [header, "-" * len(header)]
     for e in rows:
         spin = "/".join(f"{s:.1f}" for s in e.spin_s)

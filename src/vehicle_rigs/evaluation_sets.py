@@ -1,4 +1,4 @@
-"""The evaluation protocol's three sets (SPEC 11), defined here and nowhere else.
+"""The evaluation protocol's three sets, defined here and nowhere else.
 
 - **tuning**: the noise seeds and world draws defaults are chosen on;
 - **validation**: disjoint from it, used to accept or reject a change;
@@ -7,9 +7,9 @@
   a validation set: then change ``REPORT_SEED`` and say so in the change.
 
 Each set names the sensor-noise seeds of the catalogue rigs (``sensor_seeds``) and the seeds of
-the world draws of SPEC 10 (``world_seeds``: vehicle, tire family, sensor imperfections, data-sheet
+the world draws (``world_seeds``: vehicle, tire family, sensor imperfections, data-sheet
 errors, start and road, see ``vehicle_rigs.worlds``). Seed 1 is the seed the catalogue was tuned
-on; seeds 2–4 were used to accept design changes up to issue 9, so they are validation seeds.
+on; seeds 2–4 have always been used to accept design changes, so they are validation seeds.
 """
 
 from __future__ import annotations

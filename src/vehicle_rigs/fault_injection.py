@@ -1,4 +1,4 @@
-"""Sensor-fault injection for HIL-style regression runs (issue 13) and the metrics that judge them.
+"""Sensor-fault injection for HIL-style regression runs and the metrics that judge them.
 
 A ``Fault`` names an estimator input (``vehicle_estimator.interface.INPUT_NAMES``), a kind, a start
 and a duration; a ``FaultInjector`` turns the clean value of each input at each step into the
@@ -213,7 +213,7 @@ def fault_metrics(clean: dict[str, np.ndarray], faulted: dict[str, np.ndarray], 
     output from the clean run from the first fault's start to ``DEVIATION_AFTER_S`` after the last
     one's end, and the recovery time [s] after their end (None:
     not recovered by the end of the run), the flags raised before the first fault starts, and per
-    fault the least true speed during it [m/s] (``min_speed_m_s``: issue 13's "frozen at speed")."""
+    fault the least true speed during it [m/s] (``min_speed_m_s``: the "frozen at speed")."""
     t = faulted["time"]
     start = min(f.start_s for f in faults)
     end = max(f.end_s for f in faults)

@@ -31,7 +31,7 @@ def parameter_rows() -> list[tuple[str, object, str, str]]:
 
 def interface_markdown() -> str:
     lines = ["# IntegratedEstimatorFmu interface", "",
-             "ISO 8855 axes, SI units (SPEC 3). `input_fault` bit i: input i not finite or out of range; "
+             "ISO 8855 axes, SI units. `input_fault` bit i: input i not finite or out of range; "
              f"bit i+{FROZEN_SHIFT}: input i frozen.", "", "## Inputs", "",
              "| name | unit | display | fault bit | bounded by | description |", "|---|---|---|---|---|---|"]
     for s in INPUTS:

@@ -1,11 +1,11 @@
-"""Every output against its target band over a window of a run (issue 12: a mid-drive start —
+"""Every output against its target band over a window of a run (a mid-drive start —
 "every output within its target band 10 s after the start").
 
-The bands: issue 12's table where it names the output (v_y RMS ≤ 0.10 m/s on every run; bank and
+The bands: the mid-drive start's own where it names the output (v_y RMS ≤ 0.10 m/s on every run; bank and
 grade RMS ≤ 0.3° on flat roads, 0.5° on graded or banked ones; the mass within 2 %), the catalogue's
 targets (``targets.targets()``) for the rest: v_x at its loosest catalogue target (NRMS 3.5 %), roll
 4 % and pitch 4.5 % NRMS, the tire forces F_x 3.5 %, F_y 9 %, F_z 3.5 % NRMS per wheel. A signal
-whose truth stays below SPEC 11's excitation threshold over the window (roll 1°, pitch 0.5°, a
+whose truth stays below the protocol's excitation threshold over the window (roll 1°, pitch 0.5°, a
 force 1 kN) has no meaningful NRMS and is not judged (reported as not excited). Scored over
 t ≥ ``from_s`` only: what the start itself costs is the window's complement.
 
@@ -32,7 +32,7 @@ class OutputBand:
     measure: str  # "nrms_percent", "rms" (in the output's unit; angles in degrees) or "final_percent"
     limit: float
     source: str
-    excitation: float = 0.0  # judged only where max |truth| over the window reaches this (SPEC 11)
+    excitation: float = 0.0  # judged only where max |truth| over the window reaches this
 
 
 @dataclass(frozen=True)
@@ -45,12 +45,12 @@ class BandResult:
 def output_bands(flat_road: bool) -> list[OutputBand]:
     """The bands of every output (the module docstring); bank and grade by the road."""
     angle = 0.3 if flat_road else 0.5
-    road = "issue 12: flat 0.3°, graded or banked 0.5°"
+    road = "flat 0.3°, graded or banked 0.5°"
     bands = [OutputBand("vx", "nrms_percent", 3.5, "catalogue M6, the loosest v_x target"),
-             OutputBand("vy", "rms", 0.10, "issue 12: every run"),
+             OutputBand("vy", "rms", 0.10, "every run"),
              OutputBand("roll", "nrms_percent", 4.0, "catalogue M2", excitation=math.radians(1.0)),
              OutputBand("pitch", "nrms_percent", 4.5, "catalogue M1/M2", excitation=math.radians(0.5)),
-             OutputBand("mass", "final_percent", 2.0, "issue 12: the mass re-identified"),
+             OutputBand("mass", "final_percent", 2.0, "the mass re-identified"),
              OutputBand("road_bank", "rms", angle, road),
              OutputBand("road_grade", "rms", angle, road)]
     for quantity, limit in (("fx", 3.5), ("fy", 9.0), ("fz", 3.5)):
@@ -79,7 +79,7 @@ def check_bands(result: dict[str, np.ndarray], from_s: float = 10.0) -> list[Ban
         else:
             rms = float(np.sqrt(np.mean((estimate - truth) ** 2)))
             peak = float(np.max(np.abs(truth)))
-            if band.excitation > 0.0 and peak < band.excitation:  # SPEC 11: its RMS, not judged
+            if band.excitation > 0.0 and peak < band.excitation:  # its RMS, not judged
                 out.append(BandResult(band, math.degrees(rms) if _is_angle(band.output) else rms, None))
                 continue
             value = 100.0 * rms / peak if band.measure == "nrms_percent" else (

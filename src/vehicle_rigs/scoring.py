@@ -1,10 +1,10 @@
-"""Scoring of a rig run (SPEC section 8) and regression checks against thresholds.
+"""Scoring of a rig run and regression checks against thresholds.
 
 Per estimated signal (the outputs ``vehicle_estimator.interface`` marks ``scored_as="signal"``, each
 against its truth connector): NRMS (thesis Eq. 4-22: RMS of truth − estimate over max |truth|, in
 %), RMS and maximum absolute error in the signal's unit (angles reported in degrees). Mass: final
 error in % and the convergence time, the first instant after which |m̂ − m|/m stays within a band
-(SPEC 8's 3 % by default; a benchmark whose target is tighter passes its own band). Bank and grade:
+(3 % by default; a benchmark whose target is tighter passes its own band). Bank and grade:
 the mean absolute error in degrees over the steady sections (the truth constant for ≥ 1 s, the
 first second of each excluded) and the settle time: how long after the truth last changed (for
 M9, when the ramp ends and the grade becomes constant — the thesis's "the constant road grade is
@@ -28,7 +28,7 @@ __all__ = ["SignalScore", "RigScore", "score", "format_scores", "check_threshold
 # estimate connector → (truth connector, reported unit, scale to the reported unit): angles in degrees.
 PAIRS = {s.name: (s.truth, "deg", math.degrees(1.0)) if s.unit == "rad" else (s.truth, s.unit, 1.0)
          for s in OUTPUTS if s.scored_as == "signal"}
-CONVERGENCE_BAND = 0.03  # SPEC 8
+CONVERGENCE_BAND = 0.03  # the default band of the convergence time
 ANGLE_BAND_DEG = 0.5
 
 

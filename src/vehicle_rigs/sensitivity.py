@@ -1,4 +1,4 @@
-"""One-at-a-time sensitivity studies in a campaign file (SPEC 12): thesis Tables 4.3–4.15 and the like.
+"""One-at-a-time sensitivity studies in a campaign file: thesis Tables 4.3–4.15 and the like.
 
 A ``[[sensitivity]]`` table of a campaign file describes one table of results: the car as driven
 (a catalogue rig with a payload case), the data the estimator is given for it (``data_sheet``: the

@@ -1,4 +1,4 @@
-"""The accuracy targets: half the thesis's errors (issue 5), per rig and metric.
+"""The accuracy targets: half the thesis's errors, per rig and metric.
 
 Read by ``benchmarks/bench_accuracy.py`` (the catalogue on an evaluation set), the tuning aid and
 the campaign summary (``vehicle_rigs.campaign``: the worst run of each rig against its targets).
@@ -46,12 +46,12 @@ def targets() -> list[Target]:
         Target(("M8",), "bank_steady_error_deg", 0.5, "tracked"),
     ]
     mass_rigs = ("M2", "M3", "M4") + tuple(f"M3_{p}" for p in PAYLOADS) + ("M3_compact",)
-    # mass_convergence_s is scored on the error target's band (MASS_BAND), not SPEC 8's 3 %.
+    # mass_convergence_s is scored on the error target's band (MASS_BAND), not the 3 % default band.
     out += [Target(mass_rigs, "mass_error_percent", 1.5, "0.68-2.91 %"),
             Target(mass_rigs, "mass_convergence_s", 5.0, "< 5 s (1.5 % band)")]
-    # Issue 12, capability 6: the load changes at the stop, the mass must be within 2 % of the new
+    # The load changes at the stop; the mass must be within 2 % of the new
     # one (its timing, within 5 s of driving off, is tests/estimator/test_integrated.py's).
-    out += [Target(("M12",), "mass_error_percent", 2.0, "(not in the thesis) re-identified, issue 12: 2 %")]
+    out += [Target(("M12",), "mass_error_percent", 2.0, "(not in the thesis) re-identified, 2 %")]
     return out
 
 

@@ -1,4 +1,4 @@
-"""World draws (SPEC 10): the car, its tires, its sensors and the data sheet the estimator is given.
+"""World draws: the car, its tires, its sensors and the data sheet the estimator is given.
 
 A world is drawn reproducibly from one seed on top of a catalogue maneuver:
 
@@ -81,7 +81,7 @@ def datasheet(v: VehicleParameters) -> VehicleModelParameters:
 
 
 def draw_sensors(rng: np.random.Generator, noise_seed: int, base: SensorParameters | None = None) -> SensorParameters:
-    """SPEC 10's sensor imperfections drawn from ``rng`` (``noise_seed`` seeds the noise itself)."""
+    """The sensor imperfections drawn from ``rng`` (``noise_seed`` seeds the noise itself)."""
     base = base or SensorParameters()
     accel = np.clip(rng.normal(0.0, 0.1, 3), -0.25, 0.25)
     gyro = rng.normal(0.0, 0.003, 3)
@@ -103,7 +103,7 @@ def draw_sensors(rng: np.random.Generator, noise_seed: int, base: SensorParamete
 
 
 def draw_datasheet(nominal: VehicleModelParameters, rng: np.random.Generator) -> VehicleModelParameters:
-    """``nominal`` with SPEC 10's data-sheet errors (the wheelbase kept)."""
+    """``nominal`` with the data-sheet errors (the wheelbase kept)."""
     def err(spread: float) -> float:
         return 1.0 + float(rng.uniform(-spread, spread))
 

@@ -78,7 +78,7 @@ def test_pitch_observer_leaves_a_road_ramp_to_the_road(separate, worst_deg):
     for k in range(int(4.0 / DT)):
         t = k * DT
         grade = ramp_rate * min(t, 2.0)
-        q = -ramp_rate if t < 2.0 else 0.0  # nose up: negative pitch rate (SPEC 3)
+        q = -ramp_rate if t < 2.0 else 0.0  # nose up: negative pitch rate
         _, pitch = obs.step(0.0, q, 0.0, G * math.sin(grade), 0.0, VEHICLE.mass_kg, DT)
         worst = max(worst, abs(math.degrees(pitch)))
     if worst_deg is not None:
@@ -91,7 +91,7 @@ def test_pitch_follows_acceleration_with_spec_sign():
     obs = RollPitchObserver(VEHICLE)
     for _ in range(int(5.0 / DT)):
         _, pitch = obs.step(0.0, 0.0, 0.0, 3.0, 0.0, VEHICLE.mass_kg, DT)
-    assert pitch < 0.0  # accelerating pitches the nose up: negative (SPEC 3)
+    assert pitch < 0.0  # accelerating pitches the nose up: negative
 
 
 def wheel_plant(force: float, torque: float, omega0: float, seconds: float, gains=None):
@@ -261,7 +261,7 @@ class TestSlipRules:
     def test_rule1_needs_the_torques_to_drive_the_car(self):
         """A steady cruise with the front wheels 1 % larger in speed (their radii): a grade estimate
         4° too low makes v̇_x read +0.7 m/s² "accelerating", but the torques drive nothing beyond the
-        resistances — rule 1 must not reject an axle on the grade estimate's word (issue 12: on
+        resistances — rule 1 must not reject an axle on the grade estimate's word (on
         M11's hill the drifted grade kept every wheel out for 80 s). With the torques driving,
         the faster axle is out as before."""
         radius = VEHICLE.effective_radius_m
@@ -364,7 +364,7 @@ def test_grade_reference_follows_no_change_of_acceleration():
     """A flat road, v̂_x exact: a 4 m/s² launch released in 0.2 s, a cruise, a 6 m/s² brake. The
     accelerometer reads v̇_x (no bias, no pitch). v̇_x is a filtered derivative, so the measured
     side of the quasi-static grade must go through the same lag — else every change of the
-    acceleration is a grade for a few filter time constants (issue 12: 2.6° held on M1)."""
+    acceleration is a grade for a few filter time constants (2.6° held on M1)."""
     from vehicle_estimator.road_angle_observer import RoadAngleObserver
 
     road = RoadAngleObserver()

@@ -143,7 +143,7 @@ def test_invalid_gain_is_named():
 
 
 def test_mass_is_identified_again_after_a_stop_with_a_new_load():
-    """Issue 12 capability 6: drive, stop, three passengers and two bags get in, drive off — the
+    """A load change at a stop: drive, stop, three passengers and two bags get in, drive off — the
     mass RLS re-opens after the stop and is within 2 % of the new mass within 5 s of driving off
     (the thesis's identifies once per journey and would keep the old load)."""
     from dataclasses import replace
@@ -183,7 +183,7 @@ def test_mass_is_identified_again_after_a_stop_with_a_new_load():
 
 
 def test_identified_sensor_biases_are_output():
-    """Issue 12, capability 4 (the observable part): the accelerometer x bias (mass RLS intercept,
+    """The identified sensor offsets (the observable part): the accelerometer x bias (mass RLS intercept,
     while driving) and the three gyro biases (standstill calibration plus the body-angle observers'
     bias states) are outputs, and on M1 they are the sensor model's biases."""
     from vehicle_estimator import IntegratedEstimator, SensorSample
@@ -204,7 +204,7 @@ def test_identified_sensor_biases_are_output():
 
 
 def _world_run(rig: str, seed: int) -> dict[str, float]:
-    """RMS errors of the estimator library on a drawn world (SPEC 10) of the tuning set."""
+    """RMS errors of the estimator library on a drawn world of the tuning set."""
     from vehicle_plant.maneuvers import maneuver
     from vehicle_rigs.worlds import draw_world
 
@@ -227,7 +227,7 @@ def _library_errors(m, params: EstimatorParameters) -> dict[str, float]:
 
 
 def test_no_grade_from_four_wheels_spinning_up_on_ice():
-    """Issue 12 (no observer integrates without a reference): M7 on tuning world 100, an AWD SUV
+    """No observer integrates without a reference: M7 on tuning world 100, an AWD SUV
     on worn tires on ice — all four wheels spin up together, pass the fast slip rules one at a
     time, and v̂_x follows them. Their derivative is no car's acceleration: the grade's reference
     waits for wheels that agree with each other. Flat road (before: 6° RMS, the grade at its 34°
@@ -237,8 +237,9 @@ def test_no_grade_from_four_wheels_spinning_up_on_ice():
 
 
 def test_the_wheels_come_back_after_a_hill_crest():
-    """Issue 12 (wheels re-admitted on evidence that does not depend on the drifted estimate):
-    M11 on tuning world 100. At the crest of its 6 % hill the grade estimate went 4° wrong, the
+    """No observer integrates without a reference: the wheels are re-admitted on evidence that
+    does not depend on the drifted estimate. M11 on tuning world 100. At the crest of its 6 % hill
+    the grade estimate went 4° wrong, the
     velocity filter's v̇_x then read "accelerating" on a steady cruise, rule 1 kept the wheels out
     and the grade was never corrected again (before: 2.9° RMS over the 3-minute drive). Rule 1
     now also asks the wheel torques whether the car is driven."""
@@ -260,7 +261,7 @@ def test_lateral_velocity_is_not_taken_from_a_stiffness_the_first_swing_made():
 
 @pytest.mark.parametrize("rig, bound_m_s", [("M8", 0.15), ("M10", 0.5)])
 def test_lateral_velocity_is_anchored_where_nothing_drives_straight(rig, bound_m_s):
-    """Issue 12 capability 2, on by default: the rear-axle tire path holds v_y where the kinematic
+    """On by default, the rear-axle tire path holds v_y where the kinematic
     path has no straight driving to re-anchor on — M8's 15° bank (tuning world 101: 0.32 m/s RMS
     with the thesis's path alone) and M10's circle entered at speed (0.86 m/s)."""
     assert _world_run(rig, 101)["vy"] < bound_m_s

@@ -4,7 +4,7 @@ eight ``grade_*`` excitation switches dead: the road observer read the bank's).
 
 The recordings are plant runs (library, seed 1): M3 with a NaN burst on every IMU channel and on
 one wheel speed (so the substitutes and the recovery gains act), M2 with frozen, biased, noisy and
-stale sensors (the plausibility tests, issue 13), then M1 (the mass identification
+stale sensors (the plausibility tests), then M1 (the mass identification
 converges and stops), M7 (ice: spinning wheels), M9 (a ramp), M8 (a bank) and M1 with a 5 s stop
 (the mass identification re-opens). Each parameter is
 tried with a few values inside its range (×1.5, ÷1.5, ×10, ÷10, its bounds) until one moves an
@@ -86,7 +86,7 @@ def _hostile_m3() -> np.ndarray:
 
 
 def _faulty_m2() -> np.ndarray:
-    """M2 with the faults the plausibility tests are for (issue 13): a wheel-speed bias, a frozen
+    """M2 with the faults the plausibility tests are for: a wheel-speed bias, a frozen
     yaw rate, a noise burst on a_y, a bias step on a_x, a wheel reading zero, a stale roll rate, a pitch-rate spike, a
     yaw-rate bias on the straight before the lane change, a frozen steering wheel in it, a step
     in a_x faster than its rate limit."""

@@ -1,4 +1,4 @@
-"""Sensor faults (issue 13): the input guard's spike/frozen/stale checks, the plausibility tests'
+"""Sensor faults: the input guard's spike/frozen/stale checks, the plausibility tests'
 analytic cases, and the composition on a slalom with faulty sensors (library runs)."""
 
 from __future__ import annotations
@@ -243,7 +243,7 @@ def test_faulty_channel_is_flagged_substituted_and_bounded(m3, clean_m3, fault, 
 
 
 def test_an_arithmetic_failure_inside_a_block_holds_the_outputs_instead_of_raising(m3, monkeypatch):
-    """SPEC 9 / issue 13: a defect that raises inside a block (a ZeroDivisionError was found in
+    """A defect that raises inside a block (a ZeroDivisionError was found in
     road_friction on an a_y fault) must not reach the host: the blocks are reset, the outputs held."""
     r, samples = m3
     est = IntegratedEstimator()
