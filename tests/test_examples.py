@@ -34,3 +34,16 @@ def test_the_example_refuses_an_unknown_maneuver_in_one_line():
     done = subprocess.run([sys.executable, str(ROOT / "examples" / "run_estimator_on_plant.py"), "M99"],
                           capture_output=True, text=True, timeout=120, env=env)
     assert done.returncode == 2 and done.stderr.startswith("error: unknown maneuver 'M99'")
+
+
+def test_the_fmpy_example_runs_the_estimator_fmu_as_the_readme_shows(fmu_dir):
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    done = subprocess.run([sys.executable, str(ROOT / "examples" / "estimator_fmu_in_fmpy.py"),
+                           str(fmu_dir / "IntegratedEstimatorFmu.fmu")], capture_output=True, text=True, timeout=600,
+                          env=env)
+    assert done.returncode == 0, done.stderr
+    lines = [line for line in done.stdout.splitlines() if line.startswith("t =")]
+    assert len(lines) == 17  # M3: 17 s, one line a second
+    vx = [float(re.search(r"vx +([-0-9.]+) ±", line).group(1)) for line in lines]
+    assert max(vx) > 14.0 and vx[-1] < 0.5  # the slalom at 55 km/h, then the stop
+    assert "(converged)" in done.stdout

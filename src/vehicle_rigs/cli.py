@@ -9,6 +9,8 @@ Commands:
     score RESULT.csv [--rig NAME]        score a result written by run (CSV) again
     regress THRESHOLDS [RIGS...]         run rigs, compare with a thresholds JSON; exit 1 on a miss
     envelope [IDS...]                    plant-only runs: the maneuvers' achieved envelopes
+    results-page [--set S]               docs/results.md and the README's results block from the
+                                         standard and fault campaigns' results on set S
 
 Results go to ``results/<rig>/``: ``<rig>.csv``, ``<rig>.mat``, ``<rig>_score.json`` and, with
 ``--plots``, PNG figures of every estimate against the truth.
@@ -164,6 +166,15 @@ def _parser() -> argparse.ArgumentParser:
     p_cross.add_argument("rig", nargs="?", default="M3")
     p_cross.add_argument("--out", type=Path, default=RESULTS / "cross-check")
     p_cross.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    p_page = sub.add_parser("results-page", help="write docs/results.md from the campaigns' results")
+    p_page.add_argument("--set", dest="set_name", choices=("tuning", "validation", "report"), default="report")
+    p_page.add_argument("--standard", type=Path, default=ROOT / "ssp" / "campaigns" / "standard.toml")
+    p_page.add_argument("--faults", type=Path, default=ROOT / "ssp" / "campaigns" / "faults.toml")
+    p_page.add_argument("--results", type=Path, default=RESULTS, help="the folder holding campaigns/")
+    p_page.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    p_page.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
+    p_page.add_argument("--readme", type=Path, default=ROOT / "README.md",
+                        help="the README whose results block is rewritten ('' for none)")
     p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
     p_env.add_argument("ids", nargs="*")
     p_env.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
@@ -262,6 +273,18 @@ def _cross_check(args) -> int:
     return 0
 
 
+def _results_page(args) -> int:
+    from .results_page import write_results_page
+
+    check_fmu_folder(args.fmu_dir, FMU_FILES)
+    check_writable_folder(args.out.parent, "results page folder")
+    readme = args.readme if str(args.readme) else None
+    page = write_results_page(args.standard, args.faults, args.set_name, args.results, args.fmu_dir, args.out,
+                              readme, ROOT)
+    print(f"wrote {page}" + (f" and the results block of {readme}" if readme else ""))
+    return 0
+
+
 def _envelope(args) -> int:
     ids = [known("rig", mid, MANEUVERS) for mid in args.ids] or list(MANEUVERS)
     check_fmu_folder(args.fmu_dir, ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu"))
@@ -272,7 +295,7 @@ def _envelope(args) -> int:
 
 _COMMANDS = {"build": _build, "list": _list, "ssp-sources": _ssp_sources, "run": _run_rigs, "run-all": _run_rigs,
              "regress": _run_rigs, "score": _score, "campaign": _campaign, "interface": _interface,
-             "cross-check": _cross_check, "envelope": _envelope}
+             "cross-check": _cross_check, "envelope": _envelope, "results-page": _results_page}
 
 
 def main(argv: list[str] | None = None) -> int:

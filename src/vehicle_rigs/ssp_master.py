@@ -15,7 +15,6 @@ from __future__ import annotations
 import csv
 import ctypes
 import math
-import os
 import tempfile
 import time
 import zipfile
@@ -75,12 +74,15 @@ class Rig:
 
 
 def _validate(root, schema: str, path: Path) -> None:
-    import fmpy.ssp.ssd as fmpy_ssd
+    """``root`` against the SSP 1.0 schema ``schema``, by fmpy's own validation (fmpy ships the
+    standard's schemas); a RigError names the file and the first problems."""
+    from fmpy.ssp.ssd import validate_tree
 
-    xsd = etree.XMLSchema(file=os.path.join(os.path.dirname(fmpy_ssd.__file__), "schema", schema))
-    if not xsd.validate(root):
-        errors = "; ".join(f"line {e.line}: {e.message}" for e in list(xsd.error_log)[:3])
-        raise RigError(f"{path}: not a valid SSP 1.0 document ({schema}): {errors}")
+    try:
+        validate_tree(root, schema)
+    except Exception as error:  # noqa: BLE001 - fmpy raises a bare Exception listing the problems
+        problems = [line.strip() for line in str(error).splitlines()[1:4]]
+        raise RigError(f"{path}: not a valid SSP 1.0 document ({schema}): {'; '.join(problems)}") from None
 
 
 def _parse(path: Path):
