@@ -117,25 +117,13 @@ def check_campaign_file(data: dict, path: Path) -> None:
     if "report_seed" in head:
         _number(f"{path}: [campaign] report_seed", head["report_seed"], integer=True)
     if "grid" in data:
-        grid = data["grid"]
-        where = f"{path}: [grid]"
-        if not isinstance(grid, dict):
-            raise InputError(f"{where} must be a table")
-        check_keys(where, grid, _GRID_KEYS)
-        _grid_values(where, grid)
-        if "catalogue" in grid:
-            check_type(f"{where} catalogue", grid["catalogue"], bool, "true or false")
+        grid, where = _run_table(data, "grid", _GRID_KEYS, path)
         if "duration_s" in grid:
             _number(f"{where} duration_s", grid["duration_s"], positive=True)
         if "estimator" in grid:
             _overrides(f"{where} estimator", grid["estimator"])
     if "faults" in data:
-        table = data["faults"]
-        where = f"{path}: [faults]"
-        if not isinstance(table, dict):
-            raise InputError(f"{where} must be a table")
-        check_keys(where, table, _FAULT_KEYS)
-        _grid_values(where, table)
+        table, where = _run_table(data, "faults", _FAULT_KEYS, path)
         if "channels" in table:
             _list_of(f"{where} channels", table["channels"], "estimator input", INPUT_NAMES)
         for key in ("kinds", "double_kinds"):
@@ -147,8 +135,6 @@ def check_campaign_file(data: dict, path: Path) -> None:
         for key in ("duration_s", "run_s"):
             if key in table:
                 _number(f"{where} {key}", table[key], positive=True)
-        if "catalogue" in table:
-            check_type(f"{where} catalogue", table["catalogue"], bool, "true or false")
         for pair in table.get("double", []):
             if not (isinstance(pair, list) and len(pair) == 2):
                 raise InputError(f"{where} double: each entry is a pair of inputs, found {pair!r}")
@@ -170,6 +156,19 @@ def check_campaign_file(data: dict, path: Path) -> None:
                 for key in ("payload", "data_sheet"):
                     if key in row:
                         known("payload case", row[key], PAYLOAD_CASES, f"{where} row {row.get('signal')}")
+
+
+def _run_table(data: dict, name: str, keys: tuple[str, ...], path: Path) -> tuple[dict, str]:
+    """A ``[grid]`` or ``[faults]`` table checked for what both share: a table, known keys, the
+    rigs / vehicles / tire families / worlds, and ``catalogue`` a boolean. Returns it and its label."""
+    table, where = data[name], f"{path}: [{name}]"
+    if not isinstance(table, dict):
+        raise InputError(f"{where} must be a table")
+    check_keys(where, table, keys)
+    _grid_values(where, table)
+    if "catalogue" in table:
+        check_type(f"{where} catalogue", table["catalogue"], bool, "true or false")
+    return table, where
 
 
 def _grid_values(where: str, table: dict) -> None:

@@ -55,7 +55,7 @@ MAGNITUDES: dict[str, dict[str, float]] = {
     "steering": {"range": 15.0, "spike": 3.0, "bias": 0.3, "scale": 0.1, "noise": 0.02},
 }
 
-# Scored outputs and the limits on their deviation from the clean run during a fault
+# Scored outputs and the limits on their deviation from the clean run during a fault
 # (SI units: m/s, rad).
 DEVIATION_LIMITS = {"vx": 0.3, "vy": 0.3, "roll": math.radians(0.5), "pitch": math.radians(0.5),
                     "road_bank": math.radians(1.0), "road_grade": math.radians(1.0)}
