@@ -4,8 +4,9 @@ Each FMU is self-contained and made of:
 
 - ``binaries/linux64/<model>.so``: ``fmu_src/fmi2_python.c`` compiled with the system C compiler
   (the same code for every FMU). It links no Python: it uses the host's Python when the host has
-  one (fmpy, libcosimpy) and otherwise loads the libpython named in ``resources/fmu_entry.txt``
-  (a C or C++ tool), and it never finalizes the interpreter.
+  one (fmpy, libcosimpy) and otherwise (a C or C++ tool) embeds one it finds: the executable named
+  by ``VEHICLE_FMU_PYTHON``, the Python recorded in ``resources/fmu_entry.txt``, or ``python3`` on
+  PATH. It never finalizes the interpreter.
 - ``resources/<package>/``: a private copy of the library the slave needs, its slave script, the
   runtime (``fmu_support``, ``fmi2_instance``) and the shared units and checks (``vehicle_common``,
   as the subpackage ``<package>.vehicle_common``), packed under a name made of the FMU and a digest
@@ -13,8 +14,9 @@ Each FMU is self-contained and made of:
   two FMUs nor two builds of one FMU may share a module; the libraries import each other's modules
   relatively, and their imports of ``vehicle_common`` are pointed at the packed copy, which makes
   the renaming safe.
-- ``resources/fmu_entry.txt``: the package and slave class, and the Python the FMU was built with
-  (libpython, its home, and for the plant and driver the site-packages holding numpy and numba).
+- ``resources/fmu_entry.txt``: the package and slave class, the third-party modules the FMU needs,
+  and the Python the FMU was built with (libpython, home, version, and for the plant and driver the
+  site-packages holding numpy and numba).
 - ``modelDescription.xml`` and ``documentation/`` (``index.html`` from the interface,
   ``externalDependencies.txt``), written by ``fmu_src/model_description.py``.
 
@@ -60,6 +62,8 @@ FMUS = {
     "ManeuverDriverFmu": ("maneuver_driver_fmu.py", "vehicle_plant", "maneuver_driver_fmu_lib", ("numpy",)),
     "IntegratedEstimatorFmu": ("integrated_estimator_fmu.py", "vehicle_estimator", "vehicle_estimator_fmu_lib", ()),
 }
+# Imported when present: the plant's equations run interpreted without numba (about ten times slower)
+OPTIONAL_MODULES = ("numba",)
 GUID_NAMESPACE = uuid.UUID("6f1c3a52-93d4-4c1e-9a57-0a4e2c9b7d11")
 
 
@@ -96,35 +100,63 @@ def python_runtime(modules: tuple[str, ...]) -> dict[str, object]:
         "python_home": sys.base_prefix,
         "python_path": paths,
         "version": platform.python_version(),
+        "major_minor": f"{sys.version_info[0]}.{sys.version_info[1]}",
+        "requires": [name for name in modules if name not in OPTIONAL_MODULES],
         "packages": {name: importlib.import_module(name).__version__ for name in modules},
     }
 
 
 def external_dependencies(model: str, runtime: dict[str, object]) -> str:
-    """``documentation/externalDependencies.txt``: what a host machine must have."""
+    """``documentation/externalDependencies.txt``: what a host machine must have, and how the FMU
+    finds its Python (the rule ``fmi2_python.c`` implements)."""
     packages = runtime["packages"]
     needs = ", ".join(f"{k} {v}" for k, v in packages.items()) if packages else "nothing beyond the standard library"
+    modules = " and ".join(runtime["requires"]) or "no third-party module"
+    optional = [name for name in runtime["packages"] if name not in runtime["requires"]]
     lines = [
         f"{model}: external dependencies",
         "",
         f"Platform: {PLATFORM} (x86_64 Linux, glibc). Other platforms are not built.",
-        f"Python: CPython {runtime['version']} (built with it; the Python code uses only the language of 3.11).",
-        f"Python packages: {needs}.",
+        "Python: CPython 3.10 or newer, built with a shared libpython (--enable-shared; pyenv builds with",
+        "    PYTHON_CONFIGURE_OPTS=--enable-shared, Debian's and Ubuntu's python3 with libpython3.x,",
+        "    python.org and conda builds are).",
+        f"Python packages: {needs} (the versions it was built and tested with; the FMU imports {modules}).",
+        "",
+        "Which Python runs the FMU",
         "",
         "In a Python host (fmpy, libcosimpy, a Python-based tool) the FMU runs on the host's own",
-        "interpreter and imports any packages it needs from the host's environment.",
+        "interpreter and imports the packages it needs from the host's environment.",
         "",
-        "In a C or C++ host (FMI Library, Simulink, Dymola, OpenModelica, a HIL tool) the FMU starts",
-        "an embedded interpreter from the shared libpython recorded when it was built:",
-        f"    libpython:   {runtime['libpython'] or '(none: the building Python has no shared libpython)'}",
-        f"    Python home: {runtime['python_home']}",
+        "In a C or C++ host (FMI Library, Simulink, Dymola, OpenModelica, a HIL tool) the FMU embeds a",
+        "CPython, chosen once per process, at the first fmi2Instantiate, in this order:",
+        "  1. the Python executable named by the environment variable VEHICLE_FMU_PYTHON (a path, or a",
+        "     name looked up on PATH). If it is not usable, instantiation fails and says why; the FMU",
+        "     does not fall back to another Python. A virtual environment's python works: its",
+        "     site-packages are added to the embedded interpreter's sys.path.",
+        "  2. the Python the FMU was built with, if it is still at the recorded place:",
+        f"         libpython:   {runtime['libpython'] or '(none: the building Python has no shared libpython)'}",
+        f"         Python home: {runtime['python_home']}",
     ]
     for path in runtime["python_path"]:
-        lines.append(f"    packages:    {path}")
+        lines.append(f"         packages:    {path}")
     lines += [
-        "That Python must be installed at the same place on the host machine (a CPython built with",
-        "--enable-shared; pyenv, Debian's libpython3.11 and python.org builds are). The interpreter is",
-        "never finalized by the FMU. Nothing else is needed: no environment variable, no Python on PATH.",
+        "  3. python3, then python3.14, python3.13, python3.12, python3.11, python3.10, found on PATH.",
+        f"A Python is usable when it is CPython 3.10 or newer, has a shared libpython and imports {modules}.",
+    ]
+    if optional:
+        lines.append(f"{' and '.join(optional)}: used when that Python has it (without numba the plant's equations "
+                     "run interpreted, about ten times slower).")
+    lines += [
+        "A candidate executable is asked (with -I, in a child process stopped after 20 s) for its",
+        "libpython, its home and its sys.path. The recorded package folders above are added only when",
+        f"the running Python is {runtime['major_minor']}, the version they were installed for.",
+        "",
+        "With logging on, fmi2Instantiate logs (category logAll) which Python it embedded and why.",
+        "When none is usable, fmi2Instantiate returns NULL and logs every candidate it tried and why it",
+        "was refused. An FMU parameter cannot choose the Python: parameters are set after",
+        "fmi2Instantiate, and the interpreter must run before the FMU's variables exist.",
+        "The interpreter is never finalized by the FMU. All of the project's FMUs in one process share",
+        "one interpreter: set VEHICLE_FMU_PYTHON to a Python that has every FMU's packages.",
     ]
     return "\n".join(lines) + "\n"
 
@@ -174,7 +206,8 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
         (package / script).write_text((FMU_SRC / script).read_text().replace(f"{packed}.", f"{unique}."))
         runtime = python_runtime(modules)
         entry = [f"package={unique}", f"slave={unique}.{slave_module}:{model}",
-                 f"libpython={runtime['libpython']}", f"python_home={runtime['python_home']}"]
+                 f"libpython={runtime['libpython']}", f"python_home={runtime['python_home']}",
+                 f"python_version={runtime['major_minor']}", f"requires={','.join(runtime['requires'])}"]
         entry += [f"python_path={p}" for p in runtime["python_path"]]
         (resources / "fmu_entry.txt").write_text("\n".join(entry) + "\n")
 

@@ -6,15 +6,16 @@
  * the FMI state machine, the value-reference and type checks, sub-stepping and the FMU state; this
  * file only marshals arguments and checks what Python cannot see: null and unknown pointers.
  *
- * Why not pythonfmu's binary (README "FMUs"): it leaves the Python C API unresolved, so a plain C
+ * Why not pythonfmu's binary (docs/fmus.md): it leaves the Python C API unresolved, so a plain C
  * host cannot load it (undefined symbol _Py_NoneStruct); it maps any Python exception to fmi2Fatal,
  * after which the host crashes; and it calls Py_Finalize when unloaded, which aborts processes at
  * exit. Here:
  *
  *  - No Python symbol is linked. The C API is looked up with dlsym when the first instance is
  *    made: in the host process if it already has Python (fmpy, libcosimpy), else in the libpython
- *    named in resources/fmu_entry.txt, opened with RTLD_GLOBAL so that extension modules (numpy,
- *    math in a shared-stdlib Python) find it. Only functions of Python's stable ABI are used.
+ *    of a CPython this library finds (choose_python: VEHICLE_FMU_PYTHON, the recorded one, python3
+ *    on PATH), opened with RTLD_GLOBAL so that extension modules (numpy, math in a shared-stdlib
+ *    Python) find it. Only functions of Python's stable ABI are used.
  *  - The interpreter this library starts is never finalized (no destructor, no atexit hook).
  *  - Every status comes from the Python runtime, which never returns fmi2Fatal; a Python exception
  *    that escapes it anyway is logged and returned as fmi2Error.
@@ -27,8 +28,13 @@
 
 #define _GNU_SOURCE
 #include <dlfcn.h>
+#include <errno.h>
+#include <fcntl.h>
 #include <limits.h>
+#include <poll.h>
 #include <pthread.h>
+#include <signal.h>
+#include <spawn.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -36,6 +42,9 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/types.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
 
 #define EXPORT __attribute__((visibility("default")))
 
@@ -328,8 +337,10 @@ typedef struct {
     char slave[256];
     char libpython[PATH_MAX];
     char python_home[PATH_MAX];
+    char python_version[16];   /* major.minor of the recorded Python */
     char python_path[8][PATH_MAX];
     int n_python_path;
+    char requires[256];        /* third-party modules the FMU imports, comma separated */
     char resources[PATH_MAX];
 } Entry;
 
@@ -364,6 +375,9 @@ static int read_entry(Entry *entry, char *problem, size_t size) {
         else if (!strcmp(key, "slave")) snprintf(entry->slave, sizeof entry->slave, "%s", value);
         else if (!strcmp(key, "libpython")) snprintf(entry->libpython, sizeof entry->libpython, "%s", value);
         else if (!strcmp(key, "python_home")) snprintf(entry->python_home, sizeof entry->python_home, "%s", value);
+        else if (!strcmp(key, "python_version"))
+            snprintf(entry->python_version, sizeof entry->python_version, "%s", value);
+        else if (!strcmp(key, "requires")) snprintf(entry->requires, sizeof entry->requires, "%s", value);
         else if (!strcmp(key, "python_path") && entry->n_python_path < 8)
             snprintf(entry->python_path[entry->n_python_path++], PATH_MAX, "%s", value);
     }
@@ -386,24 +400,160 @@ static int is_file(const char *path) {
     return stat(path, &st) == 0 && S_ISREG(st.st_mode);
 }
 
-/* Py_InitializeEx ends the whole process when it cannot import the standard library (a Python
-   home that was moved, deleted or is not a Python at all), so no status would ever reach the
-   host. Check first that the home the interpreter will use holds the standard library of this
-   libpython's version: the modules initialisation imports (encodings, os, site), as files or in
-   the zipped library. 0: usable (or nothing to check), -1: not, with python_problem set. */
-static int python_home_usable(const Entry *entry) {
-    const char *setting = getenv("PYTHONHOME");
-    const char *origin = "the PYTHONHOME environment variable";
-    if (!setting || !setting[0]) {
-        setting = entry->python_home;
-        origin = "resources/fmu_entry.txt";
-    }
-    if (!setting[0] || !py.Py_GetVersion) return 0; /* Python's own search: its built-in prefix */
+static int is_folder(const char *path) {
+    struct stat st;
+    return stat(path, &st) == 0 && S_ISDIR(st.st_mode);
+}
+
+/* The oldest CPython the FMUs' Python code runs on. */
+#define PYTHON_MIN_MAJOR 3
+#define PYTHON_MIN_MINOR 10
+#define PYTHON_ENVIRONMENT_VARIABLE "VEHICLE_FMU_PYTHON"
+#define QUERY_TIMEOUT_MS 20000
+#define MAX_PATHS 32
+
+/* A CPython this library can embed: its shared library, its home (sys.base_prefix) and the folders
+ * of its sys.path (a virtual environment's site-packages among them: an embedded interpreter knows
+ * only its home, not the environment an executable belongs to). */
+typedef struct {
+    char libpython[PATH_MAX];
     char home[PATH_MAX];
-    snprintf(home, sizeof home, "%s", setting);
-    home[strcspn(home, ":")] = 0; /* PYTHONHOME may be prefix:exec_prefix */
-    int major = 0, minor = 0;
-    if (sscanf(py.Py_GetVersion(), "%d.%d", &major, &minor) != 2) return 0;
+    char paths[MAX_PATHS][PATH_MAX];
+    int n_paths;
+    int major, minor;
+    char origin[PATH_MAX + 64];
+} PythonChoice;
+
+static PythonChoice chosen;            /* the Python this library started (registry_lock) */
+static char python_choice[PATH_MAX * 2 + 256] = ""; /* what was chosen, for the log */
+
+static int version_supported(int major, int minor) {
+    return major > PYTHON_MIN_MAJOR || (major == PYTHON_MIN_MAJOR && minor >= PYTHON_MIN_MINOR);
+}
+
+/* Run argv (searched on PATH when argv[0] has no '/') with stdin and stderr on /dev/null and
+ * collect its standard output in out. A program that does not finish within QUERY_TIMEOUT_MS is
+ * killed. 0: it ran; -1: it could not be started; -2: killed. */
+static int capture_output(char *const argv[], char *out, size_t size) {
+    extern char **environ;
+    int fds[2];
+    out[0] = 0;
+    if (pipe2(fds, O_CLOEXEC) != 0) return -1;
+    for (int i = 0; i < 2; i++) /* the host may have closed 0-2: keep the pipe clear of them */
+        if (fds[i] <= 2) {
+            int moved = fcntl(fds[i], F_DUPFD_CLOEXEC, 3);
+            close(fds[i]);
+            fds[i] = moved;
+        }
+    if (fds[0] < 0 || fds[1] < 0) {
+        if (fds[0] >= 0) close(fds[0]);
+        if (fds[1] >= 0) close(fds[1]);
+        return -1;
+    }
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 0, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_adddup2(&actions, fds[1], 1);
+    posix_spawn_file_actions_addopen(&actions, 2, "/dev/null", O_WRONLY, 0);
+    pid_t pid;
+    int spawned = posix_spawnp(&pid, argv[0], &actions, NULL, argv, environ);
+    posix_spawn_file_actions_destroy(&actions);
+    close(fds[1]);
+    if (spawned != 0) {
+        close(fds[0]);
+        return -1;
+    }
+    size_t used = 0;
+    int killed = 0;
+    struct timespec start, now;
+    clock_gettime(CLOCK_MONOTONIC, &start);
+    for (;;) {
+        clock_gettime(CLOCK_MONOTONIC, &now);
+        long elapsed = (now.tv_sec - start.tv_sec) * 1000L + (now.tv_nsec - start.tv_nsec) / 1000000L;
+        if (elapsed >= QUERY_TIMEOUT_MS) { killed = 1; break; }
+        struct pollfd ready = {fds[0], POLLIN, 0};
+        int r = poll(&ready, 1, (int)(QUERY_TIMEOUT_MS - elapsed));
+        if (r < 0 && errno == EINTR) continue;
+        if (r <= 0) { killed = 1; break; }
+        char chunk[4096];
+        ssize_t got = read(fds[0], chunk, sizeof chunk);
+        if (got < 0 && errno == EINTR) continue;
+        if (got <= 0) break;
+        size_t take = (size_t)got < size - 1 - used ? (size_t)got : size - 1 - used;
+        memcpy(out + used, chunk, take);
+        used += take;
+    }
+    close(fds[0]);
+    out[used] = 0;
+    if (killed) kill(pid, SIGKILL);
+    int status;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {} /* ECHILD when the host ignores SIGCHLD */
+    return killed ? -2 : 0;
+}
+
+/* Printed by the Python asked about: its version, shared library (empty when it has none), home,
+ * sys.path, and which of the modules named as arguments it cannot import. */
+static const char QUERY_SCRIPT[] =
+    "import os, sys, sysconfig, importlib.util as u\n"
+    "print('version=%d.%d' % sys.version_info[:2])\n"
+    "d, n = sysconfig.get_config_var('LIBDIR') or '', sysconfig.get_config_var('INSTSONAME') or ''\n"
+    "shared = sysconfig.get_config_var('Py_ENABLE_SHARED') and n and os.path.isfile(os.path.join(d, n))\n"
+    "print('libpython=' + (os.path.join(d, n) if shared else ''))\n"
+    "print('home=' + sys.base_prefix)\n"
+    "[print('path=' + p) for p in sys.path if p and os.path.isdir(p)]\n"
+    "[print('missing=' + m) for m in sys.argv[1:] if u.find_spec(m) is None]\n";
+
+/* Ask the Python executable `program` where its parts are. 0 and `choice` filled when it can be
+ * embedded and imports every module in entry->requires; else -1 with the reason in why. */
+static int query_python(const char *program, const Entry *entry, PythonChoice *choice, char *why, size_t size) {
+    char requires[256];
+    snprintf(requires, sizeof requires, "%s", entry->requires);
+    char *argv[20] = {(char *)program, "-I", "-c", (char *)QUERY_SCRIPT};
+    int argc = 4;
+    for (char *m = strtok(requires, ","); m && argc < 19; m = strtok(NULL, ",")) argv[argc++] = m;
+    argv[argc] = NULL;
+    static char output[MAX_PATHS * 512 + 8192];
+    int ran = capture_output(argv, output, sizeof output);
+    if (ran == -1) { snprintf(why, size, "cannot be run"); return -1; }
+    if (ran == -2) { snprintf(why, size, "did not answer within %d s", QUERY_TIMEOUT_MS / 1000); return -1; }
+    memset(choice, 0, sizeof *choice);
+    char missing[256] = "";
+    int have_version = 0;
+    for (char *line = strtok(output, "\n"); line; line = strtok(NULL, "\n")) {
+        char *eq = strchr(line, '=');
+        if (!eq) continue;
+        *eq = 0;
+        const char *value = eq + 1;
+        if (!strcmp(line, "version")) have_version = sscanf(value, "%d.%d", &choice->major, &choice->minor) == 2;
+        else if (!strcmp(line, "libpython")) snprintf(choice->libpython, sizeof choice->libpython, "%s", value);
+        else if (!strcmp(line, "home")) snprintf(choice->home, sizeof choice->home, "%s", value);
+        else if (!strcmp(line, "path") && choice->n_paths < MAX_PATHS)
+            snprintf(choice->paths[choice->n_paths++], PATH_MAX, "%s", value);
+        else if (!strcmp(line, "missing"))
+            snprintf(missing + strlen(missing), sizeof missing - strlen(missing), "%s%s", missing[0] ? ", " : "", value);
+    }
+    if (!have_version) { snprintf(why, size, "is not a working Python"); return -1; }
+    if (!version_supported(choice->major, choice->minor)) {
+        snprintf(why, size, "is Python %d.%d, older than %d.%d", choice->major, choice->minor,
+                 PYTHON_MIN_MAJOR, PYTHON_MIN_MINOR);
+        return -1;
+    }
+    if (!choice->libpython[0]) {
+        snprintf(why, size, "is Python %d.%d without a shared libpython (built without --enable-shared)",
+                 choice->major, choice->minor);
+        return -1;
+    }
+    if (missing[0]) {
+        snprintf(why, size, "is Python %d.%d without %s", choice->major, choice->minor, missing);
+        return -1;
+    }
+    return 0;
+}
+
+/* Does `home` hold the standard library of Python major.minor (the modules initialisation imports:
+ * encodings, os, site, as files or in the zipped library)? 0: yes; -1: no, the missing file in
+ * `missing`. */
+static int home_has_stdlib(const char *home, int major, int minor, char *missing, size_t size) {
     char path[PATH_MAX + 64];
     snprintf(path, sizeof path, "%s/lib/python%d%d.zip", home, major, minor);
     if (is_file(path)) return 0;
@@ -411,12 +561,120 @@ static int python_home_usable(const Entry *entry) {
     for (size_t i = 0; i < sizeof needed / sizeof needed[0]; i++) {
         snprintf(path, sizeof path, "%s/lib/python%d.%d/%s", home, major, minor, needed[i]);
         if (!is_file(path)) {
-            snprintf(python_problem, sizeof python_problem,
-                     "the Python home %s (from %s) holds no standard library of Python %d.%d (%s is missing): "
-                     "Python was not started; install that Python there, or set PYTHONHOME to one "
-                     "(see documentation/externalDependencies.txt)", home, origin, major, minor, path);
+            snprintf(missing, size, "%s", path);
             return -1;
         }
+    }
+    return 0;
+}
+
+/* The Python recorded when the FMU was built, if it is still where it was and has the modules the
+ * FMU imports in its recorded folders. */
+static int recorded_python(const Entry *entry, PythonChoice *choice, char *why, size_t size) {
+    memset(choice, 0, sizeof *choice);
+    if (!entry->libpython[0]) { snprintf(why, size, "none recorded"); return -1; }
+    if (!is_file(entry->libpython)) { snprintf(why, size, "%s is not there", entry->libpython); return -1; }
+    if (sscanf(entry->python_version, "%d.%d", &choice->major, &choice->minor) != 2 ||
+        !version_supported(choice->major, choice->minor)) {
+        snprintf(why, size, "its version '%s' is not supported", entry->python_version);
+        return -1;
+    }
+    char missing[PATH_MAX + 64];
+    if (home_has_stdlib(entry->python_home, choice->major, choice->minor, missing, sizeof missing) != 0) {
+        snprintf(why, size, "%s has no standard library (%s is missing)", entry->python_home, missing);
+        return -1;
+    }
+    char requires[256];
+    snprintf(requires, sizeof requires, "%s", entry->requires);
+    for (char *m = strtok(requires, ","); m; m = strtok(NULL, ",")) {
+        int found = 0;
+        for (int i = 0; i < entry->n_python_path && !found; i++) {
+            char path[PATH_MAX + 300];
+            snprintf(path, sizeof path, "%s/%s", entry->python_path[i], m);
+            found = is_folder(path);
+        }
+        if (!found) { snprintf(why, size, "%s is not in its recorded folders", m); return -1; }
+    }
+    snprintf(choice->libpython, sizeof choice->libpython, "%s", entry->libpython);
+    snprintf(choice->home, sizeof choice->home, "%s", entry->python_home);
+    for (int i = 0; i < entry->n_python_path && i < MAX_PATHS; i++)
+        snprintf(choice->paths[choice->n_paths++], PATH_MAX, "%s", entry->python_path[i]);
+    return 0;
+}
+
+/* A C host has no Python: find one to embed, in this order, and say which (python_choice) or why
+ * none would do (python_problem):
+ *   1. the executable named by the environment variable VEHICLE_FMU_PYTHON (an error if unusable:
+ *      the user asked for it);
+ *   2. the Python the FMU was built with, where it was recorded;
+ *   3. python3, then python3.14 ... python3.10, on PATH.
+ * Usable means CPython 3.10 or newer with a shared libpython that imports the FMU's third-party
+ * modules. An FMU parameter cannot name the Python: parameters are set after fmi2Instantiate, and
+ * the interpreter must run before the FMU's variables exist. */
+static int choose_python(const Entry *entry) {
+    char why[PATH_MAX + 256];
+    const char *named = getenv(PYTHON_ENVIRONMENT_VARIABLE);
+    char needs[300] = "";
+    for (const char *c = entry->requires; *c && strlen(needs) < sizeof needs - 3; c++)
+        strncat(needs, *c == ',' ? ", " : (char[]){*c, 0}, sizeof needs - strlen(needs) - 1);
+    if (!needs[0]) snprintf(needs, sizeof needs, "no third-party module");
+    if (named && named[0]) {
+        if (query_python(named, entry, &chosen, why, sizeof why) != 0) {
+            snprintf(python_problem, sizeof python_problem,
+                     "%s=%s %s; it must name a CPython %d.%d or newer with a shared libpython that imports %s "
+                     "(see documentation/externalDependencies.txt)", PYTHON_ENVIRONMENT_VARIABLE, named, why,
+                     PYTHON_MIN_MAJOR, PYTHON_MIN_MINOR, needs);
+            return -1;
+        }
+        snprintf(chosen.origin, sizeof chosen.origin, "%s=%s", PYTHON_ENVIRONMENT_VARIABLE, named);
+        return 0;
+    }
+    char tried[2048];
+    if (recorded_python(entry, &chosen, why, sizeof why) == 0) {
+        snprintf(chosen.origin, sizeof chosen.origin, "the Python recorded when the FMU was built");
+        return 0;
+    }
+    snprintf(tried, sizeof tried, "recorded Python: %s", why);
+    static const char *names[] = {"python3", "python3.14", "python3.13", "python3.12", "python3.11", "python3.10"};
+    for (size_t i = 0; i < sizeof names / sizeof names[0]; i++) {
+        if (query_python(names[i], entry, &chosen, why, sizeof why) == 0) {
+            snprintf(chosen.origin, sizeof chosen.origin, "%s on PATH", names[i]);
+            return 0;
+        }
+        if (strcmp(why, "cannot be run") != 0 || i == 0)
+            snprintf(tried + strlen(tried), sizeof tried - strlen(tried), "; %s %s", names[i], why);
+    }
+    snprintf(python_problem, sizeof python_problem,
+             "no usable Python found (CPython %d.%d or newer with a shared libpython that imports %s): %s. "
+             "Set %s to such a Python's executable (see documentation/externalDependencies.txt)",
+             PYTHON_MIN_MAJOR, PYTHON_MIN_MINOR, needs, tried, PYTHON_ENVIRONMENT_VARIABLE);
+    return -1;
+}
+
+/* Py_InitializeEx ends the whole process when it cannot import the standard library (a Python
+   home that was moved, deleted or is not a Python at all), so no status would ever reach the
+   host. Check first that the home the interpreter will use (PYTHONHOME, else the chosen one) holds
+   the standard library of the loaded libpython's version. 0: usable, -1: not, with python_problem set. */
+static int python_home_usable(const char *chosen_home) {
+    const char *setting = getenv("PYTHONHOME");
+    const char *origin = "the PYTHONHOME environment variable";
+    if (!setting || !setting[0]) {
+        setting = chosen_home;
+        origin = chosen.origin;
+    }
+    if (!setting[0] || !py.Py_GetVersion) return 0; /* Python's own search: its built-in prefix */
+    char home[PATH_MAX];
+    snprintf(home, sizeof home, "%s", setting);
+    home[strcspn(home, ":")] = 0; /* PYTHONHOME may be prefix:exec_prefix */
+    int major = 0, minor = 0;
+    if (sscanf(py.Py_GetVersion(), "%d.%d", &major, &minor) != 2) return 0;
+    char missing[PATH_MAX + 64];
+    if (home_has_stdlib(home, major, minor, missing, sizeof missing) != 0) {
+        snprintf(python_problem, sizeof python_problem,
+                 "the Python home %s (from %s) holds no standard library of Python %d.%d (%s is missing): "
+                 "Python was not started; install that Python there, or set PYTHONHOME to one "
+                 "(see documentation/externalDependencies.txt)", home, origin, major, minor, missing);
+        return -1;
     }
     return 0;
 }
@@ -425,29 +683,47 @@ static int python_home_usable(const Entry *entry) {
 static int ensure_python(const Entry *entry) {
     if (python_ready) return 0;
     void *library = NULL;
-    if (!dlsym(RTLD_DEFAULT, "Py_IsInitialized")) { /* a host without Python: a C or C++ tool */
-        if (!entry->libpython[0]) {
-            snprintf(python_problem, sizeof python_problem, "no Python in the host and no libpython recorded");
-            return -1;
-        }
-        library = dlopen(entry->libpython, RTLD_NOW | RTLD_GLOBAL);
+    int host_has_python = dlsym(RTLD_DEFAULT, "Py_IsInitialized") != NULL;
+    if (!host_has_python) { /* a C or C++ tool */
+        if (choose_python(entry) != 0) return -1;
+        library = dlopen(chosen.libpython, RTLD_NOW | RTLD_GLOBAL);
         if (!library) {
-            snprintf(python_problem, sizeof python_problem, "cannot load %s: %s (see documentation/"
-                     "externalDependencies.txt)", entry->libpython, dlerror());
+            snprintf(python_problem, sizeof python_problem, "cannot load %s (%s): %s (see documentation/"
+                     "externalDependencies.txt)", chosen.libpython, chosen.origin, dlerror());
             return -1;
         }
     }
     if (resolve_python_api(library) != 0) return -1;
+    int major = 0, minor = 0;
+    if (py.Py_GetVersion && sscanf(py.Py_GetVersion(), "%d.%d", &major, &minor) == 2 &&
+        !version_supported(major, minor)) {
+        snprintf(python_problem, sizeof python_problem, "the %s Python %d.%d is older than %d.%d",
+                 host_has_python ? "host's" : "loaded", major, minor, PYTHON_MIN_MAJOR, PYTHON_MIN_MINOR);
+        return -1;
+    }
     if (!py.Py_IsInitialized()) {
-        if (python_home_usable(entry) != 0) return -1;
-        if (entry->python_home[0] && py.Py_SetPythonHome && py.Py_DecodeLocale && !getenv("PYTHONHOME")) {
+        if (python_home_usable(chosen.home) != 0) return -1;
+        if (chosen.home[0] && !getenv("PYTHONHOME")) {
             static wchar_t *home = NULL; /* must outlive the interpreter */
-            home = py.Py_DecodeLocale(entry->python_home, NULL);
-            if (home) py.Py_SetPythonHome(home);
+            if (py.Py_SetPythonHome && py.Py_DecodeLocale) {
+                home = py.Py_DecodeLocale(chosen.home, NULL);
+                if (home) py.Py_SetPythonHome(home);
+            } else {
+                setenv("PYTHONHOME", chosen.home, 1); /* a Python without Py_SetPythonHome */
+            }
         }
         py.Py_InitializeEx(0); /* 0: leave the host's signal handlers alone */
         python_started = 1;
+        char version[64];
+        snprintf(version, sizeof version, "%s", py.Py_GetVersion ? py.Py_GetVersion() : "?");
+        version[strcspn(version, " ")] = 0;
+        snprintf(python_choice, sizeof python_choice, "embedded Python %s (%s), home %s, from %s", version,
+                 chosen.libpython,
+                 chosen.home, chosen.origin[0] ? chosen.origin : "the libpython already in the host");
         py.PyEval_SaveThread(); /* release the GIL: every call below takes it with PyGILState */
+    } else {
+        snprintf(python_choice, sizeof python_choice, "the Python already running in the host (%s)",
+                 py.Py_GetVersion ? py.Py_GetVersion() : "?");
     }
     python_ready = 1;
     return 0;
@@ -491,6 +767,7 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         log_text(NULL, name, logger, env, fmi2Error, "logStatusError", problem);
         return NULL;
     }
+    if (loggingOn && python_choice[0]) log_text(NULL, name, logger, env, fmi2OK, "logAll", python_choice);
     Component *k = calloc(1, sizeof *k);
     if (!k) return NULL;
     k->magic = COMPONENT_MAGIC;
@@ -505,7 +782,16 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         py.Py_DecRef(flag);
     }
     add_to_sys_path(entry.resources, 1);
-    if (python_started || py.PySys_GetObject(EMBEDDED_MARKER))
+    if (python_started) /* the environment of the Python this library chose (its site-packages) */
+        for (int i = 0; i < chosen.n_paths; i++) add_to_sys_path(chosen.paths[i], 0);
+    /* Embedded by this or another of the project's FMUs: this FMU's recorded package folders too,
+       when they belong to the running Python's version (compiled modules are version-specific). */
+    char running[64] = "";
+    if (py.Py_GetVersion) {
+        int major = 0, minor = 0;
+        if (sscanf(py.Py_GetVersion(), "%d.%d", &major, &minor) == 2) snprintf(running, sizeof running, "%d.%d", major, minor);
+    }
+    if ((python_started || py.PySys_GetObject(EMBEDDED_MARKER)) && !strcmp(running, entry.python_version))
         for (int i = 0; i < entry.n_python_path; i++) add_to_sys_path(entry.python_path[i], 0);
     char module_name[300];
     snprintf(module_name, sizeof module_name, "%s.fmi2_instance", entry.package);

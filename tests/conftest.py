@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -18,3 +20,14 @@ def fmu_dir(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("fmus")
     build_fmu.build(out)
     return out
+
+
+@pytest.fixture(scope="session")
+def c_host(tmp_path_factory) -> Path:
+    """``tests/c_host/fmi2_host.c`` compiled: a plain C FMI host with no Python in it."""
+    compiler = shutil.which("cc") or shutil.which("gcc")
+    assert compiler, "the system C compiler is needed to build the FMUs and this host"
+    target = tmp_path_factory.mktemp("c_host") / "fmi2_host"
+    source = Path(__file__).parent / "c_host" / "fmi2_host.c"
+    subprocess.run([compiler, "-O1", "-Wall", "-Werror", "-o", str(target), str(source), "-ldl"], check=True)
+    return target

@@ -8,7 +8,7 @@ host (SIGSEGV, SIGABRT at exit) fails the test whatever the statuses were.
 
 from __future__ import annotations
 
-import shutil
+import platform
 import subprocess
 import zipfile
 from dataclasses import dataclass, replace
@@ -23,17 +23,7 @@ from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.fmu_runner import FmuInstance
 
-HOST_SOURCE = Path(__file__).parent / "c_host" / "fmi2_host.c"
 CLEAN_ENV = {"PATH": "/usr/bin:/bin", "LANG": "C.UTF-8"}  # no PYTHONPATH, PYTHONHOME, VIRTUAL_ENV, ...
-
-
-@pytest.fixture(scope="session")
-def c_host(tmp_path_factory) -> Path:
-    compiler = shutil.which("cc") or shutil.which("gcc")
-    assert compiler, "the system C compiler is needed to build the FMUs and this host"
-    target = tmp_path_factory.mktemp("c_host") / "fmi2_host"
-    subprocess.run([compiler, "-O1", "-Wall", "-Werror", "-o", str(target), str(HOST_SOURCE), "-ldl"], check=True)
-    return target
 
 
 @dataclass
@@ -52,11 +42,11 @@ class CFmu:
         return [str(self.folder / "binaries" / "linux64" / f"{self.model}.so"), (self.folder / "resources").as_uri(),
                 self.guid]
 
-    def run(self, host: Path, script: str, timeout: float = 120.0, second: CFmu | None = None
-            ) -> subprocess.CompletedProcess:
+    def run(self, host: Path, script: str, timeout: float = 120.0, second: CFmu | None = None,
+            env: dict[str, str] | None = None, prefix: tuple[str, ...] = ()) -> subprocess.CompletedProcess:
         extra = second.arguments() if second is not None else []
-        return subprocess.run([str(host), *self.arguments(), *extra], input=script, capture_output=True,
-                              text=True, timeout=timeout, env=CLEAN_ENV, cwd="/")
+        return subprocess.run([*prefix, str(host), *self.arguments(), *extra], input=script, capture_output=True,
+                              text=True, timeout=timeout, env=CLEAN_ENV if env is None else env, cwd="/")
 
 
 def extract(fmu_dir: Path, model: str, into: Path) -> CFmu:
@@ -181,22 +171,33 @@ def test_plant_runs_in_a_c_host_as_in_fmpy(fmu_dir, c_host, tmp_path):
     assert in_c[-1, 0] > 10.0 and np.abs(in_c[:, 3]).max() > 5.0  # the slalom
 
 
+def no_python_env(tmp_path: Path) -> dict[str, str]:
+    """CLEAN_ENV with a PATH on which no Python can be found (the last candidates the FMU tries)."""
+    empty = tmp_path / "no_python_on_path"
+    empty.mkdir(exist_ok=True)
+    return {**CLEAN_ENV, "PATH": str(empty)}
+
+
 def test_missing_libpython_is_an_error_not_a_crash(fmu_dir, c_host, tmp_path):
-    """A host machine without the recorded Python: fmi2Instantiate returns NULL with a message."""
+    """The recorded Python gone and none on PATH: fmi2Instantiate returns NULL and names every
+    candidate it tried."""
     fmu = extract(fmu_dir, "IntegratedEstimatorFmu", tmp_path / "moved")
     entry = fmu.folder / "resources" / "fmu_entry.txt"
     text = entry.read_text()
     entry.write_text("\n".join("libpython=/nonexistent/libpython3.11.so.1.0" if line.startswith("libpython=")
                                else line for line in text.splitlines()) + "\n")
-    done = fmu.run(c_host, "instantiate x\nfree\n")
+    done = fmu.run(c_host, "instantiate x\nfree\n", env=no_python_env(tmp_path))
     assert done.returncode == 0, done.stderr
-    assert "instantiate null" in done.stdout and "cannot load /nonexistent/libpython3.11.so.1.0" in done.stderr
+    assert "instantiate null" in done.stdout
+    assert "no usable Python found" in done.stderr and "/nonexistent/libpython3.11.so.1.0 is not there" in done.stderr
+    assert "python3 cannot be run" in done.stderr and "VEHICLE_FMU_PYTHON" in done.stderr
 
 
 @pytest.mark.parametrize("home", ["empty", "not_python", "env_not_python"])
 def test_a_python_home_that_is_not_a_python_is_an_error_not_a_crash(fmu_dir, c_host, tmp_path, home):
     """Python ends the process when its home holds no standard library; the FMU checks the home
-    (recorded, or the host's PYTHONHOME) first and answers fmi2Instantiate with NULL and a message."""
+    (recorded, or the host's PYTHONHOME) first: a recorded Python whose home is broken is not a
+    candidate, and PYTHONHOME pointing at a broken home makes fmi2Instantiate answer NULL."""
     fmu = extract(fmu_dir, "IntegratedEstimatorFmu", tmp_path / "moved")
     entry = fmu.folder / "resources" / "fmu_entry.txt"
     original = entry.read_text()
@@ -204,7 +205,7 @@ def test_a_python_home_that_is_not_a_python_is_an_error_not_a_crash(fmu_dir, c_h
     (fake / "lib" / "python3.11").mkdir(parents=True)
     if home != "empty":  # a folder that looks like a Python at a glance: the version folder, no stdlib
         (fake / "lib" / "python3.11" / "os.py").write_text("raise SystemExit('not a Python')\n")
-    env = dict(CLEAN_ENV)
+    env = no_python_env(tmp_path)
     if home == "env_not_python":
         env["PYTHONHOME"] = str(fake)
     else:
@@ -214,8 +215,31 @@ def test_a_python_home_that_is_not_a_python_is_an_error_not_a_crash(fmu_dir, c_h
                           text=True, timeout=60, env=env, cwd="/")
     assert done.returncode == 0, done.stderr  # the host lives on
     assert "instantiate null" in done.stdout
-    assert f"the Python home {fake}" in done.stderr and "holds no standard library" in done.stderr
-    assert "PYTHONHOME" in done.stderr if home == "env_not_python" else "fmu_entry.txt" in done.stderr
+    if home == "env_not_python":
+        assert f"the Python home {fake}" in done.stderr and "holds no standard library" in done.stderr
+        assert "PYTHONHOME" in done.stderr
+    else:
+        assert f"recorded Python: {fake} has no standard library" in done.stderr
+
+
+@pytest.mark.parametrize("named", ["/bin/true", "/nonexistent/python3", "no-such-python-on-path"])
+def test_a_named_python_that_is_not_usable_is_an_error_not_a_fallback(fmu_dir, c_host, tmp_path, named):
+    """VEHICLE_FMU_PYTHON is the user's explicit choice: when it is not a usable Python the FMU says
+    so instead of quietly embedding another one (the recorded Python is still installed here)."""
+    fmu = extract(fmu_dir, "IntegratedEstimatorFmu", tmp_path)
+    done = fmu.run(c_host, "instantiate x\nfree\n", env={**CLEAN_ENV, "VEHICLE_FMU_PYTHON": named})
+    assert done.returncode == 0, done.stderr
+    assert "instantiate null" in done.stdout
+    assert f"VEHICLE_FMU_PYTHON={named} " in done.stderr
+    assert ("is not a working Python" if named == "/bin/true" else "cannot be run") in done.stderr
+
+
+def test_the_log_names_the_python_the_fmu_embedded(fmu_dir, c_host, tmp_path):
+    fmu = extract(fmu_dir, "IntegratedEstimatorFmu", tmp_path)
+    done = fmu.run(c_host, "instantiate x\nfree\n")
+    assert "instantiate ok" in done.stdout, done.stderr
+    assert f"embedded Python {platform.python_version()}" in done.stderr
+    assert "from the Python recorded when the FMU was built" in done.stderr
 
 
 def test_estimator_and_plant_in_one_c_host_process(fmu_dir, c_host, tmp_path):

@@ -69,7 +69,7 @@ def test_model_description_is_complete(fmu_dir, name):
         page = archive.read("documentation/index.html").decode()
         needs = archive.read("documentation/externalDependencies.txt").decode()
     assert all(v.name in page for v in md.modelVariables)
-    assert "libpython" in needs and "CPython 3." in needs
+    assert "libpython" in needs and "CPython 3.10 or newer" in needs and "VEHICLE_FMU_PYTHON" in needs
     if name == "IntegratedEstimatorFmu.fmu":
         assert (by_name["mass_kg"].min, by_name["mass_kg"].max) == ("100.0", "20000.0")
         assert by_name["roll"].displayUnit == "deg" and by_name["omega_fl"].displayUnit is None
