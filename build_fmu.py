@@ -50,6 +50,10 @@ FMU_SRC = ROOT / "fmu_src"
 COMMON = SRC / "vehicle_common"  # units and checks: every FMU's library and runtime import them
 RUNTIME = [FMU_SRC / "fmu_support.py", FMU_SRC / "fmi2_instance.py", FMU_SRC / "fmu_state_codec.py"]
 C_SOURCE = FMU_SRC / "fmi2_python.c"
+# The report set's accuracy (written by `python -m vehicle_rigs results-page`), shown in the
+# documentation of the FMUs it measures
+ACCURACY = FMU_SRC / "expected_accuracy.md"
+ACCURACY_DOCUMENTED = ("IntegratedEstimatorFmu",)
 PLATFORM = "linux64"
 COPYRIGHT = "Copyright (c) 2026 the vehicle-estimator project"
 
@@ -180,7 +184,7 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
     version = project["version"]
     sys.path.insert(0, str(FMU_SRC))
     try:
-        from model_description import FmuInfo, documentation_html, model_description_xml
+        from model_description import FmuInfo, documentation_html, markdown_html, model_description_xml
     finally:
         sys.path.remove(str(FMU_SRC))
     with tempfile.TemporaryDirectory(prefix=f"build_{model}_") as tmp:
@@ -225,6 +229,8 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
             xml = model_description_xml(info, slave.variables, support.UNITS, support.DISPLAY_UNITS)
             dependencies = external_dependencies(model, runtime)
             sections = slave.documentation_sections() if hasattr(slave, "documentation_sections") else []
+            if model in ACCURACY_DOCUMENTED and ACCURACY.is_file():
+                sections.append(("Expected accuracy", markdown_html(ACCURACY.read_text())))
             page = documentation_html(info, slave.variables, sections, dependencies)
             if model in COMPILED:
                 _compile_cache(package, *COMPILED[model])

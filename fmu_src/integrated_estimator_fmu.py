@@ -119,4 +119,22 @@ class IntegratedEstimatorFmu(Slave):
             "(&plusmn;2.576&sigma;) lies within the bound you declare (<code>valid_mass_relative_error</code>, "
             "<code>valid_cornering_stiffness_relative_error</code>, <code>valid_road_friction_error</code>) and "
             "the identification's own gates hold.</p>")
-        return [("Conventions", conventions), ("Uncertainty and validity", uncertainty), ("Fault bits", faults)]
+        start_up = (
+            "<ul><li><b>A standstill</b> of about a second (every wheel still, a steady a_x) calibrates the gyros' "
+            "zero rates (<code>gyro_cal_*</code>). A start at speed works: the body angles and the bank then carry "
+            "the gyro offset's &sigma; (<code>spec_gyro_offset_std_rad_s</code>) until the first stop.</li>"
+            "<li><b>A launch or a brake</b> on a straight road identifies the mass and the accelerometer's x offset "
+            "(<code>mass_id_*</code>): until then <code>mass</code> is <code>mass_kg</code> with "
+            "<code>sheet_mass_relative_std</code> as its &sigma;. It converges within a few seconds of "
+            "longitudinal excitation (<code>mass_converged</code>) and opens again after every stop of "
+            "<code>mass_id_reopen_stop_s</code>.</li>"
+            "<li><b>Cornering</b> below about 3 m/s&sup2; of lateral acceleration identifies the cornering "
+            "stiffness (<code>cornering_stiffness_valid</code> after a few seconds of it); the road friction "
+            "needs a tire at its limit and stays at <code>friction_prior</code> until one is.</li>"
+            "<li><b>The data sheet</b> as parameters: mass, axle distances, track widths, COG height, roll and "
+            "pitch centre heights, inertias, roll and pitch stiffness and damping, effective radius, steering "
+            "ratio. Set <code>sheet_*</code> to how well you know them: the outputs' &sigma; follow.</li>"
+            "<li>Inputs must be finite before the first step; an input that is not (NaN, out of range, frozen) "
+            "is flagged in <code>input_fault</code> and its last valid value held.</li></ul>")
+        return [("Conventions", conventions), ("What the estimator needs at start-up", start_up),
+                ("Uncertainty and validity", uncertainty), ("Fault bits", faults)]

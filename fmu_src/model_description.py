@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import html
 import math
+import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
@@ -168,3 +169,44 @@ def documentation_html(info: FmuInfo, variables: Sequence, sections: Sequence[tu
         parts.append(f"<h2>What the FMU needs</h2><pre>{html.escape(dependencies)}</pre>")
     parts.append("</body></html>")
     return "\n".join(parts)
+
+
+def markdown_html(text: str) -> str:
+    """HTML of the small Markdown the results page writes: paragraphs, pipe tables, ``code``,
+    **bold** and [links](target) (shown as their text)."""
+    def inline(line: str) -> str:
+        out = html.escape(line)
+        out = re.sub(r"\*\*(.+?)\*\*", r"<b>\1</b>", out)
+        out = re.sub(r"`(.+?)`", r"<code>\1</code>", out)
+        return re.sub(r"\[(.+?)\]\((.+?)\)", r"\1", out)
+
+    parts, paragraph, rows = [], [], []
+
+    def flush() -> None:
+        if paragraph:
+            parts.append(f"<p>{inline(' '.join(paragraph))}</p>")
+            paragraph.clear()
+        if rows:
+            cells = [[c.strip() for c in r.strip().strip("|").split("|")] for r in rows
+                     if not set(r.replace("|", "").strip()) <= set("-: ")]
+            head, body = cells[0], cells[1:]
+            parts.append("<table><thead><tr>" + "".join(f"<th>{inline(c)}</th>" for c in head) + "</tr></thead><tbody>"
+                         + "".join("<tr>" + "".join(f"<td>{inline(c)}</td>" for c in r) + "</tr>" for r in body)
+                         + "</tbody></table>")
+            rows.clear()
+
+    for line in text.splitlines():
+        if line.startswith("<!--"):
+            continue
+        if line.lstrip().startswith("|"):
+            if paragraph:
+                flush()
+            rows.append(line)
+        elif not line.strip():
+            flush()
+        else:
+            if rows:
+                flush()
+            paragraph.append(line.strip())
+    flush()
+    return "".join(parts)

@@ -75,6 +75,11 @@ def test_model_description_is_complete(fmu_dir, name):
         assert by_name["roll"].displayUnit == "deg" and by_name["omega_fl"].displayUnit is None
         assert "nothing beyond the standard library" in needs
         assert "Fault bits" in page and "OMEGA_RL" in page and "ISO 8855" in page
+        assert "What the estimator needs at start-up" in page and "A standstill" in page
+        assert "Expected accuracy" in page and "<td>v_x RMS [m/s]</td>" in page and "report set" in page
+        parameters = [v for v in md.modelVariables if v.causality == "parameter"]
+        assert all(v.description and " block: " not in v.description for v in parameters)
+        assert len({v.description for v in parameters}) > 0.8 * len(parameters)  # each its own text
         assert "Uncertainty and validity" in page and "spec_accel_offset_std_m_s2" in page
         assert by_name["road_bank_std"].unit == "rad" and by_name["road_bank_std"].displayUnit == "deg"
         assert by_name["spec_accel_offset_std_m_s2"].causality == "parameter"

@@ -141,14 +141,58 @@ def test_interface_document_is_rendered_from_the_tables(capsys):
 
 
 def test_every_parameter_is_described():
-    from vehicle_estimator.interface import VEHICLE_DESCRIPTIONS as ESTIMATOR_VEHICLE
     from vehicle_plant.driver import DriverParameters
     from vehicle_plant.interface import DRIVER_DESCRIPTIONS, VEHICLE_DESCRIPTIONS
     from vehicle_plant.parameters import SUV_EQUINOX
 
-    assert set(ESTIMATOR_VEHICLE) == {f.name for f in dataclasses.fields(EstimatorParameters().vehicle)}
     assert set(VEHICLE_DESCRIPTIONS) == set(SUV_EQUINOX.scalar_parameters())
     assert set(DRIVER_DESCRIPTIONS) == {f.name for f in dataclasses.fields(DriverParameters)}
+
+
+def test_every_estimator_parameter_says_what_it_does_and_when_to_change_it():
+    """Each field of every group has its own text (a new field without one fails here), no text is
+    a field name spelt out, and each ends with its group's advice on when to change it."""
+    from vehicle_estimator.flat_parameters import flat_parameter_groups
+    from vehicle_estimator.parameter_descriptions import FIELD_DESCRIPTIONS, GROUP_GUIDANCE, describe_parameter
+
+    groups = flat_parameter_groups()
+    parameters = EstimatorParameters()
+    for f in dataclasses.fields(parameters):
+        fields = {g.name for g in dataclasses.fields(getattr(parameters, f.name))}
+        assert set(FIELD_DESCRIPTIONS[f.name]) == fields, f.name  # described, and nothing stale
+    texts = {}
+    for flat, (group, field_name) in groups.items():
+        text = describe_parameter(group, field_name)
+        assert text.endswith(GROUP_GUIDANCE[group]), flat
+        what = text[: -len(GROUP_GUIDANCE[group])]
+        assert len(what.split()) >= 3 and what.lower().strip(". ") != field_name.replace("_", " "), flat
+        assert "{" not in text and "block:" not in text, flat
+        texts[flat] = what
+    # the two channels that share texts name their own quantities
+    assert "roll angle" in texts["roll_angle_limit_rad"] and "pitch angle" in texts["pitch_angle_limit_rad"]
+    assert "road bank" in texts["bank_angle_limit_rad"] and "road grade" in texts["grade_angle_limit_rad"]
+
+
+@pytest.mark.parametrize("name, allowed", [("roll_reference", ("dynamic", "static")),
+                                           ("pitch_reference", ("dynamic", "static")),
+                                           ("fx_method", ("inverse", "observer")), ("fy_method", ("ukf", "ekf"))])
+def test_a_choice_lists_its_allowed_values_and_refuses_others(name, allowed):
+    from vehicle_estimator.flat_parameters import flat_parameter_groups, parameters_from_flat
+    from vehicle_estimator.interface import parameter_description
+
+    flat = flat_parameters(EstimatorParameters())
+    assert all(f"'{value}'" in parameter_description(*flat_parameter_groups()[name]) for value in allowed)
+    for value in allowed:
+        parameters_from_flat({**flat, name: value})
+    with pytest.raises(ValueError):
+        parameters_from_flat({**flat, name: "neither"})
+
+
+def test_estimator_parameters_with_real_meaning_are_reals():
+    """A float field whose default is written as an integer would become an FMI Integer."""
+    for name, value in flat_parameters(EstimatorParameters()).items():
+        if type(value) is int:
+            assert name in ("mass_id_min_gripping_wheels", "guard_wheel_teeth"), name
 
 
 def test_the_inputs_index_constants_name_their_rows_and_the_groups_lie_together():

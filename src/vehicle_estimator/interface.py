@@ -21,10 +21,11 @@ from dataclasses import dataclass
 
 from vehicle_common.units import to_display as display_value
 
+from .parameter_descriptions import describe_parameter
 from .parameters import GRAVITY_M_S2, WHEELS
 
 __all__ = ["Signal", "INPUTS", "OUTPUTS", "INPUT_NAMES", "OUTPUT_NAMES", "REAL_OUTPUT_NAMES",
-           "FROZEN_SHIFT", "STD_OUTPUTS", "VEHICLE_DESCRIPTIONS", "UNCERTAINTY_DESCRIPTIONS",
+           "FROZEN_SHIFT", "STD_OUTPUTS",
            "signal", "to_display", "parameter_description", "INPUT_AX",
            "INPUT_AY", "INPUT_AZ", "INPUT_ROLL_RATE", "INPUT_PITCH_RATE", "INPUT_YAW_RATE", "INPUT_OMEGA",
            "INPUT_TORQUE", "INPUT_STEERING"]
@@ -96,7 +97,9 @@ def _outputs() -> tuple[Signal, ...]:
         real("mass", "kg", "identified vehicle mass", scored_as="mass"),
         real("road_bank", "rad", "road bank, positive left edge higher", "deg", scored_as="road_angle"),
         real("road_grade", "rad", "road grade, positive uphill", "deg", scored_as="road_angle"),
-        Signal("mass_converged", "output", "Boolean", "1", "the mass identification has converged and stopped",
+        Signal("mass_converged", "output", "Boolean", "1",
+               "the mass identification has stopped and the mass's 99 % interval (±2.576 mass_std) lies "
+               "within valid_mass_relative_error of the estimate",
                start=False, field="mass_converged"),
     ]
     rows += [Signal(f"wheel_valid_{w}", "output", "Boolean", "1",
@@ -176,59 +179,6 @@ def to_display(name: str, value: float) -> tuple[float, str]:
     return display_value(value, s.unit, s.display_unit), s.display_unit
 
 
-# What each vehicle parameter is (the FMU's descriptions); a block's gains are described by their
-# block and field name (the field's comment in its dataclass says more).
-VEHICLE_DESCRIPTIONS = {
-    "mass_kg": "nominal (empty) vehicle mass; start value of the mass identification",
-    "cog_to_front_axle_m": "COG to front axle, L_f", "cog_to_rear_axle_m": "COG to rear axle, L_r",
-    "track_front_m": "front track width e_f", "track_rear_m": "rear track width e_r",
-    "cog_height_m": "COG height H_COG", "roll_centre_height_m": "roll centre height above ground",
-    "pitch_centre_height_m": "pitch centre height above ground", "roll_inertia_kg_m2": "roll inertia Ixx",
-    "pitch_inertia_kg_m2": "pitch inertia Iyy", "yaw_inertia_kg_m2": "yaw inertia Izz",
-    "roll_stiffness_n_m_per_rad": "roll stiffness K_phi", "roll_damping_n_m_s_per_rad": "roll damping C_phi",
-    "pitch_stiffness_n_m_per_rad": "pitch stiffness K_theta", "pitch_damping_n_m_s_per_rad": "pitch damping C_theta",
-    "effective_radius_m": "tire effective radius R_e", "wheel_inertia_kg_m2": "wheel spin inertia I_w",
-    "drag_area_m2": "drag area Cd*A", "air_density_kg_m3": "air density",
-    "rolling_resistance_coefficient": "rolling resistance coefficient gamma", "steering_ratio": "steering ratio",
-}
-
-
-# What each parameter of the uncertainty's groups is (vehicle_estimator.uncertainty).
-UNCERTAINTY_DESCRIPTIONS = {
-    "sensor_spec": {
-        "accel_offset_std_m_s2": "1 sigma of each accelerometer axis's offset (sensor data sheet); the road "
-                                 "bank's and, until the mass identification finds it, the grade's sigma never fall "
-                                 "below it / g",
-        "gyro_offset_std_rad_s": "1 sigma of each gyro's offset (sensor data sheet), until a standstill calibrates it",
-        "torque_gain_relative_std": "1 sigma of the wheel-torque signal's gain error, relative",
-    },
-    "datasheet_spread": {
-        "mass_relative_std": "1 sigma of the vehicle mass (the unknown payload) relative to mass_kg, until identified",
-        "cog_height_relative_std": "1 sigma of cog_height_m, relative (the vertical forces' load transfer)",
-        "inertia_relative_std": "1 sigma of the inertias, relative (the yaw inertia splits the axles' lateral "
-                                "forces)",
-        "roll_stiffness_relative_std": "1 sigma of roll_stiffness_n_m_per_rad, relative (the roll angle's scale)",
-        "pitch_stiffness_relative_std": "1 sigma of pitch_stiffness_n_m_per_rad, relative (the pitch angle's scale)",
-        "effective_radius_relative_std": "1 sigma of effective_radius_m, relative (v_x's and F_x's scale)",
-        "road_friction_std": "1 sigma of the road-friction prior, until a tire has shown its peak",
-    },
-    "validity": {
-        "mass_relative_error": "mass_converged is true when the identification has stopped and the mass is within "
-                               "this share of the estimate at 99 % (2.576 sigma)",
-        "cornering_stiffness_relative_error": "cornering_stiffness_valid is true when the identification is excited "
-                                              "and both axles are within this share at 99 % (2.576 sigma)",
-        "road_friction_error": "road_friction_valid is true when a tire showed its peak lately and the friction is "
-                               "within this at 99 % (2.576 sigma)",
-    },
-}
-
-
 def parameter_description(group: str, field_name: str) -> str:
     """The description of parameter ``field_name`` of ``EstimatorParameters.<group>``."""
-    if group == "vehicle":
-        return VEHICLE_DESCRIPTIONS[field_name]
-    if group == "error_model":
-        return f"error model of the 1 sigma outputs, fitted on the tuning set: {field_name.replace('_', ' ')}"
-    if field_name in UNCERTAINTY_DESCRIPTIONS.get(group, {}):
-        return UNCERTAINTY_DESCRIPTIONS[group][field_name]
-    return f"{group.replace('_', ' ')} block: {field_name.replace('_', ' ')}"
+    return describe_parameter(group, field_name)

@@ -107,7 +107,7 @@ class ErrorModelGains:
     vx_floor_m_s: float = 0.075
     vx_covariance_scale: float = 0.0  # on the Kalman filter's √P11
     vx_per_accel_s: float = 0.0  # slip and latency: [m/s per m/s²] of |a_x|
-    vx_per_variance_s_per_m: float = 88  # on P11: the open-loop drift while few wheels are valid
+    vx_per_variance_s_per_m: float = 88.0  # on P11: the open-loop drift while few wheels are valid
     vy_floor_m_s: float = 0.0074
     vy_per_accel_s: float = 0.14  # [m/s per m/s²] of |a_y|
     vy_per_sideslip_accel_s: float = 0.15  # [m/s per m/s²] of |a_y − ψ̇ v̂_x| (= |v̇_y|): transients
@@ -115,14 +115,14 @@ class ErrorModelGains:
     roll_per_unexplained_rate_s: float = 0.44  # [rad per rad/s] of the gyro rate the body model cannot explain
     pitch_floor_rad: float = 0.0015
     pitch_per_unexplained_rate_s: float = 0.56
-    fx_floor_n: float = 23
+    fx_floor_n: float = 23.0
     fx_relative: float = 0.054  # the wheel-dynamics model's error, relative to |F_x|
-    fy_floor_n: float = 45
-    fy_covariance_scale: float = 64  # on the UKF's axle-force √P
+    fy_floor_n: float = 45.0
+    fy_covariance_scale: float = 64.0  # on the UKF's axle-force √P
     fy_relative: float = 0.22  # relative to the axle's |F_y|
     fy_per_yaw_moment: float = 0.5  # on I_zz |ψ̈| / L: the yaw-acceleration derivative's lag and noise
     fz_floor_n: float = 263.0
-    fz_per_accel_kg: float = 37  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
+    fz_per_accel_kg: float = 37.0  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
     mass_covariance_scale: float = 2.9  # on the RLS's σ_e √P (the regressor's errors)
     mass_floor_relative: float = 0.015  # while identifying
     mass_converged_floor_relative: float = 0.017  # once the stop rule has ended the identification

@@ -173,6 +173,8 @@ def _parser() -> argparse.ArgumentParser:
     p_page.add_argument("--results", type=Path, default=RESULTS, help="the folder holding campaigns/")
     p_page.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
     p_page.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
+    p_page.add_argument("--accuracy", type=Path, default=ROOT / "fmu_src" / "expected_accuracy.md",
+                        help="the accuracy block the estimator FMU's documentation shows (built in by `build`)")
     p_page.add_argument("--readme", type=Path, default=ROOT / "README.md",
                         help="the README whose results block is rewritten ('' for none)")
     p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
@@ -280,7 +282,7 @@ def _results_page(args) -> int:
     check_writable_folder(args.out.parent, "results page folder")
     readme = args.readme if str(args.readme) else None
     page = write_results_page(args.standard, args.faults, args.set_name, args.results, args.fmu_dir, args.out,
-                              readme, ROOT)
+                              readme, ROOT, args.accuracy)
     print(f"wrote {page}" + (f" and the results block of {readme}" if readme else ""))
     return 0
 

@@ -155,8 +155,9 @@ def _shown(path: Path, root: Path) -> str:
 
 
 def write_results_page(standard: Path, faults: Path, set_name: str, results: Path, fmu_dir: Path,
-                       page: Path, readme: Path | None, root: Path) -> Path:
-    """Write ``page`` (and the README's results block) from the two campaigns' results."""
+                       page: Path, readme: Path | None, root: Path, accuracy: Path | None = None) -> Path:
+    """Write ``page`` (and the README's results block, and ``accuracy``: the same block as the
+    estimator FMU's documentation shows it) from the two campaigns' results."""
     std_campaign = load_campaign(standard, set_name)
     fault_campaign = load_campaign(faults, set_name)
     std_rows = campaign_rows(std_campaign, _out(results, standard, std_campaign), fmu_dir)
@@ -185,13 +186,15 @@ def write_results_page(standard: Path, faults: Path, set_name: str, results: Pat
     page = Path(page)
     page.parent.mkdir(parents=True, exist_ok=True)
     page.write_text("\n".join(lines))
+    block = ["", *accuracy_overall(std_rows), "", _LEGEND, "",
+             f"Measured on {source}. Targets (half the thesis's errors, each rig's worst run): {met} of "
+             f"{len(targets)} met. Sensor faults: {faulted - outside} of {faulted} faulted runs within every "
+             f"deviation limit, {faulted - late} recovered within 1 s. Per rig, the targets, the "
+             "uncertainty's calibration and the faults: [docs/results.md](docs/results.md).", ""]
     if readme is not None:
-        block = [README_BEGIN, "", *accuracy_overall(std_rows), "", _LEGEND, "",
-                 f"Measured on {source}. Targets (half the thesis's errors, each rig's worst run): {met} of "
-                 f"{len(targets)} met. Sensor faults: {faulted - outside} of {faulted} faulted runs within every "
-                 f"deviation limit, {faulted - late} recovered within 1 s. Per rig, the targets, the "
-                 "uncertainty's calibration and the faults: [docs/results.md](docs/results.md).", "", README_END]
-        _replace_block(Path(readme), block)
+        _replace_block(Path(readme), [README_BEGIN, *block, README_END])
+    if accuracy is not None:
+        Path(accuracy).write_text("\n".join(block).strip("\n") + "\n")
     return page
 
 
