@@ -1,6 +1,6 @@
 """The fault campaign's grid as library runs, for tuning (not a test).
 
-The fault campaign (``ssp/campaigns/faults.toml``) runs through the FMUs on the validation or the
+The fault campaign (the shipped ``faults`` campaign) runs through the FMUs on the validation or the
 report set. Changes are tuned before that on the tuning set with this: the estimator library on
 the plant library's recordings of M1, M2, M3 × the SUV and the compact car (the set's first noise
 seed, 14 s), each input in ``--channels`` faulted with ``--kind`` at 8 s for 1 s

@@ -3,7 +3,7 @@
 M3's slalom and braking last 17 s; the run is extended to 30 s (the car then stands held), as
 the issue asks for 30 s. Prints the real-time factor of the whole rig, the time per communication step (driver + plant +
 FMI calls), and, for comparison in the same run, the library alone (no FMI). Target:
-at least 10x faster than real time on one core. Run after `python build_fmu.py`:
+at least 10x faster than real time on one core. Run after `vehicle-rigs build`:
 
     python benchmarks/bench_plant_rig.py [--repeat N]
 """

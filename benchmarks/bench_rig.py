@@ -34,9 +34,9 @@ from pathlib import Path
 
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.simulation import run_maneuver
+from vehicle_rigs.cli import RIG_DIR
 from vehicle_rigs.fmu_runner import DEFAULT_FMU_DIR
 from vehicle_rigs.ssp_master import STEP_TIMING_KEY, load_rig, run_rig
-from vehicle_rigs.ssp_sources import SSP_DIR
 
 _FIRST_STEP = """
 import sys, time
@@ -81,7 +81,7 @@ def main() -> int:
     m = replace(MANEUVERS["M3"], duration_s=30.0)
     runs, per_fmu = [], {}
     for _ in range(args.repeat):
-        rig = load_rig(Path(SSP_DIR) / "M3.ssp")
+        rig = load_rig(RIG_DIR / "M3.ssp")
         rig.stop_time = 30.0
         timing: dict[str, list[float]] = {}
         start = time.perf_counter()

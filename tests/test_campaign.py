@@ -12,7 +12,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import pytest
 
-from vehicle_rigs.campaign import RunSpec, load_campaign, run_campaign
+from vehicle_rigs.campaign import SHIPPED_CAMPAIGNS, RunSpec, load_campaign, run_campaign
 from vehicle_rigs.evaluation_sets import VALIDATION
 
 CAMPAIGN = """
@@ -114,7 +114,7 @@ def test_campaign_on_a_scheduler_address_is_resumable_and_records_failures(sched
 
 
 def test_the_shipped_standard_campaign_covers_the_worlds():
-    c = load_campaign(Path(__file__).resolve().parents[1] / "ssp" / "campaigns" / "standard.toml")
+    c = load_campaign(SHIPPED_CAMPAIGNS / "standard.toml")
     assert c.set_name == "validation"
     worlds = [r for r in c.runs if r.world_seed is not None]
     assert {r.rig for r in c.runs} == {f"M{i}" for i in range(1, 13)}

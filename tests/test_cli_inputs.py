@@ -15,9 +15,10 @@ from pathlib import Path
 
 import pytest
 
+from vehicle_rigs.campaign import SHIPPED_CAMPAIGNS
 from vehicle_rigs.campaign_runs import FMU_FILES
 from vehicle_rigs.ssp_master import pack_rig
-from vehicle_rigs.ssp_sources import SSP_DIR
+from vehicle_rigs.ssp_sources import RIG_SOURCES
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -42,7 +43,7 @@ def refused(done: subprocess.CompletedProcess, *needles: str) -> str:
 @pytest.fixture(scope="module")
 def rigs(fmu_dir, tmp_path_factory) -> dict[str, Path]:
     out = tmp_path_factory.mktemp("cli_rigs")
-    return {rig: pack_rig(SSP_DIR / rig, fmu_dir, out / f"{rig}.ssp") for rig in ("M1", "M2", "M9")}
+    return {rig: pack_rig(RIG_SOURCES / rig, fmu_dir, out / f"{rig}.ssp") for rig in ("M1", "M2", "M9")}
 
 
 def _thresholds(tmp_path: Path, content) -> Path:
@@ -91,7 +92,7 @@ def test_regress_passes_only_what_it_checked(tmp_path, rigs):
 # -- rigs and their parameter sets ---------------------------------------------------------------
 
 def _broken_rig(tmp_path: Path, fmu_dir: Path, old: str, new: str) -> Path:
-    folder = shutil.copytree(SSP_DIR / "M1", tmp_path / "M1")
+    folder = shutil.copytree(RIG_SOURCES / "M1", tmp_path / "M1")
     for name in FMU_FILES:
         shutil.copy(fmu_dir / name, folder / "resources" / name)
     ssv = folder / "resources" / "estimator.ssv"
@@ -130,13 +131,13 @@ def test_a_folder_that_is_not_a_rig_does_not_shadow_the_rig_of_that_id(tmp_path)
     here = Path.cwd()
     try:
         os.chdir(tmp_path)
-        if (SSP_DIR / "M3.ssp").is_file():
-            assert resolve_rig("M3") == SSP_DIR / "M3.ssp"
-        else:
-            with pytest.raises(ValueError, match="is not built"):
-                resolve_rig("M3")
+        with pytest.raises(ValueError, match="is not built"):  # no ./ssp/M3.ssp here
+            resolve_rig("M3")
         with pytest.raises(ValueError, match="neither a rig folder"):
             resolve_rig(str(tmp_path / "M3" / ".."))
+        (tmp_path / "ssp").mkdir()
+        (tmp_path / "ssp" / "M3.ssp").write_bytes(b"")
+        assert resolve_rig("M3") == Path("ssp") / "M3.ssp"  # the working folder's packed rig
     finally:
         os.chdir(here)
 
@@ -225,10 +226,23 @@ def test_a_campaign_file_is_checked_against_its_schema(tmp_path, fmu_dir, body, 
     assert not (tmp_path / "out").exists()
 
 
+def test_a_campaign_is_a_file_or_a_shipped_name(tmp_path):
+    from vehicle_rigs.campaign import resolve_campaign
+
+    assert resolve_campaign("standard") == SHIPPED_CAMPAIGNS / "standard.toml"
+    assert resolve_campaign("faults") == SHIPPED_CAMPAIGNS / "faults.toml"
+    own = tmp_path / "standard.toml"
+    own.write_text("")
+    assert resolve_campaign(own) == own  # a path is a path, even with a shipped campaign's name
+    refused(cli("campaign", "standrd", "--out", str(tmp_path / "out")), "campaign 'standrd'",
+            "not a shipped campaign", "standard, thesis_sensitivity")
+    refused(cli("campaign", str(tmp_path / "gone.toml"), "--out", str(tmp_path / "out")), "no such file")
+
+
 def test_the_shipped_campaign_files_pass_their_schema():
     from vehicle_rigs.campaign import load_campaign
 
-    for path in sorted((ROOT / "ssp" / "campaigns").glob("*.toml")):
+    for path in sorted(SHIPPED_CAMPAIGNS.glob("*.toml")):
         assert load_campaign(path).runs, path
 
 

@@ -13,12 +13,12 @@ from fmpy.util import read_ref_opt_file
 from vehicle_rigs.cli import resolve_rig
 from vehicle_rigs.cross_check import MODEL, REFERENCE_OUTPUTS, write_cross_check
 from vehicle_rigs.ssp_master import pack_rig
-from vehicle_rigs.ssp_sources import SSP_DIR
+from vehicle_rigs.ssp_sources import RIG_SOURCES
 
 
 @pytest.mark.filterwarnings("ignore::DeprecationWarning")  # fmpy.cross_check's own scipy imports
 def test_cross_check_files_are_valid_and_reproducible(fmu_dir, tmp_path):
-    rig = pack_rig(SSP_DIR / "M3", fmu_dir, tmp_path / "M3.ssp")
+    rig = pack_rig(RIG_SOURCES / "M3", fmu_dir, tmp_path / "M3.ssp")
     folder = write_cross_check(resolve_rig(str(rig)), fmu_dir, tmp_path / "cross", duration_s=4.0)
     assert folder.parts[-6:] == ("2.0", "cs", "linux64", "vehicle-estimator", folder.parts[-2], MODEL)
     assert validate_test_fmu(str(folder)) == []

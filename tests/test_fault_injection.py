@@ -4,12 +4,12 @@ run through the FMUs and the SSP master as a campaign runs it."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_NAMES
+from vehicle_rigs.campaign import SHIPPED_CAMPAIGNS
 from vehicle_rigs.fault_injection import FAULT_KINDS, Fault, FaultInjector, fault_metrics, summarize_faults
 
 DT = 0.005
@@ -165,7 +165,7 @@ def test_the_shipped_fault_campaign():
     from vehicle_rigs.campaign import load_campaign
     from vehicle_rigs.evaluation_sets import VALIDATION
 
-    c = load_campaign(Path(__file__).resolve().parents[1] / "ssp" / "campaigns" / "faults.toml")
+    c = load_campaign(SHIPPED_CAMPAIGNS / "faults.toml")
     assert len(c.runs) == 3 * 2 * (1 + 15 * 11 + 3)  # 3 rigs x (catalogue + 1 world) x (clean + faults)
     assert len({r.digest("x") for r in c.runs}) == len(c.runs)
     assert {len(r.faults or ()) for r in c.runs} == {0, 1, 2}
@@ -180,7 +180,7 @@ def test_a_campaign_file_runs_on_another_evaluation_set():
     from vehicle_rigs.campaign import load_campaign
     from vehicle_rigs.evaluation_sets import TUNING, VALIDATION, report_set
 
-    path = Path(__file__).resolve().parents[1] / "ssp" / "campaigns" / "faults.toml"
+    path = SHIPPED_CAMPAIGNS / "faults.toml"
     own, report = load_campaign(path), load_campaign(path, "report")
     assert report.set_name == "report" and len(report.runs) == len(own.runs)
     seeds = {r.noise_seed for r in report.runs if r.world_seed is None}

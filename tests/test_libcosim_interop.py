@@ -7,7 +7,7 @@ import pytest
 
 from vehicle_rigs.libcosim_runner import available, run_with_libcosim
 from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
-from vehicle_rigs.ssp_sources import SSP_DIR
+from vehicle_rigs.ssp_sources import RIG_SOURCES
 
 pytestmark = pytest.mark.skipif(not available(), reason="libcosimpy not installed")
 
@@ -29,7 +29,7 @@ def test_libcosim_runs_the_same_rig_and_agrees(rig, fmu_dir, tmp_path):
     under libcosim the driver's command reaches the plant, and the plant's sensors the estimator,
     one 5 ms step later. The maneuver itself therefore differs slightly (the truth is compared
     with tolerances), and each engine's estimates are scored against its own truth."""
-    ssp = pack_rig(SSP_DIR / rig, fmu_dir, tmp_path / f"{rig}.ssp")
+    ssp = pack_rig(RIG_SOURCES / rig, fmu_dir, tmp_path / f"{rig}.ssp")
     ours = run_rig(load_rig(ssp))
     spec = load_rig(ssp)
     theirs = run_with_libcosim(ssp, spec.stop_time, spec.step_size, SIGNALS)

@@ -53,9 +53,9 @@ def test_invalid_period_is_refused():
 
 def test_a_paced_rig_reports_every_step(fmu_dir, tmp_path):
     from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
-    from vehicle_rigs.ssp_sources import SSP_DIR
+    from vehicle_rigs.ssp_sources import RIG_SOURCES
 
-    rig = load_rig(pack_rig(SSP_DIR / "M2", fmu_dir, tmp_path / "M2.ssp"))
+    rig = load_rig(pack_rig(RIG_SOURCES / "M2", fmu_dir, tmp_path / "M2.ssp"))
     rig.stop_time = rig.start_time + 0.5
     pacer = RealtimePacer(rig.step_size)
     result = run_rig(rig, pacer=pacer)

@@ -15,7 +15,7 @@ import pytest
 
 from vehicle_rigs.cli import main as cli_main
 from vehicle_rigs.ssp_master import pack_rig
-from vehicle_rigs.ssp_sources import SSP_DIR
+from vehicle_rigs.ssp_sources import RIG_SOURCES
 
 THRESHOLDS = Path(__file__).resolve().parents[1] / "benchmarks" / "ci_thresholds.json"
 
@@ -23,12 +23,12 @@ THRESHOLDS = Path(__file__).resolve().parents[1] / "benchmarks" / "ci_thresholds
 @pytest.fixture()
 def packed_rigs(fmu_dir, tmp_path):
     for rig in json.loads(THRESHOLDS.read_text()):
-        pack_rig(SSP_DIR / rig, fmu_dir, tmp_path / f"{rig}.ssp")
+        pack_rig(RIG_SOURCES / rig, fmu_dir, tmp_path / f"{rig}.ssp")
     return tmp_path
 
 
 def test_short_rigs_meet_the_regression_thresholds(packed_rigs, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr("vehicle_rigs.cli.SSP_DIR", packed_rigs)
+    monkeypatch.setattr("vehicle_rigs.cli.RIG_DIR", packed_rigs)
     status = cli_main(["regress", str(THRESHOLDS), "--out", str(tmp_path / "results")])
     out = capsys.readouterr().out
     assert status == 0, "\n".join(line for line in out.splitlines() if line.startswith("REGRESSION"))

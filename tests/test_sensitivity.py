@@ -2,19 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import pytest
 
 from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.flat_parameters import flat_parameters
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.parameters import payload_case
-from vehicle_rigs.campaign import RunSpec, load_campaign
+from vehicle_rigs.campaign import SHIPPED_CAMPAIGNS, RunSpec, load_campaign
 from vehicle_rigs.evaluation_sets import VALIDATION
 from vehicle_rigs.sensitivity import INERTIAL_DATA, format_tables
 
-SHIPPED = Path(__file__).resolve().parents[1] / "ssp" / "campaigns" / "thesis_sensitivity.toml"
+SHIPPED = SHIPPED_CAMPAIGNS / "thesis_sensitivity.toml"
 CASES = ["case1_driver", "case2_driver_1", "case3_driver_2", "case4_driver_3", "case5_driver_3_bags"]
 
 

@@ -28,14 +28,14 @@ from vehicle_rigs.ssp_master import (
     write_csv,
     write_mat,
 )
-from vehicle_rigs.ssp_sources import SSP_DIR, rig_files
+from vehicle_rigs.ssp_sources import RIG_SOURCES, rig_files
 
 RIGS = list(MANEUVERS)
 
 
 @pytest.mark.parametrize("rig", RIGS)
 def test_committed_sources_match_the_catalogue_and_validate(rig):
-    folder = SSP_DIR / rig
+    folder = RIG_SOURCES / rig
     for rel, text in rig_files(MANEUVERS[rig]).items():
         path = folder / rel
         assert path.read_text(encoding="utf-8") == text, f"{path} is stale: run `python -m vehicle_rigs ssp-sources`"
@@ -46,7 +46,7 @@ def test_committed_sources_match_the_catalogue_and_validate(rig):
 @pytest.fixture(scope="module")
 def packed(fmu_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("ssp")
-    return {rig: pack_rig(SSP_DIR / rig, fmu_dir, out / f"{rig}.ssp") for rig in RIGS}
+    return {rig: pack_rig(RIG_SOURCES / rig, fmu_dir, out / f"{rig}.ssp") for rig in RIGS}
 
 
 @pytest.fixture(scope="module")
@@ -140,14 +140,14 @@ def test_results_are_written_as_csv_and_mat(results, tmp_path):
 
 
 def test_missing_fmu_is_named(tmp_path):
-    folder = shutil.copytree(SSP_DIR / "M1", tmp_path / "M1")
+    folder = shutil.copytree(RIG_SOURCES / "M1", tmp_path / "M1")
     message = r"SystemStructure.ssd: Component 'driver': source 'resources/ManeuverDriverFmu.fmu' not found"
     with pytest.raises(RigError, match=message):
         load_rig(folder)
 
 
 def test_malformed_ssd_is_named(tmp_path, fmu_dir):
-    folder = shutil.copytree(SSP_DIR / "M1", tmp_path / "M1")
+    folder = shutil.copytree(RIG_SOURCES / "M1", tmp_path / "M1")
     ssd = folder / "SystemStructure.ssd"
     text = ssd.read_text()
     ssd.write_text(text.replace("<ssd:Elements>", "<ssd:Elementz>", 1).replace("</ssd:Elements>", "</ssd:Elementz>", 1))
@@ -160,7 +160,7 @@ def test_malformed_ssd_is_named(tmp_path, fmu_dir):
 
 def runnable_copy(tmp_path: Path, fmu_dir: Path) -> Path:
     """A copy of rig M1's sources with the FMUs beside them, to break on purpose."""
-    folder = shutil.copytree(SSP_DIR / "M1", tmp_path / "M1")
+    folder = shutil.copytree(RIG_SOURCES / "M1", tmp_path / "M1")
     for name in ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu"):
         shutil.copy(fmu_dir / name, folder / "resources" / name)
     return folder
@@ -220,7 +220,7 @@ def test_thresholds_catch_a_regression(results):
 
 
 def test_cli_regress_exits_non_zero_on_a_miss(packed, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr("vehicle_rigs.cli.SSP_DIR", Path(packed["M9"]).parent)
+    monkeypatch.setattr("vehicle_rigs.cli.RIG_DIR", Path(packed["M9"]).parent)
     good = tmp_path / "good.json"
     good.write_text(json.dumps({"M9": {"vx.nrms_percent": 50.0}}))
     bad = tmp_path / "bad.json"

@@ -202,6 +202,28 @@ def check_estimator_overrides(campaign: Campaign, fmu_dir: Path) -> None:
                              f"[{low:g}, {high:g}]")
 
 
+# The campaign files shipped with the package (standard, faults, thesis_sensitivity)
+SHIPPED_CAMPAIGNS = Path(__file__).resolve().parent / "campaigns"
+
+
+def shipped_campaigns() -> list[str]:
+    """The names of the shipped campaign files."""
+    return sorted(p.stem for p in SHIPPED_CAMPAIGNS.glob("*.toml"))
+
+
+def resolve_campaign(name: str | Path) -> Path:
+    """A campaign file by path, or a shipped one by name (``standard``: the package's
+    ``campaigns/standard.toml``); an InputError naming both choices otherwise."""
+    path = Path(name)
+    if path.is_file():
+        return path
+    shipped = SHIPPED_CAMPAIGNS / f"{path.stem}.toml"
+    if path.parent == Path(".") and shipped.is_file():
+        return shipped
+    raise InputError(f"campaign {str(name)!r}: no such file, and not a shipped campaign "
+                     f"({', '.join(shipped_campaigns())})")
+
+
 def load_campaign(path: Path, set_name: str | None = None) -> Campaign:
     """Read and check a campaign file (``check_campaign_file``); an InputError (a ValueError)
     names the file and the entry at fault. ``set_name`` (tuning, validation, report) runs the

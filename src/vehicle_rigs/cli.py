@@ -1,17 +1,22 @@
 """Command line: ``python -m vehicle_rigs <command>`` (or the ``vehicle-rigs`` console script).
 
 Commands:
-    build [--fmu-dir D]                  build the FMUs and pack every rig in ssp/ into ssp/<ID>.ssp
+    build [--fmu-dir D] [--rig-dir R]    build the FMUs (./plant_fmus) and pack every catalogue rig
+                                         into R/<ID>.ssp (./ssp)
     list                                 list the rigs
-    ssp-sources                          rewrite the rig sources in ssp/ from the maneuver catalogue
+    ssp-sources [--out D]                rewrite the catalogue rigs' sources from the maneuver catalogue
     run RIG [--out DIR] [--plots]        run one rig (ID, folder or .ssp), print and save its scores
     run-all [--out DIR] [--plots]        run every rig
     score RESULT.csv [--rig NAME]        score a result written by run (CSV) again
     regress THRESHOLDS [RIGS...]         run rigs, compare with a thresholds JSON; exit 1 on a miss
     envelope [IDS...]                    plant-only runs: the maneuvers' achieved envelopes
+    campaign FILE|NAME [--set S]         run a campaign file, or a shipped one by name (standard,
+                                         faults, thesis_sensitivity), on a Dask cluster
     results-page [--set S]               docs/results.md and the README's results block from the
                                          standard and fault campaigns' results on set S
 
+Every path is relative to the working folder unless given: FMUs in ``plant_fmus/``, packed rigs in
+``ssp/``, results in ``results/``; the rig sources and campaign files ship with the package.
 Results go to ``results/<rig>/``: ``<rig>.csv``, ``<rig>.mat``, ``<rig>_score.json`` and, with
 ``--plots``, PNG figures of every estimate against the truth.
 
@@ -29,10 +34,11 @@ import sys
 import time
 from pathlib import Path
 
+from vehicle_fmus.build import ACCURACY
 from vehicle_plant.maneuvers import MANEUVERS, maneuver
 
 from .calibration import flag_reliability, format_calibration, output_calibration, validity_bounds
-from .campaign import check_estimator_overrides, load_campaign, run_campaign
+from .campaign import check_estimator_overrides, load_campaign, resolve_campaign, run_campaign, shipped_campaigns
 from .campaign_runs import FMU_FILES
 from .campaign_summary import campaign_outcome
 from .cross_check import write_cross_check
@@ -43,26 +49,28 @@ from .interface_doc import interface_markdown
 from .realtime import RealtimePacer
 from .scoring import METRIC_NAMES, REQUIRED_COLUMNS, check_thresholds, format_scores, score, write_json
 from .ssp_master import Rig, RigError, load_rig, pack_rig, read_csv, run_rig, write_csv, write_mat
-from .ssp_sources import SSP_DIR, write_all
+from .ssp_sources import RIG_SOURCES, write_all
 
-ROOT = Path(__file__).resolve().parents[2]
-RESULTS = ROOT / "results"
+RESULTS = Path("results")  # relative to the working folder, as every default path
+RIG_DIR = Path("ssp")  # where `build` packs the rigs and where a rig ID is looked up
 
 
-def build(fmu_dir: Path = DEFAULT_FMU_DIR, ssp_dir: Path = SSP_DIR) -> list[Path]:
-    """Build the FMUs, then pack every rig folder of ``ssp_dir`` into ``<ID>.ssp`` beside it."""
-    sys.path.insert(0, str(ROOT))
-    import build_fmu
+def build(fmu_dir: Path = DEFAULT_FMU_DIR, rig_dir: Path | None = None, sources: Path = RIG_SOURCES) -> list[Path]:
+    """Build the FMUs into ``fmu_dir``, then pack every rig folder of ``sources`` (the catalogue's,
+    shipped with the package) with them into ``rig_dir/<ID>.ssp``."""
+    from vehicle_fmus.build import build as build_fmus
 
-    built = build_fmu.build(fmu_dir)
-    for folder in sorted(p for p in ssp_dir.iterdir() if (p / "SystemStructure.ssd").is_file()):
-        built.append(pack_rig(folder, fmu_dir, ssp_dir / f"{folder.name}.ssp"))
+    rig_dir = Path(rig_dir or RIG_DIR)
+    built = build_fmus(fmu_dir)
+    rig_dir.mkdir(parents=True, exist_ok=True)
+    for folder in sorted(p for p in sources.iterdir() if (p / "SystemStructure.ssd").is_file()):
+        built.append(pack_rig(folder, fmu_dir, rig_dir / f"{folder.name}.ssp"))
     return built
 
 
 def packed_rigs(ssp_dir: Path | None = None) -> list[str]:
-    """The IDs of the rigs packed in ``ssp_dir`` (default ssp/)."""
-    folder = ssp_dir or SSP_DIR
+    """The IDs of the rigs packed in ``ssp_dir`` (default ./ssp)."""
+    folder = Path(ssp_dir or RIG_DIR)
     return sorted((p.stem for p in folder.glob("*.ssp")), key=lambda n: (len(n), n)) if folder.is_dir() else []
 
 
@@ -74,7 +82,7 @@ def resolve_rig(name: str, ssp_dir: Path | None = None) -> Path:
         return path
     if path.is_dir() and (path / "SystemStructure.ssd").is_file():
         return path
-    archive = (ssp_dir or SSP_DIR) / f"{name.upper()}.ssp"
+    archive = Path(ssp_dir or RIG_DIR) / f"{name.upper()}.ssp"
     if archive.is_file():
         return archive
     if name.upper() in MANEUVERS:
@@ -134,9 +142,12 @@ def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="vehicle_rigs", description="Rigs, scoring and tooling")
     sub = parser.add_subparsers(dest="command", required=True)
     p_build = sub.add_parser("build", help="build the FMUs and pack the rigs")
-    p_build.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    p_build.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help="default ./plant_fmus")
+    p_build.add_argument("--rig-dir", type=Path, default=None, help="the packed rigs' folder (default ./ssp)")
     sub.add_parser("list", help="list the rigs")
-    sub.add_parser("ssp-sources", help="rewrite ssp/ from the maneuver catalogue")
+    p_sources = sub.add_parser("ssp-sources", help="rewrite the catalogue rigs' sources from the maneuver catalogue")
+    p_sources.add_argument("--out", type=Path, default=RIG_SOURCES,
+                           help="the folder to write <ID>/ into (default: the package's rig sources)")
     p_run = sub.add_parser("run", help="run one rig and score it")
     p_run.add_argument("rig")
     p_run.add_argument("--realtime", action="store_true",
@@ -147,13 +158,15 @@ def _parser() -> argparse.ArgumentParser:
     p_reg.add_argument("rigs", nargs="*")
     for p in (p_run, p_all, p_reg):
         p.add_argument("--out", type=Path, default=RESULTS)
+        p.add_argument("--rig-dir", type=Path, default=None, help="where rig IDs are looked up (default ./ssp)")
         p.add_argument("--plots", action="store_true", help="also write PNG plots")
     p_score = sub.add_parser("score", help="score a result CSV")
     p_score.add_argument("csv", type=Path)
     p_score.add_argument("--rig", default=None, help="rig name (default: the file name)")
     sub.add_parser("interface", help="print the estimator FMU's interface (Markdown, from the interface table)")
     p_camp = sub.add_parser("campaign", help="run a campaign file on Dask")
-    p_camp.add_argument("file", type=Path)
+    p_camp.add_argument("file", help="a campaign file, or the name of a shipped one: "
+                        f"{', '.join(shipped_campaigns())}")
     p_camp.add_argument("--scheduler", default=None, help="a Dask scheduler address (default: a local cluster)")
     p_camp.add_argument("--workers", type=int, default=None, help="local cluster workers (default: the cores)")
     p_camp.add_argument("--set", dest="set_name", choices=("tuning", "validation", "report"), default=None,
@@ -166,16 +179,18 @@ def _parser() -> argparse.ArgumentParser:
     p_cross.add_argument("rig", nargs="?", default="M3")
     p_cross.add_argument("--out", type=Path, default=RESULTS / "cross-check")
     p_cross.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
+    p_cross.add_argument("--rig-dir", type=Path, default=None, help="where rig IDs are looked up (default ./ssp)")
     p_page = sub.add_parser("results-page", help="write docs/results.md from the campaigns' results")
     p_page.add_argument("--set", dest="set_name", choices=("tuning", "validation", "report"), default="report")
-    p_page.add_argument("--standard", type=Path, default=ROOT / "ssp" / "campaigns" / "standard.toml")
-    p_page.add_argument("--faults", type=Path, default=ROOT / "ssp" / "campaigns" / "faults.toml")
+    p_page.add_argument("--standard", default="standard", help="the standard campaign (file or shipped name)")
+    p_page.add_argument("--faults", default="faults", help="the fault campaign (file or shipped name)")
     p_page.add_argument("--results", type=Path, default=RESULTS, help="the folder holding campaigns/")
     p_page.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
-    p_page.add_argument("--out", type=Path, default=ROOT / "docs" / "results.md")
-    p_page.add_argument("--accuracy", type=Path, default=ROOT / "fmu_src" / "expected_accuracy.md",
-                        help="the accuracy block the estimator FMU's documentation shows (built in by `build`)")
-    p_page.add_argument("--readme", type=Path, default=ROOT / "README.md",
+    p_page.add_argument("--out", type=Path, default=Path("docs") / "results.md")
+    p_page.add_argument("--accuracy", type=Path, default=ACCURACY,
+                        help="the accuracy block the estimator FMU's documentation shows (built in by `build`; "
+                             "default: the package's FMU sources)")
+    p_page.add_argument("--readme", type=Path, default=Path("README.md"),
                         help="the README whose results block is rewritten ('' for none)")
     p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
     p_env.add_argument("ids", nargs="*")
@@ -185,7 +200,8 @@ def _parser() -> argparse.ArgumentParser:
 
 def _build(args) -> int:
     check_writable_folder(args.fmu_dir, "FMU folder")
-    for path in build(args.fmu_dir):
+    check_writable_folder(args.rig_dir or RIG_DIR, "rig folder")
+    for path in build(args.fmu_dir, args.rig_dir):
         print(f"built {path}")
     return 0
 
@@ -197,7 +213,7 @@ def _list(args) -> int:
 
 
 def _ssp_sources(args) -> int:
-    for path in write_all():
+    for path in write_all(check_writable_folder(args.out, "rig sources folder")):
         print(f"wrote {path}")
     return 0
 
@@ -208,12 +224,13 @@ def _run_rigs(args) -> int:
     # Everything is checked before the first rig runs: the output folder, every rig, the thresholds.
     check_writable_folder(args.out)
     if args.command == "regress":
-        selected = [load_rig(resolve_rig(n)) for n in args.rigs]
-        names_known = [*dict.fromkeys([*MANEUVERS, *packed_rigs(), *(r.name for r in selected)])]
+        selected = [load_rig(resolve_rig(n, args.rig_dir)) for n in args.rigs]
+        names_known = [*dict.fromkeys([*MANEUVERS, *packed_rigs(args.rig_dir), *(r.name for r in selected)])]
         thresholds = load_thresholds(args.thresholds, [r.name for r in selected], names_known, METRIC_NAMES)
-        rigs = selected or [load_rig(resolve_rig(n)) for n in thresholds]
+        rigs = selected or [load_rig(resolve_rig(n, args.rig_dir)) for n in thresholds]
     else:
-        rigs = [load_rig(resolve_rig(n)) for n in ([args.rig] if args.command == "run" else list(MANEUVERS))]
+        rigs = [load_rig(resolve_rig(n, args.rig_dir))
+                for n in ([args.rig] if args.command == "run" else list(MANEUVERS))]
     realtime = getattr(args, "realtime", False)
     scores = [run_one(rig, args.out, args.plots, realtime) for rig in rigs]
     print(format_scores(scores))
@@ -238,9 +255,10 @@ def _score(args) -> int:
 
 
 def _campaign(args) -> int:
+    path = resolve_campaign(args.file)
     try:
-        campaign = load_campaign(args.file, args.set_name)
-        own = load_campaign(args.file).set_name if args.set_name else campaign.set_name
+        campaign = load_campaign(path, args.set_name)
+        own = load_campaign(path).set_name if args.set_name else campaign.set_name
     except ValueError as error:
         raise InputError(str(error)) from None
     if args.workers is not None and args.workers < 1:
@@ -266,7 +284,7 @@ def _interface(args) -> int:
 
 def _cross_check(args) -> int:
     check_fmu_folder(args.fmu_dir, ("IntegratedEstimatorFmu.fmu",))
-    rig = resolve_rig(args.rig)
+    rig = resolve_rig(args.rig, args.rig_dir)
     load_rig(rig)
     check_writable_folder(args.out)
     folder = write_cross_check(rig, args.fmu_dir, args.out)
@@ -281,8 +299,8 @@ def _results_page(args) -> int:
     check_fmu_folder(args.fmu_dir, FMU_FILES)
     check_writable_folder(args.out.parent, "results page folder")
     readme = args.readme if str(args.readme) else None
-    page = write_results_page(args.standard, args.faults, args.set_name, args.results, args.fmu_dir, args.out,
-                              readme, ROOT, args.accuracy)
+    page = write_results_page(resolve_campaign(args.standard), resolve_campaign(args.faults), args.set_name,
+                              args.results, args.fmu_dir, args.out, readme, Path.cwd(), args.accuracy)
     print(f"wrote {page}" + (f" and the results block of {readme}" if readme else ""))
     return 0
 

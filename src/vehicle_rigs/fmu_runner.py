@@ -34,7 +34,7 @@ from vehicle_plant.maneuvers import Maneuver
 __all__ = ["FmuInstance", "run_plant_rig", "run_estimator_rig", "DEFAULT_FMU_DIR", "ESTIMATOR_INPUTS",
            "ESTIMATOR_OUTPUTS"]
 
-DEFAULT_FMU_DIR = Path(__file__).resolve().parents[2] / "plant_fmus"
+DEFAULT_FMU_DIR = Path("plant_fmus")  # where `vehicle-rigs build` puts the FMUs: relative to the working folder
 
 # Connections, from the interface tables of vehicle_plant.interface and vehicle_estimator.interface.
 DRIVER_TO_PLANT = [c.name for c in DRIVER_COMMANDS]
@@ -71,7 +71,7 @@ class FmuInstance:
 
     def __post_init__(self) -> None:
         if not Path(self.path).is_file():
-            raise FileNotFoundError(f"FMU not found: {self.path} (run `python build_fmu.py`)")
+            raise FileNotFoundError(f"FMU not found: {self.path} (run `vehicle-rigs build`)")
         self.description = read_model_description(str(self.path))
         self.variables = {v.name: v for v in self.description.modelVariables}
         self.unzipdir = _extracted(Path(self.path))

@@ -8,8 +8,8 @@ It also rewrites the block between ``<!-- results:begin -->`` and ``<!-- results
 README with the summary table. A campaign with a missing or failed run is refused (the page would
 describe fewer runs than it names).
 
-    python -m vehicle_rigs campaign ssp/campaigns/standard.toml --set report
-    python -m vehicle_rigs campaign ssp/campaigns/faults.toml --set report
+    python -m vehicle_rigs campaign standard --set report
+    python -m vehicle_rigs campaign faults --set report
     python -m vehicle_rigs results-page --set report
 """
 
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .campaign import load_campaign
+from .campaign import SHIPPED_CAMPAIGNS, load_campaign
 from .campaign_runs import Campaign, fmu_digest
 from .campaign_summary import calibration_lines, target_results
 from .evaluation_sets import REPORT_SEED
@@ -148,6 +148,9 @@ def _commit(root: Path) -> str:
 
 
 def _shown(path: Path, root: Path) -> str:
+    """``path`` as a user types it: a shipped campaign by name, another file relative to ``root``."""
+    if Path(path).resolve().parent == SHIPPED_CAMPAIGNS:
+        return Path(path).stem
     try:
         return Path(path).resolve().relative_to(root.resolve()).as_posix()
     except ValueError:

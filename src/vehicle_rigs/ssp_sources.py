@@ -1,4 +1,4 @@
-"""Write the SSP 1.0 sources of the rigs (``ssp/<ID>/``) from the maneuver catalogue.
+"""Write the SSP 1.0 sources of the catalogue rigs (``vehicle_rigs/rigs/<ID>/``) from the maneuver catalogue.
 
 Each rig is a folder with ``SystemStructure.ssd`` (the driver, plant and estimator components,
 their connectors and connections) and one ``.ssv`` parameter set per component in ``resources/``
@@ -6,7 +6,7 @@ their connectors and connections) and one ``.ssv`` parameter set per component i
 master records them next to the estimates. The FMUs themselves are not sources: ``pack`` copies
 them into the ``.ssp`` archive next to the parameter sets.
 
-    python -m vehicle_rigs ssp-sources      # rewrites ssp/ from vehicle_plant.maneuvers
+    vehicle-rigs ssp-sources      # rewrites vehicle_rigs/rigs/ from vehicle_plant.maneuvers
 """
 
 from __future__ import annotations
@@ -20,9 +20,10 @@ from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
 from vehicle_plant.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK, TRUTH
 from vehicle_plant.maneuvers import MANEUVERS, Maneuver
 
-__all__ = ["COMPONENTS", "write_rig", "write_rig_sources", "write_all", "rig_files", "SSP_DIR"]
+__all__ = ["COMPONENTS", "write_rig", "write_rig_sources", "write_all", "rig_files", "RIG_SOURCES"]
 
-SSP_DIR = Path(__file__).resolve().parents[2] / "ssp"
+# The catalogue rigs' sources (package data): one folder per rig, SystemStructure.ssd and resources/*.ssv
+RIG_SOURCES = Path(__file__).resolve().parent / "rigs"
 NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
       'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
       'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"')
@@ -134,9 +135,9 @@ def write_rig(m: Maneuver, folder: Path, estimator_parameters: dict | None = Non
     return folder
 
 
-def write_rig_sources(m: Maneuver, root: Path = SSP_DIR) -> Path:
+def write_rig_sources(m: Maneuver, root: Path = RIG_SOURCES) -> Path:
     return write_rig(m, root / m.id)
 
 
-def write_all(root: Path = SSP_DIR) -> list[Path]:
+def write_all(root: Path = RIG_SOURCES) -> list[Path]:
     return [write_rig_sources(m, root) for m in MANEUVERS.values()]

@@ -7,7 +7,7 @@ vehicle, tire, payload, road and sensor settings; all are checked when initialis
 infinite input refuses the step (fmi2Discard with a message); the state is kept, never NaN. Any
 positive step size is integrated (RK4 sub-steps of at most ``max_substep_s``).
 
-The library is packed into this FMU's resources as ``vehicle_plant_fmu_lib`` (see build_fmu.py),
+The library is packed into this FMU's resources as ``vehicle_plant_fmu_lib`` (see vehicle_fmus.build),
 a name no other FMU uses.
 """
 

@@ -1,6 +1,6 @@
 """What an FMU slave of this project declares and implements; no FMI call reaches it directly.
 
-A slave (``Slave`` subclass, one per FMU, in ``fmu_src/*_fmu.py``) declares its variables in
+A slave (``Slave`` subclass, one per FMU, in ``vehicle_fmus/sources/*_fmu.py``) declares its variables in
 ``__init__`` with ``real`` and ``other`` — name, start, unit, description, causality, and for
 parameters the range that ``initialize`` checks — keeps every value in ``self.values``, and
 implements two methods:
@@ -14,9 +14,9 @@ implements two methods:
 ``fmi2_instance`` (the runtime the FMU's C binary calls) owns everything else: the FMI 2.0 call
 sequence, value-reference and type checks, sub-stepping at ``sample_time_parameter``, and the FMU
 state, which is the slave's whole ``__dict__`` (so every block's internal state is in it by
-construction). ``build_fmu.model_description`` writes the modelDescription from the declarations.
+construction). ``model_description`` (build time) writes the modelDescription from the declarations.
 
-This file is packed into each FMU's own library package (``build_fmu.py``), so every FMU imports
+This file is packed into each FMU's own library package (``vehicle_fmus.build``), so every FMU imports
 its own copy under a distinct module name; its unit tables are ``vehicle_common.units``, packed
 into each FMU likewise. Standard library only.
 """

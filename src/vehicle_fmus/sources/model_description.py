@@ -1,6 +1,6 @@
 """modelDescription.xml and documentation/index.html of an FMU, from its slave's declarations.
 
-Build-time only (``build_fmu.py``): the FMU itself never reads these. What FMI tools expect of a
+Build-time only (``vehicle_fmus.build``): the FMU itself never reads these. What FMI tools expect of a
 complete modelDescription is written here: ``DefaultExperiment``, version, copyright, license,
 units with their SI base-unit exponents and display units (deg, deg/s, km/h), min/max on
 parameters, log categories, the capability flags the runtime (``fmi2_instance``) honours, and the
@@ -49,7 +49,7 @@ def model_description_xml(info: FmuInfo, variables: Sequence, units: dict, displ
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": info.model_name, "guid": info.guid, "description": info.description,
         "author": info.author, "version": info.version, "copyright": info.copyright, "license": info.license,
-        "generationTool": "vehicle-estimator build_fmu.py", "variableNamingConvention": "flat",
+        "generationTool": "vehicle-estimator vehicle_fmus.build", "variableNamingConvention": "flat",
         "numberOfEventIndicators": "0",
     })
     SubElement(root, "CoSimulation", {
