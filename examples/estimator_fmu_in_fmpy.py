@@ -19,7 +19,7 @@ from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_plant.maneuvers import maneuver
 from vehicle_plant.simulation import run_maneuver
 
-FMU = Path(__file__).resolve().parents[1] / "plant_fmus" / "IntegratedEstimatorFmu.fmu"
+FMU = Path("plant_fmus") / "IntegratedEstimatorFmu.fmu"  # where `vehicle-rigs build` puts it, in the working folder
 STEP = 0.005  # the estimator's sample time (parameter sample_time_s); a step may be any multiple
 
 
