@@ -11,7 +11,7 @@ import sys
 import textwrap
 
 import pytest
-from test_c_host import c_host, extract, statuses  # noqa: F401 - c_host is a fixture
+from test_c_host import extract, statuses
 
 OK, DISCARD, ERROR = 0, 2, 3
 

@@ -14,7 +14,7 @@ import textwrap
 from concurrent.futures import ThreadPoolExecutor
 
 import pytest
-from test_c_host import CLEAN_ENV, c_host, extract  # noqa: F401 - c_host is a fixture
+from test_c_host import extract
 
 PROCESSES = 1000
 
