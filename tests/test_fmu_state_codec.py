@@ -80,6 +80,22 @@ def test_every_kind_of_value_round_trips_exactly():
     assert np.array_equal(copy.rng.random(5), original.rng.random(5))  # the generator continues alike
 
 
+def test_sequences_of_plain_values_keep_their_types_and_their_sharing():
+    """Sequences of only None, bool, int, float and str are written in one piece: each element must
+    come back with its type (1 stays int, True stays bool, -0.0 keeps its sign) and a shared one
+    stays shared, beside sequences that hold containers."""
+    shared = [1.0, -0.0, float("inf"), 2, True, None, "x"]
+    value = [shared, shared, (1.5, 2, False), collections.deque([0.25, 3], maxlen=4), [shared, [1, 2.0]],
+             frozenset({1, 2.5}), []]
+    copy = _round_trip(value)
+    assert copy[0] is copy[1] is copy[4][0] and copy[0] is not shared
+    assert [type(v) for v in copy[0]] == [type(v) for v in shared] and math.copysign(1.0, copy[0][1]) == -1.0
+    assert copy[2] == (1.5, 2, False) and [type(v) for v in copy[2]] == [float, int, bool]
+    assert copy[3] == collections.deque([0.25, 3]) and copy[3].maxlen == 4 and type(copy[3][1]) is int
+    assert copy[4][1] == [1, 2.0] and type(copy[4][1][1]) is float
+    assert copy[5] == frozenset({1, 2.5}) and copy[6] == []
+
+
 def test_the_payload_is_json_of_numbers_and_names():
     tree = json.loads(codec.encode_state(Holder(), OWN))
     assert tree["$"] == "object" and tree["class"].endswith(":Holder")
