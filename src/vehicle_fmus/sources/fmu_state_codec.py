@@ -43,13 +43,6 @@ __all__ = ["StateFormatError", "encode_state", "decode_state"]
 _NUMERIC_KINDS = "biuf"  # numpy dtype kinds admitted: bool, signed, unsigned, float
 _MAX_DEPTH = 200
 _BUILTIN_VALUES = (tuple, list, dict, set, frozenset, str, bytes, int, float, collections.deque)
-# What JSON holds exactly as itself: a sequence of only these is written and read in one piece
-# (most of a state is histories and vectors of floats), not node by node.
-_PLAIN = frozenset((type(None), bool, int, float, str))
-
-
-def _plain(items: Any) -> bool:
-    return set(map(type, items)) <= _PLAIN
 
 
 class StateFormatError(ValueError):
@@ -97,14 +90,14 @@ class _Encoder:
         if ref is not None:
             return ref
         if kind is list:
-            return value if _plain(value) else [self.encode(v) for v in value]
+            return [self.encode(v) for v in value]
         if kind in (tuple, set, frozenset):
             items = value if kind is tuple else sorted(value, key=repr)
-            return {"$": kind.__name__, "v": self._sequence(items)}
+            return {"$": kind.__name__, "v": [self.encode(v) for v in items]}
         if kind is dict:
             return {"$": "dict", "v": [[self.encode(k), self.encode(v)] for k, v in value.items()]}
         if kind is collections.deque:
-            return {"$": "deque", "maxlen": value.maxlen, "v": self._sequence(value)}
+            return {"$": "deque", "maxlen": value.maxlen, "v": [self.encode(v) for v in value]}
         np = _numpy()
         if np is not None:
             if kind is np.ndarray:
@@ -130,10 +123,6 @@ class _Encoder:
             raise StateFormatError(f"a {module}.{name} (a {kind.__mro__[1].__name__} subclass) cannot be stored")
         return {"$": "object", "class": f"{module}:{name}",
                 "v": [[attr, self.encode(v)] for attr, v in _attributes(value)]}
-
-
-    def _sequence(self, items: Any) -> list:
-        return list(items) if _plain(items) else [self.encode(v) for v in items]
 
 
 def _attributes(value: Any) -> list[tuple[str, Any]]:
@@ -166,7 +155,7 @@ class _Decoder:
             slot = self._register()
             out: list = []
             self.made[slot] = out
-            out.extend(node if _plain(node) else (self.decode(v, depth + 1) for v in node))
+            out.extend(self.decode(v, depth + 1) for v in node)
             return out
         if kind is not dict or not isinstance(node.get("$"), str):
             raise StateFormatError("a node of the state is neither a value nor a tagged object")
@@ -185,7 +174,7 @@ class _Decoder:
         items = node.get("v")
         if type(items) is not list:
             raise StateFormatError(f"a {node['$']} of the state has no item list")
-        return list(items) if _plain(items) else [self.decode(v, depth) for v in items]
+        return [self.decode(v, depth) for v in items]
 
     def _immutable(self, node: dict, depth: int, make: type) -> Any:
         slot = self._register()
