@@ -31,6 +31,22 @@ from vehicle_rigs.ssp_master import (
 from vehicle_rigs.ssp_sources import RIG_SOURCES, rig_files
 
 RIGS = list(MANEUVERS)
+# Run end to end on the default test run (together they exercise every block: a launch and a brake,
+# the slalom, a ramp, a load change); every other rig runs in the slow run (-m slow).
+CORE_RIGS = ("M1", "M3", "M9", "M12")
+RIG_PARAMS = [rig if rig in CORE_RIGS else pytest.param(rig, marks=pytest.mark.slow) for rig in RIGS]
+
+
+class _OnDemand(dict):
+    """rig → its value, made the first time a test asks for it (a test run selects its rigs)."""
+
+    def __init__(self, make) -> None:
+        super().__init__()
+        self.make = make
+
+    def __missing__(self, rig: str):
+        self[rig] = value = self.make(rig)
+        return value
 
 
 @pytest.mark.parametrize("rig", RIGS)
@@ -46,12 +62,12 @@ def test_committed_sources_match_the_catalogue_and_validate(rig):
 @pytest.fixture(scope="module")
 def packed(fmu_dir, tmp_path_factory):
     out = tmp_path_factory.mktemp("ssp")
-    return {rig: pack_rig(RIG_SOURCES / rig, fmu_dir, out / f"{rig}.ssp") for rig in RIGS}
+    return _OnDemand(lambda rig: pack_rig(RIG_SOURCES / rig, fmu_dir, out / f"{rig}.ssp"))
 
 
 @pytest.fixture(scope="module")
 def results(packed):
-    return {rig: run_rig(load_rig(packed[rig])) for rig in RIGS}
+    return _OnDemand(lambda rig: run_rig(load_rig(packed[rig])))
 
 
 def test_archive_holds_sources_and_fmus(packed):
@@ -90,7 +106,7 @@ VY_BOUND = {"M10": 2.0}
 VX_BOUND = {"M7": 2.0}
 
 
-@pytest.mark.parametrize("rig", RIGS)
+@pytest.mark.parametrize("rig", RIG_PARAMS)
 def test_every_rig_runs_and_estimates_are_bounded(results, rig):
     r = results[rig]
     assert all(np.all(np.isfinite(v)) for v in r.values())

@@ -26,6 +26,9 @@ from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.simulation import run_maneuver
 
+# A sweep over every parameter (about 300 runs of the recordings): the slow run's (-m slow).
+pytestmark = pytest.mark.slow
+
 DT = 0.005
 DEFAULTS = flat_parameters(EstimatorParameters())
 
