@@ -2,7 +2,8 @@
 pythonfmu's binary aborted about one Python-host process in 70 at exit (its Py_Finalize during
 the interpreter's own teardown), and the plant in a C host every time (numpy after Py_Finalize).
 
-Slow (about 20 minutes on 2 cores): ``python -m pytest -m slow tests/test_soak.py``.
+Marked ``soak`` (and ``slow``): about 20 minutes per test on 2 cores, so CI's slow run leaves them
+out; run them with ``python -m pytest -m soak``.
 """
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ def _soak(run_one) -> collections.Counter:
 
 
 @pytest.mark.slow
+@pytest.mark.soak
 @pytest.mark.parametrize("model", ["IntegratedEstimatorFmu", "VehiclePlant"])
 def test_python_host_processes_exit_cleanly(fmu_dir, tmp_path, model):
     fmu = extract(fmu_dir, model, tmp_path)
@@ -54,6 +56,7 @@ def test_python_host_processes_exit_cleanly(fmu_dir, tmp_path, model):
 
 
 @pytest.mark.slow
+@pytest.mark.soak
 @pytest.mark.parametrize("model", ["IntegratedEstimatorFmu", "VehiclePlant"])
 def test_c_host_processes_exit_cleanly(fmu_dir, c_host, tmp_path, model):  # noqa: F811
     fmu = extract(fmu_dir, model, tmp_path)
