@@ -285,7 +285,9 @@ class IntegratedEstimator:
                                         omega=omega, delta=delta, bank=prev.road_bank, grade=prev.road_grade,
                                         bank_observed=self.road.quiet, rear_stiffness=rear_stiffness,
                                         rear_stiffness_relative_std=rear_relative_std,
-                                        fx_rear=prev.fx[2] + prev.fx[3], kinematic_rate=kinematic_rate)
+                                        fx_rear=prev.fx[2] + prev.fx[3], kinematic_rate=kinematic_rate,
+                                        mu=prev.road_friction, mu_std=prev.road_friction_std,
+                                        fy_rear_std=prev.fy_std[2] + prev.fy_std[3])
         if not lateral_bad:
             self.lateral_recovery.record(vy, r_rate, self.single_track, dt)
         return vy

@@ -36,6 +36,16 @@ toward it then would leave the error behind) — and k_c
 [1/s] sets how fast the tire path pulls the estimate. Below ``min_speed_m_s`` the lateral velocity
 decays to zero (a car that barely moves has no side slip to speak of and kinematics divide by v_x).
 
+Rear-axle tire path (deviation, ``axle_path``; see ``step``): v_y = l_r ψ̇ − v_x α_r from the
+unsteered axle's force, α_r = F_yr / C_r (``axle_tire_model = "linear"``) or the brush tire's slip
+for that force on the identified stiffness and road friction (``"brush"``, ``rear_slip_angle``:
+usable up to the limit, its error growing with the tire's falling slope), fused with the kinematic
+path by a Kalman filter. The filter's second state is the IMU's distance x ahead of the COG
+(deviation): the accelerometer reads a_y,COG + x ψ̈, so Eq. 3-61 integrates v_y + x ψ̇, and the tire
+path, which measures v_y at the COG, sees the difference wherever the yaw rate moves
+(``imu_lever_arm_std_m``; its information is weak where the tire path's own error is large: a
+stiffness error looks much like a lever arm in a slalom).
+
 Bank in the kinematic path (deviation, ``hold_bank_in_maneuvers``): the bank the road observer had
 when it last saw a quiet road (``bank_observed`` in ``step``), not its current estimate. In a
 maneuver that observer can only integrate the frame's roll rate, i.e. the body-roll-rate errors,
@@ -52,7 +62,8 @@ from vehicle_common.checks import check_ranges
 from .filters import FilteredDerivative
 from .parameters import GRAVITY_M_S2, VehicleModelParameters, forgetting_per_step
 
-__all__ = ["LuGreParameters", "LateralVelocityGains", "InverseLuGreWheel", "LateralVelocityEstimator"]
+__all__ = ["LuGreParameters", "LateralVelocityGains", "InverseLuGreWheel", "LateralVelocityEstimator",
+           "rear_slip_angle"]
 
 
 # Below min_speed_m_s v̂_y decays to 0 with this time constant (a slow car has no lateral velocity
@@ -105,8 +116,20 @@ class LateralVelocityGains:
     axle_stiffness_floor: float = 0.1  # least relative uncertainty granted to an identified stiffness
     axle_error_correlation_s: float = 1.0  # the path's error is a bias (stiffness), not white: its time scale
     axle_yaw_accel_noise_m_s_per_rad_s2: float = 3.0  # transients (tire lag, the force split), per |ψ̈|; 0.3-3 tried
-    axle_max_utilisation: float = 0.8  # |F_r| / F_zr beyond which the linear tire is not used at all
-    axle_utilisation_scale: float = 0.5  # u0: the linear tire's relative error grows as (|F_r| / F_zr / u0)²
+    # The IMU's unknown longitudinal distance ahead of the COG, x: its a_y reads a_y,COG + x ψ̈, so the
+    # kinematic path integrates v_y + x ψ̇ (``step``). Identified by the rear-axle path's Kalman
+    # filter as a second state, from this prior 1σ [m] (0: the IMU is taken to sit at the COG).
+    imu_lever_arm_std_m: float = 0.3
+    imu_lever_arm_limit_m: float = 1.5  # |x̂| bound
+    # The rear tire's slip from its force: "linear" (α = F / C, its error growing towards the peak)
+    # or "brush" (a saturating tire on the identified stiffness and road friction, ``rear_slip_angle``)
+    axle_tire_model: str = "linear"
+    axle_max_utilisation: float = 0.8  # linear tire: |F_r| / F_zr beyond which it is not used at all
+    axle_utilisation_scale: float = 0.5  # linear tire: u0, its relative error grows as (|F_r| / F_zr / u0)²
+    # brush tire: used up to this share of the friction the lateral force may use, √((μ F_z)² − F_x²)
+    axle_brush_max_utilisation: float = 0.95
+    # brush tire: the relative error of its saturation correction α − F / C (its shape is not the tire's)
+    axle_brush_shape_error: float = 0.5
 
     RANGES = (
         ("forgetting", 0.5, 1.0), ("adhesion", 0.01, 2.0),
@@ -118,11 +141,40 @@ class LateralVelocityGains:
         ("axle_process_noise_m2_s3", 1e-8, 100.0), ("axle_noise_m_s", 1e-4, 10.0),
         ("axle_stiffness_floor", 0.0, 10.0), ("axle_max_utilisation", 0.0, 3.0),
         ("axle_utilisation_scale", 0.01, 10.0), ("axle_error_correlation_s", 0.0, 100.0),
-        ("axle_yaw_accel_noise_m_s_per_rad_s2", 0.0, 100.0),
+        ("axle_brush_max_utilisation", 0.05, 0.999), ("axle_brush_shape_error", 0.0, 10.0),
+        ("axle_yaw_accel_noise_m_s_per_rad_s2", 0.0, 100.0), ("imu_lever_arm_std_m", 0.0, 5.0),
+        ("imu_lever_arm_limit_m", 0.0, 5.0),
     )
 
     def __post_init__(self) -> None:
         check_ranges(self, self.RANGES, "lateral-velocity gain")
+        if self.axle_tire_model not in ("brush", "linear"):
+            raise ValueError(f"lateral-velocity gain axle_tire_model={self.axle_tire_model!r} must be "
+                             "'brush' or 'linear'")
+
+
+def rear_slip_angle(force: float, load: float, stiffness: float, mu: float, longitudinal: float = 0.0) -> float | None:
+    """Slip angle [rad] of an axle's brush tire (Pacejka, *Tire and Vehicle Dynamics*, 3.2.2) giving
+    lateral ``force`` [N] at ``load`` [N] on a road of friction ``mu``, with cornering ``stiffness``
+    C [N/rad] and the ``longitudinal`` force [N] using part of the grip; None past its peak.
+
+    The brush tire's force, with z = C tan α and F_max the friction the lateral force may use,
+    F_max = √((μ F_z)² − F_x²) (the friction ellipse of a circle), is for |z| < 3 F_max
+
+        F = z − z |z| / (3 F_max) + z³ / (27 F_max²) = F_max sgn(z) (1 − (1 − |z| / (3 F_max))³),
+
+    so with u = |F| / F_max, z = 3 F_max (1 − (1 − u)^(1/3)) sgn(F): the linear F / C for u → 0,
+    growing without bound towards the peak (u → 1), where the slip is no longer told by the force.
+    """
+    grip = mu * load
+    available = math.sqrt(max(grip * grip - longitudinal * longitudinal, 0.0))
+    if available <= 0.0 or stiffness <= 0.0:
+        return None
+    u = abs(force) / available
+    if u >= 1.0:
+        return None
+    z = 3.0 * available * (1.0 - (1.0 - u) ** (1.0 / 3.0))
+    return math.atan(math.copysign(z, force) / stiffness)
 
 
 class InverseLuGreWheel:
@@ -192,13 +244,19 @@ class LateralVelocityEstimator:
         for w in self.wheels:
             w.reset()
         self.yaw_accel.reset()
-        self.vy = 0.0
+        self.vy = 0.0  # v̂_y at the COG (the output)
+        self.vy_imu = 0.0  # the kinematic state: v_y at the IMU, v_y + x ψ̇
+        self.lever_arm = 0.0  # x̂ [m]
+        self.lever_arm_variance = self.gains.imu_lever_arm_std_m ** 2
+        self.covariance_vy_lever = 0.0  # cov(v_y,IMU, x) [m²/s]
+        self.yaw_rate = 0.0
         self.vy_tire = 0.0
         self.blend = 0.0
         self.straight_time = 0.0
         self.bank = 0.0
         self.variance = 1.0  # of v̂_y [m²/s²] (the rear-axle path's Kalman filter)
         self.vy_axle = 0.0
+        self._alpha = 0.0  # the brush path's last rear slip angle [rad]
 
     @property
     def slip_velocity(self) -> list[float]:
@@ -207,11 +265,13 @@ class LateralVelocityEstimator:
     def reseed(self, vy: float) -> None:
         """Restart v̂_y from ``vy`` [m/s] (a sound value from before a lateral sensor fault)."""
         self.vy = vy
+        self.vy_imu = vy + self.lever_arm * self.yaw_rate
 
     def step(self, ay_road: float, yaw_rate: float, vx: float, dt: float, *, fy: list[float], fz: list[float],
              omega: list[float], delta: float, bank: float, grade: float, bank_observed: bool = True,
              rear_stiffness: float = 0.0, rear_stiffness_relative_std: float = 1.0, fx_rear: float = 0.0,
-             kinematic_rate: float | None = None) -> float:
+             kinematic_rate: float | None = None, mu: float = 1.0, mu_std: float = 0.3,
+             fy_rear_std: float = 0.0) -> float:
         """v̂_y [m/s]. ``bank_observed``: the road observer's bank comes from its quasi-static angle
         now (the road is quiet); otherwise, with ``hold_bank_in_maneuvers``, the last such bank is used.
         ``rear_stiffness`` [N/rad] and its relative standard deviation feed the rear-axle path.
@@ -260,8 +320,10 @@ class LateralVelocityEstimator:
             used += 1
         if used:
             self.vy_tire = vy_sum / used
+        self.yaw_rate = yaw_rate
         if abs(vx) < g.min_speed_m_s:
             self.vy *= math.exp(-dt / STANDSTILL_DECAY_S)
+            self.vy_imu = self.vy + self.lever_arm * yaw_rate
             return self.vy
         straight = abs(yaw_rate) < g.yaw_rate_threshold_rad_s and abs(psi_dd) < g.yaw_accel_threshold_rad_s2
         self.straight_time = self.straight_time + dt if straight else 0.0
@@ -271,35 +333,80 @@ class LateralVelocityEstimator:
         else:
             vy_dot_kin = kinematic_rate
         correction = self.blend * g.correction_per_s * (self.vy_tire - self.vy) if used else 0.0
-        vy = self.vy + dt * (vy_dot_kin + correction)  # Eq. 3-62, complementary form
+        # The kinematic path at the IMU: d/dt (v_y + x ψ̇) = a_y,IMU − ψ̇ v_x (Eq. 3-61 with the
+        # accelerometer's a_y,COG + x ψ̈); the output is v_y = (v_y + x ψ̇) − x̂ ψ̇.
+        self.vy_imu += dt * (vy_dot_kin + correction)  # Eq. 3-62, complementary form
+        self.variance += g.axle_process_noise_m2_s3 * dt
         if g.axle_path and rear_stiffness > 0.0 and fz[2] >= g.min_load_n and fz[3] >= g.min_load_n:
-            vy = self._axle_update(vy, yaw_rate, vx, dt, fy[2] + fy[3], fz[2] + fz[3], rear_stiffness,
-                                   rear_stiffness_relative_std, fx_rear, psi_dd)
+            self._axle_update(yaw_rate, vx, dt, fy[2] + fy[3], fz[2] + fz[3], rear_stiffness,
+                              rear_stiffness_relative_std, fx_rear, psi_dd, mu, mu_std, fy_rear_std)
         bound = 0.5 * abs(vx) + 1.0
-        self.vy = max(-bound, min(bound, vy))
+        vy = self.vy_imu - self.lever_arm * yaw_rate
+        if not -bound <= vy <= bound:
+            vy = max(-bound, min(bound, vy))
+            self.vy_imu = vy + self.lever_arm * yaw_rate
+        self.vy = vy
         return self.vy
 
-    def _axle_update(self, vy: float, yaw_rate: float, vx: float, dt: float, fyr: float, fzr: float,
+    def _axle_update(self, yaw_rate: float, vx: float, dt: float, fyr: float, fzr: float,
                      rear_stiffness: float, rear_stiffness_relative_std: float, fx_rear: float,
-                     psi_dd: float) -> float:
-        """The rear-axle path's Kalman update of ``vy`` (``step``'s docstring)."""
+                     psi_dd: float, mu: float = 1.0, mu_std: float = 0.3, fy_rear_std: float = 0.0) -> None:
+        """The rear-axle path's Kalman update of the state (v_y + x ψ̇, x) (``step``'s docstring):
+        the path measures v_y at the COG, v_y,r = (v_y + x ψ̇) − x ψ̇, H = [1, −ψ̇]; x is seen
+        wherever the yaw rate varies while the tire is in its usable range."""
         g = self.gains
         lr = self.vehicle.cog_to_rear_axle_m
-        force = math.hypot(fx_rear, fyr)  # combined slip: driving or braking force uses the tire's grip too
-        if force > g.axle_max_utilisation * fzr:
-            return vy  # near the peak: the linear tire does not hold
-        alpha_r = fyr / rear_stiffness
+        relative = max(rear_stiffness_relative_std, g.axle_stiffness_floor)
+        if g.axle_tire_model == "brush":
+            spread = self._brush_spread(vx, fyr, fzr, rear_stiffness, relative, fx_rear, mu, mu_std, fy_rear_std)
+            if spread is None:
+                return  # at or past the peak: the force no longer tells the slip
+            alpha_r = self._alpha
+        else:
+            force = math.hypot(fx_rear, fyr)  # combined slip: driving or braking force uses the tire's grip too
+            if force > g.axle_max_utilisation * fzr:
+                return  # near the peak: the linear tire does not hold
+            alpha_r = fyr / rear_stiffness
+            utilisation = force / fzr / g.axle_utilisation_scale
+            spread = vx * alpha_r * (relative + utilisation * utilisation)
         self.vy_axle = lr * yaw_rate - vx * alpha_r
-        utilisation = force / fzr / g.axle_utilisation_scale
-        relative = max(rear_stiffness_relative_std, g.axle_stiffness_floor) + utilisation * utilisation
-        spread = vx * alpha_r * relative
         transient = g.axle_yaw_accel_noise_m_s_per_rad_s2 * psi_dd
         # Per sample: the error persists for ~axle_error_correlation_s, so 200 samples a second
         # of it are worth one sample per correlation time, not 200 independent ones.
         noise = (g.axle_noise_m_s * g.axle_noise_m_s + spread * spread + transient * transient) * max(
             1.0, g.axle_error_correlation_s / dt)
-        self.variance += g.axle_process_noise_m2_s3 * dt
-        gain = self.variance / (self.variance + noise)
-        vy += gain * (self.vy_axle - vy)
-        self.variance *= 1.0 - gain
-        return vy
+        p11, p12, p22 = self.variance, self.covariance_vy_lever, self.lever_arm_variance
+        h2 = -yaw_rate if g.imu_lever_arm_std_m > 0.0 else 0.0
+        ph1, ph2 = p11 + p12 * h2, p12 + p22 * h2  # P Hᵀ
+        innovation_variance = ph1 + h2 * ph2 + noise
+        k1, k2 = ph1 / innovation_variance, ph2 / innovation_variance
+        innovation = self.vy_axle - (self.vy_imu + h2 * self.lever_arm)
+        self.vy_imu += k1 * innovation
+        limit = g.imu_lever_arm_limit_m
+        self.lever_arm = max(-limit, min(limit, self.lever_arm + k2 * innovation))
+        self.variance = p11 - k1 * ph1
+        self.covariance_vy_lever = p12 - k1 * ph2
+        self.lever_arm_variance = p22 - k2 * ph2
+
+    def _brush_spread(self, vx: float, fyr: float, fzr: float, stiffness: float, relative: float, fx_rear: float,
+                      mu: float, mu_std: float, fy_rear_std: float) -> float | None:
+        """1σ [m/s] of the brush path's v_x α_r (``rear_slip_angle``, kept in ``_alpha``), or None
+        beyond ``axle_brush_max_utilisation``: the stiffness's relative error on α, the friction's
+        1σ (α at μ − σ_μ), the force estimate's 1σ through the tire's local slope dα/dF =
+        1 / (C (1 − u)^(2/3)), and ``axle_brush_shape_error`` of the saturation correction."""
+        g = self.gains
+        grip = mu * fzr
+        available = math.sqrt(max(grip * grip - fx_rear * fx_rear, 0.0))
+        if available <= 0.0 or abs(fyr) > g.axle_brush_max_utilisation * available:
+            return None
+        alpha = rear_slip_angle(fyr, fzr, stiffness, mu, fx_rear)
+        # the friction's error on the side that saturates the tire sooner (α grows without bound there)
+        alpha_mu = rear_slip_angle(fyr, fzr, stiffness, max(mu - mu_std, 0.05), fx_rear)
+        if alpha is None or alpha_mu is None:
+            return None
+        self._alpha = alpha
+        u = abs(fyr) / available
+        slope = 1.0 / (stiffness * (1.0 - u) ** (2.0 / 3.0))
+        linear = fyr / stiffness
+        return vx * math.sqrt((alpha * relative) ** 2 + (alpha - alpha_mu) ** 2 + (slope * fy_rear_std) ** 2
+                              + (g.axle_brush_shape_error * (alpha - linear)) ** 2)

@@ -67,6 +67,15 @@ _BODY_ANGLE = {  # roll and pitch
     "substitute_fit_forgetting": "forgetting factor per 5 ms of the online fit of the substitute's scale and lead "
                                  "(1: no fit)",
     "substitute_fit_min_angle_rad": "model {angle} below which a sample does not enter that fit",
+    "scale_prior_std": "1σ of the data sheet's body model, relative: the model's scale for a positive and for a "
+                       "negative moment is learnt from the {gyro} within it (0: the data sheet's model as it is)",
+    "scale_forgetting": "forgetting factor per 5 ms of that scale's least squares",
+    "scale_min_angle_rad": "high-passed model {angle} below which a sample does not enter the scale's fit",
+    "scale_angle_noise_rad": "error of one sample of the scale's fit (its samples are not independent)",
+    "scale_highpass_s": "time constant of the high-pass on the integrated {gyro} rate and the model {angle} the "
+                        "scale is fitted on (removes the gyro's drift)",
+    "scale_min": "least model scale",
+    "scale_max": "largest model scale",
 }
 
 _ROAD_ANGLE = {  # bank and grade
@@ -198,8 +207,18 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "axle_error_correlation_s": "time scale of the rear-axle path's error (a stiffness error is a bias)",
         "axle_yaw_accel_noise_m_s_per_rad_s2": "rear-axle path's error per unit of |yaw acceleration| (tire lag, "
                                                "the force split)",
-        "axle_max_utilisation": "|F_yr| / F_zr beyond which the linear tire of the rear-axle path is not used",
-        "axle_utilisation_scale": "utilisation u0 over which the rear-axle path's relative error grows as (u/u0)²",
+        "axle_tire_model": "the rear-axle path's tire: linear (alpha = F_yr / C_r) or brush (saturating, on the "
+                           "identified cornering stiffness and road friction, used up to the limit)",
+        "axle_max_utilisation": "linear tire: |F_r| / F_zr beyond which the rear-axle path is not used",
+        "axle_utilisation_scale": "linear tire: utilisation u0 over which the rear-axle path's relative error "
+                                  "grows as (u/u0)²",
+        "axle_brush_max_utilisation": "brush tire: share of the grip left for the lateral force, "
+                                      "sqrt((mu F_z)² - F_x²), beyond which the rear-axle path is not used",
+        "axle_brush_shape_error": "brush tire: relative error of its saturation correction (the brush shape "
+                                  "is not the real tire's)",
+        "imu_lever_arm_std_m": "1σ of the IMU's unknown distance ahead of the COG, learnt by the rear-axle path's "
+                               "filter (0: the IMU is taken to sit at the COG)",
+        "imu_lever_arm_limit_m": "bound on the learnt IMU distance ahead of the COG",
     },
     "bank": _ROAD_ANGLE,
     "grade": _ROAD_ANGLE,

@@ -32,9 +32,11 @@ Deviations from the thesis, each to reduce error (documented here and tested):
    thesis's observer integrates it and lets the model correction pull it out: on a 9° ramp taken
    in 2 s that is a 4° body-pitch error (rate / K1) and a grade estimate lagging by as much. The
    model rate is driven by the accelerometer only, so this closes no loop through the road
-   observer; the dead band keeps the body model's own transient errors out of it. Used for pitch
-   only: in a slalom the roll model's transient errors exceed any useful dead band (the roll
-   error would grow several times), while bank transitions are slow enough for the model correction.
+   observer; the dead band keeps the body model's own transient errors out of it. In roll the
+   filter is 1 s: a slalom's roll-model errors alternate within a second and average out below the
+   dead band (over 0.2 s they would pass it and the roll error would double), while a bank
+   transition turns the frame for seconds (a 1.5°→15° bank taken in 4 s put 3° into the body roll
+   when integrated: 1.4° RMS roll error, 0.8° with the 1 s filter on the tuning set's 17 runs).
 6. Gyro substitution (not in the thesis): while the gyro is faulty the angle follows the
    model's, led by its lag, φ_m + τ φ̇_m, pulled towards it at ``substitute_gain_per_s`` (the 1-DOF
    model lags the body by ~40 ms in roll: in M3 its error is 0.52° RMS, 0.27° led), and no gyro bias
@@ -43,6 +45,17 @@ Deviations from the thesis, each to reduce error (documented here and tested):
    (``substitute_fit_forgetting``): the model's stiffness, COG height and damping are the data
    sheet's, and its structure is one degree of freedom (fitted scales come out a few percent
    below 1, leads 0.03–0.06 s).
+7. Model scale (not in the thesis): the data sheet's stiffness is known to ±15 %, and the model's
+   angle with it, while the gyro measures the body's rate exactly (up to its noise). The model is
+   run twice at unit scale, driven by the positive and by the negative part of the moment
+   m H a (linear: their sum is the model), and the gyro's body rate (debiased, less the road rate),
+   integrated and high-passed over ``scale_highpass_s`` (its bias drift removed), is fitted by least
+   squares with forgetting, HP(∫φ̇_gyro) ≈ s⁺ HP(φ⁺) + s⁻ HP(φ⁻), on quasi-static samples (the jerk
+   below its threshold: in a transient the 1-DOF model's dynamics are not the body's) where the models
+   move (``scale_min_angle_rad``) and the road is steady; the reference is s⁺ φ⁺ + s⁻ φ⁻. Two
+   scales because a suspension's anti-dive (braking) and anti-squat (driving) geometry take
+   different shares of the longitudinal load transfer past the springs: one pitch arm describes
+   neither. Over a few seconds the gyro's integral is the body's angle, whatever the model says.
 """
 
 from __future__ import annotations
@@ -53,7 +66,7 @@ from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
 
-from .filters import FilteredDerivative, LowPass, RecursiveLeastSquares2
+from .filters import FilteredDerivative, HighPass, LowPass, RecursiveLeastSquares2
 from .parameters import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["BodyAngleGains", "BodyAngleObserver", "RollPitchObserver", "ROLL_GAINS"]
@@ -73,7 +86,7 @@ class BodyAngleGains:
     bias_limit_rad_s: float = 0.03  # |b̂| bound
     angle_limit_rad: float = 0.35  # |φ̂| bound (20°: beyond any body roll of a road car)
     reference: str = "dynamic"  # "dynamic" (Eq. 3-3) or "static" (Eq. 3-5) model angle
-    separate_road_rate: bool = True  # deviation 5 (the integrated estimator turns it off for roll)
+    separate_road_rate: bool = True  # deviation 5
     road_rate_filter_s: float = 0.2  # low-pass of the rate the body model cannot explain
     road_rate_deadband_rad_s: float = 0.02  # below it that rate is the body model's error, not the road
     recovery_s: float = 1.0  # after a substituted gyro rate: K1 stays at its slow-excitation value this long
@@ -89,6 +102,16 @@ class BodyAngleGains:
     # |φ_m| exceeds ``substitute_fit_min_angle_rad``; 1 keeps (1, ``substitute_lead_s``)
     substitute_fit_forgetting: float = 0.999
     substitute_fit_min_angle_rad: float = 0.004
+    # The model's moment scales, learnt from the gyro (deviation 7): 1σ of the prior (the data
+    # sheet's stiffness ±15 %; 0 keeps the data sheet's model), the forgetting factor per 5 ms of
+    # their least squares, and their bounds.
+    scale_prior_std: float = 0.15
+    scale_forgetting: float = 0.9995
+    scale_min_angle_rad: float = 0.002  # |high-passed model angle| below which a sample says nothing
+    scale_angle_noise_rad: float = 0.02  # a sample's error: the high-passed angles' samples are not independent
+    scale_highpass_s: float = 2.0  # high-pass of the gyro's integral and of the models' angles
+    scale_min: float = 0.6
+    scale_max: float = 1.6
 
     RANGES = (
         ("gain_slow_per_s", 0.0, 50.0), ("gain_fast_per_s", 0.0, 50.0), ("gain_filter_per_s", 0.0, 50.0),
@@ -97,6 +120,9 @@ class BodyAngleGains:
         ("road_rate_filter_s", 1e-3, 10.0), ("road_rate_deadband_rad_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0),
         ("substitute_lead_s", 0.0, 1.0), ("substitute_gain_per_s", 0.0, 100.0),
         ("substitute_fit_forgetting", 0.9, 1.0), ("substitute_fit_min_angle_rad", 0.0, 1.0),
+        ("scale_prior_std", 0.0, 1.0), ("scale_forgetting", 0.9, 1.0), ("scale_min_angle_rad", 0.0, 1.0),
+        ("scale_angle_noise_rad", 1e-6, 1.0), ("scale_highpass_s", 0.05, 100.0), ("scale_min", 0.1, 1.0),
+        ("scale_max", 1.0, 10.0),
     )
 
     def __post_init__(self) -> None:
@@ -109,8 +135,10 @@ class BodyAngleGains:
 
 _HISTORY_SAMPLES = 100  # the angles of the last sound samples kept (0.5 s at 200 Hz) for a late-found fault
 
-# The roll channel's defaults: deviation 5 off (see the module docstring).
-ROLL_GAINS = BodyAngleGains(separate_road_rate=False, substitute_lead_s=0.04)
+# The roll channel's defaults: deviation 5 over a longer filter; deviation 7 off (in a slalom the
+# roll body's transients never let the quasi-static gate settle, and the tuning set's fits ran to
+# their bounds: 0.6 and 1.6 on M3).
+ROLL_GAINS = BodyAngleGains(road_rate_filter_s=1.0, substitute_lead_s=0.04, scale_prior_std=0.0)
 
 
 class BodyAngleObserver:
@@ -131,6 +159,14 @@ class BodyAngleObserver:
         self.substitute_fit = RecursiveLeastSquares2((1.0, gains.substitute_lead_s), 0.1,
                                                      gains.substitute_fit_forgetting, p_max=1.0,
                                                      theta_min=(0.5, 0.0), theta_max=(1.5, 0.15))
+        # The moment scales (s⁺, s⁻) of the model driven by a positive and a negative moment
+        # (deviation 7), fitted on the gyro rate for noise of unit variance over the rate noise
+        p0 = (gains.scale_prior_std / gains.scale_angle_noise_rad) ** 2 if gains.scale_prior_std > 0.0 else 1.0
+        self.scale_fit = RecursiveLeastSquares2((1.0, 1.0), p0, gains.scale_forgetting, p_max=2.0 * p0,
+                                                theta_min=(gains.scale_min, gains.scale_min),
+                                                theta_max=(gains.scale_max, gains.scale_max))
+        self.gyro_angle_highpass = HighPass(gains.scale_highpass_s)
+        self.unit_angle_highpass = (HighPass(gains.scale_highpass_s), HighPass(gains.scale_highpass_s))
         self.reset()
 
     def reset(self) -> None:
@@ -140,6 +176,14 @@ class BodyAngleObserver:
         self.model_angle = 0.0
         self.model_rate = 0.0
         self.model_accel = 0.0
+        # the unit-scale model driven by the positive and by the negative part of the moment:
+        # (angle, rate, acceleration) each; the model is s⁺ × the first plus s⁻ × the second
+        self.unit_models = [[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]]
+        self.scale_fit.reset()
+        self.gyro_angle = 0.0
+        self.gyro_angle_highpass.reset()
+        for f in self.unit_angle_highpass:
+            f.reset()
         self.model_filter.reset()
         self.jerk.reset()
         self.slow = True
@@ -153,19 +197,38 @@ class BodyAngleObserver:
         self.history: deque[tuple[float, float]] = deque(maxlen=_HISTORY_SAMPLES)  # (angle, model angle)
 
     def reference_angle(self, accel: float, mass: float, dt: float) -> float:
-        """Model angle from the specific force: Eq. 3-5, or Eq. 3-3 integrated (semi-implicit)."""
+        """Model angle from the specific force: Eq. 3-5, or Eq. 3-3 integrated (semi-implicit),
+        its moment scaled by the learnt (s⁺, s⁻) (deviation 7)."""
         g = GRAVITY_M_S2
         k_eff = self.stiffness - mass * g * self.arm
         moment = self.sign * mass * self.arm * accel
+        scale_pos, scale_neg = self.scale_fit.theta
         if self.gains.reference == "static":
-            self.model_angle = moment / k_eff  # Eq. 3-5 / 3-9
+            self.model_angle = (scale_pos if moment > 0.0 else scale_neg) * moment / k_eff  # Eq. 3-5 / 3-9
             return self.model_angle
         inertia = self.inertia + mass * self.arm * self.arm
-        accel_angle = self.model_accel = (moment - self.damping * self.model_rate - k_eff * self.model_angle
-                                          ) / inertia  # Eq. 3-3
-        self.model_rate += dt * accel_angle
-        self.model_angle += dt * self.model_rate
+        for unit, part in zip(self.unit_models, (max(moment, 0.0), min(moment, 0.0))):
+            unit[2] = (part - self.damping * unit[1] - k_eff * unit[0]) / inertia  # Eq. 3-3
+            unit[1] += dt * unit[2]
+            unit[0] += dt * unit[1]
+        positive, negative = self.unit_models
+        self.model_accel = scale_pos * positive[2] + scale_neg * negative[2]
+        self.model_rate = scale_pos * positive[1] + scale_neg * negative[1]
+        self.model_angle = scale_pos * positive[0] + scale_neg * negative[0]
         return self.model_angle
+
+    def _fit_scale(self, body_rate: float, dt: float) -> None:
+        """One least-squares step of the gyro's integrated body rate on the unit models' angles,
+        both high-passed (deviation 7)."""
+        gns = self.gains
+        self.gyro_angle += dt * body_rate
+        measured = self.gyro_angle_highpass.step(self.gyro_angle, dt)
+        phi_pos = self.unit_angle_highpass[0].step(self.unit_models[0][0], dt)
+        phi_neg = self.unit_angle_highpass[1].step(self.unit_models[1][0], dt)
+        # Quasi-static samples only: in a transient the body's and the 1-DOF model's dynamics differ
+        # (overshoot, damping), and fitting those would bias the scale by their mismatch.
+        if self.slow and abs(phi_pos) + abs(phi_neg) >= gns.scale_min_angle_rad:
+            self.scale_fit.step(measured, phi_pos, phi_neg, dt)
 
     def step(self, rate: float, accel: float, mass: float, dt: float, *, adapt_bias: bool = True,
              rate_substituted: bool = False, faulty_for_s: float = 0.0) -> float:
@@ -225,6 +288,9 @@ class BodyAngleObserver:
             if (gns.substitute_fit_forgetting < 1.0 and self.recovery_time <= 0.0
                     and abs(self.model_angle) > gns.substitute_fit_min_angle_rad):
                 fit.step(self.angle, self.model_angle, self.model_rate, dt)
+        if (adapt_bias and not rate_substituted and self.recovery_time <= 0.0 and gns.scale_prior_std > 0.0
+                and gns.reference == "dynamic"):
+            self._fit_scale(rate - self.bias - self.road_rate, dt)
         if self.slow and adapt_bias and not rate_substituted and gns.bias_gain_per_s2 > 0.0:  # a gyro's bias
             bias = self.bias - dt * gns.bias_gain_per_s2 * error
             bl = gns.bias_limit_rad_s

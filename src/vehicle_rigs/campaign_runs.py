@@ -32,7 +32,8 @@ from .ssp_sources import write_rig
 from .targets import MASS_BAND
 from .worlds import draw_world
 
-__all__ = ["FMU_FILES", "RunSpec", "Campaign", "execute_run", "fmu_digest", "simulate", "row_head"]
+__all__ = ["FMU_FILES", "RunSpec", "Campaign", "execute_run", "fmu_digest", "simulate", "run_setup", "row_head",
+           "score_into"]
 
 FMU_FILES = ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu")
 
@@ -123,38 +124,48 @@ def execute_run(spec: RunSpec, fmus: dict[str, bytes], digest: str, timeout_s: f
     try:
         fmu_dir = _worker_fmu_dir(fmus, digest)
         maneuver, drawn, result = simulate(spec, fmu_dir, timeout_s)
-        flagged = (result["estimator.input_fault"] != 0) | (result.get("estimator.input_implausible", 0) != 0)
+        clean = None
         if spec.faults:
-            from .fault_injection import fault_metrics
-
             clean = _clean_result(replace(spec, faults=None), fmu_dir, digest, timeout_s)
-            row["fault"] = fault_metrics(clean, result, spec.fault_list())
-            flagged = flagged & (result["time"] < min(f.start_s for f in spec.fault_list()) - 1e-9)
-        row["flagged_samples"] = int(np.count_nonzero(flagged))  # a clean run's are false alarms
-        implausible = result.get("estimator.input_implausible")
-        row["flagged_inputs"] = flagged_inputs(result["estimator.input_fault"][flagged],
-                                               None if implausible is None else implausible[flagged])
-        if spec.score_window_s is not None:
-            inside = (result["time"] >= spec.score_window_s[0]) & (result["time"] <= spec.score_window_s[1])
-            result = {name: values[inside] for name, values in result.items()}
-        s = score(maneuver.id, result, mass_band=MASS_BAND)
-        row.update({f"world_{k}": v for k, v in drawn.items()})
-        row["signals"] = []
-        for sig in s.signals:
-            truth = result[f"plant.{PAIRS[sig.signal][0]}"] * PAIRS[sig.signal][2]
-            peak = float(np.max(np.abs(truth)))
-            row["signals"].append({**asdict(sig), "truth_peak": peak, "excited": peak >= excitation_floor(sig.signal)})
-        row.update(mass_error_percent=s.mass_error_percent, mass_convergence_s=s.mass_convergence_s,
-                   bank_steady_error_deg=s.bank_steady_error_deg, grade_steady_error_deg=s.grade_steady_error_deg,
-                   bank_settle_s=s.bank_settle_s, grade_settle_s=s.grade_settle_s,
-                   bank_rms_deg=_rms_deg(result, "road_bank"), grade_rms_deg=_rms_deg(result, "road_grade"))
-        row["calibration"] = output_calibration(result)
-        row["flags"] = flag_reliability(result, validity_bounds(dict(spec.estimator_overrides)))
-        row["error"] = None
+        score_into(row, spec, maneuver, drawn, result, clean)
     except Exception as error:  # a failed run is a result too
         row["error"] = f"{type(error).__name__}: {error}"
         row["traceback"] = traceback.format_exc(limit=5)
     row["wall_s"] = time.perf_counter() - start
+    return row
+
+
+def score_into(row: dict, spec: RunSpec, maneuver, drawn: dict, result: dict[str, np.ndarray],
+               clean: dict | None = None) -> dict:
+    """Fill ``row`` with the scores of one run's recorded ``result`` (``clean``: the same run
+    without its faults, for a fault run); whichever engine produced the result."""
+    flagged = (result["estimator.input_fault"] != 0) | (result.get("estimator.input_implausible", 0) != 0)
+    if spec.faults:
+        from .fault_injection import fault_metrics
+
+        row["fault"] = fault_metrics(clean, result, spec.fault_list())
+        flagged = flagged & (result["time"] < min(f.start_s for f in spec.fault_list()) - 1e-9)
+    row["flagged_samples"] = int(np.count_nonzero(flagged))  # a clean run's are false alarms
+    implausible = result.get("estimator.input_implausible")
+    row["flagged_inputs"] = flagged_inputs(result["estimator.input_fault"][flagged],
+                                           None if implausible is None else implausible[flagged])
+    if spec.score_window_s is not None:
+        inside = (result["time"] >= spec.score_window_s[0]) & (result["time"] <= spec.score_window_s[1])
+        result = {name: values[inside] for name, values in result.items()}
+    s = score(maneuver.id, result, mass_band=MASS_BAND)
+    row.update({f"world_{k}": v for k, v in drawn.items()})
+    row["signals"] = []
+    for sig in s.signals:
+        truth = result[f"plant.{PAIRS[sig.signal][0]}"] * PAIRS[sig.signal][2]
+        peak = float(np.max(np.abs(truth)))
+        row["signals"].append({**asdict(sig), "truth_peak": peak, "excited": peak >= excitation_floor(sig.signal)})
+    row.update(mass_error_percent=s.mass_error_percent, mass_convergence_s=s.mass_convergence_s,
+               bank_steady_error_deg=s.bank_steady_error_deg, grade_steady_error_deg=s.grade_steady_error_deg,
+               bank_settle_s=s.bank_settle_s, grade_settle_s=s.grade_settle_s,
+               bank_rms_deg=_rms_deg(result, "road_bank"), grade_rms_deg=_rms_deg(result, "road_grade"))
+    row["calibration"] = output_calibration(result)
+    row["flags"] = flag_reliability(result, validity_bounds(dict(spec.estimator_overrides)))
+    row["error"] = None
     return row
 
 
@@ -164,8 +175,8 @@ def row_head(spec: RunSpec, digest: str) -> dict:
             "estimator_overrides": json.dumps(dict(spec.estimator_overrides))}
 
 
-def simulate(spec: RunSpec, fmu_dir: Path, timeout_s: float | None = None) -> tuple:
-    """(maneuver, drawn world values, recorded result) of ``spec`` through the FMUs in ``fmu_dir``."""
+def run_setup(spec: RunSpec) -> tuple:
+    """(maneuver, the estimator's flat parameters, drawn world values) of ``spec``."""
     base = MANEUVERS[spec.rig]
     if spec.duration_s is not None:
         base = replace(base, duration_s=float(spec.duration_s))
@@ -192,6 +203,12 @@ def simulate(spec: RunSpec, fmu_dir: Path, timeout_s: float | None = None) -> tu
         if key not in flat:
             raise ValueError(f"unknown estimator parameter {key!r}")
         flat[key] = value
+    return maneuver, flat, drawn
+
+
+def simulate(spec: RunSpec, fmu_dir: Path, timeout_s: float | None = None) -> tuple:
+    """(maneuver, drawn world values, recorded result) of ``spec`` through the FMUs in ``fmu_dir``."""
+    maneuver, flat, drawn = run_setup(spec)
     with tempfile.TemporaryDirectory(prefix="campaign_run_") as tmp:
         folder = write_rig(maneuver, Path(tmp) / "rig", flat)
         injector = None

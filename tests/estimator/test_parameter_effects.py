@@ -38,9 +38,9 @@ CONTEXT: dict[str, dict[str, object]] = {
     # model for F_x instead (README deviations).
     **{name: {"fx_method": "observer"} for name in
        ("fx_kp_n_m_s_per_rad", "fx_ki_n_m_per_rad", "fx_kd_n_m_s2_per_rad", "fx_kp_ratio")},
-    # The roll channel leaves the road-rate separation off by default (roll_pitch_observer, deviation 5).
-    "roll_road_rate_filter_s": {"roll_separate_road_rate": True},
-    "roll_road_rate_deadband_rad_s": {"roll_separate_road_rate": True},
+    # The roll channel leaves its model's scale fit off by default (roll_pitch_observer, deviation 7).
+    **{f"roll_scale_{name}": {"roll_scale_prior_std": 0.15} for name in (
+        "forgetting", "min_angle_rad", "angle_noise_rad", "highpass_s", "min", "max")},
     # ė's filter feeds only K_D, which is 0 by default (the thesis leaves K_D open).
     "bank_error_rate_filter_s": {"bank_kd": 0.5},
     "grade_error_rate_filter_s": {"grade_kd": 0.5},
@@ -58,10 +58,8 @@ CONTEXT: dict[str, dict[str, object]] = {
     # recordings needs them as loose as the previous two.
     "valid_cornering_stiffness_relative_error": {"cornering_min_excited_s": 0.5, "cornering_max_relative_std": 10.0,
                                                  "cornering_max_unexplained_share": 1.0},
-    # The rear-axle tire path of the lateral velocity is off by default (lateral_velocity.py).
-    **{f"vy_axle_{name}": {"vy_axle_path": True} for name in (
-        "process_noise_m2_s3", "noise_m_s", "stiffness_floor", "max_utilisation", "utilisation_scale",
-        "error_correlation_s", "max_longitudinal_accel_m_s2", "yaw_accel_noise_m_s_per_rad_s2")},
+    # The rear-axle path's brush tire is the other choice of vy_axle_tire_model (lateral_velocity.py).
+    **{f"vy_axle_brush_{name}": {"vy_axle_tire_model": "brush"} for name in ("max_utilisation", "shape_error")},
     # The UKF's sigma-point parameters act only with method="ukf" (the default); the EKF has none.
     # The windowed slip rule's own limits act on the filter only with windowed_rule2 (they also
     # feed the gripping test, so they move the mass anyway).
@@ -74,6 +72,7 @@ INERT = {
     "fy_beta": "multiplies the central sigma point's zero deviation (linear measurement, A = I)",
 }
 CHOICES = {"fx_method": ("inverse", "observer"), "fy_method": ("ukf", "ekf"),
+           "vy_axle_tire_model": ("brush", "linear"),
            "roll_reference": ("dynamic", "static"), "pitch_reference": ("dynamic", "static")}
 
 
