@@ -76,6 +76,7 @@ _BODY_ANGLE = {  # roll and pitch
                         "scale is fitted on (removes the gyro's drift)",
     "scale_min": "least model scale",
     "scale_max": "largest model scale",
+    "scale_max_cross_accel_m_s2": "the other axis's specific force above which no sample enters the scale's fit",
 }
 
 _ROAD_ANGLE = {  # bank and grade

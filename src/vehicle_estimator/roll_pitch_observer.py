@@ -52,10 +52,16 @@ Deviations from the thesis, each to reduce error (documented here and tested):
    integrated and high-passed over ``scale_highpass_s`` (its bias drift removed), is fitted by least
    squares with forgetting, HP(∫φ̇_gyro) ≈ s⁺ HP(φ⁺) + s⁻ HP(φ⁻), on quasi-static samples (the jerk
    below its threshold: in a transient the 1-DOF model's dynamics are not the body's) where the models
-   move (``scale_min_angle_rad``) and the road is steady; the reference is s⁺ φ⁺ + s⁻ φ⁻. Two
+   move (``scale_min_angle_rad``), the road is steady and the other axis's specific force is small
+   (``scale_max_cross_accel_m_s2``: in a slalom the pitch gyro reads the lateral dynamics' pitching);
+   the reference is s⁺ φ⁺ + s⁻ φ⁻. Two
    scales because a suspension's anti-dive (braking) and anti-squat (driving) geometry take
    different shares of the longitudinal load transfer past the springs: one pitch arm describes
    neither. Over a few seconds the gyro's integral is the body's angle, whatever the model says.
+   Off by default (``scale_prior_std = 0``): on drawn data sheets it roughly halves the pitch error
+   of accelerating and braking (M1, tuning and validation sets), but on the catalogue's exact data
+   sheet the plant's brake/drive geometry pulls a scale 3–40 % off (M3's braking after its slalom:
+   0.61; M5: pitch 0.03° → 0.07° RMS), and in roll the slaloms throw the fit to its bounds.
 """
 
 from __future__ import annotations
@@ -67,7 +73,7 @@ from dataclasses import dataclass
 from vehicle_common.checks import check_ranges
 
 from .filters import FilteredDerivative, HighPass, LowPass, RecursiveLeastSquares2
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .parameters import GRAVITY_M_S2, REFERENCE_SAMPLE_S, VehicleModelParameters
 
 __all__ = ["BodyAngleGains", "BodyAngleObserver", "RollPitchObserver", "ROLL_GAINS"]
 
@@ -102,16 +108,19 @@ class BodyAngleGains:
     # |φ_m| exceeds ``substitute_fit_min_angle_rad``; 1 keeps (1, ``substitute_lead_s``)
     substitute_fit_forgetting: float = 0.999
     substitute_fit_min_angle_rad: float = 0.004
-    # The model's moment scales, learnt from the gyro (deviation 7): 1σ of the prior (the data
-    # sheet's stiffness ±15 %; 0 keeps the data sheet's model), the forgetting factor per 5 ms of
-    # their least squares, and their bounds.
-    scale_prior_std: float = 0.15
+    # The model's moment scales, learnt from the gyro (deviation 7): 1σ of the prior (0, the default,
+    # keeps the data sheet's model; 0.15 for a data sheet known to ±15 %), the forgetting factor per
+    # 5 ms of their least squares, and their bounds.
+    scale_prior_std: float = 0.0
     scale_forgetting: float = 0.9995
     scale_min_angle_rad: float = 0.002  # |high-passed model angle| below which a sample says nothing
-    scale_angle_noise_rad: float = 0.02  # a sample's error: the high-passed angles' samples are not independent
+    scale_angle_noise_rad: float = 0.02  # a 5 ms sample's error (the high-passed angles' samples are not independent)
     scale_highpass_s: float = 2.0  # high-pass of the gyro's integral and of the models' angles
     scale_min: float = 0.6
     scale_max: float = 1.6
+    # the other axis's specific force above which no sample is fitted: in a slalom the pitch gyro
+    # reads the lateral dynamics' pitching too (M5's catalogue run pulled the scales to 1.4)
+    scale_max_cross_accel_m_s2: float = 1.0
 
     RANGES = (
         ("gain_slow_per_s", 0.0, 50.0), ("gain_fast_per_s", 0.0, 50.0), ("gain_filter_per_s", 0.0, 50.0),
@@ -122,7 +131,7 @@ class BodyAngleGains:
         ("substitute_fit_forgetting", 0.9, 1.0), ("substitute_fit_min_angle_rad", 0.0, 1.0),
         ("scale_prior_std", 0.0, 1.0), ("scale_forgetting", 0.9, 1.0), ("scale_min_angle_rad", 0.0, 1.0),
         ("scale_angle_noise_rad", 1e-6, 1.0), ("scale_highpass_s", 0.05, 100.0), ("scale_min", 0.1, 1.0),
-        ("scale_max", 1.0, 10.0),
+        ("scale_max", 1.0, 10.0), ("scale_max_cross_accel_m_s2", 0.0, 100.0),
     )
 
     def __post_init__(self) -> None:
@@ -135,10 +144,9 @@ class BodyAngleGains:
 
 _HISTORY_SAMPLES = 100  # the angles of the last sound samples kept (0.5 s at 200 Hz) for a late-found fault
 
-# The roll channel's defaults: deviation 5 over a longer filter; deviation 7 off (in a slalom the
-# roll body's transients never let the quasi-static gate settle, and the tuning set's fits ran to
-# their bounds: 0.6 and 1.6 on M3).
-ROLL_GAINS = BodyAngleGains(road_rate_filter_s=1.0, substitute_lead_s=0.04, scale_prior_std=0.0)
+# The roll channel's defaults: deviation 5 over a longer filter (deviation 7 is off in both channels
+# by default, see the module docstring).
+ROLL_GAINS = BodyAngleGains(road_rate_filter_s=1.0, substitute_lead_s=0.04)
 
 
 class BodyAngleObserver:
@@ -228,10 +236,13 @@ class BodyAngleObserver:
         # Quasi-static samples only: in a transient the body's and the 1-DOF model's dynamics differ
         # (overshoot, damping), and fitting those would bias the scale by their mismatch.
         if self.slow and abs(phi_pos) + abs(phi_neg) >= gns.scale_min_angle_rad:
-            self.scale_fit.step(measured, phi_pos, phi_neg, dt)
+            # ``scale_angle_noise_rad`` is per 5 ms sample: weighted by the step over 5 ms, a second
+            # of samples carries the same information at any sample rate
+            w = math.sqrt(dt / REFERENCE_SAMPLE_S)
+            self.scale_fit.step(w * measured, w * phi_pos, w * phi_neg, dt)
 
     def step(self, rate: float, accel: float, mass: float, dt: float, *, adapt_bias: bool = True,
-             rate_substituted: bool = False, faulty_for_s: float = 0.0) -> float:
+             rate_substituted: bool = False, faulty_for_s: float = 0.0, cross_accel: float = 0.0) -> float:
         """Advance with the measured body-axis rate [rad/s], the specific force [m/s²] driving the
         angle, the identified mass [kg]; return the angle estimate [rad]. ``adapt_bias`` false
         freezes the gyro-bias state (the road is turning the frame: its rate is not a bias).
@@ -259,7 +270,9 @@ class BodyAngleObserver:
         k1 = gns.gain_slow_per_s if (self.slow or self.recovery_time > 0.0) else gns.gain_fast_per_s
         unexplained = self.unexplained_rate.step(rate - self.bias - self.model_rate, dt)
         band = gns.road_rate_deadband_rad_s
-        if gns.separate_road_rate and abs(unexplained) > band:
+        # (not while the gyro is substituted or the estimate re-converges after it: that rate is
+        # the estimate's own)
+        if gns.separate_road_rate and abs(unexplained) > band and not rate_substituted and self.recovery_time <= 0.0:
             self.road_rate = unexplained - math.copysign(band, unexplained)
         else:
             self.road_rate = 0.0
@@ -289,7 +302,7 @@ class BodyAngleObserver:
                     and abs(self.model_angle) > gns.substitute_fit_min_angle_rad):
                 fit.step(self.angle, self.model_angle, self.model_rate, dt)
         if (adapt_bias and not rate_substituted and self.recovery_time <= 0.0 and gns.scale_prior_std > 0.0
-                and gns.reference == "dynamic"):
+                and gns.reference == "dynamic" and abs(cross_accel) <= gns.scale_max_cross_accel_m_s2):
             self._fit_scale(rate - self.bias - self.road_rate, dt)
         if self.slow and adapt_bias and not rate_substituted and gns.bias_gain_per_s2 > 0.0:  # a gyro's bias
             bias = self.bias - dt * gns.bias_gain_per_s2 * error
@@ -338,9 +351,10 @@ class RollPitchObserver:
         r_frame = cph * z1
         q_rel, r_rel = pitch_rate - q_frame, yaw_rate - r_frame
         phi = self.roll.step(roll_rate - p_frame, ay, mass, dt, adapt_bias=adapt_roll_bias,
-                             rate_substituted=roll_rate_substituted, faulty_for_s=roll_faulty_for_s)
+                             rate_substituted=roll_rate_substituted, faulty_for_s=roll_faulty_for_s, cross_accel=ax)
         theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt, adapt_bias=adapt_pitch_bias,
-                                rate_substituted=pitch_rate_substituted, faulty_for_s=pitch_faulty_for_s)
+                                rate_substituted=pitch_rate_substituted, faulty_for_s=pitch_faulty_for_s,
+                                cross_accel=ay)
         return phi, theta
 
     @property

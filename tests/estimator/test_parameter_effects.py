@@ -38,9 +38,10 @@ CONTEXT: dict[str, dict[str, object]] = {
     # model for F_x instead (README deviations).
     **{name: {"fx_method": "observer"} for name in
        ("fx_kp_n_m_s_per_rad", "fx_ki_n_m_per_rad", "fx_kd_n_m_s2_per_rad", "fx_kp_ratio")},
-    # The roll channel leaves its model's scale fit off by default (roll_pitch_observer, deviation 7).
-    **{f"roll_scale_{name}": {"roll_scale_prior_std": 0.15} for name in (
-        "forgetting", "min_angle_rad", "angle_noise_rad", "highpass_s", "min", "max")},
+    # The body models' scale fit is off by default (roll_pitch_observer, deviation 7).
+    **{f"{axis}_scale_{name}": {f"{axis}_scale_prior_std": 0.15} for axis in ("roll", "pitch") for name in (
+        "forgetting", "min_angle_rad", "angle_noise_rad", "highpass_s", "min", "max",
+        "max_cross_accel_m_s2")},
     # ė's filter feeds only K_D, which is 0 by default (the thesis leaves K_D open).
     "bank_error_rate_filter_s": {"bank_kd": 0.5},
     "grade_error_rate_filter_s": {"grade_kd": 0.5},
