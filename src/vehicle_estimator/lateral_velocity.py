@@ -256,7 +256,6 @@ class LateralVelocityEstimator:
         self.bank = 0.0
         self.variance = 1.0  # of v̂_y [m²/s²] (the rear-axle path's Kalman filter)
         self.vy_axle = 0.0
-        self._alpha = 0.0  # the brush path's last rear slip angle [rad]
 
     @property
     def slip_velocity(self) -> list[float]:
@@ -358,10 +357,10 @@ class LateralVelocityEstimator:
         lr = self.vehicle.cog_to_rear_axle_m
         relative = max(rear_stiffness_relative_std, g.axle_stiffness_floor)
         if g.axle_tire_model == "brush":
-            spread = self._brush_spread(vx, fyr, fzr, rear_stiffness, relative, fx_rear, mu, mu_std, fy_rear_std)
-            if spread is None:
+            brush = self._brush_slip(vx, fyr, fzr, rear_stiffness, relative, fx_rear, mu, mu_std, fy_rear_std)
+            if brush is None:
                 return  # at or past the peak: the force no longer tells the slip
-            alpha_r = self._alpha
+            alpha_r, spread = brush
         else:
             force = math.hypot(fx_rear, fyr)  # combined slip: driving or braking force uses the tire's grip too
             if force > g.axle_max_utilisation * fzr:
@@ -388,9 +387,9 @@ class LateralVelocityEstimator:
         self.covariance_vy_lever = p12 - k1 * ph2
         self.lever_arm_variance = p22 - k2 * ph2
 
-    def _brush_spread(self, vx: float, fyr: float, fzr: float, stiffness: float, relative: float, fx_rear: float,
-                      mu: float, mu_std: float, fy_rear_std: float) -> float | None:
-        """1σ [m/s] of the brush path's v_x α_r (``rear_slip_angle``, kept in ``_alpha``), or None
+    def _brush_slip(self, vx: float, fyr: float, fzr: float, stiffness: float, relative: float, fx_rear: float,
+                    mu: float, mu_std: float, fy_rear_std: float) -> tuple[float, float] | None:
+        """The brush path's α_r (``rear_slip_angle``) and the 1σ [m/s] of v_x α_r, or None
         beyond ``axle_brush_max_utilisation``: the stiffness's relative error on α, the friction's
         1σ (α at μ − σ_μ), the force estimate's 1σ through the tire's local slope dα/dF =
         1 / (C (1 − u)^(2/3)), and ``axle_brush_shape_error`` of the saturation correction."""
@@ -404,9 +403,8 @@ class LateralVelocityEstimator:
         alpha_mu = rear_slip_angle(fyr, fzr, stiffness, max(mu - mu_std, 0.05), fx_rear)
         if alpha is None or alpha_mu is None:
             return None
-        self._alpha = alpha
         u = abs(fyr) / available
         slope = 1.0 / (stiffness * (1.0 - u) ** (2.0 / 3.0))
         linear = fyr / stiffness
-        return vx * math.sqrt((alpha * relative) ** 2 + (alpha - alpha_mu) ** 2 + (slope * fy_rear_std) ** 2
-                              + (g.axle_brush_shape_error * (alpha - linear)) ** 2)
+        return alpha, vx * math.sqrt((alpha * relative) ** 2 + (alpha - alpha_mu) ** 2 + (slope * fy_rear_std) ** 2
+                                     + (g.axle_brush_shape_error * (alpha - linear)) ** 2)

@@ -168,7 +168,7 @@ class BodyAngleObserver:
                                                      gains.substitute_fit_forgetting, p_max=1.0,
                                                      theta_min=(0.5, 0.0), theta_max=(1.5, 0.15))
         # The moment scales (s⁺, s⁻) of the model driven by a positive and a negative moment
-        # (deviation 7), fitted on the gyro rate for noise of unit variance over the rate noise
+        # (deviation 7); the RLS covariance is for unit noise: the prior's variance over a sample's
         p0 = (gains.scale_prior_std / gains.scale_angle_noise_rad) ** 2 if gains.scale_prior_std > 0.0 else 1.0
         self.scale_fit = RecursiveLeastSquares2((1.0, 1.0), p0, gains.scale_forgetting, p_max=2.0 * p0,
                                                 theta_min=(gains.scale_min, gains.scale_min),
