@@ -10,7 +10,7 @@ the campaign summary's target lines and the run counts the method's targets are 
 
     python benchmarks/tune_on_worlds.py standard --set tuning [--rigs M5 M6] [--param vy_axle_path=0]
     python benchmarks/tune_on_worlds.py faults --set tuning --rigs M3
-    python benchmarks/tune_on_worlds.py standard --set tuning --rigs M3 M5 --known-lever-arm  # a diagnosis
+    python benchmarks/tune_on_worlds.py standard --set validation --known-imu-position  # a diagnosis
 
 The libraries are not bit-identical to the FMU rigs (the master's step order and the FMUs' input
 handling differ by a step): the campaign through the FMUs has the final word.
@@ -54,16 +54,10 @@ def plant_run(spec: RunSpec, cache: Path) -> tuple:
     return maneuver, flat, drawn, run
 
 
-def estimator_result(run: dict, flat: dict, faults: tuple | None, seed: int,
-                     known_lever_arm_m: float | None = None) -> dict[str, np.ndarray]:
+def estimator_result(run: dict, flat: dict, faults: tuple | None, seed: int) -> dict[str, np.ndarray]:
     """The estimator library on the recorded (and, with ``faults``, faulted) sensors, named as the
-    SSP master names a rig's recorded signals. ``known_lever_arm_m``: a diagnosis, not a setting —
-    the lateral-velocity filter starts from the world's true IMU distance ahead of the COG with no
-    uncertainty (what v_y would be if that distance were known)."""
+    SSP master names a rig's recorded signals."""
     estimator = IntegratedEstimator(parameters_from_flat(flat))
-    if known_lever_arm_m is not None:
-        estimator.lateral_velocity.lever_arm = known_lever_arm_m
-        estimator.lateral_velocity.lever_arm_variance = 0.0
     injector = None
     if faults:
         from vehicle_rigs.fault_injection import FaultInjector
@@ -87,7 +81,7 @@ def estimator_result(run: dict, flat: dict, faults: tuple | None, seed: int,
 
 
 def job(args: tuple[RunSpec, dict, Path, bool]) -> dict:
-    spec, overrides, cache, known_lever_arm = args
+    spec, overrides, cache, known_imu_position = args
     row = row_head(spec, "library")
     maneuver, flat, drawn, run = plant_run(spec, cache)
     for key, value in overrides.items():
@@ -95,15 +89,17 @@ def job(args: tuple[RunSpec, dict, Path, bool]) -> dict:
             raise SystemExit(f"unknown estimator parameter {key!r}")
         current = flat[key]
         flat[key] = (value in ("1", "true", "True")) if isinstance(current, bool) else type(current)(value)
+    if known_imu_position:  # a diagnosis, not a setting: the campaigns keep the mounting unknown
+        for axis in "xyz":
+            flat[f"imu_position_{axis}_m"] = getattr(maneuver.sensors, f"imu_position_{axis}_m")
     seed = maneuver.sensors.seed
-    lever_arm = float(drawn.get("sensor_imu_position_x_m", 0.0)) if known_lever_arm else None
-    result = estimator_result(run, flat, spec.fault_list() if spec.faults else None, seed, lever_arm)
+    result = estimator_result(run, flat, spec.fault_list() if spec.faults else None, seed)
     clean = None
     if spec.faults:
         key = (repr(replace(spec, faults=None)), repr(sorted(overrides.items())))
         if key not in _CLEAN:
             _CLEAN.clear()  # one world at a time: the campaign lists a world's fault runs together
-            _CLEAN[key] = estimator_result(run, flat, None, seed, lever_arm)
+            _CLEAN[key] = estimator_result(run, flat, None, seed)
         clean = _CLEAN[key]
     return score_into(row, spec, maneuver, drawn, result, clean)
 
@@ -124,8 +120,8 @@ def main() -> int:
     parser.add_argument("--rigs", nargs="*", help="only these rigs")
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                         help="an estimator parameter (flat name) for every run")
-    parser.add_argument("--known-lever-arm", action="store_true",
-                        help="diagnosis: give the v_y filter each world's true IMU distance ahead of the COG")
+    parser.add_argument("--known-imu-position", action="store_true",
+                        help="diagnosis: each world's true IMU mounting position on the estimator's data sheet")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--cache", type=Path, default=Path("results/library_cache"))
     parser.add_argument("--summary", type=Path, help="write the campaign summary here")
@@ -135,7 +131,7 @@ def main() -> int:
     specs = [s for s in campaign.runs if not args.rigs or s.rig in args.rigs]
     overrides = dict(p.split("=", 1) for p in args.param)
     with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(job, [(s, overrides, args.cache, args.known_lever_arm) for s in specs], chunksize=8))
+        rows = list(pool.map(job, [(s, overrides, args.cache, args.known_imu_position) for s in specs], chunksize=8))
     campaign = replace(campaign, runs=tuple(specs))
     text = summarize(rows, campaign)
     if args.summary:

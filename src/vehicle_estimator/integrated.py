@@ -32,6 +32,7 @@ from .estimator_parameters import EstimatorParameters, static_wheel_loads
 from .fault_substitution import AY, LATERAL, PITCH_RATE, ROLL_RATE, YAW_RATE, LateralFaultRecovery, substitute_inputs
 from .filters import LowPass
 from .gyro_calibration import StandstillGyroCalibration
+from .imu_mounting import ImuMountCorrection
 from .input_guard import ACCELEROMETER, GYROSCOPE, InputGuard
 from .interface import (
     FROZEN_SHIFT,
@@ -88,6 +89,7 @@ class IntegratedEstimator:
         self.params = p = params or EstimatorParameters()
         v = p.vehicle
         self.guard = InputGuard(p.guard)
+        self.imu_mount = ImuMountCorrection((v.imu_position_x_m, v.imu_position_y_m, v.imu_position_z_m))
         self.ax_lowpass = LowPass(STANDSTILL_AX_CUTOFF_HZ)
         self.roll_pitch = RollPitchObserver(v, p.roll, p.pitch)
         self.longitudinal_force = LongitudinalForceObserver(v, p.longitudinal_force)
@@ -105,7 +107,7 @@ class IntegratedEstimator:
         self.lateral_recovery = LateralFaultRecovery(p.single_track.min_speed_m_s)
         self.uncertainty = OutputUncertainty(v, p.sensor_spec, p.datasheet_spread, p.validity, p.error_model)
         self._block_states = BlockStates()  # what the uncertainty reads of the blocks, refilled each step
-        self._blocks = (self.uncertainty, self.roll_pitch, self.longitudinal_force,
+        self._blocks = (self.imu_mount, self.uncertainty, self.roll_pitch, self.longitudinal_force,
                         self.vertical_force, self.lateral_force,
                         self.longitudinal_velocity, self.lateral_velocity, self.road, self.mass_identification,
                         self.gyro_calibration, self.cornering_stiffness, self.road_friction, self.health,
@@ -212,13 +214,20 @@ class IntegratedEstimator:
     def _calibrated_imu(self, x: list[float], accel_bias: float, standing: bool, bad: int,
                         dt: float) -> tuple[list[float], tuple[float, float, float]]:
         """``[a_x, a_y, a_z, p, q, r]`` with the identified a_x bias and the gyro biases found at
-        standstill removed (the gyros read their biases there), and those gyro biases."""
-        gyro_ok = not (bad | self.health.implausible) & _GYROSCOPE  # the plausibility verdict of the last step
+        standstill removed (the gyros read their biases there), the specific force moved from the
+        IMU's mounting position to the COG (``imu_mounting``), and those gyro biases."""
+        gyro_bad = bad | self.health.implausible  # the plausibility verdict of the last step
+        gyro_ok = not gyro_bad & _GYROSCOPE
         p_rate, q_rate, r_rate = x[INPUT_ROLL_RATE], x[INPUT_PITCH_RATE], x[INPUT_YAW_RATE]
         biases = self.gyro_calibration.step((p_rate, q_rate, r_rate), standing and gyro_ok, dt)
         p_bias, q_bias, r_bias = biases
-        return [x[INPUT_AX] - accel_bias, x[INPUT_AY], x[INPUT_AZ], p_rate - p_bias, q_rate - q_bias,
-                r_rate - r_bias], biases
+        rates = (p_rate - p_bias, q_rate - q_bias, r_rate - r_bias)
+        accel = (x[INPUT_AX], x[INPUT_AY], x[INPUT_AZ])
+        if self.imu_mount.active:
+            accel = self.imu_mount.step(accel, rates, (not gyro_bad & (1 << INPUT_ROLL_RATE),
+                                                       not gyro_bad & (1 << INPUT_PITCH_RATE),
+                                                       not gyro_bad & (1 << INPUT_YAW_RATE)), dt)
+        return [accel[0] - accel_bias, accel[1], accel[2], *rates], biases
 
     def _plausibility(self, x: list[float], imu: list[float], bad: int, dt: float) -> int:
         """The inputs the other sensors contradict (``sensor_health``), judged on the guard's

@@ -40,8 +40,9 @@ Rear-axle tire path (deviation, ``axle_path``; see ``step``): v_y = l_r ψ̇ −
 unsteered axle's force, α_r = F_yr / C_r (``axle_tire_model = "linear"``) or the brush tire's slip
 for that force on the identified stiffness and road friction (``"brush"``, ``rear_slip_angle``:
 usable up to the limit, its error growing with the tire's falling slope), fused with the kinematic
-path by a Kalman filter. The filter's second state is the IMU's distance x ahead of the COG
-(deviation): the accelerometer reads a_y,COG + x ψ̈, so Eq. 3-61 integrates v_y + x ψ̇, and the tire
+path by a Kalman filter. The filter's second state is the IMU's distance x ahead of the COG beyond
+what the data sheet's mounting position has taken out (``imu_mounting``; deviation): the
+accelerometer then reads a_y,COG + x ψ̈, so Eq. 3-61 integrates v_y + x ψ̇, and the tire
 path, which measures v_y at the COG, sees the difference wherever the yaw rate moves
 (``imu_lever_arm_std_m``; its information is weak where the tire path's own error is large: a
 stiffness error looks much like a lever arm in a slalom).

@@ -119,6 +119,10 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "air_density_kg_m3": "air density (1.205 at 20 °C, sea level)",
         "rolling_resistance_coefficient": "tire rolling-resistance coefficient (dimensionless, force per load)",
         "steering_ratio": "steering-wheel angle divided by road-wheel angle (dimensionless)",
+        "imu_position_x_m": "IMU mounting position ahead of the COG (body x); its accelerometers' rotation terms "
+                            "are taken out with it (0: at the COG or not known)",
+        "imu_position_y_m": "IMU mounting position left of the COG (body y)",
+        "imu_position_z_m": "IMU mounting position above the COG (body z)",
     },
     "roll": _BODY_ANGLE,
     "pitch": _BODY_ANGLE,
@@ -217,8 +221,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
                                       "sqrt((mu F_z)² - F_x²), beyond which the rear-axle path is not used",
         "axle_brush_shape_error": "brush tire: relative error of its saturation correction (the brush shape "
                                   "is not the real tire's)",
-        "imu_lever_arm_std_m": "1σ of the IMU's unknown distance ahead of the COG, learnt by the rear-axle path's "
-                               "filter (0: the IMU is taken to sit at the COG)",
+        "imu_lever_arm_std_m": "1σ of the IMU's distance ahead of the data sheet's imu_position_x_m, learnt by the "
+                               "rear-axle path's filter (0: the data sheet's position is taken as exact)",
         "imu_lever_arm_limit_m": "bound on the learnt IMU distance ahead of the COG",
     },
     "bank": _ROAD_ANGLE,

@@ -60,6 +60,12 @@ class VehicleModelParameters:
     air_density_kg_m3: float = 1.205
     rolling_resistance_coefficient: float = 0.012  # γ of Eq. 4-23
     steering_ratio: float = 16.0  # steering-wheel angle / road-wheel angle (parallel steering)
+    # Where the IMU is mounted relative to the COG (body axes: ahead, left, up). Its accelerometers
+    # read the COG's specific force plus ω̇ × r + ω × (ω × r); the estimator takes those out
+    # (``imu_mounting``). 0: at the COG, or the position is not known.
+    imu_position_x_m: float = 0.0
+    imu_position_y_m: float = 0.0
+    imu_position_z_m: float = 0.0
 
     RANGES = (
         ("mass_kg", 100.0, 20000.0),
@@ -83,6 +89,9 @@ class VehicleModelParameters:
         ("air_density_kg_m3", 0.5, 2.0),
         ("rolling_resistance_coefficient", 0.0, 0.1),
         ("steering_ratio", 1.0, 50.0),
+        ("imu_position_x_m", -3.0, 3.0),
+        ("imu_position_y_m", -1.5, 1.5),
+        ("imu_position_z_m", -1.5, 1.5),
     )
 
     def __post_init__(self) -> None:
