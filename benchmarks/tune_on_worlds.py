@@ -10,7 +10,11 @@ the campaign summary's target lines and the run counts the method's targets are 
 
     python benchmarks/tune_on_worlds.py standard --set tuning [--rigs M5 M6] [--param vy_axle_path=0]
     python benchmarks/tune_on_worlds.py faults --set tuning --rigs M3
-    python benchmarks/tune_on_worlds.py standard --set validation --known-imu-position  # a diagnosis
+    python benchmarks/tune_on_worlds.py standard --set validation --known-imu-position
+    python benchmarks/tune_on_worlds.py standard --set validation --exact-datasheet --known-imu-position
+
+The last two are diagnoses, not settings: with the world's true IMU mounting, and with its car's data
+sheet without the drawn errors, what is left is the method's (and the sensors' noise and offsets).
 
 The libraries are not bit-identical to the FMU rigs (the master's step order and the FMUs' input
 handling differ by a step): the campaign through the FMUs has the final word.
@@ -31,10 +35,12 @@ import numpy as np
 from vehicle_estimator import IntegratedEstimator, SensorSample
 from vehicle_estimator.flat_parameters import parameters_from_flat
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
+from vehicle_plant.parameters import VEHICLES
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.campaign import load_campaign, resolve_campaign
 from vehicle_rigs.campaign_runs import RunSpec, row_head, run_setup, score_into
 from vehicle_rigs.campaign_summary import summarize, target_results
+from vehicle_rigs.worlds import datasheet
 
 DT = 0.005
 
@@ -80,8 +86,8 @@ def estimator_result(run: dict, flat: dict, faults: tuple | None, seed: int) -> 
     return result
 
 
-def job(args: tuple[RunSpec, dict, Path, bool]) -> dict:
-    spec, overrides, cache, known_imu_position = args
+def job(args: tuple[RunSpec, dict, Path, bool, bool]) -> dict:
+    spec, overrides, cache, known_imu_position, exact_datasheet = args
     row = row_head(spec, "library")
     maneuver, flat, drawn, run = plant_run(spec, cache)
     for key, value in overrides.items():
@@ -89,9 +95,13 @@ def job(args: tuple[RunSpec, dict, Path, bool]) -> dict:
             raise SystemExit(f"unknown estimator parameter {key!r}")
         current = flat[key]
         flat[key] = (value in ("1", "true", "True")) if isinstance(current, bool) else type(current)(value)
-    if known_imu_position:  # a diagnosis, not a setting: the campaigns keep the mounting unknown
+    # Diagnoses, not settings: the campaigns keep the mounting unknown and the data sheet drawn.
+    if known_imu_position:
         for axis in "xyz":
             flat[f"imu_position_{axis}_m"] = getattr(maneuver.sensors, f"imu_position_{axis}_m")
+    if exact_datasheet and "vehicle" in drawn:
+        exact = datasheet(VEHICLES[str(drawn["vehicle"])])  # the nominal car's: its payload stays unknown
+        flat.update({k: v for k, v in exact.scalar_parameters().items() if not k.startswith("imu_position")})
     seed = maneuver.sensors.seed
     result = estimator_result(run, flat, spec.fault_list() if spec.faults else None, seed)
     clean = None
@@ -122,6 +132,8 @@ def main() -> int:
                         help="an estimator parameter (flat name) for every run")
     parser.add_argument("--known-imu-position", action="store_true",
                         help="diagnosis: each world's true IMU mounting position on the estimator's data sheet")
+    parser.add_argument("--exact-datasheet", action="store_true",
+                        help="diagnosis: each world's car's data sheet without the drawn errors (payload unknown)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--cache", type=Path, default=Path("results/library_cache"))
     parser.add_argument("--summary", type=Path, help="write the campaign summary here")
@@ -131,7 +143,8 @@ def main() -> int:
     specs = [s for s in campaign.runs if not args.rigs or s.rig in args.rigs]
     overrides = dict(p.split("=", 1) for p in args.param)
     with ProcessPoolExecutor(args.workers) as pool:
-        rows = list(pool.map(job, [(s, overrides, args.cache, args.known_imu_position) for s in specs], chunksize=8))
+        jobs = [(s, overrides, args.cache, args.known_imu_position, args.exact_datasheet) for s in specs]
+        rows = list(pool.map(job, jobs, chunksize=8))
     campaign = replace(campaign, runs=tuple(specs))
     text = summarize(rows, campaign)
     if args.summary:

@@ -173,9 +173,9 @@ class IntegratedEstimator:
         ax, ay, az, p_rate, q_rate, r_rate = imu
         prev_mass = prev.mass
         # 5. the blocks of thesis Figure 1.2, each on the others' outputs of the last step
-        roll, pitch = self._body_angles(imu, ax_road, ay_road, bad, dt)
+        roll, pitch = self._body_angles(imu, ax_road, ay_road, standing, bad, dt)
         fx = self.longitudinal_force.step(omega, torque, prev.fz, dt, usable)
-        fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, prev_mass)
+        fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, prev_mass, self.roll_pitch.trim_moments)
         fy = self.lateral_force.step(ax_road, ay_road, r_rate, delta, prev.vx, prev.fx, prev.fz, prev_mass, dt)
         vx = self.longitudinal_velocity.step(ax_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable,
                                              torque)
@@ -265,11 +265,13 @@ class IntegratedEstimator:
             ax_road, ay_road, _, _ = road_plane_specific_force(imu[0], imu[1], imu[2], prev.roll, prev.pitch)
         return imu, delta, ax_road, ay_road, model_vy_change
 
-    def _body_angles(self, imu: list[float], ax_road: float, ay_road: float, bad: int,
+    def _body_angles(self, imu: list[float], ax_road: float, ay_road: float, standing: bool, bad: int,
                      dt: float) -> tuple[float, float]:
         """Roll and pitch (thesis 3.1). Gyro biases are learnt only while the road observer sees
         the bank (roll) or grade (pitch) steady: a road turning the frame would otherwise be
-        learnt as a bias (and then integrated into the road)."""
+        learnt as a bias (and then integrated into the road). While the car stands, the change of
+        its body-axis a_x, a_y is the static trim of a load changed (unless the accelerometer is
+        bad or substituted)."""
         guard = self.guard
         return self.roll_pitch.step(imu[3], imu[4], imu[5], ax_road, ay_road, self.output.mass, dt,
                                     adapt_roll_bias=self.road.bank_steady,
@@ -277,7 +279,9 @@ class IntegratedEstimator:
                                     roll_rate_substituted=bool(bad & ROLL_RATE),
                                     pitch_rate_substituted=bool(bad & PITCH_RATE),
                                     roll_faulty_for_s=guard.frozen_for_s(INPUT_ROLL_RATE),
-                                    pitch_faulty_for_s=guard.frozen_for_s(INPUT_PITCH_RATE))
+                                    pitch_faulty_for_s=guard.frozen_for_s(INPUT_PITCH_RATE),
+                                    body_accel=(imu[0], imu[1]), wheels_stopped=self.wheels_stopped_time > 0.0,
+                                    standing=standing and not bad & _ACCELEROMETER)
 
     def _lateral_velocity(self, ay_road: float, r_rate: float, delta: float, omega: list[float], bad: int,
                           model_vy_change: float, dt: float) -> float:
@@ -368,6 +372,7 @@ class IntegratedEstimator:
         states.friction_model_std = friction.brush_model_std
         states.friction_age_s = friction.since_evidence
         states.gyros_calibrated = self.gyro_calibration.calibrated
+        states.trim_moments = self.roll_pitch.trim_moments
         roll_unexplained, pitch_unexplained = self.roll_pitch.unexplained_rates
         return self.uncertainty.step(out, ax_road, ay_road, (roll_unexplained, pitch_unexplained, r_rate), states)
 

@@ -77,6 +77,11 @@ _BODY_ANGLE = {  # roll and pitch
     "scale_min": "least model scale",
     "scale_max": "largest model scale",
     "scale_max_cross_accel_m_s2": "the other axis's specific force above which no sample enters the scale's fit",
+    "standstill_trim": "a change of the body's tilt while the wheels stand is the static trim of a load changed "
+                       "there (the model's angle plus the trim is the reference; false: the model's alone)",
+    "trim_deadband_rad": "a change of the standing tilt below this is taken for the accelerometer's noise and drift, "
+                         "not a load",
+    "trim_max_rad": "a change of the standing tilt beyond this is no load (the stop's first mean restarts)",
 }
 
 _ROAD_ANGLE = {  # bank and grade
@@ -291,6 +296,9 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "enabled": "true: the gyro offsets are measured while the car stands still",
         "time_constant_s": "time constant of the averaging window",
         "limit_rad_s": "largest gyro offset accepted",
+        "reject_rad_s": "a standing sample this far from the offset is the body turning (a load changing), not "
+                        "averaged",
+        "settle_s": "standing time averaged before any sample is rejected",
     },
     "cornering": {
         "initial_per_load_per_rad": "cornering stiffness per axle load before identification [1/rad]",
@@ -415,6 +423,7 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "fy_per_yaw_moment": "growth of F_y's sigma per N of I_zz |yaw acceleration| / wheelbase",
         "fz_floor_n": "least sigma of each F_z",
         "fz_per_accel_kg": "growth of F_z's sigma per m/s² of |a_x| + |a_y| (suspension dynamics) [N per m/s²]",
+        "fz_per_trim_moment": "relative error of the load a static trim's moment moves between and across the axles",
         "mass_covariance_scale": "factor on the least squares' own sigma of the mass",
         "mass_floor_relative": "least relative sigma of the mass while identifying",
         "mass_converged_floor_relative": "least relative sigma of the mass once the identification has stopped",

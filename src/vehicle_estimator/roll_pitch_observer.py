@@ -62,6 +62,19 @@ Deviations from the thesis, each to reduce error (documented here and tested):
    of accelerating and braking (M1, tuning and validation sets), but on the catalogue's exact data
    sheet the plant's brake/drive geometry pulls a scale 3–40 % off (M3's braking after its slalom:
    0.61; M5: pitch 0.03° → 0.07° RMS), and in roll the slaloms throw the fit to its bounds.
+8. Static trim from a load changed at a stop (not in the thesis, whose model knows one load): a
+   payload of weight W at x_p ahead of and y_p left of the COG tilts the body by a static
+   θ₀ = W x_p / K_θ (nose down) and φ₀ = −W y_p / K_φ (right side down), which the 1-DOF model,
+   driven by the specific force, never predicts: three passengers and luggage behind the COG pitch
+   an SUV 0.45° nose up, the observer pulls the estimate back to the model's 0 within a second
+   and keeps it 0.5° off for the rest of the journey. While the wheels stand the road cannot turn,
+   so every change of the accelerometer's tilt is the body's: θ₀ changes by −Δa_x / g and φ₀ by
+   Δa_y / g (body-axis specific force, ``StandstillTrim``: a 1 s mean, ending 0.25 s before the
+   sample so that a launch's first motion is not in it, against the stop's first such mean;
+   changes below ``trim_deadband_rad`` are the accelerometer's noise and drift, not a load). The
+   reference is the model's angle plus the trim, and while the wheels stand no gyro rate is taken
+   for the road's (deviation 5 would take the loading's rate for a ramp). The trim is also the
+   payload's moment K θ₀ that moves load between the axles (``vertical_force``).
 """
 
 from __future__ import annotations
@@ -121,6 +134,12 @@ class BodyAngleGains:
     # the other axis's specific force above which no sample is fitted: in a slalom the pitch gyro
     # reads the lateral dynamics' pitching too (M5's catalogue run pulled the scales to 1.4)
     scale_max_cross_accel_m_s2: float = 1.0
+    # the static trim from a load changed at a stop (deviation 8); False keeps the model's zero
+    standstill_trim: bool = True
+    # a change of the standing tilt below this is not a load: 4σ of the difference of two 1 s means
+    # of a 0.05 m/s²-noise accelerometer at 200 Hz (0.02 m/s²)
+    trim_deadband_rad: float = 0.002
+    trim_max_rad: float = 0.035  # a change beyond this is no load (2°: 500 kg 1.5 m behind an SUV's COG is 1.5°)
 
     RANGES = (
         ("gain_slow_per_s", 0.0, 50.0), ("gain_fast_per_s", 0.0, 50.0), ("gain_filter_per_s", 0.0, 50.0),
@@ -131,7 +150,8 @@ class BodyAngleGains:
         ("substitute_fit_forgetting", 0.9, 1.0), ("substitute_fit_min_angle_rad", 0.0, 1.0),
         ("scale_prior_std", 0.0, 1.0), ("scale_forgetting", 0.9, 1.0), ("scale_min_angle_rad", 0.0, 1.0),
         ("scale_angle_noise_rad", 1e-6, 1.0), ("scale_highpass_s", 0.05, 100.0), ("scale_min", 0.1, 1.0),
-        ("scale_max", 1.0, 10.0), ("scale_max_cross_accel_m_s2", 0.0, 100.0),
+        ("scale_max", 1.0, 10.0), ("scale_max_cross_accel_m_s2", 0.0, 100.0), ("trim_deadband_rad", 0.0, 0.1),
+        ("trim_max_rad", 0.0, 0.5),
     )
 
     def __post_init__(self) -> None:
@@ -142,11 +162,78 @@ class BodyAngleGains:
             raise ValueError(f"body-angle gain reference={self.reference!r} must be 'dynamic' or 'static'")
 
 
+# A standing body turning faster than this is a load changing (5σ of a 0.002 rad/s gyro's noise);
+# the trim's mean needs its window and delay (1.25 s) after it to see the new load.
+TURNING_RATE_RAD_S = 0.01
+TURNING_HOLD_S = 2.0
+
 _HISTORY_SAMPLES = 100  # the angles of the last sound samples kept (0.5 s at 200 Hz) for a late-found fault
 
 # The roll channel's defaults: deviation 5 over a longer filter (deviation 7 is off in both channels
 # by default, see the module docstring).
 ROLL_GAINS = BodyAngleGains(road_rate_filter_s=1.0, substitute_lead_s=0.04)
+
+
+class StandstillTrim:
+    """The body's static angle from a load changed while the wheels stand (deviation 8).
+
+    ``step`` takes the body-axis specific force that tilts with the angle (a_y for roll, a_x for
+    pitch; ``sign`` +1/−1 as the observer's) on every sample; while the car stands its mean over
+    ``WINDOW_S``, ending ``DELAY_S`` before the sample, is compared with the stop's first such mean,
+    and the trim is the angle it had when the stop began plus sign × the change / g (changes below
+    the dead band dropped; one beyond ``max_rad`` restarts from the new level: no load tilts a car
+    that far, the first mean was not a standing car's). Between stops, and while the body rocks (the
+    standstill test fails), the trim holds."""
+
+    WINDOW_S = 1.0  # the mean's length: 200 samples of a 0.05 m/s²-noise accelerometer, 0.02° of noise
+    DELAY_S = 0.25  # the last samples before the standstill test fails may hold a launch's first pitch
+
+    def __init__(self, sign: float, deadband_rad: float, max_rad: float) -> None:
+        self.sign, self.deadband_rad, self.max_rad = sign, deadband_rad, max_rad
+        self.reset()
+
+    def reset(self) -> None:
+        self.angle = 0.0  # θ₀ (φ₀) [rad]
+        self.stop_angle = 0.0  # the trim when this stop's first mean was taken
+        self.reference: float | None = None  # that mean [m/s²]
+        self._clear()
+
+    def _clear(self) -> None:
+        self.recent: deque[tuple[float, float]] = deque()  # (specific force, dt), the last DELAY_S
+        self.window: deque[tuple[float, float]] = deque()  # the WINDOW_S before them
+        self.recent_s = self.window_s = self.window_sum = 0.0
+
+    def step(self, accel: float, wheels_stopped: bool, standing: bool, dt: float) -> float:
+        if not (wheels_stopped and standing):  # rolling, or the body rocking: the means need it steady
+            if not wheels_stopped:
+                self.reference = None
+            if self.recent or self.window:
+                self._clear()
+            return self.angle
+        self.recent.append((accel, dt))
+        self.recent_s += dt
+        while self.recent_s > self.DELAY_S + 1e-9:
+            a, h = self.recent.popleft()
+            self.recent_s -= h
+            self.window.append((a, h))
+            self.window_s += h
+            self.window_sum += a * h
+        while self.window_s > self.WINDOW_S + 1e-9:
+            a, h = self.window.popleft()
+            self.window_s -= h
+            self.window_sum -= a * h
+        if self.window_s < self.WINDOW_S - 1e-9:
+            return self.angle
+        level = self.window_sum / self.window_s
+        if self.reference is None:
+            self.reference, self.stop_angle = level, self.angle
+            return self.angle
+        change = self.sign * (level - self.reference) / GRAVITY_M_S2
+        if abs(change) > self.max_rad:  # no load tilts a car so far: the reference was no standing car's
+            self.reference, self.stop_angle = level, self.angle  # (a slide on four locked wheels)
+            return self.angle
+        self.angle = self.stop_angle + (change if abs(change) > self.deadband_rad else 0.0)
+        return self.angle
 
 
 class BodyAngleObserver:
@@ -175,6 +262,7 @@ class BodyAngleObserver:
                                                 theta_max=(gains.scale_max, gains.scale_max))
         self.gyro_angle_highpass = HighPass(gains.scale_highpass_s)
         self.unit_angle_highpass = (HighPass(gains.scale_highpass_s), HighPass(gains.scale_highpass_s))
+        self.trim = StandstillTrim(sign, gains.trim_deadband_rad, gains.trim_max_rad)
         self.reset()
 
     def reset(self) -> None:
@@ -202,6 +290,8 @@ class BodyAngleObserver:
         self.recovery_time = 0.0
         self.substituting = False
         self.substitute_fit.reset()
+        self.trim.reset()
+        self.turning_hold = 0.0  # [s] the bias state is held this long after the body turned at a stop
         self.history: deque[tuple[float, float]] = deque(maxlen=_HISTORY_SAMPLES)  # (angle, model angle)
 
     def reference_angle(self, accel: float, mass: float, dt: float) -> float:
@@ -242,7 +332,8 @@ class BodyAngleObserver:
             self.scale_fit.step(w * measured, w * phi_pos, w * phi_neg, dt)
 
     def step(self, rate: float, accel: float, mass: float, dt: float, *, adapt_bias: bool = True,
-             rate_substituted: bool = False, faulty_for_s: float = 0.0, cross_accel: float = 0.0) -> float:
+             rate_substituted: bool = False, faulty_for_s: float = 0.0, cross_accel: float = 0.0,
+             body_accel: float = 0.0, wheels_stopped: bool = False, standing: bool = False) -> float:
         """Advance with the measured body-axis rate [rad/s], the specific force [m/s²] driving the
         angle, the identified mass [kg]; return the angle estimate [rad]. ``adapt_bias`` false
         freezes the gyro-bias state (the road is turning the frame: its rate is not a bias).
@@ -252,15 +343,19 @@ class BodyAngleObserver:
         left 0.83° one second later with the fast-excitation K1, 0.58° with this).
         ``faulty_for_s``: how long before it was found the gyro already read wrong (a frozen
         channel: since it froze); on the first substituted step the angle is taken back to that
-        time and carried by the model's change since (the wrong rate integrated meanwhile is dropped)."""
+        time and carried by the model's change since (the wrong rate integrated meanwhile is dropped).
+        ``body_accel``: the body-axis specific force of the angle's axis (a_y, a_x) for the static
+        trim while the wheels stand (``wheels_stopped``; ``standing``: the composition's standstill
+        test; deviation 8)."""
         gns = self.gains
+        trim = self.trim.step(body_accel, wheels_stopped, standing, dt) if gns.standstill_trim else 0.0
         history = self.history
         if rate_substituted and not self.substituting and faulty_for_s > 0.0 and history:
             back = min(len(history), int(round(faulty_for_s / dt)) + 1)
             angle_then, model_then = history[-back]
             self.angle = angle_then + (self.model_angle - model_then)
         self.substituting = rate_substituted
-        reference = self.model_filter.step(self.reference_angle(accel, mass, dt), dt)  # φ_s,f
+        reference = self.model_filter.step(self.reference_angle(accel, mass, dt) + trim, dt)  # φ_s,f
         self.slow = abs(self.jerk.step(accel, dt)) < gns.jerk_threshold_m_s3
         error = reference - self.filtered
         if rate_substituted:
@@ -272,14 +367,16 @@ class BodyAngleObserver:
         band = gns.road_rate_deadband_rad_s
         # (not while the gyro is substituted or the estimate re-converges after it: that rate is
         # the estimate's own)
-        if gns.separate_road_rate and abs(unexplained) > band and not rate_substituted and self.recovery_time <= 0.0:
+        # (nor while the wheels stand: the road cannot turn, a load changing tilts the body)
+        if (gns.separate_road_rate and abs(unexplained) > band and not rate_substituted and self.recovery_time <= 0.0
+                and not wheels_stopped):
             self.road_rate = unexplained - math.copysign(band, unexplained)
         else:
             self.road_rate = 0.0
         fit = self.substitute_fit
         if rate_substituted and gns.substitute_model_angle:  # the led model angle stands in for the gyro's integral
             scale, lead = fit.theta
-            target = scale * self.model_angle + lead * self.model_rate
+            target = scale * self.model_angle + lead * self.model_rate + trim
             self.last_rate = self.rate_for_road = (scale * self.model_rate + lead * self.model_accel
                                                    + gns.substitute_gain_per_s * (target - self.angle))
         else:
@@ -300,11 +397,21 @@ class BodyAngleObserver:
             # the substitute's fit, on the sound estimate (not while it re-converges after a fault)
             if (gns.substitute_fit_forgetting < 1.0 and self.recovery_time <= 0.0
                     and abs(self.model_angle) > gns.substitute_fit_min_angle_rad):
-                fit.step(self.angle, self.model_angle, self.model_rate, dt)
+                fit.step(self.angle - trim, self.model_angle, self.model_rate, dt)
         if (adapt_bias and not rate_substituted and self.recovery_time <= 0.0 and gns.scale_prior_std > 0.0
                 and gns.reference == "dynamic" and abs(cross_accel) <= gns.scale_max_cross_accel_m_s2):
             self._fit_scale(rate - self.bias - self.road_rate, dt)
-        if self.slow and adapt_bias and not rate_substituted and gns.bias_gain_per_s2 > 0.0:  # a gyro's bias
+        # (not while the body turns on its springs at a stop, nor for ``TURNING_HOLD_S`` after: until
+        # the trim has the new load the model's reference is the old one, and the difference would
+        # be learnt as a bias)
+        if wheels_stopped and gns.standstill_trim and abs(rate - self.bias) > TURNING_RATE_RAD_S:
+            self.turning_hold = TURNING_HOLD_S
+        elif not wheels_stopped:
+            self.turning_hold = 0.0
+        elif self.turning_hold > 0.0:
+            self.turning_hold -= dt
+        if (self.slow and adapt_bias and not rate_substituted and gns.bias_gain_per_s2 > 0.0
+                and self.turning_hold <= 0.0):  # a gyro's bias
             bias = self.bias - dt * gns.bias_gain_per_s2 * error
             bl = gns.bias_limit_rad_s
             self.bias = bl if bias > bl else (-bl if bias < -bl else bias)
@@ -330,9 +437,12 @@ class RollPitchObserver:
     def step(self, roll_rate: float, pitch_rate: float, yaw_rate: float, ax: float, ay: float, mass: float,
              dt: float, *, adapt_roll_bias: bool = True, adapt_pitch_bias: bool = True,
              roll_rate_substituted: bool = False, pitch_rate_substituted: bool = False,
-             roll_faulty_for_s: float = 0.0, pitch_faulty_for_s: float = 0.0) -> tuple[float, float]:
+             roll_faulty_for_s: float = 0.0, pitch_faulty_for_s: float = 0.0,
+             body_accel: tuple[float, float] = (0.0, 0.0), wheels_stopped: bool = False,
+             standing: bool = False) -> tuple[float, float]:
         """(roll, pitch) [rad] from the gyro rates [rad/s], the road-plane specific forces [m/s²]
-        and the mass [kg].
+        and the mass [kg]; ``body_accel`` (a_x, a_y in body axes), ``wheels_stopped`` and
+        ``standing`` for the static trim of a load changed at a stop (deviation 8).
 
         Eqs. 3-1 and 3-2 treat the gyro's x and y rates as the body's roll and pitch rates. With
         the body rolled, the yaw rate leaks into the pitch gyro (q = θ̇ cos φ + ψ̇ sin φ ...), which
@@ -351,10 +461,12 @@ class RollPitchObserver:
         r_frame = cph * z1
         q_rel, r_rel = pitch_rate - q_frame, yaw_rate - r_frame
         phi = self.roll.step(roll_rate - p_frame, ay, mass, dt, adapt_bias=adapt_roll_bias,
-                             rate_substituted=roll_rate_substituted, faulty_for_s=roll_faulty_for_s, cross_accel=ax)
+                             rate_substituted=roll_rate_substituted, faulty_for_s=roll_faulty_for_s, cross_accel=ax,
+                             body_accel=body_accel[1], wheels_stopped=wheels_stopped, standing=standing)
         theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt, adapt_bias=adapt_pitch_bias,
                                 rate_substituted=pitch_rate_substituted, faulty_for_s=pitch_faulty_for_s,
-                                cross_accel=ay)
+                                cross_accel=ay, body_accel=body_accel[0], wheels_stopped=wheels_stopped,
+                                standing=standing)
         return phi, theta
 
     @property
@@ -374,6 +486,12 @@ class RollPitchObserver:
         ``road_rate_filter_s`` [rad/s]: a road turning the body (a bank transition, a ramp),
         sustained, where the models' own lag alternates in a slalom and averages out."""
         return self.roll.unexplained_rate.y, self.pitch.unexplained_rate.y
+
+    @property
+    def trim_moments(self) -> tuple[float, float]:
+        """The static roll and pitch moments [N m] a load changed at a stop put on the body,
+        K φ₀ and K θ₀ (deviation 8): the load they move across and between the axles."""
+        return self.roll.stiffness * self.roll.trim.angle, self.pitch.stiffness * self.pitch.trim.angle
 
     @property
     def gyro_biases(self) -> tuple[float, float]:

@@ -123,6 +123,9 @@ class ErrorModelGains:
     fy_per_yaw_moment: float = 0.5  # on I_zz |ψ̈| / L: the yaw-acceleration derivative's lag and noise
     fz_floor_n: float = 263.0
     fz_per_accel_kg: float = 37.0  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
+    # relative error of the load a static trim's moment moves (K θ₀ / L; the suspension's elastic
+    # centre is not on the data sheet: a payload at the COG pitches a car whose axles differ)
+    fz_per_trim_moment: float = 0.4
     mass_covariance_scale: float = 2.9  # on the RLS's σ_e √P (the regressor's errors)
     mass_floor_relative: float = 0.015  # while identifying
     mass_converged_floor_relative: float = 0.017  # once the stop rule has ended the identification
@@ -176,6 +179,7 @@ class BlockStates:
     friction_model_std: float = 0.0  # RoadFrictionEstimator.brush_model_std
     friction_age_s: float = math.inf  # RoadFrictionEstimator.since_evidence
     gyros_calibrated: bool = False  # StandstillGyroCalibration.calibrated
+    trim_moments: tuple[float, float] = (0.0, 0.0)  # RollPitchObserver.trim_moments [N m]
 
 
 class OutputUncertainty:
@@ -312,13 +316,16 @@ class OutputUncertainty:
         # derivative's error
         yaw_moment2 = (g.fy_per_yaw_moment ** 2 + self.sheet.inertia_relative_std ** 2) * blocks.yaw_moment_force ** 2
         h_rel = self.sheet.cog_height_relative_std
+        roll_moment, pitch_moment = blocks.trim_moments
+        trim_pitch = g.fz_per_trim_moment * abs(pitch_moment) / (2.0 * self.vehicle.wheelbase_m)  # per wheel
         fz, fy, fx = out.fz, out.fy, out.fx
         fz_std, fy_std, fx_std = [0.0] * 4, [0.0] * 4, [0.0] * 4
         for axle in (0, 1):
             axle_mass = mass * self._axle_share[axle]
             lateral = axle_mass * self.vehicle.cog_height_m / self._tracks[axle]
             transfer = h_rel * (longitudinal + lateral * abs_ay)
-            offsets2 = longitudinal_offset ** 2 + (lateral * accel_y_std) ** 2
+            trim_roll = g.fz_per_trim_moment * self._axle_share[axle] * abs(roll_moment) / self._tracks[axle]
+            offsets2 = longitudinal_offset ** 2 + (lateral * accel_y_std) ** 2 + trim_pitch ** 2 + trim_roll ** 2
             axle_fy = fy[2 * axle] + fy[2 * axle + 1]
             ukf = g.fy_covariance_scale * blocks.axle_force_std[axle]
             relative = math.hypot(g.fy_relative, mass_relative) * axle_fy

@@ -5,8 +5,8 @@ eight ``grade_*`` excitation switches dead: the road observer read the bank's).
 The recordings are plant runs (library, seed 1): M3 with a NaN burst on every IMU channel and on
 one wheel speed (so the substitutes and the recovery gains act), M2 with frozen, biased, noisy and
 stale sensors (the plausibility tests), then M1 (the mass identification
-converges and stops), M7 (ice: spinning wheels), M9 (a ramp), M8 (a bank) and M1 with a 5 s stop
-(the mass identification re-opens). Each parameter is
+converges and stops), M7 (ice: spinning wheels), M9 (a ramp), M8 (a bank), M1 with a 5 s stop
+(the mass identification re-opens) and M12 (a load changed at a stop: the body's static trim). Each parameter is
 tried with a few values inside its range (×1.5, ÷1.5, ×10, ÷10, its bounds) until one moves an
 output; the run stops at the first step that differs. Some parameters act only in a configuration
 that is not the default; ``CONTEXT`` names it and why. ``INERT`` lists the parameters that cannot
@@ -42,6 +42,9 @@ CONTEXT: dict[str, dict[str, object]] = {
     **{f"{axis}_scale_{name}": {f"{axis}_scale_prior_std": 0.15} for axis in ("roll", "pitch") for name in (
         "forgetting", "min_angle_rad", "angle_noise_rad", "highpass_s", "min", "max",
         "max_cross_accel_m_s2")},
+    # A change of the standing tilt beyond the bound restarts the stop's reference: on recordings
+    # without a load change only the noise moves the tilt, and only with no dead band.
+    **{f"{axis}_trim_max_rad": {f"{axis}_trim_deadband_rad": 0.0} for axis in ("roll", "pitch")},
     # ė's filter feeds only K_D, which is 0 by default (the thesis leaves K_D open).
     "bank_error_rate_filter_s": {"bank_kd": 0.5},
     "grade_error_rate_filter_s": {"grade_kd": 0.5},
@@ -126,7 +129,8 @@ def _long_stop() -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def recordings() -> list[list[SensorSample]]:
-    arrays = [_hostile_m3(), _faulty_m2()] + [_recording(m) for m in ("M1", "M7", "M9", "M8")] + [_long_stop()]
+    arrays = ([_hostile_m3(), _faulty_m2()] + [_recording(m) for m in ("M1", "M7", "M9", "M8")] + [_long_stop()]
+              + [_recording("M12")])
     return [[SensorSample.from_list(list(map(float, row))) for row in a] for a in arrays]
 
 
