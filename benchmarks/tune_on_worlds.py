@@ -40,6 +40,7 @@ from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.campaign import load_campaign, resolve_campaign
 from vehicle_rigs.campaign_runs import RunSpec, row_head, run_setup, score_into
 from vehicle_rigs.campaign_summary import summarize, target_results
+from vehicle_rigs.results_page import vy_within
 from vehicle_rigs.worlds import datasheet
 
 DT = 0.005
@@ -117,12 +118,6 @@ def job(args: tuple[RunSpec, dict, Path, bool, bool]) -> dict:
 _CLEAN: dict[tuple, dict] = {}  # per worker process: the clean run the fault runs compare with
 
 
-def _vy_count(rows: list[dict], limit: float = 0.10) -> tuple[int, int]:
-    clean = [r for r in rows if not r.get("faults")]
-    met = sum(next(s["rms"] for s in r["signals"] if s["signal"] == "vy") <= limit for r in clean)
-    return met, len(clean)
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("campaign", help="a shipped campaign's name or a campaign file")
@@ -155,7 +150,7 @@ def main() -> int:
     for t in results:
         print(f"  {t.rig:<5} {t.metric:<30} {t.value if t.value is not None else float('nan'):9.3f} "
               f"{t.limit:8.2f}  {'pass' if t.passed else 'FAIL'}")
-    met, total = _vy_count(rows)
+    met, total = vy_within(rows)
     print(f"{sum(t.passed for t in results)} passed, {sum(not t.passed for t in results)} failed; "
           f"v_y RMS <= 0.10 m/s in {met} of {total} clean runs ({campaign.set_name} set, library)")
     return 0

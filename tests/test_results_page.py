@@ -20,7 +20,7 @@ FAULTS = ('[campaign]\nname = "flt"\nset = "validation"\n[faults]\nrigs = ["M1"]
 
 
 def _row(spec, digest: str, vx_rms: float) -> dict:
-    signals = [{"signal": name, "nrms_percent": 2.0, "rms": vx_rms if name == "vx" else 0.1, "max_abs": 1.0,
+    signals = [{"signal": name, "nrms_percent": 2.0, "rms": vx_rms if name in ("vx", "vy") else 0.1, "max_abs": 1.0,
                 "unit": unit, "truth_peak": 5000.0 if name[:3] in ("fx_", "fy_", "fz_") else 10.0, "excited": True}
                for name, (_, unit, _) in PAIRS.items()]
     row = {**row_head(spec, digest), "error": None, "signals": signals, "mass_error_percent": 1.0,
@@ -62,6 +62,7 @@ def test_the_page_and_the_readme_block_come_from_the_recorded_runs(tmp_path, fmu
     # v_x RMS over the six runs 0.1 ... 0.6 m/s: median 0.35, worst 0.60
     row = next(line for line in text.splitlines() if line.startswith("| v_x RMS"))
     assert "| 0.35 |" in row and "| 0.60 |" in row
+    assert "v_y within 0.10 m/s RMS in 1 of 6 runs." in text  # v_y as v_x: only the first run's 0.1
     assert "| M9 | 3 |" in text and "| M2 | 3 |" in text
     assert "Sensor faults" in text and "per fault kind:" in text
     new = readme.read_text()

@@ -138,6 +138,16 @@ def accuracy_overall(rows: list[dict]) -> list[str]:
     return lines
 
 
+VY_BOUND_M_S = 0.10  # the accuracy a v_y that is barely excited is held to (RMS, m/s)
+
+
+def vy_within(rows: list[dict], limit: float = VY_BOUND_M_S) -> tuple[int, int]:
+    """(clean runs whose v_y RMS error is at most ``limit`` [m/s], clean runs)."""
+    clean = [r for r in rows if not r.get("faults")]
+    met = sum(next(s["rms"] for s in r["signals"] if s["signal"] == "vy") <= limit for r in clean)
+    return met, len(clean)
+
+
 def _commit(root: Path) -> str:
     try:
         done = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -176,8 +186,10 @@ def write_results_page(standard: Path, faults: Path, set_name: str, results: Pat
               f"`python -m vehicle_rigs campaign {_shown(standard, root)} --set {set_name}` ({len(std_rows)} runs), "
               f"`python -m vehicle_rigs campaign {_shown(faults, root)} --set {set_name}` ({len(fault_rows)} runs), "
               f"then `python -m vehicle_rigs results-page --set {set_name}`")
+    vy_met, vy_runs = vy_within(std_rows)
+    vy_line = f"v_y within {VY_BOUND_M_S:.2f} m/s RMS in {vy_met} of {vy_runs} runs."
     lines = ["# Results", "", f"Generated from {source}. Every run of both campaigns succeeded.", "",
-             "## Accuracy over every run", "", *accuracy_overall(std_rows), "", _LEGEND, "",
+             "## Accuracy over every run", "", *accuracy_overall(std_rows), "", _LEGEND, vy_line, "",
              "## Per rig: median / worst run", "", *accuracy_by_rig(std_rows), "",
              f"## Targets (half the thesis's errors) against each rig's worst run: {met} of {len(targets)} met", "",
              "| rig | metric | worst run | target | |", "|---|---|---|---|---|"]
