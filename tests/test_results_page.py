@@ -11,7 +11,7 @@ from vehicle_rigs.campaign import load_campaign
 from vehicle_rigs.campaign_runs import fmu_digest, row_head
 from vehicle_rigs.fault_injection import DEVIATION_LIMITS
 from vehicle_rigs.input_checks import InputError
-from vehicle_rigs.results_page import README_BEGIN, README_END, write_results_page
+from vehicle_rigs.results_page import README_BEGIN, README_END, mass_within, write_results_page
 from vehicle_rigs.scoring import PAIRS
 
 STANDARD = '[campaign]\nname = "std"\nset = "validation"\n[grid]\nrigs = ["M9", "M2"]\ncatalogue = true\n'
@@ -83,3 +83,13 @@ def test_a_campaign_with_a_missing_or_failed_run_is_refused(tmp_path, fmu_dir, r
         write_results_page(files["std"], files["flt"], "validation", tmp_path / "results", fmu_dir,
                            tmp_path / "results.md", readme, tmp_path)
     assert not (tmp_path / "results.md").exists()
+
+
+def test_the_load_change_rigs_mass_is_counted_on_its_clean_runs_only():
+    rows = [{"rig": "M12", "faults": [], "mass_error_percent": 1.9},
+            {"rig": "M12", "faults": [], "mass_error_percent": 2.1},
+            {"rig": "M12", "faults": [["ax", "nan", 5.0, 0.5]], "mass_error_percent": 0.1},
+            {"rig": "M3", "faults": [], "mass_error_percent": 0.1}]
+    assert mass_within(rows) == (1, 2)
+    assert mass_within(rows, limit=2.5) == (2, 2)
+    assert mass_within(rows, rig="M9") == (0, 0)

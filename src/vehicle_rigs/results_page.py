@@ -29,6 +29,7 @@ from .campaign_summary import calibration_lines, target_results
 from .evaluation_sets import REPORT_SEED
 from .fault_injection import fault_target_results, summarize_faults
 from .input_checks import InputError
+from .targets import LOAD_CHANGE_MASS_LIMIT_PERCENT, LOAD_CHANGE_RIG
 
 __all__ = ["campaign_rows", "write_results_page", "README_BEGIN", "README_END"]
 
@@ -148,6 +149,13 @@ def vy_within(rows: list[dict], limit: float = VY_BOUND_M_S) -> tuple[int, int]:
     return met, len(clean)
 
 
+def mass_within(rows: list[dict], rig: str = LOAD_CHANGE_RIG,
+                limit: float = LOAD_CHANGE_MASS_LIMIT_PERCENT) -> tuple[int, int]:
+    """(clean runs of ``rig`` whose final mass error is at most ``limit`` [%], clean runs of ``rig``)."""
+    clean = [r for r in rows if not r.get("faults") and r["rig"] == rig]
+    return sum(r["mass_error_percent"] <= limit for r in clean), len(clean)
+
+
 def _commit(root: Path) -> str:
     try:
         done = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"], capture_output=True,
@@ -188,6 +196,10 @@ def write_results_page(standard: Path, faults: Path, set_name: str, results: Pat
               f"then `python -m vehicle_rigs results-page --set {set_name}`")
     vy_met, vy_runs = vy_within(std_rows)
     vy_line = f"v_y within {VY_BOUND_M_S:.2f} m/s RMS in {vy_met} of {vy_runs} runs."
+    mass_met, mass_runs = mass_within(std_rows)
+    if mass_runs:
+        vy_line += (f" After the load change at a stop ({LOAD_CHANGE_RIG}), the mass within "
+                    f"{LOAD_CHANGE_MASS_LIMIT_PERCENT:g} % at the run's end in {mass_met} of {mass_runs} runs.")
     lines = ["# Results", "", f"Generated from {source}. Every run of both campaigns succeeded.", "",
              "## Accuracy over every run", "", *accuracy_overall(std_rows), "", _LEGEND, vy_line, "",
              "## Per rig: median / worst run", "", *accuracy_by_rig(std_rows), "",

@@ -11,8 +11,11 @@ from dataclasses import dataclass
 
 from vehicle_estimator.parameters import WHEELS
 
-__all__ = ["Target", "targets", "MASS_BAND", "CONTROLS", "PAYLOADS"]
+__all__ = ["Target", "targets", "MASS_BAND", "CONTROLS", "PAYLOADS", "LOAD_CHANGE_RIG",
+           "LOAD_CHANGE_MASS_LIMIT_PERCENT"]
 
+LOAD_CHANGE_RIG = "M12"  # the rig whose load changes at a stop: its mass is identified again
+LOAD_CHANGE_MASS_LIMIT_PERCENT = 2.0  # its final mass error's target [%]
 PAYLOADS = ("empty", "case1_driver", "case2_driver_1", "case3_driver_2", "case4_driver_3", "case5_driver_3_bags")
 
 
@@ -51,7 +54,8 @@ def targets() -> list[Target]:
             Target(mass_rigs, "mass_convergence_s", 5.0, "< 5 s (1.5 % band)")]
     # The load changes at the stop; the mass must be within 2 % of the new
     # one (its timing, within 5 s of driving off, is tests/estimator/test_integrated.py's).
-    out += [Target(("M12",), "mass_error_percent", 2.0, "(not in the thesis) re-identified, 2 %")]
+    out += [Target((LOAD_CHANGE_RIG,), "mass_error_percent", LOAD_CHANGE_MASS_LIMIT_PERCENT,
+                   "(not in the thesis) re-identified, 2 %")]
     return out
 
 
