@@ -28,11 +28,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bench_accuracy  # noqa: E402  (the variants and targets of the benchmark itself)
+from library_runs import apply_overrides, estimator_outputs  # noqa: E402
 
-from vehicle_estimator import IntegratedEstimator, SensorSample  # noqa: E402
 from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.flat_parameters import flat_parameters, parameters_from_flat  # noqa: E402
-from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS  # noqa: E402
+from vehicle_estimator.interface import OUTPUTS  # noqa: E402
 from vehicle_plant import payload_case  # noqa: E402
 from vehicle_plant.simulation import run_maneuver  # noqa: E402
 from vehicle_rigs.scoring import score  # noqa: E402
@@ -56,15 +56,12 @@ def plant_run(name: str, seed: int, cache: Path) -> dict:
 
 def estimator_result(run: dict, params: EstimatorParameters) -> dict[str, np.ndarray]:
     """The estimator library on the recorded sensors, as the connector names `score` expects."""
-    estimator = IntegratedEstimator(params)
-    columns = [run[f"meas_{n}"] for n in INPUT_NAMES]
-    rows = [estimator.step(SensorSample.from_mapping({n: float(c[k]) for n, c in zip(INPUT_NAMES, columns)}),
-                           0.005).values() for k in range(len(run["time"]))]
+    outputs = estimator_outputs(run, params)
     result = {"time": run["time"]}
     for s in OUTPUTS:  # every scored output with its truth, as the interface table pairs them
         if s.scored_as is not None:
             result[f"plant.{s.truth}"] = run[s.truth.removeprefix("true_")]
-            result[f"estimator.{s.name}"] = np.array([row[s.name] for row in rows], dtype=float)
+            result[f"estimator.{s.name}"] = outputs[s.name]
     result["plant.true_mass"] = np.full(len(run["time"]), run["true_mass"])
     return result
 
@@ -73,10 +70,7 @@ def job(args: tuple[str, int, dict, Path]):
     name, seed, overrides, cache = args
     m, defaults = VARIANTS[name]
     flat = flat_parameters(defaults)
-    for key, value in overrides.items():
-        if key not in flat:
-            raise SystemExit(f"unknown estimator parameter {key!r}")
-        flat[key] = type(flat[key])(value) if not isinstance(flat[key], bool) else value in ("1", "true", "True")
+    apply_overrides(flat, overrides)
     params = parameters_from_flat(flat)
     return name, seed, score(m.id, estimator_result(plant_run(name, seed, cache), params),
                              mass_band=bench_accuracy.MASS_BAND)

@@ -32,9 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vehicle_estimator import IntegratedEstimator, SensorSample
 from vehicle_estimator.flat_parameters import parameters_from_flat
-from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
 from vehicle_plant.parameters import VEHICLES
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.campaign import load_campaign, resolve_campaign
@@ -43,7 +41,8 @@ from vehicle_rigs.campaign_summary import summarize, target_results
 from vehicle_rigs.results_page import vy_within
 from vehicle_rigs.worlds import datasheet
 
-DT = 0.005
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from library_runs import apply_overrides, estimator_outputs  # noqa: E402  (the tuning aids' shared loop)
 
 
 def plant_run(spec: RunSpec, cache: Path) -> tuple:
@@ -64,26 +63,12 @@ def plant_run(spec: RunSpec, cache: Path) -> tuple:
 def estimator_result(run: dict, flat: dict, faults: tuple | None, seed: int) -> dict[str, np.ndarray]:
     """The estimator library on the recorded (and, with ``faults``, faulted) sensors, named as the
     SSP master names a rig's recorded signals."""
-    estimator = IntegratedEstimator(parameters_from_flat(flat))
-    injector = None
-    if faults:
-        from vehicle_rigs.fault_injection import FaultInjector
-
-        injector = FaultInjector(faults, seed=seed)
-    columns = [run[f"meas_{n}"] for n in INPUT_NAMES]
-    time = run["time"]
-    rows = []
-    for k in range(len(time)):
-        values = [float(c[k]) for c in columns]
-        if injector is not None:
-            values = injector.apply(float(time[k]), values)
-        rows.append(estimator.step(SensorSample.from_list(values), DT).values())
-    result: dict[str, np.ndarray] = {"time": time}
+    outputs = estimator_outputs(run, parameters_from_flat(flat), faults, seed)
+    result: dict[str, np.ndarray] = {"time": run["time"]}
     for key, series in run.items():
         if not key.startswith("meas_") and key != "time":
             result[f"plant.true_{key}"] = series
-    for s in OUTPUTS:
-        result[f"estimator.{s.name}"] = np.array([row[s.name] for row in rows], dtype=float)
+    result.update({f"estimator.{name}": series for name, series in outputs.items()})
     return result
 
 
@@ -91,11 +76,7 @@ def job(args: tuple[RunSpec, dict, Path, bool, bool]) -> dict:
     spec, overrides, cache, known_imu_position, exact_datasheet = args
     row = row_head(spec, "library")
     maneuver, flat, drawn, run = plant_run(spec, cache)
-    for key, value in overrides.items():
-        if key not in flat:
-            raise SystemExit(f"unknown estimator parameter {key!r}")
-        current = flat[key]
-        flat[key] = (value in ("1", "true", "True")) if isinstance(current, bool) else type(current)(value)
+    apply_overrides(flat, overrides)
     # Diagnoses, not settings: the campaigns keep the mounting unknown and the data sheet drawn.
     if known_imu_position:
         for axis in "xyz":
