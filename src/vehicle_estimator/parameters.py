@@ -110,6 +110,12 @@ class VehicleModelParameters:
         return self.cog_to_front_axle_m + self.cog_to_rear_axle_m
 
     @property
+    def static_axle_shares(self) -> tuple[float, float]:
+        """The front and rear axles' shares of the static load, l_r / L and l_f / L."""
+        wheelbase = self.wheelbase_m
+        return self.cog_to_rear_axle_m / wheelbase, self.cog_to_front_axle_m / wheelbase
+
+    @property
     def roll_arm_m(self) -> float:
         """H_RC: COG height above the roll centre."""
         return self.cog_height_m - self.roll_centre_height_m

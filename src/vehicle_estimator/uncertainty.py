@@ -200,7 +200,7 @@ class OutputUncertainty:
         self._pitch_relative = math.hypot(sheet.pitch_stiffness_relative_std, sheet.cog_height_relative_std)
         self._fx_sheet = math.hypot(sheet.effective_radius_relative_std, sensors.torque_gain_relative_std)
         wheelbase = v.wheelbase_m
-        self._axle_share = (v.cog_to_rear_axle_m / wheelbase, v.cog_to_front_axle_m / wheelbase)
+        self._axle_share = v.static_axle_shares
         self._tracks = (v.track_front_m, v.track_rear_m)
         self._half_height_per_wheelbase = v.cog_height_m / (2.0 * wheelbase)
         self.record_terms = False

@@ -61,6 +61,7 @@ class VerticalForceEstimator:
 
     def __init__(self, vehicle: VehicleModelParameters) -> None:
         self.vehicle = vehicle
+        self._axle_shares = vehicle.static_axle_shares  # s_axle of the trim's roll moment
         self.force = [0.0] * 4
 
     def reset(self) -> None:
@@ -87,13 +88,12 @@ class VerticalForceEstimator:
         scale = fz / fz_pitch if abs(fz_pitch) > 1e-6 else 0.0
         shift = h_rc * math.sin(roll)
         out = self.force
-        shares = (v.cog_to_rear_axle_m / wheelbase, v.cog_to_front_axle_m / wheelbase)
         for k, (axle, track) in enumerate(((front * scale, v.track_front_m), (rear * scale, v.track_rear_m))):
             m_axle = axle / fz if abs(fz) > 1e-6 else 0.0  # effective axle mass (Eq. 3-23, deviation)
             right = m_axle * (h * fy + fz * (0.5 * track + shift)) / track  # Eqs. 3-24, 3-26
             left = m_axle * (-h * fy + fz * (0.5 * track - shift)) / track  # Eqs. 3-25, 3-27
             if roll_moment:
-                across = shares[k] * roll_moment * gravity_share / track
+                across = self._axle_shares[k] * roll_moment * gravity_share / track
                 right, left = right + across, left - across
             upper = max(total, 0.0)
             out[2 * k] = min(max(left, 0.0), upper)
