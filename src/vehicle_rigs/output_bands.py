@@ -23,6 +23,8 @@ import numpy as np
 
 from vehicle_estimator.parameters import WHEELS
 
+from .targets import LOAD_CHANGE_MASS_LIMIT_PERCENT, VY_RMS_BOUND_M_S
+
 __all__ = ["OutputBand", "BandResult", "output_bands", "check_bands"]
 
 
@@ -47,10 +49,10 @@ def output_bands(flat_road: bool) -> list[OutputBand]:
     angle = 0.3 if flat_road else 0.5
     road = "flat 0.3°, graded or banked 0.5°"
     bands = [OutputBand("vx", "nrms_percent", 3.5, "catalogue M6, the loosest v_x target"),
-             OutputBand("vy", "rms", 0.10, "every run"),
+             OutputBand("vy", "rms", VY_RMS_BOUND_M_S, "every run"),
              OutputBand("roll", "nrms_percent", 4.0, "catalogue M2", excitation=math.radians(1.0)),
              OutputBand("pitch", "nrms_percent", 4.5, "catalogue M1/M2", excitation=math.radians(0.5)),
-             OutputBand("mass", "final_percent", 2.0, "the mass re-identified"),
+             OutputBand("mass", "final_percent", LOAD_CHANGE_MASS_LIMIT_PERCENT, "the mass re-identified"),
              OutputBand("road_bank", "rms", angle, road),
              OutputBand("road_grade", "rms", angle, road)]
     for quantity, limit in (("fx", 3.5), ("fy", 9.0), ("fz", 3.5)):

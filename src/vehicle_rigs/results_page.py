@@ -29,7 +29,7 @@ from .campaign_summary import calibration_lines, target_results
 from .evaluation_sets import REPORT_SEED
 from .fault_injection import fault_target_results, summarize_faults
 from .input_checks import InputError
-from .targets import LOAD_CHANGE_MASS_LIMIT_PERCENT, LOAD_CHANGE_RIG
+from .targets import LOAD_CHANGE_MASS_LIMIT_PERCENT, LOAD_CHANGE_RIG, VY_RMS_BOUND_M_S
 
 __all__ = ["campaign_rows", "write_results_page", "README_BEGIN", "README_END"]
 
@@ -139,10 +139,7 @@ def accuracy_overall(rows: list[dict]) -> list[str]:
     return lines
 
 
-VY_BOUND_M_S = 0.10  # the accuracy a v_y that is barely excited is held to (RMS, m/s)
-
-
-def vy_within(rows: list[dict], limit: float = VY_BOUND_M_S) -> tuple[int, int]:
+def vy_within(rows: list[dict], limit: float = VY_RMS_BOUND_M_S) -> tuple[int, int]:
     """(clean runs whose v_y RMS error is at most ``limit`` [m/s], clean runs)."""
     clean = [r for r in rows if not r.get("faults")]
     met = sum(next(s["rms"] for s in r["signals"] if s["signal"] == "vy") <= limit for r in clean)
@@ -195,7 +192,7 @@ def write_results_page(standard: Path, faults: Path, set_name: str, results: Pat
               f"`python -m vehicle_rigs campaign {_shown(faults, root)} --set {set_name}` ({len(fault_rows)} runs), "
               f"then `python -m vehicle_rigs results-page --set {set_name}`")
     vy_met, vy_runs = vy_within(std_rows)
-    vy_line = f"v_y within {VY_BOUND_M_S:.2f} m/s RMS in {vy_met} of {vy_runs} runs."
+    vy_line = f"v_y within {VY_RMS_BOUND_M_S:.2f} m/s RMS in {vy_met} of {vy_runs} runs."
     mass_met, mass_runs = mass_within(std_rows)
     if mass_runs:
         vy_line += (f" After the load change at a stop ({LOAD_CHANGE_RIG}), the mass within "

@@ -12,10 +12,11 @@ from dataclasses import dataclass
 from vehicle_estimator.parameters import WHEELS
 
 __all__ = ["Target", "targets", "MASS_BAND", "CONTROLS", "PAYLOADS", "LOAD_CHANGE_RIG",
-           "LOAD_CHANGE_MASS_LIMIT_PERCENT"]
+           "LOAD_CHANGE_MASS_LIMIT_PERCENT", "VY_RMS_BOUND_M_S"]
 
 LOAD_CHANGE_RIG = "M12"  # the rig whose load changes at a stop: its mass is identified again
 LOAD_CHANGE_MASS_LIMIT_PERCENT = 2.0  # its final mass error's target [%]
+VY_RMS_BOUND_M_S = 0.10  # v_y's RMS error bound on every run, where v_y is barely excited and no NRMS holds
 PAYLOADS = ("empty", "case1_driver", "case2_driver_1", "case3_driver_2", "case4_driver_3", "case5_driver_3_bags")
 
 
