@@ -194,6 +194,9 @@ def test_a_long_communication_step_is_sub_stepped_on_held_inputs(fmu_dir, record
     ("mass_kg", -1.0, r"mass_kg=-1.0 outside allowed range \[100.0, 20000.0\]"),
     ("fx_kp_ratio", 1.5, "fx_kp_ratio"),
     ("fy_alpha", 2.0, r"fy_alpha=2.0 outside allowed range \[0.0001, 1.0\]"),
+    ("imu_position_x_m", 4.0, r"imu_position_x_m=4.0 outside allowed range \[-3.0, 3.0\]"),
+    ("pitch_trim_max_rad", 0.6, r"trim_max_rad=0.6 outside allowed range \[0.0, 0.5\]"),
+    ("gyro_cal_reject_rad_s", -0.01, r"reject_rad_s=-0.01 outside allowed range \[0.0, 1.0\]"),
 ])
 def test_invalid_parameter_fails_initialisation_with_its_name(fmu_dir, name, value, pattern):
     fmu = FmuInstance(fmu_dir / FMU, "estimator_bad")
