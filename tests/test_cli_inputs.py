@@ -131,13 +131,13 @@ def test_a_folder_that_is_not_a_rig_does_not_shadow_the_rig_of_that_id(tmp_path)
     here = Path.cwd()
     try:
         os.chdir(tmp_path)
-        with pytest.raises(ValueError, match="is not built"):  # no ./ssp/M3.ssp here
+        with pytest.raises(ValueError, match="is not built"):  # no ./ssp/packed/M3.ssp here
             resolve_rig("M3")
         with pytest.raises(ValueError, match="neither a rig folder"):
             resolve_rig(str(tmp_path / "M3" / ".."))
-        (tmp_path / "ssp").mkdir()
-        (tmp_path / "ssp" / "M3.ssp").write_bytes(b"")
-        assert resolve_rig("M3") == Path("ssp") / "M3.ssp"  # the working folder's packed rig
+        (tmp_path / "ssp" / "packed").mkdir(parents=True)
+        (tmp_path / "ssp" / "packed" / "M3.ssp").write_bytes(b"")
+        assert resolve_rig("M3") == Path("ssp") / "packed" / "M3.ssp"  # the working folder's packed rig
     finally:
         os.chdir(here)
 
@@ -205,6 +205,8 @@ def test_a_campaign_with_a_truncated_fmu_refuses_to_start(tmp_path, fmu_dir):
     ('[grid]\nrigs = ["M9"]\nworlds = 1\nvehicles = ["lightvan"]\n', ("unknown vehicle 'lightvan'", "light_van")),
     ('[grid]\nrigs = ["M9"]\nworlds = 1\ntire_families = ["slick"]\n', ("unknown tire family 'slick'", "summer")),
     ('[grid]\nrigs = ["M99"]\nworlds = 1\n', ("unknown rig 'M99'",)),
+    # rigs without accuracy targets and no fault: "0 of 0 targets met" would pass whatever happened
+    ('[grid]\nrigs = ["M10", "M11"]\nworlds = 1\n', ("checks nothing", "(M10, M11)", "[faults] table")),
     ('[grid]\nrigs = ["M9"]\nworlds = "two"\n', ("worlds", "not an integer")),
     ('[grid]\nrigs = ["M9"]\nworlds = 1\nestimator = { mass_kgs = 1900.0 }\n',
      ("unknown estimator parameter 'mass_kgs'", "mass_kg")),
@@ -264,3 +266,26 @@ def test_the_campaign_outcome_comes_from_runs_and_targets_not_from_text():
     outcome = campaign_outcome([m12], plain)
     assert not outcome.passed and [t.metric for t in outcome.missed] == ["mass_error_percent"]
     assert campaign_outcome([{**m12, "mass_error_percent": 1.0}], plain).passed
+
+
+def test_a_rig_packed_where_older_builds_put_it_runs_with_a_warning(tmp_path, capsys):
+    """Builds before 0.3 packed rigs into ./ssp/<ID>.ssp: such a rig still resolves, and says where
+    rigs are packed now; an explicit --rig-dir is never second-guessed."""
+    from vehicle_rigs.cli import resolve_rig
+
+    here = Path.cwd()
+    try:
+        os.chdir(tmp_path)
+        (tmp_path / "ssp").mkdir()
+        (tmp_path / "ssp" / "M3.ssp").write_bytes(b"")
+        assert resolve_rig("M3") == Path("ssp") / "M3.ssp"
+        warning = capsys.readouterr().err
+        assert "warning" in warning and "ssp/packed" in warning and "older build" in warning
+        with pytest.raises(ValueError, match="is not built"):
+            resolve_rig("M3", tmp_path / "elsewhere")
+        (tmp_path / "ssp" / "packed").mkdir()
+        (tmp_path / "ssp" / "packed" / "M3.ssp").write_bytes(b"")
+        assert resolve_rig("M3") == Path("ssp") / "packed" / "M3.ssp"  # the new place wins
+        assert capsys.readouterr().err == ""
+    finally:
+        os.chdir(here)

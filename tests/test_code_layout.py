@@ -74,7 +74,7 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def test_no_import_cycle_between_modules():
     assert cycles(import_graph(PACKAGES)) == []
-    assert cycles(import_graph(ROOT / "src" / "vehicle_fmus" / "sources")) == []
+    assert cycles(import_graph(ROOT / "fmu_src")) == []
 
 
 def test_the_cycle_finder_finds_a_cycle_through_an_import_inside_a_function(tmp_path):
@@ -96,7 +96,7 @@ def _functions(root: Path):
 
 def test_no_function_is_longer_than_a_screen():
     long = [f"{path.relative_to(ROOT)}:{node.lineno} {node.name} ({node.end_lineno - node.lineno + 1} lines)"
-            for root in (PACKAGES, ROOT / "src" / "vehicle_fmus" / "sources") for path, node in _functions(root)
+            for root in (PACKAGES, ROOT / "fmu_src") for path, node in _functions(root)
             if node.end_lineno - node.lineno + 1 > LONGEST_FUNCTION_LINES]
     assert long == []
 

@@ -11,9 +11,10 @@ ROOT = Path(__file__).resolve().parents[1]
 # Code, docs, FMU sources, rig and campaign files a user reads (tests included: they are examples).
 READ_BY_USERS = [*ROOT.glob("README.md"), *ROOT.glob("docs/*.md"), *ROOT.glob("src/**/*.py"),
                  *ROOT.glob("build_fmu.py"), *ROOT.glob("benchmarks/*.py"),
-                 *ROOT.glob("examples/*.py"), *ROOT.glob("tests/**/*.py"), *ROOT.glob("src/vehicle_fmus/sources/*"),
-                 *ROOT.glob("src/vehicle_rigs/campaigns/*.toml"),
-                 *ROOT.glob("src/vehicle_rigs/rigs/*/SystemStructure.ssd")]
+                 *ROOT.glob("examples/*.py"), *ROOT.glob("tests/**/*.py"), *ROOT.glob("tests/c_host/*.c"),
+                 *ROOT.glob("fmu_src/*.py"), *ROOT.glob("fmu_src/*.c"), *ROOT.glob("fmu_src/python_embedding.h"),
+                 *ROOT.glob("fmu_src/*.md"), *ROOT.glob("ssp/campaigns/*.toml"),
+                 *ROOT.glob("ssp/*/SystemStructure.ssd")]
 FOREIGN = re.compile(r"\bSPEC\b ?(section )?\d|\b[Ii]ssue \d+|issue notes|\.\./shared")
 
 

@@ -6,6 +6,10 @@ each folder) and runs the FMUs on another CPython installed elsewhere: Debian's 
 ``libpython3.11`` here, or the one named by ``VEHICLE_TEST_OTHER_PYTHON``. The FMU must find that
 Python (on PATH, or through ``VEHICLE_FMU_PYTHON``), say which it embedded, compute what it computes
 on the building Python, and refuse a Python without the packages it imports with a message.
+
+A machine without a second CPython (or without the means to hide the first) fails these tests:
+they never pass without having run. ``VEHICLE_TEST_OTHER_PYTHON=none`` says there is none on
+purpose; the tests are then reported as skipped, with that reason.
 """
 
 from __future__ import annotations
@@ -34,18 +38,33 @@ QUERY = ("import json, os, sys, sysconfig; d = sysconfig.get_config_var('LIBDIR'
          "'shared': bool(sysconfig.get_config_var('Py_ENABLE_SHARED')) and os.path.isfile(os.path.join(d, n))}))")
 
 
+OPT_OUT = "none"  # VEHICLE_TEST_OTHER_PYTHON=none: no second CPython here, on purpose
+
+
+def not_run(reason: str):
+    """These tests cannot run here: a failure, unless the user said there is no second Python."""
+    if os.environ.get("VEHICLE_TEST_OTHER_PYTHON", "").lower() == OPT_OUT:
+        pytest.skip(f"not run (VEHICLE_TEST_OTHER_PYTHON=none): {reason}")
+    pytest.fail(f"portability not tested: {reason}; install a second CPython with a shared libpython "
+                "(Debian: apt-get install python3 libpython3-dev), point VEHICLE_TEST_OTHER_PYTHON at one, "
+                "or set it to 'none' to report these tests as not run", pytrace=False)
+
+
 @pytest.fixture(scope="session")
 def other_python() -> Path:
     """A second CPython (≥ 3.10, shared libpython) whose installation is not the building one's."""
-    candidate = Path(os.environ.get("VEHICLE_TEST_OTHER_PYTHON", "/usr/bin/python3"))
+    named = os.environ.get("VEHICLE_TEST_OTHER_PYTHON", "")
+    if named.lower() == OPT_OUT:
+        not_run("the user declared that there is no second CPython")
+    candidate = Path(named or "/usr/bin/python3")
     if not candidate.is_file():
-        pytest.skip(f"no second CPython at {candidate} (set VEHICLE_TEST_OTHER_PYTHON)")
+        not_run(f"no second CPython at {candidate}")
     facts = json.loads(subprocess.run([str(candidate), "-I", "-c", QUERY], capture_output=True, text=True,
                                       check=True).stdout)
     if Path(facts["prefix"]).resolve() == Path(sys.base_prefix).resolve():
-        pytest.skip(f"{candidate} is the building Python's installation")
+        not_run(f"{candidate} is the building Python's installation, not a second one")
     if not facts["shared"] or tuple(facts["version"]) < (3, 10):
-        pytest.skip(f"{candidate} is not a CPython >= 3.10 with a shared libpython")
+        not_run(f"{candidate} is not a CPython >= 3.10 with a shared libpython")
     return candidate
 
 
@@ -63,13 +82,13 @@ def hiding(folders: list[str]) -> tuple[str, ...]:
     """A command prefix that runs its command with ``folders`` replaced by empty ones."""
     unshare, shell, mount = shutil.which("unshare"), shutil.which("sh"), shutil.which("mount")
     if unshare is None or shell is None or mount is None:
-        pytest.skip("unshare and mount (util-linux) are needed to hide the building Python")
+        not_run("unshare and mount (util-linux) are needed to hide the building Python")
     mounts = "; ".join(f"{mount} -t tmpfs tmpfs {shlex.quote(f)}" for f in folders)
     empty = f'test -z "$(ls -A {shlex.quote(folders[0])})"'
     probe = subprocess.run([unshare, "--mount", shell, "-c", f"set -e; {mounts}; {empty}"],
                            capture_output=True, text=True)
     if probe.returncode != 0:
-        pytest.skip(f"cannot hide folders in a mount namespace here: {probe.stderr.strip()}")
+        not_run(f"cannot hide folders in a mount namespace here: {probe.stderr.strip()}")
     return (unshare, "--mount", shell, "-c", f"set -e; {mounts}; exec \"$@\"", "sh")
 
 
@@ -132,7 +151,7 @@ def other_environment(other_python, tmp_path_factory) -> Path:
     done = subprocess.run([str(python), "-m", "pip", "install", "--quiet", "-c", str(ROOT / "constraints.txt"),
                            "numpy", "numba", "fmpy"], capture_output=True, text=True)
     if done.returncode != 0:
-        pytest.skip(f"cannot install numpy, numba and fmpy for {other_python}: {done.stderr[-500:]}")
+        not_run(f"cannot install numpy, numba and fmpy for {other_python}: {done.stderr[-500:]}")
     return python
 
 

@@ -1,4 +1,4 @@
-"""The FMU state codec (vehicle_fmus/sources/fmu_state_codec.py): every value an FMU state holds round-trips
+"""The FMU state codec (fmu_src/fmu_state_codec.py): every value an FMU state holds round-trips
 exactly, shared references and cycles included, and bytes it did not write are refused without
 calling anything."""
 
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 _spec = importlib.util.spec_from_file_location(
-    "fmu_state_codec", Path(__file__).resolve().parents[1] / "src" / "vehicle_fmus" / "sources" / "fmu_state_codec.py")
+    "fmu_state_codec", Path(__file__).resolve().parents[1] / "fmu_src" / "fmu_state_codec.py")
 codec = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(codec)
 OWN = frozenset((__name__.split(".")[0],))

@@ -53,8 +53,8 @@ def test_build_run_and_campaign_from_any_folder(installed, tmp_path, fmu_dir):
     assert built.returncode == 0, built.stderr[-3000:]
     fmus = sorted(p.name for p in (work / "plant_fmus").glob("*.fmu"))
     assert fmus == ["IntegratedEstimatorFmu.fmu", "ManeuverDriverFmu.fmu", "VehiclePlant.fmu"]
-    assert sorted(p.stem for p in (work / "ssp").glob("*.ssp")) == sorted(
-        p.name for p in (ROOT / "src" / "vehicle_rigs" / "rigs").iterdir() if p.is_dir())
+    assert sorted(p.stem for p in (work / "ssp" / "packed").glob("*.ssp")) == sorted(
+        p.parent.name for p in (ROOT / "ssp").glob("*/SystemStructure.ssd"))
     for name in fmus:  # the same sources, so the same FMU (its GUID is a digest of them)
         assert read_model_description(str(work / "plant_fmus" / name)).guid == \
             read_model_description(str(fmu_dir / name)).guid, name

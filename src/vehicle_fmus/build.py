@@ -2,8 +2,9 @@
 
 Each FMU is self-contained and made of:
 
-- ``binaries/linux64/<model>.so``: ``sources/fmi2_python.c`` compiled with the system C compiler
-  (the same code for every FMU). It links no Python: it uses the host's Python when the host has
+- ``binaries/linux64/<model>.so``: ``fmu_src/fmi2_functions.c`` and ``fmu_src/python_embedding.c``
+  compiled with the system C compiler against the FMI 2.0.1 standard's headers (the same code for
+  every FMU). It links no Python: it uses the host's Python when the host has
   one (fmpy, libcosimpy) and otherwise (a C or C++ tool) embeds one it finds: the executable named
   by ``VEHICLE_FMU_PYTHON``, the Python recorded in ``resources/fmu_entry.txt``, or ``python3`` on
   PATH. It never finalizes the interpreter.
@@ -18,7 +19,7 @@ Each FMU is self-contained and made of:
   and the Python the FMU was built with (libpython, home, version, and for the plant and driver the
   site-packages holding numpy and numba).
 - ``modelDescription.xml`` and ``documentation/`` (``index.html`` from the interface,
-  ``externalDependencies.txt``), written by ``sources/model_description.py``.
+  ``externalDependencies.txt``), written by ``fmu_src/model_description.py``.
 
 The plant FMU needs Python with numpy and numba (its equations are compiled; the machine code is
 built here and shipped inside the FMU as numba's cache, so a host on a machine of the same CPU
@@ -26,9 +27,10 @@ type loads it without compiling); the driver needs numpy; the estimator only the
 
     python -m vehicle_fmus.build [--out DIR] [NAME ...]     (or: vehicle-rigs build)
 
-The FMU sources (``sources/``: slave scripts, the FMI runtime, the C binary) are package data of
-``vehicle_fmus``; the libraries an FMU packs are found where Python imports them from, so an
-installed package builds the same FMUs as a checkout.
+The FMU sources (the checkout's top-level ``fmu_src/``: slave scripts, the FMI runtime, the C
+binary's sources and the standard's headers) are installed as the data package
+``vehicle_fmus.fmu_src``; the libraries an FMU packs are found where Python imports them from, so
+an installed package builds the same FMUs as a checkout.
 """
 
 from __future__ import annotations
@@ -48,9 +50,24 @@ import uuid
 import zipfile
 from pathlib import Path
 
-SOURCES = Path(__file__).resolve().parent / "sources"  # slave scripts, runtime, the C binary's source
+
+def _fmu_sources() -> Path:
+    """The FMU sources' folder: the installed data package ``vehicle_fmus.fmu_src`` (in an editable
+    install, the checkout's ``fmu_src/``), or ``fmu_src/`` beside ``src/`` when the libraries are
+    imported from a checkout that is not installed."""
+    try:
+        return Path(importlib.import_module("vehicle_fmus.fmu_src").__file__).resolve().parent
+    except ImportError:
+        return Path(__file__).resolve().parents[2] / "fmu_src"
+
+
+SOURCES = _fmu_sources()  # slave scripts, runtime, the binary's C and the FMI headers
 RUNTIME = [SOURCES / "fmu_support.py", SOURCES / "fmi2_instance.py", SOURCES / "fmu_state_codec.py"]
-C_SOURCE = SOURCES / "fmi2_python.c"
+# The binary: the FMI functions (thin, checked against the standard's fmi2Functions.h) and the
+# code that finds and starts a CPython for them
+C_SOURCES = [SOURCES / "fmi2_functions.c", SOURCES / "python_embedding.c"]
+C_HEADERS = [SOURCES / "python_embedding.h", SOURCES / "fmi2Functions.h", SOURCES / "fmi2FunctionTypes.h",
+             SOURCES / "fmi2TypesPlatform.h"]
 # The report set's accuracy (written by `vehicle-rigs results-page`), shown in the documentation of
 # the FMUs it measures
 ACCURACY = SOURCES / "expected_accuracy.md"
@@ -86,16 +103,19 @@ def project_metadata() -> dict[str, str]:
 
 
 def compile_binary(folder: Path) -> Path:
-    """``fmi2_python.c`` as a shared library in ``folder`` (the system compiler, ``cc``)."""
+    """The FMU binary (``C_SOURCES``) as a shared library in ``folder`` (the system compiler,
+    ``cc``). Every warning is an error; only the fmi2 functions are exported (their declarations in
+    ``fmi2Functions.h`` carry the visibility)."""
     target = folder / "fmi2_python.so"
     compiler = shutil.which("cc") or shutil.which("gcc")
     if compiler is None:
         raise RuntimeError("building the FMUs needs a C compiler (cc or gcc) on PATH")
     command = [compiler, "-shared", "-fPIC", "-O2", "-fvisibility=hidden", "-Wall", "-Wextra", "-Werror",
-               "-Wno-unused-parameter", "-Wno-format-truncation", "-o", str(target), str(C_SOURCE), "-ldl", "-lpthread"]
+               "-Wno-unused-parameter", "-Wno-format-truncation", f"-I{SOURCES}", "-o", str(target),
+               *map(str, C_SOURCES), "-ldl", "-lpthread"]
     done = subprocess.run(command, capture_output=True, text=True)
     if done.returncode != 0:
-        raise RuntimeError(f"compiling {C_SOURCE.name} failed:\n{done.stderr}")
+        raise RuntimeError(f"compiling the FMU binary failed:\n{done.stderr}")
     return target
 
 
@@ -121,7 +141,7 @@ def python_runtime(modules: tuple[str, ...]) -> dict[str, object]:
 
 def external_dependencies(model: str, runtime: dict[str, object]) -> str:
     """``documentation/externalDependencies.txt``: what a host machine must have, and how the FMU
-    finds its Python (the rule ``fmi2_python.c`` implements)."""
+    finds its Python (the rule ``python_embedding.c`` implements)."""
     packages = runtime["packages"]
     needs = ", ".join(f"{k} {v}" for k, v in packages.items()) if packages else "nothing beyond the standard library"
     modules = " and ".join(runtime["requires"]) or "no third-party module"
@@ -203,7 +223,7 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
         # the same FMU).
         library_folder, common_folder = package_folder(library), package_folder(COMMON)
         sources = (sorted(library_folder.rglob("*.py")) + sorted(common_folder.rglob("*.py")) + RUNTIME
-                   + [SOURCES / script, C_SOURCE])
+                   + [SOURCES / script, *C_SOURCES, *C_HEADERS])
         digest = hashlib.sha1(version.encode() + b"".join(f.read_bytes() for f in sources)).hexdigest()
         unique = f"{packed}_{digest[:10]}"
         guid = "{" + str(uuid.uuid5(GUID_NAMESPACE, f"{model}:{digest}")) + "}"

@@ -67,6 +67,40 @@ from .parameters import SUV_EQUINOX, WHEELS, Payload, VehicleParameters
 from .road import Road
 from .tire import cornering_stiffness, peak_friction
 
+
+def solve_linear(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``x`` with ``a @ x = b`` for a small dense ``a``: Gaussian elimination with partial pivoting
+    in scalar IEEE arithmetic.
+
+    Not ``np.linalg.solve``: LAPACK's result depends on the BLAS kernel the process picked at start
+    (OpenBLAS chooses one per CPU, overridable by ``OPENBLAS_CORETYPE``), so two processes on one
+    machine (a Python host and a C host with another environment) started the plant from
+    equilibria that differed in the last bits. Scalar arithmetic gives the same bits everywhere.
+    Raises ``np.linalg.LinAlgError`` for a singular ``a``.
+    """
+    n = len(b)
+    rows = [[float(v) for v in a[i]] + [float(b[i])] for i in range(n)]
+    for col in range(n):
+        pivot = max(range(col, n), key=lambda r: abs(rows[r][col]))
+        if rows[pivot][col] == 0.0:
+            raise np.linalg.LinAlgError("singular matrix")
+        rows[col], rows[pivot] = rows[pivot], rows[col]
+        head = rows[col]
+        for r in range(col + 1, n):
+            factor = rows[r][col] / head[col]
+            if factor != 0.0:
+                row = rows[r]
+                for c in range(col, n + 1):
+                    row[c] -= factor * head[c]
+    x = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        row = rows[i]
+        total = row[n]
+        for c in range(i + 1, n):
+            total -= row[c] * x[c]
+        x[i] = total / row[i]
+    return np.array(x)
+
 __all__ = ["VehicleModel", "VehicleInputs", "VehicleTruth", "LoadChange", "STATE_NAMES", "warm_up"]
 
 STATE_NAMES = (
@@ -282,7 +316,7 @@ class VehicleModel:
                 qj = q.copy()
                 qj[j] += step
                 jacobian[:, j] = (residual(qj) - f0) / step
-            q = q + np.linalg.solve(jacobian, -f0)
+            q = q + solve_linear(jacobian, -f0)
         return apply(q)
 
     def step(self, inputs: VehicleInputs, dt: float) -> VehicleTruth:

@@ -58,6 +58,7 @@ from .fmu_runner import DEFAULT_FMU_DIR
 from .input_checks import InputError, check_keys, check_type, known
 from .scoring import PAIRS
 from .sensitivity import parse_tables
+from .ssp_sources import ssp_folder
 
 __all__ = ["RunSpec", "Campaign", "run_campaign", "execute_run", "fmu_digest", "load_campaign", "summarize",
            "simulate", "write_table", "FMU_FILES"]
@@ -202,8 +203,8 @@ def check_estimator_overrides(campaign: Campaign, fmu_dir: Path) -> None:
                              f"[{low:g}, {high:g}]")
 
 
-# The campaign files shipped with the package (standard, faults, thesis_sensitivity)
-SHIPPED_CAMPAIGNS = Path(__file__).resolve().parent / "campaigns"
+# The campaign files shipped with the package (standard, faults, thesis_sensitivity): ssp/campaigns/
+SHIPPED_CAMPAIGNS = ssp_folder() / "campaigns"
 
 
 def shipped_campaigns() -> list[str]:

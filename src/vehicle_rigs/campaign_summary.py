@@ -18,7 +18,7 @@ from .sensitivity import format_tables
 from .targets import CONTROLS, targets
 
 __all__ = ["write_table", "summarize", "calibration_lines", "TargetResult", "CampaignOutcome", "target_results",
-           "campaign_outcome"]
+           "campaign_outcome", "targeted_rigs", "checks_nothing"]
 
 # The calibration's targets: a Gaussian's ±2σ covers 95 %; an honest σ is about the RMS error.
 COVERAGE_BAND = (0.90, 0.99)  # of the median run of a rig
@@ -96,6 +96,27 @@ def target_results(rows: list[dict]) -> list[TargetResult]:
                                     worst is not None and worst <= target.limit))
     out += [TargetResult(*t) for t in fault_target_results(rows)]
     return out
+
+
+def targeted_rigs(campaign: Campaign) -> list[str]:
+    """The campaign's rigs (run names as the runs record them) that have an accuracy target."""
+    with_targets = {rig for target in targets() for rig in target.rigs
+                    if (rig, target.metric) not in CONTROLS}
+    return sorted({spec.rig for spec in campaign.runs if not spec.faults} & with_targets)
+
+
+def checks_nothing(campaign: Campaign) -> str | None:
+    """Why ``campaign`` would judge nothing, or None: a campaign without a sensitivity table whose
+    clean runs are all of rigs without an accuracy target and which injects no fault would end
+    "0 of 0 targets met" whatever the estimator did."""
+    if campaign.sensitivity or any(spec.faults for spec in campaign.runs) or targeted_rigs(campaign):
+        return None
+    rigs = sorted({spec.rig for spec in campaign.runs}, key=lambda n: (len(n), n))
+    with_targets = sorted({rig for target in targets() for rig in target.rigs if rig.startswith("M")},
+                          key=lambda n: (len(n), n))
+    return (f"campaign {campaign.name}: checks nothing: no accuracy target for its rigs "
+            f"({', '.join(rigs) or 'none'}) and no fault injected; add a rig with targets "
+            f"({', '.join(with_targets)}) or a [faults] table")
 
 
 def campaign_outcome(rows: list[dict], campaign: Campaign) -> CampaignOutcome:

@@ -2,7 +2,7 @@
 
 Commands:
     build [--fmu-dir D] [--rig-dir R]    build the FMUs (./plant_fmus) and pack every catalogue rig
-                                         into R/<ID>.ssp (./ssp)
+                                         into R/<ID>.ssp (./ssp/packed)
     list                                 list the rigs
     ssp-sources [--out D]                rewrite the catalogue rigs' sources from the maneuver catalogue
     run RIG [--out DIR] [--plots]        run one rig (ID, folder or .ssp), print and save its scores
@@ -16,7 +16,8 @@ Commands:
                                          standard and fault campaigns' results on set S
 
 Every path is relative to the working folder unless given: FMUs in ``plant_fmus/``, packed rigs in
-``ssp/``, results in ``results/``; the rig sources and campaign files ship with the package.
+``ssp/packed/``, results in ``results/``; the rig sources and campaign files (the checkout's
+``ssp/``) ship with the package.
 Results go to ``results/<rig>/``: ``<rig>.csv``, ``<rig>.mat``, ``<rig>_score.json`` and, with
 ``--plots``, PNG figures of every estimate against the truth.
 
@@ -40,7 +41,7 @@ from vehicle_plant.maneuvers import MANEUVERS, maneuver
 from .calibration import flag_reliability, format_calibration, output_calibration, validity_bounds
 from .campaign import check_estimator_overrides, load_campaign, resolve_campaign, run_campaign, shipped_campaigns
 from .campaign_runs import FMU_FILES
-from .campaign_summary import campaign_outcome
+from .campaign_summary import campaign_outcome, checks_nothing
 from .cross_check import write_cross_check
 from .envelope import envelope, format_table
 from .fmu_runner import DEFAULT_FMU_DIR, run_plant_rig
@@ -52,7 +53,9 @@ from .ssp_master import Rig, RigError, load_rig, pack_rig, read_csv, run_rig, wr
 from .ssp_sources import RIG_SOURCES, write_all
 
 RESULTS = Path("results")  # relative to the working folder, as every default path
-RIG_DIR = Path("ssp")  # where `build` packs the rigs and where a rig ID is looked up
+RIG_DIR = Path("ssp") / "packed"  # where `build` packs the rigs and where a rig ID is looked up
+# Where builds before 0.3 packed them: a rig ID found only there still runs, with a warning
+OLD_RIG_DIR = Path("ssp")
 
 
 def build(fmu_dir: Path = DEFAULT_FMU_DIR, rig_dir: Path | None = None, sources: Path = RIG_SOURCES) -> list[Path]:
@@ -69,14 +72,15 @@ def build(fmu_dir: Path = DEFAULT_FMU_DIR, rig_dir: Path | None = None, sources:
 
 
 def packed_rigs(ssp_dir: Path | None = None) -> list[str]:
-    """The IDs of the rigs packed in ``ssp_dir`` (default ./ssp)."""
+    """The IDs of the rigs packed in ``ssp_dir`` (default ./ssp/packed)."""
     folder = Path(ssp_dir or RIG_DIR)
     return sorted((p.stem for p in folder.glob("*.ssp")), key=lambda n: (len(n), n)) if folder.is_dir() else []
 
 
 def resolve_rig(name: str, ssp_dir: Path | None = None) -> Path:
-    """A rig by ID (``M3``: ssp/M3.ssp), by rig folder (holding SystemStructure.ssd) or by ``.ssp``
-    path. A folder that is not a rig (``results/M3``) does not shadow the rig of that ID."""
+    """A rig by ID (``M3``: ssp/packed/M3.ssp), by rig folder (holding SystemStructure.ssd) or by
+    ``.ssp`` path. A folder that is not a rig (``results/M3``) does not shadow the rig of that ID.
+    An ID packed only where builds before 0.3 put it (``ssp/M3.ssp``) is used with a warning."""
     path = Path(name)
     if path.suffix == ".ssp" and path.is_file():
         return path
@@ -85,6 +89,11 @@ def resolve_rig(name: str, ssp_dir: Path | None = None) -> Path:
     archive = Path(ssp_dir or RIG_DIR) / f"{name.upper()}.ssp"
     if archive.is_file():
         return archive
+    old = OLD_RIG_DIR / f"{name.upper()}.ssp"
+    if ssp_dir is None and name.upper() in MANEUVERS and old.is_file():
+        sys.stderr.write(f"warning: rig {name!r}: using {old}, packed by an older build; rigs are now packed into "
+                         f"{RIG_DIR}/ (run `python -m vehicle_rigs build`; {old} may then be deleted)\n")
+        return old
     if name.upper() in MANEUVERS:
         raise RigError(f"rig {name!r}: {archive} is not built (run `python -m vehicle_rigs build`)")
     if path.exists():
@@ -143,11 +152,12 @@ def _parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     p_build = sub.add_parser("build", help="build the FMUs and pack the rigs")
     p_build.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR, help="default ./plant_fmus")
-    p_build.add_argument("--rig-dir", type=Path, default=None, help="the packed rigs' folder (default ./ssp)")
+    p_build.add_argument("--rig-dir", type=Path, default=None,
+                         help="the packed rigs' folder (default ./ssp/packed)")
     sub.add_parser("list", help="list the rigs")
     p_sources = sub.add_parser("ssp-sources", help="rewrite the catalogue rigs' sources from the maneuver catalogue")
     p_sources.add_argument("--out", type=Path, default=RIG_SOURCES,
-                           help="the folder to write <ID>/ into (default: the package's rig sources)")
+                           help="the folder to write <ID>/ into (default: the package's rig sources: ssp/)")
     p_run = sub.add_parser("run", help="run one rig and score it")
     p_run.add_argument("rig")
     p_run.add_argument("--realtime", action="store_true",
@@ -158,7 +168,8 @@ def _parser() -> argparse.ArgumentParser:
     p_reg.add_argument("rigs", nargs="*")
     for p in (p_run, p_all, p_reg):
         p.add_argument("--out", type=Path, default=RESULTS)
-        p.add_argument("--rig-dir", type=Path, default=None, help="where rig IDs are looked up (default ./ssp)")
+        p.add_argument("--rig-dir", type=Path, default=None,
+                       help="where rig IDs are looked up (default ./ssp/packed)")
         p.add_argument("--plots", action="store_true", help="also write PNG plots")
     p_score = sub.add_parser("score", help="score a result CSV")
     p_score.add_argument("csv", type=Path)
@@ -179,7 +190,8 @@ def _parser() -> argparse.ArgumentParser:
     p_cross.add_argument("rig", nargs="?", default="M3")
     p_cross.add_argument("--out", type=Path, default=RESULTS / "cross-check")
     p_cross.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
-    p_cross.add_argument("--rig-dir", type=Path, default=None, help="where rig IDs are looked up (default ./ssp)")
+    p_cross.add_argument("--rig-dir", type=Path, default=None,
+                         help="where rig IDs are looked up (default ./ssp/packed)")
     p_page = sub.add_parser("results-page", help="write docs/results.md from the campaigns' results")
     p_page.add_argument("--set", dest="set_name", choices=("tuning", "validation", "report"), default="report")
     p_page.add_argument("--standard", default="standard", help="the standard campaign (file or shipped name)")
@@ -265,6 +277,9 @@ def _campaign(args) -> int:
         raise InputError(f"--workers {args.workers}: at least 1")
     if not args.timeout > 0:
         raise InputError(f"--timeout {args.timeout}: a positive number of seconds")
+    nothing = checks_nothing(campaign)
+    if nothing:
+        raise InputError(nothing)
     check_fmu_folder(args.fmu_dir, FMU_FILES)
     check_estimator_overrides(campaign, args.fmu_dir)
     folder = campaign.name if campaign.set_name == own else f"{campaign.name}-{campaign.set_name}"

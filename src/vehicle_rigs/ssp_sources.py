@@ -1,4 +1,4 @@
-"""Write the SSP 1.0 sources of the catalogue rigs (``vehicle_rigs/rigs/<ID>/``) from the maneuver catalogue.
+"""Write the SSP 1.0 sources of the catalogue rigs (``ssp/<ID>/``) from the maneuver catalogue.
 
 Each rig is a folder with ``SystemStructure.ssd`` (the driver, plant and estimator components,
 their connectors and connections) and one ``.ssv`` parameter set per component in ``resources/``
@@ -6,11 +6,15 @@ their connectors and connections) and one ``.ssv`` parameter set per component i
 master records them next to the estimates. The FMUs themselves are not sources: ``pack`` copies
 them into the ``.ssp`` archive next to the parameter sets.
 
-    vehicle-rigs ssp-sources      # rewrites vehicle_rigs/rigs/ from vehicle_plant.maneuvers
+    vehicle-rigs ssp-sources      # rewrites ssp/<ID>/ from vehicle_plant.maneuvers
+
+The sources are the checkout's top-level ``ssp/`` folder, installed as the data package
+``vehicle_rigs.ssp`` (``RIG_SOURCES``); in an editable install that is the checkout's folder itself.
 """
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -20,10 +24,21 @@ from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
 from vehicle_plant.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK, TRUTH
 from vehicle_plant.maneuvers import MANEUVERS, Maneuver
 
-__all__ = ["COMPONENTS", "write_rig", "write_rig_sources", "write_all", "rig_files", "RIG_SOURCES"]
+__all__ = ["COMPONENTS", "write_rig", "write_rig_sources", "write_all", "rig_files", "RIG_SOURCES", "ssp_folder"]
 
-# The catalogue rigs' sources (package data): one folder per rig, SystemStructure.ssd and resources/*.ssv
-RIG_SOURCES = Path(__file__).resolve().parent / "rigs"
+
+
+def ssp_folder() -> Path:
+    """The SSP sources' folder: the data package ``vehicle_rigs.ssp`` (the checkout's ``ssp/`` in an
+    editable install), or ``ssp/`` beside ``src/`` when imported from a checkout not installed."""
+    try:
+        return Path(importlib.import_module("vehicle_rigs.ssp").__file__).resolve().parent
+    except ImportError:
+        return Path(__file__).resolve().parents[2] / "ssp"
+
+
+# The catalogue rigs' sources: one folder per rig, SystemStructure.ssd and resources/*.ssv
+RIG_SOURCES = ssp_folder()
 NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
       'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
       'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"')

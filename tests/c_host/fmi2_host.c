@@ -15,6 +15,9 @@
  *   unsupported                                              directional derivative etc.
  *   second         with BINARY2 URI2 GUID2 as extra arguments: a second FMU's library in the same
  *                  process — instantiate, initialise, 200 steps of 5 ms, terminate, free
+ *
+ * Every function pointer has the FMI 2.0.1 standard's type (fmi2FunctionTypes.h, compiled with
+ * -I fmu_src/), so a call that drifts from the standard's signature does not compile.
  */
 #include <dlfcn.h>
 #include <stdarg.h>
@@ -22,20 +25,10 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef void *fmi2Component;
-typedef void *fmi2FMUstate;
-typedef unsigned int fmi2ValueReference;
-typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
-typedef void (*Logger)(void *, const char *, fmi2Status, const char *, const char *, ...);
-typedef struct {
-    Logger logger;
-    void *(*allocateMemory)(size_t, size_t);
-    void (*freeMemory)(void *);
-    void (*stepFinished)(void *, fmi2Status);
-    void *componentEnvironment;
-} Callbacks;
+#include "fmi2FunctionTypes.h"
 
-static void logger(void *env, const char *name, fmi2Status status, const char *category, const char *message, ...) {
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
+                   fmi2String message, ...) {
     char text[4096];
     va_list args;
     va_start(args, message);
@@ -58,35 +51,33 @@ int main(int argc, char **argv) {
     }
     lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
     if (!lib) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 3; }
-    fmi2Component (*instantiate)(const char *, int, const char *, const char *, const Callbacks *, int, int) =
-        sym("fmi2Instantiate");
-    void (*free_instance)(fmi2Component) = sym("fmi2FreeInstance");
-    fmi2Status (*setup)(fmi2Component, int, double, double, int, double) = sym("fmi2SetupExperiment");
-    fmi2Status (*enter)(fmi2Component) = sym("fmi2EnterInitializationMode");
-    fmi2Status (*exit_init)(fmi2Component) = sym("fmi2ExitInitializationMode");
-    fmi2Status (*terminate)(fmi2Component) = sym("fmi2Terminate");
-    fmi2Status (*reset)(fmi2Component) = sym("fmi2Reset");
-    fmi2Status (*set_real)(fmi2Component, const fmi2ValueReference *, size_t, const double *) = sym("fmi2SetReal");
-    fmi2Status (*get_real)(fmi2Component, const fmi2ValueReference *, size_t, double *) = sym("fmi2GetReal");
-    fmi2Status (*set_int)(fmi2Component, const fmi2ValueReference *, size_t, const int *) = sym("fmi2SetInteger");
-    fmi2Status (*get_int)(fmi2Component, const fmi2ValueReference *, size_t, int *) = sym("fmi2GetInteger");
-    fmi2Status (*set_bool)(fmi2Component, const fmi2ValueReference *, size_t, const int *) = sym("fmi2SetBoolean");
-    fmi2Status (*get_bool)(fmi2Component, const fmi2ValueReference *, size_t, int *) = sym("fmi2GetBoolean");
-    fmi2Status (*set_str)(fmi2Component, const fmi2ValueReference *, size_t, const char *const *) = sym("fmi2SetString");
-    fmi2Status (*get_str)(fmi2Component, const fmi2ValueReference *, size_t, const char **) = sym("fmi2GetString");
-    fmi2Status (*do_step)(fmi2Component, double, double, int) = sym("fmi2DoStep");
-    fmi2Status (*get_state)(fmi2Component, fmi2FMUstate *) = sym("fmi2GetFMUstate");
-    fmi2Status (*set_state)(fmi2Component, fmi2FMUstate) = sym("fmi2SetFMUstate");
-    fmi2Status (*free_state)(fmi2Component, fmi2FMUstate *) = sym("fmi2FreeFMUstate");
-    fmi2Status (*state_size)(fmi2Component, fmi2FMUstate, size_t *) = sym("fmi2SerializedFMUstateSize");
-    fmi2Status (*serialize)(fmi2Component, fmi2FMUstate, char *, size_t) = sym("fmi2SerializeFMUstate");
-    fmi2Status (*deserialize)(fmi2Component, const char *, size_t, fmi2FMUstate *) = sym("fmi2DeSerializeFMUstate");
-    fmi2Status (*directional)(fmi2Component, const fmi2ValueReference *, size_t, const fmi2ValueReference *, size_t,
-                              const double *, double *) = sym("fmi2GetDirectionalDerivative");
-    const char *(*version)(void) = sym("fmi2GetVersion");
+    fmi2InstantiateTYPE *instantiate = sym("fmi2Instantiate");
+    fmi2FreeInstanceTYPE *free_instance = sym("fmi2FreeInstance");
+    fmi2SetupExperimentTYPE *setup = sym("fmi2SetupExperiment");
+    fmi2EnterInitializationModeTYPE *enter = sym("fmi2EnterInitializationMode");
+    fmi2ExitInitializationModeTYPE *exit_init = sym("fmi2ExitInitializationMode");
+    fmi2TerminateTYPE *terminate = sym("fmi2Terminate");
+    fmi2ResetTYPE *reset = sym("fmi2Reset");
+    fmi2SetRealTYPE *set_real = sym("fmi2SetReal");
+    fmi2GetRealTYPE *get_real = sym("fmi2GetReal");
+    fmi2SetIntegerTYPE *set_int = sym("fmi2SetInteger");
+    fmi2GetIntegerTYPE *get_int = sym("fmi2GetInteger");
+    fmi2SetBooleanTYPE *set_bool = sym("fmi2SetBoolean");
+    fmi2GetBooleanTYPE *get_bool = sym("fmi2GetBoolean");
+    fmi2SetStringTYPE *set_str = sym("fmi2SetString");
+    fmi2GetStringTYPE *get_str = sym("fmi2GetString");
+    fmi2DoStepTYPE *do_step = sym("fmi2DoStep");
+    fmi2GetFMUstateTYPE *get_state = sym("fmi2GetFMUstate");
+    fmi2SetFMUstateTYPE *set_state = sym("fmi2SetFMUstate");
+    fmi2FreeFMUstateTYPE *free_state = sym("fmi2FreeFMUstate");
+    fmi2SerializedFMUstateSizeTYPE *state_size = sym("fmi2SerializedFMUstateSize");
+    fmi2SerializeFMUstateTYPE *serialize = sym("fmi2SerializeFMUstate");
+    fmi2DeSerializeFMUstateTYPE *deserialize = sym("fmi2DeSerializeFMUstate");
+    fmi2GetDirectionalDerivativeTYPE *directional = sym("fmi2GetDirectionalDerivative");
+    fmi2GetVersionTYPE *version = sym("fmi2GetVersion");
     printf("version %s\n", version());
 
-    Callbacks callbacks = {logger, calloc, free, NULL, NULL};
+    const fmi2CallbackFunctions callbacks = {logger, calloc, free, NULL, NULL};
     fmi2Component c = NULL;
     fmi2FMUstate state = NULL;
     char *bytes = NULL;
@@ -211,14 +202,13 @@ int main(int argc, char **argv) {
             if (!lib2) { fprintf(stderr, "dlopen: %s\n", dlerror()); return 3; }
             void *first = lib;
             lib = lib2;
-            fmi2Component (*instantiate2)(const char *, int, const char *, const char *, const Callbacks *, int, int) =
-                sym("fmi2Instantiate");
-            fmi2Status (*setup2)(fmi2Component, int, double, double, int, double) = sym("fmi2SetupExperiment");
-            fmi2Status (*enter2)(fmi2Component) = sym("fmi2EnterInitializationMode");
-            fmi2Status (*exit2)(fmi2Component) = sym("fmi2ExitInitializationMode");
-            fmi2Status (*step2)(fmi2Component, double, double, int) = sym("fmi2DoStep");
-            fmi2Status (*terminate2)(fmi2Component) = sym("fmi2Terminate");
-            void (*free2)(fmi2Component) = sym("fmi2FreeInstance");
+            fmi2InstantiateTYPE *instantiate2 = sym("fmi2Instantiate");
+            fmi2SetupExperimentTYPE *setup2 = sym("fmi2SetupExperiment");
+            fmi2EnterInitializationModeTYPE *enter2 = sym("fmi2EnterInitializationMode");
+            fmi2ExitInitializationModeTYPE *exit2 = sym("fmi2ExitInitializationMode");
+            fmi2DoStepTYPE *step2 = sym("fmi2DoStep");
+            fmi2TerminateTYPE *terminate2 = sym("fmi2Terminate");
+            fmi2FreeInstanceTYPE *free2 = sym("fmi2FreeInstance");
             lib = first;
             fmi2Component c2 = instantiate2("second", 1, argv[6], argv[5], &callbacks, 0, 1);
             s = c2 ? fmi2OK : fmi2Error;
