@@ -25,8 +25,8 @@ from pathlib import Path
 from statistics import fmean
 
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.flat_parameters import flat_parameters
-from vehicle_estimator.parameters import (
+from vehicle_estimator.parameter_names import flat_parameters
+from vehicle_estimator.vehicle_data_sheet import (
     COMPACT_NOMINAL,  # noqa: E402
 )
 from vehicle_plant.maneuvers import MANEUVERS, variant

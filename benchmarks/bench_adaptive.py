@@ -22,8 +22,8 @@ import numpy as np
 
 from vehicle_estimator import IntegratedEstimator, SensorSample
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.flat_parameters import flat_parameters, parameters_from_flat
 from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_estimator.parameter_names import flat_parameters, parameters_from_flat
 from vehicle_plant.maneuvers import maneuver
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.evaluation_sets import evaluation_set

@@ -29,7 +29,7 @@ import numpy as np
 from vehicle_estimator import IntegratedEstimator, SensorSample
 from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_estimator.longitudinal_force_observer import specific_force_from_tires
-from vehicle_estimator.parameters import GRAVITY_M_S2
+from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2
 from vehicle_plant.maneuvers import maneuver
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.evaluation_sets import SET_NAMES, evaluation_set

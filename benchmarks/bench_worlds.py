@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vehicle_estimator.parameters import WHEELS
+from vehicle_estimator.vehicle_data_sheet import WHEELS
 from vehicle_rigs.campaign import RunSpec, simulate
 from vehicle_rigs.evaluation_sets import REPORT_SEED, SET_NAMES, evaluation_set
 from vehicle_rigs.fmu_runner import DEFAULT_FMU_DIR

@@ -31,8 +31,8 @@ import bench_accuracy  # noqa: E402  (the variants and targets of the benchmark 
 from library_runs import apply_overrides, estimator_outputs  # noqa: E402
 
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.flat_parameters import flat_parameters, parameters_from_flat  # noqa: E402
 from vehicle_estimator.interface import OUTPUTS  # noqa: E402
+from vehicle_estimator.parameter_names import flat_parameters, parameters_from_flat  # noqa: E402
 from vehicle_plant import payload_case  # noqa: E402
 from vehicle_plant.simulation import run_maneuver  # noqa: E402
 from vehicle_rigs.scoring import score  # noqa: E402

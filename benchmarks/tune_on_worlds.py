@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vehicle_estimator.flat_parameters import parameters_from_flat
+from vehicle_estimator.parameter_names import parameters_from_flat
 from vehicle_plant.parameters import VEHICLES
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.campaign import load_campaign, resolve_campaign

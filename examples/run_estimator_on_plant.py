@@ -18,7 +18,7 @@ import numpy as np
 
 from vehicle_estimator import IntegratedEstimator, SensorSample
 from vehicle_estimator.interface import INPUT_NAMES
-from vehicle_estimator.parameters import WHEELS
+from vehicle_estimator.vehicle_data_sheet import WHEELS
 from vehicle_plant.maneuvers import MANEUVERS, maneuver
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.scoring import excitation_floor

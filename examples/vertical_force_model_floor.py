@@ -16,7 +16,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from vehicle_estimator.parameters import (
+from vehicle_estimator.vehicle_data_sheet import (
     SUV_NOMINAL,
     WHEELS,  # noqa: E402
 )

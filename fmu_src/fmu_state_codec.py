@@ -19,12 +19,14 @@ array                           ``list``
 ``{"$": "npscalar", ...}``      a numeric numpy scalar (``numpy.float64`` …)
 ``{"$": "rng", ...}``           a ``numpy.random.Generator`` on PCG64, by its bit generator's state
 ``{"$": "enum", ...}``          a member of one of this FMU's ``Enum`` classes, by value
+``{"$": "namedtuple", ...}``    an instance of one of this FMU's ``NamedTuple`` classes: its items
 ``{"$": "object", ...}``        an instance of one of this FMU's classes: class name and attributes
 ``{"$": "ref", "id": n}``       the n-th container or object again (shared references, cycles)
 ==============================  ==================================================================
 
 Decoding calls nothing but the constructors of builtin containers, ``object.__new__`` and
-``object.__setattr__`` of this FMU's own classes, and numpy's ``frombuffer`` on numeric dtypes.
+``object.__setattr__`` of this FMU's own classes, ``tuple.__new__`` of its own ``NamedTuple``
+classes, and numpy's ``frombuffer`` on numeric dtypes.
 A class is found only among modules already imported whose top-level package is one of
 ``own_packages`` (the FMU's packed library and its slave's module): nothing is ever imported, and
 no function, method or foreign class can be named. Anything else is a ``StateFormatError``.
@@ -61,6 +63,11 @@ def decode_state(data: bytes, own_packages: frozenset[str]) -> Any:
     except (UnicodeDecodeError, ValueError, RecursionError) as error:
         raise StateFormatError(f"the state is not JSON: {error}") from None
     return _Decoder(own_packages).decode(tree, 0)
+
+
+def _is_named_tuple(cls: type) -> bool:
+    """A ``NamedTuple`` class: a direct subclass of ``tuple`` with its field names."""
+    return cls.__mro__[1] is tuple and isinstance(getattr(cls, "_fields", None), tuple)
 
 
 def _numpy():
@@ -119,6 +126,8 @@ class _Encoder:
             raise StateFormatError(f"a {module}.{name} cannot be stored (not a class of this FMU)")
         if isinstance(value, enum.Enum):
             return {"$": "enum", "class": f"{module}:{name}", "v": self.encode(value.value)}
+        if _is_named_tuple(kind):
+            return {"$": "namedtuple", "class": f"{module}:{name}", "v": [self.encode(v) for v in value]}
         if isinstance(value, _BUILTIN_VALUES):  # a NamedTuple, a dict subclass: its content is not attributes
             raise StateFormatError(f"a {module}.{name} (a {kind.__mro__[1].__name__} subclass) cannot be stored")
         return {"$": "object", "class": f"{module}:{name}",
@@ -310,6 +319,18 @@ class _Decoder:
             raise StateFormatError(f"{raw!r} is not a member of {cls.__qualname__}")
         self.made[slot] = member
         return member
+
+    def _namedtuple(self, node: dict, depth: int) -> tuple:
+        cls = self._class(node)
+        if not _is_named_tuple(cls):
+            raise StateFormatError(f"{cls.__qualname__} is not a named tuple")
+        slot = self._register()
+        items = self._items(node, depth)
+        if len(items) != len(cls._fields):  # type: ignore[attr-defined]
+            raise StateFormatError(f"a {cls.__qualname__} of the state has {len(items)} items")
+        value = tuple.__new__(cls, items)
+        self.made[slot] = value
+        return value
 
     def _object(self, node: dict, depth: int) -> Any:
         cls = self._class(node)

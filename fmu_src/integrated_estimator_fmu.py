@@ -17,19 +17,19 @@ import html
 
 from vehicle_estimator_fmu_lib.estimator_io import SensorSample
 from vehicle_estimator_fmu_lib.estimator_parameters import EstimatorParameters
-from vehicle_estimator_fmu_lib.flat_parameters import (
+from vehicle_estimator_fmu_lib.fmu_support import Boolean, Integer, Slave, Status, String, unit_from_name
+from vehicle_estimator_fmu_lib.input_guard import InputFault
+from vehicle_estimator_fmu_lib.integrated import IntegratedEstimator
+from vehicle_estimator_fmu_lib.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS, OUTPUTS, parameter_description
+from vehicle_estimator_fmu_lib.parameter_names import (
     flat_parameter_groups,
     flat_parameter_ranges,
     flat_parameters,
     parameters_from_flat,
 )
-from vehicle_estimator_fmu_lib.fmu_support import Boolean, Integer, Slave, Status, String, unit_from_name
-from vehicle_estimator_fmu_lib.input_guard import InputFault
-from vehicle_estimator_fmu_lib.integrated import IntegratedEstimator
-from vehicle_estimator_fmu_lib.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS, OUTPUTS, parameter_description
+from vehicle_estimator_fmu_lib.vehicle_common.units import SAMPLE_TIME_S
 
 _KINDS = {bool: Boolean, int: Integer, str: String}
-SAMPLE_TIME_S = 0.005
 
 
 class IntegratedEstimatorFmu(Slave):

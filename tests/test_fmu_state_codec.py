@@ -11,6 +11,7 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import pytest
@@ -20,6 +21,11 @@ _spec = importlib.util.spec_from_file_location(
 codec = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(codec)
 OWN = frozenset((__name__.split(".")[0],))
+
+
+class Imu(NamedTuple):
+    ax: float = 0.0
+    yaw_rate: float = 0.0
 
 
 class Colour(enum.IntEnum):
@@ -96,6 +102,14 @@ def test_sequences_of_plain_values_keep_their_types_and_their_sharing():
     assert copy[5] == frozenset({1, 2.5}) and copy[6] == []
 
 
+def test_a_named_tuple_of_this_fmu_round_trips_with_its_class_and_its_sharing():
+    imu = Imu(1.5, -math.inf)
+    value = _round_trip({"now": imu, "last": imu, "nested": (Imu(), [imu])})
+    assert type(value["now"]) is Imu and value["now"] == imu and value["now"].yaw_rate == -math.inf
+    assert value["now"] is value["last"] is value["nested"][1][0]
+    assert type(value["nested"][0]) is Imu and value["nested"][0] == Imu()
+
+
 def test_the_payload_is_json_of_numbers_and_names():
     tree = json.loads(codec.encode_state(Holder(), OWN))
     assert tree["$"] == "object" and tree["class"].endswith(":Holder")
@@ -125,6 +139,8 @@ _CLASS = f"{__name__}:Holder"
     _node("object", **{"class": _CLASS, "v": [["__class__", 1]]}),
     _node("object", **{"class": _CLASS, "v": [["not an identifier", 1]]}),
     _node("enum", **{"class": f"{__name__}:Colour", "v": 3}),
+    _node("namedtuple", **{"class": _CLASS, "v": []}),  # not a named tuple
+    _node("namedtuple", **{"class": f"{__name__}:Imu", "v": [1.0]}),  # one item of two
     _node("ndarray", dtype="|O", shape=[1], data="00" * 8),
     _node("ndarray", dtype="<f8", shape=[4], data="00" * 8),  # fewer bytes than its shape
     _node("ndarray", dtype="<f8", shape=[-1], data=""),

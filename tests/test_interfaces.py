@@ -8,12 +8,12 @@ import math
 import pytest
 from fmpy import read_model_description
 
-from vehicle_estimator import flat_parameters as flat_parameter_module
+from vehicle_estimator import parameter_names as flat_parameter_module
 from vehicle_estimator.estimator_io import EstimatorOutput, SensorSample
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.flat_parameters import flat_parameters
 from vehicle_estimator.input_guard import ACCELEROMETER, GYROSCOPE, InputFault, InputGuard, InputGuardParameters
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS, OUTPUTS, signal, to_display
+from vehicle_estimator.parameter_names import flat_parameters
 from vehicle_plant.interface import DRIVER_COMMANDS, MEASUREMENTS, TRUTH, TRUTH_NAMES
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.vehicle import VehicleTruth
@@ -68,6 +68,7 @@ def test_input_fault_bits_follow_the_table():
     for s in INPUTS:
         assert InputFault[s.name.upper()] == 1 << s.fault_bit
         assert InputFault[f"{s.name.upper()}_FROZEN"] == 1 << (s.fault_bit + FROZEN_SHIFT)
+    assert len(InputFault) == 2 * len(INPUTS)  # one invalid and one frozen bit per input, no other
     assert ACCELEROMETER == 0b111 and GYROSCOPE == 0b111000
     guard = InputGuard()
     x = [0.0, 0.0, 9.81, 0.0, 0.0, 0.0, 10.0, 10.0, 10.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0]
@@ -152,8 +153,8 @@ def test_every_parameter_is_described():
 def test_every_estimator_parameter_says_what_it_does_and_when_to_change_it():
     """Each field of every group has its own text (a new field without one fails here), no text is
     a field name spelt out, and each ends with its group's advice on when to change it."""
-    from vehicle_estimator.flat_parameters import flat_parameter_groups
     from vehicle_estimator.parameter_descriptions import FIELD_DESCRIPTIONS, GROUP_GUIDANCE, describe_parameter
+    from vehicle_estimator.parameter_names import flat_parameter_groups
 
     groups = flat_parameter_groups()
     parameters = EstimatorParameters()
@@ -177,8 +178,8 @@ def test_every_estimator_parameter_says_what_it_does_and_when_to_change_it():
                                            ("pitch_reference", ("dynamic", "static")),
                                            ("fx_method", ("inverse", "observer")), ("fy_method", ("ukf", "ekf"))])
 def test_a_choice_lists_its_allowed_values_and_refuses_others(name, allowed):
-    from vehicle_estimator.flat_parameters import flat_parameter_groups, parameters_from_flat
     from vehicle_estimator.interface import parameter_description
+    from vehicle_estimator.parameter_names import flat_parameter_groups, parameters_from_flat
 
     flat = flat_parameters(EstimatorParameters())
     assert all(f"'{value}'" in parameter_description(*flat_parameter_groups()[name]) for value in allowed)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.flat_parameters import flat_parameters
+from vehicle_estimator.parameter_names import flat_parameters
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.parameters import payload_case
 from vehicle_rigs.campaign import SHIPPED_CAMPAIGNS, RunSpec, load_campaign

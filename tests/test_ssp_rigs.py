@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from lxml import etree
 
-from vehicle_estimator.parameters import WHEELS
+from vehicle_estimator.vehicle_data_sheet import WHEELS
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_rigs.cli import main as cli_main
 from vehicle_rigs.scoring import check_thresholds, score

@@ -107,7 +107,7 @@ def test_mu_split_reaches_the_plant_fmu(fmu_dir):
 
 # -- world draws (vehicle_rigs.worlds) -------------------------------------------------------------
 def test_datasheet_is_what_a_kc_rig_measures():
-    from vehicle_estimator.parameters import COMPACT_NOMINAL, SUV_NOMINAL
+    from vehicle_estimator.vehicle_data_sheet import COMPACT_NOMINAL, SUV_NOMINAL
     from vehicle_plant.parameters import COMPACT_CAR, SUV_EQUINOX
     from vehicle_rigs.worlds import datasheet
 
@@ -122,7 +122,7 @@ def test_datasheet_is_what_a_kc_rig_measures():
 
 
 def test_world_draws_are_reproducible_within_spec_10_and_run_through_the_fmus(fmu_dir, tmp_path):
-    from vehicle_estimator.flat_parameters import flat_parameters
+    from vehicle_estimator.parameter_names import flat_parameters
     from vehicle_rigs.ssp_master import load_rig, pack_rig, run_rig
     from vehicle_rigs.ssp_sources import rig_files, write_rig
     from vehicle_rigs.worlds import datasheet, draw_world

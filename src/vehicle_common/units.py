@@ -11,7 +11,14 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["UNITS", "DISPLAY_UNITS", "unit_from_name", "to_display"]
+__all__ = ["UNITS", "DISPLAY_UNITS", "SAMPLE_TIME_S", "unit_from_name", "to_display"]
+
+# The default sample time of the estimator, the plant's communication step, the rigs and every tool
+# (the thesis's 200 Hz), and the sample the estimator's per-sample gains are given at: at another
+# step ΔT a least-squares block forgets λ^(ΔT / this) per sample (its memory ΔT / (1 − λ) stays the
+# same in seconds) and a CUSUM adds ΔT / this of a sample's deviation (it alarms after the same
+# time). The estimator FMU's ``sample_time_s`` parameter defaults to it.
+SAMPLE_TIME_S = 0.005
 
 # SI unit → (display unit, factor): an angle in degrees, a rate in degrees per second, a speed in
 # km/h; display value = factor × value.

@@ -33,6 +33,6 @@ build packs beside it), so the FMU build can pack it under its own name.
 from .estimator_io import EstimatorOutput, SensorSample
 from .estimator_parameters import EstimatorParameters
 from .integrated import IntegratedEstimator
-from .parameters import VehicleModelParameters
+from .vehicle_data_sheet import VehicleModelParameters
 
 __all__ = ["EstimatorOutput", "EstimatorParameters", "IntegratedEstimator", "SensorSample", "VehicleModelParameters"]

@@ -54,12 +54,14 @@ not (where it never becomes valid — a constant bank, a circle — it still bea
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
+from vehicle_common.units import SAMPLE_TIME_S
 
 from .filters import HighPass, LowPass, RecursiveLeastSquares2, relaxation_lag
-from .parameters import GRAVITY_M_S2, REFERENCE_SAMPLE_S, VehicleModelParameters
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["CorneringStiffnessGains", "CorneringStiffnessIdentification"]
 
@@ -69,7 +71,7 @@ class CorneringStiffnessGains:
     initial_per_load_per_rad: float = 15.0  # C / W before identification (a typical passenger tire)
     initial_relative_std: float = 0.5  # prior uncertainty of W / C, relative
     slip_noise_rad: float = 1e-3  # σ of y's error (gyro noise and bias through L / v_x, steering resolution)
-    forgetting: float = 0.9995  # λ per 5 ms (parameters.REFERENCE_SAMPLE_S): memory ~ 10 s
+    forgetting: float = 0.9995  # λ per 5 ms (SAMPLE_TIME_S): memory ~ 10 s
     relaxation_length_m: float = 0.5  # lateral relaxation length σ of a passenger tire
     highpass_s: float = 2.0  # time constant of the high-pass on both sides of the regression
     min_speed_m_s: float = 5.0
@@ -77,7 +79,7 @@ class CorneringStiffnessGains:
     max_longitudinal_accel_m_s2: float = 2.0
     min_excitation: float = 0.05  # |F_y,f / W_f| + |F_y,r / W_r|
     min_excited_s: float = 3.0
-    min_excited_for_use_s: float = 0.5  # before this much excitation the tire path gets the prior (0.5-2 tried)
+    min_excited_for_use_s: float = 0.5  # before this much excitation the tire path gets the prior
     max_relative_std: float = 0.1
     # √(σ_e² / E[y²]) above it the regression does not describe the data (``unexplained_share``):
     # not valid (it is 0.1-0.3 where the identification is within 40 %, near 1 on a straight
@@ -118,7 +120,7 @@ class CorneringStiffnessIdentification:
         self._residual = LowPass(1.0 / (2.0 * math.pi * g.residual_time_constant_s))  # of the squared error
         self._output_power = LowPass(1.0 / (2.0 * math.pi * g.residual_time_constant_s))  # of y²
         # E[φ_i²] and E[σ_φ,i²] over the RLS's memory (the attenuation of ``relative_std``)
-        memory_hz = (1.0 - g.forgetting) / REFERENCE_SAMPLE_S / (2.0 * math.pi)
+        memory_hz = (1.0 - g.forgetting) / SAMPLE_TIME_S / (2.0 * math.pi)
         self._regressor_power = [LowPass(memory_hz), LowPass(memory_hz)]
         self._regressor_noise = [LowPass(memory_hz), LowPass(memory_hz)]
         self.reset()
@@ -130,8 +132,8 @@ class CorneringStiffnessIdentification:
         self.lagged_slip = 0.0
         self._residual.reset()
         self._output_power.reset()
-        for f in self._regressor_power + self._regressor_noise:
-            f.reset(0.0)
+        for power in (*self._regressor_power, *self._regressor_noise):
+            power.reset(0.0)
         self.attenuation = [1.0, 1.0]  # σ_φ² / E[φ²] per axle: 1 before any sample
         self.excited_time = 0.0
         self.valid = False
@@ -202,7 +204,7 @@ class CorneringStiffnessIdentification:
         c_front, c_rear = self.load_front * g.initial_per_load_per_rad, self.load_rear * g.initial_per_load_per_rad
         return (math.hypot(prior * c_front, self.front - c_front), math.hypot(prior * c_rear, self.rear - c_rear))
 
-    def step(self, fy: list[float] | tuple[float, ...], delta: float, yaw_rate: float, vx: float, ax_road: float,
+    def step(self, fy: Sequence[float] | tuple[float, ...], delta: float, yaw_rate: float, vx: float, ax_road: float,
              ay_road: float, dt: float, axle_force_std: tuple[float, float] = (0.0, 0.0)) -> tuple[float, float]:
         """(C_f, C_r) [N/rad] from the wheel-frame lateral-force estimates ``fy`` (fl, fr, rl, rr),
         the road-wheel angle ``delta`` [rad], yaw rate, v̂_x and the road-plane specific forces;

@@ -5,13 +5,31 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from .interface import INPUT_NAMES, OUTPUTS
-from .parameters import GRAVITY_M_S2
+from .vehicle_data_sheet import GRAVITY_M_S2
 
-__all__ = ["SensorSample", "EstimatorOutput"]
+__all__ = ["SensorSample", "EstimatorOutput", "ImuSample", "imu_sample"]
+
+
+class ImuSample(NamedTuple):
+    """The six IMU channels as the blocks use them: specific force [m/s²] and body rates [rad/s],
+    ISO 8855 axes (``imu_sample`` builds one without NamedTuple's keyword handling)."""
+
+    ax: float = 0.0
+    ay: float = 0.0
+    az: float = GRAVITY_M_S2
+    roll_rate: float = 0.0
+    pitch_rate: float = 0.0
+    yaw_rate: float = 0.0
+
+
+def imu_sample(ax: float, ay: float, az: float, roll_rate: float, pitch_rate: float, yaw_rate: float) -> ImuSample:
+    """``ImuSample(ax, …, yaw_rate)``, made as a plain tuple is (every step makes two)."""
+    return tuple.__new__(ImuSample, (ax, ay, az, roll_rate, pitch_rate, yaw_rate))
 
 
 @dataclass
@@ -34,7 +52,7 @@ class SensorSample:
         return cls.from_list([values[name] for name in INPUT_NAMES])
 
     @classmethod
-    def from_list(cls, x: list[float]) -> SensorSample:
+    def from_list(cls, x: Sequence[float]) -> SensorSample:
         """From the inputs in the interface's order (``as_list``'s inverse)."""
         return cls(x[0], x[1], x[2], x[3], x[4], x[5], (x[6], x[7], x[8], x[9]), (x[10], x[11], x[12], x[13]), x[14])
 

@@ -16,13 +16,13 @@ from .lateral_velocity import LateralVelocityGains, LuGreParameters
 from .longitudinal_force_observer import LongitudinalForceGains
 from .longitudinal_velocity_kf import LongitudinalVelocityGains
 from .mass_identification import MassIdentificationGains
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
 from .road_angle_observer import RoadAngleGains, RoadExcitationGains
 from .road_friction import RoadFrictionGains
 from .roll_pitch_observer import ROLL_GAINS, BodyAngleGains
 from .sensor_health import SensorHealthGains
 from .single_track_reference import SingleTrackGains
 from .uncertainty import DatasheetSpread, ErrorModelGains, SensorSpec, ValidityBounds
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["EstimatorParameters", "static_wheel_loads"]
 

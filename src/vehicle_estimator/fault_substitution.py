@@ -29,12 +29,13 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 
 from .input_guard import InputFault, InputGuard
 from .interface import FROZEN_SHIFT
 from .longitudinal_force_observer import specific_force_from_tires
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
 from .single_track_reference import SingleTrackReference
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["LATERAL_HISTORY_S", "IMPLAUSIBLE_LOOKBACK_S", "FORCE_SUBSTITUTE_MIN_SPEED_M_S", "LateralFaultRecovery",
            "detection_lookback_s", "substitute_inputs"]
@@ -69,7 +70,7 @@ def detection_lookback_s(guard: InputGuard, bad: int, dt: float) -> float:
     return lookback
 
 
-def substitute_inputs(vehicle: VehicleModelParameters, bad: int, imu: list[float], delta: float, prev,
+def substitute_inputs(vehicle: VehicleModelParameters, bad: int, imu: Sequence[float], delta: float, prev,
                       yaw_from_model: float | None, rear_wheel_yaw_rate: float | None, wheel_acceleration: float,
                       model_rates: tuple[float, float], all_wheels_usable: bool) -> tuple[list[float], float]:
     """The IMU channels ``[a_x, a_y, a_z, p, q, r]`` and the road-wheel angle δ [rad] with every
@@ -122,7 +123,7 @@ class LateralFaultRecovery:
 
     def reset(self) -> None:
         self.sound = (0.0, 0.0)  # (v̂_y, ψ̇) of the sound sample a lateral fault restarts from
-        self.model_change = None  # the model's Δv_y since the fault's onset, at the last step
+        self.model_change: float | None = None  # the model's Δv_y since the fault's onset, at the last step
         self.history: deque = deque(maxlen=1)  # (v̂_y, ψ̇, model v_y, model ψ̇) of the last LATERAL_HISTORY_S
         self._dt = math.nan
 

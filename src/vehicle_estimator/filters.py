@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections import deque
 
-from .parameters import forgetting_per_step
+from .vehicle_data_sheet import forgetting_per_step
 
 __all__ = ["LowPass", "HighPass", "FilteredDerivative", "MovingAverage", "RecursiveLeastSquares2", "relaxation_lag"]
 
@@ -141,7 +141,7 @@ class RecursiveLeastSquares2:
     ``p_max`` bounds the covariance trace (no wind-up without excitation; thesis section 6.2's
     "bounds on states and parameters"), ``theta_min``/``theta_max`` bound the parameters.
     ``forgetting`` is λ per sample, or, where ``step`` is given the step size ``dt``, per
-    ``parameters.REFERENCE_SAMPLE_S`` (λ^(ΔT / 5 ms) per step: the same memory in seconds
+    ``SAMPLE_TIME_S`` (λ^(ΔT / 5 ms) per step: the same memory in seconds
     at any sample rate).
     """
 
@@ -165,7 +165,8 @@ class RecursiveLeastSquares2:
     def reset(self) -> None:
         self.theta = list(self.theta0)
         self.p11, self.p12, self.p22 = self.p0, 0.0, self.p0
-        self._dt, self._lam = None, self.forgetting  # the step size λ per step is for
+        self._dt: float | None = None  # the step size λ per step is for
+        self._lam = self.forgetting
 
     def step(self, y: float, phi1: float, phi2: float, dt: float | None = None) -> tuple[float, float]:
         if dt != self._dt:

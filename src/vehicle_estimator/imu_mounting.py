@@ -26,6 +26,8 @@ identity and costs nothing.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from .filters import FilteredDerivative
 
 __all__ = ["ImuMountCorrection", "DERIVATIVE_TIME_CONSTANT_S", "specific_force_at_cog"]
@@ -33,7 +35,7 @@ __all__ = ["ImuMountCorrection", "DERIVATIVE_TIME_CONSTANT_S", "specific_force_a
 DERIVATIVE_TIME_CONSTANT_S = 0.02  # τ of the gyro's filtered derivative (noise against lag, above)
 
 
-def specific_force_at_cog(accel: tuple[float, float, float], rates: tuple[float, float, float],
+def specific_force_at_cog(accel: Sequence[float], rates: tuple[float, float, float],
                           rate_derivatives: tuple[float, float, float],
                           position_m: tuple[float, float, float]) -> tuple[float, float, float]:
     """f_COG = f_IMU − ω̇ × r − ω × (ω × r) [m/s²] for an accelerometer at ``position_m`` from the
@@ -52,7 +54,7 @@ class ImuMountCorrection:
     """The accelerometer's reading moved from the IMU's mounting position to the COG."""
 
     def __init__(self, position_m: tuple[float, float, float]) -> None:
-        self.position_m = tuple(float(c) for c in position_m)
+        self.position_m = (float(position_m[0]), float(position_m[1]), float(position_m[2]))
         self.active = any(self.position_m)
         self.derivatives = tuple(FilteredDerivative(DERIVATIVE_TIME_CONSTANT_S) for _ in range(3))
         self.reset()
@@ -62,8 +64,8 @@ class ImuMountCorrection:
             derivative.reset()
         self.rate_derivatives = (0.0, 0.0, 0.0)  # ω̇ of the last step [rad/s²]
 
-    def step(self, accel: tuple[float, float, float], rates: tuple[float, float, float],
-             rates_sound: tuple[bool, bool, bool], dt: float) -> tuple[float, float, float]:
+    def step(self, accel: Sequence[float], rates: tuple[float, float, float],
+             rates_sound: tuple[bool, bool, bool], dt: float) -> Sequence[float]:
         """The specific force at the COG for the IMU's ``accel`` [m/s²] and bias-corrected
         ``rates`` [rad/s] (roll, pitch, yaw); ``rates_sound[i]`` False: that gyro is held or
         substituted this step (no derivative taken, restarted when it is sound again)."""

@@ -47,22 +47,55 @@ from __future__ import annotations
 
 import enum
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
 
 from .interface import FROZEN_SHIFT, INPUT_AZ, INPUT_NAMES, INPUT_OMEGA, INPUT_STEERING, INPUT_TORQUE, INPUTS
-from .parameters import GRAVITY_M_S2, WHEELS
+from .vehicle_data_sheet import GRAVITY_M_S2, WHEELS
 
 __all__ = ["INPUT_NAMES", "InputGuardParameters", "InputGuard", "FROZEN_SHIFT", "InputFault", "ACCELEROMETER",
            "GYROSCOPE", "edge_every_sample_rad_s"]
 
-# InputFault.AX … InputFault.STEERING_WHEEL_ANGLE (invalid) and InputFault.AX_FROZEN … (frozen).
-InputFault = enum.IntFlag("InputFault", {
-    **{s.name.upper(): 1 << s.fault_bit for s in INPUTS},
-    **{f"{s.name.upper()}_FROZEN": 1 << (s.fault_bit + FROZEN_SHIFT) for s in INPUTS},
-}, module=__name__)
-InputFault.__doc__ = "The bits of ``input_fault``: an input invalid (NaN/Inf/out of range/spike) or frozen."
+
+class InputFault(enum.IntFlag):
+    """The bits of ``input_fault``: an input invalid (NaN/Inf/out of range/spike), bit ``fault_bit`` of
+    its interface row, or frozen, that bit shifted by ``FROZEN_SHIFT`` (a test checks both against the
+    interface table)."""
+
+    AX = 1 << 0
+    AY = 1 << 1
+    AZ = 1 << 2
+    ROLL_RATE = 1 << 3
+    PITCH_RATE = 1 << 4
+    YAW_RATE = 1 << 5
+    OMEGA_FL = 1 << 6
+    OMEGA_FR = 1 << 7
+    OMEGA_RL = 1 << 8
+    OMEGA_RR = 1 << 9
+    TORQUE_FL = 1 << 10
+    TORQUE_FR = 1 << 11
+    TORQUE_RL = 1 << 12
+    TORQUE_RR = 1 << 13
+    STEERING_WHEEL_ANGLE = 1 << 14
+    AX_FROZEN = 1 << (0 + FROZEN_SHIFT)
+    AY_FROZEN = 1 << (1 + FROZEN_SHIFT)
+    AZ_FROZEN = 1 << (2 + FROZEN_SHIFT)
+    ROLL_RATE_FROZEN = 1 << (3 + FROZEN_SHIFT)
+    PITCH_RATE_FROZEN = 1 << (4 + FROZEN_SHIFT)
+    YAW_RATE_FROZEN = 1 << (5 + FROZEN_SHIFT)
+    OMEGA_FL_FROZEN = 1 << (6 + FROZEN_SHIFT)
+    OMEGA_FR_FROZEN = 1 << (7 + FROZEN_SHIFT)
+    OMEGA_RL_FROZEN = 1 << (8 + FROZEN_SHIFT)
+    OMEGA_RR_FROZEN = 1 << (9 + FROZEN_SHIFT)
+    TORQUE_FL_FROZEN = 1 << (10 + FROZEN_SHIFT)
+    TORQUE_FR_FROZEN = 1 << (11 + FROZEN_SHIFT)
+    TORQUE_RL_FROZEN = 1 << (12 + FROZEN_SHIFT)
+    TORQUE_RR_FROZEN = 1 << (13 + FROZEN_SHIFT)
+    STEERING_WHEEL_ANGLE_FROZEN = 1 << (14 + FROZEN_SHIFT)
+
+
 # Channel groups (invalid bits) the composition substitutes as a whole.
 ACCELEROMETER = InputFault.AX | InputFault.AY | InputFault.AZ
 GYROSCOPE = InputFault.ROLL_RATE | InputFault.PITCH_RATE | InputFault.YAW_RATE
@@ -91,8 +124,8 @@ class InputGuardParameters:
     gyro_rate_limit_rad_s2: float = 200.0
     wheel_rate_limit_rad_s2: float = 6000.0
     # 2500 N·m within a 5 ms sample: hydraulic brakes build ~3 kN·m in 0.1 s and dump it about as
-    # fast under ABS; the fastest step in the catalogue is 1144 N·m (M6's lock), on the tuning
-    # worlds 1065 (validation worlds: 1004). Was 2e6 (never a spike): +3 kN·m spikes passed.
+    # fast under ABS (a locking wheel's torque steps by about 1.1 kN·m in a sample), so a larger
+    # step is a spike, not a brake.
     torque_rate_limit_n_m_per_s: float = 5.0e5
     steering_rate_limit_rad_s: float = 500.0  # scripted maneuvers step the steering wheel by 2 rad
     frozen_s: float = 0.1
@@ -116,7 +149,7 @@ class InputGuardParameters:
     def limits(self) -> tuple[float, ...]:
         """|value| bound of each input, in the interface's order: the ``limit`` field of its interface row
         (the measuring range), for a_x and a_y no more than the physical limit."""
-        ranges = [getattr(self, s.limit) for s in INPUTS]
+        ranges = [getattr(self, s.limit or '') for s in INPUTS]
         ranges[0] = min(ranges[0], self.plausible_accel_m_s2)
         ranges[1] = min(ranges[1], self.plausible_accel_m_s2)
         return tuple(ranges)
@@ -156,7 +189,7 @@ class InputGuard:
         self._dt = math.nan  # the step size the per-step constants are for
         self._frozen = 0  # the channels frozen in the last step (bit per input)
 
-    def step(self, values: list[float], dt: float) -> list[float]:
+    def step(self, values: Sequence[float], dt: float) -> list[float]:
         """The cleaned inputs (invalid ones held); updates ``fault`` and ``wheel_usable``."""
         p = self.params
         fault = 0
@@ -223,8 +256,8 @@ class InputGuard:
                     speed = v if v >= 0.0 else -v
                     live = speed > live_wheel
                     # Slower, a toothed wheel repeats its reading only until its next edge: one
-                    # unchanged while the wheel turned two teeth is frozen (M2 at 13.9 m/s, 39 rad/s
-                    # and just under an edge in every sample, kept a frozen wheel for its 1 s fault).
+                    # unchanged while the wheel turned two teeth is frozen (just under an edge in
+                    # every sample, a frozen wheel would otherwise pass for a whole fault).
                     if (not live and speed > _ROLLING_WHEEL_RAD_S and unchanged[i] >= frozen_s
                             and unchanged[i] * speed >= two_teeth):
                         fault |= 1 << (FROZEN_SHIFT + i)

@@ -1,33 +1,46 @@
 """The integrated estimator: every block of thesis Figure 1.2 in its parallel scheme, with the
-input checks and the fault layer in front of it.
+input checks, the fault layer and the uncertainty around it, composed as a table.
 
-In step k each block uses the other blocks' outputs of step k−1 (thesis section 1.3): the roll
-and pitch observer the mass; the force blocks the body angles, mass and each other's forces; the
-velocity blocks each other's velocities, the forces and the road angles; the road observer the
-body angles and velocities; the mass identification the forces and velocity. One ``step`` per
-sample; ``reset`` returns to the initial state.
+``COMPOSITION`` is the step: one row per stage, in order, naming the blocks it steps, what it reads
+of the previous step (``last``), what it reads of this step (``now``) and what it writes, all on
+the data bus (``step_bus.StepBus``). In step k each block uses the other blocks' outputs of step
+k−1 (thesis section 1.3): the roll and pitch observer the mass; the force blocks the body angles,
+mass and each other's forces; the velocity blocks each other's velocities, the forces and the road
+angles; the road observer the velocities; the mass identification the forces and velocity. Where
+the thesis's order has a block use another's output of the same step, the row reads it from
+``now``: the vertical forces the body's static trim, the road observer this step's body rates and
+the velocity filter's verdicts, the mass identification the gripping wheels, the tire and road
+identification this step's forces.
 
-A step, in order (``IntegratedEstimator._step``):
+The rows, in order:
 
-1. the input guard (``input_guard``) holds invalid inputs and flags invalid and frozen ones;
-2. standstill: the gyros' biases are calibrated (``gyro_calibration``), and a long stop reopens
-   the mass identification (a load change);
-3. the plausibility tests (``sensor_health``) flag inputs the other sensors contradict;
-4. the single-track model (``single_track_reference``) follows the sound sensors, and every bad
-   input is replaced by its stand-in (``fault_substitution``);
-5. the blocks of Figure 1.2: body angles, the three force blocks, the two velocity blocks, road
+1. ``input_guard`` (``input_guard``) holds invalid inputs and flags invalid and frozen ones;
+2. ``standstill``: the car standing (the gyros calibrate), a stop long enough for a load change;
+3. ``imu``: the identified a_x offset and the standstill gyro biases (``gyro_calibration``) taken
+   out, the specific force moved to the COG (``imu_mounting``);
+4. ``plausibility`` (``sensor_health``) flags inputs the other sensors contradict;
+5. ``substitution``: the single-track model (``single_track_reference``) follows the sound
+   sensors, and every bad input is replaced by its stand-in (``fault_substitution``);
+6. the blocks of Figure 1.2: body angles, the three force blocks, the two velocity blocks, road
    angles, mass, then the cornering stiffness and the road friction;
-6. every output is checked to be finite; a block that produced a non-finite value is reset (it
-   has then lost its history, never the estimator its outputs);
-7. the 1σ of every output and the validity flags derived from it (``uncertainty``).
+7. ``outputs``: the outputs by name, every one checked to be finite (a block that produced a
+   non-finite value is reset: it has then lost its history, never the estimator its outputs), then
+   the 1σ of every output and the validity flags derived from it (``uncertainty``).
+
+A new block slots in as a row: its stage method ``_<name>`` (reads ``now``/``last``, steps the
+block, writes its fields), its fields on the bus, and, when it holds state other rows read, its
+``_publish_<name>`` (also run at reset and after a recovery). ``tests/estimator/test_integrated``
+checks that every row reads only what it declares and that every field read is written.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 from .cornering_stiffness import CorneringStiffnessIdentification
-from .estimator_io import EstimatorOutput, SensorSample
+from .estimator_io import EstimatorOutput, SensorSample, imu_sample
 from .estimator_parameters import EstimatorParameters, static_wheel_loads
 from .fault_substitution import AY, LATERAL, PITCH_RATE, ROLL_RATE, YAW_RATE, LateralFaultRecovery, substitute_inputs
 from .filters import LowPass
@@ -48,19 +61,21 @@ from .interface import (
     INPUT_YAW_RATE,
 )
 from .lateral_force_ukf import LateralForceEstimator
-from .lateral_velocity import LateralVelocityEstimator
+from .lateral_velocity import LateralVelocityEstimator, LateralVelocityInputs
 from .longitudinal_force_observer import LongitudinalForceObserver
 from .longitudinal_velocity_kf import LongitudinalVelocityKF
 from .mass_identification import MassIdentification
-from .road_angle_observer import RoadAngleObserver
+from .road_angle_observer import RoadAngleInputs, RoadAngleObserver
 from .road_friction import RoadFrictionEstimator
-from .roll_pitch_observer import RollPitchObserver
-from .sensor_health import SensorHealthMonitor
+from .roll_pitch_observer import BodyAngleInputs, RollPitchObserver
+from .sensor_health import PlausibilityInputs, SensorHealthMonitor
 from .single_track_reference import SingleTrackReference
-from .uncertainty import BlockStates, OutputUncertainty
+from .step_bus import BUS_FIELDS, StepBus
+from .uncertainty import OutputUncertainty
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
-__all__ = ["IntegratedEstimator", "EstimatorParameters", "SensorSample", "EstimatorOutput"]
+__all__ = ["IntegratedEstimator", "EstimatorParameters", "SensorSample", "EstimatorOutput", "Stage", "COMPOSITION",
+           "StandstillDetector", "composition_problems"]
 
 # Filter constants of the composition (not block gains: they only condition substitute signals).
 STANDSTILL_AX_CUTOFF_HZ = 0.5  # the a_x level a standing car's reading is compared with
@@ -76,21 +91,170 @@ _TORQUES = slice(INPUT_TORQUE[0], INPUT_TORQUE[-1] + 1)
 # A wheel is usable while neither its speed nor its torque is bad (the guard's rule, with the
 # plausibility tests' verdicts added).
 _WHEEL_INPUT_BITS = tuple((1 << omega) | (1 << torque) for omega, torque in zip(INPUT_OMEGA, INPUT_TORQUE))
+_ROLL_RATE_BIT, _PITCH_RATE_BIT, _YAW_RATE_BIT = 1 << INPUT_ROLL_RATE, 1 << INPUT_PITCH_RATE, 1 << INPUT_YAW_RATE
 
 
-class IntegratedEstimator:
-    """``reset()``, then ``step(sample, dt)`` once per sample (1–10 ms)."""
+@dataclass(frozen=True)
+class Stage:
+    """One row of the composition: a stage of the step, the blocks it steps (attributes of
+    ``IntegratedEstimator``), the bus fields it reads of the previous step and of this one, the
+    fields it writes, and which of those are estimates checked to be finite (a non-finite one
+    resets the stage's blocks)."""
+
+    name: str
+    blocks: tuple[str, ...]
+    reads_last: tuple[str, ...]
+    reads_now: tuple[str, ...]
+    writes: tuple[str, ...]
+    estimates: tuple[str, ...] = ()
+
+
+COMPOSITION: tuple[Stage, ...] = (
+    Stage("input_guard", ("guard",), (), ("sample",),
+          ("inputs", "wheel_speeds", "wheel_torques", "input_fault", "invalid_inputs", "guard_wheel_usable",
+           "roll_rate_frozen_s", "pitch_rate_frozen_s")),
+    Stage("standstill", ("standstill",), ("accel_bias",), ("inputs", "wheel_speeds"),
+          ("standing", "wheels_stopped_s", "mass_reopens", "load_may_change")),
+    Stage("imu", ("gyro_calibration", "imu_mount"), ("accel_bias", "health_implausible"),
+          ("inputs", "standing", "invalid_inputs"), ("imu", "gyro_biases", "gyros_calibrated")),
+    Stage("plausibility", ("health",),
+          ("wheel_cog", "wheel_gripping", "vx", "vy", "roll", "pitch", "model_rates", "velocity_settled"),
+          ("inputs", "imu", "invalid_inputs", "guard_wheel_usable"),
+          ("implausible", "health_implausible", "noisy", "bad", "wheel_usable", "rear_wheel_yaw_rate",
+           "wheel_acceleration")),
+    Stage("substitution", ("single_track", "lateral_recovery"),
+          ("roll", "pitch", "vx", "vy", "mass", "fx", "fy", "road_bank", "road_grade", "cornering_identified",
+           "friction_mu", "model_rates"),
+          ("inputs", "imu", "bad", "wheel_usable", "rear_wheel_yaw_rate", "wheel_acceleration"),
+          ("imu_used", "delta", "ax_road", "ay_road", "model_vy_change")),
+    Stage("body_angles", ("roll_pitch",), ("mass", "bank_steady", "grade_steady"),
+          ("imu_used", "ax_road", "ay_road", "bad", "roll_rate_frozen_s", "pitch_rate_frozen_s", "wheels_stopped_s",
+           "standing"),
+          ("roll", "pitch", "trim_moments", "model_rates", "body_gyro_biases", "unexplained_rates", "body_rates"),
+          ("roll", "pitch")),
+    Stage("longitudinal_force", ("longitudinal_force",), ("fz",), ("wheel_speeds", "wheel_torques", "wheel_usable"),
+          ("fx",), ("fx",)),
+    Stage("vertical_force", ("vertical_force",), ("roll", "pitch", "mass"), ("imu_used", "trim_moments"),
+          ("fz",), ("fz",)),
+    Stage("lateral_force", ("lateral_force",), ("vx", "fx", "fz", "mass"), ("imu_used", "ax_road", "ay_road", "delta"),
+          ("fy", "axle_force_std", "yaw_moment_force"), ("fy",)),
+    Stage("longitudinal_velocity", ("longitudinal_velocity",), ("vy", "road_grade"),
+          ("imu_used", "ax_road", "wheel_speeds", "delta", "wheel_usable", "wheel_torques"),
+          ("vx", "wheel_valid", "wheel_cog", "wheel_gripping", "gripping_count", "wheels_agree", "vx_variance"),
+          ("vx",)),
+    Stage("lateral_velocity", ("lateral_velocity", "lateral_recovery"),
+          ("vx", "fx", "fy", "fz", "road_bank", "road_grade", "road_quiet", "rear_stiffness_for_use", "road_friction",
+           "road_friction_std", "fy_std"),
+          ("imu_used", "ay_road", "delta", "wheel_speeds", "bad", "model_vy_change"),
+          ("vy",), ("vy",)),
+    Stage("road_angles", ("road",), ("wheel_valid", "anchored_s", "wheels_agree_s", "roll", "pitch", "vx", "vy"),
+          ("imu_used", "standing", "bad", "wheels_agree", "body_gyro_biases", "body_rates"),
+          ("road_bank", "road_grade", "bank_steady", "grade_steady", "road_quiet", "anchored_s", "wheels_agree_s"),
+          ("road_bank", "road_grade")),
+    Stage("mass", ("mass_identification",), ("accel_bias", "pitch", "vx", "fx"),
+          ("mass_reopens", "bad", "imu_used", "ax_road", "ay_road", "delta", "gripping_count"),
+          ("mass", "mass_converged", "accel_bias", "mass_identified", "bias_identified", "mass_covariance_std"),
+          ("mass",)),
+    Stage("tires_and_road", ("cornering_stiffness", "road_friction"), ("velocity_settled", "fy_std",
+                                                                       "cornering_prior_std"),
+          ("anchored_s", "fx", "fy", "fz", "vx", "delta", "imu_used", "ax_road", "ay_road", "wheel_cog",
+           "wheel_usable"),
+          ("velocity_settled", "cornering_stiffness", "cornering_stiffness_valid", "cornering_identified",
+           "rear_stiffness_for_use", "cornering_prior_std", "cornering_terms", "road_friction", "road_friction_valid",
+           "friction_mu", "friction_identified", "friction_spread", "friction_model_std", "friction_age_s"),
+          ("cornering_stiffness", "road_friction")),
+    Stage("outputs", ("uncertainty",), ("accel_bias",),
+          ("vx", "vy", "roll", "pitch", "fx", "fy", "fz", "mass", "mass_converged", "road_bank", "road_grade",
+           "wheel_valid", "input_fault", "implausible", "noisy", "bad", "cornering_stiffness",
+           "cornering_stiffness_valid", "road_friction", "road_friction_valid", "gyro_biases", "body_gyro_biases",
+           "imu_used", "ax_road", "ay_road", "unexplained_rates", "vx_variance", "axle_force_std", "yaw_moment_force",
+           "mass_identified", "load_may_change", "mass_covariance_std", "bias_identified", "cornering_prior_std",
+           "cornering_terms", "friction_identified", "friction_spread", "friction_model_std", "friction_age_s",
+           "gyros_calibrated", "trim_moments"),
+          ("fy_std", "road_friction_std")),
+)
+
+STEP_INPUT = "sample"  # the one field no stage writes: the step's sensor sample
+
+
+def composition_problems(table: tuple[Stage, ...] = COMPOSITION) -> list[str]:
+    """What is wrong with a composition table: a field read of the last step that no stage writes,
+    a field read of this step before any stage has written it, a field two stages write, a field
+    no stage of the table knows on the bus, an estimate a stage does not write. Empty when sound."""
+    problems: list[str] = []
+    known = set(BUS_FIELDS)
+    writer: dict[str, str] = {}
+    for stage in table:
+        for name in stage.writes:
+            if name in writer:
+                problems.append(f"{stage.name} writes {name}, which {writer[name]} writes too")
+            writer.setdefault(name, stage.name)
+    written_before: set[str] = {STEP_INPUT}
+    for stage in table:
+        for name in (*stage.reads_last, *stage.reads_now, *stage.writes):
+            if name not in known:
+                problems.append(f"{stage.name}: {name} is not a field of the bus")
+        problems += [f"{stage.name} reads {name} of the last step, which no stage writes"
+                     for name in stage.reads_last if name not in writer]
+        problems += [f"{stage.name} reads {name} of this step before any stage writes it"
+                     for name in stage.reads_now if name not in written_before]
+        problems += [f"{stage.name}: its estimate {name} is not among what it writes"
+                     for name in stage.estimates if name not in stage.writes]
+        written_before.update(stage.writes)
+    return problems
+
+
+# The estimates every step starts from: what the last step's output said (also after a reset, when
+# the blocks are new and the outputs are the initial ones, or held through a recovery).
+_OUTPUT_ESTIMATES = ("vx", "vy", "roll", "pitch", "fx", "fy", "fz", "mass", "road_bank", "road_grade", "road_friction",
+                     "road_friction_std", "fy_std", "wheel_valid")
+
+
+class StandstillDetector:
+    """The car stands still: every wheel reads 0 and the accelerometer has been steady for
+    ``STANDING_S``. (A car creeping away reads 0 on its toothed wheels too, but its a_x moves.)"""
 
     STANDING_S = 0.5  # how long the car must have stood still before the gyros are calibrated
     STANDING_AX_BAND = 0.2  # m/s², a few accelerometer noise σ
     STOPPED_WHEEL_RAD_S = 0.15  # a toothed wheel reads tooth / time since its last edge: no edge for ~1 s
 
+    def __init__(self) -> None:
+        self.ax_lowpass = LowPass(STANDSTILL_AX_CUTOFF_HZ)
+        self.reset()
+
+    def reset(self) -> None:
+        self.ax_lowpass.reset(0.0)
+        self.standing_s = 0.0
+        self.wheels_stopped_s = 0.0  # how long the wheels have stood (a load change possible)
+
+    def step(self, ax: float, omega: Sequence[float], dt: float) -> bool:
+        """Whether the car stands, from a_x [m/s²] (its offset removed) and the wheel speeds [rad/s]."""
+        settled = self.ax_lowpass.step(ax, dt)
+        w = self.STOPPED_WHEEL_RAD_S
+        stopped = abs(omega[0]) < w and abs(omega[1]) < w and abs(omega[2]) < w and abs(omega[3]) < w
+        self.wheels_stopped_s = self.wheels_stopped_s + dt if stopped else 0.0
+        if stopped and abs(ax - settled) < self.STANDING_AX_BAND:
+            self.standing_s += dt
+        else:
+            self.standing_s = 0.0
+        return self.standing_s >= self.STANDING_S
+
+
+class IntegratedEstimator:
+    """``reset()``, then ``step(sample, dt)`` once per sample (1–10 ms)."""
+
+    # COMPOSITION's rows as functions of the class (set below the class)
+    _runs: tuple[Callable[[IntegratedEstimator, StepBus, StepBus, float], None], ...]
+    _publishers: tuple[Callable[[IntegratedEstimator, StepBus], None], ...]
+    _recovery: tuple[tuple[tuple[str, ...], tuple[str, ...],
+                           Callable[[IntegratedEstimator, StepBus], None] | None], ...]
+
     def __init__(self, params: EstimatorParameters | None = None) -> None:
         self.params = p = params or EstimatorParameters()
         v = p.vehicle
         self.guard = InputGuard(p.guard)
+        self.standstill = StandstillDetector()
         self.imu_mount = ImuMountCorrection((v.imu_position_x_m, v.imu_position_y_m, v.imu_position_z_m))
-        self.ax_lowpass = LowPass(STANDSTILL_AX_CUTOFF_HZ)
         self.roll_pitch = RollPitchObserver(v, p.roll, p.pitch)
         self.longitudinal_force = LongitudinalForceObserver(v, p.longitudinal_force)
         self.vertical_force = VerticalForceEstimator(v)
@@ -106,29 +270,26 @@ class IntegratedEstimator:
         self.single_track = SingleTrackReference(v, p.single_track)
         self.lateral_recovery = LateralFaultRecovery(p.single_track.min_speed_m_s)
         self.uncertainty = OutputUncertainty(v, p.sensor_spec, p.datasheet_spread, p.validity, p.error_model)
-        self._block_states = BlockStates()  # what the uncertainty reads of the blocks, refilled each step
-        self._blocks = (self.imu_mount, self.uncertainty, self.roll_pitch, self.longitudinal_force,
-                        self.vertical_force, self.lateral_force,
-                        self.longitudinal_velocity, self.lateral_velocity, self.road, self.mass_identification,
-                        self.gyro_calibration, self.cornering_stiffness, self.road_friction, self.health,
-                        self.single_track, self.lateral_recovery)
+        # the blocks' typed inputs, refilled by their stages each step
+        self._body_angle_inputs = BodyAngleInputs()
+        self._plausibility_inputs = PlausibilityInputs()
+        self._lateral_velocity_inputs = LateralVelocityInputs()
+        self._road_inputs = RoadAngleInputs()
         self.reset()
 
     def reset(self) -> None:
-        for block in self._blocks:
-            block.reset()
-        self.guard.reset()
-        self.ax_lowpass.reset(0.0)
-        self.standing_time = 0.0
-        self.wheels_stopped_time = 0.0  # how long the wheels have stood (a load change possible)
+        for name in {b for stage in COMPOSITION for b in stage.blocks}:
+            getattr(self, name).reset()
+        self.imu_mount.reset()
         v = self.params.vehicle
         cs = self.cornering_stiffness
         self.output = EstimatorOutput(mass=v.mass_kg, fz=static_wheel_loads(v), cornering_stiffness=(cs.front, cs.rear),
                                       road_friction=self.road_friction.mu)
+        self._now, self._last = StepBus(), StepBus()
+        for publish in self._publishers:
+            publish(self, self._last)
+        _load_estimates(self._last, self.output)
         self.time = 0.0
-        self.anchored_time = 0.0
-        self.wheels_agree_time = 0.0
-        self.velocity_settled = False
         self.arithmetic_recoveries = 0
 
     def step(self, sample: SensorSample, dt: float) -> EstimatorOutput:
@@ -140,278 +301,318 @@ class IntegratedEstimator:
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"step size dt={dt!r} must be finite and positive")
         try:
-            return self._step(sample, dt)
+            now, last = self._now, self._last
+            now.sample = sample
+            for run in self._runs:
+                run(self, now, last, dt)
+            self._now, self._last = last, now
+            self.time += dt
+            return self.output
         except ArithmeticError:
             held = self.output
             time, recoveries = self.time + dt, self.arithmetic_recoveries + 1
             self.reset()
             self.output, self.time, self.arithmetic_recoveries = held, time, recoveries
+            _load_estimates(self._last, held)
             return self.output
 
-    def _step(self, sample: SensorSample, dt: float) -> EstimatorOutput:
-        prev = self.output
-        # 1. the input guard: invalid inputs held, invalid and frozen ones flagged
-        x = self.guard.step(sample.as_list(), dt)
-        fault = self.guard.fault  # InputFault bits
-        # The accelerometer's x bias, once the mass RLS has identified it (its intercept), is taken
-        # out for every block but that RLS itself (which must keep seeing the raw signal). Without
-        # it the grade is off by b_x / g (0.1 m/s² = 0.6°): grade and bias look alike to a_x − v̇_x.
-        accel_bias = self.mass_identification.accel_bias
-        omega, torque = x[_WHEEL_SPEEDS], x[_TORQUES]
-        # 2. standstill: the gyros' biases, a load change reopening the mass identification
-        standing = self._standstill(x[INPUT_AX] - accel_bias, omega, dt)
-        # Every input invalid or frozen this step (one bit per input), and below those the
-        # plausibility tests contradict: each such channel is substituted.
-        bad = (fault | (fault >> FROZEN_SHIFT)) & _ALL_INPUTS
-        imu, gyro_biases = self._calibrated_imu(x, accel_bias, standing, bad, dt)
-        # 3. the plausibility tests; 4. every bad input replaced by its stand-in
-        implausible = self._plausibility(x, imu, bad, dt)
-        bad |= implausible
-        usable = [not bad & bits for bits in _WHEEL_INPUT_BITS]
-        imu, delta, ax_road, ay_road, model_vy_change = self._substituted(
-            imu, x[INPUT_STEERING] / self.params.vehicle.steering_ratio, bad, usable, dt)
-        ax, ay, az, p_rate, q_rate, r_rate = imu
-        prev_mass = prev.mass
-        # 5. the blocks of thesis Figure 1.2, each on the others' outputs of the last step
-        roll, pitch = self._body_angles(imu, ax_road, ay_road, standing, bad, dt)
-        fx = self.longitudinal_force.step(omega, torque, prev.fz, dt, usable)
-        fz = self.vertical_force.step(ax, ay, az, prev.roll, prev.pitch, prev_mass, self.roll_pitch.trim_moments)
-        fy = self.lateral_force.step(ax_road, ay_road, r_rate, delta, prev.vx, prev.fx, prev.fz, prev_mass, dt)
-        vx = self.longitudinal_velocity.step(ax_road, r_rate, prev.vy, prev.road_grade, omega, delta, dt, usable,
-                                             torque)
-        vy = self._lateral_velocity(ay_road, r_rate, delta, omega, bad, model_vy_change, dt)
-        bank, grade = self._road_angles(imu, standing, bad, dt)
-        mass = self._mass(ax_road, ay_road, r_rate, q_rate, delta, accel_bias, bad, dt)
-        friction = self._tires_and_road(fx, fy, fz, vx, delta, r_rate, ax_road, ay_road, usable, dt)
-        cs = self.cornering_stiffness
-        roll_gyro_bias, pitch_gyro_bias = self.roll_pitch.gyro_biases
-        p_bias, q_bias, r_bias = gyro_biases
-        out = EstimatorOutput(vx, vy, roll, pitch, tuple(fx), tuple(fy), tuple(fz), mass,
-                              self.mass_identification.converged, bank, grade,
-                              self.longitudinal_velocity.wheel_valid, fault, implausible | self.health.noisy,
-                              bool(bad),
-                              (cs.front, cs.rear), cs.valid, friction, self.road_friction.valid,
-                              (accel_bias, p_bias + roll_gyro_bias, q_bias + pitch_gyro_bias, r_bias))
-        # 6. never a non-finite output; 7. the 1σ of every output and the flags derived from it
-        self.output = self._with_uncertainty(self._finite_or_recover(out, prev), ax_road, ay_road, r_rate)
-        self.time += dt
-        return self.output
+    # -- the rows of COMPOSITION, in order --------------------------------------------------------
+    def _input_guard(self, now: StepBus, last: StepBus, dt: float) -> None:
+        guard = self.guard
+        assert now.sample is not None
+        x = now.inputs = guard.step(now.sample.as_list(), dt)
+        now.wheel_speeds, now.wheel_torques = x[_WHEEL_SPEEDS], x[_TORQUES]
+        fault = now.input_fault = guard.fault  # InputFault bits
+        # every input invalid or frozen this step (one bit per input)
+        now.invalid_inputs = (fault | (fault >> FROZEN_SHIFT)) & _ALL_INPUTS
+        now.guard_wheel_usable = guard.wheel_usable
+        now.roll_rate_frozen_s = guard.frozen_for_s(INPUT_ROLL_RATE)
+        now.pitch_rate_frozen_s = guard.frozen_for_s(INPUT_PITCH_RATE)
 
-    # -- the stages of a step, in order ---------------------------------------------------------
-    def _standstill(self, ax: float, omega: list[float], dt: float) -> bool:
-        """Whether the car stands (``_standing``); driving off after the wheels have stood long
-        enough for a load change reopens the mass identification."""
-        stood_s = self.wheels_stopped_time  # until this sample
-        standing = self._standing(ax, omega, dt)
-        # A load changes while the wheels stand, whatever the accelerometer reads (people getting
-        # in rock the body: the standstill test's steady a_x fails while they do).
-        mass_gains = self.params.mass
-        if (self.wheels_stopped_time == 0.0 and mass_gains.reopen_after_stop
-                and stood_s >= mass_gains.reopen_stop_s):
-            self.mass_identification.reopen()
-        return standing
+    def _standstill(self, now: StepBus, last: StepBus, dt: float) -> None:
+        """Whether the car stands; driving off after the wheels have stood long enough for a load
+        change reopens the mass identification (whatever the accelerometer reads: people getting
+        in rock the body, and the standstill test's steady a_x fails while they do)."""
+        standstill = self.standstill
+        stood_s = standstill.wheels_stopped_s  # until this sample
+        # The accelerometer's x offset, once the mass RLS has identified it (its intercept), is
+        # taken out for every block but that RLS itself (which must keep seeing the raw signal).
+        # Without it the grade is off by b_x / g (0.1 m/s² = 0.6°): grade and offset look alike
+        # to a_x − v̇_x.
+        now.standing = standstill.step(now.inputs[INPUT_AX] - last.accel_bias, now.wheel_speeds, dt)
+        stopped_s = now.wheels_stopped_s = standstill.wheels_stopped_s
+        gains = self.params.mass
+        now.mass_reopens = stopped_s == 0.0 and gains.reopen_after_stop and stood_s >= gains.reopen_stop_s
+        now.load_may_change = stopped_s >= gains.reopen_stop_s
 
-    def _calibrated_imu(self, x: list[float], accel_bias: float, standing: bool, bad: int,
-                        dt: float) -> tuple[list[float], tuple[float, float, float]]:
-        """``[a_x, a_y, a_z, p, q, r]`` with the identified a_x bias and the gyro biases found at
+    def _imu(self, now: StepBus, last: StepBus, dt: float) -> None:
+        """``[a_x, a_y, a_z, p, q, r]`` with the identified a_x offset and the gyro biases found at
         standstill removed (the gyros read their biases there), the specific force moved from the
-        IMU's mounting position to the COG (``imu_mounting``), and those gyro biases."""
-        gyro_bad = bad | self.health.implausible  # the plausibility verdict of the last step
+        IMU's mounting position to the COG (``imu_mounting``)."""
+        x = now.inputs
+        gyro_bad = now.invalid_inputs | last.health_implausible  # the plausibility verdict of the last step
         gyro_ok = not gyro_bad & _GYROSCOPE
         p_rate, q_rate, r_rate = x[INPUT_ROLL_RATE], x[INPUT_PITCH_RATE], x[INPUT_YAW_RATE]
-        biases = self.gyro_calibration.step((p_rate, q_rate, r_rate), standing and gyro_ok, dt)
+        biases = now.gyro_biases = self.gyro_calibration.step((p_rate, q_rate, r_rate), now.standing and gyro_ok, dt)
         p_bias, q_bias, r_bias = biases
         rates = (p_rate - p_bias, q_rate - q_bias, r_rate - r_bias)
-        accel = (x[INPUT_AX], x[INPUT_AY], x[INPUT_AZ])
+        accel: Sequence[float] = (x[INPUT_AX], x[INPUT_AY], x[INPUT_AZ])
         if self.imu_mount.active:
-            accel = self.imu_mount.step(accel, rates, (not gyro_bad & (1 << INPUT_ROLL_RATE),
-                                                       not gyro_bad & (1 << INPUT_PITCH_RATE),
-                                                       not gyro_bad & (1 << INPUT_YAW_RATE)), dt)
-        return [accel[0] - accel_bias, accel[1], accel[2], *rates], biases
+            accel = self.imu_mount.step(accel, rates, (not gyro_bad & _ROLL_RATE_BIT, not gyro_bad & _PITCH_RATE_BIT,
+                                                       not gyro_bad & _YAW_RATE_BIT), dt)
+        now.imu = imu_sample(accel[0] - last.accel_bias, accel[1], accel[2], rates[0], rates[1], rates[2])
+        now.gyros_calibrated = self.gyro_calibration.calibrated
 
-    def _plausibility(self, x: list[float], imu: list[float], bad: int, dt: float) -> int:
+    def _plausibility(self, now: StepBus, last: StepBus, dt: float) -> None:
         """The inputs the other sensors contradict (``sensor_health``), judged on the guard's
-        inputs with the gyro biases removed, against the last step's estimates."""
-        prev = self.output
-        lv = self.longitudinal_velocity
-        checked = list(x)
+        inputs with the gyro biases removed, against the last step's estimates; every input to
+        substitute, and the wheels still usable."""
+        checked = list(now.inputs)
+        imu = now.imu
         checked[_GYROS] = imu[3:]
-        return self.health.step(checked, bad, self.guard.wheel_usable, lv.wheel_cog, lv.gripping, imu[5],
-                                prev.vx, prev.vy, prev.roll, prev.pitch, self.roll_pitch.model_rates,
-                                self.velocity_settled, dt)
+        view = self._plausibility_inputs
+        view.values, view.bad, view.usable = checked, now.invalid_inputs, now.guard_wheel_usable
+        view.wheel_cog, view.wheel_gripping, view.yaw_rate = last.wheel_cog, last.wheel_gripping, imu.yaw_rate
+        view.vx, view.vy, view.roll, view.pitch = last.vx, last.vy, last.roll, last.pitch
+        view.model_rates, view.settled = last.model_rates, last.velocity_settled
+        health = self.health
+        implausible = now.implausible = health.step(view, dt)
+        now.health_implausible, now.noisy = health.implausible, health.noisy
+        bad = now.bad = now.invalid_inputs | implausible
+        now.wheel_usable = tuple(not bad & bits for bits in _WHEEL_INPUT_BITS)
+        now.rear_wheel_yaw_rate = health.yaw_rate_substitute
+        now.wheel_acceleration = health.wheel_acceleration
 
-    def _substituted(self, imu: list[float], delta: float, bad: int, usable: list[bool],
-                     dt: float) -> tuple[list[float], float, float, float, float]:
+    def _substitution(self, now: StepBus, last: StepBus, dt: float) -> None:
         """The IMU and the road-wheel angle with every bad channel replaced by its stand-in
         (``fault_substitution``), the road-plane a_x and a_y (``road_plane_specific_force``) of
         that IMU, and the single-track model's Δv_y since a lateral fault began.
 
         The single-track model follows the sound sensors first, so that it predicts through a
         yaw-rate or a_y fault from the car's state when the fault began."""
-        prev = self.output
-        ax_road, ay_road, _, _ = road_plane_specific_force(imu[0], imu[1], imu[2], prev.roll, prev.pitch)
+        imu, bad = now.imu, now.bad
+        delta = now.inputs[INPUT_STEERING] / self.params.vehicle.steering_ratio
+        ax_road, ay_road, _, _ = road_plane_specific_force(imu[0], imu[1], imu[2], last.roll, last.pitch)
         model = self.single_track
-        model.step(delta, prev.vx, imu[5], ay_road, not bad & YAW_RATE, not bad & AY, prev.mass,
-                   self.cornering_stiffness.identified, self.road_friction.mu, dt)
+        model.step(delta, last.vx, imu.yaw_rate, ay_road, not bad & YAW_RATE, not bad & AY, last.mass,
+                   last.cornering_identified, last.friction_mu, dt)
         recovery = self.lateral_recovery
         model_vy_change, model_yaw_change = recovery.restart(bool(bad & LATERAL), self.guard, bad, model, dt)
-        if not bad:
-            return imu, delta, ax_road, ay_road, model_vy_change
-        rear_yaw_rate = self.health.yaw_rate_substitute if usable[2] and usable[3] else None
-        imu, delta = substitute_inputs(self.params.vehicle, bad, imu, delta, prev,
-                                       recovery.yaw_rate(model_yaw_change, prev.vx), rear_yaw_rate,
-                                       self.health.wheel_acceleration, self.roll_pitch.model_rates, all(usable))
-        if bad & _ACCELEROMETER:
-            ax_road, ay_road, _, _ = road_plane_specific_force(imu[0], imu[1], imu[2], prev.roll, prev.pitch)
-        return imu, delta, ax_road, ay_road, model_vy_change
+        if bad:
+            usable = now.wheel_usable
+            rear_yaw_rate = now.rear_wheel_yaw_rate if usable[2] and usable[3] else None
+            substituted, delta = substitute_inputs(self.params.vehicle, bad, imu, delta, last,
+                                                   recovery.yaw_rate(model_yaw_change, last.vx), rear_yaw_rate,
+                                                   now.wheel_acceleration, last.model_rates, all(usable))
+            imu = imu_sample(*substituted)
+            if bad & _ACCELEROMETER:
+                ax_road, ay_road, _, _ = road_plane_specific_force(imu[0], imu[1], imu[2], last.roll, last.pitch)
+        now.imu_used, now.delta, now.ax_road, now.ay_road = imu, delta, ax_road, ay_road
+        now.model_vy_change = model_vy_change
 
-    def _body_angles(self, imu: list[float], ax_road: float, ay_road: float, standing: bool, bad: int,
-                     dt: float) -> tuple[float, float]:
+    def _body_angles(self, now: StepBus, last: StepBus, dt: float) -> None:
         """Roll and pitch (thesis 3.1). Gyro biases are learnt only while the road observer sees
         the bank (roll) or grade (pitch) steady: a road turning the frame would otherwise be
         learnt as a bias (and then integrated into the road). While the car stands, the change of
         its body-axis a_x, a_y is the static trim of a load changed (unless the accelerometer is
         bad or substituted)."""
-        guard = self.guard
-        return self.roll_pitch.step(imu[3], imu[4], imu[5], ax_road, ay_road, self.output.mass, dt,
-                                    adapt_roll_bias=self.road.bank_steady,
-                                    adapt_pitch_bias=self.road.grade_steady,
-                                    roll_rate_substituted=bool(bad & ROLL_RATE),
-                                    pitch_rate_substituted=bool(bad & PITCH_RATE),
-                                    roll_faulty_for_s=guard.frozen_for_s(INPUT_ROLL_RATE),
-                                    pitch_faulty_for_s=guard.frozen_for_s(INPUT_PITCH_RATE),
-                                    body_accel=(imu[0], imu[1]), wheels_stopped=self.wheels_stopped_time > 0.0,
-                                    standing=standing and not bad & _ACCELEROMETER)
+        imu, bad, view = now.imu_used, now.bad, self._body_angle_inputs
+        view.roll_rate, view.pitch_rate, view.yaw_rate = imu.roll_rate, imu.pitch_rate, imu.yaw_rate
+        view.ax, view.ay, view.mass = now.ax_road, now.ay_road, last.mass
+        view.adapt_roll_bias, view.adapt_pitch_bias = last.bank_steady, last.grade_steady
+        view.roll_rate_substituted, view.pitch_rate_substituted = bool(bad & ROLL_RATE), bool(bad & PITCH_RATE)
+        view.roll_faulty_for_s, view.pitch_faulty_for_s = now.roll_rate_frozen_s, now.pitch_rate_frozen_s
+        view.body_accel = (imu.ax, imu.ay)
+        view.wheels_stopped = now.wheels_stopped_s > 0.0
+        view.standing = now.standing and not bad & _ACCELEROMETER
+        now.roll, now.pitch = self.roll_pitch.step(view, dt)
+        self._publish_body_angles(now)
 
-    def _lateral_velocity(self, ay_road: float, r_rate: float, delta: float, omega: list[float], bad: int,
-                          model_vy_change: float, dt: float) -> float:
+    def _publish_body_angles(self, bus: StepBus) -> None:
+        rp = self.roll_pitch
+        bus.trim_moments, bus.model_rates, bus.body_gyro_biases = rp.trim_moments, rp.model_rates, rp.gyro_biases
+        bus.unexplained_rates, bus.body_rates = rp.unexplained_rates, rp.body_rates
+
+    def _longitudinal_force(self, now: StepBus, last: StepBus, dt: float) -> None:
+        now.fx = tuple(self.longitudinal_force.step(now.wheel_speeds, now.wheel_torques, last.fz, dt, now.wheel_usable))
+
+    def _vertical_force(self, now: StepBus, last: StepBus, dt: float) -> None:
+        imu = now.imu_used
+        now.fz = tuple(self.vertical_force.step(imu.ax, imu.ay, imu.az, last.roll, last.pitch, last.mass,
+                                                now.trim_moments))
+
+    def _lateral_force(self, now: StepBus, last: StepBus, dt: float) -> None:
+        force = self.lateral_force
+        now.fy = tuple(force.step(now.ax_road, now.ay_road, now.imu_used.yaw_rate, now.delta, last.vx, last.fx, last.fz,
+                                  last.mass, dt))
+        self._publish_lateral_force(now)
+
+    def _publish_lateral_force(self, bus: StepBus) -> None:
+        force = self.lateral_force
+        bus.axle_force_std, bus.yaw_moment_force = force.axle_force_std, force.yaw_moment_force
+
+    def _longitudinal_velocity(self, now: StepBus, last: StepBus, dt: float) -> None:
+        now.vx = self.longitudinal_velocity.step(now.ax_road, now.imu_used.yaw_rate, last.vy, last.road_grade,
+                                                 now.wheel_speeds, now.delta, dt, now.wheel_usable, now.wheel_torques)
+        self._publish_longitudinal_velocity(now)
+
+    def _publish_longitudinal_velocity(self, bus: StepBus) -> None:
+        lv = self.longitudinal_velocity
+        bus.wheel_valid, bus.wheel_cog, bus.wheel_gripping = lv.wheel_valid, lv.wheel_cog, lv.gripping
+        bus.gripping_count, bus.wheels_agree, bus.vx_variance = lv.gripping_count, lv.wheels_agree, lv.vx_variance
+
+    def _lateral_velocity(self, now: StepBus, last: StepBus, dt: float) -> None:
         """v̂_y (thesis 3.3.2, with the rear-axle tire path); through a lateral fault predicted by
         the single-track model's change (``LateralFaultRecovery.kinematic_rate``)."""
-        prev = self.output
-        lateral_bad = bool(bad & LATERAL)
-        rear_stiffness, rear_relative_std = (self.cornering_stiffness.rear_for_use
-                                             if self.params.lateral_velocity.axle_path else (0.0, 1.0))
-        restart, kinematic_rate = self.lateral_recovery.kinematic_rate(lateral_bad, prev.vx, model_vy_change, dt)
+        yaw_rate, lateral_bad = now.imu_used.yaw_rate, bool(now.bad & LATERAL)
+        recovery = self.lateral_recovery
+        restart, kinematic_rate = recovery.kinematic_rate(lateral_bad, last.vx, now.model_vy_change, dt)
         if restart is not None:
             self.lateral_velocity.reseed(restart)
-        vy = self.lateral_velocity.step(ay_road, r_rate, prev.vx, dt, fy=prev.fy, fz=prev.fz,
-                                        omega=omega, delta=delta, bank=prev.road_bank, grade=prev.road_grade,
-                                        bank_observed=self.road.quiet, rear_stiffness=rear_stiffness,
-                                        rear_stiffness_relative_std=rear_relative_std,
-                                        fx_rear=prev.fx[2] + prev.fx[3], kinematic_rate=kinematic_rate,
-                                        mu=prev.road_friction, mu_std=prev.road_friction_std,
-                                        fy_rear_std=prev.fy_std[2] + prev.fy_std[3])
+        view = self._lateral_velocity_inputs
+        view.ay_road, view.yaw_rate, view.vx, view.fy, view.fz = now.ay_road, yaw_rate, last.vx, last.fy, last.fz
+        view.omega, view.delta, view.bank, view.grade = now.wheel_speeds, now.delta, last.road_bank, last.road_grade
+        view.bank_observed = last.road_quiet
+        view.rear_stiffness, view.rear_stiffness_relative_std = last.rear_stiffness_for_use
+        fx, fy_std = last.fx, last.fy_std
+        view.fx_rear, view.fy_rear_std = fx[2] + fx[3], fy_std[2] + fy_std[3]
+        view.kinematic_rate, view.mu, view.mu_std = kinematic_rate, last.road_friction, last.road_friction_std
+        vy = now.vy = self.lateral_velocity.step(view, dt)
         if not lateral_bad:
-            self.lateral_recovery.record(vy, r_rate, self.single_track, dt)
-        return vy
+            recovery.record(vy, yaw_rate, self.single_track, dt)
 
-    def _road_angles(self, imu: list[float], standing: bool, bad: int, dt: float) -> tuple[float, float]:
+    def _road_angles(self, now: StepBus, last: StepBus, dt: float) -> None:
         """Bank and grade (thesis 4.1). The grade's v̇_x needs the usable wheels to agree with each
         other for a while; the gyro biases the body-angle observer has found are sensor
         properties, removed here too (or the road angles would integrate them whenever their
         correction is switched off)."""
-        prev = self.output
         # The first step starts from the estimator's initial output: no trend across it.
-        self.anchored_time = self.anchored_time + dt if any(prev.wheel_valid) and self.time > 0.0 else 0.0
-        agree = self.longitudinal_velocity.wheels_agree and self.anchored_time > 0.0
-        self.wheels_agree_time = self.wheels_agree_time + dt if agree else 0.0
-        ax, ay, _, p_rate, q_rate, r_rate = imu
-        roll_gyro_bias, pitch_gyro_bias = self.roll_pitch.gyro_biases
-        return self.road.step((p_rate - roll_gyro_bias, q_rate - pitch_gyro_bias, r_rate), ax, ay, dt,
-                              roll=prev.roll, pitch=prev.pitch, body_rates=self.roll_pitch.body_rates,
-                              vx=prev.vx, vy=prev.vy, anchored_s=self.wheels_agree_time,
-                              wheels_stopped=standing,
-                              roll_rate_substituted=bool(bad & ROLL_RATE),
-                              pitch_rate_substituted=bool(bad & PITCH_RATE))
+        anchored = now.anchored_s = last.anchored_s + dt if any(last.wheel_valid) and self.time > 0.0 else 0.0
+        agree = now.wheels_agree and anchored > 0.0
+        now.wheels_agree_s = last.wheels_agree_s + dt if agree else 0.0
+        imu, bad, view = now.imu_used, now.bad, self._road_inputs
+        roll_gyro_bias, pitch_gyro_bias = now.body_gyro_biases
+        view.rates = (imu.roll_rate - roll_gyro_bias, imu.pitch_rate - pitch_gyro_bias, imu.yaw_rate)
+        view.ax, view.ay, view.roll, view.pitch, view.body_rates = imu.ax, imu.ay, last.roll, last.pitch, now.body_rates
+        view.vx, view.vy, view.anchored_s, view.wheels_stopped = last.vx, last.vy, now.wheels_agree_s, now.standing
+        view.roll_rate_substituted, view.pitch_rate_substituted = bool(bad & ROLL_RATE), bool(bad & PITCH_RATE)
+        now.road_bank, now.road_grade = self.road.step(view, dt)
+        self._publish_road_angles(now)
 
-    def _mass(self, ax_road: float, ay_road: float, r_rate: float, q_rate: float, delta: float, accel_bias: float,
-              bad: int, dt: float) -> float:
-        """The mass (thesis 4.2.2), on the raw a_x (its RLS identifies the bias as its intercept).
-        No mass information while any input is substituted: a held wheel force left out of the
-        force sum moves the mass, the a_x bias and with it the grade."""
-        mass_identification = self.mass_identification
-        if bad:
-            return mass_identification.mass
-        prev = self.output
-        return mass_identification.step(ax_road + accel_bias * math.cos(prev.pitch), ay_road, r_rate, delta, prev.vx,
-                                        prev.fx, dt, gripping_wheels=self.longitudinal_velocity.gripping_count,
-                                        pitch_rate=q_rate)
+    def _publish_road_angles(self, bus: StepBus) -> None:
+        road = self.road
+        bus.bank_steady, bus.grade_steady, bus.road_quiet = road.bank_steady, road.grade_steady, road.quiet
 
-    def _tires_and_road(self, fx, fy, fz, vx: float, delta: float, r_rate: float, ax_road: float, ay_road: float,
-                        usable: list[bool], dt: float) -> float:
+    def _mass(self, now: StepBus, last: StepBus, dt: float) -> None:
+        """The mass (thesis 4.2.2), on the raw a_x (its RLS identifies the offset as its
+        intercept). No mass information while any input is substituted: a held wheel force left
+        out of the force sum moves the mass, the a_x offset and with it the grade."""
+        identification = self.mass_identification
+        if now.mass_reopens:
+            identification.reopen()
+        if now.bad:
+            now.mass = identification.mass
+        else:
+            imu = now.imu_used
+            now.mass = identification.step(now.ax_road + last.accel_bias * math.cos(last.pitch), now.ay_road,
+                                           imu.yaw_rate, now.delta, last.vx, last.fx, dt,
+                                           gripping_wheels=now.gripping_count, pitch_rate=imu.pitch_rate)
+        self._publish_mass(now)
+
+    def _publish_mass(self, bus: StepBus) -> None:
+        identification = self.mass_identification
+        bus.mass_converged, bus.accel_bias = identification.converged, identification.accel_bias
+        bus.mass_identified, bus.bias_identified = identification.identified, identification.bias_identified
+        bus.mass_covariance_std = identification.covariance_std()
+
+    def _tires_and_road(self, now: StepBus, last: StepBus, dt: float) -> None:
         """The axles' cornering stiffness and the road friction, once v̂_x has settled on the
-        wheels (a mid-drive start begins at v̂_x = 0); returns the friction estimate."""
-        self.velocity_settled = self.velocity_settled or self.anchored_time >= CORNERING_ANCHORED_S
-        if not self.velocity_settled:
-            return self.road_friction.mu
-        cs = self.cornering_stiffness
-        fy_std = self.output.fy_std  # the last step's: the regressor's noise
-        cs.step(fy, delta, r_rate, vx, ax_road, ay_road, dt, (fy_std[0] + fy_std[1], fy_std[2] + fy_std[3]))
-        return self.road_friction.step(fx, fy, fz, self.longitudinal_velocity.wheel_cog, vx, delta, r_rate,
-                                       cs.identified, usable, dt)
+        wheels (a mid-drive start begins at v̂_x = 0)."""
+        settled = now.velocity_settled = last.velocity_settled or now.anchored_s >= CORNERING_ANCHORED_S
+        friction = self.road_friction
+        if settled:
+            # the last step's σ of the lateral forces: the regressor's noise
+            cs, yaw_rate, fy_std = self.cornering_stiffness, now.imu_used.yaw_rate, last.fy_std
+            cs.step(now.fy, now.delta, yaw_rate, now.vx, now.ax_road, now.ay_road, dt,
+                    (fy_std[0] + fy_std[1], fy_std[2] + fy_std[3]))
+            now.road_friction = friction.step(now.fx, now.fy, now.fz, now.wheel_cog, now.vx, now.delta, yaw_rate,
+                                              cs.identified, now.wheel_usable, dt)
+        else:
+            now.road_friction = friction.mu
+        self._publish_tires_and_road(now, last)
 
-    def _with_uncertainty(self, out: EstimatorOutput, ax_road: float, ay_road: float,
-                          r_rate: float) -> EstimatorOutput:
-        """``out`` with the 1σ of every estimate and its validity flags (``uncertainty``) from the
-        blocks' covariances and states."""
-        mass_identification, friction, cs = self.mass_identification, self.road_friction, self.cornering_stiffness
-        states = self._block_states
-        states.vx_variance = self.longitudinal_velocity.vx_variance
-        states.axle_force_std = self.lateral_force.axle_force_std
-        states.yaw_moment_force = self.lateral_force.yaw_moment_force
-        states.mass_identified = mass_identification.identified
-        states.load_may_change = self.wheels_stopped_time >= self.params.mass.reopen_stop_s
-        states.mass_covariance_std = mass_identification.covariance_std()
-        states.bias_identified = mass_identification.bias_identified
+    def _publish_tires_and_road(self, bus: StepBus, last: StepBus | None = None) -> None:
+        cs, friction = self.cornering_stiffness, self.road_friction
+        bus.cornering_stiffness, bus.cornering_stiffness_valid = (cs.front, cs.rear), cs.valid
+        bus.cornering_identified = cs.identified
+        bus.rear_stiffness_for_use = cs.rear_for_use if self.params.lateral_velocity.axle_path else (0.0, 1.0)
         if cs.in_use:
-            states.cornering_terms = (cs.covariance_relative_std(), tuple(cs.attenuation), cs.unexplained_share)
+            bus.cornering_terms = (cs.covariance_relative_std(), tuple(cs.attenuation), cs.unexplained_share)
+            # the prior's σ is not read while the identification is in use: carried unchanged
+            bus.cornering_prior_std = last.cornering_prior_std if last is not None else cs.prior_std()
         else:
-            states.cornering_terms, states.cornering_prior_std = None, cs.prior_std()
-        states.friction_identified = friction.identified
-        states.friction_spread = friction.sample_spread
-        states.friction_model_std = friction.brush_model_std
-        states.friction_age_s = friction.since_evidence
-        states.gyros_calibrated = self.gyro_calibration.calibrated
-        states.trim_moments = self.roll_pitch.trim_moments
-        roll_unexplained, pitch_unexplained = self.roll_pitch.unexplained_rates
-        return self.uncertainty.step(out, ax_road, ay_road, (roll_unexplained, pitch_unexplained, r_rate), states)
+            bus.cornering_terms, bus.cornering_prior_std = None, cs.prior_std()
+        bus.road_friction_valid, bus.friction_mu = friction.valid, friction.mu
+        bus.friction_identified, bus.friction_spread = friction.identified, friction.sample_spread
+        bus.friction_model_std, bus.friction_age_s = friction.brush_model_std, friction.since_evidence
 
-    def _standing(self, ax: float, omega: list[float], dt: float) -> bool:
-        """The car stands still: every wheel reads 0 and the accelerometer has been steady for
-        STANDING_S. (A car creeping away reads 0 on its toothed wheels too, but its a_x moves.)"""
-        settled = self.ax_lowpass.step(ax, dt)
-        w = self.STOPPED_WHEEL_RAD_S
-        stopped = abs(omega[0]) < w and abs(omega[1]) < w and abs(omega[2]) < w and abs(omega[3]) < w
-        self.wheels_stopped_time = self.wheels_stopped_time + dt if stopped else 0.0
-        if stopped and abs(ax - settled) < self.STANDING_AX_BAND:
-            self.standing_time += dt
-        else:
-            self.standing_time = 0.0
-        return self.standing_time >= self.STANDING_S
+    def _outputs(self, now: StepBus, last: StepBus, dt: float) -> None:
+        """The outputs by name; never a non-finite one (thesis 6.2); then the 1σ of every estimate
+        and the validity flags derived from it (``uncertainty``)."""
+        p_bias, q_bias, r_bias = now.gyro_biases
+        roll_gyro_bias, pitch_gyro_bias = now.body_gyro_biases
+        out = EstimatorOutput(
+            vx=now.vx, vy=now.vy, roll=now.roll, pitch=now.pitch, fx=now.fx, fy=now.fy, fz=now.fz, mass=now.mass,
+            mass_converged=now.mass_converged, road_bank=now.road_bank, road_grade=now.road_grade,
+            wheel_valid=now.wheel_valid, input_fault=now.input_fault, input_implausible=now.implausible | now.noisy,
+            estimate_degraded=bool(now.bad), cornering_stiffness=now.cornering_stiffness,
+            cornering_stiffness_valid=now.cornering_stiffness_valid, road_friction=now.road_friction,
+            road_friction_valid=now.road_friction_valid,
+            sensor_biases=(last.accel_bias, p_bias + roll_gyro_bias, q_bias + pitch_gyro_bias, r_bias))
+        self._finite_or_recover(out, now, last)
+        roll_unexplained, pitch_unexplained = now.unexplained_rates
+        out = self.output = self.uncertainty.step(out, now.ax_road, now.ay_road,
+                                                  (roll_unexplained, pitch_unexplained, now.imu_used.yaw_rate), now)
+        now.fy_std, now.road_friction_std = out.fy_std, out.road_friction_std
 
-    def _finite_or_recover(self, out: EstimatorOutput, prev: EstimatorOutput) -> EstimatorOutput:
-        """Thesis 6.2: never a non-finite output. A block that produced one is reset."""
+    def _finite_or_recover(self, out: EstimatorOutput, now: StepBus, last: StepBus) -> None:
+        """Thesis 6.2: never a non-finite output. The blocks of a stage that produced one are reset
+        (and publish their fresh state); its estimates hold the last step's."""
         # Fast path (every step): one sum is finite exactly when all its terms are (an overflow to
-        # ±Inf is caught too); the block-by-block search runs only when something is not.
+        # ±Inf is caught too); the stage-by-stage search runs only when something is not.
         total = out.vx + out.vy + out.roll + out.pitch + out.mass + out.road_bank + out.road_grade
         total += out.cornering_stiffness[0] + out.cornering_stiffness[1] + out.road_friction
         if math.isfinite(total + sum(out.fx) + sum(out.fy) + sum(out.fz)):
-            return out
-        checks = (
-            (self.roll_pitch, ("roll", "pitch")), (self.longitudinal_force, ("fx",)),
-            (self.vertical_force, ("fz",)), (self.lateral_force, ("fy",)),
-            (self.longitudinal_velocity, ("vx",)), (self.lateral_velocity, ("vy",)),
-            (self.road, ("road_bank", "road_grade")), (self.mass_identification, ("mass",)),
-            (self.cornering_stiffness, ("cornering_stiffness",)), (self.road_friction, ("road_friction",)),
-        )
-        for block, names in checks:
+            return
+        for names, blocks, publish in self._recovery:
             bad = False
             for name in names:
                 value = getattr(out, name)
                 values = value if isinstance(value, tuple) else (value,)
                 if not all(math.isfinite(v) for v in values):
                     bad = True
-                    setattr(out, name, getattr(prev, name))
+                    setattr(out, name, getattr(last, name))
+                    setattr(now, name, getattr(last, name))
             if bad:
-                block.reset()
-        return out
+                for block in blocks:
+                    getattr(self, block).reset()
+                if publish is not None:
+                    publish(self, now)
+        now.wheel_valid = out.wheel_valid  # the next step reads the outputs' verdicts, not a reset filter's
+
+
+# The table, bound to the class (not to an instance: an instance's state holds only data, which the
+# FMU's state serialises): each row's stage function, the publishers of the rows that have one, and
+# per row with estimates its blocks and publisher for a recovery.
+IntegratedEstimator._runs = tuple(getattr(IntegratedEstimator, f"_{stage.name}") for stage in COMPOSITION)
+IntegratedEstimator._publishers = tuple(getattr(IntegratedEstimator, f"_publish_{stage.name}") for stage in COMPOSITION
+                                        if hasattr(IntegratedEstimator, f"_publish_{stage.name}"))
+IntegratedEstimator._recovery = tuple((stage.estimates, stage.blocks,
+                                       getattr(IntegratedEstimator, f"_publish_{stage.name}", None))
+                                      for stage in COMPOSITION if stage.estimates)
+
+
+def _load_estimates(bus: StepBus, output: EstimatorOutput) -> None:
+    """The estimates ``output`` holds, as the next step reads them of its last one."""
+    for name in _OUTPUT_ESTIMATES:
+        setattr(bus, name, getattr(output, name))

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from vehicle_common.units import to_display as display_value
 
 from .parameter_descriptions import describe_parameter
-from .parameters import GRAVITY_M_S2, WHEELS
+from .vehicle_data_sheet import GRAVITY_M_S2, WHEELS
 
 __all__ = ["Signal", "INPUTS", "OUTPUTS", "INPUT_NAMES", "OUTPUT_NAMES", "REAL_OUTPUT_NAMES",
            "FROZEN_SHIFT", "STD_OUTPUTS",

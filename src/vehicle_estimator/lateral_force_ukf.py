@@ -38,18 +38,19 @@ wheels' vertical loads.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
+from vehicle_common.units import SAMPLE_TIME_S
 
 from .filters import FilteredDerivative
-from .parameters import REFERENCE_SAMPLE_S, VehicleModelParameters
+from .vehicle_data_sheet import VehicleModelParameters
 
 __all__ = ["LateralForceGains", "UnscentedKalmanFilter2", "ExtendedKalmanFilter2", "LateralForceEstimator",
            "measurement_matrix", "measurement_residual", "observability_rank"]
 
-Vector = list[float]
+Vector = Sequence[float]
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,7 @@ class LateralForceGains:
     alpha: float = 0.5  # α_Fy
     epsilon: float = 0.1  # ε_Fy (κ of Merwe's points)
     beta: float = 2.0  # β_Fy
-    process_noise_n2: float = 0.1**2  # Q_Fy = q I per 5 ms step (parameters.REFERENCE_SAMPLE_S; q ΔT / 5 ms per step)
+    process_noise_n2: float = 0.1**2  # Q_Fy = q I per 5 ms step (SAMPLE_TIME_S; q ΔT / 5 ms per step)
     measurement_noise_n2: float = 0.01**2  # R_Fy = r I (rows in N, N, N m)
     initial_covariance_n2: float = 1e6  # P_0 = p0 I
     yaw_accel_filter_s: float = 0.02  # τ of the yaw-acceleration derivative
@@ -83,7 +84,7 @@ def measurement_matrix(delta: float, lf: float, lr: float) -> list[Vector]:
 
 
 def measurement_residual(vehicle: VehicleModelParameters, ax_road: float, ay_road: float, yaw_accel: float,
-                         delta: float, vx: float, fx: list[float], mass: float, fyf_temp: float,
+                         delta: float, vx: float, fx: Sequence[float], mass: float, fyf_temp: float,
                          fyr_temp: float) -> Vector:
     """y of Eq. 3-41: what the body equations 3-36…3-38 leave of the specific forces and the yaw
     acceleration once the F_x estimates and the temporary F_y split (Eqs. 3-33, 3-34) are taken
@@ -116,7 +117,7 @@ def observability_rank(delta: float, lf: float, lr: float, tol: float = 1e-9) ->
     return 1 if any(abs(v) > tol for row in rows for v in row) else 0
 
 
-def _inverse3(a: list[Vector]) -> list[Vector]:
+def _inverse3(a: Sequence[Vector]) -> list[Vector]:
     """Inverse of a symmetric positive-definite 3×3 matrix by its adjugate."""
     (a11, a12, a13), (_, a22, a23), (_, _, a33) = a
     c11 = a22 * a33 - a23 * a23
@@ -239,7 +240,7 @@ class ExtendedKalmanFilter2:
         _gain_update(self, s, pxy, [y[j] - hx[j] for j in range(3)])
 
 
-def _gain_update(f, s: list[Vector], pxy: list[Vector], innovation: Vector) -> None:
+def _gain_update(f, s: Sequence[Vector], pxy: Sequence[Vector], innovation: Vector) -> None:
     """K = Pxy S⁻¹ (AI-19); X += K ν (AI-21); P −= K S Kᵀ (AI-20).
 
     K S Kᵀ is computed as K Pxyᵀ (the same matrix, since K S = Pxy): with Table 5.2's R ≪ H P Hᵀ,
@@ -268,12 +269,12 @@ class LateralForceEstimator:
         self.vehicle = vehicle
         self.gains = g = gains or LateralForceGains()
         r = [g.measurement_noise_n2] * 3
+        self.filter: UnscentedKalmanFilter2 | ExtendedKalmanFilter2
         if g.method == "ukf":
             self.filter = UnscentedKalmanFilter2(g.alpha, g.beta, g.epsilon, g.process_noise_n2, r, [0.0, 0.0],
                                                  g.initial_covariance_n2)
         else:
             self.filter = ExtendedKalmanFilter2(g.process_noise_n2, r, [0.0, 0.0], g.initial_covariance_n2)
-        self._unscented = isinstance(self.filter, UnscentedKalmanFilter2)
         self.yaw_accel = FilteredDerivative(g.yaw_accel_filter_s)
         self.reset()
 
@@ -286,11 +287,11 @@ class LateralForceEstimator:
         self._dt = math.nan  # the step the filter's process noise is for
 
     def step(self, ax_road: float, ay_road: float, yaw_rate: float, delta: float, vx: float,
-             fx: list[float], fz: list[float], mass: float, dt: float) -> list[float]:
+             fx: Sequence[float], fz: Sequence[float], mass: float, dt: float) -> list[float]:
         v, g = self.vehicle, self.gains
         if dt != self._dt:  # Q is given per 5 ms step: the forces' random walk grows with time
             self._dt = dt
-            self.filter.q = g.process_noise_n2 * (dt / REFERENCE_SAMPLE_S)
+            self.filter.q = g.process_noise_n2 * (dt / SAMPLE_TIME_S)
         lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         self.yaw_moment_force = v.yaw_inertia_kg_m2 * psi_dd / (lf + lr)
@@ -314,7 +315,7 @@ class LateralForceEstimator:
 
         f = self.filter
         f.predict()  # Eq. 3-43
-        if self._unscented:
+        if isinstance(f, UnscentedKalmanFilter2):
             f.update(y, h)  # Eq. 3-44
         else:
             f.update(y, h, measurement_matrix(delta, lf, lr))

@@ -56,14 +56,16 @@ and g sin(φ_r) is the kinematic path's largest error term (1° of bank is 0.17 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
 
 from .filters import FilteredDerivative
-from .parameters import GRAVITY_M_S2, VehicleModelParameters, forgetting_per_step
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters, forgetting_per_step
 
-__all__ = ["LuGreParameters", "LateralVelocityGains", "InverseLuGreWheel", "LateralVelocityEstimator",
+__all__ = ["LuGreParameters", "LateralVelocityGains", "InverseLuGreWheel", "LateralVelocityInputs",
+           "LateralVelocityEstimator",
            "rear_slip_angle"]
 
 
@@ -97,7 +99,7 @@ class LuGreParameters:
 
 @dataclass(frozen=True)
 class LateralVelocityGains:
-    forgetting: float = 0.98  # λ of Eqs. 3-73, 3-74, per 5 ms (parameters.REFERENCE_SAMPLE_S)
+    forgetting: float = 0.98  # λ of Eqs. 3-73, 3-74, per 5 ms (SAMPLE_TIME_S)
     adhesion: float = 1.0  # ϑ of Eq. 3-63 (road adhesion level)
     slip_velocity_limit_m_s: float = 5.0  # |v_r| bound
     blend_straight: float = 1.0  # α when driving straight
@@ -116,7 +118,7 @@ class LateralVelocityGains:
     axle_noise_m_s: float = 0.05  # the rear-axle path's noise floor
     axle_stiffness_floor: float = 0.1  # least relative uncertainty granted to an identified stiffness
     axle_error_correlation_s: float = 1.0  # the path's error is a bias (stiffness), not white: its time scale
-    axle_yaw_accel_noise_m_s_per_rad_s2: float = 3.0  # transients (tire lag, the force split), per |ψ̈|; 0.3-3 tried
+    axle_yaw_accel_noise_m_s_per_rad_s2: float = 3.0  # transients (tire lag, the force split), per |ψ̈|
     # The IMU's unknown longitudinal distance ahead of the COG, x: its a_y reads a_y,COG + x ψ̈, so the
     # kinematic path integrates v_y + x ψ̇ (``step``). Identified by the rear-axle path's Kalman
     # filter as a second state, from this prior 1σ [m] (0: the IMU is taken to sit at the COG).
@@ -231,6 +233,29 @@ class InverseLuGreWheel:
         return v_r
 
 
+@dataclass(slots=True)
+class LateralVelocityInputs:
+    """What ``LateralVelocityEstimator.step`` reads of a step (the composition refills one each step)."""
+
+    ay_road: float = 0.0  # road-plane specific force [m/s²]
+    yaw_rate: float = 0.0  # [rad/s]
+    vx: float = 0.0  # the previous step's v̂_x [m/s]
+    fy: Sequence[float] = (0.0, 0.0, 0.0, 0.0)  # the previous step's tire forces [N]
+    fz: Sequence[float] = (0.0, 0.0, 0.0, 0.0)
+    omega: Sequence[float] = (0.0, 0.0, 0.0, 0.0)  # wheel speeds [rad/s]
+    delta: float = 0.0  # road-wheel angle [rad]
+    bank: float = 0.0  # the previous step's road angles [rad]
+    grade: float = 0.0
+    bank_observed: bool = True  # the road observer's bank comes from its quasi-static angle now
+    rear_stiffness: float = 0.0  # the rear axle's cornering stiffness to use [N/rad] (0: none)
+    rear_stiffness_relative_std: float = 1.0
+    fx_rear: float = 0.0  # the rear axle's longitudinal force [N]
+    kinematic_rate: float | None = None  # v̇_y to integrate through a lateral fault (None: its own)
+    mu: float = 1.0  # the road friction estimate and its σ
+    mu_std: float = 0.3
+    fy_rear_std: float = 0.0  # the rear tires' lateral-force σ [N]
+
+
 class LateralVelocityEstimator:
     def __init__(self, vehicle: VehicleModelParameters, tire: LuGreParameters | None = None,
                  gains: LateralVelocityGains | None = None) -> None:
@@ -267,11 +292,7 @@ class LateralVelocityEstimator:
         self.vy = vy
         self.vy_imu = vy + self.lever_arm * self.yaw_rate
 
-    def step(self, ay_road: float, yaw_rate: float, vx: float, dt: float, *, fy: list[float], fz: list[float],
-             omega: list[float], delta: float, bank: float, grade: float, bank_observed: bool = True,
-             rear_stiffness: float = 0.0, rear_stiffness_relative_std: float = 1.0, fx_rear: float = 0.0,
-             kinematic_rate: float | None = None, mu: float = 1.0, mu_std: float = 0.3,
-             fy_rear_std: float = 0.0) -> float:
+    def step(self, inputs: LateralVelocityInputs, dt: float) -> float:
         """v̂_y [m/s]. ``bank_observed``: the road observer's bank comes from its quasi-static angle
         now (the road is quiet); otherwise, with ``hold_bank_in_maneuvers``, the last such bank is used.
         ``rear_stiffness`` [N/rad] and its relative standard deviation feed the rear-axle path.
@@ -298,6 +319,11 @@ class LateralVelocityEstimator:
         carry that error. With the kinematic path alone, a bank the road observer made out of a
         maneuver and the tire path's lag both stay in v̂_y; the rear-axle path removes most of
         both on the drawn worlds. ``axle_path = False`` restores the thesis's path alone."""
+        ay_road, yaw_rate, vx, fy, fz = inputs.ay_road, inputs.yaw_rate, inputs.vx, inputs.fy, inputs.fz
+        omega, delta, bank, grade = inputs.omega, inputs.delta, inputs.bank, inputs.grade
+        bank_observed, rear_stiffness = inputs.bank_observed, inputs.rear_stiffness
+        rear_stiffness_relative_std, fx_rear = inputs.rear_stiffness_relative_std, inputs.fx_rear
+        kinematic_rate, mu, mu_std, fy_rear_std = inputs.kinematic_rate, inputs.mu, inputs.mu_std, inputs.fy_rear_std
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if bank_observed or not g.hold_bank_in_maneuvers:

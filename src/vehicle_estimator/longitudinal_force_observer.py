@@ -29,8 +29,8 @@ Default method (deviation, ``method="inverse"``): Eq. 3-13 solved for the force,
 
     F̂_x = (T − I_ω ω̇_f − M_rr) / R_e,      ω̇_f: ω differentiated through 1/(T s + 1)
 
-The observer's force follows the true one through its fast pole (≈ 36 ms): measured with ideal
-sensors on M3 it lags by 12 ms and its NRMS is 2.5 %, most of it in the torque ramps. Solving the
+The observer's force follows the true one through its fast pole (≈ 36 ms): with ideal sensors it
+lags a slalom's force by about 12 ms, most of its error in the torque ramps. Solving the
 wheel model directly takes the measured torque as it is and filters only the inertial term, which
 is small (I_ω ω̇ / R_e ≈ 70 N at 5 m/s² against T / R_e ≈ 2.5 kN), so the filter that tames the
 wheel-speed sensor's tooth-timing noise costs almost no lag. ``method="observer"`` is the
@@ -40,12 +40,13 @@ thesis's PID observer.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
 
 from .filters import FilteredDerivative
-from .parameters import VehicleModelParameters
+from .vehicle_data_sheet import VehicleModelParameters
 
 __all__ = ["LongitudinalForceGains", "LongitudinalForceObserver", "rolling_resistance_moment",
            "specific_force_from_tires"]
@@ -88,7 +89,7 @@ def rolling_resistance_moment(gamma: float, radius: float, fz: float, omega: flo
     return gamma * radius * max(fz, 0.0) * math.tanh(omega * radius / ROLLING_SIGN_SPEED_M_S)
 
 
-def specific_force_from_tires(vehicle: VehicleModelParameters, fx: list[float], fy: list[float], delta: float,
+def specific_force_from_tires(vehicle: VehicleModelParameters, fx: Sequence[float], fy: Sequence[float], delta: float,
                               vx: float, mass_kg: float) -> float:
     """The longitudinal specific force the tire forces give, in the road plane [m/s²] (not in the
     thesis; the composition's stand-in for a faulty a_x):
@@ -127,8 +128,8 @@ class LongitudinalForceObserver:
         for d in self.wheel_accel:
             d.reset()
 
-    def step(self, omega: list[float], torque: list[float], fz: list[float], dt: float,
-             valid: list[bool] | None = None) -> list[float]:
+    def step(self, omega: Sequence[float], torque: Sequence[float], fz: Sequence[float], dt: float,
+             valid: Sequence[bool] | None = None) -> list[float]:
         """F̂_x per wheel [N]; a wheel whose inputs are not ``valid`` holds its estimate."""
         v, g = self.vehicle, self.gains
         radius, inertia = v.effective_radius_m, v.wheel_inertia_kg_m2

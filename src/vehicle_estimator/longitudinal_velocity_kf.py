@@ -80,12 +80,14 @@ from __future__ import annotations
 import enum
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
+from vehicle_common.units import SAMPLE_TIME_S
 
 from .filters import MovingAverage
-from .parameters import GRAVITY_M_S2, REFERENCE_SAMPLE_S, VehicleModelParameters
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "LongitudinalVelocityKF", "wheel_speeds_at_cog",
            "speed_spread", "rule1_suspects"]
@@ -93,7 +95,7 @@ __all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "Longitudi
 
 @dataclass(frozen=True)
 class LongitudinalVelocityGains:
-    # Q per 5 ms step (parameters.REFERENCE_SAMPLE_S; Q ΔT / 5 ms per step at another sample time)
+    # Q per 5 ms step (SAMPLE_TIME_S; Q ΔT / 5 ms per step at another sample time)
     process_noise_velocity_m2_s2: float = 0.01**2  # Q_vx (Table 5.3), (m/s)²
     process_noise_bias_m2_s4: float = 1e-4**2  # (m/s²)²: the accelerometer bias wanders slowly
     measurement_noise_m2_s2: float = 0.001**2  # R_vx (Table 5.3), (m/s)²
@@ -145,7 +147,7 @@ class LongitudinalVelocityGains:
         check_ranges(self, self.RANGES, "longitudinal-velocity gain")
 
 
-def wheel_speeds_at_cog(vehicle: VehicleModelParameters, omega: list[float], yaw_rate: float, delta: float,
+def wheel_speeds_at_cog(vehicle: VehicleModelParameters, omega: Sequence[float], yaw_rate: float, delta: float,
                         vy: float) -> list[float]:
     """V_x,COG of each wheel [m/s] (Eqs. 3-54…3-57 in ISO axes, see the module docstring)."""
     v = vehicle
@@ -176,7 +178,7 @@ _RULE1, _RULE2, _RULE3, _RULE4, _INVALID = (int(r) for r in SlipReason)  # plain
 _WHEELS_AGREE_PER_SPEED = 0.05
 
 
-def speed_spread(v_cog: list[float], among: list[bool]) -> float:
+def speed_spread(v_cog: Sequence[float], among: Sequence[bool]) -> float:
     """max − min of the COG speeds of the wheels marked in ``among`` [m/s]; ∞ for fewer than two."""
     count, fastest, slowest = 0, -math.inf, math.inf
     for i in range(4):
@@ -227,8 +229,8 @@ class SlipDetector:
         self.gripping = [True] * 4
         self.reasons = [0] * 4
 
-    def step(self, omega: list[float], v_cog: list[float], vx_previous: float, accel: float, dt: float,
-             usable: list[bool], drive_accel: float | None = None) -> list[bool]:
+    def step(self, omega: Sequence[float], v_cog: Sequence[float], vx_previous: float, accel: float, dt: float,
+             usable: Sequence[bool], drive_accel: float | None = None) -> list[bool]:
         """The wheels the filter may use (``valid``), from the wheel speeds [rad/s], their COG speeds
         [m/s], the previous v̂_x, the vehicle's acceleration [m/s²] and which wheels have valid inputs.
         ``drive_accel``: the acceleration the wheel torques drive beyond the resistances [m/s²]; when
@@ -297,7 +299,7 @@ class SlipDetector:
         self._release(reasons, v_cog, usable, alpha2, dt)
         return self.valid
 
-    def _noise_sigma(self, changes: list[float], usable: list[bool], dt: float) -> float:
+    def _noise_sigma(self, changes: Sequence[float], usable: Sequence[bool], dt: float) -> float:
         """σ̂ [rad/s] of ω − ω̄_M: the smallest usable wheel's (module docstring)."""
         if dt != self._noise_dt:
             self._noise_dt = dt
@@ -323,7 +325,7 @@ class SlipDetector:
         self.long_samples = max(self.relative_samples, round(g.long_window_s / dt))
         self.relative_history = [deque(maxlen=self.long_samples + 1) for _ in range(4)]
 
-    def _windowed_excess(self, v_cog: list[float], usable: list[bool], dt: float) -> list[bool]:
+    def _windowed_excess(self, v_cog: Sequence[float], usable: Sequence[bool], dt: float) -> list[bool]:
         """The windowed relative test (module docstring, "Gripping wheels"), per wheel: its COG
         speed has gained on (or lost to) the vehicle's integrated acceleration more than
         ``alpha3_slow_m_s2`` T over T = ``slow_window_s``, or ``long_excess_m_s`` over ``long_window_s``."""
@@ -340,7 +342,8 @@ class SlipDetector:
             out[i] = abs(excess) > slow_limit or abs(long_excess) > g.long_excess_m_s
         return out
 
-    def _release(self, reasons: list[int], v_cog: list[float], usable: list[bool], alpha2: float, dt: float) -> None:
+    def _release(self, reasons: list[int], v_cog: Sequence[float], usable: Sequence[bool], alpha2: float,
+                 dt: float) -> None:
         """``valid`` from this step's reasons, the release delay and the recovery rule."""
         g = self.gains
         # Recovery: no wheel trusted, but the usable wheels outside rule 1's suspect axle agree with
@@ -399,7 +402,7 @@ class LongitudinalVelocityKF:
         g = self.gains
         if dt != self._q_dt:  # Q is given per 5 ms step: the random walks' variances grow with time
             self._q_dt = dt
-            scale = dt / REFERENCE_SAMPLE_S
+            scale = dt / SAMPLE_TIME_S
             self._q_velocity = g.process_noise_velocity_m2_s2 * scale
             self._q_bias = g.process_noise_bias_m2_s4 * scale
         self.vx = self.vx + dt * (accel + self.bias)
@@ -420,8 +423,8 @@ class LongitudinalVelocityKF:
         self.p12 = (1.0 - k1) * p12
         self.p22 = p22 - k2 * p12
 
-    def step(self, ax_road: float, yaw_rate: float, vy: float, grade: float, omega: list[float], delta: float,
-             dt: float, usable: list[bool] | None = None, torque: list[float] | None = None) -> float:
+    def step(self, ax_road: float, yaw_rate: float, vy: float, grade: float, omega: Sequence[float], delta: float,
+             dt: float, usable: Sequence[bool] | None = None, torque: Sequence[float] | None = None) -> float:
         """v̂_x [m/s] from the road-plane specific force ``ax_road`` [m/s²], the yaw rate, the
         previous v̂_y and grade, the wheel speeds and road-wheel angle; ``usable`` marks wheels
         with valid inputs."""

@@ -52,12 +52,14 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
+from vehicle_common.units import SAMPLE_TIME_S
 
 from .filters import FilteredDerivative, LowPass, RecursiveLeastSquares2
-from .parameters import GRAVITY_M_S2, REFERENCE_SAMPLE_S, VehicleModelParameters
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["MassIdentificationGains", "MassIdentification"]
 
@@ -67,7 +69,7 @@ class MassIdentificationGains:
     enabled: bool = True  # False: the data-sheet mass throughout (the thesis's sensitivity study, 4.2.1)
     reopen_after_stop: bool = True  # a long stop may change the load: identify again when driving off
     reopen_stop_s: float = 1.0  # the wheels standing this long re-opens (people get in within seconds)
-    forgetting: float = 0.9995  # λ per 5 ms (parameters.REFERENCE_SAMPLE_S): memory ~ 10 s
+    forgetting: float = 0.9995  # λ per 5 ms (SAMPLE_TIME_S): memory ~ 10 s
     initial_covariance_inverse_mass_per_kg2: float = 1e-7  # P0 of Ψ1 [1/kg²]
     initial_covariance_grade: float = 1e-3  # P0 of Ψ2 (σ 0.03: a bias of ±0.3 m/s²)
     bias_tolerance_m_s2: float = 0.08  # g √P22 (RLS covariance, unit noise) below which the bias is used
@@ -123,7 +125,7 @@ class MassIdentification:
         self.force_trend = LowPass(1.0 / (2.0 * math.pi * g.transient_time_constant_s))
         self.accel_trend = LowPass(1.0 / (2.0 * math.pi * g.transient_time_constant_s))
         # σ_e²: the exponentially weighted squared regression error, over the RLS's own memory
-        memory_s = REFERENCE_SAMPLE_S / max(1.0 - g.forgetting, 1e-6)
+        memory_s = SAMPLE_TIME_S / max(1.0 - g.forgetting, 1e-6)
         self._residual = LowPass(1.0 / (2.0 * math.pi * memory_s))
         self.reset()
 
@@ -153,7 +155,7 @@ class MassIdentification:
         self.excited_time = 0.0
         self.history.clear()
 
-    def step(self, ax_road: float, ay_road: float, yaw_rate: float, delta: float, vx: float, fx: list[float],
+    def step(self, ax_road: float, ay_road: float, yaw_rate: float, delta: float, vx: float, fx: Sequence[float],
              dt: float, *, gripping_wheels: int = 4, pitch_rate: float = 0.0) -> float:
         """Mass [kg] from the road-plane specific forces ``ax_road``, ``ay_road`` [m/s²], the yaw
         rate, road-wheel angle, previous v̂_x and F̂_x per wheel. ``gripping_wheels`` is how many

@@ -54,9 +54,10 @@ from dataclasses import dataclass
 from vehicle_common.checks import check_ranges
 
 from .filters import FilteredDerivative, LowPass
-from .parameters import GRAVITY_M_S2
+from .vehicle_data_sheet import GRAVITY_M_S2
 
-__all__ = ["RoadAngleGains", "RoadExcitationGains", "RoadAngleObserver", "frame_rates", "road_angle_rates"]
+__all__ = ["RoadAngleGains", "RoadExcitationGains", "RoadAngleInputs", "RoadAngleObserver", "frame_rates",
+           "road_angle_rates"]
 
 
 @dataclass(frozen=True)
@@ -175,6 +176,24 @@ class _Channel:
         return self.angle
 
 
+@dataclass(slots=True)
+class RoadAngleInputs:
+    """What ``RoadAngleObserver.step`` reads of a step (the composition refills one each step)."""
+
+    rates: tuple[float, float, float] = (0.0, 0.0, 0.0)  # gyro rates, every identified bias removed [rad/s]
+    ax: float = 0.0  # the measured specific force [m/s²]
+    ay: float = 0.0
+    roll: float = 0.0  # the body angles of the previous step [rad]
+    pitch: float = 0.0
+    body_rates: tuple[float, float] = (0.0, 0.0)  # the body's own roll and pitch rates [rad/s]
+    vx: float = 0.0  # the velocity estimates of the previous step [m/s]
+    vy: float = 0.0
+    anchored_s: float = 0.0  # how long v̂_x has trusted a wheel with the usable wheels agreeing [s]
+    wheels_stopped: bool = False
+    roll_rate_substituted: bool = False
+    pitch_rate_substituted: bool = False
+
+
 class RoadAngleObserver:
     """Bank (Eqs. 4-12…4-16) and grade (Eqs. 4-17…4-21) with the excitation switch."""
 
@@ -214,10 +233,7 @@ class RoadAngleObserver:
         """The grade is not changing (|θ̇_r| below ``grade_road_rate_quiet_rad_s``): a pitch-gyro bias may be learnt."""
         return abs(self.rates[1]) < self.grade.gains.road_rate_quiet_rad_s
 
-    def step(self, rates: tuple[float, float, float], ax: float, ay: float, dt: float, *, roll: float,
-             pitch: float, body_rates: tuple[float, float], vx: float, vy: float, anchored_s: float,
-             wheels_stopped: bool = False, roll_rate_substituted: bool = False,
-             pitch_rate_substituted: bool = False) -> tuple[float, float]:
+    def step(self, inputs: RoadAngleInputs, dt: float) -> tuple[float, float]:
         """(bank, grade) [rad] from the gyro rates [rad/s], the measured a_x, a_y [m/s²], the body
         angles and rates, and the velocity estimates of the previous step.
 
@@ -228,6 +244,10 @@ class RoadAngleObserver:
         itself. Otherwise the grade is carried by its kinematic rate alone. Below
         ``min_grade_speed_m_s`` v̇_x is used only with every wheel standing still (``wheels_stopped``,
         v̇_x = 0 known exactly): a car pulling away has quantised, slipping wheel speeds."""
+        rates, ax, ay, roll, pitch = inputs.rates, inputs.ax, inputs.ay, inputs.roll, inputs.pitch
+        body_rates, vx, vy, anchored_s = inputs.body_rates, inputs.vx, inputs.vy, inputs.anchored_s
+        wheels_stopped = inputs.wheels_stopped
+        roll_rate_substituted, pitch_rate_substituted = inputs.roll_rate_substituted, inputs.pitch_rate_substituted
         g = self.excitation
         yaw_rate = rates[2]
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
@@ -241,7 +261,7 @@ class RoadAngleObserver:
         lagged_accel = self.lagged_accel.step(ax + yaw_rate * vy, dt)
         lagged_pitch = self.lagged_pitch.step(pitch, dt)
         if anchored_s > 0.0:
-            vx_dot = self.vx_rate.step(vx, dt)
+            vx_dot: float | None = self.vx_rate.step(vx, dt)
             if anchored_s < g.anchor_s:
                 vx_dot = None  # the derivative's filter is still settling
             elif not wheels_stopped and abs(vx) < g.min_grade_speed_m_s:

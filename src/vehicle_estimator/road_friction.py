@@ -132,8 +132,8 @@ class RoadFrictionEstimator:
     def reset(self) -> None:
         for f in self._utilisation:
             f.reset(0.0)
-        for f in self._highpass:
-            f.reset()
+        for highpass in self._highpass:
+            highpass.reset()
         self._estimate.reset(self.gains.prior)
         self._spread.reset(0.0)
         self._lateral.reset(0.0)

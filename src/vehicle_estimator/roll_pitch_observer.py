@@ -58,10 +58,10 @@ Deviations from the thesis, each to reduce error (documented here and tested):
    scales because a suspension's anti-dive (braking) and anti-squat (driving) geometry take
    different shares of the longitudinal load transfer past the springs: one pitch arm describes
    neither. Over a few seconds the gyro's integral is the body's angle, whatever the model says.
-   Off by default (``scale_prior_std = 0``): on drawn data sheets it roughly halves the pitch error
-   of accelerating and braking (M1, tuning and validation sets), but on the catalogue's exact data
-   sheet the plant's brake/drive geometry pulls a scale 3–40 % off (M3's braking after its slalom:
-   0.61; M5: pitch 0.03° → 0.07° RMS), and in roll the slaloms throw the fit to its bounds.
+   Off by default (``scale_prior_std = 0``): it corrects a data sheet's roll or pitch stiffness
+   that is off, but with an exact data sheet the brake/drive geometry of the suspension alone pulls
+   a scale off its true 1, and in roll a slalom throws the fit to its bounds (the measured trade is
+   in the evaluation documentation).
 8. Static trim from a load changed at a stop (not in the thesis, whose model knows one load): a
    payload of weight W at x_p ahead of and y_p left of the COG tilts the body by a static
    θ₀ = W x_p / K_θ (nose down) and φ₀ = −W y_p / K_φ (right side down), which the 1-DOF model,
@@ -84,11 +84,12 @@ from collections import deque
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
+from vehicle_common.units import SAMPLE_TIME_S
 
 from .filters import FilteredDerivative, HighPass, LowPass, RecursiveLeastSquares2
-from .parameters import GRAVITY_M_S2, REFERENCE_SAMPLE_S, VehicleModelParameters
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["BodyAngleGains", "BodyAngleObserver", "RollPitchObserver", "ROLL_GAINS"]
+__all__ = ["BodyAngleGains", "BodyAngleObserver", "BodyAngleInputs", "RollPitchObserver", "ROLL_GAINS"]
 
 
 @dataclass(frozen=True)
@@ -132,7 +133,7 @@ class BodyAngleGains:
     scale_min: float = 0.6
     scale_max: float = 1.6
     # the other axis's specific force above which no sample is fitted: in a slalom the pitch gyro
-    # reads the lateral dynamics' pitching too (M5's catalogue run pulled the scales to 1.4)
+    # reads the lateral dynamics' pitching too, which the pitch model does not explain
     scale_max_cross_accel_m_s2: float = 1.0
     # the static trim from a load changed at a stop (deviation 8); False keeps the model's zero
     standstill_trim: bool = True
@@ -328,7 +329,7 @@ class BodyAngleObserver:
         if self.slow and abs(phi_pos) + abs(phi_neg) >= gns.scale_min_angle_rad:
             # ``scale_angle_noise_rad`` is per 5 ms sample: weighted by the step over 5 ms, a second
             # of samples carries the same information at any sample rate
-            w = math.sqrt(dt / REFERENCE_SAMPLE_S)
+            w = math.sqrt(dt / SAMPLE_TIME_S)
             self.scale_fit.step(w * measured, w * phi_pos, w * phi_neg, dt)
 
     def step(self, rate: float, accel: float, mass: float, dt: float, *, adapt_bias: bool = True,
@@ -418,6 +419,27 @@ class BodyAngleObserver:
         return self.angle
 
 
+@dataclass(slots=True)
+class BodyAngleInputs:
+    """What ``RollPitchObserver.step`` reads of a step (the composition refills one each step)."""
+
+    roll_rate: float = 0.0  # gyro rates, the standstill biases removed [rad/s]
+    pitch_rate: float = 0.0
+    yaw_rate: float = 0.0
+    ax: float = 0.0  # road-plane specific force [m/s²]
+    ay: float = 0.0
+    mass: float = 0.0  # the identified mass [kg]
+    adapt_roll_bias: bool = True  # false freezes a gyro-bias state: the road is turning the frame
+    adapt_pitch_bias: bool = True
+    roll_rate_substituted: bool = False  # that gyro is faulty and its stand-in is given
+    pitch_rate_substituted: bool = False
+    roll_faulty_for_s: float = 0.0  # how long that gyro has been frozen [s]
+    pitch_faulty_for_s: float = 0.0
+    body_accel: tuple[float, float] = (0.0, 0.0)  # a_x, a_y in body axes [m/s²]
+    wheels_stopped: bool = False
+    standing: bool = False  # standing still with a sound accelerometer
+
+
 class RollPitchObserver:
     """Roll (Eqs. 3-5…3-8) and pitch (Eqs. 3-9…3-12) of the body relative to the road."""
 
@@ -434,15 +456,11 @@ class RollPitchObserver:
         self.roll.reset()
         self.pitch.reset()
 
-    def step(self, roll_rate: float, pitch_rate: float, yaw_rate: float, ax: float, ay: float, mass: float,
-             dt: float, *, adapt_roll_bias: bool = True, adapt_pitch_bias: bool = True,
-             roll_rate_substituted: bool = False, pitch_rate_substituted: bool = False,
-             roll_faulty_for_s: float = 0.0, pitch_faulty_for_s: float = 0.0,
-             body_accel: tuple[float, float] = (0.0, 0.0), wheels_stopped: bool = False,
-             standing: bool = False) -> tuple[float, float]:
-        """(roll, pitch) [rad] from the gyro rates [rad/s], the road-plane specific forces [m/s²]
-        and the mass [kg]; ``body_accel`` (a_x, a_y in body axes), ``wheels_stopped`` and
-        ``standing`` for the static trim of a load changed at a stop (deviation 8).
+    def step(self, inputs: BodyAngleInputs, dt: float) -> tuple[float, float]:
+        """(roll, pitch) [rad] from ``inputs`` (``BodyAngleInputs``): the gyro rates [rad/s], the
+        road-plane specific forces [m/s²] and the mass [kg]; ``body_accel`` (a_x, a_y in body
+        axes), ``wheels_stopped`` and ``standing`` for the static trim of a load changed at a stop
+        (deviation 8).
 
         Eqs. 3-1 and 3-2 treat the gyro's x and y rates as the body's roll and pitch rates. With
         the body rolled, the yaw rate leaks into the pitch gyro (q = θ̇ cos φ + ψ̇ sin φ ...), which
@@ -453,20 +471,22 @@ class RollPitchObserver:
         observer's rate back would close a loop (that rate is itself gyro minus body rate) with no
         anchor on the split; the model correction and deviation 5 take them out.
         """
+        yaw_rate, ax, ay, mass = inputs.yaw_rate, inputs.ax, inputs.ay, inputs.mass
+        body_accel, wheels_stopped, standing = inputs.body_accel, inputs.wheels_stopped, inputs.standing
         phi, theta = self.roll.angle, self.pitch.angle
         cph, sph, cth, sth = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
         z1 = cth * yaw_rate  # the frame's rate (0, 0, ψ̇) turned into body axes
         p_frame = -sth * yaw_rate
         q_frame = sph * z1
         r_frame = cph * z1
-        q_rel, r_rel = pitch_rate - q_frame, yaw_rate - r_frame
-        phi = self.roll.step(roll_rate - p_frame, ay, mass, dt, adapt_bias=adapt_roll_bias,
-                             rate_substituted=roll_rate_substituted, faulty_for_s=roll_faulty_for_s, cross_accel=ax,
-                             body_accel=body_accel[1], wheels_stopped=wheels_stopped, standing=standing)
-        theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt, adapt_bias=adapt_pitch_bias,
-                                rate_substituted=pitch_rate_substituted, faulty_for_s=pitch_faulty_for_s,
-                                cross_accel=ay, body_accel=body_accel[0], wheels_stopped=wheels_stopped,
-                                standing=standing)
+        q_rel, r_rel = inputs.pitch_rate - q_frame, yaw_rate - r_frame
+        phi = self.roll.step(inputs.roll_rate - p_frame, ay, mass, dt, adapt_bias=inputs.adapt_roll_bias,
+                             rate_substituted=inputs.roll_rate_substituted, faulty_for_s=inputs.roll_faulty_for_s,
+                             cross_accel=ax, body_accel=body_accel[1], wheels_stopped=wheels_stopped, standing=standing)
+        theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt, adapt_bias=inputs.adapt_pitch_bias,
+                                rate_substituted=inputs.pitch_rate_substituted,
+                                faulty_for_s=inputs.pitch_faulty_for_s, cross_accel=ay, body_accel=body_accel[0],
+                                wheels_stopped=wheels_stopped, standing=standing)
         return phi, theta
 
     @property

@@ -55,12 +55,14 @@ slalom a yaw-rate noise burst moved v_y by 0.02 m/s used, by 1.4 m/s substituted
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 
 from vehicle_common.checks import check_ranges
+from vehicle_common.units import SAMPLE_TIME_S
 
 from .filters import FilteredDerivative, LowPass
-from .input_guard import edge_every_sample_rad_s
+from .input_guard import InputGuardParameters, edge_every_sample_rad_s
 from .interface import (
     INPUT_AX,
     INPUT_AY,
@@ -73,9 +75,10 @@ from .interface import (
     INPUT_TORQUE,
     INPUT_YAW_RATE,
 )
-from .parameters import GRAVITY_M_S2, REFERENCE_SAMPLE_S, VehicleModelParameters
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["SensorHealthGains", "ResidualTestBank", "ResidualTest", "NoiseBurstBank", "NoiseBurstTest",
+__all__ = ["SensorHealthGains", "PlausibilityInputs", "ResidualTestBank", "ResidualTest", "NoiseBurstBank",
+           "NoiseBurstTest",
            "SensorHealthMonitor", "middle_mean"]
 
 
@@ -170,7 +173,7 @@ class ResidualTestBank:
             self._dt = dt
             self._filter_weight = [min(1.0, dt / f) if f > 0.0 else 1.0 for f in self.filter_s]
             self._offset_weight = dt / g.offset_time_constant_s
-            self._cusum_scale = dt / REFERENCE_SAMPLE_S  # the CUSUM's gains are per 5 ms sample
+            self._cusum_scale = dt / SAMPLE_TIME_S  # the CUSUM's gains are per 5 ms sample
             # beyond this, ΔT / (2 t_learnt) < ΔT/τ (with a margin far above rounding)
             self._mean_until_s = 0.5 * g.offset_time_constant_s * (1.0 + 1e-9)
         g = self.gains
@@ -267,8 +270,8 @@ class NoiseBurstBank:
 
 The second condition asks the burst to be broadband: white noise added to y has
 E[d_k d_{k−1}] / E[d²] = −4/6, whereas a signal's own oscillation at ω (below a quarter of the
-sample rate) has cos(ωT) > 0 — a 20 Hz driveline shudder of ±1 m/s² under traction control on μ 0.4
-(M4, validation world 201) reached 33 × a_x's learnt level and was flagged without it. ρ = 0.2
+sample rate) has cos(ωT) > 0 — a 20 Hz driveline shudder of ±1 m/s² under traction control on a
+low-friction road reaches 30 × a_x's learnt level and would be flagged without it. ρ = 0.2
 (``_NOISE_MIN_ANTICORRELATION``) lets a burst through once it carries most of the window's power.
 
     A channel whose ``valid`` is false, or whose |y| is below its ``min_magnitude`` (a toothed wheel
@@ -304,7 +307,7 @@ sample rate) has cos(ωT) > 0 — a 20 Hz driveline shudder of ±1 m/s² under t
         self.alarm = [False] * n
         self._dt = math.nan  # the step the cached filter weights are for
 
-    def step(self, values: list[float], valid: list[bool], dt: float) -> list[bool]:
+    def step(self, values: Sequence[float], valid: Sequence[bool], dt: float) -> list[bool]:
         """One sample of every channel (channel k at ``values[channels[k]]``) → alarms, in the bank's
         channel order."""
         if dt != self._dt:
@@ -397,8 +400,8 @@ _RESIDUAL_FILTER_S = {_R: 0.25, **dict.fromkeys(_OMEGA, 0.1), _P: 0.05, _Q: 0.05
 _DERIVATIVE_FILTER_S = 0.1  # the wheels' accelerations and the yaw acceleration [s]
 _AX_FILTER_TIME_CONSTANT_S = 0.1  # a_x is low-passed like the wheels' derivative it is compared with [s]
 # a_y is judged only in steady cornering, |ψ̈| below this (then v̇_y ≈ 0), its σ growing by this
-# fraction of ψ̇ v_x (roll and load transfer); the catalogue has no steady turn to tune them on
-# beyond the circle M10, so they are constants rather than gains.
+# fraction of ψ̇ v_x (roll and load transfer); constants rather than gains: one steady circle is too
+# little to tune them on.
 _AY_STEADY_YAW_ACCEL_RAD_S2 = 0.03
 _AX_SIGMA_PER_ACCEL = 0.1  # a_x's σ grows by this fraction of the wheels' acceleration (slip under it)
 _AY_SIGMA_PER_LATERAL = 0.12
@@ -413,22 +416,26 @@ _FREE_WHEEL_BRAKE_N_M = 50.0  # with less brake torque than this a rolling wheel
 _YAW_CHECK_MAX_AY_M_S2 = 6.0
 # The yaw test's offset is learnt only below this (held) |a_y|: in a curve the load transfer changes
 # the rear wheels' rolling radii, a term that grows with a_y and is not an offset (learnt through a
-# long curve and carried onto the straight, it raised a false alarm on M11, validation world 200).
+# long curve and carried onto the straight, it would raise a false alarm there).
 _YAW_LEARN_MAX_AY_M_S2 = 1.0
 _WHEELS_AGREE = 0.1  # without gripping wheels, the others' spread within this fraction of their median
 _MIN_REFERENCE_WHEELS = 2  # a_x and the wheels are judged against at least this many gripping wheels
 _FAR_SLOWER_FRACTION = 0.5  # a wheel below this fraction of the others' median reads far slower
 _MIN_NORMALISING_SPEED_M_S = 1.0  # per-metre residuals and slip σ are normalised by at least this speed
-# A toothed wheel's reading is quantised below an edge in every sample (``edge_every_sample_rad_s``:
-# 26 rad/s for 48 teeth at 5 ms): its references are judged above this multiple of that speed.
-_EDGE_EVERY_SAMPLE_MARGIN = 30.0 * 48 * 0.005 / (2.0 * math.pi)
+# A toothed wheel's reading is quantised below an edge in every sample (``edge_every_sample_rad_s``,
+# 2π / (teeth ΔT)): its references are judged above this multiple of that speed, the one that puts
+# the default sensor set (``InputGuardParameters.wheel_teeth`` at ``SAMPLE_TIME_S``: 26 rad/s) at
+# 30 rad/s; the judged speed then follows the wheel's teeth and the step given.
+_JUDGED_SPEED_DEFAULT_SENSORS_RAD_S = 30.0
+_EDGE_EVERY_SAMPLE_MARGIN = (_JUDGED_SPEED_DEFAULT_SENSORS_RAD_S * InputGuardParameters.wheel_teeth * SAMPLE_TIME_S
+                             / (2.0 * math.pi))
 # The wheels' σ under torque is given per N·m at this wheel load; a heavier car slips less.
 _TORQUE_SIGMA_REFERENCE_LOAD_N = 2000.0
 _ALL_SOUND = (True,) * _N_INPUTS  # ``ok`` and ``ref`` when no input is bad or implausible (the usual step)
 _JUDGED = (_AX, _AY, _AZ, _P, _Q, _R, *_OMEGA, _STEER)
 
 
-def middle_mean(values: list[float]) -> float:
+def middle_mean(values: Sequence[float]) -> float:
     """Mean of the values without the largest and the smallest once there are three or more (the
     median of three, the mean of the middle two of four); 0 for none."""
     n = len(values)
@@ -437,6 +444,26 @@ def middle_mean(values: list[float]) -> float:
     ordered = sorted(values)
     middle = ordered[1:-1]
     return sum(middle) / len(middle)
+
+
+@dataclass(slots=True)
+class PlausibilityInputs:
+    """What ``SensorHealthMonitor.step`` reads of a step (the composition refills one each step)."""
+
+    values: list[float] = field(default_factory=lambda: [0.0] * _N_INPUTS)  # the guard's cleaned
+    # inputs in the interface's order, the gyro biases removed
+    bad: int = 0  # this step's invalid or frozen inputs (bit per input)
+    usable: list[bool] | tuple[bool, ...] = (True, True, True, True)  # wheels with a valid speed and torque
+    wheel_cog: list[float] | tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # the velocity filter's wheel speeds
+    # at the COG, last step [m/s]
+    wheel_gripping: list[bool] | tuple[bool, ...] = (True, True, True, True)  # its slip verdicts, last step
+    yaw_rate: float = 0.0  # [rad/s], the bias removed
+    vx: float = 0.0  # the last step's estimates [m/s], [rad]
+    vy: float = 0.0
+    roll: float = 0.0
+    pitch: float = 0.0
+    model_rates: tuple[float, float] = (0.0, 0.0)  # the 1-DOF roll and pitch models' rates [rad/s]
+    settled: bool = False  # v̂_x has been anchored on the wheels (a mid-drive start begins at 0)
 
 
 class SensorHealthMonitor:
@@ -490,14 +517,13 @@ class SensorHealthMonitor:
         (the offset is per metre travelled, as the yaw test's residual)."""
         return self.rear_yaw_rate + self.tests.offset[_R] / self.yaw_per_metre
 
-    def step(self, x: list[float], bad: int, usable: list[bool], wheel_cog: list[float],
-             wheel_gripping: list[bool], yaw_rate: float, vx: float, vy: float, roll: float, pitch: float,
-             model_rates: tuple[float, float], settled: bool, dt: float) -> int:
-        """``x``: the guard's cleaned inputs (gyro biases removed); ``bad``: this step's invalid or
-        frozen inputs (bit per input); ``usable``: wheels with valid speed and torque;
-        ``wheel_cog``/``wheel_gripping``: the velocity filter's wheel speeds at the COG and
-        slip verdicts of the last step; ``settled``: v̂_x has been anchored on the wheels (a
-        mid-drive start begins at 0); the rest the last step's estimates."""
+    def step(self, inputs: PlausibilityInputs, dt: float) -> int:
+        """The inputs the others contradict (bit per input), from ``inputs``
+        (``PlausibilityInputs``)."""
+        x, bad, usable, wheel_cog, wheel_gripping = (inputs.values, inputs.bad, inputs.usable, inputs.wheel_cog,
+                                                     inputs.wheel_gripping)
+        yaw_rate, vx, vy, roll, pitch = inputs.yaw_rate, inputs.vx, inputs.vy, inputs.roll, inputs.pitch
+        model_rates, settled = inputs.model_rates, inputs.settled
         g = self.gains
         if not g.enabled:
             return 0

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
 
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["SingleTrackGains", "SingleTrackReference"]
 

@@ -32,11 +32,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
+from typing import ClassVar, Protocol
 
 from vehicle_common.checks import check_ranges
 
 from .estimator_io import EstimatorOutput
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["SensorSpec", "DatasheetSpread", "ValidityBounds", "ErrorModelGains", "OutputUncertainty", "BlockStates",
            "CONFIDENCE_99", "body_angle_gain", "quadrature"]
@@ -139,7 +140,7 @@ class ErrorModelGains:
     cornering_unexplained_scale: float = 2.2  # on the share of the slip difference the regression leaves
     cornering_floor_relative: float = 0.14  # the linear single-track model's own error
 
-    RANGES = ()  # every coefficient in [0, 1e6] (set below from the fields)
+    RANGES: ClassVar[tuple[tuple[str, float, float], ...]] = ()  # every coefficient in [0, 1e6] (set below)
 
     def __post_init__(self) -> None:
         check_ranges(self, self.RANGES, "error-model gain")
@@ -160,26 +161,26 @@ def body_angle_gain(mass_kg: float, arm_m: float, stiffness_n_m_per_rad: float) 
     return mass_kg * arm_m / (stiffness_n_m_per_rad - mass_kg * GRAVITY_M_S2 * arm_m)
 
 
-@dataclass
-class BlockStates:
-    """What the error models read of the blocks each step (each named by its block)."""
+class BlockStates(Protocol):
+    """What the error models read of the blocks each step, by the names the composition's data bus
+    (``step_bus.StepBus``) gives them, each published by its block."""
 
-    vx_variance: float = 0.0  # LongitudinalVelocityKF.vx_variance [(m/s)²]
-    axle_force_std: tuple[float, float] = (0.0, 0.0)  # LateralForceEstimator.axle_force_std [N]
-    yaw_moment_force: float = 0.0  # LateralForceEstimator.yaw_moment_force [N]
-    mass_identified: bool = False  # MassIdentification.identified
-    load_may_change: bool = False  # stood long enough for a load change (the composition's standstill)
-    mass_covariance_std: tuple[float, float] = (0.0, 0.0)  # MassIdentification.covariance_std() [kg, m/s²]
-    bias_identified: bool = False  # MassIdentification.bias_identified
-    cornering_prior_std: tuple[float, float] = (0.0, 0.0)  # CorneringStiffnessIdentification.prior_std() [N/rad]
+    vx_variance: float  # LongitudinalVelocityKF.vx_variance [(m/s)²]
+    axle_force_std: tuple[float, float]  # LateralForceEstimator.axle_force_std [N]
+    yaw_moment_force: float  # LateralForceEstimator.yaw_moment_force [N]
+    mass_identified: bool  # MassIdentification.identified
+    load_may_change: bool  # stood long enough for a load change (the composition's standstill)
+    mass_covariance_std: tuple[float, float]  # MassIdentification.covariance_std() [kg, m/s²]
+    bias_identified: bool  # MassIdentification.bias_identified
+    cornering_prior_std: tuple[float, float]  # CorneringStiffnessIdentification.prior_std() [N/rad]
     # (covariance_relative_std(), attenuation, unexplained_share) once ``in_use``, else None
-    cornering_terms: tuple[tuple[float, float], tuple[float, float], float] | None = None
-    friction_identified: bool = False  # RoadFrictionEstimator.identified
-    friction_spread: float = 0.0  # RoadFrictionEstimator.sample_spread
-    friction_model_std: float = 0.0  # RoadFrictionEstimator.brush_model_std
-    friction_age_s: float = math.inf  # RoadFrictionEstimator.since_evidence
-    gyros_calibrated: bool = False  # StandstillGyroCalibration.calibrated
-    trim_moments: tuple[float, float] = (0.0, 0.0)  # RollPitchObserver.trim_moments [N m]
+    cornering_terms: tuple[tuple[float, float], tuple[float, ...], float] | None
+    friction_identified: bool  # RoadFrictionEstimator.identified
+    friction_spread: float  # RoadFrictionEstimator.sample_spread
+    friction_model_std: float  # RoadFrictionEstimator.brush_model_std
+    friction_age_s: float  # RoadFrictionEstimator.since_evidence [s]
+    gyros_calibrated: bool  # StandstillGyroCalibration.calibrated
+    trim_moments: tuple[float, float]  # RollPitchObserver.trim_moments [N m]
 
 
 class OutputUncertainty:

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 
-from .parameters import GRAVITY_M_S2, VehicleModelParameters
+from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["VerticalForceEstimator", "road_plane_specific_force"]
 

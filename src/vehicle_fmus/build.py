@@ -50,15 +50,17 @@ import uuid
 import zipfile
 from pathlib import Path
 
+from vehicle_common.units import SAMPLE_TIME_S
+
 
 def _fmu_sources() -> Path:
-    """The FMU sources' folder: the installed data package ``vehicle_fmus.fmu_src`` (in an editable
-    install, the checkout's ``fmu_src/``), or ``fmu_src/`` beside ``src/`` when the libraries are
-    imported from a checkout that is not installed."""
-    try:
-        return Path(importlib.import_module("vehicle_fmus.fmu_src").__file__).resolve().parent
-    except ImportError:
-        return Path(__file__).resolve().parents[2] / "fmu_src"
+    """The FMU sources' folder: ``fmu_src/`` beside ``src/`` when this module is a checkout's (an
+    editable install, or another tree's ``src`` on ``sys.path``), else the installed data package
+    ``vehicle_fmus.fmu_src``."""
+    checkout = Path(__file__).resolve().parents[2] / "fmu_src"
+    if Path(__file__).resolve().parents[1].name == "src" and checkout.is_dir():
+        return checkout
+    return Path(importlib.import_module("vehicle_fmus.fmu_src").__file__).resolve().parent
 
 
 SOURCES = _fmu_sources()  # slave scripts, runtime, the binary's C and the FMI headers
@@ -254,7 +256,7 @@ def _build_one(model: str, script: str, library: str, packed: str, modules: tupl
             info = FmuInfo(
                 model_name=model, model_identifier=model, guid=guid, description=slave_class.description,
                 author=slave_class.author, version=version, copyright=COPYRIGHT, license=project["license"],
-                default_experiment=(0.0, 30.0, 0.005),
+                default_experiment=(0.0, 30.0, SAMPLE_TIME_S),
                 log_categories=list(support.LOG_CATEGORIES.items()))
             xml = model_description_xml(info, slave.variables, support.UNITS, support.DISPLAY_UNITS)
             dependencies = external_dependencies(model, runtime)

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from vehicle_common.units import SAMPLE_TIME_S
+
 from .driver import ManeuverDriver
 from .interface import TRUTH
 from .maneuvers import Maneuver
@@ -26,7 +28,7 @@ def build_plant(m: Maneuver, max_substep_s: float = 2.5e-3) -> VehicleModel:
     )
 
 
-def run_maneuver(m: Maneuver, dt: float = 0.005, max_substep_s: float = 2.5e-3) -> dict[str, np.ndarray]:
+def run_maneuver(m: Maneuver, dt: float = SAMPLE_TIME_S, max_substep_s: float = 2.5e-3) -> dict[str, np.ndarray]:
     """Simulate ``m`` and return time series of truth and measurements (name → array): the
     interface's truth outputs without their ``true_`` prefix, ``meas_<name>`` and ``time``."""
     truth_fields = [(c.name.removeprefix("true_"), c.source, c.index) for c in TRUTH]

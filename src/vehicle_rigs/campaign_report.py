@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vehicle_estimator.parameters import WHEELS
+from vehicle_estimator.vehicle_data_sheet import WHEELS
 
 from .campaign_runs import RunSpec, simulate
 from .campaign_summary import summarize

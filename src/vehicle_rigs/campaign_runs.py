@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.flat_parameters import flat_parameters
+from vehicle_estimator.parameter_names import flat_parameters
 from vehicle_plant.maneuvers import MANEUVERS
 
 from .calibration import flag_reliability, output_calibration, validity_bounds

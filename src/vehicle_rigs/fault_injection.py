@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vehicle_common.units import SAMPLE_TIME_S
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS
 from vehicle_estimator.sensor_health import SensorHealthGains
 
@@ -117,7 +118,7 @@ class FaultInjector:
     """``apply(t, values)`` → the inputs (INPUT_NAMES order) as the faulty sensors deliver them at
     time ``t`` [s] (the end of the communication step whose inputs they are)."""
 
-    def __init__(self, faults: tuple[Fault, ...] | list[Fault], seed: int = 1, dt: float = 0.005) -> None:
+    def __init__(self, faults: tuple[Fault, ...] | list[Fault], seed: int = 1, dt: float = SAMPLE_TIME_S) -> None:
         self.faults = tuple(faults)
         self.index = [INPUT_NAMES.index(f.channel) for f in self.faults]
         self.seed = seed

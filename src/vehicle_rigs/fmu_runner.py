@@ -27,6 +27,7 @@ from fmpy.fmi2 import (
 )
 from fmpy.logging import addLoggerProxy
 
+from vehicle_common.units import SAMPLE_TIME_S
 from vehicle_estimator.interface import INPUT_NAMES, REAL_OUTPUT_NAMES
 from vehicle_plant.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK
 from vehicle_plant.maneuvers import Maneuver
@@ -141,7 +142,7 @@ class FmuInstance:
 
 
 def run_plant_rig(
-    m: Maneuver, fmu_dir: Path = DEFAULT_FMU_DIR, dt: float = 0.005, record: list[str] | None = None
+    m: Maneuver, fmu_dir: Path = DEFAULT_FMU_DIR, dt: float = SAMPLE_TIME_S, record: list[str] | None = None
 ) -> dict[str, np.ndarray]:
     """Simulate maneuver ``m`` with the driver and plant FMUs; return recorded plant outputs."""
     fmu_dir = Path(fmu_dir)
@@ -177,7 +178,7 @@ def run_plant_rig(
 
 
 def run_estimator_rig(
-    m: Maneuver, fmu_dir: Path = DEFAULT_FMU_DIR, dt: float = 0.005, estimator_parameters: dict | None = None,
+    m: Maneuver, fmu_dir: Path = DEFAULT_FMU_DIR, dt: float = SAMPLE_TIME_S, estimator_parameters: dict | None = None,
     timing: list[float] | None = None,
 ) -> dict[str, np.ndarray]:
     """Driver → plant → estimator FMUs for maneuver ``m`` (Gauss-Seidel, in that order).

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from vehicle_common.units import unit_from_name
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.flat_parameters import flat_parameter_groups, flat_parameters
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUTS, OUTPUTS
+from vehicle_estimator.parameter_names import flat_parameter_groups, flat_parameters
 
 __all__ = ["interface_markdown", "parameter_rows"]
 

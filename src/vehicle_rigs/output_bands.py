@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vehicle_estimator.parameters import WHEELS
+from vehicle_estimator.vehicle_data_sheet import WHEELS
 
 from .targets import LOAD_CHANGE_MASS_LIMIT_PERCENT, VY_RMS_BOUND_M_S
 

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.flat_parameters import flat_parameters
+from vehicle_estimator.parameter_names import flat_parameters
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.parameters import PAYLOAD_CASES, payload_case
 

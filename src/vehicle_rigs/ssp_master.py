@@ -31,6 +31,8 @@ from fmpy.fmi2 import (
 )
 from lxml import etree
 
+from vehicle_common.units import SAMPLE_TIME_S
+
 from .fmu_runner import FmuInstance
 from .input_checks import InputError, check_fmu
 
@@ -180,7 +182,7 @@ def load_rig(path: str | Path) -> Rig:
     experiment = root.find("ssd:DefaultExperiment", NS)
     start = float(experiment.get("startTime", 0.0)) if experiment is not None else 0.0
     stop = float(experiment.get("stopTime", 10.0)) if experiment is not None else 10.0
-    step, order = 0.005, None
+    step, order = SAMPLE_TIME_S, None
     if experiment is not None:
         for a in experiment.findall("ssd:Annotations/ssc:Annotation", NS):
             if a.get("type") == STEP_ANNOTATION and len(a):

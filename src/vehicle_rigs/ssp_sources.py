@@ -18,9 +18,10 @@ import importlib
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from vehicle_common.units import SAMPLE_TIME_S
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.flat_parameters import flat_parameters
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
+from vehicle_estimator.parameter_names import flat_parameters
 from vehicle_plant.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK, TRUTH
 from vehicle_plant.maneuvers import MANEUVERS, Maneuver
 
@@ -29,12 +30,13 @@ __all__ = ["COMPONENTS", "write_rig", "write_rig_sources", "write_all", "rig_fil
 
 
 def ssp_folder() -> Path:
-    """The SSP sources' folder: the data package ``vehicle_rigs.ssp`` (the checkout's ``ssp/`` in an
-    editable install), or ``ssp/`` beside ``src/`` when imported from a checkout not installed."""
-    try:
-        return Path(importlib.import_module("vehicle_rigs.ssp").__file__).resolve().parent
-    except ImportError:
-        return Path(__file__).resolve().parents[2] / "ssp"
+    """The SSP sources' folder: ``ssp/`` beside ``src/`` when this module is a checkout's (an
+    editable install, or another tree's ``src`` on ``sys.path``), else the installed data package
+    ``vehicle_rigs.ssp``."""
+    checkout = Path(__file__).resolve().parents[2] / "ssp"
+    if Path(__file__).resolve().parents[1].name == "src" and checkout.is_dir():
+        return checkout
+    return Path(importlib.import_module("vehicle_rigs.ssp").__file__).resolve().parent
 
 
 # The catalogue rigs' sources: one folder per rig, SystemStructure.ssd and resources/*.ssv
@@ -42,7 +44,6 @@ RIG_SOURCES = ssp_folder()
 NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
       'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
       'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"')
-STEP_SIZE_S = 0.005
 
 # Component name → FMU file. The order is the stepping order of the master (Gauss-Seidel).
 COMPONENTS = {"driver": "ManeuverDriverFmu.fmu", "plant": "VehiclePlant.fmu", "estimator": "IntegratedEstimatorFmu.fmu"}
@@ -100,7 +101,7 @@ def ssd_text(m: Maneuver) -> str:
         f'  <ssd:DefaultExperiment startTime="0" stopTime="{m.duration_s:g}">',
         "    <ssd:Annotations>",
         '      <ssc:Annotation type="org.vehicle-estimator.fixed-step">',
-        f'        <FixedStep xmlns="" stepSize="{STEP_SIZE_S:g}" order="{" ".join(COMPONENTS)}"/>',
+        f'        <FixedStep xmlns="" stepSize="{SAMPLE_TIME_S:g}" order="{" ".join(COMPONENTS)}"/>',
         "      </ssc:Annotation>",
         "    </ssd:Annotations>",
         "  </ssd:DefaultExperiment>",

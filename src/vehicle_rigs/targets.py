@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from vehicle_estimator.parameters import WHEELS
+from vehicle_estimator.vehicle_data_sheet import WHEELS
 
 __all__ = ["Target", "targets", "MASS_BAND", "CONTROLS", "PAYLOADS", "LOAD_CHANGE_RIG",
            "LOAD_CHANGE_MASS_LIMIT_PERCENT", "VY_RMS_BOUND_M_S"]

@@ -27,7 +27,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.parameters import VehicleModelParameters
+from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 from vehicle_plant.maneuvers import TRACTION_CONTROL_SLIP, Maneuver
 from vehicle_plant.parameters import TIRE_FAMILIES, VEHICLES, VehicleParameters
 from vehicle_plant.sensors import SensorParameters

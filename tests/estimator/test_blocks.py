@@ -10,7 +10,13 @@ import pytest
 
 from vehicle_estimator.filters import RecursiveLeastSquares2
 from vehicle_estimator.gyro_calibration import GyroCalibrationGains, StandstillGyroCalibration
-from vehicle_estimator.lateral_velocity import InverseLuGreWheel, LateralVelocityGains, LuGreParameters
+from vehicle_estimator.lateral_velocity import (
+    InverseLuGreWheel,
+    LateralVelocityEstimator,
+    LateralVelocityGains,
+    LateralVelocityInputs,
+    LuGreParameters,
+)
 from vehicle_estimator.longitudinal_force_observer import (
     LongitudinalForceGains,
     LongitudinalForceObserver,
@@ -18,9 +24,16 @@ from vehicle_estimator.longitudinal_force_observer import (
 )
 from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, SlipDetector
 from vehicle_estimator.mass_identification import MassIdentification
-from vehicle_estimator.parameters import GRAVITY_M_S2 as G
-from vehicle_estimator.parameters import VehicleModelParameters
-from vehicle_estimator.roll_pitch_observer import ROLL_GAINS, BodyAngleGains, BodyAngleObserver, RollPitchObserver
+from vehicle_estimator.road_angle_observer import RoadAngleInputs, RoadAngleObserver
+from vehicle_estimator.roll_pitch_observer import (
+    ROLL_GAINS,
+    BodyAngleGains,
+    BodyAngleInputs,
+    BodyAngleObserver,
+    RollPitchObserver,
+)
+from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2 as G
+from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 from vehicle_estimator.vertical_force import VerticalForceEstimator
 
 VEHICLE = VehicleModelParameters()
@@ -37,8 +50,8 @@ def test_roll_observer_rejects_gyro_bias_for_120_s():
     rng = np.random.default_rng(1)
     worst = 0.0
     for k in range(int(120.0 / DT)):
-        roll, _ = obs.step(0.005 + rng.normal(0, 0.002), rng.normal(0, 0.002), 0.0, 0.0,
-                           ay + rng.normal(0, 0.05), m, DT)
+        roll, _ = obs.step(BodyAngleInputs(0.005 + rng.normal(0, 0.002), rng.normal(0, 0.002), 0.0, 0.0,
+                                           ay + rng.normal(0, 0.05), m), DT)
         if k * DT > 2.0:  # after the start-up transient of the filters
             worst = max(worst, abs(roll - true_roll))
     assert worst < math.radians(0.5)
@@ -79,7 +92,7 @@ def test_pitch_observer_leaves_a_road_ramp_to_the_road(separate, worst_deg):
         t = k * DT
         grade = ramp_rate * min(t, 2.0)
         q = -ramp_rate if t < 2.0 else 0.0  # nose up: negative pitch rate
-        _, pitch = obs.step(0.0, q, 0.0, G * math.sin(grade), 0.0, VEHICLE.mass_kg, DT)
+        _, pitch = obs.step(BodyAngleInputs(0.0, q, 0.0, G * math.sin(grade), 0.0, VEHICLE.mass_kg), DT)
         worst = max(worst, abs(math.degrees(pitch)))
     if worst_deg is not None:
         assert worst < worst_deg
@@ -90,7 +103,7 @@ def test_pitch_observer_leaves_a_road_ramp_to_the_road(separate, worst_deg):
 def test_pitch_follows_acceleration_with_spec_sign():
     obs = RollPitchObserver(VEHICLE)
     for _ in range(int(5.0 / DT)):
-        _, pitch = obs.step(0.0, 0.0, 0.0, 3.0, 0.0, VEHICLE.mass_kg, DT)
+        _, pitch = obs.step(BodyAngleInputs(0.0, 0.0, 0.0, 3.0, 0.0, VEHICLE.mass_kg), DT)
     assert pitch < 0.0  # accelerating pitches the nose up: negative
 
 
@@ -339,7 +352,6 @@ def test_excitation_switches_wait_for_a_settled_straight():
     """After a turn ends, the road observer's corrections and the lateral velocity's tire path come
     back only once the yaw rate has stayed low for their hold times (0.6 s each): a slalom's zero
     crossings are not straight driving."""
-    from vehicle_estimator.lateral_velocity import LateralVelocityEstimator
     from vehicle_estimator.road_angle_observer import RoadAngleObserver
 
     road = RoadAngleObserver()
@@ -348,10 +360,11 @@ def test_excitation_switches_wait_for_a_settled_straight():
     quiet, blend = [], []
     for k in range(int(2.0 / DT)):
         yaw_rate = 0.3 if k * DT < 0.5 else 0.0  # a turn, then straight from 0.5 s
-        road.step((0.0, 0.0, yaw_rate), 0.0, 0.0, DT, roll=0.0, pitch=0.0, body_rates=(0.0, 0.0), vx=15.0, vy=0.0,
-                  anchored_s=1.0)
-        lateral.step(0.0, yaw_rate, 15.0, DT, fy=[0.0] * 4, fz=fz, omega=[15.0 / VEHICLE.effective_radius_m] * 4,
-                     delta=0.0, bank=0.0, grade=0.0, bank_observed=road.quiet)
+        road.step(RoadAngleInputs((0.0, 0.0, yaw_rate), 0.0, 0.0, roll=0.0, pitch=0.0, body_rates=(0.0, 0.0), vx=15.0,
+                                  vy=0.0, anchored_s=1.0), DT)
+        lateral.step(LateralVelocityInputs(0.0, yaw_rate, 15.0, fy=[0.0] * 4, fz=fz,
+                                           omega=[15.0 / VEHICLE.effective_radius_m] * 4, delta=0.0, bank=0.0,
+                                           grade=0.0, bank_observed=road.quiet), DT)
         quiet.append(road.quiet)
         blend.append(lateral.blend)
     t = np.arange(1, len(quiet) + 1) * DT
@@ -365,7 +378,6 @@ def test_grade_reference_follows_no_change_of_acceleration():
     accelerometer reads v̇_x (no bias, no pitch). v̇_x is a filtered derivative, so the measured
     side of the quasi-static grade must go through the same lag — else every change of the
     acceleration is a grade for a few filter time constants (2.6° held on M1)."""
-    from vehicle_estimator.road_angle_observer import RoadAngleObserver
 
     road = RoadAngleObserver()
     vx, worst = 0.0, 0.0
@@ -374,8 +386,8 @@ def test_grade_reference_follows_no_change_of_acceleration():
         accel = (4.0 if 1.0 <= t < 4.0 else 4.0 * (4.2 - t) / 0.2 if 4.0 <= t < 4.2 else
                  -6.0 if 9.0 <= t < 10.5 else 0.0)
         vx += accel * DT
-        grade = road.step((0.0, 0.0, 0.0), accel, 0.0, DT, roll=0.0, pitch=0.0, body_rates=(0.0, 0.0),
-                          vx=vx, vy=0.0, anchored_s=10.0, wheels_stopped=vx == 0.0)[1]
+        grade = road.step(RoadAngleInputs((0.0, 0.0, 0.0), accel, 0.0, roll=0.0, pitch=0.0, body_rates=(0.0, 0.0),
+                                          vx=vx, vy=0.0, anchored_s=10.0, wheels_stopped=vx == 0.0), DT)[1]
         worst = max(worst, abs(grade))
     assert worst < math.radians(0.1)
 

@@ -8,9 +8,9 @@ from dataclasses import replace
 
 import pytest
 
-from vehicle_estimator.parameters import GRAVITY_M_S2 as G
-from vehicle_estimator.parameters import VehicleModelParameters
-from vehicle_estimator.roll_pitch_observer import ROLL_GAINS, BodyAngleGains, RollPitchObserver
+from vehicle_estimator.roll_pitch_observer import ROLL_GAINS, BodyAngleGains, BodyAngleInputs, RollPitchObserver
+from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2 as G
+from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 
 VEHICLE = VehicleModelParameters()
 DT = 0.005
@@ -51,7 +51,8 @@ def _bank_transition(separate: bool) -> tuple[float, float]:
         frame_rate = bank_rate if 2.0 <= t < 2.0 + seconds else 0.0
         ay = G * math.sin(bank)
         body_rate = body.step(ay, v.mass_kg, DT)
-        roll, _ = observer.step(frame_rate + body_rate, 0.0, 0.0, 0.0, ay, v.mass_kg, DT, adapt_roll_bias=False)
+        roll, _ = observer.step(BodyAngleInputs(frame_rate + body_rate, 0.0, 0.0, 0.0, ay, v.mass_kg,
+                                                adapt_roll_bias=False), DT)
         error = math.degrees(roll - body.angle)
         worst = max(worst, abs(error))
         squares += error * error
@@ -84,7 +85,7 @@ def _accelerate_and_brake(sheet_stiffness_ratio: float, prior_std: float) -> tup
         phase = t % 12.0
         ax = 4.0 if 1.0 <= phase < 4.0 else (-6.0 if 7.0 <= phase < 10.0 else 0.0)
         rate = body.step(ax, v.mass_kg, DT)
-        _, pitch = observer.step(0.0, rate, 0.0, ax, 0.0, v.mass_kg, DT)
+        _, pitch = observer.step(BodyAngleInputs(0.0, rate, 0.0, ax, 0.0, v.mass_kg), DT)
         if t > 40.0:
             squares += (pitch - body.angle) ** 2
             count += 1

@@ -7,7 +7,8 @@ import math
 import pytest
 
 from vehicle_estimator.cornering_stiffness import CorneringStiffnessGains, CorneringStiffnessIdentification
-from vehicle_estimator.parameters import GRAVITY_M_S2, VehicleModelParameters
+from vehicle_estimator.lateral_velocity import LateralVelocityEstimator, LateralVelocityInputs
+from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 V = VehicleModelParameters()
 CF, CR = 190e3, 160e3  # the car's axle stiffnesses [N/rad]
@@ -120,7 +121,7 @@ def test_the_rear_axle_path_anchors_v_y_in_a_long_turn(axle_path):
     integrates the bias into v_y without bound; the rear-axle tire path (α_r = F_yr / C_r) holds it."""
     from dataclasses import replace
 
-    from vehicle_estimator.lateral_velocity import LateralVelocityEstimator, LateralVelocityGains
+    from vehicle_estimator.lateral_velocity import LateralVelocityGains
 
     gains = replace(LateralVelocityGains(), axle_path=axle_path)
     block = LateralVelocityEstimator(V, gains=gains)
@@ -130,8 +131,9 @@ def test_the_rear_axle_path_anchors_v_y_in_a_long_turn(axle_path):
     fyr = CR * alpha_r
     fy, fz = (2000.0, 2000.0, fyr / 2, fyr / 2), (4500.0, 4500.0, fzr / 2, fzr / 2)
     for _ in range(4000):
-        vy = block.step(vx * r + 0.2, r, vx, 0.005, fy=list(fy), fz=list(fz), omega=[vx / 0.35] * 4,
-                        delta=0.05, bank=0.0, grade=0.0, rear_stiffness=CR, rear_stiffness_relative_std=0.05)
+        vy = block.step(LateralVelocityInputs(vx * r + 0.2, r, vx, fy=list(fy), fz=list(fz), omega=[vx / 0.35] * 4,
+                                              delta=0.05, bank=0.0, grade=0.0, rear_stiffness=CR,
+                                              rear_stiffness_relative_std=0.05), 0.005)
     if axle_path:
         assert vy == pytest.approx(vy_true, abs=0.25)  # the bias times the fusion's ~1 s time constant
     else:
@@ -155,7 +157,7 @@ def test_the_rear_axle_path_stays_out_of_combined_slip():
     force |F_r| / F_zr the linear tire is not used, however small F_yr is; below it, it is."""
     from dataclasses import replace
 
-    from vehicle_estimator.lateral_velocity import LateralVelocityEstimator, LateralVelocityGains
+    from vehicle_estimator.lateral_velocity import LateralVelocityGains
 
     # Without the thesis's straight-driving correction, so that only the axle path holds v_y.
     gains = replace(LateralVelocityGains(), blend_straight=0.0, blend_maneuver=0.0)
@@ -165,8 +167,9 @@ def test_the_rear_axle_path_stays_out_of_combined_slip():
         block = LateralVelocityEstimator(V, gains=gains)
         vy = 0.0
         for _ in range(400):  # straight: the path says v_y = 0, the accelerometer pushes v_y away
-            vy = block.step(0.3, 0.0, 15.0, 0.005, fy=[0.0] * 4, fz=[fzr / 2] * 4, omega=[15.0 / 0.35] * 4,
-                            delta=0.0, bank=0.0, grade=0.0, rear_stiffness=CR, rear_stiffness_relative_std=0.05,
-                            fx_rear=fx_rear)
+            vy = block.step(LateralVelocityInputs(0.3, 0.0, 15.0, fy=[0.0] * 4, fz=[fzr / 2] * 4,
+                                                  omega=[15.0 / 0.35] * 4, delta=0.0, bank=0.0, grade=0.0,
+                                                  rear_stiffness=CR, rear_stiffness_relative_std=0.05,
+                                                  fx_rear=fx_rear), 0.005)
         moved[fx_rear] = vy
     assert abs(moved[0.0]) < 0.1 and moved[0.9 * fzr] > 0.5  # 0.3 m/s² for 2 s: 0.6 m/s without the path

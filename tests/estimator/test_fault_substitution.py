@@ -25,8 +25,8 @@ from vehicle_estimator.fault_substitution import (
 from vehicle_estimator.input_guard import InputGuard
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_AY, INPUT_YAW_RATE
 from vehicle_estimator.longitudinal_force_observer import specific_force_from_tires
-from vehicle_estimator.parameters import GRAVITY_M_S2, VehicleModelParameters
 from vehicle_estimator.single_track_reference import SingleTrackGains, SingleTrackReference
+from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 V = VehicleModelParameters()
 G = GRAVITY_M_S2

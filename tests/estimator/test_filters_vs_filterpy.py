@@ -14,7 +14,7 @@ from vehicle_estimator.lateral_force_ukf import (
     observability_rank,
 )
 from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF
-from vehicle_estimator.parameters import VehicleModelParameters
+from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 
 kalman = pytest.importorskip("filterpy.kalman")
 
@@ -79,7 +79,7 @@ def test_measurement_matrix_is_the_body_equations_jacobian():
     # the left-right F_x yaw moment) give y = C(δ) (F_y − F_y,temp). A row built from F_y instead
     # of F̂_yf,temp (the printed Eq. 3-41) or a wrong sign in C breaks the identity.
     from vehicle_estimator.lateral_force_ukf import measurement_residual
-    from vehicle_estimator.parameters import SUV_NOMINAL as v
+    from vehicle_estimator.vehicle_data_sheet import SUV_NOMINAL as v
 
     rng = np.random.default_rng(3)
     lf, lr, mass = v.cog_to_front_axle_m, v.cog_to_rear_axle_m, 2100.0

@@ -17,7 +17,7 @@ from vehicle_plant.sensors import SensorModel, SensorParameters
 from vehicle_plant.simulation import run_maneuver
 
 DT = 0.005
-from vehicle_estimator.parameters import WHEELS  # noqa: E402
+from vehicle_estimator.vehicle_data_sheet import WHEELS  # noqa: E402
 
 
 def parked_samples(road: Road, seconds: float, enabled: bool = False):
@@ -308,3 +308,108 @@ def test_equally_accurate_at_1_2_5_and_10_ms(name):
         steering = flagged.pop("steering_wheel_angle", 0)
         assert steering <= 3, f"dt = {dt}: the steering flagged in {steering} samples"
         assert flagged == {}, f"dt = {dt}: inputs flagged on a clean run (samples) {flagged}"
+
+
+# -- the composition table -------------------------------------------------------------------------
+
+class _Recorder:
+    """A bus as one stage sees it: every field it reads or writes is logged under that stage."""
+
+    def __init__(self, bus, stage: str, side: str, log: set) -> None:
+        object.__setattr__(self, "_bus", bus)
+        object.__setattr__(self, "_where", (stage, side))
+        object.__setattr__(self, "_log", log)
+
+    def __getattr__(self, name: str):
+        self._log.add((*self._where, "read", name))
+        return getattr(self._bus, name)
+
+    def __setattr__(self, name: str, value) -> None:
+        self._log.add((*self._where, "write", name))
+        setattr(self._bus, name, value)
+
+
+def _recorded_run(seconds: float = 12.0) -> tuple[IntegratedEstimator, set, list[set]]:
+    """M12's stop with a load change and drive-off, with faults on the yaw rate (NaN), a_x (frozen)
+    and a wheel (stuck), every stage's bus accesses logged; also each step's writes per stage."""
+    from vehicle_estimator.integrated import COMPOSITION
+    from vehicle_rigs.fault_injection import Fault, FaultInjector
+
+    r = run_maneuver(replace(MANEUVERS["M12"], duration_s=seconds))
+    injector = FaultInjector([Fault("yaw_rate", "nan", start_s=3.0, duration_s=0.5),
+                              Fault("ax", "stuck", start_s=5.0, duration_s=1.0),
+                              Fault("omega_rl", "stuck", start_s=8.0, duration_s=1.0)], dt=0.005)
+    est = IntegratedEstimator()
+    log: set = set()
+    per_step: list[set] = []
+
+    def wrap(stage, run):
+        def recorded(self, now, last, dt):
+            seen: set = set()
+            run(self, _Recorder(now, stage.name, "now", seen), _Recorder(last, stage.name, "last", seen), dt)
+            log.update(seen)
+            per_step[-1].update((stage.name, n) for _, side, op, n in seen if op == "write")
+        return recorded
+
+    est._runs = tuple(wrap(stage, run) for stage, run in zip(COMPOSITION, est._runs))
+    for k in range(len(r["time"])):
+        values = injector.apply(float(r["time"][k]), [float(r[f"meas_{n}"][k]) for n in INPUT_NAMES])
+        per_step.append(set())
+        est.step(SensorSample.from_list(values), 0.005)
+    return est, log, per_step
+
+
+def test_every_stage_reads_and_writes_only_what_its_row_declares():
+    from vehicle_estimator.integrated import COMPOSITION
+
+    _, log, _ = _recorded_run()
+    rows = {stage.name: stage for stage in COMPOSITION}
+    for stage_name, side, op, name in sorted(log):
+        row = rows[stage_name]
+        if op == "write":
+            assert side == "now" and name in row.writes, (stage_name, side, name)
+        elif side == "last":
+            assert name in row.reads_last, f"{stage_name} reads {name} of the last step undeclared"
+        else:
+            assert name in row.reads_now or name in row.writes, f"{stage_name} reads {name} of this step undeclared"
+
+
+def test_every_stage_writes_all_it_owns_on_every_step():
+    """The two buses are swapped after each step: a field a stage skipped would carry a value two
+    steps old."""
+    from vehicle_estimator.integrated import COMPOSITION
+
+    _, _, per_step = _recorded_run(6.0)
+    owned = {(stage.name, name) for stage in COMPOSITION for name in stage.writes}
+    for k, written in enumerate(per_step):
+        assert owned <= written, (k, sorted(owned - written)[:5])
+
+
+def test_the_composition_table_is_sound_and_its_check_can_fail():
+    from vehicle_estimator.integrated import COMPOSITION, Stage, composition_problems
+
+    assert composition_problems() == []
+    orphan = Stage("orphan", (), ("nothing_writes_this",), (), ())
+    early = Stage("early", (), (), ("road_bank",), ())
+    broken = composition_problems((early, *COMPOSITION, orphan))
+    assert any("nothing_writes_this is not a field of the bus" in p for p in broken)
+    assert any("early reads road_bank of this step before any stage writes it" in p for p in broken)
+    twice = composition_problems((*COMPOSITION, Stage("again", (), (), (), ("vx",))))
+    assert twice == ["again writes vx, which longitudinal_velocity writes too"]
+
+
+def test_the_table_resets_the_blocks_of_a_stage_whose_estimate_is_not_finite():
+    """A block producing NaN is reset and its estimates hold the last step's, through the table."""
+    est = IntegratedEstimator()
+    r = run_maneuver(replace(MANEUVERS["M3"], duration_s=3.0))
+    samples = [SensorSample.from_list([float(r[f"meas_{n}"][k]) for n in INPUT_NAMES]) for k in range(len(r["time"]))]
+    for s in samples[:400]:
+        est.step(s, 0.005)
+    held = est.output.fz
+    step = est.vertical_force.step
+    est.vertical_force.step = lambda *args: [math.nan] * 4  # a defect inside the block
+    est.step(samples[400], 0.005)
+    assert est.output.fz == held and all(math.isfinite(f) for f in est.output.fz)
+    est.vertical_force.step = step
+    out = est.step(samples[401], 0.005)
+    assert all(math.isfinite(f) for f in out.fz) and out.fz != held

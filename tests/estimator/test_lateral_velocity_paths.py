@@ -8,8 +8,13 @@ from dataclasses import replace
 
 import pytest
 
-from vehicle_estimator.lateral_velocity import LateralVelocityEstimator, LateralVelocityGains, rear_slip_angle
-from vehicle_estimator.parameters import GRAVITY_M_S2, VehicleModelParameters
+from vehicle_estimator.lateral_velocity import (
+    LateralVelocityEstimator,
+    LateralVelocityGains,
+    LateralVelocityInputs,
+    rear_slip_angle,
+)
+from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 V = VehicleModelParameters()
 CR = 160e3  # the rear axle's cornering stiffness [N/rad]
@@ -57,9 +62,9 @@ def test_the_brush_path_holds_v_y_in_a_turn_near_the_limit(model):
     vy_true = V.cog_to_rear_axle_m * r - vx * math.tan(alpha_r)
     fy, fz = (3000.0, 3000.0, fyr / 2, fyr / 2), (4000.0, 4000.0, FZR / 2, FZR / 2)
     for _ in range(4000):
-        vy = block.step(vx * r + 0.2, r, vx, DT, fy=list(fy), fz=list(fz), omega=[vx / 0.35] * 4, delta=0.05,
-                        bank=0.0, grade=0.0, rear_stiffness=CR, rear_stiffness_relative_std=0.05, mu=mu,
-                        mu_std=0.02)
+        vy = block.step(LateralVelocityInputs(vx * r + 0.2, r, vx, fy=list(fy), fz=list(fz), omega=[vx / 0.35] * 4,
+                                              delta=0.05, bank=0.0, grade=0.0, rear_stiffness=CR,
+                                              rear_stiffness_relative_std=0.05, mu=mu, mu_std=0.02), DT)
     if model == "brush":
         assert vy == pytest.approx(vy_true, abs=0.3)  # the bias times the fusion's time constant
     else:
@@ -82,9 +87,10 @@ def _slalom(lever_arm_m: float, lever_arm_std_m: float, seconds: float = 30.0) -
         r, r_dot = 0.5 * math.sin(w * t + 0.4), 0.5 * w * math.cos(w * t + 0.4)
         fyr = CR * (-(vy - lr * r) / vx)
         ay = vy_dot + r * vx + lever_arm_m * r_dot
-        estimate = block.step(ay, r, vx, DT, fy=[0.0, 0.0, fyr / 2, fyr / 2], fz=[4000.0, 4000.0, FZR / 2, FZR / 2],
-                              omega=[vx / 0.35] * 4, delta=0.0, bank=0.0, grade=0.0, rear_stiffness=CR,
-                              rear_stiffness_relative_std=0.05)
+        estimate = block.step(LateralVelocityInputs(ay, r, vx, fy=[0.0, 0.0, fyr / 2, fyr / 2],
+                                                    fz=[4000.0, 4000.0, FZR / 2, FZR / 2], omega=[vx / 0.35] * 4,
+                                                    delta=0.0, bank=0.0, grade=0.0, rear_stiffness=CR,
+                                                    rear_stiffness_relative_std=0.05), DT)
         if t > seconds - 10.0:
             squares += (estimate - vy) ** 2
             count += 1

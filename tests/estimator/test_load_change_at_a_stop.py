@@ -13,8 +13,8 @@ import pytest
 from vehicle_estimator import EstimatorParameters, IntegratedEstimator, SensorSample
 from vehicle_estimator.gyro_calibration import StandstillGyroCalibration
 from vehicle_estimator.interface import INPUT_NAMES
-from vehicle_estimator.parameters import GRAVITY_M_S2 as G
 from vehicle_estimator.roll_pitch_observer import StandstillTrim
+from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2 as G
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.simulation import run_maneuver
 

@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 
 from vehicle_estimator import EstimatorParameters, IntegratedEstimator, SensorSample
-from vehicle_estimator.flat_parameters import flat_parameter_groups, flat_parameters, parameters_from_flat
 from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_estimator.parameter_names import flat_parameter_groups, flat_parameters, parameters_from_flat
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.simulation import run_maneuver
 

@@ -10,8 +10,8 @@ import pytest
 from vehicle_estimator import IntegratedEstimator, SensorSample
 from vehicle_estimator.estimator_parameters import static_wheel_loads
 from vehicle_estimator.interface import INPUT_NAMES
-from vehicle_estimator.parameters import VehicleModelParameters
 from vehicle_estimator.road_friction import RoadFrictionEstimator, RoadFrictionGains, brush_friction
+from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 from vehicle_plant.maneuvers import maneuver
 from vehicle_plant.simulation import run_maneuver
 

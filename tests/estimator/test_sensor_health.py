@@ -11,7 +11,7 @@ import pytest
 from vehicle_estimator import IntegratedEstimator, SensorSample
 from vehicle_estimator.input_guard import FROZEN_SHIFT, InputGuard
 from vehicle_estimator.interface import INPUT_NAMES
-from vehicle_estimator.sensor_health import NoiseBurstTest, ResidualTest, SensorHealthGains
+from vehicle_estimator.sensor_health import NoiseBurstTest, PlausibilityInputs, ResidualTest, SensorHealthGains
 from vehicle_rigs.fault_injection import Fault, FaultInjector
 
 DT = 0.005
@@ -266,8 +266,8 @@ def test_an_arithmetic_failure_inside_a_block_holds_the_outputs_instead_of_raisi
 def test_yaw_rate_substitute_removes_the_learnt_offset_in_rad_per_s():
     """Yaw gyro = rear wheels' yaw rate + a per-metre offset c·v (a rear-wheel radius mismatch):
     once learnt, the rear wheels' substitute reads the gyro (it added c instead of c·v before)."""
-    from vehicle_estimator.parameters import VehicleModelParameters
     from vehicle_estimator.sensor_health import SensorHealthMonitor
+    from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 
     v = VehicleModelParameters()
     monitor = SensorHealthMonitor(v)
@@ -279,7 +279,8 @@ def test_yaw_rate_substitute_removes_the_learnt_offset_in_rad_per_s():
     x = [0.0, gyro * speed, 9.80665, 0.0, 0.0, gyro, omega - split, omega + split, omega - split, omega + split,
          0.0, 0.0, 0.0, 0.0, steer]
     for _ in range(2000):
-        monitor.step(x, 0, [True] * 4, [speed] * 4, [True] * 4, gyro, speed, 0.0, 0.0, 0.0, (0.0, 0.0), True, DT)
+        monitor.step(PlausibilityInputs(x, 0, [True] * 4, [speed] * 4, [True] * 4, gyro, speed, 0.0, 0.0, 0.0,
+                                        (0.0, 0.0), True), DT)
     assert monitor.implausible == 0
     assert monitor.yaw_rate_substitute == pytest.approx(gyro, abs=1e-6)
 
@@ -289,8 +290,8 @@ def test_a_long_curve_does_not_teach_the_yaw_test_a_false_offset():
     load transfer changes their rolling radii). Learnt as the offset through a long curve, it raised
     an alarm on the following straight (M11 on validation world 200); learnt only on the straight,
     the curve is judged with its wider band and the straight stays clean."""
-    from vehicle_estimator.parameters import VehicleModelParameters
     from vehicle_estimator.sensor_health import SensorHealthMonitor
+    from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 
     v = VehicleModelParameters()
     monitor = SensorHealthMonitor(v)
@@ -312,8 +313,8 @@ def test_a_long_curve_does_not_teach_the_yaw_test_a_false_offset():
         x = sample(yaw_rate, yaw_rate * speed)
         grip = [True, True, gripping, gripping]
         for _ in range(int(seconds / DT)):
-            flags.append(monitor.step(x, 0, [True] * 4, [speed] * 4, grip, yaw_rate, speed, 0.0, 0.0, 0.0,
-                                      (0.0, 0.0), True, DT))
+            flags.append(monitor.step(PlausibilityInputs(x, 0, [True] * 4, [speed] * 4, grip, yaw_rate, speed, 0.0,
+                                                         0.0, 0.0, (0.0, 0.0), True), DT))
     assert not any(f & (1 << YAW) for f in flags)
 
 
@@ -326,7 +327,8 @@ def _straight_drive(monitor, seconds: float, speed: float, wheel_speeds, grippin
         x = [0.02 * rng.standard_normal(), 0.02 * rng.standard_normal(), 9.80665 + 0.02 * rng.standard_normal(),
              0.001 * rng.standard_normal(), 0.001 * rng.standard_normal(), 0.001 * rng.standard_normal(),
              *(c / v.effective_radius_m for c in cog), torque, torque, torque, torque, 0.0]
-        flags.append(monitor.step(x, 0, [True] * 4, cog, gripping(k), 0.0, speed, 0.0, 0.0, 0.0, (0.0, 0.0), True, DT))
+        flags.append(monitor.step(PlausibilityInputs(x, 0, [True] * 4, cog, gripping(k), 0.0, speed, 0.0, 0.0, 0.0,
+                                                     (0.0, 0.0), True), DT))
     return flags
 
 
@@ -335,8 +337,8 @@ def test_a_wheel_reading_zero_is_found_while_the_slip_rules_doubt_every_wheel():
     wheel (a slalom, or right after one wheel has gone wrong) there were no reference wheels and a
     front wheel reading 0 at 15 m/s went unflagged (validation set, M3 on the compact car: v̂_x 2.9 m/s
     off); the usable wheels' median is then the reference for a wheel far slower than it."""
-    from vehicle_estimator.parameters import VehicleModelParameters
     from vehicle_estimator.sensor_health import SensorHealthMonitor
+    from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 
     monitor = SensorHealthMonitor(VehicleModelParameters())
     rng = np.random.default_rng(7)
@@ -356,8 +358,8 @@ def test_one_wheel_going_wrong_does_not_make_a_sound_ax_implausible():
     they do in a slalom) the wheels' mean stepped by 3.75 m/s at every flicker — a huge wheel
     acceleration — and the sound a_x was found implausible, then substituted by the corrupted wheels
     (validation set, M3 on the compact car: v̂_x 2.9 m/s off); the wheels' middle does not move."""
-    from vehicle_estimator.parameters import VehicleModelParameters
     from vehicle_estimator.sensor_health import SensorHealthMonitor
+    from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 
     monitor = SensorHealthMonitor(VehicleModelParameters())
     rng = np.random.default_rng(8)
@@ -439,8 +441,8 @@ def test_the_gripping_set_changing_does_not_make_a_sound_ax_implausible(case):
     wheel (6 m/s) to the rolling wheels' speed (12 m/s) and back as the slip verdicts flickered, and
     at 15 m/s on wheels whose rolling radii differ by 2 % (M10, a mid-drive start) by 0.1 m/s — a
     sound a_x was flagged for 1100 samples (M6) and for the whole run (M10) on six validation worlds."""
-    from vehicle_estimator.parameters import VehicleModelParameters
     from vehicle_estimator.sensor_health import SensorHealthMonitor
+    from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 
     vehicle = VehicleModelParameters()
     monitor = SensorHealthMonitor(vehicle)
@@ -460,8 +462,8 @@ def test_the_gripping_set_changing_does_not_make_a_sound_ax_implausible(case):
              0.001 * rng.standard_normal(), 0.001 * rng.standard_normal(),
              *(c / vehicle.effective_radius_m for c in cog), *torque, 0.0]
         gripping = grip_sets[(k // 7) % len(grip_sets)]  # the slip verdicts flickering
-        flags.append(monitor.step(x, 0, [True] * 4, cog, gripping, 0.0, speed, 0.0, 0.0, 0.0, (0.0, 0.0),
-                                  True, DT))
+        flags.append(monitor.step(PlausibilityInputs(x, 0, [True] * 4, cog, gripping, 0.0, speed, 0.0, 0.0, 0.0,
+                                                     (0.0, 0.0), True), DT))
         if k * DT > 0.5 and sum(gripping) >= 2:
             references.append(monitor.wheel_acceleration)
     assert not any(f & (1 << AX) for f in flags)

@@ -15,10 +15,9 @@ from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.filters import RecursiveLeastSquares2
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS, STD_OUTPUTS
 from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF
-from vehicle_estimator.parameters import GRAVITY_M_S2, VehicleModelParameters
+from vehicle_estimator.step_bus import StepBus
 from vehicle_estimator.uncertainty import (
     CONFIDENCE_99,
-    BlockStates,
     DatasheetSpread,
     ErrorModelGains,
     OutputUncertainty,
@@ -26,6 +25,7 @@ from vehicle_estimator.uncertainty import (
     ValidityBounds,
     body_angle_gain,
 )
+from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 V = VehicleModelParameters()
 
@@ -106,10 +106,10 @@ def test_the_road_angles_never_claim_more_than_the_offsets_allow():
     model = _uncertainty(road_floor_rad=0.0, roll_floor_rad=0.0, roll_per_unexplained_rate_s=0.0,
                          mass_covariance_scale=1.0)
     spec = SensorSpec()
-    out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), BlockStates())
+    out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), StepBus())
     assert out.road_bank_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
     assert out.road_grade_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
-    found = BlockStates(bias_identified=True, mass_identified=True, mass_covariance_std=(10.0, 0.01))
+    found = StepBus(bias_identified=True, mass_identified=True, mass_covariance_std=(10.0, 0.01))
     out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), found)
     assert out.road_bank_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
     assert out.road_grade_std < 0.5 * spec.accel_offset_std_m_s2 / GRAVITY_M_S2
@@ -119,7 +119,7 @@ def test_the_road_angles_never_claim_more_than_the_offsets_allow():
 def test_the_body_angles_carry_the_offsets_through_the_roll_model():
     """An a_y offset δ tilts the 1-DOF model's angle by m H δ / (K − m g H) (Eq. 3-5)."""
     model = _uncertainty(roll_floor_rad=0.0, roll_per_unexplained_rate_s=0.0)
-    out = model.step(EstimatorOutput(mass=V.mass_kg), 0.0, 0.0, (0.0, 0.0, 0.0), BlockStates())
+    out = model.step(EstimatorOutput(mass=V.mass_kg), 0.0, 0.0, (0.0, 0.0, 0.0), StepBus())
     gain = body_angle_gain(V.mass_kg, V.roll_arm_m, V.roll_stiffness_n_m_per_rad)
     assert gain == pytest.approx(V.mass_kg * V.roll_arm_m / (V.roll_stiffness_n_m_per_rad
                                                              - V.mass_kg * GRAVITY_M_S2 * V.roll_arm_m))
@@ -132,7 +132,7 @@ def test_the_vertical_forces_carry_the_cog_height():
     sheet, spec = DatasheetSpread(), SensorSpec()
     fz = (6000.0, 6000.0, 3000.0, 3000.0)
     out = model.step(EstimatorOutput(mass=V.mass_kg, fz=fz), -8.0, 0.0, (0.0, 0.0, 0.0),
-                     BlockStates(mass_identified=False))
+                     StepBus(mass_identified=False))
     transfer = V.mass_kg * 8.0 * V.cog_height_m / (2 * V.wheelbase_m)
     offset = V.mass_kg * spec.accel_offset_std_m_s2 * V.cog_height_m / (2 * V.wheelbase_m)
     lateral_offset = V.mass_kg * V.cog_to_rear_axle_m / V.wheelbase_m * V.cog_height_m / V.track_front_m
@@ -147,7 +147,7 @@ def test_a_flag_is_true_only_while_its_99_percent_interval_is_within_its_bound()
     bounds = ValidityBounds()
     gains = replace(ErrorModelGains(), mass_covariance_scale=1.0)  # σ_m is the RLS's σ here
     model = OutputUncertainty(V, SensorSpec(), DatasheetSpread(), bounds, gains)
-    tight = BlockStates(mass_identified=True, mass_covariance_std=(1.0, 0.01), friction_identified=True,
+    tight = StepBus(mass_identified=True, mass_covariance_std=(1.0, 0.01), friction_identified=True,
                         friction_age_s=0.5)
     out = model.step(EstimatorOutput(mass=V.mass_kg, mass_converged=True, road_friction_valid=True), 0.0, 0.0,
                      (0.0, 0.0, 0.0), tight)
@@ -158,7 +158,7 @@ def test_a_flag_is_true_only_while_its_99_percent_interval_is_within_its_bound()
     out = model.step(EstimatorOutput(mass=V.mass_kg, mass_converged=False), 0.0, 0.0, (0.0, 0.0, 0.0), tight)
     assert not out.mass_converged
     # a σ beyond the bound: false whatever the block says
-    loose = BlockStates(mass_identified=True, mass_covariance_std=(500.0, 0.01), friction_identified=True,
+    loose = StepBus(mass_identified=True, mass_covariance_std=(500.0, 0.01), friction_identified=True,
                         friction_spread=0.3, friction_age_s=0.5)
     out = model.step(EstimatorOutput(mass=V.mass_kg, mass_converged=True, road_friction_valid=True), 0.0, 0.0,
                      (0.0, 0.0, 0.0), loose)
@@ -197,7 +197,7 @@ def test_on_a_crowned_highway_the_flags_and_the_bank_sigma_stay_honest():
 
 
 def test_parameters_reach_the_flat_names():
-    from vehicle_estimator.flat_parameters import flat_parameters, parameters_from_flat
+    from vehicle_estimator.parameter_names import flat_parameters, parameters_from_flat
 
     flat = flat_parameters(EstimatorParameters())
     assert flat["spec_accel_offset_std_m_s2"] == SensorSpec().accel_offset_std_m_s2

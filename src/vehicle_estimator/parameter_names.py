@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import fields
+from typing import Any
 
 from .estimator_parameters import EstimatorParameters
 
@@ -67,7 +68,8 @@ def flat_parameter_ranges() -> dict[str, tuple[float, float]]:
 def parameters_from_flat(values: Mapping[str, float | int | bool | str]) -> EstimatorParameters:
     """The inverse of ``flat_parameters``; a ValueError names the flat parameter at fault."""
     defaults = EstimatorParameters()
-    vehicle = type(defaults.vehicle)(**{f.name: values[f.name] for f in fields(defaults.vehicle)})
+    vehicle_fields: dict[str, Any] = {f.name: values[f.name] for f in fields(defaults.vehicle)}
+    vehicle = type(defaults.vehicle)(**vehicle_fields)
     groups = {}
     for group, prefix in GROUP_PREFIXES.items():
         cls = type(getattr(defaults, group))

@@ -11,22 +11,17 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 from vehicle_common.checks import check_ranges
+from vehicle_common.units import SAMPLE_TIME_S
 
 __all__ = ["VehicleModelParameters", "GRAVITY_M_S2", "WHEELS", "SUV_NOMINAL", "COMPACT_NOMINAL"]
 
 GRAVITY_M_S2 = 9.80665
-# The sample time the per-sample gains are given at (the thesis's 200 Hz): the forgetting factors
-# λ of the least-squares blocks (Eqs. 3-73, 3-74) and the plausibility tests' CUSUM. At another
-# step ΔT a block forgets λ^(ΔT / this) per sample, so that its memory ΔT / (1 − λ) stays the same
-# in seconds, and a CUSUM adds ΔT / this of a sample's deviation, so that it alarms after the
-# same time.
-REFERENCE_SAMPLE_S = 0.005
 
 
 def forgetting_per_step(forgetting: float, dt: float) -> float:
     """The forgetting factor per step of ``dt`` seconds of ``forgetting`` given per
-    ``REFERENCE_SAMPLE_S`` (exactly ``forgetting`` at that step)."""
-    return forgetting ** (dt / REFERENCE_SAMPLE_S)
+    ``SAMPLE_TIME_S`` (exactly ``forgetting`` at that step)."""
+    return forgetting ** (dt / SAMPLE_TIME_S)
 
 
 WHEELS = ("fl", "fr", "rl", "rr")
