@@ -124,3 +124,34 @@ def test_input_names_are_spelled_only_in_the_interface_tables():
             if isinstance(node, ast.Constant) and node.value in names:
                 found.append(f"{path.relative_to(ROOT)}:{node.lineno} {node.value!r}")
     assert found == []
+
+
+def test_every_estimator_module_has_a_test_file_of_its_name():
+    modules = sorted(p.stem for p in (PACKAGES / "vehicle_estimator").glob("*.py") if p.stem != "__init__")
+    missing = [m for m in modules if not (ROOT / "tests" / "estimator" / f"test_{m}.py").is_file()]
+    assert missing == []
+
+
+def test_tests_are_grouped_by_what_they_test():
+    """Block tests in tests/estimator, the plant's in tests/plant, the tooling's in tests/rigs, the
+    FMUs' in tests/fmus; only repository-wide checks lie at the top."""
+    top = sorted(p.name for p in (ROOT / "tests").glob("test_*.py"))
+    assert top == ["test_code_layout.py", "test_documentation.py", "test_examples.py", "test_top_level.py"]
+    for group in ("estimator", "plant", "rigs", "fmus"):
+        assert list((ROOT / "tests" / group).glob("test_*.py")), group
+    names = [p.name for p in (ROOT / "tests").rglob("test_*.py")]
+    assert len(names) == len(set(names))  # pytest imports test modules by their file name
+
+
+def test_no_block_step_takes_more_than_eight_arguments():
+    """A block reads a typed view (an ``*Inputs`` record) rather than a long argument list."""
+    wide = []
+    for path in sorted((PACKAGES / "vehicle_estimator").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ClassDef):
+                for f in node.body:
+                    if isinstance(f, ast.FunctionDef) and f.name == "step":
+                        n = len(f.args.args) - 1 + len(f.args.kwonlyargs)
+                        if n > 8:
+                            wide.append(f"{path.name}:{node.name}.step ({n})")
+    assert wide == []

@@ -394,8 +394,8 @@ class IntegratedEstimator:
         delta = now.inputs[INPUT_STEERING] / self.params.vehicle.steering_ratio
         ax_road, ay_road, _, _ = road_plane_specific_force(imu[0], imu[1], imu[2], last.roll, last.pitch)
         model = self.single_track
-        model.step(delta, last.vx, imu.yaw_rate, ay_road, not bad & YAW_RATE, not bad & AY, last.mass,
-                   last.cornering_identified, last.friction_mu, dt)
+        model.step(delta, last.vx, imu.yaw_rate, ay_road, (not bad & YAW_RATE, not bad & AY), last.mass,
+                   (last.cornering_identified, last.friction_mu), dt)
         recovery = self.lateral_recovery
         model_vy_change, model_yaw_change = recovery.restart(bool(bad & LATERAL), self.guard, bad, model, dt)
         if bad:
@@ -443,8 +443,8 @@ class IntegratedEstimator:
 
     def _lateral_force(self, now: StepBus, last: StepBus, dt: float) -> None:
         force = self.lateral_force
-        now.fy = tuple(force.step(now.ax_road, now.ay_road, now.imu_used.yaw_rate, now.delta, last.vx, last.fx, last.fz,
-                                  last.mass, dt))
+        now.fy = tuple(force.step((now.ax_road, now.ay_road), now.imu_used.yaw_rate, now.delta, last.vx, last.fx,
+                                  last.fz, last.mass, dt))
         self._publish_lateral_force(now)
 
     def _publish_lateral_force(self, bus: StepBus) -> None:
@@ -453,7 +453,7 @@ class IntegratedEstimator:
 
     def _longitudinal_velocity(self, now: StepBus, last: StepBus, dt: float) -> None:
         now.vx = self.longitudinal_velocity.step(now.ax_road, now.imu_used.yaw_rate, last.vy, last.road_grade,
-                                                 now.wheel_speeds, now.delta, dt, now.wheel_usable, now.wheel_torques)
+                                                 (now.wheel_speeds, now.wheel_torques), now.delta, dt, now.wheel_usable)
         self._publish_longitudinal_velocity(now)
 
     def _publish_longitudinal_velocity(self, bus: StepBus) -> None:
@@ -514,7 +514,7 @@ class IntegratedEstimator:
             now.mass = identification.mass
         else:
             imu = now.imu_used
-            now.mass = identification.step(now.ax_road + last.accel_bias * math.cos(last.pitch), now.ay_road,
+            now.mass = identification.step((now.ax_road + last.accel_bias * math.cos(last.pitch), now.ay_road),
                                            imu.yaw_rate, now.delta, last.vx, last.fx, dt,
                                            gripping_wheels=now.gripping_count, pitch_rate=imu.pitch_rate)
         self._publish_mass(now)
@@ -535,7 +535,7 @@ class IntegratedEstimator:
             cs, yaw_rate, fy_std = self.cornering_stiffness, now.imu_used.yaw_rate, last.fy_std
             cs.step(now.fy, now.delta, yaw_rate, now.vx, now.ax_road, now.ay_road, dt,
                     (fy_std[0] + fy_std[1], fy_std[2] + fy_std[3]))
-            now.road_friction = friction.step(now.fx, now.fy, now.fz, now.wheel_cog, now.vx, now.delta, yaw_rate,
+            now.road_friction = friction.step((now.fx, now.fy, now.fz), now.wheel_cog, now.vx, now.delta, yaw_rate,
                                               cs.identified, now.wheel_usable, dt)
         else:
             now.road_friction = friction.mu

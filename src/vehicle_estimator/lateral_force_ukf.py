@@ -286,8 +286,11 @@ class LateralForceEstimator:
         self.yaw_moment_force = 0.0  # I_zz ψ̈ / L [N]: the axle-force difference the yaw acceleration asks for
         self._dt = math.nan  # the step the filter's process noise is for
 
-    def step(self, ax_road: float, ay_road: float, yaw_rate: float, delta: float, vx: float,
+    def step(self, specific_force: tuple[float, float], yaw_rate: float, delta: float, vx: float,
              fx: Sequence[float], fz: Sequence[float], mass: float, dt: float) -> list[float]:
+        """F̂_y per wheel [N] from the road-plane specific force (a_x, a_y) [m/s²], the yaw rate,
+        road-wheel angle, the previous step's v̂_x, F̂_x, F̂_z and mass (thesis 3.2.2)."""
+        ax_road, ay_road = specific_force
         v, g = self.vehicle, self.gains
         if dt != self._dt:  # Q is given per 5 ms step: the forces' random walk grows with time
             self._dt = dt

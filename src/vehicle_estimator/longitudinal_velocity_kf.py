@@ -423,11 +423,13 @@ class LongitudinalVelocityKF:
         self.p12 = (1.0 - k1) * p12
         self.p22 = p22 - k2 * p12
 
-    def step(self, ax_road: float, yaw_rate: float, vy: float, grade: float, omega: Sequence[float], delta: float,
-             dt: float, usable: Sequence[bool] | None = None, torque: Sequence[float] | None = None) -> float:
+    def step(self, ax_road: float, yaw_rate: float, vy: float, grade: float,
+             wheels: tuple[Sequence[float], Sequence[float] | None], delta: float, dt: float,
+             usable: Sequence[bool] | None = None) -> float:
         """v̂_x [m/s] from the road-plane specific force ``ax_road`` [m/s²], the yaw rate, the
-        previous v̂_y and grade, the wheel speeds and road-wheel angle; ``usable`` marks wheels
-        with valid inputs."""
+        previous v̂_y and grade, the wheels' speeds [rad/s] and torques [N m] (None: not known),
+        the road-wheel angle; ``usable`` marks wheels with valid inputs."""
+        omega, torque = wheels
         g = self.gains
         usable = usable or [True] * 4
         v_cog = wheel_speeds_at_cog(self.vehicle, omega, yaw_rate, delta, vy)

@@ -155,9 +155,9 @@ class MassIdentification:
         self.excited_time = 0.0
         self.history.clear()
 
-    def step(self, ax_road: float, ay_road: float, yaw_rate: float, delta: float, vx: float, fx: Sequence[float],
+    def step(self, specific_force: tuple[float, float], yaw_rate: float, delta: float, vx: float, fx: Sequence[float],
              dt: float, *, gripping_wheels: int = 4, pitch_rate: float = 0.0) -> float:
-        """Mass [kg] from the road-plane specific forces ``ax_road``, ``ay_road`` [m/s²], the yaw
+        """Mass [kg] from the road-plane specific forces (``ax_road``, ``ay_road``) [m/s²], the yaw
         rate, road-wheel angle, previous v̂_x and F̂_x per wheel. ``gripping_wheels`` is how many
         wheels the slip detector finds gripping: with fewer
         than ``min_gripping_wheels`` the wheels are spinning or locked, their speeds (and hence the
@@ -165,6 +165,7 @@ class MassIdentification:
         the regressor), so it does not run. Nor while the pitch gyro reads more than
         ``max_pitch_rate_rad_s``: the body or the road is pitching, and the road-plane specific force
         f_x (the accelerometer turned by the estimated pitch) is off by g times the pitch error."""
+        ax_road, ay_road = specific_force
         v, g = self.vehicle, self.gains
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         if self.converged or not g.enabled:

@@ -37,6 +37,7 @@ output is ``prior``, raised to the largest utilisation seen (a lower bound can o
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
@@ -149,12 +150,15 @@ class RoadFrictionEstimator:
         self.source = ""  # what the last sample came from: "longitudinal", "front", "rear"
         self.sample: float | None = None  # this step's saturation sample of μ, if any
 
-    def step(self, fx, fy, fz, wheel_cog, vx: float, delta: float, yaw_rate: float,
-             stiffness: tuple[float, float] | None, usable, dt: float) -> float:
-        """μ̂ from the force estimates (fl, fr, rl, rr) [N], the wheels' COG speeds [m/s], v̂_x,
-        the road-wheel angle, the yaw rate, the identified axle cornering stiffnesses (C_f, C_r)
-        [N/rad] (None while they are not: ``fallback_stiffness_per_load_per_rad`` × the axle load
-        stands in) and which wheels have valid inputs."""
+    def step(self, forces: tuple[Sequence[float], Sequence[float], Sequence[float]], wheel_cog: Sequence[float],
+             vx: float, delta: float, yaw_rate: float, stiffness: tuple[float, float] | None,
+             usable: Sequence[bool], dt: float) -> float:
+        """μ̂ from the force estimates (F_x, F_y, F_z, each fl, fr, rl, rr) [N], the wheels' COG
+        speeds [m/s], v̂_x, the road-wheel angle, the yaw rate, the identified axle cornering
+        stiffnesses (C_f, C_r) [N/rad] (None while they are not:
+        ``fallback_stiffness_per_load_per_rad`` × the axle load stands in) and which wheels have
+        valid inputs."""
+        fx, fy, fz = forces
         g = self.gains
         if not g.enabled:
             return self.mu

@@ -89,7 +89,7 @@ from vehicle_common.units import SAMPLE_TIME_S
 from .filters import FilteredDerivative, HighPass, LowPass, RecursiveLeastSquares2
 from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["BodyAngleGains", "BodyAngleObserver", "BodyAngleInputs", "RollPitchObserver", "ROLL_GAINS"]
+__all__ = ["BodyAngleGains", "AxisInputs", "BodyAngleObserver", "BodyAngleInputs", "RollPitchObserver", "ROLL_GAINS"]
 
 
 @dataclass(frozen=True)
@@ -237,6 +237,23 @@ class StandstillTrim:
         return self.angle
 
 
+@dataclass(slots=True)
+class AxisInputs:
+    """What ``BodyAngleObserver.step`` reads of a step: one axis's (roll's or pitch's) share of
+    ``BodyAngleInputs``."""
+
+    rate: float = 0.0  # the measured body-axis rate, the frame's rate removed [rad/s]
+    accel: float = 0.0  # the specific force driving the angle [m/s²]
+    mass: float = 0.0  # the identified mass [kg]
+    adapt_bias: bool = True  # false freezes the gyro-bias state (the road is turning the frame)
+    rate_substituted: bool = False  # the gyro is faulty and ``rate`` stands in for it
+    faulty_for_s: float = 0.0  # how long before it was found the gyro already read wrong [s]
+    cross_accel: float = 0.0  # the other axis's specific force [m/s²]
+    body_accel: float = 0.0  # the body-axis specific force of the angle's axis [m/s²]
+    wheels_stopped: bool = False
+    standing: bool = False
+
+
 class BodyAngleObserver:
     """One channel (roll or pitch) of the observer of Eqs. 3-6…3-8 / 3-10…3-12.
 
@@ -332,11 +349,10 @@ class BodyAngleObserver:
             w = math.sqrt(dt / SAMPLE_TIME_S)
             self.scale_fit.step(w * measured, w * phi_pos, w * phi_neg, dt)
 
-    def step(self, rate: float, accel: float, mass: float, dt: float, *, adapt_bias: bool = True,
-             rate_substituted: bool = False, faulty_for_s: float = 0.0, cross_accel: float = 0.0,
-             body_accel: float = 0.0, wheels_stopped: bool = False, standing: bool = False) -> float:
-        """Advance with the measured body-axis rate [rad/s], the specific force [m/s²] driving the
-        angle, the identified mass [kg]; return the angle estimate [rad]. ``adapt_bias`` false
+    def step(self, inputs: AxisInputs, dt: float) -> float:
+        """Advance with ``inputs`` (``AxisInputs``): the measured body-axis rate [rad/s], the
+        specific force [m/s²] driving the angle, the identified mass [kg]; return the angle
+        estimate [rad]. ``adapt_bias`` false
         freezes the gyro-bias state (the road is turning the frame: its rate is not a bias).
         ``rate_substituted``: the gyro is faulty and ``rate`` stands in for it; the integral has
         then drifted from the body, so for ``recovery_s`` afterwards K1 keeps its slow-excitation
@@ -348,6 +364,9 @@ class BodyAngleObserver:
         ``body_accel``: the body-axis specific force of the angle's axis (a_y, a_x) for the static
         trim while the wheels stand (``wheels_stopped``; ``standing``: the composition's standstill
         test; deviation 8)."""
+        rate, accel, mass, adapt_bias = inputs.rate, inputs.accel, inputs.mass, inputs.adapt_bias
+        rate_substituted, faulty_for_s, cross_accel = inputs.rate_substituted, inputs.faulty_for_s, inputs.cross_accel
+        body_accel, wheels_stopped, standing = inputs.body_accel, inputs.wheels_stopped, inputs.standing
         gns = self.gains
         trim = self.trim.step(body_accel, wheels_stopped, standing, dt) if gns.standstill_trim else 0.0
         history = self.history
@@ -451,6 +470,7 @@ class RollPitchObserver:
                                       v.roll_inertia_kg_m2, v.roll_arm_m, +1.0)
         self.pitch = BodyAngleObserver(pitch_gains or BodyAngleGains(), v.pitch_stiffness_n_m_per_rad,
                                        v.pitch_damping_n_m_s_per_rad, v.pitch_inertia_kg_m2, v.pitch_arm_m, -1.0)
+        self._roll_inputs, self._pitch_inputs = AxisInputs(), AxisInputs()  # refilled each step
 
     def reset(self) -> None:
         self.roll.reset()
@@ -480,13 +500,17 @@ class RollPitchObserver:
         q_frame = sph * z1
         r_frame = cph * z1
         q_rel, r_rel = inputs.pitch_rate - q_frame, yaw_rate - r_frame
-        phi = self.roll.step(inputs.roll_rate - p_frame, ay, mass, dt, adapt_bias=inputs.adapt_roll_bias,
-                             rate_substituted=inputs.roll_rate_substituted, faulty_for_s=inputs.roll_faulty_for_s,
-                             cross_accel=ax, body_accel=body_accel[1], wheels_stopped=wheels_stopped, standing=standing)
-        theta = self.pitch.step(q_rel * cph - r_rel * sph, ax, mass, dt, adapt_bias=inputs.adapt_pitch_bias,
-                                rate_substituted=inputs.pitch_rate_substituted,
-                                faulty_for_s=inputs.pitch_faulty_for_s, cross_accel=ay, body_accel=body_accel[0],
-                                wheels_stopped=wheels_stopped, standing=standing)
+        roll, pitch = self._roll_inputs, self._pitch_inputs
+        roll.rate, roll.accel, roll.mass, roll.adapt_bias = inputs.roll_rate - p_frame, ay, mass, inputs.adapt_roll_bias
+        roll.rate_substituted, roll.faulty_for_s = inputs.roll_rate_substituted, inputs.roll_faulty_for_s
+        roll.cross_accel, roll.body_accel = ax, body_accel[1]
+        roll.wheels_stopped, roll.standing = wheels_stopped, standing
+        phi = self.roll.step(roll, dt)
+        pitch.rate, pitch.accel, pitch.mass = q_rel * cph - r_rel * sph, ax, mass
+        pitch.adapt_bias, pitch.rate_substituted = inputs.adapt_pitch_bias, inputs.pitch_rate_substituted
+        pitch.faulty_for_s, pitch.cross_accel, pitch.body_accel = inputs.pitch_faulty_for_s, ay, body_accel[0]
+        pitch.wheels_stopped, pitch.standing = wheels_stopped, standing
+        theta = self.pitch.step(pitch, dt)
         return phi, theta
 
     @property

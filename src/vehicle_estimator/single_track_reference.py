@@ -60,11 +60,14 @@ class SingleTrackReference:
         self.yaw_rate = 0.0
         self.onset: tuple[float, float] | None = None  # (vy, yaw_rate) of the model when a fault began
 
-    def step(self, delta: float, vx: float, yaw_rate: float, ay: float, yaw_ok: bool, ay_ok: bool,
-             mass: float, stiffness: tuple[float, float] | None, mu: float, dt: float) -> None:
+    def step(self, delta: float, vx: float, yaw_rate: float, ay: float, sound: tuple[bool, bool], mass: float,
+             tires: tuple[tuple[float, float] | None, float], dt: float) -> None:
         """Advance with the road-wheel angle [rad], v̂_x [m/s], the yaw rate [rad/s] and road-plane
-        a_y [m/s²] with their soundness, the mass [kg], the identified (C_f, C_r) [N/rad] or None,
-        the road friction estimate, and correct towards the sound measurements."""
+        a_y [m/s²] with their soundness (yaw rate, a_y), the mass [kg], the tires as identified
+        ((C_f, C_r) [N/rad] or None, the road friction estimate), and correct towards the sound
+        measurements."""
+        yaw_ok, ay_ok = sound
+        stiffness, mu = tires
         g = self.gains
         v = self.vehicle
         if vx < g.min_speed_m_s:

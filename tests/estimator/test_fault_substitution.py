@@ -1,5 +1,5 @@
-"""Stand-ins for faulty inputs and the lateral state taken back to a fault's onset, block by block:
-analytic cases of ``fault_substitution`` and ``single_track_reference``."""
+"""Stand-ins for faulty inputs and the lateral state taken back to a fault's onset
+(``fault_substitution``), on analytic cases."""
 
 from __future__ import annotations
 
@@ -25,13 +25,21 @@ from vehicle_estimator.fault_substitution import (
 from vehicle_estimator.input_guard import InputGuard
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_AY, INPUT_YAW_RATE
 from vehicle_estimator.longitudinal_force_observer import specific_force_from_tires
-from vehicle_estimator.single_track_reference import SingleTrackGains, SingleTrackReference
+from vehicle_estimator.single_track_reference import SingleTrackReference
 from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 V = VehicleModelParameters()
+
+
 G = GRAVITY_M_S2
+
+
 DT = 0.005
+
+
 IMU = [0.5, 1.2, 9.7, 0.01, -0.02, 0.15]  # a_x, a_y, a_z, p, q, r
+
+
 PREV = EstimatorOutput(vx=20.0, vy=0.3, roll=0.02, pitch=-0.01, fx=(300.0, 310.0, 200.0, 210.0),
                        fy=(1500.0, 1400.0, 1300.0, 1200.0), mass=2000.0, road_bank=0.03, road_grade=0.05)
 
@@ -39,6 +47,16 @@ PREV = EstimatorOutput(vx=20.0, vy=0.3, roll=0.02, pitch=-0.01, fx=(300.0, 310.0
 def substitute(bad, yaw_from_model=0.2, rear=0.18, wheel_accel=0.7, rates=(0.04, 0.05), all_usable=True,
                prev=PREV, delta=0.02):
     return substitute_inputs(V, bad, list(IMU), delta, prev, yaw_from_model, rear, wheel_accel, rates, all_usable)
+
+
+class _Guard:
+    """The two things detection_lookback_s asks an InputGuard."""
+
+    def __init__(self, fault: int, onset_s: float) -> None:
+        self.fault, self.onset_s = fault, onset_s
+
+    def frozen_onset_s(self, i: int, dt: float) -> float:
+        return self.onset_s + dt
 
 
 def test_nothing_is_replaced_while_every_input_is_sound():
@@ -80,16 +98,6 @@ def test_the_body_rates_are_the_models_rates():
     imu, _ = substitute(ROLL_RATE | PITCH_RATE)
     assert imu[3:5] == [0.04, 0.05]
     assert imu[5] == IMU[5]
-
-
-class _Guard:
-    """The two things detection_lookback_s asks an InputGuard."""
-
-    def __init__(self, fault: int, onset_s: float) -> None:
-        self.fault, self.onset_s = fault, onset_s
-
-    def frozen_onset_s(self, i: int, dt: float) -> float:
-        return self.onset_s + dt
 
 
 def test_a_fault_s_onset_is_looked_for_where_its_kind_says():
@@ -149,77 +157,3 @@ def test_a_fault_found_late_restarts_from_the_sample_it_began_at():
     # sound again: the block's own kinematics
     assert recovery.kinematic_rate(False, 10.0, 0.0, DT) == (None, None)
     assert recovery.restart(False, _Guard(0, 0.0), 0, model, DT) == (0.0, 0.0) and model.onset is None
-
-
-# -- the single-track model ---------------------------------------------------------------------
-
-STIFFNESS = (90000.0, 100000.0)  # C_f, C_r [N/rad]
-
-
-def steady_state(delta: float, vx: float, mass: float) -> tuple[float, float]:
-    """(v_y, ψ̇) of the linear single-track model in a steady turn: the two equations
-    0 = (F_yf + F_yr) / m − ψ̇ v_x and 0 = l_f F_yf − l_r F_yr, solved for v_y and ψ̇."""
-    cf, cr = STIFFNESS
-    lf, lr = V.cog_to_front_axle_m, V.cog_to_rear_axle_m
-    # F_yf = cf (δ − (v_y + lf r) / vx), F_yr = −cr (v_y − lr r) / vx: linear in (v_y, r)
-    a11, a12, b1 = -(cf + cr) / vx, -(cf * lf - cr * lr) / vx - mass * vx, -cf * delta
-    a21, a22, b2 = -(lf * cf - lr * cr) / vx, -(lf * lf * cf + lr * lr * cr) / vx, -lf * cf * delta
-    det = a11 * a22 - a12 * a21
-    return (b1 * a22 - a12 * b2) / det, (a11 * b2 - a21 * b1) / det
-
-
-def test_the_single_track_model_reaches_the_linear_steady_turn():
-    model = SingleTrackReference(V)
-    delta, vx, mass = 0.02, 20.0, V.mass_kg
-    for _ in range(2000):  # 10 s, no sensor to follow
-        model.step(delta, vx, 0.0, 0.0, False, False, mass, STIFFNESS, 1.0, DT)
-    vy, r = steady_state(delta, vx, mass)
-    assert model.yaw_rate == pytest.approx(r, rel=1e-3)
-    assert model.vy == pytest.approx(vy, rel=1e-3, abs=1e-4)
-
-
-def test_the_single_track_model_follows_the_sound_sensors():
-    """Started at rest in a steady turn, the model corrected towards the gyro and the
-    accelerometer is in the turn within a second; without them it is still far from it."""
-    delta, vx = 0.02, 20.0
-    vy, r = steady_state(delta, vx, V.mass_kg)
-    followed, free = SingleTrackReference(V), SingleTrackReference(V)
-    for _ in range(200):
-        followed.step(delta, vx, r, r * vx, True, True, V.mass_kg, STIFFNESS, 1.0, DT)
-        free.step(delta, vx, r, r * vx, False, False, V.mass_kg, STIFFNESS, 1.0, DT)
-    assert followed.yaw_rate == pytest.approx(r, rel=0.02)
-    assert followed.vy == pytest.approx(vy, abs=0.02)
-    assert abs(followed.yaw_rate - r) < 0.5 * abs(free.yaw_rate - r)
-
-
-def test_the_single_track_model_s_forces_saturate_at_the_friction_limit():
-    """Each axle's force is clipped at μ̂ × its load: the model's a_y = v̇_y + ψ̇ v_x never exceeds μ̂ g."""
-    model = SingleTrackReference(V)
-    vx, mu = 20.0, 0.3
-    for _ in range(400):  # a steering angle far beyond the limit on μ 0.3
-        vy, r = model.vy, model.yaw_rate
-        model.step(0.2, vx, 0.0, 0.0, False, False, V.mass_kg, STIFFNESS, mu, DT)
-        ay_model = (model.vy - vy) / DT + r * vx
-        assert abs(ay_model) <= mu * G * (1.0 + 1e-9)
-    assert abs(ay_model) == pytest.approx(mu * G, rel=1e-6)  # at the limit
-
-
-def test_below_its_speed_the_model_is_the_measurement():
-    model = SingleTrackReference(V, SingleTrackGains(min_speed_m_s=3.0))
-    model.step(0.1, 2.0, 0.25, 1.0, True, True, V.mass_kg, None, 1.0, DT)
-    assert (model.vy, model.yaw_rate) == (0.0, 0.25)
-    model.step(0.1, 2.0, 0.25, 1.0, False, True, V.mass_kg, None, 1.0, DT)
-    assert model.yaw_rate == 0.0
-
-
-def test_the_model_s_change_is_counted_from_the_fault_s_onset():
-    model = SingleTrackReference(V)
-    assert model.delta_since_onset(False) == (0.0, 0.0)
-    model.vy, model.yaw_rate = 0.2, 0.1
-    assert not model.fault_onset_known
-    model.mark_onset(0.15, 0.05)  # the fault began earlier, found now
-    assert model.fault_onset_known
-    assert model.delta_since_onset(True) == pytest.approx((0.05, 0.05))
-    assert model.delta_since_onset(False) == (0.0, 0.0)
-    assert not model.fault_onset_known
-    assert model.delta_since_onset(True) == (0.0, 0.0)  # an onset found at once: from now

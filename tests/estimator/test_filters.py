@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
-from vehicle_estimator.filters import HighPass, relaxation_lag
+from vehicle_estimator.filters import HighPass, RecursiveLeastSquares2, relaxation_lag
 
 
 def test_the_high_pass_starts_at_zero_and_forgets_a_constant():
@@ -31,3 +32,12 @@ def test_the_relaxation_lag_is_first_order_with_time_constant_length_over_speed(
         lagged = relaxation_lag(lagged, 1.0, speed, length, dt)
     assert lagged == pytest.approx(1.0 - math.exp(-1.0), rel=1e-12)
     assert relaxation_lag(0.2, 0.9, speed, 0.0, dt) == 0.9  # no relaxation length: no lag
+
+
+def test_recursive_least_squares_two_parameters():
+    rls = RecursiveLeastSquares2((0.0, 0.0), 1e6, 1.0)
+    rng = np.random.default_rng(3)
+    for _ in range(500):
+        phi = rng.normal(size=2)
+        rls.step(2.0 * phi[0] - 0.5 * phi[1], phi[0], phi[1])
+    assert rls.theta == pytest.approx([2.0, -0.5], abs=1e-6)

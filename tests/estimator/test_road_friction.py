@@ -44,7 +44,7 @@ def _straight(block: RoadFrictionEstimator, seconds: float, fx, kappa, vx: float
     out = []
     cog = [vx * (1.0 + k) for k in kappa]
     for _ in range(int(seconds / DT)):
-        mu = block.step(fx, (0.0,) * 4, STATIC, cog, vx, 0.0, 0.0, None, (True,) * 4, DT)
+        mu = block.step((fx, (0.0,) * 4, STATIC), cog, vx, 0.0, 0.0, None, (True,) * 4, DT)
         out.append((mu, block.valid))
     return out
 
@@ -88,7 +88,7 @@ def _bicycle(steer, seconds: float, front_limit_share: float | None, vx: float =
         a = 1.0 - math.exp(-DT * vx / 0.5)
         fyf += a * (target_f - fyf)
         fyr += a * (cr * alpha_r - fyr)
-        mu = block.step((0.0,) * 4, (fyf / 2, fyf / 2, fyr / 2, fyr / 2), STATIC, (vx,) * 4, vx, delta, r,
+        mu = block.step(((0.0,) * 4, (fyf / 2, fyf / 2, fyr / 2, fyr / 2), STATIC), (vx,) * 4, vx, delta, r,
                         (cf, cr), (True,) * 4, DT)
         history.append((mu, block.valid))
         ay = (fyf + fyr) / m

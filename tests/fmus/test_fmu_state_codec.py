@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 _spec = importlib.util.spec_from_file_location(
-    "fmu_state_codec", Path(__file__).resolve().parents[1] / "fmu_src" / "fmu_state_codec.py")
+    "fmu_state_codec", Path(__file__).resolve().parents[2] / "fmu_src" / "fmu_state_codec.py")
 codec = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(codec)
 OWN = frozenset((__name__.split(".")[0],))

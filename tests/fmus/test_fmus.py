@@ -42,7 +42,7 @@ def test_model_description_is_complete(fmu_dir, name):
     import zipfile
 
     md = read_model_description(str(fmu_dir / name))
-    version = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]["version"]
+    version = tomllib.loads((Path(__file__).parents[2] / "pyproject.toml").read_text())["project"]["version"]
     assert md.version == version and md.license == "MIT" and "Copyright" in md.copyright
     experiment = md.defaultExperiment
     assert (experiment.startTime, experiment.stopTime, experiment.stepSize) == ("0.0", "30.0", "0.005")

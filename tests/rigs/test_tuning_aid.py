@@ -14,7 +14,7 @@ from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
 from vehicle_rigs.fault_injection import Fault
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_tuning_aid_scores_a_candidate_against_the_defaults(tmp_path):

@@ -31,7 +31,7 @@ from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.simulation import run_maneuver
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 QUERY = ("import json, os, sys, sysconfig; d = sysconfig.get_config_var('LIBDIR') or ''; "
          "n = sysconfig.get_config_var('INSTSONAME') or ''; "
          "print(json.dumps({'prefix': sys.base_prefix, 'version': list(sys.version_info[:2]), "

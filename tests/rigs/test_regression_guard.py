@@ -17,7 +17,7 @@ from vehicle_rigs.cli import main as cli_main
 from vehicle_rigs.ssp_master import pack_rig
 from vehicle_rigs.ssp_sources import RIG_SOURCES
 
-THRESHOLDS = Path(__file__).resolve().parents[1] / "benchmarks" / "ci_thresholds.json"
+THRESHOLDS = Path(__file__).resolve().parents[2] / "benchmarks" / "ci_thresholds.json"
 
 
 @pytest.fixture()

@@ -6,9 +6,17 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
-from vehicle_estimator.roll_pitch_observer import ROLL_GAINS, BodyAngleGains, BodyAngleInputs, RollPitchObserver
+from vehicle_estimator.roll_pitch_observer import (
+    ROLL_GAINS,
+    AxisInputs,
+    BodyAngleGains,
+    BodyAngleInputs,
+    BodyAngleObserver,
+    RollPitchObserver,
+)
 from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2 as G
 from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 
@@ -106,3 +114,84 @@ def test_a_right_data_sheet_keeps_its_scale():
     error, scales = _accelerate_and_brake(1.0, 0.15)
     assert scales == (pytest.approx(1.0, abs=0.03), pytest.approx(1.0, abs=0.03))
     assert error < math.radians(0.02)
+
+
+
+
+
+def test_roll_observer_rejects_gyro_bias_for_120_s():
+    """Constant a_y, a 0.005 rad/s roll-rate bias: the error stays below 0.5° for 120 s."""
+    obs = RollPitchObserver(VEHICLE)
+    m, ay = VEHICLE.mass_kg, 3.0
+    v = VEHICLE
+    k_eff = v.roll_stiffness_n_m_per_rad - m * G * v.roll_arm_m
+    true_roll = m * v.roll_arm_m * ay / k_eff  # the body's steady roll under this a_y
+    rng = np.random.default_rng(1)
+    worst = 0.0
+    for k in range(int(120.0 / DT)):
+        roll, _ = obs.step(BodyAngleInputs(0.005 + rng.normal(0, 0.002), rng.normal(0, 0.002), 0.0, 0.0,
+                                           ay + rng.normal(0, 0.05), m), DT)
+        if k * DT > 2.0:  # after the start-up transient of the filters
+            worst = max(worst, abs(roll - true_roll))
+    assert worst < math.radians(0.5)
+    assert obs.roll.bias == pytest.approx(0.005, abs=0.001)  # the bias state found the gyro bias
+
+
+@pytest.mark.parametrize("separate, worst_deg", [(True, 1.6), (False, None)])
+def test_pitch_observer_leaves_a_road_ramp_to_the_road(separate, worst_deg):
+    """Driving onto a 9° ramp in 2 s at constant speed: the pitch gyro sees the road's 0.079 rad/s,
+    the specific force along the road grows by g sin(grade) (the body squats a little: the model
+    rate, about 0.3°). With the road-rate separation (deviation 5) the estimate stays within that
+    plus its dead band's error (0.02 rad/s / K1 ≈ 1.1°); the thesis's observer integrates the ramp
+    into 3.7° of body pitch."""
+    gains = BodyAngleGains(separate_road_rate=separate)
+    obs = RollPitchObserver(VEHICLE, pitch_gains=gains)
+    ramp_rate = math.radians(9.0) / 2.0
+    worst = 0.0
+    for k in range(int(4.0 / DT)):
+        t = k * DT
+        grade = ramp_rate * min(t, 2.0)
+        q = -ramp_rate if t < 2.0 else 0.0  # nose up: negative pitch rate
+        _, pitch = obs.step(BodyAngleInputs(0.0, q, 0.0, G * math.sin(grade), 0.0, VEHICLE.mass_kg), DT)
+        worst = max(worst, abs(math.degrees(pitch)))
+    if worst_deg is not None:
+        assert worst < worst_deg
+    else:
+        assert worst > 3.0
+
+
+def test_pitch_follows_acceleration_with_spec_sign():
+    obs = RollPitchObserver(VEHICLE)
+    for _ in range(int(5.0 / DT)):
+        _, pitch = obs.step(BodyAngleInputs(0.0, 0.0, 0.0, 3.0, 0.0, VEHICLE.mass_kg), DT)
+    assert pitch < 0.0  # accelerating pitches the nose up: negative
+
+
+@pytest.mark.parametrize("fit", [True, False])
+def test_the_roll_substitute_learns_the_body_it_stands_in_for(fit):
+    """A body that rolls 0.8 × the data sheet's model (a stiffer car) in a 0.5 Hz slalom: with the
+    gyro sound for 20 s the substitute's scale is fitted to the observer's angle, so that through a
+    1 s gyro outage the angle follows the body, not the model (0.2 × the roll amplitude off)."""
+    gains = replace(ROLL_GAINS, substitute_fit_forgetting=0.999 if fit else 1.0)
+    v = VEHICLE
+    args = (v.roll_stiffness_n_m_per_rad, v.roll_damping_n_m_s_per_rad, v.roll_inertia_kg_m2, v.roll_arm_m, 1.0)
+    observer, body = BodyAngleObserver(gains, *args), BodyAngleObserver(gains, *args)
+    m = v.mass_kg
+    previous = 0.0
+    errors = []
+    for k in range(int(21.0 / DT)):
+        ay = 5.0 * math.sin(2.0 * math.pi * 0.5 * k * DT)
+        body.reference_angle(ay, m, DT)
+        true_angle = 0.8 * body.model_angle
+        rate = (true_angle - previous) / DT
+        previous = true_angle
+        outage = k * DT >= 20.0
+        angle = observer.step(AxisInputs(0.0 if outage else rate, ay, m, rate_substituted=outage), DT)
+        if outage:
+            errors.append(abs(angle - true_angle))
+    amplitude = 0.8 * m * v.roll_arm_m * 5.0 / (v.roll_stiffness_n_m_per_rad - m * G * v.roll_arm_m)
+    if fit:
+        assert observer.substitute_fit.theta[0] == pytest.approx(0.8, abs=0.05)
+        assert max(errors) < 0.08 * amplitude
+    else:
+        assert max(errors) > 0.15 * amplitude

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.slow  # installs every dependency into a new environment: minutes
 
 

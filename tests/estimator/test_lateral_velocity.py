@@ -6,12 +6,15 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 
 from vehicle_estimator.lateral_velocity import (
+    InverseLuGreWheel,
     LateralVelocityEstimator,
     LateralVelocityGains,
     LateralVelocityInputs,
+    LuGreParameters,
     rear_slip_angle,
 )
 from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
@@ -112,3 +115,27 @@ def test_the_imu_lever_arm_is_learnt_from_the_rear_axle_path():
 def test_an_imu_at_the_cog_learns_no_lever_arm():
     error, x = _slalom(0.0, 0.3)
     assert abs(x) < 0.02 and error < 0.02
+
+
+def lugre_forces(v_r: np.ndarray, rolling_speed: float, tire: LuGreParameters, v_s: float = 3.0):
+    """Simulate the LuGre tire of Eqs. 3-63…3-65 (ISO sign: the force opposes v_r)."""
+    z, out = 0.0, []
+    for vr in v_r:
+        g = tire.mu_coulomb + (tire.mu_static - tire.mu_coulomb) * math.exp(-math.sqrt(abs(vr / v_s)))
+        z_dot = -vr - tire.sigma0_per_m * abs(vr) * z / g - tire.k_per_m * abs(rolling_speed) * z
+        z += DT * z_dot
+        out.append(tire.sigma0_per_m * z + tire.sigma1_s_per_m * z_dot)
+    return np.array(out)
+
+
+def test_inverse_lugre_recovers_slip_velocity():
+    tire = LuGreParameters()
+    gains = LateralVelocityGains(forgetting=0.95)
+    wheel = InverseLuGreWheel(tire, gains)
+    t = np.arange(0.0, 12.0, DT)
+    v_r = np.where((t // 2) % 2 == 0, -0.3, 0.2)  # steps every 2 s: each excites the regression
+    mu = lugre_forces(v_r, 12.0, tire)
+    fz = 4000.0
+    estimate = np.array([wheel.step(m * fz, fz, 12.0, DT) for m in mu])
+    settled = (t % 2.0) > 1.0
+    assert np.all(np.abs(estimate[settled & (t > 4)] - v_r[settled & (t > 4)]) < 0.05 * 0.3)

@@ -20,7 +20,7 @@ from vehicle_rigs.campaign_runs import FMU_FILES
 from vehicle_rigs.ssp_master import pack_rig
 from vehicle_rigs.ssp_sources import RIG_SOURCES
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def cli(*args: str, cwd: Path | None = None, timeout: float = 120.0) -> subprocess.CompletedProcess:

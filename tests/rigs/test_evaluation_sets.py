@@ -9,7 +9,7 @@ import pytest
 
 from vehicle_rigs.evaluation_sets import REPORT_SEED, TUNING, VALIDATION, evaluation_set, report_set
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_sets_are_disjoint_and_the_report_set_is_reproducible():

@@ -1,4 +1,5 @@
-"""The estimator's Kalman filters against filterpy on the same random sequences (identical to 1e-9)."""
+"""The lateral-force filter (``lateral_force_ukf``, thesis 3.2.2, Appendix I) against filterpy's
+reference Kalman filters, its Jacobian and its observability."""
 
 from __future__ import annotations
 
@@ -13,10 +14,9 @@ from vehicle_estimator.lateral_force_ukf import (
     measurement_matrix,
     observability_rank,
 )
-from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF
-from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 
 kalman = pytest.importorskip("filterpy.kalman")
+
 
 LF, LR = 1.421, 1.436
 
@@ -111,31 +111,3 @@ def test_observability_for_steering_across_plus_minus_0_6_rad():
         assert observability_rank(float(delta), LF, LR) == 2
         singular = np.linalg.svd(np.array(measurement_matrix(float(delta), LF, LR)), compute_uv=False)
         assert singular[-1] > 0.5, delta
-
-
-def test_longitudinal_kf_matches_filterpy_with_the_trusted_rows():
-    gains = LongitudinalVelocityGains()
-    ours = LongitudinalVelocityKF(VehicleModelParameters(), gains)
-    ours.reset(vx=3.0)
-    theirs = kalman.KalmanFilter(dim_x=2, dim_z=4)
-    theirs.x = np.array([3.0, 0.0])
-    theirs.P = np.diag([gains.initial_covariance_m2_s2, gains.initial_covariance_bias_m2_s4])
-    theirs.Q = np.diag([gains.process_noise_velocity_m2_s2, gains.process_noise_bias_m2_s4])
-    rng = np.random.default_rng(6)
-    dt = 0.005
-    for _ in range(500):
-        accel = rng.normal(0.0, 2.0)
-        trusted = rng.random(4) < 0.6
-        z = 3.0 + rng.normal(0.0, 0.05, 4)
-        ours.predict(accel, dt)
-        for i in range(4):
-            if trusted[i]:
-                ours.update(float(z[i]))
-        theirs.F = np.array([[1.0, dt], [0.0, 1.0]])  # Eq. 3-53 with the sample time (erratum)
-        theirs.predict(u=np.array([accel * dt]), B=np.array([[1.0], [0.0]]))
-        k = int(trusted.sum())
-        if k:
-            theirs.update(z[trusted], R=np.eye(k) * gains.measurement_noise_m2_s2, H=np.tile([1.0, 0.0], (k, 1)))
-        assert ours.vx == pytest.approx(theirs.x[0], abs=1e-9)
-        assert ours.bias == pytest.approx(theirs.x[1], abs=1e-9)
-        assert np.allclose([[ours.p11, ours.p12], [ours.p12, ours.p22]], theirs.P, rtol=1e-7, atol=1e-12)
