@@ -14,8 +14,8 @@ business (flagged in ``input_fault``, outputs stay finite). The library is packe
 from __future__ import annotations
 
 import html
+import operator
 
-from vehicle_estimator_fmu_lib.estimator_io import SensorSample
 from vehicle_estimator_fmu_lib.estimator_parameters import EstimatorParameters
 from vehicle_estimator_fmu_lib.fmu_support import Boolean, Integer, Slave, Status, String, unit_from_name
 from vehicle_estimator_fmu_lib.input_guard import InputFault
@@ -30,6 +30,7 @@ from vehicle_estimator_fmu_lib.parameter_names import (
 from vehicle_estimator_fmu_lib.vehicle_common.units import SAMPLE_TIME_S
 
 _KINDS = {bool: Boolean, int: Integer, str: String}
+_inputs_of = operator.itemgetter(*INPUT_NAMES)  # the variable table → the inputs in interface order
 
 
 class IntegratedEstimatorFmu(Slave):
@@ -71,10 +72,8 @@ class IntegratedEstimatorFmu(Slave):
         self._publish()
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        v = self.values
-        sample = SensorSample.from_list([v[name] for name in INPUT_NAMES])
         try:
-            self.estimator.step(sample, step_size)
+            self.estimator.step_values(_inputs_of(self.values), step_size)
         except Exception as error:  # a defect, never the user's input: report it, keep the last outputs
             self.log(f"t={current_time:.4f} s: estimator error {error!r}", Status.ERROR)
             return False
@@ -82,7 +81,7 @@ class IntegratedEstimatorFmu(Slave):
         return True
 
     def _publish(self) -> None:
-        self.values.update(self.estimator.output.values())
+        self.estimator.output.store_values(self.values)
 
     def documentation_sections(self) -> list[tuple[str, str]]:
         conventions = (

@@ -106,6 +106,11 @@ class EstimatorOutput:
         """The interface's output names (``interface.OUTPUTS``) → values, in the table's order."""
         return _output_values(self)
 
+    def store_values(self, store: dict) -> None:
+        """``store.update(self.values())`` without building the dict in between (the FMU stores
+        its outputs so every step)."""
+        _store_values(self, store)
+
 
 def _values_function():
     """``EstimatorOutput.values`` compiled from the interface table: one dict display with a field
@@ -118,3 +123,15 @@ def _values_function():
 
 
 _output_values = _values_function()
+
+
+def _store_function():
+    """``EstimatorOutput.store_values`` compiled from the interface table, as ``values``."""
+    lines = "\n".join(f"    store[{s.name!r}] = out.{s.field}" + ("" if s.wheel is None else f"[{s.wheel}]")
+                      for s in OUTPUTS)
+    namespace: dict = {}
+    exec(f"def store_values(out, store):\n{lines}\n", namespace)  # noqa: S102 - text from the table
+    return namespace["store_values"]
+
+
+_store_values = _store_function()

@@ -91,6 +91,7 @@ _TORQUES = slice(INPUT_TORQUE[0], INPUT_TORQUE[-1] + 1)
 # A wheel is usable while neither its speed nor its torque is bad (the guard's rule, with the
 # plausibility tests' verdicts added).
 _WHEEL_INPUT_BITS = tuple((1 << omega) | (1 << torque) for omega, torque in zip(INPUT_OMEGA, INPUT_TORQUE))
+_WHEEL_FL, _WHEEL_FR, _WHEEL_RL, _WHEEL_RR = _WHEEL_INPUT_BITS
 _ROLL_RATE_BIT, _PITCH_RATE_BIT, _YAW_RATE_BIT = 1 << INPUT_ROLL_RATE, 1 << INPUT_PITCH_RATE, 1 << INPUT_YAW_RATE
 
 
@@ -298,11 +299,16 @@ class IntegratedEstimator:
         Never raises for a finite, positive ``dt``: an arithmetic failure inside a block (a defect;
         ``arithmetic_recoveries`` counts them) resets every block and holds the last outputs, as a
         non-finite output does."""
+        return self.step_values(sample.as_list(), dt)
+
+    def step_values(self, values: Sequence[float], dt: float) -> EstimatorOutput:
+        """``step`` for the inputs as numbers in the interface's order (``interface.INPUT_NAMES``),
+        as an FMU or a log holds them."""
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"step size dt={dt!r} must be finite and positive")
         try:
             now, last = self._now, self._last
-            now.sample = sample
+            now.sample = values
             for run in self._runs:
                 run(self, now, last, dt)
             self._now, self._last = last, now
@@ -319,8 +325,7 @@ class IntegratedEstimator:
     # -- the rows of COMPOSITION, in order --------------------------------------------------------
     def _input_guard(self, now: StepBus, last: StepBus, dt: float) -> None:
         guard = self.guard
-        assert now.sample is not None
-        x = now.inputs = guard.step(now.sample.as_list(), dt)
+        x = now.inputs = guard.step(now.sample, dt)
         now.wheel_speeds, now.wheel_torques = x[_WHEEL_SPEEDS], x[_TORQUES]
         fault = now.input_fault = guard.fault  # InputFault bits
         # every input invalid or frozen this step (one bit per input)
@@ -379,7 +384,7 @@ class IntegratedEstimator:
         implausible = now.implausible = health.step(view, dt)
         now.health_implausible, now.noisy = health.implausible, health.noisy
         bad = now.bad = now.invalid_inputs | implausible
-        now.wheel_usable = tuple(not bad & bits for bits in _WHEEL_INPUT_BITS)
+        now.wheel_usable = (not bad & _WHEEL_FL, not bad & _WHEEL_FR, not bad & _WHEEL_RL, not bad & _WHEEL_RR)
         now.rear_wheel_yaw_rate = health.yaw_rate_substitute
         now.wheel_acceleration = health.wheel_acceleration
 

@@ -17,7 +17,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 
-from .estimator_io import ImuSample, SensorSample
+from .estimator_io import ImuSample
 
 __all__ = ["StepBus", "BUS_FIELDS"]
 
@@ -30,8 +30,8 @@ class StepBus:
     """One step's published values (module docstring); the defaults are a car at rest, never used
     before a stage has written them (``IntegratedEstimator.reset`` publishes every block)."""
 
-    # the step's input
-    sample: SensorSample | None = None
+    # the step's input: the sensor sample's numbers in the interface's order
+    sample: Sequence[float] = ()
     # input guard: the cleaned inputs (invalid ones held) in the interface's order, the wheel
     # speeds [rad/s] and torques [N m] among them, the ``input_fault`` bits, the inputs invalid or
     # frozen (one bit per input), wheels with a valid speed and torque, how long the roll and pitch

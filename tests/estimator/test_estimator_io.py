@@ -28,3 +28,11 @@ def test_sensor_sample_round_trip_in_interface_order():
     assert sample.as_list() == [values[n] for n in INPUT_NAMES]
     assert SensorSample.from_list(sample.as_list()) == sample
     assert sample.omega[2] == values["omega_rl"] and sample.torque[3] == values["torque_rr"]
+
+
+def test_storing_the_outputs_writes_what_values_gives():
+    out = EstimatorOutput(vx=12.5, fz=(4000.0, 4100.0, 3900.0, 3950.0), mass=1850.0, road_friction_valid=True,
+                          input_fault=5, sensor_biases=(0.01, 0.0, 0.0, 0.002))
+    store = {"unrelated": 1.0}
+    out.store_values(store)
+    assert store == {"unrelated": 1.0, **out.values()}

@@ -413,3 +413,13 @@ def test_the_table_resets_the_blocks_of_a_stage_whose_estimate_is_not_finite():
     est.vertical_force.step = step
     out = est.step(samples[401], 0.005)
     assert all(math.isfinite(f) for f in out.fz) and out.fz != held
+
+
+def test_stepping_on_the_inputs_in_interface_order_is_stepping_on_the_sample():
+    r = run_maneuver(replace(MANEUVERS["M3"], duration_s=2.0))
+    rows = [[float(r[f"meas_{n}"][k]) for n in INPUT_NAMES] for k in range(len(r["time"]))]
+    by_sample, by_values = IntegratedEstimator(), IntegratedEstimator()
+    for row in rows:
+        a = by_sample.step(SensorSample.from_list(row), 0.005).values()
+        b = by_values.step_values(tuple(row), 0.005).values()
+        assert a == b
