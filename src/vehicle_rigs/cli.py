@@ -14,6 +14,9 @@ Commands:
                                          faults, thesis_sensitivity), on a Dask cluster
     results-page [--set S]               docs/results.md and the README's results block from the
                                          standard and fault campaigns' results on set S
+    replay LOG --channels MAP --vehicle V [--reference REF] [--out DIR] [--plots] [--start S]
+           [--end S] [--check] [--csv]   run the estimator FMU on a recorded drive (CSV, Parquet,
+                                         .mf4), write its estimates, score them against a reference
 
 Every path is relative to the working folder unless given: FMUs in ``plant_fmus/``, packed rigs in
 ``ssp/packed/``, results in ``results/``; the rig sources and campaign files (the checkout's
@@ -204,6 +207,21 @@ def _parser() -> argparse.ArgumentParser:
                              "default: the package's FMU sources)")
     p_page.add_argument("--readme", type=Path, default=Path("README.md"),
                         help="the README whose results block is rewritten ('' for none)")
+    p_replay = sub.add_parser("replay", help="run the estimator FMU on a recorded log (CSV, Parquet, .mf4)")
+    p_replay.add_argument("log", type=Path, help="the log: .csv, .parquet or .mf4")
+    p_replay.add_argument("--channels", type=Path, required=True, help="the channel map (TOML, docs/replay.md)")
+    p_replay.add_argument("--vehicle", type=Path, required=True,
+                          help="the car's data sheet (TOML) in the estimator FMU's parameter names")
+    p_replay.add_argument("--reference", type=Path, default=None,
+                          help="the reference to score against (default: the log itself, if the map names "
+                               "reference columns)")
+    p_replay.add_argument("--out", type=Path, default=None, help="results folder (default results/replay/<log>)")
+    p_replay.add_argument("--plots", action="store_true", help="PNG plots of the scored estimates with ±2σ bands")
+    p_replay.add_argument("--start", type=float, default=None, help="replay from this log time [s]")
+    p_replay.add_argument("--end", type=float, default=None, help="replay until this log time [s]")
+    p_replay.add_argument("--check", action="store_true", help="check the map against the log; write nothing")
+    p_replay.add_argument("--csv", action="store_true", help="write the estimates as CSV instead of Parquet")
+    p_replay.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
     p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
     p_env.add_argument("ids", nargs="*")
     p_env.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
@@ -328,9 +346,18 @@ def _envelope(args) -> int:
     return 0
 
 
+def _replay(args) -> int:
+    from .replay import ESTIMATOR_FMU, replay
+
+    check_fmu_folder(args.fmu_dir, [ESTIMATOR_FMU])
+    return replay(args.log, args.channels, args.vehicle, args.fmu_dir / ESTIMATOR_FMU, args.out, args.reference,
+                  args.plots, args.start, args.end, args.check, args.csv)
+
+
 _COMMANDS = {"build": _build, "list": _list, "ssp-sources": _ssp_sources, "run": _run_rigs, "run-all": _run_rigs,
              "regress": _run_rigs, "score": _score, "campaign": _campaign, "interface": _interface,
-             "cross-check": _cross_check, "envelope": _envelope, "results-page": _results_page}
+             "cross-check": _cross_check, "envelope": _envelope, "results-page": _results_page,
+             "replay": _replay}
 
 
 def main(argv: list[str] | None = None) -> int:
