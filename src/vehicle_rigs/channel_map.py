@@ -40,7 +40,6 @@ arithmetic of its own beyond this map. A mistake is an ``InputError`` naming the
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -49,7 +48,7 @@ import numpy as np
 from vehicle_estimator.input_guard import InputGuardParameters
 from vehicle_estimator.interface import INPUT_AX, INPUT_NAMES, INPUT_OMEGA, INPUT_YAW_RATE, INPUTS, OUTPUTS
 
-from .input_checks import InputError, check_keys, known
+from .input_checks import InputError, check_keys, known, read_toml
 
 __all__ = ["UNITS", "ChannelMap", "InputChannel", "ReferenceChannel", "load_channel_map", "axes_matrix",
            "convert"]
@@ -172,12 +171,7 @@ def axes_matrix(axes: str, where: str) -> tuple[tuple[float, float, float], ...]
 def load_channel_map(path: Path) -> ChannelMap:
     """Read and check a channel map (module docstring)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such channel map") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
-        raise InputError(f"{path}: {error}") from None
+    data = read_toml(path, "channel map")
     check_keys(f"{path}", data, ("log", "sources", "inputs", "imu", "absent", "gnss", "reference"))
     log = data.get("log", {})
     check_keys(f"{path} [log]", log, ("time",))

@@ -47,6 +47,20 @@ def check_type(where: str, value: Any, expected: type | tuple[type, ...], what: 
     return value
 
 
+def read_toml(path: Path, what: str) -> dict:
+    """The TOML file at ``path`` (a ``what``: a channel map, a vehicle file); an InputError naming
+    the file when it is missing or not TOML."""
+    import tomllib
+
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: no such {what}") from None
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
+        raise InputError(f"{path}: {error}") from None
+
+
 def check_keys(where: str, table: Mapping, allowed: Iterable[str]) -> None:
     """Every key of ``table`` is one of ``allowed`` (a misspelt key is not silently ignored)."""
     allowed = list(allowed)

@@ -22,7 +22,6 @@ file, column or key; nothing written).
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,7 +32,7 @@ from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
 
 from .channel_map import PLAUSIBLE_LIMIT, REFERENCE_OUTPUTS, ChannelMap, load_channel_map
 from .fmu_runner import FmuInstance
-from .input_checks import InputError, check_writable_folder, known
+from .input_checks import InputError, check_writable_folder, known, read_toml
 from .log_channels import Channel, read_channels
 
 __all__ = ["ReplayInputs", "resample_held", "replay_inputs", "load_vehicle", "run_estimator", "score_reference",
@@ -140,12 +139,7 @@ def load_vehicle(path: Path, fmu: FmuInstance) -> dict[str, float | int | bool |
     """A vehicle file: the data sheet in the estimator FMU's own parameter names (an unknown name
     is an error that names it)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: no such vehicle file") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as error:
-        raise InputError(f"{path}: {error}") from None
+    data = read_toml(path, "vehicle file")
     parameters = [n for n, v in fmu.variables.items() if v.causality == "parameter"]
     for name, value in data.items():
         known("estimator parameter", name, parameters, str(path))
