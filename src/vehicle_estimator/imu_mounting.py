@@ -20,22 +20,33 @@ would put 0.6 rad/s² of noise on ω̇ (0.3 m/s² on a_y at 0.5 m); τ = 20 ms l
 A gyro channel its checks call bad contributes no ω̇ (a held or substituted rate is not
 differentiated) and restarts its derivative when it is sound again.
 
-With ``r = 0`` (the default: the IMU at the COG, or its position unknown) the correction is the
-identity and costs nothing.
+An IMU whose axes are turned against the body's (a logger's bracket, a sensor cluster a degree
+off) reads the body's vectors in its own axes. With its axes the body's turned by yaw ψ_m, then
+pitch θ_m, then roll φ_m, a body vector v reads v_IMU = R_x(φ_m)ᵀ R_y(θ_m)ᵀ R_z(ψ_m)ᵀ v, so
+``ImuMountCorrection`` turns the specific force and the rates back,
+
+    v = R_z(ψ_m) R_y(θ_m) R_x(φ_m) v_IMU,
+
+before the lever-arm terms (which are written in body axes). The gyro's standstill biases are
+removed before, in the IMU's own axes, where they are the sensor's.
+
+With ``r = 0`` and no mounting angle (the default: the IMU at the COG and aligned, or its mounting
+unknown) the correction is the identity and costs nothing.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from .filters import FilteredDerivative
 
-__all__ = ["ImuMountCorrection", "DERIVATIVE_TIME_CONSTANT_S", "specific_force_at_cog"]
+__all__ = ["ImuMountCorrection", "DERIVATIVE_TIME_CONSTANT_S", "specific_force_at_cog", "mounting_rotation"]
 
 DERIVATIVE_TIME_CONSTANT_S = 0.02  # τ of the gyro's filtered derivative (noise against lag, above)
 
 
-def specific_force_at_cog(accel: Sequence[float], rates: tuple[float, float, float],
+def specific_force_at_cog(accel: Sequence[float], rates: Sequence[float],
                           rate_derivatives: tuple[float, float, float],
                           position_m: tuple[float, float, float]) -> tuple[float, float, float]:
     """f_COG = f_IMU − ω̇ × r − ω × (ω × r) [m/s²] for an accelerometer at ``position_m`` from the
@@ -50,12 +61,32 @@ def specific_force_at_cog(accel: Sequence[float], rates: tuple[float, float, flo
             az - (pd * y - qd * x) - (p * cy - q * cx))
 
 
-class ImuMountCorrection:
-    """The accelerometer's reading moved from the IMU's mounting position to the COG."""
+def mounting_rotation(roll: float, pitch: float, yaw: float) -> tuple[tuple[float, float, float], ...]:
+    """R_z(yaw) R_y(pitch) R_x(roll): the IMU's axes → body axes for a mounting turned by yaw, then
+    pitch, then roll [rad] (module docstring)."""
+    cx, sx, cy, sy = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    cz, sz = math.cos(yaw), math.sin(yaw)
+    return ((cy * cz, sx * sy * cz - cx * sz, cx * sy * cz + sx * sz),
+            (cy * sz, sx * sy * sz + cx * cz, cx * sy * sz - sx * cz),
+            (-sy, sx * cy, cx * cy))
 
-    def __init__(self, position_m: tuple[float, float, float]) -> None:
+
+def _turned(m: tuple[tuple[float, float, float], ...], v: Sequence[float]) -> tuple[float, float, float]:
+    return (m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+            m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+            m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2])
+
+
+class ImuMountCorrection:
+    """The IMU's readings turned into body axes (its mounting angles) and the accelerometer's moved
+    from its mounting position to the COG."""
+
+    def __init__(self, position_m: tuple[float, float, float],
+                 angles_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
         self.position_m = (float(position_m[0]), float(position_m[1]), float(position_m[2]))
         self.active = any(self.position_m)
+        roll, pitch, yaw = (float(a) for a in angles_rad)
+        self.rotation = mounting_rotation(roll, pitch, yaw) if (roll or pitch or yaw) else None
         self.derivatives = tuple(FilteredDerivative(DERIVATIVE_TIME_CONSTANT_S) for _ in range(3))
         self.reset()
 
@@ -64,7 +95,11 @@ class ImuMountCorrection:
             derivative.reset()
         self.rate_derivatives = (0.0, 0.0, 0.0)  # ω̇ of the last step [rad/s²]
 
-    def step(self, accel: Sequence[float], rates: tuple[float, float, float],
+    def to_body(self, vector: Sequence[float]) -> Sequence[float]:
+        """A vector read in the IMU's axes, in body axes (itself for an aligned IMU)."""
+        return vector if self.rotation is None else _turned(self.rotation, vector)
+
+    def step(self, accel: Sequence[float], rates: Sequence[float],
              rates_sound: tuple[bool, bool, bool], dt: float) -> Sequence[float]:
         """The specific force at the COG for the IMU's ``accel`` [m/s²] and bias-corrected
         ``rates`` [rad/s] (roll, pitch, yaw); ``rates_sound[i]`` False: that gyro is held or

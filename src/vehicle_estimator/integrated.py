@@ -85,6 +85,7 @@ _ACCELEROMETER, _GYROSCOPE = int(ACCELEROMETER), int(GYROSCOPE)
 _ALL_INPUTS = (1 << len(INPUT_NAMES)) - 1
 # The gyros, the wheel speeds and the torques each lie together in the interface's
 # order (a test checks it): sliced rather than gathered.
+_ACCELS = slice(INPUT_AX, INPUT_AZ + 1)
 _GYROS = slice(INPUT_ROLL_RATE, INPUT_YAW_RATE + 1)
 _WHEEL_SPEEDS = slice(INPUT_OMEGA[0], INPUT_OMEGA[-1] + 1)
 _TORQUES = slice(INPUT_TORQUE[0], INPUT_TORQUE[-1] + 1)
@@ -117,10 +118,10 @@ COMPOSITION: tuple[Stage, ...] = (
     Stage("standstill", ("standstill",), ("accel_bias",), ("inputs", "wheel_speeds"),
           ("standing", "wheels_stopped_s", "mass_reopens", "load_may_change")),
     Stage("imu", ("gyro_calibration", "imu_mount"), ("accel_bias", "health_implausible"),
-          ("inputs", "standing", "invalid_inputs"), ("imu", "gyro_biases", "gyros_calibrated")),
+          ("inputs", "standing", "invalid_inputs"), ("imu", "accel_body", "gyro_biases", "gyros_calibrated")),
     Stage("plausibility", ("health",),
           ("wheel_cog", "wheel_gripping", "vx", "vy", "roll", "pitch", "model_rates", "velocity_settled"),
-          ("inputs", "imu", "invalid_inputs", "guard_wheel_usable"),
+          ("inputs", "imu", "accel_body", "invalid_inputs", "guard_wheel_usable"),
           ("implausible", "health_implausible", "noisy", "bad", "wheel_usable", "rear_wheel_yaw_rate",
            "wheel_acceleration")),
     Stage("substitution", ("single_track", "lateral_recovery"),
@@ -255,7 +256,8 @@ class IntegratedEstimator:
         v = p.vehicle
         self.guard = InputGuard(p.guard)
         self.standstill = StandstillDetector()
-        self.imu_mount = ImuMountCorrection((v.imu_position_x_m, v.imu_position_y_m, v.imu_position_z_m))
+        self.imu_mount = ImuMountCorrection((v.imu_position_x_m, v.imu_position_y_m, v.imu_position_z_m),
+                                            (v.imu_mounting_roll_rad, v.imu_mounting_pitch_rad, v.imu_mounting_yaw_rad))
         self.roll_pitch = RollPitchObserver(v, p.roll, p.pitch)
         self.longitudinal_force = LongitudinalForceObserver(v, p.longitudinal_force)
         self.vertical_force = VerticalForceEstimator(v)
@@ -360,11 +362,15 @@ class IntegratedEstimator:
         p_rate, q_rate, r_rate = x[INPUT_ROLL_RATE], x[INPUT_PITCH_RATE], x[INPUT_YAW_RATE]
         biases = now.gyro_biases = self.gyro_calibration.step((p_rate, q_rate, r_rate), now.standing and gyro_ok, dt)
         p_bias, q_bias, r_bias = biases
-        rates = (p_rate - p_bias, q_rate - q_bias, r_rate - r_bias)
+        rates: Sequence[float] = (p_rate - p_bias, q_rate - q_bias, r_rate - r_bias)
         accel: Sequence[float] = (x[INPUT_AX], x[INPUT_AY], x[INPUT_AZ])
-        if self.imu_mount.active:
-            accel = self.imu_mount.step(accel, rates, (not gyro_bad & _ROLL_RATE_BIT, not gyro_bad & _PITCH_RATE_BIT,
-                                                       not gyro_bad & _YAW_RATE_BIT), dt)
+        mount = self.imu_mount
+        if mount.rotation is not None:  # the IMU's axes turned into the body's
+            rates, accel = mount.to_body(rates), mount.to_body(accel)
+        now.accel_body = accel
+        if mount.active:
+            accel = mount.step(accel, rates, (not gyro_bad & _ROLL_RATE_BIT, not gyro_bad & _PITCH_RATE_BIT,
+                                              not gyro_bad & _YAW_RATE_BIT), dt)
         now.imu = imu_sample(accel[0] - last.accel_bias, accel[1], accel[2], rates[0], rates[1], rates[2])
         now.gyros_calibrated = self.gyro_calibration.calibrated
 
@@ -374,6 +380,7 @@ class IntegratedEstimator:
         substitute, and the wheels still usable."""
         checked = list(now.inputs)
         imu = now.imu
+        checked[_ACCELS] = now.accel_body  # in body axes, as the other sensors see the car
         checked[_GYROS] = imu[3:]
         view = self._plausibility_inputs
         view.values, view.bad, view.usable = checked, now.invalid_inputs, now.guard_wheel_usable

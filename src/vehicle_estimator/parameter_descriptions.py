@@ -128,6 +128,11 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
                             "are taken out with it (0: at the COG or not known)",
         "imu_position_y_m": "IMU mounting position left of the COG (body y)",
         "imu_position_z_m": "IMU mounting position above the COG (body z)",
+        "imu_mounting_roll_rad": "IMU mounting roll: its axes are the body's turned by the yaw, then the pitch, "
+                                 "then this roll; its readings are turned back into body axes (0: aligned or "
+                                 "not known)",
+        "imu_mounting_pitch_rad": "IMU mounting pitch (nose down positive, after the yaw; see imu_mounting_roll_rad)",
+        "imu_mounting_yaw_rad": "IMU mounting yaw (turned left positive; see imu_mounting_roll_rad)",
     },
     "roll": _BODY_ANGLE,
     "pitch": _BODY_ANGLE,

@@ -54,6 +54,7 @@ class StepBus:
     # the IMU with the identified a_x offset and the standstill gyro biases removed, moved to the
     # COG; the standstill gyro biases (roll, pitch, yaw) [rad/s]; calibrated at least once
     imu: ImuSample = ImuSample()
+    accel_body: Sequence[float] = (0.0, 0.0, 0.0)  # the accelerometer turned into body axes, at the IMU
     gyro_biases: Sequence[float] = (0.0, 0.0, 0.0)
     gyros_calibrated: bool = False
     # plausibility tests: inputs the others contradict, noisy inputs, every input to substitute

@@ -8,6 +8,7 @@ Table 5.4: R_e 0.351 m).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 from vehicle_common.checks import check_ranges
@@ -61,6 +62,11 @@ class VehicleModelParameters:
     imu_position_x_m: float = 0.0
     imu_position_y_m: float = 0.0
     imu_position_z_m: float = 0.0
+    # How the IMU is turned against the body: its axes are the body's turned by yaw, then pitch,
+    # then roll (``imu_mounting``). 0: aligned, or the mounting is not known.
+    imu_mounting_roll_rad: float = 0.0
+    imu_mounting_pitch_rad: float = 0.0
+    imu_mounting_yaw_rad: float = 0.0
 
     RANGES = (
         ("mass_kg", 100.0, 20000.0),
@@ -87,6 +93,9 @@ class VehicleModelParameters:
         ("imu_position_x_m", -3.0, 3.0),
         ("imu_position_y_m", -1.5, 1.5),
         ("imu_position_z_m", -1.5, 1.5),
+        ("imu_mounting_roll_rad", -math.pi / 2, math.pi / 2),
+        ("imu_mounting_pitch_rad", -math.pi / 2, math.pi / 2),
+        ("imu_mounting_yaw_rad", -math.pi, math.pi),
     )
 
     def __post_init__(self) -> None:

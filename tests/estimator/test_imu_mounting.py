@@ -3,13 +3,14 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from vehicle_estimator import EstimatorParameters, IntegratedEstimator, SensorSample
-from vehicle_estimator.imu_mounting import ImuMountCorrection, specific_force_at_cog
+from vehicle_estimator.imu_mounting import ImuMountCorrection, mounting_rotation, specific_force_at_cog
 from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.simulation import run_maneuver
@@ -100,3 +101,73 @@ def test_the_mounting_on_the_data_sheet_restores_v_y(mounted_slalom):
     assert unknown_error > 0.1
     assert known_error < 0.25 * unknown_error
     assert known_error < centred_error + 0.012
+
+
+# -- the mounting angles ---------------------------------------------------------------------------
+
+ANGLES = (0.04, -0.06, 0.08)  # roll, pitch, yaw of a bracket a few degrees off [rad]
+
+
+@pytest.mark.parametrize("angles", [ANGLES, (0.5, -0.4, 1.2), (0.0, 0.0, -math.pi / 2)])
+def test_the_mounting_angles_turn_the_plants_sensor_axes_back(angles):
+    """The plant's IMU reads a body vector in axes turned by yaw, then pitch, then roll; the
+    estimator's rotation for the same angles gives the body vector back."""
+    from vehicle_plant.sensors import SensorParameters, _mounting, _rotate
+
+    roll, pitch, yaw = angles
+    body_to_sensor = _plant_rotation(roll, pitch, yaw)
+    if max(abs(a) for a in angles) <= 0.1:  # within the plant's range: its own rotation
+        plant = _mounting(SensorParameters(imu_misalignment_x_rad=roll, imu_misalignment_y_rad=pitch,
+                                           imu_misalignment_z_rad=yaw))[1]
+        assert np.array(plant) == pytest.approx(np.array(body_to_sensor), abs=1e-15)
+    correction = ImuMountCorrection((0.0, 0.0, 0.0), angles)
+    for vector in ((0.3, -1.2, 9.81), (1.0, 0.0, 0.0), (0.0, 0.0, 0.5)):
+        assert correction.to_body(_rotate(body_to_sensor, vector)) == pytest.approx(vector, abs=1e-12)
+    rotation = np.array(mounting_rotation(roll, pitch, yaw))
+    assert rotation @ rotation.T == pytest.approx(np.eye(3), abs=1e-12) and np.linalg.det(rotation) == pytest.approx(1)
+
+
+def _plant_rotation(roll: float, pitch: float, yaw: float):
+    """The plant's body → sensor rotation, R_x(roll)ᵀ R_y(pitch)ᵀ R_z(yaw)ᵀ, for any angle (the
+    plant's parameters allow only small ones)."""
+    cx, sx, cy, sy, cz, sz = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw),
+                              math.sin(yaw))
+    return ((cy * cz, cy * sz, -sy), (sx * sy * cz - cx * sz, sx * sy * sz + cx * cz, sx * cy),
+            (cx * sy * cz + sx * sz, cx * sy * sz - sx * cz, cx * cy))
+
+
+def test_an_aligned_imu_is_not_turned():
+    correction = ImuMountCorrection((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    vector = (1.0, 2.0, 3.0)
+    assert correction.rotation is None and correction.to_body(vector) is vector
+
+
+def _angle_errors(run: dict, params: EstimatorParameters) -> dict[str, float]:
+    """RMS errors of v_y and the angles; from the plant's second sample, its first being the ideal
+    sensors' (no mounting, bias or noise), which no mounted IMU reads."""
+    estimator = IntegratedEstimator(params)
+    out = [estimator.step(SensorSample.from_mapping({n: run[f"meas_{n}"][k] for n in INPUT_NAMES}), DT)
+           for k in range(1, len(run["time"]))]
+    errors = {}
+    for name in ("vy", "roll", "pitch", "road_grade"):
+        estimate = np.array([getattr(o, name) for o in out])
+        errors[name] = float(np.sqrt(np.mean((estimate - run[name][1:]) ** 2)))
+    return errors
+
+
+def test_the_mounting_angles_on_the_data_sheet_restore_the_aligned_accuracy():
+    """The slalom with the IMU turned a few degrees: untold, the pitch and grade take the mounting
+    pitch (a 0.06 rad mounting is 3.4° of them); told, every angle and v_y is as good as an aligned
+    IMU's, within 5 % or the aligned run's own noise."""
+    base = replace(MANEUVERS["M3"], duration_s=10.0)
+    sensors = replace(base.sensors, imu_misalignment_x_rad=ANGLES[0], imu_misalignment_y_rad=ANGLES[1],
+                      imu_misalignment_z_rad=ANGLES[2])
+    turned, aligned = run_maneuver(replace(base, sensors=sensors)), run_maneuver(base)
+    defaults = EstimatorParameters()
+    told = replace(defaults, vehicle=replace(defaults.vehicle, imu_mounting_roll_rad=ANGLES[0],
+                                             imu_mounting_pitch_rad=ANGLES[1], imu_mounting_yaw_rad=ANGLES[2]))
+    untold_errors, told_errors, aligned_errors = (_angle_errors(turned, defaults), _angle_errors(turned, told),
+                                                  _angle_errors(aligned, defaults))
+    assert untold_errors["road_grade"] > 0.02 or untold_errors["pitch"] > 0.02  # the mounting became road or body
+    for name, aligned_error in aligned_errors.items():
+        assert told_errors[name] <= 1.05 * aligned_error + 0.002, (name, told_errors[name], aligned_error)

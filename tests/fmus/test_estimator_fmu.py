@@ -195,6 +195,8 @@ def test_a_long_communication_step_is_sub_stepped_on_held_inputs(fmu_dir, record
     ("fx_kp_ratio", 1.5, "fx_kp_ratio"),
     ("fy_alpha", 2.0, r"fy_alpha=2.0 outside allowed range \[0.0001, 1.0\]"),
     ("imu_position_x_m", 4.0, r"imu_position_x_m=4.0 outside allowed range \[-3.0, 3.0\]"),
+    ("imu_mounting_yaw_rad", 4.0, r"imu_mounting_yaw_rad=4.0 outside allowed range \[-3.14159"),
+    ("imu_mounting_pitch_rad", -2.0, r"imu_mounting_pitch_rad=-2.0 outside allowed range \[-1.5707"),
     ("pitch_trim_max_rad", 0.6, r"trim_max_rad=0.6 outside allowed range \[0.0, 0.5\]"),
     ("gyro_cal_reject_rad_s", -0.01, r"reject_rad_s=-0.01 outside allowed range \[0.0, 1.0\]"),
 ])
