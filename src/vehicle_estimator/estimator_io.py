@@ -112,26 +112,18 @@ class EstimatorOutput:
         _store_values(self, store)
 
 
-def _values_function():
-    """``EstimatorOutput.values`` compiled from the interface table: one dict display with a field
-    read per output, as ``dataclasses`` compiles ``__init__`` (the FMU calls it every step; a loop
-    of getattr over the table costs twice as long)."""
-    items = ", ".join(f"{s.name!r}: out.{s.field}" + ("" if s.wheel is None else f"[{s.wheel}]") for s in OUTPUTS)
+def _compiled(name: str, arguments: str, body: str):
+    """A function compiled from the interface table (``values``, ``store_values``): one field read
+    per output, written out, as ``dataclasses`` compiles ``__init__`` (the FMU calls them every
+    step; a loop of getattr over the table costs twice as long)."""
     namespace: dict = {}
-    exec(f"def output_values(out):\n    return {{{items}}}\n", namespace)  # noqa: S102 - text from the table
-    return namespace["output_values"]
+    exec(f"def {name}({arguments}):\n{body}\n", namespace)  # noqa: S102 - text from the table
+    return namespace[name]
 
 
-_output_values = _values_function()
-
-
-def _store_function():
-    """``EstimatorOutput.store_values`` compiled from the interface table, as ``values``."""
-    lines = "\n".join(f"    store[{s.name!r}] = out.{s.field}" + ("" if s.wheel is None else f"[{s.wheel}]")
-                      for s in OUTPUTS)
-    namespace: dict = {}
-    exec(f"def store_values(out, store):\n{lines}\n", namespace)  # noqa: S102 - text from the table
-    return namespace["store_values"]
-
-
-_store_values = _store_function()
+# per output: its name and the expression that reads it of an EstimatorOutput ``out``
+_READS = [(s.name, f"out.{s.field}" + ("" if s.wheel is None else f"[{s.wheel}]")) for s in OUTPUTS]
+_output_values = _compiled("output_values", "out",
+                           "    return {" + ", ".join(f"{name!r}: {read}" for name, read in _READS) + "}")
+_store_values = _compiled("store_values", "out, store",
+                          "\n".join(f"    store[{name!r}] = {read}" for name, read in _READS))

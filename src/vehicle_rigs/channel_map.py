@@ -46,12 +46,12 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_estimator.input_guard import InputGuardParameters
-from vehicle_estimator.interface import INPUT_AX, INPUT_NAMES, INPUT_OMEGA, INPUT_YAW_RATE, INPUTS, OUTPUTS
+from vehicle_estimator.interface import INPUT_AX, INPUT_NAMES, INPUT_OMEGA, INPUT_YAW_RATE, INPUTS
 
 from .input_checks import InputError, check_keys, known, read_toml
 
-__all__ = ["UNITS", "ChannelMap", "InputChannel", "ReferenceChannel", "load_channel_map", "axes_matrix",
-           "convert"]
+__all__ = ["UNITS", "REFERENCE_CHANNELS", "ChannelMap", "InputChannel", "ReferenceChannel", "load_channel_map",
+           "axes_matrix", "convert"]
 
 # unit → (quantity, factor to SI). A wheel speed given as a speed is divided by its radius.
 UNITS: dict[str, tuple[str, float]] = {
@@ -70,10 +70,11 @@ _DIRECTIONS = {"forward": (1, 0, 0), "backward": (-1, 0, 0), "left": (0, 1, 0), 
                "up": (0, 0, 1), "down": (0, 0, -1)}
 _IMU_INPUTS = tuple(INPUT_NAMES[INPUT_AX:INPUT_YAW_RATE + 1])  # the IMU's six, in interface order
 # reference channel → the estimator output it scores, and its quantity
-REFERENCE_OUTPUTS = {"vx": "vx", "vy": "vy", "roll": "roll", "pitch": "pitch", "road_grade": "road_grade",
-                     "road_bank": "road_bank", "sideslip": None}  # sideslip: atan2(v_y, v_x) of the estimates
-_REFERENCE_QUANTITY = {"vx": "speed", "vy": "speed", "roll": "angle", "pitch": "angle", "road_grade": "angle",
-                       "road_bank": "angle", "sideslip": "angle"}
+# reference channel → (the estimator output it scores, its quantity); sideslip is atan2(v_y, v_x)
+# of the estimates
+REFERENCE_CHANNELS: dict[str, tuple[str | None, str]] = {
+    "vx": ("vx", "speed"), "vy": ("vy", "speed"), "roll": ("roll", "angle"), "pitch": ("pitch", "angle"),
+    "road_grade": ("road_grade", "angle"), "road_bank": ("road_bank", "angle"), "sideslip": (None, "angle")}
 
 
 @dataclass(frozen=True)
@@ -192,10 +193,10 @@ def load_channel_map(path: Path) -> ChannelMap:
             if not isinstance(spec, str):
                 raise InputError(f"{path} [reference] {name}: a column or file name (text)")
             continue
-        known("reference channel", name, REFERENCE_OUTPUTS, f"{path} [reference]")
+        known("reference channel", name, REFERENCE_CHANNELS, f"{path} [reference]")
         where = f"{path} [reference] {name}"
         check_keys(where, spec, ("column", "unit", "scale", "limit_rms"))
-        _, factor = convert(spec.get("unit", ""), (_REFERENCE_QUANTITY[name],), where)
+        _, factor = convert(spec.get("unit", ""), (REFERENCE_CHANNELS[name][1],), where)
         limit = spec.get("limit_rms")
         refs[name] = ReferenceChannel(name, spec["column"], factor * float(spec.get("scale", 1.0)),
                                       None if limit is None else float(limit) * factor)
@@ -263,4 +264,3 @@ def _imu(path: Path, spec: dict, sources: dict[str, Source]) -> ImuChannels:
 # |value| an input can reach in a real car: beyond, the declared unit cannot be right
 _GUARD = InputGuardParameters()
 PLAUSIBLE_LIMIT = {s.name: getattr(_GUARD, s.limit) for s in INPUTS}
-OUTPUT_NAMES = tuple(s.name for s in OUTPUTS)

@@ -21,6 +21,7 @@ file, column or key; nothing written).
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +31,7 @@ import numpy as np
 from vehicle_common.units import SAMPLE_TIME_S
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
 
-from .channel_map import PLAUSIBLE_LIMIT, REFERENCE_OUTPUTS, ChannelMap, load_channel_map
+from .channel_map import PLAUSIBLE_LIMIT, REFERENCE_CHANNELS, ChannelMap, load_channel_map
 from .fmu_runner import FmuInstance
 from .input_checks import InputError, check_writable_folder, known, read_toml
 from .log_channels import Channel, read_channels
@@ -127,9 +128,7 @@ def _check_plausible(log: Path, cmap: ChannelMap, values: np.ndarray) -> None:
         limit = PLAUSIBLE_LIMIT[name]
         if len(finite) and np.mean(np.abs(finite) > _IMPLAUSIBLE_FACTOR * limit) > _IMPLAUSIBLE_SHARE:
             where = cmap.inputs.get(name)
-            what = (f"column {where.column!r} in {where.unit!r}" if where is not None
-                    else f"the IMU's columns in {cmap.imu.accel_unit if i < 3 else cmap.imu.gyro_unit!r}"
-                    if cmap.imu is not None else "its column")
+            what = f"column {where.column!r} in {where.unit!r}" if where is not None else "the IMU's columns"
             raise InputError(f"{cmap.path}: {name}: {what} reaches {np.max(np.abs(finite)):.4g} in SI units, beyond "
                              f"the input's range ±{limit:g} in {np.mean(np.abs(finite) > limit) * 100:.0f} % of the "
                              f"samples of {log.name}: is the unit right?")
@@ -174,6 +173,17 @@ def run_estimator(fmu: FmuInstance, parameters: dict, inputs: ReplayInputs, prog
     return out
 
 
+def scored_estimate(estimates: dict, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """The estimate a reference channel scores and its σ, at every step: an output and its
+    ``_std``, or for the sideslip β = atan2(v_y, v_x) with σ_β = √((v_x σ_vy)² + (v_y σ_vx)²) / v²."""
+    output = REFERENCE_CHANNELS[name][0]
+    if output is not None:
+        return estimates[output], estimates[f"{output}_std"]
+    vx, vy = estimates["vx"], estimates["vy"]
+    speed2 = np.maximum(vx * vx + vy * vy, 1e-6)
+    return np.arctan2(vy, vx), np.hypot(vx * estimates["vy_std"], vy * estimates["vx_std"]) / speed2
+
+
 def score_reference(estimates: dict, reference: dict[str, Channel], cmap: ChannelMap) -> list[dict]:
     """Per reference channel: the estimate at each reference time (its latest step at or before
     it), RMS error, bias, largest error, 2σ coverage and σ / RMS error."""
@@ -184,14 +194,7 @@ def score_reference(estimates: dict, reference: dict[str, Channel], cmap: Channe
         inside = (channel.time_s >= t[0]) & (channel.time_s <= t[-1])
         times, truth = channel.time_s[inside], channel.values[inside] * ref.factor
         index = np.searchsorted(t, times, side="right") - 1
-        output = REFERENCE_OUTPUTS[name]
-        if output is None:  # sideslip from the velocity estimates
-            vx, vy = estimates["vx"][index], estimates["vy"][index]
-            value = np.arctan2(vy, vx)
-            speed2 = np.maximum(vx * vx + vy * vy, 1e-6)
-            sigma = np.hypot(vx * estimates["vy_std"][index], vy * estimates["vx_std"][index]) / speed2
-        else:
-            value, sigma = estimates[output][index], estimates[f"{output}_std"][index]
+        value, sigma = (v[index] for v in scored_estimate(estimates, name))
         error = value - truth
         rms = float(np.sqrt(np.mean(error ** 2))) if len(error) else math.nan
         scores.append({
@@ -244,13 +247,7 @@ def plot_scores(estimates: dict, reference: dict[str, Channel], cmap: ChannelMap
     paths = []
     t = estimates["time_s"]
     for name, ref in cmap.reference.items():
-        output = REFERENCE_OUTPUTS[name]
-        if output is None:
-            value = np.arctan2(estimates["vy"], estimates["vx"])
-            sigma = np.hypot(estimates["vx"] * estimates["vy_std"], estimates["vy"] * estimates["vx_std"]) / \
-                np.maximum(estimates["vx"] ** 2 + estimates["vy"] ** 2, 1e-6)
-        else:
-            value, sigma = estimates[output], estimates[f"{output}_std"]
+        value, sigma = scored_estimate(estimates, name)
         scale, unit = (math.degrees(1.0), "deg") if name not in ("vx", "vy") else (1.0, "m/s")
         figure, axis = plt.subplots(figsize=(10, 4))
         axis.fill_between(t, scale * (value - 2 * sigma), scale * (value + 2 * sigma), alpha=0.25, label="±2σ")
@@ -303,8 +300,6 @@ def replay(log: Path, channels: Path, vehicle: Path, fmu_path: Path, out: Path |
         return 0
     scores = score_reference(estimates, ref, cmap)
     print(format_scores(log, scores))
-    import json
-
     (folder / "scores.json").write_text(json.dumps(scores, indent=1))
     if plots:
         for path in plot_scores(estimates, ref, cmap, folder):

@@ -310,3 +310,16 @@ def test_check_validates_the_map_against_the_log_and_writes_nothing(fmu_dir, tmp
     assert done.returncode == 0, done.stderr
     assert "the map fits the log (nothing written)" in done.stdout
     assert not out.exists()
+
+
+def test_the_sideslip_is_scored_on_the_velocity_estimates_with_its_propagated_sigma():
+    from vehicle_rigs.replay import scored_estimate
+
+    estimates = {"vx": np.array([20.0, 10.0]), "vy": np.array([0.0, 10.0]), "vx_std": np.array([0.1, 0.2]),
+                 "vy_std": np.array([0.2, 0.2]), "roll": np.array([0.01, 0.02]), "roll_std": np.array([0.001, 0.002])}
+    beta, sigma = scored_estimate(estimates, "sideslip")
+    assert beta == pytest.approx([0.0, math.pi / 4])
+    assert sigma[0] == pytest.approx(0.2 / 20.0)  # σ_vy / v_x going straight
+    assert sigma[1] == pytest.approx(math.hypot(10.0 * 0.2, 10.0 * 0.2) / 200.0)
+    value, std = scored_estimate(estimates, "roll")
+    assert value is estimates["roll"] and std is estimates["roll_std"]
