@@ -20,6 +20,7 @@ from .road_angle_observer import RoadAngleGains, RoadExcitationGains
 from .road_friction import RoadFrictionGains
 from .roll_pitch_observer import ROLL_GAINS, BodyAngleGains
 from .sensor_health import SensorHealthGains
+from .sensor_set import SensorSet
 from .single_track_reference import SingleTrackGains
 from .uncertainty import DatasheetSpread, ErrorModelGains, SensorSpec, ValidityBounds
 from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
@@ -33,6 +34,7 @@ class EstimatorParameters:
     numbers, values chosen from plant runs where it does not)."""
 
     vehicle: VehicleModelParameters = field(default_factory=VehicleModelParameters)
+    sensors: SensorSet = field(default_factory=SensorSet)  # which inputs the car has
     roll: BodyAngleGains = ROLL_GAINS
     pitch: BodyAngleGains = field(default_factory=BodyAngleGains)
     longitudinal_force: LongitudinalForceGains = field(default_factory=LongitudinalForceGains)

@@ -164,10 +164,14 @@ class InputGuardParameters:
 class InputGuard:
     """``reset()``, then ``step(values, dt)`` → the cleaned inputs; ``fault`` holds the bits."""
 
-    def __init__(self, params: InputGuardParameters | None = None) -> None:
+    def __init__(self, params: InputGuardParameters | None = None, unavailable: int = 0) -> None:
         self.params = params or InputGuardParameters()
         self.limit = self.params.limits()
         self.rate_limit = self.params.rate_limits()
+        # Inputs the car does not have (``sensor_set``, one bit per input) are never read: they keep
+        # their neutral value (0, a_z = g) and raise no fault.
+        self.unavailable = unavailable
+        self.checked = tuple(i for i in range(len(INPUT_NAMES)) if not unavailable >> i & 1)
         self.reset()
 
     def reset(self) -> None:
@@ -204,7 +208,8 @@ class InputGuard:
         age = self.age
         candidates, rate_limit, has_valid = self.candidates, self.rate_limit, self.has_valid
         block_samples, block_repeats = self.block_samples, self.block_repeats
-        for i, value in enumerate(values):
+        for i in self.checked:
+            value = values[i]
             bound = limit[i]
             if not -bound <= value <= bound:  # NaN, ±Inf (every limit is finite) or out of range
                 fault |= 1 << i

@@ -62,7 +62,7 @@ from .interface import (
 )
 from .lateral_force_ukf import LateralForceEstimator
 from .lateral_velocity import LateralVelocityEstimator, LateralVelocityInputs
-from .longitudinal_force_observer import LongitudinalForceObserver
+from .longitudinal_force_observer import LongitudinalForceFromAcceleration, LongitudinalForceObserver
 from .longitudinal_velocity_kf import LongitudinalVelocityKF
 from .mass_identification import MassIdentification
 from .road_angle_observer import RoadAngleInputs, RoadAngleObserver
@@ -92,7 +92,6 @@ _TORQUES = slice(INPUT_TORQUE[0], INPUT_TORQUE[-1] + 1)
 # A wheel is usable while neither its speed nor its torque is bad (the guard's rule, with the
 # plausibility tests' verdicts added).
 _WHEEL_INPUT_BITS = tuple((1 << omega) | (1 << torque) for omega, torque in zip(INPUT_OMEGA, INPUT_TORQUE))
-_WHEEL_FL, _WHEEL_FR, _WHEEL_RL, _WHEEL_RR = _WHEEL_INPUT_BITS
 _ROLL_RATE_BIT, _PITCH_RATE_BIT, _YAW_RATE_BIT = 1 << INPUT_ROLL_RATE, 1 << INPUT_PITCH_RATE, 1 << INPUT_YAW_RATE
 
 
@@ -120,7 +119,7 @@ COMPOSITION: tuple[Stage, ...] = (
     Stage("imu", ("gyro_calibration", "imu_mount"), ("accel_bias", "health_implausible"),
           ("inputs", "standing", "invalid_inputs"), ("imu", "accel_body", "gyro_biases", "gyros_calibrated")),
     Stage("plausibility", ("health",),
-          ("wheel_cog", "wheel_gripping", "vx", "vy", "roll", "pitch", "model_rates", "velocity_settled"),
+          ("wheel_cog", "wheel_gripping", "vx", "vy", "roll", "pitch", "model_rates", "velocity_settled", "fx"),
           ("inputs", "imu", "accel_body", "invalid_inputs", "guard_wheel_usable"),
           ("implausible", "health_implausible", "noisy", "bad", "wheel_usable", "rear_wheel_yaw_rate",
            "wheel_acceleration")),
@@ -134,8 +133,8 @@ COMPOSITION: tuple[Stage, ...] = (
            "standing"),
           ("roll", "pitch", "trim_moments", "model_rates", "body_gyro_biases", "unexplained_rates", "body_rates"),
           ("roll", "pitch")),
-    Stage("longitudinal_force", ("longitudinal_force",), ("fz",), ("wheel_speeds", "wheel_torques", "wheel_usable"),
-          ("fx",), ("fx",)),
+    Stage("longitudinal_force", ("longitudinal_force",), ("fz", "fy", "vx", "mass", "wheel_cog"),
+          ("wheel_speeds", "wheel_torques", "wheel_usable", "ax_road", "delta"), ("fx", "fx_split"), ("fx",)),
     Stage("vertical_force", ("vertical_force",), ("roll", "pitch", "mass"), ("imu_used", "trim_moments"),
           ("fz",), ("fz",)),
     Stage("lateral_force", ("lateral_force",), ("vx", "fx", "fz", "mass"), ("imu_used", "ax_road", "ay_road", "delta"),
@@ -172,7 +171,7 @@ COMPOSITION: tuple[Stage, ...] = (
            "imu_used", "ax_road", "ay_road", "unexplained_rates", "vx_variance", "axle_force_std", "yaw_moment_force",
            "mass_identified", "load_may_change", "mass_covariance_std", "bias_identified", "cornering_prior_std",
            "cornering_terms", "friction_identified", "friction_spread", "friction_model_std", "friction_age_s",
-           "gyros_calibrated", "trim_moments"),
+           "gyros_calibrated", "trim_moments", "fx_split"),
           ("fy_std", "road_friction_std")),
 )
 
@@ -254,12 +253,21 @@ class IntegratedEstimator:
     def __init__(self, params: EstimatorParameters | None = None) -> None:
         self.params = p = params or EstimatorParameters()
         v = p.vehicle
-        self.guard = InputGuard(p.guard)
+        # Inputs the car does not have (``sensor_set``): never read, substituted from the first step,
+        # never flagged. A wheel is usable while neither its speed nor its torque (where the car
+        # measures one) is bad; without the torques, F_x comes from the acceleration and the mass
+        # stays the data sheet's.
+        unavailable = self._unavailable = p.sensors.unavailable
+        self._torques_available = torques = p.sensors.torques_available
+        self._torque_bits = sum(1 << i for i in INPUT_TORQUE)
+        self._wheel_bits = tuple(b & ~unavailable for b in _WHEEL_INPUT_BITS)
+        self.guard = InputGuard(p.guard, unavailable)
         self.standstill = StandstillDetector()
         self.imu_mount = ImuMountCorrection((v.imu_position_x_m, v.imu_position_y_m, v.imu_position_z_m),
                                             (v.imu_mounting_roll_rad, v.imu_mounting_pitch_rad, v.imu_mounting_yaw_rad))
         self.roll_pitch = RollPitchObserver(v, p.roll, p.pitch)
-        self.longitudinal_force = LongitudinalForceObserver(v, p.longitudinal_force)
+        self.longitudinal_force = (LongitudinalForceObserver(v, p.longitudinal_force) if torques
+                                   else LongitudinalForceFromAcceleration(v))
         self.vertical_force = VerticalForceEstimator(v)
         self.lateral_force = LateralForceEstimator(v, p.lateral_force)
         self.longitudinal_velocity = LongitudinalVelocityKF(v, p.longitudinal_velocity)
@@ -272,7 +280,8 @@ class IntegratedEstimator:
         self.health = SensorHealthMonitor(v, p.health, p.guard.wheel_teeth)
         self.single_track = SingleTrackReference(v, p.single_track)
         self.lateral_recovery = LateralFaultRecovery(p.single_track.min_speed_m_s)
-        self.uncertainty = OutputUncertainty(v, p.sensor_spec, p.datasheet_spread, p.validity, p.error_model)
+        self.uncertainty = OutputUncertainty(v, p.sensor_spec, p.datasheet_spread, p.validity, p.error_model,
+                                             unavailable)
         # the blocks' typed inputs, refilled by their stages each step
         self._body_angle_inputs = BodyAngleInputs()
         self._plausibility_inputs = PlausibilityInputs()
@@ -331,7 +340,7 @@ class IntegratedEstimator:
         now.wheel_speeds, now.wheel_torques = x[_WHEEL_SPEEDS], x[_TORQUES]
         fault = now.input_fault = guard.fault  # InputFault bits
         # every input invalid or frozen this step (one bit per input)
-        now.invalid_inputs = (fault | (fault >> FROZEN_SHIFT)) & _ALL_INPUTS
+        now.invalid_inputs = ((fault | (fault >> FROZEN_SHIFT)) & _ALL_INPUTS) | self._unavailable
         now.guard_wheel_usable = guard.wheel_usable
         now.roll_rate_frozen_s = guard.frozen_for_s(INPUT_ROLL_RATE)
         now.pitch_rate_frozen_s = guard.frozen_for_s(INPUT_PITCH_RATE)
@@ -357,7 +366,8 @@ class IntegratedEstimator:
         standstill removed (the gyros read their biases there), the specific force moved from the
         IMU's mounting position to the COG (``imu_mounting``)."""
         x = now.inputs
-        gyro_bad = now.invalid_inputs | last.health_implausible  # the plausibility verdict of the last step
+        # the plausibility verdict of the last step; a gyro the car lacks reads 0 and calibrates to 0
+        gyro_bad = (now.invalid_inputs | last.health_implausible) & ~self._unavailable
         gyro_ok = not gyro_bad & _GYROSCOPE
         p_rate, q_rate, r_rate = x[INPUT_ROLL_RATE], x[INPUT_PITCH_RATE], x[INPUT_YAW_RATE]
         biases = now.gyro_biases = self.gyro_calibration.step((p_rate, q_rate, r_rate), now.standing and gyro_ok, dt)
@@ -382,16 +392,23 @@ class IntegratedEstimator:
         imu = now.imu
         checked[_ACCELS] = now.accel_body  # in body axes, as the other sensors see the car
         checked[_GYROS] = imu[3:]
+        invalid = now.invalid_inputs
+        if not self._torques_available:  # the wheels are judged on the torques the forces stand for
+            radius = self.params.vehicle.effective_radius_m
+            fx = last.fx
+            checked[_TORQUES] = (radius * fx[0], radius * fx[1], radius * fx[2], radius * fx[3])
+            invalid &= ~self._torque_bits
         view = self._plausibility_inputs
-        view.values, view.bad, view.usable = checked, now.invalid_inputs, now.guard_wheel_usable
+        view.values, view.bad, view.usable = checked, invalid, now.guard_wheel_usable
         view.wheel_cog, view.wheel_gripping, view.yaw_rate = last.wheel_cog, last.wheel_gripping, imu.yaw_rate
         view.vx, view.vy, view.roll, view.pitch = last.vx, last.vy, last.roll, last.pitch
         view.model_rates, view.settled = last.model_rates, last.velocity_settled
         health = self.health
-        implausible = now.implausible = health.step(view, dt)
-        now.health_implausible, now.noisy = health.implausible, health.noisy
+        implausible = now.implausible = health.step(view, dt) & ~self._unavailable
+        now.health_implausible, now.noisy = health.implausible, health.noisy & ~self._unavailable
         bad = now.bad = now.invalid_inputs | implausible
-        now.wheel_usable = (not bad & _WHEEL_FL, not bad & _WHEEL_FR, not bad & _WHEEL_RL, not bad & _WHEEL_RR)
+        fl, fr, rl, rr = self._wheel_bits
+        now.wheel_usable = (not bad & fl, not bad & fr, not bad & rl, not bad & rr)
         now.rear_wheel_yaw_rate = health.yaw_rate_substitute
         now.wheel_acceleration = health.wheel_acceleration
 
@@ -415,7 +432,8 @@ class IntegratedEstimator:
             rear_yaw_rate = now.rear_wheel_yaw_rate if usable[2] and usable[3] else None
             substituted, delta = substitute_inputs(self.params.vehicle, bad, imu, delta, last,
                                                    recovery.yaw_rate(model_yaw_change, last.vx), rear_yaw_rate,
-                                                   now.wheel_acceleration, last.model_rates, all(usable))
+                                                   now.wheel_acceleration, last.model_rates,
+                                                   all(usable) and self._torques_available)
             imu = imu_sample(*substituted)
             if bad & _ACCELEROMETER:
                 ax_road, ay_road, _, _ = road_plane_specific_force(imu[0], imu[1], imu[2], last.roll, last.pitch)
@@ -446,7 +464,22 @@ class IntegratedEstimator:
         bus.unexplained_rates, bus.body_rates = rp.unexplained_rates, rp.body_rates
 
     def _longitudinal_force(self, now: StepBus, last: StepBus, dt: float) -> None:
-        now.fx = tuple(self.longitudinal_force.step(now.wheel_speeds, now.wheel_torques, last.fz, dt, now.wheel_usable))
+        """F_x per wheel: from the wheel torques (thesis 3.2.1), or, for a car that measures none,
+        from the measured acceleration split by slip and layout."""
+        force = self.longitudinal_force
+        if isinstance(force, LongitudinalForceObserver):
+            now.fx = tuple(force.step(now.wheel_speeds, now.wheel_torques, last.fz, dt, now.wheel_usable))
+        else:
+            now.fx = tuple(force.step(now.ax_road, last.fy, now.delta, last.vx, last.mass, last.fz, last.wheel_cog,
+                                      dt))
+        self._publish_longitudinal_force(now)
+
+    def _publish_longitudinal_force(self, bus: StepBus) -> None:
+        force = self.longitudinal_force
+        if isinstance(force, LongitudinalForceFromAcceleration):
+            bus.fx_split = (force.shares, force.share_std)
+        else:
+            bus.fx_split = None
 
     def _vertical_force(self, now: StepBus, last: StepBus, dt: float) -> None:
         imu = now.imu_used
@@ -465,7 +498,8 @@ class IntegratedEstimator:
 
     def _longitudinal_velocity(self, now: StepBus, last: StepBus, dt: float) -> None:
         now.vx = self.longitudinal_velocity.step(now.ax_road, now.imu_used.yaw_rate, last.vy, last.road_grade,
-                                                 (now.wheel_speeds, now.wheel_torques), now.delta, dt, now.wheel_usable)
+                                                 (now.wheel_speeds, now.wheel_torques if self._torques_available
+                                                  else None), now.delta, dt, now.wheel_usable)
         self._publish_longitudinal_velocity(now)
 
     def _publish_longitudinal_velocity(self, bus: StepBus) -> None:
@@ -522,7 +556,7 @@ class IntegratedEstimator:
         identification = self.mass_identification
         if now.mass_reopens:
             identification.reopen()
-        if now.bad:
+        if now.bad & ~self._unavailable or not self._torques_available:
             now.mass = identification.mass
         else:
             imu = now.imu_used
@@ -577,7 +611,7 @@ class IntegratedEstimator:
             vx=now.vx, vy=now.vy, roll=now.roll, pitch=now.pitch, fx=now.fx, fy=now.fy, fz=now.fz, mass=now.mass,
             mass_converged=now.mass_converged, road_bank=now.road_bank, road_grade=now.road_grade,
             wheel_valid=now.wheel_valid, input_fault=now.input_fault, input_implausible=now.implausible | now.noisy,
-            estimate_degraded=bool(now.bad), cornering_stiffness=now.cornering_stiffness,
+            estimate_degraded=bool(now.bad & ~self._unavailable), cornering_stiffness=now.cornering_stiffness,
             cornering_stiffness_valid=now.cornering_stiffness_valid, road_friction=now.road_friction,
             road_friction_valid=now.road_friction_valid,
             sensor_biases=(last.accel_bias, p_bias + roll_gyro_bias, q_bias + pitch_gyro_bias, r_bias))

@@ -48,7 +48,8 @@ from vehicle_common.checks import check_ranges
 from .filters import FilteredDerivative
 from .vehicle_data_sheet import VehicleModelParameters
 
-__all__ = ["LongitudinalForceGains", "LongitudinalForceObserver", "rolling_resistance_moment",
+__all__ = ["LongitudinalForceGains", "LongitudinalForceObserver", "LongitudinalForceFromAcceleration",
+           "rolling_resistance_moment",
            "specific_force_from_tires"]
 
 
@@ -172,3 +173,120 @@ class LongitudinalForceObserver:
             m_rr = rolling_resistance_moment(gamma, radius, fz[i], self.omega_hat[i])
             self.omega_hat[i] += dt * (torque[i] - radius * force - m_rr) / inertia  # Eq. 3-15
         return self.force
+
+
+# Without wheel torques (``LongitudinalForceFromAcceleration``):
+SLIP_VISIBLE = 0.01  # a spread of the wheels' slips beyond their speeds' noise (the radii learnt out)
+SLIP_SATURATION = 0.08  # the slip over which a tire's force saturates, F ∝ F_z tanh(s / s_sat)
+LAYOUT_SHARE_STD = 0.15  # 1σ of an axle's share split by the layout (ESC, engine braking, a brake event)
+SLIP_SHARE_STD = 0.10  # 1σ of a wheel's share split by its slip (the tires' slip stiffness differs)
+SHARE_BLEND_SPECIFIC_FORCE_M_S2 = 0.3  # the drive and brake layouts blend over ±this total specific force
+MIN_SLIP_SPEED_M_S = 3.0  # below it no slip is judged (the wheel speeds' resolution)
+SLIP_MIN_M_S2 = 1.0  # |total specific force| from which (fully from twice) the slips split it
+COASTING_M_S2 = 0.3  # |total specific force| below which a wheel's apparent slip is its radius's offset
+RADIUS_LEARNING_S = 5.0  # time constant of that offset's average
+SLIP_FILTER_S = 0.1  # low-pass of the slips (the wheel speeds' tooth-timing noise)
+
+
+class LongitudinalForceFromAcceleration:
+    """F_x per wheel for a car whose wheel torques are not measured (not in the thesis).
+
+    The total comes from the road-plane specific force f_x the accelerometer measures (or its
+    stand-in), which is the tire and air forces over the mass (``specific_force_from_tires``
+    inverted),
+
+        Σ_front F_x cos δ + Σ_rear F_x = m f_x + ½ ρ C_dA v̂_x |v̂_x| + Σ_front F_y sin δ.
+
+    The split between the axles: where the axles' longitudinal slips s = (v_i − v̂_x) / v̂_x (v_i a
+    wheel's speed at the COG, low-passed, averaged over the axle) differ beyond ``SLIP_VISIBLE``, in
+    proportion to F_z tanh(s / s_sat) (a brush tire's force against slip); where they do not, by the
+    drive or brake layout (``drive_front_share``, ``brake_front_share`` of the data sheet), halved across each axle (an
+    open differential and the brakes' equal pressure give each side one torque). The slips are
+    used only while the tires carry a clear force (|f_x| from ``SLIP_MIN_M_S2``), with every
+    wheel's share of one sign. A wheel's rolling radius differs from the data sheet's by a per cent or two,
+    which reads as a slip at no force: that offset is averaged while the car coasts and taken out.
+    ``shares`` and ``share_std`` say which split was used: the uncertainty turns them into each
+    wheel's σ."""
+
+    def __init__(self, vehicle: VehicleModelParameters) -> None:
+        self.vehicle = vehicle
+        self.reset()
+
+    def reset(self) -> None:
+        self.force = [0.0] * 4
+        self.total = 0.0  # Σ F_x the acceleration gives [N]
+        self.shares: tuple[float, ...] = (0.25, 0.25, 0.25, 0.25)
+        self.share_std: tuple[float, ...] = (LAYOUT_SHARE_STD / 2,) * 4
+        self.radius_offsets = [0.0] * 4  # each wheel's apparent slip at no force
+        self.slips = [0.0] * 4  # each wheel's slip, the offset taken out, low-passed
+        self._held: tuple[float, tuple[float, ...], float] = (0.0, (), 0.0)  # the last slip split, its sign
+
+    def step(self, ax_road: float, fy: Sequence[float], delta: float, vx: float, mass_kg: float,
+             fz: Sequence[float], wheel_cog: Sequence[float], dt: float) -> list[float]:
+        """F̂_x per wheel [N] from the road-plane specific force ``ax_road`` [m/s²], the last lateral
+        forces [N], road-wheel angle [rad], v̂_x [m/s], mass [kg], vertical forces [N] and the wheels'
+        speeds at the COG [m/s]."""
+        v = self.vehicle
+        c, s = math.cos(delta), math.sin(delta)
+        drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * abs(vx)
+        body_total = mass_kg * ax_road + drag + (fy[0] + fy[1]) * s
+        # the layout: the drive's split while the tires drive the car, the brakes' while they brake
+        blend = 0.5 * (1.0 + math.tanh(body_total / (mass_kg * SHARE_BLEND_SPECIFIC_FORCE_M_S2)))
+        front = blend * v.drive_front_share + (1.0 - blend) * v.brake_front_share
+        layout = (0.5 * front, 0.5 * front, 0.5 * (1.0 - front), 0.5 * (1.0 - front))
+        visible, slip_shares = self._slip_shares(vx, fz, wheel_cog, body_total / mass_kg, dt)
+        # Across an axle the halves and a split by load (a locked differential, ESC) bracket the truth:
+        # their difference is the split's own 1σ, beside the axle share's.
+        front_load, rear_load = max(fz[0] + fz[1], 1.0), max(fz[2] + fz[3], 1.0)
+        across = (front * abs(fz[0] / front_load - 0.5), front * abs(fz[1] / front_load - 0.5),
+                  (1.0 - front) * abs(fz[2] / rear_load - 0.5), (1.0 - front) * abs(fz[3] / rear_load - 0.5))
+        layout_std = tuple(math.hypot(LAYOUT_SHARE_STD / 2, a) for a in across)
+        if visible > 0.0:
+            shares = tuple((1.0 - visible) * a + visible * b for a, b in zip(layout, slip_shares))
+            std = tuple((1.0 - visible) * a + visible * SLIP_SHARE_STD for a in layout_std)
+        else:
+            shares, std = layout, layout_std
+        scale = body_total / ((shares[0] + shares[1]) * c + shares[2] + shares[3])
+        self.total = scale
+        self.shares, self.share_std = shares, std
+        self.force = [share * scale for share in shares]
+        return self.force
+
+    def _slip_shares(self, vx: float, fz: Sequence[float], wheel_cog: Sequence[float], specific_force: float,
+                     dt: float) -> tuple[float, tuple[float, ...]]:
+        """(how visible the slips are in [0, 1], each wheel's share by its slip) for the total
+        specific force ``specific_force`` [m/s²]; learns the radius offsets while the car coasts."""
+        magnitude = abs(specific_force)
+        if vx < MIN_SLIP_SPEED_M_S:  # too slow to judge: the split last seen, while the tires keep at it
+            visible, shares, sign = self._held
+            if visible > 0.0 and sign * specific_force >= SLIP_MIN_M_S2:
+                return visible, shares
+            self._held = (0.0, (), 0.0)
+            return 0.0, ()
+        coasting = magnitude < COASTING_M_S2
+        offsets, slips = self.radius_offsets, self.slips
+        keep = dt / (SLIP_FILTER_S + dt)
+        for i in range(4):
+            slips[i] += keep * ((wheel_cog[i] - vx) / vx - offsets[i] - slips[i])
+        if coasting:
+            weight = dt / RADIUS_LEARNING_S
+            for i in range(4):
+                offsets[i] += weight * slips[i]
+        # per axle: one wheel's tooth-timing noise must not move the split
+        front_slip, rear_slip = 0.5 * (slips[0] + slips[1]), 0.5 * (slips[2] + slips[3])
+        spread = abs(front_slip - rear_slip)
+        visible = min(1.0, max(0.0, (spread - SLIP_VISIBLE) / SLIP_VISIBLE),
+                      max(0.0, (magnitude - SLIP_MIN_M_S2) / SLIP_MIN_M_S2))
+        if visible == 0.0:
+            self._held = (0.0, (), 0.0)
+            return 0.0, ()
+        sign = 1.0 if specific_force > 0.0 else -1.0  # a wheel slipping against the total carries none of it
+        front = max(fz[0] + fz[1], 0.0) * max(0.0, sign * math.tanh(front_slip / SLIP_SATURATION))
+        rear = max(fz[2] + fz[3], 0.0) * max(0.0, sign * math.tanh(rear_slip / SLIP_SATURATION))
+        if front + rear <= 1e-6 * (fz[0] + fz[1] + fz[2] + fz[3]):
+            self._held = (0.0, (), 0.0)
+            return 0.0, ()
+        front_share = front / (front + rear)
+        shares = (0.5 * front_share, 0.5 * front_share, 0.5 * (1.0 - front_share), 0.5 * (1.0 - front_share))
+        self._held = (visible, shares, sign)
+        return visible, shares

@@ -9,11 +9,17 @@ and grade channels: ``{angle}``, ``{gyro}`` and ``{accel}`` name the channel's q
 
 from __future__ import annotations
 
+from dataclasses import fields
+
+from .sensor_set import AVAILABLE_SUFFIX, SensorSet
+
 __all__ = ["GROUP_GUIDANCE", "FIELD_DESCRIPTIONS", "describe_parameter"]
 
 # When a user changes a group (one sentence, appended to each of its parameters' descriptions).
 GROUP_GUIDANCE: dict[str, str] = {
     "vehicle": "From the car's data sheet: set it for your car.",
+    "sensors": "Which inputs your car has: false for every input it lacks (its value is then ignored, and the "
+               "estimates that need it say so in their sigma).",
     "roll": "Roll observer gain: keep the default unless the roll response is tuned on your car's runs.",
     "pitch": "Pitch observer gain: keep the default unless the pitch response is tuned on your car's runs.",
     "longitudinal_force": "Tire longitudinal-force estimator: keep the default.",
@@ -133,7 +139,16 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
                                  "not known)",
         "imu_mounting_pitch_rad": "IMU mounting pitch (nose down positive, after the yaw; see imu_mounting_roll_rad)",
         "imu_mounting_yaw_rad": "IMU mounting yaw (turned left positive; see imu_mounting_roll_rad)",
+        "imu_mounting_angle_std_rad": "1 sigma of each IMU mounting angle as you know it (0.005 a fixed sensor "
+                                      "cluster, 0.02 a logger on a bracket, 0.05 a phone in a windshield holder); "
+                                      "the online alignment starts from it and what it leaves open enters the body "
+                                      "and road angles' sigma",
+        "drive_front_share": "the front axle's share of the drive force (0 rear drive, 1 front drive, 0.5 all-wheel "
+                             "drive); splits the force between the wheels when no wheel torque is measured",
+        "brake_front_share": "the front axle's share of the brake force (the brake balance); splits the force "
+                             "between the wheels when no wheel torque is measured",
     },
+
     "roll": _BODY_ANGLE,
     "pitch": _BODY_ANGLE,
     "longitudinal_force": {
@@ -398,6 +413,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "pitch_stiffness_relative_std": "1 sigma of pitch_stiffness_n_m_per_rad, relative (the pitch angle's scale)",
         "effective_radius_relative_std": "1 sigma of effective_radius_m, relative (v_x's and F_x's scale)",
         "road_friction_std": "1 sigma of the road-friction prior, until a tire has shown its peak",
+        "road_grade_std_rad": "1 sigma of the road's grade where the sensors cannot see it (a car without a_x)",
+        "road_bank_std_rad": "1 sigma of the road's bank where the sensors cannot see it (a car without a_y)",
     },
     "validity": {
         "mass_relative_error": "mass_converged is true when the identification has stopped and the mass's 99 % "
@@ -443,6 +460,11 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "cornering_floor_relative": "least relative sigma of an identified cornering stiffness",
     },
 }
+
+# one per input (``sensor_set``): <input>_available
+FIELD_DESCRIPTIONS["sensors"] = {
+    f.name: f"the car has the input {f.name.removesuffix(AVAILABLE_SUFFIX)} (false: its value is ignored from the "
+            "first step and never flagged)" for f in fields(SensorSet)}
 
 _CHANNEL_WORDS = {
     "roll": {"angle": "roll angle", "gyro": "roll-rate gyro", "accel": "lateral acceleration"},

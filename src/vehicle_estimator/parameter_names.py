@@ -1,8 +1,9 @@
 """Flat parameter names: every field of ``EstimatorParameters`` as one name (the estimator FMU's
 parameters and the rigs' .ssv files).
 
-The vehicle's fields keep their names (``mass_kg``); each block's gains are ``<prefix>_<field>``
-with the block's prefix from ``GROUP_PREFIXES`` (``vy_correction_per_s``). Units are the names'
+The vehicle's fields keep their names (``mass_kg``), as do the sensor set's (``torque_fl_available``:
+its prefix is empty); each block's gains are ``<prefix>_<field>`` with the block's prefix from
+``GROUP_PREFIXES`` (``vy_correction_per_s``). Units are the names'
 suffixes (``units.unit_from_name``), ranges each dataclass's ``RANGES``.
 """
 
@@ -21,13 +22,17 @@ __all__ = ["GROUP_PREFIXES", "flat_parameters", "parameters_from_flat", "flat_pa
 # Flat parameter names (the FMU's and the rigs' .ssv): vehicle fields as they are, each block's
 # gains as "<prefix>_<field>".
 GROUP_PREFIXES = {
-    "roll": "roll", "pitch": "pitch", "longitudinal_force": "fx", "lateral_force": "fy",
+    "sensors": "", "roll": "roll", "pitch": "pitch", "longitudinal_force": "fx", "lateral_force": "fy",
     "longitudinal_velocity": "vx", "lugre": "lugre", "lateral_velocity": "vy", "bank": "bank", "grade": "grade",
     "road": "road", "mass": "mass_id", "guard": "guard",
     "gyro_calibration": "gyro_cal", "cornering": "cornering", "friction": "friction", "health": "health",
     "single_track": "st", "sensor_spec": "spec", "datasheet_spread": "sheet", "validity": "valid",
     "error_model": "std",
 }
+
+
+def _flat(prefix: str, name: str) -> str:
+    return f"{prefix}_{name}" if prefix else name
 
 
 def flat_parameter_groups() -> dict[str, tuple[str, str]]:
@@ -38,7 +43,7 @@ def flat_parameter_groups() -> dict[str, tuple[str, str]]:
     names: dict[str, tuple[str, str]] = {f.name: ("vehicle", f.name) for f in fields(defaults.vehicle)}
     for group, prefix in GROUP_PREFIXES.items():
         for f in fields(getattr(defaults, group)):
-            flat = f"{prefix}_{f.name}"
+            flat = _flat(prefix, f.name)
             if flat in names:
                 raise ValueError(f"flat parameter name {flat!r} of {group}.{f.name} collides with "
                                  f"{'.'.join(names[flat])}")
@@ -61,7 +66,7 @@ def flat_parameter_ranges() -> dict[str, tuple[float, float]]:
     ranges = {name: (low, high) for name, low, high in getattr(defaults.vehicle, "RANGES", ())}
     for group, prefix in GROUP_PREFIXES.items():
         for name, low, high in getattr(getattr(defaults, group), "RANGES", ()):
-            ranges[f"{prefix}_{name}"] = (low, high)
+            ranges[_flat(prefix, name)] = (low, high)
     return ranges
 
 
@@ -74,10 +79,10 @@ def parameters_from_flat(values: Mapping[str, float | int | bool | str]) -> Esti
     for group, prefix in GROUP_PREFIXES.items():
         cls = type(getattr(defaults, group))
         try:
-            groups[group] = cls(**{f.name: values[f"{prefix}_{f.name}"] for f in fields(cls)})
+            groups[group] = cls(**{f.name: values[_flat(prefix, f.name)] for f in fields(cls)})
         except ValueError as error:  # name the flat parameter, not the library field
             message = str(error)
-            for f in fields(cls):
+            for f in fields(cls) if prefix else ():
                 message = message.replace(f" {f.name}=", f" {prefix}_{f.name}=").replace(
                     f" {f.name} ", f" {prefix}_{f.name} ")
             raise ValueError(message) from None

@@ -89,6 +89,8 @@ class StepBus:
     fx: tuple[float, ...] = _WHEELS4
     fz: tuple[float, ...] = _WHEELS4
     fy: tuple[float, ...] = _WHEELS4
+    # without wheel torques: each wheel's share of the total F_x and that share's 1σ (None: from torques)
+    fx_split: tuple[tuple[float, ...], tuple[float, ...]] | None = None
     axle_force_std: tuple[float, float] = (0.0, 0.0)
     yaw_moment_force: float = 0.0
     # longitudinal velocity (thesis 3.3.1) and its filter's wheel verdicts: valid wheels, each

@@ -37,12 +37,17 @@ from typing import ClassVar, Protocol
 from vehicle_common.checks import check_ranges
 
 from .estimator_io import EstimatorOutput
+from .interface import INPUT_AX, INPUT_AY
 from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["SensorSpec", "DatasheetSpread", "ValidityBounds", "ErrorModelGains", "OutputUncertainty", "BlockStates",
            "CONFIDENCE_99", "body_angle_gain", "quadrature"]
 
 CONFIDENCE_99 = 2.576  # two-sided 99 % quantile of the normal distribution
+# 1σ of the gripping wheels' acceleration as the stand-in of a missing a_x: the 0.1 s derivative's
+# lag behind the body's jerk and the toothed wheels' timing noise (chosen on the tuning set: CAN-only
+# runs' F_x 2σ coverage 0.90, ``benchmarks/bench_sensor_sets.py --set tuning``)
+WHEEL_ACCELERATION_AS_AX_STD_M_S2 = 0.3
 
 
 @dataclass(frozen=True)
@@ -74,11 +79,14 @@ class DatasheetSpread:
     pitch_stiffness_relative_std: float = 0.09
     effective_radius_relative_std: float = 0.012
     road_friction_std: float = 0.3  # of the friction prior, before a tire has shown its peak
+    # The road's own spread, for a car whose sensors cannot see it (no a_x: the grade; no a_y: the bank)
+    road_grade_std_rad: float = 0.04
+    road_bank_std_rad: float = 0.04
 
     RANGES = (("mass_relative_std", 0.0, 2.0), ("cog_height_relative_std", 0.0, 1.0),
               ("inertia_relative_std", 0.0, 1.0), ("roll_stiffness_relative_std", 0.0, 1.0),
               ("pitch_stiffness_relative_std", 0.0, 1.0), ("effective_radius_relative_std", 0.0, 0.5),
-              ("road_friction_std", 0.0, 2.0))
+              ("road_friction_std", 0.0, 2.0), ("road_grade_std_rad", 0.0, 0.5), ("road_bank_std_rad", 0.0, 0.5))
 
     def __post_init__(self) -> None:
         check_ranges(self, self.RANGES, "data-sheet uncertainty")
@@ -181,6 +189,8 @@ class BlockStates(Protocol):
     friction_age_s: float  # RoadFrictionEstimator.since_evidence [s]
     gyros_calibrated: bool  # StandstillGyroCalibration.calibrated
     trim_moments: tuple[float, float]  # RollPitchObserver.trim_moments [N m]
+    # LongitudinalForceFromAcceleration's (shares, share σ) for a car without torques, else None
+    fx_split: tuple[tuple[float, ...], tuple[float, ...]] | None
 
 
 class OutputUncertainty:
@@ -192,8 +202,13 @@ class OutputUncertainty:
     fitting script fits the coefficients on."""
 
     def __init__(self, vehicle: VehicleModelParameters, sensors: SensorSpec, sheet: DatasheetSpread,
-                 bounds: ValidityBounds, gains: ErrorModelGains) -> None:
+                 bounds: ValidityBounds, gains: ErrorModelGains, unavailable: int = 0) -> None:
         self.vehicle, self.sensors, self.sheet, self.bounds, self.gains = vehicle, sensors, sheet, bounds, gains
+        # a car without a_x cannot see the grade, without a_y the bank: their σ is the road's own
+        self._grade_unseen = bool(unavailable & 1 << INPUT_AX)
+        # without a_x its stand-in is the wheels' acceleration: its error enters the forces it gives
+        self._ax_substitute_std = WHEEL_ACCELERATION_AS_AX_STD_M_S2 if self._grade_unseen else 0.0
+        self._bank_unseen = bool(unavailable & 1 << INPUT_AY)
         v = vehicle
         self._roll_gain = body_angle_gain(v.mass_kg, v.roll_arm_m, v.roll_stiffness_n_m_per_rad)
         self._pitch_gain = body_angle_gain(v.mass_kg, abs(v.pitch_arm_m), v.pitch_stiffness_n_m_per_rad)
@@ -232,6 +247,10 @@ class OutputUncertainty:
                                       + (g.road_per_accel_rad_s2_per_m * ay_road) ** 2)
         out.road_grade_std = math.sqrt((accel_x_std / grav) ** 2 + out.pitch_std ** 2 + road_floor2
                                        + (g.road_per_accel_rad_s2_per_m * ax_road) ** 2)
+        if self._grade_unseen:
+            out.road_grade_std = math.hypot(out.road_grade_std, self.sheet.road_grade_std_rad)
+        if self._bank_unseen:
+            out.road_bank_std = math.hypot(out.road_bank_std, self.sheet.road_bank_std_rad)
         gyro_std = min(g.gyro_calibrated_std_rad_s if blocks.gyros_calibrated else s.gyro_offset_std_rad_s,
                        s.gyro_offset_std_rad_s)
         out.sensor_bias_std = (accel_x_std, gyro_std, gyro_std, gyro_std)
@@ -339,7 +358,22 @@ class OutputUncertainty:
                 share = load / axle_load if axle_load > 1.0 else 0.5
                 fy_std[w] = math.hypot(share * axle_fy_std, g.fy_floor_n)
                 fx_std[w] = math.sqrt(fx_floor2 + fx_relative2 * fx[w] * fx[w])
+        if blocks.fx_split is not None:  # no torques: the acceleration's total, split by slip or layout
+            fx_std = self._split_force_std(out, ax_road, accel_x_std, blocks.fx_split)
         out.fx_std, out.fy_std, out.fz_std = tuple(fx_std), tuple(fy_std), tuple(fz_std)
+
+    def _split_force_std(self, out: EstimatorOutput, ax_road: float, accel_x_std: float,
+                         split: tuple[tuple[float, ...], tuple[float, ...]]) -> list[float]:
+        """σ of F_x,i = s_i T for a car without wheel torques, T = m f_x + drag + …: the total's σ
+        (the mass's spread times f_x, the mass times the a_x offset and the wheel model's error)
+        carried by the wheel's share, and the share's own σ carried by the total."""
+        g = self.gains
+        total = sum(out.fx)
+        accel_std = math.hypot(accel_x_std, self._ax_substitute_std)
+        total_std = math.sqrt((out.mass_std * ax_road) ** 2 + (out.mass * accel_std) ** 2
+                              + (g.fx_relative * total) ** 2 + (2.0 * g.fx_floor_n) ** 2)
+        shares, share_std = split
+        return [math.hypot(share * total_std, std * total) for share, std in zip(shares, share_std)]
 
     def _flags(self, out: EstimatorOutput) -> None:
         """Each flag: the block's gates, and the 99 % interval within the declared bound."""

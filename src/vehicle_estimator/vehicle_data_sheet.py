@@ -67,6 +67,15 @@ class VehicleModelParameters:
     imu_mounting_roll_rad: float = 0.0
     imu_mounting_pitch_rad: float = 0.0
     imu_mounting_yaw_rad: float = 0.0
+    # 1σ of each mounting angle as the user knows it: a fixed sensor cluster's ±0.5° (a bracket ~1°,
+    # a phone in a windshield holder ~3°). The online alignment (``imu_alignment``) starts from it,
+    # and what it leaves open enters the σ of the body and road angles.
+    imu_mounting_angle_std_rad: float = 0.005
+    # How the wheels share the total longitudinal force where no wheel torque is measured
+    # (``LongitudinalForceFromAcceleration``): the front axle's share of the drive (0 rear drive,
+    # 1 front drive) and of the brakes (the brake balance).
+    drive_front_share: float = 0.5
+    brake_front_share: float = 0.65
 
     RANGES = (
         ("mass_kg", 100.0, 20000.0),
@@ -96,6 +105,9 @@ class VehicleModelParameters:
         ("imu_mounting_roll_rad", -math.pi / 2, math.pi / 2),
         ("imu_mounting_pitch_rad", -math.pi / 2, math.pi / 2),
         ("imu_mounting_yaw_rad", -math.pi, math.pi),
+        ("imu_mounting_angle_std_rad", 0.0, 0.5),
+        ("drive_front_share", 0.0, 1.0),
+        ("brake_front_share", 0.0, 1.0),
     )
 
     def __post_init__(self) -> None:

@@ -28,8 +28,9 @@ import numpy as np
 
 from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
+from vehicle_plant.driver import DriverParameters
 from vehicle_plant.maneuvers import TRACTION_CONTROL_SLIP, Maneuver
-from vehicle_plant.parameters import TIRE_FAMILIES, VEHICLES, VehicleParameters
+from vehicle_plant.parameters import DRIVE_FRONT_SHARE, TIRE_FAMILIES, VEHICLES, VehicleParameters
 from vehicle_plant.sensors import SensorParameters
 
 __all__ = ["World", "draw_world", "datasheet", "draw_sensors", "draw_datasheet"]
@@ -77,6 +78,7 @@ def datasheet(v: VehicleParameters) -> VehicleModelParameters:
         effective_radius_m=v.effective_radius_m, wheel_inertia_kg_m2=v.wheel_inertia_kg_m2,
         drag_area_m2=v.drag_area_m2, air_density_kg_m3=v.air_density_kg_m3,
         rolling_resistance_coefficient=v.rolling_resistance, steering_ratio=v.steering_ratio,
+        drive_front_share=DRIVE_FRONT_SHARE[v.name], brake_front_share=DriverParameters().brake_front_share,
     )
 
 

@@ -91,3 +91,29 @@ def test_specific_force_from_tires_analytic_cases():
     grade = math.radians(5.0)
     climbing = specific_force_from_tires(v, [m * G * math.sin(grade) / 4.0] * 4, [0.0] * 4, 0.0, 0.0, m)
     assert climbing == pytest.approx(G * math.sin(grade))
+
+
+def test_without_torques_the_total_is_the_measured_acceleration_split_by_the_layout():
+    from vehicle_estimator.longitudinal_force_observer import LongitudinalForceFromAcceleration
+    from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
+
+    vehicle = VehicleModelParameters(drive_front_share=0.0, brake_front_share=0.7, drag_area_m2=0.0)
+    block = LongitudinalForceFromAcceleration(vehicle)
+    fz = (4000.0, 4000.0, 4000.0, 4000.0)
+    wheels = (20.0, 20.0, 20.0, 20.0)  # no slip seen
+    drive = block.step(2.0, (0.0,) * 4, 0.0, 20.0, 1500.0, fz, wheels, 0.005)
+    assert sum(drive) == pytest.approx(3000.0) and drive[0] == drive[1] == pytest.approx(0.0, abs=0.01)
+    brake = block.step(-5.0, (0.0,) * 4, 0.0, 20.0, 1500.0, fz, wheels, 0.005)
+    assert brake[0] + brake[1] == pytest.approx(0.7 * -7500.0)
+
+
+def test_without_torques_a_visible_slip_splits_the_force():
+    from vehicle_estimator.longitudinal_force_observer import LongitudinalForceFromAcceleration
+    from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
+
+    block = LongitudinalForceFromAcceleration(VehicleModelParameters(brake_front_share=0.5, drag_area_m2=0.0))
+    fz = (4000.0,) * 4
+    for _ in range(200):  # braking at 6 m/s² on the front wheels only: they slip 4 %, the rear none
+        forces = block.step(-6.0, (0.0,) * 4, 0.0, 20.0, 1500.0, fz, (19.2, 19.2, 20.0, 20.0), 0.005)
+    assert (forces[0] + forces[1]) / sum(forces) > 0.95
+    assert max(block.share_std) > 0.0

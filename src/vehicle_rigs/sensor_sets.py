@@ -1,0 +1,38 @@
+"""Named sensor sets of real cars, as estimator parameter overrides (``<input>_available``).
+
+- ``full``: every input (the catalogue's IMU, wheel speeds and torques, steering);
+- ``no_torque``: no wheel torques (most CAN logs);
+- ``can_only``: wheel speeds, steering, yaw rate and a_y (an older stability-control cluster on CAN:
+  no a_x, a_z, roll or pitch rate, no torques);
+- ``no_body_rates``: no roll or pitch rate.
+
+The plant still produces every channel; the estimator is told which it lacks and must ignore the
+rest whatever values arrive.
+"""
+
+from __future__ import annotations
+
+from vehicle_estimator.interface import INPUT_AX, INPUT_AZ, INPUT_NAMES, INPUT_PITCH_RATE, INPUT_ROLL_RATE, INPUT_TORQUE
+from vehicle_estimator.sensor_set import AVAILABLE_SUFFIX
+
+__all__ = ["SENSOR_SETS", "sensor_set_overrides"]
+
+_TORQUES = tuple(INPUT_NAMES[i] for i in INPUT_TORQUE)
+_BODY_RATES = (INPUT_NAMES[INPUT_ROLL_RATE], INPUT_NAMES[INPUT_PITCH_RATE])
+_LACKS: dict[str, tuple[str, ...]] = {
+    "full": (),
+    "no_torque": _TORQUES,
+    "can_only": (INPUT_NAMES[INPUT_AX], INPUT_NAMES[INPUT_AZ], *_BODY_RATES, *_TORQUES),
+    "no_body_rates": _BODY_RATES,
+}
+
+
+def sensor_set_overrides(lacks: tuple[str, ...]) -> dict[str, bool]:
+    """The ``<input>_available`` parameters of a car that lacks the inputs ``lacks``."""
+    unknown = [name for name in lacks if name not in INPUT_NAMES]
+    if unknown:
+        raise ValueError(f"no estimator input {', '.join(unknown)}")
+    return {f"{name}{AVAILABLE_SUFFIX}": False for name in lacks}
+
+
+SENSOR_SETS: dict[str, dict[str, bool]] = {name: sensor_set_overrides(lacks) for name, lacks in _LACKS.items()}
