@@ -87,6 +87,8 @@ class EstimatorOutput:
     road_friction_valid: bool = False
     # Identified sensor biases: a_x [m/s²], roll, pitch, yaw gyro [rad/s] (interface: accel_bias_x …).
     sensor_biases: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    # The IMU's mounting angles, roll, pitch, yaw [rad]: told plus learnt (interface: imu_mounting_roll …)
+    imu_mounting: tuple[float, float, float] = (0.0, 0.0, 0.0)
     # 1σ of each estimate, in its unit (``uncertainty``; interface: <output>_std)
     vx_std: float = 0.0
     vy_std: float = 0.0
@@ -101,6 +103,7 @@ class EstimatorOutput:
     road_friction_std: float = 0.0
     cornering_stiffness_std: tuple[float, float] = (0.0, 0.0)
     sensor_bias_std: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    imu_mounting_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def values(self) -> dict[str, float | int | bool]:
         """The interface's output names (``interface.OUTPUTS``) → values, in the table's order."""

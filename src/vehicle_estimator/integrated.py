@@ -42,9 +42,21 @@ from dataclasses import dataclass
 from .cornering_stiffness import CorneringStiffnessIdentification
 from .estimator_io import EstimatorOutput, SensorSample, imu_sample
 from .estimator_parameters import EstimatorParameters, static_wheel_loads
-from .fault_substitution import AY, LATERAL, PITCH_RATE, ROLL_RATE, YAW_RATE, LateralFaultRecovery, substitute_inputs
+from .fault_substitution import (
+    AX,
+    AY,
+    AZ,
+    LATERAL,
+    PITCH_RATE,
+    ROLL_RATE,
+    STEERING,
+    YAW_RATE,
+    LateralFaultRecovery,
+    substitute_inputs,
+)
 from .filters import LowPass
 from .gyro_calibration import StandstillGyroCalibration
+from .imu_alignment import ImuAlignment
 from .imu_mounting import ImuMountCorrection
 from .input_guard import ACCELEROMETER, GYROSCOPE, InputGuard
 from .interface import (
@@ -71,7 +83,7 @@ from .roll_pitch_observer import BodyAngleInputs, RollPitchObserver
 from .sensor_health import PlausibilityInputs, SensorHealthMonitor
 from .single_track_reference import SingleTrackReference
 from .step_bus import BUS_FIELDS, StepBus
-from .uncertainty import OutputUncertainty
+from .uncertainty import OutputUncertainty, body_angle_gain
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
 __all__ = ["IntegratedEstimator", "EstimatorParameters", "SensorSample", "EstimatorOutput", "Stage", "COMPOSITION",
@@ -123,6 +135,8 @@ COMPOSITION: tuple[Stage, ...] = (
           ("inputs", "imu", "accel_body", "invalid_inputs", "guard_wheel_usable"),
           ("implausible", "health_implausible", "noisy", "bad", "wheel_usable", "rear_wheel_yaw_rate",
            "wheel_acceleration")),
+    Stage("imu_alignment", ("imu_alignment",), ("roll", "pitch", "vx"), ("inputs", "imu", "bad", "accel_body"),
+          ("mounting_angles", "mounting_std")),
     Stage("substitution", ("single_track", "lateral_recovery"),
           ("roll", "pitch", "vx", "vy", "mass", "fx", "fy", "road_bank", "road_grade", "cornering_identified",
            "friction_mu", "model_rates"),
@@ -148,13 +162,15 @@ COMPOSITION: tuple[Stage, ...] = (
            "road_friction_std", "fy_std"),
           ("imu_used", "ay_road", "delta", "wheel_speeds", "bad", "model_vy_change"),
           ("vy",), ("vy",)),
-    Stage("road_angles", ("road",), ("wheel_valid", "anchored_s", "wheels_agree_s", "roll", "pitch", "vx", "vy"),
+    Stage("road_angles", ("road",),
+          ("wheel_valid", "anchored_s", "wheels_agree_s", "roll", "pitch", "vx", "vy"),
           ("imu_used", "standing", "bad", "wheels_agree", "body_gyro_biases", "body_rates"),
           ("road_bank", "road_grade", "bank_steady", "grade_steady", "road_quiet", "anchored_s", "wheels_agree_s"),
           ("road_bank", "road_grade")),
-    Stage("mass", ("mass_identification",), ("accel_bias", "pitch", "vx", "fx"),
+    Stage("mass", ("mass_identification",), ("accel_bias", "pitch", "vx", "fx", "bias_identified_s"),
           ("mass_reopens", "bad", "imu_used", "ax_road", "ay_road", "delta", "gripping_count"),
-          ("mass", "mass_converged", "accel_bias", "mass_identified", "bias_identified", "mass_covariance_std"),
+          ("mass", "mass_converged", "accel_bias", "mass_identified", "bias_identified", "bias_identified_s",
+           "mass_covariance_std"),
           ("mass",)),
     Stage("tires_and_road", ("cornering_stiffness", "road_friction"), ("velocity_settled", "fy_std",
                                                                        "cornering_prior_std"),
@@ -171,7 +187,7 @@ COMPOSITION: tuple[Stage, ...] = (
            "imu_used", "ax_road", "ay_road", "unexplained_rates", "vx_variance", "axle_force_std", "yaw_moment_force",
            "mass_identified", "load_may_change", "mass_covariance_std", "bias_identified", "cornering_prior_std",
            "cornering_terms", "friction_identified", "friction_spread", "friction_model_std", "friction_age_s",
-           "gyros_calibrated", "trim_moments", "fx_split"),
+           "gyros_calibrated", "trim_moments", "fx_split", "mounting_angles", "mounting_std", "bias_identified_s"),
           ("fy_std", "road_friction_std")),
 )
 
@@ -265,6 +281,10 @@ class IntegratedEstimator:
         self.standstill = StandstillDetector()
         self.imu_mount = ImuMountCorrection((v.imu_position_x_m, v.imu_position_y_m, v.imu_position_z_m),
                                             (v.imu_mounting_roll_rad, v.imu_mounting_pitch_rad, v.imu_mounting_yaw_rad))
+        self.imu_alignment = ImuAlignment(v.imu_mounting_angle_std_rad,
+                                          body_angle_gain(v.mass_kg, v.roll_arm_m, v.roll_stiffness_n_m_per_rad),
+                                          body_angle_gain(v.mass_kg, abs(v.pitch_arm_m), v.pitch_stiffness_n_m_per_rad))
+        self._told_mounting = (v.imu_mounting_roll_rad, v.imu_mounting_pitch_rad, v.imu_mounting_yaw_rad)
         self.roll_pitch = RollPitchObserver(v, p.roll, p.pitch)
         self.longitudinal_force = (LongitudinalForceObserver(v, p.longitudinal_force) if torques
                                    else LongitudinalForceFromAcceleration(v))
@@ -411,6 +431,32 @@ class IntegratedEstimator:
         now.wheel_usable = (not bad & fl, not bad & fr, not bad & rl, not bad & rr)
         now.rear_wheel_yaw_rate = health.yaw_rate_substitute
         now.wheel_acceleration = health.wheel_acceleration
+
+    def _imu_alignment(self, now: StepBus, last: StepBus, dt: float) -> None:
+        """The mounting angles the accelerometer reveals about the told ones (``imu_alignment``),
+        against the last body angles: outputs, with their σ, that a user types in as
+        ``imu_mounting_*_rad`` for the next drive. The estimator does not act on them:
+
+        - turning the readings by angles that move as they are learnt moves a_x and a_y under
+          observers that have absorbed their offsets (the road angles, v̂_y's bank held through
+          a maneuver); on three of the tuning set's logger-mounted slaloms (M3, worlds 101–103)
+          the bank's 2σ coverage fell to 0.57 from 0.84;
+        - splitting the grade's sum g(γ + θ_m) by the θ̂_m from a_z misled on a real car: on the
+          comma2k19 RAV4 log the a_z slope reads θ̂_m = −3.4° ± 1.5° (its 10 s windows agreeing)
+          while the grade's offset against the reference says +4°; a road's vertical geometry and
+          a phone holder's sway read like a mounting in a_z.
+
+        So the σ of the body and road angles carries the data sheet's mounting σ whole."""
+        bad = now.bad
+        delta = 0.0 if bad & STEERING else now.inputs[INPUT_STEERING] / self.params.vehicle.steering_ratio
+        now.mounting_angles = self.imu_alignment.step(now.accel_body, last.roll, last.pitch, last.vx,
+                                                      now.imu.yaw_rate, delta,
+                                                      (not bad & AX, not bad & AY, not bad & AZ), dt)
+        self._publish_imu_alignment(now)
+
+    def _publish_imu_alignment(self, bus: StepBus) -> None:
+        alignment = self.imu_alignment
+        bus.mounting_angles, bus.mounting_std = alignment.angles, alignment.angle_std
 
     def _substitution(self, now: StepBus, last: StepBus, dt: float) -> None:
         """The IMU and the road-wheel angle with every bad channel replaced by its stand-in
@@ -564,6 +610,7 @@ class IntegratedEstimator:
                                            imu.yaw_rate, now.delta, last.vx, last.fx, dt,
                                            gripping_wheels=now.gripping_count, pitch_rate=imu.pitch_rate)
         self._publish_mass(now)
+        now.bias_identified_s = last.bias_identified_s + dt if now.bias_identified else 0.0
 
     def _publish_mass(self, bus: StepBus) -> None:
         identification = self.mass_identification
@@ -614,7 +661,8 @@ class IntegratedEstimator:
             estimate_degraded=bool(now.bad & ~self._unavailable), cornering_stiffness=now.cornering_stiffness,
             cornering_stiffness_valid=now.cornering_stiffness_valid, road_friction=now.road_friction,
             road_friction_valid=now.road_friction_valid,
-            sensor_biases=(last.accel_bias, p_bias + roll_gyro_bias, q_bias + pitch_gyro_bias, r_bias))
+            sensor_biases=(last.accel_bias, p_bias + roll_gyro_bias, q_bias + pitch_gyro_bias, r_bias),
+            imu_mounting=_told_plus_learnt(self._told_mounting, now.mounting_angles))
         self._finite_or_recover(out, now, last)
         roll_unexplained, pitch_unexplained = now.unexplained_rates
         out = self.output = self.uncertainty.step(out, now.ax_road, now.ay_road,
@@ -662,3 +710,9 @@ def _load_estimates(bus: StepBus, output: EstimatorOutput) -> None:
     """The estimates ``output`` holds, as the next step reads them of its last one."""
     for name in _OUTPUT_ESTIMATES:
         setattr(bus, name, getattr(output, name))
+
+
+def _told_plus_learnt(told: tuple[float, float, float],
+                      learnt: tuple[float, float, float]) -> tuple[float, float, float]:
+    """The mounting angles: the data sheet's plus the small ones learnt about them (to first order)."""
+    return told[0] + learnt[0], told[1] + learnt[1], told[2] + learnt[2]

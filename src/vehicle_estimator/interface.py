@@ -128,6 +128,10 @@ def _outputs() -> tuple[Signal, ...]:
                   "plus the pitch observer's bias state, learnt while driving)"),
                  ("gyro_bias_yaw", "rad/s", "deg/s", "identified yaw-rate gyro bias (standstill calibration)"),
              ))]
+    rows += [real(f"imu_mounting_{axis}", "rad", f"IMU mounting {axis} (yaw, then pitch, then roll, as "
+                  "imu_mounting_*_rad): the data sheet's plus what the online alignment learnt", "deg", truth="",
+                  scored_as=None, plot=None, field="imu_mounting", wheel=i)
+             for i, axis in enumerate(("roll", "pitch", "yaw"))]
     rows += [Signal("input_fault", "output", "Integer", "1",
                     f"bit mask of faulty inputs: bit i (0-14) input i not finite, out of its range or a spike, "
                     f"bit i+{FROZEN_SHIFT} input i frozen or stale; inputs in interface order", start=0,

@@ -117,10 +117,15 @@ class MassIdentification:
         self.vehicle = vehicle
         self.gains = g = gains or MassIdentificationGains()
         m0 = vehicle.mass_kg
+        # The intercept is the a_x channel's whole offset: the accelerometer's and g θ_m of a
+        # mounting pitch the data sheet leaves open (σ ``imu_mounting_angle_std_rad``), which
+        # widens its prior and its bound (three σ of the mounting beyond the accelerometer's).
+        mounting = vehicle.imu_mounting_angle_std_rad
+        self._intercept_prior = g.initial_covariance_grade + mounting * mounting
+        limit = g.max_bias_m_s2 / GRAVITY_M_S2 + 3.0 * mounting
         self.rls = RecursiveLeastSquares2(
             (1.0 / m0, 0.0), 1.0, g.forgetting,
-            theta_min=(1.0 / (g.max_ratio * m0), -g.max_bias_m_s2 / GRAVITY_M_S2),
-            theta_max=(1.0 / (g.min_ratio * m0), g.max_bias_m_s2 / GRAVITY_M_S2))
+            theta_min=(1.0 / (g.max_ratio * m0), -limit), theta_max=(1.0 / (g.min_ratio * m0), limit))
         self.yaw_accel = FilteredDerivative(g.yaw_accel_filter_s)
         self.force_trend = LowPass(1.0 / (2.0 * math.pi * g.transient_time_constant_s))
         self.accel_trend = LowPass(1.0 / (2.0 * math.pi * g.transient_time_constant_s))
@@ -132,7 +137,7 @@ class MassIdentification:
     def reset(self) -> None:
         g = self.gains
         self.rls.reset()
-        self.rls.p11, self.rls.p22 = g.initial_covariance_inverse_mass_per_kg2, g.initial_covariance_grade
+        self.rls.p11, self.rls.p22 = g.initial_covariance_inverse_mass_per_kg2, self._intercept_prior
         self.yaw_accel.reset()
         self.force_trend.reset()
         self.accel_trend.reset()

@@ -55,6 +55,9 @@ class StepBus:
     # COG; the standstill gyro biases (roll, pitch, yaw) [rad/s]; calibrated at least once
     imu: ImuSample = ImuSample()
     accel_body: Sequence[float] = (0.0, 0.0, 0.0)  # the accelerometer turned into body axes, at the IMU
+    # the online alignment: the learnt mounting angles about the told ones, roll, pitch, yaw, and their σ [rad]
+    mounting_angles: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mounting_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
     gyro_biases: Sequence[float] = (0.0, 0.0, 0.0)
     gyros_calibrated: bool = False
     # plausibility tests: inputs the others contradict, noisy inputs, every input to substitute
@@ -121,6 +124,7 @@ class StepBus:
     accel_bias: float = 0.0
     mass_identified: bool = False
     bias_identified: bool = False
+    bias_identified_s: float = 0.0  # how long it has been identified [s]
     mass_covariance_std: tuple[float, float] = (0.0, 0.0)
     # cornering stiffness and road friction (identified once v_x has settled on the wheels)
     velocity_settled: bool = False

@@ -48,6 +48,13 @@ CONFIDENCE_99 = 2.576  # two-sided 99 % quantile of the normal distribution
 # lag behind the body's jerk and the toothed wheels' timing noise (chosen on the tuning set: CAN-only
 # runs' F_x 2σ coverage 0.90, ``benchmarks/bench_sensor_sets.py --set tuning``)
 WHEEL_ACCELERATION_AS_AX_STD_M_S2 = 0.3
+# How fast the grade settles once the a_x offset it held is identified and taken out: the grade
+# observer's correction acts on quiet road only (chosen on the tuning set's logger-mounted M1
+# worlds, whose grade took 15–25 s to shed a 0.05 rad offset)
+GRADE_SETTLE_S = 15.0
+# The heading a maneuver turns the car through between quiet stretches of road, over which the
+# bank observer integrates the frame's roll rate (chosen on the tuning set's logger-mounted slaloms)
+HEADING_SWING_RAD = 0.5
 
 
 @dataclass(frozen=True)
@@ -180,6 +187,7 @@ class BlockStates(Protocol):
     load_may_change: bool  # stood long enough for a load change (the composition's standstill)
     mass_covariance_std: tuple[float, float]  # MassIdentification.covariance_std() [kg, m/s²]
     bias_identified: bool  # MassIdentification.bias_identified
+    bias_identified_s: float  # for how long [s]
     cornering_prior_std: tuple[float, float]  # CorneringStiffnessIdentification.prior_std() [N/rad]
     # (covariance_relative_std(), attenuation, unexplained_share) once ``in_use``, else None
     cornering_terms: tuple[tuple[float, float], tuple[float, ...], float] | None
@@ -191,6 +199,7 @@ class BlockStates(Protocol):
     trim_moments: tuple[float, float]  # RollPitchObserver.trim_moments [N m]
     # LongitudinalForceFromAcceleration's (shares, share σ) for a car without torques, else None
     fx_split: tuple[tuple[float, ...], tuple[float, ...]] | None
+    mounting_std: tuple[float, float, float]  # ImuAlignment.angle_std [rad]
 
 
 class OutputUncertainty:
@@ -220,6 +229,14 @@ class OutputUncertainty:
         self._tracks = (v.track_front_m, v.track_rear_m)
         self._half_height_per_wheelbase = v.cog_height_m / (2.0 * wheelbase)
         self.record_terms = False
+        # the a_y channel's and the road-plane a_x's total offsets, set each step
+        self._accel_y_std = self._road_accel_x_std = sensors.accel_offset_std_m_s2
+        self._mounting_std = vehicle.imu_mounting_angle_std_rad
+        # the a_x channel's whole offset before the mass identification finds it [m/s²]
+        self._unidentified_x_std = math.hypot(sensors.accel_offset_std_m_s2, GRAVITY_M_S2 * self._mounting_std)
+        # a roll gyro pitched by θ_m reads −θ_m ψ̇: the bank integrates θ_m times the heading turned
+        # between quiet stretches of road
+        self._bank_gyro_std = self._mounting_std * HEADING_SWING_RAD
         self.reset()
 
     def reset(self) -> None:
@@ -232,18 +249,34 @@ class OutputUncertainty:
         road turning the body — and the yaw rate) and the blocks' states; ``out``'s flags
         enter as the blocks' own gates and can only be made stricter."""
         s, g = self.sensors, self.gains
-        # the a_x offset is the mass RLS's intercept once identified, else the data sheet's
-        accel_x_std = s.accel_offset_std_m_s2
-        if blocks.bias_identified:
-            accel_x_std = min(accel_x_std, g.mass_covariance_scale * blocks.mass_covariance_std[1])
+        grav = GRAVITY_M_S2
+        # The a_x channel's total offset: the accelerometer's and g times the mounting pitch — a_x
+        # reads f_x − θ_m g, so a_x − v̇_x sees the sum g(γ + θ_m) and cannot split it — until the
+        # mass RLS has identified the two together as its intercept. Likewise a_y's: its offset
+        # and g φ_m, which a constant bank reads alike, and the cross-couplings ψ_m a_x, ψ_m a_y.
+        # The mounting angles the data sheet leaves open, σ_m each (``imu_mounting_angle_std_rad``;
+        # the online alignment reports what it learns, but the readings are not turned by it and
+        # the road angles are not split by it: ``integrated._imu_alignment``).
+        mount_std = self._mounting_std
+        offset_x_std = s.accel_offset_std_m_s2
+        if blocks.bias_identified:  # the intercept holds g θ_m too
+            offset_x_std = min(offset_x_std, g.mass_covariance_scale * blocks.mass_covariance_std[1])
+            # the grade the offset had moved settles on the identified one at the grade observer's pace
+            settling = self._unidentified_x_std * math.exp(-blocks.bias_identified_s / GRADE_SETTLE_S)
+            accel_x_std = quadrature(offset_x_std, ay_road * mount_std, settling)
+        else:
+            accel_x_std = quadrature(offset_x_std, grav * mount_std, ay_road * mount_std)
+        self._road_accel_x_std = accel_x_std
+        self._accel_y_std = quadrature(s.accel_offset_std_m_s2, grav * mount_std, ax_road * mount_std)
+        out.imu_mounting_std = blocks.mounting_std
         self._motion(out, ax_road, ay_road, rates, blocks.vx_variance, accel_x_std)
         self._identified(out, blocks)
         self._forces(out, ax_road, ay_road, blocks, accel_x_std)
-        grav = GRAVITY_M_S2
         # road angles: the offsets over g (a constant offset and a constant road angle give the
         # same readings), the body angle they are taken relative to, and the observers' own error
         road_floor2 = g.road_floor_rad ** 2
-        out.road_bank_std = math.sqrt((s.accel_offset_std_m_s2 / grav) ** 2 + out.roll_std ** 2 + road_floor2
+        out.road_bank_std = math.sqrt((self._accel_y_std / grav) ** 2 + out.roll_std ** 2 + road_floor2
+                                      + self._bank_gyro_std ** 2
                                       + (g.road_per_accel_rad_s2_per_m * ay_road) ** 2)
         out.road_grade_std = math.sqrt((accel_x_std / grav) ** 2 + out.pitch_std ** 2 + road_floor2
                                        + (g.road_per_accel_rad_s2_per_m * ax_road) ** 2)
@@ -253,7 +286,7 @@ class OutputUncertainty:
             out.road_bank_std = math.hypot(out.road_bank_std, self.sheet.road_bank_std_rad)
         gyro_std = min(g.gyro_calibrated_std_rad_s if blocks.gyros_calibrated else s.gyro_offset_std_rad_s,
                        s.gyro_offset_std_rad_s)
-        out.sensor_bias_std = (accel_x_std, gyro_std, gyro_std, gyro_std)
+        out.sensor_bias_std = (offset_x_std, gyro_std, gyro_std, gyro_std)
         if self.record_terms:
             self.terms = self._terms(out, ax_road, ay_road, rates, blocks, accel_x_std)
         self._flags(out)
@@ -275,7 +308,7 @@ class OutputUncertainty:
         # roll and pitch: the model's steady gain (Eq. 3-5) times the offsets, the data sheet's
         # stiffness and COG height on the angle, and the gyro rate the body model cannot explain
         # (a road turning the body, which the observer follows only through its correction)
-        roll_offset = self.sensors.accel_offset_std_m_s2 * self._roll_gain
+        roll_offset = self._accel_y_std * self._roll_gain
         roll_sheet = self._roll_relative * out.roll
         out.roll_std = math.sqrt(roll_offset * roll_offset + roll_sheet * roll_sheet + g.roll_floor_rad ** 2
                                  + (g.roll_per_unexplained_rate_s * rates[0]) ** 2)
@@ -324,7 +357,7 @@ class OutputUncertainty:
         g = self.gains
         mass = out.mass
         mass_relative = out.mass_std / mass if mass > 0.0 else 1.0
-        accel_y_std = self.sensors.accel_offset_std_m_s2
+        accel_y_std = self._accel_y_std
         abs_ax, abs_ay = abs(ax_road), abs(ay_road)
         longitudinal = mass * abs_ax * self._half_height_per_wheelbase  # load transfer per wheel
         longitudinal_offset = mass * accel_x_std * self._half_height_per_wheelbase
@@ -391,10 +424,10 @@ class OutputUncertainty:
                blocks: BlockStates, accel_x_std: float) -> dict[str, tuple | None]:
         """Per output (fixed variance, features, their ``ErrorModelGains`` names): the models above
         with the empirical coefficients taken out."""
-        s, d, g = self.sensors, self.sheet, self.gains
+        d, g = self.sheet, self.gains
         grav, mass = GRAVITY_M_S2, out.mass
         abs_ax, abs_ay = abs(ax_road), abs(ay_road)
-        accel_y_std = s.accel_offset_std_m_s2
+        accel_y_std = self._accel_y_std
         roll_fixed = (accel_y_std * self._roll_gain) ** 2 + (self._roll_relative * out.roll) ** 2
         pitch_fixed = (accel_x_std * self._pitch_gain) ** 2 + (self._pitch_relative * out.pitch) ** 2
         mass_rls = blocks.mass_covariance_std[0]
@@ -415,7 +448,7 @@ class OutputUncertainty:
             if rls_reported else None,
             "road_bank": ((accel_y_std / grav) ** 2 + out.roll_std ** 2, (1.0, abs_ay),
                           ("road_floor_rad", "road_per_accel_rad_s2_per_m")),
-            "road_grade": ((accel_x_std / grav) ** 2 + out.pitch_std ** 2, (1.0, abs_ax),
+            "road_grade": ((self._road_accel_x_std / grav) ** 2 + out.pitch_std ** 2, (1.0, abs_ax),
                            ("road_floor_rad", "road_per_accel_rad_s2_per_m")),
             "road_friction": (blocks.friction_spread ** 2 + blocks.friction_model_std ** 2,
                               (1.0, min(blocks.friction_age_s, 1e3)), ("friction_floor", "friction_per_s"))

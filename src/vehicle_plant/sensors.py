@@ -128,6 +128,11 @@ class SensorModel:
         self._last_rate = tuple(truth.angular_rate)
         self._mount = _mounting(p) if p.enabled else None
         self.measurement = self._ideal(truth)
+        if self._mount is not None:
+            # The first sample has no noise and no bias, but is read in the sensor's own axes at
+            # its mounting position like every other (ω̇ = 0: the last rate is this one).
+            f, w = self._mounted(truth.specific_force, truth.angular_rate, 1.0)
+            self.measurement.update(zip(MEASUREMENT_NAMES, (*f, *w)))
         self._history: deque[tuple[float, dict[str, float]]] = deque([(0.0, self.measurement)])
 
     def _ideal(self, truth: VehicleTruth) -> dict[str, float]:

@@ -22,6 +22,7 @@ import numpy as np
 
 from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.parameter_names import flat_parameters
+from vehicle_estimator.vehicle_data_sheet import WHEELS
 from vehicle_plant.maneuvers import MANEUVERS
 
 from .calibration import flag_reliability, output_calibration, validity_bounds
@@ -38,7 +39,8 @@ __all__ = ["FMU_FILES", "RunSpec", "Campaign", "execute_run", "fmu_digest", "sim
 FMU_FILES = ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFmu.fmu")
 
 
-_ADDED_FIELDS = ("payload", "score_window_s", "faults")  # left out of the digest while unset: older results stay valid
+# left out of the digest while unset: older results stay valid
+_ADDED_FIELDS = ("payload", "score_window_s", "faults", "sensor_set", "mounting")
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,8 @@ class RunSpec:
     # Sensor faults injected between the plant and the estimator: each
     # (channel, kind, start_s, duration_s, magnitude or None), see fault_injection.Fault.
     faults: tuple[tuple, ...] | None = None
+    sensor_set: str | None = None  # the car's sensor set (vehicle_rigs.sensor_sets; None: every input)
+    mounting: str | None = None  # how its IMU is mounted (vehicle_rigs.worlds.MOUNTINGS; None: as drawn)
 
     def fault_list(self) -> tuple:
         from .fault_injection import Fault
@@ -77,6 +81,7 @@ class RunSpec:
             parts.append(f"t{self.score_window_s[0]:g}-{self.score_window_s[1]:g}")
         if self.faults:
             parts.append("+".join(f.label() for f in self.fault_list()))
+        parts += [p for p in (self.sensor_set, self.mounting) if p not in (None, "full", "cluster")]
         return "_".join(p for p in parts if p)
 
 
@@ -163,6 +168,13 @@ def score_into(row: dict, spec: RunSpec, maneuver, drawn: dict, result: dict[str
                bank_steady_error_deg=s.bank_steady_error_deg, grade_steady_error_deg=s.grade_steady_error_deg,
                bank_settle_s=s.bank_settle_s, grade_settle_s=s.grade_settle_s,
                bank_rms_deg=_rms_deg(result, "road_bank"), grade_rms_deg=_rms_deg(result, "road_grade"))
+    row["fx_total_nrms"] = _total_fx_nrms(result)
+    if "imu_roll_rad" in drawn:  # the mounting learnt against the plant's: final error and its σ [deg]
+        for axis in ("roll", "pitch", "yaw"):
+            learnt = result.get(f"estimator.imu_mounting_{axis}")
+            if learnt is not None:
+                row[f"mounting_{axis}_error_deg"] = math.degrees(float(learnt[-1]) - drawn[f"imu_{axis}_rad"])
+                row[f"mounting_{axis}_std_deg"] = math.degrees(float(result[f"estimator.imu_mounting_{axis}_std"][-1]))
     row["calibration"] = output_calibration(result)
     row["flags"] = flag_reliability(result, validity_bounds(dict(spec.estimator_overrides)))
     row["error"] = None
@@ -198,7 +210,20 @@ def run_setup(spec: RunSpec) -> tuple:
             from .worlds import datasheet
 
             params = replace(params, vehicle=datasheet(VEHICLES[spec.vehicle]))
+    if spec.mounting is not None:
+        from .worlds import mounted
+
+        seed = spec.world_seed if spec.world_seed is not None else maneuver.sensors.seed
+        maneuver, params, angles = mounted(maneuver, params, seed, spec.mounting)
+        drawn = {**drawn, "mounting": spec.mounting, **angles}
     flat = flat_parameters(params)
+    if spec.sensor_set is not None:
+        from .sensor_sets import SENSOR_SETS
+
+        if spec.sensor_set not in SENSOR_SETS:
+            raise ValueError(f"unknown sensor set {spec.sensor_set!r}; known: {', '.join(SENSOR_SETS)}")
+        flat.update(SENSOR_SETS[spec.sensor_set])
+        drawn = {**drawn, "sensor_set": spec.sensor_set}
     for key, value in spec.estimator_overrides:
         if key not in flat:
             raise ValueError(f"unknown estimator parameter {key!r}")
@@ -231,6 +256,13 @@ def _clean_result(spec: RunSpec, fmu_dir: Path, digest: str, timeout_s: float | 
             _CLEAN_CACHE.pop(next(iter(_CLEAN_CACHE)))
         _CLEAN_CACHE[key] = simulate(spec, fmu_dir, timeout_s)[2]
     return _CLEAN_CACHE[key]
+
+
+def _total_fx_nrms(result: dict) -> float:
+    """NRMS of the four wheels' F_x summed (RMS error over max |truth|)."""
+    estimate = sum(result[f"estimator.fx_{w}"] for w in WHEELS)
+    truth = sum(result[f"plant.true_fx_{w}"] for w in WHEELS)
+    return float(np.sqrt(np.mean((estimate - truth) ** 2)) / max(float(np.max(np.abs(truth))), 1e-9))
 
 
 def _rms_deg(result: dict, name: str) -> float:

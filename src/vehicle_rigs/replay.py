@@ -30,6 +30,7 @@ import numpy as np
 
 from vehicle_common.units import SAMPLE_TIME_S
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
+from vehicle_estimator.sensor_set import AVAILABLE_SUFFIX
 
 from .channel_map import PLAUSIBLE_LIMIT, REFERENCE_CHANNELS, ChannelMap, load_channel_map
 from .fmu_runner import FmuInstance
@@ -286,7 +287,14 @@ def replay(log: Path, channels: Path, vehicle: Path, fmu_path: Path, out: Path |
             return 0
         check_writable_folder(folder)
         if inputs.absent:
-            print(f"inputs the car does not have, fed as zeros: {', '.join(inputs.absent)}")
+            print(f"inputs the car does not have, declared unavailable: {', '.join(inputs.absent)}")
+        # the log's missing inputs declared to the FMU (its values are then ignored); the vehicle
+        # file may not claim the car has one the log lacks
+        claimed = [a for a in inputs.absent if parameters.get(f"{a}{AVAILABLE_SUFFIX}") is True]
+        if claimed:
+            raise InputError(f"{vehicle}: {', '.join(f'{a}{AVAILABLE_SUFFIX}' for a in claimed)} = true, but "
+                             f"{channels} lists {'it' if len(claimed) == 1 else 'them'} in absent")
+        parameters = {**parameters, **{f"{a}{AVAILABLE_SUFFIX}": False for a in inputs.absent}}
         try:
             estimates = run_estimator(fmu, parameters, inputs)
         except ValueError as error:  # the FMU refused a data-sheet value at initialisation, naming it

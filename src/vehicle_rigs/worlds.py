@@ -33,7 +33,17 @@ from vehicle_plant.maneuvers import TRACTION_CONTROL_SLIP, Maneuver
 from vehicle_plant.parameters import DRIVE_FRONT_SHARE, TIRE_FAMILIES, VEHICLES, VehicleParameters
 from vehicle_plant.sensors import SensorParameters
 
-__all__ = ["World", "draw_world", "datasheet", "draw_sensors", "draw_datasheet"]
+__all__ = ["World", "draw_world", "datasheet", "draw_sensors", "draw_datasheet", "MOUNTINGS", "mounted"]
+
+# How the IMU is mounted in a world: a fixed sensor cluster (its misalignment the sensor draw's
+# ±0.5°, the user types nothing in), one exactly aligned (the reference a told mounting is
+# compared with), or an aftermarket logger or phone turned by up to ±5° per axis,
+# drawn from its own stream (the world's other draws stay the same), whose user either typed the
+# measured angles in or did not (and says how unsure he is: ``imu_mounting_angle_std_rad``).
+MOUNTINGS = ("cluster", "aligned", "logger_told", "logger_untold")
+LOGGER_MISALIGNMENT_RAD = math.radians(5.0)
+LOGGER_UNTOLD_ANGLE_STD_RAD = 0.05  # ±5° uniform is a 2.9° σ
+_MOUNTING_STREAM = 0x6D6F756E74  # the logger draw's own stream, beside the world's seed
 
 
 @dataclass(frozen=True)
@@ -120,6 +130,30 @@ def draw_datasheet(nominal: VehicleModelParameters, rng: np.random.Generator) ->
         pitch_stiffness_n_m_per_rad=nominal.pitch_stiffness_n_m_per_rad * err(0.15),
         effective_radius_m=nominal.effective_radius_m * err(0.02),
     )
+
+
+def mounted(maneuver: Maneuver, params: EstimatorParameters, seed: int,
+            mounting: str) -> tuple[Maneuver, EstimatorParameters, dict[str, float]]:
+    """``maneuver`` and ``params`` with the IMU mounted as ``mounting`` (``MOUNTINGS``) says, the
+    logger's angles drawn from ``seed``'s own stream; and the drawn angles (roll, pitch, yaw)."""
+    if mounting not in MOUNTINGS:
+        raise ValueError(f"unknown IMU mounting {mounting!r}; known: {', '.join(MOUNTINGS)}")
+    s = maneuver.sensors
+    if mounting == "cluster":
+        return maneuver, params, {"imu_roll_rad": s.imu_misalignment_x_rad, "imu_pitch_rad": s.imu_misalignment_y_rad,
+                                  "imu_yaw_rad": s.imu_misalignment_z_rad}
+    rng = np.random.Generator(np.random.PCG64([seed, _MOUNTING_STREAM]))
+    roll, pitch, yaw = (float(a) for a in rng.uniform(-LOGGER_MISALIGNMENT_RAD, LOGGER_MISALIGNMENT_RAD, 3))
+    if mounting == "aligned":
+        roll = pitch = yaw = 0.0
+    maneuver = replace(maneuver, sensors=replace(s, imu_misalignment_x_rad=roll, imu_misalignment_y_rad=pitch,
+                                                 imu_misalignment_z_rad=yaw))
+    v = params.vehicle
+    if mounting in ("logger_told", "aligned"):
+        v = replace(v, imu_mounting_roll_rad=roll, imu_mounting_pitch_rad=pitch, imu_mounting_yaw_rad=yaw)
+    else:
+        v = replace(v, imu_mounting_angle_std_rad=LOGGER_UNTOLD_ANGLE_STD_RAD)
+    return maneuver, replace(params, vehicle=v), {"imu_roll_rad": roll, "imu_pitch_rad": pitch, "imu_yaw_rad": yaw}
 
 
 def draw_world(base: Maneuver, seed: int, vehicle: str | None = None, tire_family: str | None = None) -> World:

@@ -109,11 +109,26 @@ def test_the_road_angles_never_claim_more_than_the_offsets_allow():
     out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), StepBus())
     assert out.road_bank_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
     assert out.road_grade_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
+    # just found, the grade still holds the offset it had: it settles at the grade observer's pace
     found = StepBus(bias_identified=True, mass_identified=True, mass_covariance_std=(10.0, 0.01))
+    out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), found)
+    assert out.road_grade_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
+    found.bias_identified_s = 100.0
     out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), found)
     assert out.road_bank_std >= spec.accel_offset_std_m_s2 / GRAVITY_M_S2
     assert out.road_grade_std < 0.5 * spec.accel_offset_std_m_s2 / GRAVITY_M_S2
     assert out.sensor_bias_std[0] == pytest.approx(0.01)
+
+
+def test_a_mounting_the_data_sheet_leaves_open_is_in_the_road_angles_sigma():
+    """The sum g(γ + θ_m) is what a_x − v̇_x sees: with a mounting σ_m declared, σ_grade and σ_bank
+    are at least σ_m (until the mass identification has found the a_x channel's whole offset)."""
+    phone = replace(V, imu_mounting_angle_std_rad=0.05)
+    model = OutputUncertainty(phone, SensorSpec(), DatasheetSpread(), ValidityBounds(), ErrorModelGains())
+    out = model.step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), StepBus())
+    assert out.road_grade_std >= 0.05 and out.road_bank_std >= 0.05
+    cluster = _uncertainty().step(EstimatorOutput(mass=V.mass_kg, vx=20.0), 0.0, 0.0, (0.0, 0.0, 0.0), StepBus())
+    assert cluster.road_grade_std < 0.5 * out.road_grade_std
 
 
 def test_the_body_angles_carry_the_offsets_through_the_roll_model():
@@ -123,7 +138,9 @@ def test_the_body_angles_carry_the_offsets_through_the_roll_model():
     gain = body_angle_gain(V.mass_kg, V.roll_arm_m, V.roll_stiffness_n_m_per_rad)
     assert gain == pytest.approx(V.mass_kg * V.roll_arm_m / (V.roll_stiffness_n_m_per_rad
                                                              - V.mass_kg * GRAVITY_M_S2 * V.roll_arm_m))
-    assert out.roll_std == pytest.approx(SensorSpec().accel_offset_std_m_s2 * gain)
+    # the a_y channel's whole offset: the accelerometer's and g times the mounting roll left open
+    offset = math.hypot(SensorSpec().accel_offset_std_m_s2, GRAVITY_M_S2 * V.imu_mounting_angle_std_rad)
+    assert out.roll_std == pytest.approx(offset * gain)
 
 
 def test_the_vertical_forces_carry_the_cog_height():
@@ -134,9 +151,14 @@ def test_the_vertical_forces_carry_the_cog_height():
     out = model.step(EstimatorOutput(mass=V.mass_kg, fz=fz), -8.0, 0.0, (0.0, 0.0, 0.0),
                      StepBus(mass_identified=False))
     transfer = V.mass_kg * 8.0 * V.cog_height_m / (2 * V.wheelbase_m)
-    offset = V.mass_kg * spec.accel_offset_std_m_s2 * V.cog_height_m / (2 * V.wheelbase_m)
+    # the a_x and a_y channels' whole offsets: the accelerometer's, g σ_m of the mounting the data
+    # sheet leaves open, and (a_y) σ_m times a_x
+    mounting = V.imu_mounting_angle_std_rad
+    offset_x = math.hypot(spec.accel_offset_std_m_s2, GRAVITY_M_S2 * mounting)
+    offset_y = math.sqrt(spec.accel_offset_std_m_s2 ** 2 + (GRAVITY_M_S2 * mounting) ** 2 + (8.0 * mounting) ** 2)
+    offset = V.mass_kg * offset_x * V.cog_height_m / (2 * V.wheelbase_m)
     lateral_offset = V.mass_kg * V.cog_to_rear_axle_m / V.wheelbase_m * V.cog_height_m / V.track_front_m
-    lateral_offset *= spec.accel_offset_std_m_s2
+    lateral_offset *= offset_y
     weight = sheet.mass_relative_std * fz[0]
     expected = math.sqrt((sheet.cog_height_relative_std * transfer) ** 2 + weight ** 2 + offset ** 2
                          + lateral_offset ** 2)

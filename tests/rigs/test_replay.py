@@ -6,6 +6,7 @@ key, exit status 2 and nothing written."""
 
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import subprocess
@@ -105,7 +106,8 @@ def test_the_example_replays_and_scores_against_its_reference(fmu_dir, tmp_path)
     out = tmp_path / "rav4"
     done = cli(*replay_args(fmu_dir, out, LOG, MAP, VEHICLE, "--reference", str(REFERENCE), "--plots"))
     assert done.returncode == 0, done.stderr[-2000:]
-    assert "inputs the car does not have, fed as zeros: torque_fl, torque_fr, torque_rl, torque_rr" in done.stdout
+    assert ("inputs the car does not have, declared unavailable: torque_fl, torque_fr, torque_rl, torque_rr"
+            in done.stdout)
     assert "estimates against the reference" in done.stdout and "road_grade" in done.stdout
     import pyarrow.parquet as pq
 
@@ -117,6 +119,18 @@ def test_the_example_replays_and_scores_against_its_reference(fmu_dir, tmp_path)
     vx = table.column("vx").to_numpy()
     assert np.isfinite(vx).all() and 18.0 < vx.max() < 22.0  # the reference peaks at 20.0 m/s
     assert (out / "vx.png").is_file() and (out / "road_grade.png").is_file() and (out / "scores.json").is_file()
+    # no torques: the mass stays the vehicle file's; the grade's σ owns the phone's unknown mounting
+    assert (table.column("mass").to_numpy() == 1660.0).all() and not table.column("mass_converged").to_numpy().any()
+    scores = json.loads((out / "scores.json").read_text())
+    coverage = {c["channel"]: c["coverage_2sigma"] for c in scores}
+    assert coverage["road_grade"] >= 0.9 and coverage["vx"] >= 0.9, coverage
+
+
+def test_a_vehicle_file_claiming_an_input_the_log_lacks_is_refused(fmu_dir, tmp_path):
+    vehicle = tmp_path / "vehicle.toml"
+    vehicle.write_text(VEHICLE.read_text() + "torque_fl_available = true\n")
+    done = cli(*replay_args(fmu_dir, tmp_path / "out", LOG, MAP, vehicle))
+    assert done.returncode == 2 and "torque_fl_available = true" in done.stdout + done.stderr
 
 
 def test_a_reference_limit_missed_is_exit_1(fmu_dir, tmp_path):
