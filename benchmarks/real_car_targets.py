@@ -30,6 +30,9 @@ def rows_of(folder: Path) -> list[dict]:
 
 
 def rms(row: dict, name: str) -> float:
+    """The RMS error of ``name`` (the road angles' in degrees, as the scoring keeps them)."""
+    if name in ("road_bank", "road_grade"):
+        return row["bank_rms_deg" if name == "road_bank" else "grade_rms_deg"]
     return next(s["rms"] for s in row["signals"] if s["signal"] == name)
 
 

@@ -135,5 +135,22 @@ class IntegratedEstimatorFmu(Slave):
             "ratio. Set <code>sheet_*</code> to how well you know them: the outputs' &sigma; follow.</li>"
             "<li>Inputs must be finite before the first step; an input that is not (NaN, out of range, frozen) "
             "is flagged in <code>input_fault</code> and its last valid value held.</li></ul>")
+        sensors = (
+            "<p>Every input has a Boolean parameter <code>&lt;input&gt;_available</code> (true by default). Set it "
+            "false for an input your car does not have: its value is ignored from the first step and never flagged, "
+            "the estimator runs on the others, and the sigma of what needs it says what is lost. Without wheel "
+            "torques the mass stays <code>mass_kg</code> and F_x comes from the measured acceleration, split by the "
+            "axles' slip or by <code>drive_front_share</code> and <code>brake_front_share</code>. A CAN-only car "
+            "(wheel speeds, steering, yaw rate, a_y) sets <code>ax_available</code>, <code>az_available</code>, "
+            "<code>roll_rate_available</code>, <code>pitch_rate_available</code> and the four "
+            "<code>torque_*_available</code> false.</p>"
+            "<p>The IMU's mounting: <code>imu_mounting_roll_rad</code>, <code>imu_mounting_pitch_rad</code>, "
+            "<code>imu_mounting_yaw_rad</code> (its axes the body's turned by yaw, then pitch, then roll) and how "
+            "sure you are of them, <code>imu_mounting_angle_std_rad</code>: 0.005 for the car's own sensor cluster, "
+            "0.02 for a logger on a bracket, 0.05 for a phone in a windshield holder. A mounting pitch and the road's "
+            "grade read alike (a_x − dv_x/dt sees g(grade + pitch)): the grade's sigma carries what you declare. "
+            "The outputs <code>imu_mounting_roll</code>, <code>_pitch</code>, <code>_yaw</code> report what the "
+            "driving reveals of the angles, with their sigma, for you to type in for the next drive.</p>")
         return [("Conventions", conventions), ("What the estimator needs at start-up", start_up),
-                ("Uncertainty and validity", uncertainty), ("Fault bits", faults)]
+                ("The car's sensors and the IMU's mounting", sensors), ("Uncertainty and validity", uncertainty),
+                ("Fault bits", faults)]

@@ -11,7 +11,9 @@ integrate, the composition replaces it by what the sound sensors and the last es
                   rate v̂_x δ / L
     steering δ    the neutral-steer angle L ψ̇ / v̂_x
     a_y           a quasi-steady turn, ψ̇ v̂_x + g sin(φ̂ + β̂)                (β̂ the road bank)
-    a_z           gravity in the body frame, g cos(φ̂ + β̂) cos(θ̂ − γ̂)        (γ̂ the road grade)
+    a_z           the road's normal specific force g cos β̂ cos γ̂ turned into the rolled and
+                  pitched body with the lateral and longitudinal ones a_y, a_x read
+                  (``vertical_specific_force``)
     a_x           the tire forces' specific force turned into the pitched body
                   (``specific_force_from_tires`` cos θ̂ − g sin θ̂) with every wheel sound above
                   2 m/s; else the gripping wheels' acceleration + g sin(γ̂ − θ̂) − ψ̇ v̂_y
@@ -38,7 +40,7 @@ from .single_track_reference import SingleTrackReference
 from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["LATERAL_HISTORY_S", "IMPLAUSIBLE_LOOKBACK_S", "FORCE_SUBSTITUTE_MIN_SPEED_M_S", "LateralFaultRecovery",
-           "detection_lookback_s", "substitute_inputs"]
+           "detection_lookback_s", "substitute_inputs", "vertical_specific_force"]
 
 LATERAL_HISTORY_S = 0.3  # how far back a fault found late can be taken [s]
 IMPLAUSIBLE_LOOKBACK_S = 0.1  # how long before its alarm a plausibility test's fault began, typically [s]
@@ -70,6 +72,17 @@ def detection_lookback_s(guard: InputGuard, bad: int, dt: float) -> float:
     return lookback
 
 
+def vertical_specific_force(ax: float, ay: float, roll: float, pitch: float, bank: float, grade: float) -> float:
+    """a_z [m/s²] of a body rolled by φ and pitched by θ relative to a road banked by β and graded by
+    γ, whose accelerometer reads a_x and a_y. In the road plane the specific force is (f_x, f_y,
+    f_z) with f_z = g cos β cos γ; the body reads a_y = f_y cos φ + f_z sin φ, so
+    f_y = (a_y − f_z sin φ) / cos φ, and a_z = cos θ (f_z cos φ − f_y sin φ) + sin θ a_x
+    = cos θ (f_z − a_y sin φ) / cos φ + sin θ a_x. In a turn the lateral force tilts a_z from the
+    g cos φ of gravity alone by a_y sin φ (0.45 m/s² at 7 m/s² and 3.7° of roll)."""
+    fz = GRAVITY_M_S2 * math.cos(bank) * math.cos(grade)
+    return math.cos(pitch) * (fz - ay * math.sin(roll)) / math.cos(roll) + math.sin(pitch) * ax
+
+
 def substitute_inputs(vehicle: VehicleModelParameters, bad: int, imu: Sequence[float], delta: float, prev,
                       yaw_from_model: float | None, rear_wheel_yaw_rate: float | None, wheel_acceleration: float,
                       model_rates: tuple[float, float], all_wheels_usable: bool) -> tuple[list[float], float]:
@@ -94,8 +107,6 @@ def substitute_inputs(vehicle: VehicleModelParameters, bad: int, imu: Sequence[f
         delta = v.wheelbase_m * r_rate / prev.vx
     if bad & AY:
         ay = r_rate * prev.vx + g * math.sin(prev.roll + prev.road_bank)
-    if bad & AZ:
-        az = g * math.cos(prev.roll + prev.road_bank) * math.cos(prev.pitch - prev.road_grade)
     if bad & AX:
         if prev.vx > FORCE_SUBSTITUTE_MIN_SPEED_M_S and all_wheels_usable:
             # the tire forces' specific force: its error is a quarter of the wheels' acceleration's
@@ -103,6 +114,8 @@ def substitute_inputs(vehicle: VehicleModelParameters, bad: int, imu: Sequence[f
                   - g * math.sin(prev.pitch))
         else:  # not from v̂_x's own trend: fed back into the velocity filter, that loop is unstable
             ax = wheel_acceleration + g * math.sin(prev.road_grade - prev.pitch) - r_rate * prev.vy
+    if bad & AZ:
+        az = vertical_specific_force(ax, ay, prev.roll, prev.pitch, prev.road_bank, prev.road_grade)
     if bad & ROLL_RATE:
         p_rate = model_rates[0]
     if bad & PITCH_RATE:

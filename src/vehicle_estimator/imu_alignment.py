@@ -61,6 +61,9 @@ TYPICAL_SPECIFIC_FORCE_M_S2 = 2.0
 # and centripetal terms in a_z too (±0.3 m across and in height): chosen on the tuning set's
 # aligned worlds, whose learnt roll and pitch came out up to 0.55° off on M3.
 UNKNOWN_LEVER_ARM_FLOOR_RAD = 0.005
+# The yaw's: gentle curves pass the straight test and the road's crown is not quite constant
+# (chosen on the tuning set: the aligned worlds' learnt yaw came out up to 0.17° off on M11)
+YAW_FLOOR_RAD = 0.003
 
 
 class SlopeRegression:
@@ -179,7 +182,7 @@ class ImuAlignment:
         excitation = BODY_ANGLE_ERROR_RELATIVE * TYPICAL_SPECIFIC_FORCE_M_S2
         lever = UNKNOWN_LEVER_ARM_FLOOR_RAD
         self.floors = (math.hypot(excitation * roll_gain_rad_per_m_s2, lever),
-                       math.hypot(excitation * pitch_gain_rad_per_m_s2, lever), 0.0)
+                       math.hypot(excitation * pitch_gain_rad_per_m_s2, lever), YAW_FLOOR_RAD)
         self.prior_std = angle_std_rad
         self.reset()
 

@@ -430,7 +430,9 @@ class IntegratedEstimator:
         fl, fr, rl, rr = self._wheel_bits
         now.wheel_usable = (not bad & fl, not bad & fr, not bad & rl, not bad & rr)
         now.rear_wheel_yaw_rate = health.yaw_rate_substitute
-        now.wheel_acceleration = health.wheel_acceleration
+        # a_x's stand-in: for a car without one, the usable wheels' (see ``sensor_health``)
+        now.wheel_acceleration = (health.usable_wheel_acceleration if self._unavailable & AX
+                                  else health.wheel_acceleration)
 
     def _imu_alignment(self, now: StepBus, last: StepBus, dt: float) -> None:
         """The mounting angles the accelerometer reveals about the told ones (``imu_alignment``),

@@ -496,6 +496,7 @@ class SensorHealthMonitor:
         for d in self.wheel_accels:
             d.reset()
         self._wheel_acceleration = 0.0
+        self._usable_wheel_acceleration = 0.0
         self.ax_filter.reset(0.0)
         self.yaw_accel.reset()
         self.implausible = 0
@@ -510,6 +511,11 @@ class SensorHealthMonitor:
     def wheel_acceleration(self) -> float:
         """The middle of the gripping wheels' accelerations at the COG in the last step [m/s²]."""
         return self._wheel_acceleration
+
+    @property
+    def usable_wheel_acceleration(self) -> float:
+        """The middle of every usable wheel's acceleration at the COG in the last step [m/s²]."""
+        return self._usable_wheel_acceleration
 
     @property
     def yaw_rate_substitute(self) -> float:
@@ -604,6 +610,10 @@ class SensorHealthMonitor:
             if wheel_cog[i] == wheel_cog[i]:  # a NaN would stay in the filter for good
                 accels[i].step(wheel_cog[i], dt)
         wheel_accel = self._wheel_acceleration = middle_mean([accels[i].value for i in sound])
+        # For a car without an accelerometer's a_x: the middle of every usable wheel, a set that
+        # does not change as the slip rules doubt a wheel in a slalom (each change of the gripping
+        # set steps their middle by the wheels' radius differences)
+        self._usable_wheel_acceleration = middle_mean([accels[i].value for i in usable_wheels])
         ax_filtered = self.ax_filter.step(x[_AX], dt)
         # σ grows with the reference's acceleration, not the measurement's (a faulty value must
         # not widen its own band). Judged while two wheels grip (not only all four: a faulty a_x

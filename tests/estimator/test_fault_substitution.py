@@ -21,6 +21,7 @@ from vehicle_estimator.fault_substitution import (
     LateralFaultRecovery,
     detection_lookback_s,
     substitute_inputs,
+    vertical_specific_force,
 )
 from vehicle_estimator.input_guard import InputGuard
 from vehicle_estimator.interface import FROZEN_SHIFT, INPUT_AY, INPUT_YAW_RATE
@@ -80,7 +81,10 @@ def test_a_faulty_steering_angle_is_the_yaw_rate_s_neutral_steer_angle_above_wal
 def test_the_accelerometer_stand_ins():
     imu, delta = substitute(AY | AZ)
     assert imu[1] == pytest.approx(IMU[5] * 20.0 + G * math.sin(0.02 + 0.03))  # quasi-steady turn
-    assert imu[2] == pytest.approx(G * math.cos(0.02 + 0.03) * math.cos(-0.01 - 0.05))  # gravity in the body
+    # the road's normal force turned into the body with the lateral one read (vertical_specific_force)
+    assert imu[2] == pytest.approx(vertical_specific_force(IMU[0], imu[1], PREV.roll, PREV.pitch, PREV.road_bank,
+                                                           PREV.road_grade))
+    assert imu[2] == pytest.approx(G * math.cos(0.02 + 0.03) * math.cos(-0.01 - 0.05), abs=0.2)
     # a_x from the tire forces while every wheel is sound and the car rolls, turned into the pitched body
     forces = specific_force_from_tires(V, PREV.fx, PREV.fy, delta, 20.0, 2000.0)
     assert substitute(AX)[0][0] == pytest.approx(forces * math.cos(-0.01) - G * math.sin(-0.01))
@@ -157,3 +161,22 @@ def test_a_fault_found_late_restarts_from_the_sample_it_began_at():
     # sound again: the block's own kinematics
     assert recovery.kinematic_rate(False, 10.0, 0.0, DT) == (None, None)
     assert recovery.restart(False, _Guard(0, 0.0), 0, model, DT) == (0.0, 0.0) and model.onset is None
+
+
+def test_a_substituted_az_is_the_road_plane_force_turned_into_the_rolled_body():
+    """A steady turn on a flat road, f = (0.5, 7, g) in the road plane, the body rolled by 4° and
+    pitched by 1°: the body reads R_y(θ)ᵀ R_x(φ)ᵀ f, and a_z follows from the a_x and a_y it reads."""
+    from vehicle_estimator.fault_substitution import vertical_specific_force
+    from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2
+
+    roll, pitch = math.radians(4.0), math.radians(1.0)
+    fx, fy, fz = 0.5, 7.0, GRAVITY_M_S2
+    # body axes: first the roll (about x), then the pitch (about y)
+    ay_body = fy * math.cos(roll) + fz * math.sin(roll)
+    fz_rolled = fz * math.cos(roll) - fy * math.sin(roll)
+    ax_body = fx * math.cos(pitch) - fz_rolled * math.sin(pitch)
+    az_body = fx * math.sin(pitch) + fz_rolled * math.cos(pitch)
+    estimate = vertical_specific_force(ax_body, ay_body, roll, pitch, 0.0, 0.0)
+    assert estimate == pytest.approx(az_body, abs=0.01)
+    # gravity alone, as the stand-in was before, is off by the lateral force's share
+    assert abs(GRAVITY_M_S2 * math.cos(roll) * math.cos(pitch) - az_body) > 0.4

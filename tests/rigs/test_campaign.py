@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import json
+import math
 import socket
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
 
+from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_rigs.campaign import SHIPPED_CAMPAIGNS, RunSpec, load_campaign, run_campaign
 from vehicle_rigs.evaluation_sets import VALIDATION
 
@@ -143,3 +146,48 @@ def test_report_is_one_html_file_with_its_figures(tmp_path, fmu_dir):
     assert len(images) >= 5 and all(len(i) > 1000 for i in images)  # distributions + worst runs
     assert "Failed runs" in page and "mass_kg = -1 is outside its allowed range" in page
     assert "worst" in page and ("M1_w200" in page or "M9_s2" in page)
+
+
+def test_the_real_car_campaigns_run_sensor_sets_and_mountings():
+    cars = load_campaign(SHIPPED_CAMPAIGNS / "real_cars.toml")
+    assert {r.sensor_set for r in cars.runs} == {"no_torque", "can_only"}
+    assert {r.rig for r in cars.runs} == {"M2", "M3", "M4", "M5", "M11"}
+    loggers = load_campaign(SHIPPED_CAMPAIGNS / "loggers.toml")
+    assert {r.mounting for r in loggers.runs} == {None, "aligned", "logger_told", "logger_untold"}
+    for c in (cars, loggers):
+        assert len({r.digest("fmus") for r in c.runs}) == len(c.runs)
+        assert len({r.label() for r in c.runs}) == len(c.runs)
+
+
+def test_a_grid_with_an_unknown_sensor_set_or_mounting_is_refused(tmp_path):
+    path = tmp_path / "small.toml"
+    path.write_text(CAMPAIGN.replace("[grid]", '[grid]\nsensor_sets = ["no_gyro"]'))
+    with pytest.raises(ValueError, match=r"sensor_sets: unknown sensor set 'no_gyro'"):
+        load_campaign(path)
+    path.write_text(CAMPAIGN.replace("[grid]", '[grid]\nmountings = ["roof"]'))
+    with pytest.raises(ValueError, match=r"mountings: unknown IMU mounting 'roof'"):
+        load_campaign(path)
+
+
+def test_a_run_s_sensor_set_and_mounting_reach_the_estimator_and_the_plant():
+    from vehicle_rigs.campaign_runs import run_setup
+
+    plain, flat, drawn = run_setup(RunSpec("M3", world_seed=205))
+    assert all(flat[f"{name}_available"] for name in INPUT_NAMES)
+    lacking, flat, _ = run_setup(RunSpec("M3", world_seed=205, sensor_set="can_only"))
+    assert not flat["ax_available"] and not flat["torque_rr_available"] and flat["yaw_rate_available"]
+    told, told_flat, told_drawn = run_setup(RunSpec("M3", world_seed=205, mounting="logger_told"))
+    untold, untold_flat, _ = run_setup(RunSpec("M3", world_seed=205, mounting="logger_untold"))
+    s = told.sensors
+    angles = (s.imu_misalignment_x_rad, s.imu_misalignment_y_rad, s.imu_misalignment_z_rad)
+    assert max(abs(a) for a in angles) > math.radians(0.5) and max(abs(a) for a in angles) <= math.radians(5.0)
+    assert (told_flat["imu_mounting_roll_rad"], told_flat["imu_mounting_pitch_rad"],
+            told_flat["imu_mounting_yaw_rad"]) == angles
+    assert untold_flat["imu_mounting_pitch_rad"] == 0.0 and untold_flat["imu_mounting_angle_std_rad"] == 0.05
+    assert untold.sensors == told.sensors
+    # the logger's own stream: every other draw of the world is the cluster world's
+    cluster = plain.sensors
+    assert replace(told.sensors, imu_misalignment_x_rad=cluster.imu_misalignment_x_rad,
+                   imu_misalignment_y_rad=cluster.imu_misalignment_y_rad,
+                   imu_misalignment_z_rad=cluster.imu_misalignment_z_rad) == cluster
+    assert told.vehicle_overrides == plain.vehicle_overrides and told_drawn["mounting"] == "logger_told"
