@@ -4,7 +4,10 @@ NRMS, the per-wheel F_x and the mass 2σ coverage and the samples flagged; per m
 and road angles' pooled 2σ coverage, the accuracy against the aligned IMU's on the same seeds, and
 the mounting learnt by the end of each run.
 
-    python benchmarks/real_car_targets.py results/campaigns/real_cars results/campaigns/loggers
+    python benchmarks/real_car_targets.py real_cars loggers [--set validation] [--fmu-dir plant_fmus]
+
+Only the runs of the campaign's current runs and FMUs are read (a folder keeps the results of
+earlier FMUs too).
 """
 
 from __future__ import annotations
@@ -21,12 +24,22 @@ ANGLES = ("roll", "pitch", "road_bank", "road_grade")
 ACCURACY = ("vx", "vy", "roll", "pitch", "road_bank", "road_grade")
 
 
-def rows_of(folder: Path) -> list[dict]:
-    rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))]
+def rows_of(name: str, set_name: str | None, fmu_dir: Path) -> tuple[Path, list[dict]]:
+    """The results folder of campaign ``name`` on ``set_name`` and its runs for the current FMUs."""
+    from vehicle_rigs.campaign import fmu_digest, load_campaign, resolve_campaign
+
+    campaign = load_campaign(resolve_campaign(name), set_name)
+    folder = Path("results") / "campaigns" / (name if set_name in (None, "validation") else f"{name}-{set_name}")
+    fmus = fmu_digest(fmu_dir)
+    wanted = {spec.digest(fmus) for spec in campaign.runs}
+    rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json")) if p.stem in wanted]
+    missing = len(wanted) - len(rows)
+    if missing:
+        print(f"{folder}: {missing} of the campaign's {len(wanted)} runs have no result for these FMUs")
     failed = [r["run"] for r in rows if r.get("error")]
     if failed:
         print(f"{folder}: {len(failed)} runs failed: {', '.join(failed)}")
-    return [r for r in rows if not r.get("error")]
+    return folder, [r for r in rows if not r.get("error")]
 
 
 def rms(row: dict, name: str) -> float:
@@ -89,10 +102,12 @@ def mountings(rows: list[dict]) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("folders", nargs="+", type=Path)
+    parser.add_argument("campaigns", nargs="+", help="shipped campaign names (real_cars, loggers)")
+    parser.add_argument("--set", default=None, help="the evaluation set the campaign was run on (default: its own)")
+    parser.add_argument("--fmu-dir", type=Path, default=Path("plant_fmus"))
     args = parser.parse_args()
-    for folder in args.folders:
-        rows = rows_of(folder)
+    for name in args.campaigns:
+        folder, rows = rows_of(name, args.set, args.fmu_dir)
         print(f"{folder}: {len(rows)} runs")
         if any(r.get("sensor_set") for r in rows):
             sensor_sets(rows)

@@ -51,6 +51,7 @@ FORGET_S = 120.0  # the information beyond the prior is forgotten over this
 INITIAL_RESIDUAL_STD_M_S2 = 0.3  # σ_e before any residual is seen (road texture on a_z)
 RESIDUAL_FILTER_S = 5.0  # running mean of the squared residuals
 WINDOW_S = 10.0  # the batch-means windows of learning time
+SOLVE_EVERY_S = 0.1  # of learning time: the posterior is solved this often (its information each sample)
 RIDGE = 1e-6  # [1/rad²] on the slopes, so that a slope not yet excited is merely unknown
 INTERCEPT_PRIOR_STD_M_S2 = 30.0  # the intercept's prior (about a_z − g, a_y): uninformative
 # The body's angle per specific force is known to ~10 % (the data sheet's stiffness, COG height):
@@ -97,6 +98,8 @@ class SlopeRegression:
         self.slopes = [0.0] * (n - 1)
         self.slope_std = [self.prior_std] * (n - 1)
         self.samples_s = 0.0  # how long it has learnt [s]
+        self.since_solved_s = 0.0
+        self.estimate = [0.0] * n  # the data's (c, k₁, k₂), as last solved
 
     def step(self, x: tuple[float, ...], y: float, dt: float) -> None:
         """One sample of the regressors ``x`` and ``y`` [m/s²] taken ``dt`` seconds after the last."""
@@ -114,7 +117,7 @@ class SlopeRegression:
             for j in range(i, n):
                 info_i[j] = keep * info_i[j] + weight * row[i] * row[j]
                 window_i[j] += weight * row[i] * row[j]
-        estimate, variance = _solve(info, vec)
+        estimate = self.estimate  # the last solved (the residual's scale moves slowly)
         residual = y - sum(r * e for r, e in zip(row, estimate))
         self.residual_variance += min(1.0, dt / RESIDUAL_FILTER_S) * (residual * residual - self.residual_variance)
         self.residual_variance = max(self.residual_variance, 1e-6)
@@ -122,6 +125,16 @@ class SlopeRegression:
         self.window_s += dt
         if self.window_s >= WINDOW_S:
             self._close_window()
+        self.since_solved_s += dt
+        if self.since_solved_s >= SOLVE_EVERY_S:  # the information accumulates each sample, solved now and then
+            self.since_solved_s = 0.0
+            self._posterior()
+
+    def _posterior(self) -> None:
+        """The posterior of the slopes from the information so far (class docstring)."""
+        n = self.n
+        estimate, variance = _solve(self.information, self.vector)
+        self.estimate = estimate
         prior_variance = self.prior_std ** 2
         for k in range(n - 1):
             count, _, squares = self.windows[k]
