@@ -4,6 +4,11 @@ listing what got worse by more than ``--tolerance``. Runs are paired by their la
 noise seed, vehicle, tire family), so a changed FMU digest still pairs them.
 
     python benchmarks/compare_campaigns.py OLD_FOLDER NEW_FOLDER [--tolerance 0.05]
+        [--campaign standard --set validation --fmu-dir plant_fmus --old-fmu-dir OTHER/plant_fmus]
+
+With ``--campaign`` only the new folder's runs of that campaign with the FMUs in ``--fmu-dir`` are
+read (a folder keeps the results of earlier FMUs too); given one folder twice, the old runs are
+the others in it (the release before's, when only it ran there since).
 """
 
 from __future__ import annotations
@@ -16,9 +21,17 @@ from pathlib import Path
 import numpy as np
 
 
-def rows_by_label(folder: Path) -> dict[str, dict]:
-    rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))]
+def rows_by_label(folder: Path, wanted: set[str] | None = None) -> dict[str, dict]:
+    rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))
+            if wanted is None or p.stem in wanted]
     return {r["run"]: r for r in rows if not r.get("error")}
+
+
+def current_digests(name: str, set_name: str | None, fmu_dir: Path) -> set[str]:
+    from vehicle_rigs.campaign import fmu_digest, load_campaign, resolve_campaign
+
+    fmus = fmu_digest(fmu_dir)
+    return {spec.digest(fmus) for spec in load_campaign(resolve_campaign(name), set_name).runs}
 
 
 def errors(row: dict) -> dict[str, float]:
@@ -33,8 +46,18 @@ def main() -> int:
     parser.add_argument("old", type=Path)
     parser.add_argument("new", type=Path)
     parser.add_argument("--tolerance", type=float, default=0.05, help="a ratio above 1 + this is reported worse")
+    parser.add_argument("--campaign", help="read only this campaign's runs with the FMUs of --fmu-dir in NEW")
+    parser.add_argument("--set", default=None)
+    parser.add_argument("--fmu-dir", type=Path, default=Path("plant_fmus"))
+    parser.add_argument("--old-fmu-dir", type=Path, help="with --campaign: read OLD's runs of these FMUs only")
     args = parser.parse_args()
-    old, new = rows_by_label(args.old), rows_by_label(args.new)
+    wanted = current_digests(args.campaign, args.set, args.fmu_dir) if args.campaign else None
+    old_wanted = (current_digests(args.campaign, args.set, args.old_fmu_dir) if args.campaign and args.old_fmu_dir
+                  else None)
+    if wanted is not None and old_wanted is None and args.old.resolve() == args.new.resolve():
+        # one folder holding both: the old runs are those of other FMUs
+        old_wanted = {p.stem for p in (args.old / "runs").glob("*.json")} - wanted
+    old, new = rows_by_label(args.old, old_wanted), rows_by_label(args.new, wanted)
     common = sorted(set(old) & set(new))
     print(f"{len(common)} runs in both ({len(old)} old, {len(new)} new)")
     medians: dict[tuple[str, str], tuple[list, list]] = defaultdict(lambda: ([], []))
