@@ -57,6 +57,10 @@ class SensorParameters:
     wheel_teeth: int = 48
     wheel_edge_jitter_s: float = 20e-6
     steering_resolution_rad: float = math.radians(0.1)
+    # A CAN signal's quantisation step (0: none): a stability-control cluster's yaw rate and a_y on
+    # CAN come in steps of about 1 deg/s and 0.1 m/s².
+    accel_resolution_m_s2: float = 0.0
+    gyro_resolution_rad_s: float = 0.0
     steering_noise_std_rad: float = 0.0005
     torque_gain_error_max: float = 0.03
     torque_noise_std_n_m: float = 5.0
@@ -85,6 +89,7 @@ class SensorParameters:
             ("accel_bias_walk_m_s2_per_sqrt_s", 0.0, 1.0), ("gyro_bias_walk_rad_s_per_sqrt_s", 0.0, 0.1),
             ("wheel_teeth", 4, 1000), ("wheel_edge_jitter_s", 0.0, 1e-3),
             ("steering_resolution_rad", 0.0, 0.1), ("steering_noise_std_rad", 0.0, 0.1),
+            ("accel_resolution_m_s2", 0.0, 1.0), ("gyro_resolution_rad_s", 0.0, 0.1),
             ("torque_gain_error_max", 0.0, 0.5), ("torque_noise_std_n_m", 0.0, 500.0),
             ("accel_scale_x", -0.2, 0.2), ("accel_scale_y", -0.2, 0.2), ("accel_scale_z", -0.2, 0.2),
             ("gyro_scale_x", -0.2, 0.2), ("gyro_scale_y", -0.2, 0.2), ("gyro_scale_z", -0.2, 0.2),
@@ -163,6 +168,9 @@ class SensorModel:
         # in the order of MEASUREMENT_NAMES: accelerometer, gyros, wheel speeds, torques, steering
         values = [f[k] + self.accel_bias[k] + sa * n[k] for k in range(3)]
         values += [w[k] + self.gyro_bias[k] + sg * n[3 + k] for k in range(3)]
+        for k, step in ((0, p.accel_resolution_m_s2), (3, p.gyro_resolution_rad_s)):
+            if step > 0.0:
+                values[k:k + 3] = [step * round(v / step) for v in values[k:k + 3]]
         angle = truth.wheel_angle
         values += [self._wheel_speed(i, angle[i], t_prev, dt, n[12 + i]) for i in range(4)]
         torque, gain, noise = truth.wheel_torque, self.torque_gain, p.torque_noise_std_n_m

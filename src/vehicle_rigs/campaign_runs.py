@@ -218,12 +218,14 @@ def run_setup(spec: RunSpec) -> tuple:
         drawn = {**drawn, "mounting": spec.mounting, **angles}
     flat = flat_parameters(params)
     if spec.sensor_set is not None:
-        from .sensor_sets import SENSOR_SETS
+        from .sensor_sets import CAN_QUANTISATION, CAN_QUANTISED, SENSOR_SETS
 
         if spec.sensor_set not in SENSOR_SETS:
             raise ValueError(f"unknown sensor set {spec.sensor_set!r}; known: {', '.join(SENSOR_SETS)}")
         flat.update(SENSOR_SETS[spec.sensor_set])
         drawn = {**drawn, "sensor_set": spec.sensor_set}
+        if spec.sensor_set in CAN_QUANTISED:  # what such a car's CAN signals are like
+            maneuver = replace(maneuver, sensors=replace(maneuver.sensors, **CAN_QUANTISATION))
     for key, value in spec.estimator_overrides:
         if key not in flat:
             raise ValueError(f"unknown estimator parameter {key!r}")

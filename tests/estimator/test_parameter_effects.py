@@ -62,6 +62,15 @@ CONTEXT: dict[str, dict[str, object]] = {
     # recordings needs them as loose as the previous two.
     "valid_cornering_stiffness_relative_error": {"cornering_min_excited_s": 0.5, "cornering_max_relative_std": 10.0,
                                                  "cornering_max_unexplained_share": 1.0},
+    # The drive/brake layout splits F_x only for a car without wheel torques (sensor_set).
+    **{name: {f"torque_{w}_available": False for w in ("fl", "fr", "rl", "rr")}
+       for name in ("drive_front_share", "brake_front_share")},
+    # The road's own spread is the grade's (bank's) σ only for a car without a_x (a_y).
+    "sheet_road_grade_std_rad": {"ax_available": False},
+    "sheet_road_bank_std_rad": {"ay_available": False},
+    # The a_x offset's bound widens by three σ of the mounting (its g θ_m is in the intercept):
+    # these recordings reach the accelerometer's own bound only with the mounting known exactly.
+    "mass_id_max_bias_m_s2": {"imu_mounting_angle_std_rad": 0.0},
     # The rear-axle path's brush tire is the other choice of vy_axle_tire_model (lateral_velocity.py).
     **{f"vy_axle_brush_{name}": {"vy_axle_tire_model": "brush"} for name in ("max_utilisation", "shape_error")},
     # The UKF's sigma-point parameters act only with method="ukf" (the default); the EKF has none.

@@ -189,3 +189,16 @@ def test_latency_delays_every_channel_and_steering_offset():
     assert out[-1]["ay"] == pytest.approx(0.85, abs=1e-12)
     assert out[-1]["steering_wheel_angle"] == pytest.approx(0.085 + math.radians(1.0), abs=1e-12)
     assert out[0]["ay"] == 0.0  # before the first sample there is nothing newer than the start
+
+
+def test_can_quantised_channels_come_in_steps():
+    """A CAN signal's quantisation: every accelerometer and gyro reading a whole number of steps,
+    its noise and bias still there (the mean keeps the bias to within a step)."""
+    step_a, step_g = 0.1, math.radians(1.0)
+    params = SensorParameters(seed=3, accel_resolution_m_s2=step_a, gyro_resolution_rad_s=step_g,
+                              gyro_bias_z_rad_s=0.01, gyro_noise_std_rad_s=0.02)
+    series, _ = sample_series(params, parked_truth(), n=2000)
+    for name, step in (("ax", step_a), ("ay", step_a), ("az", step_a), ("yaw_rate", step_g)):
+        steps = series[name] / step
+        assert np.allclose(steps, np.round(steps), atol=1e-9), name
+    assert series["yaw_rate"].mean() == pytest.approx(0.01, abs=step_g / 2)

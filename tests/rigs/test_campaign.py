@@ -150,7 +150,7 @@ def test_report_is_one_html_file_with_its_figures(tmp_path, fmu_dir):
 
 def test_the_real_car_campaigns_run_sensor_sets_and_mountings():
     cars = load_campaign(SHIPPED_CAMPAIGNS / "real_cars.toml")
-    assert {r.sensor_set for r in cars.runs} == {"no_torque", "can_only"}
+    assert {r.sensor_set for r in cars.runs} == {"no_torque", "can_only", "can_quantised"}
     assert {r.rig for r in cars.runs} == {"M2", "M3", "M4", "M5", "M11"}
     loggers = load_campaign(SHIPPED_CAMPAIGNS / "loggers.toml")
     assert {r.mounting for r in loggers.runs} == {None, "aligned", "logger_told", "logger_untold"}
