@@ -24,14 +24,20 @@ import numpy as np
 def rows_by_label(folder: Path, wanted: set[str] | None = None) -> dict[str, dict]:
     rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json"))
             if wanted is None or p.stem in wanted]
+    return by_label(rows)
+
+
+def by_label(rows: list[dict]) -> dict[str, dict]:
     return {r["run"]: r for r in rows if not r.get("error")}
 
 
-def current_digests(name: str, set_name: str | None, fmu_dir: Path) -> set[str]:
-    from vehicle_rigs.campaign import fmu_digest, load_campaign, resolve_campaign
+def campaign_runs(name: str, set_name: str | None, folder: Path, fmu_dir: Path) -> list[dict]:
+    """Every run of campaign ``name`` in ``folder`` with the FMUs of ``fmu_dir`` (an error names
+    one missing)."""
+    from vehicle_rigs.campaign import load_campaign, resolve_campaign
+    from vehicle_rigs.results_page import campaign_rows
 
-    fmus = fmu_digest(fmu_dir)
-    return {spec.digest(fmus) for spec in load_campaign(resolve_campaign(name), set_name).runs}
+    return campaign_rows(load_campaign(resolve_campaign(name), set_name), folder, fmu_dir)
 
 
 def errors(row: dict) -> dict[str, float]:
@@ -51,13 +57,18 @@ def main() -> int:
     parser.add_argument("--fmu-dir", type=Path, default=Path("plant_fmus"))
     parser.add_argument("--old-fmu-dir", type=Path, help="with --campaign: read OLD's runs of these FMUs only")
     args = parser.parse_args()
-    wanted = current_digests(args.campaign, args.set, args.fmu_dir) if args.campaign else None
-    old_wanted = (current_digests(args.campaign, args.set, args.old_fmu_dir) if args.campaign and args.old_fmu_dir
-                  else None)
-    if wanted is not None and old_wanted is None and args.old.resolve() == args.new.resolve():
-        # one folder holding both: the old runs are those of other FMUs
-        old_wanted = {p.stem for p in (args.old / "runs").glob("*.json")} - wanted
-    old, new = rows_by_label(args.old, old_wanted), rows_by_label(args.new, wanted)
+    if not args.campaign:
+        old, new = rows_by_label(args.old), rows_by_label(args.new)
+    else:
+        new_rows = campaign_runs(args.campaign, args.set, args.new, args.fmu_dir)
+        new = by_label(new_rows)
+        if args.old_fmu_dir:
+            old = by_label(campaign_runs(args.campaign, args.set, args.old, args.old_fmu_dir))
+        elif args.old.resolve() == args.new.resolve():  # one folder holding both: the old are the other FMUs'
+            old = rows_by_label(args.old, {p.stem for p in (args.old / "runs").glob("*.json")}
+                                - {r["digest"] for r in new_rows})
+        else:
+            old = rows_by_label(args.old)
     common = sorted(set(old) & set(new))
     print(f"{len(common)} runs in both ({len(old)} old, {len(new)} new)")
     medians: dict[tuple[str, str], tuple[list, list]] = defaultdict(lambda: ([], []))

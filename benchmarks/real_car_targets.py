@@ -6,14 +6,13 @@ the mounting learnt by the end of each run.
 
     python benchmarks/real_car_targets.py real_cars loggers [--set validation] [--fmu-dir plant_fmus]
 
-Only the runs of the campaign's current runs and FMUs are read (a folder keeps the results of
-earlier FMUs too).
+Only the campaign's runs with the FMUs of ``--fmu-dir`` are read (a folder keeps the results of
+earlier FMUs too); one missing or failed is an error naming it.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 from collections import defaultdict
 from pathlib import Path
 
@@ -26,20 +25,12 @@ ACCURACY = ("vx", "vy", "roll", "pitch", "road_bank", "road_grade")
 
 def rows_of(name: str, set_name: str | None, fmu_dir: Path) -> tuple[Path, list[dict]]:
     """The results folder of campaign ``name`` on ``set_name`` and its runs for the current FMUs."""
-    from vehicle_rigs.campaign import fmu_digest, load_campaign, resolve_campaign
+    from vehicle_rigs.campaign import load_campaign, resolve_campaign
+    from vehicle_rigs.results_page import campaign_rows
 
     campaign = load_campaign(resolve_campaign(name), set_name)
     folder = Path("results") / "campaigns" / (name if set_name in (None, "validation") else f"{name}-{set_name}")
-    fmus = fmu_digest(fmu_dir)
-    wanted = {spec.digest(fmus) for spec in campaign.runs}
-    rows = [json.loads(p.read_text()) for p in sorted((folder / "runs").glob("*.json")) if p.stem in wanted]
-    missing = len(wanted) - len(rows)
-    if missing:
-        print(f"{folder}: {missing} of the campaign's {len(wanted)} runs have no result for these FMUs")
-    failed = [r["run"] for r in rows if r.get("error")]
-    if failed:
-        print(f"{folder}: {len(failed)} runs failed: {', '.join(failed)}")
-    return folder, [r for r in rows if not r.get("error")]
+    return folder, campaign_rows(campaign, folder, fmu_dir)  # every run, none failed, or it says which
 
 
 def rms(row: dict, name: str) -> float:

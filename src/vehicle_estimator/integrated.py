@@ -297,7 +297,8 @@ class IntegratedEstimator:
         self.gyro_calibration = StandstillGyroCalibration(p.gyro_calibration)
         self.cornering_stiffness = CorneringStiffnessIdentification(v, p.cornering)
         self.road_friction = RoadFrictionEstimator(v.wheelbase_m, static_wheel_loads(v), p.friction)
-        self.health = SensorHealthMonitor(v, p.health, p.guard.wheel_teeth)
+        # a car without a_x: its stand-in from every usable wheel (``sensor_health``)
+        self.health = SensorHealthMonitor(v, p.health, p.guard.wheel_teeth, bool(unavailable & AX))
         self.single_track = SingleTrackReference(v, p.single_track)
         self.lateral_recovery = LateralFaultRecovery(p.single_track.min_speed_m_s)
         self.uncertainty = OutputUncertainty(v, p.sensor_spec, p.datasheet_spread, p.validity, p.error_model,
@@ -430,9 +431,7 @@ class IntegratedEstimator:
         fl, fr, rl, rr = self._wheel_bits
         now.wheel_usable = (not bad & fl, not bad & fr, not bad & rl, not bad & rr)
         now.rear_wheel_yaw_rate = health.yaw_rate_substitute
-        # a_x's stand-in: for a car without one, the usable wheels' (see ``sensor_health``)
-        now.wheel_acceleration = (health.usable_wheel_acceleration if self._unavailable & AX
-                                  else health.wheel_acceleration)
+        now.wheel_acceleration = health.wheel_acceleration
 
     def _imu_alignment(self, now: StepBus, last: StepBus, dt: float) -> None:
         """The mounting angles the accelerometer reveals about the told ones (``imu_alignment``),

@@ -45,7 +45,7 @@ from vehicle_common.checks import check_ranges
 from vehicle_common.units import SAMPLE_TIME_S
 
 from .filters import FilteredDerivative
-from .vehicle_data_sheet import VehicleModelParameters
+from .vehicle_data_sheet import VehicleModelParameters, air_drag_n
 
 __all__ = ["LateralForceGains", "UnscentedKalmanFilter2", "ExtendedKalmanFilter2", "LateralForceEstimator",
            "measurement_matrix", "measurement_residual", "observability_rank"]
@@ -96,7 +96,7 @@ def measurement_residual(vehicle: VehicleModelParameters, ax_road: float, ay_roa
     fxf = fx[0] + fx[1]
     fxr = fx[2] + fx[3]
     may = mass * ay_road
-    drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * abs(vx)
+    drag = air_drag_n(v, vx)
     moment_x = 0.5 * v.track_front_m * (fx[1] - fx[0]) * c + 0.5 * v.track_rear_m * (fx[3] - fx[2])
     return [
         mass * ax_road + drag - (fxf * c + fxr - fyf_temp * s),  # Eq. 3-41, row 1

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 from vehicle_common.checks import check_ranges
 
 from .filters import FilteredDerivative
-from .vehicle_data_sheet import VehicleModelParameters
+from .vehicle_data_sheet import VehicleModelParameters, air_drag_n
 
 __all__ = ["LongitudinalForceGains", "LongitudinalForceObserver", "LongitudinalForceFromAcceleration",
            "rolling_resistance_moment",
@@ -105,7 +105,7 @@ def specific_force_from_tires(vehicle: VehicleModelParameters, fx: Sequence[floa
     wheel acceleration and no ground force."""
     c, s = math.cos(delta), math.sin(delta)
     total = (fx[0] + fx[1]) * c - (fy[0] + fy[1]) * s + fx[2] + fx[3]
-    drag = 0.5 * vehicle.air_density_kg_m3 * vehicle.drag_area_m2 * vx * abs(vx)
+    drag = air_drag_n(vehicle, vx)
     return (total - drag) / mass_kg
 
 
@@ -228,7 +228,7 @@ class LongitudinalForceFromAcceleration:
         speeds at the COG [m/s]."""
         v = self.vehicle
         c, s = math.cos(delta), math.sin(delta)
-        drag = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * vx * abs(vx)
+        drag = air_drag_n(v, vx)
         body_total = mass_kg * ax_road + drag + (fy[0] + fy[1]) * s
         # the layout: the drive's split while the tires drive the car, the brakes' while they brake
         blend = 0.5 * (1.0 + math.tanh(body_total / (mass_kg * SHARE_BLEND_SPECIFIC_FORCE_M_S2)))

@@ -469,11 +469,14 @@ class PlausibilityInputs:
 class SensorHealthMonitor:
     """``reset()``, then ``step(...)`` once per sample → the implausible-input bit mask.
 
-    ``wheel_teeth``: the wheel-speed sensors' teeth per revolution (their quantisation)."""
+    ``wheel_teeth``: the wheel-speed sensors' teeth per revolution (their quantisation);
+    ``ax_from_usable_wheels``: the car has no a_x, and the wheels' acceleration is its stand-in
+    (``wheel_acceleration`` then the middle of every usable wheel, not of the gripping ones)."""
 
     def __init__(self, vehicle: VehicleModelParameters, gains: SensorHealthGains | None = None,
-                 wheel_teeth: int = 48) -> None:
+                 wheel_teeth: int = 48, ax_from_usable_wheels: bool = False) -> None:
         self.vehicle = vehicle
+        self.ax_from_usable_wheels = ax_from_usable_wheels
         self.wheel_teeth = wheel_teeth
         self.gains = g = gains or SensorHealthGains()
         self.tests = ResidualTestBank(g, tuple(_RESIDUAL_FILTER_S.get(i, 0.0) for i in range(_N_INPUTS)),
@@ -496,7 +499,6 @@ class SensorHealthMonitor:
         for d in self.wheel_accels:
             d.reset()
         self._wheel_acceleration = 0.0
-        self._usable_wheel_acceleration = 0.0
         self.ax_filter.reset(0.0)
         self.yaw_accel.reset()
         self.implausible = 0
@@ -511,11 +513,6 @@ class SensorHealthMonitor:
     def wheel_acceleration(self) -> float:
         """The middle of the gripping wheels' accelerations at the COG in the last step [m/s²]."""
         return self._wheel_acceleration
-
-    @property
-    def usable_wheel_acceleration(self) -> float:
-        """The middle of every usable wheel's acceleration at the COG in the last step [m/s²]."""
-        return self._usable_wheel_acceleration
 
     @property
     def yaw_rate_substitute(self) -> float:
@@ -609,11 +606,13 @@ class SensorHealthMonitor:
         for i in range(4):
             if wheel_cog[i] == wheel_cog[i]:  # a NaN would stay in the filter for good
                 accels[i].step(wheel_cog[i], dt)
+        if self.ax_from_usable_wheels:
+            # For a car without an accelerometer's a_x (the reference then only stands in for it):
+            # the middle of every usable wheel, a set that does not change as the slip rules doubt
+            # a wheel in a slalom (each change of the gripping set steps their middle by the
+            # wheels' radius differences)
+            sound = usable_wheels
         wheel_accel = self._wheel_acceleration = middle_mean([accels[i].value for i in sound])
-        # For a car without an accelerometer's a_x: the middle of every usable wheel, a set that
-        # does not change as the slip rules doubt a wheel in a slalom (each change of the gripping
-        # set steps their middle by the wheels' radius differences)
-        self._usable_wheel_acceleration = middle_mean([accels[i].value for i in usable_wheels])
         ax_filtered = self.ax_filter.step(x[_AX], dt)
         # σ grows with the reference's acceleration, not the measurement's (a faulty value must
         # not widen its own band). Judged while two wheels grip (not only all four: a faulty a_x

@@ -14,7 +14,7 @@ from dataclasses import dataclass, fields
 from vehicle_common.checks import check_ranges
 from vehicle_common.units import SAMPLE_TIME_S
 
-__all__ = ["VehicleModelParameters", "GRAVITY_M_S2", "WHEELS", "SUV_NOMINAL", "COMPACT_NOMINAL"]
+__all__ = ["VehicleModelParameters", "GRAVITY_M_S2", "WHEELS", "SUV_NOMINAL", "COMPACT_NOMINAL", "air_drag_n"]
 
 GRAVITY_M_S2 = 9.80665
 
@@ -158,3 +158,8 @@ COMPACT_NOMINAL = VehicleModelParameters(
     effective_radius_m=0.300, wheel_inertia_kg_m2=1.1, drag_area_m2=0.68, rolling_resistance_coefficient=0.011,
     steering_ratio=15.0,
 )
+
+
+def air_drag_n(vehicle: VehicleModelParameters, vx: float) -> float:
+    """The air's drag on the car, ½ ρ C_dA v_x |v_x| [N] (Eq. 4-23's aerodynamic term), opposing v_x."""
+    return 0.5 * vehicle.air_density_kg_m3 * vehicle.drag_area_m2 * vx * abs(vx)

@@ -50,6 +50,7 @@ import uuid
 import zipfile
 from pathlib import Path
 
+from vehicle_common.paths import data_folder
 from vehicle_common.units import SAMPLE_TIME_S
 
 
@@ -57,10 +58,7 @@ def _fmu_sources() -> Path:
     """The FMU sources' folder: ``fmu_src/`` beside ``src/`` when this module is a checkout's (an
     editable install, or another tree's ``src`` on ``sys.path``), else the installed data package
     ``vehicle_fmus.fmu_src``."""
-    checkout = Path(__file__).resolve().parents[2] / "fmu_src"
-    if Path(__file__).resolve().parents[1].name == "src" and checkout.is_dir():
-        return checkout
-    return Path(importlib.import_module("vehicle_fmus.fmu_src").__file__).resolve().parent
+    return data_folder(__file__, "fmu_src", "vehicle_fmus.fmu_src")
 
 
 SOURCES = _fmu_sources()  # slave scripts, runtime, the binary's C and the FMI headers

@@ -15,29 +15,30 @@ rest whatever values arrive.
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 
 from vehicle_estimator.interface import INPUT_AX, INPUT_AZ, INPUT_NAMES, INPUT_PITCH_RATE, INPUT_ROLL_RATE, INPUT_TORQUE
-from vehicle_estimator.sensor_set import AVAILABLE_SUFFIX
+from vehicle_estimator.sensor_set import SensorSet
 
 __all__ = ["SENSOR_SETS", "sensor_set_overrides"]
 
 _TORQUES = tuple(INPUT_NAMES[i] for i in INPUT_TORQUE)
 _BODY_RATES = (INPUT_NAMES[INPUT_ROLL_RATE], INPUT_NAMES[INPUT_PITCH_RATE])
+_CAN_ONLY = (INPUT_NAMES[INPUT_AX], INPUT_NAMES[INPUT_AZ], *_BODY_RATES, *_TORQUES)
 _LACKS: dict[str, tuple[str, ...]] = {
     "full": (),
     "no_torque": _TORQUES,
-    "can_only": (INPUT_NAMES[INPUT_AX], INPUT_NAMES[INPUT_AZ], *_BODY_RATES, *_TORQUES),
-    "can_quantised": (INPUT_NAMES[INPUT_AX], INPUT_NAMES[INPUT_AZ], *_BODY_RATES, *_TORQUES),
+    "can_only": _CAN_ONLY,
+    "can_quantised": _CAN_ONLY,
     "no_body_rates": _BODY_RATES,
 }
 
 
 def sensor_set_overrides(lacks: tuple[str, ...]) -> dict[str, bool]:
-    """The ``<input>_available`` parameters of a car that lacks the inputs ``lacks``."""
-    unknown = [name for name in lacks if name not in INPUT_NAMES]
-    if unknown:
-        raise ValueError(f"no estimator input {', '.join(unknown)}")
-    return {f"{name}{AVAILABLE_SUFFIX}": False for name in lacks}
+    """The ``<input>_available`` parameters (flat names: the fields') of a car that lacks the
+    inputs ``lacks`` (``SensorSet.without`` checks the names)."""
+    sensors = SensorSet.without(*lacks)
+    return {f.name: False for f in fields(sensors) if not getattr(sensors, f.name)}
 
 
 SENSOR_SETS: dict[str, dict[str, bool]] = {name: sensor_set_overrides(lacks) for name, lacks in _LACKS.items()}

@@ -14,10 +14,10 @@ The sources are the checkout's top-level ``ssp/`` folder, installed as the data 
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
+from vehicle_common.paths import data_folder
 from vehicle_common.units import SAMPLE_TIME_S
 from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
@@ -33,10 +33,7 @@ def ssp_folder() -> Path:
     """The SSP sources' folder: ``ssp/`` beside ``src/`` when this module is a checkout's (an
     editable install, or another tree's ``src`` on ``sys.path``), else the installed data package
     ``vehicle_rigs.ssp``."""
-    checkout = Path(__file__).resolve().parents[2] / "ssp"
-    if Path(__file__).resolve().parents[1].name == "src" and checkout.is_dir():
-        return checkout
-    return Path(importlib.import_module("vehicle_rigs.ssp").__file__).resolve().parent
+    return data_folder(__file__, "ssp", "vehicle_rigs.ssp")
 
 
 # The catalogue rigs' sources: one folder per rig, SystemStructure.ssd and resources/*.ssv
