@@ -75,7 +75,7 @@ from .interface import (
 from .lateral_force_ukf import LateralForceEstimator
 from .lateral_velocity import LateralVelocityEstimator, LateralVelocityInputs
 from .longitudinal_force_observer import LongitudinalForceFromAcceleration, LongitudinalForceObserver
-from .longitudinal_velocity_kf import LongitudinalVelocityKF
+from .longitudinal_velocity_kf import LongitudinalVelocityKF, VelocityFilterNoise
 from .mass_identification import MassIdentification
 from .road_angle_observer import RoadAngleInputs, RoadAngleObserver
 from .road_friction import RoadFrictionEstimator
@@ -154,8 +154,9 @@ COMPOSITION: tuple[Stage, ...] = (
     Stage("lateral_force", ("lateral_force",), ("vx", "fx", "fz", "mass"), ("imu_used", "ax_road", "ay_road", "delta"),
           ("fy", "axle_force_std", "yaw_moment_force"), ("fy",)),
     Stage("longitudinal_velocity", ("longitudinal_velocity",), ("vy", "road_grade"),
-          ("imu_used", "ax_road", "wheel_speeds", "delta", "wheel_usable", "wheel_torques"),
-          ("vx", "wheel_valid", "wheel_cog", "wheel_gripping", "gripping_count", "wheels_agree", "vx_variance"),
+          ("imu_used", "ax_road", "wheel_speeds", "delta", "wheel_usable", "wheel_torques", "standing"),
+          ("vx", "wheel_valid", "wheel_cog", "wheel_gripping", "gripping_count", "wheels_agree", "vx_variance",
+           "vx_blind_s"),
           ("vx",)),
     Stage("lateral_velocity", ("lateral_velocity", "lateral_recovery"),
           ("vx", "fx", "fy", "fz", "road_bank", "road_grade", "road_quiet", "rear_stiffness_for_use", "road_friction",
@@ -184,7 +185,8 @@ COMPOSITION: tuple[Stage, ...] = (
           ("vx", "vy", "roll", "pitch", "fx", "fy", "fz", "mass", "mass_converged", "road_bank", "road_grade",
            "wheel_valid", "input_fault", "implausible", "noisy", "bad", "cornering_stiffness",
            "cornering_stiffness_valid", "road_friction", "road_friction_valid", "gyro_biases", "body_gyro_biases",
-           "imu_used", "ax_road", "ay_road", "unexplained_rates", "vx_variance", "axle_force_std", "yaw_moment_force",
+           "imu_used", "ax_road", "ay_road", "unexplained_rates", "vx_variance", "vx_blind_s", "axle_force_std",
+           "yaw_moment_force",
            "mass_identified", "load_may_change", "mass_covariance_std", "bias_identified", "cornering_prior_std",
            "cornering_terms", "friction_identified", "friction_spread", "friction_model_std", "friction_age_s",
            "gyros_calibrated", "trim_moments", "fx_split", "mounting_angles", "mounting_std", "bias_identified_s"),
@@ -290,7 +292,10 @@ class IntegratedEstimator:
                                    else LongitudinalForceFromAcceleration(v))
         self.vertical_force = VerticalForceEstimator(v)
         self.lateral_force = LateralForceEstimator(v, p.lateral_force)
-        self.longitudinal_velocity = LongitudinalVelocityKF(v, p.longitudinal_velocity)
+        velocity_noise = VelocityFilterNoise.from_specification(
+            p.sensor_spec, p.datasheet_spread.effective_radius_relative_std,
+            p.datasheet_spread.wheel_radius_spread_relative_std, p.guard.wheel_teeth, v.imu_position_std_m)
+        self.longitudinal_velocity = LongitudinalVelocityKF(v, p.longitudinal_velocity, velocity_noise)
         self.lateral_velocity = LateralVelocityEstimator(v, p.lugre, p.lateral_velocity)
         self.road = RoadAngleObserver(p.bank, p.grade, p.road)
         self.mass_identification = MassIdentification(v, p.mass)
@@ -547,12 +552,15 @@ class IntegratedEstimator:
         now.vx = self.longitudinal_velocity.step(now.ax_road, now.imu_used.yaw_rate, last.vy, last.road_grade,
                                                  (now.wheel_speeds, now.wheel_torques if self._torques_available
                                                   else None), now.delta, dt, now.wheel_usable)
+        if now.standing:  # a car standing still moves at 0: a zero-velocity update
+            now.vx = self.longitudinal_velocity.stand_still()
         self._publish_longitudinal_velocity(now)
 
     def _publish_longitudinal_velocity(self, bus: StepBus) -> None:
         lv = self.longitudinal_velocity
         bus.wheel_valid, bus.wheel_cog, bus.wheel_gripping = lv.wheel_valid, lv.wheel_cog, lv.gripping
         bus.gripping_count, bus.wheels_agree, bus.vx_variance = lv.gripping_count, lv.wheels_agree, lv.vx_variance
+        bus.vx_blind_s = lv.blind_s
 
     def _lateral_velocity(self, now: StepBus, last: StepBus, dt: float) -> None:
         """v̂_y (thesis 3.3.2, with the rear-axle tire path); through a lateral fault predicted by

@@ -41,10 +41,11 @@ Additions for robustness
 (thesis section 6.2: estimators must survive wrong inputs): a flagged wheel stays out for
 ``release_delay_s``; if no wheel has been trusted for ``recovery_s`` while the usable wheels agree
 among themselves within α2, they are taken back (the estimate, not the wheels, has drifted);
-wheels with invalid inputs are never used. The bias state starts with σ 0.1 m/s²
-(``initial_covariance_bias_m2_s4``) rather than the thesis's P_0 = p0 I: with σ 1 m/s² the first
-slipping wheel that slips through the rules at a launch sets it to 0.1 m/s², which the filter then
-integrates for as long as every wheel spins (0.6 m/s after 5 s of an ice launch).
+wheels with invalid inputs are never used. The bias state starts with the accelerometer's offset
+σ (``SensorSpec.accel_offset_std_m_s2``, 0.1 m/s² by default) rather than the thesis's P_0 = p0 I:
+with σ 1 m/s² the first slipping wheel that slips through the rules at a launch sets it to
+0.1 m/s², which the filter then integrates for as long as every wheel spins (0.6 m/s after 5 s of
+an ice launch).
 
 Noise-aware thresholds: the relative form differentiates over the M-window's delay
 λ = (M − 1) ΔT / 2, which turns wheel-speed noise σ_ω into σ_a ≈ R_e σ_ω / λ of apparent
@@ -84,23 +85,49 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
-from vehicle_common.units import SAMPLE_TIME_S
 
 from .filters import MovingAverage
+from .sensor_specification import SensorSpec, integrated_white_noise_variance, wheel_speed_lag_s, wheel_speed_std
 from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
-__all__ = ["LongitudinalVelocityGains", "SlipDetector", "SlipReason", "LongitudinalVelocityKF", "wheel_speeds_at_cog",
+__all__ = ["LongitudinalVelocityGains", "VelocityFilterNoise", "SlipDetector", "SlipReason", "LongitudinalVelocityKF",
+           "wheel_speeds_at_cog",
            "speed_spread", "rule1_suspects"]
 
 
 @dataclass(frozen=True)
 class LongitudinalVelocityGains:
-    # Q per 5 ms step (SAMPLE_TIME_S; Q ΔT / 5 ms per step at another sample time)
-    process_noise_velocity_m2_s2: float = 0.01**2  # Q_vx (Table 5.3), (m/s)²
-    process_noise_bias_m2_s4: float = 1e-4**2  # (m/s²)²: the accelerometer bias wanders slowly
-    measurement_noise_m2_s2: float = 0.001**2  # R_vx (Table 5.3), (m/s)²
+    # Q and R come from the sensors' data sheets (``VelocityFilterNoise``); these are the models'
+    # own errors, which the data sheets do not give:
+    # the road-plane specific force's error beyond the IMU's own (the pitch and grade estimates it
+    # is corrected with), as white noise on v̇_x [m/s²/√Hz]
+    model_accel_density_m_s2_per_sqrt_hz: float = 0.02
+    # ... and its slowly varying part (the grade estimate wandering over seconds), which the
+    # bias state follows as a random walk [m/s²/√s]
+    model_accel_drift_m_s2_per_sqrt_s: float = 0.02
+    # ... and its part proportional to the specific force (the pitch the body dives and squats by,
+    # which the road-plane turn takes from the 1-DOF model of Eq. 3-5), relative; a consider
+    # parameter beside the accelerometer's scale error
+    model_accel_relative_std: float = 0.05
+    # ... and the part of it that changes as the body pitches (the 1-DOF pitch model's lag behind
+    # a dive or squat and their rebound), white, relative to the specific force [1/√Hz]
+    model_accel_relative_density_per_sqrt_hz: float = 0.1
+    # rule 3's threshold α2 widened to this many σ of v̂_x: a filter that had to integrate takes
+    # the wheels back once they are within its own uncertainty
+    rule3_sigmas: float = 3.0
+    # A wheel that grips still slips: it rolls faster (slower) than the road by κ = F_x / (C_κ F_z)
+    # with C_κ the tire's slip stiffness per unit load. Each wheel's COG speed is divided by 1 + κ̂,
+    # κ̂ from its torque T / R_e over its static load; the relative spread of C_κ stays in R.
+    # Without torques κ̂ is |v̇_x| / (g C_κ) on every wheel, all of it in R. The value is the slip
+    # of the wheel speed against R_e ω (not the tire's own slip of its unloaded radius: car tires
+    # 14–27 there), fitted on the tuning set's braking and launches, where it leaves no mean error.
+    tire_slip_stiffness_per_load: float = 40.0
+    tire_slip_stiffness_relative_std: float = 0.3
+    # each wheel's rolling radius moves with its load: relative, per m/s² of the load transfer's
+    # acceleration (|v̇_x| + |ψ̇ v̂_x|), a third of the tire's deflection (fitted on the tuning set's
+    # steady circle: its wheel-speed NIS)
+    load_radius_per_accel_s2_per_m: float = 0.001
     initial_covariance_m2_s2: float = 1.0  # P_0 of v_x, (m/s)²
-    initial_covariance_bias_m2_s4: float = 0.01  # P_0 of the bias: σ 0.1 m/s² (thesis: P_0 = p0 I; docstring)
     accel_threshold_m_s2: float = 0.3  # |v̇_x| above which the car accelerates or brakes
     rule1_deadband_rad_s: float = 0.3  # axle-speed sum difference below which rule 1 does not fire
     alpha1_rad_s: float = 1.5  # rule 2, accelerating
@@ -128,9 +155,12 @@ class LongitudinalVelocityGains:
     speed_limit_m_s: float = 90.0
 
     RANGES = (
-        ("process_noise_velocity_m2_s2", 1e-12, 1e3), ("process_noise_bias_m2_s4", 0.0, 1e3),
-        ("measurement_noise_m2_s2", 1e-12, 1e3), ("initial_covariance_m2_s2", 1e-9, 1e6),
-        ("initial_covariance_bias_m2_s4", 0.0, 1e6),
+        ("model_accel_density_m_s2_per_sqrt_hz", 0.0, 10.0), ("model_accel_drift_m_s2_per_sqrt_s", 0.0, 10.0),
+        ("model_accel_relative_std", 0.0, 1.0),
+        ("model_accel_relative_density_per_sqrt_hz", 0.0, 10.0),
+        ("rule3_sigmas", 0.0, 100.0), ("tire_slip_stiffness_per_load", 1.0, 1e3),
+        ("tire_slip_stiffness_relative_std", 0.0, 10.0), ("load_radius_per_accel_s2_per_m", 0.0, 1.0),
+        ("initial_covariance_m2_s2", 1e-9, 1e6),
         ("accel_threshold_m_s2", 0.0, 20.0), ("rule1_deadband_rad_s", 0.0, 100.0),
         ("alpha1_rad_s", 0.0, 1e3), ("alpha1_brake_rad_s", 0.0, 1e3), ("alpha2_m_s", 0.0, 100.0),
         ("alpha2_brake_m_s", 0.0, 100.0), ("window_s", 0.002, 5.0), ("alpha3_m_s2", 0.0, 100.0),
@@ -225,6 +255,7 @@ class SlipDetector:
         self.relative_history: list[deque[float]] = [deque(maxlen=self.long_samples + 1) for _ in range(4)]
         self.out_timer = [0.0] * 4  # time left out
         self.recovery_time = 0.0
+        self.estimate_std = 0.0  # σ of v̂_x(k−1), set by the filter each step (rule 3's threshold)
         self.valid = [True] * 4
         self.gripping = [True] * 4
         self.reasons = [0] * 4
@@ -255,6 +286,7 @@ class SlipDetector:
             braking = braking and drive_accel < -threshold
         alpha1 = g.alpha1_brake_rad_s if braking else g.alpha1_rad_s
         alpha2 = g.alpha2_brake_m_s if braking else g.alpha2_m_s
+        alpha2_estimate = max(alpha2, g.rule3_sigmas * self.estimate_std)
         lag = 0.5 * (samples - 1) * dt  # the average's delay behind the current sample
         self.integrated_accel += accel * dt
         averages = self.averages
@@ -282,7 +314,7 @@ class SlipDetector:
             # rule 2, relative form: the wheel's acceleration R_e (ω − ω̄_M) / lag differs from the
             # car's by more than α3 (or the windowed form)
             relative = windowed[i] if windowed_rule2 else abs(radius * change / lag - accel) > alpha3
-            far = abs(v_cog[i] - vx_previous) > alpha2  # rule 3: farther than α2 from the previous v̂_x
+            far = abs(v_cog[i] - vx_previous) > alpha2_estimate  # rule 3: farther than α2 from v̂_x(k−1)
             # rule 4: accelerating with ω below its average (braking: above it) by the deadband —
             # a slipping wheel on its way back, not yet a sound one
             returning = (change < -rule4_deadband) if accelerating else (change > rule4_deadband) if braking else False
@@ -372,56 +404,183 @@ class SlipDetector:
         return sum(self.gripping)
 
 
-class LongitudinalVelocityKF:
-    """Kalman filter of Eqs. 3-53, 3-60 (Appendix II) with the slip detector."""
+@dataclass(frozen=True)
+class VelocityFilterNoise:
+    """What the filter's Q and R are made of (``from_specification``: the sensors' and the
+    vehicle's data sheets), all 1σ."""
 
-    def __init__(self, vehicle: VehicleModelParameters, gains: LongitudinalVelocityGains | None = None) -> None:
+    accel_noise_density_m_s2_per_sqrt_hz: float = 0.005
+    accel_offset_std_m_s2: float = 0.1  # P_0 of the bias state
+    accel_offset_walk_m_s2_per_sqrt_s: float = 0.002
+    accel_scale_relative_std: float = 0.006
+    radius_relative_std: float = 0.013  # R_e's error common to the four wheels
+    wheel_radius_spread_relative_std: float = 0.0075  # each wheel's about their mean
+    wheel_sensor: SensorSpec = SensorSpec()
+    wheel_teeth: int = 48
+    imu_position_std_m: float = 0.25  # each lever-arm coordinate's
+
+    @classmethod
+    def from_specification(cls, sensors: SensorSpec, radius_relative_std: float,
+                           wheel_radius_spread_relative_std: float, wheel_teeth: int,
+                           imu_position_std_m: float) -> VelocityFilterNoise:
+        return cls(sensors.accel_noise_density_m_s2_per_sqrt_hz, sensors.accel_offset_std_m_s2,
+                   sensors.accel_offset_walk_m_s2_per_sqrt_s, sensors.accel_scale_relative_std,
+                   radius_relative_std, wheel_radius_spread_relative_std, sensors, wheel_teeth, imu_position_std_m)
+
+
+# a standing car's speed, as the zero-velocity update takes it: the body's rocking on its springs
+STANDING_STD_M_S = 0.005
+# the consider parameters' order: the accelerometer's scale error, each wheel's radius error, the
+# IMU lever arm's errors along and across the car
+_SCALE, _WHEEL_RADIUS, _LEVER_X, _LEVER_Y = 0, (1, 2, 3, 4), 5, 6
+_CONSIDERED = 7
+YAW_ACCEL_TIME_CONSTANT_S = 0.05  # of the yaw acceleration the lever arm's error is scaled by
+
+
+class LongitudinalVelocityKF:
+    """Kalman filter of Eqs. 3-53, 3-60 (Appendix II) with the slip detector, its noises from the
+    sensors' data sheets and its known model errors carried as consider parameters.
+
+    Deviation from the thesis's Q and R (Table 5.3: tuning constants, whose P says nothing about
+    the error): Q is the accelerometer's integrated noise density plus the model's
+    (``model_accel_density_m_s2_per_sqrt_hz``) and the offset's drift; R is each wheel's
+    tone-wheel timing noise (``sensor_specification.wheel_speed_std``) times R_e, once the
+    reading is moved forward by its age (``wheel_speed_lag_s`` times v̇_x), and what is
+    left of the slip a gripping tire still has once it is taken out (``tire_slip_stiffness_*``). Two errors are
+    constant over a drive and cannot be averaged away: each wheel's rolling radius (the data
+    sheet's common error ⊕ the spread between wheels) and the accelerometer's scale factor. A
+    Schmidt–Kalman ("consider") filter carries them as parameters p with a fixed covariance
+    P_pp: the measurement is z_i = v_x (1 + s_i), the prediction v̇_x = f_x (1 − k) + …, the
+    cross-covariance P_xp is propagated and updated with the states', and P_pp never shrinks
+    (an IMU and wheel speeds cannot tell a radius error from a speed error). P11 is then the
+    variance of v̂_x's error: the output's σ.
+
+    Consider-filter equations, with H = [1 0], J_i = v̂_x e_i, Γ = −ΔT f_x e_k (ΔT the step):
+
+        P⁻ = F P Fᵀ + Q + F P_xp Γᵀ + Γ P_xpᵀ Fᵀ + Γ P_pp Γᵀ,   P_xp⁻ = F P_xp + Γ P_pp
+        S = H P⁻ Hᵀ + 2 H P_xp⁻ J_iᵀ + J_i P_pp J_iᵀ + R_i,    K = (P⁻ Hᵀ + P_xp⁻ J_iᵀ) / S
+        P = P⁻ − K S Kᵀ,                                    P_xp = P_xp⁻ − K (H P_xp⁻ + J_i P_pp)
+
+    (Simon, *Optimal State Estimation*, 2006, section 7.4). Each scalar update's normalised
+    innovation squared ν² / S is kept (``normalized_innovations``) for the consistency tests.
+    """
+
+    def __init__(self, vehicle: VehicleModelParameters, gains: LongitudinalVelocityGains | None = None,
+                 noise: VelocityFilterNoise | None = None) -> None:
         self.vehicle = vehicle
         self.gains = gains or LongitudinalVelocityGains()
+        self.noise = noise or VelocityFilterNoise()
         self.slip = SlipDetector(self.gains, vehicle.effective_radius_m)
         # the data sheet's constants of the drive state (``step``)
         self._per_torque = 1.0 / (vehicle.effective_radius_m * vehicle.mass_kg)  # [m/s² per N m]
         self._rolling_accel = vehicle.rolling_resistance_coefficient * GRAVITY_M_S2  # [m/s²]
         self._drag_per_speed2 = 0.5 * vehicle.air_density_kg_m3 * vehicle.drag_area_m2 / vehicle.mass_kg  # [1/m]
+        # κ per N m of wheel torque: 1 / (R_e C_κ F_z,static) per wheel
+        weight = vehicle.mass_kg * GRAVITY_M_S2 / (2.0 * vehicle.wheelbase_m)
+        loads = (weight * vehicle.cog_to_rear_axle_m,) * 2 + (weight * vehicle.cog_to_front_axle_m,) * 2
+        self._slip_per_torque = [1.0 / (vehicle.effective_radius_m * self.gains.tire_slip_stiffness_per_load * load)
+                                 for load in loads]
+        n = self.noise
+        common, spread = n.radius_relative_std ** 2, n.wheel_radius_spread_relative_std ** 2
+        # P_pp: the scale error alone; the wheels' radii share the data sheet's common error
+        self._p_pp = [[0.0] * _CONSIDERED for _ in range(_CONSIDERED)]
+        self._p_pp[_SCALE][_SCALE] = n.accel_scale_relative_std ** 2 + self.gains.model_accel_relative_std ** 2
+        self._p_pp[_LEVER_X][_LEVER_X] = self._p_pp[_LEVER_Y][_LEVER_Y] = n.imu_position_std_m ** 2
+        for i in _WHEEL_RADIUS:
+            for j in _WHEEL_RADIUS:
+                self._p_pp[i][j] = common + (spread if i == j else 0.0)
         self.reset()
 
     def reset(self, vx: float = 0.0) -> None:
         p0 = self.gains.initial_covariance_m2_s2
         self.vx, self.bias = vx, 0.0
-        self.p11, self.p12, self.p22 = p0, 0.0, self.gains.initial_covariance_bias_m2_s4
+        self.p11, self.p12, self.p22 = p0, 0.0, self.noise.accel_offset_std_m_s2 ** 2
+        self.cross_v = [0.0] * _CONSIDERED  # P_xp's rows: v_x and the bias against the consider parameters
+        self.cross_b = [0.0] * _CONSIDERED
+        self._yaw_rate: float | None = None
+        self.yaw_accel = 0.0  # low-passed ψ̈ [rad/s²]
         self.slip.reset()
         self.started = False
         self.wheel_cog = [0.0] * 4
         self.accel = 0.0
         self.drive_accel: float | None = None  # what the wheel torques drive beyond the resistances [m/s²]
         self.wheels_agree = False  # the usable wheels' COG speeds agree with each other (``step``)
+        self.normalized_innovations: list[float] = []  # this step's ν² / S, one per wheel update
+        self.blind_s = 0.0  # for how long no wheel (nor a standstill) has updated v̂_x [s]
         self._q_dt = math.nan  # the step the process noise per step is for
 
-    def predict(self, accel: float, dt: float) -> None:
-        """Eq. 3-53 (with ΔT in the transition) and Eq. AII-5."""
-        g = self.gains
-        if dt != self._q_dt:  # Q is given per 5 ms step: the random walks' variances grow with time
+    def predict(self, accel: float, dt: float, specific_force: float = 0.0, yaw_rate: float = 0.0,
+                yaw_accel: float = 0.0) -> None:
+        """Eq. 3-53 (with ΔT in the transition) and Eq. AII-5, with the consider parameters (class
+        docstring): ``specific_force`` is the accelerometer's part of ``accel`` (its scale error),
+        ``yaw_rate`` and ``yaw_accel`` scale the lever arm's errors (a_x reads −ψ̇² δ_x − ψ̈ δ_y)."""
+        if dt != self._q_dt:
+            n, g = self.noise, self.gains
             self._q_dt = dt
-            scale = dt / SAMPLE_TIME_S
-            self._q_velocity = g.process_noise_velocity_m2_s2 * scale
-            self._q_bias = g.process_noise_bias_m2_s4 * scale
+            self._q_velocity = (integrated_white_noise_variance(n.accel_noise_density_m_s2_per_sqrt_hz, dt)
+                                + integrated_white_noise_variance(g.model_accel_density_m_s2_per_sqrt_hz, dt))
+            self._q_bias = (n.accel_offset_walk_m_s2_per_sqrt_s ** 2 + g.model_accel_drift_m_s2_per_sqrt_s ** 2) * dt
         self.vx = self.vx + dt * (accel + self.bias)
         p11, p12, p22 = self.p11, self.p12, self.p22
-        self.p11 = p11 + 2.0 * dt * p12 + dt * dt * p22 + self._q_velocity
-        self.p12 = p12 + dt * p22
-        self.p22 = p22 + self._q_bias
+        pitching = integrated_white_noise_variance(self.gains.model_accel_relative_density_per_sqrt_hz
+                                                   * specific_force, dt)
+        p11, p12 = p11 + 2.0 * dt * p12 + dt * dt * p22 + self._q_velocity + pitching, p12 + dt * p22  # F P Fᵀ + Q
+        cv, cb = self.cross_v, self.cross_b
+        for j in range(_CONSIDERED):  # F P_xp
+            cv[j] += dt * cb[j]
+        # Γ's non-zero entries (row v_x): the scale error and the lever arm's; each of these
+        # parameters is independent of every other (P_pp diagonal there)
+        p_pp = self._p_pp
+        for j, gamma in ((_SCALE, -dt * specific_force), (_LEVER_X, -dt * yaw_rate * yaw_rate),
+                         (_LEVER_Y, -dt * yaw_accel)):
+            var = p_pp[j][j]
+            p11 += 2.0 * gamma * cv[j] + gamma * gamma * var
+            p12 += gamma * cb[j]
+            cv[j] += gamma * var
+        self.p11, self.p12, self.p22 = p11, p12, p22 + self._q_bias
 
-    def update(self, measurement: float) -> None:
-        """One scalar update with H = [1 0] (Eqs. AII-7…AII-9)."""
-        s = self.p11 + self.gains.measurement_noise_m2_s2
-        k1, k2 = self.p11 / s, self.p12 / s
-        innovation = measurement - self.vx
+    def update(self, measurement: float, wheel: int = 0, variance: float = 0.0) -> None:
+        """One scalar update of wheel ``wheel``'s COG speed (Eqs. AII-7…AII-9 with H = [1 0]),
+        its own error ``variance`` [(m/s)²] and its radius a consider parameter (class docstring)."""
+        j = _WHEEL_RADIUS[wheel]
+        v = self.vx
+        cv, cb = self.cross_v, self.cross_b
+        p_pp_j = self._p_pp[j]
+        ph_v, ph_b = self.p11 + v * cv[j], self.p12 + v * cb[j]
+        s = self.p11 + 2.0 * v * cv[j] + v * v * p_pp_j[j] + variance
+        k1, k2 = ph_v / s, ph_b / s
+        innovation = measurement - v
+        self.normalized_innovations.append(innovation * innovation / s)
         self.vx += k1 * innovation
         self.bias += k2 * innovation
-        p11, p12, p22 = self.p11, self.p12, self.p22
-        self.p11 = (1.0 - k1) * p11
-        self.p12 = (1.0 - k1) * p12
-        self.p22 = p22 - k2 * p12
+        self.p11 -= k1 * ph_v
+        self.p12 -= k1 * ph_b
+        self.p22 -= k2 * ph_b
+        for m in range(_CONSIDERED):
+            row = cv[m] + v * p_pp_j[m]
+            cv[m] -= k1 * row
+            cb[m] -= k2 * row
+
+    def stand_still(self) -> float:
+        """A zero-velocity update, for a car known to stand (every wheel stopped, the accelerometer
+        steady): the measurement v_x = 0 with the σ of ``STANDING_STD_M_S``; no radius enters
+        (J = 0). Returns v̂_x."""
+        cv, cb = self.cross_v, self.cross_b
+        s = self.p11 + STANDING_STD_M_S ** 2
+        k1, k2 = self.p11 / s, self.p12 / s
+        innovation = -self.vx
+        self.blind_s = 0.0
+        self.vx += k1 * innovation
+        self.bias += k2 * innovation
+        p11, p12 = self.p11, self.p12
+        self.p11 -= k1 * p11
+        self.p12 -= k1 * p12
+        self.p22 -= k2 * p12
+        for m in range(_CONSIDERED):
+            row = cv[m]
+            cv[m] -= k1 * row
+            cb[m] -= k2 * row
+        return self.vx
 
     def step(self, ax_road: float, yaw_rate: float, vy: float, grade: float,
              wheels: tuple[Sequence[float], Sequence[float] | None], delta: float, dt: float,
@@ -444,26 +603,54 @@ class LongitudinalVelocityKF:
             self.vx = min(trusted) if trusted else 0.0
         accel = ax_road + yaw_rate * vy - GRAVITY_M_S2 * math.sin(grade)  # Eq. 3-51 without b
         self.accel = accel
-        drive_accel = None
-        if torque is not None:
-            # Σ T / (R_e m) − (γ g + ½ ρ C_d A v̂_x² / m): what the torques drive beyond the resistances
-            speed = self.vx
-            drive = 0.0
-            for i in range(4):
-                if usable[i]:
-                    drive += torque[i]
-            drive_accel = (drive * self._per_torque - (self._rolling_accel if speed > 0.5 else 0.0)
-                           - self._drag_per_speed2 * speed * abs(speed))
-        self.drive_accel = drive_accel
-        valid = self.slip.step(omega, v_cog, self.vx, accel, dt, usable, drive_accel)
-        self.predict(accel, dt)
+        self.drive_accel = self._drive_accel(torque, usable)
+        self.slip.estimate_std = math.sqrt(self.p11)
+        valid = self.slip.step(omega, v_cog, self.vx, accel, dt, usable, self.drive_accel)
+        if self._yaw_rate is not None:  # ψ̈, low-passed (it only scales the lever arm's variance)
+            weight = dt / (YAW_ACCEL_TIME_CONSTANT_S + dt)
+            self.yaw_accel += weight * ((yaw_rate - self._yaw_rate) / dt - self.yaw_accel)
+        self._yaw_rate = yaw_rate
+        self.predict(accel, dt, ax_road, yaw_rate, self.yaw_accel)
+        self.normalized_innovations = []
+        radius = self.vehicle.effective_radius_m
+        vx_rate = accel + self.bias
+        wheel_accel = vx_rate / radius
+        speed = abs(self.vx)
+        n = self.noise
+        load = g.load_radius_per_accel_s2_per_m * (abs(accel) + abs(yaw_rate * self.vx)) * speed
+        least = n.wheel_sensor.wheel_speed_min_rad_s
         for i in range(4):
-            if valid[i]:
-                self.update(v_cog[i])
+            # below the least resolved speed a reading is a bound, not a measurement: pulling away it
+            # stays 0 while the car creeps, stopping it decays as one tooth over the time since the
+            # last edge (a standing car gets the zero-velocity update instead)
+            if valid[i] and abs(omega[i]) >= least:
+                timing = radius * wheel_speed_std(omega[i], wheel_accel, n.wheel_sensor, n.wheel_teeth, dt)
+                lag = vx_rate * wheel_speed_lag_s(omega[i], n.wheel_teeth, dt)
+                if torque is None:
+                    slip, slip_std = 0.0, abs(accel) / (GRAVITY_M_S2 * g.tire_slip_stiffness_per_load)
+                else:
+                    slip = torque[i] * self._slip_per_torque[i]
+                    slip_std = g.tire_slip_stiffness_relative_std * abs(slip)
+                slip_std *= speed
+                self.update(v_cog[i] / (1.0 + slip) + lag, i, timing * timing + slip_std * slip_std + load * load)
+        self.blind_s = 0.0 if self.normalized_innovations else self.blind_s + dt
         bl = g.bias_limit_m_s2
         self.bias = min(max(self.bias, -bl), bl)
         self.vx = min(max(self.vx, -g.speed_limit_m_s), g.speed_limit_m_s)
         return self.vx
+
+    def _drive_accel(self, torque: Sequence[float] | None, usable: Sequence[bool]) -> float | None:
+        """Σ T / (R_e m) − (γ g + ½ ρ C_d A v̂_x² / m): what the torques drive beyond the
+        resistances [m/s²], None without torques."""
+        if torque is None:
+            return None
+        speed = self.vx
+        drive = 0.0
+        for i in range(4):
+            if usable[i]:
+                drive += torque[i]
+        return (drive * self._per_torque - (self._rolling_accel if speed > 0.5 else 0.0)
+                - self._drag_per_speed2 * speed * abs(speed))
 
     @property
     def vx_variance(self) -> float:

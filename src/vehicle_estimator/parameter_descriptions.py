@@ -139,6 +139,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
                                  "not known)",
         "imu_mounting_pitch_rad": "IMU mounting pitch (nose down positive, after the yaw; see imu_mounting_roll_rad)",
         "imu_mounting_yaw_rad": "IMU mounting yaw (turned left positive; see imu_mounting_roll_rad)",
+        "imu_position_std_m": "1 sigma of each IMU position coordinate as you know it (0.01 measured, 0.05 from a "
+                              "drawing, 0.25 not known): the velocity filter's lever-arm uncertainty",
         "imu_mounting_angle_std_rad": "1 sigma of each IMU mounting angle as you know it (0.005 a fixed sensor "
                                       "cluster, 0.02 a logger on a bracket, 0.05 a phone in a windshield holder); "
                                       "the online alignment starts from it and what it leaves open enters the body "
@@ -174,12 +176,24 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "state_limit_n": "bound on each estimated axle force",
     },
     "longitudinal_velocity": {
-        "process_noise_velocity_m2_s2": "process noise variance of v_x per 5 ms step, Q_vx (Table 5.3)",
-        "process_noise_bias_m2_s4": "process noise variance of the accelerometer offset per 5 ms step (it wanders "
-                                    "slowly)",
-        "measurement_noise_m2_s2": "variance of a wheel-speed measurement of v_x, R_vx (Table 5.3)",
+        "model_accel_density_m_s2_per_sqrt_hz": "white error of the road-plane specific force beyond the IMU's own "
+                                                "(the pitch and grade it is corrected with), as a noise density",
+        "model_accel_drift_m_s2_per_sqrt_s": "the slowly varying part of that error (the grade estimate wandering), "
+                                             "the bias state's random walk beside the accelerometer's own",
+        "model_accel_relative_std": "that error's part proportional to the specific force (the body's dive and squat "
+                                    "turned out by the pitch model), relative: a consider parameter beside the "
+                                    "accelerometer's scale error",
+        "model_accel_relative_density_per_sqrt_hz": "the part of that error that changes as the body pitches "
+                                                    "(the pitch model's lag, a dive's rebound), white, relative to "
+                                                    "the specific force",
+        "load_radius_per_accel_s2_per_m": "each wheel's rolling radius change with its load, relative per m/s² of "
+                                          "|dv_x/dt| + |yaw rate v_x| (the load transfer), in its speed's variance",
+        "rule3_sigmas": "slip rule 3's threshold alpha2 widened to this many sigma of v_x (0: alpha2 alone)",
+        "tire_slip_stiffness_per_load": "tire's longitudinal slip stiffness per unit load, C_kappa: a gripping wheel "
+                                        "rolls faster by F_x / (C_kappa F_z), taken out of its speed",
+        "tire_slip_stiffness_relative_std": "1 sigma of C_kappa, relative: what is left of the slip, in the wheel "
+                                            "speed's variance",
         "initial_covariance_m2_s2": "initial variance of v_x",
-        "initial_covariance_bias_m2_s4": "initial variance of the accelerometer offset",
         "accel_threshold_m_s2": "|dv_x/dt| above which the car counts as accelerating or braking",
         "rule1_deadband_rad_s": "difference of the axles' wheel-speed sums below which slip rule 1 does not fire",
         "alpha1_rad_s": "slip rule 2 threshold alpha1 while accelerating: wheel speed above its moving average",
@@ -399,8 +413,19 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "min_speed_m_s": "speed below which the model is reset to the measurements",
     },
     "sensor_spec": {
-        "accel_offset_std_m_s2": "1 sigma of each accelerometer axis's offset (IMU data sheet); road_bank_std never "
-                                 "falls below it / g, nor road_grade_std until the mass identification finds it",
+        "accel_noise_density_m_s2_per_sqrt_hz": "accelerometer noise density (IMU data sheet, 1 mg/sqrt(Hz) = "
+                                                "0.0098): the velocity filter's process noise",
+        "accel_offset_std_m_s2": "1 sigma of each accelerometer axis's offset over a drive (IMU data sheet: bias "
+                                 "stability and temperature drift); road_bank_std never falls below it / g, nor "
+                                 "road_grade_std until the mass identification finds it",
+        "accel_offset_walk_m_s2_per_sqrt_s": "the accelerometer offset's random walk (IMU data sheet's velocity "
+                                             "random walk of the bias)",
+        "accel_scale_relative_std": "1 sigma of the accelerometer's scale-factor error, relative",
+        "gyro_noise_density_rad_s_per_sqrt_hz": "gyro noise density (IMU data sheet's angle random walk; "
+                                                "1 deg/s/sqrt(Hz) = 0.01745)",
+        "wheel_edge_jitter_s": "1 sigma of one tone-wheel edge's time stamp",
+        "wheel_speed_resolution_rad_s": "step of a wheel-speed CAN signal (0: timed edges)",
+        "wheel_speed_min_rad_s": "least wheel speed the sensor resolves (below it the reading says only 'below')",
         "gyro_offset_std_rad_s": "1 sigma of each gyro's offset (IMU data sheet), until a standstill calibrates it",
         "torque_gain_relative_std": "1 sigma of the wheel-torque signal's gain error, relative",
     },
@@ -412,6 +437,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "roll_stiffness_relative_std": "1 sigma of roll_stiffness_n_m_per_rad, relative (the roll angle's scale)",
         "pitch_stiffness_relative_std": "1 sigma of pitch_stiffness_n_m_per_rad, relative (the pitch angle's scale)",
         "effective_radius_relative_std": "1 sigma of effective_radius_m, relative (v_x's and F_x's scale)",
+        "wheel_radius_spread_relative_std": "1 sigma of each wheel's rolling radius about the four's mean, relative "
+                                            "(tire wear, pressure)",
         "road_friction_std": "1 sigma of the road-friction prior, until a tire has shown its peak",
         "road_grade_std_rad": "1 sigma of the road's grade where the sensors cannot see it (a car without a_x)",
         "road_bank_std_rad": "1 sigma of the road's bank where the sensors cannot see it (a car without a_y)",
@@ -425,11 +452,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
                                "99 % interval lies within this",
     },
     "error_model": {
-        "vx_floor_m_s": "least sigma of v_x",
-        "vx_covariance_scale": "factor on the v_x Kalman filter's own sigma",
-        "vx_per_accel_s": "growth of v_x's sigma per m/s² of |a_x| (slip, latency) [s]",
-        "vx_per_variance_s_per_m": "growth of v_x's sigma per unit of the filter's variance (drift while few wheels "
-                                   "are valid)",
+        "vx_blind_accel_m_s2": "error of dv_x/dt's model while the velocity filter trusts no wheel (all slip), "
+                               "integrated over that time into v_x's sigma",
         "vy_floor_m_s": "least sigma of v_y",
         "vy_per_accel_s": "growth of v_y's sigma per m/s² of |a_y| [s]",
         "vy_per_sideslip_accel_s": "growth of v_y's sigma per m/s² of |dv_y/dt| (transients) [s]",

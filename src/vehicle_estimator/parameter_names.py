@@ -15,7 +15,8 @@ from typing import Any
 
 from .estimator_parameters import EstimatorParameters
 
-__all__ = ["GROUP_PREFIXES", "flat_parameters", "parameters_from_flat", "flat_parameter_groups",
+__all__ = ["GROUP_PREFIXES", "LEGACY_PREFIXES", "RETIRED_NAMES", "canonical_parameter_name",
+           "flat_parameters", "parameters_from_flat", "flat_parameter_groups",
            "flat_parameter_ranges"]
 
 
@@ -26,9 +27,16 @@ GROUP_PREFIXES = {
     "longitudinal_velocity": "vx", "lugre": "lugre", "lateral_velocity": "vy", "bank": "bank", "grade": "grade",
     "road": "road", "mass": "mass_id", "guard": "guard",
     "gyro_calibration": "gyro_cal", "cornering": "cornering", "friction": "friction", "health": "health",
-    "single_track": "st", "sensor_spec": "spec", "datasheet_spread": "sheet", "validity": "valid",
-    "error_model": "std",
+    "single_track": "single_track", "sensor_spec": "spec", "datasheet_spread": "sheet", "validity": "valid",
+    "error_model": "error_model",
 }
+# Names of the previous release, still accepted (``canonical_parameter_name``): the error models'
+# coefficients were "std_*", which read as a σ, and the single-track reference's "st_*"
+LEGACY_PREFIXES = {"std_": "error_model_", "st_": "single_track_"}
+# the velocity filter's tuned Q and R, now computed from the sensors' data sheets (no new name)
+RETIRED_NAMES = ("vx_process_noise_velocity_m2_s2", "vx_process_noise_bias_m2_s4", "vx_measurement_noise_m2_s2",
+                 "vx_initial_covariance_bias_m2_s4", "std_vx_floor_m_s", "std_vx_covariance_scale",
+                 "std_vx_per_accel_s", "std_vx_per_variance_s_per_m")
 
 
 def _flat(prefix: str, name: str) -> str:
@@ -54,6 +62,20 @@ def flat_parameter_groups() -> dict[str, tuple[str, str]]:
 _FLAT_NAMES = flat_parameter_groups()  # checked once, at import
 
 
+def canonical_parameter_name(name: str) -> str:
+    """This release's flat name of ``name`` (a previous release's ``std_*`` / ``st_*`` name is
+    mapped; any other name is returned as it is). A retired name raises with the reason."""
+    if name in RETIRED_NAMES:
+        raise ValueError(f"estimator parameter {name!r} is retired: the velocity filter's noise comes from the "
+                         "sensors' data sheets (spec_* and sheet_* parameters)")
+    if name in _FLAT_NAMES:
+        return name
+    for old, new in LEGACY_PREFIXES.items():
+        if name.startswith(old) and new + name[len(old):] in _FLAT_NAMES:
+            return new + name[len(old):]
+    return name
+
+
 def flat_parameters(params: EstimatorParameters) -> dict[str, float | int | bool | str]:
     """``params`` as flat name → value (the estimator FMU's parameter names)."""
     return {flat: getattr(getattr(params, group), name) for flat, (group, name) in _FLAT_NAMES.items()}
@@ -71,7 +93,9 @@ def flat_parameter_ranges() -> dict[str, tuple[float, float]]:
 
 
 def parameters_from_flat(values: Mapping[str, float | int | bool | str]) -> EstimatorParameters:
-    """The inverse of ``flat_parameters``; a ValueError names the flat parameter at fault."""
+    """The inverse of ``flat_parameters`` (a previous release's names accepted); a ValueError names
+    the flat parameter at fault."""
+    values = {canonical_parameter_name(k): v for k, v in values.items()}
     defaults = EstimatorParameters()
     vehicle_fields: dict[str, Any] = {f.name: values[f.name] for f in fields(defaults.vehicle)}
     vehicle = type(defaults.vehicle)(**vehicle_fields)

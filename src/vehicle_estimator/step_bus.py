@@ -106,6 +106,7 @@ class StepBus:
     gripping_count: int = 4
     wheels_agree: bool = False
     vx_variance: float = 0.0
+    vx_blind_s: float = 0.0
     # lateral velocity (thesis 3.3.2)
     vy: float = 0.0
     # road angles (thesis 4.1), the road observer's verdicts, and how long the wheels have

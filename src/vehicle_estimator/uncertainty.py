@@ -38,6 +38,7 @@ from vehicle_common.checks import check_ranges
 
 from .estimator_io import EstimatorOutput
 from .interface import INPUT_AX, INPUT_AY
+from .sensor_specification import SensorSpec
 from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["SensorSpec", "DatasheetSpread", "ValidityBounds", "ErrorModelGains", "OutputUncertainty", "BlockStates",
@@ -58,22 +59,6 @@ HEADING_SWING_RAD = 0.5
 
 
 @dataclass(frozen=True)
-class SensorSpec:
-    """What the sensors' data sheets leave open, 1σ (defaults: an automotive-grade MEMS IMU and a
-    calibrated torque estimate)."""
-
-    accel_offset_std_m_s2: float = 0.1  # each accelerometer axis's offset (≈ 10 mg)
-    gyro_offset_std_rad_s: float = 0.003  # each gyro's offset (≈ 0.17 °/s)
-    torque_gain_relative_std: float = 0.02  # the wheel-torque signal's gain error
-
-    RANGES = (("accel_offset_std_m_s2", 0.0, 5.0), ("gyro_offset_std_rad_s", 0.0, 1.0),
-              ("torque_gain_relative_std", 0.0, 1.0))
-
-    def __post_init__(self) -> None:
-        check_ranges(self, self.RANGES, "sensor-spec uncertainty")
-
-
-@dataclass(frozen=True)
 class DatasheetSpread:
     """What the vehicle data sheet leaves open, 1σ relative to its value (defaults: a careful
     data sheet — the payload unknown, a K&C rig's stiffnesses), and the road-friction prior's
@@ -84,7 +69,9 @@ class DatasheetSpread:
     inertia_relative_std: float = 0.06
     roll_stiffness_relative_std: float = 0.09
     pitch_stiffness_relative_std: float = 0.09
-    effective_radius_relative_std: float = 0.012
+    effective_radius_relative_std: float = 0.013  # of R_e, common to the four wheels
+    # each wheel's rolling radius about their mean: tire wear, pressure, load (relative)
+    wheel_radius_spread_relative_std: float = 0.0075
     road_friction_std: float = 0.3  # of the friction prior, before a tire has shown its peak
     # The road's own spread, for a car whose sensors cannot see it (no a_x: the grade; no a_y: the bank)
     road_grade_std_rad: float = 0.04
@@ -93,6 +80,7 @@ class DatasheetSpread:
     RANGES = (("mass_relative_std", 0.0, 2.0), ("cog_height_relative_std", 0.0, 1.0),
               ("inertia_relative_std", 0.0, 1.0), ("roll_stiffness_relative_std", 0.0, 1.0),
               ("pitch_stiffness_relative_std", 0.0, 1.0), ("effective_radius_relative_std", 0.0, 0.5),
+              ("wheel_radius_spread_relative_std", 0.0, 0.5),
               ("road_friction_std", 0.0, 2.0), ("road_grade_std_rad", 0.0, 0.5), ("road_bank_std_rad", 0.0, 0.5))
 
     def __post_init__(self) -> None:
@@ -120,10 +108,9 @@ class ErrorModelGains:
     draws (``python benchmarks/fit_uncertainty.py --set tuning --worlds 2``: 24 runs, every rig);
     0 where a term explained nothing there."""
 
-    vx_floor_m_s: float = 0.075
-    vx_covariance_scale: float = 0.0  # on the Kalman filter's √P11
-    vx_per_accel_s: float = 0.0  # slip and latency: [m/s per m/s²] of |a_x|
-    vx_per_variance_s_per_m: float = 88.0  # on P11: the open-loop drift while few wheels are valid
+    # the error of v̇_x's model while the velocity filter trusts no wheel (every wheel slips: an
+    # ice launch, locked wheels), which no Gaussian input model holds, integrated over that time [m/s²]
+    vx_blind_accel_m_s2: float = 1.1
     vy_floor_m_s: float = 0.0074
     vy_per_accel_s: float = 0.14  # [m/s per m/s²] of |a_y|
     vy_per_sideslip_accel_s: float = 0.15  # [m/s per m/s²] of |a_y − ψ̇ v̂_x| (= |v̇_y|): transients
@@ -181,6 +168,7 @@ class BlockStates(Protocol):
     (``step_bus.StepBus``) gives them, each published by its block."""
 
     vx_variance: float  # LongitudinalVelocityKF.vx_variance [(m/s)²]
+    vx_blind_s: float  # LongitudinalVelocityKF.blind_s [s]
     axle_force_std: tuple[float, float]  # LateralForceEstimator.axle_force_std [N]
     yaw_moment_force: float  # LateralForceEstimator.yaw_moment_force [N]
     mass_identified: bool  # MassIdentification.identified
@@ -269,7 +257,7 @@ class OutputUncertainty:
         self._road_accel_x_std = accel_x_std
         self._accel_y_std = quadrature(s.accel_offset_std_m_s2, grav * mount_std, ax_road * mount_std)
         out.imu_mounting_std = blocks.mounting_std
-        self._motion(out, ax_road, ay_road, rates, blocks.vx_variance, accel_x_std)
+        self._motion(out, ax_road, ay_road, rates, blocks, accel_x_std)
         self._identified(out, blocks)
         self._forces(out, ax_road, ay_road, blocks, accel_x_std)
         # road angles: the offsets over g (a constant offset and a constant road angle give the
@@ -293,14 +281,12 @@ class OutputUncertainty:
         return out
 
     def _motion(self, out: EstimatorOutput, ax_road: float, ay_road: float, rates: tuple[float, float, float],
-                vx_variance: float, accel_x_std: float) -> None:
+                blocks: BlockStates, accel_x_std: float) -> None:
         """σ of v_x, v_y, roll and pitch."""
-        d, g = self.sheet, self.gains
-        # v_x: the filter's P11 (its drift while few wheels are valid), the effective radius's scale
-        vx_radius = d.effective_radius_relative_std * out.vx
-        out.vx_std = math.sqrt(g.vx_covariance_scale ** 2 * vx_variance + vx_radius * vx_radius
-                               + g.vx_floor_m_s ** 2 + (g.vx_per_accel_s * ax_road) ** 2
-                               + (g.vx_per_variance_s_per_m * vx_variance) ** 2)
+        g = self.gains
+        # v_x: the consider filter's P11, which carries the wheels' radii and the accelerometer's
+        # scale error (``LongitudinalVelocityKF``)
+        out.vx_std = math.sqrt(blocks.vx_variance + (g.vx_blind_accel_m_s2 * blocks.vx_blind_s) ** 2)
         # v_y: an observer without a covariance; its error grows with the lateral excitation
         sideslip_accel = ay_road - rates[2] * out.vx  # v̇_y of the kinematics (Eq. 3-61)
         out.vy_std = math.sqrt(g.vy_floor_m_s ** 2 + (g.vy_per_accel_s * ay_road) ** 2
@@ -436,9 +422,7 @@ class OutputUncertainty:
                         and out.mass_std < d.mass_relative_std * self.vehicle.mass_kg)
         converged = out.mass_converged  # the block's own gate (``_flags`` runs after)
         terms: dict[str, tuple | None] = {
-            "vx": ((d.effective_radius_relative_std * out.vx) ** 2,
-                   (math.sqrt(blocks.vx_variance), 1.0, abs_ax, blocks.vx_variance),
-                   ("vx_covariance_scale", "vx_floor_m_s", "vx_per_accel_s", "vx_per_variance_s_per_m")),
+            "vx": (blocks.vx_variance, (blocks.vx_blind_s,), ("vx_blind_accel_m_s2",)),
             "vy": (0.0, (1.0, abs_ay, abs(ay_road - rates[2] * out.vx)),
                    ("vy_floor_m_s", "vy_per_accel_s", "vy_per_sideslip_accel_s")),
             "roll": (roll_fixed, (1.0, rates[0]), ("roll_floor_rad", "roll_per_unexplained_rate_s")),

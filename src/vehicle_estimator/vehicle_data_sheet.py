@@ -62,6 +62,10 @@ class VehicleModelParameters:
     imu_position_x_m: float = 0.0
     imu_position_y_m: float = 0.0
     imu_position_z_m: float = 0.0
+    # 1σ of each of those coordinates as the user knows them: a measured mounting ~0.01 m, a
+    # position read off a drawing ~0.05 m, "somewhere near the middle of the car" ~0.25 m. A
+    # lever-arm error δ leaves −ψ̇² δ_x − ψ̈ δ_y in a_x (the velocity filter's consider parameters).
+    imu_position_std_m: float = 0.25
     # How the IMU is turned against the body: its axes are the body's turned by yaw, then pitch,
     # then roll (``imu_mounting``). 0: aligned, or the mounting is not known.
     imu_mounting_roll_rad: float = 0.0
@@ -105,7 +109,7 @@ class VehicleModelParameters:
         ("imu_mounting_roll_rad", -math.pi / 2, math.pi / 2),
         ("imu_mounting_pitch_rad", -math.pi / 2, math.pi / 2),
         ("imu_mounting_yaw_rad", -math.pi, math.pi),
-        ("imu_mounting_angle_std_rad", 0.0, 0.5),
+        ("imu_mounting_angle_std_rad", 0.0, 0.5), ("imu_position_std_m", 0.0, 5.0),
         ("drive_front_share", 0.0, 1.0),
         ("brake_front_share", 0.0, 1.0),
     )

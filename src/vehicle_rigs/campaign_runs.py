@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.parameter_names import flat_parameters
+from vehicle_estimator.parameter_names import canonical_parameter_name, flat_parameters
 from vehicle_estimator.vehicle_data_sheet import WHEELS
 from vehicle_plant.maneuvers import MANEUVERS
 
@@ -227,6 +227,7 @@ def run_setup(spec: RunSpec) -> tuple:
         if spec.sensor_set in CAN_QUANTISED:  # what such a car's CAN signals are like
             maneuver = replace(maneuver, sensors=replace(maneuver.sensors, **CAN_QUANTISATION))
     for key, value in spec.estimator_overrides:
+        key = canonical_parameter_name(key)
         if key not in flat:
             raise ValueError(f"unknown estimator parameter {key!r}")
         flat[key] = value

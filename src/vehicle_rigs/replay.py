@@ -30,6 +30,7 @@ import numpy as np
 
 from vehicle_common.units import SAMPLE_TIME_S
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
+from vehicle_estimator.parameter_names import canonical_parameter_name
 from vehicle_estimator.sensor_set import AVAILABLE_SUFFIX
 
 from .channel_map import PLAUSIBLE_LIMIT, REFERENCE_CHANNELS, ChannelMap, load_channel_map
@@ -139,7 +140,10 @@ def load_vehicle(path: Path, fmu: FmuInstance) -> dict[str, float | int | bool |
     """A vehicle file: the data sheet in the estimator FMU's own parameter names (an unknown name
     is an error that names it)."""
     path = Path(path)
-    data = read_toml(path, "vehicle file")
+    try:  # a previous release's names are accepted
+        data = {canonical_parameter_name(k): v for k, v in read_toml(path, "vehicle file").items()}
+    except ValueError as error:
+        raise InputError(f"{path}: {error}") from None
     parameters = [n for n, v in fmu.variables.items() if v.causality == "parameter"]
     for name, value in data.items():
         known("estimator parameter", name, parameters, str(path))

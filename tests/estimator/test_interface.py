@@ -51,7 +51,8 @@ def test_no_unit_override_is_needed(fmu_dir):
     # Every Real parameter's unit comes from its name's suffix; a name without one is dimensionless.
     md = read_model_description(str(fmu_dir / "IntegratedEstimatorFmu.fmu"))
     units = {v.name: v.unit for v in md.modelVariables if v.type == "Real"}
-    assert units["vx_process_noise_velocity_m2_s2"] == "m2/s2"
+    assert units["vx_initial_covariance_m2_s2"] == "m2/s2"
+    assert units["spec_accel_noise_density_m_s2_per_sqrt_hz"] == "m/s2/Hz0.5"
     assert units["fx_kp_n_m_s_per_rad"] == "N.m.s/rad"
     assert units["mass_id_initial_covariance_inverse_mass_per_kg2"] == "1/kg2"
     assert units["rolling_resistance_coefficient"] == "1"

@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF, SlipDetector
+from vehicle_estimator.longitudinal_velocity_kf import (
+    LongitudinalVelocityGains,
+    LongitudinalVelocityKF,
+    SlipDetector,
+    VelocityFilterNoise,
+)
 from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 
 RADIUS = 0.3
@@ -144,15 +149,23 @@ kalman = pytest.importorskip("filterpy.kalman")
 
 
 def test_longitudinal_kf_matches_filterpy_with_the_trusted_rows():
+    """Without consider parameters (no scale or radius error) the filter is the plain Kalman filter
+    of Eqs. 3-53, 3-60: its Q from the noise densities, R per wheel as given."""
     gains = LongitudinalVelocityGains()
-    ours = LongitudinalVelocityKF(VehicleModelParameters(), gains)
+    noise = VelocityFilterNoise(accel_scale_relative_std=0.0, radius_relative_std=0.0,
+                                wheel_radius_spread_relative_std=0.0)
+    ours = LongitudinalVelocityKF(VehicleModelParameters(), gains, noise)
     ours.reset(vx=3.0)
+    dt = 0.005
     theirs = kalman.KalmanFilter(dim_x=2, dim_z=4)
     theirs.x = np.array([3.0, 0.0])
-    theirs.P = np.diag([gains.initial_covariance_m2_s2, gains.initial_covariance_bias_m2_s4])
-    theirs.Q = np.diag([gains.process_noise_velocity_m2_s2, gains.process_noise_bias_m2_s4])
+    theirs.P = np.diag([gains.initial_covariance_m2_s2, noise.accel_offset_std_m_s2 ** 2])
+    theirs.Q = np.diag([0.5 * dt * (noise.accel_noise_density_m_s2_per_sqrt_hz ** 2
+                                    + gains.model_accel_density_m_s2_per_sqrt_hz ** 2),
+                        dt * (noise.accel_offset_walk_m_s2_per_sqrt_s ** 2
+                              + gains.model_accel_drift_m_s2_per_sqrt_s ** 2)])
     rng = np.random.default_rng(6)
-    dt = 0.005
+    variance = 0.05 ** 2
     for _ in range(500):
         accel = rng.normal(0.0, 2.0)
         trusted = rng.random(4) < 0.6
@@ -160,12 +173,12 @@ def test_longitudinal_kf_matches_filterpy_with_the_trusted_rows():
         ours.predict(accel, dt)
         for i in range(4):
             if trusted[i]:
-                ours.update(float(z[i]))
+                ours.update(float(z[i]), i, variance)
         theirs.F = np.array([[1.0, dt], [0.0, 1.0]])  # Eq. 3-53 with the sample time (erratum)
         theirs.predict(u=np.array([accel * dt]), B=np.array([[1.0], [0.0]]))
         k = int(trusted.sum())
         if k:
-            theirs.update(z[trusted], R=np.eye(k) * gains.measurement_noise_m2_s2, H=np.tile([1.0, 0.0], (k, 1)))
+            theirs.update(z[trusted], R=np.eye(k) * variance, H=np.tile([1.0, 0.0], (k, 1)))
         assert ours.vx == pytest.approx(theirs.x[0], abs=1e-9)
         assert ours.bias == pytest.approx(theirs.x[1], abs=1e-9)
         assert np.allclose([[ours.p11, ours.p12], [ours.p12, ours.p22]], theirs.P, rtol=1e-7, atol=1e-12)

@@ -14,7 +14,11 @@ from vehicle_estimator.cornering_stiffness import CorneringStiffnessIdentificati
 from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.filters import RecursiveLeastSquares2
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS, STD_OUTPUTS
-from vehicle_estimator.longitudinal_velocity_kf import LongitudinalVelocityGains, LongitudinalVelocityKF
+from vehicle_estimator.longitudinal_velocity_kf import (
+    LongitudinalVelocityGains,
+    LongitudinalVelocityKF,
+    VelocityFilterNoise,
+)
 from vehicle_estimator.step_bus import StepBus
 from vehicle_estimator.uncertainty import (
     CONFIDENCE_99,
@@ -41,28 +45,36 @@ def test_every_estimate_has_a_std_output_in_its_unit():
 
 
 def test_the_velocity_filter_variance_is_its_error_variance():
-    """A Kalman filter on its own linear model: v_x a random walk driven by an acceleration with a
-    random-walk bias, four wheel measurements of known noise; across runs the error variance of
-    v̂_x equals the filter's P11 (which ``vx_std`` is built on)."""
-    gains = LongitudinalVelocityGains()
-    dt, steps, runs = 0.005, 600, 300
+    """The consider filter on its own model: each run draws the four wheels' radius errors (a
+    common part and each wheel's spread) and the accelerometer's scale error, the car accelerates
+    and cruises, the wheels are read with white noise; across runs the error variance of v̂_x
+    equals the filter's P11 (which ``vx_std`` is), though no run can learn its radii."""
+    gains = replace(LongitudinalVelocityGains(), model_accel_density_m_s2_per_sqrt_hz=0.0,
+                    model_accel_drift_m_s2_per_sqrt_s=0.0)
+    noise = VelocityFilterNoise(radius_relative_std=0.012, wheel_radius_spread_relative_std=0.009,
+                                accel_scale_relative_std=0.02)
+    dt, steps, runs, wheel_std = 0.005, 800, 300, 0.1
     rng = np.random.default_rng(7)
-    errors = []
-    variance = None
+    errors, variances = [], []
     for _ in range(runs):
-        kf = LongitudinalVelocityKF(V, gains)
+        kf = LongitudinalVelocityKF(V, gains, noise)
         kf.reset(10.0)
-        vx, bias = 10.0 + rng.normal(0.0, math.sqrt(gains.initial_covariance_m2_s2)), 0.0
-        for _ in range(steps):
-            accel = 0.5
-            bias += rng.normal(0.0, math.sqrt(gains.process_noise_bias_m2_s4))
-            vx += dt * (accel + bias) + rng.normal(0.0, math.sqrt(gains.process_noise_velocity_m2_s2))
-            kf.predict(accel, dt)
-            for _ in range(4):
-                kf.update(vx + rng.normal(0.0, math.sqrt(gains.measurement_noise_m2_s2)))
+        vx = 10.0 + rng.normal(0.0, math.sqrt(gains.initial_covariance_m2_s2))
+        bias = rng.normal(0.0, noise.accel_offset_std_m_s2)
+        radius = rng.normal(0.0, noise.radius_relative_std) + rng.normal(0.0, noise.wheel_radius_spread_relative_std, 4)
+        scale = rng.normal(0.0, noise.accel_scale_relative_std)
+        for k in range(steps):
+            accel = 3.0 if k < steps // 2 else 0.0
+            vx += dt * accel + rng.normal(0.0, dt * noise.accel_noise_density_m_s2_per_sqrt_hz / math.sqrt(2 * dt))
+            measured = accel * (1.0 + scale) - bias  # the accelerometer's reading less its offset
+            kf.predict(measured, dt, measured)
+            for i in range(4):
+                kf.update(vx * (1.0 + radius[i]) + rng.normal(0.0, wheel_std), i, wheel_std ** 2)
         errors.append(kf.vx - vx)
-        variance = kf.vx_variance
-    assert np.var(errors) == pytest.approx(variance, rel=0.2)
+        variances.append(kf.vx_variance)
+    assert np.var(errors) == pytest.approx(np.mean(variances), rel=0.2)
+    # the radius errors dominate: the filter's σ is no smaller than what the wheels' mean leaves
+    assert np.mean(variances) > (0.012 * 10.0) ** 2
 
 
 def test_an_rls_with_known_noise_has_the_spread_its_covariance_says():

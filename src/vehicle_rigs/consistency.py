@@ -1,0 +1,152 @@
+"""Monte-Carlo consistency of the estimator's filters: NEES against the truth, NIS of the
+innovations, averaged across runs at each time step.
+
+A filter is consistent when its covariance is the covariance of its error. Within one run the
+errors are correlated in time, so a time average has no χ² distribution; across N independent
+runs of the same maneuver, at one time step k,
+
+    N · ε̄_k = Σ_runs e_kᵀ P_k⁻¹ e_k  ~  χ²(N n)       (NEES, n states)
+    Σ_runs ν_kᵀ S_k⁻¹ ν_k           ~  χ²(Σ_runs m_k)  (NIS, m_k innovations in that run's step)
+
+(Bar-Shalom, Li, Kirubarajan, *Estimation with Applications to Tracking and Navigation*, 2001,
+section 5.4.2). A filter passes when the averaged statistic lies within its two-sided 95 % χ²
+interval for a given share of the time steps (``within_share``).
+
+Each Monte-Carlo run is a fresh world draw (``worlds.draw_world``: the car's data-sheet errors,
+the sensors' offsets, scale factors, mounting and noise): everything a filter's covariance claims
+to cover is drawn anew, as the covariance's prior says. The seeds are the set's own
+(``monte_carlo_seeds``).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import chi2
+
+from vehicle_estimator import IntegratedEstimator, SensorSample
+from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_estimator.parameter_names import flat_parameters, parameters_from_flat
+from vehicle_plant.maneuvers import maneuver
+from vehicle_plant.simulation import run_maneuver
+
+from .worlds import draw_world
+
+__all__ = ["CONFIDENCE", "MONTE_CARLO_BASE", "Statistic", "chi2_interval", "monte_carlo_seeds", "record_run",
+           "ensemble_statistic", "velocity_filter_statistics", "OVERRIDES_ENV"]
+
+CONFIDENCE = 0.95
+# the first world seed of each set's Monte-Carlo runs: the tuning set's world seeds (100–119)
+# continued upwards, the validation set's (200–219) likewise; the report set is never used to tune
+MONTE_CARLO_BASE = {"tuning": 100, "validation": 200}
+SKIP_S = 1.0  # the filters' start from the first sample's guess is not scored
+# flat estimator parameters every run sets, "name=value;name=value" (the benchmark's ``--param``)
+OVERRIDES_ENV = "VEHICLE_CONSISTENCY_PARAMS"
+
+
+def monte_carlo_seeds(set_name: str, count: int) -> tuple[int, ...]:
+    """``count`` world seeds of set ``set_name`` (tuning or validation)."""
+    if set_name not in MONTE_CARLO_BASE:
+        raise ValueError(f"Monte-Carlo runs are drawn on the tuning or validation set, not {set_name!r}")
+    base = MONTE_CARLO_BASE[set_name]
+    return tuple(range(base, base + count))
+
+
+def chi2_interval(dof: np.ndarray | float, runs: np.ndarray | float,
+                  confidence: float = CONFIDENCE) -> tuple[np.ndarray, np.ndarray]:
+    """The two-sided ``confidence`` interval of a statistic averaged over ``runs`` whose sum is
+    χ²(``dof``): (χ²_lo(dof), χ²_hi(dof)) / runs."""
+    tail = 0.5 * (1.0 - confidence)
+    return chi2.ppf(tail, dof) / runs, chi2.ppf(1.0 - tail, dof) / runs
+
+
+@dataclass(frozen=True)
+class Statistic:
+    """An averaged NEES or NIS over the time steps where every run has a sample."""
+
+    name: str
+    average: np.ndarray  # per time step, Σ statistic / runs
+    low: np.ndarray  # its 95 % interval
+    high: np.ndarray
+    runs: int
+
+    @property
+    def within_share(self) -> float:
+        """The share of the time steps whose average lies within its interval."""
+        inside = (self.average >= self.low) & (self.average <= self.high)
+        return float(np.mean(inside)) if len(inside) else float("nan")
+
+    @property
+    def mean(self) -> float:
+        """The average over every time step (1 for a consistent scalar statistic)."""
+        return float(np.mean(self.average)) if len(self.average) else float("nan")
+
+    def line(self) -> str:
+        return (f"{self.name:<28} runs {self.runs:3d}  steps {len(self.average):5d}  mean {self.mean:6.2f}  "
+                f"within {self.within_share:6.3f}  below {np.mean(self.average < self.low):6.3f}  "
+                f"above {np.mean(self.average > self.high):6.3f}")
+
+
+def ensemble_statistic(name: str, sums: np.ndarray, dofs: np.ndarray) -> Statistic:
+    """``sums[run, step]`` of a χ² statistic with ``dofs[run, step]`` degrees of freedom, averaged
+    across the runs at each step that has any degrees of freedom."""
+    total_dof = dofs.sum(axis=0)
+    keep = total_dof > 0
+    runs = sums.shape[0]
+    low, high = chi2_interval(total_dof[keep], runs)
+    # the average per degree of freedom of one run: 1 when consistent, whatever each run's count
+    scale = runs / total_dof[keep]
+    return Statistic(name, sums.sum(axis=0)[keep] / runs * scale, low * scale, high * scale, runs)
+
+
+Probe = Callable[[IntegratedEstimator, dict, int], tuple[float, float, float, int]]
+
+
+def record_run(rig: str, seed: int, probe: Probe) -> np.ndarray:
+    """One world draw of catalogue rig ``rig``: the plant, then the estimator step by step;
+    ``probe(estimator, run, k)`` returns (NEES sum, NEES dof, NIS sum, NIS dof) of sample k."""
+    world = draw_world(maneuver(rig), seed)
+    run = run_maneuver(world.maneuver)
+    params = world.estimator
+    overrides = os.environ.get(OVERRIDES_ENV)
+    if overrides:
+        flat = flat_parameters(params)
+        for item in overrides.split(";"):
+            name, value = item.split("=", 1)
+            flat[name] = type(flat[name])(value)
+        params = parameters_from_flat(flat)
+    estimator = IntegratedEstimator(params)
+    columns = [run[f"meas_{n}"] for n in INPUT_NAMES]
+    rows = np.zeros((len(run["time"]), 4))
+    for k in range(len(run["time"])):
+        estimator.step(SensorSample.from_list([float(c[k]) for c in columns]), 0.005)
+        rows[k] = probe(estimator, run, k)
+    rows[run["time"] < SKIP_S] = 0.0
+    return rows
+
+
+def velocity_probe(estimator: IntegratedEstimator, run: dict, k: int) -> tuple[float, float, float, int]:
+    """The velocity filter's NEES of v_x (P11, the consider parameters included) and the NIS of
+    this step's wheel updates."""
+    kf = estimator.longitudinal_velocity
+    error = kf.vx - float(run["vx"][k])
+    nis = kf.normalized_innovations
+    return error * error / kf.p11, 1.0, float(sum(nis)), len(nis)
+
+
+def velocity_filter_statistics(rig: str, seeds: Sequence[int],
+                               pool_map: Callable = map) -> tuple[Statistic, Statistic]:
+    """(NEES, NIS) of the longitudinal-velocity filter on ``rig`` over the world draws ``seeds``
+    (``pool_map``: a process pool's ``map`` to spread the runs)."""
+    rows = list(pool_map(_velocity_job, [(rig, s) for s in seeds]))
+    steps = min(len(r) for r in rows)
+    data = np.stack([r[:steps] for r in rows])
+    return (ensemble_statistic(f"{rig} v_x NEES", data[:, :, 0], data[:, :, 1]),
+            ensemble_statistic(f"{rig} wheel-speed NIS", data[:, :, 2], data[:, :, 3]))
+
+
+def _velocity_job(job: tuple[str, int]) -> np.ndarray:
+    return record_run(job[0], job[1], velocity_probe)
