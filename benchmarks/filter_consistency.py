@@ -1,7 +1,8 @@
 """The filters' Monte-Carlo consistency (``vehicle_rigs.consistency``): the NEES and NIS averaged
 across world draws at each time step, and the share of the steps within their 95 % χ² interval.
 
-    python benchmarks/filter_consistency.py --set tuning --runs 50 [--rigs M1 M3] [--param NAME=VALUE]
+    python benchmarks/filter_consistency.py --set tuning --runs 50 [--rigs M1 M3] [--blocks velocity]
+        [--param NAME=VALUE]
 
 ``--param`` sets an estimator parameter (flat name) in every run, to try a model-error term on the
 tuning set before it is accepted on the validation set.
@@ -23,6 +24,7 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=50)
     parser.add_argument("--rigs", nargs="+", default=[r for r in MANEUVERS if r != "M11"])
     parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE")
+    parser.add_argument("--blocks", nargs="+", default=list(consistency.BLOCKS), choices=tuple(consistency.BLOCKS))
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
     if args.param:  # read by consistency.record_run in every worker
@@ -30,9 +32,10 @@ def main() -> None:
     seeds = consistency.monte_carlo_seeds(args.set, args.runs)
     print(f"{args.set} set, {args.runs} world draws per rig (seeds {seeds[0]}–{seeds[-1]}), 95 % χ² interval")
     with ProcessPoolExecutor(args.workers) as pool:
-        for rig in args.rigs:
-            for statistic in consistency.velocity_filter_statistics(rig, seeds, pool.map):
-                print(statistic.line(), flush=True)
+        for block in args.blocks:
+            for rig in args.rigs:
+                for statistic in consistency.filter_statistics(block, rig, seeds, pool.map):
+                    print(statistic.line(), flush=True)
 
 
 if __name__ == "__main__":

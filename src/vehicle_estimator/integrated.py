@@ -72,7 +72,7 @@ from .interface import (
     INPUT_TORQUE,
     INPUT_YAW_RATE,
 )
-from .lateral_force_ukf import LateralForceEstimator
+from .lateral_force_ukf import LateralForceEstimator, LateralForceNoise
 from .lateral_velocity import LateralVelocityEstimator, LateralVelocityInputs
 from .longitudinal_force_observer import LongitudinalForceFromAcceleration, LongitudinalForceObserver
 from .longitudinal_velocity_kf import LongitudinalVelocityKF, VelocityFilterNoise
@@ -291,7 +291,9 @@ class IntegratedEstimator:
         self.longitudinal_force = (LongitudinalForceObserver(v, p.longitudinal_force) if torques
                                    else LongitudinalForceFromAcceleration(v))
         self.vertical_force = VerticalForceEstimator(v)
-        self.lateral_force = LateralForceEstimator(v, p.lateral_force)
+        self.lateral_force = LateralForceEstimator(v, p.lateral_force, LateralForceNoise.from_specification(
+            p.sensor_spec, p.datasheet_spread.effective_radius_relative_std, p.datasheet_spread.inertia_relative_std,
+            v.imu_position_std_m))
         velocity_noise = VelocityFilterNoise.from_specification(
             p.sensor_spec, p.datasheet_spread.effective_radius_relative_std,
             p.datasheet_spread.wheel_radius_spread_relative_std, p.guard.wheel_teeth, v.imu_position_std_m)

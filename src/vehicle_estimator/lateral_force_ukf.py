@@ -33,6 +33,15 @@ Wi = 1/(2(n+λ)); the sigma points are redrawn from the predicted covariance bef
 
 Per wheel (Eqs. 3-47…3-50): each axle force is split between left and right in proportion to the
 wheels' vertical loads.
+
+Noise (deviation from Table 5.2's Q_Fy = 0.01 I, R_Fy = 1e-4 I, tuning constants whose P says
+nothing about the error): R is what the sensors' data sheets put into each balance
+(``LateralForceNoise``) — m σ_a in rows 1 and 2 (σ_a the accelerometer's per-sample noise), I_zz σ_ψ̈
+in row 3 (the gyro's noise through the filtered derivative, ``derivative_noise_std``), the F_x
+estimates' relative error where they enter, the yaw inertia's on I_zz ψ̈ — recomputed every step;
+Q is the rate at which the axle forces leave the load-proportional split, a random walk
+(``axle_force_walk_n_per_sqrt_s``, the model's own error). The normalised innovation squared
+νᵀ S⁻¹ ν of each update is kept (``nis``) for the consistency tests.
 """
 
 from __future__ import annotations
@@ -42,12 +51,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from vehicle_common.checks import check_ranges
-from vehicle_common.units import SAMPLE_TIME_S
 
 from .filters import FilteredDerivative
+from .sensor_specification import SensorSpec, white_noise_std
 from .vehicle_data_sheet import VehicleModelParameters, air_drag_n
 
-__all__ = ["LateralForceGains", "UnscentedKalmanFilter2", "ExtendedKalmanFilter2", "LateralForceEstimator",
+__all__ = ["LateralForceGains", "LateralForceNoise", "derivative_noise_std", "UnscentedKalmanFilter2",
+           "ExtendedKalmanFilter2", "LateralForceEstimator",
            "measurement_matrix", "measurement_residual", "observability_rank"]
 
 Vector = Sequence[float]
@@ -61,20 +71,47 @@ class LateralForceGains:
     alpha: float = 0.5  # α_Fy
     epsilon: float = 0.1  # ε_Fy (κ of Merwe's points)
     beta: float = 2.0  # β_Fy
-    process_noise_n2: float = 0.1**2  # Q_Fy = q I per 5 ms step (SAMPLE_TIME_S; q ΔT / 5 ms per step)
-    measurement_noise_n2: float = 0.01**2  # R_Fy = r I (rows in N, N, N m)
+    # Q_Fy: how fast each axle force leaves the load-proportional split, as a random walk [N/√s]
+    # (module docstring: R comes from the sensors' data sheets)
+    axle_force_walk_n_per_sqrt_s: float = 2000.0
     initial_covariance_n2: float = 1e6  # P_0 = p0 I
     yaw_accel_filter_s: float = 0.02  # τ of the yaw-acceleration derivative
     state_limit_n: float = 30000.0  # |x| bound
 
-    RANGES = (("alpha", 1e-4, 1.0), ("epsilon", 0.0, 10.0), ("beta", 0.0, 10.0), ("process_noise_n2", 1e-12, 1e12),
-              ("measurement_noise_n2", 1e-12, 1e12), ("initial_covariance_n2", 1e-6, 1e14),
+    RANGES = (("alpha", 1e-4, 1.0), ("epsilon", 0.0, 10.0), ("beta", 0.0, 10.0),
+              ("axle_force_walk_n_per_sqrt_s", 1e-3, 1e7), ("initial_covariance_n2", 1e-6, 1e14),
               ("yaw_accel_filter_s", 1e-3, 1.0), ("state_limit_n", 1.0, 1e6))
 
     def __post_init__(self) -> None:
         if self.method not in ("ukf", "ekf"):
             raise ValueError(f"lateral-force gain method={self.method!r} must be 'ukf' or 'ekf'")
         check_ranges(self, self.RANGES, "lateral-force gain")
+
+
+@dataclass(frozen=True)
+class LateralForceNoise:
+    """What the balances' measurement noise is made of (``from_specification``), all 1σ."""
+
+    accel_noise_density_m_s2_per_sqrt_hz: float = 0.005
+    gyro_noise_density_rad_s_per_sqrt_hz: float = 2e-4
+    longitudinal_force_relative_std: float = 0.025  # of the F_x estimates (torque gain, radius)
+    yaw_inertia_relative_std: float = 0.06
+    imu_position_std_m: float = 0.25  # each lever-arm coordinate's: a_x, a_y read ω̇ × δ + ω × (ω × δ)
+
+    @classmethod
+    def from_specification(cls, sensors: SensorSpec, radius_relative_std: float, inertia_relative_std: float,
+                           imu_position_std_m: float) -> LateralForceNoise:
+        return cls(sensors.accel_noise_density_m_s2_per_sqrt_hz, sensors.gyro_noise_density_rad_s_per_sqrt_hz,
+                   math.hypot(sensors.torque_gain_relative_std, radius_relative_std), inertia_relative_std,
+                   imu_position_std_m)
+
+
+def derivative_noise_std(sample_std: float, time_constant_s: float, dt: float) -> float:
+    """1σ of ``filters.FilteredDerivative``'s output for white input noise of ``sample_std`` per
+    sample: with α = 1 − exp(−Δt / τ), the low-pass y has variance α σ² / (2 − α), the step
+    u_k − y_(k−1) 2 σ² / (2 − α), so d = α (u_k − y_(k−1)) / Δt has σ √(2 / (2 − α)) α σ / Δt."""
+    alpha = 1.0 - math.exp(-dt / time_constant_s)
+    return math.sqrt(2.0 / (2.0 - alpha)) * alpha * sample_std / dt
 
 
 def measurement_matrix(delta: float, lf: float, lr: float) -> list[Vector]:
@@ -147,6 +184,7 @@ class UnscentedKalmanFilter2:
     def reset(self) -> None:
         self.x = list(self.x0)
         self.p = [[self.p0, 0.0], [0.0, self.p0]]
+        self.nis = 0.0  # the last update's νᵀ S⁻¹ ν
 
     def sigma_points(self) -> tuple[tuple[float, float, float], tuple[tuple[float, float], ...]]:
         """(u11, u12, u22), (χ1, χ2, χ3, χ4): the upper Cholesky factor of (n + λ) P, whose rows
@@ -226,6 +264,7 @@ class ExtendedKalmanFilter2:
     def reset(self) -> None:
         self.x = list(self.x0)
         self.p = [[self.p0, 0.0], [0.0, self.p0]]
+        self.nis = 0.0  # the last update's νᵀ S⁻¹ ν
 
     def predict(self) -> None:
         self.p = [[self.p[0][0] + self.q, self.p[0][1]], [self.p[1][0], self.p[1][1] + self.q]]
@@ -252,6 +291,8 @@ def _gain_update(f, s: Sequence[Vector], pxy: Sequence[Vector], innovation: Vect
     k00, k01, k02 = a0 * i00 + a1 * i01 + a2 * i02, a0 * i01 + a1 * i11 + a2 * i12, a0 * i02 + a1 * i12 + a2 * i22
     k10, k11, k12 = b0 * i00 + b1 * i01 + b2 * i02, b0 * i01 + b1 * i11 + b2 * i12, b0 * i02 + b1 * i12 + b2 * i22
     n0, n1, n2 = innovation
+    f.nis = (n0 * (i00 * n0 + i01 * n1 + i02 * n2) + n1 * (i01 * n0 + i11 * n1 + i12 * n2)
+             + n2 * (i02 * n0 + i12 * n1 + i22 * n2))  # νᵀ S⁻¹ ν
     x = f.x
     f.x = [x[0] + (k00 * n0 + k01 * n1 + k02 * n2), x[1] + (k10 * n0 + k11 * n1 + k12 * n2)]
     p = f.p
@@ -265,16 +306,18 @@ def _gain_update(f, s: Sequence[Vector], pxy: Sequence[Vector], innovation: Vect
 class LateralForceEstimator:
     """F̂_y per wheel [N] from the measured accelerations and the estimated F_x, F_z and mass."""
 
-    def __init__(self, vehicle: VehicleModelParameters, gains: LateralForceGains | None = None) -> None:
+    def __init__(self, vehicle: VehicleModelParameters, gains: LateralForceGains | None = None,
+                 noise: LateralForceNoise | None = None) -> None:
         self.vehicle = vehicle
         self.gains = g = gains or LateralForceGains()
-        r = [g.measurement_noise_n2] * 3
+        self.noise = noise or LateralForceNoise()
+        r = [1.0] * 3  # set every step from the data sheets (``step``)
         self.filter: UnscentedKalmanFilter2 | ExtendedKalmanFilter2
         if g.method == "ukf":
-            self.filter = UnscentedKalmanFilter2(g.alpha, g.beta, g.epsilon, g.process_noise_n2, r, [0.0, 0.0],
+            self.filter = UnscentedKalmanFilter2(g.alpha, g.beta, g.epsilon, 0.0, r, [0.0, 0.0],
                                                  g.initial_covariance_n2)
         else:
-            self.filter = ExtendedKalmanFilter2(g.process_noise_n2, r, [0.0, 0.0], g.initial_covariance_n2)
+            self.filter = ExtendedKalmanFilter2(0.0, r, [0.0, 0.0], g.initial_covariance_n2)
         self.yaw_accel = FilteredDerivative(g.yaw_accel_filter_s)
         self.reset()
 
@@ -292,9 +335,13 @@ class LateralForceEstimator:
         road-wheel angle, the previous step's v̂_x, F̂_x, F̂_z and mass (thesis 3.2.2)."""
         ax_road, ay_road = specific_force
         v, g = self.vehicle, self.gains
-        if dt != self._dt:  # Q is given per 5 ms step: the forces' random walk grows with time
+        n = self.noise
+        if dt != self._dt:  # the random walk's and the sensors' per-step variances
             self._dt = dt
-            self.filter.q = g.process_noise_n2 * (dt / SAMPLE_TIME_S)
+            self.filter.q = g.axle_force_walk_n_per_sqrt_s ** 2 * dt
+            self._accel_std = white_noise_std(n.accel_noise_density_m_s2_per_sqrt_hz, dt)
+            self._yaw_accel_std = derivative_noise_std(white_noise_std(n.gyro_noise_density_rad_s_per_sqrt_hz, dt),
+                                                       g.yaw_accel_filter_s, dt)
         lf, lr = v.cog_to_front_axle_m, v.cog_to_rear_axle_m
         psi_dd = self.yaw_accel.step(yaw_rate, dt)
         self.yaw_moment_force = v.yaw_inertia_kg_m2 * psi_dd / (lf + lr)
@@ -309,6 +356,18 @@ class LateralForceEstimator:
             fyf_temp = may * lr / (lf + lr)
             fyr_temp = may * lf / (lf + lr)
         c, s = math.cos(delta), math.sin(delta)
+        # R: the accelerometer's noise on m f, the gyro's on I_zz ψ̈, the F_x estimates' and the
+        # yaw inertia's relative errors where they enter the balances
+        fx_rel, inertia = n.longitudinal_force_relative_std, v.yaw_inertia_kg_m2
+        # the lever arm's error δ: a_x reads −ψ̈ δ_y − ψ̇² δ_x, a_y ψ̈ δ_x − ψ̇² δ_y
+        lever = n.imu_position_std_m * math.hypot(psi_dd, yaw_rate * yaw_rate)
+        accel_force2 = (mass * self._accel_std) ** 2 + (mass * lever) ** 2
+        fx_front, fx_rear = abs(fx[0]) + abs(fx[1]), abs(fx[2]) + abs(fx[3])
+        fx_moment = fx_rel * (0.5 * (v.track_front_m * fx_front + v.track_rear_m * fx_rear) + lf * fx_front * abs(s))
+        self.filter.r = [accel_force2 + (fx_rel * (fx_front + fx_rear)) ** 2,
+                         accel_force2 + (fx_rel * fx_front * s) ** 2,
+                         (inertia * self._yaw_accel_std) ** 2 + (n.yaw_inertia_relative_std * inertia * psi_dd) ** 2
+                         + fx_moment * fx_moment]
         y = measurement_residual(v, ax_road, ay_road, psi_dd, delta, vx, fx, mass, fyf_temp, fyr_temp)
         c_lf = c * lf
 

@@ -169,8 +169,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "alpha": "spread alpha of the unscented filter's sigma points",
         "epsilon": "secondary scaling kappa of the sigma points",
         "beta": "prior-distribution weight beta of the sigma points (2: Gaussian)",
-        "process_noise_n2": "process noise variance of each axle force per 5 ms step [N²]",
-        "measurement_noise_n2": "measurement noise variance of the force and moment balances [N², N² m²]",
+        "axle_force_walk_n_per_sqrt_s": "how fast each axle force leaves the load-proportional split, as a random "
+                                        "walk (the balances' noise comes from the sensors' data sheets)",
         "initial_covariance_n2": "initial variance of each axle force [N²]",
         "yaw_accel_filter_s": "time constant of the filtered yaw acceleration (the moment balance's input)",
         "state_limit_n": "bound on each estimated axle force",
@@ -464,7 +464,6 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "fx_floor_n": "least sigma of each F_x",
         "fx_relative": "F_x's sigma as a share of |F_x| (the wheel model's error)",
         "fy_floor_n": "least sigma of each F_y",
-        "fy_covariance_scale": "factor on the lateral-force filter's own sigma",
         "fy_relative": "F_y's sigma as a share of the axle's |F_y|",
         "fy_per_yaw_moment": "growth of F_y's sigma per N of I_zz |yaw acceleration| / wheelbase",
         "fz_floor_n": "least sigma of each F_z",

@@ -33,10 +33,12 @@ GROUP_PREFIXES = {
 # Names of the previous release, still accepted (``canonical_parameter_name``): the error models'
 # coefficients were "std_*", which read as a σ, and the single-track reference's "st_*"
 LEGACY_PREFIXES = {"std_": "error_model_", "st_": "single_track_"}
-# the velocity filter's tuned Q and R, now computed from the sensors' data sheets (no new name)
+# the velocity and lateral-force filters' tuned Q and R, now computed from the sensors' data
+# sheets, and the factors that scaled their covariances into a σ (no new name)
 RETIRED_NAMES = ("vx_process_noise_velocity_m2_s2", "vx_process_noise_bias_m2_s4", "vx_measurement_noise_m2_s2",
                  "vx_initial_covariance_bias_m2_s4", "std_vx_floor_m_s", "std_vx_covariance_scale",
-                 "std_vx_per_accel_s", "std_vx_per_variance_s_per_m")
+                 "std_vx_per_accel_s", "std_vx_per_variance_s_per_m", "fy_process_noise_n2",
+                 "fy_measurement_noise_n2", "std_fy_covariance_scale")
 
 
 def _flat(prefix: str, name: str) -> str:
@@ -66,8 +68,8 @@ def canonical_parameter_name(name: str) -> str:
     """This release's flat name of ``name`` (a previous release's ``std_*`` / ``st_*`` name is
     mapped; any other name is returned as it is). A retired name raises with the reason."""
     if name in RETIRED_NAMES:
-        raise ValueError(f"estimator parameter {name!r} is retired: the velocity filter's noise comes from the "
-                         "sensors' data sheets (spec_* and sheet_* parameters)")
+        raise ValueError(f"estimator parameter {name!r} is retired: the filters' noise comes from the sensors' "
+                         "data sheets (spec_* and sheet_* parameters)")
     if name in _FLAT_NAMES:
         return name
     for old, new in LEGACY_PREFIXES.items():

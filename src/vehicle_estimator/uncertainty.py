@@ -120,10 +120,9 @@ class ErrorModelGains:
     pitch_per_unexplained_rate_s: float = 0.56
     fx_floor_n: float = 23.0
     fx_relative: float = 0.054  # the wheel-dynamics model's error, relative to |F_x|
-    fy_floor_n: float = 45.0
-    fy_covariance_scale: float = 64.0  # on the UKF's axle-force √P
-    fy_relative: float = 0.22  # relative to the axle's |F_y|
-    fy_per_yaw_moment: float = 0.5  # on I_zz |ψ̈| / L: the yaw-acceleration derivative's lag and noise
+    fy_floor_n: float = 0.0
+    fy_relative: float = 0.19  # relative to the axle's |F_y|
+    fy_per_yaw_moment: float = 0.29  # on I_zz |ψ̈| / L: the yaw-acceleration derivative's lag and noise
     fz_floor_n: float = 263.0
     fz_per_accel_kg: float = 37.0  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
     # relative error of the load a static trim's moment moves (K θ₀ / L; the suspension's elastic
@@ -219,6 +218,7 @@ class OutputUncertainty:
         self.record_terms = False
         # the a_y channel's and the road-plane a_x's total offsets, set each step
         self._accel_y_std = self._road_accel_x_std = sensors.accel_offset_std_m_s2
+        self._yaw_rate = 0.0  # this step's (``step``)
         self._mounting_std = vehicle.imu_mounting_angle_std_rad
         # the a_x channel's whole offset before the mass identification finds it [m/s²]
         self._unidentified_x_std = math.hypot(sensors.accel_offset_std_m_s2, GRAVITY_M_S2 * self._mounting_std)
@@ -257,6 +257,7 @@ class OutputUncertainty:
         self._road_accel_x_std = accel_x_std
         self._accel_y_std = quadrature(s.accel_offset_std_m_s2, grav * mount_std, ax_road * mount_std)
         out.imu_mounting_std = blocks.mounting_std
+        self._yaw_rate = rates[2]
         self._motion(out, ax_road, ay_road, rates, blocks, accel_x_std)
         self._identified(out, blocks)
         self._forces(out, ax_road, ay_road, blocks, accel_x_std)
@@ -344,6 +345,7 @@ class OutputUncertainty:
         mass = out.mass
         mass_relative = out.mass_std / mass if mass > 0.0 else 1.0
         accel_y_std = self._accel_y_std
+        lateral_accel_std = self.lateral_accel_std(self._yaw_rate, blocks.yaw_moment_force)
         abs_ax, abs_ay = abs(ax_road), abs(ay_road)
         longitudinal = mass * abs_ax * self._half_height_per_wheelbase  # load transfer per wheel
         longitudinal_offset = mass * accel_x_std * self._half_height_per_wheelbase
@@ -366,9 +368,10 @@ class OutputUncertainty:
             trim_roll = g.fz_per_trim_moment * self._axle_share[axle] * abs(roll_moment) / self._tracks[axle]
             offsets2 = longitudinal_offset ** 2 + (lateral * accel_y_std) ** 2 + trim_pitch ** 2 + trim_roll ** 2
             axle_fy = fy[2 * axle] + fy[2 * axle + 1]
-            ukf = g.fy_covariance_scale * blocks.axle_force_std[axle]
+            ukf = blocks.axle_force_std[axle]  # the filter's own: its noise is the sensors' (lateral_force_ukf)
             relative = math.hypot(g.fy_relative, mass_relative) * axle_fy
-            axle_fy_std = math.sqrt(ukf * ukf + relative * relative + (axle_mass * accel_y_std) ** 2 + yaw_moment2)
+            axle_fy_std = math.sqrt(ukf * ukf + relative * relative + (axle_mass * lateral_accel_std) ** 2
+                                    + yaw_moment2)
             axle_load = fz[2 * axle] + fz[2 * axle + 1]
             for w in (2 * axle, 2 * axle + 1):
                 load = fz[w]
@@ -394,6 +397,15 @@ class OutputUncertainty:
         shares, share_std = split
         return [math.hypot(share * total_std, std * total) for share, std in zip(shares, share_std)]
 
+    def lateral_accel_std(self, yaw_rate: float, yaw_moment_force: float) -> float:
+        """1σ [m/s²] of the road-plane a_y the blocks use, beyond its noise: the channel's offset
+        (and mounting roll) and the IMU lever arm's error δ, which reads ψ̈ δ_x − ψ̇² δ_y
+        (ψ̈ = L ``yaw_moment_force`` / I_zz); constant over a drive, the same in every sample."""
+        v = self.vehicle
+        yaw_accel = yaw_moment_force * v.wheelbase_m / v.yaw_inertia_kg_m2
+        lever = v.imu_position_std_m * math.hypot(yaw_accel, yaw_rate * yaw_rate)
+        return math.hypot(self._accel_y_std, lever)
+
     def _flags(self, out: EstimatorOutput) -> None:
         """Each flag: the block's gates, and the 99 % interval within the declared bound."""
         b = self.bounds
@@ -414,6 +426,7 @@ class OutputUncertainty:
         grav, mass = GRAVITY_M_S2, out.mass
         abs_ax, abs_ay = abs(ax_road), abs(ay_road)
         accel_y_std = self._accel_y_std
+        lateral_accel_std = self.lateral_accel_std(self._yaw_rate, blocks.yaw_moment_force)
         roll_fixed = (accel_y_std * self._roll_gain) ** 2 + (self._roll_relative * out.roll) ** 2
         pitch_fixed = (accel_x_std * self._pitch_gain) ** 2 + (self._pitch_relative * out.pitch) ** 2
         mass_rls = blocks.mass_covariance_std[0]
@@ -454,11 +467,11 @@ class OutputUncertainty:
             axle_fy = out.fy[2 * axle] + out.fy[2 * axle + 1]
             axle_mass = mass * self._axle_share[axle]
             terms[f"fx_{w}"] = ((self._fx_sheet * out.fx[w]) ** 2, (1.0, abs(out.fx[w])), ("fx_floor_n", "fx_relative"))
-            terms[f"fy_{w}"] = (share ** 2 * ((mass_relative * axle_fy) ** 2 + (axle_mass * accel_y_std) ** 2
-                                              + (d.inertia_relative_std * blocks.yaw_moment_force) ** 2),
-                                (share * blocks.axle_force_std[axle], share * abs(axle_fy), 1.0,
-                                 share * abs(blocks.yaw_moment_force)),
-                                ("fy_covariance_scale", "fy_relative", "fy_floor_n", "fy_per_yaw_moment"))
+            terms[f"fy_{w}"] = (share ** 2 * ((mass_relative * axle_fy) ** 2 + (axle_mass * lateral_accel_std) ** 2
+                                              + (d.inertia_relative_std * blocks.yaw_moment_force) ** 2
+                                              + blocks.axle_force_std[axle] ** 2),
+                                (share * abs(axle_fy), 1.0, share * abs(blocks.yaw_moment_force)),
+                                ("fy_relative", "fy_floor_n", "fy_per_yaw_moment"))
             terms[f"fz_{w}"] = (out.fz_std[w] ** 2 - fz_floor2, (1.0, abs_ax + abs_ay),
                                 ("fz_floor_n", "fz_per_accel_kg"))
         return terms

@@ -196,12 +196,14 @@ def run_setup(spec: RunSpec) -> tuple:
         base = replace(base, payload=spec.payload)
     if spec.world_seed is None and spec.vehicle is not None:  # the catalogue rig on another vehicle
         base = base.on_vehicle(spec.vehicle, spec.tire_family or "summer")
+    catalogue_car = False
     if spec.world_seed is not None:
         world = draw_world(base, spec.world_seed, spec.vehicle, spec.tire_family)
         maneuver, params, drawn = world.maneuver, world.estimator, world.drawn
     else:
         maneuver = base if spec.noise_seed is None else replace(
             base, sensors=replace(base.sensors, seed=spec.noise_seed))
+        catalogue_car = True  # its data sheet is the plant's: it declares so (``worlds.CATALOGUE_SPREAD``)
         params, drawn = EstimatorParameters(), {"vehicle": base.vehicle, "tire_family": base.tire_family}
         if spec.vehicle is not None and spec.vehicle != MANEUVERS[spec.rig].vehicle:
             # The catalogue rig on another car: the estimator is given that car's data sheet.
@@ -210,6 +212,7 @@ def run_setup(spec: RunSpec) -> tuple:
             from .worlds import datasheet
 
             params = replace(params, vehicle=datasheet(VEHICLES[spec.vehicle]))
+        catalogue_car = True
     if spec.mounting is not None:
         from .worlds import mounted
 
@@ -217,6 +220,12 @@ def run_setup(spec: RunSpec) -> tuple:
         maneuver, params, angles = mounted(maneuver, params, seed, spec.mounting)
         drawn = {**drawn, "mounting": spec.mounting, **angles}
     flat = flat_parameters(params)
+    if catalogue_car:
+        from .worlds import CATALOGUE_SPREAD
+
+        # a mounting world says itself how well its mounting is known
+        flat.update({k: v for k, v in CATALOGUE_SPREAD.items()
+                     if spec.mounting is None or not k.startswith("imu_mounting")})
     if spec.sensor_set is not None:
         from .sensor_sets import CAN_QUANTISATION, CAN_QUANTISED, SENSOR_SETS
 

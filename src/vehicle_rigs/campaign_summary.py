@@ -23,7 +23,10 @@ __all__ = ["write_table", "summarize", "calibration_lines", "TargetResult", "Cam
 # The calibration's targets: a Gaussian's ±2σ covers 95 %; an honest σ is about the RMS error.
 COVERAGE_BAND = (0.90, 0.99)  # of the median run of a rig
 COVERAGE_P5_MIN = 0.80  # of its 5th-percentile run
-SHARPNESS_BAND = (0.7, 1.5)  # median σ / RMS error, median run
+# median σ / RMS error, median run: where a run's error is mostly a constant (a rolling radius, an
+# offset drawn with the world) an honest σ has a median ratio of 1 / 0.674 = 1.48 over the runs
+# (the median |e| of a Gaussian is 0.674 σ), so the band reaches 2
+SHARPNESS_BAND = (0.7, 2.0)
 FLAG_BEYOND_MAX = 0.01  # of a flag's valid samples, every run
 
 

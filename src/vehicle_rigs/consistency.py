@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import chi2
 
-from vehicle_estimator import IntegratedEstimator, SensorSample
+from vehicle_estimator import EstimatorOutput, IntegratedEstimator, SensorSample
 from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_estimator.parameter_names import flat_parameters, parameters_from_flat
 from vehicle_plant.maneuvers import maneuver
@@ -36,7 +36,7 @@ from vehicle_plant.simulation import run_maneuver
 from .worlds import draw_world
 
 __all__ = ["CONFIDENCE", "MONTE_CARLO_BASE", "Statistic", "chi2_interval", "monte_carlo_seeds", "record_run",
-           "ensemble_statistic", "velocity_filter_statistics", "OVERRIDES_ENV"]
+           "ensemble_statistic", "filter_statistics", "velocity_filter_statistics", "OVERRIDES_ENV", "BLOCKS"]
 
 CONFIDENCE = 0.95
 # the first world seed of each set's Monte-Carlo runs: the tuning set's world seeds (100–119)
@@ -102,12 +102,12 @@ def ensemble_statistic(name: str, sums: np.ndarray, dofs: np.ndarray) -> Statist
     return Statistic(name, sums.sum(axis=0)[keep] / runs * scale, low * scale, high * scale, runs)
 
 
-Probe = Callable[[IntegratedEstimator, dict, int], tuple[float, float, float, int]]
+Probe = Callable[[IntegratedEstimator, EstimatorOutput, dict, int], tuple[float, float, float, int]]
 
 
 def record_run(rig: str, seed: int, probe: Probe) -> np.ndarray:
     """One world draw of catalogue rig ``rig``: the plant, then the estimator step by step;
-    ``probe(estimator, run, k)`` returns (NEES sum, NEES dof, NIS sum, NIS dof) of sample k."""
+    ``probe(estimator, output, run, k)`` returns (NEES sum, NEES dof, NIS sum, NIS dof) of sample k."""
     world = draw_world(maneuver(rig), seed)
     run = run_maneuver(world.maneuver)
     params = world.estimator
@@ -122,13 +122,14 @@ def record_run(rig: str, seed: int, probe: Probe) -> np.ndarray:
     columns = [run[f"meas_{n}"] for n in INPUT_NAMES]
     rows = np.zeros((len(run["time"]), 4))
     for k in range(len(run["time"])):
-        estimator.step(SensorSample.from_list([float(c[k]) for c in columns]), 0.005)
-        rows[k] = probe(estimator, run, k)
+        out = estimator.step(SensorSample.from_list([float(c[k]) for c in columns]), 0.005)
+        rows[k] = probe(estimator, out, run, k)
     rows[run["time"] < SKIP_S] = 0.0
     return rows
 
 
-def velocity_probe(estimator: IntegratedEstimator, run: dict, k: int) -> tuple[float, float, float, int]:
+def velocity_probe(estimator: IntegratedEstimator, out: EstimatorOutput, run: dict,
+                   k: int) -> tuple[float, float, float, int]:
     """The velocity filter's NEES of v_x (P11, the consider parameters included) and the NIS of
     this step's wheel updates."""
     kf = estimator.longitudinal_velocity
@@ -137,16 +138,52 @@ def velocity_probe(estimator: IntegratedEstimator, run: dict, k: int) -> tuple[f
     return error * error / kf.p11, 1.0, float(sum(nis)), len(nis)
 
 
-def velocity_filter_statistics(rig: str, seeds: Sequence[int],
-                               pool_map: Callable = map) -> tuple[Statistic, Statistic]:
-    """(NEES, NIS) of the longitudinal-velocity filter on ``rig`` over the world draws ``seeds``
+def lateral_force_probe(estimator: IntegratedEstimator, out: EstimatorOutput, run: dict,
+                        k: int) -> tuple[float, float, float, int]:
+    """The lateral-force filter's NEES of the two axle forces and the NIS of its three balances.
+    Its covariance is P plus what its load-proportional first guess m f_y s (s the axles' load
+    shares) takes from the mass and the a_y channel's offset and lever arm, which the filter cannot
+    see (Eqs. 3-33, 3-34): ((m σ_a_y)² + (σ_m f_y)²) s sᵀ (``OutputUncertainty.lateral_accel_std``)."""
+    force = estimator.lateral_force
+    front, rear = force.axle
+    error = (front - float(run["fy_fl"][k] + run["fy_fr"][k]), rear - float(run["fy_rl"][k] + run["fy_rr"][k]))
+    fz = out.fz
+    total = sum(fz)
+    shares = ((fz[0] + fz[1]) / total, (fz[2] + fz[3]) / total) if total > 1.0 else (0.5, 0.5)
+    bus = estimator._last  # this step's bus (the composition swaps them after a step)
+    accel_std = estimator.uncertainty.lateral_accel_std(bus.imu_used.yaw_rate, bus.yaw_moment_force)
+    guess = (out.mass * accel_std) ** 2 + (out.mass_std * bus.ay_road) ** 2
+    p = force.filter.p
+    a = p[0][0] + guess * shares[0] ** 2
+    b = p[0][1] + guess * shares[0] * shares[1]
+    d = p[1][1] + guess * shares[1] ** 2
+    det = a * d - b * b
+    nees = (d * error[0] ** 2 - 2.0 * b * error[0] * error[1] + a * error[1] ** 2) / det
+    return nees, 2.0, force.filter.nis, 3
+
+
+BLOCKS = {"velocity": (velocity_probe, "v_x NEES", "wheel-speed NIS"),
+          "lateral_force": (lateral_force_probe, "axle F_y NEES", "balance NIS")}
+
+
+def filter_statistics(block: str, rig: str, seeds: Sequence[int],
+                      pool_map: Callable = map) -> tuple[Statistic, Statistic]:
+    """(NEES, NIS) of ``block``'s filter (``BLOCKS``) on ``rig`` over the world draws ``seeds``
     (``pool_map``: a process pool's ``map`` to spread the runs)."""
-    rows = list(pool_map(_velocity_job, [(rig, s) for s in seeds]))
+    _, nees_name, nis_name = BLOCKS[block]
+    rows = list(pool_map(_job, [(block, rig, s) for s in seeds]))
     steps = min(len(r) for r in rows)
     data = np.stack([r[:steps] for r in rows])
-    return (ensemble_statistic(f"{rig} v_x NEES", data[:, :, 0], data[:, :, 1]),
-            ensemble_statistic(f"{rig} wheel-speed NIS", data[:, :, 2], data[:, :, 3]))
+    return (ensemble_statistic(f"{rig} {nees_name}", data[:, :, 0], data[:, :, 1]),
+            ensemble_statistic(f"{rig} {nis_name}", data[:, :, 2], data[:, :, 3]))
 
 
-def _velocity_job(job: tuple[str, int]) -> np.ndarray:
-    return record_run(job[0], job[1], velocity_probe)
+def velocity_filter_statistics(rig: str, seeds: Sequence[int],
+                               pool_map: Callable = map) -> tuple[Statistic, Statistic]:
+    """(NEES, NIS) of the longitudinal-velocity filter (``filter_statistics``)."""
+    return filter_statistics("velocity", rig, seeds, pool_map)
+
+
+def _job(job: tuple[str, str, int]) -> np.ndarray:
+    block, rig, seed = job
+    return record_run(rig, seed, BLOCKS[block][0])

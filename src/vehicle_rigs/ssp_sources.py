@@ -127,6 +127,14 @@ def ssv_text(name: str, parameters: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def catalogue_estimator_parameters() -> dict:
+    """The estimator's flat parameters for a catalogue rig: the defaults, with the spreads its
+    exact data sheet leaves (``worlds.CATALOGUE_SPREAD``)."""
+    from .worlds import CATALOGUE_SPREAD
+
+    return {**flat_parameters(EstimatorParameters()), **CATALOGUE_SPREAD}
+
+
 def rig_files(m: Maneuver, estimator_parameters: dict | None = None) -> dict[str, str]:
     """Relative path → text of every source file of the rig for ``m``; the estimator's set holds
     every vehicle parameter and gain (defaults unless ``estimator_parameters`` is given)."""
@@ -134,8 +142,7 @@ def rig_files(m: Maneuver, estimator_parameters: dict | None = None) -> dict[str
         "SystemStructure.ssd": ssd_text(m),
         "resources/driver.ssv": ssv_text("driver", m.driver_parameters()),
         "resources/plant.ssv": ssv_text("plant", m.plant_parameters()),
-        "resources/estimator.ssv": ssv_text("estimator",
-                                            estimator_parameters or flat_parameters(EstimatorParameters())),
+        "resources/estimator.ssv": ssv_text("estimator", estimator_parameters or catalogue_estimator_parameters()),
     }
 
 

@@ -33,7 +33,20 @@ from vehicle_plant.maneuvers import TRACTION_CONTROL_SLIP, Maneuver
 from vehicle_plant.parameters import DRIVE_FRONT_SHARE, TIRE_FAMILIES, VEHICLES, VehicleParameters
 from vehicle_plant.sensors import SensorParameters
 
-__all__ = ["World", "draw_world", "datasheet", "draw_sensors", "draw_datasheet", "MOUNTINGS", "mounted"]
+__all__ = ["World", "draw_world", "datasheet", "draw_sensors", "draw_datasheet", "MOUNTINGS", "mounted",
+           "CATALOGUE_SPREAD"]
+
+# What a catalogue car's data sheet leaves open, as its rigs declare it: the sheet is the plant's
+# own (its rolling radius within 0.15 % at cruise, the wheels within 0.1 % of each other but for the
+# load's share), the IMU sits at the COG with its axes the body's and no scale error; the payload
+# stays unknown (the sheet's mass spread is kept) and so do the sensors' offsets and the torque gain.
+# A world draw declares the defaults, which are its draws' spreads.
+CATALOGUE_SPREAD = {
+    "sheet_effective_radius_relative_std": 0.002, "sheet_wheel_radius_spread_relative_std": 0.002,
+    "sheet_cog_height_relative_std": 0.01, "sheet_inertia_relative_std": 0.01,
+    "sheet_roll_stiffness_relative_std": 0.03, "sheet_pitch_stiffness_relative_std": 0.03,
+    "spec_accel_scale_relative_std": 0.001, "imu_position_std_m": 0.01, "imu_mounting_angle_std_rad": 0.001,
+}
 
 # How the IMU is mounted in a world: a fixed sensor cluster (its misalignment the sensor draw's
 # ±0.5°, the user types nothing in), one exactly aligned (the reference a told mounting is

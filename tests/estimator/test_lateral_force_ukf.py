@@ -111,3 +111,31 @@ def test_observability_for_steering_across_plus_minus_0_6_rad():
         assert observability_rank(float(delta), LF, LR) == 2
         singular = np.linalg.svd(np.array(measurement_matrix(float(delta), LF, LR)), compute_uv=False)
         assert singular[-1] > 0.5, delta
+
+
+def test_the_yaw_acceleration_noise_is_the_gyro_noise_through_the_filtered_derivative():
+    from vehicle_estimator.filters import FilteredDerivative
+    from vehicle_estimator.lateral_force_ukf import derivative_noise_std
+
+    rng = np.random.default_rng(5)
+    derivative = FilteredDerivative(0.02)
+    out = [derivative.step(float(u), 0.005) for u in rng.normal(0.0, 0.002, 40000)]
+    assert np.std(out[100:]) == pytest.approx(derivative_noise_std(0.002, 0.02, 0.005), rel=0.03)
+
+
+def test_the_balances_noise_follows_the_data_sheet():
+    """A noisier accelerometer widens the filter's covariance of the axle forces; R is not a
+    tuning constant."""
+    from vehicle_estimator.lateral_force_ukf import LateralForceEstimator, LateralForceNoise
+    from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
+
+    def axle_std(density: float) -> float:
+        noise = LateralForceNoise(accel_noise_density_m_s2_per_sqrt_hz=density)
+        est = LateralForceEstimator(VehicleModelParameters(), noise=noise)
+        for _ in range(400):
+            est.step((0.0, 3.0), 0.2, 0.02, 15.0, [0.0] * 4, [4500.0] * 4, 1900.0, 0.005)
+        return est.axle_force_std[0] + est.axle_force_std[1]
+
+    # a random walk observed through R: the steady σ grows as (q R)^(1/4), here through two of the
+    # three balances (the yaw moment's noise is the gyro's)
+    assert axle_std(0.02) > 1.3 * axle_std(0.005)
