@@ -1,5 +1,7 @@
 """The filters' Monte-Carlo consistency (``vehicle_rigs.consistency``): the NEES and NIS averaged
-across world draws at each time step, and the share of the steps within their 95 % χ² interval.
+across world draws at each time step, and the share of the steps within their 95 % χ² interval
+(blocks: the velocity and lateral-force filters on their covariances, the body-angle observers
+and the mass identification on their output σ).
 
     python benchmarks/filter_consistency.py --set tuning --runs 50 [--rigs M1 M3] [--blocks velocity]
         [--param NAME=VALUE]
@@ -35,7 +37,8 @@ def main() -> None:
         for block in args.blocks:
             for rig in args.rigs:
                 for statistic in consistency.filter_statistics(block, rig, seeds, pool.map):
-                    print(statistic.line(), flush=True)
+                    if len(statistic.average):  # the observers without innovations have no NIS
+                        print(statistic.line(), flush=True)
 
 
 if __name__ == "__main__":

@@ -162,8 +162,31 @@ def lateral_force_probe(estimator: IntegratedEstimator, out: EstimatorOutput, ru
     return nees, 2.0, force.filter.nis, 3
 
 
+def body_angle_probe(estimator: IntegratedEstimator, out: EstimatorOutput, run: dict,
+                     k: int) -> tuple[float, float, float, int]:
+    """The roll and pitch observers' NEES against their output σ (they carry no covariance of
+    their own: the σ is the 1-DOF model's error model); no innovation statistic."""
+    roll = (out.roll - float(run["roll"][k])) / out.roll_std
+    pitch = (out.pitch - float(run["pitch"][k])) / out.pitch_std
+    return roll * roll + pitch * pitch, 2.0, 0.0, 0
+
+
+def mass_probe(estimator: IntegratedEstimator, out: EstimatorOutput, run: dict,
+               k: int) -> tuple[float, float, float, int]:
+    """The mass identification's NEES against ``mass_std`` (its RLS's σ_e √P scaled, and floors)
+    while it reports its own estimate (after the first identification, not after a stop that may
+    have changed the load); no innovation statistic."""
+    blocks = estimator._last
+    if not blocks.mass_identified or blocks.load_may_change:
+        return 0.0, 0.0, 0.0, 0
+    error = (out.mass - float(run["mass"][k])) / out.mass_std
+    return error * error, 1.0, 0.0, 0
+
+
 BLOCKS = {"velocity": (velocity_probe, "v_x NEES", "wheel-speed NIS"),
-          "lateral_force": (lateral_force_probe, "axle F_y NEES", "balance NIS")}
+          "lateral_force": (lateral_force_probe, "axle F_y NEES", "balance NIS"),
+          "body_angles": (body_angle_probe, "roll/pitch NEES", "(no innovations)"),
+          "mass": (mass_probe, "mass NEES", "(no innovations)")}
 
 
 def filter_statistics(block: str, rig: str, seeds: Sequence[int],

@@ -71,6 +71,9 @@ CONTEXT: dict[str, dict[str, object]] = {
     # The a_x offset's bound widens by three σ of the mounting (its g θ_m is in the intercept):
     # these recordings reach the accelerometer's own bound only with the mounting known exactly.
     "mass_id_max_bias_m_s2": {"imu_mounting_angle_std_rad": 0.0},
+    # The friction flag's hold acts only where the flag is true: on these recordings the samples'
+    # spread keeps 2.576 σ above the default 0.15 bound, a looser bound lets it through.
+    "friction_valid_hold_s": {"valid_road_friction_error": 0.5},
     # The rear-axle path's brush tire is the other choice of vy_axle_tire_model (lateral_velocity.py).
     **{f"vy_axle_brush_{name}": {"vy_axle_tire_model": "brush"} for name in ("max_utilisation", "shape_error")},
     # The UKF's sigma-point parameters act only with method="ukf" (the default); the EKF has none.

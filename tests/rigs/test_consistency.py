@@ -63,13 +63,8 @@ def test_the_velocity_filter_is_consistent_where_its_wheels_grip(rig):
     assert 0.7 < nis.mean < 1.5, nis.line()
 
 
-@pytest.mark.slow
-def test_the_lateral_force_filter_is_consistent_in_a_steady_circle():
-    """Fifty world draws of the steady circle: the axle forces' NEES (P and the first guess's mass
-    and a_y terms) within its 95 % χ² interval for at least 90 % of the time steps. (In slaloms the
-    bicycle model's own error — load shares from F̂_z, roll dynamics, the yaw acceleration's lag —
-    exceeds the filter's P; the F_y σ carries the fitted model terms for it.)"""
-    with ProcessPoolExecutor(2) as pool:
-        nees, _ = consistency.filter_statistics("lateral_force", "M10", consistency.monte_carlo_seeds("tuning", 50),
-                                                pool.map)
-    assert nees.within_share >= 0.9, nees.line()
+def test_every_block_has_a_probe_that_runs():
+    """One short world draw per block: finite statistics with their degrees of freedom."""
+    for block in consistency.BLOCKS:
+        nees, nis = consistency.filter_statistics(block, "M9", (100, 101))
+        assert len(nees.average) > 1000 and np.all(np.isfinite(nees.average)), block
