@@ -619,20 +619,27 @@ class LongitudinalVelocityKF:
         n = self.noise
         load = g.load_radius_per_accel_s2_per_m * (abs(accel) + abs(yaw_rate * self.vx)) * speed
         least = n.wheel_sensor.wheel_speed_min_rad_s
+        bound = least * radius
         for i in range(4):
+            if not valid[i]:
+                continue
             # below the least resolved speed a reading is a bound, not a measurement: pulling away it
             # stays 0 while the car creeps, stopping it decays as one tooth over the time since the
-            # last edge (a standing car gets the zero-velocity update instead)
-            if valid[i] and abs(omega[i]) >= least:
-                timing = radius * wheel_speed_std(omega[i], wheel_accel, n.wheel_sensor, n.wheel_teeth, dt)
-                lag = vx_rate * wheel_speed_lag_s(omega[i], n.wheel_teeth, dt)
-                if torque is None:
-                    slip, slip_std = 0.0, abs(accel) / (GRAVITY_M_S2 * g.tire_slip_stiffness_per_load)
-                else:
-                    slip = torque[i] * self._slip_per_torque[i]
-                    slip_std = g.tire_slip_stiffness_relative_std * abs(slip)
-                slip_std *= speed
-                self.update(v_cog[i] / (1.0 + slip) + lag, i, timing * timing + slip_std * slip_std + load * load)
+            # last edge. It says |v| < ω_min R_e: an estimate beyond that is pulled back to the
+            # bound's uniform interval (mean b / 2, σ b / √12); one within it learns nothing.
+            if abs(omega[i]) < least:
+                if abs(self.vx) > bound:
+                    self.update(math.copysign(0.5 * bound, self.vx), i, bound * bound / 12.0)
+                continue
+            timing = radius * wheel_speed_std(omega[i], wheel_accel, n.wheel_sensor, n.wheel_teeth, dt)
+            lag = vx_rate * wheel_speed_lag_s(omega[i], n.wheel_teeth, dt)
+            if torque is None:
+                slip, slip_std = 0.0, abs(accel) / (GRAVITY_M_S2 * g.tire_slip_stiffness_per_load)
+            else:
+                slip = torque[i] * self._slip_per_torque[i]
+                slip_std = g.tire_slip_stiffness_relative_std * abs(slip)
+            slip_std *= speed
+            self.update(v_cog[i] / (1.0 + slip) + lag, i, timing * timing + slip_std * slip_std + load * load)
         self.blind_s = 0.0 if self.normalized_innovations else self.blind_s + dt
         bl = g.bias_limit_m_s2
         self.bias = min(max(self.bias, -bl), bl)

@@ -182,3 +182,22 @@ def test_longitudinal_kf_matches_filterpy_with_the_trusted_rows():
         assert ours.vx == pytest.approx(theirs.x[0], abs=1e-9)
         assert ours.bias == pytest.approx(theirs.x[1], abs=1e-9)
         assert np.allclose([[ours.p11, ours.p12], [ours.p12, ours.p22]], theirs.P, rtol=1e-7, atol=1e-12)
+
+
+def test_a_reading_below_the_least_resolved_speed_is_a_bound():
+    """Wheels that read (nearly) 0 say only |v| < ω_min R_e: an estimate far above is pulled back
+    to the bound, one within it (a car creeping away before its first tooth edge) is left alone."""
+    vehicle = VehicleModelParameters()
+    kf = LongitudinalVelocityKF(vehicle)
+    kf.reset(3.0)
+    kf.started = True
+    for _ in range(100):  # 0.5 s of wheels at rest while the estimate says 3 m/s
+        kf.step(0.0, 0.0, 0.0, 0.0, ([0.0] * 4, [0.0] * 4), 0.0, DT)
+    assert abs(kf.vx) < vehicle.effective_radius_m * kf.noise.wheel_sensor.wheel_speed_min_rad_s
+    creeping = LongitudinalVelocityKF(vehicle)
+    creeping.reset(0.0)
+    creeping.started = True
+    for _ in range(40):  # pulling away at 1 m/s² before the first edge: 0.2 m/s after 0.2 s
+        creeping.step(1.0, 0.0, 0.0, 0.0, ([0.0] * 4, [300.0] * 4), 0.0, DT)
+    assert creeping.vx == pytest.approx(0.2, abs=0.01)
+    assert abs(creeping.bias) < 0.01
