@@ -446,9 +446,10 @@ class LongitudinalVelocityKF:
     (``model_accel_density_m_s2_per_sqrt_hz``) and the offset's drift; R is each wheel's
     tone-wheel timing noise (``sensor_specification.wheel_speed_std``) times R_e, once the
     reading is moved forward by its age (``wheel_speed_lag_s`` times v̇_x), and what is
-    left of the slip a gripping tire still has once it is taken out (``tire_slip_stiffness_*``). Two errors are
-    constant over a drive and cannot be averaged away: each wheel's rolling radius (the data
-    sheet's common error ⊕ the spread between wheels) and the accelerometer's scale factor. A
+    left of the slip a gripping tire still has once it is taken out (``tire_slip_stiffness_*``).
+    Three errors are constant over a drive and cannot be averaged away: each wheel's rolling radius
+    (the data sheet's common error ⊕ the spread between wheels), the accelerometer's scale factor
+    and the IMU's lever arm (a_x reads −ψ̇² δ_x − ψ̈ δ_y). A
     Schmidt–Kalman ("consider") filter carries them as parameters p with a fixed covariance
     P_pp: the measurement is z_i = v_x (1 + s_i), the prediction v̇_x = f_x (1 − k) + …, the
     cross-covariance P_xp is propagated and updated with the states', and P_pp never shrinks
@@ -476,10 +477,10 @@ class LongitudinalVelocityKF:
         self._rolling_accel = vehicle.rolling_resistance_coefficient * GRAVITY_M_S2  # [m/s²]
         self._drag_per_speed2 = 0.5 * vehicle.air_density_kg_m3 * vehicle.drag_area_m2 / vehicle.mass_kg  # [1/m]
         # κ per N m of wheel torque: 1 / (R_e C_κ F_z,static) per wheel
-        weight = vehicle.mass_kg * GRAVITY_M_S2 / (2.0 * vehicle.wheelbase_m)
-        loads = (weight * vehicle.cog_to_rear_axle_m,) * 2 + (weight * vehicle.cog_to_front_axle_m,) * 2
-        self._slip_per_torque = [1.0 / (vehicle.effective_radius_m * self.gains.tire_slip_stiffness_per_load * load)
-                                 for load in loads]
+        front, rear = vehicle.static_axle_shares
+        half_weight = 0.5 * vehicle.mass_kg * GRAVITY_M_S2
+        self._slip_per_torque = [1.0 / (vehicle.effective_radius_m * self.gains.tire_slip_stiffness_per_load
+                                        * half_weight * share) for share in (front, front, rear, rear)]
         n = self.noise
         common, spread = n.radius_relative_std ** 2, n.wheel_radius_spread_relative_std ** 2
         # P_pp: the scale error alone; the wheels' radii share the data sheet's common error
