@@ -432,6 +432,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
     "datasheet_spread": {
         "mass_relative_std": "1 sigma of the vehicle mass (the unknown payload) relative to mass_kg, until identified",
         "cog_height_relative_std": "1 sigma of cog_height_m, relative (the vertical forces' load transfer)",
+        "cog_position_relative_std": "1 sigma of cog_to_front_axle_m, relative, the wheelbase kept (the static "
+                                     "axle loads' split)",
         "inertia_relative_std": "1 sigma of the inertias, relative (the yaw inertia splits the axles' lateral "
                                 "forces)",
         "roll_stiffness_relative_std": "1 sigma of roll_stiffness_n_m_per_rad, relative (the roll angle's scale)",
@@ -440,6 +442,10 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "wheel_radius_spread_relative_std": "1 sigma of each wheel's rolling radius about the four's mean, relative "
                                             "(tire wear, pressure)",
         "road_friction_std": "1 sigma of the road-friction prior, until a tire has shown its peak",
+        "payload_position_x_std_m": "1 sigma of where the payload sits along the car about the data sheet's COG [m] "
+                                    "(seats and boot: about 0.6 m)",
+        "payload_position_y_std_m": "1 sigma of where the payload sits across the car about the data sheet's COG [m] "
+                                    "(seats: about 0.35 m)",
         "road_grade_std_rad": "1 sigma of the road's grade where the sensors cannot see it (a car without a_x)",
         "road_bank_std_rad": "1 sigma of the road's bank where the sensors cannot see it (a car without a_y)",
     },
@@ -468,6 +474,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "fy_per_yaw_moment": "growth of F_y's sigma per N of I_zz |yaw acceleration| / wheelbase",
         "fz_floor_n": "least sigma of each F_z",
         "fz_per_accel_kg": "growth of F_z's sigma per m/s² of |a_x| + |a_y| (suspension dynamics) [N per m/s²]",
+        "fz_lateral_transfer_relative": "relative error of each axle's share of the lateral load transfer "
+                                        "m H |a_y| / e (the axles' roll-stiffness split is not on the data sheet)",
         "fz_per_trim_moment": "relative error of the load a static trim's moment moves between and across the axles",
         "mass_covariance_scale": "factor on the least squares' own sigma of the mass",
         "mass_floor_relative": "least relative sigma of the mass while identifying",

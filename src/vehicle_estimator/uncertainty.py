@@ -66,6 +66,8 @@ class DatasheetSpread:
 
     mass_relative_std: float = 0.10  # the unknown payload
     cog_height_relative_std: float = 0.03
+    # of l_f (the wheelbase kept): the static axle loads' split, m g δl_f / L
+    cog_position_relative_std: float = 0.03
     inertia_relative_std: float = 0.06
     roll_stiffness_relative_std: float = 0.09
     pitch_stiffness_relative_std: float = 0.09
@@ -73,15 +75,22 @@ class DatasheetSpread:
     # each wheel's rolling radius about their mean: tire wear, pressure, load (relative)
     wheel_radius_spread_relative_std: float = 0.0075
     road_friction_std: float = 0.3  # of the friction prior, before a tire has shown its peak
+    # Where the payload sits about the data sheet's COG [m], along and across: the seats and the
+    # boot of a passenger car lie from +0.3 m (front seats) to −1.5 m (boot) along, ±0.4 m across;
+    # Eqs. 3-21…3-27 put the payload at the sheet's COG, so its moment goes into the wheels' split
+    payload_position_x_std_m: float = 0.6
+    payload_position_y_std_m: float = 0.35
     # The road's own spread, for a car whose sensors cannot see it (no a_x: the grade; no a_y: the bank)
     road_grade_std_rad: float = 0.04
     road_bank_std_rad: float = 0.04
 
     RANGES = (("mass_relative_std", 0.0, 2.0), ("cog_height_relative_std", 0.0, 1.0),
+              ("cog_position_relative_std", 0.0, 1.0),
               ("inertia_relative_std", 0.0, 1.0), ("roll_stiffness_relative_std", 0.0, 1.0),
               ("pitch_stiffness_relative_std", 0.0, 1.0), ("effective_radius_relative_std", 0.0, 0.5),
               ("wheel_radius_spread_relative_std", 0.0, 0.5),
-              ("road_friction_std", 0.0, 2.0), ("road_grade_std_rad", 0.0, 0.5), ("road_bank_std_rad", 0.0, 0.5))
+              ("road_friction_std", 0.0, 2.0), ("road_grade_std_rad", 0.0, 0.5), ("road_bank_std_rad", 0.0, 0.5),
+              ("payload_position_x_std_m", 0.0, 5.0), ("payload_position_y_std_m", 0.0, 2.0))
 
     def __post_init__(self) -> None:
         check_ranges(self, self.RANGES, "data-sheet uncertainty")
@@ -123,8 +132,13 @@ class ErrorModelGains:
     fy_floor_n: float = 0.0
     fy_relative: float = 0.19  # relative to the axle's |F_y|
     fy_per_yaw_moment: float = 0.29  # on I_zz |ψ̈| / L: the yaw-acceleration derivative's lag and noise
-    fz_floor_n: float = 263.0
-    fz_per_accel_kg: float = 37.0  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
+    # F_z's static error is the data sheet's (the COG's position, the payload's mass and place:
+    # ``DatasheetSpread``); what the fit leaves is the suspension's dynamics
+    fz_floor_n: float = 0.0
+    fz_per_accel_kg: float = 33.0  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
+    # relative error of each axle's share of the lateral load transfer m H |a_y| / e: Eqs. 3-24…3-27
+    # split it by the static load, a car by its axles' roll stiffness (anti-roll bars), not on the sheet
+    fz_lateral_transfer_relative: float = 0.0
     # relative error of the load a static trim's moment moves (K θ₀ / L; the suspension's elastic
     # centre is not on the data sheet: a payload at the COG pitches a car whose axles differ)
     fz_per_trim_moment: float = 0.4
@@ -359,6 +373,12 @@ class OutputUncertainty:
         h_rel = self.sheet.cog_height_relative_std
         roll_moment, pitch_moment = blocks.trim_moments
         trim_pitch = g.fz_per_trim_moment * abs(pitch_moment) / (2.0 * self.vehicle.wheelbase_m)  # per wheel
+        payload_weight = GRAVITY_M_S2 * self.payload_mass_std(out)
+        # the payload's moment about the sheet's COG (``DatasheetSpread.payload_position_*``), per wheel
+        payload_pitch = payload_weight * self.sheet.payload_position_x_std_m / (2.0 * self.vehicle.wheelbase_m)
+        # the empty car's COG along: the axles' static split
+        cog_split = (GRAVITY_M_S2 * mass * self.sheet.cog_position_relative_std * self.vehicle.cog_to_front_axle_m
+                     / (2.0 * self.vehicle.wheelbase_m))
         fz, fy, fx = out.fz, out.fy, out.fx
         fz_std, fy_std, fx_std = [0.0] * 4, [0.0] * 4, [0.0] * 4
         for axle in (0, 1):
@@ -366,7 +386,11 @@ class OutputUncertainty:
             lateral = axle_mass * self.vehicle.cog_height_m / self._tracks[axle]
             transfer = h_rel * (longitudinal + lateral * abs_ay)
             trim_roll = g.fz_per_trim_moment * self._axle_share[axle] * abs(roll_moment) / self._tracks[axle]
-            offsets2 = longitudinal_offset ** 2 + (lateral * accel_y_std) ** 2 + trim_pitch ** 2 + trim_roll ** 2
+            track = self._tracks[axle]
+            payload_roll = payload_weight * self._axle_share[axle] * self.sheet.payload_position_y_std_m / track
+            distribution = g.fz_lateral_transfer_relative * mass * self.vehicle.cog_height_m * abs_ay / track
+            offsets2 = (longitudinal_offset ** 2 + (lateral * accel_y_std) ** 2 + trim_pitch ** 2 + trim_roll ** 2
+                        + payload_pitch ** 2 + payload_roll ** 2 + distribution ** 2 + cog_split ** 2)
             axle_fy = fy[2 * axle] + fy[2 * axle + 1]
             ukf = blocks.axle_force_std[axle]  # the filter's own: its noise is the sensors' (lateral_force_ukf)
             relative = math.hypot(g.fy_relative, mass_relative) * axle_fy
@@ -396,6 +420,11 @@ class OutputUncertainty:
                               + (g.fx_relative * total) ** 2 + (2.0 * g.fx_floor_n) ** 2)
         shares, share_std = split
         return [math.hypot(share * total_std, std * total) for share, std in zip(shares, share_std)]
+
+    def payload_mass_std(self, out: EstimatorOutput) -> float:
+        """1σ [kg] of the payload's mass, the mass above the data sheet's: the identified payload
+        m̂ − m_sheet and the mass's own σ in quadrature (E[Δm²])."""
+        return math.hypot(out.mass - self.vehicle.mass_kg, out.mass_std)
 
     def lateral_accel_std(self, yaw_rate: float, yaw_moment_force: float) -> float:
         """1σ [m/s²] of the road-plane a_y the blocks use, beyond its noise: the channel's offset
@@ -472,6 +501,8 @@ class OutputUncertainty:
                                               + blocks.axle_force_std[axle] ** 2),
                                 (share * abs(axle_fy), 1.0, share * abs(blocks.yaw_moment_force)),
                                 ("fy_relative", "fy_floor_n", "fy_per_yaw_moment"))
-            terms[f"fz_{w}"] = (out.fz_std[w] ** 2 - fz_floor2, (1.0, abs_ax + abs_ay),
-                                ("fz_floor_n", "fz_per_accel_kg"))
+            transfer = mass * self.vehicle.cog_height_m * abs_ay / self._tracks[axle]
+            terms[f"fz_{w}"] = (out.fz_std[w] ** 2 - fz_floor2 - (g.fz_lateral_transfer_relative * transfer) ** 2,
+                                (1.0, abs_ax + abs_ay, transfer),
+                                ("fz_floor_n", "fz_per_accel_kg", "fz_lateral_transfer_relative"))
         return terms

@@ -183,10 +183,35 @@ def mass_probe(estimator: IntegratedEstimator, out: EstimatorOutput, run: dict,
     return error * error, 1.0, 0.0, 0
 
 
+def vertical_force_probe(estimator: IntegratedEstimator, out: EstimatorOutput, run: dict,
+                         k: int) -> tuple[float, float, float, int]:
+    """The vertical forces' NEES against their output σ (Eqs. 3-21…3-27 are algebraic: the σ is
+    the data sheet's and the offsets' carried through them, and the suspension's dynamics), the
+    four wheels taken as independent; no innovation statistic."""
+    nees = sum(((out.fz[w] - float(run[f"fz_{name}"][k])) / out.fz_std[w]) ** 2
+               for w, name in enumerate(("fl", "fr", "rl", "rr")))
+    return nees, 4.0, 0.0, 0
+
+
+def cornering_probe(estimator: IntegratedEstimator, out: EstimatorOutput, run: dict,
+                    k: int) -> tuple[float, float, float, int]:
+    """The cornering-stiffness identification's NEES against its output σ while it is in use
+    (its RLS's covariance, the errors-in-variables attenuation and the share of the slip difference
+    it leaves unexplained); the prior's σ before is not scored; no innovation statistic."""
+    if estimator._last.cornering_terms is None:
+        return 0.0, 0.0, 0.0, 0
+    nees = sum(((estimate - float(run[f"cornering_stiffness_{axle}"][k])) / std) ** 2
+               for estimate, std, axle in zip(out.cornering_stiffness, out.cornering_stiffness_std,
+                                              ("front", "rear")))
+    return nees, 2.0, 0.0, 0
+
+
 BLOCKS = {"velocity": (velocity_probe, "v_x NEES", "wheel-speed NIS"),
           "lateral_force": (lateral_force_probe, "axle F_y NEES", "balance NIS"),
           "body_angles": (body_angle_probe, "roll/pitch NEES", "(no innovations)"),
-          "mass": (mass_probe, "mass NEES", "(no innovations)")}
+          "mass": (mass_probe, "mass NEES", "(no innovations)"),
+          "vertical_force": (vertical_force_probe, "F_z NEES", "(no innovations)"),
+          "cornering": (cornering_probe, "cornering NEES", "(no innovations)")}
 
 
 def filter_statistics(block: str, rig: str, seeds: Sequence[int],

@@ -43,7 +43,7 @@ __all__ = ["World", "draw_world", "datasheet", "draw_sensors", "draw_datasheet",
 # A world draw declares the defaults, which are its draws' spreads.
 CATALOGUE_SPREAD = {
     "sheet_effective_radius_relative_std": 0.002, "sheet_wheel_radius_spread_relative_std": 0.002,
-    "sheet_cog_height_relative_std": 0.01, "sheet_inertia_relative_std": 0.01,
+    "sheet_cog_height_relative_std": 0.01, "sheet_cog_position_relative_std": 0.01, "sheet_inertia_relative_std": 0.01,
     "sheet_roll_stiffness_relative_std": 0.03, "sheet_pitch_stiffness_relative_std": 0.03,
     "spec_accel_scale_relative_std": 0.001, "imu_position_std_m": 0.01, "imu_mounting_angle_std_rad": 0.001,
 }

@@ -172,9 +172,37 @@ def test_the_vertical_forces_carry_the_cog_height():
     lateral_offset = V.mass_kg * V.cog_to_rear_axle_m / V.wheelbase_m * V.cog_height_m / V.track_front_m
     lateral_offset *= offset_y
     weight = sheet.mass_relative_std * fz[0]
+    # the static split: the COG's position along, and the payload (the mass's σ here) at a place
+    # the equations do not know, along and across
+    payload = GRAVITY_M_S2 * sheet.mass_relative_std * V.mass_kg
+    cog = GRAVITY_M_S2 * V.mass_kg * sheet.cog_position_relative_std * V.cog_to_front_axle_m / (2 * V.wheelbase_m)
+    payload_x = payload * sheet.payload_position_x_std_m / (2 * V.wheelbase_m)
+    payload_y = payload * V.cog_to_rear_axle_m / V.wheelbase_m * sheet.payload_position_y_std_m / V.track_front_m
     expected = math.sqrt((sheet.cog_height_relative_std * transfer) ** 2 + weight ** 2 + offset ** 2
-                         + lateral_offset ** 2)
+                         + lateral_offset ** 2 + cog ** 2 + payload_x ** 2 + payload_y ** 2)
     assert out.fz_std[0] == pytest.approx(expected)
+
+
+def test_a_weighed_car_with_a_known_payload_has_the_static_loads_sharp():
+    """A user who weighed the axles and knows where the payload sits declares both at 0: at rest on
+    a level road the static loads' σ is then the mass's and the offsets' alone, and a payload's
+    position uncertainty widens it by its moment Δm g σ_x / 2L per wheel."""
+    fz = (5000.0, 5000.0, 4300.0, 4300.0)
+    gains = dict(fz_floor_n=0.0, fz_per_accel_kg=0.0)
+    weighed = DatasheetSpread(cog_position_relative_std=0.0, payload_position_x_std_m=0.0,
+                              payload_position_y_std_m=0.0)
+    loose = replace(weighed, payload_position_x_std_m=0.5)
+    bus = StepBus(mass_identified=True, mass_covariance_std=(5.0, 0.01))
+    mass = V.mass_kg + 200.0  # a 200 kg payload, identified
+    sharp = OutputUncertainty(V, SensorSpec(), weighed, ValidityBounds(), replace(ErrorModelGains(), **gains))
+    wide = OutputUncertainty(V, SensorSpec(), loose, ValidityBounds(), replace(ErrorModelGains(), **gains))
+    out = sharp.step(EstimatorOutput(mass=mass, fz=fz), 0.0, 0.0, (0.0, 0.0, 0.0), bus)
+    a = out.fz_std[0]
+    b = wide.step(EstimatorOutput(mass=mass, fz=fz), 0.0, 0.0, (0.0, 0.0, 0.0), bus).fz_std[0]
+    payload_std = math.hypot(200.0, out.mass_std)  # E[Δm²]: the identified payload and the mass's σ
+    moment = GRAVITY_M_S2 * 0.5 * payload_std / (2 * V.wheelbase_m)
+    assert a < 1.2 * out.mass_std / mass * fz[0] + 40.0  # the mass's σ on the load and the offsets only
+    assert b ** 2 - a ** 2 == pytest.approx(moment ** 2, rel=1e-9)
 
 
 def test_a_flag_is_true_only_while_its_99_percent_interval_is_within_its_bound():
