@@ -58,7 +58,9 @@ def _series(result: Mapping[str, np.ndarray], name: str) -> tuple[np.ndarray, np
 
 
 def output_calibration(result: Mapping[str, np.ndarray]) -> dict[str, dict[str, float]]:
-    """Per scored estimate: coverage, sharpness, RMS error and median σ (in the output's unit)."""
+    """Per scored estimate: coverage, sharpness (median σ / RMS error), the RMS ratio (RMS σ / RMS
+    error: 1 for an honest σ however it varies, E[e²] = E[σ²], where the median σ of a σ that widens
+    in transients sits below the RMS error), RMS error and median σ (in the output's unit)."""
     out = {}
     for name in calibrated_outputs():
         series = _series(result, name)
@@ -70,6 +72,7 @@ def output_calibration(result: Mapping[str, np.ndarray]) -> dict[str, dict[str, 
         median_sigma = float(np.median(sigma))
         out[name] = {"coverage": float(np.mean(error <= COVERAGE_SIGMAS * sigma)),
                      "sharpness": median_sigma / rms if rms > 0.0 else math.inf,
+                     "rms_ratio": float(np.sqrt(np.mean(sigma * sigma))) / rms if rms > 0.0 else math.inf,
                      "rms": rms, "median_std": median_sigma}
     return out
 

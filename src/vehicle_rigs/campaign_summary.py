@@ -188,30 +188,41 @@ def summarize(rows: list[dict], campaign: Campaign) -> str:
 
 def calibration_lines(rows: list[dict]) -> list[str]:
     """The uncertainty's calibration per output and rig (coverage of ±2σ: median and
-    5th-percentile run; sharpness, median σ / RMS error: median run), and per flag the share of
-    valid samples beyond its bound (worst run)."""
+    5th-percentile run; sharpness, median σ / RMS error, and the RMS ratio, RMS σ / RMS error:
+    median run), and per flag the share of valid samples beyond its bound (worst run)."""
     good = [r for r in rows if r.get("error") is None and r.get("calibration")]
     if not good:
         return []
-    by: dict[tuple[str, str], list[tuple[float, float]]] = {}
+    by: dict[tuple[str, str], list[tuple[float, float, float]]] = {}
     for row in good:
         for name, c in row["calibration"].items():
-            by.setdefault((name, row["rig"]), []).append((c["coverage"], c["sharpness"]))
+            by.setdefault((name, row["rig"]), []).append((c["coverage"], c["sharpness"],
+                                                          c.get("rms_ratio", math.nan)))
     lines = ["uncertainty calibration (coverage: share of samples with |error| <= 2 sigma; sharpness: "
-             "median sigma / RMS error):",
-             f"  {'output':<26} {'rig':<5} {'runs':>4} {'cov med':>8} {'cov p5':>7} {'sharp med':>9}"]
-    met = {"median": 0, "p5": 0, "sharpness": 0}
+             "median sigma / RMS error; RMS ratio: RMS sigma / RMS error):",
+             f"  {'output':<26} {'rig':<5} {'runs':>4} {'cov med':>8} {'cov p5':>7} {'sharp med':>9} {'rms med':>8}"]
+    met = {"median": 0, "p5": 0, "sharpness": 0, "rms_ratio": 0}
+
+    def median_shown(values: list[float], width: int) -> tuple[float, str]:
+        finite = np.array([v for v in values if math.isfinite(v)])
+        if not len(finite):
+            return math.nan, f"{'-':>{width}}"
+        return float(np.median(finite)), f"{np.median(finite):{width}.2f}"
+
     for (name, rig), values in sorted(by.items(), key=lambda kv: (kv[0][0], _rig_order(kv[0][1]))):
-        cov = np.array([c for c, _ in values])
-        sharp = np.array([h for _, h in values if math.isfinite(h)])
-        shown = f"{np.median(sharp):9.2f}" if len(sharp) else f"{'-':>9}"
-        lines.append(f"  {name:<26} {rig:<5} {len(cov):4d} {np.median(cov):8.3f} {np.percentile(cov, 5):7.3f} {shown}")
+        cov = np.array([c for c, _, _ in values])
+        sharp, shown = median_shown([h for _, h, _ in values], 9)
+        ratio, ratio_shown = median_shown([r for _, _, r in values], 8)
+        lines.append(f"  {name:<26} {rig:<5} {len(cov):4d} {np.median(cov):8.3f} {np.percentile(cov, 5):7.3f} "
+                     f"{shown} {ratio_shown}")
         met["median"] += bool(COVERAGE_BAND[0] <= np.median(cov) <= COVERAGE_BAND[1])
         met["p5"] += bool(np.percentile(cov, 5) >= COVERAGE_P5_MIN)
-        met["sharpness"] += bool(len(sharp) and SHARPNESS_BAND[0] <= np.median(sharp) <= SHARPNESS_BAND[1])
+        met["sharpness"] += bool(SHARPNESS_BAND[0] <= sharp <= SHARPNESS_BAND[1])
+        met["rms_ratio"] += bool(SHARPNESS_BAND[0] <= ratio <= SHARPNESS_BAND[1])
     lines.append(f"  of {len(by)} (output, rig) pairs: median-run coverage in {COVERAGE_BAND[0]}-{COVERAGE_BAND[1]}: "
                  f"{met['median']}; 5th-percentile run >= {COVERAGE_P5_MIN}: {met['p5']}; median sharpness in "
-                 f"{SHARPNESS_BAND[0]}-{SHARPNESS_BAND[1]}: {met['sharpness']}")
+                 f"{SHARPNESS_BAND[0]}-{SHARPNESS_BAND[1]}: {met['sharpness']}; RMS ratio in "
+                 f"{SHARPNESS_BAND[0]}-{SHARPNESS_BAND[1]}: {met['rms_ratio']}")
     lines.append("validity flags (valid: share of samples true; beyond: share of the valid samples whose error "
                  "exceeds the flag's bound):")
     lines.append(f"  {'flag':<26} {'runs valid':>10} {'valid':>7} {'beyond, all':>11} {'worst run':>9}  worst run")

@@ -23,9 +23,24 @@ def test_a_gaussian_error_with_its_own_sigma_covers_95_percent_and_is_sharp():
     assert c["sharpness"] == pytest.approx(1.0, abs=0.03)
 
 
+def test_an_honest_sigma_that_widens_in_transients_has_an_rms_ratio_of_one():
+    """σ = 0.02 on 90 % of the samples and 0.5 on the rest, each error drawn with its own σ: the
+    coverage is 95 % and RMS σ / RMS error is 1, while the median σ is a fraction of the RMS error."""
+    rng = np.random.default_rng(1)
+    sigma = np.where(rng.random(40000) < 0.9, 0.02, 0.5)
+    truth = np.full(len(sigma), 20.0)
+    result = {"plant.true_vx": truth, "estimator.vx": truth + rng.normal(0.0, 1.0, len(sigma)) * sigma,
+              "estimator.vx_std": sigma}
+    c = output_calibration(result)["vx"]
+    assert c["coverage"] == pytest.approx(0.954, abs=0.01)
+    assert c["rms_ratio"] == pytest.approx(1.0, abs=0.03)
+    assert c["sharpness"] < 0.2  # 0.02 / √(0.9·0.02² + 0.1·0.5²) = 0.13
+
+
 def test_a_padded_sigma_covers_everything_and_says_so():
     c = output_calibration(_result(0.1, 0.5))["vx"]
     assert c["coverage"] > 0.999 and c["sharpness"] == pytest.approx(5.0, rel=0.05)
+    assert c["rms_ratio"] == pytest.approx(5.0, rel=0.05)
     c = output_calibration(_result(0.1, 0.02))["vx"]
     assert c["coverage"] < 0.35 and c["sharpness"] < 0.25  # P(|z| <= 0.4) = 0.31
 
