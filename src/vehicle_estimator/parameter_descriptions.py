@@ -444,6 +444,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "road_friction_std": "1 sigma of the road-friction prior, until a tire has shown its peak",
         "payload_position_x_std_m": "1 sigma of where the payload sits along the car about the data sheet's COG [m] "
                                     "(seats and boot: about 0.6 m)",
+        "payload_item_mass_kg": "the mass of one payload item, each at its own place [kg] (an occupant: 75 kg; "
+                                "their moments add in quadrature)",
         "payload_position_y_std_m": "1 sigma of where the payload sits across the car about the data sheet's COG [m] "
                                     "(seats: about 0.35 m)",
         "road_grade_std_rad": "1 sigma of the road's grade where the sensors cannot see it (a car without a_x)",

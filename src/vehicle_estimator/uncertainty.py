@@ -80,6 +80,9 @@ class DatasheetSpread:
     # Eqs. 3-21…3-27 put the payload at the sheet's COG, so its moment goes into the wheels' split
     payload_position_x_std_m: float = 0.6
     payload_position_y_std_m: float = 0.35
+    # the payload comes in items of about this mass [kg] (an occupant), each at its own place: their
+    # moments add in quadrature, so n items of m each move the COG by σ √n m, not σ n m
+    payload_item_mass_kg: float = 75.0
     # The road's own spread, for a car whose sensors cannot see it (no a_x: the grade; no a_y: the bank)
     road_grade_std_rad: float = 0.04
     road_bank_std_rad: float = 0.04
@@ -90,7 +93,8 @@ class DatasheetSpread:
               ("pitch_stiffness_relative_std", 0.0, 1.0), ("effective_radius_relative_std", 0.0, 0.5),
               ("wheel_radius_spread_relative_std", 0.0, 0.5),
               ("road_friction_std", 0.0, 2.0), ("road_grade_std_rad", 0.0, 0.5), ("road_bank_std_rad", 0.0, 0.5),
-              ("payload_position_x_std_m", 0.0, 5.0), ("payload_position_y_std_m", 0.0, 2.0))
+              ("payload_position_x_std_m", 0.0, 5.0), ("payload_position_y_std_m", 0.0, 2.0),
+              ("payload_item_mass_kg", 1.0, 100000.0))
 
     def __post_init__(self) -> None:
         check_ranges(self, self.RANGES, "data-sheet uncertainty")
@@ -123,10 +127,12 @@ class ErrorModelGains:
     vy_floor_m_s: float = 0.0074
     vy_per_accel_s: float = 0.14  # [m/s per m/s²] of |a_y|
     vy_per_sideslip_accel_s: float = 0.15  # [m/s per m/s²] of |a_y − ψ̇ v̂_x| (= |v̇_y|): transients
-    roll_floor_rad: float = 0.0019
-    roll_per_unexplained_rate_s: float = 0.44  # [rad per rad/s] of the gyro rate the body model cannot explain
-    pitch_floor_rad: float = 0.0015
-    pitch_per_unexplained_rate_s: float = 0.56
+    # the body angles' static error is the data sheet's (the offsets, the stiffness, the payload's
+    # moment: ``OutputUncertainty._body_angle_variances``); what the fit leaves is the road's rate
+    roll_floor_rad: float = 0.0
+    roll_per_unexplained_rate_s: float = 0.42  # [rad per rad/s] of the gyro rate the body model cannot explain
+    pitch_floor_rad: float = 0.0
+    pitch_per_unexplained_rate_s: float = 0.38
     fx_floor_n: float = 23.0
     fx_relative: float = 0.054  # the wheel-dynamics model's error, relative to |F_x|
     fy_floor_n: float = 0.0
@@ -135,16 +141,18 @@ class ErrorModelGains:
     # F_z's static error is the data sheet's (the COG's position, the payload's mass and place:
     # ``DatasheetSpread``); what the fit leaves is the suspension's dynamics
     fz_floor_n: float = 0.0
-    fz_per_accel_kg: float = 33.0  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
+    fz_per_accel_kg: float = 45.0  # suspension dynamics [N per m/s²] of |a_x| + |a_y|
     # relative error of each axle's share of the lateral load transfer m H |a_y| / e: Eqs. 3-24…3-27
     # split it by the static load, a car by its axles' roll stiffness (anti-roll bars), not on the sheet
     fz_lateral_transfer_relative: float = 0.0
     # relative error of the load a static trim's moment moves (K θ₀ / L; the suspension's elastic
     # centre is not on the data sheet: a payload at the COG pitches a car whose axles differ)
     fz_per_trim_moment: float = 0.4
-    mass_covariance_scale: float = 2.9  # on the RLS's σ_e √P (the regressor's errors)
-    mass_floor_relative: float = 0.015  # while identifying
-    mass_converged_floor_relative: float = 0.017  # once the stop rule has ended the identification
+    # the mass's σ: the force's constant errors (the rolling radius, the torque gain; data sheet)
+    # and the RLS's σ_e √P scaled for the regressor's errors, which are not white
+    mass_covariance_scale: float = 2.6
+    mass_floor_relative: float = 0.0  # while identifying
+    mass_converged_floor_relative: float = 0.0  # once the stop rule has ended the identification
     road_floor_rad: float = 0.0061
     road_per_accel_rad_s2_per_m: float = 0.0  # [rad per m/s²] of the road-plane specific force
     friction_floor: float = 0.011  # a saturation sample's own error
@@ -222,9 +230,18 @@ class OutputUncertainty:
         v = vehicle
         self._roll_gain = body_angle_gain(v.mass_kg, v.roll_arm_m, v.roll_stiffness_n_m_per_rad)
         self._pitch_gain = body_angle_gain(v.mass_kg, abs(v.pitch_arm_m), v.pitch_stiffness_n_m_per_rad)
+        # the body's static angle per N m of a moment at rest (Eq. 3-5 with no acceleration)
+        self._roll_compliance = 1.0 / (v.roll_stiffness_n_m_per_rad - v.mass_kg * GRAVITY_M_S2 * v.roll_arm_m)
+        self._pitch_compliance = 1.0 / (v.pitch_stiffness_n_m_per_rad
+                                        - v.mass_kg * GRAVITY_M_S2 * abs(v.pitch_arm_m))
         self._roll_relative = math.hypot(sheet.roll_stiffness_relative_std, sheet.cog_height_relative_std)
         self._pitch_relative = math.hypot(sheet.pitch_stiffness_relative_std, sheet.cog_height_relative_std)
         self._fx_sheet = math.hypot(sheet.effective_radius_relative_std, sensors.torque_gain_relative_std)
+        # The mass regression's force F_x = (T − I_ω ω̇) / R_e (Eq. 4-29) carries the rolling radius's
+        # error and the torque gain's, constant over a drive: 1/m̂ takes them whole, whatever the
+        # samples. The gain's share is the driven axle's two wheels' mean (braking's four average more).
+        self._force_relative = math.hypot(sheet.effective_radius_relative_std,
+                                          sensors.torque_gain_relative_std / math.sqrt(2.0))
         wheelbase = v.wheelbase_m
         self._axle_share = v.static_axle_shares
         self._tracks = (v.track_front_m, v.track_rear_m)
@@ -272,8 +289,8 @@ class OutputUncertainty:
         self._accel_y_std = quadrature(s.accel_offset_std_m_s2, grav * mount_std, ax_road * mount_std)
         out.imu_mounting_std = blocks.mounting_std
         self._yaw_rate = rates[2]
+        self._identified(out, blocks)  # first: the body angles' σ reads the mass's
         self._motion(out, ax_road, ay_road, rates, blocks, accel_x_std)
-        self._identified(out, blocks)
         self._forces(out, ax_road, ay_road, blocks, accel_x_std)
         # road angles: the offsets over g (a constant offset and a constant road angle give the
         # same readings), the body angle they are taken relative to, and the observers' own error
@@ -309,14 +326,25 @@ class OutputUncertainty:
         # roll and pitch: the model's steady gain (Eq. 3-5) times the offsets, the data sheet's
         # stiffness and COG height on the angle, and the gyro rate the body model cannot explain
         # (a road turning the body, which the observer follows only through its correction)
+        roll_fixed, pitch_fixed = self._body_angle_variances(out, accel_x_std)
+        out.roll_std = math.sqrt(roll_fixed + g.roll_floor_rad ** 2 + (g.roll_per_unexplained_rate_s * rates[0]) ** 2)
+        out.pitch_std = math.sqrt(pitch_fixed + g.pitch_floor_rad ** 2
+                                  + (g.pitch_per_unexplained_rate_s * rates[1]) ** 2)
+
+    def _body_angle_variances(self, out: EstimatorOutput, accel_x_std: float) -> tuple[float, float]:
+        """The roll and pitch variances the data sheet and the sensors set: the offsets through the
+        model's steady gain (Eq. 3-5), the stiffness's and COG height's spread on the angle, and the
+        payload's static moment about the sheet's COG (Δm g σ_y, Δm g σ_x), which leans the body by
+        the moment over the stiffness: the model, which knows one load at the COG, never sees it."""
         roll_offset = self._accel_y_std * self._roll_gain
         roll_sheet = self._roll_relative * out.roll
-        out.roll_std = math.sqrt(roll_offset * roll_offset + roll_sheet * roll_sheet + g.roll_floor_rad ** 2
-                                 + (g.roll_per_unexplained_rate_s * rates[0]) ** 2)
+        payload_weight = GRAVITY_M_S2 * self.payload_moment_mass(out)
+        roll_payload = payload_weight * self.sheet.payload_position_y_std_m * self._roll_compliance
         pitch_offset = accel_x_std * self._pitch_gain
         pitch_sheet = self._pitch_relative * out.pitch
-        out.pitch_std = math.sqrt(pitch_offset * pitch_offset + pitch_sheet * pitch_sheet + g.pitch_floor_rad ** 2
-                                  + (g.pitch_per_unexplained_rate_s * rates[1]) ** 2)
+        pitch_payload = payload_weight * self.sheet.payload_position_x_std_m * self._pitch_compliance
+        return (roll_offset ** 2 + roll_sheet ** 2 + roll_payload ** 2,
+                pitch_offset ** 2 + pitch_sheet ** 2 + pitch_payload ** 2)
 
     def _identified(self, out: EstimatorOutput, blocks: BlockStates) -> None:
         """σ of the mass, the cornering stiffnesses and the road friction."""
@@ -328,7 +356,8 @@ class OutputUncertainty:
         if blocks.mass_identified and not blocks.load_may_change:
             rls_std = g.mass_covariance_scale * blocks.mass_covariance_std[0]
             floor = (g.mass_converged_floor_relative if out.mass_converged else g.mass_floor_relative) * mass
-            out.mass_std = min(nominal_std, math.sqrt(rls_std * rls_std + floor * floor))
+            force = self._force_relative * mass
+            out.mass_std = min(nominal_std, math.sqrt(rls_std * rls_std + force * force + floor * floor))
         else:
             out.mass_std = nominal_std
         # cornering stiffness: the prior's until the identification is in use, then its RLS
@@ -373,7 +402,7 @@ class OutputUncertainty:
         h_rel = self.sheet.cog_height_relative_std
         roll_moment, pitch_moment = blocks.trim_moments
         trim_pitch = g.fz_per_trim_moment * abs(pitch_moment) / (2.0 * self.vehicle.wheelbase_m)  # per wheel
-        payload_weight = GRAVITY_M_S2 * self.payload_mass_std(out)
+        payload_weight = GRAVITY_M_S2 * self.payload_moment_mass(out)
         # the payload's moment about the sheet's COG (``DatasheetSpread.payload_position_*``), per wheel
         payload_pitch = payload_weight * self.sheet.payload_position_x_std_m / (2.0 * self.vehicle.wheelbase_m)
         # the empty car's COG along: the axles' static split
@@ -421,10 +450,14 @@ class OutputUncertainty:
         shares, share_std = split
         return [math.hypot(share * total_std, std * total) for share, std in zip(shares, share_std)]
 
-    def payload_mass_std(self, out: EstimatorOutput) -> float:
-        """1σ [kg] of the payload's mass, the mass above the data sheet's: the identified payload
-        m̂ − m_sheet and the mass's own σ in quadrature (E[Δm²])."""
-        return math.hypot(out.mass - self.vehicle.mass_kg, out.mass_std)
+    def payload_moment_mass(self, out: EstimatorOutput) -> float:
+        """The mass [kg] whose moment a payload at an unknown place exerts, per metre of the place's
+        σ: the payload above the data sheet's mass, Δm = √E[Δm²] (the identified m̂ − m_sheet and the
+        mass's own σ in quadrature), in items of m_item each at its own place (their moments add in
+        quadrature: √(Δm m_item) for more than one item)."""
+        payload = math.hypot(out.mass - self.vehicle.mass_kg, out.mass_std)
+        item = self.sheet.payload_item_mass_kg
+        return payload if payload <= item else math.sqrt(payload * item)
 
     def lateral_accel_std(self, yaw_rate: float, yaw_moment_force: float) -> float:
         """1σ [m/s²] of the road-plane a_y the blocks use, beyond its noise: the channel's offset
@@ -456,8 +489,7 @@ class OutputUncertainty:
         abs_ax, abs_ay = abs(ax_road), abs(ay_road)
         accel_y_std = self._accel_y_std
         lateral_accel_std = self.lateral_accel_std(self._yaw_rate, blocks.yaw_moment_force)
-        roll_fixed = (accel_y_std * self._roll_gain) ** 2 + (self._roll_relative * out.roll) ** 2
-        pitch_fixed = (accel_x_std * self._pitch_gain) ** 2 + (self._pitch_relative * out.pitch) ** 2
+        roll_fixed, pitch_fixed = self._body_angle_variances(out, accel_x_std)
         mass_rls = blocks.mass_covariance_std[0]
         # the mass only where the RLS's σ is reported (not the prior's); the stop rule picks the floor
         rls_reported = (blocks.mass_identified and not blocks.load_may_change
@@ -469,7 +501,8 @@ class OutputUncertainty:
                    ("vy_floor_m_s", "vy_per_accel_s", "vy_per_sideslip_accel_s")),
             "roll": (roll_fixed, (1.0, rates[0]), ("roll_floor_rad", "roll_per_unexplained_rate_s")),
             "pitch": (pitch_fixed, (1.0, rates[1]), ("pitch_floor_rad", "pitch_per_unexplained_rate_s")),
-            "mass": (0.0, (mass_rls, 0.0 if converged else mass, mass if converged else 0.0),
+            "mass": ((self._force_relative * mass) ** 2,
+                     (mass_rls, 0.0 if converged else mass, mass if converged else 0.0),
                      ("mass_covariance_scale", "mass_floor_relative", "mass_converged_floor_relative"))
             if rls_reported else None,
             "road_bank": ((accel_y_std / grav) ** 2 + out.roll_std ** 2, (1.0, abs_ay),

@@ -112,6 +112,40 @@ def _uncertainty(**overrides) -> OutputUncertainty:
                                                                                             **overrides))
 
 
+def test_a_payload_at_an_unknown_place_leans_the_body_by_its_moment_over_the_stiffness():
+    """The 1-DOF models know one load at the sheet's COG; a payload Δm at σ_y across and σ_x along
+    rolls and pitches the body at rest by Δm g σ / (K − m g h) (Eq. 3-5 with no acceleration)."""
+    gains = dict(roll_floor_rad=0.0, pitch_floor_rad=0.0)
+    centred = replace(DatasheetSpread(), payload_position_x_std_m=0.0, payload_position_y_std_m=0.0)
+    placed = replace(centred, payload_position_x_std_m=0.6, payload_position_y_std_m=0.35)
+    bus = StepBus(mass_identified=True, mass_covariance_std=(4.0, 0.01))
+    mass = V.mass_kg + 150.0  # identified: 150 kg above the sheet
+    outs = [OutputUncertainty(V, SensorSpec(), sheet, ValidityBounds(), replace(ErrorModelGains(), **gains)).step(
+        EstimatorOutput(mass=mass), 0.0, 0.0, (0.0, 0.0, 0.0), bus) for sheet in (centred, placed)]
+    payload = GRAVITY_M_S2 * math.sqrt(math.hypot(150.0, outs[1].mass_std) * 75.0)  # two 75 kg items or so
+    roll = payload * 0.35 / (V.roll_stiffness_n_m_per_rad - V.mass_kg * GRAVITY_M_S2 * V.roll_arm_m)
+    pitch = payload * 0.6 / (V.pitch_stiffness_n_m_per_rad - V.mass_kg * GRAVITY_M_S2 * abs(V.pitch_arm_m))
+    assert outs[1].roll_std ** 2 - outs[0].roll_std ** 2 == pytest.approx(roll ** 2, rel=1e-9)
+    assert outs[1].pitch_std ** 2 - outs[0].pitch_std ** 2 == pytest.approx(pitch ** 2, rel=1e-9)
+
+
+def test_the_identified_mass_carries_the_force_s_constant_errors():
+    """1/m̂ takes F_x's relative error whole: the rolling radius's and the driven axle's torque gain
+    (σ_g / √2); with both declared exact, the mass's σ is the RLS's scaled covariance alone."""
+    bus = StepBus(mass_identified=True, mass_covariance_std=(8.0, 0.01))
+    gains = replace(ErrorModelGains(), mass_covariance_scale=2.0, mass_floor_relative=0.0)
+    exact = OutputUncertainty(V, replace(SensorSpec(), torque_gain_relative_std=0.0),
+                              replace(DatasheetSpread(), effective_radius_relative_std=0.0), ValidityBounds(), gains)
+    declared = OutputUncertainty(V, replace(SensorSpec(), torque_gain_relative_std=0.02),
+                                 replace(DatasheetSpread(), effective_radius_relative_std=0.01), ValidityBounds(),
+                                 gains)
+    mass = 2000.0
+    assert exact.step(EstimatorOutput(mass=mass), 0.0, 0.0, (0.0, 0.0, 0.0), bus).mass_std == pytest.approx(16.0)
+    relative = math.hypot(0.01, 0.02 / math.sqrt(2.0))
+    assert declared.step(EstimatorOutput(mass=mass), 0.0, 0.0, (0.0, 0.0, 0.0), bus).mass_std == pytest.approx(
+        math.hypot(16.0, relative * mass))
+
+
 def test_the_road_angles_never_claim_more_than_the_offsets_allow():
     """A constant a_y offset and a constant bank read the same: σ_bank ≥ σ_ay-offset / g, and
     σ_grade ≥ σ_ax-offset / g until the mass identification has found the a_x offset."""
@@ -144,8 +178,11 @@ def test_a_mounting_the_data_sheet_leaves_open_is_in_the_road_angles_sigma():
 
 
 def test_the_body_angles_carry_the_offsets_through_the_roll_model():
-    """An a_y offset δ tilts the 1-DOF model's angle by m H δ / (K − m g H) (Eq. 3-5)."""
-    model = _uncertainty(roll_floor_rad=0.0, roll_per_unexplained_rate_s=0.0)
+    """An a_y offset δ tilts the 1-DOF model's angle by m H δ / (K − m g H) (Eq. 3-5) (the payload
+    declared at the COG here: its own term is tested below)."""
+    centred = replace(DatasheetSpread(), payload_position_x_std_m=0.0, payload_position_y_std_m=0.0)
+    model = OutputUncertainty(V, SensorSpec(), centred, ValidityBounds(),
+                              replace(ErrorModelGains(), roll_floor_rad=0.0, roll_per_unexplained_rate_s=0.0))
     out = model.step(EstimatorOutput(mass=V.mass_kg), 0.0, 0.0, (0.0, 0.0, 0.0), StepBus())
     gain = body_angle_gain(V.mass_kg, V.roll_arm_m, V.roll_stiffness_n_m_per_rad)
     assert gain == pytest.approx(V.mass_kg * V.roll_arm_m / (V.roll_stiffness_n_m_per_rad
@@ -174,7 +211,8 @@ def test_the_vertical_forces_carry_the_cog_height():
     weight = sheet.mass_relative_std * fz[0]
     # the static split: the COG's position along, and the payload (the mass's σ here) at a place
     # the equations do not know, along and across
-    payload = GRAVITY_M_S2 * sheet.mass_relative_std * V.mass_kg
+    # (the payload unknown: Δm is the mass's σ, in items of 75 kg whose moments add in quadrature)
+    payload = GRAVITY_M_S2 * math.sqrt(sheet.mass_relative_std * V.mass_kg * sheet.payload_item_mass_kg)
     cog = GRAVITY_M_S2 * V.mass_kg * sheet.cog_position_relative_std * V.cog_to_front_axle_m / (2 * V.wheelbase_m)
     payload_x = payload * sheet.payload_position_x_std_m / (2 * V.wheelbase_m)
     payload_y = payload * V.cog_to_rear_axle_m / V.wheelbase_m * sheet.payload_position_y_std_m / V.track_front_m
@@ -199,7 +237,8 @@ def test_a_weighed_car_with_a_known_payload_has_the_static_loads_sharp():
     out = sharp.step(EstimatorOutput(mass=mass, fz=fz), 0.0, 0.0, (0.0, 0.0, 0.0), bus)
     a = out.fz_std[0]
     b = wide.step(EstimatorOutput(mass=mass, fz=fz), 0.0, 0.0, (0.0, 0.0, 0.0), bus).fz_std[0]
-    payload_std = math.hypot(200.0, out.mass_std)  # E[Δm²]: the identified payload and the mass's σ
+    # E[Δm²]: the identified payload and the mass's σ, in 75 kg items whose moments add in quadrature
+    payload_std = math.sqrt(math.hypot(200.0, out.mass_std) * 75.0)
     moment = GRAVITY_M_S2 * 0.5 * payload_std / (2 * V.wheelbase_m)
     assert a < 1.2 * out.mass_std / mass * fz[0] + 40.0  # the mass's σ on the load and the offsets only
     assert b ** 2 - a ** 2 == pytest.approx(moment ** 2, rel=1e-9)
