@@ -460,8 +460,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
                                "99 % interval lies within this",
     },
     "error_model": {
-        "vx_blind_walk_m_s_per_sqrt_s": "random walk of v_x's error while the velocity filter trusts no wheel "
-                                        "(all slip): sigma grows by this times the root of that time",
+        "vx_blind_accel_m_s2": "error of dv_x/dt's model while the velocity filter trusts no wheel (all slip), "
+                               "integrated over that time into v_x's sigma",
         "vy_floor_m_s": "least sigma of v_y",
         "vy_per_accel_s": "growth of v_y's sigma per m/s² of |a_y| [s]",
         "vy_per_sideslip_accel_s": "growth of v_y's sigma per m/s² of |dv_y/dt| (transients) [s]",

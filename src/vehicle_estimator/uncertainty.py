@@ -122,9 +122,8 @@ class ErrorModelGains:
     0 where a term explained nothing there."""
 
     # the error of v̇_x's model while the velocity filter trusts no wheel (every wheel slips: an
-    # ice launch, locked wheels), which no Gaussian input model holds: a random walk over that time
-    # [m/s per √s] (a constant error's linear growth fitted worse: its σ outgrew the errors)
-    vx_blind_walk_m_s_per_sqrt_s: float = 0.62
+    # ice launch, locked wheels), which no Gaussian input model holds, integrated over that time [m/s²]
+    vx_blind_accel_m_s2: float = 1.1
     vy_floor_m_s: float = 0.0074
     vy_per_accel_s: float = 0.14  # [m/s per m/s²] of |a_y|
     vy_per_sideslip_accel_s: float = 0.15  # [m/s per m/s²] of |a_y − ψ̇ v̂_x| (= |v̇_y|): transients
@@ -319,7 +318,7 @@ class OutputUncertainty:
         g = self.gains
         # v_x: the consider filter's P11, which carries the wheels' radii and the accelerometer's
         # scale error (``LongitudinalVelocityKF``)
-        out.vx_std = math.sqrt(blocks.vx_variance + g.vx_blind_walk_m_s_per_sqrt_s ** 2 * blocks.vx_blind_s)
+        out.vx_std = math.sqrt(blocks.vx_variance + (g.vx_blind_accel_m_s2 * blocks.vx_blind_s) ** 2)
         # v_y: an observer without a covariance; its error grows with the lateral excitation
         sideslip_accel = ay_road - rates[2] * out.vx  # v̇_y of the kinematics (Eq. 3-61)
         out.vy_std = math.sqrt(g.vy_floor_m_s ** 2 + (g.vy_per_accel_s * ay_road) ** 2
@@ -497,7 +496,7 @@ class OutputUncertainty:
                         and out.mass_std < d.mass_relative_std * self.vehicle.mass_kg)
         converged = out.mass_converged  # the block's own gate (``_flags`` runs after)
         terms: dict[str, tuple | None] = {
-            "vx": (blocks.vx_variance, (math.sqrt(blocks.vx_blind_s),), ("vx_blind_walk_m_s_per_sqrt_s",)),
+            "vx": (blocks.vx_variance, (blocks.vx_blind_s,), ("vx_blind_accel_m_s2",)),
             "vy": (0.0, (1.0, abs_ay, abs(ay_road - rates[2] * out.vx)),
                    ("vy_floor_m_s", "vy_per_accel_s", "vy_per_sideslip_accel_s")),
             "roll": (roll_fixed, (1.0, rates[0]), ("roll_floor_rad", "roll_per_unexplained_rate_s")),

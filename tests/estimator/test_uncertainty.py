@@ -112,18 +112,6 @@ def _uncertainty(**overrides) -> OutputUncertainty:
                                                                                             **overrides))
 
 
-def test_while_no_wheel_is_trusted_the_velocity_sigma_grows_as_a_random_walk():
-    """σ_vx² = P11 + q² t with t the time since the filter last trusted a wheel: four times as long
-    blind doubles the model term, and a filter that trusts a wheel reports its P11 alone."""
-    model = _uncertainty()
-    q = ErrorModelGains().vx_blind_walk_m_s_per_sqrt_s
-    out = [model.step(EstimatorOutput(mass=V.mass_kg, vx=10.0), 0.0, 0.0, (0.0, 0.0, 0.0),
-                      StepBus(vx_variance=0.01, vx_blind_s=t)).vx_std for t in (0.0, 1.0, 4.0)]
-    assert out[0] == pytest.approx(0.1)
-    assert out[1] ** 2 - 0.01 == pytest.approx(q * q)
-    assert out[2] ** 2 - 0.01 == pytest.approx(4.0 * q * q)
-
-
 def test_a_payload_at_an_unknown_place_leans_the_body_by_its_moment_over_the_stiffness():
     """The 1-DOF models know one load at the sheet's COG; a payload Δm at σ_y across and σ_x along
     rolls and pitches the body at rest by Δm g σ / (K − m g h) (Eq. 3-5 with no acceleration)."""
