@@ -127,6 +127,12 @@ class LongitudinalVelocityGains:
     # acceleration (|v̇_x| + |ψ̇ v̂_x|), a third of the tire's deflection (fitted on the tuning set's
     # steady circle: its wheel-speed NIS)
     load_radius_per_accel_s2_per_m: float = 0.001
+    # Every wheel below its least resolved speed, while |v̇_x| is below ``accel_threshold_m_s2`` (a
+    # car pulling away before its first tooth edge is left to its accelerometer), says
+    # |v_x| < ω_min R_e (uniform: mean 0, σ b / √3), but repeats the same reading until a tooth
+    # passes: taken once per this time [s], so that the estimate does not drift with the
+    # accelerometer's offset between the stop and the standstill update
+    slow_reading_correlation_s: float = 0.1
     initial_covariance_m2_s2: float = 1.0  # P_0 of v_x, (m/s)²
     accel_threshold_m_s2: float = 0.3  # |v̇_x| above which the car accelerates or brakes
     rule1_deadband_rad_s: float = 0.3  # axle-speed sum difference below which rule 1 does not fire
@@ -156,7 +162,7 @@ class LongitudinalVelocityGains:
 
     RANGES = (
         ("model_accel_density_m_s2_per_sqrt_hz", 0.0, 10.0), ("model_accel_drift_m_s2_per_sqrt_s", 0.0, 10.0),
-        ("model_accel_relative_std", 0.0, 1.0),
+        ("model_accel_relative_std", 0.0, 1.0), ("slow_reading_correlation_s", 0.005, 10.0),
         ("model_accel_relative_density_per_sqrt_hz", 0.0, 10.0),
         ("rule3_sigmas", 0.0, 100.0), ("tire_slip_stiffness_per_load", 1.0, 1e3),
         ("tire_slip_stiffness_relative_std", 0.0, 10.0), ("load_radius_per_accel_s2_per_m", 0.0, 1.0),
@@ -566,8 +572,12 @@ class LongitudinalVelocityKF:
         """A zero-velocity update, for a car known to stand (every wheel stopped, the accelerometer
         steady): the measurement v_x = 0 with the σ of ``STANDING_STD_M_S``; no radius enters
         (J = 0). Returns v̂_x."""
+        return self._zero_velocity(STANDING_STD_M_S ** 2)
+
+    def _zero_velocity(self, variance: float) -> float:
+        """The measurement v_x = 0 of ``variance`` [(m/s)²], no radius in it (J = 0)."""
         cv, cb = self.cross_v, self.cross_b
-        s = self.p11 + STANDING_STD_M_S ** 2
+        s = self.p11 + variance
         k1, k2 = self.p11 / s, self.p12 / s
         innovation = -self.vx
         self.blind_s = 0.0
@@ -621,6 +631,12 @@ class LongitudinalVelocityKF:
         load = g.load_radius_per_accel_s2_per_m * (abs(accel) + abs(yaw_rate * self.vx)) * speed
         least = n.wheel_sensor.wheel_speed_min_rad_s
         bound = least * radius
+        trusted = [i for i in range(4) if valid[i]]
+        if (trusted and all(abs(omega[i]) < least for i in trusted) and abs(self.vx) <= bound
+                and abs(accel) < g.accel_threshold_m_s2):
+            # stopped, neither pulling away nor braking: |v_x| < b, uniform (variance b² / 3), one
+            # reading per correlation time
+            self._zero_velocity(bound * bound / 3.0 * max(g.slow_reading_correlation_s / dt, 1.0))
         for i in range(4):
             if not valid[i]:
                 continue

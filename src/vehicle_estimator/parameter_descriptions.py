@@ -189,6 +189,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "load_radius_per_accel_s2_per_m": "each wheel's rolling radius change with its load, relative per m/s² of "
                                           "|dv_x/dt| + |yaw rate v_x| (the load transfer), in its speed's variance",
         "rule3_sigmas": "slip rule 3's threshold alpha2 widened to this many sigma of v_x (0: alpha2 alone)",
+        "slow_reading_correlation_s": "every wheel below its least resolved speed bounds |v_x| (a zero-velocity "
+                                      "update of the bound's uniform variance), taken once per this time [s]",
         "tire_slip_stiffness_per_load": "tire's longitudinal slip stiffness per unit load, C_kappa: a gripping wheel "
                                         "rolls faster by F_x / (C_kappa F_z), taken out of its speed",
         "tire_slip_stiffness_relative_std": "1 sigma of C_kappa, relative: what is left of the slip, in the wheel "

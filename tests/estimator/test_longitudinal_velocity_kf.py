@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -201,3 +203,24 @@ def test_a_reading_below_the_least_resolved_speed_is_a_bound():
         creeping.step(1.0, 0.0, 0.0, 0.0, ([0.0] * 4, [300.0] * 4), 0.0, DT)
     assert creeping.vx == pytest.approx(0.2, abs=0.01)
     assert abs(creeping.bias) < 0.01
+
+
+def test_a_stopped_car_does_not_drift_with_the_accelerometer_before_the_standstill_update():
+    """Every wheel below its least resolved speed and no acceleration: |v_x| < ω_min R_e, taken as
+    a uniform reading once per correlation time. A stopped car whose accelerometer reads a 0.1 m/s²
+    offset stays near 0 through the 1.5 s before a standstill is declared, and its bias state
+    learns part of the offset, where an estimate left alone within the bound integrates it."""
+    vehicle = VehicleModelParameters()
+
+    def stopped(correlation_s: float) -> float:
+        kf = LongitudinalVelocityKF(vehicle, replace(LongitudinalVelocityGains(),
+                                                     slow_reading_correlation_s=correlation_s))
+        kf.reset(0.0)
+        kf.started = True
+        for _ in range(300):  # 1.5 s, the wheels reading one tooth over the time since the last edge
+            kf.step(0.1, 0.0, 0.0, 0.0, ([0.2] * 4, [0.0] * 4), 0.0, DT)
+        return kf.vx
+
+    pulled, left = stopped(LongitudinalVelocityGains().slow_reading_correlation_s), stopped(10.0)
+    assert abs(pulled) < 0.05
+    assert left > 0.08 and abs(pulled) < 0.6 * left  # once per 10 s: the offset integrates
