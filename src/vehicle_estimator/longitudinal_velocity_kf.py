@@ -631,8 +631,8 @@ class LongitudinalVelocityKF:
         load = g.load_radius_per_accel_s2_per_m * (abs(accel) + abs(yaw_rate * self.vx)) * speed
         least = n.wheel_sensor.wheel_speed_min_rad_s
         bound = least * radius
-        trusted = [i for i in range(4) if valid[i]]
-        if (trusted and all(abs(omega[i]) < least for i in trusted) and abs(self.vx) <= bound
+        accepted = [i for i in range(4) if valid[i]]
+        if (accepted and all(abs(omega[i]) < least for i in accepted) and abs(self.vx) <= bound
                 and abs(accel) < g.accel_threshold_m_s2):
             # stopped, neither pulling away nor braking: |v_x| < b, uniform (variance b² / 3), one
             # reading per correlation time
