@@ -250,6 +250,7 @@ class OutputUncertainty:
         # the a_y channel's and the road-plane a_x's total offsets, set each step
         self._accel_y_std = self._road_accel_x_std = sensors.accel_offset_std_m_s2
         self._yaw_rate = 0.0  # this step's (``step``)
+        self._payload_weight = 0.0  # this step's (``step``) [N]
         self._mounting_std = vehicle.imu_mounting_angle_std_rad
         # the a_x channel's whole offset before the mass identification finds it [m/s²]
         self._unidentified_x_std = math.hypot(sensors.accel_offset_std_m_s2, GRAVITY_M_S2 * self._mounting_std)
@@ -289,7 +290,9 @@ class OutputUncertainty:
         self._accel_y_std = quadrature(s.accel_offset_std_m_s2, grav * mount_std, ax_road * mount_std)
         out.imu_mounting_std = blocks.mounting_std
         self._yaw_rate = rates[2]
-        self._identified(out, blocks)  # first: the body angles' σ reads the mass's
+        self._identified(out, blocks)  # first: the body angles' and the forces' σ read the mass's
+        # the payload's weight whose moment about the sheet's COG the body angles and F_z carry
+        self._payload_weight = GRAVITY_M_S2 * self.payload_moment_mass(out)
         self._motion(out, ax_road, ay_road, rates, blocks, accel_x_std)
         self._forces(out, ax_road, ay_road, blocks, accel_x_std)
         # road angles: the offsets over g (a constant offset and a constant road angle give the
@@ -338,7 +341,7 @@ class OutputUncertainty:
         the moment over the stiffness: the model, which knows one load at the COG, never sees it."""
         roll_offset = self._accel_y_std * self._roll_gain
         roll_sheet = self._roll_relative * out.roll
-        payload_weight = GRAVITY_M_S2 * self.payload_moment_mass(out)
+        payload_weight = self._payload_weight
         roll_payload = payload_weight * self.sheet.payload_position_y_std_m * self._roll_compliance
         pitch_offset = accel_x_std * self._pitch_gain
         pitch_sheet = self._pitch_relative * out.pitch
@@ -402,7 +405,7 @@ class OutputUncertainty:
         h_rel = self.sheet.cog_height_relative_std
         roll_moment, pitch_moment = blocks.trim_moments
         trim_pitch = g.fz_per_trim_moment * abs(pitch_moment) / (2.0 * self.vehicle.wheelbase_m)  # per wheel
-        payload_weight = GRAVITY_M_S2 * self.payload_moment_mass(out)
+        payload_weight = self._payload_weight
         # the payload's moment about the sheet's COG (``DatasheetSpread.payload_position_*``), per wheel
         payload_pitch = payload_weight * self.sheet.payload_position_x_std_m / (2.0 * self.vehicle.wheelbase_m)
         # the empty car's COG along: the axles' static split
@@ -412,10 +415,10 @@ class OutputUncertainty:
         fz_std, fy_std, fx_std = [0.0] * 4, [0.0] * 4, [0.0] * 4
         for axle in (0, 1):
             axle_mass = mass * self._axle_share[axle]
-            lateral = axle_mass * self.vehicle.cog_height_m / self._tracks[axle]
-            transfer = h_rel * (longitudinal + lateral * abs_ay)
-            trim_roll = g.fz_per_trim_moment * self._axle_share[axle] * abs(roll_moment) / self._tracks[axle]
             track = self._tracks[axle]
+            lateral = axle_mass * self.vehicle.cog_height_m / track
+            transfer = h_rel * (longitudinal + lateral * abs_ay)
+            trim_roll = g.fz_per_trim_moment * self._axle_share[axle] * abs(roll_moment) / track
             payload_roll = payload_weight * self._axle_share[axle] * self.sheet.payload_position_y_std_m / track
             distribution = g.fz_lateral_transfer_relative * mass * self.vehicle.cog_height_m * abs_ay / track
             offsets2 = (longitudinal_offset ** 2 + (lateral * accel_y_std) ** 2 + trim_pitch ** 2 + trim_roll ** 2
