@@ -20,7 +20,17 @@ from vehicle_estimator_fmu_lib.estimator_parameters import EstimatorParameters
 from vehicle_estimator_fmu_lib.fmu_support import Boolean, Integer, Slave, Status, String, unit_from_name
 from vehicle_estimator_fmu_lib.input_guard import InputFault
 from vehicle_estimator_fmu_lib.integrated import IntegratedEstimator
-from vehicle_estimator_fmu_lib.interface import FROZEN_SHIFT, INPUT_NAMES, INPUTS, OUTPUTS, parameter_description
+from vehicle_estimator_fmu_lib.interface import (
+    ALL_INPUT_NAMES,
+    ALL_INPUTS,
+    FROZEN_SHIFT,
+    GNSS_FAULT_BIT,
+    GNSS_IMPLAUSIBLE_SHIFT,
+    GNSS_INPUTS,
+    INPUTS,
+    OUTPUTS,
+    parameter_description,
+)
 from vehicle_estimator_fmu_lib.parameter_names import (
     flat_parameter_groups,
     flat_parameter_ranges,
@@ -30,7 +40,7 @@ from vehicle_estimator_fmu_lib.parameter_names import (
 from vehicle_estimator_fmu_lib.vehicle_common.units import SAMPLE_TIME_S
 
 _KINDS = {bool: Boolean, int: Integer, str: String}
-_inputs_of = operator.itemgetter(*INPUT_NAMES)  # the variable table → the inputs in interface order
+_inputs_of = operator.itemgetter(*ALL_INPUT_NAMES)  # the variable table → the inputs in interface order
 
 
 class IntegratedEstimatorFmu(Slave):
@@ -55,7 +65,7 @@ class IntegratedEstimatorFmu(Slave):
         self.real("sample_time_s", SAMPLE_TIME_S, "s", "the estimator's sample time: a communication step must be "
                   "a whole multiple of it (n samples: n estimator steps on the held inputs)", "parameter", 1e-4, 0.1)
         # Inputs and outputs: the interface table.
-        for s in INPUTS + OUTPUTS:
+        for s in ALL_INPUTS + OUTPUTS:
             if s.type == "Real":
                 start = defaults.vehicle.mass_kg if s.name == "mass" else s.start
                 self.real(s.name, start, s.unit, s.description, s.causality, display_unit=s.display_unit)
@@ -102,7 +112,28 @@ class IntegratedEstimatorFmu(Slave):
             "stale. <code>input_implausible</code>: bit i — input i disagrees with the other sensors (analytic "
             "redundancy) or carries a noise burst. <code>estimate_degraded</code>: some input is being substituted."
             "</p><table><thead><tr><th>invalid bit</th><th>frozen bit</th><th>input</th><th>name</th></tr></thead>"
-            f"<tbody>{rows}</tbody></table>")
+            f"<tbody>{rows}</tbody></table>"
+            f"<p>GNSS: <code>input_fault</code> bit {GNSS_FAULT_BIT} — the receiver's solution holds a value not "
+            "finite or out of range (the solution is not used). <code>input_implausible</code> bit "
+            f"{GNSS_IMPLAUSIBLE_SHIFT}+j — GNSS input j ("
+            + ", ".join(f"{j}: <code>{s.name}</code>" for j, s in enumerate(GNSS_INPUTS))
+            + ") is frozen while the solution counter advances, or jumped beyond its accuracy (multipath, a speed "
+            "the wheels contradict); it is not used. A counter that stops is an outage, not a fault.</p>")
+        gnss = (
+            "<p>A GNSS receiver is optional. Connect <code>gnss_speed</code>, <code>gnss_course</code> (clockwise "
+            "from north), <code>gnss_vertical_velocity</code>, <code>gnss_speed_accuracy</code> (0 if the receiver "
+            "gives none) and <code>gnss_solution_count</code> (incremented with every new solution; leave it 0 "
+            "without a receiver), and a dual-antenna heading with its accuracy if there is one. Set "
+            "<code>gnss_latency_s</code> and the antenna's position from the COG, "
+            "<code>gnss_antenna_position_x_m</code>, <code>_y_m</code>, <code>_z_m</code>.</p>"
+            "<p>With it the estimator learns the wheels' rolling radius (<code>rolling_radius</code>), the a_x "
+            "channel's total offset, which splits a pitch misalignment from the grade "
+            "(<code>ax_total_offset</code>), and a heading offset that turns the course into a sideslip "
+            "(<code>heading_offset</code>); v_x, v_y and <code>road_grade</code> carry them, with their sigma. "
+            "Each has a flag that turns true when its sigma is within its bound. A single antenna says nothing "
+            "about roll: the bank and the a_y offset stay summed, as without it. In an outage the corrections fade "
+            "with <code>gnss_*_correlation_s</code> and the sigma grows back to the estimator's own; what was learnt "
+            "is kept. <code>gnss_in_use</code> says whether a solution was fused lately.</p>")
         uncertainty = (
             "<p>Every estimate <code>x</code> has an output <code>x_std</code>: its 1&sigma; in the same unit, from "
             "the filters' covariances, error models through the blocks that have none, and what the sensors and "
@@ -153,4 +184,4 @@ class IntegratedEstimatorFmu(Slave):
             "driving reveals of the angles, with their sigma, for you to type in for the next drive.</p>")
         return [("Conventions", conventions), ("What the estimator needs at start-up", start_up),
                 ("The car's sensors and the IMU's mounting", sensors), ("Uncertainty and validity", uncertainty),
-                ("Fault bits", faults)]
+                ("GNSS receiver (optional)", gnss), ("Fault bits", faults)]

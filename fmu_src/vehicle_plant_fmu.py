@@ -17,7 +17,14 @@ import functools
 from dataclasses import fields, replace
 
 from vehicle_plant_fmu_lib.fmu_support import AUTO, Boolean, Integer, Slave, Status, String, unit_from_name
-from vehicle_plant_fmu_lib.interface import DRIVER_COMMANDS, MEASUREMENTS, TRUTH, VEHICLE_DESCRIPTIONS
+from vehicle_plant_fmu_lib.gnss import GNSS_OUTPUTS, GnssParameters, GnssReceiver, outages_from_text
+from vehicle_plant_fmu_lib.interface import (
+    DRIVER_COMMANDS,
+    GNSS_MEASUREMENTS,
+    MEASUREMENTS,
+    TRUTH,
+    VEHICLE_DESCRIPTIONS,
+)
 from vehicle_plant_fmu_lib.parameters import SUV_EQUINOX, Payload
 from vehicle_plant_fmu_lib.road import Road
 from vehicle_plant_fmu_lib.sensors import SensorModel, SensorParameters
@@ -65,11 +72,27 @@ class VehiclePlant(Slave):
                 self.other(Integer, name, f.default, text, "parameter")
             else:
                 self.real(name, f.default, unit_from_name(f.name), text, "parameter")
+        for f in fields(GnssParameters):  # the GNSS receiver (vehicle_plant.gnss)
+            name = f"gnss_{f.name}"
+            text = f"GNSS receiver: {f.name.replace('_', ' ')}"
+            if f.name == "outages":
+                self.other(String, name, "", "GNSS outages 'start:duration, ...' [s]", "parameter")
+            elif f.type in ("bool", bool):
+                self.other(Boolean, name, f.default, text, "parameter")
+            elif f.type in ("int", int):
+                self.other(Integer, name, f.default, text, "parameter")
+            else:
+                self.real(name, f.default, unit_from_name(f.name), text, "parameter")
         # Inputs, measurements and truth: the interface tables (vehicle_plant.interface).
         for c in DRIVER_COMMANDS:
             self.real(c.name, 0.0, c.unit, c.description, "input")
         for c in MEASUREMENTS:
             self.real(f"meas_{c.name}", 0.0, c.unit, c.description, "output", display_unit=_display(c.name))
+        for c in GNSS_MEASUREMENTS:
+            if c.type == "Integer":
+                self.other(Integer, f"meas_{c.name}", 0, c.description, "output")
+            else:
+                self.real(f"meas_{c.name}", 0.0, c.unit, c.description, "output", display_unit=_display(c.name))
         for c in TRUTH:
             if c.type == "Real":
                 self.real(c.name, 0.0, c.unit, c.description, "output", display_unit=_display(c.name))
@@ -79,6 +102,8 @@ class VehiclePlant(Slave):
         self._measurements = [(f"meas_{c.name}", c.name) for c in MEASUREMENTS]
         self.model: VehicleModel | None = None
         self.sensors: SensorModel | None = None
+        self.receiver: GnssReceiver | None = None
+        self.time = 0.0
 
     def initialize(self) -> None:
         v = self.values
@@ -92,6 +117,8 @@ class VehiclePlant(Slave):
             road = Road.from_text(v["road_bank_profile"], v["road_grade_profile"], v["road_mu_profile"],
                                   v["road_mu_right_profile"])
             sensor_params = SensorParameters(**{f.name: v[f"sensor_{f.name}"] for f in fields(SensorParameters)})
+            gnss_params = GnssParameters(**{f.name: (outages_from_text(v["gnss_outages"]) if f.name == "outages"
+                                                     else v[f"gnss_{f.name}"]) for f in fields(GnssParameters)})
             change = None
             if v["load_change_enabled"]:
                 after = Payload(**{f.name: v[f"payload_after_{f.name}"] for f in fields(Payload)})
@@ -103,6 +130,8 @@ class VehiclePlant(Slave):
         _warm_up_once()
         self.sensors = SensorModel(sensor_params)
         self.sensors.reset(self.model.truth)
+        self.receiver = GnssReceiver(gnss_params)
+        self.time = 0.0
         self._publish(self.model.truth, self.sensors.measurement)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
@@ -116,6 +145,7 @@ class VehiclePlant(Slave):
         except (ValueError, FloatingPointError) as error:
             self.log(f"t={current_time:.4f} s: {error}", Status.ERROR)
             return False
+        self.time = current_time + step_size
         self._publish(truth, self.sensors.sample(truth, step_size, inputs.steering_wheel_angle))
         return True
 
@@ -123,6 +153,11 @@ class VehiclePlant(Slave):
         v = self.values
         for key, name in self._measurements:
             v[key] = measurement[name]
+        gnss = self.receiver.step(self.time, truth.vx, truth.vy, truth.yaw_rate, truth.heading, truth.road_grade,
+                                        truth.angular_rate[0], truth.angular_rate[1])
+        for name in GNSS_OUTPUTS:
+            v[f"meas_{name}"] = gnss[name]
+        v["meas_gnss_solution_count"] = int(gnss["gnss_solution_count"])
         _PUBLISH_TRUTH(v, truth)
 
 

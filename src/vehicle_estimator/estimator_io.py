@@ -9,7 +9,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
-from .interface import INPUT_NAMES, OUTPUTS
+from .interface import GNSS_INPUT_NAMES, INPUT_NAMES, OUTPUTS
 from .vehicle_data_sheet import GRAVITY_M_S2
 
 __all__ = ["SensorSample", "EstimatorOutput", "ImuSample", "imu_sample"]
@@ -45,21 +45,26 @@ class SensorSample:
     omega: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     torque: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     steering_wheel_angle: float = 0.0
+    # the GNSS receiver's values in ``interface.GNSS_INPUT_NAMES``' order; empty: no receiver
+    gnss: tuple[float, ...] = ()
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, float]) -> SensorSample:
-        """From the interface's input names (``ax`` … ``omega_fl`` … ``steering_wheel_angle``)."""
-        return cls.from_list([values[name] for name in INPUT_NAMES])
+        """From the interface's input names (``ax`` … ``omega_fl`` … ``steering_wheel_angle``, and
+        the ``gnss_*`` ones where the mapping has them)."""
+        names = INPUT_NAMES + GNSS_INPUT_NAMES if GNSS_INPUT_NAMES[0] in values else INPUT_NAMES
+        return cls.from_list([values[name] for name in names])
 
     @classmethod
     def from_list(cls, x: Sequence[float]) -> SensorSample:
         """From the inputs in the interface's order (``as_list``'s inverse)."""
-        return cls(x[0], x[1], x[2], x[3], x[4], x[5], (x[6], x[7], x[8], x[9]), (x[10], x[11], x[12], x[13]), x[14])
+        return cls(x[0], x[1], x[2], x[3], x[4], x[5], (x[6], x[7], x[8], x[9]), (x[10], x[11], x[12], x[13]), x[14],
+                   tuple(x[15:]))
 
     def as_list(self) -> list[float]:
-        """The inputs in the interface's order (``interface.INPUT_NAMES``)."""
+        """The inputs in the interface's order (``interface.INPUT_NAMES``, then the GNSS ones if any)."""
         return [self.ax, self.ay, self.az, self.roll_rate, self.pitch_rate, self.yaw_rate, *self.omega,
-                *self.torque, self.steering_wheel_angle]
+                *self.torque, self.steering_wheel_angle, *self.gnss]
 
 
 @dataclass
@@ -89,6 +94,15 @@ class EstimatorOutput:
     sensor_biases: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     # The IMU's mounting angles, roll, pitch, yaw [rad]: told plus learnt (interface: imu_mounting_roll …)
     imu_mounting: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # What a GNSS receiver lets the estimator learn (``gnss_reference``): the wheels' rolling radius
+    # [m], the heading offset [rad], the a_x channel's total offset [m/s²], each with its flag
+    rolling_radius: float = 0.0
+    heading_offset: float = 0.0
+    ax_total_offset: float = 0.0
+    rolling_radius_valid: bool = False
+    heading_offset_valid: bool = False
+    ax_total_offset_valid: bool = False
+    gnss_in_use: bool = False
     # 1σ of each estimate, in its unit (``uncertainty``; interface: <output>_std)
     vx_std: float = 0.0
     vy_std: float = 0.0
@@ -104,6 +118,9 @@ class EstimatorOutput:
     cornering_stiffness_std: tuple[float, float] = (0.0, 0.0)
     sensor_bias_std: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     imu_mounting_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rolling_radius_std: float = 0.0
+    heading_offset_std: float = 0.0
+    ax_total_offset_std: float = 0.0
 
     def values(self) -> dict[str, float | int | bool]:
         """The interface's output names (``interface.OUTPUTS``) → values, in the table's order."""

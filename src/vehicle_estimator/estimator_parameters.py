@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from .cornering_stiffness import CorneringStiffnessGains
+from .gnss_reference import GnssReferenceGains
 from .gyro_calibration import GyroCalibrationGains
 from .input_guard import InputGuardParameters
 from .lateral_force_ukf import LateralForceGains
@@ -57,6 +58,7 @@ class EstimatorParameters:
     datasheet_spread: DatasheetSpread = field(default_factory=DatasheetSpread)
     validity: ValidityBounds = field(default_factory=ValidityBounds)
     error_model: ErrorModelGains = field(default_factory=ErrorModelGains)
+    gnss: GnssReferenceGains = field(default_factory=GnssReferenceGains)  # an optional receiver
 
 
 

@@ -23,9 +23,13 @@ The rows, in order:
    sensors, and every bad input is replaced by its stand-in (``fault_substitution``);
 6. the blocks of Figure 1.2: body angles, the three force blocks, the two velocity blocks, road
    angles, mass, then the cornering stiffness and the road friction;
-7. ``outputs``: the outputs by name, every one checked to be finite (a block that produced a
+7. ``gnss_reference`` (``gnss_reference``): with a receiver, the errors of v̂_x, v̂_y and the grade
+   and what lies behind them (the rolling radius, the heading offset, the a_x total offset),
+   against the receiver's delayed solutions; without one it does nothing;
+8. ``outputs``: the outputs by name, every one checked to be finite (a block that produced a
    non-finite value is reset: it has then lost its history, never the estimator its outputs), then
-   the 1σ of every output and the validity flags derived from it (``uncertainty``).
+   the 1σ of every output and the validity flags derived from it (``uncertainty``), and the
+   GNSS's corrections of v_x, v_y and the grade with their σ.
 
 A new block slots in as a row: its stage method ``_<name>`` (reads ``now``/``last``, steps the
 block, writes its fields), its fields on the bus, and, when it holds state other rows read, its
@@ -55,12 +59,15 @@ from .fault_substitution import (
     substitute_inputs,
 )
 from .filters import LowPass
+from .gnss_reference import GnssReference, GnssReferenceInputs
 from .gyro_calibration import StandstillGyroCalibration
 from .imu_alignment import ImuAlignment
 from .imu_mounting import ImuMountCorrection
 from .input_guard import ACCELEROMETER, GYROSCOPE, InputGuard
 from .interface import (
     FROZEN_SHIFT,
+    GNSS_FAULT_BIT,
+    GNSS_IMPLAUSIBLE_SHIFT,
     INPUT_AX,
     INPUT_AY,
     INPUT_AZ,
@@ -84,6 +91,7 @@ from .sensor_health import PlausibilityInputs, SensorHealthMonitor
 from .single_track_reference import SingleTrackReference
 from .step_bus import BUS_FIELDS, StepBus
 from .uncertainty import OutputUncertainty, body_angle_gain
+from .vehicle_data_sheet import GRAVITY_M_S2
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
 __all__ = ["IntegratedEstimator", "EstimatorParameters", "SensorSample", "EstimatorOutput", "Stage", "COMPOSITION",
@@ -95,6 +103,7 @@ CORNERING_ANCHORED_S = 1.0  # wheel-anchored v̂_x for this long before the corn
 
 _ACCELEROMETER, _GYROSCOPE = int(ACCELEROMETER), int(GYROSCOPE)
 _ALL_INPUTS = (1 << len(INPUT_NAMES)) - 1
+_GNSS_START = len(INPUT_NAMES)  # the receiver's values follow the sensors' in a step's inputs
 # The gyros, the wheel speeds and the torques each lie together in the interface's
 # order (a test checks it): sliced rather than gathered.
 _ACCELS = slice(INPUT_AX, INPUT_AZ + 1)
@@ -181,6 +190,9 @@ COMPOSITION: tuple[Stage, ...] = (
            "rear_stiffness_for_use", "cornering_prior_std", "cornering_terms", "road_friction", "road_friction_valid",
            "friction_mu", "friction_identified", "friction_spread", "friction_model_std", "friction_age_s"),
           ("cornering_stiffness", "road_friction")),
+    Stage("gnss_reference", ("gnss",), ("accel_bias", "estimate_std"),
+          ("sample", "vx", "vy", "road_grade", "imu_used", "ay_road"),
+          ("gnss_active", "gnss_implausible", "gnss_invalid")),
     Stage("outputs", ("uncertainty",), ("accel_bias",),
           ("vx", "vy", "roll", "pitch", "fx", "fy", "fz", "mass", "mass_converged", "road_bank", "road_grade",
            "wheel_valid", "input_fault", "implausible", "noisy", "bad", "cornering_stiffness",
@@ -189,8 +201,9 @@ COMPOSITION: tuple[Stage, ...] = (
            "yaw_moment_force",
            "mass_identified", "load_may_change", "mass_covariance_std", "bias_identified", "cornering_prior_std",
            "cornering_terms", "friction_identified", "friction_spread", "friction_model_std", "friction_age_s",
-           "gyros_calibrated", "trim_moments", "fx_split", "mounting_angles", "mounting_std", "bias_identified_s"),
-          ("fy_std", "road_friction_std")),
+           "gyros_calibrated", "trim_moments", "fx_split", "mounting_angles", "mounting_std", "bias_identified_s",
+           "gnss_active", "gnss_implausible", "gnss_invalid"),
+          ("fy_std", "road_friction_std", "estimate_std")),
 )
 
 STEP_INPUT = "sample"  # the one field no stage writes: the step's sensor sample
@@ -310,11 +323,16 @@ class IntegratedEstimator:
         self.lateral_recovery = LateralFaultRecovery(p.single_track.min_speed_m_s)
         self.uncertainty = OutputUncertainty(v, p.sensor_spec, p.datasheet_spread, p.validity, p.error_model,
                                              unavailable)
+        spec = p.sensor_spec
+        self.gnss = GnssReference(p.gnss, v.effective_radius_m, p.datasheet_spread.effective_radius_relative_std,
+                                  math.hypot(spec.accel_offset_std_m_s2, GRAVITY_M_S2 * v.imu_mounting_angle_std_rad),
+                                  spec.gyro_offset_std_rad_s, spec.gyro_noise_density_rad_s_per_sqrt_hz)
         # the blocks' typed inputs, refilled by their stages each step
         self._body_angle_inputs = BodyAngleInputs()
         self._plausibility_inputs = PlausibilityInputs()
         self._lateral_velocity_inputs = LateralVelocityInputs()
         self._road_inputs = RoadAngleInputs()
+        self._gnss_inputs = GnssReferenceInputs()
         self.reset()
 
     def reset(self) -> None:
@@ -660,6 +678,24 @@ class IntegratedEstimator:
         bus.friction_identified, bus.friction_spread = friction.identified, friction.sample_spread
         bus.friction_model_std, bus.friction_age_s = friction.brush_model_std, friction.since_evidence
 
+    def _gnss_reference(self, now: StepBus, last: StepBus, dt: float) -> None:
+        """The receiver's solutions against this step's v̂_x, v̂_y and grade (``gnss_reference``);
+        nothing without a receiver's values."""
+        sample = now.sample
+        if len(sample) > _GNSS_START:
+            gains, imu, view = self.params.gnss, now.imu_used, self._gnss_inputs
+            view.gnss, view.vx, view.vy, view.grade = sample[_GNSS_START:], now.vx, now.vy, now.road_grade
+            view.rates, view.accel_bias, view.sigma = (imu.roll_rate, imu.pitch_rate, imu.yaw_rate), last.accel_bias, \
+                last.estimate_std
+            view.straight = (abs(imu.yaw_rate) < gains.straight_yaw_rate_rad_s
+                             and abs(now.ay_road) < gains.straight_lateral_accel_m_s2)
+            self.gnss.step(view, dt)
+        self._publish_gnss_reference(now)
+
+    def _publish_gnss_reference(self, bus: StepBus) -> None:
+        gnss = self.gnss
+        bus.gnss_active, bus.gnss_implausible, bus.gnss_invalid = gnss.active, gnss.implausible, gnss.invalid
+
     def _outputs(self, now: StepBus, last: StepBus, dt: float) -> None:
         """The outputs by name; never a non-finite one (thesis 6.2); then the 1σ of every estimate
         and the validity flags derived from it (``uncertainty``)."""
@@ -679,6 +715,33 @@ class IntegratedEstimator:
         out = self.output = self.uncertainty.step(out, now.ax_road, now.ay_road,
                                                   (roll_unexplained, pitch_unexplained, now.imu_used.yaw_rate), now)
         now.fy_std, now.road_friction_std = out.fy_std, out.road_friction_std
+        now.estimate_std = (out.vx_std, out.vy_std, self.uncertainty.grade_std_beyond_offset)
+        self._gnss_outputs(out, now, last)
+
+    def _gnss_outputs(self, out: EstimatorOutput, now: StepBus, last: StepBus) -> None:
+        """The GNSS reference's corrections of v_x, v_y and the grade, with their σ, and what it
+        learnt; its fault bits. Without a receiver: the estimator's own, the rolling radius the
+        data sheet's and the a_x total offset the mass identification's intercept."""
+        gnss = self.gnss
+        accel_bias = last.accel_bias
+        if now.gnss_active:
+            vx, vy, grade = gnss.vx(out.vx), gnss.vy(out.vy), gnss.grade(out.road_grade, accel_bias)
+            if math.isfinite(vx + vy + grade):
+                out.vx_std = gnss.vx_std(out.vx, out.vx_std)
+                out.vy_std = gnss.vy_std(out.vy_std)
+                out.road_grade_std = gnss.grade_std(out.road_grade_std)
+                out.vx, out.vy, out.road_grade = vx, vy, grade
+            else:  # a defect: the receiver's filter starts again, the estimator's outputs stand
+                gnss.reset()
+        out.rolling_radius, out.rolling_radius_std = gnss.rolling_radius
+        out.heading_offset, out.heading_offset_std = gnss.heading_offset
+        out.ax_total_offset, out.ax_total_offset_std = gnss.ax_total_offset(accel_bias, out.sensor_bias_std[0])
+        out.rolling_radius_valid, out.heading_offset_valid, out.ax_total_offset_valid = gnss.flags()
+        out.gnss_in_use = gnss.in_use
+        if now.gnss_invalid:
+            out.input_fault |= 1 << GNSS_FAULT_BIT
+        if now.gnss_implausible:
+            out.input_implausible |= now.gnss_implausible << GNSS_IMPLAUSIBLE_SHIFT
 
     def _finite_or_recover(self, out: EstimatorOutput, now: StepBus, last: StepBus) -> None:
         """Thesis 6.2: never a non-finite output. The blocks of a stage that produced one are reset

@@ -25,13 +25,21 @@ from .parameter_descriptions import describe_parameter
 from .vehicle_data_sheet import GRAVITY_M_S2, WHEELS
 
 __all__ = ["Signal", "INPUTS", "OUTPUTS", "INPUT_NAMES", "OUTPUT_NAMES", "REAL_OUTPUT_NAMES",
-           "FROZEN_SHIFT", "STD_OUTPUTS",
+           "FROZEN_SHIFT", "STD_OUTPUTS", "GNSS_INPUTS", "GNSS_INPUT_NAMES", "ALL_INPUTS", "ALL_INPUT_NAMES",
+           "GNSS_FAULT_BIT", "GNSS_IMPLAUSIBLE_SHIFT",
            "signal", "to_display", "parameter_description", "INPUT_AX",
            "INPUT_AY", "INPUT_AZ", "INPUT_ROLL_RATE", "INPUT_PITCH_RATE", "INPUT_YAW_RATE", "INPUT_OMEGA",
            "INPUT_TORQUE", "INPUT_STEERING"]
 
 # A frozen input sets its bit shifted by this (bits 16–30; bits 0–14 mean invalid).
 FROZEN_SHIFT = 16
+# The GNSS receiver's inputs follow the sensors' (``ALL_INPUTS``). A 32-bit Integer has no room for
+# an invalid and a frozen bit of each: ``input_fault`` bit 15 says the receiver's solution holds a
+# value not finite or out of range (the whole solution is ignored), and ``input_implausible``
+# bit 15 + j says GNSS input j (``GNSS_INPUT_NAMES``' order) is frozen while its counter advances
+# or jumped beyond its accuracy (multipath, a speed the wheels contradict), and is not used.
+GNSS_FAULT_BIT = 15
+GNSS_IMPLAUSIBLE_SHIFT = 15
 
 
 
@@ -76,6 +84,23 @@ def _inputs() -> tuple[Signal, ...]:
     return tuple(Signal(name, "input", "Real", unit, text, display, GRAVITY_M_S2 if name == "az" else 0.0,
                         fault_bit=bit, limit=limit)
                  for bit, (name, unit, display, text, limit) in enumerate(rows))
+
+
+def _gnss_inputs() -> tuple[Signal, ...]:
+    rows = [
+        ("gnss_speed", "Real", "m/s", "km/h", "GNSS horizontal speed over ground"),
+        ("gnss_course", "Real", "rad", "deg", "GNSS course over ground, clockwise from true north, in [0, 2 pi)"),
+        ("gnss_vertical_velocity", "Real", "m/s", None, "GNSS vertical velocity, positive up"),
+        ("gnss_speed_accuracy", "Real", "m/s", None,
+         "the receiver's own 1 sigma speed accuracy; 0: none given (gnss_speed_std_m_s is used)"),
+        ("gnss_solution_count", "Integer", "1", None,
+         "increments with every new GNSS solution and is held between; 0: no receiver or no fix yet"),
+        ("gnss_heading", "Real", "rad", "deg", "dual-antenna GNSS heading, clockwise from true north, in [0, 2 pi)"),
+        ("gnss_heading_accuracy", "Real", "rad", "deg", "1 sigma of gnss_heading; 0: no dual-antenna heading"),
+    ]
+    return tuple(Signal(name, "input", kind, unit, text, display, 0 if kind == "Integer" else 0.0,
+                        fault_bit=GNSS_IMPLAUSIBLE_SHIFT + j)
+                 for j, (name, kind, unit, display, text) in enumerate(rows))
 
 
 def _outputs() -> tuple[Signal, ...]:
@@ -132,13 +157,34 @@ def _outputs() -> tuple[Signal, ...]:
                   "imu_mounting_*_rad): the data sheet's plus what the online alignment learnt", "deg", truth="",
                   scored_as=None, plot=None, field="imu_mounting", wheel=i)
              for i, axis in enumerate(("roll", "pitch", "yaw"))]
+    rows += [
+        real("rolling_radius", "m", "the wheels' rolling radius: the data sheet's effective radius, learnt from the "
+             "GNSS speed while the wheels anchor v_x", truth="", scored_as=None, plot=None),
+        real("heading_offset", "rad", "GNSS heading offset: the yaw angle from north (counter-clockwise) less the "
+             "integrated yaw rate, learnt from the course (or the dual-antenna heading); gives v_y", "deg",
+             truth="", scored_as=None, plot=None),
+        real("ax_total_offset", "m/s2", "the a_x channel's total offset: the accelerometer's plus g times the "
+             "pitch misalignment (the GNSS flight-path angle splits it from the grade; without one, the mass "
+             "identification's intercept)", truth="", scored_as=None, plot=None),
+        Signal("rolling_radius_valid", "output", "Boolean", "1", "rolling_radius is learnt: its 99 % interval lies "
+               "within gnss_radius_valid_relative_error", start=False, field="rolling_radius_valid"),
+        Signal("heading_offset_valid", "output", "Boolean", "1", "heading_offset is learnt: its 99 % interval lies "
+               "within gnss_heading_valid_error_rad", start=False, field="heading_offset_valid"),
+        Signal("ax_total_offset_valid", "output", "Boolean", "1", "ax_total_offset is learnt: its 99 % interval lies "
+               "within gnss_offset_valid_error_m_s2", start=False, field="ax_total_offset_valid"),
+        Signal("gnss_in_use", "output", "Boolean", "1", "a GNSS solution was fused within gnss_timeout_s (v_x, v_y "
+               "and the grade carry it)", start=False, field="gnss_in_use"),
+    ]
     rows += [Signal("input_fault", "output", "Integer", "1",
                     f"bit mask of faulty inputs: bit i (0-14) input i not finite, out of its range or a spike, "
-                    f"bit i+{FROZEN_SHIFT} input i frozen or stale; inputs in interface order", start=0,
+                    f"bit i+{FROZEN_SHIFT} input i frozen or stale; inputs in interface order; bit {GNSS_FAULT_BIT}: "
+                    "the GNSS solution holds a value not finite or out of range", start=0,
                     field="input_fault"),
              Signal("input_implausible", "output", "Integer", "1",
                     "bit mask of inputs that disagree with the other sensors (analytic redundancy) or carry a noise "
-                    "burst: bit i (0-14) input i, interface order", start=0, field="input_implausible"),
+                    "burst: bit i (0-14) input i, interface order; bit 15+j: GNSS input j (gnss_speed, gnss_course, "
+                    "...) frozen while its counter advances, or a jump beyond its accuracy", start=0,
+             field="input_implausible"),
              Signal("estimate_degraded", "output", "Boolean", "1",
                     "some input is faulty or implausible and is being substituted from the other sensors",
                     start=False, field="estimate_degraded")]
@@ -154,6 +200,11 @@ def _outputs() -> tuple[Signal, ...]:
 INPUTS: tuple[Signal, ...] = _inputs()
 OUTPUTS: tuple[Signal, ...] = _outputs()
 INPUT_NAMES: tuple[str, ...] = tuple(s.name for s in INPUTS)
+GNSS_INPUTS: tuple[Signal, ...] = _gnss_inputs()
+GNSS_INPUT_NAMES: tuple[str, ...] = tuple(s.name for s in GNSS_INPUTS)
+# every input of the FMU: the sensors', then the receiver's (``step_values`` takes either)
+ALL_INPUTS: tuple[Signal, ...] = INPUTS + GNSS_INPUTS
+ALL_INPUT_NAMES: tuple[str, ...] = INPUT_NAMES + GNSS_INPUT_NAMES
 OUTPUT_NAMES: tuple[str, ...] = tuple(s.name for s in OUTPUTS)
 REAL_OUTPUT_NAMES: tuple[str, ...] = tuple(s.name for s in OUTPUTS if s.type == "Real")
 # Each estimate's 1σ output: estimate name → its ``<name>_std`` output.
@@ -164,7 +215,7 @@ INPUT_AX, INPUT_AY, INPUT_AZ, INPUT_ROLL_RATE, INPUT_PITCH_RATE, INPUT_YAW_RATE 
 INPUT_OMEGA: tuple[int, ...] = tuple(INPUT_NAMES.index(f"omega_{w}") for w in WHEELS)  # fl, fr, rl, rr
 INPUT_TORQUE: tuple[int, ...] = tuple(INPUT_NAMES.index(f"torque_{w}") for w in WHEELS)
 INPUT_STEERING = INPUT_NAMES.index("steering_wheel_angle")
-_BY_NAME = {s.name: s for s in INPUTS + OUTPUTS}
+_BY_NAME = {s.name: s for s in ALL_INPUTS + OUTPUTS}
 
 
 def signal(name: str) -> Signal:

@@ -45,6 +45,8 @@ GROUP_GUIDANCE: dict[str, str] = {
     "validity": "The error a validity flag vouches for: set it to what your application tolerates.",
     "error_model": "Error-model coefficient of the _std outputs, fitted on simulated worlds: leave it unless "
                    "you refit the model.",
+    "gnss": "GNSS receiver (optional): set the latency and the antenna's position for your car; keep the rest "
+            "unless your receiver reports no accuracy or is unusually noisy.",
 }
 
 _BODY_ANGLE = {  # roll and pitch
@@ -494,6 +496,42 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "cornering_unexplained_scale": "factor on the share of the slip difference the regression leaves",
         "cornering_floor_relative": "least relative sigma of an identified cornering stiffness",
     },
+}
+
+FIELD_DESCRIPTIONS["gnss"] = {
+    "latency_s": "age of a GNSS solution when it arrives [s]: it is compared with the estimates of that time",
+    "antenna_position_x_m": "GNSS antenna position from the COG along the car (body x, forward) [m]",
+    "antenna_position_y_m": "GNSS antenna position from the COG across the car (body y, left) [m]",
+    "antenna_position_z_m": "GNSS antenna position from the COG in height (body z, up) [m]",
+    "antenna_position_std_m": "1 sigma of each antenna coordinate [m]",
+    "speed_std_m_s": "1 sigma of the GNSS speed and of the velocity across the track (the course's sigma is this "
+                     "over the speed) where the receiver reports no accuracy [m/s]",
+    "vertical_velocity_std_m_s": "1 sigma of the GNSS vertical velocity [m/s]",
+    "velocity_error_correlation_s": "correlation time of the receiver's velocity errors [s]: the solutions within it "
+                                    "count as one (0: independent solutions)",
+    "course_min_speed_m_s": "least GNSS speed at which the course is used (a standing car's course is noise)",
+    "innovation_gate": "a GNSS value further than this many sigma from the estimate is a jump (multipath), "
+                       "flagged in input_implausible and not used",
+    "reanchor_s": "a GNSS quantity rejected this long on end re-opens the estimate it measures (the estimator, "
+                  "not the receiver, may be what is wrong) [s]",
+    "frozen_solutions": "this many new solutions with the very same velocity on a moving car: the receiver is "
+                        "frozen (flagged, not used)",
+    "timeout_s": "no GNSS solution fused for this long: gnss_in_use turns false (an outage) [s]",
+    "radius_walk_relative_per_sqrt_s": "random walk of the rolling radius (wear, pressure, temperature), "
+                                       "relative [1/sqrt(s)]",
+    "speed_error_correlation_s": "correlation time of v_x's error beyond the rolling radius [s]",
+    "lateral_error_correlation_s": "correlation time of v_y's error: how long a GNSS correction of v_y lasts "
+                                   "into an outage [s]",
+    "grade_error_correlation_s": "correlation time of the grade's error beyond the a_x offset [s]",
+    "straight_yaw_rate_rad_s": "below this yaw rate (and straight_lateral_accel_m_s2) the car drives straight: "
+                               "the heading offset is first set there",
+    "straight_lateral_accel_m_s2": "below this lateral acceleration (and straight_yaw_rate_rad_s) the car "
+                                   "drives straight",
+    "radius_valid_relative_error": "rolling_radius_valid is true when the radius's 99 % interval lies within this "
+                                   "share of it",
+    "heading_valid_error_rad": "heading_offset_valid is true when the heading offset's 99 % interval lies within this",
+    "offset_valid_error_m_s2": "ax_total_offset_valid is true when the a_x total offset's 99 % interval lies "
+                               "within this",
 }
 
 # one per input (``sensor_set``): <input>_available

@@ -28,7 +28,7 @@ GROUP_PREFIXES = {
     "road": "road", "mass": "mass_id", "guard": "guard",
     "gyro_calibration": "gyro_cal", "cornering": "cornering", "friction": "friction", "health": "health",
     "single_track": "single_track", "sensor_spec": "spec", "datasheet_spread": "sheet", "validity": "valid",
-    "error_model": "error_model",
+    "error_model": "error_model", "gnss": "gnss",
 }
 # Names of the previous release, still accepted (``canonical_parameter_name``): the error models'
 # coefficients were "std_*", which read as a σ, and the single-track reference's "st_*"

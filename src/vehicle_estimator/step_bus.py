@@ -142,9 +142,17 @@ class StepBus:
     friction_spread: float = 0.0
     friction_model_std: float = 0.0
     friction_age_s: float = math.inf
-    # the uncertainty layer: the 1σ the next step's blocks read [N], [-]
+    # the uncertainty layer: the 1σ the next step's blocks read [N], [-], and the estimator's own σ of
+    # v_x, v_y [m/s] and the grade beyond the a_x offset [rad] before a GNSS is fused (its error
+    # states' priors)
     fy_std: tuple[float, ...] = _WHEELS4
     road_friction_std: float = 0.0
+    estimate_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    # the GNSS reference: a solution has arrived (its corrections apply), its fault bits
+    # (``gnss_reference.GnssFault``) and whether the current solution is invalid
+    gnss_active: bool = False
+    gnss_implausible: int = 0
+    gnss_invalid: bool = False
 
 
 BUS_FIELDS = tuple(f.name for f in fields(StepBus))

@@ -247,6 +247,7 @@ class OutputUncertainty:
         self._tracks = (v.track_front_m, v.track_rear_m)
         self._half_height_per_wheelbase = v.cog_height_m / (2.0 * wheelbase)
         self.record_terms = False
+        self.grade_std_beyond_offset = 0.0  # the grade's σ without the a_x offset's term (set by ``step``)
         # the a_y channel's and the road-plane a_x's total offsets, set each step
         self._accel_y_std = self._road_accel_x_std = sensors.accel_offset_std_m_s2
         self._yaw_rate = 0.0  # this step's (``step``)
@@ -301,6 +302,9 @@ class OutputUncertainty:
         out.road_bank_std = math.sqrt((self._accel_y_std / grav) ** 2 + out.roll_std ** 2 + road_floor2
                                       + self._bank_gyro_std ** 2
                                       + (g.road_per_accel_rad_s2_per_m * ay_road) ** 2)
+        # the grade's σ beyond the a_x channel's offset (what a GNSS flight path leaves to the grade)
+        grade_rest2 = out.pitch_std ** 2 + road_floor2 + (g.road_per_accel_rad_s2_per_m * ax_road) ** 2
+        self.grade_std_beyond_offset = math.sqrt(grade_rest2)
         out.road_grade_std = math.sqrt((accel_x_std / grav) ** 2 + out.pitch_std ** 2 + road_floor2
                                        + (g.road_per_accel_rad_s2_per_m * ax_road) ** 2)
         if self._grade_unseen:

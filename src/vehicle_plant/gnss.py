@@ -1,14 +1,15 @@
 """The plant's GNSS receiver: the speed over ground, the course, the vertical velocity and, with two
 antennas, the heading, as a receiver reports them.
 
-Frames. The plant's earth frame is ISO 8855's with its X axis pointing north and Y west (Z up,
-right-handed), so the yaw angle ψ (``heading`` of the truth) turns counter-clockwise from north,
-and a course clockwise from north is χ = −atan2(V_Y, V_X) in [0, 2π).
+Frames. The receiver's earth frame is ISO 8855's with its X axis pointing north and Y west (Z up,
+right-handed), so the yaw angle ψ turns counter-clockwise from north, and a course clockwise from
+north is χ = −atan2(V_Y, V_X) in [0, 2π). The plant's own frame has X along the car's initial
+heading, which points ``initial_course_rad`` clockwise from north: ψ = ψ_plant − χ_0.
 
-The antenna sits at r = (x, y, z) from the COG in body axes; its horizontal velocity is the COG's
-plus ω × r in the plane (v_x − ψ̇ r_y, v_y + ψ̇ r_x), turned into the earth frame by ψ. Its
-vertical velocity is the car's along the road: v_x sin γ with γ the grade (positive uphill, the
-car's velocity lying in the road plane).
+The antenna sits at r = (x, y, z) from the COG in body axes; its velocity is the COG's plus
+ω × r = (q z − r y, r x − p z, p y − q x), the horizontal part turned into the earth frame by ψ.
+Its vertical velocity is the car's along the road, v_x sin γ with γ the grade (positive uphill,
+the car's velocity lying in the road plane), plus the lever arm's p y − q x.
 
 Errors. The receiver's north and west velocity errors are first-order Gauss–Markov processes of
 σ ``horizontal_velocity_std_m_s`` and correlation time ``velocity_error_correlation_s`` (0: white),
@@ -37,11 +38,30 @@ import numpy as np
 
 from vehicle_common.checks import check_ranges
 
-__all__ = ["GnssParameters", "GnssReceiver", "GNSS_OUTPUTS", "course_from_north"]
+__all__ = ["GnssParameters", "GnssReceiver", "GNSS_OUTPUTS", "course_from_north", "outages_from_text",
+           "outages_text"]
 
 # The receiver's outputs, as the estimator's inputs name them
 GNSS_OUTPUTS = ("gnss_speed", "gnss_course", "gnss_vertical_velocity", "gnss_speed_accuracy",
                 "gnss_solution_count", "gnss_heading", "gnss_heading_accuracy")
+
+
+def outages_from_text(text: str) -> tuple[tuple[float, float], ...]:
+    """``"start:duration, ..."`` [s] (the FMU's ``gnss_outages``) as (start, duration) pairs."""
+    pairs = []
+    for item in text.replace(";", ",").split(","):
+        if item.strip():
+            start, _, duration = item.partition(":")
+            try:
+                pairs.append((float(start), float(duration)))
+            except ValueError:
+                raise ValueError(f"GNSS outage {item.strip()!r}: write start:duration in seconds") from None
+    return tuple(pairs)
+
+
+def outages_text(outages: tuple[tuple[float, float], ...]) -> str:
+    """``outages_from_text``'s inverse."""
+    return ", ".join(f"{start:g}:{duration:g}" for start, duration in outages)
 
 
 def course_from_north(v_north: float, v_west: float) -> float:
@@ -70,13 +90,14 @@ class GnssParameters:
     multipath_jump_m_s: float = 1.0
     multipath_duration_s: float = 1.0
     outages: tuple[tuple[float, float], ...] = ()  # (start, duration) [s]
+    initial_course_rad: float = 0.0  # the car's initial heading, clockwise from north
 
     RANGES = (("rate_hz", 0.1, 100.0), ("latency_s", 0.0, 5.0), ("horizontal_velocity_std_m_s", 0.0, 10.0),
               ("vertical_velocity_std_m_s", 0.0, 10.0), ("velocity_error_correlation_s", 0.0, 1000.0),
               ("antenna_position_x_m", -10.0, 10.0), ("antenna_position_y_m", -5.0, 5.0),
               ("antenna_position_z_m", -5.0, 5.0), ("heading_std_rad", 0.0, 1.0),
               ("multipath_rate_per_s", 0.0, 10.0), ("multipath_jump_m_s", 0.0, 100.0),
-              ("multipath_duration_s", 0.0, 100.0))
+              ("multipath_duration_s", 0.0, 100.0), ("initial_course_rad", -7.0, 7.0))
 
     def __post_init__(self) -> None:
         check_ranges(self, self.RANGES, "GNSS receiver")
@@ -108,35 +129,40 @@ class GnssReceiver:
         return any(start <= time < start + duration for start, duration in self.params.outages)
 
     def step(self, time: float, vx: float, vy: float, yaw_rate: float, heading: float,
-             grade: float) -> dict[str, float]:
-        """The receiver's outputs at ``time`` (body-axis v_x, v_y [m/s], yaw rate [rad/s], the yaw
-        angle ψ from north counter-clockwise and the road grade [rad])."""
+             grade: float, roll_rate: float = 0.0, pitch_rate: float = 0.0) -> dict[str, float]:
+        """The receiver's outputs at ``time`` (body-axis v_x, v_y [m/s], yaw rate [rad/s], the
+        plant's yaw angle from the initial heading, counter-clockwise, and the road grade [rad]; the
+        body's roll and pitch rates [rad/s] for the antenna's lever arm)."""
         p = self.params
         if not p.enabled:
             return dict(self.outputs)
+        heading -= p.initial_course_rad  # from north
         period = 1.0 / p.rate_hz
         while self.fixes / p.rate_hz <= time + 1e-9:
             fix_s = self.fixes / p.rate_hz  # no accumulated rounding: the grid stays on its times
             self.fixes += 1
             if self.in_outage(fix_s):
                 continue
-            self.pending.append((fix_s + p.latency_s, self._solution(fix_s, vx, vy, yaw_rate, heading, grade, period)))
+            self.pending.append((fix_s + p.latency_s, self._solution(fix_s, (vx, vy, yaw_rate, roll_rate, pitch_rate),
+                                                                     heading, grade, period)))
         while self.pending and self.pending[0][0] <= time + 1e-9:
             self.outputs = self.pending.popleft()[1]
             self.count += 1
             self.outputs["gnss_solution_count"] = float(self.count)
         return dict(self.outputs)
 
-    def _solution(self, fix_s: float, vx: float, vy: float, yaw_rate: float, heading: float, grade: float,
+    def _solution(self, fix_s: float, motion: tuple[float, float, float, float, float], heading: float, grade: float,
                   period: float) -> dict[str, float]:
         p = self.params
         rng = self.rng
-        # the antenna's velocity: the COG's plus ω × r in the plane, turned into the earth frame
-        ax_body = vx - yaw_rate * p.antenna_position_y_m
-        ay_body = vy + yaw_rate * p.antenna_position_x_m
+        vx, vy, yaw_rate, roll_rate, pitch_rate = motion
+        x, y, z = p.antenna_position_x_m, p.antenna_position_y_m, p.antenna_position_z_m
+        # the antenna's velocity: the COG's plus ω × r, the horizontal part turned into the earth frame
+        ax_body = vx + pitch_rate * z - yaw_rate * y
+        ay_body = vy + yaw_rate * x - roll_rate * z
         c, s = math.cos(heading), math.sin(heading)
         v_north, v_west = c * ax_body - s * ay_body, s * ax_body + c * ay_body
-        v_up = vx * math.sin(grade)
+        v_up = vx * math.sin(grade) + roll_rate * y - pitch_rate * x
         # Gauss–Markov errors (white when the correlation time is 0)
         tau = p.velocity_error_correlation_s
         keep = math.exp(-period / tau) if tau > 0.0 else 0.0

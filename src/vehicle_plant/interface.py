@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from .parameters import WHEELS
 
 __all__ = ["Connector", "DRIVER_COMMANDS", "DRIVER_FEEDBACK", "MEASUREMENTS", "MEASUREMENT_NAMES", "TRUTH",
+           "GNSS_MEASUREMENTS", "GNSS_MEASUREMENT_NAMES",
            "TRUTH_NAMES", "REAL_TRUTH_NAMES", "VEHICLE_DESCRIPTIONS", "DRIVER_DESCRIPTIONS"]
 
 
@@ -27,7 +28,7 @@ class Connector:
     """One FMU variable of the plant or the driver."""
 
     name: str
-    type: str  # FMI type: "Real" | "Boolean"
+    type: str  # FMI type: "Real" | "Integer" | "Boolean"
     unit: str  # SI unit as FMI writes it ("1" dimensionless)
     description: str
     source: str | None = None  # VehicleTruth attribute (TRUTH), driver input or command field
@@ -62,6 +63,18 @@ MEASUREMENTS: tuple[Connector, ...] = (
     + (Connector("steering_wheel_angle", "Real", "rad", "measured steering-wheel angle"),)
 )
 MEASUREMENT_NAMES: tuple[str, ...] = tuple(c.name for c in MEASUREMENTS)
+# The GNSS receiver's outputs (``gnss``), published as ``meas_<name>`` beside the sensors': the
+# estimator's GNSS inputs of the same names (the counter an Integer).
+GNSS_MEASUREMENTS: tuple[Connector, ...] = (
+    Connector("gnss_speed", "Real", "m/s", "GNSS horizontal speed over ground"),
+    Connector("gnss_course", "Real", "rad", "GNSS course over ground, clockwise from north, in [0, 2 pi)"),
+    Connector("gnss_vertical_velocity", "Real", "m/s", "GNSS vertical velocity, positive up"),
+    Connector("gnss_speed_accuracy", "Real", "m/s", "the receiver's 1 sigma speed accuracy (0: none reported)"),
+    Connector("gnss_solution_count", "Integer", "1", "GNSS solutions arrived (0: no receiver or no fix yet)"),
+    Connector("gnss_heading", "Real", "rad", "dual-antenna heading, clockwise from north (0: none)"),
+    Connector("gnss_heading_accuracy", "Real", "rad", "1 sigma of the dual-antenna heading (0: none)"),
+)
+GNSS_MEASUREMENT_NAMES: tuple[str, ...] = tuple(c.name for c in GNSS_MEASUREMENTS)
 
 
 def _truth() -> tuple[Connector, ...]:

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 
 from .driver import DriverParameters
+from .gnss import GnssParameters, outages_text
 from .parameters import DRIVE_FRONT_SHARE, VEHICLES, Payload, VehicleParameters, payload_case, vehicle_with_tires
 from .road import Road
 from .sensors import SensorParameters
@@ -41,6 +42,7 @@ class Maneuver:
     road_mu_right: str = ""  # friction under the right wheels if it differs (μ split)
     initial_speed_m_s: float = 0.0
     sensors: SensorParameters = field(default_factory=SensorParameters)
+    gnss: GnssParameters = field(default_factory=GnssParameters)  # the GNSS receiver (default: none)
     thesis: str = ""  # the thesis's description of the envelope and results
     tire_family: str = "summer"  # parameters.TIRE_FAMILIES
     # Scalar vehicle fields changed from the set's (a drawn world: rolling-radius offsets, ...).
@@ -95,6 +97,9 @@ class Maneuver:
         out.update(load_change_enabled=bool(self.payload_after), load_change_time_s=self.load_change_s)
         for f in fields(self.sensors):
             out[f"sensor_{f.name}"] = getattr(self.sensors, f.name)
+        for f in fields(self.gnss):
+            value = getattr(self.gnss, f.name)
+            out[f"gnss_{f.name}"] = outages_text(value) if f.name == "outages" else value
         return out
 
     def driver_parameters(self) -> dict[str, float | str]:

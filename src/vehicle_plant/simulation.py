@@ -12,6 +12,7 @@ import numpy as np
 from vehicle_common.units import SAMPLE_TIME_S
 
 from .driver import ManeuverDriver
+from .gnss import GNSS_OUTPUTS, GnssReceiver
 from .interface import TRUTH
 from .maneuvers import Maneuver
 from .parameters import payload_case
@@ -30,12 +31,14 @@ def build_plant(m: Maneuver, max_substep_s: float = 2.5e-3) -> VehicleModel:
 
 def run_maneuver(m: Maneuver, dt: float = SAMPLE_TIME_S, max_substep_s: float = 2.5e-3) -> dict[str, np.ndarray]:
     """Simulate ``m`` and return time series of truth and measurements (name → array): the
-    interface's truth outputs without their ``true_`` prefix, ``meas_<name>`` and ``time``."""
+    interface's truth outputs without their ``true_`` prefix, ``meas_<name>`` (the GNSS receiver's
+    ``meas_gnss_*`` among them, all 0 for a maneuver without one) and ``time``."""
     truth_fields = [(c.name.removeprefix("true_"), c.source, c.index) for c in TRUTH]
     plant = build_plant(m, max_substep_s)
     driver = ManeuverDriver(m.driver)
     sensors = SensorModel(m.sensors)
     sensors.reset(plant.truth)
+    receiver = GnssReceiver(m.gnss)
     n = int(round(m.duration_s / dt))
     rows: dict[str, list[float]] = {}
 
@@ -46,6 +49,10 @@ def run_maneuver(m: Maneuver, dt: float = SAMPLE_TIME_S, max_substep_s: float = 
             rows.setdefault(key, []).append(float(value if index is None else value[index]))
         for key, value in meas.items():
             rows.setdefault(f"meas_{key}", []).append(value)
+        gnss = receiver.step(t, truth.vx, truth.vy, truth.yaw_rate, truth.heading, truth.road_grade,
+                                    truth.angular_rate[0], truth.angular_rate[1])
+        for key in GNSS_OUTPUTS:
+            rows.setdefault(f"meas_{key}", []).append(gnss[key])
 
     truth = plant.truth
     record(0.0, truth, sensors.measurement)

@@ -15,6 +15,7 @@ A campaign file names its evaluation set and a Monte-Carlo grid::
     duration_s = 5.0                            # optional: every run cut to this length
     sensor_sets = ["full", "can_only"]          # optional: the cars' sensor sets (vehicle_rigs.sensor_sets)
     mountings = ["cluster", "logger_untold"]    # optional: the IMU's mounting (vehicle_rigs.worlds.MOUNTINGS)
+    gnss = ["none", "drawn"]                    # optional: each world without and with its GNSS receiver
     estimator = { vy_straight_hold_s = 0.6 }    # optional estimator parameter overrides
 
 and/or one-at-a-time sensitivity tables (``[[sensitivity]]``, see ``vehicle_rigs.sensitivity``).
@@ -62,7 +63,7 @@ from .scoring import PAIRS
 from .sensitivity import parse_tables
 from .sensor_sets import SENSOR_SETS
 from .ssp_sources import ssp_folder
-from .worlds import MOUNTINGS
+from .worlds import GNSS_RECEIVERS, MOUNTINGS
 
 __all__ = ["RunSpec", "Campaign", "run_campaign", "execute_run", "fmu_digest", "load_campaign", "summarize",
            "simulate", "write_table", "FMU_FILES"]
@@ -99,7 +100,7 @@ def _overrides(where: str, table) -> None:
 _TOP = ("campaign", "grid", "faults", "sensitivity")
 _CAMPAIGN_KEYS = ("name", "set", "report_seed")
 _GRID_KEYS = ("rigs", "vehicles", "tire_families", "worlds", "catalogue", "duration_s", "estimator", "sensor_sets",
-              "mountings")
+              "mountings", "gnss")
 _FAULT_KEYS = ("rigs", "vehicles", "channels", "kinds", "start_s", "duration_s", "noise_seed", "run_s", "double",
                "double_kinds", "worlds", "catalogue")
 _TABLE_KEYS = ("table", "title", "rig", "payload", "data_sheet", "vary", "cases", "offsets", "factors", "estimator",
@@ -132,6 +133,8 @@ def check_campaign_file(data: dict, path: Path) -> None:
             _list_of(f"{where} sensor_sets", grid["sensor_sets"], "sensor set", SENSOR_SETS)
         if "mountings" in grid:
             _list_of(f"{where} mountings", grid["mountings"], "IMU mounting", MOUNTINGS)
+        if "gnss" in grid:
+            _list_of(f"{where} gnss", grid["gnss"], "GNSS receiver", GNSS_RECEIVERS)
     if "faults" in data:
         table, where = _run_table(data, "faults", _FAULT_KEYS, path)
         if "channels" in table:
@@ -257,18 +260,19 @@ def load_campaign(path: Path, set_name: str | None = None) -> Campaign:
     duration = grid.get("duration_s")
     overrides = tuple(sorted(grid.get("estimator", {}).items()))
     # the car's sensor set and IMU mounting ("full" and "cluster" are the runs without them)
-    cars = [(None if s == "full" else s, None if m == "cluster" else m)
-            for s in grid.get("sensor_sets", ["full"]) for m in grid.get("mountings", ["cluster"])]
+    cars = [(None if s == "full" else s, None if m == "cluster" else m, r)
+            for s in grid.get("sensor_sets", ["full"]) for m in grid.get("mountings", ["cluster"])
+            for r in grid.get("gnss", [None])]
     runs: list[RunSpec] = []
     if grid.get("catalogue", False):
         runs += [RunSpec(rig, noise_seed=seed, duration_s=duration, estimator_overrides=overrides, sensor_set=s,
-                         mounting=m) for rig in rigs for seed in chosen.sensor_seeds for s, m in cars]
+                         mounting=m, gnss=r) for rig in rigs for seed in chosen.sensor_seeds for s, m, r in cars]
     for rig in rigs:
         for vehicle in vehicles:
             for family in families:
                 runs += [RunSpec(rig, world_seed=seed, vehicle=vehicle, tire_family=family, duration_s=duration,
-                                 estimator_overrides=overrides, sensor_set=s, mounting=m)
-                         for seed in chosen.world_seeds[:worlds] for s, m in cars]
+                                 estimator_overrides=overrides, sensor_set=s, mounting=m, gnss=r)
+                         for seed in chosen.world_seeds[:worlds] for s, m, r in cars]
     if "faults" in data:
         runs += _fault_runs(data["faults"], chosen, path)
     tables = ()

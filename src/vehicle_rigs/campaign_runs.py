@@ -40,7 +40,7 @@ FMU_FILES = ("ManeuverDriverFmu.fmu", "VehiclePlant.fmu", "IntegratedEstimatorFm
 
 
 # left out of the digest while unset: older results stay valid
-_ADDED_FIELDS = ("payload", "score_window_s", "faults", "sensor_set", "mounting")
+_ADDED_FIELDS = ("payload", "score_window_s", "faults", "sensor_set", "mounting", "gnss")
 
 
 @dataclass(frozen=True)
@@ -61,6 +61,7 @@ class RunSpec:
     faults: tuple[tuple, ...] | None = None
     sensor_set: str | None = None  # the car's sensor set (vehicle_rigs.sensor_sets; None: every input)
     mounting: str | None = None  # how its IMU is mounted (vehicle_rigs.worlds.MOUNTINGS; None: as drawn)
+    gnss: str | None = None  # its GNSS receiver (vehicle_rigs.worlds.GNSS_RECEIVERS; None: none)
 
     def fault_list(self) -> tuple:
         from .fault_injection import Fault
@@ -82,6 +83,8 @@ class RunSpec:
         if self.faults:
             parts.append("+".join(f.label() for f in self.fault_list()))
         parts += [p for p in (self.sensor_set, self.mounting) if p not in (None, "full", "cluster")]
+        if self.gnss is not None:
+            parts.append(f"gnss_{self.gnss}")
         return "_".join(p for p in parts if p)
 
 
@@ -175,6 +178,8 @@ def score_into(row: dict, spec: RunSpec, maneuver, drawn: dict, result: dict[str
             if learnt is not None:
                 row[f"mounting_{axis}_error_deg"] = math.degrees(float(learnt[-1]) - drawn[f"imu_{axis}_rad"])
                 row[f"mounting_{axis}_std_deg"] = math.degrees(float(result[f"estimator.imu_mounting_{axis}_std"][-1]))
+    if "ax_total_offset_m_s2" in drawn:  # what a receiver lets the estimator learn, against the plant's
+        _gnss_scores(row, result, drawn["ax_total_offset_m_s2"])
     row["calibration"] = output_calibration(result)
     row["flags"] = flag_reliability(result, validity_bounds(dict(spec.estimator_overrides)))
     row["error"] = None
@@ -219,6 +224,12 @@ def run_setup(spec: RunSpec) -> tuple:
         seed = spec.world_seed if spec.world_seed is not None else maneuver.sensors.seed
         maneuver, params, angles = mounted(maneuver, params, seed, spec.mounting)
         drawn = {**drawn, "mounting": spec.mounting, **angles}
+    if spec.gnss is not None:
+        from .worlds import with_gnss
+
+        seed = spec.world_seed if spec.world_seed is not None else maneuver.sensors.seed
+        maneuver, params, receiver = with_gnss(maneuver, params, seed, spec.gnss)
+        drawn = {**drawn, **receiver}
     flat = flat_parameters(params)
     if catalogue_car:
         from .worlds import CATALOGUE_SPREAD
@@ -268,6 +279,23 @@ def _clean_result(spec: RunSpec, fmu_dir: Path, digest: str, timeout_s: float | 
             _CLEAN_CACHE.pop(next(iter(_CLEAN_CACHE)))
         _CLEAN_CACHE[key] = simulate(spec, fmu_dir, timeout_s)[2]
     return _CLEAN_CACHE[key]
+
+
+def _gnss_scores(row: dict, result: dict[str, np.ndarray], offset: float) -> None:
+    """The a_x total offset's error and σ after 120 s (or at the end) and at the end [m/s²],
+    whether its flag vouched for a wrong one (error beyond its bound while true) and the fused
+    share of the run."""
+    time = result["time"]
+    learnt, sigma = result.get("estimator.ax_total_offset"), result.get("estimator.ax_total_offset_std")
+    if learnt is None or sigma is None:
+        return
+    at = int(min(np.searchsorted(time, 120.0), len(time) - 1))
+    row["ax_total_offset_error_120s"] = float(learnt[at] - offset)
+    row["ax_total_offset_std_120s"] = float(sigma[at])
+    row["ax_total_offset_error_end"] = float(learnt[-1] - offset)
+    row["ax_total_offset_std_end"] = float(sigma[-1])
+    in_use = result.get("estimator.gnss_in_use")
+    row["gnss_in_use_share"] = float(np.mean(in_use)) if in_use is not None else 0.0
 
 
 def _total_fx_nrms(result: dict) -> float:

@@ -28,7 +28,7 @@ from fmpy.fmi2 import (
 from fmpy.logging import addLoggerProxy
 
 from vehicle_common.units import SAMPLE_TIME_S
-from vehicle_estimator.interface import INPUT_NAMES, REAL_OUTPUT_NAMES
+from vehicle_estimator.interface import GNSS_INPUTS, INPUT_NAMES, REAL_OUTPUT_NAMES
 from vehicle_plant.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK
 from vehicle_plant.maneuvers import Maneuver
 
@@ -41,6 +41,9 @@ DEFAULT_FMU_DIR = Path("plant_fmus")  # where `vehicle-rigs build` puts the FMUs
 DRIVER_TO_PLANT = [c.name for c in DRIVER_COMMANDS]
 PLANT_TO_DRIVER = {c.name: truth for c, truth in DRIVER_FEEDBACK}
 ESTIMATOR_INPUTS = list(INPUT_NAMES)  # fed from the plant's meas_<name>
+# the GNSS receiver's, Real and Integer (a plant without one publishes a solution count of 0)
+GNSS_REAL_INPUTS = [s.name for s in GNSS_INPUTS if s.type == "Real"]
+GNSS_INTEGER_INPUTS = [s.name for s in GNSS_INPUTS if s.type == "Integer"]
 ESTIMATOR_OUTPUTS = list(REAL_OUTPUT_NAMES)
 
 
@@ -198,8 +201,10 @@ def run_estimator_rig(
         estimator.initialize(estimator_parameters or {})
         plant_out = [v.name for v in plant.description.modelVariables if v.causality == "output" and v.type == "Real"]
         plant_vr = plant.vr(plant_out)
-        meas_vr = plant.vr([f"meas_{n}" for n in ESTIMATOR_INPUTS])
-        est_in_vr = estimator.vr(ESTIMATOR_INPUTS)
+        meas_vr = plant.vr([f"meas_{n}" for n in ESTIMATOR_INPUTS + GNSS_REAL_INPUTS])
+        est_in_vr = estimator.vr(ESTIMATOR_INPUTS + GNSS_REAL_INPUTS)
+        count_vr_plant = plant.vr([f"meas_{n}" for n in GNSS_INTEGER_INPUTS])
+        count_vr_estimator = estimator.vr(GNSS_INTEGER_INPUTS)
         est_out_vr = estimator.vr(ESTIMATOR_OUTPUTS)
         fault_vr = estimator.vr(["input_fault"])
         converged_vr = estimator.vr(["mass_converged"])
@@ -220,6 +225,7 @@ def run_estimator_rig(
             plant.slave.setReal(cmd_vr_plant, driver.slave.getReal(cmd_vr_driver))
             plant.slave.doStep(t, dt)
             estimator.slave.setReal(est_in_vr, plant.slave.getReal(meas_vr))
+            estimator.slave.setInteger(count_vr_estimator, plant.slave.getInteger(count_vr_plant))
             start = clock()
             estimator.slave.doStep(t, dt)
             if timing is not None:

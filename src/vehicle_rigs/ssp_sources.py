@@ -20,7 +20,7 @@ from xml.sax.saxutils import quoteattr
 from vehicle_common.paths import data_folder
 from vehicle_common.units import SAMPLE_TIME_S
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
+from vehicle_estimator.interface import ALL_INPUTS, OUTPUTS
 from vehicle_estimator.parameter_names import flat_parameters
 from vehicle_plant.interface import DRIVER_COMMANDS, DRIVER_FEEDBACK, TRUTH
 from vehicle_plant.maneuvers import MANEUVERS, Maneuver
@@ -46,7 +46,9 @@ NS = ('xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
 COMPONENTS = {"driver": "ManeuverDriverFmu.fmu", "plant": "VehiclePlant.fmu", "estimator": "IntegratedEstimatorFmu.fmu"}
 
 # Connectors, from the interface tables (vehicle_plant.interface, vehicle_estimator.interface).
-ESTIMATOR_INPUTS = list(INPUT_NAMES)
+# (the GNSS receiver's among them: a world without one publishes a solution count of 0)
+ESTIMATOR_INPUTS = [s.name for s in ALL_INPUTS]
+_INPUT_TYPES = {s.name: s.type for s in ALL_INPUTS}
 DRIVER_OUTPUTS = [c.name for c in DRIVER_COMMANDS]
 # The plant's truth a rig exposes: what the driver needs and what scoring and the reports compare.
 TRUTH_CONNECTORS = (["true_vx", "true_vy", "true_yaw_rate", "true_roll", "true_pitch", "true_mass", "true_road_bank",
@@ -75,9 +77,9 @@ def ssd_text(m: Maneuver) -> str:
     driver = ([_connector(c.name, "input") for c, _ in DRIVER_FEEDBACK]
               + [_connector(n, "output") for n in DRIVER_OUTPUTS])
     plant = ([_connector(n, "input") for n in DRIVER_OUTPUTS]
-             + [_connector(f"meas_{n}", "output") for n in ESTIMATOR_INPUTS]
+             + [_connector(f"meas_{n}", "output", _INPUT_TYPES[n]) for n in ESTIMATOR_INPUTS]
              + [_connector(n, "output") for n in TRUTH_CONNECTORS])
-    estimator = ([_connector(n, "input") for n in ESTIMATOR_INPUTS]
+    estimator = ([_connector(n, "input", _INPUT_TYPES[n]) for n in ESTIMATOR_INPUTS]
                  + [_connector(s.name, "output", s.type) for s in OUTPUTS])
     connections = [("plant", truth, "driver", c.name) for c, truth in DRIVER_FEEDBACK]
     connections += [("driver", n, "plant", n) for n in DRIVER_OUTPUTS]

@@ -29,12 +29,13 @@ import numpy as np
 from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 from vehicle_plant.driver import DriverParameters
+from vehicle_plant.gnss import GnssParameters
 from vehicle_plant.maneuvers import TRACTION_CONTROL_SLIP, Maneuver
 from vehicle_plant.parameters import DRIVE_FRONT_SHARE, TIRE_FAMILIES, VEHICLES, VehicleParameters
 from vehicle_plant.sensors import SensorParameters
 
 __all__ = ["World", "draw_world", "datasheet", "draw_sensors", "draw_datasheet", "MOUNTINGS", "mounted",
-           "CATALOGUE_SPREAD"]
+           "CATALOGUE_SPREAD", "GNSS_RECEIVERS", "with_gnss", "draw_gnss", "ax_total_offset"]
 
 # What a catalogue car's data sheet leaves open, as its rigs declare it: the sheet is the plant's
 # own (its rolling radius within 0.15 % at cruise, the wheels within 0.1 % of each other but for the
@@ -57,6 +58,13 @@ MOUNTINGS = ("cluster", "aligned", "logger_told", "logger_untold")
 LOGGER_MISALIGNMENT_RAD = math.radians(5.0)
 LOGGER_UNTOLD_ANGLE_STD_RAD = 0.05  # ±5° uniform is a 2.9° σ
 _MOUNTING_STREAM = 0x6D6F756E74  # the logger draw's own stream, beside the world's seed
+
+# A world's GNSS receiver: "drawn" is the world's own (drawn in its own stream, so that every
+# other draw stays the same; one world in eight has none), "none" the same world without one.
+GNSS_RECEIVERS = ("none", "drawn")
+GNSS_NONE_SHARE = 0.125
+GNSS_RATES_HZ = (1.0, 2.0, 5.0, 10.0, 20.0)
+_GNSS_STREAM = 0x676E7373
 
 
 @dataclass(frozen=True)
@@ -167,6 +175,81 @@ def mounted(maneuver: Maneuver, params: EstimatorParameters, seed: int,
     else:
         v = replace(v, imu_mounting_angle_std_rad=LOGGER_UNTOLD_ANGLE_STD_RAD)
     return maneuver, replace(params, vehicle=v), {"imu_roll_rad": roll, "imu_pitch_rad": pitch, "imu_yaw_rad": yaw}
+
+
+def draw_gnss(seed: int, duration_s: float) -> GnssParameters:
+    """The receiver of world ``seed`` (its own stream): none in one world of eight; else a rate of
+    1–20 Hz, latency 0.05–0.25 s, velocity errors of 0.02–0.15 m/s per horizontal axis (vertical
+    1.5–2.5 times that) correlated over 0–3 s, the accuracy reported in seven of ten, the antenna
+    on the roof (x −1.5…0.8 m, y ±0.4 m, z 0.4–1.0 m from the COG), a dual-antenna heading in three
+    of ten, multipath jumps of 0.5–3 m/s at up to one per 50 s, up to two outages of 2–10 s, and the
+    car's initial course anywhere from north."""
+    rng = np.random.Generator(np.random.PCG64([seed, _GNSS_STREAM]))
+    has = rng.random() >= GNSS_NONE_SHARE
+    rate = float(GNSS_RATES_HZ[int(rng.integers(len(GNSS_RATES_HZ)))])
+    horizontal = float(rng.uniform(0.02, 0.15))
+    dual = rng.random() < 0.3
+    outages = []
+    for _ in range(int(rng.integers(0, 3))):
+        start = float(rng.uniform(0.2, 0.9) * duration_s)
+        outages.append((round(start, 2), round(float(rng.uniform(2.0, 10.0)), 2)))
+    return GnssParameters(
+        enabled=bool(has), seed=int(rng.integers(1, 2**31 - 1)), rate_hz=rate, latency_s=float(rng.uniform(0.05, 0.25)),
+        horizontal_velocity_std_m_s=horizontal, vertical_velocity_std_m_s=horizontal * float(rng.uniform(1.5, 2.5)),
+        velocity_error_correlation_s=float(rng.uniform(0.0, 3.0)), reports_accuracy=bool(rng.random() < 0.7),
+        antenna_position_x_m=float(rng.uniform(-1.5, 0.8)), antenna_position_y_m=float(rng.uniform(-0.4, 0.4)),
+        antenna_position_z_m=float(rng.uniform(0.4, 1.0)),
+        heading_std_rad=float(rng.uniform(0.003, 0.02)) if dual else 0.0,
+        multipath_rate_per_s=float(rng.uniform(0.0, 0.02)), multipath_jump_m_s=float(rng.uniform(0.5, 3.0)),
+        multipath_duration_s=float(rng.uniform(0.5, 3.0)), outages=tuple(outages),
+        initial_course_rad=float(rng.uniform(0.0, 2.0 * math.pi)))
+
+
+def with_gnss(maneuver: Maneuver, params: EstimatorParameters, seed: int,
+              receiver: str) -> tuple[Maneuver, EstimatorParameters, dict[str, float | str]]:
+    """``maneuver`` with world ``seed``'s GNSS receiver (``receiver`` "drawn") or none ("none"), the
+    estimator told the receiver's latency and antenna position as its user measured them (to
+    within 3 cm) and, for a receiver that reports no accuracy, its data sheet's σ; and what was drawn."""
+    if receiver not in GNSS_RECEIVERS:
+        raise ValueError(f"unknown GNSS receiver {receiver!r}; known: {', '.join(GNSS_RECEIVERS)}")
+    drawn_receiver = draw_gnss(seed, maneuver.duration_s)
+    gnss = drawn_receiver if receiver == "drawn" else replace(drawn_receiver, enabled=False)
+    rng = np.random.Generator(np.random.PCG64([seed, _GNSS_STREAM, 1]))
+    told = rng.normal(0.0, 0.03, 3)
+    params = replace(params, gnss=replace(
+        params.gnss, latency_s=gnss.latency_s,
+        antenna_position_x_m=gnss.antenna_position_x_m + float(told[0]),
+        antenna_position_y_m=gnss.antenna_position_y_m + float(told[1]),
+        antenna_position_z_m=gnss.antenna_position_z_m + float(told[2]), antenna_position_std_m=0.05,
+        speed_std_m_s=gnss.horizontal_velocity_std_m_s, vertical_velocity_std_m_s=gnss.vertical_velocity_std_m_s,
+        velocity_error_correlation_s=max(gnss.velocity_error_correlation_s, 1e-3)))
+    drawn: dict[str, float | str] = {"gnss": receiver if gnss.enabled else "none", "gnss_rate_hz": gnss.rate_hz,
+                                     "gnss_latency_s": gnss.latency_s,
+                                     "gnss_speed_std_m_s": gnss.horizontal_velocity_std_m_s,
+                                     "gnss_dual_antenna": float(gnss.heading_std_rad > 0.0),
+                                     "gnss_outage_s": float(sum(d for _, d in gnss.outages)),
+                                     "ax_total_offset_m_s2": ax_total_offset(maneuver.sensors, params.vehicle)}
+    return replace(maneuver, gnss=gnss), params, drawn
+
+
+def ax_total_offset(sensors: SensorParameters, told: VehicleModelParameters) -> float:
+    """The a_x channel's total offset [m/s²] as the estimator sees it: what the plant's sensor model
+    reads on a car standing level, with neither noise nor drift, turned into the body by the
+    mounting the estimator is told (the offset plus g times the pitch misalignment left)."""
+    from vehicle_estimator.imu_mounting import mounting_rotation
+    from vehicle_plant.interface import MEASUREMENT_NAMES
+    from vehicle_plant.sensors import SensorModel
+    from vehicle_plant.vehicle import VehicleTruth
+
+    quiet = replace(sensors, accel_noise_std_m_s2=0.0, gyro_noise_std_rad_s=0.0, accel_bias_walk_m_s2_per_sqrt_s=0.0,
+                    gyro_bias_walk_rad_s_per_sqrt_s=0.0, latency_s=0.0, accel_resolution_m_s2=0.0)
+    truth = VehicleTruth(specific_force=(0.0, 0.0, 9.80665))
+    model = SensorModel(quiet)
+    model.reset(truth)
+    reading = model.sample(truth, 0.005, 0.0)
+    accel = [reading[name] for name in MEASUREMENT_NAMES[:3]]  # the accelerometer's x, y, z
+    rotation = mounting_rotation(told.imu_mounting_roll_rad, told.imu_mounting_pitch_rad, told.imu_mounting_yaw_rad)
+    return float(sum(rotation[0][k] * accel[k] for k in range(3)))
 
 
 def draw_world(base: Maneuver, seed: int, vehicle: str | None = None, tire_family: str | None = None) -> World:

@@ -27,4 +27,4 @@ def test_estimator_parameters_with_real_meaning_are_reals():
     """A float field whose default is written as an integer would become an FMI Integer."""
     for name, value in flat_parameters(EstimatorParameters()).items():
         if type(value) is int:
-            assert name in ("mass_id_min_gripping_wheels", "guard_wheel_teeth"), name
+            assert name in ("mass_id_min_gripping_wheels", "guard_wheel_teeth", "gnss_frozen_solutions"), name

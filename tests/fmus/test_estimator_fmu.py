@@ -19,7 +19,9 @@ from vehicle_rigs.fmu_runner import ESTIMATOR_OUTPUTS, FmuInstance, run_estimato
 
 FMU = "IntegratedEstimatorFmu.fmu"
 INTERFACE_OUTPUTS = set(ESTIMATOR_OUTPUTS) | {"mass_converged", "input_fault", "cornering_stiffness_valid",
-                                          "road_friction_valid", "input_implausible", "estimate_degraded"} | {
+                                          "road_friction_valid", "input_implausible", "estimate_degraded",
+                                          "rolling_radius_valid", "heading_offset_valid", "ax_total_offset_valid",
+                                          "gnss_in_use"} | {
     f"wheel_valid_{w}" for w in ("fl", "fr", "rl", "rr")}
 
 
@@ -41,7 +43,12 @@ def test_estimator_fmu_validates_with_the_spec_interface(fmu_dir):
     assert validate_fmu(path) == []
     md = read_model_description(path)
     variables = {v.name: v for v in md.modelVariables}
-    assert {n for n, v in variables.items() if v.causality == "input"} == set(INPUT_NAMES)
+    # the sensors' inputs and the optional GNSS receiver's, by the names other tools are fed by
+    gnss = {"gnss_speed", "gnss_course", "gnss_vertical_velocity", "gnss_speed_accuracy", "gnss_solution_count",
+            "gnss_heading", "gnss_heading_accuracy"}
+    assert {n for n, v in variables.items() if v.causality == "input"} == set(INPUT_NAMES) | gnss
+    assert variables["gnss_solution_count"].type == "Integer"
+    assert variables["gnss_course"].unit == "rad" and variables["gnss_speed"].unit == "m/s"
     assert {n for n, v in variables.items() if v.causality == "output"} == INTERFACE_OUTPUTS
     assert variables["mass_converged"].type == "Boolean" and variables["input_fault"].type == "Integer"
     units = {u.name for u in md.unitDefinitions}

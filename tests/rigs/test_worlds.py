@@ -177,3 +177,51 @@ def test_drawn_worlds_drive_with_traction_control_on_low_mu(fmu_dir):
                                duration_s=8.0), fmu_dir)
     assert np.max(r["plant.true_omega_fl"]) < 1.5 * np.max(r["plant.true_vx"]) / 0.29
     assert r["plant.true_vx"][-1] > 6.0  # it still reaches the maneuver's speed
+
+
+# -- GNSS receivers (vehicle_rigs.worlds.with_gnss) --------------------------------------------------
+
+def test_a_world_s_receiver_is_drawn_in_its_own_stream():
+    from vehicle_rigs.worlds import GNSS_NONE_SHARE, draw_gnss, draw_world, with_gnss
+
+    world = draw_world(MANEUVERS["M1"], 211)
+    with_receiver, told, drawn = with_gnss(world.maneuver, world.estimator, 211, "drawn")
+    without, _, none = with_gnss(world.maneuver, world.estimator, 211, "none")
+    # every other draw stays the same: the sensors, the vehicle, the data sheet
+    assert with_receiver.sensors == without.sensors == world.maneuver.sensors
+    assert with_receiver.vehicle_overrides == world.maneuver.vehicle_overrides
+    assert told.vehicle == world.estimator.vehicle
+    assert not without.gnss.enabled and none["gnss"] == "none"
+    assert told.gnss.latency_s == with_receiver.gnss.latency_s
+    assert abs(told.gnss.antenna_position_z_m - with_receiver.gnss.antenna_position_z_m) < 0.15
+    receivers = [draw_gnss(seed, 30.0) for seed in range(200, 400)]
+    share = np.mean([not r.enabled for r in receivers])
+    assert share == pytest.approx(GNSS_NONE_SHARE, abs=0.06)
+    assert {r.rate_hz for r in receivers} == {1.0, 2.0, 5.0, 10.0, 20.0}
+    # a_x reads f_x − g θ_m for a pitch misalignment θ_m, plus its offset (the mounting told: none)
+    sensors = world.maneuver.sensors
+    assert drawn["ax_total_offset_m_s2"] == pytest.approx(
+        sensors.accel_bias_x_m_s2 - G * math.sin(sensors.imu_misalignment_y_rad), abs=0.005)
+
+
+def test_the_plant_reports_the_receiver_s_solutions():
+    from vehicle_plant.gnss import GnssParameters
+
+    m = replace(MANEUVERS["M3"], duration_s=8.0,
+                gnss=GnssParameters(enabled=True, rate_hz=5.0, latency_s=0.1, initial_course_rad=1.0,
+                                    horizontal_velocity_std_m_s=0.02))
+    run = run_maneuver(m)
+    count = run["meas_gnss_solution_count"]
+    # a solution every 0.2 s from t = 0, each arriving 0.1 s later
+    assert count[-1] == pytest.approx(8.0 / 0.2, abs=1) and count[0] == 0.0
+    # the latest solution arrived at t was fixed at ⌊(t − latency) rate⌋ / rate: the truth of then
+    time = run["time"]
+    fixed = np.floor((time - 0.1) * 5.0 + 1e-9) / 5.0
+    then = np.clip(np.round(fixed / 0.005).astype(int), 0, len(time) - 1)
+    moving = (run["vx"][then] > 5.0) & (count > 0)
+    speed = np.hypot(run["vx"], run["vy"])[then]
+    assert np.max(np.abs(run["meas_gnss_speed"][moving] - speed[moving])) < 0.1
+    course = ((1.0 - run["heading"] - np.arctan2(run["vy"], run["vx"])) % (2 * math.pi))[then]
+    error = np.abs((run["meas_gnss_course"] - course + math.pi) % (2 * math.pi) - math.pi)[moving]
+    assert np.max(error) < 0.02
+    assert np.all(run["meas_gnss_speed"][count == 0] == 0.0)
