@@ -12,7 +12,7 @@ without one (or a receiver in an outage) gets what it always got.
 
 State (each what the estimator's output lacks, so that the truth is a function of both)::
 
-    x = [s, e_vx, e_vy, h, b_r, e_γ, B, k]
+    x = [s, e_vx, e_vy, h, b_r, e_γ, B, k, n_N, n_W, n_U]
 
 - s: the wheels' rolling radius relative to the data sheet's, R = R_e (1 + s); the wheel-anchored
   v̂_x is then v̂_x (1 + s) (random walk, σ_s √t: wear, pressure, temperature);
@@ -25,10 +25,17 @@ State (each what the estimator's output lacks, so that the truth is a function o
   error, ψ̇_int = (1 + k) r + b_r so ḣ = −b_r − k r (a 1 % scale error turns a 90° corner into a
   0.9° heading error: 0.3 m/s of v_y at 20 m/s if it were left to e_vy);
 - e_γ: the grade observer's error beyond the a_x offset (Gauss–Markov, σ the grade's own 1σ,
-  ``grade_error_correlation_s``), and B: the a_x channel's total offset, the accelerometer's plus
-  g times the pitch misalignment (a_x reads f_x + B). The grade observer sees a_x less the mass
-  identification's intercept b̂_x, so its grade is high by (B − b̂_x) / g (Eq. 4-18's asin, to
-  first order): γ = γ̂ − (B − b̂_x) / g − e_γ.
+  ``grade_error_correlation_s``), and B: the a_x offset the grade observer carries (a_x reads
+  f_x + the accelerometer's offset − g θ_m for a pitch misalignment θ_m; a_x − v̇_x sees it as
+  grade, Eq. 4-18's asin to first order): γ = γ̂ − B / g − e_γ. Without the mass identification's
+  intercept B is the a_x channel's whole total offset; once the intercept is identified the grade
+  observer sheds it over tens of seconds, which B follows (its random walk grows by the change
+  the estimator expects, ``offset_change``).
+
+- n_N, n_W, n_U: the receiver's own velocity errors, north, west and up — Gauss–Markov of its
+  accuracy and ``velocity_error_correlation_s`` (a receiver's errors last seconds: as states, a
+  sustained excursion is read as the receiver's, where a white model would average it into the
+  estimates); a share of its accuracy is left white.
 
 Measurements, each the solution fixed ``latency_s`` before it arrived, against the estimator's
 outputs of that time (a buffer of them) and the states now. The antenna sits at r_a from the COG:
@@ -53,10 +60,15 @@ Faults, none of which is ever fused:
 - a value not finite or out of its range (a speed below 0, a course outside [0, 2π]): ``invalid``;
 - a solution counter that advances while every value stays the same on a moving car: ``frozen``
   (a counter that stops is an outage, expected, and no fault);
-- an innovation beyond ``innovation_gate`` of its σ (multipath, or a speed contradicting the
-  wheel-anchored v̂_x): that quantity is rejected and flagged; rejected for ``reanchor_s`` on
-  end, the error state it measures is re-opened to its prior (the estimator, not the receiver,
-  may be what is wrong).
+- a step of the receiver's horizontal velocity less the estimate's between two solutions, beyond
+  noise and what the estimate's own change explains: a multipath episode begins (the estimate's
+  error changes slowly; a jump does not), and no solution is used until it steps back or for
+  ``reanchor_s``;
+- an innovation beyond ``innovation_gate`` of its σ (a speed contradicting the wheel-anchored
+  v̂_x, a jump the step test missed): that quantity is rejected and flagged (within the gate,
+  beyond ``robust_sigmas``, a value's variance is inflated by Huber's weight: a small jump counts
+  less); rejected for ``reanchor_s`` on end, the error state it measures is re-opened to its prior
+  (the estimator, not the receiver, may be what is wrong).
 
 Outages: the error states keep being predicted, so the Gauss–Markov corrections fade to 0 with
 their correlation times and their σ returns to the estimator's own, while s, h, b_r and B are
@@ -87,7 +99,9 @@ __all__ = ["GnssReferenceGains", "GnssReference", "GnssReferenceInputs", "GnssFa
 # positions of the receiver's values in its inputs (``interface.GNSS_INPUT_NAMES``' order)
 (GNSS_SPEED, GNSS_COURSE, GNSS_VERTICAL_VELOCITY, GNSS_SPEED_ACCURACY, GNSS_SOLUTION_COUNT, GNSS_HEADING,
  GNSS_HEADING_ACCURACY) = range(7)
-_S, _EVX, _EVY, _H, _BR, _EG, _B, _K = range(_N := 8)
+_S, _EVX, _EVY, _H, _BR, _EG, _B, _K, _EN, _EW, _EU = range(_N := 11)
+# the share of the receiver's velocity error that is white (the rest: its Gauss–Markov states)
+_WHITE_SHARE = 0.3
 _TWO_PI = 2.0 * math.pi
 _MOVING_M_S = 1.0  # a car this fast cannot hold a receiver's velocity to the last digit for long
 
@@ -123,7 +137,13 @@ class GnssReferenceGains:
     # average down like 1 + 2 τ / T of them, not n (each solution's variance is inflated by that)
     velocity_error_correlation_s: float = 0.5
     course_min_speed_m_s: float = 3.0  # below it the course is not used
+    # below it the vertical velocity is not used: σ_vz / V is then degrees per solution, far worse
+    # than the IMU path's grade
+    flight_path_min_speed_m_s: float = 15.0
     innovation_gate: float = 5.0  # an innovation beyond this many σ is a jump, not data
+    # beyond this many σ (and within the gate) a value counts for less: its variance grows with
+    # its normalised innovation d as d / robust_sigmas (Huber's weight)
+    robust_sigmas: float = 2.0
     reanchor_s: float = 3.0  # a quantity rejected this long re-opens the error state it measures
     frozen_solutions: int = 3  # this many new solutions with the very same values on a moving car: frozen
     timeout_s: float = 1.0  # no solution fused for this long: gnss_in_use turns false
@@ -133,6 +153,11 @@ class GnssReferenceGains:
     grade_error_correlation_s: float = 5.0  # e_γ's
     straight_yaw_rate_rad_s: float = 0.03  # the heading offset is first set on a straight
     straight_lateral_accel_m_s2: float = 0.5
+    steady_accel_m_s2: float = 0.5  # below this |v̇_x| the a_x total offset is learnt
+    # The estimator's own σ of v_x, v_y and the grade are made to cover (2σ coverage 0.93–0.99);
+    # their RMS error is about this share of them, which the error states take as their σ (else
+    # the receiver would be trusted more than it deserves against the estimator)
+    estimate_sigma_share: float = 0.8
     # validity flags: true while the learnt quantity's 99 % interval is within the bound
     radius_valid_relative_error: float = 0.005
     heading_valid_error_rad: float = 0.03
@@ -142,11 +167,14 @@ class GnssReferenceGains:
               ("antenna_position_z_m", -5.0, 5.0), ("antenna_position_std_m", 0.0, 5.0),
               ("speed_std_m_s", 1e-4, 10.0), ("vertical_velocity_std_m_s", 1e-4, 10.0),
               ("velocity_error_correlation_s", 0.0, 100.0),
-              ("course_min_speed_m_s", 0.1, 100.0), ("innovation_gate", 1.0, 100.0), ("reanchor_s", 0.0, 1000.0),
+              ("course_min_speed_m_s", 0.1, 100.0), ("flight_path_min_speed_m_s", 0.0, 100.0),
+              ("innovation_gate", 1.0, 100.0), ("robust_sigmas", 0.5, 100.0),
+              ("reanchor_s", 0.0, 1000.0),
               ("frozen_solutions", 2, 1000), ("timeout_s", 0.01, 1000.0),
               ("radius_walk_relative_per_sqrt_s", 0.0, 0.1), ("speed_error_correlation_s", 0.01, 1000.0),
               ("lateral_error_correlation_s", 0.01, 1000.0), ("grade_error_correlation_s", 0.01, 1000.0),
               ("straight_yaw_rate_rad_s", 0.0, 1.0), ("straight_lateral_accel_m_s2", 0.0, 10.0),
+              ("steady_accel_m_s2", 0.0, 10.0), ("estimate_sigma_share", 0.05, 2.0),
               ("radius_valid_relative_error", 1e-5, 1.0), ("heading_valid_error_rad", 1e-5, 3.2),
               ("offset_valid_error_m_s2", 1e-5, 10.0))
 
@@ -159,16 +187,18 @@ class GnssReferenceInputs:
     """One step's inputs (``GnssReference.step``): the receiver's values (``GNSS_*`` order), the
     estimator's v̂_x, v̂_y [m/s] and γ̂ [rad] of this step, the body rates (p, q, r) it used
     [rad/s], the a_x offset it removed [m/s²], its own σ of v̂_x, v̂_y, γ̂ (the last step's) and
-    whether the car drives straight."""
+    whether the car drives straight and at a steady speed."""
 
     gnss: Sequence[float] = (0.0,) * 7
     vx: float = 0.0
     vy: float = 0.0
     grade: float = 0.0
     rates: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    accel_bias: float = 0.0
     sigma: tuple[float, float, float] = (0.0, 0.0, 0.0)
     straight: bool = False
+    steady: bool = True  # |v̇_x| small: the grade observer's error is then its a_x offset's
+    # how much of the a_x offset the grade observer is expected to have shed this step [m/s²]
+    offset_change: float = 0.0
 
 
 class _Past(NamedTuple):
@@ -180,7 +210,6 @@ class _Past(NamedTuple):
     grade: float
     heading: float  # ψ_int
     rates: tuple[float, float, float]
-    accel_bias: float
 
 
 # The error states are predicted at least this often [s] (and at every solution): between, the
@@ -201,7 +230,7 @@ class GnssReference:
         self.gains = gains
         self.radius_m = radius_m
         self._prior_std = (radius_relative_std, 0.0, 0.0, math.pi, yaw_bias_std_rad_s, 0.0, offset_prior_std_m_s2,
-                           yaw_scale_relative_std)
+                           yaw_scale_relative_std, 0.0, 0.0, 0.0)
         self._gyro_noise_density = gyro_noise_density
         self.reset()
 
@@ -225,6 +254,10 @@ class GnssReference:
         self._past: deque[_Past] = deque()
         self._sigma = (0.0, 0.0, 0.0)  # the estimator's own σ of v_x (radius term removed), v_y, γ
         self._unpredicted_s = 0.0  # time since the error states were last predicted [s]
+        self._offset_change = 0.0  # the offset the grade observer is expected to have shed since [m/s²]
+        self._receiver_sigma = (self.gains.speed_std_m_s, self.gains.vertical_velocity_std_m_s)  # horizontal, up
+        self._residual: tuple[float, tuple[float, float]] | None = None  # the last solution's, and its time
+        self._suspect_until = -math.inf  # a multipath episode: no solution used until then [s]
         self._turned_rad = 0.0  # the integrated yaw rate over that time [rad]
         self._cache()
         self.fused = 0  # solutions fused so far
@@ -267,12 +300,12 @@ class GnssReference:
     def vy_std(self, vy_std: float) -> float:
         return min(math.sqrt(self._p[3]), vy_std) if self.active else vy_std
 
-    def grade(self, grade: float, accel_bias: float) -> float:
-        """The fused grade [rad] of the estimator's ``grade`` (its a_x with ``accel_bias`` removed)."""
+    def grade(self, grade: float) -> float:
+        """The fused grade [rad] of the estimator's ``grade``."""
         if not self.active:
             return grade
         x = self._x
-        return grade - (x[_B] - accel_bias) / GRAVITY_M_S2 - x[_EG]
+        return grade - x[_B] / GRAVITY_M_S2 - x[_EG]
 
     def grade_std(self, grade_std: float) -> float:
         if not self.active:
@@ -294,28 +327,29 @@ class GnssReference:
             return 0.0, math.pi / math.sqrt(3.0)
         return wrap_angle(self._x[_H]), math.sqrt(self._p[7])
 
-    def ax_total_offset(self, accel_bias: float, accel_bias_std: float) -> tuple[float, float]:
-        """The a_x channel's total offset B [m/s²] and its 1σ; without a receiver, the mass
-        identification's intercept (which holds g θ_m too) and its σ."""
-        if not self.active:
-            return accel_bias, accel_bias_std
+    def ax_total_offset(self, intercept: float | None, intercept_std: float) -> tuple[float, float]:
+        """The a_x channel's total offset [m/s²] and its 1σ: the mass identification's intercept
+        once identified (it holds the accelerometer's offset and g θ_m alike); before, B, which is
+        then all of it (the data sheet's prior without a receiver)."""
+        if intercept is not None:
+            return intercept, intercept_std
         return self._x[_B], math.sqrt(self._p[5])
 
-    def flags(self) -> tuple[bool, bool, bool]:
-        """Radius, heading offset and a_x total offset learnt: their 99 % interval within the bound."""
+    def flags(self) -> tuple[bool, bool]:
+        """Radius and heading offset learnt: their 99 % interval within the bound."""
         if not self.active:
-            return False, False, False
+            return False, False
         g, p = self.gains, self._p
         z = 2.576
         return (z * math.sqrt(p[0]) <= g.radius_valid_relative_error,
-                self.heading_known and z * math.sqrt(p[7]) <= g.heading_valid_error_rad,
-                z * math.sqrt(p[5]) <= g.offset_valid_error_m_s2)
+                self.heading_known and z * math.sqrt(p[7]) <= g.heading_valid_error_rad)
 
     # -- the step ----------------------------------------------------------------------------------
     def step(self, inputs: GnssReferenceInputs, dt: float) -> None:
         """One sample of ``dt`` seconds (``GnssReferenceInputs``)."""
         gnss, vx, vy, grade, rates = inputs.gnss, inputs.vx, inputs.vy, inputs.grade, inputs.rates
-        accel_bias, sigma, straight = inputs.accel_bias, inputs.sigma, inputs.straight
+        sigma, straight = inputs.sigma, inputs.straight
+        self._offset_change += abs(inputs.offset_change)
         self.time += dt
         self.heading_int += rates[2] * dt
         self._turned_rad += rates[2] * dt
@@ -325,7 +359,7 @@ class GnssReference:
             self.invalid = False
             return
         past = self._past
-        past.append(_Past(self.time, vx, vy, grade, self.heading_int, rates, accel_bias))
+        past.append(_Past(self.time, vx, vy, grade, self.heading_int, rates))
         horizon = self.time - self.gains.latency_s - 0.05
         while past[0].time <= horizon and len(past) > 2 and past[1].time <= horizon:
             past.popleft()
@@ -356,24 +390,30 @@ class GnssReference:
         if self.frozen:
             return
         self._sigma_from(vx, sigma)
+        accuracy = gnss[GNSS_SPEED_ACCURACY]
+        self._receiver_sigma = (accuracy if accuracy > 0.0 else self.gains.speed_std_m_s,
+                                self.gains.vertical_velocity_std_m_s)
         if not self.active:
             self.active = True
             self._reset_errors()
         else:
             self._predict(self._unpredicted_s)
         self._unpredicted_s = 0.0
-        self._fuse(gnss, straight)
+        self._fuse(gnss, straight, inputs.steady)
         self._cache()
 
     def _sigma_from(self, vx: float, sigma: tuple[float, float, float]) -> None:
         """The Gauss–Markov states' stationary σ: the estimator's own, v_x's without its radius term."""
         radius_term = vx * self._prior_std[_S]
-        self._sigma = (math.sqrt(max(sigma[0] ** 2 - radius_term ** 2, (0.1 * sigma[0]) ** 2)), sigma[1], sigma[2])
+        share = self.gains.estimate_sigma_share
+        self._sigma = (share * math.sqrt(max(sigma[0] ** 2 - radius_term ** 2, (0.1 * sigma[0]) ** 2)),
+                       share * sigma[1], share * sigma[2])
 
     def _reset_errors(self) -> None:
-        """The Gauss–Markov states at their stationary σ (the estimator's own)."""
+        """The Gauss–Markov states at their stationary σ (the estimator's own, the receiver's)."""
         sx, sy, sg = self._sigma
-        for i, s in ((_EVX, sx), (_EVY, sy), (_EG, sg)):
+        sh, su = self._receiver_sigma
+        for i, s in ((_EVX, sx), (_EVY, sy), (_EG, sg), (_EN, sh), (_EW, sh), (_EU, su)):
             self.x[i] = 0.0
             self._set_variance(i, s * s)
 
@@ -389,18 +429,25 @@ class GnssReference:
         P = self.P
         decay = [1.0] * _N
         q = [0.0] * _N
+        receiver_tau = max(g.velocity_error_correlation_s, 1e-3)
+        sh, su = self._receiver_sigma
+        coloured = math.sqrt(1.0 - _WHITE_SHARE ** 2)
         for i, tau, sigma in ((_EVX, g.speed_error_correlation_s, self._sigma[0]),
                               (_EVY, g.lateral_error_correlation_s, self._sigma[1]),
-                              (_EG, g.grade_error_correlation_s, self._sigma[2])):
+                              (_EG, g.grade_error_correlation_s, self._sigma[2]),
+                              (_EN, receiver_tau, coloured * sh), (_EW, receiver_tau, coloured * sh),
+                              (_EU, receiver_tau, coloured * su)):
             a = math.exp(-dt / tau)
             decay[i] = a
             q[i] = (1.0 - a * a) * sigma * sigma
         q[_S] = g.radius_walk_relative_per_sqrt_s ** 2 * dt
         q[_H] = 0.5 * self._gyro_noise_density ** 2 * dt
         q[_BR] = (1e-5) ** 2 * dt  # the yaw gyro's bias drift after its calibration [rad/s/√s]
-        q[_B] = (2e-3) ** 2 * dt  # the accelerometer's offset walk [m/s²/√s]
+        # the accelerometer's offset walk [m/s²/√s], and the offset the grade observer shed
+        q[_B] = (2e-3) ** 2 * dt + self._offset_change ** 2
+        self._offset_change = 0.0
         x = self.x
-        for i in (_EVX, _EVY, _EG):
+        for i in (_EVX, _EVY, _EG, _EN, _EW, _EU):
             x[i] *= decay[i]
         turned = self._turned_rad
         self._turned_rad = 0.0
@@ -427,7 +474,7 @@ class GnssReference:
                 return entry
         return past[0]
 
-    def _fuse(self, gnss: Sequence[float], straight: bool) -> None:
+    def _fuse(self, gnss: Sequence[float], straight: bool, steady: bool) -> None:
         g = self.gains
         x = self.x
         then = self._past_at(self.time - g.latency_s)
@@ -437,32 +484,42 @@ class GnssReference:
         vy_f = then.vy + x[_EVY]
         vxa = vx_f + q_rate * za - r_rate * ya
         vya = vy_f + r_rate * xa - p_rate * za
-        gamma = then.grade - (x[_B] - then.accel_bias) / GRAVITY_M_S2 - x[_EG]
+        gamma = then.grade - x[_B] / GRAVITY_M_S2 - x[_EG]
         cos_g, sin_g = math.cos(gamma), math.sin(gamma)
         lever_var = (g.antenna_position_std_m ** 2) * (p_rate * p_rate + q_rate * q_rate + r_rate * r_rate)
         accuracy = gnss[GNSS_SPEED_ACCURACY]
-        # correlated errors: the solutions within a correlation time count as 1 + 2 τ / T of them
-        inflation = math.sqrt(1.0 + 2.0 * g.velocity_error_correlation_s / max(self._interval_s, 1e-3))
-        speed_std = (accuracy if accuracy > 0.0 else g.speed_std_m_s) * inflation
+        if self._jumped(gnss, then, vxa, vya, gamma, accuracy if accuracy > 0.0 else g.speed_std_m_s):
+            self._gated |= GnssFault.VELOCITY
+            return
+        # the receiver's correlated errors are states (north, west, up); what is left is white
+        speed_std = _WHITE_SHARE * (accuracy if accuracy > 0.0 else g.speed_std_m_s)
         horizontal = math.hypot(vxa, vya)
+        track = -gnss[GNSS_COURSE]  # the direction of travel, counter-clockwise from north
+        along, across = (math.cos(track), math.sin(track)), (-math.sin(track), math.cos(track))
+        receiver_along = along[0] * x[_EN] + along[1] * x[_EW]
+        receiver_across = across[0] * x[_EN] + across[1] * x[_EW]
         accepted = False
-        # speed over ground: V = |v_a| cos γ, ∂V/∂γ = −|v_a| sin γ with ∂γ/∂e_γ = −1, ∂γ/∂B = −1/g
-        # (a standing car's speed is noise about 0, which v̂_x knows already)
+        # speed over ground: V = |v_a| cos γ (a standing car's speed is noise about 0, which v̂_x
+        # knows already)
         if horizontal > _MOVING_M_S:
             H: dict[int, float] = {}
             ux, uy = vxa / horizontal * cos_g, vya / horizontal * cos_g
             H[_S], H[_EVX], H[_EVY] = ux * then.vx, ux, uy
-            H[_EG] = horizontal * sin_g
-            H[_B] = H[_EG] / GRAVITY_M_S2
-            accepted |= self._update(GNSS_SPEED, gnss[GNSS_SPEED] - horizontal * cos_g, H,
+            # (its grade term, −|v_a| sin γ δγ, is left out: a fraction of a per cent of the speed,
+            # it would read a rolling-radius error as grade on a hill)
+            H[_EN], H[_EW] = along
+            accepted |= self._update(GNSS_SPEED, gnss[GNSS_SPEED] - horizontal * cos_g - receiver_along, H,
                                      speed_std ** 2 + lever_var, (_S, _EVX))
         # vertical velocity: v_z = v_xa sin γ + p y_a − q x_a
-        H = {}
-        H[_S], H[_EVX] = sin_g * then.vx, sin_g
-        H[_EG] = -vxa * cos_g
-        H[_B] = H[_EG] / GRAVITY_M_S2
-        predicted = vxa * sin_g + p_rate * ya - q_rate * xa
-        vertical_std = g.vertical_velocity_std_m_s * inflation
+        H = {_EU: 1.0}  # slower than flight_path_min_speed_m_s it only tells the receiver's own error
+        if horizontal >= g.flight_path_min_speed_m_s:
+            H[_S], H[_EVX] = sin_g * then.vx, sin_g
+            H[_EG] = -vxa * cos_g
+            # the a_x total offset is learnt at a steady speed only: while the car accelerates, the
+            # grade observer's error is its v̇_x and body-pitch transients, which would read as an offset
+            H[_B] = H[_EG] / GRAVITY_M_S2 if steady else 0.0
+        predicted = vxa * sin_g + p_rate * ya - q_rate * xa + x[_EU]
+        vertical_std = _WHITE_SHARE * g.vertical_velocity_std_m_s
         accepted |= self._update(GNSS_VERTICAL_VELOCITY, gnss[GNSS_VERTICAL_VELOCITY] - predicted, H,
                                  vertical_std ** 2 + lever_var, (_EG, _B))
         # heading: a dual-antenna one sets and keeps h directly
@@ -492,11 +549,44 @@ class GnssReference:
                 H[_EVY] = vxa / h2
                 H[_EVX] = -vya / h2
                 H[_S] = -vya / h2 * then.vx
-                accepted |= self._update(GNSS_COURSE, wrap_angle(measured - then.heading - x[_H] - beta), H,
+                H[_EN], H[_EW] = across[0] / speed, across[1] / speed
+                accepted |= self._update(GNSS_COURSE, wrap_angle(measured - then.heading - x[_H] - beta
+                                                                 - receiver_across / speed), H,
                                          course_var, (_EVY, _H))
         if accepted:
             self.since_fused_s = 0.0
             self.fused += 1
+
+    def _jumped(self, gnss: Sequence[float], then: _Past, vxa: float, vya: float, gamma: float,
+                speed_std: float) -> bool:
+        """A multipath episode: the receiver's horizontal velocity less the estimate's steps
+        between two solutions by more than noise and the estimate's own change can explain; the
+        solutions are not used until it steps back (or for ``reanchor_s``). The estimate's error
+        changes slowly, so the step shows a jump that a level test would take for a moving car."""
+        horizontal = math.hypot(vxa, vya) * math.cos(gamma)
+        direction = then.heading + self._x[_H] + math.atan2(vya, vxa) if self.heading_known else None
+        course = -gnss[GNSS_COURSE]
+        speed = gnss[GNSS_SPEED]
+        # horizontal only: the vertical residual carries the grade observer's transients (0.5° at
+        # 20 m/s is 0.17 m/s), which step with every change of the car's acceleration
+        if direction is None:  # without the heading: the speed only
+            residual = (speed - horizontal, 0.0)
+        else:
+            residual = (speed * math.cos(course) - horizontal * math.cos(direction),
+                        speed * math.sin(course) - horizontal * math.sin(direction))
+        previous, self._residual = self._residual, (then.time, residual)
+        if previous is None or then.time - previous[0] > 2.0:
+            return self._suspect_until > then.time
+        interval = then.time - previous[0]
+        step = math.sqrt(sum((a - b) ** 2 for a, b in zip(residual, previous[1])))
+        threshold = 4.0 * math.sqrt(2.0) * speed_std + 0.3 * interval + 0.1
+        if step > threshold:
+            if self._suspect_until > then.time:  # it stepped back: the episode is over
+                self._suspect_until = -math.inf
+                return False
+            self._suspect_until = then.time + self.gains.reanchor_s
+            return True
+        return self._suspect_until > then.time
 
     def _set_heading(self, offset: float, variance: float) -> None:
         self.x[_H] = wrap_angle(offset)
@@ -527,6 +617,23 @@ class GnssReference:
             S = sum(PH[j] * h for j, h in terms) + variance
         self._rejected_s[which] = 0.0
         self._gated &= ~bit
+        d = abs(innovation) / math.sqrt(S)
+        if d > self.gains.robust_sigmas:  # Huber: a moderate outlier (a small multipath jump) counts less
+            S += variance * (d / self.gains.robust_sigmas - 1.0)
+        self._apply(PH, S, innovation)
+        return True
+
+    def _fuse_scalar(self, H: dict[int, float], innovation: float, variance: float) -> None:
+        """One scalar update with the sparse row ``H``, ungated."""
+        P = self.P
+        terms = list(H.items())
+        PH = [sum(P[i][j] * h for j, h in terms) for i in range(_N)]
+        self._apply(PH, sum(PH[j] * h for j, h in terms) + variance, innovation)
+        self._cache()
+
+    def _apply(self, PH: list[float], S: float, innovation: float) -> None:
+        """x ← x + K ν, P ← P − K (PH)ᵀ with K = PH / S, P kept symmetric."""
+        P = self.P
         K = [v / S for v in PH]
         x = self.x
         for i in range(_N):
@@ -536,7 +643,6 @@ class GnssReference:
             for j in range(i, _N):
                 row[j] -= k * PH[j]
                 P[j][i] = row[j]
-        return True
 
     def _reopen(self, states: tuple[int, ...]) -> None:
         sx, sy, sg = self._sigma

@@ -90,7 +90,7 @@ from .roll_pitch_observer import BodyAngleInputs, RollPitchObserver
 from .sensor_health import PlausibilityInputs, SensorHealthMonitor
 from .single_track_reference import SingleTrackReference
 from .step_bus import BUS_FIELDS, StepBus
-from .uncertainty import OutputUncertainty, body_angle_gain
+from .uncertainty import GRADE_SETTLE_S, OutputUncertainty, body_angle_gain
 from .vehicle_data_sheet import GRAVITY_M_S2
 from .vertical_force import VerticalForceEstimator, road_plane_specific_force
 
@@ -190,10 +190,11 @@ COMPOSITION: tuple[Stage, ...] = (
            "rear_stiffness_for_use", "cornering_prior_std", "cornering_terms", "road_friction", "road_friction_valid",
            "friction_mu", "friction_identified", "friction_spread", "friction_model_std", "friction_age_s"),
           ("cornering_stiffness", "road_friction")),
-    Stage("gnss_reference", ("gnss",), ("accel_bias", "estimate_std"),
-          ("sample", "vx", "vy", "road_grade", "imu_used", "ay_road"),
-          ("gnss_active", "gnss_implausible", "gnss_invalid")),
-    Stage("outputs", ("uncertainty",), ("accel_bias",),
+    Stage("gnss_reference", ("gnss",), ("accel_bias", "bias_identified", "bias_identified_s", "estimate_std",
+                                       "grade_offset_shed"),
+          ("sample", "vx", "vy", "road_grade", "imu_used", "ax_road", "ay_road"),
+          ("gnss_active", "gnss_implausible", "gnss_invalid", "grade_offset_shed")),
+    Stage("outputs", ("uncertainty",), ("accel_bias", "bias_identified"),
           ("vx", "vy", "roll", "pitch", "fx", "fy", "fz", "mass", "mass_converged", "road_bank", "road_grade",
            "wheel_valid", "input_fault", "implausible", "noisy", "bad", "cornering_stiffness",
            "cornering_stiffness_valid", "road_friction", "road_friction_valid", "gyro_biases", "body_gyro_biases",
@@ -682,13 +683,21 @@ class IntegratedEstimator:
         """The receiver's solutions against this step's v̂_x, v̂_y and grade (``gnss_reference``);
         nothing without a receiver's values."""
         sample = now.sample
+        # the a_x offset the grade has shed so far: the mass RLS's intercept is taken out of a_x at
+        # once, but the grade observer settles on it at its own pace (``uncertainty``)
+        settled = 1.0 - math.exp(-last.bias_identified_s / GRADE_SETTLE_S) if last.bias_identified else 0.0
+        now.grade_offset_shed = last.accel_bias * settled
+        offset_change = now.grade_offset_shed - last.grade_offset_shed
         if len(sample) > _GNSS_START:
             gains, imu, view = self.params.gnss, now.imu_used, self._gnss_inputs
             view.gnss, view.vx, view.vy, view.grade = sample[_GNSS_START:], now.vx, now.vy, now.road_grade
-            view.rates, view.accel_bias, view.sigma = (imu.roll_rate, imu.pitch_rate, imu.yaw_rate), last.accel_bias, \
-                last.estimate_std
+            sigma = last.estimate_std
+            view.rates, view.sigma = (imu.roll_rate, imu.pitch_rate, imu.yaw_rate), (sigma[0], sigma[1], sigma[2])
+            view.offset_change = offset_change
             view.straight = (abs(imu.yaw_rate) < gains.straight_yaw_rate_rad_s
                              and abs(now.ay_road) < gains.straight_lateral_accel_m_s2)
+            # v̇_x: the road-plane a_x less gravity's share along the grade
+            view.steady = abs(now.ax_road - GRAVITY_M_S2 * math.sin(now.road_grade)) < gains.steady_accel_m_s2
             self.gnss.step(view, dt)
         self._publish_gnss_reference(now)
 
@@ -715,7 +724,7 @@ class IntegratedEstimator:
         out = self.output = self.uncertainty.step(out, now.ax_road, now.ay_road,
                                                   (roll_unexplained, pitch_unexplained, now.imu_used.yaw_rate), now)
         now.fy_std, now.road_friction_std = out.fy_std, out.road_friction_std
-        now.estimate_std = (out.vx_std, out.vy_std, self.uncertainty.grade_std_beyond_offset)
+        now.estimate_std = (out.vx_std, out.vy_std, out.road_grade_std, out.sensor_bias_std[0])
         self._gnss_outputs(out, now, last)
 
     def _gnss_outputs(self, out: EstimatorOutput, now: StepBus, last: StepBus) -> None:
@@ -723,9 +732,8 @@ class IntegratedEstimator:
         learnt; its fault bits. Without a receiver: the estimator's own, the rolling radius the
         data sheet's and the a_x total offset the mass identification's intercept."""
         gnss = self.gnss
-        accel_bias = last.accel_bias
         if now.gnss_active:
-            vx, vy, grade = gnss.vx(out.vx), gnss.vy(out.vy), gnss.grade(out.road_grade, accel_bias)
+            vx, vy, grade = gnss.vx(out.vx), gnss.vy(out.vy), gnss.grade(out.road_grade)
             if math.isfinite(vx + vy + grade):
                 out.vx_std = gnss.vx_std(out.vx, out.vx_std)
                 out.vy_std = gnss.vy_std(out.vy_std)
@@ -735,8 +743,10 @@ class IntegratedEstimator:
                 gnss.reset()
         out.rolling_radius, out.rolling_radius_std = gnss.rolling_radius
         out.heading_offset, out.heading_offset_std = gnss.heading_offset
-        out.ax_total_offset, out.ax_total_offset_std = gnss.ax_total_offset(accel_bias, out.sensor_bias_std[0])
-        out.rolling_radius_valid, out.heading_offset_valid, out.ax_total_offset_valid = gnss.flags()
+        out.ax_total_offset, out.ax_total_offset_std = gnss.ax_total_offset(
+            last.accel_bias if last.bias_identified else None, out.sensor_bias_std[0])
+        out.rolling_radius_valid, out.heading_offset_valid = gnss.flags()
+        out.ax_total_offset_valid = 2.576 * out.ax_total_offset_std <= self.params.gnss.offset_valid_error_m_s2
         out.gnss_in_use = gnss.in_use
         if now.gnss_invalid:
             out.input_fault |= 1 << GNSS_FAULT_BIT

@@ -510,8 +510,12 @@ FIELD_DESCRIPTIONS["gnss"] = {
     "velocity_error_correlation_s": "correlation time of the receiver's velocity errors [s]: the solutions within it "
                                     "count as one (0: independent solutions)",
     "course_min_speed_m_s": "least GNSS speed at which the course is used (a standing car's course is noise)",
+    "flight_path_min_speed_m_s": "least GNSS speed at which the vertical velocity tells the grade (slower, its "
+                                 "sigma over the speed is degrees)",
     "innovation_gate": "a GNSS value further than this many sigma from the estimate is a jump (multipath), "
                        "flagged in input_implausible and not used",
+    "robust_sigmas": "a GNSS value further than this many sigma from the estimate (but within innovation_gate) "
+                     "counts for less: its variance grows in proportion (Huber's weight)",
     "reanchor_s": "a GNSS quantity rejected this long on end re-opens the estimate it measures (the estimator, "
                   "not the receiver, may be what is wrong) [s]",
     "frozen_solutions": "this many new solutions with the very same velocity on a moving car: the receiver is "
@@ -527,6 +531,10 @@ FIELD_DESCRIPTIONS["gnss"] = {
                                "the heading offset is first set there",
     "straight_lateral_accel_m_s2": "below this lateral acceleration (and straight_yaw_rate_rad_s) the car "
                                    "drives straight",
+    "steady_accel_m_s2": "below this longitudinal acceleration the car drives at a steady speed: the a_x total "
+                         "offset is learnt there (while it accelerates, the grade's error is transient)",
+    "estimate_sigma_share": "the estimator's own v_x, v_y and grade errors as a share of their sigma (which are "
+                            "made to cover): the prior the GNSS is weighed against",
     "radius_valid_relative_error": "rolling_radius_valid is true when the radius's 99 % interval lies within this "
                                    "share of it",
     "heading_valid_error_rad": "heading_offset_valid is true when the heading offset's 99 % interval lies within this",

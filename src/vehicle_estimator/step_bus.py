@@ -147,12 +147,13 @@ class StepBus:
     # states' priors)
     fy_std: tuple[float, ...] = _WHEELS4
     road_friction_std: float = 0.0
-    estimate_std: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    estimate_std: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # and the a_x offset's [m/s²]
     # the GNSS reference: a solution has arrived (its corrections apply), its fault bits
     # (``gnss_reference.GnssFault``) and whether the current solution is invalid
     gnss_active: bool = False
     gnss_implausible: int = 0
     gnss_invalid: bool = False
+    grade_offset_shed: float = 0.0  # the share of the identified a_x offset the grade observer has shed [m/s²]
 
 
 BUS_FIELDS = tuple(f.name for f in fields(StepBus))

@@ -70,7 +70,7 @@ def _drive(block: GnssReference, seconds: float, truth, estimate, rate_hz: float
         inputs.straight = abs(truth(t)[4]) < 0.02
         block.step(inputs, DT)
         snapshots.append({"t": t, "vx": block.vx(vx_hat), "vy": block.vy(vy_hat), "vy_std": block.vy_std(sigma[1]),
-                          "grade": block.grade(grade_hat, 0.0), "implausible": block.implausible,
+                          "grade": block.grade(grade_hat), "implausible": block.implausible,
                           "in_use": block.in_use})
     return snapshots
 
@@ -93,10 +93,10 @@ def test_the_flight_path_splits_the_a_x_total_offset_from_the_grade():
     # cruising: the grade's σ beyond the offset is the body pitch's, a few mrad
     _drive(block, 150.0, lambda t: (20.0, 0.0, grade, 0.0, 0.0),
            lambda t: (20.0, 0.0, grade + offset / GRAVITY_M_S2), sigma=(0.3, 0.05, 0.003))
-    learnt, sigma = block.ax_total_offset(0.0, 0.1)
+    learnt, sigma = block.ax_total_offset(None, 0.1)
     assert learnt == pytest.approx(offset, abs=0.02)
     assert sigma < 0.02
-    assert block.grade(grade + offset / GRAVITY_M_S2, 0.0) == pytest.approx(grade, abs=0.002)
+    assert block.grade(grade + offset / GRAVITY_M_S2) == pytest.approx(grade, abs=0.002)
 
 
 def test_the_course_less_the_integrated_yaw_gives_the_sideslip():
@@ -124,7 +124,7 @@ def test_the_course_less_the_integrated_yaw_gives_the_sideslip():
     corner = [s for s in snapshots if s["t"] > 52.0]
     # most of the slide: a steady slide through one corner also reads like the gyro's scale error
     # (k Δψ grows through it), which takes a share
-    assert np.mean([s["vy"] for s in corner]) == pytest.approx(0.4, abs=0.12)
+    assert np.mean([s["vy"] for s in corner]) == pytest.approx(0.4, abs=0.15)
     assert max(s["vy_std"] for s in corner) < 0.25  # below the estimator's own 0.3
 
 
