@@ -17,7 +17,8 @@ State (each what the estimator's output lacks, so that the truth is a function o
 - s: the wheels' rolling radius relative to the data sheet's, R = R_e (1 + s); the wheel-anchored
   v̂_x is then v̂_x (1 + s) (random walk, σ_s √t: wear, pressure, temperature);
 - e_vx, e_vy: what is left of v̂_x's and v̂_y's errors — first-order Gauss–Markov processes of
-  stationary σ the estimator's own 1σ (v̂_x's without its radius term, which s carries) and
+  stationary σ ``estimate_sigma_share`` of the estimator's own 1σ (v̂_x's with its radius term:
+  the four wheels' radii differ and move with the load, which no common s takes out) and
   correlation times ``speed_error_correlation_s`` and ``lateral_error_correlation_s``. The fused
   velocities are v_x = v̂_x (1 + s) + e_vx, v_y = v̂_y + e_vy;
 - h, b_r, k: the heading offset, ψ = ψ_int + h with ψ_int the integrated yaw rate (ISO 8855 yaw,
@@ -403,11 +404,11 @@ class GnssReference:
         self._cache()
 
     def _sigma_from(self, vx: float, sigma: tuple[float, float, float]) -> None:
-        """The Gauss–Markov states' stationary σ: the estimator's own, v_x's without its radius term."""
-        radius_term = vx * self._prior_std[_S]
+        """The Gauss–Markov states' stationary σ: a share of the estimator's own."""
         share = self.gains.estimate_sigma_share
-        self._sigma = (share * math.sqrt(max(sigma[0] ** 2 - radius_term ** 2, (0.1 * sigma[0]) ** 2)),
-                       share * sigma[1], share * sigma[2])
+        # v_x's whole σ, its radius term too (which s also carries): the wheels' radii differ from
+        # one another and with the load, which no common radius takes out
+        self._sigma = (share * sigma[0], share * sigma[1], share * sigma[2])
 
     def _reset_errors(self) -> None:
         """The Gauss–Markov states at their stationary σ (the estimator's own, the receiver's)."""

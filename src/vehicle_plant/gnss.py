@@ -7,7 +7,8 @@ north is χ = −atan2(V_Y, V_X) in [0, 2π). The plant's own frame has X along 
 heading, which points ``initial_course_rad`` clockwise from north: ψ = ψ_plant − χ_0.
 
 The antenna sits at r = (x, y, z) from the COG in body axes; its velocity is the COG's plus
-ω × r = (q z − r y, r x − p z, p y − q x), the horizontal part turned into the earth frame by ψ.
+ω × r = (q z − r y, r x − p z, p y − q x); the component along the car, which climbs the grade γ,
+is cos γ of it horizontally, and the horizontal part is turned into the earth frame by ψ.
 Its vertical velocity is the car's along the road, v_x sin γ with γ the grade (positive uphill,
 the car's velocity lying in the road plane), plus the lever arm's p y − q x.
 
@@ -157,8 +158,9 @@ class GnssReceiver:
         rng = self.rng
         vx, vy, yaw_rate, roll_rate, pitch_rate = motion
         x, y, z = p.antenna_position_x_m, p.antenna_position_y_m, p.antenna_position_z_m
-        # the antenna's velocity: the COG's plus ω × r, the horizontal part turned into the earth frame
-        ax_body = vx + pitch_rate * z - yaw_rate * y
+        # the antenna's velocity: the COG's plus ω × r; along the car it is inclined by the grade,
+        # so its horizontal part is cos γ of it; turned into the earth frame by ψ
+        ax_body = (vx + pitch_rate * z - yaw_rate * y) * math.cos(grade)
         ay_body = vy + yaw_rate * x - roll_rate * z
         c, s = math.cos(heading), math.sin(heading)
         v_north, v_west = c * ax_body - s * ay_body, s * ax_body + c * ay_body

@@ -26,11 +26,15 @@ A map is a TOML file (``docs/replay.md`` has the format and a worked example)::
     gyro = ["p_col", "q_col", "r_col"]
     gyro_unit = "rad/s"
 
-    [gnss]                                # recorded GNSS columns, carried to the output
-    speed = { column = "gnss_speed_m_s", unit = "m/s" }
+    [gnss]                                # the GNSS receiver's columns (optional): fed to the
+    speed = { column = "gnss_speed_m_s", unit = "m/s", source = "gnss" }   # estimator's gnss_* inputs
+    course = { column = "gnss_course_deg", unit = "deg", source = "gnss" }  # clockwise from north
+    altitude = { column = "gnss_altitude_m", unit = "m", source = "gnss" }  # or vertical_velocity
+    # speed_accuracy, heading, heading_accuracy likewise where the log has them
 
     [reference]                           # what to score against (a file of its own, or the log)
     time = "time_s"
+    note = "..."                          # optional: printed beside the scores (where it comes from)
     vx = { column = "ref_horizontal_speed_m_s", unit = "m/s", limit_rms = 0.3 }
 
 Every input is converted to the interface's SI unit and ISO 8855 axes here; ``replay`` adds no
@@ -50,8 +54,8 @@ from vehicle_estimator.interface import INPUT_AX, INPUT_NAMES, INPUT_OMEGA, INPU
 
 from .input_checks import InputError, check_keys, known, read_toml
 
-__all__ = ["UNITS", "REFERENCE_CHANNELS", "ChannelMap", "InputChannel", "ReferenceChannel", "load_channel_map",
-           "axes_matrix", "convert"]
+__all__ = ["UNITS", "REFERENCE_CHANNELS", "GNSS_CHANNELS", "ChannelMap", "InputChannel", "ReferenceChannel",
+           "load_channel_map", "axes_matrix", "convert"]
 
 # unit → (quantity, factor to SI). A wheel speed given as a speed is divided by its radius.
 UNITS: dict[str, tuple[str, float]] = {
@@ -72,6 +76,11 @@ _IMU_INPUTS = tuple(INPUT_NAMES[INPUT_AX:INPUT_YAW_RATE + 1])  # the IMU's six, 
 # reference channel → the estimator output it scores, and its quantity
 # reference channel → (the estimator output it scores, its quantity); sideslip is atan2(v_y, v_x)
 # of the estimates
+# the GNSS columns a map may name → their quantity (speed and course are needed to feed the receiver's
+# inputs; the vertical velocity may come as an altitude, which replay differentiates)
+GNSS_CHANNELS: dict[str, str] = {
+    "speed": "speed", "course": "angle", "vertical_velocity": "speed", "altitude": "length",
+    "speed_accuracy": "speed", "heading": "angle", "heading_accuracy": "angle"}
 REFERENCE_CHANNELS: dict[str, tuple[str | None, str]] = {
     "vx": ("vx", "speed"), "vy": ("vy", "speed"), "roll": ("roll", "angle"), "pitch": ("pitch", "angle"),
     "road_grade": ("road_grade", "angle"), "road_bank": ("road_bank", "angle"), "sideslip": (None, "angle")}
@@ -130,6 +139,12 @@ class ChannelMap:
     reference_time: str | None = None
     reference: dict[str, ReferenceChannel] = field(default_factory=dict)
     reference_file: Path | None = None  # the map's [reference] file, relative to the map
+    reference_note: str | None = None  # the map's [reference] note: where the reference comes from
+
+    @property
+    def feeds_gnss(self) -> bool:
+        """The map gives the receiver's speed and course (and so feeds the estimator's gnss_* inputs)."""
+        return "speed" in self.gnss and "course" in self.gnss
 
     def log_columns(self) -> list[str]:
         """Every column the map reads from the log (inputs, IMU, GNSS)."""
@@ -183,15 +198,19 @@ def load_channel_map(path: Path) -> ChannelMap:
     missing = [n for n in INPUT_NAMES if n not in inputs and n not in absent and (imu is None or n not in _IMU_INPUTS)]
     if missing:
         raise InputError(f"{path}: no channel for {', '.join(missing)}; map each to a column or list it in absent")
-    gnss = {name: _column(path, f"gnss.{name}", spec, sources, ("speed", "angle", "length", "acceleration"))
-            for name, spec in data.get("gnss", {}).items()}
+    gnss = {}
+    for name, spec in data.get("gnss", {}).items():
+        known("GNSS channel", name, GNSS_CHANNELS, f"{path} [gnss]")
+        gnss[name] = _column(path, f"gnss.{name}", spec, sources, (GNSS_CHANNELS[name],))
+    if "vertical_velocity" in gnss and "altitude" in gnss:
+        raise InputError(f"{path} [gnss]: map vertical_velocity or altitude, not both")
     reference = data.get("reference", {})
     ref_time = reference.get("time") if isinstance(reference, dict) else None
     refs = {}
     for name, spec in (reference.items() if isinstance(reference, dict) else []):
-        if name in ("time", "file"):
+        if name in ("time", "file", "note"):
             if not isinstance(spec, str):
-                raise InputError(f"{path} [reference] {name}: a column or file name (text)")
+                raise InputError(f"{path} [reference] {name}: text (a column or file name, or the note)")
             continue
         known("reference channel", name, REFERENCE_CHANNELS, f"{path} [reference]")
         where = f"{path} [reference] {name}"
@@ -201,8 +220,9 @@ def load_channel_map(path: Path) -> ChannelMap:
         refs[name] = ReferenceChannel(name, spec["column"], factor * float(spec.get("scale", 1.0)),
                                       None if limit is None else float(limit) * factor)
     ref_file = reference.get("file") if isinstance(reference, dict) else None
+    note = reference.get("note") if isinstance(reference, dict) else None
     return ChannelMap(path, log.get("time"), sources, inputs, imu, absent, gnss, ref_time, refs,
-                      None if ref_file is None else (path.parent / ref_file))
+                      None if ref_file is None else (path.parent / ref_file), note)
 
 
 def _sources(path: Path, table: dict) -> dict[str, Source]:

@@ -221,6 +221,8 @@ def _parser() -> argparse.ArgumentParser:
     p_replay.add_argument("--end", type=float, default=None, help="replay until this log time [s]")
     p_replay.add_argument("--check", action="store_true", help="check the map against the log; write nothing")
     p_replay.add_argument("--csv", action="store_true", help="write the estimates as CSV instead of Parquet")
+    p_replay.add_argument("--gnss", choices=("both", "with", "without"), default="both",
+                          help="a log with GNSS: replay without and with it (both, the default), or one")
     p_replay.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
     p_env = sub.add_parser("envelope", help="plant-only runs: achieved envelopes")
     p_env.add_argument("ids", nargs="*")
@@ -351,7 +353,7 @@ def _replay(args) -> int:
 
     check_fmu_folder(args.fmu_dir, [ESTIMATOR_FMU])
     return replay(args.log, args.channels, args.vehicle, args.fmu_dir / ESTIMATOR_FMU, args.out, args.reference,
-                  args.plots, args.start, args.end, args.check, args.csv)
+                  args.plots, args.start, args.end, args.check, args.csv, args.gnss)
 
 
 _COMMANDS = {"build": _build, "list": _list, "ssp-sources": _ssp_sources, "run": _run_rigs, "run-all": _run_rigs,

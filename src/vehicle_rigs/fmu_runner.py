@@ -124,6 +124,10 @@ class FmuInstance:
                 self.slave.setString([var.valueReference], [str(value)])
 
     def initialize(self, parameters: dict, start_time: float = 0.0) -> None:
+        """Set up, set ``parameters`` and initialise (an instance run before is reset first)."""
+        if self.initialized:
+            self.slave.reset()
+            self.initialized = False
         self.slave.setupExperiment(startTime=start_time)
         self.slave.enterInitializationMode()
         self.set(parameters)

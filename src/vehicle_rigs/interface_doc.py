@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from vehicle_common.units import unit_from_name
 from vehicle_estimator.estimator_parameters import EstimatorParameters
-from vehicle_estimator.interface import FROZEN_SHIFT, INPUTS, OUTPUTS
+from vehicle_estimator.interface import FROZEN_SHIFT, GNSS_FAULT_BIT, GNSS_INPUTS, INPUTS, OUTPUTS
 from vehicle_estimator.parameter_names import flat_parameter_groups, flat_parameters
 
 __all__ = ["interface_markdown", "parameter_rows"]
@@ -37,6 +37,12 @@ def interface_markdown() -> str:
     for s in INPUTS:
         lines.append(f"| `{s.name}` | {s.unit} | {s.display_unit or ''} | {s.fault_bit} / {s.fault_bit + FROZEN_SHIFT} "
                      f"| `guard_{s.limit}` | {s.description} |")
+    lines += ["", "### GNSS receiver (optional)", "",
+              f"`input_fault` bit {GNSS_FAULT_BIT}: the solution holds a value not finite or out of range (ignored). "
+              "`input_implausible` bit shown: that input frozen while the counter advances, or a jump.", "",
+              "| name | type | unit | display | implausible bit | description |", "|---|---|---|---|---|---|"]
+    for s in GNSS_INPUTS:
+        lines.append(f"| `{s.name}` | {s.type} | {s.unit} | {s.display_unit or ''} | {s.fault_bit} | {s.description} |")
     lines += ["", "## Outputs", "", "| name | type | unit | display | scored against | description |",
               "|---|---|---|---|---|---|"]
     for s in OUTPUTS:

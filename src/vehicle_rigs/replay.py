@@ -11,9 +11,16 @@
    sample would use a value the car had not measured yet, and a quantised CAN or GNSS value is a
    step by nature. A sample older than its source's ``gap_s`` is never bridged: the input is NaN
    there, which the estimator's guard flags (``input_fault``) and its fault layer substitutes.
+   A GNSS receiver's columns (the map's ``[gnss]``) feed the ``gnss_*`` inputs: every new sample
+   of its speed is a new solution (``gnss_solution_count`` counts them, and stops in a gap: an
+   outage), the values held between; a course in degrees or radians is wrapped to [0, 2π); an
+   altitude is differentiated into the vertical velocity over ``ALTITUDE_WINDOW_S`` (causally: it
+   lags half that, and the output says so).
 3. The estimator FMU is stepped through fmpy on those inputs, every output, σ and flag recorded
    and written to Parquet (or CSV), and, with a reference, scored: RMS error, bias and the
    calibration of σ (2σ coverage, σ over the RMS error) per reference channel, with PNG plots.
+   A log with GNSS is replayed twice, without and with it (``gnss``: "both", or "with" or
+   "without" alone), and both score tables are printed.
 
 Exit status: 0 done, 1 a reference channel's ``limit_rms`` missed, 2 bad input (one line naming the
 file, column or key; nothing written).
@@ -29,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_common.units import SAMPLE_TIME_S
-from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS
+from vehicle_estimator.interface import GNSS_INPUTS, INPUT_NAMES, OUTPUTS
 from vehicle_estimator.parameter_names import canonical_parameter_name
 from vehicle_estimator.sensor_set import AVAILABLE_SUFFIX
 
@@ -39,12 +46,18 @@ from .input_checks import InputError, check_writable_folder, known, read_toml
 from .log_channels import Channel, read_channels
 
 __all__ = ["ReplayInputs", "resample_held", "replay_inputs", "load_vehicle", "run_estimator", "score_reference",
-           "replay"]
+           "replay", "gnss_inputs", "ALTITUDE_WINDOW_S", "GNSS_RUNS"]
 
 ESTIMATOR_FMU = "IntegratedEstimatorFmu.fmu"
 # a converted channel whose |value| exceeds its input's measuring range this many times in more
 # than this share of its samples is in the wrong unit (degrees declared as radians, km/h as m/s)
 _IMPLAUSIBLE_FACTOR, _IMPLAUSIBLE_SHARE = 1.5, 0.01
+# an altitude becomes a vertical velocity over this window [s] (a receiver's altitude is noisy by
+# decimetres: differenced over one 0.1 s step it is metres per second)
+ALTITUDE_WINDOW_S = 1.0
+GNSS_RUNS = ("both", "with", "without")
+_GNSS_REALS = [s.name for s in GNSS_INPUTS if s.type == "Real"]
+_GNSS_COUNT = next(s.name for s in GNSS_INPUTS if s.type == "Integer")
 
 
 @dataclass
@@ -56,6 +69,9 @@ class ReplayInputs:
     values: np.ndarray  # (steps, 15)
     absent: tuple[str, ...]
     gnss: dict[str, np.ndarray]
+    # the receiver's inputs (``interface.GNSS_INPUTS``' order) on the grid, or None: the log has none
+    gnss_values: np.ndarray | None = None
+    gnss_notes: tuple[str, ...] = ()  # what replay made of the receiver's columns
 
 
 def resample_held(channel: Channel, offset_s: float, gap_s: float, grid: np.ndarray) -> np.ndarray:
@@ -117,7 +133,62 @@ def replay_inputs(log: Path, cmap: ChannelMap, dt: float = SAMPLE_TIME_S, start:
         source = cmap.sources[channel.source]
         gnss[name] = channel.factor * resample_held(channels[channel.column], source.time_offset_s, source.gap_s,
                                                     grid)
-    return ReplayInputs(grid, dt, values, cmap.absent, gnss)
+    gnss_values, notes = gnss_inputs(channels, cmap, grid) if cmap.feeds_gnss else (None, ())
+    return ReplayInputs(grid, dt, values, cmap.absent, gnss, gnss_values, notes)
+
+
+def gnss_inputs(channels: dict[str, Channel], cmap: ChannelMap, grid: np.ndarray) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The receiver's inputs on the grid (``GNSS_INPUTS``' order): each new sample of the speed
+    is a solution, counted; every value is held until the next (a gap is an outage: the counter
+    stops, nothing goes NaN); and what was made of the columns."""
+    speed_channel = cmap.gnss["speed"]
+    source = cmap.sources[speed_channel.source]
+    solutions = channels[speed_channel.column]
+    times = solutions.time_s + source.time_offset_s
+    index = np.searchsorted(times, grid, side="right") - 1  # the latest solution at or before each step
+    seen = index >= 0
+    at = np.clip(index, 0, None)
+    notes = []
+
+    def held(name: str) -> np.ndarray:
+        """The column of GNSS channel ``name`` at the speed's solution times, then on the grid."""
+        channel = cmap.gnss[name]
+        column = channels[channel.column]
+        own = cmap.sources[channel.source].time_offset_s
+        k = np.searchsorted(column.time_s + own, times + 1e-9, side="right") - 1
+        value = np.where(k >= 0, column.values[np.clip(k, 0, None)], 0.0) * channel.factor
+        return np.where(seen, value[at], 0.0)
+
+    out = np.zeros((len(grid), len(GNSS_INPUTS)))
+    names = [s.name.removeprefix("gnss_") for s in GNSS_INPUTS]
+    out[:, names.index("speed")] = np.where(seen, solutions.values[at] * speed_channel.factor, 0.0)
+    out[:, names.index("course")] = np.mod(held("course"), 2.0 * math.pi)
+    if "vertical_velocity" in cmap.gnss:
+        out[:, names.index("vertical_velocity")] = held("vertical_velocity")
+    elif "altitude" in cmap.gnss:
+        channel = cmap.gnss["altitude"]
+        column = channels[channel.column]
+        t = column.time_s + cmap.sources[channel.source].time_offset_s
+        altitude = column.values * channel.factor
+        back = np.searchsorted(t, t - ALTITUDE_WINDOW_S, side="right") - 1
+        back = np.clip(back, 0, None)
+        span = t - t[back]
+        rate = np.where(span > 0.5 * ALTITUDE_WINDOW_S, (altitude - altitude[back]) / np.maximum(span, 1e-9), 0.0)
+        k = np.searchsorted(t, times + 1e-9, side="right") - 1
+        vertical = np.where(k >= 0, rate[np.clip(k, 0, None)], 0.0)
+        out[:, names.index("vertical_velocity")] = np.where(seen, vertical[at], 0.0)
+        notes.append(f"vertical velocity: the GNSS altitude differentiated over {ALTITUDE_WINDOW_S:g} s "
+                     f"(it lags {ALTITUDE_WINDOW_S / 2:g} s)")
+    else:
+        notes.append("no vertical velocity or altitude: the GNSS does not see the grade")
+    for name in ("speed_accuracy", "heading", "heading_accuracy"):
+        if name in cmap.gnss:
+            out[:, names.index(name)] = held(name)
+    out[:, names.index("heading")] = np.mod(out[:, names.index("heading")], 2.0 * math.pi)
+    if "speed_accuracy" not in cmap.gnss:
+        notes.append("no speed accuracy in the log: gnss_speed_std_m_s is used")
+    out[:, names.index("solution_count")] = np.where(seen, index + 1, 0)
+    return out, tuple(notes)
 
 
 def _check_plausible(log: Path, cmap: ChannelMap, values: np.ndarray) -> None:
@@ -152,8 +223,10 @@ def load_vehicle(path: Path, fmu: FmuInstance) -> dict[str, float | int | bool |
     return data
 
 
-def run_estimator(fmu: FmuInstance, parameters: dict, inputs: ReplayInputs, progress: bool = True) -> dict:
-    """Step the estimator FMU on ``inputs``; every output (Real, Integer, Boolean) per step."""
+def run_estimator(fmu: FmuInstance, parameters: dict, inputs: ReplayInputs, progress: bool = True,
+                  use_gnss: bool = True) -> dict:
+    """Step the estimator FMU on ``inputs`` (with the receiver's, if it has them and ``use_gnss``);
+    every output (Real, Integer, Boolean) per step."""
     from tqdm import tqdm
 
     dt = inputs.dt
@@ -163,9 +236,17 @@ def run_estimator(fmu: FmuInstance, parameters: dict, inputs: ReplayInputs, prog
     in_vr = fmu.vr(list(INPUT_NAMES))
     rows: dict[str, list] = {kind: [] for kind in names}
     slave = fmu.slave
+    gnss = inputs.gnss_values if use_gnss else None
+    if gnss is not None:
+        count_column = [s.name for s in GNSS_INPUTS].index(_GNSS_COUNT)
+        real_columns = [i for i, s in enumerate(GNSS_INPUTS) if s.type == "Real"]
+        gnss_vr, count_vr = fmu.vr(_GNSS_REALS), fmu.vr([_GNSS_COUNT])
     for k in tqdm(range(len(inputs.time_s)), desc="replay", unit="step", disable=None if progress else True,
                   mininterval=1.0, leave=False):
         slave.setReal(in_vr, [float(v) for v in inputs.values[k]])
+        if gnss is not None:
+            slave.setReal(gnss_vr, [float(gnss[k, i]) for i in real_columns])
+            slave.setInteger(count_vr, [int(gnss[k, count_column])])
         slave.doStep(float(inputs.time_s[k]), dt)
         rows["Real"].append(slave.getReal(vrs["Real"]))
         rows["Integer"].append(slave.getInteger(vrs["Integer"]))
@@ -213,8 +294,8 @@ def score_reference(estimates: dict, reference: dict[str, Channel], cmap: Channe
     return scores
 
 
-def format_scores(log: Path, scores: list[dict]) -> str:
-    lines = [f"{log.name}: estimates against the reference",
+def format_scores(log: Path, scores: list[dict], title: str = "") -> str:
+    lines = [f"{log.name}: estimates against the reference{title}",
              f"  {'channel':<11} {'samples':>7} {'RMS':>9} {'bias':>9} {'max':>9} {'2σ cover':>8} {'σ/RMS':>6}"
              f" {'limit':>8}  unit"]
     for s in scores:
@@ -272,8 +353,10 @@ def plot_scores(estimates: dict, reference: dict[str, Channel], cmap: ChannelMap
 
 def replay(log: Path, channels: Path, vehicle: Path, fmu_path: Path, out: Path | None = None,
            reference: Path | None = None, plots: bool = False, start: float | None = None, end: float | None = None,
-           check: bool = False, csv: bool = False) -> int:
+           check: bool = False, csv: bool = False, gnss: str = "both") -> int:
     """The command (module docstring); returns the exit status."""
+    if gnss not in GNSS_RUNS:
+        raise InputError(f"--gnss {gnss!r}: one of {', '.join(GNSS_RUNS)}")
     log, cmap = Path(log), load_channel_map(Path(channels))
     ref_file = Path(reference) if reference is not None else (cmap.reference_file or log)
     fmu = FmuInstance(Path(fmu_path), "replay")
@@ -299,22 +382,38 @@ def replay(log: Path, channels: Path, vehicle: Path, fmu_path: Path, out: Path |
             raise InputError(f"{vehicle}: {', '.join(f'{a}{AVAILABLE_SUFFIX}' for a in claimed)} = true, but "
                              f"{channels} lists {'it' if len(claimed) == 1 else 'them'} in absent")
         parameters = {**parameters, **{f"{a}{AVAILABLE_SUFFIX}": False for a in inputs.absent}}
-        try:
-            estimates = run_estimator(fmu, parameters, inputs)
-        except ValueError as error:  # the FMU refused a data-sheet value at initialisation, naming it
-            raise InputError(f"{vehicle}: {str(error).splitlines()[0]}") from None
+        # the runs: with and without the receiver where the log has one (the last is the one judged)
+        runs = [False, True] if gnss == "both" else [gnss == "with"]
+        if inputs.gnss_values is None:
+            runs = [False]
+        for note in inputs.gnss_notes:
+            print(f"GNSS: {note}")
+        results = {}
+        for use in runs:
+            try:
+                results[use] = run_estimator(fmu, parameters, inputs, use_gnss=use)
+            except ValueError as error:  # the FMU refused a data-sheet value at initialisation, naming it
+                raise InputError(f"{vehicle}: {str(error).splitlines()[0]}") from None
     finally:
         fmu.close()
     folder.mkdir(parents=True, exist_ok=True)
-    written = write_estimates(estimates, inputs.gnss, folder / ("estimates.csv" if csv else "estimates.parquet"), csv)
-    print(f"{log}: {len(inputs.time_s)} steps replayed -> {written}")
+    suffix = ".csv" if csv else ".parquet"
+    for use, estimates in results.items():
+        name = "estimates" if use or len(results) == 1 else "estimates_without_gnss"
+        written = write_estimates(estimates, inputs.gnss, folder / f"{name}{suffix}", csv)
+        print(f"{log}: {len(inputs.time_s)} steps replayed{' with GNSS' if use else ''} -> {written}")
     if not cmap.reference:
         return 0
-    scores = score_reference(estimates, ref, cmap)
-    print(format_scores(log, scores))
-    (folder / "scores.json").write_text(json.dumps(scores, indent=1))
+    all_scores = {}
+    for use, estimates in results.items():
+        scores = all_scores["with_gnss" if use else "without_gnss"] = score_reference(estimates, ref, cmap)
+        title = "" if inputs.gnss_values is None else (", with GNSS" if use else ", without GNSS")
+        print(format_scores(log, scores, title))
+    if cmap.reference_note:
+        print(f"  reference: {cmap.reference_note}")
+    (folder / "scores.json").write_text(json.dumps(all_scores if len(all_scores) > 1 else scores, indent=1))
     if plots:
-        for path in plot_scores(estimates, ref, cmap, folder):
+        for path in plot_scores(results[runs[-1]], ref, cmap, folder):
             print(f"  plot {path}")
     return 0 if all(s["passed"] for s in scores) else 1
 

@@ -10,6 +10,7 @@
  *   getr VR... | geti VR... | getb VR... | gets VR...        print values (%.17g)
  *   dostep T H
  *   run N H NIN VR... NOUT VR...   then N lines of NIN inputs: set, step, print NOUT outputs per step
+ *   runi N H NIN VR... NINT VR... NOUT VR...   likewise with NINT Integer inputs after the Reals
  *   savestate | restorestate | serialize | deserialize       FMU state (one slot, one byte buffer)
  *   null_vr_get | null_value_set | garbage_component | garbage_state | huge_nvr   hostile calls
  *   unsupported                                              directional derivative etc.
@@ -142,20 +143,26 @@ int main(int argc, char **argv) {
         } else if (!strcmp(command, "dostep")) {
             double t = strtod(rest, &rest), h = strtod(rest, NULL);
             s = do_step(c, t, h, 1);
-        } else if (!strcmp(command, "run")) {
+        } else if (!strcmp(command, "run") || !strcmp(command, "runi")) {
+            /* runi: after the Real inputs, NINT Integer inputs (a GNSS solution counter, say) */
             int steps = (int)strtol(rest, &rest, 10);
             double h = strtod(rest, &rest);
             int nin = (int)strtol(rest, &rest, 10);
-            fmi2ValueReference in[64], out[256];
+            fmi2ValueReference in[64], in_int[16], out[256];
             for (int i = 0; i < nin; i++) in[i] = (fmi2ValueReference)strtoul(rest, &rest, 10);
+            int nint = command[3] == 'i' ? (int)strtol(rest, &rest, 10) : 0;
+            for (int i = 0; i < nint; i++) in_int[i] = (fmi2ValueReference)strtoul(rest, &rest, 10);
             int nout = (int)strtol(rest, &rest, 10);
             for (int i = 0; i < nout; i++) out[i] = (fmi2ValueReference)strtoul(rest, &rest, 10);
             double x[64], y[256], t = 0.0;
+            fmi2Integer xi[16];
             for (int k = 0; k < steps && s <= fmi2Warning; k++) {
                 if (!fgets(line, sizeof line, stdin)) break;
                 char *p = line;
                 for (int i = 0; i < nin; i++) x[i] = strtod(p, &p);
+                for (int i = 0; i < nint; i++) xi[i] = (fmi2Integer)strtol(p, &p, 10);
                 s = set_real(c, in, (size_t)nin, x);
+                if (s <= fmi2Warning && nint > 0) s = set_int(c, in_int, (size_t)nint, xi);
                 if (s <= fmi2Warning) s = do_step(c, t, h, 1);
                 if (s <= fmi2Warning) s = get_real(c, out, (size_t)nout, y);
                 printf("y");

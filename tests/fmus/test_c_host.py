@@ -134,6 +134,46 @@ def test_estimator_runs_in_a_c_host_as_in_fmpy(fmu_dir, c_host, tmp_path, m3_inp
     assert in_c[-1, outputs.index("vx")] > 10.0  # and it estimated something: M3 runs at ~15 m/s
 
 
+def test_the_estimator_takes_a_gnss_receiver_in_a_c_host_as_in_fmpy(fmu_dir, c_host, tmp_path):
+    """The receiver's inputs, the solution counter an Integer, through the C host: the same outputs
+    as fmpy's, and the receiver in use (the rolling radius learnt from the speed over ground)."""
+    from vehicle_estimator.interface import GNSS_INPUTS
+    from vehicle_plant.gnss import GnssParameters
+
+    m = replace(MANEUVERS["M1"], duration_s=8.0, gnss=GnssParameters(enabled=True, rate_hz=10.0, latency_s=0.1))
+    r = run_maneuver(m)
+    reals = list(INPUT_NAMES) + [s.name for s in GNSS_INPUTS if s.type == "Real"]
+    count = next(s.name for s in GNSS_INPUTS if s.type == "Integer")
+    rows = np.column_stack([r[f"meas_{n}"] for n in reals] + [r[f"meas_{count}"]])
+    fmu = extract(fmu_dir, "IntegratedEstimatorFmu", tmp_path)
+    outputs = ["vx", "vx_std", "rolling_radius", "rolling_radius_std", "road_grade"]
+    script = run_script(fmu, {"gnss_latency_s": 0.1}, reals, outputs, rows[:, :-1], 0.005)
+    lines = script.splitlines()
+    run = next(i for i, line in enumerate(lines) if line.startswith("run "))
+    head = lines[run].split()
+    nin = int(head[3])
+    lines[run] = " ".join(["runi", *head[1:4 + nin], "1", str(fmu.vr(count)), *head[4 + nin:]])
+    for k in range(len(rows)):
+        lines[run + 1 + k] += f" {int(rows[k, -1])}"
+    done = fmu.run(c_host, "\n".join(lines) + "\n")
+    assert done.returncode == 0, done.stderr[-3000:]
+    in_c = outputs_of(done.stdout)
+    python = FmuInstance(fmu_dir / "IntegratedEstimatorFmu.fmu", "python_gnss")
+    try:
+        python.initialize({"gnss_latency_s": 0.1})
+        real_vr, count_vr, out_vr = python.vr(reals), python.vr([count]), python.vr(outputs)
+        in_python = []
+        for k, row in enumerate(rows):
+            python.slave.setReal(real_vr, [float(x) for x in row[:-1]])
+            python.slave.setInteger(count_vr, [int(row[-1])])
+            python.slave.doStep(k * 0.005, 0.005)
+            in_python.append(python.slave.getReal(out_vr))
+    finally:
+        python.close()
+    assert np.array_equal(in_c, np.array(in_python))
+    assert in_c[-1, outputs.index("rolling_radius_std")] < in_c[0, outputs.index("rolling_radius_std")]
+
+
 def recorded_commands(m, dt: float = 0.005) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """The driver's commands of maneuver ``m`` (DRIVER_COMMANDS order) and the library's run."""
     from vehicle_plant.driver import ManeuverDriver

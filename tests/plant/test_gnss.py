@@ -37,6 +37,9 @@ def test_the_vertical_velocity_is_the_climb_along_the_grade():
     out = _drive(QUIET, 0.2, grade=0.1)[-1]
     assert out["gnss_vertical_velocity"] == pytest.approx(20.0 * math.sin(0.1))
     assert _drive(QUIET, 0.2, vx=-3.0, grade=0.1)[-1]["gnss_vertical_velocity"] < 0.0  # reversing downhill
+    # the speed over ground is horizontal: a car climbing at 20 m/s moves 20 cos γ over the map
+    assert out["gnss_speed"] == pytest.approx(20.0 * math.cos(0.1))
+    assert math.hypot(out["gnss_speed"], out["gnss_vertical_velocity"]) == pytest.approx(20.0)
 
 
 def test_an_antenna_ahead_of_the_cog_sees_the_yaw_rate():

@@ -121,9 +121,57 @@ def test_the_example_replays_and_scores_against_its_reference(fmu_dir, tmp_path)
     assert (out / "vx.png").is_file() and (out / "road_grade.png").is_file() and (out / "scores.json").is_file()
     # no torques: the mass stays the vehicle file's; the grade's σ owns the phone's unknown mounting
     assert (table.column("mass").to_numpy() == 1660.0).all() and not table.column("mass_converged").to_numpy().any()
+    # the log has a GNSS: replayed without and with it, both tables printed, the reference's note beside
+    assert "without GNSS" in done.stdout and "with GNSS" in done.stdout and "not independent" in done.stdout
+    assert "altitude differentiated" in done.stdout
+    assert (out / "estimates_without_gnss.parquet").is_file()
     scores = json.loads((out / "scores.json").read_text())
-    coverage = {c["channel"]: c["coverage_2sigma"] for c in scores}
-    assert coverage["road_grade"] >= 0.9 and coverage["vx"] >= 0.9, coverage
+    for run in ("without_gnss", "with_gnss"):
+        coverage = {c["channel"]: c["coverage_2sigma"] for c in scores[run]}
+        assert coverage["road_grade"] >= 0.9 and coverage["vx"] >= 0.9, (run, coverage)
+    rms = {run: {c["channel"]: c["rms"] for c in scores[run]} for run in scores}
+    # the receiver's speed over ground gives the rolling radius: v_x's bias goes
+    assert rms["with_gnss"]["vx"] < 0.5 * rms["without_gnss"]["vx"]
+    assert rms["with_gnss"]["road_grade"] < rms["without_gnss"]["road_grade"]
+    assert table.column("gnss_in_use").to_numpy().mean() > 0.9
+
+
+def test_a_log_s_gnss_columns_become_the_receiver_s_inputs(tmp_path):
+    """Each new speed sample is a solution (counted; the counter stops in a gap), every value held
+    between, the course in degrees wrapped to [0, 2π), the altitude differentiated over a second."""
+    from vehicle_estimator.interface import GNSS_INPUT_NAMES
+    from vehicle_rigs.replay import ALTITUDE_WINDOW_S, gnss_inputs
+
+    fix = np.concatenate([np.arange(0.0, 5.0, 0.1), np.arange(8.0, 10.0, 0.1)])  # a 3 s outage
+    channels = {"v": Channel("v", fix, 20.0 + 0.0 * fix), "c": Channel("c", fix, np.full(len(fix), 361.0)),
+                "h": Channel("h", fix, 100.0 + 0.5 * fix)}  # climbing at 0.5 m/s
+    path = tmp_path / "map.toml"
+    path.write_text('absent = ["ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate", "omega_fl", "omega_fr", '
+                    '"omega_rl", "omega_rr", "torque_fl", "torque_fr", "torque_rl", "torque_rr", '
+                    '"steering_wheel_angle"]\n[gnss]\nspeed = { column = "v", unit = "m/s" }\n'
+                    'course = { column = "c", unit = "deg" }\naltitude = { column = "h", unit = "m" }\n')
+    cmap = load_channel_map(path)
+    grid = np.arange(-0.1, 10.0, 0.005)
+    values, notes = gnss_inputs(channels, cmap, grid)
+    column = {name: values[:, i] for i, name in enumerate(GNSS_INPUT_NAMES)}
+    count = column["gnss_solution_count"]
+    assert count[0] == 0 and count[-1] == len(fix)
+    outage = (grid > 5.0) & (grid < 8.0)
+    assert np.all(count[outage] == 50) and np.all(column["gnss_speed"][outage] == 20.0)  # held, not NaN
+    assert np.allclose(column["gnss_course"][count > 0], math.radians(1.0))
+    late = (grid > 2.0) & (grid < 4.9)
+    assert np.allclose(column["gnss_vertical_velocity"][late], 0.5)
+    assert any("differentiated" in n and f"{ALTITUDE_WINDOW_S:g} s" in n for n in notes)
+    assert np.all(column["gnss_speed_accuracy"] == 0.0) and np.all(column["gnss_heading_accuracy"] == 0.0)
+
+
+def test_a_gnss_channel_the_map_does_not_know_is_refused(tmp_path):
+    path = tmp_path / "map.toml"
+    path.write_text('absent = ["ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate", "omega_fl", "omega_fr", '
+                    '"omega_rl", "omega_rr", "torque_fl", "torque_fr", "torque_rl", "torque_rr", '
+                    '"steering_wheel_angle"]\n[gnss]\nlatitude = { column = "lat", unit = "deg" }\n')
+    with pytest.raises(InputError, match="latitude"):
+        load_channel_map(path)
 
 
 def test_a_vehicle_file_claiming_an_input_the_log_lacks_is_refused(fmu_dir, tmp_path):
@@ -197,8 +245,17 @@ def test_replay_adds_no_arithmetic_of_its_own_to_the_inputs(fmu_dir, tmp_path):
         slave.setReal([vr[name]], [float(value)])
     slave.exitInitializationMode()
     direct = []
+    from vehicle_estimator.interface import GNSS_INPUTS
+
+    gnss = inputs.gnss_values  # the log's receiver, as replay resampled it
+    assert gnss is not None
     for k, row in enumerate(inputs.values):
         slave.setReal([vr[n] for n in INPUT_NAMES], [float(v) for v in row])
+        for j, s in enumerate(GNSS_INPUTS):
+            if s.type == "Integer":
+                slave.setInteger([vr[s.name]], [int(gnss[k, j])])
+            else:
+                slave.setReal([vr[s.name]], [float(gnss[k, j])])
         slave.doStep(float(inputs.time_s[k]), 0.005)
         direct.append(slave.getReal([vr["vx"], vr["vy"], vr["road_grade"], vr["fz_fl_std"]]))
     slave.terminate()
