@@ -8,7 +8,10 @@ timed alternately, each in a fresh process (``--rounds`` each), so that both see
 state; the ratio of the medians is what to compare (absolute figures differ by 2× between
 machines, the ratio of interleaved runs does not).
 
-    python benchmarks/bench_fmu_step.py --against 5bf3e23 [--seconds 30] [--rounds 5]
+    python benchmarks/bench_fmu_step.py --against 5bf3e23 [--seconds 30] [--rounds 5] [--gnss]
+
+``--gnss``: the rig with a 10 Hz GNSS receiver, its seven inputs set too (``fmi2SetInteger`` for the
+solution counter) in an FMU that has them; one without them gets the 15 sensor inputs only.
 
 Not a test: prints the median and p99 per round, the median of the rounds' medians per tree, and
 their ratio.
@@ -30,15 +33,31 @@ REPO = Path(__file__).resolve().parents[1]
 STEP_S = 0.005  # the rigs' communication step: one estimator sample per doStep
 
 
-def _samples(seconds: float) -> list[list[float]]:
-    """``seconds`` of rig M3's sensor signals (repeated), the estimator's inputs in interface order."""
-    from vehicle_estimator.interface import INPUT_NAMES
+def _samples(seconds: float, gnss: bool = False) -> list[list[float]]:
+    """``seconds`` of rig M3's sensor signals (repeated), the estimator's inputs in interface order,
+    and with ``gnss`` a 10 Hz receiver's seven after them (its counter going on across repeats)."""
+    from dataclasses import replace
+
+    from vehicle_estimator.interface import GNSS_INPUT_NAMES, INPUT_NAMES
+    from vehicle_plant.gnss import GnssParameters
     from vehicle_plant.maneuvers import MANEUVERS
     from vehicle_plant.simulation import run_maneuver
 
-    r = run_maneuver(MANEUVERS["M3"], STEP_S)
-    base = [[float(r[f"meas_{n}"][k]) for n in INPUT_NAMES] for k in range(len(r["time"]))]
-    return [base[k % len(base)] for k in range(int(round(seconds / STEP_S)))]
+    m = MANEUVERS["M3"]
+    if gnss:
+        m = replace(m, gnss=GnssParameters(enabled=True, rate_hz=10.0, latency_s=0.1))
+    names = INPUT_NAMES + (GNSS_INPUT_NAMES if gnss else ())
+    r = run_maneuver(m, STEP_S)
+    base = [[float(r[f"meas_{n}"][k]) for n in names] for k in range(len(r["time"]))]
+    count = names.index("gnss_solution_count") if gnss else None
+    last = base[-1][count] if count is not None else 0.0
+    rows = []
+    for k in range(int(round(seconds / STEP_S))):
+        row = list(base[k % len(base)])
+        if count is not None:
+            row[count] += (k // len(base)) * last
+        rows.append(row)
+    return rows
 
 
 def time_fmu(fmu: str, samples: list[list[float]]) -> list[float]:
@@ -48,9 +67,18 @@ def time_fmu(fmu: str, samples: list[list[float]]) -> list[float]:
 
     md = read_model_description(fmu)
     variables = {v.name: v for v in md.modelVariables}
-    inputs = [v.valueReference for v in md.modelVariables if v.causality == "input"]
+    sensor_names = ("ax", "ay", "az", "roll_rate", "pitch_rate", "yaw_rate", "omega_fl", "omega_fr", "omega_rl",
+                    "omega_rr", "torque_fl", "torque_fr", "torque_rl", "torque_rr", "steering_wheel_angle")
+    gnss_names = ("gnss_speed", "gnss_course", "gnss_vertical_velocity", "gnss_speed_accuracy",
+                  "gnss_solution_count", "gnss_heading", "gnss_heading_accuracy")
+    with_gnss = len(samples[0]) > len(sensor_names) and "gnss_speed" in variables
+    reals = [i for i, n in enumerate(sensor_names + gnss_names) if n != "gnss_solution_count"
+             and (i < len(sensor_names) or with_gnss)]
+    inputs = [variables[(sensor_names + gnss_names)[i]].valueReference for i in reals]
+    count = len(sensor_names) + gnss_names.index("gnss_solution_count")
+    count_vr = [variables["gnss_solution_count"].valueReference] if with_gnss else None
     outputs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
-    assert len(inputs) == 15 and "vx" in variables
+    assert "vx" in variables
     slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier=md.coSimulation.modelIdentifier,
                       instanceName="bench")
     slave.instantiate()
@@ -58,10 +86,13 @@ def time_fmu(fmu: str, samples: list[list[float]]) -> list[float]:
     slave.enterInitializationMode()
     slave.exitInitializationMode()
     clock, times = time.perf_counter_ns, []
-    set_real, do_step, get_real = slave.setReal, slave.doStep, slave.getReal
-    for k, row in enumerate(samples):
+    set_real, set_integer, do_step, get_real = slave.setReal, slave.setInteger, slave.doStep, slave.getReal
+    for k, sample in enumerate(samples):
+        row = [sample[i] for i in reals]
         t0 = clock()
         set_real(inputs, row)
+        if count_vr is not None:
+            set_integer(count_vr, [int(sample[count])])
         do_step(k * STEP_S, STEP_S)
         get_real(outputs)
         times.append((clock() - t0) / 1000.0)
@@ -97,8 +128,9 @@ def main() -> int:
     parser.add_argument("--against", required=True, metavar="REF", help="the commit to compare with")
     parser.add_argument("--seconds", type=float, default=30.0, help="sensor data per round [s]")
     parser.add_argument("--rounds", type=int, default=5, help="alternating timed runs of each FMU")
+    parser.add_argument("--gnss", action="store_true", help="with a 10 Hz GNSS receiver's inputs")
     args = parser.parse_args()
-    samples = _samples(args.seconds)
+    samples = _samples(args.seconds, args.gnss)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         samples_file = work / "samples.json"
@@ -109,7 +141,8 @@ def main() -> int:
         try:
             fmus = {"this tree": build_estimator_fmu(REPO / "src", work / "ours"),
                     args.against: build_estimator_fmu(worktree / "src", work / "theirs")}
-            print(f"estimator FMU, set 15 inputs + doStep + get every Real output, {len(samples)} steps of "
+            what = "15 inputs (and the GNSS's 7 where the FMU has them)" if args.gnss else "15 inputs"
+            print(f"estimator FMU, set {what} + doStep + get every Real output, {len(samples)} steps of "
                   f"{STEP_S * 1e3:g} ms of rig M3 per round, through fmpy")
             medians: dict[str, list[float]] = {label: [] for label in fmus}
             for _ in range(args.rounds):

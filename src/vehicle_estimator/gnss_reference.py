@@ -140,7 +140,7 @@ class GnssReferenceGains:
     course_min_speed_m_s: float = 3.0  # below it the course is not used
     # below it the vertical velocity is not used: σ_vz / V is then degrees per solution, far worse
     # than the IMU path's grade
-    flight_path_min_speed_m_s: float = 15.0
+    flight_path_min_speed_m_s: float = 18.0
     innovation_gate: float = 5.0  # an innovation beyond this many σ is a jump, not data
     # beyond this many σ (and within the gate) a value counts for less: its variance grows with
     # its normalised innovation d as d / robust_sigmas (Huber's weight)
@@ -368,6 +368,7 @@ class GnssReference:
         if self.active and self._unpredicted_s >= PREDICT_EVERY_S:
             self._sigma_from(vx, sigma)
             self._predict(self._unpredicted_s)
+            self._unpredicted_s = 0.0
             self._cache()
         if not math.isfinite(count) or count <= 0.0:
             self.invalid = not math.isfinite(count) or count < 0.0
