@@ -5,6 +5,7 @@ mixed drive (M11), the bank RMS (which a single antenna cannot improve) and the 
 v_x, v_y and the grade; then the same per receiver rate.
 
     python benchmarks/gnss_targets.py gnss [--set validation] [--fmu-dir plant_fmus]
+    python benchmarks/gnss_targets.py gnss_faults    # a fault campaign: its summary per receiver
 
 Only the campaign's runs with the FMUs of ``--fmu-dir`` are read; one missing or failed is an
 error naming it.
@@ -62,6 +63,15 @@ def main() -> int:
     args = parser.parse_args()
     folder, rows = rows_of(args.campaign, args.set, args.fmu_dir)
     print(f"{folder}: {len(rows)} runs")
+    if any(r.get("faults") for r in rows):  # a fault campaign: its summary per receiver
+        from vehicle_rigs.fault_injection import summarize_faults
+
+        for receiver in ("none", "drawn"):
+            group = [r for r in rows if r.get("gnss") == receiver]
+            print(f"\n=== {receiver} (worlds {'with their receiver' if receiver == 'drawn' else 'without one'}): "
+                  f"{len(group)} runs")
+            print(summarize_faults(group))
+        return 0
     pairs: dict[tuple, dict[str, dict]] = defaultdict(dict)
     for r in rows:
         pairs[(r["rig"], r["world_seed"])][r["gnss"]] = r

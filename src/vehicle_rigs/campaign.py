@@ -102,6 +102,7 @@ _CAMPAIGN_KEYS = ("name", "set", "report_seed")
 _GRID_KEYS = ("rigs", "vehicles", "tire_families", "worlds", "catalogue", "duration_s", "estimator", "sensor_sets",
               "mountings", "gnss")
 _FAULT_KEYS = ("rigs", "vehicles", "channels", "kinds", "start_s", "duration_s", "noise_seed", "run_s", "double",
+               "gnss",
                "double_kinds", "worlds", "catalogue")
 _TABLE_KEYS = ("table", "title", "rig", "payload", "data_sheet", "vary", "cases", "offsets", "factors", "estimator",
                "rows", "window_s", "case_labels", "note")
@@ -314,15 +315,19 @@ def _fault_runs(table: dict, chosen, path: Path) -> list[RunSpec]:
     double_kinds = table.get("double_kinds", ["nan", "stuck", "bias"])
     faulted += [tuple((channel, kind, start, duration, None) for channel in pair)
                 for pair in table.get("double", []) for kind in double_kinds]
+    receivers = table.get("gnss", [None])  # each world without and with its GNSS receiver, if named
+    if receivers != [None]:
+        _list_of(f"{path} [faults] gnss", receivers, "GNSS receiver", GNSS_RECEIVERS)
     runs = []
     for rig in rigs:
         for vehicle in vehicles:
-            if table.get("catalogue", True):
-                runs += [RunSpec(rig, noise_seed=seed, vehicle=vehicle, duration_s=run_s, faults=faults)
-                         for faults in [None, *faulted]]
-            for world in chosen.world_seeds[:worlds]:
-                runs += [RunSpec(rig, world_seed=world, vehicle=vehicle, duration_s=run_s, faults=faults)
-                         for faults in [None, *faulted]]
+            for gnss in receivers:
+                if table.get("catalogue", True):
+                    runs += [RunSpec(rig, noise_seed=seed, vehicle=vehicle, duration_s=run_s, faults=faults, gnss=gnss)
+                             for faults in [None, *faulted]]
+                for world in chosen.world_seeds[:worlds]:
+                    runs += [RunSpec(rig, world_seed=world, vehicle=vehicle, duration_s=run_s, faults=faults,
+                                     gnss=gnss) for faults in [None, *faulted]]
     return runs
 
 
