@@ -63,26 +63,10 @@ class VehiclePlant(Slave):
                    "'s:v, ...'; empty: as road_mu_profile", "parameter")
         self.real("initial_speed_m_s", 0.0, "m/s", "initial forward speed", "parameter")
         self.real("max_substep_s", 2.5e-3, "s", "largest RK4 sub-step inside a communication step", "parameter")
-        for f in fields(SensorParameters):
-            name = f"sensor_{f.name}"
-            text = f"sensor model: {f.name.replace('_', ' ')}"
-            if f.type in ("bool", bool):
-                self.other(Boolean, name, f.default, text, "parameter")
-            elif f.type in ("int", int):
-                self.other(Integer, name, f.default, text, "parameter")
-            else:
-                self.real(name, f.default, unit_from_name(f.name), text, "parameter")
-        for f in fields(GnssParameters):  # the GNSS receiver (vehicle_plant.gnss)
-            name = f"gnss_{f.name}"
-            text = f"GNSS receiver: {f.name.replace('_', ' ')}"
-            if f.name == "outages":
-                self.other(String, name, "", "GNSS outages 'start:duration, ...' [s]", "parameter")
-            elif f.type in ("bool", bool):
-                self.other(Boolean, name, f.default, text, "parameter")
-            elif f.type in ("int", int):
-                self.other(Integer, name, f.default, text, "parameter")
-            else:
-                self.real(name, f.default, unit_from_name(f.name), text, "parameter")
+        self._parameters_of(SensorParameters, "sensor", "sensor model")
+        # the GNSS receiver (vehicle_plant.gnss); its outages as text
+        self.other(String, "gnss_outages", "", "GNSS outages 'start:duration, ...' [s]", "parameter")
+        self._parameters_of(GnssParameters, "gnss", "GNSS receiver", skip=("outages",))
         # Inputs, measurements and truth: the interface tables (vehicle_plant.interface).
         for c in DRIVER_COMMANDS:
             self.real(c.name, 0.0, c.unit, c.description, "input")
@@ -104,6 +88,19 @@ class VehiclePlant(Slave):
         self.sensors: SensorModel | None = None
         self.receiver: GnssReceiver | None = None
         self.time = 0.0
+
+    def _parameters_of(self, cls, prefix: str, label: str, skip: tuple[str, ...] = ()) -> None:
+        """A parameter ``<prefix>_<field>`` per field of the dataclass ``cls``, of its type."""
+        for f in fields(cls):
+            if f.name in skip:
+                continue
+            name, text = f"{prefix}_{f.name}", f"{label}: {f.name.replace('_', ' ')}"
+            if f.type in ("bool", bool):
+                self.other(Boolean, name, f.default, text, "parameter")
+            elif f.type in ("int", int):
+                self.other(Integer, name, f.default, text, "parameter")
+            else:
+                self.real(name, f.default, unit_from_name(f.name), text, "parameter")
 
     def initialize(self) -> None:
         v = self.values
