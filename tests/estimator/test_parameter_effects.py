@@ -6,7 +6,9 @@ The recordings are plant runs (library, seed 1): M3 with a NaN burst on every IM
 one wheel speed (so the substitutes and the recovery gains act), M2 with frozen, biased, noisy and
 stale sensors (the plausibility tests), then M1 (the mass identification
 converges and stops), M7 (ice: spinning wheels), M9 (a ramp), M8 (a bank), M1 with a 5 s stop
-(the mass identification re-opens) and M12 (a load changed at a stop: the body's static trim). Each parameter is
+(the mass identification re-opens) and M12 (a load changed at a stop: the body's static trim); the
+``gnss_*`` parameters act on M11's first 100 s with a 10 Hz receiver (its multipath, an outage, a
+frozen and an invalid solution) and are tried on that recording only. Each parameter is
 tried with a few values inside its range (×1.5, ÷1.5, ×10, ÷10, its bounds) until one moves an
 output; the run stops at the first step that differs. Some parameters act only in a configuration
 that is not the default; ``CONTEXT`` names it and why. ``INERT`` lists the parameters that cannot
@@ -21,7 +23,7 @@ import numpy as np
 import pytest
 
 from vehicle_estimator import EstimatorParameters, IntegratedEstimator, SensorSample
-from vehicle_estimator.interface import INPUT_NAMES
+from vehicle_estimator.interface import GNSS_INPUT_NAMES, INPUT_NAMES
 from vehicle_estimator.parameter_names import flat_parameter_groups, flat_parameters, parameters_from_flat
 from vehicle_plant.maneuvers import MANEUVERS
 from vehicle_plant.simulation import run_maneuver
@@ -139,11 +141,37 @@ def _long_stop() -> np.ndarray:
     return np.column_stack([r[f"meas_{n}"] for n in INPUT_NAMES])
 
 
+def _with_receiver() -> np.ndarray:
+    """M11's first 100 s (city stop-and-go, then 80 km/h curves) with a 10 Hz receiver that has
+    multipath, a 5 s outage, reports no accuracy, and delivers a frozen and an invalid solution."""
+    from dataclasses import replace
+
+    from vehicle_plant.gnss import GnssParameters
+
+    gnss = GnssParameters(enabled=True, rate_hz=10.0, latency_s=0.1, horizontal_velocity_std_m_s=0.05,
+                          velocity_error_correlation_s=1.0, reports_accuracy=False, antenna_position_x_m=0.5,
+                          antenna_position_z_m=0.8, multipath_rate_per_s=0.05, multipath_jump_m_s=1.5,
+                          outages=((70.0, 5.0),), initial_course_rad=1.0)
+    r = run_maneuver(replace(MANEUVERS["M11"], duration_s=100.0, gnss=gnss), DT)
+    x = np.column_stack([r[f"meas_{n}"] for n in INPUT_NAMES + GNSS_INPUT_NAMES])
+    speed, count = (len(INPUT_NAMES) + GNSS_INPUT_NAMES.index(n) for n in ("gnss_speed", "gnss_solution_count"))
+    t = r["time"]
+    frozen = (t >= 40.0) & (t < 42.0)  # the counter goes on, the values do not
+    first = int(np.argmax(frozen))
+    x[frozen, len(INPUT_NAMES):count] = x[first, len(INPUT_NAMES):count]
+    x[frozen, count + 1:] = x[first, count + 1:]
+    x[(t >= 55.0) & (t < 55.3), speed] = math.nan
+    return x
+
+
 @pytest.fixture(scope="module")
 def recordings() -> list[list[SensorSample]]:
     arrays = ([_hostile_m3(), _faulty_m2()] + [_recording(m) for m in ("M1", "M7", "M9", "M8")] + [_long_stop()]
-              + [_recording("M12")])
+              + [_recording("M12"), _with_receiver()])
     return [[SensorSample.from_list(list(map(float, row))) for row in a] for a in arrays]
+
+
+GNSS_RECORDING = 8  # the index of ``_with_receiver``'s among the recordings
 
 
 def _run(values: dict, samples: list[SensorSample], reference: list[dict] | None = None) -> list[dict] | bool:
@@ -196,6 +224,8 @@ def test_parameter_moves_an_output(name, recordings, baselines):
     context = CONTEXT.get(name, {})
     tried = []
     for index, samples in enumerate(recordings):
+        if (index == GNSS_RECORDING) != name.startswith("gnss_"):
+            continue  # the receiver's parameters act on its recording only; the others do not need it
         reference = baselines(index, context)
         for candidate in _candidates(name, DEFAULTS[name]):
             values = {**DEFAULTS, **context, name: candidate}
