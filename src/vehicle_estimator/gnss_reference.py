@@ -261,9 +261,6 @@ class GnssReference:
         self._suspect_until = -math.inf  # a multipath episode: no solution used until then [s]
         self._turned_rad = 0.0  # the integrated yaw rate over that time [rad]
         self._cache()
-        self.fused = 0  # solutions fused so far
-        self._arrival_s = -math.inf
-        self._interval_s = 0.1  # between solutions (its running mean) [s]
 
     @property
     def implausible(self) -> int:
@@ -376,9 +373,6 @@ class GnssReference:
         if count == self.last_count:  # between solutions, or an outage: nothing new
             return
         self.last_count = count
-        if math.isfinite(self._arrival_s):
-            self._interval_s += 0.2 * (min(self.time - self._arrival_s, 10.0) - self._interval_s)
-        self._arrival_s = self.time
         self.invalid = not _valid(gnss)
         if self.invalid:
             return
@@ -557,7 +551,6 @@ class GnssReference:
                                          course_var, (_EVY, _H))
         if accepted:
             self.since_fused_s = 0.0
-            self.fused += 1
 
     def _jumped(self, gnss: Sequence[float], then: _Past, vxa: float, vya: float, gamma: float,
                 speed_std: float) -> bool:
