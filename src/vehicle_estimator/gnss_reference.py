@@ -618,14 +618,6 @@ class GnssReference:
         self._apply(PH, S, innovation)
         return True
 
-    def _fuse_scalar(self, H: dict[int, float], innovation: float, variance: float) -> None:
-        """One scalar update with the sparse row ``H``, ungated."""
-        P = self.P
-        terms = list(H.items())
-        PH = [sum(P[i][j] * h for j, h in terms) for i in range(_N)]
-        self._apply(PH, sum(PH[j] * h for j, h in terms) + variance, innovation)
-        self._cache()
-
     def _apply(self, PH: list[float], S: float, innovation: float) -> None:
         """x ← x + K ν, P ← P − K (PH)ᵀ with K = PH / S, P kept symmetric."""
         P = self.P
