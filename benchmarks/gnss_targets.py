@@ -2,7 +2,8 @@
 the worlds whose receiver runs at 5 Hz or more, the grade RMS (median, worst), the share of runs
 with v_y RMS within 0.05 m/s, the worst v_x NRMS, the a_x total offset's error after 120 s on the
 mixed drive (M11), the bank RMS (which a single antenna cannot improve) and the 2σ coverage of
-v_x, v_y and the grade; then the same per receiver rate.
+v_x, v_y and the grade; then the same per receiver rate (and, where the campaign ran it, the
+same receiver with a dual-antenna heading).
 
     python benchmarks/gnss_targets.py gnss [--set validation] [--fmu-dir plant_fmus]
     python benchmarks/gnss_targets.py gnss_faults    # a fault campaign: its summary per receiver
@@ -66,10 +67,11 @@ def main() -> int:
     if any(r.get("faults") for r in rows):  # a fault campaign: its summary per receiver
         from vehicle_rigs.fault_injection import summarize_faults
 
-        for receiver in ("none", "drawn"):
+        described = {"none": "worlds without one", "drawn": "worlds with their receiver",
+                     "dual_antenna": "their receiver with a dual-antenna heading"}
+        for receiver in [k for k in described if any(r.get("gnss") == k for r in rows)]:
             group = [r for r in rows if r.get("gnss") == receiver]
-            print(f"\n=== {receiver} (worlds {'with their receiver' if receiver == 'drawn' else 'without one'}): "
-                  f"{len(group)} runs")
+            print(f"\n=== {receiver} ({described[receiver]}): {len(group)} runs")
             print(summarize_faults(group))
         return 0
     pairs: dict[tuple, dict[str, dict]] = defaultdict(dict)
@@ -82,12 +84,15 @@ def main() -> int:
     for title, group in groups:
         if not group:
             continue
-        without, with_ = figures([p["none"] for p in group]), figures([p["drawn"] for p in group])
+        columns = [("without GNSS", "none"), ("with GNSS", "drawn")]
+        if all("dual_antenna" in p for p in group):
+            columns.append(("dual antenna", "dual_antenna"))
+        tables = [figures([p[receiver] for p in group]) for _, receiver in columns]
         print(f"\nworlds with a {title}: the same worlds without and with it")
-        width = max(len(k) for k in without)
-        print(f"  {'':<{width}}  {'without GNSS':>22}  {'with GNSS':>22}")
-        for key in without:
-            print(f"  {key:<{width}}  {without[key]:>22}  {with_[key]:>22}")
+        width = max(len(k) for k in tables[0])
+        print(f"  {'':<{width}}  " + "  ".join(f"{title:>22}" for title, _ in columns))
+        for key in tables[0]:
+            print(f"  {key:<{width}}  " + "  ".join(f"{table[key]:>22}" for table in tables))
     none = [p["none"] for p in pairs.values() if p["drawn"].get("world_gnss") != "drawn"]
     print(f"\n{len(none)} world(s) drew no receiver (their two runs are the same world without one)")
     return 0

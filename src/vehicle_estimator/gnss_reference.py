@@ -12,7 +12,7 @@ without one (or a receiver in an outage) gets what it always got.
 
 State (each what the estimator's output lacks, so that the truth is a function of both)::
 
-    x = [s, e_vx, e_vy, h, b_r, e_γ, B, k, n_N, n_W, n_U]
+    x = [s, e_vx, e_vy, h, b_r, e_γ, B, k, n_N, n_W, n_U, c]
 
 - s: the wheels' rolling radius relative to the data sheet's, R = R_e (1 + s); the wheel-anchored
   v̂_x is then v̂_x (1 + s) (random walk, σ_s √t: wear, pressure, temperature);
@@ -20,7 +20,13 @@ State (each what the estimator's output lacks, so that the truth is a function o
   stationary σ ``estimate_sigma_share`` of the estimator's own 1σ (v̂_x's with its radius term:
   the four wheels' radii differ and move with the load, which no common s takes out) and
   correlation times ``speed_error_correlation_s`` and ``lateral_error_correlation_s``. The fused
-  velocities are v_x = v̂_x (1 + s) + e_vx, v_y = v̂_y + e_vy;
+  velocities are v_x = v̂_x (1 + s) + e_vx, v_y = v̂_y + e_vy + c a_y;
+- c: the share of v̂_y's error that follows the lateral acceleration a_y [m/s per m/s²] (random
+  walk from the prior ``lateral_error_gain_std_s``). A tire model's stiffness error makes the
+  single-track sideslip wrong in proportion to the cornering (Eq. 3-20's β for a given a_y); a
+  Gauss–Markov state alone can follow it only from solution to solution, a latency behind, while
+  c a_y follows it through a slalom. Separable from h because a_y changes sign, and from k
+  because a_y is in phase with r, h's k-driven error with ∫ r;
 - h, b_r, k: the heading offset, ψ = ψ_int + h with ψ_int the integrated yaw rate (ISO 8855 yaw,
   counter-clockwise from north), the yaw gyro's bias left after its calibration and its scale
   error, ψ̇_int = (1 + k) r + b_r so ḣ = −b_r − k r (a 1 % scale error turns a 90° corner into a
@@ -54,7 +60,10 @@ Observability. A single receiver says nothing about roll: a constant bank and th
 summed, and their σ says so (this block leaves bank and roll alone). The radius is seen while the
 wheels anchor v̂_x; B splits from the grade through its constancy against e_γ's correlation time;
 h is seen where the sideslip is known well (straight driving: σ_vy / V small), and the sideslip
-where h is known.
+where h is known. The estimator's own σ bounds its errors' (``_bound_by_estimate``): once it is
+surer of v̂_y than the filter (a straight after a corner), the course's share that was read as
+sideslip moves to h. A substituted yaw gyro (a fault) makes ψ_int integrate the stand-in: h's σ
+then grows by the stand-in's rate error.
 
 Faults, none of which is ever fused:
 
@@ -100,10 +109,16 @@ __all__ = ["GnssReferenceGains", "GnssReference", "GnssReferenceInputs", "GnssFa
 # positions of the receiver's values in its inputs (``interface.GNSS_INPUT_NAMES``' order)
 (GNSS_SPEED, GNSS_COURSE, GNSS_VERTICAL_VELOCITY, GNSS_SPEED_ACCURACY, GNSS_SOLUTION_COUNT, GNSS_HEADING,
  GNSS_HEADING_ACCURACY) = range(7)
-_S, _EVX, _EVY, _H, _BR, _EG, _B, _K, _EN, _EW, _EU = range(_N := 11)
+_S, _EVX, _EVY, _H, _BR, _EG, _B, _K, _EN, _EW, _EU, _C = range(_N := 12)
 # the share of the receiver's velocity error that is white (the rest: its Gauss–Markov states)
 _WHITE_SHARE = 0.3
 _TWO_PI = 2.0 * math.pi
+# c's random walk [m/s per m/s² per √s]: a tire's stiffness moves with its temperature and wear
+# over minutes
+_LATERAL_GAIN_WALK = 2e-3
+# a substituted yaw rate's error [rad/s, and a share of |r|] (``fault_substitution``)
+_STAND_IN_RATE_STD_RAD_S = 0.02
+_STAND_IN_RATE_RELATIVE_STD = 0.1
 _MOVING_M_S = 1.0  # a car this fast cannot hold a receiver's velocity to the last digit for long
 
 
@@ -151,6 +166,8 @@ class GnssReferenceGains:
     radius_walk_relative_per_sqrt_s: float = 2e-5  # the rolling radius's random walk
     speed_error_correlation_s: float = 5.0  # e_vx's Gauss–Markov time
     lateral_error_correlation_s: float = 2.0  # e_vy's
+    # c's prior 1σ [m/s per m/s²]: a 20 % stiffness error on a mid-size car's axle is about 0.03
+    lateral_error_gain_std_s: float = 0.05
     grade_error_correlation_s: float = 5.0  # e_γ's
     straight_yaw_rate_rad_s: float = 0.03  # the heading offset is first set on a straight
     straight_lateral_accel_m_s2: float = 0.5
@@ -173,7 +190,8 @@ class GnssReferenceGains:
               ("reanchor_s", 0.0, 1000.0),
               ("frozen_solutions", 2, 1000), ("timeout_s", 0.01, 1000.0),
               ("radius_walk_relative_per_sqrt_s", 0.0, 0.1), ("speed_error_correlation_s", 0.01, 1000.0),
-              ("lateral_error_correlation_s", 0.01, 1000.0), ("grade_error_correlation_s", 0.01, 1000.0),
+              ("lateral_error_correlation_s", 0.01, 1000.0), ("lateral_error_gain_std_s", 0.0, 10.0),
+              ("grade_error_correlation_s", 0.01, 1000.0),
               ("straight_yaw_rate_rad_s", 0.0, 1.0), ("straight_lateral_accel_m_s2", 0.0, 10.0),
               ("steady_accel_m_s2", 0.0, 10.0), ("estimate_sigma_share", 0.05, 2.0),
               ("radius_valid_relative_error", 1e-5, 1.0), ("heading_valid_error_rad", 1e-5, 3.2),
@@ -188,11 +206,13 @@ class GnssReferenceInputs:
     """One step's inputs (``GnssReference.step``): the receiver's values (``GNSS_*`` order), the
     estimator's v̂_x, v̂_y [m/s] and γ̂ [rad] of this step, the body rates (p, q, r) it used
     [rad/s], the a_x offset it removed [m/s²], its own σ of v̂_x, v̂_y, γ̂ (the last step's) and
-    whether the car drives straight and at a steady speed."""
+    whether the car drives straight and at a steady speed; the road-plane a_y [m/s²]."""
 
     gnss: Sequence[float] = (0.0,) * 7
     vx: float = 0.0
     vy: float = 0.0
+    ay: float = 0.0
+    yaw_rate_substituted: bool = False  # the yaw gyro is bad: ψ_int then integrates its stand-in
     grade: float = 0.0
     rates: tuple[float, float, float] = (0.0, 0.0, 0.0)
     sigma: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -211,6 +231,7 @@ class _Past(NamedTuple):
     grade: float
     heading: float  # ψ_int
     rates: tuple[float, float, float]
+    ay: float
 
 
 # The error states are predicted at least this often [s] (and at every solution): between, the
@@ -231,7 +252,7 @@ class GnssReference:
         self.gains = gains
         self.radius_m = radius_m
         self._prior_std = (radius_relative_std, 0.0, 0.0, math.pi, yaw_bias_std_rad_s, 0.0, offset_prior_std_m_s2,
-                           yaw_scale_relative_std, 0.0, 0.0, 0.0)
+                           yaw_scale_relative_std, 0.0, 0.0, 0.0, gains.lateral_error_gain_std_s)
         self._gyro_noise_density = gyro_noise_density
         self.reset()
 
@@ -253,7 +274,10 @@ class GnssReference:
         self._rejected_s = [0.0] * 7  # per GNSS input: how long its values have been rejected
         self._last_seen = [0.0] * 7  # when each was last compared [s]
         self._past: deque[_Past] = deque()
-        self._sigma = (0.0, 0.0, 0.0)  # the estimator's own σ of v_x (radius term removed), v_y, γ
+        self._ay = 0.0  # this step's road-plane a_y [m/s²]
+        self._heading_growth_rad = 0.0  # h's σ to add at the next prediction (a substituted yaw rate)
+        self._sigma = (0.0, 0.0, 0.0)  # the Gauss–Markov states' stationary σ (of v_x, v_y, γ)
+        self._estimate_sigma = (math.inf, math.inf, math.inf)  # the estimator's own σ of v̂_x, v̂_y, γ̂
         self._unpredicted_s = 0.0  # time since the error states were last predicted [s]
         self._offset_change = 0.0  # the offset the grade observer is expected to have shed since [m/s²]
         self._receiver_sigma = (self.gains.speed_std_m_s, self.gains.vertical_velocity_std_m_s)  # horizontal, up
@@ -277,7 +301,8 @@ class GnssReference:
         """The states and covariances the outputs read, as floats (after every prediction or update)."""
         x, P = self.x, self.P
         self._x = list(x)
-        self._p = (P[_S][_S], P[_EVX][_EVX], P[_S][_EVX], P[_EVY][_EVY], P[_EG][_EG], P[_B][_B], P[_EG][_B], P[_H][_H])
+        self._p = (P[_S][_S], P[_EVX][_EVX], P[_S][_EVX], P[_EVY][_EVY], P[_EG][_EG], P[_B][_B], P[_EG][_B], P[_H][_H],
+                   P[_C][_C], P[_EVY][_C])
 
     def vx(self, vx: float) -> float:
         """The fused v_x [m/s] of the estimator's ``vx``."""
@@ -293,10 +318,15 @@ class GnssReference:
         return min(math.sqrt(max(var, 0.0)), vx_std)
 
     def vy(self, vy: float) -> float:
-        return vy + self._x[_EVY] if self.active else vy
+        """The fused v_y [m/s] of the estimator's ``vy`` (at this step's a_y)."""
+        x = self._x
+        return vy + x[_EVY] + x[_C] * self._ay if self.active else vy
 
     def vy_std(self, vy_std: float) -> float:
-        return min(math.sqrt(self._p[3]), vy_std) if self.active else vy_std
+        if not self.active:
+            return vy_std
+        ay, p = self._ay, self._p
+        return min(math.sqrt(max(p[3] + ay * ay * p[8] + 2.0 * ay * p[9], 0.0)), vy_std)
 
     def grade(self, grade: float) -> float:
         """The fused grade [rad] of the estimator's ``grade``."""
@@ -348,6 +378,11 @@ class GnssReference:
         gnss, vx, vy, grade, rates = inputs.gnss, inputs.vx, inputs.vy, inputs.grade, inputs.rates
         sigma, straight = inputs.sigma, inputs.straight
         self._offset_change += abs(inputs.offset_change)
+        self._ay = inputs.ay
+        if inputs.yaw_rate_substituted:
+            # ψ_int integrates the stand-in: its error, a rate error lasting the fault, grows h's σ
+            # linearly (the single-track model's yaw rate: within about 10 % and 0.02 rad/s)
+            self._heading_growth_rad += (_STAND_IN_RATE_STD_RAD_S + _STAND_IN_RATE_RELATIVE_STD * abs(rates[2])) * dt
         self.time += dt
         self.heading_int += rates[2] * dt
         self._turned_rad += rates[2] * dt
@@ -357,7 +392,7 @@ class GnssReference:
             self.invalid = False
             return
         past = self._past
-        past.append(_Past(self.time, vx, vy, grade, self.heading_int, rates))
+        past.append(_Past(self.time, vx, vy, grade, self.heading_int, rates, inputs.ay))
         horizon = self.time - self.gains.latency_s - 0.05
         while past[0].time <= horizon and len(past) > 2 and past[1].time <= horizon:
             past.popleft()
@@ -401,6 +436,7 @@ class GnssReference:
     def _sigma_from(self, vx: float, sigma: tuple[float, float, float]) -> None:
         """The Gauss–Markov states' stationary σ: a share of the estimator's own."""
         share = self.gains.estimate_sigma_share
+        self._estimate_sigma = sigma
         # v_x's whole σ, its radius term too (which s also carries): the wheels' radii differ from
         # one another and with the load, which no common radius takes out
         self._sigma = (share * sigma[0], share * sigma[1], share * sigma[2])
@@ -439,6 +475,7 @@ class GnssReference:
         q[_S] = g.radius_walk_relative_per_sqrt_s ** 2 * dt
         q[_H] = 0.5 * self._gyro_noise_density ** 2 * dt
         q[_BR] = (1e-5) ** 2 * dt  # the yaw gyro's bias drift after its calibration [rad/s/√s]
+        q[_C] = _LATERAL_GAIN_WALK ** 2 * dt
         # the accelerometer's offset walk [m/s²/√s], and the offset the grade observer shed
         q[_B] = (2e-3) ** 2 * dt + self._offset_change ** 2
         self._offset_change = 0.0
@@ -462,6 +499,27 @@ class GnssReference:
         P[_H][_H] += uPu
         for i in range(_N):
             P[i][i] += q[i]
+        if self._heading_growth_rad > 0.0:
+            sd = math.sqrt(P[_H][_H])
+            P[_H][_H] = (sd + self._heading_growth_rad) ** 2
+            self._heading_growth_rad = 0.0
+        self._bound_by_estimate({_EVY: 1.0, _C: self._ay}, self._estimate_sigma[1])
+
+    def _bound_by_estimate(self, H: dict[int, float], sigma: float) -> None:
+        """The estimator's own σ bounds its error's: where it has become surer of its output than
+        the states' variance says (a straight after a corner: v̂_y is then the model's, within
+        centimetres per second), the error H x is fused with the estimator's claim H x = 0 of the
+        variance R that brings its variance p = H P Hᵀ down to σ², 1/p⁺ = 1/p + 1/R (the
+        correlated states, h above all, take their share: a course that was read as sideslip goes
+        to the heading offset)."""
+        P, x = self.P, self.x
+        terms = [(j, h) for j, h in H.items() if h != 0.0]
+        PH = [sum(P[i][j] * h for j, h in terms) for i in range(_N)]
+        p = sum(PH[j] * h for j, h in terms)
+        if not (0.0 < sigma < math.inf) or p <= sigma * sigma * 1.0001:
+            return
+        R = 1.0 / (1.0 / (sigma * sigma) - 1.0 / p)
+        self._apply(PH, p + R, -sum(x[j] * h for j, h in terms))
 
     def _past_at(self, time: float) -> _Past:
         past = self._past
@@ -477,7 +535,7 @@ class GnssReference:
         p_rate, q_rate, r_rate = then.rates
         xa, ya, za = g.antenna_position_x_m, g.antenna_position_y_m, g.antenna_position_z_m
         vx_f = then.vx * (1.0 + x[_S]) + x[_EVX]
-        vy_f = then.vy + x[_EVY]
+        vy_f = then.vy + x[_EVY] + x[_C] * then.ay
         vxa = vx_f + q_rate * za - r_rate * ya
         vya = vy_f + r_rate * xa - p_rate * za
         gamma = then.grade - x[_B] / GRAVITY_M_S2 - x[_EG]
@@ -500,7 +558,7 @@ class GnssReference:
         if horizontal > _MOVING_M_S:
             H: dict[int, float] = {}
             ux, uy = vxa / horizontal * cos_g, vya / horizontal * cos_g
-            H[_S], H[_EVX], H[_EVY] = ux * then.vx, ux, uy
+            H[_S], H[_EVX], H[_EVY], H[_C] = ux * then.vx, ux, uy, uy * then.ay
             # (its grade term, −|v_a| sin γ δγ, is left out: a fraction of a per cent of the speed,
             # it would read a rolling-radius error as grade on a hill)
             H[_EN], H[_EW] = along
@@ -543,12 +601,13 @@ class GnssReference:
                 h2 = horizontal * horizontal
                 H[_H] = 1.0
                 H[_EVY] = vxa / h2
+                H[_C] = vxa / h2 * then.ay
                 H[_EVX] = -vya / h2
                 H[_S] = -vya / h2 * then.vx
                 H[_EN], H[_EW] = across[0] / speed, across[1] / speed
                 accepted |= self._update(GNSS_COURSE, wrap_angle(measured - then.heading - x[_H] - beta
                                                                  - receiver_across / speed), H,
-                                         course_var, (_EVY, _H))
+                                         course_var, (_EVY, _H, _C))
         if accepted:
             self.since_fused_s = 0.0
 

@@ -691,6 +691,8 @@ class IntegratedEstimator:
         if len(sample) > _GNSS_START:
             gains, imu, view = self.params.gnss, now.imu_used, self._gnss_inputs
             view.gnss, view.vx, view.vy, view.grade = sample[_GNSS_START:], now.vx, now.vy, now.road_grade
+            view.ay = now.ay_road
+            view.yaw_rate_substituted = bool(now.bad & YAW_RATE)
             sigma = last.estimate_std
             view.rates, view.sigma = (imu.roll_rate, imu.pitch_rate, imu.yaw_rate), (sigma[0], sigma[1], sigma[2])
             view.offset_change = offset_change

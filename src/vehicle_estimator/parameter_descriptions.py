@@ -526,6 +526,8 @@ FIELD_DESCRIPTIONS["gnss"] = {
     "speed_error_correlation_s": "correlation time of v_x's error beyond the rolling radius [s]",
     "lateral_error_correlation_s": "correlation time of v_y's error: how long a GNSS correction of v_y lasts "
                                    "into an outage [s]",
+    "lateral_error_gain_std_s": "prior 1 sigma of the share of v_y's error that follows the lateral "
+                                "acceleration (a tire stiffness error), learnt from the GNSS course [m/s per m/s^2]",
     "grade_error_correlation_s": "correlation time of the grade's error beyond the a_x offset [s]",
     "straight_yaw_rate_rad_s": "below this yaw rate (and straight_lateral_accel_m_s2) the car drives straight: "
                                "the heading offset is first set there",

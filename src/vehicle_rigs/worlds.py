@@ -60,8 +60,10 @@ LOGGER_UNTOLD_ANGLE_STD_RAD = 0.05  # ±5° uniform is a 2.9° σ
 _MOUNTING_STREAM = 0x6D6F756E74  # the logger draw's own stream, beside the world's seed
 
 # A world's GNSS receiver: "drawn" is the world's own (drawn in its own stream, so that every
-# other draw stays the same; one world in eight has none), "none" the same world without one.
-GNSS_RECEIVERS = ("none", "drawn")
+# other draw stays the same; one world in eight has none), "none" the same world without one,
+# "dual_antenna" the world's own with a dual-antenna heading (its σ drawn where the world drew none).
+GNSS_RECEIVERS = ("none", "drawn", "dual_antenna")
+DUAL_ANTENNA_HEADING_STD_RAD = (0.003, 0.02)  # a dual-antenna heading's 1σ is drawn from this range
 GNSS_NONE_SHARE = 0.125
 GNSS_RATES_HZ = (1.0, 2.0, 5.0, 10.0, 20.0)
 _GNSS_STREAM = 0x676E7373
@@ -199,7 +201,7 @@ def draw_gnss(seed: int, duration_s: float) -> GnssParameters:
         velocity_error_correlation_s=float(rng.uniform(0.0, 3.0)), reports_accuracy=bool(rng.random() < 0.7),
         antenna_position_x_m=float(rng.uniform(-1.5, 0.8)), antenna_position_y_m=float(rng.uniform(-0.4, 0.4)),
         antenna_position_z_m=float(rng.uniform(0.4, 1.0)),
-        heading_std_rad=float(rng.uniform(0.003, 0.02)) if dual else 0.0,
+        heading_std_rad=float(rng.uniform(*DUAL_ANTENNA_HEADING_STD_RAD)) if dual else 0.0,
         multipath_rate_per_s=float(rng.uniform(0.0, 0.02)), multipath_jump_m_s=float(rng.uniform(0.5, 3.0)),
         multipath_duration_s=float(rng.uniform(0.5, 3.0)), outages=tuple(outages),
         initial_course_rad=float(rng.uniform(0.0, 2.0 * math.pi)))
@@ -207,13 +209,16 @@ def draw_gnss(seed: int, duration_s: float) -> GnssParameters:
 
 def with_gnss(maneuver: Maneuver, params: EstimatorParameters, seed: int,
               receiver: str) -> tuple[Maneuver, EstimatorParameters, dict[str, float | str]]:
-    """``maneuver`` with world ``seed``'s GNSS receiver (``receiver`` "drawn") or none ("none"), the
-    estimator told the receiver's latency and antenna position as its user measured them (to
+    """``maneuver`` with world ``seed``'s GNSS receiver (``receiver`` "drawn"), that receiver with a
+    dual-antenna heading ("dual_antenna") or none ("none"), the estimator told the receiver's latency and antenna position as its user measured them (to
     within 3 cm) and, for a receiver that reports no accuracy, its data sheet's σ; and what was drawn."""
     if receiver not in GNSS_RECEIVERS:
         raise ValueError(f"unknown GNSS receiver {receiver!r}; known: {', '.join(GNSS_RECEIVERS)}")
     drawn_receiver = draw_gnss(seed, maneuver.duration_s)
-    gnss = drawn_receiver if receiver == "drawn" else replace(drawn_receiver, enabled=False)
+    gnss = drawn_receiver if receiver != "none" else replace(drawn_receiver, enabled=False)
+    if receiver == "dual_antenna" and gnss.heading_std_rad == 0.0:
+        heading = np.random.Generator(np.random.PCG64([seed, _GNSS_STREAM, 2]))
+        gnss = replace(gnss, heading_std_rad=float(heading.uniform(*DUAL_ANTENNA_HEADING_STD_RAD)))
     rng = np.random.Generator(np.random.PCG64([seed, _GNSS_STREAM, 1]))
     told = rng.normal(0.0, 0.03, 3)
     params = replace(params, gnss=replace(

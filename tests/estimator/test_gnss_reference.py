@@ -38,10 +38,11 @@ def _reference(**gains) -> GnssReference:
 
 def _drive(block: GnssReference, seconds: float, truth, estimate, rate_hz: float = 10.0, latency_s: float = 0.0,
            noise: float = 0.03, seed: int = 1, start_s: float = 0.0, count_from: int = 0, corrupt=None,
-           sigma=(0.3, 0.3, 0.01)) -> list[dict]:
+           sigma=(0.3, 0.3, 0.01), ay=None, substituted=None) -> list[dict]:
     """Step ``block`` for ``seconds``: ``truth(t)`` → (v_x, v_y, grade, ψ, r) of the car, ``estimate(t)``
     → (v̂_x, v̂_y, γ̂) the estimator gives; the receiver reports the truth of ``latency_s`` ago with
-    white noise ``noise`` per axis. Returns per-step snapshots."""
+    white noise ``noise`` per axis; ``ay(t)`` the road-plane a_y, ``substituted(t)`` whether the yaw
+    rate is a stand-in. Returns per-step snapshots."""
     rng = np.random.default_rng(seed)
     count = count_from
     solution = [0.0] * 7
@@ -68,6 +69,8 @@ def _drive(block: GnssReference, seconds: float, truth, estimate, rate_hz: float
         inputs.vx, inputs.vy, inputs.grade = vx_hat, vy_hat, grade_hat
         inputs.rates = (0.0, 0.0, truth(t)[4])
         inputs.straight = abs(truth(t)[4]) < 0.02
+        inputs.ay = ay(t) if ay is not None else 0.0
+        inputs.yaw_rate_substituted = substituted is not None and substituted(t)
         block.step(inputs, DT)
         snapshots.append({"t": t, "vx": block.vx(vx_hat), "vy": block.vy(vy_hat), "vy_std": block.vy_std(sigma[1]),
                           "grade": block.grade(grade_hat), "implausible": block.implausible,
@@ -127,6 +130,83 @@ def test_the_course_less_the_integrated_yaw_gives_the_sideslip():
     # (k Δψ grows through it), which takes a share
     assert np.mean([s["vy"] for s in corner]) == pytest.approx(0.4, abs=0.15)
     assert max(s["vy_std"] for s in corner) < 0.25  # below the estimator's own 0.3
+
+
+def _slalom(t: float, start_s: float = 20.0) -> tuple[float, float]:
+    """a_y [m/s²] and r [rad/s] of a 0.25 Hz slalom at 20 m/s from ``start_s`` (straight before)."""
+    if t < start_s:
+        return 0.0, 0.0
+    r = 0.2 * math.sin(2.0 * math.pi * 0.25 * (t - start_s))
+    return 20.0 * r, r
+
+
+def _slalom_truth(course0: float, start_s: float = 20.0):
+    def truth(t):
+        w = 2.0 * math.pi * 0.25
+        psi = -course0 + (0.2 / w * (1.0 - math.cos(w * (t - start_s))) if t >= start_s else 0.0)
+        return 20.0, 0.0, 0.0, psi, _slalom(t, start_s)[1]
+    return truth
+
+
+def test_a_sideslip_error_in_proportion_to_a_y_is_learnt_through_a_slalom():
+    """A tire model's stiffness error makes v̂_y wrong in proportion to the cornering: the block
+    learns the share c and follows the error through the slalom, with no lag."""
+    block = _reference()
+    course0, gain = 1.0, 0.04  # v̂_y − v_y = 0.04 s · a_y: ±0.16 m/s through the slalom
+    truth = _slalom_truth(course0)
+
+    def estimate(t):
+        return 20.0, gain * _slalom(t)[0], 0.0
+
+    snapshots = _drive(block, 80.0, truth, estimate, sigma=(0.3, 0.2, 0.01), ay=lambda t: _slalom(t)[0])
+    late = [s for s in snapshots if s["t"] > 60.0]
+    raw = math.sqrt(np.mean([estimate(s["t"])[1] ** 2 for s in late]))
+    fused = math.sqrt(np.mean([s["vy"] ** 2 for s in late]))
+    assert raw > 0.1
+    assert fused < 0.25 * raw
+    assert block.x[11] == pytest.approx(-gain, abs=0.01)
+
+
+def test_the_estimator_s_own_sigma_bounds_the_sideslip_correction():
+    """Where the estimator becomes sure of v̂_y (a straight after a corner), the correction cannot
+    stay beyond that σ: what the course said goes to the heading offset instead."""
+    block = _reference()
+    truth = _slalom_truth(2.0, start_s=10.0)
+    # a straight (h learnt), then into the slalom, where the estimator's v̂_y is 0.3 m/s off and
+    # says ±0.5 m/s
+    _drive(block, 10.0, truth, lambda t: (20.0, 0.0, 0.0), sigma=(0.3, 0.01, 0.01))
+    _drive(block, 3.0, truth, lambda t: (20.0, -0.3 * min(1.0, t - 10.0), 0.0), sigma=(0.3, 0.5, 0.01),
+           start_s=10.0, count_from=int(block.last_count))
+    assert block.vy(-0.3) == pytest.approx(0.0, abs=0.1)  # the correction was learnt
+
+    def straight(t):
+        return 20.0, 0.0, 0.0, truth(13.0)[3], 0.0
+
+    snapshots = _drive(block, 1.0, straight, lambda t: (20.0, 0.0, 0.0), sigma=(0.3, 0.01, 0.01), start_s=13.0,
+                       count_from=int(block.last_count))
+    assert abs(snapshots[-1]["vy"]) < 0.03
+    assert snapshots[-1]["vy_std"] <= 0.01 + 1e-12
+
+
+def test_a_substituted_yaw_rate_widens_the_heading_offset_s_sigma():
+    """While the yaw gyro is replaced by its stand-in, ψ_int integrates the stand-in's error: the
+    heading offset's σ grows by its rate error through the fault, and a sound gyro's does not."""
+    sigmas = {}
+    for fault in (False, True):
+        block = _reference()
+        truth = _slalom_truth(0.5)
+        _drive(block, 20.0, truth, lambda t: (20.0, 0.0, 0.0), sigma=(0.3, 0.05, 0.01))
+        before = block.heading_offset[1]
+        # a 1 s fault with the receiver in an outage (nothing to re-learn h from)
+        block.last_values = None
+        inputs = GnssReferenceInputs(gnss=[0.0, 0.0, 0.0, 0.0, float(block.last_count), 0.0, 0.0], vx=20.0,
+                                     sigma=(0.3, 0.05, 0.01), rates=(0.0, 0.0, 0.3),
+                                     yaw_rate_substituted=fault)
+        for _ in range(200):
+            block.step(inputs, DT)
+        sigmas[fault] = block.heading_offset[1] - before
+    assert sigmas[False] < 0.002
+    assert sigmas[True] >= 0.9 * (0.02 + 0.1 * 0.3)
 
 
 def test_the_latency_is_compensated_against_the_buffered_estimates():

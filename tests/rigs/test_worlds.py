@@ -192,6 +192,10 @@ def test_a_world_s_receiver_is_drawn_in_its_own_stream():
     assert with_receiver.vehicle_overrides == world.maneuver.vehicle_overrides
     assert told.vehicle == world.estimator.vehicle
     assert not without.gnss.enabled and none["gnss"] == "none"
+    # the dual antenna: the very same receiver, with a heading
+    dual, _, dual_drawn = with_gnss(world.maneuver, world.estimator, 211, "dual_antenna")
+    assert dual.gnss.heading_std_rad > 0.0 and dual_drawn["gnss_dual_antenna"] == 1.0
+    assert replace(dual.gnss, heading_std_rad=with_receiver.gnss.heading_std_rad) == with_receiver.gnss
     assert told.gnss.latency_s == with_receiver.gnss.latency_s
     assert abs(told.gnss.antenna_position_z_m - with_receiver.gnss.antenna_position_z_m) < 0.15
     receivers = [draw_gnss(seed, 30.0) for seed in range(200, 400)]
