@@ -13,7 +13,8 @@ Commands:
     campaign FILE|NAME [--set S]         run a campaign file, or a shipped one by name (standard,
                                          faults, thesis_sensitivity), on a Dask cluster
     results-page [--set S]               docs/results.md and the README's results block from the
-                                         standard and fault campaigns' results on set S
+                                         standard and fault campaigns' results on set S (and the
+                                         GNSS campaigns', --gnss '' for none)
     replay LOG --channels MAP --vehicle V [--reference REF] [--out DIR] [--plots] [--start S]
            [--end S] [--check] [--csv]   run the estimator FMU on a recorded drive (CSV, Parquet,
                                          .mf4), write its estimates, score them against a reference
@@ -199,6 +200,9 @@ def _parser() -> argparse.ArgumentParser:
     p_page.add_argument("--set", dest="set_name", choices=("tuning", "validation", "report"), default="report")
     p_page.add_argument("--standard", default="standard", help="the standard campaign (file or shipped name)")
     p_page.add_argument("--faults", default="faults", help="the fault campaign (file or shipped name)")
+    p_page.add_argument("--gnss", default="gnss", help="the GNSS campaign (file or shipped name; '' for none)")
+    p_page.add_argument("--gnss-faults", default="gnss_faults",
+                        help="the GNSS fault campaign (file or shipped name), shown with --gnss")
     p_page.add_argument("--results", type=Path, default=RESULTS, help="the folder holding campaigns/")
     p_page.add_argument("--fmu-dir", type=Path, default=DEFAULT_FMU_DIR)
     p_page.add_argument("--out", type=Path, default=Path("docs") / "results.md")
@@ -334,8 +338,9 @@ def _results_page(args) -> int:
     check_fmu_folder(args.fmu_dir, FMU_FILES)
     check_writable_folder(args.out.parent, "results page folder")
     readme = args.readme if str(args.readme) else None
+    gnss = (resolve_campaign(args.gnss), resolve_campaign(args.gnss_faults)) if args.gnss else None
     page = write_results_page(resolve_campaign(args.standard), resolve_campaign(args.faults), args.set_name,
-                              args.results, args.fmu_dir, args.out, readme, Path.cwd(), args.accuracy)
+                              args.results, args.fmu_dir, args.out, readme, Path.cwd(), args.accuracy, gnss)
     print(f"wrote {page}" + (f" and the results block of {readme}" if readme else ""))
     return 0
 

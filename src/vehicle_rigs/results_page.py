@@ -3,13 +3,16 @@
 ``write_results_page`` reads the results of the standard campaign and the fault campaign on one
 evaluation set — every run of each campaign file, found by its digest with the current FMUs, so the
 page describes exactly these FMUs — and writes ``docs/results.md``: per rig the median and worst
-run of every estimate, the targets, the uncertainty's calibration, and the fault campaign's counts.
+run of every estimate, the targets, the uncertainty's calibration, the fault campaign's counts and,
+when given, the GNSS campaigns' side-by-side figures (``gnss_summary``).
 It also rewrites the block between ``<!-- results:begin -->`` and ``<!-- results:end -->`` of the
 README with the summary table. A campaign with a missing or failed run is refused (the page would
 describe fewer runs than it names).
 
     python -m vehicle_rigs campaign standard --set report
     python -m vehicle_rigs campaign faults --set report
+    python -m vehicle_rigs campaign gnss --set report
+    python -m vehicle_rigs campaign gnss_faults --set report
     python -m vehicle_rigs results-page --set report
 """
 
@@ -28,6 +31,7 @@ from .campaign_runs import Campaign, fmu_digest
 from .campaign_summary import calibration_lines, target_results
 from .evaluation_sets import REPORT_SEED
 from .fault_injection import fault_target_results, summarize_faults
+from .gnss_summary import gnss_fault_summaries, gnss_tables
 from .input_checks import InputError
 from .targets import LOAD_CHANGE_MASS_LIMIT_PERCENT, LOAD_CHANGE_RIG, VY_RMS_BOUND_M_S
 
@@ -173,9 +177,11 @@ def _shown(path: Path, root: Path) -> str:
 
 
 def write_results_page(standard: Path, faults: Path, set_name: str, results: Path, fmu_dir: Path,
-                       page: Path, readme: Path | None, root: Path, accuracy: Path | None = None) -> Path:
+                       page: Path, readme: Path | None, root: Path, accuracy: Path | None = None,
+                       gnss: tuple[Path, Path] | None = None) -> Path:
     """Write ``page`` (and the README's results block, and ``accuracy``: the same block as the
-    estimator FMU's documentation shows it) from the two campaigns' results."""
+    estimator FMU's documentation shows it) from the two campaigns' results; with ``gnss`` (the
+    GNSS campaign and its fault campaign) a section on the same worlds without and with a receiver."""
     std_campaign = load_campaign(standard, set_name)
     fault_campaign = load_campaign(faults, set_name)
     std_rows = campaign_rows(std_campaign, _out(results, standard, std_campaign), fmu_dir)
@@ -207,6 +213,8 @@ def write_results_page(standard: Path, faults: Path, set_name: str, results: Pat
         lines.append(f"| {t.rig} | `{t.metric}` | {shown} | {t.limit:g} | {'met' if t.passed else 'missed'} |")
     lines += ["", "## How honest the uncertainty is", "", "```", *calibration_lines(std_rows), "```", "",
               "## Sensor faults", "", "```", *summarize_faults(fault_rows).strip("\n").splitlines(), "```", ""]
+    if gnss is not None:
+        lines += _gnss_section(gnss, set_name, results, fmu_dir, root)
     page = Path(page)
     page.parent.mkdir(parents=True, exist_ok=True)
     page.write_text("\n".join(lines))
@@ -220,6 +228,21 @@ def write_results_page(standard: Path, faults: Path, set_name: str, results: Pat
     if accuracy is not None:
         Path(accuracy).write_text("\n".join(block).strip("\n") + "\n")
     return page
+
+
+def _gnss_section(gnss: tuple[Path, Path], set_name: str, results: Path, fmu_dir: Path, root: Path) -> list[str]:
+    campaigns = [load_campaign(path, set_name) for path in gnss]
+    rows = [campaign_rows(c, _out(results, path, c), fmu_dir) for c, path in zip(campaigns, gnss)]
+    commands = ", ".join(f"`python -m vehicle_rigs campaign {_shown(path, root)} --set {set_name}` ({len(r)} runs)"
+                         for path, r in zip(gnss, rows))
+    lines = ["## With a GNSS receiver", "",
+             f"The same worlds without their receiver, with it and with it as a dual antenna ({commands}). "
+             "v_x: NRMS over the run's peak speed; the a_x total offset: the accelerometer's offset plus g "
+             "times the pitch misalignment, against what the plant's sensor model reads.", "",
+             *gnss_tables(rows[0]), "", "Lateral sensor faults in the slalom, without and with the receiver:", ""]
+    for title, text in gnss_fault_summaries(rows[1]):
+        lines += [f"{title}:", "", "```", *text.strip("\n").splitlines(), "```", ""]
+    return lines
 
 
 _LEGEND = ("Over the standard campaign's runs (every rig on four vehicles, two tire families and drawn worlds, "

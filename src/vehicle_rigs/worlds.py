@@ -210,8 +210,9 @@ def draw_gnss(seed: int, duration_s: float) -> GnssParameters:
 def with_gnss(maneuver: Maneuver, params: EstimatorParameters, seed: int,
               receiver: str) -> tuple[Maneuver, EstimatorParameters, dict[str, float | str]]:
     """``maneuver`` with world ``seed``'s GNSS receiver (``receiver`` "drawn"), that receiver with a
-    dual-antenna heading ("dual_antenna") or none ("none"), the estimator told the receiver's latency and antenna position as its user measured them (to
-    within 3 cm) and, for a receiver that reports no accuracy, its data sheet's σ; and what was drawn."""
+    dual-antenna heading ("dual_antenna") or none ("none"), the estimator told the receiver's
+    latency and antenna position as its user measured them (to within 3 cm) and, for a receiver
+    that reports no accuracy, its data sheet's σ; and what was drawn."""
     if receiver not in GNSS_RECEIVERS:
         raise ValueError(f"unknown GNSS receiver {receiver!r}; known: {', '.join(GNSS_RECEIVERS)}")
     drawn_receiver = draw_gnss(seed, maneuver.duration_s)

@@ -93,3 +93,36 @@ def test_the_load_change_rigs_mass_is_counted_on_its_clean_runs_only():
     assert mass_within(rows) == (1, 2)
     assert mass_within(rows, limit=2.5) == (2, 2)
     assert mass_within(rows, rig="M9") == (0, 0)
+
+
+GNSS = '[campaign]\nname = "gn"\nset = "validation"\n[grid]\nrigs = ["M9"]\ngnss = ["none", "drawn"]\nworlds = 2\n'
+GNSS_FAULTS = ('[campaign]\nname = "gnf"\nset = "validation"\n[faults]\nrigs = ["M3"]\nchannels = ["ax"]\n'
+               'kinds = ["nan"]\ncatalogue = false\nworlds = 1\ngnss = ["none", "drawn"]\n')
+
+
+def test_the_gnss_section_sets_each_world_without_and_with_its_receiver_side_by_side(tmp_path, fmu_dir, recorded):
+    files, readme = recorded
+    digest = fmu_digest(fmu_dir)
+    for name, text in (("gn", GNSS), ("gnf", GNSS_FAULTS)):
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        files[name] = path
+        runs = tmp_path / "results" / "campaigns" / name / "runs"
+        runs.mkdir(parents=True)
+        for spec in load_campaign(path).runs:
+            with_receiver = spec.gnss == "drawn"
+            # the receiver halves v_y's error: 0.08 m/s without, 0.04 with
+            row = _row(spec, digest, vx_rms=0.04 if with_receiver else 0.08)
+            row.update({"world_gnss": spec.gnss, "world_gnss_rate_hz": 10.0 if spec.world_seed % 2 else 1.0,
+                        "calibration": {n: {"coverage": 0.95} for n in ("vx", "vy", "road_grade")}})
+            (runs / f"{row['digest']}.json").write_text(json.dumps(row))
+    page = write_results_page(files["std"], files["flt"], "validation", tmp_path / "results", fmu_dir,
+                              tmp_path / "docs" / "results.md", readme, tmp_path,
+                              gnss=(files["gn"], files["gnf"])).read_text()
+    section = page.split("## With a GNSS receiver", 1)[1]
+    assert "| | without GNSS | with GNSS |" in section
+    row = next(line for line in section.splitlines() if line.startswith("| v_y RMS <= 0.05 m/s"))
+    assert row == "| v_y RMS <= 0.05 m/s | 0 of 1 (0 %) | 1 of 1 (100 %) |"
+    assert "Worlds with a receiver at 5 Hz or more (1 worlds" in section
+    assert "Worlds with a receiver at 1–2 Hz (1 worlds" in section
+    assert "without GNSS:" in section and "with GNSS:" in section and "per fault kind:" in section
