@@ -50,6 +50,10 @@ def figures(runs: list[dict]) -> dict[str, str]:
     }
 
 
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def gnss_tables(rows: list[dict]) -> list[str]:
     """Markdown: per receiver-rate group, the figures of the same worlds per receiver; then how
     many worlds drew no receiver."""
@@ -66,7 +70,8 @@ def gnss_tables(rows: list[dict]) -> list[str]:
         receivers = [k for k in RECEIVER_TITLES if all(k in p for p in group)]
         tables = [figures([p[k] for p in group]) for k in receivers]
         worlds = sorted({p["drawn"]["world_seed"] for p in group})
-        lines += [f"Worlds with {title} ({len(worlds)} worlds, {len(group)} runs each):", "",
+        counted = f"{_count(len(worlds), 'world')}, {_count(len(group), 'run')} each"
+        lines += [f"Worlds with {title} ({counted}):", "",
                   "| | " + " | ".join(RECEIVER_TITLES[k] for k in receivers) + " |",
                   "|---|" + "---|" * len(receivers)]
         lines += [f"| {key} | " + " | ".join(t[key] for t in tables) + " |" for key in tables[0]]

@@ -123,6 +123,6 @@ def test_the_gnss_section_sets_each_world_without_and_with_its_receiver_side_by_
     assert "| | without GNSS | with GNSS |" in section
     row = next(line for line in section.splitlines() if line.startswith("| v_y RMS <= 0.05 m/s"))
     assert row == "| v_y RMS <= 0.05 m/s | 0 of 1 (0 %) | 1 of 1 (100 %) |"
-    assert "Worlds with a receiver at 5 Hz or more (1 worlds" in section
-    assert "Worlds with a receiver at 1–2 Hz (1 worlds" in section
+    assert "Worlds with a receiver at 5 Hz or more (1 world, 1 run each)" in section
+    assert "Worlds with a receiver at 1–2 Hz (1 world," in section
     assert "without GNSS:" in section and "with GNSS:" in section and "per fault kind:" in section
