@@ -512,10 +512,8 @@ class GnssReference:
         variance R that brings its variance p = H P Hᵀ down to σ², 1/p⁺ = 1/p + 1/R (the
         correlated states, h above all, take their share: a course that was read as sideslip goes
         to the heading offset)."""
-        P, x = self.P, self.x
-        terms = [(j, h) for j, h in H.items() if h != 0.0]
-        PH = [sum(P[i][j] * h for j, h in terms) for i in range(_N)]
-        p = sum(PH[j] * h for j, h in terms)
+        x = self.x
+        terms, PH, p = self._project(H)
         if not (0.0 < sigma < math.inf) or p <= sigma * sigma * 1.0001:
             return
         R = 1.0 / (1.0 / (sigma * sigma) - 1.0 / p)
@@ -652,10 +650,8 @@ class GnssReference:
         """One scalar update with the sparse row ``H`` (state → ∂h/∂x), gated; a quantity rejected
         for ``reanchor_s`` on end re-opens the error states it measures (``reopens``) to their
         priors and is then fused."""
-        P = self.P
-        terms = [(j, h) for j, h in H.items() if h != 0.0]
-        PH = [sum(P[i][j] * h for j, h in terms) for i in range(_N)]
-        S = sum(PH[j] * h for j, h in terms) + variance
+        _, PH, S = self._project(H)
+        S += variance
         bit = 1 << which
         since = self.time - self._last_seen[which]
         self._last_seen[which] = self.time
@@ -667,8 +663,8 @@ class GnssReference:
             self._reopen(reopens)
             if not self.heading_known:  # the heading offset is set again on the next straight
                 return False
-            PH = [sum(P[i][j] * h for j, h in terms) for i in range(_N)]
-            S = sum(PH[j] * h for j, h in terms) + variance
+            _, PH, S = self._project(H)
+            S += variance
         self._rejected_s[which] = 0.0
         self._gated &= ~bit
         d = abs(innovation) / math.sqrt(S)
@@ -676,6 +672,13 @@ class GnssReference:
             S += variance * (d / self.gains.robust_sigmas - 1.0)
         self._apply(PH, S, innovation)
         return True
+
+    def _project(self, H: dict[int, float]) -> tuple[list[tuple[int, float]], list[float], float]:
+        """The sparse row ``H``'s nonzero terms, P Hᵀ and H P Hᵀ."""
+        P = self.P
+        terms = [(j, h) for j, h in H.items() if h != 0.0]
+        PH = [sum(P[i][j] * h for j, h in terms) for i in range(_N)]
+        return terms, PH, sum(PH[j] * h for j, h in terms)
 
     def _apply(self, PH: list[float], S: float, innovation: float) -> None:
         """x ← x + K ν, P ← P − K (PH)ᵀ with K = PH / S, P kept symmetric."""
