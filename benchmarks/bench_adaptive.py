@@ -1,13 +1,16 @@
 """The adaptive blocks (road friction, cornering stiffness, v_y) on an evaluation set (library runs; not a test).
 
-- Cornering stiffness: for M2, M3, M5 and M10 on the set's noise seeds and first four worlds, the
-  identified front/rear stiffness against the plant's (both tires' K_y at the static load) at the
-  end of the run, and the worst error while ``cornering_stiffness_valid`` was true.
+- Cornering stiffness (truth: each axle's tires' K_y at the static load, as the plant reports it):
+  for M2, M11, M3, M4, M5 and M10 on the set's noise seeds and first worlds, per run the error of
+  both axles at the end, the share of the samples ``cornering_stiffness_valid`` is true from 5 s
+  after cornering starts (true |a_y| > 1 m/s²), and the share of the valid samples with an axle
+  more than 15 % off; per rig how many runs end within 15 % on both axles.
 - Rear-axle v_y path (``vy_axle_path``): v_y RMS per rig with the path off and on, median and worst
   over the runs, and the count of runs above the protocol's 0.10 m/s.
-- Road friction: per run the share of time ``road_friction_valid`` was true, the worst error while
-  it was (the target: never above 0.2), and the error 3 s after the true utilisation of some
-  tire (|F| / (F_z μ_peak), plant truth) first exceeded 50 % (target ±0.1; "-" if it never did).
+- Road friction (truth: the plant's peak μ): per run the share of time ``road_friction_valid`` is
+  true, the share of its valid samples beyond the flag's 0.15, and the error 3 s after the true
+  utilisation of some tire (|F| / (F_z μ_peak)) first exceeds 50 % and 70 % (target ±0.1; "-" if
+  it never does); the runs with more than 1 % of their valid samples beyond 0.15.
 
     python benchmarks/bench_adaptive.py --set tuning|validation [--worlds 4] [--per-run]
         [--only stiffness|vy|friction]
@@ -29,10 +32,15 @@ from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.evaluation_sets import evaluation_set
 from vehicle_rigs.worlds import draw_world
 
-STIFFNESS_RIGS = ("M2", "M3", "M5", "M10")
+STIFFNESS_RIGS = ("M2", "M11", "M3", "M4", "M5", "M10")
 VY_RIGS = ("M2", "M3", "M5", "M6", "M7", "M8", "M10", "M11")
 FRICTION_RIGS = ("M1", "M2", "M3", "M4", "M5", "M6", "M7", "M10")
 WHEELS = ("fl", "fr", "rl", "rr")
+UTILISATION_LEVELS = (0.5, 0.7)
+SETTLE_SAMPLES = 600  # 3 s at 5 ms
+FRICTION_BOUND = 0.15  # road_friction_valid's bound (ValidityBounds.road_friction_error)
+STIFFNESS_BOUND = 0.15
+CORNERING_AY_M_S2 = 1.0
 
 
 def _runs(rig: str, seeds, worlds):
@@ -54,24 +62,34 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--set", default="validation", choices=("tuning", "validation", "report"))
     parser.add_argument("--worlds", type=int, default=4)
-    parser.add_argument("--per-run", action="store_true", help="also each run's v_y RMS, off and on")
+    parser.add_argument("--per-run", action="store_true", help="one line per run")
     parser.add_argument("--only", choices=("stiffness", "vy", "friction"))
     args = parser.parse_args()
     chosen = evaluation_set(args.set)
     seeds, worlds = chosen.sensor_seeds, chosen.world_seeds[:args.worlds]
     print(f"{args.set} set: noise seeds {list(seeds)}, worlds {list(worlds)}")
     if args.only in (None, "stiffness"):
-        _stiffness(seeds, worlds)
+        _stiffness(seeds, worlds, args.per_run)
     if args.only in (None, "vy"):
         _lateral_velocity(seeds, worlds, args.per_run)
     if args.only in (None, "friction"):
-        _friction(seeds, worlds)
+        _friction(seeds, worlds, args.per_run)
     return 0
 
 
-def _friction(seeds, worlds) -> None:
-    print("road friction: valid [% of time], worst |error| while valid, |error| 3 s after utilisation > 50 %")
-    worst_all, late, met, counted = 0.0, [], 0, 0
+def _utilisation_crossing(r, truth: np.ndarray, level: float) -> int | None:
+    """The first sample at which some tire's true utilisation |F| / (F_z μ_peak) exceeds ``level``."""
+    use = np.max([np.hypot(r[f"fx_{w}"], r[f"fy_{w}"]) / np.maximum(r[f"fz_{w}"], 1.0) for w in WHEELS],
+                 axis=0) / truth
+    above = np.flatnonzero(use > level)
+    return int(above[0]) if above.size else None
+
+
+def _friction(seeds, worlds, per_run: bool) -> None:
+    print("road friction: valid [% of time], share of the valid samples beyond 0.15, |error| 3 s after the true "
+          "utilisation first exceeds 50 % and 70 % ('-': never, or too late in the run)")
+    counts = {level: [0, 0, []] for level in UTILISATION_LEVELS}  # met, counted, errors
+    beyond_runs, runs, worst_all = 0, 0, 0.0
     for rig in FRICTION_RIGS:
         cells = []
         for label, r, samples, params in _runs(rig, seeds, worlds):
@@ -81,42 +99,69 @@ def _friction(seeds, worlds) -> None:
             valid = np.array([o.road_friction_valid for o in out])
             truth = r["peak_friction"]
             error = np.abs(mu - truth)
-            worst = float(error[valid].max()) if valid.any() else float("nan")
+            beyond = float(np.mean(error[valid] > FRICTION_BOUND)) if valid.any() else 0.0
+            runs += 1
+            beyond_runs += beyond > 0.01
             if valid.any():
-                worst_all = max(worst_all, worst)
-            use = np.max([np.hypot(r[f"fx_{w}"], r[f"fy_{w}"]) / np.maximum(r[f"fz_{w}"], 1.0) for w in WHEELS],
-                         axis=0) / truth
-            above = np.flatnonzero(use > 0.5)
-            cell = f"{label}: {100 * valid.mean():3.0f}% {worst:.2f}"
-            if above.size and above[0] + 600 < len(mu):
-                e3 = float(error[above[0] + 600])
-                late.append(e3)
-                counted += 1
-                met += e3 <= 0.1
-                cell += f" {e3:.2f}"
-            else:
-                cell += " -"
+                worst_all = max(worst_all, float(error[valid].max()))
+            cell = f"{label}: {100 * valid.mean():3.0f}% {100 * beyond:3.0f}%"
+            for level in UTILISATION_LEVELS:
+                k = _utilisation_crossing(r, truth, level)
+                if k is not None and k + SETTLE_SAMPLES < len(mu):
+                    e3 = float(error[k + SETTLE_SAMPLES])
+                    met, counted, errors = counts[level]
+                    counts[level] = [met + (e3 <= 0.1), counted + 1, errors + [e3]]
+                    cell += f" {e3:.2f}"
+                else:
+                    cell += " -"
             cells.append(cell)
-        print(f"  {rig:<4} " + "  ".join(cells))
-    print(f"  all: worst error while valid {worst_all:.2f}; within 0.1 three seconds after utilisation > 50 %: "
-          f"{met} of {counted} runs (median error {np.median(late) if late else float('nan'):.2f})")
+        print(f"  {rig:<4} " + ("\n       " if per_run else "  ").join(cells))
+    for level in UTILISATION_LEVELS:
+        met, counted, errors = counts[level]
+        print(f"  all: within 0.1 three seconds after utilisation > {100 * level:.0f} %: {met} of {counted} runs "
+              f"(of {runs}; median error {np.median(errors) if errors else float('nan'):.2f})")
+    print(f"  all: runs with more than 1 % of their valid samples beyond {FRICTION_BOUND}: {beyond_runs} of {runs}; "
+          f"worst error while valid {worst_all:.2f}")
 
 
-def _stiffness(seeds, worlds) -> None:
-    print("cornering stiffness: final error front/rear [%], V = valid at some point (worst error while valid)")
+def _cornering_start(r) -> int | None:
+    """The first sample of cornering: the true |a_y| beyond ``CORNERING_AY_M_S2``."""
+    above = np.flatnonzero(np.abs(r["ay"]) > CORNERING_AY_M_S2)
+    return int(above[0]) if above.size else None
+
+
+def _stiffness(seeds, worlds, per_run: bool) -> None:
+    print("cornering stiffness: final error front/rear [%]; valid share of the samples from 5 s after cornering "
+          f"starts (|a_y| > {CORNERING_AY_M_S2} m/s²) [%]; share of the valid samples more than 15 % off [%]")
+    total_valid, total_beyond, runs_beyond, runs = 0, 0, 0, 0
     for rig in STIFFNESS_RIGS:
-        cells = []
+        cells, finals, shares = [], [], []
         for label, r, samples, params in _runs(rig, seeds, worlds):
-            truth = (r["cornering_stiffness_front"][0], r["cornering_stiffness_rear"][0])
-            est, worst, valid = IntegratedEstimator(params), 0.0, False
-            for s in samples:
-                out = est.step(s, 0.005)
-                if out.cornering_stiffness_valid:
-                    valid = True
-                    worst = max(worst, *(abs(e / t - 1.0) for e, t in zip(out.cornering_stiffness, truth)))
-            final = [100.0 * (e / t - 1.0) for e, t in zip(out.cornering_stiffness, truth)]
-            cells.append(f"{label}:{final[0]:+.0f}/{final[1]:+.0f}" + (f" V{100 * worst:.0f}" if valid else ""))
-        print(f"  {rig:<4} " + "  ".join(cells))
+            truth = np.array([r["cornering_stiffness_front"][0], r["cornering_stiffness_rear"][0]])
+            est = IntegratedEstimator(params)
+            out = [est.step(s, 0.005) for s in samples]
+            stiffness = np.array([o.cornering_stiffness for o in out])
+            valid = np.array([o.cornering_stiffness_valid for o in out])
+            off = np.max(np.abs(stiffness / truth - 1.0), axis=1) > STIFFNESS_BOUND
+            start = _cornering_start(r)
+            late = valid[start + 1000:] if start is not None and start + 1000 < len(valid) else valid[:0]
+            share = float(late.mean()) if late.size else float("nan")
+            beyond = int(np.count_nonzero(off & valid))
+            total_valid, total_beyond, runs = total_valid + int(valid.sum()), total_beyond + beyond, runs + 1
+            runs_beyond += valid.any() and beyond > 0.01 * valid.sum()
+            final = 100.0 * (stiffness[-1] / truth - 1.0)
+            finals.append(np.abs(final))
+            shares.append(share)
+            cells.append(f"{label}:{final[0]:+.0f}/{final[1]:+.0f} V{100 * share:.0f}"
+                         + (f" off{100 * beyond / valid.sum():.0f}" if valid.any() else ""))
+        finals = np.array(finals)
+        within = int(np.count_nonzero(np.all(finals <= 100 * STIFFNESS_BOUND, axis=1)))
+        least = 100 * np.nanmin(shares) if not np.all(np.isnan(shares)) else float("nan")
+        print(f"  {rig:<4} final within 15 % both axles: {within} of {len(finals)}; valid share median "
+              f"{100 * np.nanmedian(shares):.0f} %, least {least:.0f} %")
+        print("       " + ("\n       " if per_run else "  ").join(cells))
+    print(f"  all: {total_beyond} of {total_valid} valid samples more than 15 % off "
+          f"({100 * total_beyond / max(total_valid, 1):.2f} %); runs with more than 1 %: {runs_beyond} of {runs}")
 
 
 def _lateral_velocity(seeds, worlds, per_run: bool) -> None:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Sequence
 
 from .vehicle_data_sheet import forgetting_per_step
 
@@ -191,3 +192,71 @@ class RecursiveLeastSquares2:
             p11, p12, p22 = p11 * scale, p12 * scale, p22 * scale
         self.p11, self.p12, self.p22 = p11, p12, p22
         return self.theta[0], self.theta[1]
+
+
+class RecursiveLeastSquares:
+    """n-parameter recursive least squares with exponential forgetting (Eqs. 3-73, 3-74 for any n),
+    pure Python for the small n of an online identification.
+
+        e  = y − φᵀ θ,   k = P φ / (λ + φᵀ P φ),   θ += k e,   P = (P − k φᵀ P) / λ
+
+    P is (Σ λ^(n−j) φ_j φ_jᵀ + λ^n P₀⁻¹)⁻¹: the least-squares covariance for unit measurement noise,
+    with the same memory as any moment ``Σ λ^(n−j) φ_j x_j`` accumulated by ``weighted_sum``
+    (which the sensitivity of θ to an error in the regressors needs: δθ = −P Σ λ φ δφᵀθ).
+    ``forgetting`` is λ per ``SAMPLE_TIME_S`` where ``step`` is given the step size (the same memory
+    in seconds at any sample rate); ``trace_max`` bounds tr P (no wind-up), ``theta_min`` and
+    ``theta_max`` bound θ.
+    """
+
+    def __init__(self, theta0: Sequence[float], p0: Sequence[float], forgetting: float,
+                 trace_max: float = math.inf, theta_min: Sequence[float] | None = None,
+                 theta_max: Sequence[float] | None = None) -> None:
+        if not (0.0 < forgetting <= 1.0):
+            raise ValueError(f"forgetting factor {forgetting!r} must be in (0, 1]")
+        if len(p0) != len(theta0) or not all(p > 0.0 for p in p0):
+            raise ValueError(f"initial covariance diagonal {p0!r} must be positive, one per parameter")
+        n = len(theta0)
+        self.theta0, self.p0, self.forgetting, self.trace_max = tuple(theta0), tuple(p0), forgetting, trace_max
+        self.theta_min = tuple(theta_min) if theta_min is not None else (-math.inf,) * n
+        self.theta_max = tuple(theta_max) if theta_max is not None else (math.inf,) * n
+        self.reset()
+
+    def reset(self) -> None:
+        n = len(self.theta0)
+        self.theta = list(self.theta0)
+        self.p = [[self.p0[i] if i == j else 0.0 for j in range(n)] for i in range(n)]
+        self._dt: float | None = None
+        self.lam = self.forgetting
+
+    def weighted_sum(self, total: list[float], phi: Sequence[float], x: float) -> None:
+        """``total`` ← λ ``total`` + φ x, with this step's λ (call after ``step``)."""
+        lam = self.lam
+        for i, value in enumerate(phi):
+            total[i] = lam * total[i] + value * x
+
+    def step(self, y: float, phi: Sequence[float], dt: float | None = None) -> list[float]:
+        if dt != self._dt:
+            self._dt = dt
+            self.lam = self.forgetting if dt is None else forgetting_per_step(self.forgetting, dt)
+        lam, p, theta = self.lam, self.p, self.theta
+        n = len(theta)
+        p_phi = [sum(p[i][j] * phi[j] for j in range(n)) for i in range(n)]
+        denom = lam + sum(phi[i] * p_phi[i] for i in range(n))
+        error = y - sum(phi[i] * theta[i] for i in range(n))
+        for i in range(n):
+            theta[i] = min(self.theta_max[i], max(self.theta_min[i], theta[i] + p_phi[i] * error / denom))
+        for i in range(n):
+            row = p[i]
+            for j in range(n):
+                row[j] = (row[j] - p_phi[i] * p_phi[j] / denom) / lam
+        trace = sum(p[i][i] for i in range(n))
+        if trace > self.trace_max:
+            scale = self.trace_max / trace
+            for row in p:
+                for j in range(n):
+                    row[j] *= scale
+        return theta
+
+    def times_covariance(self, v: Sequence[float]) -> list[float]:
+        """P v."""
+        return [sum(row[j] * v[j] for j in range(len(v))) for row in self.p]

@@ -43,7 +43,7 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from .cornering_stiffness import CorneringStiffnessIdentification
+from .cornering_stiffness import CorneringStiffnessIdentification, LinearRangeInputs
 from .estimator_io import EstimatorOutput, SensorSample, imu_sample
 from .estimator_parameters import EstimatorParameters, static_wheel_loads
 from .fault_substitution import (
@@ -182,10 +182,11 @@ COMPOSITION: tuple[Stage, ...] = (
           ("mass", "mass_converged", "accel_bias", "mass_identified", "bias_identified", "bias_identified_s",
            "mass_covariance_std"),
           ("mass",)),
-    Stage("tires_and_road", ("cornering_stiffness", "road_friction"), ("velocity_settled", "fy_std",
-                                                                       "cornering_prior_std"),
+    Stage("tires_and_road", ("cornering_stiffness", "road_friction"),
+          ("velocity_settled", "fy_std", "cornering_prior_std", "cornering_stiffness_std", "road_friction",
+           "road_friction_std"),
           ("anchored_s", "fx", "fy", "fz", "vx", "delta", "imu_used", "ax_road", "ay_road", "wheel_cog",
-           "wheel_usable"),
+           "wheel_usable", "mass"),
           ("velocity_settled", "cornering_stiffness", "cornering_stiffness_valid", "cornering_identified",
            "rear_stiffness_for_use", "cornering_prior_std", "cornering_terms", "road_friction", "road_friction_valid",
            "friction_mu", "friction_identified", "friction_spread", "friction_model_std", "friction_age_s"),
@@ -204,7 +205,7 @@ COMPOSITION: tuple[Stage, ...] = (
            "cornering_terms", "friction_identified", "friction_spread", "friction_model_std", "friction_age_s",
            "gyros_calibrated", "trim_moments", "fx_split", "mounting_angles", "mounting_std", "bias_identified_s",
            "gnss_active", "gnss_implausible", "gnss_invalid"),
-          ("fy_std", "road_friction_std", "estimate_std")),
+          ("fy_std", "road_friction_std", "cornering_stiffness_std", "estimate_std")),
 )
 
 STEP_INPUT = "sample"  # the one field no stage writes: the step's sensor sample
@@ -655,11 +656,16 @@ class IntegratedEstimator:
         friction = self.road_friction
         if settled:
             # the last step's σ of the lateral forces: the regressor's noise
-            cs, yaw_rate, fy_std = self.cornering_stiffness, now.imu_used.yaw_rate, last.fy_std
+            cs, yaw_rate, fy_std, fz = self.cornering_stiffness, now.imu_used.yaw_rate, last.fy_std, now.fz
             cs.step(now.fy, now.delta, yaw_rate, now.vx, now.ax_road, now.ay_road, dt,
-                    (fy_std[0] + fy_std[1], fy_std[2] + fy_std[3]))
+                    LinearRangeInputs((fy_std[0] + fy_std[1], fy_std[2] + fy_std[3]), (fz[0] + fz[1], fz[2] + fz[3]),
+                                      (last.road_friction, last.road_friction_std), now.mass))
+            # the identified stiffnesses with their relative σ (the last step's), for the lateral excess
+            identified = cs.identified
+            stiffness = None if identified is None else (
+                *identified, max(std / c for std, c in zip(last.cornering_stiffness_std, identified)))
             now.road_friction = friction.step((now.fx, now.fy, now.fz), now.wheel_cog, now.vx, now.delta, yaw_rate,
-                                              cs.identified, now.wheel_usable, dt)
+                                              stiffness, now.wheel_usable, dt)
         else:
             now.road_friction = friction.mu
         self._publish_tires_and_road(now, last)
@@ -670,7 +676,8 @@ class IntegratedEstimator:
         bus.cornering_identified = cs.identified
         bus.rear_stiffness_for_use = cs.rear_for_use if self.params.lateral_velocity.axle_path else (0.0, 1.0)
         if cs.in_use:
-            bus.cornering_terms = (cs.covariance_relative_std(), tuple(cs.attenuation), cs.unexplained_share)
+            bus.cornering_terms = (cs.covariance_relative_std(), tuple(cs.attenuation), cs.unexplained_share,
+                                   cs.datasheet_sensitivity(), cs.remembered_time)
             # the prior's σ is not read while the identification is in use: carried unchanged
             bus.cornering_prior_std = last.cornering_prior_std if last is not None else cs.prior_std()
         else:
@@ -726,6 +733,7 @@ class IntegratedEstimator:
         out = self.output = self.uncertainty.step(out, now.ax_road, now.ay_road,
                                                   (roll_unexplained, pitch_unexplained, now.imu_used.yaw_rate), now)
         now.fy_std, now.road_friction_std = out.fy_std, out.road_friction_std
+        now.cornering_stiffness_std = out.cornering_stiffness_std
         now.estimate_std = (out.vx_std, out.vy_std, out.road_grade_std, out.sensor_bias_std[0])
         self._gnss_outputs(out, now, last)
 

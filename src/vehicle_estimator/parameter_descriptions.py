@@ -344,11 +344,21 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "slip_noise_rad": "sigma of the slip-angle difference's error (gyro noise, steering resolution)",
         "forgetting": "forgetting factor lambda per 5 ms of the identification (about 10 s of memory)",
         "relaxation_length_m": "tire lateral relaxation length (the forces lag the slip by this over v_x)",
-        "highpass_s": "time constant of the high-pass on both sides of the regression",
+        "offset_prior_rad": "prior sigma of the slip difference's constant (a steering offset, the yaw-gyro bias "
+                            "over v_x) the regression identifies beside the stiffnesses",
+        "lowpass_hz": "cut-off of the two low-pass sections on both sides of the regression (the sensors' noise "
+                      "above it would attenuate the identified parameters)",
+        "regressor_noise_share": "share of the force estimates' sigma taken as white noise left in the band of the "
+                                 "regression (its errors-in-variables attenuation)",
         "min_speed_m_s": "speed below which the identification pauses",
         "max_lateral_accel_m_s2": "|a_y| beyond which the tires leave their linear range: the identification pauses",
         "max_longitudinal_accel_m_s2": "|a_x| beyond which the identification pauses",
-        "min_excitation": "axle force per load a sample needs (|F_yf/W_f| + |F_yr/W_r|)",
+        "max_utilisation": "axle force utilisation, (|F_y| + sigma) / (F_z (mu - sigma_mu)), beyond which a tire is "
+                           "not in its linear range: the identification pauses",
+        "linear_hold_s": "how long the linear-range conditions must have held before a sample counts (the "
+                         "low-pass's memory)",
+        "min_excitation": "change of the axle forces per load over excitation_s a sample needs",
+        "excitation_s": "time constant over which the axle forces' change is the excitation",
         "min_excited_s": "excitation before cornering_stiffness_valid may be true",
         "min_excited_for_use_s": "excitation before the identified stiffness replaces the prior in the v_y tire "
                                  "path",
@@ -364,10 +374,19 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "min_speed_m_s": "speed below which no sample is taken",
         "slip_saturation": "|longitudinal slip| beyond which the tire is past its peak",
         "min_slip_speed_m_s": "and the wheel's slip speed beyond which it is",
-        "max_slip": "|slip| beyond which the wheel is locked or spinning and says nothing about the road",
+        "max_slip": "|slip| beyond which a wheel is locked (and says nothing about the road) or spinning",
+        "spin_fall": "fall from the peak friction to sliding friction: a spinning wheel's utilisation places "
+                     "the peak within [u, u / (1 - spin_fall)]",
+        "lock_slip_rate": "a braked wheel whose slip grows faster than this [1/s] is locking: its force estimate "
+                          "is not the road's",
+        "lock_hold_s": "how long after locking a wheel gives neither a friction sample nor a lower bound",
         "persist_s": "how long the saturation must hold to count",
         "min_force_utilisation": "|F_x| / F_z below which the slip is not the road's doing",
         "lateral_excess_rad": "axle slip angle beyond the linear tire's at which the axle counts as saturated",
+        "lateral_excess_share": "with the cornering stiffness identified: the share of the linear slip beyond "
+                                "which the axle counts as saturated",
+        "lateral_excess_sigmas": "and the stiffness's relative sigmas added to that share",
+        "lateral_excess_min_rad": "least slip excess that counts (the slip difference's noise)",
         "lateral_min_speed_m_s": "speed below which no lateral sample is taken",
         "lateral_highpass_s": "time constant of the high-pass of the lateral slip test",
         "lateral_peak_share": "a lateral sample is taken only above this share of the axle's peak utilisation",
@@ -495,6 +514,10 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "cornering_attenuation_scale": "factor on its errors-in-variables attenuation",
         "cornering_unexplained_scale": "factor on the share of the slip difference the regression leaves",
         "cornering_floor_relative": "least relative sigma of an identified cornering stiffness",
+        "cornering_young_relative_s": "relative sigma of a cornering stiffness from t seconds of remembered "
+                                      "excitation, over t (an entry into a curve can throw it far off)",
+        "cornering_segment_relative_sqrt_s": "relative sigma of one maneuver segment's model error, over the "
+                                             "square root of the remembered excitation time",
     },
 }
 

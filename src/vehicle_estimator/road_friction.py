@@ -14,13 +14,21 @@ come from the forces themselves:
   direction of its force (a driven wheel spinning up, a braked wheel locking). The rolling-radius
   spread of real tires (±1.5 %) and the data-sheet radius error (±2 %) stay well below it. Then
   μ_i = u_i of that wheel (the longitudinal force observer's F_x comes from the wheel's own spin
-  dynamics, so it is the force the road gives, not the torque asked for).
+  dynamics, so it is the force the road gives, not the torque asked for). A driven wheel spinning
+  beyond ``max_slip`` (on ice) transmits the road's sliding friction, which lies below the peak by
+  the tire's fall to sliding: μ is taken as the middle of [u, u / (1 − ``spin_fall``)] with that
+  interval's uniform spread in its σ (``brush_model_std``). A braked wheel locked says nothing: its
+  F_x estimate is the brake torque.
 - **Lateral** (per axle): the linear single-track relation of ``cornering_stiffness``,
   δ − L ψ̇ / v_x = F_y,f / C_f − F_y,r / C_r, fails when one axle saturates: its slip grows
   beyond F_y / C. The excess e = (δ − L ψ̇ / v_x) − (F_y,f / C_f − F_y,r / C_r), high-passed like
   the stiffness regression (a steering offset and a yaw-gyro bias are constants in it), above
   ``lateral_excess_rad`` with the sign of F_y,f says the front axle is past its linear range
-  (understeer); with the opposite sign, the rear (oversteer). The axle's force utilisation at that
+  (understeer); with the opposite sign, the rear (oversteer). Once the stiffnesses are identified
+  (relative 1σ s), an excess beyond (``lateral_excess_share`` + ``lateral_excess_sigmas`` s) of
+  the axle's linear slip F / C counts as well (at least ``lateral_excess_min_rad``): on a low-μ
+  road a tire at 85 % of its limit needs 0.005 rad more slip than its linear stiffness says, which
+  only the identified stiffness can tell from a stiffness error. The axle's force utilisation at that
   moment, |ΣF_y| / ΣF_z, is a sample of μ, corrected for the part of the peak the axle has not yet
   reached at that excess by the brush model (Pacejka, *Tire and Vehicle Dynamics*, section 3.2.2):
   with z = C α the linear force, F = z − z²/(3 μ F_z) + z³/(27 μ² F_z²) for z < 3 μ F_z, so given
@@ -56,12 +64,24 @@ class RoadFrictionGains:
     min_speed_m_s: float = 2.0
     slip_saturation: float = 0.12  # |κ| beyond it (in the force's direction) the tire is past its peak
     min_slip_speed_m_s: float = 0.5  # and |V_x,COG,i − v̂_x| beyond it (v̂_x lags at a launch)
-    # Beyond it the wheel is locked or spinning freely: its measured torque is the brake's or the
-    # engine's, not the road's, and its F_x estimate says nothing about μ.
+    # Beyond it a braked wheel is locked: its F_x estimate is the brake torque, not the road's force,
+    # and says nothing about μ (a driven wheel beyond it is spinning: ``spin_fall``).
     max_slip: float = 0.6
+    # A driven wheel spinning beyond ``max_slip`` transmits the road's sliding friction (its F_x
+    # estimate is the torque less the wheel's own angular acceleration): a sample of μ from below,
+    # the peak within [u, u / (1 − spin_fall)] (the fall from the peak to sliding friction)
+    spin_fall: float = 0.2
+    lock_slip_rate: float = 2.0  # [1/s] a braked wheel's slip growing faster than this is locking
+    lock_hold_s: float = 0.3  # and its F_x is not the road's for this long after
     persist_s: float = 0.05  # the saturation evidence must hold this long (a transient is not a peak)
     min_force_utilisation: float = 0.03  # |F_x| / F_z below it the slip is not the road's doing
     lateral_excess_rad: float = 0.02  # axle slip beyond the linear model's (module docstring)
+    # or, with an identified stiffness of relative σ s, beyond (share + sigmas s) of the linear slip
+    # F / C (the part of the slip a low-μ road's tire needs beyond the linear one, which the
+    # absolute threshold would only see near the peak of a dry road)
+    lateral_excess_share: float = 0.2
+    lateral_excess_sigmas: float = 1.0
+    lateral_excess_min_rad: float = 0.004  # and at least this (the slip difference's own noise)
     lateral_min_speed_m_s: float = 5.0
     lateral_highpass_s: float = 2.0
     # A lateral sample only near the axle's force peak: utilisation ≥ this share of its peak-hold
@@ -86,8 +106,10 @@ class RoadFrictionGains:
     RANGES = (
         ("prior", 0.05, 2.0), ("utilisation_filter_s", 1e-3, 5.0), ("min_load_n", 0.0, 1e5),
         ("min_speed_m_s", 0.1, 50.0), ("slip_saturation", 0.01, 1.0), ("min_slip_speed_m_s", 0.0, 10.0),
-        ("max_slip", 0.05, 1.0), ("persist_s", 0.0, 5.0), ("min_force_utilisation", 0.0, 1.0),
-        ("lateral_excess_rad", 1e-3, 0.5), ("lateral_min_speed_m_s", 0.5, 70.0), ("lateral_highpass_s", 0.05, 100.0),
+        ("max_slip", 0.05, 1.0), ("spin_fall", 0.0, 0.9), ("lock_slip_rate", 0.0, 1e3),
+        ("lock_hold_s", 0.0, 10.0), ("persist_s", 0.0, 5.0), ("min_force_utilisation", 0.0, 1.0),
+        ("lateral_excess_rad", 1e-3, 0.5), ("lateral_excess_share", 0.0, 10.0), ("lateral_excess_sigmas", 0.0, 10.0),
+        ("lateral_excess_min_rad", 0.0, 0.5), ("lateral_min_speed_m_s", 0.5, 70.0), ("lateral_highpass_s", 0.05, 100.0),
         ("lateral_peak_share", 0.0, 1.0), ("lateral_peak_decay_per_s", 0.0, 100.0),
         ("relaxation_length_m", 0.0, 5.0), ("fallback_stiffness_per_load_per_rad", 1.0, 100.0),
         ("load_sensitivity", 0.0, 0.5), ("max_brush_correction", 1.0, 3.0),
@@ -127,7 +149,7 @@ class RoadFrictionEstimator:
         self._estimate = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))
         self._highpass = [HighPass(g.lateral_highpass_s) for _ in range(3)]
         self._spread = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))  # of (sample − μ̂)²
-        self._lateral = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))  # of "the sample was an axle's"
+        self._width = LowPass(1.0 / (2.0 * math.pi * g.estimate_filter_s))  # of the samples' model widths
         self.reset()
 
     def reset(self) -> None:
@@ -137,27 +159,29 @@ class RoadFrictionEstimator:
             highpass.reset()
         self._estimate.reset(self.gains.prior)
         self._spread.reset(0.0)
-        self._lateral.reset(0.0)
+        self._width.reset(0.0)
         self.identified = False
         self.since_evidence = math.inf
         self.lower_bound = 0.0
         self.lagged_slip = 0.0
         self.axle_peak = [0.0, 0.0]  # peak-hold of each axle's lateral utilisation
         self.wheel_persist = [0.0] * 4  # how long each wheel's slip has shown saturation
+        self._last_kappa = [0.0] * 4
+        self.lock_age = [math.inf] * 4  # since each wheel was last locking [s]
         self.axle_persist = [0.0, 0.0]  # how long each axle's slip excess has
         self.mu = self.gains.prior
         self.valid = False
-        self.source = ""  # what the last sample came from: "longitudinal", "front", "rear"
+        self.source = ""  # what the last sample came from: "longitudinal", "spinning", "front", "rear"
         self.sample: float | None = None  # this step's saturation sample of μ, if any
 
     def step(self, forces: tuple[Sequence[float], Sequence[float], Sequence[float]], wheel_cog: Sequence[float],
-             vx: float, delta: float, yaw_rate: float, stiffness: tuple[float, float] | None,
+             vx: float, delta: float, yaw_rate: float, stiffness: tuple[float, ...] | None,
              usable: Sequence[bool], dt: float) -> float:
         """μ̂ from the force estimates (F_x, F_y, F_z, each fl, fr, rl, rr) [N], the wheels' COG
         speeds [m/s], v̂_x, the road-wheel angle, the yaw rate, the identified axle cornering
-        stiffnesses (C_f, C_r) [N/rad] (None while they are not:
-        ``fallback_stiffness_per_load_per_rad`` × the axle load stands in) and which wheels have
-        valid inputs."""
+        stiffnesses (C_f, C_r) [N/rad] and, optionally third, their relative 1σ (None while they
+        are not identified: ``fallback_stiffness_per_load_per_rad`` × the axle load stands in), and
+        which wheels have valid inputs."""
         fx, fy, fz = forces
         g = self.gains
         if not g.enabled:
@@ -170,38 +194,58 @@ class RoadFrictionEstimator:
             u = math.hypot(fx[i], fy[i]) / load if load > min_load else 0.0
             # referred to the static load
             utilisation[i] = filters[i].step(u, dt) / max(0.5, 1.0 - k * (load / static[i] - 1.0))
-        bound = max(utilisation)
-        # The lower bound: the largest utilisation of this saturation-free stretch (kept).
-        self.lower_bound = max(self.lower_bound, min(bound, g.upper_limit))
         speed = abs(vx)
-        if speed >= g.min_speed_m_s:
+        moving = speed >= g.min_speed_m_s
+        kappas = [(wheel_cog[i] - vx) / speed if moving else 0.0 for i in range(4)]
+        # A braked wheel whose slip runs away (locking: its F_x estimate, the brake torque less a
+        # lagging J ω̇ / R, is not the road's force) for ``lock_hold_s`` after: neither a sample nor
+        # part of the lower bound.
+        for i in range(4):
+            rate = (kappas[i] - self._last_kappa[i]) / dt if dt > 0.0 else 0.0
+            if moving and (kappas[i] <= -g.max_slip
+                           or (kappas[i] < -g.slip_saturation and rate < -g.lock_slip_rate)):
+                self.lock_age[i] = 0.0
+            else:
+                self.lock_age[i] += dt
+        self._last_kappa = kappas
+        locking = [age < g.lock_hold_s for age in self.lock_age]
+        # The lower bound: the largest utilisation of this saturation-free stretch (kept).
+        bound = max((u for u, lock in zip(utilisation, locking) if not lock), default=0.0)
+        self.lower_bound = max(self.lower_bound, min(bound, g.upper_limit))
+        if moving:
             for i in range(4):
-                if not usable[i] or fz[i] <= g.min_load_n:
+                if not usable[i] or fz[i] <= g.min_load_n or locking[i]:
+                    self.wheel_persist[i] = 0.0
                     continue
-                kappa = (wheel_cog[i] - vx) / speed
+                kappa = kappas[i]
                 force_share = fx[i] / fz[i]
-                saturated = (g.slip_saturation < abs(kappa) < g.max_slip and abs(kappa) * speed > g.min_slip_speed_m_s
-                             and kappa * force_share > 0.0 and abs(force_share) > g.min_force_utilisation)
+                slipping = (abs(kappa) > g.slip_saturation and abs(kappa) * speed > g.min_slip_speed_m_s
+                            and kappa * force_share > 0.0 and abs(force_share) > g.min_force_utilisation)
+                spinning = slipping and kappa >= g.max_slip  # driven, beyond the peak: sliding friction
+                saturated = slipping and (abs(kappa) < g.max_slip or spinning)
                 self.wheel_persist[i] = self.wheel_persist[i] + dt if saturated else 0.0
                 if saturated and self.wheel_persist[i] >= g.persist_s:
-                    mu_i = utilisation[i]
-                    sample = mu_i if sample is None else max(sample, mu_i)
-                    self.source = "longitudinal"
+                    # a spinning wheel's sliding friction: the peak's midpoint of [u, u / (1 − fall)]
+                    mu_i = utilisation[i] * (1.0 + 0.5 * g.spin_fall / (1.0 - g.spin_fall)) if spinning \
+                        else utilisation[i]
+                    if sample is None or mu_i > sample:
+                        sample = mu_i
+                        self.source = "spinning" if spinning else "longitudinal"
         lateral = self._lateral_sample(fx, fy, fz, vx, delta, yaw_rate, stiffness, dt)
         if lateral is not None and (sample is None or lateral > sample):
             sample = lateral
         self.sample = sample
         if sample is not None:
             sample = min(sample, g.upper_limit)
-            lateral_sample = 1.0 if self.source != "longitudinal" else 0.0
+            width = self._model_width(self.source)
             if not self.identified:
                 self._estimate.reset(sample)
                 self._spread.reset(g.initial_sample_spread ** 2)
-                self._lateral.reset(lateral_sample)
+                self._width.reset(width)
                 self.identified = True
             deviation = sample - self._estimate.y
             self._spread.step(deviation * deviation, dt)
-            self._lateral.step(lateral_sample, dt)
+            self._width.step(width, dt)
             self.mu = self._estimate.step(sample, dt)
             self.since_evidence = 0.0
             self.lower_bound = 0.0  # a new stretch: the bound restarts from the saturation's μ
@@ -215,7 +259,7 @@ class RoadFrictionEstimator:
         return self.mu
 
     def _lateral_sample(self, fx, fy, fz, vx: float, delta: float, yaw_rate: float,
-                        stiffness: tuple[float, float] | None, dt: float) -> float | None:
+                        stiffness: tuple[float, ...] | None, dt: float) -> float | None:
         """μ from the axle that has left its linear range (module docstring), or None."""
         g = self.gains
         if vx < g.lateral_min_speed_m_s:
@@ -228,7 +272,8 @@ class RoadFrictionEstimator:
             floor = max(2.0 * g.min_load_n, 1.0)  # an axle whose estimated load is ~0 (both wheels lifted)
             c_front, c_rear = per_load * max(fz[0] + fz[1], floor), per_load * max(fz[2] + fz[3], floor)
         else:
-            c_front, c_rear = stiffness
+            c_front, c_rear = stiffness[0], stiffness[1]
+        stiffness_relative_std = stiffness[2] if stiffness is not None and len(stiffness) > 2 else math.inf
         slip = delta - self.wheelbase_m * yaw_rate / vx  # α_f − α_r
         self.lagged_slip = relaxation_lag(self.lagged_slip, slip, vx, g.relaxation_length_m, dt)
         f_front, f_rear = fy[0] + fy[1], fy[2] + fy[3]
@@ -242,8 +287,16 @@ class RoadFrictionEstimator:
         for k, (force, load) in enumerate(((f_front, load_front), (f_rear, load_rear))):
             use[k] = abs(force) / load if load > 2.0 * g.min_load_n else 0.0
             self.axle_peak[k] = max(use[k], self.axle_peak[k] - decay)
-        front_out = abs(excess) >= g.lateral_excess_rad and excess * f_front > 0.0  # front needs more slip
-        rear_out = abs(excess) >= g.lateral_excess_rad and excess * f_rear < 0.0 and not front_out  # rear slides
+        # beyond the absolute threshold, or (the stiffness identified) beyond a share of the
+        # linear slip that a stiffness error of its σ cannot explain
+        share = g.lateral_excess_share + g.lateral_excess_sigmas * stiffness_relative_std
+        front_limit, rear_limit = g.lateral_excess_rad, g.lateral_excess_rad
+        if stiffness is not None:
+            least = g.lateral_excess_min_rad
+            front_limit = max(least, min(front_limit, share * abs(f_front) / c_front))
+            rear_limit = max(least, min(rear_limit, share * abs(f_rear) / c_rear))
+        front_out = abs(excess) >= front_limit and excess * f_front > 0.0  # front needs more slip
+        rear_out = abs(excess) >= rear_limit and excess * f_rear < 0.0 and not front_out  # rear slides
         self.axle_persist[0] = self.axle_persist[0] + dt if front_out else 0.0
         self.axle_persist[1] = self.axle_persist[1] + dt if rear_out else 0.0
         if not (front_out or rear_out):
@@ -258,8 +311,11 @@ class RoadFrictionEstimator:
         self.source = ("front", "rear")[axle]
         first = 2 * axle
         longitudinal = fx[first] + fx[first + 1]
-        static = self.static_loads_n[first] + self.static_loads_n[first + 1]
-        referred = max(0.5, 1.0 - g.load_sensitivity * (load / static - 1.0))
+        # The axle's two wheels at their loads F_z,i (static W_i), each of μ (1 − k (F_z,i / W_i − 1)):
+        # the axle's force at its limit is Σ μ_i F_z,i, so its utilisation is μ times the
+        # load-weighted mean of (1 − k (F_z,i / W_i − 1)) — below μ when the load moves across.
+        shift = sum(fz[i] * (fz[i] / self.static_loads_n[i] - 1.0) for i in (first, first + 1)) / load
+        referred = max(0.5, 1.0 - g.load_sensitivity * shift)
         if abs(longitudinal) > g.combined_share * load:  # at its combined limit: μ is the force's share
             return math.hypot(force, longitudinal) / load / referred
         linear = force + stiff * math.copysign(abs(excess), force)  # z = C α with α = F / C + e
@@ -272,15 +328,26 @@ class RoadFrictionEstimator:
         deviation, from ``initial_sample_spread`` at the first), 0 before the first."""
         return math.sqrt(self._spread.y)
 
+    def _model_width(self, source: str) -> float:
+        """The relative width of the interval a sample of ``source`` places the peak μ in: 0 for
+        a wheel at its peak, the brush model's correction range for an axle's lateral excess,
+        the fall from the peak to sliding friction for a spinning wheel."""
+        g = self.gains
+        if source == "spinning":
+            return g.spin_fall / (1.0 - g.spin_fall)
+        if source in ("front", "rear"):
+            return g.max_brush_correction - 1.0
+        return 0.0
+
     @property
-    def lateral_share(self) -> float:
-        """The share of the estimate's samples that came from an axle's lateral excess (through
-        the brush model, less direct than a wheel's slip), low-passed like the estimate."""
-        return self._lateral.y
+    def model_width(self) -> float:
+        """The relative width of the estimate's samples' intervals (``_model_width``), low-passed
+        like the estimate."""
+        return self._width.y
 
     @property
     def brush_model_std(self) -> float:
-        """1σ of μ̂ from the brush model's shape (not the tire's): its correction of an axle's
-        sample lies anywhere in [1, ``max_brush_correction``], σ = (max − 1) / √12 of a uniform
-        spread over that range, relative, weighted by the share of such samples."""
-        return self._lateral.y * self.mu * (self.gains.max_brush_correction - 1.0) / math.sqrt(12.0)
+        """1σ of μ̂ from the models behind its samples (the brush model's shape, not the tire's;
+        a spinning tire's fall from its peak): the peak uniform over each sample's interval,
+        σ = μ w / √12 for the relative width w (``model_width``)."""
+        return self._width.y * self.mu / math.sqrt(12.0)

@@ -19,6 +19,11 @@ from dataclasses import dataclass, field, fields
 
 from .estimator_io import ImuSample
 
+# CorneringStiffnessIdentification's σ terms: the covariance's and the attenuation's relative σ, the
+# unexplained share, the data-sheet sensitivities and the remembered excitation time [s]
+CorneringTerms = tuple[tuple[float, float], tuple[float, ...], float, tuple[tuple[float, float], tuple[float, float]],
+                       float]
+
 __all__ = ["StepBus", "BUS_FIELDS"]
 
 _WHEELS4 = (0.0, 0.0, 0.0, 0.0)
@@ -134,7 +139,9 @@ class StepBus:
     cornering_identified: tuple[float, float] | None = None
     rear_stiffness_for_use: tuple[float, float] = (0.0, 1.0)
     cornering_prior_std: tuple[float, float] = (0.0, 0.0)
-    cornering_terms: tuple[tuple[float, float], tuple[float, ...], float] | None = None
+    # CorneringStiffnessIdentification's σ terms: covariance, attenuation, unexplained share, data-sheet
+    # sensitivities, remembered time (``BlockStates.cornering_terms``)
+    cornering_terms: CorneringTerms | None = None
     road_friction: float = 1.0
     road_friction_valid: bool = False
     friction_mu: float = 1.0
@@ -147,6 +154,7 @@ class StepBus:
     # states' priors)
     fy_std: tuple[float, ...] = _WHEELS4
     road_friction_std: float = 0.0
+    cornering_stiffness_std: tuple[float, float] = (math.inf, math.inf)
     estimate_std: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # and the a_x offset's [m/s²]
     # the GNSS reference: a solution has arrived (its corrections apply), its fault bits
     # (``gnss_reference.GnssFault``) and whether the current solution is invalid

@@ -39,6 +39,7 @@ from vehicle_common.checks import check_ranges
 from .estimator_io import EstimatorOutput
 from .interface import INPUT_AX, INPUT_AY
 from .sensor_specification import SensorSpec
+from .step_bus import CorneringTerms
 from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["SensorSpec", "DatasheetSpread", "ValidityBounds", "ErrorModelGains", "OutputUncertainty", "BlockStates",
@@ -158,10 +159,15 @@ class ErrorModelGains:
     friction_floor: float = 0.011  # a saturation sample's own error
     friction_per_s: float = 0.002  # growth [1/s] since the last saturation sample
     gyro_calibrated_std_rad_s: float = 3e-4  # a gyro bias found at standstill
-    cornering_covariance_scale: float = 0.0  # on the RLS's relative σ (its residuals are not white)
-    cornering_attenuation_scale: float = 0.97  # on the errors-in-variables attenuation
-    cornering_unexplained_scale: float = 2.2  # on the share of the slip difference the regression leaves
-    cornering_floor_relative: float = 0.14  # the linear single-track model's own error
+    cornering_covariance_scale: float = 1.0  # on the RLS's relative σ
+    cornering_attenuation_scale: float = 1.0  # on the errors-in-variables attenuation
+    cornering_unexplained_scale: float = 0.2  # on the share of the slip difference the regression leaves
+    cornering_floor_relative: float = 0.03  # the linear single-track model's own error (the tire's curvature)
+    # A maneuver segment's own model error (the relaxation, the load transfer, the secant stiffness),
+    # relative: k / t for the first seconds t of excitation the RLS remembers (an entry into a curve
+    # can throw it 40 % off) and k / √t for the independent segments it averages after that
+    cornering_young_relative_s: float = 0.2
+    cornering_segment_relative_sqrt_s: float = 0.1
 
     RANGES: ClassVar[tuple[tuple[str, float, float], ...]] = ()  # every coefficient in [0, 1e6] (set below)
 
@@ -199,7 +205,7 @@ class BlockStates(Protocol):
     bias_identified_s: float  # for how long [s]
     cornering_prior_std: tuple[float, float]  # CorneringStiffnessIdentification.prior_std() [N/rad]
     # (covariance_relative_std(), attenuation, unexplained_share) once ``in_use``, else None
-    cornering_terms: tuple[tuple[float, float], tuple[float, ...], float] | None
+    cornering_terms: CorneringTerms | None
     friction_identified: bool  # RoadFrictionEstimator.identified
     friction_spread: float  # RoadFrictionEstimator.sample_spread
     friction_model_std: float  # RoadFrictionEstimator.brush_model_std
@@ -368,16 +374,16 @@ class OutputUncertainty:
         else:
             out.mass_std = nominal_std
         # cornering stiffness: the prior's until the identification is in use, then its RLS
-        # covariance, its errors-in-variables attenuation and the share of y it leaves unexplained
+        # covariance, its errors-in-variables attenuation, the share of y it leaves unexplained, the
+        # model error of the excitation it remembers, and the data sheet's errors in the axle forces'
+        # split (``CorneringStiffnessIdentification.datasheet_sensitivity``) and the mass's
         if blocks.cornering_terms is None:
             out.cornering_stiffness_std = blocks.cornering_prior_std
         else:
-            (rls_f, rls_r), (att_f, att_r), unexplained = blocks.cornering_terms
-            cov, att = g.cornering_covariance_scale, g.cornering_attenuation_scale
-            model = math.hypot(g.cornering_unexplained_scale * unexplained, g.cornering_floor_relative)
-            front, rear = out.cornering_stiffness
-            out.cornering_stiffness_std = (front * quadrature(cov * rls_f, att * att_f, model),
-                                           rear * quadrature(cov * rls_r, att * att_r, model))
+            relative = self.cornering_relative_std(blocks.cornering_terms, out.mass_std / mass if mass > 0.0 else 1.0,
+                                                   self.payload_moment_mass(out) / mass if mass > 0.0 else 0.0)
+            out.cornering_stiffness_std = (out.cornering_stiffness[0] * relative[0],
+                                           out.cornering_stiffness[1] * relative[1])
         # road friction: the prior's spread until a tire has shown its peak
         if blocks.friction_identified:
             age = g.friction_per_s * blocks.friction_age_s if g.friction_per_s > 0.0 else 0.0  # (0 · ∞)
@@ -466,6 +472,33 @@ class OutputUncertainty:
         item = self.sheet.payload_item_mass_kg
         return payload if payload <= item else math.sqrt(payload * item)
 
+    def cornering_sheet_variance(self, terms, mass_relative: float, payload_share: float) -> tuple[float, float]:
+        """The cornering stiffnesses' relative variance, front and rear, from the data sheet: its
+        yaw inertia's and COG position's errors through the regression (their sensitivities in
+        ``terms``), the COG moved by a payload at an unknown place (``payload_share`` of the mass
+        per metre of the place's σ, ``payload_moment_mass``), and the mass's relative σ."""
+        d = self.sheet
+        (inertia_f, inertia_r), (cog_f, cog_r) = terms[3]
+        cog_std = math.hypot(d.cog_position_relative_std * self.vehicle.cog_to_front_axle_m,
+                             d.payload_position_x_std_m * payload_share)
+        inertia = d.inertia_relative_std
+        mass2 = mass_relative * mass_relative
+        return ((inertia * inertia_f) ** 2 + (cog_std * cog_f) ** 2 + mass2,
+                (inertia * inertia_r) ** 2 + (cog_std * cog_r) ** 2 + mass2)
+
+    def cornering_relative_std(self, terms, mass_relative: float, payload_share: float) -> tuple[float, float]:
+        """The cornering stiffnesses' relative 1σ, front and rear, from the identification's
+        ``BlockStates.cornering_terms`` (the terms of ``ErrorModelGains``) and the data sheet's."""
+        g = self.gains
+        (rls_f, rls_r), (att_f, att_r), unexplained, _, remembered = terms
+        t = max(remembered, 1e-3)
+        model2 = ((g.cornering_unexplained_scale * unexplained) ** 2 + g.cornering_floor_relative ** 2
+                  + (g.cornering_young_relative_s / t) ** 2 + g.cornering_segment_relative_sqrt_s ** 2 / t)
+        sheet_f, sheet_r = self.cornering_sheet_variance(terms, mass_relative, payload_share)
+        cov, att = g.cornering_covariance_scale, g.cornering_attenuation_scale
+        return (math.sqrt((cov * rls_f) ** 2 + (att * att_f) ** 2 + model2 + sheet_f),
+                math.sqrt((cov * rls_r) ** 2 + (att * att_r) ** 2 + model2 + sheet_r))
+
     def lateral_accel_std(self, yaw_rate: float, yaw_moment_force: float) -> float:
         """1σ [m/s²] of the road-plane a_y the blocks use, beyond its noise: the channel's offset
         (and mounting roll) and the IMU lever arm's error δ, which reads ψ̈ δ_x − ψ̇² δ_y
@@ -522,11 +555,15 @@ class OutputUncertainty:
         }
         if blocks.cornering_terms is not None:
             names = ("cornering_covariance_scale", "cornering_attenuation_scale", "cornering_unexplained_scale",
-                     "cornering_floor_relative")
-            (rls_f, rls_r), (att_f, att_r), unexplained = blocks.cornering_terms
-            for name, c, rls, att in (("front", out.cornering_stiffness[0], rls_f, att_f),
-                                      ("rear", out.cornering_stiffness[1], rls_r, att_r)):
-                terms[f"cornering_stiffness_{name}"] = (0.0, (c * rls, c * att, c * unexplained, c), names)
+                     "cornering_floor_relative", "cornering_young_relative_s", "cornering_segment_relative_sqrt_s")
+            (rls_f, rls_r), (att_f, att_r), unexplained, _, remembered = blocks.cornering_terms
+            t = max(remembered, 1e-3)
+            sheet = self.cornering_sheet_variance(blocks.cornering_terms, out.mass_std / mass if mass > 0.0 else 1.0,
+                                                  self.payload_moment_mass(out) / mass if mass > 0.0 else 0.0)
+            for name, c, rls, att, fixed in (("front", out.cornering_stiffness[0], rls_f, att_f, sheet[0]),
+                                             ("rear", out.cornering_stiffness[1], rls_r, att_r, sheet[1])):
+                terms[f"cornering_stiffness_{name}"] = (c * c * fixed, (c * rls, c * att, c * unexplained, c, c / t,
+                                                                       c / math.sqrt(t)), names)
         mass_relative = out.mass_std / mass if mass > 0.0 else 1.0
         fz_floor2 = g.fz_floor_n ** 2 + (g.fz_per_accel_kg * (abs_ax + abs_ay)) ** 2
         for w in range(4):

@@ -195,9 +195,10 @@ def vertical_force_probe(estimator: IntegratedEstimator, out: EstimatorOutput, r
 
 def cornering_probe(estimator: IntegratedEstimator, out: EstimatorOutput, run: dict,
                     k: int) -> tuple[float, float, float, int]:
-    """The cornering-stiffness identification's NEES against its output σ while it is in use
-    (its RLS's covariance, the errors-in-variables attenuation and the share of the slip difference
-    it leaves unexplained); the prior's σ before is not scored; no innovation statistic."""
+    """The cornering-stiffness identification's NEES against its output σ while it is in use (its
+    RLS's covariance, the errors-in-variables attenuation, the share of the slip difference it
+    leaves unexplained, the model's and the data sheet's errors); the prior's σ before is not
+    scored; no innovation statistic."""
     if estimator._last.cornering_terms is None:
         return 0.0, 0.0, 0.0, 0
     nees = sum(((estimate - float(run[f"cornering_stiffness_{axle}"][k])) / std) ** 2

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from vehicle_estimator.cornering_stiffness import CorneringStiffnessGains, CorneringStiffnessIdentification
@@ -15,11 +16,13 @@ CF, CR = 190e3, 160e3  # the car's axle stiffnesses [N/rad]
 
 
 def _drive(steer, seconds: float, vx: float = 15.0, offset: float = 0.0, sigma: float = 0.5, dt: float = 0.005,
-           gains: CorneringStiffnessGains | None = None) -> CorneringStiffnessIdentification:
+           gains: CorneringStiffnessGains | None = None, ay_noise: float = 0.0, yaw_noise: float = 0.0,
+           yaw_bias: float = 0.0) -> CorneringStiffnessIdentification:
     """A linear bicycle model with relaxation-length tires, driven by ``steer(t)``; the block sees
     its axle forces (split evenly per wheel), yaw rate, speed and a_y, and a steering angle read with
-    ``offset``."""
+    ``offset``; the a_y and yaw-rate sensors with white noise of the given σ and a yaw-rate bias."""
     block = CorneringStiffnessIdentification(V, gains)
+    rng = np.random.default_rng(5)
     m, izz, lf, lr = V.mass_kg, V.yaw_inertia_kg_m2, V.cog_to_front_axle_m, V.cog_to_rear_axle_m
     vy = r = 0.0
     fyf = fyr = 0.0
@@ -32,7 +35,8 @@ def _drive(steer, seconds: float, vx: float = 15.0, offset: float = 0.0, sigma: 
         fyf += a * (CF * alpha_f - fyf)
         fyr += a * (CR * alpha_r - fyr)
         ay = (fyf + fyr) / m
-        block.step((fyf / 2, fyf / 2, fyr / 2, fyr / 2), delta + offset, r, vx, 0.0, ay, dt)
+        block.step((fyf / 2, fyf / 2, fyr / 2, fyr / 2), delta + offset, r + yaw_bias + yaw_noise * rng.normal(), vx,
+                   0.0, ay + ay_noise * rng.normal(), dt)
         vy += dt * (ay - vx * r)
         r += dt * (lf * fyf - lr * fyr) / izz
     return block
@@ -51,6 +55,15 @@ def test_a_slalom_identifies_both_axles():
 def test_a_steering_offset_and_no_lag_model_are_absorbed():
     block = _drive(slalom, 20.0, offset=math.radians(0.3))
     assert block.front == pytest.approx(CF, rel=0.03) and block.rear == pytest.approx(CR, rel=0.03)
+
+
+def test_sensor_noise_and_a_gyro_bias_do_not_bias_it():
+    """The regressors are sensor signals: an accelerometer's and a gyro's noise (0.05 m/s², 0.003
+    rad/s per sample, their derivative's noise is what attenuated a least-squares θ) and a
+    0.005 rad/s gyro bias (a constant in y, the offset's)."""
+    block = _drive(slalom, 30.0, ay_noise=0.05, yaw_noise=0.003, yaw_bias=0.005)
+    assert block.front == pytest.approx(CF, rel=0.04) and block.rear == pytest.approx(CR, rel=0.04)
+    assert block.valid
 
 
 def test_a_turn_in_identifies_and_the_steady_circle_adds_nothing():
@@ -72,7 +85,7 @@ def test_nothing_is_learnt_at_low_speed_or_under_hard_acceleration():
     assert block.excited_time == 0.0 and block.front == pytest.approx(prior)
 
 
-def _plant_run(rig: str, bound: float):
+def _plant_run(rig: str, bound: float = 0.3, duration_s: float | None = None):
     from dataclasses import replace
 
     from vehicle_estimator import EstimatorParameters, IntegratedEstimator, SensorSample
@@ -81,35 +94,58 @@ def _plant_run(rig: str, bound: float):
     from vehicle_plant.maneuvers import MANEUVERS
     from vehicle_plant.simulation import run_maneuver
 
-    r = run_maneuver(MANEUVERS[rig])
+    m = MANEUVERS[rig] if duration_s is None else replace(MANEUVERS[rig], duration_s=duration_s)
+    r = run_maneuver(m)
     truth = (r["cornering_stiffness_front"][0], r["cornering_stiffness_rear"][0])  # the plant's truth
     params = replace(EstimatorParameters(), validity=ValidityBounds(cornering_stiffness_relative_error=bound))
     est = IntegratedEstimator(params)
     columns = [r[f"meas_{n}"] for n in INPUT_NAMES]
     for k in range(len(r["time"])):
-        yield r["time"][k], truth, est.step(SensorSample.from_list([float(c[k]) for c in columns]), 0.005)
+        yield r["time"][k], truth, abs(r["ay"][k]), est.step(SensorSample.from_list([float(c[k]) for c in columns]),
+                                                             0.005)
+
+
+def test_the_mixed_drive_identifies_both_axles_within_15_percent():
+    """The catalogue car's first minute of the mixed drive (two city curves, their entries and
+    exits): the flag becomes true and stays true for most of the time after the first curve
+    (≥ 30 % of the samples from 5 s after cornering starts), and wherever it is true both
+    stiffnesses are within 15 % of the tires' K_y at the static load (and within the σ's 99 %)."""
+    valid, late, start = 0, 0, None
+    for t, truth, ay, o in _plant_run("M11", duration_s=60.0):
+        if start is None and ay > 1.0:
+            start = t
+        if start is not None and t >= start + 5.0:
+            late += 1
+            valid += o.cornering_stiffness_valid
+        if o.cornering_stiffness_valid:
+            for estimate, std, true in zip(o.cornering_stiffness, o.cornering_stiffness_std, truth):
+                assert abs(estimate / true - 1.0) <= 0.15, (t, estimate, true)
+                assert abs(estimate - true) <= 2.576 * std, (t, estimate, std, true)
+    assert late and valid >= 0.3 * late, (valid, late)
 
 
 @pytest.mark.parametrize("rig", ["M2", "M3"])
 def test_on_the_plant_valid_only_within_its_bound(rig):
-    """On the catalogue car (its own Magic Formula tires), with a bound as loose as 100 %: wherever
-    the flag says valid, both stiffnesses are within it of the tires' K_y at the static load, and
-    the 99 % interval is within it. (On the tuning set's worlds the identification is 40 % off in
-    slaloms whose regression looks good: the σ says so, and at the default 30 % bound the flag
-    stays false on both rigs.)"""
+    """The lane change (its tires in their linear range for about 2 s) ends within 15 % of the
+    tires' K_y on both axles; the slalom (beyond the linear range almost throughout) is never
+    valid. Wherever the flag is true, with a bound of 30 % or of 100 %, both stiffnesses are
+    within it and the 99 % interval is within it."""
     for bound in (1.0, 0.3):
-        for t, truth, o in _plant_run(rig, bound):
+        for t, truth, _, o in _plant_run(rig, bound):
             if o.cornering_stiffness_valid:
-                assert bound == 1.0
+                assert rig == "M2"
                 for estimate, true in zip(o.cornering_stiffness, truth):
                     assert abs(estimate / true - 1.0) <= bound, (t, estimate, true)
                 for estimate, std in zip(o.cornering_stiffness, o.cornering_stiffness_std):
                     assert 2.576 * std <= bound * estimate
+        if rig == "M2":
+            for estimate, true in zip(o.cornering_stiffness, truth):
+                assert abs(estimate / true - 1.0) <= 0.15, (estimate, true)
 
 
 def test_the_sigma_covers_the_catalogue_identification():
     """The lane change's identified stiffnesses lie within 2σ of the truth once in use."""
-    for t, truth, o in _plant_run("M2", 0.3):
+    for t, truth, _, o in _plant_run("M2"):
         if t > 7.0:
             for estimate, std, true in zip(o.cornering_stiffness, o.cornering_stiffness_std, truth):
                 assert abs(estimate - true) <= 2.0 * std, (t, estimate, std, true)

@@ -73,6 +73,16 @@ CONTEXT: dict[str, dict[str, object]] = {
     # The a_x offset's bound widens by three σ of the mounting (its g θ_m is in the intercept):
     # these recordings reach the accelerometer's own bound only with the mounting known exactly.
     "mass_id_max_bias_m_s2": {"imu_mounting_angle_std_rad": 0.0},
+    # The friction's relative lateral-excess test acts only with the cornering stiffness identified,
+    # which these recordings (a lane change, slaloms beyond the linear range) leave invalid.
+    **{name: {"cornering_min_excited_s": 0.5, "cornering_max_relative_std": 10.0,
+              "cornering_max_unexplained_share": 1.0, "valid_cornering_stiffness_relative_error": 10.0}
+       for name in ("friction_lateral_excess_share", "friction_lateral_excess_sigmas")},
+    # (the share alone: the loosely identified stiffness's σ would dominate it)
+    "friction_lateral_excess_share": {"cornering_min_excited_s": 0.5, "cornering_max_relative_std": 10.0,
+                                      "cornering_max_unexplained_share": 1.0,
+                                      "valid_cornering_stiffness_relative_error": 10.0,
+                                      "friction_lateral_excess_sigmas": 0.0},
     # The friction flag's hold acts only where the flag is true: on these recordings the samples'
     # spread keeps 2.576 σ above the default 0.15 bound, a looser bound lets it through.
     "friction_valid_hold_s": {"valid_road_friction_error": 0.5},

@@ -49,6 +49,69 @@ def _straight(block: RoadFrictionEstimator, seconds: float, fx, kappa, vx: float
     return out
 
 
+def test_a_wheel_spinning_far_beyond_its_peak_gives_the_sliding_friction_from_below():
+    """κ = 2 (a driven wheel spinning on ice): its force is the road's sliding friction, taken as
+    the middle of [u, u / (1 − spin_fall)] with that interval's uniform σ; a braked wheel locked
+    (κ < 0 beyond the limit) still says nothing."""
+    gains = RoadFrictionGains()
+    block = RoadFrictionEstimator(V.wheelbase_m, STATIC, gains)
+    rear = STATIC[3]
+    fx = (0.0, 0.0, 0.08 * rear, 0.08 * rear)
+    mu, _ = _straight(block, 1.0, fx, (0.0, 0.0, 2.0, 2.0))[-1]
+    fall = gains.spin_fall
+    assert block.source == "spinning"
+    assert mu == pytest.approx(0.08 * (1.0 + 0.5 * fall / (1.0 - fall)), rel=0.02)
+    assert block.brush_model_std == pytest.approx(mu * fall / (1.0 - fall) / math.sqrt(12.0), rel=0.05)
+    locked = RoadFrictionEstimator(V.wheelbase_m, STATIC, gains)
+    _straight(locked, 1.0, (-0.3 * STATIC[0], -0.3 * STATIC[1], 0.0, 0.0), (-1.0, -1.0, 0.0, 0.0))
+    assert not locked.identified
+
+
+def test_a_locked_wheels_brake_torque_does_not_raise_the_friction():
+    """μ 0.35 identified from a wheel at its peak; then the front wheels lock under braking: their
+    F_x estimate is the brake torque (here 0.6 F_z), which says nothing about the road, so μ̂ keeps
+    what the road showed."""
+    block = RoadFrictionEstimator(V.wheelbase_m, STATIC, RoadFrictionGains())
+    rear = STATIC[3]
+    _straight(block, 1.0, (0.0, 0.0, 0.35 * rear, 0.35 * rear), (0.0, 0.0, 0.2, 0.2))
+    assert block.mu == pytest.approx(0.35, abs=0.01)
+    _straight(block, 0.5, (-0.6 * STATIC[0], -0.6 * STATIC[1], 0.0, 0.0), (-1.0, -1.0, 0.0, 0.0))
+    assert block.mu == pytest.approx(0.35, abs=0.01)
+
+
+def test_an_identified_stiffness_sees_a_low_friction_axle_bend_before_its_peak():
+    """A brush-model front axle on μ 0.3 at 85 % of its limit, the car's stiffnesses identified
+    within 5 %: the axle needs 40 % more slip than its linear stiffness says — 0.006 rad, below
+    the absolute threshold, beyond the share a 5 % stiffness error explains — so μ is sampled;
+    with the stiffness unknown (the prior's spread) it is not."""
+    c_front, c_rear = 150e3, 140e3
+    load_front, load_rear = STATIC[0] + STATIC[1], STATIC[2] + STATIC[3]
+    limit = 0.3 * load_front
+    vx = 10.0
+    results = []
+    for spread in (0.05, math.inf):
+        block = RoadFrictionEstimator(V.wheelbase_m, STATIC, RoadFrictionGains())
+        for k in range(int(4.0 / DT)):
+            t = k * DT
+            use = 0.85 * math.sin(2.0 * math.pi * 0.5 * t)  # the front's share of its limit
+            force_front = use * limit
+            # the brush tire's slip for that force, and a rear axle in its linear range
+            w = 1.0 / limit
+            u = min(abs(force_front) * w, 0.999)
+            alpha_front = math.copysign(3.0 * (1.0 - (1.0 - u) ** (1.0 / 3.0)) / (c_front * w), force_front)
+            force_rear = force_front * load_rear / load_front * 0.6
+            alpha_rear = force_rear / c_rear
+            # y = α_f − α_r = δ − L ψ̇ / v_x: a steering angle that gives it at a yaw rate of 0
+            delta = alpha_front - alpha_rear
+            fy = (force_front / 2, force_front / 2, force_rear / 2, force_rear / 2)
+            block.step(((0.0,) * 4, fy, STATIC), (vx,) * 4, vx, delta, 0.0, (c_front, c_rear, spread), (True,) * 4,
+                       DT)
+        results.append((block.identified, block.mu))
+    (known, mu_known), (unknown, _) = results
+    assert known and not unknown
+    assert mu_known == pytest.approx(0.3, abs=0.03)
+
+
 def test_a_spinning_wheel_gives_its_utilisation_then_validity_expires():
     gains = RoadFrictionGains()
     block = RoadFrictionEstimator(V.wheelbase_m, STATIC, gains)
@@ -126,14 +189,15 @@ def _run_estimator(rig: str):
     return r, np.array(mu), np.array(valid)
 
 
-@pytest.mark.xfail(strict=True, reason="the friction's σ is its samples' spread, which starts at the prior's 0.3 "
-                   "and decays over 0.3 s of saturation samples; with v_x 0.21 m/s RMS off on this launch the "
-                   "wheels spend 0.7 s in the sampled slip band (0.12-0.6; 1.2 s while v_x lagged 0.5 m/s), the σ "
-                   "ends at 0.098 and the flag needs 0.058: the identification itself must give its σ")
 def test_on_ice_spinning_wheels_give_the_friction():
-    r, mu, valid = _run_estimator("M7")  # all four wheels spin on μ 0.1
+    """All four wheels spin on μ 0.1: a spinning wheel's force is the road's sliding friction, a
+    sample of the peak from below; within 0.1 wherever valid, and within 0.05 once the wheels
+    have spun for 2 s."""
+    r, mu, valid = _run_estimator("M7")
     assert valid.any()
     assert np.max(np.abs(mu - r["peak_friction"])[valid]) <= 0.1
+    spin = np.flatnonzero(np.asarray(r["long_slip_rl"]) > 0.6)
+    assert spin.size and abs(mu[spin[0] + 400] - r["peak_friction"][spin[0] + 400]) <= 0.05
 
 
 def test_a_gentle_drive_never_claims_a_friction():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from vehicle_estimator import EstimatorOutput, IntegratedEstimator, SensorSample
-from vehicle_estimator.cornering_stiffness import CorneringStiffnessIdentification
+from vehicle_estimator.cornering_stiffness import CorneringStiffnessIdentification, LinearRangeInputs
 from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.filters import RecursiveLeastSquares2
 from vehicle_estimator.interface import INPUT_NAMES, OUTPUTS, STD_OUTPUTS
@@ -92,19 +92,20 @@ def test_an_rls_with_known_noise_has_the_spread_its_covariance_says():
     assert np.std(estimates) == pytest.approx(np.mean(predicted), rel=0.15)
 
 
-def test_noise_only_forces_are_not_an_identification():
-    """Driving straight, the lateral forces are the force estimates' noise: whatever the RLS
-    fits, its errors-in-variables attenuation is near 1 and it is never valid."""
+def test_sensor_noise_on_a_crowned_straight_is_not_an_identification():
+    """Driving straight on a 2 % crown, a_y is a constant and the sensors' noise: the band-passed
+    axle forces never change by the excitation the regression needs (a constant is the offset's),
+    so nothing is learnt and the identification is never valid."""
     block = CorneringStiffnessIdentification(V)
     rng = np.random.default_rng(1)
     load = V.mass_kg * GRAVITY_M_S2 / 2
-    for _ in range(6000):  # 30 s at 25 m/s, steering noise only
-        fy = tuple(rng.normal(0.0, 0.05 * load / 2) for _ in range(4))
-        block.step(fy, rng.normal(0.0, 0.001), rng.normal(0.0, 0.002), 25.0, 0.0, 0.0, 0.005,
-                   axle_force_std=(0.05 * load / math.sqrt(2), 0.05 * load / math.sqrt(2)))
-    assert block.excited_time > 3.0
-    assert not block.valid
-    assert min(block.attenuation) > 0.5 and block.unexplained_share > 0.9
+    prior = block.front
+    for _ in range(6000):  # 30 s at 25 m/s
+        fy = tuple(rng.normal(0.05 * load / 2, 0.02 * load / 2) for _ in range(4))
+        block.step(fy, rng.normal(0.0, 0.001), rng.normal(0.0, 0.002), 25.0, 0.0,
+                   0.02 * GRAVITY_M_S2 + rng.normal(0.0, 0.05), 0.005,
+                   LinearRangeInputs(axle_force_std=(0.02 * load / math.sqrt(2), 0.02 * load / math.sqrt(2))))
+    assert block.excited_time == 0.0 and not block.valid and block.front == prior
 
 
 def _uncertainty(**overrides) -> OutputUncertainty:
@@ -281,16 +282,19 @@ def _crowned_highway(seed: int):
 
 
 def test_on_a_crowned_highway_the_flags_and_the_bank_sigma_stay_honest():
-    """Straight at 22 m/s on a 2 % crown (a constant bank): the cornering-stiffness regression
-    sees noise, and is never valid; the bank's σ never falls below the a_y offset's over g; the
-    mass flag is true only within its bound."""
+    """At 22 m/s on a 2 % crown (a constant bank) after the city's and the country road's curves:
+    the cornering stiffness is valid only within its bound of the tires' (the crown's constant
+    a_y is no excitation); the bank's σ never falls below the a_y offset's over g; the mass flag is
+    true only within its bound."""
     bounds = ValidityBounds()
     floor = SensorSpec().accel_offset_std_m_s2 / GRAVITY_M_S2
     valid_mass = 0
     for run, k, out in _crowned_highway(201):
         assert out.road_bank_std >= floor
-        if run["time"][k] > 70.0:
-            assert not out.cornering_stiffness_valid, run["time"][k]
+        if out.cornering_stiffness_valid:
+            for axle, estimate in zip(("front", "rear"), out.cornering_stiffness):
+                truth = float(run[f"cornering_stiffness_{axle}"][k])
+                assert abs(estimate / truth - 1.0) <= bounds.cornering_stiffness_relative_error, run["time"][k]
         if out.mass_converged:
             valid_mass += 1
             assert abs(out.mass - run["mass"][k]) <= bounds.mass_relative_error * out.mass

@@ -66,6 +66,6 @@ def test_the_velocity_filter_is_consistent_where_its_wheels_grip(rig):
 def test_every_block_has_a_probe_that_runs():
     """One short world draw per block: finite statistics with their degrees of freedom."""
     for block in consistency.BLOCKS:
-        rig = "M3" if block == "cornering" else "M9"  # the identification needs cornering to start
+        rig = "M2" if block == "cornering" else "M9"  # the identification needs a tire in its linear range
         nees, nis = consistency.filter_statistics(block, rig, (100, 101))
         assert len(nees.average) > 1000 and np.all(np.isfinite(nees.average)), block
