@@ -40,7 +40,8 @@ identification's) keeps v̇_x's verdict: it would rather lose samples than take 
 Additions for robustness
 (thesis section 6.2: estimators must survive wrong inputs): a flagged wheel stays out for
 ``release_delay_s``; if no wheel has been trusted for ``recovery_s`` while the usable wheels agree
-among themselves within α2, they are taken back (the estimate, not the wheels, has drifted);
+among themselves within the RSS of α2 and the rolling radii's spread (``recovery_spread_per_speed``
+of the speed), they are taken back (the estimate, not the wheels, has drifted);
 wheels with invalid inputs are never used. The bias state starts with the accelerometer's offset
 σ (``SensorSpec.accel_offset_std_m_s2``, 0.1 m/s² by default) rather than the thesis's P_0 = p0 I:
 with σ 1 m/s² the first slipping wheel that slips through the rules at a launch sets it to
@@ -157,6 +158,9 @@ class LongitudinalVelocityGains:
     rule4_deadband_rad_s: float = 0.05  # ω must be this far on the wrong side of its average
     release_delay_s: float = 0.05
     recovery_s: float = 0.3
+    # The recovery's agreement: within the RSS of α2 and this share of the speed (two tires' rolling
+    # radii differ by up to 3 % — ±1.5 % each — which at 22 m/s alone is beyond α2)
+    recovery_spread_per_speed: float = 0.03
     bias_limit_m_s2: float = 1.0
     speed_limit_m_s: float = 90.0
 
@@ -175,7 +179,8 @@ class LongitudinalVelocityGains:
         ("alpha3_slow_m_s2", 0.0, 100.0), ("slow_window_s", 0.01, 10.0),
         ("long_window_s", 0.01, 10.0), ("long_excess_m_s", 0.0, 100.0),
         ("rule4_deadband_rad_s", 0.0, 100.0),
-        ("release_delay_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0), ("bias_limit_m_s2", 0.0, 20.0),
+        ("release_delay_s", 0.0, 10.0), ("recovery_s", 0.0, 100.0), ("recovery_spread_per_speed", 0.0, 1.0),
+        ("bias_limit_m_s2", 0.0, 20.0),
         ("speed_limit_m_s", 1.0, 200.0),
     )
 
@@ -387,10 +392,18 @@ class SlipDetector:
         # Recovery: no wheel trusted, but the usable wheels outside rule 1's suspect axle agree with
         # each other within α2 for ``recovery_s``: the estimate has drifted, not the wheels
         # (spinning or locked wheels disagree). They are taken back whatever rules 2–4 say.
+        # The agreement is judged on the wheels' speeds, whose noise and the rule-1 verdict (which
+        # lets the faster axle in and out) break it for single steps: while nobody is trusted the
+        # time agreed is leaky (a step's disagreement takes a step's agreement back), not reset.
         steady = [usable[i] and not reasons[i] & _RULE1 for i in range(4)]
-        agree = speed_spread(v_cog, steady) < alpha2
+        speed = sum(abs(v_cog[i]) for i in range(4) if steady[i]) / max(1, sum(steady))
+        allowed = math.hypot(alpha2, g.recovery_spread_per_speed * speed)  # independent: their RSS
+        agree = speed_spread(v_cog, steady) < allowed
         nobody = not any(self.valid)
-        self.recovery_time = self.recovery_time + dt if (agree and nobody) else 0.0
+        if not nobody:
+            self.recovery_time = 0.0
+        else:
+            self.recovery_time = self.recovery_time + dt if agree else max(0.0, self.recovery_time - dt)
         recovering = self.recovery_time >= g.recovery_s
         for i in range(4):
             if recovering and steady[i]:

@@ -222,6 +222,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "release_delay_s": "a wheel flagged by the slip rules stays out of the filter this long",
         "recovery_s": "when no wheel has been trusted this long and the usable wheels agree, they are taken back "
                       "(the estimate, not the wheels, has drifted)",
+        "recovery_spread_per_speed": "the recovery's agreement: within the RSS of alpha2 and this share of the "
+                                     "speed (the tires' rolling-radius spread)",
         "bias_limit_m_s2": "bound on the estimated accelerometer offset",
         "speed_limit_m_s": "bound on the estimated v_x",
     },

@@ -224,3 +224,40 @@ def test_a_stopped_car_does_not_drift_with_the_accelerometer_before_the_standsti
     pulled, left = stopped(LongitudinalVelocityGains().slow_reading_correlation_s), stopped(10.0)
     assert abs(pulled) < 0.05
     assert left > 0.08 and abs(pulled) < 0.6 * left  # once per 10 s: the offset integrates
+
+
+def _drifted_estimate(gains: LongitudinalVelocityGains, seconds: float = 2.0) -> float | None:
+    """A cruise at 22 m/s on four sound tires whose rolling radii differ by up to 2.6 % (within
+    their ±1.5 % tolerance), with tooth-timing noise, while v̂_x has drifted 1.5 m/s above them
+    (open-loop integration on a wrong grade). Returns when the wheels were taken back, or None."""
+    rng = np.random.default_rng(3)
+    detector = SlipDetector(gains, RADIUS)
+    speeds = 22.0 * np.array([1.0, 0.995, 1.021, 1.004])  # each wheel's ω R_e at 22 m/s
+    for k in range(int(seconds / DT)):
+        omega = list(speeds / RADIUS + rng.normal(0.0, 0.3, 4))
+        valid = detector.step(omega, [w * RADIUS for w in omega], 23.5, 0.0, DT, [True] * 4)
+        if any(valid):
+            return k * DT
+    return None
+
+
+def test_wheels_are_taken_back_when_the_estimate_has_drifted_at_speed():
+    """Rule 3 keeps every wheel out of a drifted estimate; the wheels agree among themselves within
+    the tires' rolling-radius spread, so they are taken back — their noise and the radii's 0.6 m/s
+    spread at 22 m/s must not keep restarting the recovery's clock."""
+    taken_back = _drifted_estimate(LongitudinalVelocityGains())
+    assert taken_back is not None and taken_back < 1.0
+    # judged against α2 alone, the radii's spread keeps them out (the estimate runs open loop)
+    assert _drifted_estimate(LongitudinalVelocityGains(recovery_spread_per_speed=0.0)) is None
+
+
+def test_spinning_wheels_are_not_taken_back_by_the_recovery():
+    """Two driven wheels spinning 15 % above the car do not agree with the two that roll."""
+    detector = SlipDetector(LongitudinalVelocityGains(), RADIUS)
+    speeds = 20.0 * np.array([1.15, 1.15, 1.0, 1.0])
+    taken = False
+    for _ in range(int(2.0 / DT)):
+        omega = list(speeds / RADIUS)
+        valid = detector.step(omega, [w * RADIUS for w in omega], 21.5, 0.0, DT, [True] * 4)
+        taken = taken or valid[0] or valid[1]
+    assert not taken
