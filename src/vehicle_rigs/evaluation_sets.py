@@ -20,7 +20,7 @@ import numpy as np
 
 __all__ = ["EvaluationSet", "TUNING", "VALIDATION", "REPORT_SEED", "report_set", "evaluation_set", "SET_NAMES"]
 
-REPORT_SEED = 20261222  # this release's report draw; change it (and say so) once a report figure chose anything
+REPORT_SEED = 20261225  # this release's report draw; change it (and say so) once a report figure chose anything
 _REPORT_RANGE = (1_000_000, 2**31 - 1)  # report seeds are drawn from here: disjoint from the others by range
 
 
