@@ -27,7 +27,7 @@ from vehicle_estimator import IntegratedEstimator, SensorSample
 from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_estimator.parameter_names import flat_parameters, parameters_from_flat
-from vehicle_plant.maneuvers import maneuver
+from vehicle_plant.maneuvers import Maneuver, maneuver
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.evaluation_sets import evaluation_set
 from vehicle_rigs.worlds import draw_world
@@ -43,15 +43,20 @@ STIFFNESS_BOUND = 0.15
 CORNERING_AY_M_S2 = 1.0
 
 
+def run_setup(rig: str, kind: str, value: int) -> tuple[Maneuver, EstimatorParameters]:
+    """The maneuver and estimator parameters of ``rig`` with sensor seed ``value`` (``kind``
+    "seed": the catalogue car and its data sheet) or on drawn world ``value`` ("world")."""
+    if kind == "seed":
+        base = maneuver(rig)
+        return replace(base, sensors=replace(base.sensors, seed=value)), EstimatorParameters()
+    world = draw_world(maneuver(rig), value)
+    return world.maneuver, world.estimator
+
+
 def _runs(rig: str, seeds, worlds):
     """(label, recorded plant run, sensor samples, estimator parameters) per seed and world."""
     for label, kind, value in [(f"s{s}", "seed", s) for s in seeds] + [(f"w{w}", "world", w) for w in worlds]:
-        if kind == "seed":
-            base = maneuver(rig)
-            m, params = replace(base, sensors=replace(base.sensors, seed=value)), EstimatorParameters()
-        else:
-            world = draw_world(maneuver(rig), value)
-            m, params = world.maneuver, world.estimator
+        m, params = run_setup(rig, kind, value)
         r = run_maneuver(m)
         samples = [SensorSample.from_mapping({n: float(r[f"meas_{n}"][k]) for n in INPUT_NAMES})
                    for k in range(len(r["time"]))]

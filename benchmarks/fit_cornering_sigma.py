@@ -31,18 +31,15 @@ import argparse
 import itertools
 import math
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import replace
 
 import numpy as np
+from bench_adaptive import run_setup  # the same runs as the benchmark (run from benchmarks/)
 
 from vehicle_estimator import IntegratedEstimator, SensorSample
-from vehicle_estimator.estimator_parameters import EstimatorParameters
 from vehicle_estimator.interface import INPUT_NAMES
 from vehicle_estimator.uncertainty import CONFIDENCE_99, ErrorModelGains
-from vehicle_plant.maneuvers import maneuver
 from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.evaluation_sets import SET_NAMES, evaluation_set
-from vehicle_rigs.worlds import draw_world
 
 RIGS = tuple(f"M{i}" for i in range(1, 13))
 OFF_BOUND = 0.15  # "more than 15 % off"
@@ -63,12 +60,7 @@ def one_run(job: tuple[str, str, int]) -> dict:
     """Per sample: each axle's relative error, the relative terms, the reported relative σ and the
     block's gates (in-use samples only)."""
     rig, kind, value = job
-    if kind == "seed":
-        base = maneuver(rig)
-        m, params = replace(base, sensors=replace(base.sensors, seed=value)), EstimatorParameters()
-    else:
-        world = draw_world(maneuver(rig), value)
-        m, params = world.maneuver, world.estimator
+    m, params = run_setup(rig, kind, value)
     run = run_maneuver(m)
     truth = np.array([run["cornering_stiffness_front"][0], run["cornering_stiffness_rear"][0]])
     estimator = IntegratedEstimator(params)
