@@ -10,16 +10,20 @@
 - Road friction (truth: the plant's peak μ): per run the share of time ``road_friction_valid`` is
   true, the share of its valid samples beyond the flag's 0.15, and the error 3 s after the true
   utilisation of some tire (|F| / (F_z μ_peak)) first exceeds 50 % and 70 % (target ±0.1; "-" if
-  it never does); the runs with more than 1 % of their valid samples beyond 0.15.
+  it never does), and, where the friction from the tires' curvature was the estimate, its share
+  of the time, its median |error| and σ then; the RMS error over the run; the runs with more than
+  1 % of their valid samples beyond 0.15, and the median of the runs' RMS errors.
 
     python benchmarks/bench_adaptive.py --set tuning|validation [--worlds 4] [--per-run]
-        [--only stiffness|vy|friction]
+        [--only stiffness|vy|friction] [--param NAME=VALUE ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -32,6 +36,9 @@ from vehicle_plant.simulation import run_maneuver
 from vehicle_rigs.evaluation_sets import evaluation_set
 from vehicle_rigs.worlds import draw_world
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from library_runs import apply_overrides  # noqa: E402  (the tuning aids' shared helpers)
+
 STIFFNESS_RIGS = ("M2", "M11", "M3", "M4", "M5", "M10")
 VY_RIGS = ("M2", "M3", "M5", "M6", "M7", "M8", "M10", "M11")
 FRICTION_RIGS = ("M1", "M2", "M3", "M4", "M5", "M6", "M7", "M10")
@@ -43,14 +50,24 @@ STIFFNESS_BOUND = 0.15
 CORNERING_AY_M_S2 = 1.0
 
 
+OVERRIDES: dict[str, str] = {}  # ``--param``: flat estimator parameters for every run
+
+
 def run_setup(rig: str, kind: str, value: int) -> tuple[Maneuver, EstimatorParameters]:
     """The maneuver and estimator parameters of ``rig`` with sensor seed ``value`` (``kind``
-    "seed": the catalogue car and its data sheet) or on drawn world ``value`` ("world")."""
+    "seed": the catalogue car and its data sheet) or on drawn world ``value`` ("world"), with
+    ``OVERRIDES``."""
     if kind == "seed":
         base = maneuver(rig)
-        return replace(base, sensors=replace(base.sensors, seed=value)), EstimatorParameters()
-    world = draw_world(maneuver(rig), value)
-    return world.maneuver, world.estimator
+        m, params = replace(base, sensors=replace(base.sensors, seed=value)), EstimatorParameters()
+    else:
+        world = draw_world(maneuver(rig), value)
+        m, params = world.maneuver, world.estimator
+    if OVERRIDES:
+        flat = flat_parameters(params)
+        apply_overrides(flat, OVERRIDES)
+        params = parameters_from_flat(flat)
+    return m, params
 
 
 def _runs(rig: str, seeds, worlds):
@@ -69,7 +86,10 @@ def main() -> int:
     parser.add_argument("--worlds", type=int, default=4)
     parser.add_argument("--per-run", action="store_true", help="one line per run")
     parser.add_argument("--only", choices=("stiffness", "vy", "friction"))
+    parser.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                        help="an estimator parameter (flat name) for every run")
     args = parser.parse_args()
+    OVERRIDES.update(dict(p.split("=", 1) for p in args.param))
     chosen = evaluation_set(args.set)
     seeds, worlds = chosen.sensor_seeds, chosen.world_seeds[:args.worlds]
     print(f"{args.set} set: noise seeds {list(seeds)}, worlds {list(worlds)}")
@@ -91,25 +111,35 @@ def _utilisation_crossing(r, truth: np.ndarray, level: float) -> int | None:
 
 
 def _friction(seeds, worlds, per_run: bool) -> None:
-    print("road friction: valid [% of time], share of the valid samples beyond 0.15, |error| 3 s after the true "
-          "utilisation first exceeds 50 % and 70 % ('-': never, or too late in the run)")
+    print("road friction: valid [% of time], share of the valid samples beyond 0.15, RMS error over the run, |error| "
+          "3 s after the true utilisation first exceeds 50 % and 70 % ('-': never, or too late in the run)")
     counts = {level: [0, 0, []] for level in UTILISATION_LEVELS}  # met, counted, errors
-    beyond_runs, runs, worst_all = 0, 0, 0.0
+    beyond_runs, runs, worst_all, rms_all = 0, 0, 0.0, []
     for rig in FRICTION_RIGS:
         cells = []
         for label, r, samples, params in _runs(rig, seeds, worlds):
             est = IntegratedEstimator(params)
-            out = [est.step(s, 0.005) for s in samples]
+            out, from_curvature = [], []
+            for s in samples:
+                out.append(est.step(s, 0.005))
+                from_curvature.append(getattr(est.road_friction, "from_curvature", False))  # (older estimators: none)
+            curvature = np.array(from_curvature)
             mu = np.array([o.road_friction for o in out])
             valid = np.array([o.road_friction_valid for o in out])
             truth = r["peak_friction"]
             error = np.abs(mu - truth)
             beyond = float(np.mean(error[valid] > FRICTION_BOUND)) if valid.any() else 0.0
+            rms = float(np.sqrt(np.mean(error ** 2)))
+            rms_all.append(rms)
             runs += 1
             beyond_runs += beyond > 0.01
             if valid.any():
                 worst_all = max(worst_all, float(error[valid].max()))
-            cell = f"{label}: {100 * valid.mean():3.0f}% {100 * beyond:3.0f}%"
+            cell = f"{label}: {100 * valid.mean():3.0f}% {100 * beyond:3.0f}% rms {rms:.2f}"
+            if curvature.any():  # the tires' curvature as the estimate: its share of time, |error| and σ
+                sigma = np.array([o.road_friction_std for o in out])
+                cell += (f" [curvature {100 * curvature.mean():.0f}% |e| {np.median(error[curvature]):.2f}"
+                         f" σ {np.median(sigma[curvature]):.2f}]")
             for level in UTILISATION_LEVELS:
                 k = _utilisation_crossing(r, truth, level)
                 if k is not None and k + SETTLE_SAMPLES < len(mu):
@@ -126,7 +156,7 @@ def _friction(seeds, worlds, per_run: bool) -> None:
         print(f"  all: within 0.1 three seconds after utilisation > {100 * level:.0f} %: {met} of {counted} runs "
               f"(of {runs}; median error {np.median(errors) if errors else float('nan'):.2f})")
     print(f"  all: runs with more than 1 % of their valid samples beyond {FRICTION_BOUND}: {beyond_runs} of {runs}; "
-          f"worst error while valid {worst_all:.2f}")
+          f"worst error while valid {worst_all:.2f}; median RMS error over the runs {np.median(rms_all):.3f}")
 
 
 def _cornering_start(r) -> int | None:

@@ -54,6 +54,13 @@ unit noise: the covariance's relative standard deviation is σ_e √P_ii / θ_i.
 the flag itself add the model's error and the data sheet's (``uncertainty``); ``remembered_time``
 is the excitation the RLS still remembers, the maneuver segments its estimate averages.
 
+The friction from the tires' curvature (``tire_curvature``, ``curvature_friction``): once the
+identification is in use, every pure-slip sample (|a_x| ≤ ``max_longitudinal_accel_m_s2``, held
+for ``linear_hold_s``) — in the linear range or beyond it — hands the slip difference's excess over
+the linear model at the present θ to a fit of 1 / μ through the Magic Formula's slip ratio, with
+the stiffnesses' relative σ (``LinearRangeInputs.stiffness_relative_std``) and the constant's σ
+in its σ. The linear regression itself is unchanged by it.
+
 For the lateral-velocity tire path (``rear_for_use``): the prior C / W = ``initial_per_load_per_rad``
 with its spread until ``min_excited_for_use_s`` of excitation — a few samples of a slalom's first
 swing can throw the RLS to a bound (C / W from 15 to 98 /rad in one step on a μ-0.4 slalom),
@@ -71,6 +78,7 @@ from vehicle_common.checks import check_ranges
 from vehicle_common.units import SAMPLE_TIME_S
 
 from .filters import HighPass, LowPass, RecursiveLeastSquares, relaxation_lag
+from .tire_curvature import CurvatureFriction, CurvatureModel
 from .vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
 __all__ = ["CorneringStiffnessGains", "CorneringStiffnessIdentification", "LinearRangeInputs"]
@@ -86,6 +94,9 @@ class LinearRangeInputs:
     axle_loads: tuple[float, float] | None = None  # the axles' estimated F_z [N] (None: the static loads)
     friction: tuple[float, float] | None = None  # the road friction estimate and its 1σ (None: μ 1 known)
     mass_kg: float | None = None  # the identified mass (None: the data sheet's)
+    # the stiffnesses' relative 1σ as the output reports them (front, rear): what they leave open
+    # in the friction from the tires' curvature (``tire_curvature``)
+    stiffness_relative_std: tuple[float, float] = (0.5, 0.5)
 
 
 @dataclass(frozen=True)
@@ -116,6 +127,13 @@ class CorneringStiffnessGains:
     # crowned highway, where the regression fits noise)
     max_unexplained_share: float = 0.5
     residual_time_constant_s: float = 5.0
+    # The friction from the tires' curvature (``tire_curvature``): the tire's Magic Formula shape
+    # and curvature factors C_y, E_y (a tire file's PCY1 and PEY1) and what the user knows of E_y.
+    curvature_enabled: bool = True
+    curvature_shape_factor: float = 1.3
+    curvature_factor: float = -0.25  # passenger tires lie between about −1 and +0.5
+    curvature_factor_std: float = 0.4  # a measured tire ~0.1
+    curvature_prior_relative_std: float = 0.5  # of μ before the tires have bent
 
     RANGES = (
         ("initial_per_load_per_rad", 1.0, 100.0), ("initial_relative_std", 1e-3, 10.0),
@@ -127,7 +145,9 @@ class CorneringStiffnessGains:
         ("min_excitation", 0.0, 2.0), ("excitation_s", 0.05, 100.0),
         ("min_excited_s", 0.0, 1000.0), ("min_excited_for_use_s", 0.0, 1000.0), ("max_relative_std", 1e-3, 10.0),
         ("max_unexplained_share", 0.0, 1.0),
-        ("residual_time_constant_s", 0.01, 1000.0),
+        ("residual_time_constant_s", 0.01, 1000.0), ("curvature_shape_factor", 1.0, 1.9),
+        ("curvature_factor", -5.0, 0.9), ("curvature_factor_std", 0.0, 5.0),
+        ("curvature_prior_relative_std", 1e-3, 10.0),
     )
 
     def __post_init__(self) -> None:
@@ -140,7 +160,9 @@ _NO_CONTEXT = LinearRangeInputs()
 class CorneringStiffnessIdentification:
     """``reset()``, then ``step(...)`` each sample; ``front``, ``rear`` [N/rad] and ``valid``."""
 
-    def __init__(self, vehicle: VehicleModelParameters, gains: CorneringStiffnessGains | None = None) -> None:
+    def __init__(self, vehicle: VehicleModelParameters, gains: CorneringStiffnessGains | None = None,
+                 friction_prior: float = 1.0) -> None:
+        """``friction_prior``: the road friction before any evidence (the curvature fit's prior μ)."""
         self.vehicle = v = vehicle
         self.gains = g = gains or CorneringStiffnessGains()
         wheelbase = v.wheelbase_m
@@ -164,10 +186,19 @@ class CorneringStiffnessIdentification:
         memory_hz = max((1.0 - g.forgetting) / SAMPLE_TIME_S / (2.0 * math.pi), 1e-9)  # λ = 1: no forgetting
         self._regressor_power = [LowPass(memory_hz), LowPass(memory_hz)]
         self._regressor_noise = [LowPass(memory_hz), LowPass(memory_hz)]
+        self.curvature_model = CurvatureModel(
+            shape_factor=g.curvature_shape_factor, curvature_factor=g.curvature_factor,
+            curvature_factor_std=g.curvature_factor_std, prior=friction_prior,
+            prior_relative_std=g.curvature_prior_relative_std,
+            forgetting=g.forgetting, slip_noise_rad=g.slip_noise_rad)
+        self.curvature = CurvatureFriction(self.curvature_model)
         self.reset()
 
     def reset(self) -> None:
         self.rls.reset()
+        self.curvature.reset()
+        self.curvature_relative_std = self.curvature_model.prior_relative_std
+        self.curvature_offset_std = 0.0  # the regression's constant's 1σ [rad] (what it leaves in the curvature)
         self._reset_filters()
         self._residual.reset()
         self._output_power.reset()
@@ -187,6 +218,7 @@ class CorneringStiffnessIdentification:
     def _reset_filters(self) -> None:
         self.lagged_slip = 0.0
         self.linear_time = 0.0  # how long the linear-range conditions have held
+        self.curvature_time = 0.0  # how long the curvature fit's conditions (pure slip) have held
         self._filters_fresh = True  # the next sample starts the low-passes at its value
         self._band_rate = 0.0  # the last band-passed yaw rate (ψ̈ is its difference)
         for highpass in self._excitation:
@@ -203,6 +235,21 @@ class CorneringStiffnessIdentification:
         theta_f, theta_r = self.rls.theta[0], self.rls.theta[1]
         self.front = self.load_front / theta_f
         self.rear = self.load_rear / theta_r
+
+    def _curvature_step(self, y: float, phi: tuple[float, float], load_ratio: tuple[float, float],
+                        stiffness_relative_std: tuple[float, float], dt: float) -> None:
+        """The friction from the tires' curvature (``tire_curvature``, Eq. 2): the slip
+        difference's excess over the linear model at the present θ, and its σ."""
+        theta = self.rls.theta
+        excess = y - (phi[0] * theta[0] + phi[1] * theta[1] + theta[2])
+        self.curvature.step(excess, phi, (theta[0], theta[1]), load_ratio, dt)
+        self.curvature_offset_std = math.sqrt(self.residual_variance * max(self.rls.p[2][2], 0.0))
+        self.curvature_relative_std = self.curvature.relative_std(stiffness_relative_std, self.curvature_offset_std)
+
+    @property
+    def curvature_friction(self) -> tuple[float, float]:
+        """μ from the tires' curvature and its relative 1σ (the prior's until the tires bend)."""
+        return self.curvature.mu, self.curvature_relative_std
 
     @property
     def identified(self) -> tuple[float, float] | None:
@@ -301,6 +348,8 @@ class CorneringStiffnessIdentification:
                   and abs(force_front) + axle_force_std[0] <= grip * max(load_front, 1.0)
                   and abs(force_rear) + axle_force_std[1] <= grip * max(load_rear, 1.0))
         self.linear_time = self.linear_time + dt if linear else 0.0
+        pure_slip = abs(ax_road) <= g.max_longitudinal_accel_m_s2  # combined slip lowers F_y
+        self.curvature_time = self.curvature_time + dt if pure_slip else 0.0
         fresh = self._filters_fresh
         y = self._band(0, self.lagged_slip, dt)
         ay = self._band(1, ay_road, dt)
@@ -321,6 +370,12 @@ class CorneringStiffnessIdentification:
         axle_r = lateral * v.cog_to_front_axle_m / wheelbase - yaw_moment
         phi_f, phi_r = axle_f / self.load_front, -axle_r / self.load_rear
         change = abs(self._excitation[0].step(phi_f, dt)) + abs(self._excitation[1].step(phi_r, dt))
+        # each axle's load ratio ρ = W / F_z (its utilisation is |φ| ρ / μ)
+        load_ratio = (self.load_front / max(load_front, 0.1 * self.load_front),
+                      self.load_rear / max(load_rear, 0.1 * self.load_rear))
+        if (g.curvature_enabled and self.in_use and self.curvature_time >= g.linear_hold_s and math.isfinite(y)
+                and math.isfinite(phi_f) and math.isfinite(phi_r)):
+            self._curvature_step(y, (phi_f, phi_r), load_ratio, context.stiffness_relative_std, dt)
         if not (self.linear_time >= g.linear_hold_s and change >= g.min_excitation and math.isfinite(y)):
             return self.front, self.rear
         rls = self.rls

@@ -85,7 +85,7 @@ from .longitudinal_force_observer import LongitudinalForceFromAcceleration, Long
 from .longitudinal_velocity_kf import LongitudinalVelocityKF, VelocityFilterNoise
 from .mass_identification import MassIdentification
 from .road_angle_observer import RoadAngleInputs, RoadAngleObserver
-from .road_friction import RoadFrictionEstimator
+from .road_friction import RoadFrictionEstimator, TireEvidence
 from .roll_pitch_observer import BodyAngleInputs, RollPitchObserver
 from .sensor_health import PlausibilityInputs, SensorHealthMonitor
 from .single_track_reference import SingleTrackReference
@@ -183,8 +183,8 @@ COMPOSITION: tuple[Stage, ...] = (
            "mass_covariance_std"),
           ("mass",)),
     Stage("tires_and_road", ("cornering_stiffness", "road_friction"),
-          ("velocity_settled", "fy_std", "cornering_prior_std", "cornering_stiffness_std", "road_friction",
-           "road_friction_std"),
+          ("velocity_settled", "fy_std", "cornering_prior_std", "cornering_stiffness", "cornering_stiffness_std",
+           "road_friction", "road_friction_std"),
           ("anchored_s", "fx", "fy", "fz", "vx", "delta", "imu_used", "ax_road", "ay_road", "wheel_cog",
            "wheel_usable", "mass"),
           ("velocity_settled", "cornering_stiffness", "cornering_stiffness_valid", "cornering_identified",
@@ -317,8 +317,9 @@ class IntegratedEstimator:
         self.road = RoadAngleObserver(p.bank, p.grade, p.road)
         self.mass_identification = MassIdentification(v, p.mass)
         self.gyro_calibration = StandstillGyroCalibration(p.gyro_calibration)
-        self.cornering_stiffness = CorneringStiffnessIdentification(v, p.cornering)
-        self.road_friction = RoadFrictionEstimator(v.wheelbase_m, static_wheel_loads(v), p.friction)
+        self.cornering_stiffness = CorneringStiffnessIdentification(v, p.cornering, p.friction.prior)
+        self.road_friction = RoadFrictionEstimator(v.wheelbase_m, static_wheel_loads(v), p.friction,
+                                                   p.datasheet_spread.road_friction_std)
         # a car without a_x: its stand-in from every usable wheel (``sensor_health``)
         self.health = SensorHealthMonitor(v, p.health, p.guard.wheel_teeth, bool(unavailable & AX))
         self.single_track = SingleTrackReference(v, p.single_track)
@@ -657,15 +658,21 @@ class IntegratedEstimator:
         if settled:
             # the last step's σ of the lateral forces: the regressor's noise
             cs, yaw_rate, fy_std, fz = self.cornering_stiffness, now.imu_used.yaw_rate, last.fy_std, now.fz
+            # the stiffnesses' relative σ as the last step reported them
+            stiffness_std = tuple(std / c if c > 0.0 else math.inf
+                                  for std, c in zip(last.cornering_stiffness_std, last.cornering_stiffness))
+            axle_loads = (fz[0] + fz[1], fz[2] + fz[3])
             cs.step(now.fy, now.delta, yaw_rate, now.vx, now.ax_road, now.ay_road, dt,
-                    LinearRangeInputs((fy_std[0] + fy_std[1], fy_std[2] + fy_std[3]), (fz[0] + fz[1], fz[2] + fz[3]),
-                                      (last.road_friction, last.road_friction_std), now.mass))
-            # the identified stiffnesses with their relative σ (the last step's), for the lateral excess
-            identified = cs.identified
-            stiffness = None if identified is None else (
-                *identified, max(std / c for std, c in zip(last.cornering_stiffness_std, identified)))
+                    LinearRangeInputs((fy_std[0] + fy_std[1], fy_std[2] + fy_std[3]), axle_loads,
+                                      (last.road_friction, last.road_friction_std), now.mass,
+                                      (min(stiffness_std[0], 10.0), min(stiffness_std[1], 10.0))))
+            fy = now.fy
+            utilisation = max(abs(fy[0] + fy[1]) / max(axle_loads[0], 1.0),
+                              abs(fy[2] + fy[3]) / max(axle_loads[1], 1.0))
+            curvature_mu, curvature_std = cs.curvature_friction
+            tires = TireEvidence(cs.identified, max(stiffness_std), curvature_mu, curvature_std, utilisation)
             now.road_friction = friction.step((now.fx, now.fy, now.fz), now.wheel_cog, now.vx, now.delta, yaw_rate,
-                                              stiffness, now.wheel_usable, dt)
+                                              tires, now.wheel_usable, dt)
         else:
             now.road_friction = friction.mu
         self._publish_tires_and_road(now, last)
@@ -683,8 +690,12 @@ class IntegratedEstimator:
         else:
             bus.cornering_terms, bus.cornering_prior_std = None, cs.prior_std()
         bus.road_friction_valid, bus.friction_mu = friction.valid, friction.mu
-        bus.friction_identified, bus.friction_spread = friction.identified, friction.sample_spread
-        bus.friction_model_std, bus.friction_age_s = friction.brush_model_std, friction.since_evidence
+        if friction.from_curvature:  # the curvature fit's σ, its age since an axle last bent
+            bus.friction_identified, bus.friction_spread = True, 0.0
+            bus.friction_model_std, bus.friction_age_s = friction.curvature_std, friction.curvature_age_s
+        else:
+            bus.friction_identified, bus.friction_spread = friction.identified, friction.sample_spread
+            bus.friction_model_std, bus.friction_age_s = friction.brush_model_std, friction.since_evidence
 
     def _gnss_reference(self, now: StepBus, last: StepBus, dt: float) -> None:
         """The receiver's solutions against this step's v̂_x, v̂_y and grade (``gnss_reference``);

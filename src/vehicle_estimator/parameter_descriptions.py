@@ -35,7 +35,8 @@ GROUP_GUIDANCE: dict[str, str] = {
     "mass": "Mass identification: keep the default; disable it only to use the data-sheet mass throughout.",
     "guard": "Input guard (measuring ranges, spikes, frozen signals): set the limits to your sensors' ranges.",
     "gyro_calibration": "Gyro offset calibration at standstill: keep the default.",
-    "cornering": "Cornering-stiffness identification: keep the default.",
+    "cornering": ("Cornering-stiffness identification: keep the default, but for the tire's curvature_* shape, "
+                  "which the tire's property file gives."),
     "friction": "Road-friction estimation: keep the default.",
     "health": "Sensor plausibility tests: raise the sigmas if a sound sensor is flagged, lower them for earlier "
               "detection.",
@@ -367,6 +368,13 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "max_relative_std": "relative uncertainty above which the identification is not valid",
         "max_unexplained_share": "share of the data the regression leaves unexplained above which it is not valid",
         "residual_time_constant_s": "time constant of the residual statistics",
+        "curvature_enabled": ("identify the road friction from the tires' curvature as they bend towards their "
+                              "peak, beside the stiffness (false: the linear-range stiffness only, no curvature)"),
+        "curvature_shape_factor": "the tire's Magic Formula lateral shape factor C_y (a tire property file's PCY1)",
+        "curvature_factor": "the tire's Magic Formula lateral curvature factor E_y (a tire property file's PEY1)",
+        "curvature_factor_std": ("1 sigma of curvature_factor as it is known (0.4 for a typical tire, about 0.1 for "
+                                 "the car's own measured tire): it enters road_friction_std"),
+        "curvature_prior_relative_std": "relative 1 sigma of the friction before the tires have bent",
     },
     "friction": {
         "enabled": "true: the road friction is estimated from the tires' saturation",
@@ -402,6 +410,8 @@ FIELD_DESCRIPTIONS: dict[str, dict[str, str]] = {
         "initial_sample_spread": "scatter of the samples assumed before they have shown theirs",
         "valid_hold_s": "how long road_friction_valid stays true after the last saturation sample",
         "upper_limit": "highest friction coefficient reported",
+        "curvature_informative_share": ("the friction from the tires' curvature counts as evidence while an axle's "
+                                        "utilisation was last at this share of the friction within valid_hold_s"),
     },
     "health": {
         "enabled": "true: the sensors are cross-checked against each other (input_implausible)",

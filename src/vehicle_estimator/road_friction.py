@@ -36,6 +36,13 @@ come from the forces themselves:
 
       (z³/27) w² − (z²/3) w + (z − F) = 0,   w = [z²/3 − √(z⁴/9 − 4 (z³/27)(z − F))] / (2 z³/27).
 
+**Curvature** (``tire_curvature``, identified by ``cornering_stiffness`` beside the stiffness):
+the slip the axles need beyond their linear stiffness as they bend towards the peak gives μ
+before any tire reaches it, with a σ from that fit. It is the estimate while its σ is smaller
+than that of what it replaces (the saturation evidence while valid, else the prior's
+``prior_std``), at least the largest utilisation seen; it counts as evidence while an axle was last at
+``curvature_informative_share`` of the curvature's μ within ``valid_hold_s``.
+
 The estimate follows the saturation samples through a low-pass (``estimate_filter_s``); ``valid``
 holds while the last saturation sample is younger than ``valid_hold_s`` (a road can change while
 nothing tests it: an old estimate is reported, but not as valid). Before any saturation the
@@ -52,7 +59,21 @@ from vehicle_common.checks import check_ranges
 
 from .filters import HighPass, LowPass, relaxation_lag
 
-__all__ = ["RoadFrictionGains", "RoadFrictionEstimator", "brush_friction"]
+__all__ = ["RoadFrictionGains", "RoadFrictionEstimator", "TireEvidence", "brush_friction"]
+
+
+@dataclass(frozen=True)
+class TireEvidence:
+    """What the cornering identification tells the friction block."""
+
+    stiffness: tuple[float, float] | None = None  # (C_f, C_r) [N/rad] once identified (valid), else None
+    stiffness_relative_std: float = math.inf  # their relative 1σ (the larger)
+    curvature_mu: float = 1.0  # μ from the tires' curvature (``tire_curvature``)
+    curvature_relative_std: float = math.inf  # its relative 1σ
+    curvature_utilisation: float = 0.0  # the larger axle's |F_y| / F_z this step
+
+
+NO_TIRE_EVIDENCE = TireEvidence()
 
 
 @dataclass(frozen=True)
@@ -102,6 +123,9 @@ class RoadFrictionGains:
     initial_sample_spread: float = 0.3
     valid_hold_s: float = 3.0
     upper_limit: float = 2.0
+    # the curvature's μ counts as evidence while an axle's utilisation was last at this share of
+    # its μ within ``valid_hold_s`` (below it the fit has nothing new to say of the road)
+    curvature_informative_share: float = 0.5
 
     RANGES = (
         ("prior", 0.05, 2.0), ("utilisation_filter_s", 1e-3, 5.0), ("min_load_n", 0.0, 1e5),
@@ -115,7 +139,7 @@ class RoadFrictionGains:
         ("load_sensitivity", 0.0, 0.5), ("max_brush_correction", 1.0, 3.0),
         ("combined_share", 0.0, 1.0), ("estimate_filter_s", 1e-3, 10.0), ("initial_sample_spread", 0.0, 2.0),
         ("valid_hold_s", 0.0, 1000.0),
-        ("upper_limit", 0.1, 5.0),
+        ("upper_limit", 0.1, 5.0), ("curvature_informative_share", 0.0, 1.0),
     )
 
     def __post_init__(self) -> None:
@@ -141,8 +165,9 @@ class RoadFrictionEstimator:
     """``reset()``, then ``step(...)`` each sample; ``mu``, ``valid`` and ``lower_bound``."""
 
     def __init__(self, wheelbase_m: float, static_loads_n: tuple[float, float, float, float],
-                 gains: RoadFrictionGains | None = None) -> None:
+                 gains: RoadFrictionGains | None = None, prior_std: float = 0.3) -> None:
         self.wheelbase_m = wheelbase_m
+        self.prior_std = prior_std  # 1σ of ``prior`` (what the curvature's μ must beat without saturation)
         self.static_loads_n = static_loads_n  # fl, fr, rl, rr on a level road [N]
         self.gains = g = gains or RoadFrictionGains()
         self._utilisation = [LowPass(1.0 / (2.0 * math.pi * g.utilisation_filter_s)) for _ in range(4)]
@@ -173,19 +198,47 @@ class RoadFrictionEstimator:
         self.valid = False
         self.source = ""  # what the last sample came from: "longitudinal", "spinning", "front", "rear"
         self.sample: float | None = None  # this step's saturation sample of μ, if any
+        self.curvature_age_s = math.inf  # since an axle was last at ``curvature_informative_share``
+        self.from_curvature = False  # the estimate is the curvature's (module docstring)
+        self.saturation_mu = self.gains.prior  # the saturation evidence's estimate (or the prior)
+        self.curvature_std = 0.0  # 1σ of μ̂ while it is the curvature's (``from_curvature``)
 
     def step(self, forces: tuple[Sequence[float], Sequence[float], Sequence[float]], wheel_cog: Sequence[float],
-             vx: float, delta: float, yaw_rate: float, stiffness: tuple[float, ...] | None,
+             vx: float, delta: float, yaw_rate: float, tires: TireEvidence | None,
              usable: Sequence[bool], dt: float) -> float:
         """μ̂ from the force estimates (F_x, F_y, F_z, each fl, fr, rl, rr) [N], the wheels' COG
-        speeds [m/s], v̂_x, the road-wheel angle, the yaw rate, the identified axle cornering
-        stiffnesses (C_f, C_r) [N/rad] and, optionally third, their relative 1σ (None while they
-        are not identified: ``fallback_stiffness_per_load_per_rad`` × the axle load stands in), and
-        which wheels have valid inputs."""
+        speeds [m/s], v̂_x, the road-wheel angle, the yaw rate, what the cornering identification
+        says (``TireEvidence``: the identified stiffnesses — while there are none,
+        ``fallback_stiffness_per_load_per_rad`` × the axle load stands in — and the curvature's μ),
+        and which wheels have valid inputs."""
+        tires = tires or NO_TIRE_EVIDENCE
+        self.mu = self._saturation_step(forces, wheel_cog, vx, delta, yaw_rate, tires, usable, dt)
+        self._take_curvature(tires, dt)
+        return self.mu
+
+    def _take_curvature(self, tires: TireEvidence, dt: float) -> None:
+        """The curvature's μ as the estimate while it says more than the saturation evidence."""
+        g = self.gains
+        # (the share of the curvature's own μ: on a slippery road an axle never reaches a share of the prior's)
+        informative = tires.curvature_utilisation >= g.curvature_informative_share * max(tires.curvature_mu, 0.05)
+        self.curvature_age_s = 0.0 if informative else self.curvature_age_s + dt
+        std = tires.curvature_relative_std * tires.curvature_mu
+        # what it would replace: the saturation evidence while it is valid, else the prior
+        replaced_std = math.hypot(self.brush_model_std, self.sample_spread) if self.valid else self.prior_std
+        self.from_curvature = (g.enabled and self.curvature_age_s <= g.valid_hold_s and std < replaced_std)
+        if self.from_curvature:
+            self.mu = min(max(tires.curvature_mu, self.lower_bound), g.upper_limit)
+            self.curvature_std = std
+            self.valid = True
+
+    def _saturation_step(self, forces: tuple[Sequence[float], Sequence[float], Sequence[float]],
+                         wheel_cog: Sequence[float], vx: float, delta: float, yaw_rate: float, tires: TireEvidence,
+                         usable: Sequence[bool], dt: float) -> float:
+        """μ̂ from the tires at their peak (module docstring)."""
         fx, fy, fz = forces
         g = self.gains
         if not g.enabled:
-            return self.mu
+            return self.saturation_mu
         sample = None
         utilisation = [0.0] * 4
         k, min_load, static, filters = g.load_sensitivity, g.min_load_n, self.static_loads_n, self._utilisation
@@ -231,7 +284,7 @@ class RoadFrictionEstimator:
                     if sample is None or mu_i > sample:
                         sample = mu_i
                         self.source = "spinning" if spinning else "longitudinal"
-        lateral = self._lateral_sample(fx, fy, fz, vx, delta, yaw_rate, stiffness, dt)
+        lateral = self._lateral_sample(fx, fy, fz, vx, delta, yaw_rate, tires, dt)
         if lateral is not None and (sample is None or lateral > sample):
             sample = lateral
         self.sample = sample
@@ -246,20 +299,20 @@ class RoadFrictionEstimator:
             deviation = sample - self._estimate.y
             self._spread.step(deviation * deviation, dt)
             self._width.step(width, dt)
-            self.mu = self._estimate.step(sample, dt)
+            self.saturation_mu = self._estimate.step(sample, dt)
             self.since_evidence = 0.0
             self.lower_bound = 0.0  # a new stretch: the bound restarts from the saturation's μ
         else:
             self.since_evidence += dt
-            base = self.mu if self.identified else g.prior
-            self.mu = max(base, self.lower_bound)
+            base = self.saturation_mu if self.identified else g.prior
+            self.saturation_mu = max(base, self.lower_bound)
             if self.lower_bound > self._estimate.y:
                 self._estimate.reset(self.lower_bound)
         self.valid = self.since_evidence <= g.valid_hold_s
-        return self.mu
+        return self.saturation_mu
 
     def _lateral_sample(self, fx, fy, fz, vx: float, delta: float, yaw_rate: float,
-                        stiffness: tuple[float, ...] | None, dt: float) -> float | None:
+                        tires: TireEvidence, dt: float) -> float | None:
         """μ from the axle that has left its linear range (module docstring), or None."""
         g = self.gains
         if vx < g.lateral_min_speed_m_s:
@@ -267,13 +320,14 @@ class RoadFrictionEstimator:
             for f in self._highpass:
                 f.reset()
             return None
+        stiffness = tires.stiffness
         if stiffness is None:
             per_load = g.fallback_stiffness_per_load_per_rad
             floor = max(2.0 * g.min_load_n, 1.0)  # an axle whose estimated load is ~0 (both wheels lifted)
             c_front, c_rear = per_load * max(fz[0] + fz[1], floor), per_load * max(fz[2] + fz[3], floor)
         else:
-            c_front, c_rear = stiffness[0], stiffness[1]
-        stiffness_relative_std = stiffness[2] if stiffness is not None and len(stiffness) > 2 else math.inf
+            c_front, c_rear = stiffness
+        stiffness_relative_std = tires.stiffness_relative_std
         slip = delta - self.wheelbase_m * yaw_rate / vx  # α_f − α_r
         self.lagged_slip = relaxation_lag(self.lagged_slip, slip, vx, g.relaxation_length_m, dt)
         f_front, f_rear = fy[0] + fy[1], fy[2] + fy[3]
@@ -350,4 +404,4 @@ class RoadFrictionEstimator:
         """1σ of μ̂ from the models behind its samples (the brush model's shape, not the tire's;
         a spinning tire's fall from its peak): the peak uniform over each sample's interval,
         σ = μ w / √12 for the relative width w (``model_width``)."""
-        return self._width.y * self.mu / math.sqrt(12.0)
+        return self._width.y * self.saturation_mu / math.sqrt(12.0)

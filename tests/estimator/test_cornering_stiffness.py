@@ -1,13 +1,19 @@
-"""Axle cornering stiffness identification on a linear single-track car (analytic cases)."""
+"""Axle cornering stiffness identification on a linear single-track car, and the friction from the
+tires' curvature on one whose Magic Formula tires have the shape the block is told (analytic cases)."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from vehicle_estimator.cornering_stiffness import CorneringStiffnessGains, CorneringStiffnessIdentification
+from vehicle_estimator.cornering_stiffness import (
+    CorneringStiffnessGains,
+    CorneringStiffnessIdentification,
+    LinearRangeInputs,
+)
 from vehicle_estimator.lateral_velocity import LateralVelocityEstimator, LateralVelocityInputs
 from vehicle_estimator.vehicle_data_sheet import GRAVITY_M_S2, VehicleModelParameters
 
@@ -15,28 +21,50 @@ V = VehicleModelParameters()
 CF, CR = 190e3, 160e3  # the car's axle stiffnesses [N/rad]
 
 
+def magic_formula(alpha: float, stiffness: float, peak: float, shape: float, curvature: float) -> float:
+    """A Magic Formula axle: F = D sin(C atan(B α − E (B α − atan B α))), B C D the stiffness."""
+    x = stiffness / (shape * peak) * alpha
+    return peak * math.sin(shape * math.atan(x - curvature * (x - math.atan(x))))
+
+
 def _drive(steer, seconds: float, vx: float = 15.0, offset: float = 0.0, sigma: float = 0.5, dt: float = 0.005,
            gains: CorneringStiffnessGains | None = None, ay_noise: float = 0.0, yaw_noise: float = 0.0,
-           yaw_bias: float = 0.0) -> CorneringStiffnessIdentification:
-    """A linear bicycle model with relaxation-length tires, driven by ``steer(t)``; the block sees
-    its axle forces (split evenly per wheel), yaw rate, speed and a_y, and a steering angle read with
-    ``offset``; the a_y and yaw-rate sensors with white noise of the given σ and a yaw-rate bias."""
+           yaw_bias: float = 0.0, mu: float | None = None, stiffness_std: float = 0.05,
+           friction: tuple[float, float] | str | None = None) -> CorneringStiffnessIdentification:
+    """A bicycle model with relaxation-length tires — linear, or with ``mu`` Magic Formula tires
+    of the block's shape and peak μ W — driven by ``steer(t)``. The block sees its axle forces
+    (split evenly per wheel), yaw rate, speed and a_y, and a steering angle read with ``offset``;
+    the a_y and yaw-rate sensors have white noise of the given σ and a yaw-rate bias; the
+    stiffnesses' relative σ and the friction estimate (μ̂, σ_μ) are as the output would report
+    them ("curvature": the block's own curvature μ and σ, as the estimator feeds them back)."""
     block = CorneringStiffnessIdentification(V, gains)
+    g = block.gains
     rng = np.random.default_rng(5)
     m, izz, lf, lr = V.mass_kg, V.yaw_inertia_kg_m2, V.cog_to_front_axle_m, V.cog_to_rear_axle_m
+    peak_f, peak_r = (mu or 1.0) * block.load_front, (mu or 1.0) * block.load_rear
+    fixed = None if friction == "curvature" else friction
+    context = LinearRangeInputs(friction=fixed, stiffness_relative_std=(stiffness_std, stiffness_std))
     vy = r = 0.0
     fyf = fyr = 0.0
     for k in range(int(seconds / dt)):
         delta = steer(k * dt)
         alpha_f = delta - (vy + lf * r) / vx
         alpha_r = -(vy - lr * r) / vx
-        # Relaxation length: the forces follow C α with time constant σ / v_x.
+        # Relaxation length: the forces follow F(α) with time constant σ / v_x.
         a = 1.0 - math.exp(-dt * vx / sigma) if sigma > 0 else 1.0
-        fyf += a * (CF * alpha_f - fyf)
-        fyr += a * (CR * alpha_r - fyr)
+        if mu is None:
+            target_f, target_r = CF * alpha_f, CR * alpha_r
+        else:
+            target_f = magic_formula(alpha_f, CF, peak_f, g.curvature_shape_factor, g.curvature_factor)
+            target_r = magic_formula(alpha_r, CR, peak_r, g.curvature_shape_factor, g.curvature_factor)
+        fyf += a * (target_f - fyf)
+        fyr += a * (target_r - fyr)
         ay = (fyf + fyr) / m
+        if friction == "curvature":
+            estimate, relative_std = block.curvature_friction
+            context = replace(context, friction=(estimate, relative_std * estimate))
         block.step((fyf / 2, fyf / 2, fyr / 2, fyr / 2), delta + offset, r + yaw_bias + yaw_noise * rng.normal(), vx,
-                   0.0, ay + ay_noise * rng.normal(), dt)
+                   0.0, ay + ay_noise * rng.normal(), dt, context)
         vy += dt * (ay - vx * r)
         r += dt * (lf * fyf - lr * fyr) / izz
     return block
@@ -209,3 +237,29 @@ def test_the_rear_axle_path_stays_out_of_combined_slip():
                                                   fx_rear=fx_rear), 0.005)
         moved[fx_rear] = vy
     assert abs(moved[0.0]) < 0.1 and moved[0.9 * fzr] > 0.5  # 0.3 m/s² for 2 s: 0.6 m/s without the path
+
+
+def _gentle_then(amplitude: float):
+    """Gentle curves for 20 s (the stiffness is identified), then a slalom of ``amplitude``."""
+    def steer(t: float) -> float:
+        a = 0.012 if t < 20.0 else amplitude
+        return a * math.sin(2.0 * math.pi * 0.4 * t) + 0.3 * a * math.sin(2.0 * math.pi * 1.1 * t)
+    return steer
+
+
+@pytest.mark.parametrize("mu, amplitude", [(0.4, 0.04), (0.5, 0.05), (0.8, 0.07)])
+def test_the_tires_bending_give_the_friction_before_their_peak(mu, amplitude):
+    """After the gentle curves, a slalom that bends the tires to 70–90 % of their limit: the
+    friction from the curvature within 6 % and 2.576 σ of the road's. (The linear range's
+    stiffness is its samples' secant, 2–4 % below the small-slip one here: the curvature beyond
+    it reads a little less bending, μ a little high.)"""
+    block = _drive(_gentle_then(amplitude), 40.0, mu=mu, friction="curvature")
+    estimate, relative_std = block.curvature_friction
+    assert estimate == pytest.approx(mu, rel=0.06)
+    assert abs(estimate / mu - 1.0) <= 2.576 * relative_std
+
+
+def test_gentle_curves_say_nothing_of_the_friction():
+    """Tires at a third of their limit: the curvature fit keeps about its prior's σ."""
+    block = _drive(_gentle_then(0.012), 40.0, mu=1.0, friction="curvature")
+    assert block.curvature_friction[1] > 0.2

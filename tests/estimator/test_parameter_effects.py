@@ -73,6 +73,11 @@ CONTEXT: dict[str, dict[str, object]] = {
     # The a_x offset's bound widens by three σ of the mounting (its g θ_m is in the intercept):
     # these recordings reach the accelerometer's own bound only with the mounting known exactly.
     "mass_id_max_bias_m_s2": {"imu_mounting_angle_std_rad": 0.0},
+    # The friction from the tires' curvature is the estimate only where its σ beats the prior's:
+    # on these recordings (dry slaloms, the stiffness not yet known to 10 %) with a vague prior.
+    **{name: {"sheet_road_friction_std": 2.0}
+       for name in ("cornering_curvature_enabled", "cornering_curvature_shape_factor", "cornering_curvature_factor",
+                    "cornering_curvature_factor_std", "friction_curvature_informative_share")},
     # The friction's relative lateral-excess test acts only with the cornering stiffness identified,
     # which these recordings (a lane change, slaloms beyond the linear range) leave invalid.
     **{name: {"cornering_min_excited_s": 0.5, "cornering_max_relative_std": 10.0,

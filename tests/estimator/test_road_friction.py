@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ import pytest
 from vehicle_estimator import IntegratedEstimator, SensorSample
 from vehicle_estimator.estimator_parameters import static_wheel_loads
 from vehicle_estimator.interface import INPUT_NAMES
-from vehicle_estimator.road_friction import RoadFrictionEstimator, RoadFrictionGains, brush_friction
+from vehicle_estimator.road_friction import RoadFrictionEstimator, RoadFrictionGains, TireEvidence, brush_friction
 from vehicle_estimator.vehicle_data_sheet import VehicleModelParameters
 from vehicle_plant.maneuvers import maneuver
 from vehicle_plant.simulation import run_maneuver
@@ -104,8 +105,8 @@ def test_an_identified_stiffness_sees_a_low_friction_axle_bend_before_its_peak()
             # y = α_f − α_r = δ − L ψ̇ / v_x: a steering angle that gives it at a yaw rate of 0
             delta = alpha_front - alpha_rear
             fy = (force_front / 2, force_front / 2, force_rear / 2, force_rear / 2)
-            block.step(((0.0,) * 4, fy, STATIC), (vx,) * 4, vx, delta, 0.0, (c_front, c_rear, spread), (True,) * 4,
-                       DT)
+            block.step(((0.0,) * 4, fy, STATIC), (vx,) * 4, vx, delta, 0.0, TireEvidence((c_front, c_rear), spread),
+                       (True,) * 4, DT)
         results.append((block.identified, block.mu))
     (known, mu_known), (unknown, _) = results
     assert known and not unknown
@@ -152,7 +153,7 @@ def _bicycle(steer, seconds: float, front_limit_share: float | None, vx: float =
         fyf += a * (target_f - fyf)
         fyr += a * (cr * alpha_r - fyr)
         mu = block.step(((0.0,) * 4, (fyf / 2, fyf / 2, fyr / 2, fyr / 2), STATIC), (vx,) * 4, vx, delta, r,
-                        (cf, cr), (True,) * 4, DT)
+                        TireEvidence((cf, cr)), (True,) * 4, DT)
         history.append((mu, block.valid))
         ay = (fyf + fyr) / m
         vy += DT * (ay - vx * r)
@@ -176,6 +177,48 @@ def test_a_saturating_front_axle_in_a_slalom_gives_its_friction(mu):
     valid = [m for m, v in history if v]
     assert valid, "a front axle driven beyond its peak must be seen"
     assert max(abs(m - mu) for m in valid) <= 0.1
+
+
+def _curvature_drive(block: RoadFrictionEstimator, seconds: float, evidence: TireEvidence) -> list[tuple]:
+    """Straight, unsaturated wheels; the cornering block's curvature evidence each step."""
+    out = []
+    for _ in range(int(seconds / DT)):
+        mu = block.step(((0.0,) * 4, (0.0,) * 4, STATIC), (10.0,) * 4, 10.0, 0.0, 0.0, evidence, (True,) * 4, DT)
+        out.append((mu, block.valid, block.from_curvature))
+    return out
+
+
+def test_the_curvature_is_the_estimate_while_it_beats_the_prior_and_an_axle_bends():
+    """μ 0.5 ± 0.03 from the curvature, an axle at 60 % of it: the estimate and valid; with the
+    axle back in its linear range it stays valid for ``valid_hold_s``, then falls back; a
+    curvature σ above the prior's is never taken."""
+    gains = RoadFrictionGains()
+    block = RoadFrictionEstimator(V.wheelbase_m, STATIC, gains, prior_std=0.3)
+    bending = TireEvidence(curvature_mu=0.5, curvature_relative_std=0.06, curvature_utilisation=0.3)
+    mu, valid, taken = _curvature_drive(block, 1.0, bending)[-1]
+    assert taken and valid and mu == pytest.approx(0.5)
+    linear = replace(bending, curvature_utilisation=0.1)  # 20 % of the curvature's μ
+    history = _curvature_drive(block, gains.valid_hold_s + 0.5, linear)
+    held = int(gains.valid_hold_s / DT) - 1
+    assert all(v and t for _, v, t in history[:held])
+    assert not history[-1][1] and not history[-1][2]
+    fresh = RoadFrictionEstimator(V.wheelbase_m, STATIC, gains, prior_std=0.3)
+    vague = replace(bending, curvature_relative_std=0.7)  # 0.35 against the prior's 0.3
+    assert not any(t for _, _, t in _curvature_drive(fresh, 1.0, vague))
+    assert fresh.mu == pytest.approx(gains.prior)
+
+
+def test_a_tire_at_its_peak_overrules_a_vaguer_curvature():
+    """A wheel at its peak gives μ 0.35 with no model width; the curvature's 0.5 ± 0.1 is not taken."""
+    block = RoadFrictionEstimator(V.wheelbase_m, STATIC, RoadFrictionGains(), prior_std=0.3)
+    rear = STATIC[3]
+    evidence = TireEvidence(curvature_mu=0.5, curvature_relative_std=0.2, curvature_utilisation=0.3)
+    cog = [10.0, 10.0, 10.0 * 1.2, 10.0 * 1.2]
+    for _ in range(int(1.0 / DT)):
+        block.step(((0.0, 0.0, 0.35 * rear, 0.35 * rear), (0.0,) * 4, STATIC), cog, 10.0, 0.0, 0.0, evidence,
+                   (True,) * 4, DT)
+    assert not block.from_curvature and block.valid
+    assert block.mu == pytest.approx(0.35, abs=0.01)
 
 
 def _run_estimator(rig: str):
@@ -204,3 +247,25 @@ def test_a_gentle_drive_never_claims_a_friction():
     _, mu, valid = _run_estimator("M1")
     assert not valid.any()
     assert np.all(mu >= 1.0 - 1e-12)  # the prior: no tire was near a limit below it
+
+
+def test_a_slippery_slalom_gives_the_friction_from_the_tires_curvature():
+    """M4: a slalom on μ 0.38 whose tires bend to about 60 % of their limit and never reach it.
+    The friction from the curvature becomes the estimate, within 2.576 σ of the truth wherever it
+    is, and within 0.05 from 2 s after it first is."""
+    r = run_maneuver(maneuver("M4"))
+    est = IntegratedEstimator()
+    mu, std, taken = [], [], []
+    for k in range(len(r["time"])):
+        out = est.step(SensorSample.from_mapping({n: float(r[f"meas_{n}"][k]) for n in INPUT_NAMES}), DT)
+        mu.append(out.road_friction)
+        std.append(out.road_friction_std)
+        taken.append(est.road_friction.from_curvature)
+    mu, std, taken = np.array(mu), np.array(std), np.array(taken)
+    truth = r["peak_friction"]
+    assert taken.any()
+    error = np.abs(mu - truth)
+    assert np.all(error[taken] <= 2.576 * std[taken])
+    first = np.flatnonzero(taken)[0]
+    later = taken & (np.arange(len(mu)) >= first + int(2.0 / DT))
+    assert later.any() and np.max(error[later]) <= 0.05
