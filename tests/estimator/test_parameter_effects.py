@@ -9,7 +9,7 @@ converges and stops), M7 (ice: spinning wheels), M9 (a ramp), M8 (a bank), M1 wi
 (the mass identification re-opens) and M12 (a load changed at a stop: the body's static trim); the
 ``gnss_*`` parameters act on M11's first 100 s with a 10 Hz receiver (its multipath, an outage, a
 frozen and an invalid solution) and are tried on that recording only. Each parameter is
-tried with a few values inside its range (×1.5, ÷1.5, ×10, ÷10, its bounds) until one moves an
+tried with a few values inside its range (its bounds, ×10, ÷10, ×1.5, ÷1.5) until one moves an
 output; the run stops at the first step that differs. Some parameters act only in a configuration
 that is not the default; ``CONTEXT`` names it and why. ``INERT`` lists the parameters that cannot
 act on these estimator equations, with the reason; a test checks that they indeed move nothing.
@@ -179,14 +179,42 @@ def _with_receiver() -> np.ndarray:
     return x
 
 
+RECORDINGS = ("M3 hostile", "M2 faulty", "M1", "M7", "M9", "M8", "M1 long stop", "M12", "M11 receiver")
+GNSS_RECORDING = RECORDINGS.index("M11 receiver")
+
+# Where a parameter's block is exercised first (a name prefix → a recording): the sweep tries that
+# recording before the others, which it still tries, in order, before it fails. A recording on
+# which a parameter cannot act is otherwise run to its end once per candidate value.
+TRY_FIRST = {
+    # the identification needs the lateral excitation of the lane change
+    "cornering_": "M2 faulty", "error_model_cornering_": "M2 faulty", "valid_cornering_": "M2 faulty",
+    "friction_lateral_": "M2 faulty", "bank_angle_limit_rad": "M2 faulty", "grade_angle_limit_rad": "M2 faulty",
+    # the plausibility tests need the faults injected into the lane change
+    "guard_noisy_window_s": "M2 faulty", "guard_frozen_s": "M2 faulty",
+    # the longitudinal slip's friction needs spinning wheels (ice)
+    "friction_min_slip_speed_m_s": "M7", "friction_max_slip": "M7", "friction_min_force_utilisation": "M7",
+    "friction_lock_slip_rate": "M7", "friction_spin_fall": "M7", "health_steering_sigma_rad_s": "M7",
+    "vx_recovery_spread_per_speed": "M7",
+    # the static trim's axle loads and the gyro calibration's settling need a load changed at a stop
+    "error_model_fz_per_trim_moment": "M12", "gyro_cal_settle_s": "M12",
+    # the standing tilt's reference and the mass's re-opening need a second stop
+    "roll_trim_": "M1 long stop", "pitch_trim_": "M1 long stop", "mass_id_reopen_after_stop": "M1 long stop",
+    # the converged mass's floor and flag need the identification to converge
+    "error_model_mass_": "M1", "valid_mass_relative_error": "M1",
+}
+
+
+def _recording_order(name: str) -> list[int]:
+    first = [RECORDINGS.index(r) for prefix, r in TRY_FIRST.items() if name.startswith(prefix)][:1]
+    return first + [i for i in range(len(RECORDINGS)) if i not in first]
+
+
 @pytest.fixture(scope="module")
 def recordings() -> list[list[SensorSample]]:
     arrays = ([_hostile_m3(), _faulty_m2()] + [_recording(m) for m in ("M1", "M7", "M9", "M8")] + [_long_stop()]
               + [_recording("M12"), _with_receiver()])
+    assert len(arrays) == len(RECORDINGS)
     return [[SensorSample.from_list(list(map(float, row))) for row in a] for a in arrays]
-
-
-GNSS_RECORDING = 8  # the index of ``_with_receiver``'s among the recordings
 
 
 def _run(values: dict, samples: list[SensorSample], reference: list[dict] | None = None) -> list[dict] | bool:
@@ -215,8 +243,10 @@ def _candidates(name: str, value):
     for n, a, b in getattr(cls, "RANGES", ()):
         if n == field_name:
             lo, hi = a, b
-    base = [value * 1.5, value / 1.5, value * 10.0, value / 10.0] if value != 0.0 else [0.01, 0.1, 1.0]
-    return base + [v for v in (lo, hi) if v is not None]
+    # The bounds and the decades first: a gate or a limit acts only once a value crosses what the
+    # recording reaches, and a value that moves an output at all moves it from the step it is used.
+    base = [value * 10.0, value / 10.0, value * 1.5, value / 1.5] if value != 0.0 else [1.0, 0.1, 0.01]
+    return [v for v in (lo, hi) if v is not None and v != value] + base
 
 
 @pytest.fixture(scope="module")
@@ -238,10 +268,10 @@ def test_parameter_moves_an_output(name, recordings, baselines):
         pytest.skip(f"inert: {INERT[name]} (checked by test_inert_parameters_move_nothing)")
     context = CONTEXT.get(name, {})
     tried = []
-    for index, samples in enumerate(recordings):
+    for index in _recording_order(name):
         if (index == GNSS_RECORDING) != name.startswith("gnss_"):
             continue  # the receiver's parameters act on its recording only; the others do not need it
-        reference = baselines(index, context)
+        samples, reference = recordings[index], baselines(index, context)
         for candidate in _candidates(name, DEFAULTS[name]):
             values = {**DEFAULTS, **context, name: candidate}
             try:
@@ -252,6 +282,12 @@ def test_parameter_moves_an_output(name, recordings, baselines):
             if _run(values, samples, reference):
                 return
     pytest.fail(f"{name}: no output moved on any recording with values {tried} (context {context})")
+
+
+def test_every_first_recording_names_a_recording_and_parameters():
+    for prefix, recording in TRY_FIRST.items():
+        assert recording in RECORDINGS, prefix
+        assert any(name.startswith(prefix) for name in DEFAULTS), prefix
 
 
 @pytest.mark.parametrize("name", sorted(INERT))

@@ -15,7 +15,8 @@ import pytest
 from fmpy import read_model_description
 
 ROOT = Path(__file__).resolve().parents[2]
-pytestmark = pytest.mark.slow  # installs every dependency into a new environment: minutes
+# installs every dependency into a new environment (minutes): once, on one worker
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("package_install")]
 
 
 @pytest.fixture(scope="module")
