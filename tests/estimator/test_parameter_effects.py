@@ -18,6 +18,7 @@ act on these estimator equations, with the reason; a test checks that they indee
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 import pytest
@@ -179,7 +180,11 @@ def _with_receiver() -> np.ndarray:
     return x
 
 
-RECORDINGS = ("M3 hostile", "M2 faulty", "M1", "M7", "M9", "M8", "M1 long stop", "M12", "M11 receiver")
+# name → how the recording is made, in the order the sweep tries them
+RECORDING_SOURCES = {"M3 hostile": _hostile_m3, "M2 faulty": _faulty_m2,
+                     **{m: partial(_recording, m) for m in ("M1", "M7", "M9", "M8")},
+                     "M1 long stop": _long_stop, "M12": partial(_recording, "M12"), "M11 receiver": _with_receiver}
+RECORDINGS = tuple(RECORDING_SOURCES)
 GNSS_RECORDING = RECORDINGS.index("M11 receiver")
 
 # Where a parameter's block is exercised first (a name prefix → a recording): the sweep tries that
@@ -211,10 +216,7 @@ def _recording_order(name: str) -> list[int]:
 
 @pytest.fixture(scope="module")
 def recordings() -> list[list[SensorSample]]:
-    arrays = ([_hostile_m3(), _faulty_m2()] + [_recording(m) for m in ("M1", "M7", "M9", "M8")] + [_long_stop()]
-              + [_recording("M12"), _with_receiver()])
-    assert len(arrays) == len(RECORDINGS)
-    return [[SensorSample.from_list(list(map(float, row))) for row in a] for a in arrays]
+    return [[SensorSample.from_list(list(map(float, row))) for row in make()] for make in RECORDING_SOURCES.values()]
 
 
 def _run(values: dict, samples: list[SensorSample], reference: list[dict] | None = None) -> list[dict] | bool:
